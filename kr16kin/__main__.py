@@ -1,0 +1,5 @@
+"""``python -m kr16kin`` = the ``kr16kin`` command."""
+
+from .cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,69 @@
+"""The exceptions of kr16kin: one hierarchy, each message naming the offending value.
+
+Exceptions are for callers that are wrong (a malformed array, a file that does not
+parse, an unknown solver, an invalid parameter). Expected failures, such as a pose out
+of reach, are results with a reason (see :class:`kr16kin.ik.IKResult`), not exceptions.
+
+Every class that concerns bad input also derives from :class:`ValueError`, so
+``except ValueError`` keeps working for code that does not know this package.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = [
+    "Kr16kinError",
+    "InputError",
+    "URDFError",
+    "KinematicsError",
+    "UnknownSolverError",
+    "NotWithinLimitsError",
+]
+
+
+class Kr16kinError(Exception):
+    """Base class of every exception raised by kr16kin."""
+
+
+class InputError(Kr16kinError, ValueError):
+    """An argument has the wrong shape, type or value (NaN, inf, non-orthonormal, ...)."""
+
+
+class URDFError(Kr16kinError, ValueError):
+    """A URDF file cannot be used: it does not parse, lacks a link, or has the wrong chain.
+
+    Attributes:
+        path: the file (or ``"<string>"`` for XML given as text).
+        reason: what is wrong with it.
+    """
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class KinematicsError(Kr16kinError):
+    """The arm's kinematics do not admit what was asked (e.g. no closed form for this family)."""
+
+
+class UnknownSolverError(Kr16kinError, ValueError):
+    """No IK solver is registered under the requested name."""
+
+    def __init__(self, name: str, available: list[str]) -> None:
+        self.name = name
+        self.available = list(available)
+        super().__init__(
+            f"unknown IK solver {name!r}; available: {', '.join(self.available) or '(none)'}"
+        )
+
+
+class NotWithinLimitsError(Kr16kinError, ValueError):
+    """A joint value lies outside its limits where in-limit values are required."""
+
+    def __init__(self, joint: str, value: float, lower: float, upper: float) -> None:
+        self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+        super().__init__(
+            f"joint {joint} = {value:.6g} rad is outside its limits [{lower:.6g}, {upper:.6g}] rad"
+        )

@@ -1,0 +1,304 @@
+"""The common IK interface: :class:`IKSolver`, :class:`IKResult`, :class:`Branch`.
+
+Every solver (closed form, numeric, Bees Algorithm, a third party's) returns the same
+:class:`IKResult`, built with :func:`make_result` so that residuals, limit flags,
+singularity flags and branch labels are computed the same way for all of them.
+
+Branch labels (one function, :func:`label_branches`, for every solver and every arm):
+
+* shoulder ``front``/``back``: the wrist point (origin of joint 5) lies in front of or
+  behind the A1 axis, "front" being the side the wrist is on at q = 0. KUKA Status bit 0
+  is 1 for ``back`` (overhead area).
+* elbow ``up``/``down``: A3 >= phi or A3 < phi (angles wrapped to (-pi, pi]), phi being the
+  A3 angle at which A2, A3 and the wrist point are collinear (-2.99 deg on the KR 16-2).
+  KUKA Status bit 1 is 1 for ``up``.
+* wrist ``noflip``/``flip``: A5 > 0 or A5 <= 0. KUKA Status bit 2 is 1 for ``flip``.
+* KUKA Turn: bit i-1 is 1 when joint i is negative.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = [
+    "Branch",
+    "IKSolution",
+    "IKResult",
+    "IKSolver",
+    "make_result",
+    "label_branches",
+    "wrap_angle",
+    "POSITION_TOL",
+    "ORIENTATION_TOL",
+]
+
+#: Residuals under which a solution counts as reproducing its target (closed-form level).
+POSITION_TOL = 1e-9  # [m]
+ORIENTATION_TOL = 1e-9  # [rad]
+
+
+def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
+    """Angles wrapped to (-pi, pi]."""
+    a = np.asarray(a, dtype=float)
+    return np.pi - np.mod(np.pi - a, 2 * np.pi)
+
+
+@dataclass(frozen=True)
+class Branch:
+    """Which of the 8 geometric solution families a configuration belongs to."""
+
+    shoulder: Literal["front", "back"]
+    elbow: Literal["up", "down"]
+    wrist: Literal["noflip", "flip"]
+    status: int  # KUKA S, 0..7
+    turn: int  # KUKA T, 0..63
+
+    @property
+    def index(self) -> int:
+        """0..7: shoulder back (4) + elbow down (2) + wrist flip (1); same for every solver."""
+        return 4 * (self.shoulder == "back") + 2 * (self.elbow == "down") + (self.wrist == "flip")
+
+    @property
+    def name(self) -> str:
+        return f"{self.shoulder}/{self.elbow}/{self.wrist}"
+
+    def __str__(self) -> str:
+        return f"{self.name} S={self.status} (B{self.status:03b}) T={self.turn} (B{self.turn:06b})"
+
+
+class _BranchGeometry:
+    """Constants of :func:`label_branches` for one robot, computed once from its model."""
+
+    def __init__(self, robot: Robot) -> None:
+        import pinocchio as pin
+
+        m = robot.model
+        d = m.createData()
+        q0 = np.zeros(robot.dof)
+        pin.forwardKinematics(m, d, q0)
+        oM1, oM2, oM3, oM5 = (d.oMi[i] for i in (1, 2, 3, 5))
+        a1 = _axis(robot, 1)
+        w1 = oM1.actInv(oM5.translation)  # wrist point in joint-1 frame
+        f = w1 - a1 * (a1 @ w1)
+        self.a1 = a1
+        self.forward = f / np.linalg.norm(f) if np.linalg.norm(f) > 1e-9 else _perp(a1)
+        # Elbow: signed angle about axis 3 from the wrist point (seen from joint 3) to the
+        # direction joint 2 -> joint 3, both in joint-3 coordinates at q3 = 0.
+        a3 = _axis(robot, 3)
+        u = oM3.actInv(oM5.translation)
+        v = oM3.rotation.T @ (oM3.translation - oM2.translation)
+        u, v = u - a3 * (a3 @ u), v - a3 * (a3 @ v)
+        self.phi = float(np.arctan2(a3 @ np.cross(u, v), u @ v)) if np.linalg.norm(v) > 1e-9 else 0.0
+
+
+def _axis(robot: Robot, i: int) -> NDArray[np.float64]:
+    """Unit axis of joint ``i`` (1-based) in its own frame."""
+    jm = robot.model.joints[i]
+    ax = {"JointModelRX": (1.0, 0, 0), "JointModelRY": (0, 1.0, 0), "JointModelRZ": (0, 0, 1.0)}.get(jm.shortname())
+    a = np.asarray(ax if ax is not None else jm.extract().axis, dtype=float)
+    return a / np.linalg.norm(a)
+
+
+def _perp(a: NDArray) -> NDArray:
+    t = np.array([1.0, 0, 0]) if abs(a[0]) < 0.9 else np.array([0, 1.0, 0])
+    p = t - a * (a @ t)
+    return p / np.linalg.norm(p)
+
+
+def _geometry(robot: Robot) -> _BranchGeometry:
+    g = robot.__dict__.get("_branch_geometry")
+    if g is None:
+        g = robot.__dict__["_branch_geometry"] = _BranchGeometry(robot)
+    return g
+
+
+def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
+    """The :class:`Branch` of every configuration in ``Q`` (``(K, 6)``), same rule for every solver."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    if len(Q) == 0:
+        return []
+    import pinocchio as pin
+
+    g = _geometry(robot)
+    out = []
+    for q in Q:
+        # the wrist point (origin of joint 5) in joint-1 coordinates
+        pin.forwardKinematics(robot.model, robot.data, q)
+        w1 = robot.data.oMi[1].actInv(robot.data.oMi[5].translation)
+        back = bool(w1 @ g.forward < 0)
+        up = bool(wrap_angle(q[2] - g.phi) >= 0)
+        flip = bool(q[4] <= 0)
+        status = int(back) | (int(up) << 1) | (int(flip) << 2)
+        turn = int(sum(1 << i for i in range(6) if q[i] < 0))
+        out.append(Branch("back" if back else "front", "up" if up else "down", "flip" if flip else "noflip", status, turn))
+    return out
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """One solution of an :class:`IKResult`, as returned by ``result[i]`` and ``result.nearest(q)``."""
+
+    q: NDArray[np.float64]
+    branch: Branch
+    position_residual: float  # [m]
+    orientation_residual: float  # [rad]
+    within_limits: bool
+    singular: bool
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """What every IK solver returns.
+
+    Attributes:
+        solutions: ``(K, 6)`` joint configurations [rad] (K may be 0).
+        branches: the :class:`Branch` of each solution.
+        position_residuals: ``(K,)`` distance [m] between FK of each solution and the target.
+        orientation_residuals: ``(K,)`` rotation angle [rad] between them.
+        within_limits: ``(K,)`` bool, each solution inside the joint limits.
+        singular: ``(K,)`` bool, each solution at (or within tolerance of) a singularity.
+        success: at least one solution reproduces the target within the solver's tolerance.
+        message: why K == 0 or why ``success`` is False; ``""`` otherwise.
+        solver: the solver's registered name.
+        time_s: wall time of the solve [s].
+        target: the 4x4 target pose.
+        info: solver-specific facts (iterations, evaluations, ``polished``, ...).
+    """
+
+    solutions: NDArray[np.float64]
+    branches: tuple[Branch, ...]
+    position_residuals: NDArray[np.float64]
+    orientation_residuals: NDArray[np.float64]
+    within_limits: NDArray[np.bool_]
+    singular: NDArray[np.bool_]
+    success: bool
+    message: str
+    solver: str
+    time_s: float
+    target: NDArray[np.float64]
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.solutions)
+
+    def __getitem__(self, i: int) -> IKSolution:
+        return IKSolution(self.solutions[i].copy(), self.branches[i], float(self.position_residuals[i]),
+                          float(self.orientation_residuals[i]), bool(self.within_limits[i]), bool(self.singular[i]))
+
+    def __iter__(self) -> Iterator[IKSolution]:
+        return (self[i] for i in range(len(self)))
+
+    def select(self, mask: ArrayLike) -> IKResult:
+        """A result keeping the solutions where ``mask`` is True (or at the given indices)."""
+        idx = np.arange(len(self))[np.asarray(mask)] if len(self) else np.zeros(0, int)
+        return IKResult(self.solutions[idx], tuple(self.branches[i] for i in idx), self.position_residuals[idx],
+                        self.orientation_residuals[idx], self.within_limits[idx], self.singular[idx],
+                        self.success, self.message, self.solver, self.time_s, self.target, dict(self.info))
+
+    def distances(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Euclidean joint-space distance [rad] of each solution to ``q`` (windings count)."""
+        qv = np.asarray(q, dtype=float)
+        if qv.shape != (self.solutions.shape[1] if self.solutions.ndim == 2 else 6,):
+            raise InputError(f"q must have shape ({self.solutions.shape[1]},), got {qv.shape}")
+        return np.linalg.norm(self.solutions - qv, axis=1)
+
+    def sorted_by(self, q_seed: ArrayLike) -> IKResult:
+        """The same result with solutions sorted by distance to ``q_seed``, nearest first."""
+        if len(self) == 0:
+            return self
+        return self.select(np.argsort(self.distances(q_seed), kind="stable"))
+
+    def nearest(self, q: ArrayLike) -> IKSolution | None:
+        """The solution nearest to ``q`` in joint space, or None when there is none."""
+        if len(self) == 0:
+            return None
+        return self[int(np.argmin(self.distances(q)))]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict (angles in rad, residuals in m and rad)."""
+        return {
+            "solver": self.solver,
+            "success": self.success,
+            "message": self.message,
+            "time_s": self.time_s,
+            "solutions": [
+                {"q": s.q.tolist(), "branch": s.branch.name, "status": s.branch.status, "turn": s.branch.turn,
+                 "position_residual": s.position_residual, "orientation_residual": s.orientation_residual,
+                 "within_limits": s.within_limits, "singular": s.singular}
+                for s in self
+            ],
+            "info": {k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool, type(None)))},
+        }
+
+
+@runtime_checkable
+class IKSolver(Protocol):
+    """What a solver registered under the entry-point group ``kr16kin.ik_solvers`` provides.
+
+    A solver class is constructed once per robot (``Solver(robot)``, which may raise
+    :class:`kr16kin.errors.KinematicsError` if the arm does not suit it) and then asked
+    ``solve(T, q_seed=..., **options)`` for 4x4 validated targets ``T``.
+    """
+
+    name: ClassVar[str]
+
+    def __init__(self, robot: Robot) -> None: ...
+
+    def solve(self, target: NDArray[np.float64], *, q_seed: NDArray[np.float64] | None = None,
+              **options: Any) -> IKResult: ...
+
+
+def make_result(
+    robot: Robot,
+    target: NDArray[np.float64],
+    solutions: ArrayLike,
+    *,
+    solver: str,
+    t_start: float,
+    message: str = "",
+    singular: ArrayLike | None = None,
+    position_tol: float = POSITION_TOL,
+    orientation_tol: float = ORIENTATION_TOL,
+    info: dict[str, Any] | None = None,
+    branches: list[Branch] | None = None,
+) -> IKResult:
+    """Build an :class:`IKResult`, measuring each solution's residuals by FK.
+
+    ``success`` is True when at least one solution is within both tolerances. ``singular``
+    defaults to the smallest singular value of the Jacobian being under 1e-6.
+    """
+    Q = np.asarray(solutions, dtype=float).reshape(-1, robot.dof)
+    if len(Q):
+        T = robot.fk_batch(Q)
+        from ..poses import orientation_distance, position_distance
+
+        pos = np.atleast_1d(position_distance(T, target))
+        ori = np.atleast_1d(orientation_distance(T, target))
+        lim = np.atleast_1d(robot.within_limits(Q, tol=1e-12))
+        if singular is None:
+            sing = np.array([np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1] < 1e-6 for q in Q])
+        else:
+            sing = np.asarray(singular, dtype=bool).reshape(len(Q))
+        br = tuple(branches) if branches is not None else tuple(label_branches(robot, Q))
+    else:
+        pos = ori = np.zeros(0)
+        lim = sing = np.zeros(0, bool)
+        br = ()
+    ok = (pos <= position_tol) & (ori <= orientation_tol)
+    success = bool(ok.any())
+    if not success and not message:
+        message = ("no solution" if len(Q) == 0 else
+                   f"best residual {pos.min():.3g} m / {ori.min():.3g} rad exceeds tolerance "
+                   f"{position_tol:g} m / {orientation_tol:g} rad")
+    return IKResult(Q, br, pos, ori, lim, sing, success, message, solver, time.perf_counter() - t_start,
+                    np.asarray(target, dtype=float), dict(info or {}))

@@ -1,0 +1,56 @@
+"""The table of IK solvers, discovered through the entry-point group ``kr16kin.ik_solvers``.
+
+A solver is a class following :class:`kr16kin.ik.base.IKSolver`. kr16kin's own solvers
+are declared in its ``pyproject.toml`` exactly as a third party declares one::
+
+    [project.entry-points."kr16kin.ik_solvers"]
+    mysolver = "mypackage.module:MySolver"
+
+after which ``robot.ik(T, solver="mysolver")`` finds it.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib.metadata import EntryPoint, entry_points
+from typing import TYPE_CHECKING
+
+from ..errors import UnknownSolverError
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+    from .base import IKSolver
+
+__all__ = ["GROUP", "available", "get", "solver_for"]
+
+GROUP = "kr16kin.ik_solvers"
+
+
+@lru_cache(maxsize=1)
+def _entry_points() -> dict[str, EntryPoint]:
+    return {ep.name: ep for ep in entry_points(group=GROUP)}
+
+
+def available() -> list[str]:
+    """Names of the registered IK solvers, sorted."""
+    return sorted(_entry_points())
+
+
+def get(name: str) -> type[IKSolver]:
+    """The solver class registered as ``name``.
+
+    Raises:
+        UnknownSolverError: no solver of that name (the message lists the available ones).
+    """
+    eps = _entry_points()
+    if name not in eps:
+        raise UnknownSolverError(name, available())
+    return eps[name].load()
+
+
+def solver_for(robot: Robot, name: str) -> IKSolver:
+    """The instance of solver ``name`` for ``robot``, built once and kept on the robot."""
+    cache = robot.__dict__.setdefault("_ik_solvers", {})
+    if name not in cache:
+        cache[name] = get(name)(robot)
+    return cache[name]

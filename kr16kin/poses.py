@@ -1,0 +1,204 @@
+"""Poses in SE(3): construction, validation, KUKA XYZABC, distances.
+
+Conventions (see also the README):
+
+* A pose is a 4x4 homogeneous ``numpy`` array ``T`` mapping child to parent
+  coordinates (``p_parent = T[:3, :3] @ p_child + T[:3, 3]``); a batch is ``(N, 4, 4)``.
+  A :class:`pinocchio.SE3` is accepted wherever a pose is.
+* SI units and radians everywhere except the KUKA helpers, which take and give
+  millimetres and degrees (their names end in ``_kuka``).
+* ``rpy`` is URDF's roll-pitch-yaw: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+* Quaternions are scalar-last ``(x, y, z, w)``, as in Pinocchio and SciPy.
+* KUKA ``A, B, C`` are intrinsic Z-Y'-X'' angles: ``R = Rz(A) @ Ry(B) @ Rx(C)``, which
+  is the same matrix as URDF's ``rpy = (C, B, A)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from .errors import InputError
+
+__all__ = [
+    "pose",
+    "as_pose",
+    "as_poses",
+    "from_kuka",
+    "to_kuka",
+    "position_distance",
+    "orientation_distance",
+    "pose_distance",
+    "ORTHONORMAL_TOL",
+]
+
+#: How far ``R.T @ R`` may be from the identity (Frobenius norm) for a rotation to be accepted.
+ORTHONORMAL_TOL = 1e-6
+
+
+def _finite(a: NDArray, what: str) -> NDArray:
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{what} holds NaN or inf: {np.array2string(a, precision=6)}")
+    return a
+
+
+def pose(
+    xyz: ArrayLike,
+    rpy: ArrayLike | None = None,
+    quat: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    """Build a 4x4 pose from a position and an orientation.
+
+    Args:
+        xyz: position [m], shape ``(3,)``.
+        rpy: URDF roll, pitch, yaw [rad] (``R = Rz(y) Ry(p) Rx(r)``).
+        quat: unit quaternion ``(x, y, z, w)``. At most one of ``rpy``/``quat``; neither
+            gives the identity rotation.
+
+    Raises:
+        InputError: wrong shapes, NaN/inf, both orientations given, or a zero quaternion.
+    """
+    p = _finite(np.asarray(xyz, dtype=float), "xyz")
+    if p.shape != (3,):
+        raise InputError(f"xyz must have shape (3,), got {p.shape}")
+    if rpy is not None and quat is not None:
+        raise InputError("give rpy or quat, not both")
+    T = np.eye(4)
+    T[:3, 3] = p
+    if rpy is not None:
+        a = _finite(np.asarray(rpy, dtype=float), "rpy")
+        if a.shape != (3,):
+            raise InputError(f"rpy must have shape (3,), got {a.shape}")
+        T[:3, :3] = Rotation.from_euler("xyz", a).as_matrix()  # extrinsic x-y-z = Rz Ry Rx
+    elif quat is not None:
+        qv = _finite(np.asarray(quat, dtype=float), "quat")
+        if qv.shape != (4,):
+            raise InputError(f"quat must have shape (4,) as (x, y, z, w), got {qv.shape}")
+        n = np.linalg.norm(qv)
+        if n < 1e-12:
+            raise InputError(f"quat {qv} has zero norm")
+        T[:3, :3] = Rotation.from_quat(qv / n).as_matrix()
+    return T
+
+
+def _check_rotations(T: NDArray, what: str) -> None:
+    R = T[..., :3, :3]
+    err = np.linalg.norm(np.swapaxes(R, -1, -2) @ R - np.eye(3), axis=(-2, -1))
+    det = np.linalg.det(R)
+    bad = (err > ORTHONORMAL_TOL) | (det < 0)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad.ravel())[0])
+        e, d = float(np.ravel(err)[i]), float(np.ravel(det)[i])
+        where = f" (pose {i})" if T.ndim == 3 else ""
+        raise InputError(
+            f"{what}{where}: rotation is not orthonormal (|R^T R - I| = {e:.3g}, det = {d:.6g}; "
+            f"tolerance {ORTHONORMAL_TOL:g})"
+        )
+    bottom = T[..., 3, :]
+    if np.any(np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])) > 1e-12):
+        raise InputError(f"{what}: last row must be [0, 0, 0, 1], got {np.array2string(bottom)}")
+
+
+def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
+    """Return ``target`` as a validated 4x4 float array.
+
+    Accepts a 4x4 array-like or a :class:`pinocchio.SE3`.
+
+    Raises:
+        InputError: not 4x4, NaN/inf, a non-orthonormal rotation or a bad last row.
+    """
+    if hasattr(target, "homogeneous") and hasattr(target, "rotation"):  # pinocchio.SE3
+        target = target.homogeneous
+    T = np.array(target, dtype=float)
+    if T.shape != (4, 4):
+        raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3, got shape {T.shape}")
+    _finite(T, what)
+    _check_rotations(T, what)
+    return T
+
+
+def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
+    """Return ``targets`` as a validated ``(N, 4, 4)`` array (a single pose gives N = 1)."""
+    if isinstance(targets, (list, tuple)) and targets and hasattr(targets[0], "homogeneous"):
+        targets = [t.homogeneous for t in targets]
+    T = np.array(targets, dtype=float)
+    if T.ndim == 2:
+        T = T[None]
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise InputError(f"{what} must have shape (N, 4, 4), got {T.shape}")
+    _finite(T, what)
+    _check_rotations(T, what)
+    return T
+
+
+def from_kuka(
+    x_mm: float, y_mm: float, z_mm: float, a_deg: float, b_deg: float, c_deg: float
+) -> NDArray[np.float64]:
+    """KUKA ``{X, Y, Z, A, B, C}`` (mm, deg; intrinsic Z-Y'-X'') to a 4x4 pose in metres."""
+    v = _finite(np.array([x_mm, y_mm, z_mm, a_deg, b_deg, c_deg], dtype=float), "KUKA XYZABC")
+    T = np.eye(4)
+    T[:3, 3] = v[:3] / 1000.0
+    T[:3, :3] = Rotation.from_euler("ZYX", v[3:], degrees=True).as_matrix()
+    return T
+
+
+def to_kuka(T: Any) -> NDArray[np.float64]:
+    """A 4x4 pose to KUKA ``[X, Y, Z, A, B, C]`` (mm, deg; A, C in (-180, 180], B in [-90, 90]).
+
+    At B = +-90 deg (gimbal lock) A and C are not unique; C is then set to 0.
+    """
+    M = as_pose(T)
+    out = np.empty(6)
+    out[:3] = M[:3, 3] * 1000.0
+    R = M[:3, :3]
+    # R = Rz(A) Ry(B) Rx(C): R[2,0] = -sin B, R[1,0]/R[0,0] = tan A, R[2,1]/R[2,2] = tan C
+    sb = -R[2, 0]
+    cb = np.hypot(R[0, 0], R[1, 0])
+    b = np.arctan2(sb, cb)
+    if cb < 1e-12:
+        a, c = np.arctan2(-R[0, 1], R[1, 1]), 0.0
+    else:
+        a, c = np.arctan2(R[1, 0], R[0, 0]), np.arctan2(R[2, 1], R[2, 2])
+    out[3:] = np.degrees([a, b, c])
+    return out
+
+
+def position_distance(T1: Any, T2: Any) -> NDArray[np.float64] | float:
+    """Euclidean distance [m] between the origins of two poses (or batches, broadcast)."""
+    A, B = _pair(T1, T2)
+    d = np.linalg.norm(A[..., :3, 3] - B[..., :3, 3], axis=-1)
+    return float(d) if d.ndim == 0 else d
+
+
+def orientation_distance(T1: Any, T2: Any) -> NDArray[np.float64] | float:
+    """Angle [rad] of the relative rotation ``R1^T R2``, in [0, pi] (or batches, broadcast)."""
+    A, B = _pair(T1, T2)
+    R = np.swapaxes(A[..., :3, :3], -1, -2) @ B[..., :3, :3]
+    # Robust angle: atan2(|axis part|, trace part) avoids arccos's loss near 0 and pi.
+    s = 0.5 * np.linalg.norm(
+        np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1),
+        axis=-1,
+    )
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    ang = np.arctan2(s, c)
+    return float(ang) if ang.ndim == 0 else ang
+
+
+def pose_distance(T1: Any, T2: Any) -> tuple[Any, Any]:
+    """``(position_distance, orientation_distance)`` between two poses."""
+    return position_distance(T1, T2), orientation_distance(T1, T2)
+
+
+def _pair(T1: Any, T2: Any) -> tuple[NDArray, NDArray]:
+    out = []
+    for T in (T1, T2):
+        if hasattr(T, "homogeneous"):
+            T = T.homogeneous
+        a = np.asarray(T, dtype=float)
+        if a.shape[-2:] != (4, 4):
+            raise InputError(f"pose must be 4x4 or (N, 4, 4), got shape {a.shape}")
+        out.append(a)
+    return out[0], out[1]
