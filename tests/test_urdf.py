@@ -1,0 +1,100 @@
+"""The bundled URDF: shipped with the package, generated from the documented estimates, physically valid."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import xml.etree.ElementTree as ET
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+ROOT = Path(__file__).parent.parent
+
+#: The data sheet's robot mass and the documented estimate of the fixed base (tools/make_kr16_urdf.py).
+ROBOT_MASS_KG = 235.0
+BASE_MASS_KG = 50.0
+
+
+def _bundled() -> Path:
+    return Path(str(resources.files("kr16kin.urdf") / "kr16_2.urdf"))
+
+
+def test_package_data_exists():
+    assert _bundled().is_file()
+    assert (resources.files("kr16kin") / "py.typed").is_file()
+
+
+def test_committed_file_is_what_the_generator_writes():
+    spec = importlib.util.spec_from_file_location("make_kr16_urdf", ROOT / "tools" / "make_kr16_urdf.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses look their module up there
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        del sys.modules[spec.name]
+    assert (ROOT / "urdf" / "kr16_2.urdf").read_text() == mod.urdf()
+
+
+def test_total_mass(kr16):
+    moving = pin.computeTotalMass(kr16.model)
+    assert abs(moving - (ROBOT_MASS_KG - BASE_MASS_KG)) <= 0.05 * (ROBOT_MASS_KG - BASE_MASS_KG)
+    root = ET.parse(_bundled()).getroot()
+    base = float(root.find("link[@name='base_link']/inertial/mass").get("value"))
+    assert abs(moving + base - ROBOT_MASS_KG) <= 0.05 * ROBOT_MASS_KG
+
+
+def _links():
+    root = ET.parse(_bundled()).getroot()
+    return [lk for lk in root.findall("link") if lk.find("inertial") is not None]
+
+
+def _boxes(link):
+    """Axis-aligned bounding boxes (in the link frame) of the collision primitives."""
+    out = []
+    for col in link.findall("collision"):
+        c = np.array([float(x) for x in col.find("origin").get("xyz").split()])
+        rpy = [float(x) for x in col.find("origin").get("rpy").split()]
+        g = col.find("geometry")[0]
+        if g.tag == "box":
+            half = np.array([float(x) for x in g.get("size").split()]) / 2
+        elif g.tag == "cylinder":
+            r, h = float(g.get("radius")), float(g.get("length"))
+            R = pin.rpy.rpyToMatrix(*rpy)
+            half = np.abs(R) @ np.array([r, r, h / 2])
+        else:
+            half = np.full(3, float(g.get("radius")))
+        out.append((c - half, c + half))
+    return out
+
+
+@pytest.mark.parametrize("link", _links(), ids=lambda lk: lk.get("name"))
+def test_inertia_physically_valid(link):
+    inertial = link.find("inertial")
+    m = float(inertial.find("mass").get("value"))
+    i = inertial.find("inertia")
+    g = {k: float(i.get(k)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    inertia = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]], [g["ixz"], g["iyz"], g["izz"]]])
+    assert m > 0
+    ev = np.linalg.eigvalsh(inertia)
+    assert ev.min() > 0, "inertia must be positive definite"
+    a, b, c = ev
+    assert a + b >= c and a + c >= b and b + c >= a, "principal moments must satisfy the triangle inequality"
+    com = np.array([float(x) for x in inertial.find("origin").get("xyz").split()])
+    boxes = _boxes(link)
+    assert boxes, "every massive link has collision geometry"
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
+    assert np.all(com >= lo - 1e-9) and np.all(com <= hi + 1e-9), f"COM {com} outside the link's geometry"
+
+
+def test_every_link_has_a_visual():
+    root = ET.parse(_bundled()).getroot()
+    for lk in root.findall("link"):
+        if lk.get("name") in ("base", "tool0"):
+            continue
+        assert lk.findall("visual"), lk.get("name")
+        assert all(v.find("material") is not None for v in lk.findall("visual"))
