@@ -249,6 +249,8 @@ class Robot:
         pin.framesForwardKinematics(self.model, self.data, pin.neutral(self.model))
         self._T_world_base = self.data.oMf[self._base_frame].homogeneous.copy()
         self.tool = np.eye(4) if tool is None else as_pose(tool, "tool")
+        self._tool_is_identity = bool(np.array_equal(self.tool, np.eye(4)))
+        self._base_is_identity = bool(np.array_equal(self._T_world_base, np.eye(4)))
         self._build_batch_tables()
 
     # ---------------------------------------------------------------- constructors
@@ -360,7 +362,10 @@ class Robot:
         if a.ndim == 2:
             return self.fk_batch(a)
         pin.framesForwardKinematics(self.model, self.data, a)
-        return self._T_base_world @ self.data.oMf[self._tip_frame].homogeneous @ self.tool
+        T = self.data.oMf[self._tip_frame].homogeneous
+        if not self._base_is_identity:
+            T = self._T_base_world @ T
+        return T if self._tool_is_identity else T @ self.tool
 
     @cached_property
     def _T_base_world(self) -> NDArray[np.float64]:
