@@ -1,0 +1,34 @@
+"""Packaging: every subpackage ships, the URDF ships, entry points match the registry."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    tomllib = None
+
+import pytest
+
+ROOT = Path(__file__).parent.parent
+
+
+def _pyproject() -> dict:
+    if tomllib is None:
+        pytest.skip("tomllib needs Python 3.11")
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def test_every_subpackage_is_listed():
+    listed = set(_pyproject()["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "kr16kin").rglob("__init__.py")}
+    assert found | {"kr16kin.urdf"} == listed
+
+
+def test_entry_points_match_registry():
+    from kr16kin.ik import available
+
+    declared = set(_pyproject()["project"]["entry-points"]["kr16kin.ik_solvers"])
+    assert declared <= set(available())
