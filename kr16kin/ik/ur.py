@@ -1,0 +1,344 @@
+"""Closed-form inverse kinematics of the UR family: three parallel axes, offset wrist.
+
+Applies to 6R arms whose axes 2, 3 and 4 are parallel, axis 1 perpendicular to them,
+axis 5 perpendicular to axis 4, and axis 6 perpendicular to axis 5 and meeting it
+(Universal Robots UR3/UR5/UR10 and their clones). The OPW family (KR 16-2, ABB, ...)
+is handled by :mod:`kr16kin.ik.opw`; :mod:`kr16kin.ik.families` picks the right one.
+
+Derivation (after Hawkins, "Analytic inverse kinematics for the Universal Robots UR-5/UR-10
+arms", 2013, rewritten in product-of-exponentials form so that no DH table is needed):
+every quantity is taken from the robot at q = 0, in its base frame: axis directions
+``h_i`` and points ``p_i``, the common direction ``n = h2`` of axes 2-4, the tip pose ``M``,
+and the wrist point ``W0`` where axes 5 and 6 meet. Joint zeros and directions are the
+URDF's (no offsets; axes 3 and 4 may point against ``n``: sign ``sigma_i``).
+
+1. ``W`` (the point ``W0`` carried by the tip) is moved by joints 1-4 only, and joints 2-4
+   keep its component along ``n``: ``(R1 n) . (W - p1) = n . (W0 - p1)``, so
+   ``q1 = phi +- acos(delta / r)`` (shoulder: 2 branches).
+2. Axis 6 direction: ``(R1 n) . h6_target = n . R5(q5) h6`` gives ``q5`` (wrist: 2 branches).
+3. ``Q = R1^T R_target M_R^T = Rn(psi) R5(q5) R6(q6)``: ``Q^T n = R6^T R5^T n`` gives ``q6``
+   (Paden-Kahan subproblem 1), then ``psi = q2 + sigma3 q3 + sigma4 q4`` from ``Q``.
+4. A point ``V0`` on axis 4 is moved by joints 1-3 only; ``V = W + R1 Rn(psi) (V0 - W0)``,
+   and joints 2, 3 place it by a planar 2R problem (elbow: 2 branches); ``q4`` closes ``psi``.
+
+Branch ``k`` of the ``(N, 8, 6)`` output is ``4 * shoulder + 2 * elbow + wrist`` (each bit
+the ``-`` root of its step); NaN marks a branch that does not exist. Angles are wrapped to
+(-pi, pi]; windings and joint limits are the analytic layer's business
+(:mod:`kr16kin.ik.analytic`).
+
+Singularities (flagged by :func:`singular`): wrist (axis 6 parallel to axes 2-4, ``q5`` at its
+two roots' meeting point: ``q6`` is then undetermined and set to 0, ``q4`` takes the whole
+rotation), shoulder (both ``q1`` roots meet: ``r = |delta|``, or ``W`` on axis 1 when
+``delta = 0``: ``q1`` set to 0), elbow stretched or folded (both ``q3`` roots meet). Each keeps
+one representative configuration that reproduces the pose; nothing divides by zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError, KinematicsError
+
+__all__ = ["URParameters", "forward", "inverse", "singular", "FAMILY"]
+
+FAMILY = "ur"
+
+#: Angle tolerance of the structural checks [rad] (URDFs round pi/2 to ~1e-11).
+AXIS_TOL = 1e-7
+#: Distance tolerance of the structural checks [m].
+DIST_TOL = 1e-7
+#: Slack allowed beyond |cos| = 1 before a branch is declared out of reach.
+REACH_TOL = 1e-10
+#: ``sin`` of a branch angle under which the branch counts as singular.
+SINGULAR_TOL = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class URParameters:
+    """Geometry of a UR-type arm in its base frame at q = 0 (derived by :meth:`from_robot`).
+
+    Attributes:
+        axes: ``(6, 3)`` unit joint axes ``h_i`` (URDF directions) in the base frame.
+        points: ``(6, 3)`` a point of each axis (the joint origin) in the base frame.
+        tip_zero: ``(4, 4)`` pose ``M`` of the tip link in the base frame at q = 0 (the fixed
+            base-to-canonical and tip-to-canonical transforms are folded into ``axes``,
+            ``points`` and ``M``: the solver works in the robot's own frames).
+        signs: ``(6,)`` joint sign corrections relative to the canonical directions
+            (``h1``, ``n``, ``n``, ``n``, ``h5``, ``h6``): ``+-1``, only 3 and 4 can be -1.
+        offsets: ``(6,)`` joint zero offsets [rad]: zeros, the URDF's zero is used as is.
+        wrist_point: ``(3,)`` ``W0``, where axes 5 and 6 meet, in the base frame.
+        d1, a2, a3, d4, d5, d6: the equivalents [m] of UR's DH table (magnitudes: UR lists
+            ``a2``, ``a3`` negative): height of axis 2 above the base origin along axis 1,
+            distance axis 2 - axis 3, axis 3 - axis 4, offset of axis 5 along the parallel
+            axes from axis 1, axis 4 - wrist point along axis 5, wrist point - tip origin
+            along axis 6.
+    """
+
+    axes: NDArray[np.float64]
+    points: NDArray[np.float64]
+    tip_zero: NDArray[np.float64]
+    signs: NDArray[np.float64]
+    offsets: NDArray[np.float64]
+    wrist_point: NDArray[np.float64]
+    d1: float
+    a2: float
+    a3: float
+    d4: float
+    d5: float
+    d6: float
+
+    @classmethod
+    def from_robot(cls, robot: object) -> URParameters:
+        """Derive the parameters from a :class:`kr16kin.Robot`'s Pinocchio model at q = 0.
+
+        Raises:
+            KinematicsError: the arm is not of the UR family; the message names the failed
+                check and its measured value.
+        """
+        import pinocchio as pin
+
+        m = robot.model  # type: ignore[attr-defined]
+        d = m.createData()
+        pin.framesForwardKinematics(m, d, np.zeros(m.nq))
+        T_base_world = np.linalg.inv(d.oMf[m.getFrameId(robot.base_link)].homogeneous)  # type: ignore[attr-defined]
+        axes, points = np.empty((6, 3)), np.empty((6, 3))
+        for i in range(6):
+            T = T_base_world @ d.oMi[i + 1].homogeneous
+            axes[i] = T[:3, :3] @ _joint_axis(m.joints[i + 1])
+            points[i] = T[:3, 3]
+        M = T_base_world @ d.oMf[m.getFrameId(robot.tip_link)].homogeneous  # type: ignore[attr-defined]
+        return cls.from_geometry(axes, points, M)
+
+    @classmethod
+    def from_geometry(cls, axes: ArrayLike, points: ArrayLike, tip_zero: ArrayLike) -> URParameters:
+        """Parameters from the axes, axis points and tip pose at q = 0 (base frame).
+
+        Raises:
+            KinematicsError: the geometry is not of the UR family (see :meth:`from_robot`).
+        """
+        h = np.asarray(axes, dtype=float)
+        h = h / np.linalg.norm(h, axis=1, keepdims=True)
+        p = np.asarray(points, dtype=float)
+        M = np.asarray(tip_zero, dtype=float)
+        n = h[1]
+
+        def angle(u: NDArray, v: NDArray) -> float:
+            return float(np.arctan2(np.linalg.norm(np.cross(u, v)), u @ v))
+
+        def fail(what: str, value: float, unit: str = "deg") -> None:
+            shown = f"{np.degrees(value):.6g} deg" if unit == "deg" else f"{value:.6g} m"
+            raise KinematicsError(f"not a UR-type arm: {what} (measured {shown})")
+
+        for i in (2, 3):
+            a = angle(h[i], n)
+            if min(a, np.pi - a) > AXIS_TOL:
+                fail(f"axes 2, 3, 4 are not parallel: angle between axis 2 and axis {i + 1}", a)
+        checks = ((0, 1, "axis 1 is not perpendicular to axes 2-4"), (3, 4, "axis 5 is not perpendicular to axis 4"),
+                  (4, 5, "axis 6 is not perpendicular to axis 5"))
+        for i, j, what in checks:
+            a = angle(h[i], h[j])
+            if abs(a - np.pi / 2) > AXIS_TOL:
+                fail(f"{what}: angle between axes {i + 1} and {j + 1}", a)
+        # wrist point: where axes 5 and 6 meet (closest points of the two lines)
+        w56 = np.cross(h[4], h[5])
+        gap = float(abs((p[5] - p[4]) @ w56) / np.linalg.norm(w56))
+        if gap > DIST_TOL:
+            fail("axes 5 and 6 do not meet: distance between them", gap, "m")
+        t6 = float(np.cross(p[4] - p[5], h[4]) @ w56 / (w56 @ w56))
+        W0 = p[5] + t6 * h[5]
+        V0 = p[3] + ((W0 - p[3]) @ n) * n  # foot of W0 on axis 4
+        signs = np.array([1.0, 1.0, np.sign(h[2] @ n), np.sign(h[3] @ n), 1.0, 1.0])
+        e1 = h[0]
+        e2 = np.cross(n, e1)
+
+        def planar(v: NDArray) -> NDArray:
+            return np.array([v @ e1, v @ e2])
+
+        a2 = float(np.linalg.norm(planar(p[2] - p[1])))
+        a3 = float(np.linalg.norm(planar(V0 - p[2])))
+        if a2 < DIST_TOL or a3 < DIST_TOL:
+            fail("the parallel axes 2-4 do not form a 2R arm: distance axis 2 - axis 3 or axis 3 - axis 4",
+                 min(a2, a3), "m")
+        return cls(
+            axes=h, points=p, tip_zero=M, signs=signs, offsets=np.zeros(6), wrist_point=W0,
+            d1=float(abs(p[1] @ h[0])), a2=a2, a3=a3, d4=float(abs((W0 - p[0]) @ n)),
+            d5=float(np.linalg.norm(W0 - V0)), d6=float(abs((M[:3, 3] - W0) @ h[5])),
+        )
+
+    def as_dict(self) -> dict[str, float | list[float]]:
+        """The UR-DH equivalents and sign corrections, for printing (``kr16kin info``)."""
+        return {"d1": self.d1, "a2": self.a2, "a3": self.a3, "d4": self.d4, "d5": self.d5, "d6": self.d6,
+                "signs": self.signs.tolist(), "offsets": self.offsets.tolist()}
+
+
+def _joint_axis(jm: object) -> NDArray[np.float64]:
+    short = jm.shortname()  # type: ignore[attr-defined]
+    fixed = {"JointModelRX": (1.0, 0, 0), "JointModelRY": (0, 1.0, 0), "JointModelRZ": (0, 0, 1.0)}.get(short)
+    if fixed is not None:
+        return np.array(fixed)
+    if "RevoluteUnaligned" not in short:
+        raise KinematicsError(f"joint model {short} is not revolute")
+    a = np.asarray(jm.extract().axis, dtype=float)  # type: ignore[attr-defined]
+    return a / np.linalg.norm(a)
+
+
+# ----------------------------------------------------------------------------- kinematics
+
+
+def _rot(h: NDArray, c: NDArray, s: NDArray, x: NDArray) -> NDArray:
+    """Rotate vectors ``x`` (``(..., 3)``) about the unit axis ``h`` by angles of cosine ``c``, sine ``s``."""
+    c, s = np.asarray(c)[..., None], np.asarray(s)[..., None]
+    return x * c + np.cross(h, x) * s + h * (x @ h)[..., None] * (1.0 - c)
+
+
+def _rot_matrices(h: NDArray, q: NDArray) -> NDArray:
+    """``(N, 3, 3)`` rotations about ``h`` by the angles ``q`` (Rodrigues)."""
+    K = np.array([[0.0, -h[2], h[1]], [h[2], 0.0, -h[0]], [-h[1], h[0], 0.0]])
+    s, c = np.sin(q)[:, None, None], np.cos(q)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def forward(params: URParameters, q: ArrayLike) -> NDArray[np.float64]:
+    """Tip pose(s) in the base frame, by the product of exponentials: ``(6,)`` -> ``(4, 4)``,
+    ``(N, 6)`` -> ``(N, 4, 4)``. Independent of Pinocchio (used to test it and :func:`inverse`).
+
+    Raises:
+        InputError: ``q`` is not of shape ``(6,)`` or ``(N, 6)``.
+    """
+    a = np.asarray(q, dtype=float)
+    if a.ndim not in (1, 2) or a.shape[-1] != 6:
+        raise InputError(f"q must have shape (6,) or (N, 6), got {a.shape}")
+    Q = np.atleast_2d(a)
+    R = np.broadcast_to(np.eye(3), (len(Q), 3, 3))
+    t = np.zeros((len(Q), 3))
+    for i in range(6):
+        Ri = _rot_matrices(params.axes[i], Q[:, i])
+        p = params.points[i]
+        t = t + R @ p - np.einsum("nij,nj->ni", R, Ri @ p)
+        R = R @ Ri
+    M = params.tip_zero
+    out = np.zeros((len(Q), 4, 4))
+    out[:, :3, :3] = R @ M[:3, :3]
+    out[:, :3, 3] = R @ M[:3, 3] + t
+    out[:, 3, 3] = 1.0
+    return out[0] if a.ndim == 1 else out
+
+
+def _as_targets(T: ArrayLike) -> NDArray[np.float64]:
+    a = np.asarray(T, dtype=float)
+    if a.ndim == 2:
+        a = a[None]
+    if a.ndim != 3 or a.shape[1:] != (4, 4):
+        raise InputError(f"T must have shape (4, 4) or (N, 4, 4), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError("T holds NaN or inf")
+    return a
+
+
+def _solve(params: URParameters, T: ArrayLike) -> tuple[NDArray, NDArray]:
+    """All 8 branches ``(N, 8, 6)`` and, per branch, the smallest sine of the three
+    double-root angles (shoulder, elbow, wrist) ``(N, 8)``: 0 at a singularity."""
+    T = _as_targets(T)
+    N = len(T)
+    h, pts, M = params.axes, params.points, params.tip_zero
+    h1, n, h5, h6 = h[0], h[1], h[4], h[5]
+    ey = np.cross(h1, n)
+    e1, e2 = h1, -ey  # planar basis of rotations about n: Rn(+t) e1 = cos t e1 + sin t e2
+    RM, tM = M[:3, :3], M[:3, 3]
+    RT, pT = T[:, :3, :3], T[:, :3, 3]
+    W0 = params.wrist_point
+
+    # 1. shoulder: (R1 n) . (W - p1) = delta
+    W = pT + RT @ (RM.T @ (W0 - tM))  # (N, 3)
+    v = W - pts[0]
+    vx, vy = v @ n, v @ ey
+    r = np.hypot(vx, vy)
+    delta = float(n @ (W0 - pts[0]))
+    on_axis = r < 1e-12
+    ratio = np.where(on_axis, 0.0, delta / np.where(on_axis, 1.0, r))
+    ok1 = np.abs(ratio) <= 1.0 + REACH_TOL
+    ac1 = np.arccos(np.clip(ratio, -1.0, 1.0))
+    q1 = np.arctan2(vy, vx)[:, None] + np.stack([ac1, -ac1], axis=1)  # (N, 2)
+    c1, s1 = np.cos(q1), np.sin(q1)
+    R1n = c1[..., None] * n + s1[..., None] * ey  # (N, 2, 3)
+
+    # 2. wrist: n . R5(q5) h6 = (R1 n) . h6_target, i.e. A cos q5 + B sin q5 = c5 - C
+    C = float((h5 @ h6) * (n @ h5))
+    A, B = float(n @ h6) - C, float(n @ np.cross(h5, h6))
+    x5 = (np.einsum("nkj,nj->nk", R1n, RT @ (RM.T @ h6)) - C) / np.hypot(A, B)
+    ac5 = np.arccos(np.clip(x5, -1.0, 1.0))
+    q5 = np.arctan2(B, A) + np.stack([ac5, -ac5], axis=-1)  # (N, 2 shoulder, 2 wrist)
+
+    # 3. q6 from Q^T n = R6^T R5^T n, Q = R1^T R_T R_M^T; then psi = angle of Rn(psi) = Q R6^T R5^T
+    y = np.einsum("ij,nkj->nki", RM, np.einsum("nji,nkj->nki", RT, R1n))[:, :, None, :]  # (N, 2, 1, 3)
+    u = _rot(h5, np.cos(q5), -np.sin(q5), n)  # (N, 2, 2, 3)
+    yp = y - (y @ h6)[..., None] * h6
+    up = u - (u @ h6)[..., None] * h6
+    sn, cs = np.cross(yp, up) @ h6, np.sum(yp * up, axis=-1)
+    wrist_sing = np.linalg.norm(yp, axis=-1) * np.linalg.norm(up, axis=-1) < 1e-12
+    q6 = np.where(wrist_sing, 0.0, np.arctan2(sn, cs))
+    x = _rot(h6, np.cos(q6), -np.sin(q6), _rot(h5, np.cos(q5), -np.sin(q5), h1))  # R6^T R5^T h1
+    x = np.einsum("ji,nkwj->nkwi", RM, x)  # R_M^T x
+    x = np.einsum("nij,nkwj->nkwi", RT, x)  # R_T R_M^T x
+    x = _rot(h1, c1[:, :, None], -s1[:, :, None], x)  # R1^T R_T R_M^T x
+    psi = np.arctan2(x @ e2, x @ e1)  # (N, 2, 2)
+
+    # 4. elbow: planar 2R placing V (point of axis 4) with joints 2, 3
+    A2, A3 = pts[1], pts[2]
+    V0 = pts[3] + ((W0 - pts[3]) @ n) * n
+    Wb = pts[0] + _rot(h1, c1, -s1, v[:, None, :])  # E1^-1 W, (N, 2, 3)
+    V1 = Wb[:, :, None, :] + _rot(n, np.cos(psi), np.sin(psi), V0 - W0)  # (N, 2, 2, 3)
+    t = V1 - A2
+    tx, ty = t @ e1, t @ e2
+    a, b = A3 - A2, V0 - A3
+    L1, L2 = params.a2, params.a3
+    al_a, al_b = np.arctan2(a @ e2, a @ e1), np.arctan2(b @ e2, b @ e1)
+    k = (tx**2 + ty**2 - L1**2 - L2**2) / (2 * L1 * L2)  # (N, 2 shoulder, 2 wrist)
+    ok3 = np.abs(k) <= 1.0 + REACH_TOL
+    ac3 = np.arccos(np.clip(k, -1.0, 1.0))
+    th3 = al_a - al_b + np.stack([ac3, -ac3], axis=2)  # (N, 2 s, 2 e, 2 w)
+    gx = L1 * np.cos(al_a) + L2 * np.cos(al_b + th3)
+    gy = L1 * np.sin(al_a) + L2 * np.sin(al_b + th3)
+    th2 = np.arctan2(ty, tx)[:, :, None, :] - np.arctan2(gy, gx)
+    th4 = psi[:, :, None, :] - th2 - th3
+
+    shape = (N, 2, 2, 2)
+    Q = np.stack([
+        np.broadcast_to(q1[:, :, None, None], shape), th2, params.signs[2] * th3, params.signs[3] * th4,
+        np.broadcast_to(q5[:, :, None, :], shape), np.broadcast_to(q6[:, :, None, :], shape),
+    ], axis=-1)
+    Q = np.pi - np.mod(np.pi - Q, 2 * np.pi)  # wrap to (-pi, pi]
+    ok = ok1[:, None, None, None] & ok3[:, :, None, :]
+    Q = np.where(ok[..., None], Q, np.nan).reshape(N, 8, 6)
+    sines = np.minimum.reduce([
+        np.broadcast_to(np.where(on_axis, 0.0, np.sin(ac1))[:, None, None, None], shape),
+        np.broadcast_to(np.sin(ac3)[:, :, None, :], shape),
+        np.broadcast_to(np.sin(ac5)[:, :, None, None], shape),
+    ]).reshape(N, 8)
+    return Q, sines
+
+
+def inverse(params: URParameters, T: ArrayLike) -> NDArray[np.float64]:
+    """Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``), base frame.
+
+    Returns:
+        ``(N, 8, 6)`` joint values [rad] in the URDF's convention, wrapped to (-pi, pi];
+        branch ``4 * shoulder + 2 * elbow + wrist``; NaN rows for branches out of reach.
+
+    Raises:
+        InputError: ``T`` of the wrong shape or holding NaN/inf.
+    """
+    return _solve(params, T)[0]
+
+
+def singular(params: URParameters, T: ArrayLike, tol: float = SINGULAR_TOL) -> NDArray[np.bool_]:
+    """``(N, 8)`` flags: the branch of :func:`inverse` is at (within ``tol``) a shoulder, elbow
+    or wrist singularity, where it is one representative of a double root or of a continuum.
+
+    Raises:
+        InputError: ``T`` of the wrong shape or holding NaN/inf.
+    """
+    return _solve(params, T)[1] < tol
