@@ -1,0 +1,317 @@
+"""IK along a path: one continuous joint trajectory per branch, and a single-branch reference.
+
+The paper (Section 7) solves IK at 21 accuracy points and keeps the 8 answers of every
+point apart by "state" (branch); ADAMS, driving the flange along the path, gives one of them.
+Here:
+
+* :func:`track_path` asks any registered solver (``robot.ik(T, solver=name, **options)``,
+  known only through the registry) for every solution at every accuracy point and assembles
+  one trajectory per branch index 0..7 (:class:`kr16kin.ik.Branch`). Among the solutions of a
+  branch it keeps the one nearest in joint space to the branch's previous point, after
+  *unwinding*: each joint whose range exceeds one turn (A4, A6: +-350 deg) is shifted by the
+  multiple of 2 pi nearest to its previous value that stays inside the limits, so A4/A6 never
+  jump by 2 pi. The first point takes the winding nearest to ``q_start`` (default: the middle
+  of the joint ranges). A point where a branch has no solution is *infeasible* and reported
+  with its reason (no IK solution / branch absent / outside joint limits / singular /
+  residual above tolerance) - never skipped silently; a step larger than ``step_bound``
+  between consecutive feasible points is reported as a jump.
+* :func:`reference_track` is the "like ADAMS" reference: continuation of one branch from a
+  start configuration in small Cartesian steps (default 5 mm), each solved by the numeric
+  solver seeded with the previous answer. It follows whatever branch continuity leads to.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError
+from .ik.base import IKResult, label_branches
+from .paths import Path
+from .poses import as_poses
+from .robot import check_q
+
+if TYPE_CHECKING:
+    from .robot import Robot
+
+__all__ = ["BranchTrack", "Tracking", "ReferenceTrack", "track_path", "reference_track", "unwind",
+           "DEFAULT_STEP_BOUND", "N_BRANCHES"]
+
+N_BRANCHES = 8
+#: Largest joint step [rad] (max over joints) between consecutive accuracy points counted as continuous.
+DEFAULT_STEP_BOUND = 0.5
+
+
+@dataclass(frozen=True)
+class BranchTrack:
+    """The joint trajectory of one branch at the accuracy points.
+
+    Attributes:
+        index, name: the branch (0..7, ``"front/up/noflip"``...); ``name`` may be ``""`` if never found.
+        q: ``(P, 6)`` [rad], NaN rows at infeasible points.
+        feasible: ``(P,)`` bool.
+        reasons: ``(P,)`` why each infeasible point is infeasible (``""`` when feasible).
+        steps: ``(P,)`` max-over-joints |q_k - q_prev| [rad] to the previous feasible point (0 at the first).
+        jumps: indices whose step exceeds ``step_bound``.
+        step_bound: [rad].
+    """
+
+    index: int
+    name: str
+    q: NDArray[np.float64]
+    feasible: NDArray[np.bool_]
+    reasons: tuple[str, ...]
+    steps: NDArray[np.float64]
+    jumps: tuple[int, ...]
+    step_bound: float
+
+    @property
+    def n_feasible(self) -> int:
+        return int(self.feasible.sum())
+
+    @property
+    def complete(self) -> bool:
+        """Every point feasible and no jump."""
+        return bool(self.feasible.all()) and not self.jumps
+
+    @property
+    def continuous(self) -> bool:
+        return not self.jumps
+
+    @property
+    def max_step(self) -> float:
+        return float(self.steps.max()) if len(self.steps) else 0.0
+
+    def runs(self) -> list[tuple[int, int]]:
+        """Maximal runs ``(first, last)`` (inclusive) of consecutive feasible points without a jump."""
+        out: list[tuple[int, int]] = []
+        start = None
+        for k, ok in enumerate(self.feasible):
+            if ok and start is not None and k in self.jumps:
+                out.append((start, k - 1))
+                start = k
+            elif ok and start is None:
+                start = k
+            elif not ok and start is not None:
+                out.append((start, k - 1))
+                start = None
+        if start is not None:
+            out.append((start, len(self.feasible) - 1))
+        return out
+
+    def longest_run(self) -> tuple[int, int] | None:
+        r = self.runs()
+        return max(r, key=lambda ab: (ab[1] - ab[0], -ab[0])) if r else None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"index": self.index, "name": self.name, "n_feasible": self.n_feasible, "complete": self.complete,
+                "max_step_rad": self.max_step, "step_bound_rad": self.step_bound, "jumps": list(self.jumps),
+                "runs": self.runs(),
+                "infeasible": {int(k): r for k, r in enumerate(self.reasons) if r}}
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """:func:`track_path`'s result: ``branches[b]`` is the :class:`BranchTrack` of branch ``b``."""
+
+    solver: str
+    s: NDArray[np.float64]
+    targets: NDArray[np.float64]
+    branches: tuple[BranchTrack, ...]
+    results: tuple[IKResult, ...]
+    time_s: float
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> list[dict[str, Any]]:
+        return [b.to_dict() for b in self.branches]
+
+
+def unwind(q: NDArray[np.float64], ref: NDArray[np.float64], lower: NDArray[np.float64],
+           upper: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    """``q`` with each joint shifted by a multiple of 2 pi to lie nearest ``ref`` within [lower, upper].
+
+    Returns None when some joint has no in-limit representative (tolerance 1e-9 rad).
+    """
+    tol = 1e-9
+    k_near = np.round((ref - q) / (2 * np.pi))
+    k_lo = np.ceil((lower - tol - q) / (2 * np.pi))
+    k_hi = np.floor((upper + tol - q) / (2 * np.pi))
+    if np.any(k_lo > k_hi):
+        return None
+    return q + 2 * np.pi * np.clip(k_near, k_lo, k_hi)
+
+
+def _targets(path: Path | ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    if isinstance(path, Path):
+        s = path.accuracy_params(n)
+        return s, path.poses(s)
+    T = as_poses(path, "targets")
+    if len(T) < 2:
+        raise InputError(f"a path needs at least 2 target poses, got {len(T)}")
+    return np.linspace(0, 1, len(T)), T
+
+
+def _pick(robot: Robot, res: IKResult, b: int, ref: NDArray[np.float64], pos_tol: float, ori_tol: float,
+          skip_singular: bool) -> tuple[NDArray[np.float64] | None, str, str]:
+    """Best solution of branch ``b`` for reference ``ref``: (q or None, reason, branch name)."""
+    if len(res) == 0:
+        return None, f"no IK solution ({res.message or 'unreachable'})", ""
+    idx = [i for i, br in enumerate(res.branches) if br.index == b]
+    if not idx:
+        return None, "branch absent at this pose", ""
+    name = res.branches[idx[0]].name
+    idx = [i for i in idx if res.position_residuals[i] <= pos_tol and res.orientation_residuals[i] <= ori_tol]
+    if not idx:
+        return None, f"residual above tolerance ({pos_tol:g} m / {ori_tol:g} rad)", name
+    if skip_singular:
+        ns = [i for i in idx if not res.singular[i]]
+        if not ns:
+            return None, "singular", name
+        idx = ns
+    best, dist = None, np.inf
+    for i in idx:
+        q = unwind(res.solutions[i], ref, robot.lower, robot.upper)
+        if q is None:
+            continue
+        d = float(np.linalg.norm(q - ref))
+        if d < dist:
+            best, dist = q, d
+    if best is None:
+        return None, "outside joint limits", name
+    return best, "", name
+
+
+def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str = "analytic",
+               q_start: ArrayLike | None = None, step_bound: float = DEFAULT_STEP_BOUND,
+               position_tol: float = 1e-6, orientation_tol: float = 1e-6, skip_singular: bool = True,
+               **options: Any) -> Tracking:
+    """IK of every branch at the ``n`` accuracy points of ``path``, one trajectory per branch.
+
+    Args:
+        robot: the arm.
+        path: a :class:`kr16kin.paths.Path`, or ``(P, 4, 4)`` target poses (then ``n`` is unused).
+        n: number of accuracy points (>= 2).
+        solver: a registered IK solver name; ``options`` go to it (e.g. ``all_branches=True``).
+        q_start: configuration the first point's winding is chosen nearest to (default: mid-range).
+        step_bound: [rad] largest continuous step (max over joints) between accuracy points.
+        position_tol, orientation_tol: [m], [rad] a solution must reproduce its target to these.
+        skip_singular: treat solutions flagged singular as infeasible.
+
+    Returns:
+        A :class:`Tracking`; infeasible points carry their reason in each :class:`BranchTrack`.
+
+    Raises:
+        InputError: ``n < 2``, malformed targets, a bad ``q_start`` or bound.
+        UnknownSolverError: ``solver`` is not registered.
+    """
+    if not step_bound > 0:
+        raise InputError(f"step_bound must be > 0 rad, got {step_bound!r}")
+    s, T = _targets(path, n)
+    mid = 0.5 * (robot.lower + robot.upper)
+    start = mid if q_start is None else check_q(q_start, robot.dof, "q_start")
+    if start.ndim != 1:
+        raise InputError(f"q_start must have shape ({robot.dof},), got {start.shape}")
+    t0 = time.perf_counter()
+    results = tuple(robot.ik(Tk, solver=solver, **options) for Tk in T)
+    P = len(T)
+    tracks = []
+    for b in range(N_BRANCHES):
+        Q = np.full((P, robot.dof), np.nan)
+        feas = np.zeros(P, bool)
+        reasons, steps, jumps, name = [], np.zeros(P), [], ""
+        ref = start
+        seen = False
+        for k, res in enumerate(results):
+            q, why, nm = _pick(robot, res, b, ref, position_tol, orientation_tol, skip_singular)
+            name = name or nm
+            reasons.append(why)
+            if q is None:
+                continue
+            Q[k], feas[k] = q, True
+            if seen:
+                steps[k] = float(np.max(np.abs(q - ref)))
+                if steps[k] > step_bound:
+                    jumps.append(k)
+            ref, seen = q, True
+        name = name or _branch_name(b)
+        tracks.append(BranchTrack(b, name, Q, feas, tuple(reasons), steps, tuple(jumps), float(step_bound)))
+    return Tracking(solver, s, T, tuple(tracks), results, time.perf_counter() - t0)
+
+
+def _branch_name(b: int) -> str:
+    return f"{'back' if b & 4 else 'front'}/{'down' if b & 2 else 'up'}/{'flip' if b & 1 else 'noflip'}"
+
+
+@dataclass(frozen=True)
+class ReferenceTrack:
+    """:func:`reference_track`'s result.
+
+    Attributes:
+        track: the :class:`BranchTrack` at the accuracy points (index/name of the start's branch).
+        s_dense, q_dense: every continuation step's parameter ``(K,)`` and configuration ``(K, 6)``
+            (NaN after the track was lost).
+        lost_at: parameter ``s`` where the continuation failed, or None.
+        message: why it was lost (``""`` otherwise).
+        time_s: wall time [s].
+    """
+
+    track: BranchTrack
+    s_dense: NDArray[np.float64]
+    q_dense: NDArray[np.float64]
+    lost_at: float | None
+    message: str
+    time_s: float
+
+
+def reference_track(robot: Robot, path: Path, q_start: ArrayLike, n: int = 21, *, step: float = 0.005,
+                    solver: str = "numeric", step_bound: float = DEFAULT_STEP_BOUND, position_tol: float = 1e-6,
+                    orientation_tol: float = 1e-6, **options: Any) -> ReferenceTrack:
+    """Continuation of one branch along ``path`` from ``q_start`` in Cartesian steps of ``step`` [m].
+
+    Every step is solved by ``solver`` seeded with the previous configuration (nearest solution
+    kept, windings unwound); the accuracy points are among the steps. If a step fails (no solution
+    within tolerance, or a joint step above ``step_bound``), the track is lost from there on.
+
+    Raises:
+        InputError: ``n < 2``, ``step <= 0``, or a bad ``q_start``.
+    """
+    q = check_q(q_start, robot.dof, "q_start")
+    if q.ndim != 1:
+        raise InputError(f"q_start must have shape ({robot.dof},), got {q.shape}")
+    if not step > 0:
+        raise InputError(f"step must be > 0 m, got {step!r}")
+    s_acc = path.accuracy_params(n)
+    m = max(int(np.ceil(path.length / step)), 1)
+    s_dense = np.unique(np.concatenate([np.linspace(0, 1, m + 1), s_acc]))
+    T = path.poses(s_dense)
+    t0 = time.perf_counter()
+    Qd = np.full((len(s_dense), robot.dof), np.nan)
+    ref, lost, msg = q.copy(), None, ""
+    for k, Tk in enumerate(T):
+        res = robot.ik(Tk, solver=solver, q_seed=ref, **options)
+        ok = [i for i in range(len(res))
+              if res.position_residuals[i] <= position_tol and res.orientation_residuals[i] <= orientation_tol]
+        cands = [c for c in (unwind(res.solutions[i], ref, robot.lower, robot.upper) for i in ok) if c is not None]
+        if not cands:
+            lost, msg = float(s_dense[k]), f"no solution within tolerance ({res.message or 'residual/limits'})"
+            break
+        best = min(cands, key=lambda c: float(np.linalg.norm(c - ref)))
+        if k and float(np.max(np.abs(best - ref))) > step_bound:
+            lost, msg = float(s_dense[k]), f"joint step {np.max(np.abs(best - ref)):.3g} rad > {step_bound:g} rad"
+            break
+        Qd[k] = ref = best
+    idx = np.searchsorted(s_dense, s_acc)
+    Qa = Qd[idx]
+    feas = np.all(np.isfinite(Qa), axis=1)
+    steps = np.zeros(len(s_acc))
+    fin = np.flatnonzero(feas)
+    if len(fin) > 1:
+        steps[fin[1:]] = np.max(np.abs(np.diff(Qa[fin], axis=0)), axis=1)
+    br = label_branches(robot, q[None])[0]
+    reasons = tuple("" if f else f"track lost at s = {lost:.4f}: {msg}" for f in feas)
+    track = BranchTrack(br.index, br.name, Qa, feas, reasons, steps, (), float(step_bound))
+    return ReferenceTrack(track, s_dense, Qd, lost, msg, time.perf_counter() - t0)

@@ -1,0 +1,142 @@
+"""Verification of interpolated joint trajectories by dense forward kinematics.
+
+The paper (Section 7, Figs. 7-8) drives the arm with the interpolated joint functions and
+compares the flange path with the desired one, noting that "using more accuracy points will
+increase the precision of tracking". Here:
+
+* :func:`path_deviation`: FK (``robot.fk_batch``) of sampled configurations against a
+  :class:`kr16kin.paths.Path`: the *position deviation* of each sample is its distance to the
+  nearest point of the path (:meth:`Path.closest`), the *orientation deviation* the rotation
+  angle between the TCP rotation and the path's rotation at that nearest point.
+* :func:`verify_trajectory`: the same for a :class:`kr16kin.interpolation.JointTrajectory`
+  sampled at ``samples`` (>= 1000 by default) times, plus the TCP error at the knots
+  (what a least-squares fit that misses its knots costs in Cartesian terms).
+* :func:`convergence`: max and RMS deviation of one branch for 5, 11, 21, 41, 81 accuracy
+  points per interpolation method.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InputError
+from .interpolation import METHODS, JointTrajectory
+from .poses import orientation_distance
+from .robot import check_q
+
+if TYPE_CHECKING:
+    from .paths import Path
+    from .robot import Robot
+
+__all__ = ["Deviation", "path_deviation", "verify_trajectory", "convergence", "COUNTS"]
+
+#: Accuracy-point counts of the convergence study.
+COUNTS = (5, 11, 21, 41, 81)
+
+
+@dataclass(frozen=True)
+class Deviation:
+    """Deviation of sampled TCP poses from a path.
+
+    Attributes:
+        tcp: ``(M, 3)`` TCP positions [m]; ``s``: ``(M,)`` parameters of the nearest path points.
+        position: ``(M,)`` distance to the path [m]; ``orientation``: ``(M,)`` [rad].
+        knot_position: ``(P,)`` TCP distance to each accuracy point at its knot time [m] (empty if n/a).
+    """
+
+    tcp: NDArray[np.float64]
+    s: NDArray[np.float64]
+    position: NDArray[np.float64]
+    orientation: NDArray[np.float64]
+    knot_position: NDArray[np.float64]
+
+    @property
+    def max_position(self) -> float:
+        return float(self.position.max())
+
+    @property
+    def rms_position(self) -> float:
+        return float(np.sqrt(np.mean(self.position**2)))
+
+    @property
+    def max_orientation(self) -> float:
+        return float(self.orientation.max())
+
+    @property
+    def rms_orientation(self) -> float:
+        return float(np.sqrt(np.mean(self.orientation**2)))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"max_position_m": self.max_position, "rms_position_m": self.rms_position,
+                "max_orientation_rad": self.max_orientation, "rms_orientation_rad": self.rms_orientation,
+                "max_knot_position_m": float(self.knot_position.max()) if len(self.knot_position) else None,
+                "samples": len(self.position)}
+
+
+def path_deviation(robot: Robot, path: Path, q: ArrayLike) -> Deviation:
+    """Deviation from ``path`` of the TCP at configurations ``q`` ``(M, 6)``.
+
+    Raises:
+        InputError: ``q`` malformed.
+    """
+    Q = np.atleast_2d(check_q(q, robot.dof))
+    T = robot.fk_batch(Q)
+    s, dist = path.closest(T[:, :3, 3])
+    ori = np.atleast_1d(orientation_distance(T, path.poses(s)))
+    return Deviation(T[:, :3, 3].copy(), s, dist, ori, np.zeros(0))
+
+
+def verify_trajectory(robot: Robot, path: Path, trajectory: JointTrajectory, samples: int = 1000,
+                      knot_targets: ArrayLike | None = None) -> Deviation:
+    """Dense FK of ``trajectory`` (``samples`` equally spaced times) against ``path``.
+
+    Args:
+        knot_targets: ``(P, 4, 4)`` the accuracy points the knots were solved for (default: the
+            path's poses at the knots' ``u``, valid when the knots are the path's accuracy points).
+
+    Raises:
+        InputError: ``samples < 2``.
+    """
+    sm = trajectory.sample(samples)
+    dev = path_deviation(robot, path, sm.q)
+    q_knots = trajectory.evaluate(trajectory.t_knots)[0]
+    targets = path.poses(trajectory.u_knots) if knot_targets is None else np.asarray(knot_targets, dtype=float)
+    knot = np.linalg.norm(robot.fk_batch(q_knots)[:, :3, 3] - targets[:, :3, 3], axis=1)
+    return Deviation(dev.tcp, dev.s, dev.position, dev.orientation, knot)
+
+
+def convergence(robot: Robot, path: Path, branch: int, *, counts: Sequence[int] = COUNTS,
+                methods: Sequence[str] = METHODS, solver: str = "analytic", samples: int = 1000,
+                q_start: ArrayLike | None = None, **options: Any) -> list[dict[str, Any]]:
+    """Deviation of branch ``branch`` tracked with each count of accuracy points, per method.
+
+    Returns:
+        One row per (count, method): ``n``, ``method``, ``complete`` (all points feasible,
+        continuous), and when complete ``max_position_m``, ``rms_position_m``,
+        ``max_orientation_rad``, ``rms_orientation_rad``, ``max_knot_position_m``, ``duration_s``.
+
+    Raises:
+        InputError: a count below 2, a branch outside 0..7, an unknown method.
+    """
+    from .tracking import track_path
+
+    if not 0 <= int(branch) < 8:
+        raise InputError(f"branch must be in 0..7, got {branch!r}")
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise InputError(f"unknown interpolation method(s) {bad}; expected some of {METHODS}")
+    rows = []
+    for n in counts:
+        tr = track_path(robot, path, n, solver=solver, q_start=q_start, **options).branches[int(branch)]
+        for m in methods:
+            row: dict[str, Any] = {"n": int(n), "method": m, "complete": tr.complete}
+            if tr.complete:
+                jt = JointTrajectory(tr.q, m, velocity_limits=robot.velocity_limits)  # type: ignore[arg-type]
+                row.update(verify_trajectory(robot, path, jt, samples).to_dict())
+                row["duration_s"] = jt.duration
+            rows.append(row)
+    return rows
