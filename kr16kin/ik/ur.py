@@ -26,11 +26,12 @@ the ``-`` root of its step); NaN marks a branch that does not exist. Angles are 
 (-pi, pi]; windings and joint limits are the analytic layer's business
 (:mod:`kr16kin.ik.analytic`).
 
-Singularities (flagged by :func:`singular`): wrist (axis 6 parallel to axes 2-4, ``q5`` at its
-two roots' meeting point: ``q6`` is then undetermined and set to 0, ``q4`` takes the whole
-rotation), shoulder (both ``q1`` roots meet: ``r = |delta|``, or ``W`` on axis 1 when
-``delta = 0``: ``q1`` set to 0), elbow stretched or folded (both ``q3`` roots meet). Each keeps
-one representative configuration that reproduces the pose; nothing divides by zero.
+Singularities (flagged in :func:`inverse`'s second output): wrist (axis 6 parallel to axes
+2-4, both ``q5`` roots meet: a one-parameter family of solutions, since axes 4 and 6 are
+parallel but ``d5`` apart; the caller's ``q6_free`` is kept and joints 2-4 follow), shoulder
+(both ``q1`` roots meet at ``r = |delta|``; or ``W`` on axis 1 when ``delta = 0``, ``q1`` free:
+the caller's ``q1_free`` is used), elbow stretched or folded (both ``q3`` roots meet). Each
+keeps one representative configuration that reproduces the pose; nothing divides by zero.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError, KinematicsError
 
-__all__ = ["URParameters", "forward", "inverse", "singular", "FAMILY"]
+__all__ = ["URParameters", "forward", "inverse", "FAMILY", "SINGULAR_TOL"]
 
 FAMILY = "ur"
 
@@ -238,7 +239,8 @@ def _as_targets(T: ArrayLike) -> NDArray[np.float64]:
     return a
 
 
-def _solve(params: URParameters, T: ArrayLike) -> tuple[NDArray, NDArray]:
+def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
+           q6_free: ArrayLike | float) -> tuple[NDArray, NDArray]:
     """All 8 branches ``(N, 8, 6)`` and, per branch, the smallest sine of the three
     double-root angles (shoulder, elbow, wrist) ``(N, 8)``: 0 at a singularity."""
     T = _as_targets(T)
@@ -261,7 +263,8 @@ def _solve(params: URParameters, T: ArrayLike) -> tuple[NDArray, NDArray]:
     ratio = np.where(on_axis, 0.0, delta / np.where(on_axis, 1.0, r))
     ok1 = np.abs(ratio) <= 1.0 + REACH_TOL
     ac1 = np.arccos(np.clip(ratio, -1.0, 1.0))
-    q1 = np.arctan2(vy, vx)[:, None] + np.stack([ac1, -ac1], axis=1)  # (N, 2)
+    phi = np.where(on_axis, np.broadcast_to(np.asarray(q1_free, dtype=float), (N,)), np.arctan2(vy, vx))
+    q1 = phi[:, None] + np.where(on_axis[:, None], 0.0, np.stack([ac1, -ac1], axis=1))  # (N, 2)
     c1, s1 = np.cos(q1), np.sin(q1)
     R1n = c1[..., None] * n + s1[..., None] * ey  # (N, 2, 3)
 
@@ -279,7 +282,8 @@ def _solve(params: URParameters, T: ArrayLike) -> tuple[NDArray, NDArray]:
     up = u - (u @ h6)[..., None] * h6
     sn, cs = np.cross(yp, up) @ h6, np.sum(yp * up, axis=-1)
     wrist_sing = np.linalg.norm(yp, axis=-1) * np.linalg.norm(up, axis=-1) < 1e-12
-    q6 = np.where(wrist_sing, 0.0, np.arctan2(sn, cs))
+    q6_keep = np.broadcast_to(np.asarray(q6_free, dtype=float), (N,))[:, None, None]
+    q6 = np.where(wrist_sing, q6_keep, np.arctan2(sn, cs))
     x = _rot(h6, np.cos(q6), -np.sin(q6), _rot(h5, np.cos(q5), -np.sin(q5), h1))  # R6^T R5^T h1
     x = np.einsum("ji,nkwj->nkwi", RM, x)  # R_M^T x
     x = np.einsum("nij,nkwj->nkwi", RT, x)  # R_T R_M^T x
@@ -321,24 +325,33 @@ def _solve(params: URParameters, T: ArrayLike) -> tuple[NDArray, NDArray]:
     return Q, sines
 
 
-def inverse(params: URParameters, T: ArrayLike) -> NDArray[np.float64]:
+def inverse(
+    params: URParameters,
+    T: ArrayLike,
+    *,
+    q1_free: ArrayLike | float = 0.0,
+    q6_free: ArrayLike | float = 0.0,
+    singular_tol: float = SINGULAR_TOL,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``), base frame.
 
+    Args:
+        params: the arm's parameters (:meth:`URParameters.from_robot`).
+        T: tip-link poses in the base frame (no tool: the analytic layer removes it).
+        q1_free: A1 value [rad] used where the wrist point lies on axis 1 (only possible when
+            ``d4 = 0``; scalar or ``(N,)``).
+        q6_free: A6 value [rad] kept where the wrist is singular (axis 6 parallel to axes 2-4:
+            a one-parameter family of solutions; scalar or ``(N,)``).
+        singular_tol: sine of a double-root angle under which a branch is flagged singular.
+
     Returns:
-        ``(N, 8, 6)`` joint values [rad] in the URDF's convention, wrapped to (-pi, pi];
-        branch ``4 * shoulder + 2 * elbow + wrist``; NaN rows for branches out of reach.
+        ``(Q, singular)``: ``Q`` ``(N, 8, 6)`` joint values [rad] in the URDF's convention,
+        wrapped to (-pi, pi], branch ``4 * shoulder + 2 * elbow + wrist``, NaN rows for branches
+        out of reach; ``singular`` ``(N, 8)`` bool, a branch at (within tolerance of) a
+        shoulder, elbow or wrist singularity.
 
     Raises:
         InputError: ``T`` of the wrong shape or holding NaN/inf.
     """
-    return _solve(params, T)[0]
-
-
-def singular(params: URParameters, T: ArrayLike, tol: float = SINGULAR_TOL) -> NDArray[np.bool_]:
-    """``(N, 8)`` flags: the branch of :func:`inverse` is at (within ``tol``) a shoulder, elbow
-    or wrist singularity, where it is one representative of a double root or of a continuum.
-
-    Raises:
-        InputError: ``T`` of the wrong shape or holding NaN/inf.
-    """
-    return _solve(params, T)[1] < tol
+    Q, sines = _solve(params, T, q1_free, q6_free)
+    return Q, sines < singular_tol
