@@ -26,7 +26,7 @@ the ``-`` root of its step); NaN marks a branch that does not exist. Angles are 
 (-pi, pi]; windings and joint limits are the analytic layer's business
 (:mod:`kr16kin.ik.analytic`).
 
-Singularities (flagged in :func:`inverse`'s second output): wrist (axis 6 parallel to axes
+Singularities (flagged by :func:`inverse_with_flags`): wrist (axis 6 parallel to axes
 2-4, both ``q5`` roots meet: a one-parameter family of solutions, since axes 4 and 6 are
 parallel but ``d5`` apart; the caller's ``q6_free`` is kept and joints 2-4 follow), shoulder
 (both ``q1`` roots meet at ``r = |delta|``; or ``W`` on axis 1 when ``delta = 0``, ``q1`` free:
@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError, KinematicsError
 
-__all__ = ["URParameters", "forward", "inverse", "FAMILY", "SINGULAR_TOL"]
+__all__ = ["URParameters", "forward", "inverse", "inverse_with_flags", "FAMILY", "SINGULAR_TOL"]
 
 FAMILY = "ur"
 
@@ -331,8 +331,7 @@ def inverse(
     *,
     q1_free: ArrayLike | float = 0.0,
     q6_free: ArrayLike | float = 0.0,
-    singular_tol: float = SINGULAR_TOL,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+) -> NDArray[np.float64]:
     """Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``), base frame.
 
     Args:
@@ -342,13 +341,31 @@ def inverse(
             ``d4 = 0``; scalar or ``(N,)``).
         q6_free: A6 value [rad] kept where the wrist is singular (axis 6 parallel to axes 2-4:
             a one-parameter family of solutions; scalar or ``(N,)``).
-        singular_tol: sine of a double-root angle under which a branch is flagged singular.
 
     Returns:
-        ``(Q, singular)``: ``Q`` ``(N, 8, 6)`` joint values [rad] in the URDF's convention,
-        wrapped to (-pi, pi], branch ``4 * shoulder + 2 * elbow + wrist``, NaN rows for branches
-        out of reach; ``singular`` ``(N, 8)`` bool, a branch at (within tolerance of) a
-        shoulder, elbow or wrist singularity.
+        ``(N, 8, 6)`` joint values [rad] in the URDF's convention, wrapped to (-pi, pi],
+        branch ``4 * shoulder + 2 * elbow + wrist``, NaN rows for branches out of reach.
+
+    Raises:
+        InputError: ``T`` of the wrong shape or holding NaN/inf.
+    """
+    return _solve(params, T, q1_free, q6_free)[0]
+
+
+def inverse_with_flags(
+    params: URParameters,
+    T: ArrayLike,
+    *,
+    q1_free: ArrayLike | float = 0.0,
+    q6_free: ArrayLike | float = 0.0,
+    singular_tol: float = SINGULAR_TOL,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """:func:`inverse` and, per branch, whether it is singular: ``(Q, singular)``, the same
+    pair as :func:`kr16kin.ik.opw.inverse`.
+
+    ``singular`` ``(N, 8)`` is True where the sine of the shoulder, elbow or wrist double-root
+    angle is under ``singular_tol``: the branch is one representative of a double root or of
+    a continuum (see the module docstring).
 
     Raises:
         InputError: ``T`` of the wrong shape or holding NaN/inf.
