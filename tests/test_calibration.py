@@ -1,0 +1,135 @@
+"""Geometric parameters, identifiability, calibration and the calibrated robot's URDF."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yourdfpy
+from conftest import random_q
+
+from kr16kin import InputError, Robot
+from kr16kin.calibration import calibrate, identifiable_parameters, write_urdf
+from kr16kin.errormodel import FourierErrorModel, error_stats
+from kr16kin.kinparams import ParametricChain, perturbed_robot
+from kr16kin.simulate import SimulatedArm, sample_configurations
+
+
+@pytest.fixture(scope="module")
+def chain(kr16):
+    return ParametricChain(kr16)
+
+
+def test_parametric_fk_matches_robot_and_perturbed_urdf(kr16, chain):
+    q = random_q(kr16, 300, seed=1)
+    assert np.abs(chain.positions(q) - kr16.fk_position_batch(q)).max() < 1e-13
+    x = np.random.default_rng(2).normal(0, 1e-3, chain.size)
+    assert np.abs(chain.positions(q, x) - perturbed_robot(chain, x).fk_position_batch(q)).max() < 1e-13
+
+
+def test_identification_jacobian_matches_finite_differences(kr16, chain):
+    q = random_q(kr16, 40, seed=3)
+    J = chain.jacobian(q)
+    h = 1e-6
+    for k in range(chain.size):
+        e = np.zeros(chain.size)
+        e[k] = h
+        fd = (chain.positions(q, e) - chain.positions(q, -e)) / (2 * h)
+        assert np.abs(J[:, :, k] - fd).max() < 1e-8, chain.names[k]
+
+
+def test_zero_offset_is_a_shift_of_the_joint_reading(kr16, chain):
+    q = random_q(kr16, 50, seed=4)
+    for i in range(6):
+        r = perturbed_robot(chain, {f"joint_a{i + 1}.zero": 0.01})
+        dq = np.zeros(6)
+        dq[i] = 0.01
+        assert np.abs(r.fk(q) - kr16.fk(q + dq)).max() < 1e-13
+        assert np.array_equal(r.lower, kr16.lower)  # limits keep meaning controller readings
+
+
+def test_calibrated_urdf_round_trip_and_yourdfpy(kr16, chain, tmp_path):
+    x = np.random.default_rng(5).normal(0, 1e-3, chain.size)
+    r = perturbed_robot(chain, x)
+    path = write_urdf(r, tmp_path / "cal.urdf")
+    back = Robot.from_urdf(path, base="base", tip="tool0")
+    q = random_q(kr16, 100, seed=6)
+    assert np.abs(back.fk(q) - r.fk(q)).max() < 1e-14
+    ydf = yourdfpy.URDF.load(str(path), build_scene_graph=True, load_meshes=False)
+    for qq in q[:20]:
+        ydf.update_cfg(dict(zip(kr16.joint_names, qq)))
+        assert np.abs(ydf.get_transform("tool0", "base") - r.fk(qq)).max() < 1e-12
+
+
+def test_identifiability_of_the_kr16_with_position_measurements(kr16, chain):
+    q = sample_configurations(kr16, 100, seed=7)
+    ident = identifiable_parameters(chain, q)
+    assert ident.rank == len(ident.identifiable) == 25
+    # a rotation of the tip frame cannot move its origin; tool0 lies on the A6 axis, so a zero
+    # offset of A6 does not move it either; a translation along A6 equals one along the tip's x
+    for n in ("joint_a6-tool0.rx", "joint_a6-tool0.ry", "joint_a6-tool0.rz", "joint_a6.zero", "joint_a6-tool0.x"):
+        assert n in ident.not_identifiable
+    assert all(f"joint_a{i}.zero" in ident.identifiable for i in range(1, 6))
+    # a measured point off the A6 axis makes the A6 zero offset identifiable
+    off = ParametricChain(kr16.with_tool(np.array([[1, 0, 0, 0.05], [0, 1, 0, 0.02], [0, 0, 1, 0.1], [0, 0, 0, 1.0]])))
+    assert "joint_a6.zero" in identifiable_parameters(off, q).identifiable
+
+
+def test_calibration_recovers_identifiable_parameters_exactly(kr16, chain):
+    q = sample_configurations(kr16, 120, seed=8)
+    ident = identifiable_parameters(chain, q)
+    rng = np.random.default_rng(9)
+    truth = {n: rng.normal(0, 3e-4) for n in ident.identifiable}
+    measured = perturbed_robot(chain, truth).fk_position_batch(q)
+    res = calibrate(kr16, q, measured)
+    for n, v in truth.items():
+        assert abs(res.parameters[n] - v) < 1e-10, n
+    assert all(res.parameters[n] == 0.0 for n in ident.not_identifiable)
+    q2 = sample_configurations(kr16, 100, seed=10)
+    assert np.abs(res.robot.fk_position_batch(q2) - perturbed_robot(chain, truth).fk_position_batch(q2)).max() < 1e-10
+
+
+def test_calibration_on_a_noisy_arm_predicts_held_out_measurements_at_noise_level():
+    arm = SimulatedArm.create(seed=0, transmission_arcsec=())
+    train, test = arm.campaign(200, seed=1), arm.campaign(300, seed=2)
+    res = calibrate(arm.nominal, train.q, train.positions)
+    before, _ = error_stats(test.positions - arm.nominal.fk_position_batch(test.q))
+    after, _ = error_stats(test.positions - res.robot.fk_position_batch(test.q))
+    noise_rms = np.sqrt(3) * arm.noise  # RMS of the norm of 3-axis noise
+    assert before > 50 * noise_rms
+    assert after < 1.15 * noise_rms
+    # against the noise-free truth the calibrated geometry is far better than the noise
+    geo, _ = error_stats(arm.truth.fk_position_batch(test.q) - res.robot.fk_position_batch(test.q))
+    assert geo < 0.5 * noise_rms
+    # The truth also moved non-identifiable parameters, whose effect the identified ones absorb:
+    # to first order the identified vector is x_kept + C x_other, C = lstsq(J_kept, J_other).
+    chain = ParametricChain(arm.nominal)
+    kept = [chain.index(n) for n in res.identifiability.identifiable]
+    other = [chain.index(n) for n in res.identifiability.not_identifiable]
+    J = chain.jacobian(train.q).reshape(-1, chain.size)
+    expected = arm.parameters[kept] + np.linalg.lstsq(J[:, kept], J[:, other] @ arm.parameters[other], rcond=None)[0]
+    got = np.array([res.parameters[n] for n in res.identifiability.identifiable])
+    se = np.array([res.std_errors[n] for n in res.identifiability.identifiable])
+    assert np.all(np.abs(got - expected) < 5 * se + 1e-7)
+
+
+def test_calibration_then_fourier_residual_on_a_full_arm():
+    arm = SimulatedArm.create(seed=1)
+    train, test = arm.campaign(300, seed=3), arm.campaign(300, seed=4)
+    res = calibrate(arm.nominal, train.q, train.positions)
+    fm = FourierErrorModel(res.robot, harmonics=2).fit(train.q, train.positions)
+    s = fm.score(test.q, test.positions, before=arm.nominal)
+    assert s.rms_after < 0.1 * s.rms_before
+    assert s.rms_after <= error_stats(test.positions - res.robot.fk_position_batch(test.q))[0]
+
+
+def test_calibration_input_errors(kr16):
+    q = sample_configurations(kr16, 5, seed=11)
+    with pytest.raises(InputError, match=r"5 measurements \(3 equations each\) identify 15 of the 25"):
+        calibrate(kr16, q, kr16.fk_position_batch(q))
+    q = sample_configurations(kr16, 60, seed=11)
+    q[:, 1] = -1.2  # A2 never moves
+    with pytest.raises(InputError, match=r"not: .*joint_a2"):
+        calibrate(kr16, q, kr16.fk_position_batch(q))
+    q = sample_configurations(kr16, 50, seed=11)
+    with pytest.raises(InputError, match="unknown geometric parameter 'joint_a9.x'"):
+        calibrate(kr16, q, kr16.fk_position_batch(q), fix=("joint_a9.x",))
