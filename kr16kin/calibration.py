@@ -24,8 +24,10 @@ Identification and Control of Robots*, ch. 11):
 3. The calibrated robot, the parameters with standard errors (``sigma^2 (J^T J)^-1``), and the
    RMS before and after on the training campaign.
 
-What calibration cannot model (cyclic transmission errors, compliance) is left in the
-residual; fit :class:`kr16kin.errormodel.FourierErrorModel` on the calibrated robot to model it.
+Cyclic transmission errors can be identified in the same least squares (``harmonics > 0``:
+a joint-space Fourier series per joint, :mod:`kr16kin.jointerrors`). What is still left
+(compliance, unmodelled harmonics) can be fitted afterwards with the paper's
+:class:`kr16kin.errormodel.FourierErrorModel` on the calibrated robot.
 """
 
 from __future__ import annotations
@@ -37,8 +39,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
-from .errormodel import _check_campaign, error_stats
+from .errormodel import ErrorModel, NullErrorModel, Score, _check_campaign, error_stats
 from .errors import InputError
+from .jointerrors import JointFourierErrorModel
 from .kinparams import ParametricChain, perturbed_robot
 from .robot import Robot
 
@@ -117,6 +120,9 @@ class CalibrationResult:
         identifiability: see :class:`Identifiability`.
         rms_before, max_before, rms_after, max_after: on the training campaign [m].
         iterations: function evaluations of the least-squares solver; ``message``: its status.
+        model: the error model on the calibrated robot: a
+            :class:`~kr16kin.jointerrors.JointFourierErrorModel` when ``harmonics > 0``, else a
+            :class:`~kr16kin.errormodel.NullErrorModel`; ``model.predict_positions(q)`` predicts the arm.
     """
 
     robot: Robot
@@ -130,6 +136,7 @@ class CalibrationResult:
     max_after: float
     iterations: int
     message: str
+    model: ErrorModel
 
     def write_urdf(self, path: str | Path) -> Path:
         """Write the calibrated robot as a URDF file."""
@@ -155,7 +162,7 @@ def write_urdf(robot: Robot, path: str | Path) -> Path:
     return p
 
 
-def calibrate(robot: Robot, q: ArrayLike, measured: ArrayLike, *, tol: float = 1e-6,
+def calibrate(robot: Robot, q: ArrayLike, measured: ArrayLike, *, harmonics: int = 0, tol: float = 1e-6,
               fix: tuple[str, ...] = ()) -> CalibrationResult:
     """Identify the arm's geometric parameters from a campaign and return a calibrated robot.
 
@@ -163,6 +170,11 @@ def calibrate(robot: Robot, q: ArrayLike, measured: ArrayLike, *, tol: float = 1
         robot: the nominal robot (its ``tool`` is the measured point, e.g. the tracker's reflector).
         q: ``(N, 6)`` joint readings [rad].
         measured: ``(N, 3)`` measured TCP positions [m], base frame.
+        harmonics: if > 0, identify cyclic joint-angle errors with ``harmonics`` harmonics per
+            joint together with the geometry (a :class:`~kr16kin.jointerrors.JointFourierErrorModel`
+            without constants, whose constants would duplicate the zero offsets), returned as
+            ``joint_model``. Identifying both at once matters: fitted one after the other, the
+            geometry absorbs part of the cyclic errors and the rest no longer fits either model.
         tol: identifiability threshold (relative residual of a scaled Jacobian column).
         fix: parameter names to hold at nominal even if identifiable.
 
@@ -187,32 +199,45 @@ def calibrate(robot: Robot, q: ArrayLike, measured: ArrayLike, *, tol: float = 1
                          + f"; measure more than {len(generic.identifiable) // 3} varied configurations "
                          "(several times more is better)")
     keep = [chain.index(n) for n in ident.identifiable if n not in fix]
+    jm = JointFourierErrorModel(robot, harmonics, constant=False) if harmonics else None
+    D = jm._design3(Q).reshape(3 * len(Q), -1) if jm is not None else np.zeros((3 * len(Q), 0))
+    nk = len(keep)
+    if 3 * len(Q) <= nk + D.shape[1]:
+        raise InputError(f"calibrate: {len(Q)} measurements (3 equations each) for {nk} geometric and "
+                         f"{D.shape[1]} joint-error coefficients; measure more configurations or use fewer harmonics")
 
     def full(xk: NDArray) -> NDArray:
         x = np.zeros(chain.size)
-        x[keep] = xk
+        x[keep] = xk[:nk]
         return x
 
     def residual(xk: NDArray) -> NDArray:
-        return (chain.positions(Q, full(xk)) - P).ravel()
+        return (chain.positions(Q, full(xk)) - P).ravel() + D @ xk[nk:]
 
     def jac(xk: NDArray) -> NDArray:
-        return chain.jacobian(Q, full(xk))[:, :, keep].reshape(-1, len(keep))
+        # the joint-error columns are taken at the nominal geometry (second order: ~1e-8 m)
+        return np.hstack([chain.jacobian(Q, full(xk))[:, :, keep].reshape(-1, nk), D])
 
     rb, mb = error_stats(P - robot.fk_position_batch(Q))
-    sol = least_squares(residual, np.zeros(len(keep)), jac=jac, method="lm" if 3 * len(Q) >= len(keep) else "trf",
+    sol = least_squares(residual, np.zeros(nk + D.shape[1]), jac=jac, method="lm",
                         xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
     x = full(sol.x)
     calibrated = perturbed_robot(chain, x)
-    ra, ma = error_stats(P - calibrated.fk_position_batch(Q))
-    dof = max(3 * len(Q) - len(keep), 1)
+    if jm is not None:
+        jm = JointFourierErrorModel(calibrated, harmonics, joints=jm.joints, constant=False)
+        jm.coefficients = sol.x[nk:].copy()
+        model: ErrorModel = jm
+    else:
+        model = NullErrorModel(calibrated)
+    ra, ma = error_stats(P - model.predict_positions(Q))
+    model.train_score = Score(len(Q), rb, mb, ra, ma)
+    dof = max(3 * len(Q) - len(sol.x), 1)
     sigma2 = float(np.sum(sol.fun ** 2) / dof)
     Jk = jac(sol.x)
     try:
-        cov = sigma2 * np.linalg.inv(Jk.T @ Jk)
-        se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        se = np.sqrt(np.maximum(np.diag(sigma2 * np.linalg.inv(Jk.T @ Jk)), 0.0))
     except np.linalg.LinAlgError:
-        se = np.full(len(keep), np.nan)
+        se = np.full(len(sol.x), np.nan)
     std = {chain.names[k]: float(s) for k, s in zip(keep, se)}
     return CalibrationResult(calibrated, robot, dict(zip(chain.names, x.tolist())), std, ident, rb, mb, ra, ma,
-                             int(sol.nfev), str(sol.message))
+                             int(sol.nfev), str(sol.message), model)

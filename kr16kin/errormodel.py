@@ -170,14 +170,19 @@ class ErrorModel:
         return Score(len(Q), rb, mb, ra, ma)
 
     # -- persistence
+    def _coefficients_json(self) -> dict[str, list[float]]:
+        return {d: self.coefficients[:, k].tolist() for k, d in enumerate("xyz")}
+
+    def _load_coefficients(self, d: dict[str, Any]) -> NDArray[np.float64]:
+        return np.array([d[a] for a in "xyz"], dtype=float).T.reshape(-1, 3)
+
     def to_dict(self) -> dict[str, Any]:
         if self.coefficients is None:
             raise InputError(f"{type(self).__name__} is not fitted: nothing to save")
         r = self.robot
         return {"format": "kr16kin.errormodel/1", "kind": self.kind, **self._params(), "ridge": self.ridge,
                 "units": {"q": "rad", "error": "m"}, "terms": self.term_names(),
-                "coefficients": {"x": self.coefficients[:, 0].tolist(), "y": self.coefficients[:, 1].tolist(),
-                                 "z": self.coefficients[:, 2].tolist()},
+                "coefficients": self._coefficients_json(),
                 "train_score": self.train_score.to_dict() if self.train_score else None,
                 "robot": {"name": r.name, "base": r.base_link, "tip": r.tip_link, "tool": r.tool.tolist(),
                           "urdf": r.urdf_text}}
@@ -257,8 +262,8 @@ class PolynomialErrorModel(ErrorModel):
         return {"degree": self.degree}
 
 
-_KINDS: dict[str, type[ErrorModel]] = {"fourier": FourierErrorModel, "polynomial": PolynomialErrorModel,
-                                       "none": NullErrorModel}
+_KINDS: dict[str, type[ErrorModel] | None] = {"fourier": FourierErrorModel, "polynomial": PolynomialErrorModel,
+                                              "none": NullErrorModel, "joint_fourier": None}  # jointerrors.py
 
 
 def load_model(path: str | Path) -> ErrorModel:
@@ -279,11 +284,21 @@ def load_model(path: str | Path) -> ErrorModel:
     kind = d["kind"]
     if kind == "none":
         return NullErrorModel(robot)
-    m = (FourierErrorModel(robot, d["harmonics"], ridge=d["ridge"]) if kind == "fourier"
-         else PolynomialErrorModel(robot, d["degree"], ridge=d["ridge"]))
-    c = np.array([d["coefficients"][a] for a in "xyz"], dtype=float).T
-    if c.shape != (m.n_terms, 3):
-        raise InputError(f"{p}: {kind} model has {c.shape[0]} coefficients, expected {m.n_terms}")
+    if kind == "joint_fourier":
+        from .jointerrors import JointFourierErrorModel
+
+        m: ErrorModel = JointFourierErrorModel(robot, d["harmonics"], joints=d["joints"],
+                                               constant=d.get("constant", True), ridge=d["ridge"])
+    elif kind == "fourier":
+        m = FourierErrorModel(robot, d["harmonics"], ridge=d["ridge"])
+    else:
+        m = PolynomialErrorModel(robot, d["degree"], ridge=d["ridge"])
+    try:
+        c = m._load_coefficients(d["coefficients"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{p}: malformed coefficients ({exc})") from None
+    if len(c) != m.n_terms:
+        raise InputError(f"{p}: {kind} model has {len(c)} coefficients, expected {m.n_terms}")
     m.coefficients = c
     return m
 
@@ -300,19 +315,21 @@ class CVResult:
 def cross_validate(robot: Robot, q: ArrayLike, measured: ArrayLike, *, kind: str = "fourier",
                    orders: Sequence[int] = (1, 2, 3, 4, 5), folds: int = 5, ridge: float = 0.0,
                    seed: int = 0) -> CVResult:
-    """Choose r (Fourier) or k (polynomial) by ``folds``-fold cross-validation, then refit on all data.
+    """Choose r (Fourier, joint Fourier) or k (polynomial) by ``folds``-fold cross-validation, then refit on all data.
 
     Orders whose model has more coefficients than a training fold has measurements are skipped.
 
     Raises:
         InputError: unknown ``kind``, ``folds < 2``, or no order that can be fitted.
     """
-    if kind not in ("fourier", "polynomial"):
-        raise InputError(f"kind must be 'fourier' or 'polynomial', got {kind!r}")
+    if kind not in ("fourier", "polynomial", "joint_fourier"):
+        raise InputError(f"kind must be 'fourier', 'polynomial' or 'joint_fourier', got {kind!r}")
     if folds < 2:
         raise InputError(f"folds must be >= 2, got {folds}")
     Q, P = _check_campaign(q, measured)
     cls = _KINDS[kind]
+    if cls is None:
+        from .jointerrors import JointFourierErrorModel as cls
     fold = np.random.default_rng(seed).permutation(len(Q)) % folds
     scores: dict[int, float] = {}
     for r in orders:

@@ -9,8 +9,11 @@ from conftest import random_q
 
 from kr16kin import InputError, Robot
 from kr16kin.calibration import calibrate, identifiable_parameters, write_urdf
-from kr16kin.errormodel import FourierErrorModel, error_stats
+from kr16kin.compensation import compensated_ik
+from kr16kin.errormodel import FourierErrorModel, error_stats, load_model
+from kr16kin.jointerrors import JointFourierErrorModel
 from kr16kin.kinparams import ParametricChain, perturbed_robot
+from kr16kin.poses import orientation_distance
 from kr16kin.simulate import SimulatedArm, sample_configurations
 
 
@@ -133,3 +136,86 @@ def test_calibration_input_errors(kr16):
     q = sample_configurations(kr16, 50, seed=11)
     with pytest.raises(InputError, match="unknown geometric parameter 'joint_a9.x'"):
         calibrate(kr16, q, kr16.fk_position_batch(q), fix=("joint_a9.x",))
+
+
+# ---------------------------------------------------------------- joint-space cyclic errors
+
+
+def test_joint_fourier_model_recovers_transmission_errors(kr16):
+    """Data made by the simulator's own transmission form (no geometry error, no noise)."""
+    arm = SimulatedArm.create(kr16, seed=4, length_mm=0, zero_deg=0, tilt_deg=0, transmission_arcsec=(10.0, 5.0),
+                              noise_um=0)
+    c = arm.campaign(300, seed=5)
+    m = JointFourierErrorModel(kr16, harmonics=2).fit(c.q, c.positions)
+    assert m.joints == [1, 2, 3, 4, 5]  # tool0 lies on the A6 axis: A6 errors are invisible
+    coef = m.coefficients.reshape(5, 5)  # per joint: c, cos 1, cos 2, sin 1, sin 2
+    truth = arm.transmission[:5]  # (joint, harmonic, [sin, cos])
+    # the model is first order in the error, the simulator exact: agreement to ~1e-3 relative
+    tol = 1e-3 * np.abs(truth).max()
+    assert np.abs(coef[:, 0]).max() < tol
+    assert np.abs(coef[:, 1:3] - truth[:, :, 1]).max() < tol
+    assert np.abs(coef[:, 3:5] - truth[:, :, 0]).max() < tol
+    q2 = sample_configurations(kr16, 50, seed=6)
+    assert np.abs(m.joint_errors(q2)[:, :5] - arm.transmission_error(q2)[:, :5]).max() < tol
+
+
+def test_joint_fourier_json_round_trip(kr16, tmp_path):
+    arm = SimulatedArm.create(kr16, seed=4)
+    c = arm.campaign(200, seed=5)
+    m = JointFourierErrorModel(kr16, harmonics=2, constant=False).fit(c.q, c.positions)
+    back = load_model(m.save(tmp_path / "jf.json"))
+    assert isinstance(back, JointFourierErrorModel) and back.constant is False and back.joints == m.joints
+    assert np.abs(back.predict(c.q) - m.predict(c.q)).max() < 1e-15
+
+
+def test_joint_calibration_reaches_the_noise_floor():
+    arm = SimulatedArm.create(seed=0)
+    train, test = arm.campaign(250, seed=1), arm.campaign(300, seed=2)
+    geo = calibrate(arm.nominal, train.q, train.positions)
+    res = calibrate(arm.nominal, train.q, train.positions, harmonics=3)
+    noise_rms = np.sqrt(3) * arm.noise
+    s = res.model.score(test.q, test.positions, before=arm.nominal)
+    assert s.rms_after < 1.15 * noise_rms < 0.03 * s.rms_before
+    # geometry alone leaves the transmission errors
+    assert error_stats(test.positions - geo.robot.fk_position_batch(test.q))[0] > 2 * noise_rms
+    # against the noise-free truth
+    assert error_stats(arm.true_positions(test.q) - res.model.predict_positions(test.q))[0] < 0.5 * noise_rms
+
+
+# ---------------------------------------------------------------- compensation
+
+
+def test_compensated_ik_with_a_paper_model_solves_every_branch(kr16):
+    rng = np.random.default_rng(20)
+    m = FourierErrorModel(kr16, harmonics=2)
+    m.coefficients = rng.normal(0, 3e-4, (m.n_terms, 3))
+    T = kr16.fk(np.array([0.3, -1.2, 1.1, 0.4, 0.7, -0.2]))
+    plain = kr16.ik(T)
+    res = compensated_ik(kr16, T, m)
+    assert res.success and len(res) == len(plain) >= 8
+    assert sorted(b.name for b in res.branches) == sorted(b.name for b in plain.branches)
+    P = kr16.fk_position_batch(res.solutions) + m.predict(res.solutions)  # the predicted real TCP
+    assert np.abs(P - T[:3, 3]).max() < 1e-11
+    assert np.all(orientation_distance(kr16.fk(res.solutions), T) < 1e-11)
+    assert np.allclose(res.info["corrected_targets"][:, :3, 3], T[:3, 3] - m.predict(res.solutions), atol=1e-15)
+    assert not np.allclose(res.solutions, plain.solutions, atol=1e-6)  # it did move
+
+
+def test_compensated_ik_on_a_calibrated_arm_puts_the_real_tcp_on_target():
+    arm = SimulatedArm.create(seed=0)
+    train = arm.campaign(250, seed=1)
+    cal = calibrate(arm.nominal, train.q, train.positions, harmonics=3)
+    with pytest.raises(InputError, match="nominal="):
+        compensated_ik(cal.robot, arm.nominal.fk(np.zeros(6)), cal.model)
+    with pytest.raises(InputError, match="another robot"):
+        compensated_ik(arm.nominal, arm.nominal.fk(np.zeros(6)), cal.model)
+    for qt in sample_configurations(arm.nominal, 3, seed=30):
+        T = arm.nominal.fk(qt)
+        plain = arm.nominal.ik(T)
+        res = compensated_ik(cal.robot, T, cal.model, nominal=arm.nominal)
+        assert res.success and len(res) == len(plain)
+        assert sorted(b.name for b in res.branches) == sorted(b.name for b in plain.branches)
+        before = np.linalg.norm(arm.true_positions(plain.solutions) - T[:3, 3], axis=1)
+        after = np.linalg.norm(arm.true_positions(res.solutions) - T[:3, 3], axis=1)
+        assert before.min() > 2e-4
+        assert after.max() < 1.5e-5  # the model's own error, under the tracker noise
