@@ -1,0 +1,364 @@
+"""The meshcat view of a robot: one pose, every IK branch, an animated trajectory.
+
+A thin layer over Pinocchio's :class:`pinocchio.visualize.MeshcatVisualizer`, which loads
+the URDF's visual geometry (primitives and meshes, with the URDF material colours) into a
+meshcat scene; one ``MeshcatVisualizer`` per robot copy, each under its own node.
+
+* ``Viewer(robot)`` builds the scene offline (in this process, nothing is started);
+  ``Viewer(robot, server=True)`` also mirrors it live to a meshcat server bound to
+  ``127.0.0.1`` (:class:`kr16kin.viz.server.MeshcatServer`), stopped by :meth:`Viewer.close`.
+* :meth:`Viewer.show_branches` draws every solution of an :class:`kr16kin.ik.IKResult` as
+  its own semi-transparent robot, coloured by :attr:`Branch.index` (see
+  :mod:`kr16kin.viz.style`), the target frame as red/green/blue x/y/z arrows, and a legend
+  (branch name, KUKA S/T, joint values) as an HTML overlay of the exported page.
+* :meth:`Viewer.play` animates the robot along a trajectory (``t`` [s], ``q`` [rad]); the
+  desired path is drawn as a line (and a thin tube), accuracy points as spheres.
+* :meth:`Viewer.save_html` writes one self-contained page (works from ``file://``; the
+  animation time can be given at export or in the URL, ``page.html#t=1.5``).
+
+Frames: everything is drawn in the URDF's world frame; targets and paths, given in the
+robot's base frame like every pose in kr16kin, are mapped through the base placement.
+The camera orbits ``look_at`` (meshcat 0.3.2 orbits the origin, so the scene root
+``/meshcat`` is shifted by ``-look_at``).
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+import meshcat
+import meshcat.geometry as mg
+import meshcat.transformations as tf
+import numpy as np
+import pinocchio as pin
+from pinocchio.visualize import MeshcatVisualizer
+from numpy.typing import ArrayLike, NDArray
+
+from ..errors import InputError
+from ..robot import Robot
+from .scene import SceneRecorder
+from .server import MeshcatServer
+from .style import BACKGROUND_BOTTOM, BACKGROUND_TOP, branch_hex, branch_rgb, camera_for, legend_html
+from .trajectory import as_path_points, as_trajectory, sample_frames
+
+__all__ = ["Viewer", "Layout"]
+
+Layout = Literal["grid", "overlay"]
+
+BRANCH_OPACITY = 0.55
+TARGET_AXIS_M = 0.18  # length of the drawn target axes [m]
+
+
+def _hex_int(rgb: tuple[float, float, float]) -> int:
+    return int(rgb[0] * 255) * 65536 + int(rgb[1] * 255) * 256 + int(rgb[2] * 255)
+
+
+def _visual_model(robot: Robot) -> pin.GeometryModel:
+    """The URDF's visual geometry for ``robot.model`` (reduced like the model when joints are locked)."""
+    full = robot._full_model
+    geom = pin.buildGeomFromUrdfString(full, robot.urdf_text, pin.GeometryType.VISUAL,
+                                       package_dirs=robot.package_dirs)
+    if robot._lock:
+        _, geom = pin.buildReducedModel(full, geom, robot._lock, pin.neutral(full))
+    return geom
+
+
+def _grid(n: int, size: float) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Base offsets of ``n`` robots side by side (4 per row), and a camera and floor framing them."""
+    ncols = min(4, n)
+    nrows = -(-n // ncols)
+    dx, dy = 1.45 * size, 1.1 * size
+    k = np.arange(n)
+    offsets = np.stack([(k % ncols - (ncols - 1) / 2) * dx, ((nrows - 1) / 2 - k // ncols) * dy, 0 * k], 1)
+    look_at = np.array([0.25 * size, 0.0, 0.42 * size])
+    direction = np.array([0.12, -1.0, 0.62])
+    width = ncols * dx
+    camera = look_at + 0.5 * max(width, 1.4 * nrows * dy) * direction / np.linalg.norm(direction)
+    half = np.array([width / 2 + 0.5 * size, nrows * dy / 2 + 0.5 * size])
+    return offsets.astype(float), look_at, camera, half
+
+
+class Viewer:
+    """A meshcat scene of ``robot``, offline (default) or mirrored to a local server.
+
+    Args:
+        robot: the arm.
+        server: start a meshcat server on ``127.0.0.1`` and mirror the scene to it
+            (``viewer.url`` is the page to open); ``False`` builds the scene for export only.
+        look_at, camera: world points [m] the camera orbits and stands at (default: framed
+            from the arm's size at q = 0).
+
+    Raises:
+        ViewerServerError: ``server=True`` and the server does not start on loopback.
+    """
+
+    def __init__(self, robot: Robot, *, server: bool = False, look_at: ArrayLike | None = None,
+                 camera: ArrayLike | None = None) -> None:
+        self.robot = robot
+        self.server = MeshcatServer().start() if server else None
+        self._recorder = SceneRecorder(forward_to=self.server)
+        self.vis = meshcat.Visualizer(window=self._recorder)
+        self._geom = _visual_model(robot)
+        self._data = robot.model.createData()
+        self._T_world_base = robot._T_world_base
+        size = float(np.linalg.norm(robot.fk(np.zeros(robot.dof))[:3, 3]))
+        la, cam = camera_for(size)
+        self.look_at = la if look_at is None else np.asarray(look_at, dtype=float)
+        self.camera = cam if camera is None else np.asarray(camera, dtype=float)
+        self._user_camera = look_at is not None or camera is not None
+        self._size = size
+        self._title = robot.name
+        self._overlay = ""
+        self._initial_time: float | None = None
+        self.clear()
+
+    # ---------------------------------------------------------------- scene
+
+    @property
+    def url(self) -> str | None:
+        """The live page (server mode), else ``None``."""
+        return None if self.server is None else self.server.web_url
+
+    def clear(self, *, look_at: ArrayLike | None = None, camera: ArrayLike | None = None,
+              floor_centre: ArrayLike = (0.0, 0.0), floor_half: ArrayLike | None = None) -> None:
+        """Empty the scene: background, camera and floor only (camera and floor overridable)."""
+        v = self.vis
+        look_at = self.look_at if look_at is None or self._user_camera else np.asarray(look_at, dtype=float)
+        camera = self.camera if camera is None or self._user_camera else np.asarray(camera, dtype=float)
+        v["/"].delete()
+        v["/Grid"].set_property("visible", False)
+        v["/Axes"].set_property("visible", False)
+        v["/Background"].set_property("top_color", list(BACKGROUND_TOP))
+        v["/Background"].set_property("bottom_color", list(BACKGROUND_BOTTOM))
+        c = camera - look_at
+        v["/Cameras/default/rotated/<object>"].set_property("position", [float(c[0]), float(c[2]), float(-c[1])])
+        v.set_transform(tf.translation_matrix(-look_at))
+        self._floor(np.asarray(floor_centre, dtype=float), floor_half)
+        self._overlay, self._initial_time, self._robots = "", None, []
+
+    def _floor(self, centre: NDArray[np.float64], half: ArrayLike | None) -> None:
+        """A floor grid of 0.25 m squares around ``centre`` (x, y) [m], half-extents ``half`` (x, y)."""
+        hx, hy = np.broadcast_to(np.ceil(2.4 * self._size) / 2 if half is None else np.asarray(half, float), (2,))
+        xs = np.arange(-hx, hx + 1e-9, 0.25) + centre[0]
+        ys = np.arange(-hy, hy + 1e-9, 0.25) + centre[1]
+        segs = []
+        for x in xs:
+            segs += [[x, ys[0], 0.0], [x, ys[-1], 0.0]]
+        for y in ys:
+            segs += [[xs[0], y, 0.0], [xs[-1], y, 0.0]]
+        pts = np.array(segs, dtype=np.float32).T
+        self.vis["floor"].set_object(mg.LineSegments(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=0xb0b4ba)))
+
+    def _robot(self, name: str, rgba: tuple[float, float, float, float] | None = None,
+               offset: ArrayLike = (0.0, 0.0, 0.0)) -> Any:
+        """Load one copy of the robot under ``robots/<name>``; ``rgba`` overrides the URDF colours."""
+        geom = copy.deepcopy(self._geom)
+        if rgba is not None:
+            for g in geom.geometryObjects:
+                g.meshColor = np.array(rgba, dtype=float)
+        viz = MeshcatVisualizer(self.robot.model, None, geom, data=self.robot.model.createData())
+        viz.initViewer(viewer=self.vis)
+        viz.loadViewerModel(rootNodeName=f"robots/{name}")
+        if np.any(np.asarray(offset) != 0):
+            self.vis[f"robots/{name}"].set_transform(tf.translation_matrix(offset))
+        self._robots.append(viz)
+        return viz
+
+    def _frame(self, name: str, T_base: NDArray[np.float64], length: float = TARGET_AXIS_M,
+               offset: ArrayLike = (0.0, 0.0, 0.0)) -> None:
+        """Draw a frame (x red, y green, z blue arrows as thin cylinders) at the base-frame pose ``T_base``."""
+        node = self.vis[name]
+        r = 0.012 * length / TARGET_AXIS_M
+        # meshcat cylinders lie along their y axis: rotate y onto x and onto z.
+        to_axis = {0: tf.rotation_matrix(-np.pi / 2, [0, 0, 1]), 1: np.eye(4), 2: tf.rotation_matrix(np.pi / 2, [1, 0, 0])}
+        for i, colour in enumerate((0xe02020, 0x20b020, 0x2040e0)):
+            shift = tf.translation_matrix([length / 2 if k == i else 0.0 for k in range(3)])
+            node[f"axis{i}"].set_object(mg.Cylinder(length, r), mg.MeshLambertMaterial(color=colour))
+            node[f"axis{i}"].set_transform(shift @ to_axis[i])
+        node["origin"].set_object(mg.Sphere(1.8 * r), mg.MeshLambertMaterial(color=0x202020))
+        node.set_transform(tf.translation_matrix(offset) @ self._T_world_base @ T_base)
+
+    # ---------------------------------------------------------------- views
+
+    def show(self, q: ArrayLike) -> None:
+        """One opaque robot (URDF colours) at ``q`` [rad], ``(6,)``.
+
+        Raises:
+            InputError: ``q`` of the wrong shape or not finite.
+        """
+        from ..robot import check_q
+
+        qv = check_q(q, self.robot.dof)
+        if qv.ndim != 1:
+            raise InputError(f"q must have shape ({self.robot.dof},), got {qv.shape}")
+        self.clear()
+        self._robot("robot").display(qv)
+        T = self.robot.fk(qv)
+        self._frame("tcp", T, 0.6 * TARGET_AXIS_M)
+        self._overlay = legend_html(self.robot.name, [("", "q [deg] " + " ".join(f"{x:.1f}" for x in np.degrees(qv)))])
+
+    def show_branches(self, ik_result: Any, *, layout: Layout = "grid", opacity: float = BRANCH_OPACITY) -> None:
+        """Every solution of ``ik_result`` as its own semi-transparent robot, coloured by branch.
+
+        ``layout="grid"`` puts the solutions side by side (up to 4 per row, in the result's
+        order), each with its own copy of the target frame; ``"overlay"`` draws them all on
+        the one base (the wrist-flip pairs then coincide up to the wrist). An empty result
+        shows the target frame alone with the result's message.
+
+        Args:
+            ik_result: an :class:`kr16kin.ik.IKResult` (``solutions``, ``branches``, ``target``, ``message``).
+            layout: ``"grid"`` or ``"overlay"``.
+            opacity: of each robot copy, in (0, 1].
+
+        Raises:
+            InputError: solutions of the wrong dof, branches not matching them, an unknown
+                layout, or ``opacity`` outside (0, 1].
+        """
+        if layout not in ("grid", "overlay"):
+            raise InputError(f"layout must be 'grid' or 'overlay', got {layout!r}")
+        if not 0.0 < float(opacity) <= 1.0:
+            raise InputError(f"opacity must be in (0, 1], got {opacity}")
+        Q = np.asarray(ik_result.solutions, dtype=float)
+        Q = Q.reshape(0, self.robot.dof) if Q.size == 0 else Q
+        if Q.ndim != 2 or Q.shape[1] != self.robot.dof:
+            raise InputError(f"ik_result.solutions must have shape (K, {self.robot.dof}), got {Q.shape}")
+        if len(ik_result.branches) != len(Q):
+            raise InputError(f"ik_result has {len(Q)} solutions but {len(ik_result.branches)} branches")
+        target = np.asarray(ik_result.target, dtype=float)
+        offsets = np.zeros((max(len(Q), 1), 3))
+        if layout == "grid" and len(Q) > 1:
+            offsets, look_at, camera, half = _grid(len(Q), self._size)
+            centre = self._T_world_base[:3, 3] + np.array([0.0, 0.0, 0.0])
+            self.clear(look_at=look_at + centre, camera=camera + centre, floor_centre=centre[:2], floor_half=half)
+        else:
+            self.clear()
+        rows = []
+        for k, (q, br) in enumerate(zip(Q, ik_result.branches)):
+            rgb = branch_rgb(br.index)
+            self._robot(f"solution_{k}", (*rgb, float(opacity)), offsets[k]).display(q)
+            if layout == "grid" or k == 0:
+                self._frame(f"target_{k}", target, offset=offsets[k])
+            flags = ("" if ik_result.within_limits[k] else "  outside limits") + (
+                "  singular" if ik_result.singular[k] else "")
+            rows.append((branch_hex(br.index), f"{k + 1}. branch {br.index} {br.name}  S={br.status} (B{br.status:03b})  "
+                                               f"T={br.turn} (B{br.turn:06b}){flags}"))
+        if len(Q) == 0:
+            self._frame("target_0", target)
+        message = "" if len(Q) else f"no solution: {ik_result.message or 'empty IK result'}"
+        self._title = f"{self.robot.name}: {len(Q)} IK solution{'s' if len(Q) != 1 else ''}"
+        order = " (numbered left to right, back row first)" if layout == "grid" and len(Q) > 1 else ""
+        self._overlay = legend_html(self._title + order, rows, message)
+
+    def play(self, trajectory: Any, desired_path: ArrayLike | None = None, points: ArrayLike | None = None, *,
+             times: ArrayLike | None = None, initial_time: float | None = None, max_frames: int = 400,
+             loop: bool = True) -> None:
+        """Animate the robot (URDF colours) along ``trajectory``.
+
+        Args:
+            trajectory: an object with ``t`` ``(M,)`` [s] and ``q`` ``(M, 6)`` [rad], or a
+                ``(M, 6)`` array with ``times``.
+            desired_path: ``(K, 3)`` [m, base frame], drawn as a line.
+            points: ``(P, 3)`` [m, base frame] accuracy points, drawn as spheres.
+            times: ``(M,)`` [s] when ``trajectory`` is an array.
+            initial_time: the time [s] shown when the exported page opens (default 0, paused).
+            max_frames: key frames kept (evenly spaced samples, first and last always kept).
+            loop: the live/browser animation repeats (otherwise it plays once).
+
+        Raises:
+            InputError: wrong dof or shapes, NaN, times not increasing, ``initial_time`` out of range.
+        """
+        t, Q = as_trajectory(trajectory, self.robot.dof, times)
+        path = as_path_points(desired_path, "desired_path")
+        pts = as_path_points(points, "points")
+        if initial_time is not None and not t[0] <= float(initial_time) <= t[-1]:
+            raise InputError(f"initial_time = {initial_time} s is outside the trajectory [{t[0]:g}, {t[-1]:g}] s")
+        self.clear()
+        idx = sample_frames(len(t), max_frames)
+        viz = self._robot("robot")
+        viz.display(Q[0])
+        if path is not None:
+            self._polyline("desired_path", path, 0x1060d0)
+        tcp = self.robot.fk_batch(Q[idx])[:, :3, 3] if hasattr(self.robot, "fk_batch") else None
+        if tcp is not None and len(tcp) > 1:
+            line = (self._T_world_base[:3, :3] @ tcp.T).T + self._T_world_base[:3, 3]
+            self.vis["tcp_trace"].set_object(mg.Line(mg.PointsGeometry(line.T.astype(np.float32)),
+                                                     mg.LineBasicMaterial(color=0xd02090)))
+        if pts is not None:
+            r = 0.012 * max(self._size, 0.3) / 1.5
+            for i, p in enumerate(pts):
+                node = self.vis[f"points/p{i}"]
+                node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=0x18a050))
+                node.set_transform(self._T_world_base @ tf.translation_matrix(p))
+        anim = meshcat.animation.Animation(default_framerate=30)
+        geom, gdata = viz.visual_model, viz.visual_data
+        names = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in geom.geometryObjects]
+        for i in idx:
+            pin.forwardKinematics(self.robot.model, viz.data, Q[i])
+            pin.updateGeometryPlacements(self.robot.model, viz.data, geom, gdata)
+            with anim.at_frame(self.vis, float((t[i] - t[0]) * 30.0)) as frame:
+                for k, name in enumerate(names):
+                    frame[name].set_transform(gdata.oMg[k].homogeneous)
+        self.vis.set_animation(anim, play=False, repetitions=0 if loop else 1)
+        self._initial_time = None if initial_time is None else float(initial_time) - float(t[0])
+        self._title = f"{self.robot.name}: trajectory of {len(t)} samples over {t[-1] - t[0]:.3g} s"
+        rows = [("#d02090", "TCP (forward kinematics)")]
+        if path is not None:
+            rows.insert(0, ("#1060d0", f"desired path ({len(path)} points)"))
+        if pts is not None:
+            rows.append(("#18a050", f"{len(pts)} accuracy points"))
+        self._overlay = legend_html(self._title, rows)
+
+    def _polyline(self, name: str, path: NDArray[np.float64], colour: int) -> None:
+        """A path as a 1-px line plus a thin tube of cylinders (at most 200 segments)."""
+        world = (self._T_world_base[:3, :3] @ path.T).T + self._T_world_base[:3, 3]
+        self.vis[name]["line"].set_object(mg.Line(mg.PointsGeometry(world.T.astype(np.float32)),
+                                                  mg.LineBasicMaterial(color=colour)))
+        keep = world[sample_frames(len(world), 201)]
+        r = 0.004 * max(self._size, 0.3) / 1.5
+        for i, (a, b) in enumerate(zip(keep[:-1], keep[1:])):
+            d = b - a
+            n = float(np.linalg.norm(d))
+            if n < 1e-9:
+                continue
+            y = np.array([0.0, 1.0, 0.0])
+            axis = np.cross(y, d / n)
+            s = float(np.linalg.norm(axis))
+            ang = float(np.arctan2(s, y @ (d / n)))
+            R = tf.rotation_matrix(ang, axis / s) if s > 1e-9 else (np.eye(4) if d[1] > 0 else tf.rotation_matrix(np.pi, [1, 0, 0]))
+            node = self.vis[name][f"seg{i}"]
+            node.set_object(mg.Cylinder(n, r), mg.MeshLambertMaterial(color=colour))
+            node.set_transform(tf.translation_matrix((a + b) / 2) @ R)
+
+    # ---------------------------------------------------------------- export, lifetime
+
+    def static_html(self, *, initial_time: float | None = None) -> str:
+        """The current scene as one self-contained HTML page."""
+        t = self._initial_time if initial_time is None else float(initial_time)
+        return self._recorder.static_html(title=self._title, overlay_html=self._overlay, initial_time=t)
+
+    def save_html(self, path: str | os.PathLike, *, initial_time: float | None = None) -> Path:
+        """Write :meth:`static_html` to ``path`` (one file; works from ``file://``, no server, no network).
+
+        Args:
+            initial_time: animation time [s] from the trajectory's start shown when the page
+                opens (default: as given to :meth:`play`, else 0); the URL ``#t=...`` overrides it.
+        """
+        p = Path(path)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(self.static_html(initial_time=initial_time), encoding="utf-8")
+        return p
+
+    def close(self) -> None:
+        """Stop the server (server mode); the offline scene stays exportable."""
+        if self.server is not None:
+            self.server.stop()
+            self._recorder.forward_to = None
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
