@@ -271,8 +271,13 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     # 2. wrist: n . R5(q5) h6 = (R1 n) . h6_target, i.e. A cos q5 + B sin q5 = c5 - C
     C = float((h5 @ h6) * (n @ h5))
     A, B = float(n @ h6) - C, float(n @ np.cross(h5, h6))
-    x5 = (np.einsum("nkj,nj->nk", R1n, RT @ (RM.T @ h6)) - C) / np.hypot(A, B)
-    ac5 = np.arccos(np.clip(x5, -1.0, 1.0))
+    h6t = RT @ (RM.T @ h6)  # (N, 3)
+    c5 = np.einsum("nkj,nj->nk", R1n, h6t)
+    # the sine from the cross product, not sqrt(1 - cos^2): accurate at the wrist singularity
+    Rr2 = A**2 + B**2
+    sin2 = np.sum(np.cross(R1n, h6t[:, None, :]) ** 2, axis=-1) - (1.0 - Rr2) + 2 * c5 * C - C**2
+    x5 = (c5 - C) / np.sqrt(Rr2)
+    ac5 = np.arctan2(np.sqrt(np.maximum(sin2, 0.0)), c5 - C)
     q5 = np.arctan2(B, A) + np.stack([ac5, -ac5], axis=-1)  # (N, 2 shoulder, 2 wrist)
 
     # 3. q6 from Q^T n = R6^T R5^T n, Q = R1^T R_T R_M^T; then psi = angle of Rn(psi) = Q R6^T R5^T
@@ -281,26 +286,51 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     yp = y - (y @ h6)[..., None] * h6
     up = u - (u @ h6)[..., None] * h6
     sn, cs = np.cross(yp, up) @ h6, np.sum(yp * up, axis=-1)
-    wrist_sing = np.linalg.norm(yp, axis=-1) * np.linalg.norm(up, axis=-1) < 1e-12
+    # both norms are |sin| of the wrist angle; below 1e-13 q6 is free to within 3e-13 rad of pose error
+    wrist_sing = np.minimum(np.linalg.norm(yp, axis=-1), np.linalg.norm(up, axis=-1)) < 1e-13
     q6_keep = np.broadcast_to(np.asarray(q6_free, dtype=float), (N,))[:, None, None]
     q6 = np.where(wrist_sing, q6_keep, np.arctan2(sn, cs))
-    x = _rot(h6, np.cos(q6), -np.sin(q6), _rot(h5, np.cos(q5), -np.sin(q5), h1))  # R6^T R5^T h1
-    x = np.einsum("ji,nkwj->nkwi", RM, x)  # R_M^T x
-    x = np.einsum("nij,nkwj->nkwi", RT, x)  # R_T R_M^T x
-    x = _rot(h1, c1[:, :, None], -s1[:, :, None], x)  # R1^T R_T R_M^T x
-    psi = np.arctan2(x @ e2, x @ e1)  # (N, 2, 2)
+    R5h1 = _rot(h5, np.cos(q5), -np.sin(q5), h1)  # R5^T h1
+
+    def psi_of(q6: NDArray) -> NDArray:
+        x = _rot(h6, np.cos(q6), -np.sin(q6), R5h1)  # R6^T R5^T h1
+        x = np.einsum("ji,nkwj->nkwi", RM, x)  # R_M^T x
+        x = np.einsum("nij,nkwj->nkwi", RT, x)  # R_T R_M^T x
+        x = _rot(h1, c1[:, :, None], -s1[:, :, None], x)  # R1^T R_T R_M^T x
+        return np.arctan2(x @ e2, x @ e1)  # (N, 2, 2)
 
     # 4. elbow: planar 2R placing V (point of axis 4) with joints 2, 3
     A2, A3 = pts[1], pts[2]
     V0 = pts[3] + ((W0 - pts[3]) @ n) * n
-    Wb = pts[0] + _rot(h1, c1, -s1, v[:, None, :])  # E1^-1 W, (N, 2, 3)
-    V1 = Wb[:, :, None, :] + _rot(n, np.cos(psi), np.sin(psi), V0 - W0)  # (N, 2, 2, 3)
-    t = V1 - A2
-    tx, ty = t @ e1, t @ e2
-    a, b = A3 - A2, V0 - A3
     L1, L2 = params.a2, params.a3
+    Wb = pts[0] + _rot(h1, c1, -s1, v[:, None, :])  # E1^-1 W, (N, 2, 3)
+    cx, cy = (Wb - A2) @ e1, (Wb - A2) @ e2  # (N, 2)
+    u = V0 - W0
+    ux, uy = u @ e1, u @ e2
+
+    def elbow_k(psi: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Planar coordinates of V relative to axis 2 and the elbow cosine ``k``."""
+        cp, sp = np.cos(psi), np.sin(psi)
+        tx = cx[:, :, None] + cp * ux - sp * uy
+        ty = cy[:, :, None] + sp * ux + cp * uy
+        return tx, ty, (tx**2 + ty**2 - L1**2 - L2**2) / (2 * L1 * L2)
+
+    psi = psi_of(q6)
+    tx, ty, k = elbow_k(psi)
+    # Wrist singular: q6 is free, and V moves on a circle of radius d5 about W as it turns.
+    # Where the caller's q6 leaves V out of the elbow's reach, take the q6 putting V where
+    # the elbow is nearest a right angle (|V - axis 2|^2 = a2^2 + a3^2).
+    fix = wrist_sing & (np.abs(k) > 1.0 + REACH_TOL)
+    if fix.any():
+        rc, ru = np.hypot(cx, cy)[:, :, None], float(np.hypot(ux, uy))
+        cos_t = (L1**2 + L2**2 - rc**2 - ru**2) / np.maximum(2 * rc * ru, 1e-300)
+        target = np.arctan2(cy, cx)[:, :, None] - np.arctan2(uy, ux) + np.arccos(np.clip(cos_t, -1.0, 1.0))
+        s_dir = np.sign(x5)[:, :, None]  # R5 h6 = s_dir n: turning q6 by t turns psi by -s_dir t
+        q6 = np.where(fix, q6 + s_dir * (psi - target), q6)
+        psi = psi_of(q6)
+        tx, ty, k = elbow_k(psi)
+    a, b = A3 - A2, V0 - A3
     al_a, al_b = np.arctan2(a @ e2, a @ e1), np.arctan2(b @ e2, b @ e1)
-    k = (tx**2 + ty**2 - L1**2 - L2**2) / (2 * L1 * L2)  # (N, 2 shoulder, 2 wrist)
     ok3 = np.abs(k) <= 1.0 + REACH_TOL
     ac3 = np.arccos(np.clip(k, -1.0, 1.0))
     th3 = al_a - al_b + np.stack([ac3, -ac3], axis=2)  # (N, 2 s, 2 e, 2 w)

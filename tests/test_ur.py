@@ -1,0 +1,210 @@
+"""The UR-family closed form (kr16kin.ik.ur) on example-robot-data's UR3, UR5 and UR10.
+
+Checked against independent references: Universal Robots' published DH tables (derived
+parameters), Pinocchio (forward), FK round trips and the generating configuration
+(inverse), and eaik's IK-Geo solver (the same branch set).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from arms import UR_DH, UR_FILES, erd_file
+from hypothesis import given
+from hypothesis import strategies as st
+
+from kr16kin import Robot
+from kr16kin.errors import InputError, KinematicsError
+from kr16kin.ik import ur
+from kr16kin.ik.base import wrap_angle
+
+URS = list(UR_FILES)
+
+
+@pytest.fixture(scope="module", params=URS)
+def arm(request) -> tuple[str, Robot, ur.URParameters]:
+    robot = Robot.from_urdf(erd_file(UR_FILES[request.param]))
+    return request.param, robot, ur.URParameters.from_robot(robot)
+
+
+@pytest.fixture(scope="module")
+def ur5() -> tuple[Robot, ur.URParameters]:
+    robot = Robot.from_urdf(erd_file("ur5_robot.urdf"))
+    return robot, ur.URParameters.from_robot(robot)
+
+
+def _poses_error(params: ur.URParameters, Q: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """``(N, 8)`` max entry error of forward(branch) vs the target, NaN for missing branches."""
+    ok = ~np.isnan(Q[..., 0])
+    F = ur.forward(params, np.where(ok[..., None], Q, 0.0).reshape(-1, 6)).reshape(*Q.shape[:2], 4, 4)
+    return np.where(ok, np.abs(F - T[:, None]).max(axis=(2, 3)), np.nan)
+
+
+def test_derived_parameters_are_the_published_dh_tables(arm):
+    name, _, p = arm
+    d1, a2, a3, d4, d5, d6 = UR_DH[name]
+    got = (p.d1, p.a2, p.a3, p.d4, p.d5, p.d6)
+    np.testing.assert_allclose(got, (d1, abs(a2), abs(a3), d4, d5, d6), atol=1e-12)
+    assert np.array_equal(p.offsets, np.zeros(6)) and set(p.signs) <= {-1.0, 1.0}
+
+
+def test_forward_agrees_with_pinocchio(arm):
+    _, robot, p = arm
+    q = np.random.default_rng(1).uniform(robot.lower, robot.upper, (300, 6))
+    assert np.abs(ur.forward(p, q) - robot.fk(q)).max() < 1e-12
+    assert np.abs(ur.forward(p, q[0]) - robot.fk_pinocchio(q[0])).max() < 1e-12
+
+
+def test_inverse_round_trip_on_1000_configurations(arm):
+    _, robot, p = arm
+    q = np.random.default_rng(2).uniform(robot.lower, robot.upper, (1000, 6))
+    T = robot.fk(q)
+    Q = ur.inverse(p, T)
+    assert Q.shape == (1000, 8, 6)
+    err = _poses_error(p, Q, T)
+    found = ~np.isnan(err)
+    assert found.sum(1).min() >= 2  # coverage: never an empty answer for a reachable pose
+    assert np.nanmax(err) < 1e-10
+    # the generating configuration is among the branches (mod 2 pi)
+    dq = np.abs(wrap_angle(Q - q[:, None])).max(-1)
+    assert np.nanmin(dq, axis=1).max() < 1e-10
+    # all branches are distinct configurations (no branch duplicated at generic poses)
+    i, j = np.triu_indices(8, 1)
+    d = np.abs(wrap_angle(Q[:, i] - Q[:, j])).max(-1)
+    assert np.nanmin(d) > 1e-6
+
+
+def test_branch_set_equals_eaik(ur5):
+    """Same number of solutions and the same set mod 2 pi as eaik (IK-Geo), an independent solver."""
+    from eaik.IK_URDF import UrdfRobot
+
+    robot, p = ur5
+    e = UrdfRobot(str(erd_file("ur5_robot.urdf")))
+    E = np.linalg.inv(e.fwdKin(np.zeros(6))) @ robot.fk(np.zeros(6))  # eaik end frame -> tool0
+    q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (60, 6))
+    T = robot.fk(q)
+    Q = ur.inverse(p, T)
+    for k in range(len(q)):
+        sol = e.IK(T[k] @ np.linalg.inv(E))
+        theirs = np.asarray(sol.Q)[~np.asarray(sol.is_LS)]
+        ours = Q[k][~np.isnan(Q[k, :, 0])]
+        assert len(ours) == len(theirs)
+        d = np.abs(wrap_angle(ours[:, None] - theirs[None])).max(-1)
+        assert d.min(1).max() < 1e-8 and d.min(0).max() < 1e-8
+
+
+@pytest.mark.parametrize("joint, value", [(4, 0.0), (4, np.pi), (2, 0.0), (2, np.pi)])
+def test_singular_configurations_keep_a_representative(ur5, joint, value):
+    """Wrist (q5 = 0, pi: axis 6 parallel to axes 2-4), stretched and folded elbow."""
+    robot, p = ur5
+    q = np.random.default_rng(4).uniform(-3, 3, (20, 6))
+    q[:, joint] = value
+    T = robot.fk(q)
+    Q, sing = ur.inverse_with_flags(p, T, q6_free=0.4)
+    err = _poses_error(p, Q, T)
+    assert (~np.isnan(err)).sum(1).min() >= 1 and np.nanmax(err) < 1e-10
+    assert np.all(np.isnan(Q) == np.isnan(Q[..., :1]))  # a branch is all NaN or all finite
+    assert sing[~np.isnan(err)].reshape(-1).any()
+    if joint == 4:
+        # a continuum: the caller's q6 is kept where the elbow then reaches, another q6 otherwise
+        flagged = sing & ~np.isnan(err)
+        kept = np.isclose(Q[..., 5], 0.4, atol=1e-12) & flagged
+        assert kept.any(axis=1).sum() >= len(q) // 2
+        assert flagged.any(axis=1).all()
+
+
+def test_zero_pose_is_solved(ur5):
+    """q = 0 is wrist-singular and stretched at once."""
+    robot, p = ur5
+    T = robot.fk(np.zeros(6))[None]
+    Q, sing = ur.inverse_with_flags(p, T)
+    err = _poses_error(p, Q, T)
+    assert np.nanmax(err) < 1e-10 and sing[~np.isnan(err)].all()
+    assert np.nanmin(np.abs(wrap_angle(Q[0])).max(-1)) < 1e-6
+
+
+def test_shoulder_singular_pose(ur5):
+    """Wrist point at distance d4 from axis 1: both q1 roots meet."""
+    from scipy.spatial.transform import Rotation
+
+    robot, p = ur5
+    h1, n = p.axes[0], p.axes[1]
+    M = p.tip_zero
+    w_tip = M[:3, :3].T @ (p.wrist_point - M[:3, 3])
+    R = Rotation.random(5, random_state=6).as_matrix()
+    W = p.points[0] + (n @ (p.wrist_point - p.points[0])) * n + 0.3 * h1
+    T = np.tile(np.eye(4), (5, 1, 1))
+    T[:, :3, :3] = R
+    T[:, :3, 3] = W - R @ w_tip
+    Q, sing = ur.inverse_with_flags(p, T)
+    err = _poses_error(p, Q, T)
+    assert (~np.isnan(err)).sum(1).min() >= 1 and np.nanmax(err) < 1e-10
+    assert sing[~np.isnan(err)].all()
+
+
+def test_unreachable_pose_gives_nan_not_error(ur5):
+    robot, p = ur5
+    T = robot.fk(np.zeros(6))
+    T[:3, 3] = (3.0, 0.0, 0.5)
+    assert np.isnan(ur.inverse(p, T)).all()
+
+
+def test_mounted_base_and_other_tip(tmp_path):
+    """A tilted, shifted mount and the ee_link tip: the fixed frames are folded in exactly."""
+    text = erd_file("ur10_robot.urdf").read_text()
+    old = '<origin rpy="0.0 0.0 0.0" xyz="0.0 0.0 0.0"/>\n  </joint>\n</robot>'
+    assert old in text
+    text = text.replace(old, '<origin rpy="0.3 -0.2 1.1" xyz="0.4 -0.1 0.7"/>\n  </joint>\n</robot>')
+    path = tmp_path / "ur10_mounted.urdf"
+    path.write_text(text)
+    robot = Robot.from_urdf(path, tip="ee_link")
+    p = ur.URParameters.from_robot(robot)
+    q = np.random.default_rng(7).uniform(robot.lower, robot.upper, (300, 6))
+    T = robot.fk(q)
+    Q = ur.inverse(p, T)
+    assert np.nanmax(_poses_error(p, Q, T)) < 1e-10
+    assert np.nanmin(np.abs(wrap_angle(Q - q[:, None])).max(-1), axis=1).max() < 1e-10
+    assert p.d4 == pytest.approx(UR_DH["ur10"][3], abs=1e-12)
+
+
+@given(st.lists(st.floats(-2 * np.pi, 2 * np.pi), min_size=6, max_size=6))
+def test_property_round_trip(ur5, q):
+    robot, p = ur5
+    q = np.array(q)
+    T = robot.fk(q)[None]
+    Q, sing = ur.inverse_with_flags(p, T)
+    err = _poses_error(p, Q, T)
+    assert (~np.isnan(err)).any() and np.nanmax(err) < 1e-9
+
+
+def _edited_ur5(tmp_path, old: str, new: str) -> Robot:
+    text = erd_file("ur5_robot.urdf").read_text()
+    assert old in text
+    path = tmp_path / "ur5_edited.urdf"
+    path.write_text(text.replace(old, new, 1))
+    return Robot.from_urdf(path)
+
+
+def test_refusals_name_the_failed_check(kr16, tmp_path):
+    with pytest.raises(KinematicsError, match=r"axes 2, 3, 4 are not parallel.*axis 4 \(measured 90 deg\)"):
+        ur.URParameters.from_robot(kr16)
+    tilted = _edited_ur5(tmp_path, '<origin rpy="0.0 0.0 0.0" xyz="0.0 0.093 0.0"/>',
+                         '<origin rpy="0.1 0.0 0.0" xyz="0.0 0.093 0.0"/>')
+    with pytest.raises(KinematicsError, match=r"axis 5 is not perpendicular to axis 4.*measured 95\.7296 deg"):
+        ur.URParameters.from_robot(tilted)
+    apart = _edited_ur5(tmp_path, '<origin rpy="0.0 0.0 0.0" xyz="0.0 0.0 0.09465"/>',
+                        '<origin rpy="0.0 0.0 0.0" xyz="0.02 0.0 0.09465"/>')
+    with pytest.raises(KinematicsError, match=re.escape("axes 5 and 6 do not meet: distance between them (measured 0.02 m)")):
+        ur.URParameters.from_robot(apart)
+
+
+def test_bad_input(ur5):
+    _, p = ur5
+    with pytest.raises(InputError, match=r"\(N, 4, 4\)"):
+        ur.inverse(p, np.eye(3))
+    with pytest.raises(InputError, match="NaN"):
+        ur.inverse(p, np.full((4, 4), np.nan))
+    with pytest.raises(InputError, match=r"\(N, 6\)"):
+        ur.forward(p, np.zeros(5))
