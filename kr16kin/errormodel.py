@@ -24,11 +24,15 @@ RMS for conditioning (the coefficients reported are in the paper's form: m, m/ra
 optional ridge penalty ``ridge * |scaled coefficients|^2`` (the constant is not penalised).
 Without ridge, a campaign with fewer measurements than coefficients, or whose design matrix is
 rank deficient (a joint never moved), is refused with :class:`~kr16kin.errors.InputError`.
+With ridge such a fit is allowed but says so: it emits an :class:`UnderdeterminedFitWarning`
+and sets ``model.underdetermined`` (also saved in the JSON file): the coefficients are then
+the penalty's choice among many that fit equally well, and only the predictions mean anything.
 """
 
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar, Sequence
@@ -40,7 +44,11 @@ from .errors import InputError
 from .robot import Robot, check_q
 
 __all__ = ["ErrorModel", "FourierErrorModel", "PolynomialErrorModel", "NullErrorModel", "Score",
-           "error_stats", "cross_validate", "load_model"]
+           "UnderdeterminedFitWarning", "error_stats", "cross_validate", "load_model"]
+
+
+class UnderdeterminedFitWarning(UserWarning):
+    """A ridge-regularised fit had fewer measurements than coefficients, or a rank-deficient design."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +87,49 @@ def _check_campaign(q: ArrayLike, measured: ArrayLike) -> tuple[NDArray, NDArray
     return Q, P
 
 
+def _solve(A: NDArray, E: NDArray, ridge: float, n_measurements: int, names: list[str], who: str,
+           what: str, *, constant_first: bool = True) -> tuple[NDArray, bool]:
+    """Least squares ``A c ~ E`` on unit-RMS columns, with ``ridge``; returns ``(c, underdetermined)``.
+
+    ``A (M, m)``, ``E (M,)`` or ``(M, 3)``; with ``constant_first`` the first column is the
+    constant, which is not penalised. ``what`` names the rows in messages ("measurements",
+    "scalar measurements").
+
+    Raises:
+        InputError: without ridge, fewer rows than coefficients or a rank-deficient design.
+    """
+    M, m = A.shape
+    scale = np.sqrt(np.mean(A ** 2, axis=0))
+    scale[scale == 0] = 1.0
+    As = A / scale
+    sv = np.linalg.svd(As, compute_uv=False)
+    rank = int(np.sum(sv > sv[0] * 1e-10)) if len(sv) else 0
+    problem = ""
+    if M < m:
+        problem = f"{M} {what} for {m} coefficients per direction" if what == "measurements" else \
+            f"{M} {what} for {m} coefficients"
+    elif rank < m:
+        weak = [names[k] for k in np.where(np.ptp(A, axis=0) < 1e-12)[0] if k > 0 or not constant_first]
+        problem = (f"the design matrix has rank {rank} < {m} coefficients"
+                   + (f" (constant over the campaign: {', '.join(weak)})" if weak else ""))
+    if ridge == 0:
+        if M < m:
+            raise InputError(f"{who}: {problem}; give at least {m} {what}, fewer terms, or ridge > 0")
+        if problem:
+            raise InputError(f"{who}: {problem}; vary every joint, use fewer terms, or ridge > 0")
+        c, *_ = np.linalg.lstsq(As, E, rcond=None)
+    else:
+        if problem:
+            warnings.warn(f"{who}: {problem}: the fit is underdetermined and only the ridge penalty ({ridge:g}) "
+                          "picks the coefficients; predictions away from the campaign are not supported by data",
+                          UnderdeterminedFitWarning, stacklevel=3)
+        D = np.full(m, ridge * n_measurements)
+        if constant_first:
+            D[0] = 0.0
+        c = np.linalg.solve(As.T @ As + np.diag(D), As.T @ E)
+    return (c.T / scale).T, bool(problem)
+
+
 class ErrorModel:
     """Base class: ``p_real(q) ~ robot.fk(q) + predict(q)``.
 
@@ -96,6 +147,7 @@ class ErrorModel:
         self.ridge = float(ridge)
         self.coefficients: NDArray[np.float64] | None = None
         self.train_score: Score | None = None
+        self.underdetermined = False
 
     # -- the form of the model
     def design(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -123,27 +175,9 @@ class ErrorModel:
         Q, P = _check_campaign(q, measured)
         E = P - self.robot.fk_position_batch(Q)
         A = self.design(Q)
-        m = A.shape[1]
-        scale = np.sqrt(np.mean(A ** 2, axis=0))
-        scale[scale == 0] = 1.0
-        As = A / scale
-        if self.ridge == 0:
-            if len(Q) < m:
-                raise InputError(f"{type(self).__name__}: {len(Q)} measurements for {m} coefficients per direction; "
-                                 f"give at least {m} measurements, fewer terms, or ridge > 0")
-            sv = np.linalg.svd(As, compute_uv=False)
-            rank = int(np.sum(sv > sv[0] * 1e-10))
-            if rank < m:
-                weak = [self.term_names()[k] for k in np.where(np.ptp(A, axis=0) < 1e-12)[0] if k > 0]
-                raise InputError(f"{type(self).__name__}: the design matrix has rank {rank} < {m} coefficients"
-                                 + (f" (constant over the campaign: {', '.join(weak)})" if weak else "")
-                                 + "; vary every joint, use fewer terms, or ridge > 0")
-            c, *_ = np.linalg.lstsq(As, E, rcond=None)
-        else:
-            D = np.full(m, self.ridge * len(Q))
-            D[0] = 0.0
-            c = np.linalg.solve(As.T @ As + np.diag(D), As.T @ E)
-        self.coefficients = c / scale[:, None]
+        c, self.underdetermined = _solve(A, E, self.ridge, len(Q), self.term_names(), type(self).__name__,
+                                         "measurements")
+        self.coefficients = c
         self.train_score = self.score(Q, P)
         return self
 
@@ -182,6 +216,7 @@ class ErrorModel:
         r = self.robot
         return {"format": "kr16kin.errormodel/1", "kind": self.kind, **self._params(), "ridge": self.ridge,
                 "units": {"q": "rad", "error": "m"}, "terms": self.term_names(),
+                "underdetermined": self.underdetermined,
                 "coefficients": self._coefficients_json(),
                 "train_score": self.train_score.to_dict() if self.train_score else None,
                 "robot": {"name": r.name, "base": r.base_link, "tip": r.tip_link, "tool": r.tool.tolist(),
@@ -300,6 +335,7 @@ def load_model(path: str | Path) -> ErrorModel:
     if len(c) != m.n_terms:
         raise InputError(f"{p}: {kind} model has {len(c)} coefficients, expected {m.n_terms}")
     m.coefficients = c
+    m.underdetermined = bool(d.get("underdetermined", False))
     return m
 
 

@@ -23,7 +23,7 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errormodel import ErrorModel, _check_campaign
+from .errormodel import ErrorModel, _check_campaign, _solve
 from .errors import InputError
 from .kinparams import ParametricChain
 from .robot import Robot, check_q
@@ -119,23 +119,9 @@ class JointFourierErrorModel(ErrorModel):
         Q, P = _check_campaign(q, measured)
         E = (P - self.robot.fk_position_batch(Q)).ravel()
         A = self._design3(Q).reshape(3 * len(Q), -1)
-        m = A.shape[1]
-        scale = np.sqrt(np.mean(A ** 2, axis=0))
-        scale[scale == 0] = 1.0
-        As = A / scale
-        if self.ridge == 0:
-            if 3 * len(Q) < m:
-                raise InputError(f"JointFourierErrorModel: {3 * len(Q)} scalar measurements for {m} coefficients; "
-                                 f"give more measurements, fewer harmonics, or ridge > 0")
-            sv = np.linalg.svd(As, compute_uv=False)
-            rank = int(np.sum(sv > sv[0] * 1e-10))
-            if rank < m:
-                raise InputError(f"JointFourierErrorModel: the design matrix has rank {rank} < {m} coefficients; "
-                                 "vary every joint, leave out joints that do not move the TCP (joints=), or ridge > 0")
-            c, *_ = np.linalg.lstsq(As, E, rcond=None)
-        else:
-            c = np.linalg.solve(As.T @ As + self.ridge * len(Q) * np.eye(m), As.T @ E)
-        self.coefficients = c / scale
+        c, self.underdetermined = _solve(A, E, self.ridge, len(Q), self.term_names(), "JointFourierErrorModel",
+                                         "scalar measurements", constant_first=False)
+        self.coefficients = c
         self.train_score = self.score(Q, P)
         return self
 

@@ -10,8 +10,9 @@ from conftest import random_q
 
 from kr16kin import InputError
 from kr16kin.campaign import read_campaign, write_campaign
-from kr16kin.errormodel import (FourierErrorModel, NullErrorModel, PolynomialErrorModel, cross_validate,
-                                error_stats, load_model)
+from kr16kin.errormodel import (FourierErrorModel, NullErrorModel, PolynomialErrorModel, UnderdeterminedFitWarning,
+                                cross_validate, error_stats, load_model)
+from kr16kin.jointerrors import JointFourierErrorModel
 from kr16kin.simulate import SimulatedArm, sample_configurations
 
 
@@ -74,8 +75,14 @@ def test_too_few_measurements_raise_or_are_regularised(kr16):
     p = kr16.fk_position_batch(q) + 1e-4
     with pytest.raises(InputError, match=r"30 measurements for 37 coefficients"):
         FourierErrorModel(kr16, harmonics=3).fit(q, p)
-    m = FourierErrorModel(kr16, harmonics=3, ridge=1e-6).fit(q, p)  # regularised: allowed
-    assert np.abs(m.predict(q) - 1e-4).max() < 1e-5
+    with pytest.warns(UnderdeterminedFitWarning, match=r"30 measurements for 37 coefficients .* underdetermined"):
+        m = FourierErrorModel(kr16, harmonics=3, ridge=1e-6).fit(q, p)  # regularised: allowed, and says so
+    assert m.underdetermined
+    assert np.abs(m.predict(q) - 1e-4).max() < 1e-5  # the unpenalised constant carries the offset
+    q = random_q(kr16, 100, seed=7)
+    assert not FourierErrorModel(kr16, harmonics=3, ridge=1e-6).fit(q, kr16.fk_position_batch(q)).underdetermined
+    with pytest.raises(InputError, match=r"90 scalar measurements for 95 coefficients"):
+        JointFourierErrorModel(kr16, harmonics=9).fit(q[:30], kr16.fk_position_batch(q[:30]))
 
 
 def test_rank_deficient_campaign_names_the_constant_joint(kr16):
@@ -204,3 +211,51 @@ def test_simulated_truth_is_the_nominal_arm_at_shifted_joints():
     assert np.abs(arm.true_positions(q) - expected).max() < 1e-12
     rms, _ = error_stats(arm.true_positions(q) - arm.truth.fk_position_batch(q))
     assert 1e-5 < rms < 2e-4  # arcsecond transmission errors: tens of micrometres at the flange
+
+
+# ---------------------------------------------------------------- command line
+
+
+def test_cli_simulate_fit_eval(tmp_path, capsys):
+    """simulate -> fit (calibration + Fourier residual) -> eval on a held-out campaign, through files."""
+    import json as _json
+
+    from kr16kin import Robot
+    from kr16kin.cli import main
+
+    train, test, model, urdf = (tmp_path / n for n in ("train.csv", "test.csv", "m.json", "cal.urdf"))
+    assert main(["errormodel", "simulate", "-n", "200", "--seed", "1", "-o", str(train)]) == 0
+    assert main(["errormodel", "simulate", "-n", "200", "--seed", "2", "--rad", "--metres", "-o", str(test)]) == 0
+    arm = SimulatedArm.create(seed=0)
+    c = read_campaign(test)
+    expected = arm.campaign(200, seed=2)
+    assert np.abs(c.q - expected.q).max() < 1e-14 and np.abs(c.positions - expected.positions).max() < 1e-15
+    assert train.read_text().splitlines()[1].startswith("q1_deg") and "z_m\n" in test.read_text()
+    assert main(["errormodel", "fit", str(train), "--calibrate", "--model", "fourier", "--harmonics", "1",
+                 "-o", str(model), "--urdf-out", str(urdf)]) == 0
+    capsys.readouterr()
+    assert main(["errormodel", "eval", str(model), str(test), "--json"]) == 0
+    d = _json.loads(capsys.readouterr().out)
+    before = error_stats(c.positions - arm.nominal.fk_position_batch(c.q))[0] * 1e3
+    truth = error_stats(c.positions - arm.true_positions(c.q))[0] * 1e3  # the tracker noise alone
+    assert abs(d["before"]["rms_mm"] - before) < 1e-9
+    assert d["after"]["rms_mm"] < 0.1 * d["before"]["rms_mm"]
+    assert d["after"]["rms_mm"] > truth  # a model cannot beat the noise on held-out data
+    # the calibrated URDF is the model's reference robot
+    cal, m = Robot.from_urdf(urdf, base="base", tip="tool0"), load_model(model)
+    assert np.abs(cal.fk_position_batch(c.q) - m.robot.fk_position_batch(c.q)).max() < 1e-14
+    assert main(["errormodel", "eval", str(model), str(test)]) == 0
+    out = capsys.readouterr().out
+    assert "before" in out and "after" in out and "after/before RMS" in out
+
+
+def test_cli_errors(tmp_path, capsys):
+    from kr16kin.cli import main
+
+    f = tmp_path / "bad.csv"
+    f.write_text("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm\n0,0,0,0,0,0,1,2,3\n0,0,nan,0,0,0,1,2,3\n")
+    assert main(["errormodel", "fit", str(f), "-o", str(tmp_path / "m.json")]) == 1
+    assert "line 3: NaN/inf in q3_deg" in capsys.readouterr().err
+    f.write_text("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm\n0,0,0,0,0,0,1,2,3\n")
+    assert main(["errormodel", "fit", str(f), "--model", "none", "-o", str(tmp_path / "m.json")]) == 1
+    assert "needs --calibrate" in capsys.readouterr().err
