@@ -3,7 +3,9 @@ sets, example-robot-data's Universal Robots, and chains of the wrong length.
 
 OPW parameter sets (a1, a2, b, c1, c2, c3, c4, joint offsets, sign corrections) are those
 published with the ``opw_kinematics`` library (``opw_parameters_examples.h``: ABB IRB 2400/10,
-KUKA KR 6 R700 sixx). :func:`opw_urdf` turns one into a URDF by the paper's chain
+KUKA KR 6 R700 sixx, Staubli TX40; the TX40 is the one with a lateral offset ``b != 0`` and
+``a1 = a2 = 0``, and its joint offsets are marked there as a guess, which does not matter
+here: any offsets give a valid OPW arm). :func:`opw_urdf` turns one into a URDF by the paper's chain
 (Brandstötter et al. 2014)::
 
     Rz(t1) . Tr(a1, b, c1) . Ry(t2) . Tr(0, 0, c2) . Ry(t3) . Tr(a2, 0, c3) . Rz(t4) . Ry(t5) . Rz(t6) . Tr(0, 0, c4)
@@ -12,8 +14,8 @@ with ``t = sign_corrections * q - offsets`` (``q`` the URDF's joint values): eac
 origin carries its ``-offset`` rotation and its axis the sign correction. :func:`opw_forward`
 is that formula in numpy, to check the generated file against.
 
-Joint limits are the manufacturers' published axis ranges (data sheets), in the URDF's
-convention.
+Joint limits are the manufacturers' published axis ranges (data sheets, rounded to the
+degree), in the URDF's convention; they only bound the random configurations of the tests.
 """
 
 from __future__ import annotations
@@ -40,6 +42,11 @@ OPW_ARMS: dict[str, dict[str, Any]] = {
         offsets=(0.0, -np.pi / 2, 0.0, 0.0, 0.0, 0.0), signs=(-1, 1, 1, -1, 1, -1),
         limits_deg=((-170, 170), (-190, 45), (-120, 156), (-185, 185), (-120, 120), (-350, 350)),
     ),
+    "tx40": dict(
+        a1=0.000, a2=0.000, b=0.035, c1=0.320, c2=0.225, c3=0.225, c4=0.065,
+        offsets=(0.0, 0.0, -np.pi / 2, 0.0, 0.0, 0.0), signs=(1, 1, 1, 1, 1, 1),
+        limits_deg=((-180, 180), (-125, 125), (-138, 138), (-270, 270), (-120, 133), (-270, 270)),
+    ),
 }
 
 #: example-robot-data files of the Universal Robots (6.0.0 installs data only).
@@ -53,7 +60,7 @@ UR_DH = {
 }
 
 #: Every arm of the cross-arm tests and the closed-form family it must be detected as.
-FAMILY = {"kr16": "opw", "irb2400": "opw", "kr6_r700": "opw", "ur3": "ur", "ur5": "ur", "ur10": "ur"}
+FAMILY = {"kr16": "opw", "irb2400": "opw", "kr6_r700": "opw", "tx40": "opw", "ur3": "ur", "ur5": "ur", "ur10": "ur"}
 ARMS = list(FAMILY)
 
 

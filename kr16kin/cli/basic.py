@@ -43,7 +43,28 @@ def info_dict(robot) -> dict:
         "moving_mass_kg": float(pin.computeTotalMass(robot.model)),
         "zero_pose_flange": T0.tolist(),
         "zero_pose_kuka": to_kuka(T0).tolist(),
+        "ik_family": family_dict(robot),
     }
+
+
+def family_dict(robot) -> dict:
+    """The closed-form family :func:`kr16kin.ik.families.detect` finds and its derived parameters,
+    or why none fits (``kind`` None)."""
+    from dataclasses import asdict
+
+    from ..errors import KinematicsError
+    from ..ik.families import detect
+
+    try:
+        fam = detect(robot)
+    except KinematicsError as exc:
+        return {"kind": None, "reason": str(exc)}
+    params = fam.params.as_dict() if hasattr(fam.params, "as_dict") else asdict(fam.params)
+    out = {"kind": fam.kind, "params": {k: list(v) if isinstance(v, tuple) else v for k, v in params.items()}}
+    if fam.kind == "opw":
+        out["T_base_family"] = fam.T_base_family.tolist()
+        out["T_family_tip"] = fam.T_family_tip.tolist()
+    return out
 
 
 def info(args: argparse.Namespace) -> int:
@@ -63,6 +84,18 @@ def info(args: argparse.Namespace) -> int:
     print("flange at q = 0:")
     print(matrix_str(np.array(d["zero_pose_flange"])))
     print(f"  KUKA  X {k[0]:.3f}  Y {k[1]:.3f}  Z {k[2]:.3f} mm   A {k[3]:.3f}  B {k[4]:.3f}  C {k[5]:.3f} deg")
+    fam = d["ik_family"]
+    if fam["kind"] is None:
+        print(f"IK family  none (solver=\"analytic\" refuses this arm): {fam['reason']}")
+        return 0
+    label = {"opw": "opw (ortho-parallel base, spherical wrist)", "ur": "ur (axes 2-4 parallel, offset wrist)"}
+    print(f"IK family  {label.get(fam['kind'], fam['kind'])}, parameters derived from the model:")
+    for key, v in fam["params"].items():
+        if isinstance(v, list):  # offsets [rad] or sign corrections
+            shown = " ".join(f"{x:.6g}" for x in v) + ("  [rad]" if key == "offsets" else "")
+        else:
+            shown = f"{v:.6g}  [m]"
+        print(f"  {key:<17}{shown}")
     return 0
 
 

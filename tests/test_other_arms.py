@@ -1,0 +1,211 @@
+"""URDF swap: the same API on arms other than the KR 16-2.
+
+Arms: the bundled KR 16-2, three OPW arms generated from published parameter sets
+(ABB IRB 2400/10, KUKA KR 6 R700 sixx, Staubli TX40: :mod:`arms`) and example-robot-data's
+UR3, UR5, UR10. Every check is against something independent of the closed forms: yourdfpy's
+FK, the published OPW forward formula, Pinocchio-based ``robot.fk`` round trips, the generating
+configuration, a count of windings done by integer arithmetic, the numeric solver.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yourdfpy
+from arms import ARMS, FAMILY, OPW_ARMS, UR_DH, chain_urdf, erd_file, load_arm, opw_forward, opw_urdf
+
+from kr16kin import Robot
+from kr16kin.errors import KinematicsError, URDFError
+from kr16kin.ik import available
+from kr16kin.ik.base import wrap_angle
+from kr16kin.ik.families import detect
+
+TWO_PI = 2 * np.pi
+
+
+@pytest.fixture(scope="module")
+def arm_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("arms")
+
+
+@pytest.fixture(scope="module")
+def robots(arm_dir) -> dict[str, Robot]:
+    return {name: load_arm(name, arm_dir) for name in ARMS}
+
+
+def _pose_error(robot: Robot, Q: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Max entry error of ``robot.fk(Q[i])`` against ``T[i]``, ``(N,)``."""
+    return np.abs(robot.fk(Q) - T).max(axis=(-2, -1))
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_detected_family(robots, name):
+    robot = robots[name]
+    fam = detect(robot)
+    assert fam.kind == FAMILY[name]
+    if fam.kind == "opw" and name in OPW_ARMS:  # lengths are the published set
+        ref = OPW_ARMS[name]
+        got = [getattr(fam.params, k) for k in ("a1", "a2", "b", "c1", "c2", "c3", "c4")]
+        np.testing.assert_allclose(got, [ref[k] for k in ("a1", "a2", "b", "c1", "c2", "c3", "c4")], atol=1e-12)
+    if fam.kind == "ur":  # the published UR DH table
+        d1, a2, a3, d4, d5, d6 = UR_DH[name]
+        got = [fam.params.d1, fam.params.a2, fam.params.a3, fam.params.d4, fam.params.d5, fam.params.d6]
+        np.testing.assert_allclose(got, [d1, -a2, -a3, d4, d5, d6], atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_fk_agrees_with_yourdfpy(robots, name):
+    robot = robots[name]
+    urdf = yourdfpy.URDF.load(str(robot.urdf_path), build_scene_graph=True, load_meshes=False)
+    Q = np.random.default_rng(10).uniform(robot.lower, robot.upper, (200, 6))
+    ours = robot.fk(Q)
+    for q, T in zip(Q, ours):
+        urdf.update_cfg(dict(zip(robot.joint_names, q)))
+        theirs = urdf.get_transform(robot.tip_link, robot.base_link)
+        assert np.abs(theirs - T).max() < 1e-12
+    if name in OPW_ARMS:  # and the generated file is the published OPW chain
+        assert np.abs(opw_forward(name, Q) - ours).max() < 1e-12
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_analytic_round_trip_1000(robots, name):
+    """10^3 random in-limit q: every in-limit branch reproduces the pose to 1e-10 and one of
+    them is q (mod 2 pi: the batch keeps one in-limit winding per branch)."""
+    robot = robots[name]
+    q = np.random.default_rng(11).uniform(robot.lower, robot.upper, (1000, 6))
+    T = robot.fk(q)
+    res = robot.ik_batch(T)
+    assert res.solutions.shape == (1000, 8, 6)
+    ok = res.within_limits
+    assert ok.any(axis=1).all()
+    S = res.solutions[ok]
+    assert robot.within_limits(S).all()
+    pose_err = _pose_error(robot, S, np.broadcast_to(T[:, None], (1000, 8, 4, 4))[ok])
+    assert pose_err.max() < 1e-10
+    dq = np.where(ok, np.abs(wrap_angle(res.solutions - q[:, None])).max(-1), np.inf)
+    assert dq.min(axis=1).max() < 1e-10
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_single_pose_ik_gives_every_winding(robots, name):
+    """``robot.ik``: every in-limit solution, each winding of a joint whose range exceeds one
+    turn; the generating q itself (not mod 2 pi) is among them, and the count is the product
+    over joints of the in-limit windings of each geometric branch (integer arithmetic here)."""
+    robot = robots[name]
+    lo, hi = robot.lower, robot.upper
+    q = np.random.default_rng(12).uniform(lo, hi, (15, 6))
+    for qk in q:
+        T = robot.fk(qk)
+        res = robot.ik(T)
+        S = np.asarray(res.solutions)
+        assert res.success and robot.within_limits(S).all()
+        assert _pose_error(robot, S, T).max() < 1e-10
+        assert np.abs(S - qk).max(-1).min() < 1e-10
+        raw = np.asarray(robot.ik(T, limits=False).solutions)
+        windings = np.floor((hi + 1e-10 - raw) / TWO_PI) - np.ceil((lo - 1e-10 - raw) / TWO_PI) + 1
+        assert len(S) == int(np.prod(np.maximum(windings, 0), axis=1).sum())
+        i, j = np.triu_indices(len(S), 1)
+        assert np.abs(S[i] - S[j]).max(-1).min() > 1e-6  # all distinct
+
+
+def test_ur_windings_multiply_solutions(robots):
+    """UR joints span +-2 pi (the elbow +-pi): a generic UR5 pose has 8 * 2^5 = 256 in-limit
+    solutions (the documented bound), and ``limits=False`` gives the 8 geometric branches."""
+    robot = robots["ur5"]
+    T = robot.fk(np.array([0.3, -1.2, 1.1, -0.4, 0.9, 0.2]))
+    assert len(robot.ik(T).solutions) == 256
+    assert len(robot.ik(T, limits=False).solutions) == 8
+
+
+def test_continuous_joints_are_one_turn(arm_dir):
+    """Continuous A4 and A6 (IRB 2400 edited): limits become [-pi, pi], one winding each."""
+    text = opw_urdf("irb2400")
+    for j in (4, 6):
+        text, n = re.subn(rf'(<joint name="joint_{j}" type=")revolute(">(?:(?!</joint>).)*?)<limit lower="[^"]*" '
+                          r'upper="[^"]*" ', r"\1continuous\2<limit ", text, flags=re.S)
+        assert n == 1
+    path = arm_dir / "irb2400_continuous.urdf"
+    path.write_text(text)
+    robot = Robot.from_urdf(path)
+    assert robot.continuous.tolist() == [False, False, False, True, False, True]
+    np.testing.assert_allclose(robot.lower[[3, 5]], -np.pi)
+    np.testing.assert_allclose(robot.upper[[3, 5]], np.pi)
+    q = np.random.default_rng(13).uniform(robot.lower, robot.upper, (20, 6))
+    for qk in q:
+        T = robot.fk(qk)
+        S = np.asarray(robot.ik(T).solutions)
+        assert len(S) <= 8 and np.abs(S[:, [3, 5]]).max() <= np.pi
+        assert np.abs(S - qk).max(-1).min() < 1e-10
+
+
+# ----------------------------------------------------------------------------- refusals
+
+
+@pytest.mark.parametrize("n", [5, 7])
+def test_wrong_chain_length_is_refused(tmp_path, n):
+    path = tmp_path / f"chain{n}.urdf"
+    path.write_text(chain_urdf(n))
+    with pytest.raises(URDFError, match="6 movable joints"):
+        Robot.from_urdf(path)
+    with pytest.raises(URDFError, match=rf"expected 6 revolute joints between 'base_link' and 'tool0', found {n}: "
+                                        r"joint_1 \(revolute\)"):
+        Robot.from_urdf(path, tip="tool0")
+
+
+def test_gripper_and_extra_branches_are_fine(tmp_path):
+    """Extra movable joints off the chain (two gripper fingers) are locked; the chain is the 6R arm."""
+    text = opw_urdf("kr6_r700")
+    extra = "".join(
+        f'  <link name="finger_{k}"/>\n  <joint name="finger_{k}_joint" type="prismatic">\n'
+        f'    <parent link="tool0"/>\n    <child link="finger_{k}"/>\n    <origin xyz="0 {s}0.02 0.05" rpy="0 0 0"/>\n'
+        f'    <axis xyz="0 1 0"/>\n    <limit lower="0" upper="0.04" effort="10" velocity="1"/>\n  </joint>\n'
+        for k, s in ((1, ""), (2, "-")))
+    path = tmp_path / "kr6_gripper.urdf"
+    path.write_text(text.replace("</robot>", extra + "</robot>"))
+    robot = Robot.from_urdf(path, tip="tool0")
+    assert robot.dof == 6 and detect(robot).kind == "opw"
+    q = np.random.default_rng(14).uniform(robot.lower, robot.upper, (50, 6))
+    np.testing.assert_allclose(robot.fk(q), opw_forward("kr6_r700", q), atol=1e-12)
+
+
+def test_arm_of_neither_family_is_refused_but_numeric_works(tmp_path):
+    path = tmp_path / "chain6.urdf"
+    path.write_text(chain_urdf(6))
+    robot = Robot.from_urdf(path)
+    q = np.full(6, 0.3)
+    T = robot.fk(q)
+    with pytest.raises(KinematicsError) as exc:
+        robot.ik(T, solver="analytic")
+    msg = str(exc.value)
+    assert "OPW check failed: A3 parallel to A2" in msg and "UR: not a UR-type arm: axes 2, 3, 4 are not parallel" in msg
+    assert 'solver="numeric"' in msg and 'solver="bees"' in msg
+    res = robot.ik(T, solver="numeric")
+    assert res.success and _pose_error(robot, np.asarray(res.solutions), T).max() < 1e-9
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def test_cli_info_prints_the_family(capsys, arm_dir):
+    from kr16kin.cli import main
+
+    assert main(["info", "--urdf", str(erd_file("ur5_robot.urdf"))]) == 0
+    out = capsys.readouterr().out
+    assert "IK family  ur" in out
+    assert re.search(r"d4\s+0\.10915\s+\[m\]", out) and re.search(r"a2\s+0\.425\s+\[m\]", out)
+    path = arm_dir / "tx40_cli.urdf"
+    path.write_text(opw_urdf("tx40"))
+    assert main(["info", "--urdf", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "IK family  opw" in out and re.search(r"\bb\s+0\.035\s+\[m\]", out)
+    path = arm_dir / "chain6_cli.urdf"
+    path.write_text(chain_urdf(6))
+    assert main(["info", "--urdf", str(path), "--json"]) == 0
+    import json
+
+    fam = json.loads(capsys.readouterr().out)["ik_family"]
+    assert fam["kind"] is None and "no closed-form IK family" in fam["reason"]
+
