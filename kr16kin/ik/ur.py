@@ -26,6 +26,13 @@ the ``-`` root of its step); NaN marks a branch that does not exist. Angles are 
 (-pi, pi]; windings and joint limits are the analytic layer's business
 (:mod:`kr16kin.ik.analytic`).
 
+Windings: UR joints span +-2 pi (URDFs of example-robot-data: the elbow +-pi), so each
+geometric branch has 2 in-limit windings per +-2 pi joint, 3 when that joint's value is
+exactly 0 mod 2 pi: ``robot.ik`` returns up to 8 * 2^5 = 256 solutions at a generic pose
+(8 * 3^5 at most). That product is the cap: no winding outside the limits is ever returned,
+and ``robot.ik(T, limits=False)`` / ``robot.ik_batch`` give one per branch (8). Narrow the
+URDF limits (or declare the joints ``continuous``: one turn, [-pi, pi]) to get fewer.
+
 Singularities (flagged by :func:`inverse_with_flags`): wrist (axis 6 parallel to axes
 2-4, both ``q5`` roots meet: a one-parameter family of solutions, since axes 4 and 6 are
 parallel but ``d5`` apart; the caller's ``q6_free`` is kept and joints 2-4 follow), shoulder
