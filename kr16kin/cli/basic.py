@@ -75,9 +75,10 @@ def info(args: argparse.Namespace) -> int:
         return 0
     print(f"robot      {d['name']}   ({d['urdf'] or 'bundled'})")
     print(f"chain      {d['base']} -> {d['tip']}, {robot.dof} revolute joints")
-    print(f"{'joint':<12}{'type':<12}{'lower deg':>10}{'upper deg':>10}{'deg/s':>8}{'N m':>8}{'kg':>8}  link")
+    w = max(12, 2 + max(len(j["name"]) for j in d["joints"]))  # other arms' joint names are longer
+    print(f"{'joint':<{w}}{'type':<12}{'lower deg':>10}{'upper deg':>10}{'deg/s':>8}{'N m':>8}{'kg':>8}  link")
     for j in d["joints"]:
-        print(f"{j['name']:<12}{j['type']:<12}{j['lower_deg']:>10.1f}{j['upper_deg']:>10.1f}"
+        print(f"{j['name']:<{w}}{j['type']:<12}{j['lower_deg']:>10.1f}{j['upper_deg']:>10.1f}"
               f"{j['velocity_deg_s']:>8.0f}{j['effort_Nm']:>8.0f}{j['mass_kg']:>8.2f}  {j['child']}")
     print(f"moving mass {d['moving_mass_kg']:.2f} kg (pinocchio.computeTotalMass)")
     k = d["zero_pose_kuka"]
