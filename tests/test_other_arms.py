@@ -141,6 +141,26 @@ def test_continuous_joints_are_one_turn(arm_dir):
         assert np.abs(S - qk).max(-1).min() < 1e-10
 
 
+def test_tool_and_other_base_on_a_ur():
+    """A TCP offset by ``tool=`` and the chain from ``base_link``: the solver removes the tool."""
+    from scipy.spatial.transform import Rotation
+
+    tool = np.eye(4)
+    tool[:3, :3] = Rotation.from_rotvec([0.2, -0.5, 0.1]).as_matrix()
+    tool[:3, 3] = (0.03, -0.01, 0.15)
+    robot = Robot.from_urdf(erd_file("ur10_robot.urdf"), base="base_link", tool=tool)
+    assert robot.base_link == "base_link" and detect(robot).kind == "ur"
+    q = np.random.default_rng(15).uniform(robot.lower, robot.upper, (200, 6))
+    T = robot.fk(q)
+    np.testing.assert_allclose(T, Robot.from_urdf(erd_file("ur10_robot.urdf"), base="base_link").fk(q) @ tool,
+                               atol=1e-14)
+    res = robot.ik_batch(T)
+    ok = res.within_limits
+    assert _pose_error(robot, res.solutions[ok], np.broadcast_to(T[:, None], (200, 8, 4, 4))[ok]).max() < 1e-10
+    dq = np.where(ok, np.abs(wrap_angle(res.solutions - q[:, None])).max(-1), np.inf)
+    assert dq.min(axis=1).max() < 1e-10
+
+
 # ----------------------------------------------------------------------------- refusals
 
 
