@@ -123,31 +123,42 @@ def _data(model: pin.Model, robot: Robot) -> pin.Data:
     return cache[id(model)][1]
 
 
+def _pool(model: pin.Model, robot: Robot) -> pin.ModelPool:
+    cache = robot.__dict__.setdefault("_dyn_pool", {})
+    if id(model) not in cache:
+        cache[id(model)] = (model, pin.ModelPool(model, 1))
+    return cache[id(model)][1]
+
+
 def joint_torques(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike,
-                  payload: Payload | None = None) -> NDArray[np.float64]:
+                  payload: Payload | None = None, *, threads: int = 1) -> NDArray[np.float64]:
     """Inverse dynamics ``tau = M(q) qdd + C(q, qd) qd + g(q)`` [N m] by Pinocchio RNEA.
+
+    A batch runs in one call of ``pin.rneaInParallel`` (the loop over samples in C++).
 
     Args:
         q, qd, qdd: ``(N, 6)`` (or ``(6,)``) positions [rad], velocities [rad/s], accelerations [rad/s^2].
         payload: a load at the tip frame, or None (the bare arm).
+        threads: OpenMP threads for a batch (default 1).
 
     Returns:
         ``(N, 6)`` (or ``(6,)``) joint torques [N m].
 
     Raises:
-        InputError: shapes differ or hold NaN/inf.
+        InputError: shapes differ or hold NaN/inf, or ``threads < 1``.
     """
     Q, V, A = (check_q(x, robot.dof, w) for x, w in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
     if not (Q.shape == V.shape == A.shape):
         raise InputError(f"q, qd, qdd must have the same shape, got {Q.shape}, {V.shape}, {A.shape}")
     model = model_with_payload(robot, payload)
-    data = _data(model, robot)
     if Q.ndim == 1:
-        return pin.rnea(model, data, Q, V, A).copy()
-    out = np.empty_like(Q)
-    for k in range(len(Q)):
-        out[k] = pin.rnea(model, data, Q[k], V[k], A[k])
-    return out
+        return pin.rnea(model, _data(model, robot), Q, V, A).copy()
+    if not isinstance(threads, (int, np.integer)) or isinstance(threads, bool) or threads < 1:
+        raise InputError(f"threads must be an integer >= 1, got {threads!r}")
+    tau = np.empty((robot.dof, len(Q)), order="F")
+    if len(Q):
+        pin.rneaInParallel(int(threads), _pool(model, robot), Q.T, V.T, A.T, tau)
+    return tau.T.copy()
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,11 @@ Here:
   multiple of 2 pi nearest to its previous value that stays inside the limits, so A4/A6 never
   jump by 2 pi. The first point takes the winding nearest to ``q_start`` (default: the middle
   of the joint ranges). A point where a branch has no solution is *infeasible* and reported
-  with its reason (no IK solution / branch absent / outside joint limits / singular /
-  residual above tolerance) - never skipped silently; a step larger than ``step_bound``
+  with its reason (no IK solution / branch absent / outside joint limits, naming the joint /
+  singular / residual above tolerance) - never skipped silently; a solver whose ``solve``
+  takes ``limits`` (the closed form) is asked for its raw branches (``limits=False``) so that
+  the joint limits are applied here, by winding, and a violated limit is told apart from an
+  absent branch; a step larger than ``step_bound``
   between consecutive feasible points is reported as a jump.
 * :func:`reference_track` is the "like ADAMS" reference: continuation of one branch from a
   start configuration in small Cartesian steps (default 5 mm), each solved by the numeric
@@ -181,8 +184,30 @@ def _pick(robot: Robot, res: IKResult, b: int, ref: NDArray[np.float64], pos_tol
         if d < dist:
             best, dist = q, d
     if best is None:
-        return None, "outside joint limits", name
+        return None, "outside joint limits (" + _limit_violation(res.solutions[idx[0]], robot.lower, robot.upper) + ")", name
     return best, "", name
+
+
+def _limit_violation(q: NDArray[np.float64], lower: NDArray[np.float64], upper: NDArray[np.float64]) -> str:
+    """Which joints of ``q`` have no in-limit representative ``q + 2 pi k``, in degrees."""
+    out = []
+    for j in range(len(q)):
+        if unwind(q[j:j + 1], q[j:j + 1], lower[j:j + 1], upper[j:j + 1]) is None:
+            out.append(f"A{j + 1} = {np.degrees(q[j]):.1f} deg, limits [{np.degrees(lower[j]):.0f}, "
+                       f"{np.degrees(upper[j]):.0f}]")
+    return "; ".join(out) or "no common winding"
+
+
+def _accepts(robot: Robot, solver: str, option: str) -> bool:
+    """Whether the registered solver's ``solve`` takes keyword ``option``."""
+    import inspect
+
+    from .ik.registry import solver_for
+
+    try:
+        return option in inspect.signature(solver_for(robot, solver).solve).parameters
+    except (TypeError, ValueError):
+        return False
 
 
 def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str = "analytic",
@@ -216,6 +241,8 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
     if start.ndim != 1:
         raise InputError(f"q_start must have shape ({robot.dof},), got {start.shape}")
     t0 = time.perf_counter()
+    if "limits" not in options and _accepts(robot, solver, "limits"):
+        options["limits"] = False  # raw branches: a branch outside the limits is named as such, not "absent"
     results = tuple(robot.ik(Tk, solver=solver, **options) for Tk in T)
     P = len(T)
     tracks = []

@@ -41,8 +41,7 @@ def _colors(n: int) -> list[Any]:
 def _save(fig: Any, path: str | FilePath) -> FilePath:
     p = FilePath(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(p, dpi=90)
+    fig.savefig(p, dpi=80)
     _plt().close(fig)
     return p
 
@@ -72,7 +71,7 @@ def fig_joint_angles(path: str | FilePath, series: Mapping[str, tuple[NDArray, N
         ax.grid(alpha=0.3)
     fig.legend(loc="lower center", ncol=5, fontsize=8)
     fig.suptitle(title or "Joint angles by branch (Fig. 6)")
-    fig.subplots_adjust(bottom=0.15)
+    fig.subplots_adjust(left=0.06, right=0.98, top=0.9, bottom=0.17, wspace=0.3, hspace=0.4)
     return _save(fig, path)
 
 
@@ -93,7 +92,7 @@ def fig_flange_xyz(path: str | FilePath, series: Mapping[str, tuple[NDArray, NDA
         ax.grid(alpha=0.3)
     fig.legend(loc="lower center", ncol=5, fontsize=8)
     fig.suptitle(title or "Flange position against the path (Fig. 7)")
-    fig.subplots_adjust(bottom=0.25)
+    fig.subplots_adjust(left=0.06, right=0.98, top=0.85, bottom=0.3, wspace=0.3)
     return _save(fig, path)
 
 
@@ -108,6 +107,7 @@ def fig_deviation(path: str | FilePath, series: Mapping[str, tuple[NDArray, NDAr
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, ncol=2)
     ax.set_title(title or "Path deviation (Fig. 8)")
+    fig.subplots_adjust(left=0.1, right=0.97, top=0.92, bottom=0.12)
     return _save(fig, path)
 
 
@@ -129,5 +129,5 @@ def fig_torques(path: str | FilePath, series: Mapping[str, tuple[NDArray, NDArra
         ax.grid(alpha=0.3)
     fig.legend(loc="lower center", ncol=5, fontsize=8)
     fig.suptitle(title or "Joint torques by branch (Fig. 9)")
-    fig.subplots_adjust(bottom=0.15)
+    fig.subplots_adjust(left=0.06, right=0.98, top=0.9, bottom=0.17, wspace=0.3, hspace=0.4)
     return _save(fig, path)
