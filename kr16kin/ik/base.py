@@ -37,6 +37,7 @@ __all__ = [
     "IKSolver",
     "make_result",
     "label_branches",
+    "wrist_points",
     "wrap_angle",
     "POSITION_TOL",
     "ORIENTATION_TOL",
@@ -91,6 +92,8 @@ class _BranchGeometry:
         w1 = oM1.actInv(oM5.translation)  # wrist point in joint-1 frame
         f = w1 - a1 * (a1 @ w1)
         self.a1 = a1
+        self.data = m.createData()  # for residual FK (kept apart from robot.data)
+        self.lower, self.upper = robot.lower, robot.upper
         self.forward = f / np.linalg.norm(f) if np.linalg.norm(f) > 1e-9 else _perp(a1)
         # Elbow: signed angle about axis 3 from the wrist point (seen from joint 3) to the
         # direction joint 2 -> joint 3, both in joint-3 coordinates at q3 = 0.
@@ -99,6 +102,16 @@ class _BranchGeometry:
         v = oM3.rotation.T @ (oM3.translation - oM2.translation)
         u, v = u - a3 * (a3 @ u), v - a3 * (a3 @ v)
         self.phi = float(np.arctan2(a3 @ np.cross(u, v), u @ v)) if np.linalg.norm(v) > 1e-9 else 0.0
+        # Rodrigues tables of joints 2..4 (R_i(q) = A0 + sin q A1 + cos q A2, placement rotation
+        # included) and the placements' translations 2..5: the wrist point in joint-1
+        # coordinates is P2 + R2 (P3 + R3 (P4 + R4 P5)), evaluated for whole batches at once.
+        self.tables = []
+        for i in (2, 3, 4):
+            a = _axis(robot, i)
+            K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+            Rp = m.jointPlacements[i].rotation
+            self.tables.append((Rp @ (np.eye(3) + K @ K), Rp @ K, -Rp @ K @ K))
+        self.P = [np.array(m.jointPlacements[i].translation) for i in (2, 3, 4, 5)]
 
 
 def _axis(robot: Robot, i: int) -> NDArray[np.float64]:
@@ -122,26 +135,41 @@ def _geometry(robot: Robot) -> _BranchGeometry:
     return g
 
 
+_BRANCHES: dict[tuple[int, int], Branch] = {}
+
+
+def _branch(status: int, turn: int) -> Branch:
+    """The (immutable, shared) Branch of a KUKA status/turn pair; status encodes the three labels."""
+    b = _BRANCHES.get((status, turn))
+    if b is None:
+        b = _BRANCHES[(status, turn)] = Branch("back" if status & 1 else "front", "up" if status & 2 else "down",
+                                               "flip" if status & 4 else "noflip", status, turn)
+    return b
+
+
+def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
+    """The wrist point (origin of joint 5) in joint-1 coordinates, ``(K, 3)``, vectorised."""
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    g = _geometry(robot)
+    v = np.broadcast_to(g.P[3], (len(Q), 3))
+    for (A0, A1, A2), P, j in zip(g.tables[::-1], g.P[2::-1], (3, 2, 1)):
+        s, c = np.sin(Q[:, j])[:, None], np.cos(Q[:, j])[:, None]
+        v = P + v @ A0.T + s * (v @ A1.T) + c * (v @ A2.T)
+    return v
+
+
 def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
     """The :class:`Branch` of every configuration in ``Q`` (``(K, 6)``), same rule for every solver."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     if len(Q) == 0:
         return []
-    import pinocchio as pin
-
     g = _geometry(robot)
-    out = []
-    for q in Q:
-        # the wrist point (origin of joint 5) in joint-1 coordinates
-        pin.forwardKinematics(robot.model, robot.data, q)
-        w1 = robot.data.oMi[1].actInv(robot.data.oMi[5].translation)
-        back = bool(w1 @ g.forward < 0)
-        up = bool(wrap_angle(q[2] - g.phi) >= 0)
-        flip = bool(q[4] <= 0)
-        status = int(back) | (int(up) << 1) | (int(flip) << 2)
-        turn = int(sum(1 << i for i in range(6) if q[i] < 0))
-        out.append(Branch("back" if back else "front", "up" if up else "down", "flip" if flip else "noflip", status, turn))
-    return out
+    back = wrist_points(robot, Q) @ g.forward < 0
+    up = wrap_angle(Q[:, 2] - g.phi) >= 0
+    flip = Q[:, 4] <= 0
+    status = back.astype(int) | (up.astype(int) << 1) | (flip.astype(int) << 2)
+    turn = (Q < 0) @ (1 << np.arange(Q.shape[1]))
+    return [_branch(s, t) for s, t in zip(status.tolist(), turn.tolist())]
 
 
 @dataclass(frozen=True)
@@ -278,13 +306,13 @@ def make_result(
     defaults to the smallest singular value of the Jacobian being under 1e-6.
     """
     Q = np.asarray(solutions, dtype=float).reshape(-1, robot.dof)
+    target = np.asarray(target, dtype=float)
     if len(Q):
-        T = robot.fk_batch(Q)
-        from ..poses import orientation_distance, position_distance
-
-        pos = np.atleast_1d(position_distance(T, target))
-        ori = np.atleast_1d(orientation_distance(T, target))
-        lim = np.atleast_1d(robot.within_limits(Q, tol=1e-12))
+        T = _fk_small(robot, Q) if len(Q) <= _SMALL_BATCH else robot.fk_batch(Q)
+        pos = np.linalg.norm(T[:, :3, 3] - target[:3, 3], axis=1)
+        ori = _rotation_angles(T[:, :3, :3], target[:3, :3])
+        g = _geometry(robot)
+        lim = np.all((Q >= g.lower - 1e-12) & (Q <= g.upper + 1e-12), axis=1)
         if singular is None:
             sing = np.array([np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1] < 1e-6 for q in Q])
         else:
@@ -301,4 +329,28 @@ def make_result(
                    f"best residual {pos.min():.3g} m / {ori.min():.3g} rad exceeds tolerance "
                    f"{position_tol:g} m / {orientation_tol:g} rad")
     return IKResult(Q, br, pos, ori, lim, sing, success, message, solver, time.perf_counter() - t_start,
-                    np.asarray(target, dtype=float), dict(info or {}))
+                    target, dict(info or {}))
+
+
+#: Up to this many configurations, residual FK goes through Pinocchio one by one (less overhead).
+_SMALL_BATCH = 64
+
+
+def _fk_small(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """TCP poses of a few configurations through Pinocchio (same frames as ``robot.fk``)."""
+    import pinocchio as pin
+
+    g = _geometry(robot)
+    m, d, fid = robot.model, g.data, robot._tip_frame
+    out = np.empty((len(Q), 4, 4))
+    for k, q in enumerate(Q):
+        pin.forwardKinematics(m, d, q)
+        out[k] = pin.updateFramePlacement(m, d, fid).homogeneous
+    return robot._T_base_world @ out @ robot.tool
+
+
+def _rotation_angles(R: NDArray[np.float64], R_target: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angle [rad] of ``R_k^T R_target`` for each ``R_k`` (as :func:`kr16kin.poses.orientation_distance`)."""
+    M = np.swapaxes(R, 1, 2) @ R_target
+    axis = np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], 1)
+    return np.arctan2(0.5 * np.linalg.norm(axis, axis=1), 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0))

@@ -1,0 +1,186 @@
+"""The closed-form IK solver (``solver="analytic"``): every branch, every in-limit winding.
+
+:class:`AnalyticSolver` works for any arm whose family :func:`kr16kin.ik.families.detect`
+recognises (OPW: Brandstötter et al. 2014, the family of the KR 16-2 and of the paper's
+Section 4; UR-type arms if ``kr16kin.ik.ur`` is installed). Steps of :meth:`~AnalyticSolver.solve`:
+
+1. TCP target -> tip-link pose (``T @ inv(robot.tool)``);
+2. the 8 raw geometric branches of the family (NaN where one does not exist);
+3. with ``limits=True`` (default) every in-limit representative ``q + 2 pi k`` of every
+   branch: a joint whose range exceeds 2 pi (A1 at +-185 deg, A4 and A6 at +-350 deg on the
+   KR 16-2) can give two; branches with no in-limit representative are dropped;
+4. coincident branches (stretched or folded elbow, A5 = 0) are returned once;
+5. the result through :func:`kr16kin.ik.base.make_result` (residuals measured by FK, branch
+   labels by :func:`kr16kin.ik.base.label_branches`, the same rule for every solver).
+
+Singularities: at A5 = 0 only A4 + A6 is determined, A4 keeps the seed's value (0 without a
+seed); with the wrist centre on the A1 axis A1 is free, the seed's A1 (or 0) is used; both are
+flagged ``singular``. An unreachable pose gives an empty result whose message says how far
+out it is; a pose whose solutions all violate the limits says so.
+
+:meth:`~AnalyticSolver.solve_batch` does steps 1-3 for ``(N, 4, 4)`` targets in numpy, no
+loop over poses, keeping the fixed 8 slots (one in-limit representative per slot).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .base import IKResult, make_result
+from .families import Family, detect
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["AnalyticSolver", "BatchIKResult", "LIMIT_TOL", "DUPLICATE_TOL"]
+
+#: A solution up to this far [rad] outside a limit counts as at the limit (and is clipped onto it).
+LIMIT_TOL = 1e-10
+#: Solutions closer than this [rad, max over joints] are the same solution.
+DUPLICATE_TOL = 1e-7
+_TWO_PI = 2 * np.pi
+
+
+@dataclass(frozen=True)
+class BatchIKResult:
+    """Closed-form IK of ``N`` targets, all 8 geometric branches in a fixed order.
+
+    Attributes:
+        solutions: ``(N, 8, 6)`` [rad]; NaN where a branch does not exist; each branch moved to
+            an in-limit representative (``q + 2 pi k``) where one exists (with ``limits=True``).
+        valid: ``(N, 8)`` the branch exists.
+        within_limits: ``(N, 8)`` the branch (as stored) lies inside the joint limits.
+        singular: ``(N, 8)`` within 1e-6 of a wrist, shoulder or elbow singularity.
+    """
+
+    solutions: NDArray[np.float64]
+    valid: NDArray[np.bool_]
+    within_limits: NDArray[np.bool_]
+    singular: NDArray[np.bool_]
+
+    def __len__(self) -> int:
+        return len(self.solutions)
+
+    @property
+    def counts(self) -> NDArray[np.int_]:
+        """``(N,)`` number of in-limit branches per target."""
+        return self.within_limits.sum(1)
+
+
+class AnalyticSolver:
+    """Closed-form IK for the arms :func:`kr16kin.ik.families.detect` accepts.
+
+    Raises:
+        KinematicsError: (at construction) the arm fits no closed-form family.
+    """
+
+    name: ClassVar[str] = "analytic"
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self.family: Family = detect(robot)
+        self._lower, self._upper = robot.lower, robot.upper
+        self._tool_inv = np.linalg.inv(robot.tool)
+        self._tool_identity = bool(np.array_equal(robot.tool, np.eye(4)))
+        #: joints whose range holds more than one turn (they may have several in-limit representatives)
+        self._multi = np.flatnonzero(self._upper - self._lower >= _TWO_PI - 2 * LIMIT_TOL)
+
+    # ------------------------------------------------------------------ single pose
+
+    def solve(self, target: NDArray[np.float64], *, q_seed: NDArray[np.float64] | None = None,
+              limits: bool = True) -> IKResult:
+        """Every solution of one validated 4x4 TCP target.
+
+        Args:
+            target: the TCP pose in the base frame (validated by ``robot.ik``).
+            q_seed: optional; supplies the joints that are free at a singularity (A1 with the
+                wrist centre on the A1 axis; A4 at A5 = 0 on OPW arms, A6 on UR arms).
+            limits: True: only in-limit solutions, every winding; False: the raw 8 branches.
+        """
+        t0 = time.perf_counter()
+        T = target if self._tool_identity else target @ self._tool_inv
+        Q, sing = self.family.inverse(T[None], q_seed)
+        Q, sing = Q[0], None if sing is None else sing[0]
+        slot = np.flatnonzero(~np.isnan(Q[:, 0]))
+        n_geo = len(slot)
+        Q = Q[slot]
+        sing = None if sing is None else sing[slot]
+        message = ""
+        if n_geo == 0:
+            message = self.family.reach_message(T)
+        elif limits:
+            Q, keep = self._windings(Q)
+            slot, sing = slot[keep], None if sing is None else sing[keep]
+            if len(Q) == 0:
+                message = (f"all {n_geo} geometric solutions lie outside the joint limits "
+                           "(limits=False gives the raw branches)")
+        if len(Q) > 1:
+            keep = _unique(Q, wrap=not limits)
+            Q, slot, sing = Q[keep], slot[keep], None if sing is None else sing[keep]
+        return make_result(self.robot, target, Q, solver=self.name, t_start=t0, message=message, singular=sing,
+                           info={"geometric_branches": n_geo, "branch_slots": tuple(int(s) for s in slot),
+                                 "family": self.family.kind})
+
+    def _windings(self, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int_]]:
+        """Every in-limit representative of each row of ``Q`` and the row it came from."""
+        lo, hi = self._lower, self._upper
+        Q = Q + _TWO_PI * np.ceil((lo - LIMIT_TOL - Q) / _TWO_PI)  # lowest representative >= lo
+        src = np.flatnonzero((Q <= hi + LIMIT_TOL).all(1))
+        Q = Q[src]
+        for j in self._multi:
+            new = Q
+            idx = src
+            while True:
+                up = new[:, j] + _TWO_PI <= hi[j] + LIMIT_TOL
+                if not up.any():
+                    break
+                new, idx = new[up].copy(), idx[up]
+                new[:, j] += _TWO_PI
+                Q, src = np.concatenate([Q, new]), np.concatenate([src, idx])
+        order = np.argsort(src, kind="stable")
+        return np.clip(Q[order], lo, hi), src[order]
+
+    # ------------------------------------------------------------------ batch
+
+    def solve_batch(self, targets: NDArray[np.float64], *, limits: bool = True) -> BatchIKResult:
+        """All 8 branches of ``(N, 4, 4)`` validated TCP targets, vectorised over poses and branches.
+
+        Args:
+            targets: TCP poses in the base frame (validated by ``robot.ik_batch``).
+            limits: True: each branch moved to an in-limit representative where one exists;
+                False: the raw branches wrapped to (-pi, pi].
+        """
+        T = targets if self._tool_identity else targets @ self._tool_inv
+        Q, sing = self.family.inverse(T)
+        valid = ~np.isnan(Q[..., 0])
+        lo, hi = self._lower, self._upper
+        if limits:
+            Qm = Q + _TWO_PI * np.ceil((lo - LIMIT_TOL - Q) / _TWO_PI)
+            inl = (Qm <= hi + LIMIT_TOL).all(-1)
+            Q = np.where(inl[..., None], np.clip(Qm, lo, hi), Q)
+        else:
+            with np.errstate(invalid="ignore"):
+                inl = ((Q >= lo - LIMIT_TOL) & (Q <= hi + LIMIT_TOL)).all(-1)
+        if sing is None:
+            sing = np.zeros(valid.shape, bool)
+        return BatchIKResult(Q, valid, inl & valid, sing)
+
+
+def _unique(Q: NDArray[np.float64], wrap: bool = False) -> NDArray[np.int_]:
+    """Indices of the rows of ``Q`` that do not repeat an earlier row (within :data:`DUPLICATE_TOL`).
+
+    ``wrap``: compare angles modulo 2 pi (raw branches, where a coincident pair may be
+    wrapped to +pi in one slot and -pi in the other); otherwise windings are distinct.
+    """
+    d = Q[:, None, :] - Q[None, :, :]
+    if wrap:
+        d = d - _TWO_PI * np.round(d / _TWO_PI)
+    d = np.abs(d).max(-1)
+    dup = np.triu(d < DUPLICATE_TOL, 1).any(0)
+    return np.flatnonzero(~dup)
+

@@ -1,0 +1,338 @@
+"""The closed-form solver: FK round trips, the branch set against eaik and ssik, windings,
+limits, singularities, reach messages, bad input, the registry table and the CLI."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import random_q
+from hypothesis import given
+from hypothesis import strategies as st
+
+from kr16kin import Robot
+from kr16kin.errors import InputError, UnknownSolverError
+from kr16kin.ik import available, label_branches
+from kr16kin.ik.analytic import AnalyticSolver
+from kr16kin.poses import orientation_distance, position_distance
+
+TWO_PI = 2 * np.pi
+ROOT = Path(__file__).parent.parent
+
+
+def wrapped(a):
+    return np.pi - np.mod(np.pi - np.asarray(a), TWO_PI)
+
+
+def closure(robot, Q, T):
+    """Position [m] and orientation [rad] residuals of FK(Q) against T (through Pinocchio)."""
+    F = np.stack([robot.fk(q) for q in Q]) if len(Q) < 50 else robot.fk_batch(Q)
+    return np.atleast_1d(position_distance(F, T)), np.atleast_1d(orientation_distance(F, T))
+
+
+def windings_in_limits(robot, q):
+    """Every q + 2 pi k (k in -3..3 per joint) inside the limits, by brute force."""
+    ks = np.array(np.meshgrid(*[np.arange(-3, 4)] * 6, indexing="ij")).reshape(6, -1).T
+    C = q + TWO_PI * ks
+    return C[np.all((C >= robot.lower - 1e-10) & (C <= robot.upper + 1e-10), axis=1)]
+
+
+def close_to(S, q, tol=1e-6, wrap=False):
+    """Which rows of S equal q (mod 2 pi with ``wrap``); near a wrist singularity (|sin A5| < 1e-6)
+    A4 and A6 are ill-conditioned one by one (only A4 + A6 is), so their sum is compared instead."""
+    d = S - q
+    d = wrapped(d) if wrap else d
+    if abs(np.sin(q[4])) < 1e-6:
+        d = np.column_stack([d[:, [0, 1, 2, 4]], wrapped(d[:, 3] + d[:, 5])])
+    return np.abs(d).max(1) < tol
+
+
+def same_set(A, B, tol=1e-7, wrap=False):
+    if len(A) != len(B):
+        return False
+    d = np.abs(A[:, None] - B[None])
+    d = np.abs(wrapped(d)) if wrap else d
+    d = d.max(-1)
+    return bool((d.min(1) < tol).all() and (d.min(0) < tol).all())
+
+
+# ----------------------------------------------------------------------------- round trips
+
+
+def test_batch_round_trip_10k(kr16):
+    Q = random_q(kr16, 10_000, seed=11)
+    T = kr16.fk_batch(Q)
+    res = kr16.ik_batch(T)
+    assert res.solutions.shape == (10_000, 8, 6)
+    assert res.within_limits.sum(1).min() >= 1  # solutions returned for every pose
+    S = res.solutions[res.valid]
+    pos, ori = closure(kr16, S, np.repeat(T, res.valid.sum(1), axis=0))
+    assert pos.max() < 1e-10 and ori.max() < 1e-10
+    # every in-limit branch really is in the limits; the generating q is among them exactly
+    assert kr16.within_limits(res.solutions[res.within_limits]).all()
+    d = np.abs(wrapped(res.solutions - Q[:, None])).max(-1)
+    assert (np.nanmin(d, axis=1) < 1e-6).all()
+
+
+def test_single_round_trip_10k_contains_q_with_every_winding(kr16):
+    Q = random_q(kr16, 10_000, seed=12)
+    T = kr16.fk_batch(Q)
+    solver = AnalyticSolver(kr16)
+    worst_pos = worst_ori = 0.0
+    n_returned = 0
+    for q, t in zip(Q, T):
+        r = solver.solve(t)
+        assert len(r) >= 1 and r.success
+        n_returned += len(r)
+        assert r.within_limits.all()
+        assert np.abs(r.solutions - q).max(1).min() < 1e-6  # q itself (in limits), not just mod 2 pi
+        worst_pos = max(worst_pos, r.position_residuals.max())
+        worst_ori = max(worst_ori, r.orientation_residuals.max())
+    assert n_returned > 10_000
+    assert worst_pos < 1e-10 and worst_ori < 1e-10
+    # the residuals the result reports are real: recheck some through Pinocchio
+    r = solver.solve(T[0])
+    pos, ori = closure(kr16, r.solutions, T[0])
+    np.testing.assert_allclose(pos, r.position_residuals, atol=1e-15)
+    np.testing.assert_allclose(ori, r.orientation_residuals, atol=1e-15)
+
+
+def test_tool_frame_is_applied(kr16):
+    tool = np.eye(4)
+    tool[:3, 3] = (0.02, -0.01, 0.25)
+    tool[:3, :3] = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+    robot = kr16.with_tool(tool)
+    Q = random_q(robot, 300, seed=13)
+    T = robot.fk_batch(Q)
+    res = robot.ik_batch(T)
+    pos, ori = closure(robot, res.solutions[res.valid], np.repeat(T, res.valid.sum(1), axis=0))
+    assert res.valid.any(1).all() and pos.max() < 1e-10 and ori.max() < 1e-10
+    r = robot.ik(T[0])
+    assert len(r) and r.position_residuals.max() < 1e-10
+
+
+# ----------------------------------------------------------------------------- other solvers
+
+
+def eaik_robot(robot):
+    import eaik.pybindings.EAIK as E
+    import pinocchio as pin
+
+    from kr16kin.ik.base import _axis
+
+    d = robot.model.createData()
+    pin.forwardKinematics(robot.model, d, np.zeros(6))
+    M = [robot._T_base_world @ d.oMi[i].homogeneous for i in range(1, 7)]
+    H = np.array([m[:3, :3] @ _axis(robot, i + 1) for i, m in enumerate(M)])
+    T0 = robot.fk(np.zeros(6))
+    P = np.diff(np.vstack([np.zeros(3), [m[:3, 3] for m in M], T0[:3, 3]]), axis=0)
+    return E.Robot(H.T, P.T, T0[:3, :3], [], True)
+
+
+def test_raw_branches_equal_eaik_on_300_poses(kr16):
+    er = eaik_robot(kr16)
+    rng = np.random.default_rng(14)
+    Q = rng.uniform(-np.pi, np.pi, (300, 6))  # whole turns: many poses with all 8 branches
+    solver = AnalyticSolver(kr16)
+    n = 0
+    for q in Q:
+        T = kr16.fk(q)
+        e = er.calculate_IK(T)
+        E = e.Q[~np.asarray(e.is_LS, bool)] if e.num_solutions else np.zeros((0, 6))
+        E = E[np.unique(np.round(wrapped(E), 7), axis=0, return_index=True)[1]] if len(E) else E
+        r = solver.solve(T, limits=False)
+        assert same_set(r.solutions, E, wrap=True), (q, r.solutions, E)
+        n += len(E)
+    assert n > 300 * 6  # most poses have all 8
+
+
+def test_in_limit_set_equals_ssik_and_brute_force_windings(kr16):
+    import ssik
+
+    m = ssik.Manipulator.from_urdf(str(kr16.urdf_path), base="base_link", ee="tool0")
+    Q = random_q(kr16, 200, seed=15)
+    solver = AnalyticSolver(kr16)
+    for q in Q:
+        T = kr16.fk(q)
+        r = solver.solve(T)
+        S = np.array([s.q for s in m.solve(T)])
+        assert same_set(r.solutions, S, tol=1e-6), (q, r.solutions, S)
+        raw = solver.solve(T, limits=False).solutions
+        expected = np.concatenate([windings_in_limits(kr16, x) for x in raw])
+        assert same_set(r.solutions, expected)
+
+
+def test_branch_index_is_the_label_branches_index(kr16):
+    Q = random_q(kr16, 500, seed=16)
+    T = kr16.fk_batch(Q)
+    res = kr16.ik_batch(T, limits=False)
+    for i in range(8):
+        S = res.solutions[:, i][res.valid[:, i]]
+        assert len(S) > 0
+        assert {b.index for b in label_branches(kr16, S)} == {i}
+    r = kr16.ik(T[0])
+    assert [b.index for b in r.branches] == list(r.info["branch_slots"])
+
+
+# ----------------------------------------------------------------------------- hard cases
+
+
+finite = st.floats(-1.0, 1.0)
+
+
+@given(st.lists(finite, min_size=6, max_size=6), st.booleans())
+def test_wrist_singular_keeps_seed_a4(kr16, u, use_seed):
+    q = kr16.lower + (np.array(u) + 1) / 2 * (kr16.upper - kr16.lower)
+    q[4] = 0.0
+    T = kr16.fk(q)
+    r = kr16.ik(T, q_seed=q if use_seed else None)
+    assert len(r) >= 1
+    assert r.position_residuals.max() < 1e-10 and r.orientation_residuals.max() < 1e-10
+    at_zero = np.abs(r.solutions[:, 4]) < 1e-9
+    assert at_zero.any() and r.singular[at_zero].all()
+    a4 = r.solutions[at_zero, 3]
+    want = q[3] if use_seed else 0.0
+    assert (np.abs(wrapped(a4 - want)) < 1e-9).all()
+    if use_seed:
+        assert np.abs(r.solutions - q).max(1).min() < 1e-9  # the seed itself comes back
+    assert len(np.unique(np.round(r.solutions, 6), axis=0)) == len(r)  # no duplicates
+
+
+@given(st.floats(0.25, 1.05), st.lists(finite, min_size=3, max_size=3), st.floats(-3.0, 3.0))
+def test_wrist_centre_on_a1_axis(kr16, z, rpy, a1_seed):
+    from kr16kin.poses import pose
+
+    T = pose([0.0, 0.0, 0.0], rpy=np.array(rpy) * np.pi)
+    T[:3, 3] = np.array([0.0, 0.0, z]) + 0.158 * T[:3, 2]  # wrist centre (c4 = 0.158) on A1
+    seed = np.zeros(6)
+    seed[0] = a1_seed
+    r = kr16.ik(T, q_seed=seed, limits=False)
+    assert len(r) >= 2
+    assert r.position_residuals.max() < 1e-10 and r.orientation_residuals.max() < 1e-10
+    assert r.singular.all()
+    assert (np.abs(wrapped(r.solutions[:, 0] - a1_seed)) < 1e-12).any()
+
+
+@given(st.lists(finite, min_size=6, max_size=6), st.sampled_from(["stretched", "folded"]))
+def test_stretched_and_folded_elbow_give_no_duplicates(kr16, u, kind):
+    from kr16kin.ik.base import _geometry
+
+    q = kr16.lower + (np.array(u) + 1) / 2 * (kr16.upper - kr16.lower)
+    q[2] = _geometry(kr16).phi + (0.0 if kind == "stretched" else np.pi)
+    T = kr16.fk(q)
+    # seeded: q may also be wrist singular (A5 = 0), where only the seed fixes A4
+    r = kr16.ik(T, q_seed=q, limits=False)
+    assert len(r) >= 1
+    assert r.position_residuals.max() < 1e-10 and r.orientation_residuals.max() < 1e-10
+    d = np.abs(r.solutions[:, None] - r.solutions[None]).max(-1) + np.eye(len(r))
+    assert d.min() > 1e-7  # no duplicates
+    near = close_to(r.solutions, q, wrap=True)
+    assert near.any() and r.singular[near].all()
+    # On q's shoulder side the elbow is stretched/folded, so elbow up and down coincide:
+    # at most the two wrist solutions remain there (the other shoulder side is generic).
+    shoulder = label_branches(kr16, q)[0].shoulder
+    assert sum(b.shoulder == shoulder for b in r.branches) <= 2
+    assert len(r) <= 6
+
+
+@given(st.lists(st.sampled_from([0, 1, 2]), min_size=6, max_size=6), st.lists(finite, min_size=6, max_size=6))
+def test_joints_at_their_limits(kr16, where, u):
+    q = kr16.lower + (np.array(u) + 1) / 2 * (kr16.upper - kr16.lower)
+    w = np.array(where)
+    q = np.where(w == 1, kr16.lower, np.where(w == 2, kr16.upper, q))
+    r = kr16.ik(kr16.fk(q), q_seed=q)  # seeded: at A5 = 0 only the seed fixes A4
+    assert len(r) >= 1 and r.within_limits.all()
+    assert close_to(r.solutions, q).any()
+    assert r.position_residuals.max() < 1e-10 and r.orientation_residuals.max() < 1e-10
+
+
+# ----------------------------------------------------------------------------- failures as values
+
+
+def test_out_of_reach_says_how_far(kr16):
+    T = np.eye(4)
+    T[:3, 3] = (3.0, 0.0, 0.675)
+    r = kr16.ik(T)
+    assert len(r) == 0 and not r.success
+    # by hand: wrist centre 0.158 m behind the flange along its z (base z here); reach from A2
+    expected = np.hypot(3.0 - 0.26, -0.158) - (0.68 + np.hypot(0.035, 0.67))
+    assert "beyond" in r.message and f"{expected:.6g}" in r.message
+    b = kr16.ik_batch(T[None])
+    assert not b.valid.any() and np.isnan(b.solutions).all()
+
+
+def test_all_solutions_outside_limits_is_a_message(kr16):
+    rng = np.random.default_rng(17)
+    Q = rng.uniform(-np.pi, np.pi, (4000, 6))
+    T = kr16.fk_batch(Q)
+    b = kr16.ik_batch(T)
+    none = b.valid.any(1) & ~b.within_limits.any(1)
+    assert none.any()
+    t = T[np.flatnonzero(none)[0]]
+    r = kr16.ik(t)
+    assert len(r) == 0 and "outside the joint limits" in r.message
+    raw = kr16.ik(t, limits=False)
+    assert len(raw) >= 1 and not raw.within_limits.any() and raw.success
+
+
+def test_bad_input_raises_value_error(kr16):
+    T = kr16.fk(np.zeros(6))
+    bad_rot = T.copy()
+    bad_rot[:3, :3] *= 1.01
+    nan = T.copy()
+    nan[0, 3] = np.nan
+    for bad in (bad_rot, nan, T[:3], np.zeros((4, 4, 4))[0, :2]):
+        with pytest.raises(ValueError):
+            kr16.ik(bad)
+    for bad in (np.stack([T, bad_rot]), np.stack([T, nan]), np.zeros((3, 4, 3))):
+        with pytest.raises(ValueError):
+            kr16.ik_batch(bad)
+    with pytest.raises(InputError):
+        kr16.ik(T, q_seed=[0.0, 1.0])
+
+
+def test_unknown_solver_lists_available(kr16):
+    with pytest.raises(UnknownSolverError) as exc:
+        kr16.ik(kr16.fk(np.zeros(6)), solver="nope")
+    for name in available():
+        assert name in str(exc.value)
+    assert "analytic" in available()
+
+
+def test_entry_point_table_matches_available():
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+    table = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["entry-points"]["kr16kin.ik_solvers"]
+    assert sorted(table) == available()
+    assert table["analytic"] == "kr16kin.ik.analytic:AnalyticSolver"
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def test_cli_ik_prints_every_solution(kr16, capsys):
+    from kr16kin.cli import main
+    from kr16kin.poses import to_kuka
+
+    q = np.radians([10, -80, 70, 170, 40, -170])
+    k = to_kuka(kr16.fk(q))
+    assert main(["ik", *map(str, k), "--kuka", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    S = np.array([s["q"] for s in out["solutions"]])
+    assert len(S) == len(kr16.ik(kr16.fk(q))) and np.abs(S - q).max(1).min() < 1e-6
+    assert all(s["position_residual"] < 1e-9 for s in out["solutions"])
+    T = kr16.fk(q)
+    from scipy.spatial.transform import Rotation
+
+    abc = Rotation.from_matrix(T[:3, :3]).as_euler("ZYX")
+    assert main(["ik", *map(str, T[:3, 3]), *map(str, abc)]) == 0
+    text = capsys.readouterr().out
+    assert "S=" in text and "T=" in text and "front/up/noflip" in text
+    assert main(["ik", "3", "0", "0.6", "0", "0", "0"]) == 1
+    assert "beyond" in capsys.readouterr().out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(pytest.main([__file__, "-q"]))
