@@ -184,7 +184,8 @@ def _pick(robot: Robot, res: IKResult, b: int, ref: NDArray[np.float64], pos_tol
         if d < dist:
             best, dist = q, d
     if best is None:
-        return None, "outside joint limits (" + _limit_violation(res.solutions[idx[0]], robot.lower, robot.upper) + ")", name
+        why = _limit_violation(res.solutions[idx[0]], robot.lower, robot.upper)
+        return None, f"outside joint limits ({why})", name
     return best, "", name
 
 

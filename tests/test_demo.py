@@ -1,0 +1,137 @@
+"""End to end: ``kr16kin demo`` (reduced point counts to stay fast) and the files it writes, each
+checked against an independent recomputation (FK, path distance, RNEA, velocity limits)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from kr16kin.cli import main
+from kr16kin.demo import bees_status, demo_paths
+from kr16kin.dynamics import RATED_PAYLOAD, joint_torques
+from kr16kin.poses import orientation_distance
+
+POINTS = 11
+
+
+def _read(path):
+    with path.open() as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    """One run in a fresh working directory, with the default output directory."""
+    cwd = tmp_path_factory.mktemp("demo")
+    mp = pytest.MonkeyPatch()
+    mp.chdir(cwd)
+    import contextlib
+    import io
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(["demo", "--points", str(POINTS), "--samples", "300", "--counts", "5,21"])
+    mp.undo()
+    return rc, out.getvalue(), err.getvalue(), cwd / "kr16kin_demo"
+
+
+def test_demo_runs_and_reports(demo_run, kr16):
+    rc, out, err, d = demo_run
+    assert rc == 0, err
+    assert d.is_dir() and str(d.resolve()) in out  # the default ./kr16kin_demo/, printed
+    for tag in ("[line] 11 accuracy points", "[arc] 11 accuracy points", "reference: continuation",
+                "forward simulation", "accuracy points 5, 21", "== line:", "== arc:",
+                "max deviation [um] by number of accuracy points"):
+        assert tag in out, tag
+    ok, why = bees_status(kr16)
+    if ok:
+        assert "Bees Algorithm IK, all branches" in out and "Bees Algorithm: run" in out
+    else:  # never silently skipped
+        assert f"Bees Algorithm: NOT RUN - {why}" in out
+
+
+def test_demo_summary_numbers(demo_run, kr16):
+    d = demo_run[3]
+    s = json.loads((d / "summary.json").read_text())
+    assert s["points"] == POINTS and s["payload"]["mass_kg"] == 16.0 and s["problems"] == []
+    assert s["bees"]["run"] == bees_status(kr16)[0]
+    for name in ("line", "arc"):
+        p = s["paths"][name]
+        assert len(p["branches"]) == 8 and p["reference_lost_at"] is None
+        assert p["reference_q_error_rad"] < 1e-8  # numeric continuation == closed-form branch
+        done = [b for b in p["branches"] if b["interpolated_run"] is not None]
+        assert len(done) >= 6
+        for b in done:
+            for m, dev in b["deviation"].items():
+                assert dev["samples"] == 300 and dev["max_position_m"] < 1e-4, (name, b["index"], m)
+                if m != "poly6":
+                    assert dev["max_knot_position_m"] < 1e-9
+            assert max(b["torques"]["peak_ratio"]) < 1
+            if s["bees"]["run"] and b["bees_q_error_rad"] is not None:
+                assert b["bees_q_error_rad"] < 1e-6
+        assert p["simulation"]["deviation"]["max_position_m"] < 1e-5 and not p["simulation"]["saturated"]
+        assert 1e-6 < p["simulation_mismatch"]["deviation"]["max_position_m"] < 5e-3
+        conv = {(r["n"], r["method"]): r for r in p["convergence"]}
+        for m in ("poly6", "cubic", "quintic"):
+            assert conv[(21, m)]["max_position_m"] < conv[(5, m)]["max_position_m"]
+
+
+def test_demo_branch_csv_against_independent_recomputation(demo_run, kr16):
+    d = demo_run[3]
+    paths = demo_paths(kr16)
+    files = sorted(d.glob("*_branch*.csv"))
+    assert len(files) >= 12
+    for f in files[::3]:
+        header, rows = _read(f)
+        X = np.array(rows, dtype=float)
+        col = {h: i for i, h in enumerate(header)}
+        q = X[:, [col[f"q_a{j}_rad"] for j in range(1, 7)]]
+        qd = X[:, [col[f"qd_a{j}_rad_s"] for j in range(1, 7)]]
+        qdd = X[:, [col[f"qdd_a{j}_rad_s2"] for j in range(1, 7)]]
+        tau = X[:, [col[f"tau_a{j}_Nm"] for j in range(1, 7)]]
+        xyz = X[:, [col["x_m"], col["y_m"], col["z_m"]]]
+        np.testing.assert_allclose(kr16.fk_batch(q)[:, :3, 3], xyz, atol=1e-9)
+        _, dist = paths[f.name.split("_")[0]].closest(xyz)
+        np.testing.assert_allclose(X[:, col["dev_position_m"]], dist, atol=1e-9)
+        np.testing.assert_allclose(tau, joint_torques(kr16, q, qd, qdd, RATED_PAYLOAD), rtol=1e-8, atol=1e-6)
+        assert np.all(np.abs(qd) <= kr16.velocity_limits * (1 + 1e-6))
+        np.testing.assert_allclose(qd[[0, -1]], 0, atol=1e-9)  # rest to rest
+
+
+def test_demo_points_csv_and_figures(demo_run, kr16):
+    d = demo_run[3]
+    paths = demo_paths(kr16)
+    for name, path in paths.items():
+        header, rows = _read(d / f"{name}_points.csv")
+        solvers = {r[0] for r in rows}
+        assert len(rows) == len(solvers) * 8 * POINTS
+        targets = path.accuracy_points(POINTS)
+        feas = [r for r in rows if r[header.index("feasible")] == "1"]
+        assert feas and all(not r[header.index("reason")] for r in feas)
+        assert all(r[header.index("reason")] for r in rows if r[header.index("feasible")] == "0")
+        Q = np.array([r[-6:] for r in feas], dtype=float)
+        k = np.array([int(r[header.index("k")]) for r in feas])
+        T = kr16.fk_batch(Q)
+        np.testing.assert_allclose(T[:, :3, 3], targets[k, :3, 3], atol=1e-9)
+        assert orientation_distance(T, targets[k]).max() < 1e-9
+        for fig in ("fig6_joints", "fig7_xyz", "fig8_deviation", "fig9_torques"):
+            png = d / f"{name}_{fig}.png"
+            assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+        assert (d / f"{name}_reference.csv").exists() and (d / f"{name}_simulation.csv").exists()
+    for page in ("branches.html", "track.html"):
+        text = (d / page).read_text()
+        assert "<html" in text.lower() and len(text) > 10_000
+
+
+def test_demo_bad_input(tmp_path, capsys):
+    assert main(["demo", "--points", "1", "-o", str(tmp_path / "a"), "-q"]) == 1
+    assert "accuracy points must be an integer >= 2, got 1" in capsys.readouterr().err
+    assert main(["demo", "--payload-kg", "-2", "-o", str(tmp_path / "b"), "-q"]) == 1
+    assert "payload mass must be a finite number >= 0 kg, got -2.0" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["demo", "--counts", "5,1"])
+    assert "expected comma-separated integers >= 2" in capsys.readouterr().err
