@@ -45,6 +45,8 @@ __all__ = ["BranchTrack", "Tracking", "ReferenceTrack", "track_path", "reference
            "DEFAULT_STEP_BOUND", "N_BRANCHES"]
 
 N_BRANCHES = 8
+_TWO_PI = 2 * np.pi
+_WIND_TOL = 1e-9  # [rad] a joint this far outside a limit still counts as at it
 #: Largest joint step [rad] (max over joints) between consecutive accuracy points counted as continuous.
 DEFAULT_STEP_BOUND = 0.5
 
@@ -139,13 +141,12 @@ def unwind(q: NDArray[np.float64], ref: NDArray[np.float64], lower: NDArray[np.f
 
     Returns None when some joint has no in-limit representative (tolerance 1e-9 rad).
     """
-    tol = 1e-9
-    k_near = np.round((ref - q) / (2 * np.pi))
-    k_lo = np.ceil((lower - tol - q) / (2 * np.pi))
-    k_hi = np.floor((upper + tol - q) / (2 * np.pi))
+    k_near = np.round((ref - q) / _TWO_PI)
+    k_lo = np.ceil((lower - _WIND_TOL - q) / _TWO_PI)
+    k_hi = np.floor((upper + _WIND_TOL - q) / _TWO_PI)
     if np.any(k_lo > k_hi):
         return None
-    return q + 2 * np.pi * np.clip(k_near, k_lo, k_hi)
+    return q + _TWO_PI * np.clip(k_near, k_lo, k_hi)
 
 
 def _targets(path: Path | ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -158,45 +159,37 @@ def _targets(path: Path | ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArr
     return np.linspace(0, 1, len(T)), T
 
 
-def _pick(robot: Robot, res: IKResult, b: int, ref: NDArray[np.float64], pos_tol: float, ori_tol: float,
-          skip_singular: bool) -> tuple[NDArray[np.float64] | None, str, str]:
-    """Best solution of branch ``b`` for reference ``ref``: (q or None, reason, branch name)."""
+def _pick(robot: Robot, res: IKResult, bidx: NDArray[np.int_], good: NDArray[np.bool_], b: int,
+          ref: NDArray[np.float64], skip_singular: bool) -> tuple[NDArray[np.float64] | None, str, str]:
+    """Best solution of branch ``b`` for reference ``ref``: (q or None, reason, branch name).
+
+    ``bidx``: each solution's branch index; ``good``: its residuals are within tolerance.
+    """
     if len(res) == 0:
         return None, f"no IK solution ({res.message or 'unreachable'})", ""
-    idx = [i for i, br in enumerate(res.branches) if br.index == b]
-    if not idx:
+    idx = np.flatnonzero(bidx == b)
+    if not len(idx):
         return None, "branch absent at this pose", ""
     name = res.branches[idx[0]].name
-    idx = [i for i in idx if res.position_residuals[i] <= pos_tol and res.orientation_residuals[i] <= ori_tol]
-    if not idx:
-        return None, f"residual above tolerance ({pos_tol:g} m / {ori_tol:g} rad)", name
+    idx = idx[good[idx]]
+    if not len(idx):
+        return None, "residual above tolerance", name
     if skip_singular:
-        ns = [i for i in idx if not res.singular[i]]
-        if not ns:
+        ns = idx[~res.singular[idx]]
+        if not len(ns):
             return None, "singular", name
         idx = ns
-    best, dist = None, np.inf
-    for i in idx:
-        q = unwind(res.solutions[i], ref, robot.lower, robot.upper)
-        if q is None:
-            continue
-        d = float(np.linalg.norm(q - ref))
-        if d < dist:
-            best, dist = q, d
-    if best is None:
-        why = _limit_violation(res.solutions[idx[0]], robot.lower, robot.upper)
+    Q = res.solutions[idx]
+    k_lo = np.ceil((robot.lower - _WIND_TOL - Q) / _TWO_PI)
+    k_hi = np.floor((robot.upper + _WIND_TOL - Q) / _TWO_PI)
+    ok = np.all(k_lo <= k_hi, axis=1)
+    if not ok.any():
+        bad = np.flatnonzero(k_lo[0] > k_hi[0])
+        why = "; ".join(f"A{j + 1} = {np.degrees(Q[0, j]):.1f} deg, limits [{np.degrees(robot.lower[j]):.0f}, "
+                        f"{np.degrees(robot.upper[j]):.0f}]" for j in bad)
         return None, f"outside joint limits ({why})", name
-    return best, "", name
-
-
-def _limit_violation(q: NDArray[np.float64], lower: NDArray[np.float64], upper: NDArray[np.float64]) -> str:
-    """Which joints of ``q`` have no in-limit representative ``q + 2 pi k``, in degrees."""
-    out = []
-    for j in range(len(q)):
-        if unwind(q[j:j + 1], q[j:j + 1], lower[j:j + 1], upper[j:j + 1]) is None:
-            out.append(f"A{j + 1} = {np.degrees(q[j]):.1f} deg, limits [{np.degrees(lower[j]):.0f}, "
-                       f"{np.degrees(upper[j]):.0f}]")
-    return "; ".join(out) or "no common winding"
+    Qw = Q[ok] + _TWO_PI * np.clip(np.round((ref - Q[ok]) / _TWO_PI), k_lo[ok], k_hi[ok])
+    return Qw[int(np.argmin(np.linalg.norm(Qw - ref, axis=1)))], "", name
 
 
 def _accepts(robot: Robot, solver: str, option: str) -> bool:
@@ -245,6 +238,8 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
     if "limits" not in options and _accepts(robot, solver, "limits"):
         options["limits"] = False  # raw branches: a branch outside the limits is named as such, not "absent"
     results = tuple(robot.ik(Tk, solver=solver, **options) for Tk in T)
+    labels = [np.array([br.index for br in r.branches], dtype=int) for r in results]
+    good = [(r.position_residuals <= position_tol) & (r.orientation_residuals <= orientation_tol) for r in results]
     P = len(T)
     tracks = []
     for b in range(N_BRANCHES):
@@ -254,7 +249,9 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
         ref = start
         seen = False
         for k, res in enumerate(results):
-            q, why, nm = _pick(robot, res, b, ref, position_tol, orientation_tol, skip_singular)
+            q, why, nm = _pick(robot, res, labels[k], good[k], b, ref, skip_singular)
+            if why == "residual above tolerance":
+                why += f" ({position_tol:g} m / {orientation_tol:g} rad)"
             name = name or nm
             reasons.append(why)
             if q is None:
