@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from kr16kin.demo import HOME, demo_paths
 from kr16kin.errors import InputError, UnknownSolverError
+from kr16kin.ik.base import wrap_angle
 from kr16kin.ik.families import opw_parameters
 from kr16kin.paths import Line
 from kr16kin.poses import orientation_distance
@@ -166,7 +167,9 @@ def test_bees_tracking_matches_analytic(kr16, paths):
     for x, y in zip(an.branches, ba.branches):
         both = x.feasible & y.feasible
         assert y.feasible.sum() >= x.feasible.sum() - 1  # BA finds (nearly) every in-limit branch
-        np.testing.assert_allclose(y.q[both], x.q[both], atol=1e-6)
+        # the same solutions up to a winding (A4 = +-pi are equally near the start's A4 = 0)
+        np.testing.assert_allclose(wrap_angle(y.q[both] - x.q[both]), 0, atol=1e-6)
+        assert y.continuous
 
 
 def test_bad_input(kr16, paths):
