@@ -1,0 +1,365 @@
+"""The Bees Algorithm (BA) as a plain box-constrained minimiser; it knows nothing of robots.
+
+The algorithm is the standard BA of Pham et al. (2005) in the form of Pham & Castellani,
+"The Bees Algorithm: modelling foraging behaviour to solve continuous optimization
+problems" (Proc. IMechE C 223, 2009), with the site relocation rule of the KR 16 study
+(``reference/paper_bee_algorithm_ik_kr16.md``, Section 6, Eq. 30) as an option.
+
+Parameters (names of the literature in brackets; see :class:`BeesParameters`):
+
+* ``n_scouts`` (n): size of the scout population. The first iteration scatters n scouts
+  over the box; every later iteration keeps ``m`` sites and sends ``n - m`` fresh scouts.
+* ``n_sites`` (m) selected sites, of which the best ``n_elite`` (e) are elite sites.
+* ``n_elite_recruits`` (nep) foragers per elite site, ``n_site_recruits`` (nsp) per other site.
+* ``patch`` (ngh): initial neighbourhood half-width of a site, as a fraction of each
+  dimension's range (the paper's "patch radius").
+* ``shrink``: after an iteration in which no forager improved on its site, that site's
+  neighbourhood is multiplied by ``shrink`` (neighbourhood shrinking); an improvement moves
+  the site onto the forager and keeps the neighbourhood (or multiplies it by ``grow`` > 1,
+  capped at the initial size: an optional step-size adaptation, off in the standard BA).
+* ``stagnation`` (ni, stlim): a site that fails to improve for that many consecutive
+  iterations is abandoned (the best point ever seen is kept apart, so nothing is lost) and
+  relocated by ``relocation``:
+
+  - ``"eq30"``: the paper's x_new = x_old + w r (e - x_old), r ~ U[0, 1] (one scalar per
+    move), e a random elite site other than the abandoned one (the best scout of the
+    iteration when there is none), w = ``weight``;
+  - ``"rescout"``: Pham & Castellani's rule, a fresh uniform scout.
+
+  A relocated site gets the initial neighbourhood again; its new position is evaluated in
+  the next iteration's batch.
+
+One iteration: (1) relocated sites are placed; (2) foragers are drawn uniformly in each
+site's neighbourhood (clipped to the box) and ``n - m`` scouts uniformly in the box;
+(3) the whole swarm is evaluated in **one** call of the objective ``f(X) -> (P,)`` with
+``X`` of shape ``(P, d)``; (4) each site moves to its best forager if better, else
+shrinks and counts a stagnant iteration; (5) sites and scouts are ranked together and the
+best ``m`` become the sites of the next iteration (elite first).
+
+Stops on the first of: ``max_iterations``, ``target`` (best f <= target), ``max_evaluations``
+(an iteration that would exceed it is not started), ``time_limit`` [s] of wall time.
+``seed`` makes runs bit-identical (given a deterministic objective). NaN objective values
+count as +inf.
+
+Default preset and why: measured by ``tools/bench_bees.py`` on the KR 16 IK problems
+(see ``tools/results/bench_bees.md``): a larger swarm per call (the objective's per-call
+cost dominates vectorised FK), more recruits on fewer elite sites, a slower shrink and a
+longer stagnation limit converge to 1e-6 m / 1e-6 rad where the paper's settings stall.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, fields, replace
+from typing import Callable, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["BeesParameters", "BeesResult", "PRESETS", "Relocation", "StopReason", "minimize"]
+
+Relocation = Literal["eq30", "rescout"]
+StopReason = Literal["max_iterations", "target", "max_evaluations", "time_limit"]
+PresetName = Literal["default", "paper"]
+Objective = Callable[[NDArray[np.float64]], ArrayLike]
+
+
+@dataclass(frozen=True)
+class BeesParameters:
+    """Settings of the Bees Algorithm, validated on construction.
+
+    Raises:
+        ValueError: a parameter out of range; the message names it and the expected range.
+    """
+
+    n_scouts: int = 100  # n
+    n_sites: int = 6  # m
+    n_elite: int = 2  # e
+    n_elite_recruits: int = 40  # nep
+    n_site_recruits: int = 15  # nsp
+    patch: float = 0.05  # ngh, fraction of each dimension's range
+    shrink: float = 0.7  # neighbourhood factor after a stagnant iteration
+    grow: float = 1.2  # neighbourhood factor after an improving iteration (1: standard BA)
+    momentum: float = 0.5  # fraction of a site's recruits drawn along its last improving move
+    stagnation: int = 12  # ni: stagnant iterations before a site is abandoned
+    relocation: Relocation = "rescout"
+    weight: float = 1.0  # w of Eq. 30
+
+    def __post_init__(self) -> None:
+        for name in ("n_scouts", "n_sites", "n_elite", "n_elite_recruits", "n_site_recruits", "stagnation"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise ValueError(f"{name} must be an integer, got {v!r}")
+            if v < 0:
+                raise ValueError(f"{name} must be >= 0, got {v}")
+        if self.n_scouts < 1:
+            raise ValueError(f"n_scouts must be >= 1, got {self.n_scouts}")
+        if not self.n_elite <= self.n_sites <= self.n_scouts:
+            raise ValueError(f"need n_elite <= n_sites <= n_scouts (e <= m <= n), got n_elite={self.n_elite}, "
+                             f"n_sites={self.n_sites}, n_scouts={self.n_scouts}")
+        if self.stagnation < 1:
+            raise ValueError(f"stagnation must be >= 1 iteration, got {self.stagnation}")
+        for name, lo, hi, lo_open in (("patch", 0.0, 1.0, True), ("shrink", 0.0, 1.0, True),
+                                      ("weight", 0.0, 2.0, False), ("grow", 1.0, 4.0, False),
+                                      ("momentum", 0.0, 1.0, False)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float, np.floating)) or isinstance(v, bool) or not np.isfinite(v):
+                raise ValueError(f"{name} must be a finite number, got {v!r}")
+            if (v <= lo if lo_open else v < lo) or v > hi:
+                raise ValueError(f"{name} must be in {'(' if lo_open else '['}{lo}, {hi}], got {v}")
+        if self.relocation not in ("eq30", "rescout"):
+            raise ValueError(f"relocation must be 'eq30' or 'rescout', got {self.relocation!r}")
+
+    @property
+    def evaluations_per_iteration(self) -> int:
+        """Objective evaluations of one iteration after the first (relocations excluded)."""
+        e, m = self.n_elite, self.n_sites
+        return e * self.n_elite_recruits + (m - e) * self.n_site_recruits + (self.n_scouts - m)
+
+    @classmethod
+    def preset(cls, name: PresetName, **overrides: object) -> BeesParameters:
+        """A named preset (``"default"`` or ``"paper"``), optionally with some fields replaced.
+
+        Raises:
+            ValueError: unknown preset or field name, or an invalid value.
+        """
+        if name not in PRESETS:
+            raise ValueError(f"unknown BA preset {name!r}; expected one of {sorted(PRESETS)}")
+        known = {f.name for f in fields(cls)}
+        bad = sorted(set(overrides) - known)
+        if bad:
+            raise ValueError(f"unknown BA parameter(s) {bad}; expected some of {sorted(known)}")
+        return replace(PRESETS[name], **overrides)  # type: ignore[arg-type]
+
+
+#: ``paper``: the KR 16 study's settings (50 scouts, 3 sites, 1 elite, 4 recruits, patch
+#: 0.02, ni = 3, Eq. 30). It gives no shrink factor or w: the standard BA's 0.8 and w = 1.
+PRESETS: dict[str, BeesParameters] = {
+    "paper": BeesParameters(n_scouts=50, n_sites=3, n_elite=1, n_elite_recruits=4, n_site_recruits=4,
+                            patch=0.02, shrink=0.8, stagnation=3, relocation="eq30", weight=1.0),
+    "default": BeesParameters(),
+}
+
+
+@dataclass(frozen=True)
+class BeesResult:
+    """Outcome of :func:`minimize`.
+
+    Attributes:
+        x: ``(d,)`` best point found; f: its objective value.
+        iterations: iterations performed (the initial scattering counts as iteration 1).
+        evaluations: objective evaluations (rows passed to the objective).
+        history: ``(iterations,)`` best f after each iteration (non-increasing).
+        stop_reason: which criterion stopped the run.
+        sites: ``(m, d)`` the final sites, best first; site_f: ``(m,)`` their values.
+        time_s: wall time [s].
+    """
+
+    x: NDArray[np.float64]
+    f: float
+    iterations: int
+    evaluations: int
+    history: NDArray[np.float64]
+    stop_reason: StopReason
+    sites: NDArray[np.float64]
+    site_f: NDArray[np.float64]
+    time_s: float
+
+
+def _check_box(lower: ArrayLike, upper: ArrayLike) -> tuple[NDArray, NDArray]:
+    lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    if lo.ndim != 1 or lo.shape != hi.shape or lo.size == 0:
+        raise ValueError(f"lower and upper must be 1-D of the same non-zero length, got shapes {lo.shape} and {hi.shape}")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        raise ValueError(f"bounds must be finite, got lower={lo}, upper={hi}")
+    bad = np.flatnonzero(lo >= hi)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"lower[{i}] = {lo[i]} must be < upper[{i}] = {hi[i]}")
+    return lo, hi
+
+
+def _evaluate(objective: Objective, X: NDArray) -> NDArray[np.float64]:
+    f = np.asarray(objective(X), dtype=float)
+    if f.shape != (len(X),):
+        raise ValueError(f"the objective must return shape ({len(X)},) for X of shape {X.shape}, got {f.shape}")
+    return np.where(np.isnan(f), np.inf, f)
+
+
+def _check_count(name: str, v: int | None) -> None:
+    if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1):
+        raise ValueError(f"{name} must be a positive integer or None, got {v!r}")
+
+
+def minimize(
+    objective: Objective,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    *,
+    parameters: BeesParameters | PresetName = "default",
+    seed: int | np.random.Generator | None = None,
+    max_iterations: int | None = 1000,
+    max_evaluations: int | None = None,
+    target: float | None = None,
+    time_limit: float | None = None,
+    initial: ArrayLike | None = None,
+) -> BeesResult:
+    """Minimise ``objective`` over the box ``[lower, upper]`` with the Bees Algorithm.
+
+    Args:
+        objective: ``f(X)`` for ``X`` of shape ``(P, d)`` returning ``(P,)`` values (a whole
+            iteration's swarm in one call).
+        lower, upper: ``(d,)`` finite bounds, ``lower < upper``.
+        parameters: a :class:`BeesParameters` or a preset name (``"default"``, ``"paper"``).
+        seed: integer seed or generator; the same seed gives bit-identical runs.
+        max_iterations, max_evaluations, target, time_limit: stop criteria (at least one).
+        initial: ``(k, d)`` points placed among the first scouts (clipped to the box;
+            k <= n_scouts), e.g. a seed configuration.
+
+    Returns:
+        A :class:`BeesResult`.
+
+    Raises:
+        ValueError: invalid bounds, parameters, stop criteria, initial points, or an
+            objective returning the wrong shape.
+    """
+    lo, hi = _check_box(lower, upper)
+    d = lo.size
+    p = BeesParameters.preset(parameters) if isinstance(parameters, str) else parameters
+    if not isinstance(p, BeesParameters):
+        raise ValueError(f"parameters must be BeesParameters or a preset name, got {type(p).__name__}")
+    _check_count("max_iterations", max_iterations)
+    _check_count("max_evaluations", max_evaluations)
+    if target is not None and not np.isfinite(target):
+        raise ValueError(f"target must be finite or None, got {target}")
+    if time_limit is not None and not (np.isfinite(time_limit) and time_limit > 0):
+        raise ValueError(f"time_limit must be a positive number of seconds or None, got {time_limit}")
+    if max_iterations is None and max_evaluations is None and target is None and time_limit is None:
+        raise ValueError("give at least one stop criterion (max_iterations, max_evaluations, target, time_limit)")
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    t0 = time.perf_counter()
+    n, m, e = p.n_scouts, p.n_sites, p.n_elite
+    width = hi - lo
+    patch0 = p.patch * width
+
+    # ---- iteration 1: scatter n scouts
+    X = rng.uniform(lo, hi, size=(n, d))
+    if initial is not None:
+        x0 = np.atleast_2d(np.asarray(initial, dtype=float))
+        if x0.ndim != 2 or x0.shape[1] != d or len(x0) > n or not np.all(np.isfinite(x0)):
+            raise ValueError(f"initial must be finite with shape (k, {d}), k <= n_scouts = {n}; got {x0.shape}")
+        X[: len(x0)] = np.clip(x0, lo, hi)
+    if max_evaluations is not None and n > max_evaluations:
+        raise ValueError(f"max_evaluations = {max_evaluations} is below one scattering of n_scouts = {n}")
+    F = _evaluate(objective, X)
+    evals = n
+    order = np.argsort(F, kind="stable")[:m]
+    sites, site_f = X[order].copy(), F[order].copy()
+    patch = np.tile(patch0, (m, 1))
+    stale = np.zeros(m, dtype=int)
+    step = np.zeros((m, d))  # last improving move of each site
+    pending = np.zeros(m, dtype=bool)  # relocated sites whose new position is not yet evaluated
+    ib = int(np.argmin(F))
+    best_x, best_f = X[ib].copy(), float(F[ib])
+    history = [best_f]
+    k_rec = np.array([p.n_elite_recruits] * e + [p.n_site_recruits] * (m - e), dtype=int)
+    reason: StopReason | None = None
+
+    while True:
+        it = len(history)
+        if target is not None and best_f <= target:
+            reason = "target"
+        elif max_iterations is not None and it >= max_iterations:
+            reason = "max_iterations"
+        elif time_limit is not None and time.perf_counter() - t0 >= time_limit:
+            reason = "time_limit"
+        counts = np.where(pending, 1, k_rec)
+        batch = int(counts.sum()) + (n - m)
+        if reason is None and max_evaluations is not None and evals + batch > max_evaluations:
+            reason = "max_evaluations"
+        if reason is not None:
+            break
+        # ---- foragers (relocated sites: their one new position) and scouts
+        centres = np.repeat(sites, counts, axis=0)
+        halfw = np.repeat(patch, counts, axis=0)
+        pend_rows = np.repeat(pending, counts)
+        U = rng.uniform(-1.0, 1.0, size=(len(centres), d))
+        U[pend_rows] = 0.0
+        R = centres + U * halfw
+        if p.momentum > 0 and m:
+            # the first ceil(momentum * k) recruits of each site: along its last move (pattern move)
+            first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+            rank_in = np.arange(len(centres)) - np.repeat(first, counts)
+            mom = (rank_in < np.ceil(p.momentum * np.repeat(counts, counts))) & ~pend_rows
+            if mom.any():
+                c = rng.uniform(0.0, 2.0, size=(int(mom.sum()), 1))
+                R[mom] = centres[mom] + c * np.repeat(step, counts, axis=0)[mom] + 0.25 * U[mom] * halfw[mom]
+        R = np.clip(R, lo, hi)
+        S = rng.uniform(lo, hi, size=(n - m, d))
+        Fall = _evaluate(objective, np.concatenate([R, S]))
+        evals += len(Fall)
+        FR, FS = Fall[: len(R)], Fall[len(R):]
+        # ---- local search outcome per site
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]) if m else np.zeros(0, int)
+        if m:
+            # best forager of each site (a site may have no recruits: nsp or nep = 0)
+            grp_min, arg = np.full(m, np.inf), np.zeros(m, dtype=int)
+            nz = counts > 0
+            if nz.any():
+                grp_min[nz] = np.minimum.reduceat(FR, starts[nz])
+                arg[nz] = [s + int(np.argmin(FR[s:s + c])) for s, c in zip(starts[nz], counts[nz])]
+            better = (grp_min < site_f) | pending
+            step[better & ~pending] = R[arg[better & ~pending]] - sites[better & ~pending]
+            step[pending] = 0.0
+            sites[better] = R[arg[better]]
+            site_f[better] = grp_min[better]
+            fail = ~better
+            patch[fail] *= p.shrink
+            if p.grow != 1.0:
+                patch[better & ~pending] = np.minimum(patch[better & ~pending] * p.grow, patch0)
+            stale[better] = 0
+            stale[fail] += 1
+            pending[:] = False
+        # ---- global best
+        if len(Fall):
+            j = int(np.argmin(Fall))
+            if Fall[j] < best_f:
+                best_f = float(Fall[j])
+                best_x = (R[j] if j < len(R) else S[j - len(R)]).copy()
+        # ---- ranking sites with scouts; the best m go on (scouts start fresh)
+        if m and n > m:
+            allf = np.concatenate([site_f, FS])
+            keep = np.argsort(allf, kind="stable")[:m]
+            from_site = keep < m
+            new_sites = np.empty_like(sites)
+            new_sites[from_site] = sites[keep[from_site]]
+            new_sites[~from_site] = S[keep[~from_site] - m]
+            new_patch = np.tile(patch0, (m, 1))
+            new_patch[from_site] = patch[keep[from_site]]
+            new_stale = np.zeros(m, dtype=int)
+            new_stale[from_site] = stale[keep[from_site]]
+            new_step = np.zeros_like(step)
+            new_step[from_site] = step[keep[from_site]]
+            sites, site_f, patch, stale, step = new_sites, allf[keep], new_patch, new_stale, new_step
+        elif m:
+            o = np.argsort(site_f, kind="stable")
+            sites, site_f, patch, stale, step = sites[o], site_f[o], patch[o], stale[o], step[o]
+        # ---- abandonment and relocation (new positions evaluated next iteration)
+        gone = np.flatnonzero(stale >= p.stagnation)
+        for i in gone:
+            if p.relocation == "rescout":
+                sites[i] = rng.uniform(lo, hi)
+            else:
+                pool = [k for k in range(e) if k != i and k not in gone]
+                elite = sites[pool[int(rng.integers(len(pool)))]] if pool else (
+                    S[int(np.argmin(FS))] if len(FS) else rng.uniform(lo, hi))
+                sites[i] = np.clip(sites[i] + p.weight * rng.uniform() * (elite - sites[i]), lo, hi)
+            site_f[i] = np.inf
+            patch[i] = patch0
+            stale[i] = 0
+            step[i] = 0.0
+            pending[i] = True
+        history.append(best_f)
+
+    return BeesResult(best_x, best_f, len(history), evals, np.asarray(history), reason, sites.copy(),
+                      site_f.copy(), time.perf_counter() - t0)
