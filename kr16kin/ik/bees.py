@@ -1,0 +1,423 @@
+"""Bees Algorithm IK (``solver="bees"``): the KR 16 study's Section 6, made reliable.
+
+IK is posed as minimisation over the joint-limit box, solved by the generic optimiser
+:func:`kr16kin.optim.bees.minimize` (which knows nothing of robots); each iteration's whole
+swarm goes through :meth:`kr16kin.Robot.fk_batch` in one call. Registered through the
+``kr16kin.ik_solvers`` entry point exactly as a third-party solver would be.
+
+Fitness (:func:`ik_fitness`), ``p``/``R`` the TCP pose of ``q``, ``p_d``/``R_d`` the target:
+
+* ``objective="position"``: the paper's Eq. 31, ``|p - p_d|^2`` [m^2];
+* ``objective="pose"`` (default): ``|p - p_d|^2 + (rho * theta)^2``, ``theta = |log3(R^T R_d)|``
+  the rotation angle (the rotational part of the SE(3) log error) [rad] and ``rho`` =
+  ``orientation_weight`` = :data:`ORIENTATION_WEIGHT` = 0.5 m/rad (a rotation error of 1 mrad
+  weighs like 0.5 mm of position, about a third of the arm's reach per radian). The
+  translational term is the plain position error rather than the log's ``v`` so that
+  ``f <= min(tol_p, rho tol_o)^2`` guarantees both residual tolerances.
+
+Modes:
+
+* default: one run of the BA, stopped when the fitness guarantees the tolerances
+  (``position_tol``/``orientation_tol``, 1e-6 m / 1e-6 rad by default), on the evaluation
+  budget or on the time limit. Unreachable or unsolved targets return the best
+  configuration with ``success=False``, its residuals and a message.
+* ``polish=True``: the BA stops at a coarse fitness (``polish_from``, 1e-6) and
+  Levenberg-Marquardt (:class:`kr16kin.ik.numeric.LevenbergMarquardt`, Pinocchio Jacobians,
+  SE(3) log error) finishes from the best site (then from the other final sites if needed);
+  default tolerances 1e-10 m / 1e-10 rad. ``info["polished"]`` says so, so that pure-BA
+  figures stay honest.
+* ``all_branches=True``: every distinct in-limit solution. Design: joints whose range
+  exceeds 2 pi are folded into a 2 pi window (their other windings are added at the end,
+  each ``q_i +- 2 pi`` inside the limits); the folded box is cut along the two branch
+  boundaries that are box planes (elbow: ``q3 = phi``; wrist: ``q5 = 0``, see
+  :func:`kr16kin.ik.base.label_branches`), and each of the (up to) four sub-boxes is searched
+  by sequential niching (Beasley, Bull & Martin 1993): a BA run, then the found solution is
+  penalised by a bump of radius ``niche_radius`` [rad] (only inside its own sub-box, so that
+  the nearly coincident elbow-up/down pair of a stretched arm is still found) and the BA is run again, until a run
+  does not converge within ``branch_evaluations`` (the sub-box holds nothing more) or
+  ``max_runs`` runs. Solutions within 1e-6 rad of each other are merged; every solution is
+  labelled by :func:`label_branches` through :func:`make_result`, like the analytical
+  solver's. Polishing applies per solution when ``polish=True``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import InputError
+from ..optim.bees import BeesParameters, minimize
+from .base import IKResult, _geometry, make_result
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["BeesSolver", "ik_fitness", "ORIENTATION_WEIGHT"]
+
+Objective = Literal["pose", "position"]
+
+_FOLD_MARGIN = 0.5  # [rad]
+_LM_SITES = 6  # LM starts from the best point and up to this many final sites
+
+#: rho of the pose fitness [m/rad]: ``f = |dp|^2 + (rho theta)^2``.
+ORIENTATION_WEIGHT = 0.5
+
+
+def ik_fitness(robot: Robot, target: NDArray[np.float64], objective: Objective = "pose",
+               orientation_weight: float = ORIENTATION_WEIGHT):
+    """The vectorised IK fitness ``f((P, 6)) -> (P,)`` of the 4x4 base-frame ``target``.
+
+    Position: ``|p - p_d|^2`` (Eq. 31); pose: plus ``(rho theta)^2`` (see the module docstring).
+    """
+    T = np.asarray(target, dtype=float)
+    p_d, R_d = T[:3, 3].copy(), T[:3, :3].copy()
+    rho2 = float(orientation_weight) ** 2
+    fk = robot.fk_batch
+
+    def position(X: NDArray[np.float64]) -> NDArray[np.float64]:
+        dp = fk(X)[:, :3, 3] - p_d
+        return np.einsum("ni,ni->n", dp, dp)
+
+    def pose(X: NDArray[np.float64]) -> NDArray[np.float64]:
+        F = fk(X)
+        dp = F[:, :3, 3] - p_d
+        M = np.swapaxes(F[:, :3, :3], 1, 2) @ R_d
+        s = 0.5 * np.sqrt((M[:, 2, 1] - M[:, 1, 2]) ** 2 + (M[:, 0, 2] - M[:, 2, 0]) ** 2
+                          + (M[:, 1, 0] - M[:, 0, 1]) ** 2)
+        c = 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0)
+        theta = np.arctan2(s, c)
+        return np.einsum("ni,ni->n", dp, dp) + rho2 * theta * theta
+
+    return position if objective == "position" else pose
+
+
+def _number(name: str, v: Any, *, integer: bool = False, positive: bool = True, none: bool = False) -> None:
+    if v is None and none:
+        return
+    ok = isinstance(v, (int, np.integer)) if integer else isinstance(v, (int, float, np.integer, np.floating))
+    if isinstance(v, bool) or not ok or not np.isfinite(v) or (v <= 0 if positive else v < 0):
+        what = ("a positive integer" if integer else "a positive number") + (" or None" if none else "")
+        raise InputError(f"{name} must be {what}, got {v!r}")
+
+
+class BeesSolver:
+    """``solver="bees"``: the Bees Algorithm on the joint-limit box; see the module docstring.
+
+    Options of :meth:`solve` (keyword-only):
+        objective: ``"pose"`` (default) or ``"position"`` (the paper's; orientation ignored).
+        orientation_weight: rho [m/rad] of the pose fitness (default 0.5).
+        all_branches: find every distinct in-limit solution (default False: one solution).
+        polish: finish with Levenberg-Marquardt (default False: pure BA).
+        parameters: ``"default"``, ``"paper"`` or a :class:`kr16kin.optim.BeesParameters`.
+        seed: seed of the BA (default 0; the same seed gives the same result).
+        max_evaluations: fitness evaluations per BA run (default 400 000; all_branches: the
+            per-run ``branch_evaluations`` applies, this caps the total).
+        time_limit: wall-time budget [s] of the whole solve (default 5).
+        position_tol, orientation_tol: success tolerances [m], [rad] (default 1e-6 for pure
+            BA, 1e-10 with polish; orientation ignored for ``objective="position"``).
+        polish_from: fitness at which BA hands over to LM (default 1e-6).
+        branch_evaluations: evaluation budget of one niching run (default 8000 with polish,
+            80 000 without); niche_radius [rad] (default 0.2); max_runs per sub-box (default 4).
+    """
+
+    name = "bees"
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot = robot
+        self._lm = None
+
+    @property
+    def lm(self):
+        if self._lm is None:
+            from .numeric import LevenbergMarquardt
+
+            self._lm = LevenbergMarquardt(self.robot)
+        return self._lm
+
+    # ------------------------------------------------------------------ public entry point
+
+    def solve(
+        self,
+        target: NDArray[np.float64],
+        *,
+        q_seed: NDArray[np.float64] | None = None,
+        objective: Objective = "pose",
+        orientation_weight: float = ORIENTATION_WEIGHT,
+        all_branches: bool = False,
+        polish: bool = False,
+        parameters: BeesParameters | str = "default",
+        seed: int = 0,
+        max_evaluations: int = 400_000,
+        time_limit: float = 5.0,
+        position_tol: float | None = None,
+        orientation_tol: float | None = None,
+        polish_from: float = 0.1,
+        branch_evaluations: int | None = None,
+        niche_radius: float = 0.5,
+        max_runs: int = 4,
+        retries: int = 1,
+    ) -> IKResult:
+        """Solve IK for the 4x4 base-frame ``target``; see the class docstring for the options.
+
+        Raises:
+            InputError: an option of the wrong type or out of range (ValueError from the
+                optimiser for invalid BA parameters).
+        """
+        t0 = time.perf_counter()
+        if objective not in ("pose", "position"):
+            raise InputError(f"objective must be 'pose' or 'position', got {objective!r}")
+        for flag, v in (("all_branches", all_branches), ("polish", polish)):
+            if not isinstance(v, (bool, np.bool_)):
+                raise InputError(f"{flag} must be True or False, got {v!r}")
+        _number("orientation_weight", orientation_weight)
+        _number("max_evaluations", max_evaluations, integer=True)
+        _number("time_limit", time_limit)
+        _number("position_tol", position_tol, none=True)
+        _number("orientation_tol", orientation_tol, none=True)
+        _number("polish_from", polish_from)
+        _number("branch_evaluations", branch_evaluations, integer=True, none=True)
+        _number("niche_radius", niche_radius)
+        _number("max_runs", max_runs, integer=True)
+        _number("retries", retries, integer=True, positive=False)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise InputError(f"seed must be an integer, got {seed!r}")
+        params = BeesParameters.preset(parameters) if isinstance(parameters, str) else parameters
+        if not isinstance(params, BeesParameters):
+            raise InputError(f"parameters must be a preset name or BeesParameters, got {type(parameters).__name__}")
+        default_tol = 1e-10 if polish else 1e-6
+        ptol = default_tol if position_tol is None else float(position_tol)
+        otol = default_tol if orientation_tol is None else float(orientation_tol)
+        if objective == "position":
+            otol = np.inf
+        T = np.asarray(target, dtype=float)
+        f = ik_fitness(self.robot, T, objective, orientation_weight)
+        f_done = ptol ** 2 if objective == "position" else min(ptol, orientation_weight * otol) ** 2
+        ctx = dict(T=T, f=f, objective=objective, params=params, f_done=f_done, polish=polish,
+                   polish_from=max(polish_from, f_done), t0=t0, time_limit=float(time_limit),
+                   ptol=ptol, otol=otol)
+        if all_branches:
+            budget = branch_evaluations or (5000 if polish else 80_000)
+            return self._all_branches(ctx, seed, budget, max_evaluations, niche_radius, max_runs, retries)
+        return self._one(ctx, seed, max_evaluations, q_seed)
+
+    # ------------------------------------------------------------------ the search
+
+    def _search(self, ctx: dict, f, lo: NDArray, hi: NDArray, seed: Any, max_evaluations: int,
+                initial: NDArray | None = None, accept=None) -> tuple[NDArray, bool, dict[str, Any]]:
+        """One search in the box ``[lo, hi]``: ``(q, met, stats)``, ``met`` when ``q`` meets the tolerances.
+
+        Pure BA: one run down to the fitness that guarantees the tolerances. With polish: BA to
+        ``polish_from``, LM (clamped to the box) from the best point, then the two best sites; if
+        none converges (or ``accept(q)`` refuses it), the BA goes on from its sites to a 100x lower
+        fitness, and so on down to the pure-BA fitness.
+        """
+        ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        p = ctx["params"]
+        stats: dict[str, Any] = {"iterations": 0, "evaluations": 0, "history": [], "lm_iterations": 0,
+                                 "lm_starts": 0, "stop_reason": "", "fitness": np.inf}
+        goal = ctx["polish_from"] if ctx["polish"] else ctx["f_done"]
+        best_q = None
+        while True:
+            left_t = ctx["time_limit"] - (time.perf_counter() - ctx["t0"])
+            left_e = max_evaluations - stats["evaluations"]
+            if left_t <= 0 or left_e < p.n_scouts:
+                stats["stop_reason"] = "time_limit" if left_t <= 0 else "max_evaluations"
+                break
+            res = minimize(f, lo, hi, parameters=p, seed=np.random.default_rng(ss.spawn(1)[0]),
+                           target=max(goal, ctx["f_done"]), max_iterations=None, max_evaluations=left_e,
+                           time_limit=left_t, initial=initial)
+            stats["iterations"] += res.iterations
+            stats["evaluations"] += res.evaluations
+            stats["history"].append(res.history)
+            stats["stop_reason"] = res.stop_reason
+            if res.f < stats["fitness"]:
+                stats["fitness"], best_q = res.f, res.x
+            if not ctx["polish"]:
+                break
+            good = res.sites[np.isfinite(res.site_f)]
+            for q0 in np.concatenate([res.x[None], good[:_LM_SITES]]):
+                q, its = self._lm_run(ctx, q0, lo, hi)
+                stats["lm_iterations"] += its
+                stats["lm_starts"] += 1
+                if self._meets(ctx, q) and (accept is None or accept(q)):
+                    stats["history"] = np.concatenate(stats["history"])
+                    return q, True, stats
+            if res.stop_reason != "target" or goal <= ctx["f_done"]:
+                break
+            goal /= 100.0
+            initial = np.concatenate([res.x[None], good])[: p.n_scouts]
+        stats["history"] = np.concatenate(stats["history"]) if stats["history"] else np.zeros(0)
+        met = best_q is not None and self._meets(ctx, best_q) and (accept is None or accept(best_q))
+        return (best_q if best_q is not None else (lo + hi) / 2), bool(met), stats
+
+    def _lm_run(self, ctx: dict, q0: NDArray, lo: NDArray, hi: NDArray) -> tuple[NDArray, int]:
+        lm = self.lm
+        if "M_d" not in ctx:
+            ctx["M_d"] = lm.world_target(ctx["T"])
+        q, _, it, _, _ = lm.run(q0, ctx["M_d"], objective=ctx["objective"], tol=1e-13, max_iterations=30,
+                                lower=lo, upper=hi)
+        return q, it
+
+    def _meets(self, ctx: dict, q: NDArray) -> bool:
+        F = self.robot.fk(q)  # one configuration: Pinocchio
+        T = ctx["T"]
+        if np.linalg.norm(F[:3, 3] - T[:3, 3]) > ctx["ptol"]:
+            return False
+        if ctx["objective"] == "position":
+            return True
+        M = F[:3, :3].T @ T[:3, :3]
+        c = 0.5 * (np.trace(M) - 1.0)
+        s = 0.5 * np.linalg.norm([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+        return float(np.arctan2(s, c)) <= ctx["otol"]
+
+    # ------------------------------------------------------------------ one solution
+
+    def _one(self, ctx: dict, seed: int, max_evaluations: int, q_seed) -> IKResult:
+        r = self.robot
+        initial = None if q_seed is None else np.clip(np.asarray(q_seed, dtype=float), r.lower, r.upper)[None]
+        q, met, st = self._search(ctx, ctx["f"], r.lower, r.upper, seed, max_evaluations, initial)
+        info: dict[str, Any] = {"polished": ctx["polish"], "objective": ctx["objective"], "all_branches": False,
+                                **st}
+        out = make_result(r, ctx["T"], q[None], solver=self.name, t_start=ctx["t0"],
+                          position_tol=ctx["ptol"], orientation_tol=ctx["otol"], info=info)
+        if not out.success:
+            why = (f"BA stopped on {st['stop_reason']} after {st['evaluations']} evaluations at fitness "
+                   f"{st['fitness']:.3g}" + ("; LM polish did not converge" if ctx["polish"] else ""))
+            out = _with_message(out, f"{why}; {out.message}")
+        return out
+
+    # ------------------------------------------------------------------ every branch
+
+    def _all_branches(self, ctx: dict, seed: int, budget: int, max_total: int, radius: float,
+                      max_runs: int, retries: int) -> IKResult:
+        r = self.robot
+        lo, hi = r.lower.copy(), r.upper.copy()
+        folded = hi - lo > 2 * np.pi + 1e-12
+        centre = (lo + hi) / 2
+        # a 2 pi window plus a margin, so that no solution sits on the window's edge
+        lo_f = np.where(folded, np.maximum(lo, centre - np.pi - _FOLD_MARGIN), lo)
+        hi_f = np.where(folded, np.minimum(hi, centre + np.pi + _FOLD_MARGIN), hi)
+        period = np.where(folded, 2 * np.pi, 0.0)
+        lo_fold = np.where(folded, centre - np.pi, lo)  # found solutions are kept in [c - pi, c + pi)
+        boxes = _sub_boxes(lo_f, hi_f, [(2, _geometry(r).phi), (4, 0.0)])
+        found: list[NDArray] = []
+        evals = runs = lm_its = 0
+        stopped = ""
+        seeds = np.random.SeedSequence(seed).spawn(len(boxes) * (max_runs + retries))
+
+        def new(q: NDArray) -> bool:
+            qf = _fold(q, lo_fold, period)
+            return all(_distance(qf, g, period) > 1e-6 for g in found)
+
+        for b, (blo, bhi) in enumerate(boxes):
+            local: list[NDArray] = []  # found in this sub-box: the niches to avoid
+            misses = 0
+            for k in range(max_runs + retries):
+                if time.perf_counter() - ctx["t0"] >= ctx["time_limit"]:
+                    stopped = "time_limit"
+                    break
+                if evals + budget > max_total:
+                    stopped = "max_evaluations"
+                    break
+                f = _derated(ctx["f"], local, radius, period) if local else ctx["f"]
+                q, met, st = self._search(ctx, f, blo, bhi, seeds[b * (max_runs + retries) + k], budget, accept=new)
+                evals, runs, lm_its = evals + st["evaluations"], runs + 1, lm_its + st["lm_iterations"]
+                if not met:
+                    misses += 1
+                    if misses > retries:
+                        break  # nothing (more) found in this sub-box
+                    continue
+                found.append(_fold(q, lo_fold, period))
+                local.append(found[-1])
+            if stopped:
+                break
+        Q = _unique(_windings(found, lo, hi, folded))
+        info = {"evaluations": evals, "runs": runs, "sub_boxes": len(boxes), "polished": ctx["polish"],
+                "lm_iterations": lm_its, "objective": ctx["objective"], "all_branches": True,
+                "distinct_solutions": len(found), "stop_reason": stopped or "exhausted"}
+        out = make_result(r, ctx["T"], Q, solver=self.name, t_start=ctx["t0"], position_tol=ctx["ptol"],
+                          orientation_tol=ctx["otol"], info=info)
+        if stopped:
+            msg = f"search cut short by {stopped} after {runs} BA runs; the set may be incomplete"
+            out = _with_message(out, f"{msg}; {out.message}" if out.message else msg)
+        elif not out.success:
+            out = _with_message(out, f"no BA run converged in {runs} runs over {len(boxes)} sub-boxes "
+                                     f"({evals} evaluations); {out.message}")
+        return out
+
+
+# ---------------------------------------------------------------------- helpers
+
+
+def _with_message(res: IKResult, message: str) -> IKResult:
+    import dataclasses
+
+    return dataclasses.replace(res, message=message)
+
+
+def _sub_boxes(lo: NDArray, hi: NDArray, cuts: list[tuple[int, float]]) -> list[tuple[NDArray, NDArray]]:
+    """The box cut by the planes ``q_i = c`` that pass through it."""
+    boxes = [(lo.copy(), hi.copy())]
+    for i, c in cuts:
+        nxt = []
+        for a, b in boxes:
+            if a[i] < c < b[i]:
+                b1, a2 = b.copy(), a.copy()
+                b1[i], a2[i] = c, c
+                nxt += [(a, b1), (a2, b)]
+            else:
+                nxt.append((a, b))
+        boxes = nxt
+    return boxes
+
+
+def _fold(q: NDArray, lo_f: NDArray, period: NDArray) -> NDArray:
+    p = np.where(period > 0, period, 1.0)
+    return np.where(period > 0, lo_f + np.mod(q - lo_f, p), q)
+
+
+def _distance(a: NDArray, b: NDArray, period: NDArray) -> float:
+    d = a - b
+    d = np.where(period > 0, np.pi - np.abs(np.mod(d, 2 * np.pi) - np.pi), np.abs(d))
+    return float(np.max(d))
+
+
+def _derated(f, found: list[NDArray], radius: float, period: NDArray):
+    """``f`` plus a bump ``(1 - (d/radius)^2)^2`` around each found solution (d: wrapped joint distance)."""
+    G = np.array(found)
+    wrap = period > 0
+
+    def g(X: NDArray) -> NDArray:
+        D = X[:, None, :] - G[None]
+        D = np.where(wrap, np.pi - np.abs(np.mod(D, 2 * np.pi) - np.pi), D)
+        u = np.einsum("nkd,nkd->nk", D, D) / radius ** 2
+        return f(X) + (np.clip(1.0 - u, 0.0, None) ** 2).sum(axis=1)
+
+    return g
+
+
+def _windings(found: list[NDArray], lo: NDArray, hi: NDArray, folded: NDArray) -> NDArray:
+    """Every ``q + 2 pi k`` (k integer on the folded joints) inside the limits."""
+    out = []
+    for q in found:
+        options = []
+        for i in range(len(q)):
+            if not folded[i]:
+                options.append([q[i]])
+                continue
+            k0, k1 = int(np.ceil((lo[i] - q[i]) / (2 * np.pi))), int(np.floor((hi[i] - q[i]) / (2 * np.pi)))
+            options.append([q[i] + 2 * np.pi * k for k in range(k0, k1 + 1)])
+        out += [np.array(c) for c in itertools.product(*options)]
+    return np.array(out).reshape(-1, len(lo))
+
+
+def _unique(Q: NDArray, tol: float = 1e-6) -> NDArray:
+    keep: list[NDArray] = []
+    for q in Q:
+        if all(np.max(np.abs(q - k)) > tol for k in keep):
+            keep.append(q)
+    return np.array(keep).reshape(-1, Q.shape[1])
