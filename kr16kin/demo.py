@@ -172,7 +172,13 @@ def run_path(robot: Robot, name: str, path: Path, *, points: int = 21, bees: boo
         t = time.perf_counter()
         progress(f"[{name}] Bees Algorithm IK, all branches, {points} points (polished)")
         opts = {"all_branches": True, "polish": True, **(bees_options or {})}
-        ba = track_path(robot, path, points, solver="bees", q_start=HOME, **opts)
+        t_ba = t
+
+        def tick(k: int, n: int) -> None:
+            if (k + 1) % max(1, n // 4) == 0 and k + 1 < n:
+                progress(f"[{name}]   BA {k + 1}/{n} points ({time.perf_counter() - t_ba:.1f} s)")
+
+        ba = track_path(robot, path, points, solver="bees", q_start=HOME, on_point=tick, **opts)
         timings["bees_tracking_s"] = time.perf_counter() - t
     rb = _ref_branch(an)
     ref, ref_err = None, None

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -207,7 +207,7 @@ def _accepts(robot: Robot, solver: str, option: str) -> bool:
 def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str = "analytic",
                q_start: ArrayLike | None = None, step_bound: float = DEFAULT_STEP_BOUND,
                position_tol: float = 1e-6, orientation_tol: float = 1e-6, skip_singular: bool = True,
-               **options: Any) -> Tracking:
+               on_point: Callable[[int, int], None] | None = None, **options: Any) -> Tracking:
     """IK of every branch at the ``n`` accuracy points of ``path``, one trajectory per branch.
 
     Args:
@@ -219,6 +219,7 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
         step_bound: [rad] largest continuous step (max over joints) between accuracy points.
         position_tol, orientation_tol: [m], [rad] a solution must reproduce its target to these.
         skip_singular: treat solutions flagged singular as infeasible.
+        on_point: called as ``on_point(k, P)`` after the IK of point ``k`` of ``P`` (progress display).
 
     Returns:
         A :class:`Tracking`; infeasible points carry their reason in each :class:`BranchTrack`.
@@ -237,7 +238,12 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
     t0 = time.perf_counter()
     if "limits" not in options and _accepts(robot, solver, "limits"):
         options["limits"] = False  # raw branches: a branch outside the limits is named as such, not "absent"
-    results = tuple(robot.ik(Tk, solver=solver, **options) for Tk in T)
+    res_list = []
+    for k, Tk in enumerate(T):
+        res_list.append(robot.ik(Tk, solver=solver, **options))
+        if on_point is not None:
+            on_point(k, len(T))
+    results = tuple(res_list)
     labels = [np.array([br.index for br in r.branches], dtype=int) for r in results]
     good = [(r.position_residuals <= position_tol) & (r.orientation_residuals <= orientation_tol) for r in results]
     P = len(T)

@@ -300,7 +300,7 @@ def print_summary(run: DemoRun, file: Any = None) -> None:
     for pr in run.paths.values():
         print(f"\n== {pr.name}: {pr.path.length * 1000:.0f} mm, {run.points} points, duration {pr.duration:.2f} s "
               f"(interpolation {run.method}, payload {run.payload.mass if run.payload else 0:g} kg)", file=f)
-        hdr = (f"{'branch':<22}{'feasible':>9}{'max step':>9}  " + "".join(f"{m + ' um':>11}" for m in METHODS)
+        hdr = (f"{'branch':<22}{'feasible':>9}{'step deg':>9}  " + "".join(f"{m + ' um':>11}" for m in METHODS)
                + f"{'peak/limit':>11}{'BA feas':>8}{'BA-an deg':>10}")
         print(hdr, file=f)
         for br in pr.branches:
