@@ -75,6 +75,9 @@ body {{ margin: 0; }}
 #kr16kin-overlay .sw {{ display: inline-block; width: 12px; height: 12px; margin-right: 6px;
   vertical-align: -1px; border: 1px solid #333; }}
 #kr16kin-overlay .msg {{ font-weight: bold; color: #a00; }}
+.kr16kin-label {{ position: absolute; transform: translate(-50%, -50%); font: bold 15px sans-serif; color: #111;
+  background: rgba(255, 255, 255, 0.8); border: 1px solid #555; border-radius: 9px; padding: 0 5px;
+  pointer-events: none; }}
 </style></head>
 <body>
 <div id="meshcat-pane"></div>
@@ -103,6 +106,34 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
     a.seek(t);
     a.display_progress(t);
   }}
+  // numbered labels: HTML boxes kept over scene nodes (projected with the viewer's camera)
+  var labels = {labels}, boxes = [];
+  for (var i = 0; i < labels.length; i++) {{
+    var d = document.createElement("div");
+    d.className = "kr16kin-label";
+    d.textContent = labels[i][1];
+    document.body.appendChild(d);
+    boxes.push(d);
+  }}
+  function place() {{
+    var cam = viewer.camera, el = viewer.renderer.domElement;
+    viewer.scene.updateMatrixWorld(true);
+    cam.updateMatrixWorld(true);
+    var V = cam.matrixWorldInverse.elements, P = cam.projectionMatrix.elements;
+    for (var i = 0; i < labels.length; i++) {{
+      var w = viewer.scene_tree.find(labels[i][0]).object.matrixWorld.elements;
+      var x = w[12], y = w[13], z = w[14], v = [0, 0, 0, 0], c = [0, 0, 0, 0];
+      for (var r = 0; r < 4; r++) v[r] = V[r] * x + V[4 + r] * y + V[8 + r] * z + V[12 + r];
+      for (var r = 0; r < 4; r++) c[r] = P[r] * v[0] + P[4 + r] * v[1] + P[8 + r] * v[2] + P[12 + r] * v[3];
+      var box = boxes[i];
+      if (c[3] <= 0) {{ box.style.display = "none"; continue; }}
+      box.style.display = "";
+      box.style.left = ((c[0] / c[3] + 1) / 2 * el.clientWidth) + "px";
+      box.style.top = ((1 - c[1] / c[3]) / 2 * el.clientHeight) + "px";
+    }}
+    window.requestAnimationFrame(place);
+  }}
+  if (labels.length) place();
   window.kr16kin_ready = true;
 }})();
 </script>
@@ -173,12 +204,16 @@ class SceneRecorder:
         return out
 
     def static_html(self, *, title: str = "kr16kin", overlay_html: str = "",
-                    initial_time: float | None = None) -> str:
-        """The scene as one self-contained HTML page (no server, no network needed)."""
+                    initial_time: float | None = None, labels: list[tuple[list[str], str]] = ()) -> str:
+        """The scene as one self-contained HTML page (no server, no network needed).
+
+        ``labels``: ``(scene path, text)`` pairs, each drawn as a small HTML box kept over
+        the origin of that scene node (e.g. ``(["meshcat", "labels", "l0"], "1")``).
+        """
         cmds = [base64.b64encode(c).decode("ascii") for c in self.commands()]
         overlay = f'<div id="kr16kin-overlay">{overlay_html}</div>' if overlay_html else ""
         return _PAGE.format(title=html.escape(title), overlay=overlay, viewer_js=_viewer_js(),
-                            commands=json.dumps(cmds),
+                            commands=json.dumps(cmds), labels=json.dumps([[list(p), str(t)] for p, t in labels]).replace("</", "<\\/"),
                             initial_time="null" if initial_time is None else repr(float(initial_time)))
 
     def save_html(self, path: str | os.PathLike, **kwargs: Any) -> Path:

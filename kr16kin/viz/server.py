@@ -1,12 +1,15 @@
 """A meshcat server process owned by this process: loopback only, stopped cleanly.
 
 ``meshcat.Visualizer()`` spawns ``python -m meshcat.servers.zmqserver`` and kills it only at
-interpreter exit (a killed parent leaves it running). :class:`MeshcatServer` starts the
-same server itself, so that it can be stopped on demand:
+interpreter exit (a killed parent leaves it running). :class:`MeshcatServer` starts
+meshcat's server (``meshcat.servers.zmqserver.ZMQWebSocketBridge``) itself, so that it can
+be stopped on demand:
 
-* the server binds its ZeroMQ socket and its web server to ``127.0.0.1`` (meshcat's
-  default host); :meth:`MeshcatServer.start` checks that both announced URLs are on
-  loopback and stops the server otherwise;
+* loopback only: meshcat binds its ZeroMQ socket to ``127.0.0.1`` but its web server
+  (tornado's ``Application.listen(port)``) to every interface, although it announces
+  ``http://127.0.0.1:...``; the child started here binds the web server to ``127.0.0.1``
+  too (:data:`SERVE_LOOPBACK`), and :meth:`MeshcatServer.start` checks that both
+  announced URLs are on loopback and stops the server otherwise;
 * on Linux the child gets ``PR_SET_PDEATHSIG = SIGTERM``, so it dies with this process
   even when this process is killed;
 * :meth:`MeshcatServer.stop` closes the client socket, terminates the child and waits
@@ -35,6 +38,26 @@ __all__ = ["MeshcatServer", "ViewerServerError"]
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
+#: The child's program: meshcat's server with its web server bound to 127.0.0.1.
+SERVE_LOOPBACK = """
+from meshcat.servers import zmqserver
+
+class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
+    def make_app(self):
+        app = super().make_app()
+        listen = app.listen
+        app.listen = lambda port, **kw: listen(port, address="127.0.0.1", **kw)
+        return app
+
+bridge = LoopbackBridge(host="127.0.0.1")
+print("zmq_url=" + bridge.zmq_url, flush=True)
+print("web_url=" + bridge.web_url, flush=True)
+try:
+    bridge.run()
+except KeyboardInterrupt:
+    pass
+"""
+
 
 class ViewerServerError(Kr16kinError):
     """The meshcat server did not start, did not answer, or is not on loopback."""
@@ -49,7 +72,7 @@ def _die_with_parent() -> None:  # runs in the child between fork and exec
 
 
 class MeshcatServer:
-    """``python -m meshcat.servers.zmqserver`` as a child process, with a client socket.
+    """meshcat's server as a child process bound to 127.0.0.1 (:data:`SERVE_LOOPBACK`), with a client socket.
 
     Use as a context manager or call :meth:`start` / :meth:`stop`.
 
@@ -80,7 +103,7 @@ class MeshcatServer:
             return self
         preexec = _die_with_parent if sys.platform.startswith("linux") else None
         self.process = subprocess.Popen(
-            [sys.executable, "-u", "-m", "meshcat.servers.zmqserver"],
+            [sys.executable, "-u", "-c", SERVE_LOOPBACK],
             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL, bufsize=0,
             preexec_fn=preexec, env=dict(os.environ),
         )

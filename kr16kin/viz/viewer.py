@@ -38,6 +38,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..poses import to_kuka
 from ..robot import Robot
 from .scene import SceneRecorder
 from .server import MeshcatServer
@@ -50,6 +51,10 @@ Layout = Literal["grid", "overlay"]
 
 BRANCH_OPACITY = 0.55
 TARGET_AXIS_M = 0.18  # length of the drawn target axes [m]
+VFOV_DEG = 75.0  # meshcat's default camera: vertical field of view [deg]
+GRID_VIEW = (0.12, -1.0, 0.62)  # camera direction of the side-by-side branch view (seen from -y)
+TRACK_VIEW = (0.4, -1.0, 0.45)  # camera direction of the trajectory view (the demo paths lie in x-z)
+TARGET_VIEW = (0.45, -1.0, 0.9)  # camera direction of the target frame alone (its 3 axes apart on screen)
 
 
 def _hex_int(rgb: tuple[float, float, float]) -> int:
@@ -66,19 +71,69 @@ def _visual_model(robot: Robot) -> pin.GeometryModel:
     return geom
 
 
-def _grid(n: int, size: float) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Base offsets of ``n`` robots side by side (4 per row), and a camera and floor framing them."""
+def _grid(n: int, size: float) -> NDArray[np.float64]:
+    """Base offsets [m] of ``n`` robots side by side, 4 per row, first row at the back."""
     ncols = min(4, n)
     nrows = -(-n // ncols)
-    dx, dy = 1.45 * size, 1.1 * size
+    dx, dy = 1.45 * size, 1.25 * size
     k = np.arange(n)
     offsets = np.stack([(k % ncols - (ncols - 1) / 2) * dx, ((nrows - 1) / 2 - k // ncols) * dy, 0 * k], 1)
-    look_at = np.array([0.25 * size, 0.0, 0.42 * size])
-    direction = np.array([0.12, -1.0, 0.62])
-    width = ncols * dx
-    camera = look_at + 0.5 * max(width, 1.4 * nrows * dy) * direction / np.linalg.norm(direction)
-    half = np.array([width / 2 + 0.5 * size, nrows * dy / 2 + 0.5 * size])
-    return offsets.astype(float), look_at, camera, half
+    return offsets.astype(float)
+
+
+def fit_camera(points: ArrayLike, direction: ArrayLike, *, vfov_deg: float = VFOV_DEG, aspect: float = 4 / 3,
+               fill: tuple[float, float] = (0.9, 0.72), lift: float = 0.22
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(look_at, camera)`` [m] seeing every one of ``points`` from ``direction`` (z up).
+
+    The camera looks along ``-direction`` at the points' bounding-box centre, as close as
+    possible while every point projects inside ``fill`` of the half-width and half-height
+    of a ``vfov_deg`` x ``aspect`` view (meshcat's camera: 75 deg vertical). Then both are
+    moved down by ``lift`` of the half-height, so that the scene sits in the upper part of
+    the page, above the legend.
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    centre = 0.5 * (P.min(0) + P.max(0))
+    f = -d
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    ty = np.tan(np.radians(vfov_deg) / 2)
+    tx = ty * aspect
+
+    def fits(D: float) -> bool:
+        rel = P - (centre + D * d)
+        z = rel @ f
+        if (z <= 0.05).any():
+            return False
+        return bool((np.abs(rel @ r / z) <= fill[0] * tx).all() and (np.abs(rel @ u / z) <= fill[1] * ty).all())
+
+    lo, hi = 0.0, 1.0
+    while not fits(hi):
+        lo, hi = hi, 2 * hi
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+    shift = -lift * hi * ty * u
+    return centre + shift, centre + hi * d + shift
+
+
+def _windings(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
+    """Indices of ``Q`` grouped by configuration modulo 2 pi (the same posture, other A4/A6 windings).
+
+    Groups keep the order of their first member; within a group the members with ``ok``
+    (within limits) come first, then the smallest ``|q|``.
+    """
+    from ..ik.base import wrap_angle
+
+    keys = np.round(wrap_angle(Q), 7)
+    groups: dict[bytes, list[int]] = {}
+    for i, k in enumerate(keys):
+        groups.setdefault(np.where(np.abs(k - np.pi) < 1e-7, -np.pi, k).tobytes(), []).append(i)
+    ok = np.asarray(ok, dtype=bool)
+    return [sorted(g, key=lambda i: (not ok[i], float(np.abs(Q[i]).sum()), i)) for g in groups.values()]
 
 
 class Viewer:
@@ -137,7 +192,7 @@ class Viewer:
         v["/Cameras/default/rotated/<object>"].set_property("position", [float(c[0]), float(c[2]), float(-c[1])])
         v.set_transform(tf.translation_matrix(-look_at))
         self._floor(np.asarray(floor_centre, dtype=float), floor_half)
-        self._overlay, self._initial_time, self._robots = "", None, []
+        self._overlay, self._initial_time, self._robots, self._labels = "", None, [], []
 
     def _floor(self, centre: NDArray[np.float64], half: ArrayLike | None) -> None:
         """A floor grid of 0.25 m squares around ``centre`` (x, y) [m], half-extents ``half`` (x, y)."""
@@ -181,6 +236,27 @@ class Viewer:
         node["origin"].set_object(mg.Sphere(1.8 * r), mg.MeshLambertMaterial(color=0x202020))
         node.set_transform(tf.translation_matrix(offset) @ self._T_world_base @ T_base)
 
+    def _world(self, P: ArrayLike, offset: ArrayLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+        """Base-frame points ``(K, 3)`` in the world frame (plus ``offset``)."""
+        W = self._T_world_base
+        return (W[:3, :3] @ np.asarray(P, dtype=float).reshape(-1, 3).T).T + W[:3, 3] + np.asarray(offset, float)
+
+    def _arm_points(self, Q: ArrayLike, offset: ArrayLike = (0.0, 0.0, 0.0)) -> NDArray[np.float64]:
+        """World points spanning the arm at each configuration of ``Q``: base, joint origins, flange."""
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        P = [np.vstack([np.zeros((1, 3)), self.robot.joint_origins(q), self.robot.fk(q)[:3, 3]]) for q in Q]
+        return self._world(np.vstack(P), offset)
+
+    def _clear_framing(self, points: NDArray[np.float64], direction: ArrayLike, **fit: Any) -> None:
+        """:meth:`clear` with the camera fitted to ``points`` (world, padded) seen from ``direction``."""
+        pad = 0.15 * self._size
+        box = np.vstack([points.min(0) - pad, points.max(0) + pad])
+        box[0, 2] = min(box[0, 2], 0.0)
+        corners = np.array([[x, y, z] for x in box[:, 0] for y in box[:, 1] for z in box[:, 2]])
+        look_at, camera = fit_camera(corners, direction, **fit)
+        half = 0.5 * (box[1, :2] - box[0, :2]) + 0.5 * self._size
+        self.clear(look_at=look_at, camera=camera, floor_centre=0.5 * (box[0, :2] + box[1, :2]), floor_half=half)
+
     # ---------------------------------------------------------------- views
 
     def show(self, q: ArrayLike) -> None:
@@ -194,24 +270,29 @@ class Viewer:
         qv = check_q(q, self.robot.dof)
         if qv.ndim != 1:
             raise InputError(f"q must have shape ({self.robot.dof},), got {qv.shape}")
-        self.clear()
+        self._clear_framing(self._arm_points(qv), self.camera - self.look_at, fill=(0.8, 0.8), lift=0.1)
         self._robot("robot").display(qv)
         T = self.robot.fk(qv)
         self._frame("tcp", T, 0.6 * TARGET_AXIS_M)
         self._overlay = legend_html(self.robot.name, [("", "q [deg] " + " ".join(f"{x:.1f}" for x in np.degrees(qv)))])
 
-    def show_branches(self, ik_result: Any, *, layout: Layout = "grid", opacity: float = BRANCH_OPACITY) -> None:
+    def show_branches(self, ik_result: Any, *, layout: Layout = "grid", opacity: float = BRANCH_OPACITY,
+                      all_windings: bool = False) -> None:
         """Every solution of ``ik_result`` as its own semi-transparent robot, coloured by branch.
 
-        ``layout="grid"`` puts the solutions side by side (up to 4 per row, in the result's
-        order), each with its own copy of the target frame; ``"overlay"`` draws them all on
-        the one base (the wrist-flip pairs then coincide up to the wrist). An empty result
-        shows the target frame alone with the result's message.
+        Solutions that differ only by full turns of a joint (A4/A6 windings: the same posture,
+        another KUKA T) look identical, so by default one robot is drawn per posture and the
+        legend lists the other windings' T; ``all_windings=True`` draws every solution.
+        ``layout="grid"`` puts the robots side by side (up to 4 per row, numbered in the
+        scene and in the legend, back row first), each with its own copy of the target
+        frame; ``"overlay"`` draws them all on the one base. An empty result shows the target
+        frame alone with the result's message (no exception).
 
         Args:
             ik_result: an :class:`kr16kin.ik.IKResult` (``solutions``, ``branches``, ``target``, ``message``).
             layout: ``"grid"`` or ``"overlay"``.
             opacity: of each robot copy, in (0, 1].
+            all_windings: draw every solution, not one per posture.
 
         Raises:
             InputError: solutions of the wrong dof, branches not matching them, an unknown
@@ -225,36 +306,51 @@ class Viewer:
         Q = Q.reshape(0, self.robot.dof) if Q.size == 0 else Q
         if Q.ndim != 2 or Q.shape[1] != self.robot.dof:
             raise InputError(f"ik_result.solutions must have shape (K, {self.robot.dof}), got {Q.shape}")
-        if len(ik_result.branches) != len(Q):
-            raise InputError(f"ik_result has {len(Q)} solutions but {len(ik_result.branches)} branches")
+        branches = list(ik_result.branches)
+        if len(branches) != len(Q):
+            raise InputError(f"ik_result has {len(Q)} solutions but {len(branches)} branches")
         target = np.asarray(ik_result.target, dtype=float)
-        offsets = np.zeros((max(len(Q), 1), 3))
-        if layout == "grid" and len(Q) > 1:
-            offsets, look_at, camera, half = _grid(len(Q), self._size)
-            centre = self._T_world_base[:3, 3] + np.array([0.0, 0.0, 0.0])
-            self.clear(look_at=look_at + centre, camera=camera + centre, floor_centre=centre[:2], floor_half=half)
-        else:
-            self.clear()
-        rows = []
-        for k, (q, br) in enumerate(zip(Q, ik_result.branches)):
+        within = np.asarray(getattr(ik_result, "within_limits", np.ones(len(Q), bool)), dtype=bool)
+        singular = np.asarray(getattr(ik_result, "singular", np.zeros(len(Q), bool)), dtype=bool)
+        groups = [[i] for i in range(len(Q))] if all_windings else _windings(Q, within)
+        n = len(groups)
+        offsets = _grid(n, self._size) if layout == "grid" and n > 1 else np.zeros((max(n, 1), 3))
+        # frame every drawn robot and target frame
+        tgt = self._world(target[:3, 3])
+        pts = [tgt] + [np.vstack([self._arm_points(Q[g[0]], offsets[k]), tgt + offsets[k]]) for k, g in enumerate(groups)]
+        view = GRID_VIEW if layout == "grid" and n > 1 else TARGET_VIEW if n == 0 else self.camera - self.look_at
+        self._clear_framing(np.vstack(pts), view, **({} if n > 1 else {"fill": (0.8, 0.8), "lift": 0.1}))
+        rows, labels = [], []
+        for k, g in enumerate(groups):
+            i = g[0]
+            br = branches[i]
             rgb = branch_rgb(br.index)
-            self._robot(f"solution_{k}", (*rgb, float(opacity)), offsets[k]).display(q)
+            self._robot(f"solution_{k}", (*rgb, float(opacity)), offsets[k]).display(Q[i])
             if layout == "grid" or k == 0:
                 self._frame(f"target_{k}", target, offset=offsets[k])
-            flags = ("" if ik_result.within_limits[k] else "  outside limits") + (
-                "  singular" if ik_result.singular[k] else "")
-            rows.append((branch_hex(br.index), f"{k + 1}. branch {br.index} {br.name}  S={br.status} (B{br.status:03b})  "
-                                               f"T={br.turn} (B{br.turn:06b}){flags}"))
-        if len(Q) == 0:
+            flags = ("" if within[i] else "  outside limits") + ("  singular" if singular[i] else "")
+            more = [branches[j].turn for j in g[1:]]
+            extra = f"  (+{len(more)} winding{'s' if len(more) > 1 else ''}: T={','.join(map(str, more))})" if more else ""
+            num = f"{k + 1}. " if layout == "grid" and n > 1 else ""
+            rows.append((branch_hex(br.index), f"{num}{br.name}  S={br.status} T={br.turn}{extra}{flags}"))
+            if num:
+                base = self._world([0.0, -0.32 * self._size, 0.0], offsets[k])[0]
+                labels.append((f"labels/l{k}", str(k + 1), base))
+        for path, _, where in labels:
+            self.vis[path].set_transform(tf.translation_matrix(where))
+        if n == 0:
             self._frame("target_0", target)
-        message = "" if len(Q) else f"no solution: {ik_result.message or 'empty IK result'}"
-        self._title = f"{self.robot.name}: {len(Q)} IK solution{'s' if len(Q) != 1 else ''}"
-        order = " (numbered left to right, back row first)" if layout == "grid" and len(Q) > 1 else ""
-        self._overlay = legend_html(self._title + order, rows, message)
+        k = np.round(to_kuka(target), 1) + 0.0  # no -0.0
+        where = (f"target X {k[0]:.1f} Y {k[1]:.1f} Z {k[2]:.1f} mm, A {k[3]:.1f} B {k[4]:.1f} C {k[5]:.1f} deg")
+        message = "" if n else f"no solution: {ik_result.message or 'empty IK result'}"
+        sols = f"{len(Q)} IK solution{'s' if len(Q) != 1 else ''}"
+        self._title = f"{self.robot.name}: {sols}" + (f", {n} postures" if n != len(Q) else "")
+        self._overlay = legend_html(self._title, [("", where)] + rows, message)
+        self._labels = [(path.split("/"), text) for path, text, _ in labels]
 
     def play(self, trajectory: Any, desired_path: ArrayLike | None = None, points: ArrayLike | None = None, *,
              times: ArrayLike | None = None, initial_time: float | None = None, max_frames: int = 400,
-             loop: bool = True) -> None:
+             loop: bool = True, label: str = "") -> None:
         """Animate the robot (URDF colours) along ``trajectory``.
 
         Args:
@@ -266,6 +362,7 @@ class Viewer:
             initial_time: the time [s] shown when the exported page opens (default 0, paused).
             max_frames: key frames kept (evenly spaced samples, first and last always kept).
             loop: the live/browser animation repeats (otherwise it plays once).
+            label: a line for the legend (e.g. which branch and path).
 
         Raises:
             InputError: wrong dof or shapes, NaN, times not increasing, ``initial_time`` out of range.
@@ -275,8 +372,10 @@ class Viewer:
         pts = as_path_points(points, "points")
         if initial_time is not None and not t[0] <= float(initial_time) <= t[-1]:
             raise InputError(f"initial_time = {initial_time} s is outside the trajectory [{t[0]:g}, {t[-1]:g}] s")
-        self.clear()
         idx = sample_frames(len(t), max_frames)
+        seen = [self._arm_points(Q[sample_frames(len(t), 12)])]
+        seen += [self._world(x) for x in (path, pts) if x is not None]
+        self._clear_framing(np.vstack(seen), TRACK_VIEW, fill=(0.8, 0.8), lift=0.12)
         viz = self._robot("robot")
         viz.display(Q[0])
         if path is not None:
@@ -287,7 +386,7 @@ class Viewer:
             self.vis["tcp_trace"].set_object(mg.Line(mg.PointsGeometry(line.T.astype(np.float32)),
                                                      mg.LineBasicMaterial(color=0xd02090)))
         if pts is not None:
-            r = 0.012 * max(self._size, 0.3) / 1.5
+            r = 0.0075 * max(self._size, 0.3) / 1.5
             for i, p in enumerate(pts):
                 node = self.vis[f"points/p{i}"]
                 node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=0x18a050))
@@ -301,12 +400,13 @@ class Viewer:
             with anim.at_frame(self.vis, float((t[i] - t[0]) * 30.0)) as frame:
                 for k, name in enumerate(names):
                     frame[name].set_transform(gdata.oMg[k].homogeneous)
-        self.vis.set_animation(anim, play=False, repetitions=0 if loop else 1)
+        self.vis.set_animation(anim, play=False, repetitions=10**6 if loop else 1)  # three.js: 0 also plays once
         self._initial_time = None if initial_time is None else float(initial_time) - float(t[0])
         self._title = f"{self.robot.name}: trajectory of {len(t)} samples over {t[-1] - t[0]:.3g} s"
-        rows = [("#d02090", "TCP (forward kinematics)")]
+        rows = [("", label)] if label else []
+        rows.append(("#d02090", "TCP (forward kinematics)"))
         if path is not None:
-            rows.insert(0, ("#1060d0", f"desired path ({len(path)} points)"))
+            rows.insert(len(rows) - 1, ("#1060d0", f"desired path ({len(path)} points)"))
         if pts is not None:
             rows.append(("#18a050", f"{len(pts)} accuracy points"))
         self._overlay = legend_html(self._title, rows)
@@ -317,7 +417,7 @@ class Viewer:
         self.vis[name]["line"].set_object(mg.Line(mg.PointsGeometry(world.T.astype(np.float32)),
                                                   mg.LineBasicMaterial(color=colour)))
         keep = world[sample_frames(len(world), 201)]
-        r = 0.004 * max(self._size, 0.3) / 1.5
+        r = 0.0045 * max(self._size, 0.3) / 1.5
         for i, (a, b) in enumerate(zip(keep[:-1], keep[1:])):
             d = b - a
             n = float(np.linalg.norm(d))
@@ -337,7 +437,8 @@ class Viewer:
     def static_html(self, *, initial_time: float | None = None) -> str:
         """The current scene as one self-contained HTML page."""
         t = self._initial_time if initial_time is None else float(initial_time)
-        return self._recorder.static_html(title=self._title, overlay_html=self._overlay, initial_time=t)
+        labels = [(["meshcat", *path], text) for path, text in self._labels]
+        return self._recorder.static_html(title=self._title, overlay_html=self._overlay, initial_time=t, labels=labels)
 
     def save_html(self, path: str | os.PathLike, *, initial_time: float | None = None) -> Path:
         """Write :meth:`static_html` to ``path`` (one file; works from ``file://``, no server, no network).

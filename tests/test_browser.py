@@ -1,0 +1,227 @@
+"""The exported pages in a real headless Chromium (Debian's ``chromium``, driven by playwright).
+
+What is asserted comes from the screenshots (pixels), the DOM and the requests the page
+makes, never from our own scene description:
+
+* the branch page of an 8-branch pose shows 8 robots, each in its own branch colour (hue),
+  each standing above its number label, and loads nothing but itself (file://, no network);
+* an empty IK result gives the target frame alone and the message;
+* the animation page differs between two times (the robot moved), robot colours present
+  at both, and the desired path and the accuracy points are drawn;
+* kr16kin.viz.browser.screenshot (the CLI screenshot used for docs/) renders too.
+
+A WebGL context that failed gives a page without any of these colours (exactly zero
+pixels), so every count below also guards against a silently blank page. Without
+Chromium or playwright the tests skip, except under CI (``CI`` set), where they fail.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kr16kin.poses import from_kuka
+from kr16kin.viz import branch_rgb, save_branches_html, save_track_html
+from kr16kin.viz.browser import CHROMIUM_FLAGS, find_chromium, screenshot
+
+pytestmark = pytest.mark.browser
+
+EIGHT = (400.0, 0.0, 1800.0, 0.0, 90.0, 0.0)  # KUKA XYZABC with all 8 branches in the limits
+UNREACHABLE = (5000.0, 0.0, 1000.0, 0.0, 90.0, 0.0)
+SIZE = (1024, 768)
+KUKA_ORANGE = 0xF4720C  # the URDF material "kuka_orange"
+
+
+def _missing(why: str):
+    if os.environ.get("CI"):
+        pytest.fail(f"browser test under CI: {why}", pytrace=False)
+    pytest.skip(why)
+
+
+@pytest.fixture(scope="module")
+def chromium() -> str:
+    exe = find_chromium()
+    if exe is None:
+        _missing("no chromium on PATH (apt-get install chromium, or set KR16KIN_CHROMIUM)")
+    return exe
+
+
+@pytest.fixture(scope="module")
+def browser(chromium):
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _missing("playwright is not installed (pip install '.[test]')")
+    tmp = tempfile.TemporaryDirectory(prefix="kr16kin-pw-")
+    env = dict(os.environ, HOME=tmp.name, XDG_CONFIG_HOME=tmp.name, XDG_CACHE_HOME=tmp.name)
+    flags = [f for f in CHROMIUM_FLAGS if f != "--headless"]  # playwright adds its own headless flag
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium, args=flags, env=env, headless=True)
+        try:
+            yield b
+        finally:
+            b.close()
+    tmp.cleanup()
+
+
+class Shot:
+    """One rendered page: pixels (RGB uint8), the legend's and labels' boxes, the requests made."""
+
+    def __init__(self, rgb: np.ndarray, legend: dict | None, labels: list[dict], requests: list[str], text: str):
+        self.rgb, self.legend, self.labels, self.requests, self.text = rgb, legend, labels, requests, text
+
+    def scene_mask(self) -> np.ndarray:
+        """Pixels of the 3-D scene: not the controls bar (top 24 px), not the legend, not the labels."""
+        h, w, _ = self.rgb.shape
+        m = np.ones((h, w), bool)
+        m[:24] = False
+        for box in [self.legend, *self.labels]:
+            if box:
+                x0, y0 = int(box["x"]) - 2, int(box["y"]) - 2
+                m[max(y0, 0):int(y0 + box["height"]) + 4, max(x0, 0):int(x0 + box["width"]) + 4] = False
+        return m
+
+    def hue_mask(self, rgb01: tuple[float, float, float], tol_deg: float = 12.0, min_sat: float = 0.25) -> np.ndarray:
+        """Scene pixels with the hue of ``rgb01`` (+- ``tol_deg``) and saturation above ``min_sat``."""
+        x = self.rgb.astype(float) / 255
+        mx, mn = x.max(-1), x.min(-1)
+        sat = np.where(mx > 0, (mx - mn) / np.maximum(mx, 1e-9), 0)
+        r, g, b = x[..., 0], x[..., 1], x[..., 2]
+        d = np.maximum(mx - mn, 1e-9)
+        hue = np.where(mx == r, ((g - b) / d) % 6, np.where(mx == g, (b - r) / d + 2, (r - g) / d + 4)) * 60
+        h0 = colorsys.rgb_to_hsv(*rgb01)[0] * 360
+        dh = np.abs((hue - h0 + 180) % 360 - 180)
+        return (dh <= tol_deg) & (sat >= min_sat) & (mx > 0.15) & self.scene_mask()
+
+
+def render(browser, html: Path, t: float | None = None) -> Shot:
+    page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
+    requests: list[str] = []
+    page.on("request", lambda r: requests.append(r.url))
+    try:
+        url = html.resolve().as_uri() + ("" if t is None else f"#t={t!r}")
+        page.goto(url)
+        page.wait_for_function("window.kr16kin_ready === true", timeout=30_000)
+        # two animation frames: the scene has been drawn and the labels placed
+        page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        page.wait_for_timeout(150)
+        from io import BytesIO
+
+        from PIL import Image
+
+        rgb = np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB"))
+        legend = page.locator("#kr16kin-overlay")
+        box = legend.bounding_box() if legend.count() else None
+        labels = [page.locator(".kr16kin-label").nth(i).bounding_box() for i in range(page.locator(".kr16kin-label").count())]
+        text = legend.inner_text() if legend.count() else ""
+        return Shot(rgb, box, labels, requests, text)
+    finally:
+        page.close()
+
+
+def _hex01(c: int) -> tuple[float, float, float]:
+    return ((c >> 16) & 255) / 255, ((c >> 8) & 255) / 255, (c & 255) / 255
+
+
+@pytest.fixture(scope="module")
+def pages(kr16, tmp_path_factory):
+    from kr16kin.demo import HOME, demo_paths
+    from kr16kin.interpolation import JointTrajectory
+    from kr16kin.tracking import track_path
+
+    d = tmp_path_factory.mktemp("pages")
+    eight = kr16.ik(from_kuka(*EIGHT))
+    none = kr16.ik(from_kuka(*UNREACHABLE))
+    path = demo_paths(kr16)["arc"]
+    tr = track_path(kr16, path, 21, q_start=HOME)
+    br = min((b for b in tr.branches if b.complete), key=lambda b: float(np.linalg.norm(b.q[0] - HOME)))
+    smp = JointTrajectory(br.q, "quintic", u_knots=tr.s, velocity_limits=kr16.velocity_limits,
+                          duration=3.0).sample(150)
+    return {
+        "eight": eight,
+        "none": none,
+        "traj": smp,
+        "branches": save_branches_html(kr16, eight, d / "branches.html"),
+        "empty": save_branches_html(kr16, none, d / "empty.html"),
+        "track": save_track_html(kr16, smp, d / "track.html", desired_path=path.positions(np.linspace(0, 1, 200)),
+                                 points=tr.targets[:, :3, 3]),
+    }
+
+
+def test_branch_page_one_colour_per_branch(browser, pages):
+    shot = render(browser, pages["branches"])
+    assert shot.requests == [pages["branches"].resolve().as_uri()]  # nothing but the file itself
+    eight = pages["eight"]
+    indices = sorted({b.index for b in eight.branches})
+    assert indices == list(range(8))
+    # 8 number labels, in 8 distinct places
+    assert len(shot.labels) == 8
+    centres = np.array([[b["x"] + b["width"] / 2, b["y"] + b["height"] / 2] for b in shot.labels])
+    assert min(np.linalg.norm(a - b) for i, a in enumerate(centres) for b in centres[i + 1:]) > 40
+    # which branch each number is: the legend rows "k. name ..." in the legend text
+    rows = [line for line in shot.text.splitlines() if line[:2].rstrip(".").isdigit()]
+    assert len(rows) == 8
+    by_name = {b.name: b.index for b in eight.branches}
+    counts = []
+    for row, (cx, cy) in zip(rows, centres):
+        name = row.split()[1]
+        mask = shot.hue_mask(branch_rgb(by_name[name]))
+        ys, xs = np.nonzero(mask)
+        counts.append(len(xs))
+        assert len(xs) > 1000, (row, len(xs))  # the robot in its branch colour, not only the thin target axes
+        # the robot of that colour stands over its label (its pixels' median column near the label)
+        assert abs(np.median(xs) - cx) < 90 and np.median(ys) < cy, (row, np.median(xs), cx)
+    # and nothing else of weight: the 8 hues make up the coloured part of the scene
+    x = shot.rgb.astype(float) / 255
+    sat = (x.max(-1) - x.min(-1)) / np.maximum(x.max(-1), 1e-9)
+    coloured = int(((sat > 0.25) & (x.max(-1) > 0.15) & shot.scene_mask()).sum())
+    assert sum(counts) > 0.8 * coloured
+
+
+def test_empty_result_page_shows_target_and_message(browser, pages):
+    shot = render(browser, pages["empty"])
+    assert "no solution" in shot.text and pages["none"].message.split()[0] in shot.text
+    assert shot.labels == []
+    # the target frame's three axes (red, green, blue) are there, and no robot
+    for c in (0xE02020, 0x20B020, 0x2040E0):
+        assert shot.hue_mask(_hex01(c), tol_deg=10).sum() > 20
+    # no robot: the branch hues other than the axes' red and blue are absent, and the coloured
+    # part of the scene is the frame's size (one robot alone is over 1000 pixels)
+    for k in (1, 2, 3, 4, 6, 7):
+        assert shot.hue_mask(branch_rgb(k)).sum() < 100
+    x = shot.rgb.astype(float) / 255
+    sat = (x.max(-1) - x.min(-1)) / np.maximum(x.max(-1), 1e-9)
+    assert ((sat > 0.25) & (x.max(-1) > 0.15) & shot.scene_mask()).sum() < 5000
+
+
+def test_animation_page_moves(browser, pages):
+    duration = float(pages["traj"].t[-1] - pages["traj"].t[0])
+    a = render(browser, pages["track"], t=0.0)
+    b = render(browser, pages["track"], t=duration)
+    assert a.requests[0].startswith("file://") and all(r.startswith("file://") for r in a.requests + b.requests)
+    orange_a, orange_b = a.hue_mask(_hex01(KUKA_ORANGE)), b.hue_mask(_hex01(KUKA_ORANGE))
+    assert orange_a.sum() > 5000 and orange_b.sum() > 5000  # the arm, in the URDF's orange
+    moved = (orange_a ^ orange_b).sum()
+    assert moved > 0.05 * orange_a.sum(), moved
+    for shot in (a, b):
+        assert shot.hue_mask(_hex01(0x18A050), tol_deg=12).sum() > 100  # accuracy points (green spheres)
+        assert "desired path" in shot.text and "21 accuracy points" in shot.text
+    # the same time twice gives the same picture (the page is deterministic), so the difference is the motion
+    a2 = render(browser, pages["track"], t=0.0)
+    assert (a2.hue_mask(_hex01(KUKA_ORANGE)) ^ orange_a).sum() < 0.01 * orange_a.sum()
+
+
+def test_cli_screenshot_helper_renders(chromium, pages, tmp_path):
+    from PIL import Image
+
+    png = screenshot(pages["branches"], tmp_path / "b.png", size=SIZE)
+    rgb = np.asarray(Image.open(png).convert("RGB"))
+    assert rgb.shape == (SIZE[1], SIZE[0], 3)
+    shot = Shot(rgb, None, [], [], "")
+    for k in range(8):
+        assert shot.hue_mask(branch_rgb(k)).sum() > 1000
