@@ -96,3 +96,14 @@ def test_forward_simulation_follows_the_path(kr16):
     blind = simulate(kr16, tr, payload=RATED_PAYLOAD, controller_payload=wrong, dt=2e-3)
     d = path_deviation(kr16, path, blind.q).max_position
     assert 1e-6 < d < 2e-3  # a real error, bounded
+
+
+def test_batch_equals_single_calls_and_threads_validated(kr16, rng):
+    Q = random_q(kr16, 5, seed=3)
+    V, A = rng.uniform(-1, 1, Q.shape), rng.uniform(-3, 3, Q.shape)
+    batch = joint_torques(kr16, Q, V, A, RATED_PAYLOAD)
+    single = np.stack([joint_torques(kr16, q, v, a, RATED_PAYLOAD) for q, v, a in zip(Q, V, A)])
+    np.testing.assert_allclose(batch, single, rtol=1e-13, atol=1e-10)
+    assert joint_torques(kr16, Q[:0], V[:0], A[:0]).shape == (0, 6)
+    with pytest.raises(InputError, match="threads must be an integer >= 1, got 0"):
+        joint_torques(kr16, Q, V, A, threads=0)
