@@ -225,3 +225,32 @@ def test_cli_screenshot_helper_renders(chromium, pages, tmp_path):
     shot = Shot(rgb, None, [], [], "")
     for k in range(8):
         assert shot.hue_mask(branch_rgb(k)).sum() > 1000
+
+
+def test_live_server_page_shows_the_scene(browser, kr16, pages):
+    """Server mode end to end: the page served on 127.0.0.1 gets the scene over its websocket."""
+    from io import BytesIO
+
+    from PIL import Image
+
+    from kr16kin.viz import Viewer
+
+    with Viewer(kr16, server=True) as v:
+        v.show_branches(pages["eight"])
+        page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
+        try:
+            page.goto(v.url)
+            page.wait_for_function(
+                "() => { try { return viewer.scene_tree.find(['meshcat', 'robots', 'solution_7', 'visuals'])"
+                ".object.children.length > 0; } catch (e) { return false; } }", timeout=30_000)
+            page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            page.wait_for_timeout(300)
+            rgb = np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB"))
+        finally:
+            page.close()
+        pid = v.server.pid
+    shot = Shot(rgb, None, [], [], "")
+    for k in range(8):
+        assert shot.hue_mask(branch_rgb(k)).sum() > 1000, k
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)

@@ -22,7 +22,7 @@ import pytest
 import umsgpack
 import yourdfpy
 
-from kr16kin import InputError, Robot
+from kr16kin import InputError
 from kr16kin.cli import main
 from kr16kin.ik.base import wrap_angle
 from kr16kin.poses import from_kuka

@@ -1,4 +1,4 @@
-"""Colours, camera and overlay text of the browser views (no meshcat here).
+"""Colours, cameras, layout and overlay text of the browser views (no meshcat here).
 
 Branch colours: one hue per :attr:`kr16kin.ik.Branch.index` (0..7), fully saturated and
 45 degrees apart, ordered so that the two wrist variants of one arm posture (indices
@@ -13,10 +13,10 @@ import colorsys
 import html
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["BRANCH_HUES_DEG", "branch_rgb", "branch_hex", "camera_for", "legend_html", "BACKGROUND_TOP",
-           "BACKGROUND_BOTTOM"]
+__all__ = ["BRANCH_HUES_DEG", "branch_rgb", "branch_hex", "camera_for", "fit_camera", "grid_offsets", "legend_html",
+           "BACKGROUND_TOP", "BACKGROUND_BOTTOM", "VFOV_DEG", "GRID_VIEW", "TRACK_VIEW", "TARGET_VIEW"]
 
 #: Hue [deg] of branch index 0..7.
 BRANCH_HUES_DEG = (0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0)
@@ -24,6 +24,11 @@ BRANCH_HUES_DEG = (0.0, 180.0, 90.0, 270.0, 45.0, 225.0, 135.0, 315.0)
 #: The page background (a light vertical gradient), RGB in [0, 1].
 BACKGROUND_TOP = (1.0, 1.0, 1.0)
 BACKGROUND_BOTTOM = (0.86, 0.87, 0.89)
+
+VFOV_DEG = 75.0  # meshcat's default camera: vertical field of view [deg]
+GRID_VIEW = (0.12, -1.0, 0.62)  # camera direction of the side-by-side branch view (seen from -y)
+TRACK_VIEW = (0.4, -1.0, 0.45)  # camera direction of the trajectory view (the demo paths lie in x-z)
+TARGET_VIEW = (0.45, -1.0, 0.9)  # camera direction of the target frame alone (its 3 axes apart on screen)
 
 
 def branch_rgb(index: int) -> tuple[float, float, float]:
@@ -58,3 +63,52 @@ def legend_html(title: str, rows: list[tuple[str, str]], message: str = "") -> s
         sw = f'<span class="sw" style="background:{colour}"></span>' if colour else ""
         out.append(f"{sw}{html.escape(text)}<br>")
     return "".join(out)
+
+
+def grid_offsets(n: int, size: float) -> NDArray[np.float64]:
+    """Base offsets [m] of ``n`` robots side by side, 4 per row, first row at the back."""
+    ncols = min(4, n)
+    nrows = -(-n // ncols)
+    dx, dy = 1.45 * size, 1.25 * size
+    k = np.arange(n)
+    offsets = np.stack([(k % ncols - (ncols - 1) / 2) * dx, ((nrows - 1) / 2 - k // ncols) * dy, 0 * k], 1)
+    return offsets.astype(float)
+
+
+def fit_camera(points: ArrayLike, direction: ArrayLike, *, vfov_deg: float = VFOV_DEG, aspect: float = 4 / 3,
+               fill: tuple[float, float] = (0.9, 0.72), lift: float = 0.22
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(look_at, camera)`` [m] seeing every one of ``points`` from ``direction`` (z up).
+
+    The camera looks along ``-direction`` at the points' bounding-box centre, as close as
+    possible while every point projects inside ``fill`` of the half-width and half-height
+    of a ``vfov_deg`` x ``aspect`` view (meshcat's camera: 75 deg vertical). Then both are
+    moved down by ``lift`` of the half-height, so that the scene sits in the upper part of
+    the page, above the legend.
+    """
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    d = np.asarray(direction, dtype=float)
+    d = d / np.linalg.norm(d)
+    centre = 0.5 * (P.min(0) + P.max(0))
+    f = -d
+    r = np.cross(f, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    u = np.cross(r, f)
+    ty = np.tan(np.radians(vfov_deg) / 2)
+    tx = ty * aspect
+
+    def fits(D: float) -> bool:
+        rel = P - (centre + D * d)
+        z = rel @ f
+        if (z <= 0.05).any():
+            return False
+        return bool((np.abs(rel @ r / z) <= fill[0] * tx).all() and (np.abs(rel @ u / z) <= fill[1] * ty).all())
+
+    lo, hi = 0.0, 1.0
+    while not fits(hi):
+        lo, hi = hi, 2 * hi
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+    shift = -lift * hi * ty * u
+    return centre + shift, centre + hi * d + shift

@@ -10,7 +10,9 @@ meshcat scene; one ``MeshcatVisualizer`` per robot copy, each under its own node
 * :meth:`Viewer.show_branches` draws every solution of an :class:`kr16kin.ik.IKResult` as
   its own semi-transparent robot, coloured by :attr:`Branch.index` (see
   :mod:`kr16kin.viz.style`), the target frame as red/green/blue x/y/z arrows, and a legend
-  (branch name, KUKA S/T, joint values) as an HTML overlay of the exported page.
+  (branch name, KUKA S/T, limit/singularity flags) as an HTML overlay of the exported
+  page, with a number over each robot; solutions that differ only by A4/A6 windings are one
+  posture and drawn once (their T values listed), unless ``all_windings=True``.
 * :meth:`Viewer.play` animates the robot along a trajectory (``t`` [s], ``q`` [rad]); the
   desired path is drawn as a line (and a thin tube), accuracy points as spheres.
 * :meth:`Viewer.save_html` writes one self-contained page (works from ``file://``; the
@@ -42,7 +44,8 @@ from ..poses import to_kuka
 from ..robot import Robot
 from .scene import SceneRecorder
 from .server import MeshcatServer
-from .style import BACKGROUND_BOTTOM, BACKGROUND_TOP, branch_hex, branch_rgb, camera_for, legend_html
+from .style import (BACKGROUND_BOTTOM, BACKGROUND_TOP, GRID_VIEW, TARGET_VIEW, TRACK_VIEW, branch_hex, branch_rgb,
+                    camera_for, fit_camera, grid_offsets, legend_html)
 from .trajectory import as_path_points, as_trajectory, sample_frames
 
 __all__ = ["Viewer", "Layout"]
@@ -51,14 +54,6 @@ Layout = Literal["grid", "overlay"]
 
 BRANCH_OPACITY = 0.55
 TARGET_AXIS_M = 0.18  # length of the drawn target axes [m]
-VFOV_DEG = 75.0  # meshcat's default camera: vertical field of view [deg]
-GRID_VIEW = (0.12, -1.0, 0.62)  # camera direction of the side-by-side branch view (seen from -y)
-TRACK_VIEW = (0.4, -1.0, 0.45)  # camera direction of the trajectory view (the demo paths lie in x-z)
-TARGET_VIEW = (0.45, -1.0, 0.9)  # camera direction of the target frame alone (its 3 axes apart on screen)
-
-
-def _hex_int(rgb: tuple[float, float, float]) -> int:
-    return int(rgb[0] * 255) * 65536 + int(rgb[1] * 255) * 256 + int(rgb[2] * 255)
 
 
 def _visual_model(robot: Robot) -> pin.GeometryModel:
@@ -69,55 +64,6 @@ def _visual_model(robot: Robot) -> pin.GeometryModel:
     if robot._lock:
         _, geom = pin.buildReducedModel(full, geom, robot._lock, pin.neutral(full))
     return geom
-
-
-def _grid(n: int, size: float) -> NDArray[np.float64]:
-    """Base offsets [m] of ``n`` robots side by side, 4 per row, first row at the back."""
-    ncols = min(4, n)
-    nrows = -(-n // ncols)
-    dx, dy = 1.45 * size, 1.25 * size
-    k = np.arange(n)
-    offsets = np.stack([(k % ncols - (ncols - 1) / 2) * dx, ((nrows - 1) / 2 - k // ncols) * dy, 0 * k], 1)
-    return offsets.astype(float)
-
-
-def fit_camera(points: ArrayLike, direction: ArrayLike, *, vfov_deg: float = VFOV_DEG, aspect: float = 4 / 3,
-               fill: tuple[float, float] = (0.9, 0.72), lift: float = 0.22
-               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``(look_at, camera)`` [m] seeing every one of ``points`` from ``direction`` (z up).
-
-    The camera looks along ``-direction`` at the points' bounding-box centre, as close as
-    possible while every point projects inside ``fill`` of the half-width and half-height
-    of a ``vfov_deg`` x ``aspect`` view (meshcat's camera: 75 deg vertical). Then both are
-    moved down by ``lift`` of the half-height, so that the scene sits in the upper part of
-    the page, above the legend.
-    """
-    P = np.asarray(points, dtype=float).reshape(-1, 3)
-    d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
-    centre = 0.5 * (P.min(0) + P.max(0))
-    f = -d
-    r = np.cross(f, [0.0, 0.0, 1.0])
-    r /= np.linalg.norm(r)
-    u = np.cross(r, f)
-    ty = np.tan(np.radians(vfov_deg) / 2)
-    tx = ty * aspect
-
-    def fits(D: float) -> bool:
-        rel = P - (centre + D * d)
-        z = rel @ f
-        if (z <= 0.05).any():
-            return False
-        return bool((np.abs(rel @ r / z) <= fill[0] * tx).all() and (np.abs(rel @ u / z) <= fill[1] * ty).all())
-
-    lo, hi = 0.0, 1.0
-    while not fits(hi):
-        lo, hi = hi, 2 * hi
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
-    shift = -lift * hi * ty * u
-    return centre + shift, centre + hi * d + shift
 
 
 def _windings(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
@@ -314,7 +260,7 @@ class Viewer:
         singular = np.asarray(getattr(ik_result, "singular", np.zeros(len(Q), bool)), dtype=bool)
         groups = [[i] for i in range(len(Q))] if all_windings else _windings(Q, within)
         n = len(groups)
-        offsets = _grid(n, self._size) if layout == "grid" and n > 1 else np.zeros((max(n, 1), 3))
+        offsets = grid_offsets(n, self._size) if layout == "grid" and n > 1 else np.zeros((max(n, 1), 3))
         # frame every drawn robot and target frame
         tgt = self._world(target[:3, 3])
         pts = [tgt] + [np.vstack([self._arm_points(Q[g[0]], offsets[k]), tgt + offsets[k]]) for k, g in enumerate(groups)]
