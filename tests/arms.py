@@ -4,8 +4,9 @@ sets, example-robot-data's Universal Robots, and chains of the wrong length.
 OPW parameter sets (a1, a2, b, c1, c2, c3, c4, joint offsets, sign corrections) are those
 published with the ``opw_kinematics`` library (``opw_parameters_examples.h``: ABB IRB 2400/10,
 KUKA KR 6 R700 sixx, Staubli TX40; the TX40 is the one with a lateral offset ``b != 0`` and
-``a1 = a2 = 0``, and its joint offsets are marked there as a guess, which does not matter
-here: any offsets give a valid OPW arm). :func:`opw_urdf` turns one into a URDF by the paper's chain
+``a1 = a2 = 0``). The TX40's joint offsets are marked there as a guess (``-pi/2`` on A3);
+here they are zero, Staubli's zero being the arm straight up (the OPW zero): with the guess,
+the data sheet's A3 range would fold the forearm (``c2 = c3``) back onto the A2 axis. :func:`opw_urdf` turns one into a URDF by the paper's chain
 (Brandstötter et al. 2014)::
 
     Rz(t1) . Tr(a1, b, c1) . Ry(t2) . Tr(0, 0, c2) . Ry(t3) . Tr(a2, 0, c3) . Rz(t4) . Ry(t5) . Rz(t6) . Tr(0, 0, c4)
@@ -44,7 +45,7 @@ OPW_ARMS: dict[str, dict[str, Any]] = {
     ),
     "tx40": dict(
         a1=0.000, a2=0.000, b=0.035, c1=0.320, c2=0.225, c3=0.225, c4=0.065,
-        offsets=(0.0, 0.0, -np.pi / 2, 0.0, 0.0, 0.0), signs=(1, 1, 1, 1, 1, 1),
+        offsets=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0), signs=(1, 1, 1, 1, 1, 1),
         limits_deg=((-180, 180), (-125, 125), (-138, 138), (-270, 270), (-120, 133), (-270, 270)),
     ),
 }

@@ -229,3 +229,33 @@ def test_cli_info_prints_the_family(capsys, arm_dir):
     fam = json.loads(capsys.readouterr().out)["ik_family"]
     assert fam["kind"] is None and "no closed-form IK family" in fam["reason"]
 
+
+
+# ----------------------------------------------------------------------------- Bees Algorithm
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ARMS)
+def test_bees_finds_a_solution_for_100_reachable_poses(robots, name):
+    """``solver="bees"`` with ``polish=True`` (BA to a coarse fitness, Levenberg-Marquardt
+    finishing: pure BA takes ~0.5-1 s a pose) on 100 reachable poses (FK of random in-limit q).
+
+    Budget: 50 000 fitness evaluations a run (deterministic; the wall-time limit is set out of
+    the way so that the outcome does not depend on the machine's load) and up to 3 runs with
+    different seeds, a restart as a user would do. Measured when written (BA of commit 34c1546):
+    690 of the 700 poses in the first run, the other 10 in a second or third (near-singular
+    shoulders, joints near their limits).
+    """
+    robot = robots[name]
+    q = np.random.default_rng(16).uniform(robot.lower, robot.upper, (100, 6))
+    T = robot.fk(q)
+    for k, Tk in enumerate(T):
+        for attempt in range(3):
+            res = robot.ik(Tk, solver="bees", polish=True, seed=1000 * attempt + k, max_evaluations=50_000,
+                           time_limit=120.0)
+            if res.success:
+                break
+        assert res.success, f"{name} pose {k}: {res.message}"
+        S = np.asarray(res.solutions)
+        assert robot.within_limits(S).all()
+        assert np.abs(robot.fk(S[0]) - Tk).max() < 1e-9  # checked here, not by the solver's word
