@@ -120,6 +120,24 @@ def test_ur_windings_multiply_solutions(robots):
     assert len(robot.ik(T, limits=False).solutions) == 8
 
 
+@pytest.mark.parametrize("name", ["ur3", "ur10"])
+def test_ur_in_limit_set_equals_ssik(robots, name):
+    """Every winding of every branch, against ssik (an independent solver that also enumerates
+    the in-limit windings): the same set of configurations, not only the same count."""
+    import ssik
+
+    robot = robots[name]
+    m = ssik.Manipulator.from_urdf(str(robot.urdf_path), ee=robot.tip_link)
+    q = np.random.default_rng(17).uniform(robot.lower, robot.upper, (10, 6))
+    for qk in q:
+        T = robot.fk(qk)
+        ours = np.asarray(robot.ik(T).solutions)
+        theirs = np.array([s.q for s in m.solve(T)])
+        assert len(ours) == len(theirs)
+        d = np.abs(ours[:, None] - theirs[None]).max(-1)
+        assert d.min(1).max() < 1e-8 and d.min(0).max() < 1e-8
+
+
 def test_continuous_joints_are_one_turn(arm_dir):
     """Continuous A4 and A6 (IRB 2400 edited): limits become [-pi, pi], one winding each."""
     text = opw_urdf("irb2400")
