@@ -41,11 +41,13 @@ def windings_in_limits(robot, q):
 
 
 def close_to(S, q, tol=1e-6, wrap=False):
-    """Which rows of S equal q (mod 2 pi with ``wrap``); near a wrist singularity (|sin A5| < 1e-6)
-    A4 and A6 are ill-conditioned one by one (only A4 + A6 is), so their sum is compared instead."""
+    """Which rows of S equal q (mod 2 pi with ``wrap``). Near a wrist singularity A4 and A6 are
+    ill-conditioned one by one (error ~ 1e-16 / |sin A5|; only A4 + A6 is well determined), so a
+    representative of q lying exactly at an A4/A6 limit may compute as just outside it: for
+    |sin A5| < 1e-4 the sum A4 + A6 (mod 2 pi) is compared instead."""
     d = S - q
     d = wrapped(d) if wrap else d
-    if abs(np.sin(q[4])) < 1e-6:
+    if abs(np.sin(q[4])) < 1e-4:
         d = np.column_stack([d[:, [0, 1, 2, 4]], wrapped(d[:, 3] + d[:, 5])])
     return np.abs(d).max(1) < tol
 
@@ -112,6 +114,31 @@ def test_tool_frame_is_applied(kr16):
     assert res.valid.any(1).all() and pos.max() < 1e-10 and ori.max() < 1e-10
     r = robot.ik(T[0])
     assert len(r) and r.position_residuals.max() < 1e-10
+
+
+def test_targets_se3_kuka_and_seed_order(kr16):
+    import pinocchio as pin
+
+    from kr16kin.ik import ik_batch
+    from kr16kin.poses import from_kuka, to_kuka
+
+    q = random_q(kr16, 1, seed=18)[0]
+    T = kr16.fk(q)
+    r = kr16.ik(T)
+    assert same_set(kr16.ik(pin.SE3(T)).solutions, r.solutions)
+    assert same_set(kr16.ik(from_kuka(*to_kuka(T))).solutions, r.solutions, tol=1e-6)
+    seed = q + 0.05
+    s = kr16.ik(T, q_seed=seed)
+    d = np.linalg.norm(s.solutions - seed, axis=1)  # joint-space distances, computed here
+    assert same_set(s.solutions, r.solutions) and (np.diff(d) >= 0).all()
+    assert np.abs(s.solutions[0] - q).max() < 1e-9  # q is the nearest to a seed next to it
+    other = kr16.lower + 0.3 * (kr16.upper - kr16.lower)
+    np.testing.assert_array_equal(r.nearest(other).q, r.solutions[np.argmin(np.linalg.norm(r.solutions - other, axis=1))])
+    b1, b2 = ik_batch(kr16, T[None]), kr16.ik_batch(T[None])
+    np.testing.assert_array_equal(b1.solutions, b2.solutions)
+    # the batched slots hold the single call's in-limit solutions (one representative each)
+    S = b2.solutions[0][b2.within_limits[0]]
+    assert all(np.abs(r.solutions - x).max(1).min() < 1e-12 for x in S)
 
 
 # ----------------------------------------------------------------------------- other solvers

@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .base import IKResult, make_result
+from .base import BRANCH_TABLE, ORIENTATION_TOL, POSITION_TOL, IKResult, _geometry, make_result
 from .families import Family, detect
 
 if TYPE_CHECKING:
@@ -89,6 +89,23 @@ class AnalyticSolver:
         self._tool_identity = bool(np.array_equal(robot.tool, np.eye(4)))
         #: joints whose range holds more than one turn (they may have several in-limit representatives)
         self._multi = np.flatnonzero(self._upper - self._lower >= _TWO_PI - 2 * LIMIT_TOL)
+        self._jit = self._kernel_args() if self.family.kind == "opw" else None
+
+    def _kernel_args(self) -> dict:
+        """Constant arrays of the compiled OPW kernels (:mod:`kr16kin.ik.kernels`)."""
+        from . import kernels
+
+        fam, robot, g = self.family, self.robot, _geometry(self.robot)
+        prm = kernels.pack_params(fam.params)
+        order = np.ascontiguousarray(fam.order, dtype=np.int64)
+        pre = np.linalg.inv(fam.T_base_family)
+        post = self._tool_inv @ np.linalg.inv(fam.T_family_tip)
+        lo, hi = np.ascontiguousarray(self._lower), np.ascontiguousarray(self._upper)
+        maxrep = (1 + np.floor((hi - lo + 2 * LIMIT_TOL) / _TWO_PI)).astype(np.int64)
+        cf, ci = kernels.pack_constants(prm, order, pre, post, lo, hi, maxrep, robot._W, robot._T_base_world,
+                                        robot._T_last_tip @ robot.tool, g.forward, g.phi)
+        return {"prm": prm, "order": order, "pre": pre, "post": post, "lo": lo, "hi": hi, "cf": cf, "ci": ci,
+                "single": kernels.opw_single, "batch": kernels.opw_batch}
 
     # ------------------------------------------------------------------ single pose
 
@@ -103,6 +120,8 @@ class AnalyticSolver:
             limits: True: only in-limit solutions, every winding; False: the raw 8 branches.
         """
         t0 = time.perf_counter()
+        if self._jit is not None:
+            return self._solve_jit(target, q_seed, limits, t0)
         T = target if self._tool_identity else target @ self._tool_inv
         Q, sing = self.family.inverse(T[None], q_seed)
         Q, sing = Q[0], None if sing is None else sing[0]
@@ -125,6 +144,29 @@ class AnalyticSolver:
         return make_result(self.robot, target, Q, solver=self.name, t_start=t0, message=message, singular=sing,
                            info={"geometric_branches": n_geo, "branch_slots": tuple(int(s) for s in slot),
                                  "family": self.family.kind})
+
+    def _solve_jit(self, target: NDArray[np.float64], q_seed: NDArray[np.float64] | None, limits: bool,
+                   t0: float) -> IKResult:
+        """:meth:`solve` for OPW arms through the compiled kernel (same steps, same result)."""
+        k = self._jit
+        q1f, q4f = (0.0, 0.0) if q_seed is None else (float(q_seed[0]), float(q_seed[3]))
+        n_geo, success, f, i, b = k["single"](k["cf"], k["ci"], target, q1f, q4f, limits)
+        K = len(b) // 2
+        Q, pos, ori = f[:6 * K].reshape(K, 6), f[6 * K:7 * K], f[7 * K:]
+        lim, sing = b[:K], b[K:]
+        message = ""
+        if n_geo == 0:
+            T = target if self._tool_identity else target @ self._tool_inv
+            message = self.family.reach_message(T)
+        elif K == 0:
+            message = (f"all {n_geo} geometric solutions lie outside the joint limits "
+                       "(limits=False gives the raw branches)")
+        elif not success:
+            message = (f"best residual {pos.min():.3g} m / {ori.min():.3g} rad exceeds tolerance "
+                       f"{POSITION_TOL:g} m / {ORIENTATION_TOL:g} rad")
+        branches = tuple(map(BRANCH_TABLE.__getitem__, i[K:].tolist()))
+        return IKResult(Q, branches, pos, ori, lim, sing, success, message, self.name, time.perf_counter() - t0,
+                        target, {"geometric_branches": n_geo, "branch_slots": tuple(i[:K].tolist()), "family": "opw"})
 
     def _windings(self, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int_]]:
         """Every in-limit representative of each row of ``Q`` and the row it came from."""
@@ -155,6 +197,14 @@ class AnalyticSolver:
             limits: True: each branch moved to an in-limit representative where one exists;
                 False: the raw branches wrapped to (-pi, pi].
         """
+        if self._jit is not None:
+            k = self._jit
+            N = len(targets)
+            Q = np.empty((N, 8, 6))
+            valid, inl, sing = (np.empty((N, 8), bool) for _ in range(3))
+            k["batch"](k["prm"], k["order"], k["pre"], k["post"], np.ascontiguousarray(targets), k["lo"], k["hi"],
+                       limits, Q, valid, inl, sing)
+            return BatchIKResult(Q, valid, inl, sing)
         T = targets if self._tool_identity else targets @ self._tool_inv
         Q, sing = self.family.inverse(T)
         valid = ~np.isnan(Q[..., 0])

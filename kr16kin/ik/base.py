@@ -147,6 +147,10 @@ def _branch(status: int, turn: int) -> Branch:
     return b
 
 
+#: Every :class:`Branch`, at index ``64 * status + turn`` (status 0..7, turn 0..63).
+BRANCH_TABLE: tuple[Branch, ...] = tuple(_branch(c >> 6, c & 63) for c in range(512))
+
+
 def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
     """The wrist point (origin of joint 5) in joint-1 coordinates, ``(K, 3)``, vectorised."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
@@ -169,6 +173,8 @@ def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
     flip = Q[:, 4] <= 0
     status = back.astype(int) | (up.astype(int) << 1) | (flip.astype(int) << 2)
     turn = (Q < 0) @ (1 << np.arange(Q.shape[1]))
+    if Q.shape[1] == 6:
+        return list(map(BRANCH_TABLE.__getitem__, (64 * status + turn).tolist()))
     return [_branch(s, t) for s, t in zip(status.tolist(), turn.tolist())]
 
 

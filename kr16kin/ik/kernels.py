@@ -1,0 +1,381 @@
+"""Compiled (numba) kernels of the closed-form solver: the OPW inverse, windings, residual FK.
+
+The numpy reference of the OPW inverse is :func:`kr16kin.ik.opw.inverse`; the kernels here
+compute the same thing pose by pose in scalar code (no temporaries), which is what makes the
+single-pose call and the batched call fast:
+
+* :func:`opw_batch`: ``(N, 4, 4)`` TCP targets -> the 8 branches ``(N, 8, 6)`` with the tool
+  frame, the family frames, the branch order and (optionally) the in-limit representative
+  of each branch applied, plus the masks ``valid``, ``within_limits`` and ``singular``;
+* :func:`opw_single`: one TCP target -> every in-limit solution (every winding), without
+  duplicates, each with its residuals measured by the robot's own forward kinematics (the
+  chain of Pinocchio joint placements and axes, not the OPW parameters), its limit flag and
+  its KUKA Status/Turn, computed by the same rule as :func:`kr16kin.ik.base.label_branches`.
+
+Compiled on first use and cached on disk (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["opw_batch", "opw_single", "pack_params", "pack_constants"]
+
+_TWO_PI = 2.0 * math.pi
+_EXACT_TOL = 1e-12
+_REACH_TOL = 1e-10
+_SINGULAR_TOL = 1e-6
+_LIMIT_TOL = 1e-10
+_DUPLICATE_TOL = 1e-7
+_LIMIT_FLAG_TOL = 1e-12
+_POSITION_TOL = 1e-9  # = kr16kin.ik.base.POSITION_TOL
+_ORIENTATION_TOL = 1e-9  # = kr16kin.ik.base.ORIENTATION_TOL  # within_limits as make_result: lower - 1e-12 <= q <= upper + 1e-12
+
+
+def pack_params(p) -> np.ndarray:
+    """``[a1, a2, b, c1, c2, c3, c4, offsets(6), sign_corrections(6)]`` of an :class:`~kr16kin.ik.opw.OPWParameters`."""
+    return np.array([p.a1, p.a2, p.b, p.c1, p.c2, p.c3, p.c4, *p.offsets, *p.sign_corrections], dtype=float)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _wrap(a):
+    """``a`` wrapped to (-pi, pi] (loops: the arguments here are within a few turns)."""
+    while a > math.pi:
+        a -= _TWO_PI
+    while a <= -math.pi:
+        a += _TWO_PI
+    return a
+
+
+@njit(cache=True, error_model="numpy")
+def _opw_raw(prm, T, q1_free, q4_free, Q, valid, sing):
+    """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6) (robot convention).
+
+    Same formulas as :func:`kr16kin.ik.opw.inverse`, with the sines and cosines of A1 and of
+    the elbow angle taken algebraically (fewer transcendental calls).
+    """
+    a1, a2, b, c1, c2, c3, c4 = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5], prm[6]
+    Cx = T[0, 3] - c4 * T[0, 2]
+    Cy = T[1, 3] - c4 * T[1, 2]
+    Cz = T[2, 3] - c4 * T[2, 2]
+    rho2 = Cx * Cx + Cy * Cy
+    rho = math.sqrt(rho2)
+    m2 = rho2 - b * b
+    m = math.sqrt(m2) if m2 > 0.0 else 0.0
+    on_axis = rho < _EXACT_TOL
+    base = q1_free * prm[13] - prm[7] if on_axis else math.atan2(Cy, Cx)
+    k = math.hypot(a2, c3)
+    psi3 = math.atan2(a2, c3)
+    nz = Cz - c1
+    for s in range(2):
+        cx1 = m if s == 0 else -m
+        th1 = base - math.atan2(b, cx1)
+        if on_axis or m2 < 0.0:
+            ct1, st1 = math.cos(th1), math.sin(th1)
+        else:  # cos/sin(atan2(Cy, Cx) - atan2(b, cx1)), hypot(b, cx1) = rho
+            ct1, st1 = (Cx * cx1 + Cy * b) / rho2, (Cy * cx1 - Cx * b) / rho2
+        # rows of Rz(th1)^T R: u (x), v (y); R's third row is T[2, :3]
+        u0 = ct1 * T[0, 0] + st1 * T[1, 0]
+        u1 = ct1 * T[0, 1] + st1 * T[1, 1]
+        u2 = ct1 * T[0, 2] + st1 * T[1, 2]
+        v0 = -st1 * T[0, 0] + ct1 * T[1, 0]
+        v1 = -st1 * T[0, 1] + ct1 * T[1, 1]
+        v2 = -st1 * T[0, 2] + ct1 * T[1, 2]
+        nx = cx1 - a1
+        D = (nx * nx + nz * nz - c2 * c2 - k * k) / (2.0 * c2 * k)
+        ok = abs(D) <= 1.0 + _REACH_TOL and m2 >= 0.0
+        snap = abs(D) >= 1.0 - _EXACT_TOL
+        if snap:
+            D = 1.0 if D > 0 else -1.0
+        D = min(1.0, max(-1.0, D))
+        bacos = math.acos(D)
+        sacos = 0.0 if snap else math.sqrt((1.0 - D) * (1.0 + D))
+        base2 = math.atan2(nx, nz)
+        for e in range(2):
+            if e == 0 or snap:
+                beta, sb = bacos, sacos
+            else:
+                beta, sb = -bacos, -sacos
+            th3 = beta - psi3
+            th2 = base2 - math.atan2(k * sb, c2 + k * D)
+            phi = th2 + th3
+            cp, sp = math.cos(phi), math.sin(phi)
+            M00 = cp * u0 - sp * T[2, 0]
+            M01 = cp * u1 - sp * T[2, 1]
+            M02 = cp * u2 - sp * T[2, 2]
+            M22 = sp * u2 + cp * T[2, 2]
+            M10, M11, M12 = v0, v1, v2
+            s5 = math.hypot(M02, M12)
+            th5 = math.atan2(s5, M22)
+            th4 = math.atan2(M12, M02)
+            wsing = s5 < _EXACT_TOL
+            if wsing:
+                th4 = q4_free * prm[16] - prm[10]
+                th5 = 0.0 if M22 >= 0 else math.pi
+            if M22 >= 0:
+                th6 = math.atan2(M10 - M01, M00 + M11) - th4
+            else:
+                th6 = th4 - math.atan2(-(M10 + M01), -(M00 - M11))
+            flag = ok and (s5 < _SINGULAR_TOL or abs(sb) < _SINGULAR_TOL or m < _SINGULAR_TOL)
+            i = 4 * s + 2 * e
+            valid[i] = valid[i + 1] = ok
+            sing[i] = sing[i + 1] = flag
+            if not ok:
+                for j in range(6):
+                    Q[i, j] = Q[i + 1, j] = np.nan
+                continue
+            Q[i, 0] = Q[i + 1, 0] = _wrap((th1 + prm[7]) * prm[13])
+            Q[i, 1] = Q[i + 1, 1] = _wrap((th2 + prm[8]) * prm[14])
+            Q[i, 2] = Q[i + 1, 2] = _wrap((th3 + prm[9]) * prm[15])
+            Q[i, 3] = _wrap((th4 + prm[10]) * prm[16])
+            Q[i, 4] = _wrap((th5 + prm[11]) * prm[17])
+            Q[i, 5] = _wrap((th6 + prm[12]) * prm[18])
+            if wsing:  # one family: both wrist slots hold the same representative
+                Q[i + 1, 3], Q[i + 1, 4], Q[i + 1, 5] = Q[i, 3], Q[i, 4], Q[i, 5]
+            else:
+                Q[i + 1, 3] = _wrap((th4 + math.pi + prm[10]) * prm[16])
+                Q[i + 1, 4] = _wrap((-th5 + prm[11]) * prm[17])
+                Q[i + 1, 5] = _wrap((th6 + math.pi + prm[12]) * prm[18])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _mat4(A, B, out):
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c] + A[r, 3] * B[3, c]
+
+
+@njit(cache=True, error_model="numpy")
+def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sing):
+    """All 8 branches of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6) and the masks (N, 8).
+
+    ``pre @ target @ post`` is the family-frame end pose (``pre = inv(T_base_family)``,
+    ``post = inv(tool) @ inv(T_family_tip)``); slot ``i`` holds raw branch ``order[i]``. With
+    ``limits`` each branch is moved to its lowest in-limit representative where one exists.
+    """
+    N = targets.shape[0]
+    Tf = np.empty((4, 4))
+    tmp = np.empty((4, 4))
+    R = np.empty((8, 6))
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    q = np.empty(6)
+    pre_id = True
+    for r in range(4):
+        for c in range(4):
+            if pre[r, c] != (1.0 if r == c else 0.0):
+                pre_id = False
+    for n in range(N):
+        if pre_id:
+            _mat4(targets[n], post, Tf)
+        else:
+            _mat4(pre, targets[n], tmp)
+            _mat4(tmp, post, Tf)
+        _opw_raw(prm, Tf, 0.0, 0.0, R, v, sg)
+        for i in range(8):
+            o = order[i]
+            valid[n, i] = v[o]
+            sing[n, i] = sg[o]
+            if not v[o]:
+                inl[n, i] = False
+                for j in range(6):
+                    Q[n, i, j] = np.nan
+                continue
+            ok = True
+            for j in range(6):
+                x = R[o, j]
+                if limits:
+                    x = x + _TWO_PI * math.ceil((lo[j] - _LIMIT_TOL - x) / _TWO_PI)
+                q[j] = x
+                if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
+                    ok = False
+            inl[n, i] = ok
+            for j in range(6):
+                if ok and limits:
+                    Q[n, i, j] = min(hi[j], max(lo[j], q[j]))
+                else:
+                    Q[n, i, j] = R[o, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _fk(W, Tb, F, q, out, w1, R, Rn, Ri, p, R1, p1):
+    """TCP pose of ``q`` through the joint tables ``W`` (6, 3, 10) into ``out`` (4x4), and the
+    wrist point (origin of joint 5) in joint-1 coordinates into ``w1`` (3,); the rest are work arrays."""
+    for r in range(3):
+        p[r] = Tb[r, 3]
+        for c in range(3):
+            R[r, c] = Tb[r, c]
+    for i in range(W.shape[0]):
+        s, c = math.sin(q[i]), math.cos(q[i])
+        for r in range(3):
+            for k in range(3):
+                Ri[r, k] = W[i, r, k] + s * W[i, r, 3 + k] + c * W[i, r, 6 + k]
+        for r in range(3):
+            p[r] += R[r, 0] * W[i, 0, 9] + R[r, 1] * W[i, 1, 9] + R[r, 2] * W[i, 2, 9]
+        if i == 4:  # origin of joint 5, in joint-1 coordinates
+            for r in range(3):
+                w1[r] = R1[0, r] * (p[0] - p1[0]) + R1[1, r] * (p[1] - p1[1]) + R1[2, r] * (p[2] - p1[2])
+        for r in range(3):
+            for k in range(3):
+                Rn[r, k] = R[r, 0] * Ri[0, k] + R[r, 1] * Ri[1, k] + R[r, 2] * Ri[2, k]
+        for r in range(3):
+            for k in range(3):
+                R[r, k] = Rn[r, k]
+        if i == 0:
+            for r in range(3):
+                p1[r] = p[r]
+                for k in range(3):
+                    R1[r, k] = R[r, k]
+    for r in range(3):
+        for k in range(4):
+            out[r, k] = R[r, 0] * F[0, k] + R[r, 1] * F[1, k] + R[r, 2] * F[2, k]
+        out[r, 3] += p[r]
+
+
+def pack_constants(prm, order, pre, post, lo, hi, maxrep, W, Tb, F, forward, phi) -> tuple[np.ndarray, np.ndarray]:
+    """The constants of :func:`opw_single` as one float and one int array (fewer arguments: less call overhead)."""
+    cf = np.concatenate([np.ravel(x) for x in (prm, pre, post, lo, hi, W, Tb, F, forward, [phi])]).astype(float)
+    ci = np.concatenate([np.ravel(order), np.ravel(maxrep)]).astype(np.int64)
+    return cf, ci
+
+
+@njit(cache=True, error_model="numpy")
+def opw_single(cf, ci, target, q1_free, q4_free, limits):
+    """Every solution of one TCP ``target`` (4x4): see the module docstring.
+
+    ``cf, ci``: from :func:`pack_constants`. Returns ``(n_geo, success, f, i, b)`` with, for K
+    solutions, ``f = [Q (K*6), pos (K), ori (K)]``, ``i = [slot (K), 64 * status + turn (K)]`` and
+    ``b = [within_limits (K), singular (K)]``; ``success``: some solution within 1e-9 m and 1e-9 rad.
+    """
+    prm = cf[0:19]
+    pre = cf[19:35].reshape(4, 4)
+    post = cf[35:51].reshape(4, 4)
+    lo = cf[51:57]
+    hi = cf[57:63]
+    W = cf[63:243].reshape(6, 3, 10)
+    Tb = cf[243:259].reshape(4, 4)
+    F = cf[259:275].reshape(4, 4)
+    forward = cf[275:278]
+    phi = cf[278]
+    order = ci[0:8]
+    maxrep = ci[8:14]
+    Tf = np.empty((4, 4))
+    tmp = np.empty((4, 4))
+    R = np.empty((8, 6))
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    _mat4(pre, target, tmp)
+    _mat4(tmp, post, Tf)
+    _opw_raw(prm, Tf, q1_free, q4_free, R, v, sg)
+    cap = 8
+    for j in range(6):
+        cap *= maxrep[j]
+    Q = np.empty((cap, 6))
+    slot = np.empty(cap, np.int64)
+    K = 0
+    n_geo = 0
+    base = np.empty(6)
+    nrep = np.empty(6, np.int64)
+    idx = np.empty(6, np.int64)
+    cand = np.empty(6)
+    for i in range(8):
+        o = order[i]
+        if not v[o]:
+            continue
+        n_geo += 1
+        total = 1
+        for j in range(6):
+            x = R[o, j]
+            if limits:
+                x = x + _TWO_PI * math.ceil((lo[j] - _LIMIT_TOL - x) / _TWO_PI)
+                nrep[j] = 1 + int(math.floor((hi[j] + _LIMIT_TOL - x) / _TWO_PI)) if x <= hi[j] + _LIMIT_TOL else 0
+            else:
+                nrep[j] = 1
+            base[j] = x
+            total *= nrep[j]
+        for j in range(6):
+            idx[j] = 0
+        for _ in range(total):
+            for j in range(6):
+                x = base[j] + _TWO_PI * idx[j]
+                cand[j] = min(hi[j], max(lo[j], x)) if limits else x
+            dup = False
+            for kk in range(K):
+                dmax = 0.0
+                for j in range(6):
+                    d = cand[j] - Q[kk, j]
+                    if not limits:
+                        d = d - _TWO_PI * round(d / _TWO_PI)
+                    d = abs(d)
+                    if d > dmax:
+                        dmax = d
+                        if dmax >= _DUPLICATE_TOL:
+                            break
+                if dmax < _DUPLICATE_TOL:
+                    dup = True
+                    break
+            if not dup:
+                for j in range(6):
+                    Q[K, j] = cand[j]
+                slot[K] = i
+                K += 1
+            for j in range(5, -1, -1):  # next winding (odometer over the joints)
+                idx[j] += 1
+                if idx[j] < nrep[j]:
+                    break
+                idx[j] = 0
+    f = np.empty(8 * K)
+    ii = np.empty(2 * K, np.int64)
+    b = np.empty(2 * K, np.bool_)
+    T = np.empty((4, 4))
+    w1 = np.empty(3)
+    w = np.empty((6, 3, 3))
+    wv = np.empty((3, 3))
+    # Residuals by FK of each geometric branch (slot); its windings q + 2 pi k are the same pose
+    # and share them. Branch labels need the wrist point, also from this FK.
+    res = np.empty((8, 3))  # pos, ori, back
+    done = np.zeros(8, np.bool_)
+    success = False
+    for kk in range(K):
+        q = Q[kk]
+        sl = slot[kk]
+        if not done[sl]:
+            done[sl] = True
+            _fk(W, Tb, F, q, T, w1, w[0], w[1], w[2], wv[0], w[3], wv[1])
+            dx, dy, dz = T[0, 3] - target[0, 3], T[1, 3] - target[1, 3], T[2, 3] - target[2, 3]
+            res[sl, 0] = math.sqrt(dx * dx + dy * dy + dz * dz)
+            # rotation angle of M = T_R^T target_R, from its trace and skew part
+            tr = 0.0
+            for r in range(3):
+                tr += T[0, r] * target[0, r] + T[1, r] * target[1, r] + T[2, r] * target[2, r]
+            m21 = T[0, 2] * target[0, 1] + T[1, 2] * target[1, 1] + T[2, 2] * target[2, 1]
+            m12 = T[0, 1] * target[0, 2] + T[1, 1] * target[1, 2] + T[2, 1] * target[2, 2]
+            m02 = T[0, 0] * target[0, 2] + T[1, 0] * target[1, 2] + T[2, 0] * target[2, 2]
+            m20 = T[0, 2] * target[0, 0] + T[1, 2] * target[1, 0] + T[2, 2] * target[2, 0]
+            m10 = T[0, 1] * target[0, 0] + T[1, 1] * target[1, 0] + T[2, 1] * target[2, 0]
+            m01 = T[0, 0] * target[0, 1] + T[1, 0] * target[1, 1] + T[2, 0] * target[2, 1]
+            ax = math.sqrt((m21 - m12) ** 2 + (m02 - m20) ** 2 + (m10 - m01) ** 2)
+            res[sl, 1] = math.atan2(0.5 * ax, 0.5 * (tr - 1.0))
+            res[sl, 2] = 1.0 if w1[0] * forward[0] + w1[1] * forward[1] + w1[2] * forward[2] < 0 else 0.0
+        f[6 * K + kk] = res[sl, 0]
+        f[7 * K + kk] = res[sl, 1]
+        if res[sl, 0] <= _POSITION_TOL and res[sl, 1] <= _ORIENTATION_TOL:
+            success = True
+        inside = True
+        t = 0
+        for j in range(6):
+            f[6 * kk + j] = q[j]
+            if q[j] < lo[j] - _LIMIT_FLAG_TOL or q[j] > hi[j] + _LIMIT_FLAG_TOL:
+                inside = False
+            if q[j] < 0:
+                t |= 1 << j
+        up = _wrap(q[2] - phi) >= 0
+        flip = q[4] <= 0
+        ii[kk] = sl
+        ii[K + kk] = 64 * (int(res[sl, 2] > 0) | (int(up) << 1) | (int(flip) << 2)) + t
+        b[kk] = inside
+        b[K + kk] = sg[order[sl]]
+    return n_geo, success, f, ii, b

@@ -1,0 +1,226 @@
+"""Closed-form IK benchmark: kr16kin's analytic solver side by side with eaik and ssik, one run.
+
+For every arm of :data:`ARMS` (add one with a line there), with a tool frame on the flange:
+
+* single pose: microseconds per call of ``robot.ik(T)`` (validation, every in-limit winding,
+  residuals, labels, the :class:`~kr16kin.ik.IKResult` object), of the solver behind it on an
+  already validated target, of ``eaik.Robot.calculate_IK(T)`` (C++ via pybind11) and of
+  ``ssik.Manipulator.solve(T)`` (limits and windings);
+* batched, ``N`` poses: microseconds per pose of ``robot.ik_batch(T)`` (validation, tool frame,
+  the 8 branches, in-limit representatives and masks) and of eaik's
+  ``calculate_IK_batched`` with 1 and 2 worker threads (ssik has no batched call);
+* mean solutions per pose of each.
+
+Every timing is the median over ``--repeats`` interleaved repeats (each repeat runs every
+contender once, in turn, so that machine load hits all of them alike). Ratios are against
+the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (1 thread: our
+batched call is single-threaded), single pose within 3x of eaik's single call.
+
+    python tools/bench_ik.py [--n 100000] [--single 2000] [--repeats 5] [--out tools/results/bench_ik.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from kr16kin import Robot
+from kr16kin.ik.registry import solver_for
+from kr16kin.poses import as_pose
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: Tool frame used for every arm: 0.25 m out along the flange z, a little off axis, turned 90 deg.
+TOOL = np.array([[0.0, -1.0, 0.0, 0.02], [1.0, 0.0, 0.0, -0.01], [0.0, 0.0, 1.0, 0.25], [0.0, 0.0, 0.0, 1.0]])
+
+
+def eaik_from_robot(robot: Robot) -> Any:
+    """An ``eaik`` robot with the same kinematics as ``robot`` (joint axes and offsets at q = 0,
+    TCP including the tool frame), built from the Pinocchio model."""
+    import eaik.pybindings.EAIK as E
+    import pinocchio as pin
+
+    from kr16kin.ik.base import _axis
+
+    d = robot.model.createData()
+    pin.forwardKinematics(robot.model, d, np.zeros(robot.dof))
+    M = [robot._T_base_world @ d.oMi[i].homogeneous for i in range(1, robot.dof + 1)]
+    H = np.array([m[:3, :3] @ _axis(robot, i + 1) for i, m in enumerate(M)])
+    T0 = robot.fk(np.zeros(robot.dof))
+    P = np.diff(np.vstack([np.zeros(3), [m[:3, 3] for m in M], T0[:3, 3]]), axis=0)
+    return E.Robot(H.T, P.T, T0[:3, :3], [], True)
+
+
+def ssik_from_robot(robot: Robot) -> Any:
+    """An ``ssik`` manipulator from the robot's URDF (flange frame: the tool is applied to targets)."""
+    import ssik
+
+    try:
+        return ssik.Manipulator.from_urdf(str(robot.urdf_path), base=robot.base_link, ee=robot.tip_link)
+    except ValueError:  # ssik wants the first moving link's parent (KR 16-2: base_link, fixed to base)
+        return ssik.Manipulator.from_urdf(str(robot.urdf_path), ee=robot.tip_link)
+
+
+#: (label, robot factory, eaik factory); the robot factory returns the arm without tool.
+ARMS: list[tuple[str, Callable[[], Robot], Callable[[Robot], Any]]] = [
+    ("KUKA KR 16-2", Robot.kr16, eaik_from_robot),
+]
+
+
+def _median_us(samples: list[float], count: int) -> float:
+    return statistics.median(samples) / count * 1e6
+
+
+def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, *, n_single: int = 2000,
+              n_ssik: int = 200, repeats: int = 5, seed: int = 0,
+              ssik_factory: Callable[[Robot], Any] | None = ssik_from_robot) -> dict[str, Any]:
+    """Time one arm (``robot`` without tool; the tool frame :data:`TOOL` is added here).
+
+    Returns a dict of medians [us per pose] and mean solutions per pose.
+    """
+    tooled = robot.with_tool(TOOL)
+    er = eaik_robot_factory(tooled)
+    sk = ssik_factory(robot) if ssik_factory else None
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(robot.lower, robot.upper, (n, robot.dof))
+    T = tooled.fk_batch(Q)  # TCP targets, all reachable and in limits
+    T_list = list(T)  # eaik's batched call takes a list of 4x4 arrays: built outside its timing
+    Ts = T[:n_single]
+    T_flange = Ts[:n_ssik] @ np.linalg.inv(TOOL)  # ssik solves for the flange
+    solver = solver_for(tooled, "analytic")
+    tooled.ik(T[0]), tooled.ik_batch(T[:10]), er.calculate_IK(T[0])  # warm-up (compiled kernels load)
+    if sk is not None:
+        sk.solve(T_flange[0])
+
+    def loop(f: Callable[[Any], Any], poses: Any) -> float:
+        t0 = time.perf_counter()
+        for t in poses:
+            f(t)
+        return time.perf_counter() - t0
+
+    def timed(f: Callable[[], Any]) -> float:
+        t0 = time.perf_counter()
+        f()
+        return time.perf_counter() - t0
+
+    s: dict[str, list[float]] = {k: [] for k in ("ik", "solve", "as_pose", "eaik", "ssik", "batch", "solve_batch",
+                                                 "eaik_b1", "eaik_b2")}
+    for _ in range(repeats):
+        s["ik"].append(loop(tooled.ik, Ts))
+        s["solve"].append(loop(solver.solve, Ts))
+        s["as_pose"].append(loop(as_pose, Ts))
+        s["eaik"].append(loop(er.calculate_IK, Ts))
+        if sk is not None:
+            s["ssik"].append(loop(sk.solve, T_flange))
+        s["batch"].append(timed(lambda: tooled.ik_batch(T)))
+        s["solve_batch"].append(timed(lambda: solver.solve_batch(T)))
+        s["eaik_b1"].append(timed(lambda: er.calculate_IK_batched(T_list, 1)))
+        s["eaik_b2"].append(timed(lambda: er.calculate_IK_batched(T_list, 2)))
+
+    # solutions per pose (outside the timings)
+    ours = np.mean([len(tooled.ik(t)) for t in Ts])
+    b = tooled.ik_batch(T)
+    eaik_n = np.mean([int(np.sum(~np.asarray(e.is_LS, bool))) for e in er.calculate_IK_batched(T_list[:n_single], 1)])
+    out = {
+        "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats,
+        "ik_us": _median_us(s["ik"], n_single), "solve_us": _median_us(s["solve"], n_single),
+        "as_pose_us": _median_us(s["as_pose"], n_single), "eaik_us": _median_us(s["eaik"], n_single),
+        "batch_us": _median_us(s["batch"], n), "solve_batch_us": _median_us(s["solve_batch"], n),
+        "eaik_b1_us": _median_us(s["eaik_b1"], n), "eaik_b2_us": _median_us(s["eaik_b2"], n),
+        "sols_ik": float(ours), "sols_batch_valid": float(b.valid.sum(1).mean()),
+        "sols_batch_in_limits": float(b.within_limits.sum(1).mean()), "sols_eaik": float(eaik_n),
+    }
+    if sk is not None:
+        out["ssik_us"] = _median_us(s["ssik"], n_ssik)
+        out["sols_ssik"] = float(np.mean([len(sk.solve(t)) for t in T_flange]))
+    return out
+
+
+def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    lines = [
+        "# bench_ik: closed-form IK, kr16kin vs eaik and ssik",
+        "",
+        f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+        f"load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (shared machine) at the end of the run. "
+        f"kr16kin {version('kr16kin')}, numpy {np.__version__}, numba {version('numba')}, eaik {version('eaik')}, "
+        f"ssik {version('ssik')}.",
+        "",
+        "Medians over interleaved repeats, microseconds per pose; targets with a tool frame on the flange; "
+        "`python tools/bench_ik.py` reproduces this file.",
+        "",
+    ]
+    for label, r in rows:
+        ssik_us = f"{r['ssik_us']:.1f}" if "ssik_us" in r else "n/a"
+        ssik_sols = f"{r['sols_ssik']:.2f}" if "sols_ssik" in r else "n/a"
+        ratio_b = r["batch_us"] / r["eaik_b1_us"]
+        ratio_s = r["ik_us"] / r["eaik_us"]
+        lines += [
+            f"## {label}",
+            "",
+            f"Single pose: {r['n_single']} poses ({r['n_ssik']} for ssik) x {r['repeats']} repeats. "
+            f"Batched: N = {r['n']} x {r['repeats']} repeats.",
+            "",
+            "| call | us per pose | solutions per pose |",
+            "| --- | ---: | ---: |",
+            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult | {r['ik_us']:.1f} | "
+            f"{r['sols_ik']:.2f} |",
+            f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
+            f"| of which the target validation (`kr16kin.poses.as_pose`) | {r['as_pose_us']:.1f} | |",
+            f"| eaik `calculate_IK(T)` (C++, pybind11; raw branches) | {r['eaik_us']:.1f} | {r['sols_eaik']:.2f} |",
+            f"| ssik `solve(T)` (limits and windings) | {ssik_us} | {ssik_sols} |",
+            f"| `robot.ik_batch(T)`: validation, tool frame, 8 branches, in-limit representatives, masks | "
+            f"{r['batch_us']:.2f} | {r['sols_batch_valid']:.2f} branches, {r['sols_batch_in_limits']:.2f} in limits |",
+            f"| of which the solver on validated targets (`AnalyticSolver.solve_batch`) | {r['solve_batch_us']:.2f} | |",
+            f"| eaik `calculate_IK_batched`, 1 thread | {r['eaik_b1_us']:.2f} | |",
+            f"| eaik `calculate_IK_batched`, 2 threads | {r['eaik_b2_us']:.2f} | |",
+            "",
+            "| target (issue 3) | measured | met |",
+            "| --- | ---: | :---: |",
+            f"| batched <= 1/3 of eaik batched (1 thread) per pose | {ratio_b:.2f} of eaik "
+            f"({r['eaik_b1_us'] / r['batch_us']:.1f}x faster) | {'yes' if ratio_b <= 1 / 3 else 'no'} |",
+            f"| batched vs eaik batched, 2 threads | {r['batch_us'] / r['eaik_b2_us']:.2f} of eaik | |",
+            f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
+            f"| single solver call (validated target) within 3x of eaik | {r['solve_us'] / r['eaik_us']:.2f}x eaik "
+            f"| {'yes' if r['solve_us'] / r['eaik_us'] <= 3 else 'no'} |",
+            "",
+        ]
+    lines += [
+        "Notes: eaik returns the raw geometric branches (no joint limits, no windings, no residuals, no labels); "
+        "ssik and `robot.ik` return every in-limit solution including the extra windings of joints whose range "
+        "exceeds 360 deg (A1, A4, A6 on the KR 16-2), hence more solutions per pose. "
+        "`robot.ik_batch` keeps 8 fixed slots (one representative each). ",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=100_000, help="poses of the batched timing")
+    ap.add_argument("--single", type=int, default=2000, help="poses of the single-pose timings")
+    ap.add_argument("--ssik", type=int, default=200, help="poses of the ssik timing (it is slower)")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_ik.md")
+    args = ap.parse_args()
+    rows = []
+    for label, factory, eaik_factory in ARMS:
+        r = bench_arm(factory(), eaik_factory, args.n, n_single=args.single, n_ssik=args.ssik, repeats=args.repeats)
+        rows.append((label, r))
+        print(label, {k: round(v, 3) if isinstance(v, float) else v for k, v in r.items()}, flush=True)
+    text = report(rows)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
