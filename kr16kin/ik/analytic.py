@@ -90,6 +90,8 @@ class AnalyticSolver:
         #: joints whose range holds more than one turn (they may have several in-limit representatives)
         self._multi = np.flatnonzero(self._upper - self._lower >= _TWO_PI - 2 * LIMIT_TOL)
         self._jit = self._kernel_args() if self.family.kind == "opw" else None
+        if self._jit is not None:
+            self._single, self._cf, self._ci = self._jit["single"], self._jit["cf"], self._jit["ci"]
 
     def _kernel_args(self) -> dict:
         """Constant arrays of the compiled OPW kernels (:mod:`kr16kin.ik.kernels`)."""
@@ -148,9 +150,11 @@ class AnalyticSolver:
     def _solve_jit(self, target: NDArray[np.float64], q_seed: NDArray[np.float64] | None, limits: bool,
                    t0: float) -> IKResult:
         """:meth:`solve` for OPW arms through the compiled kernel (same steps, same result)."""
-        k = self._jit
-        q1f, q4f = (0.0, 0.0) if q_seed is None else (float(q_seed[0]), float(q_seed[3]))
-        n_geo, success, f, i, b = k["single"](k["cf"], k["ci"], target, q1f, q4f, limits)
+        if q_seed is None:
+            n_geo, success, f, i, b = self._single(self._cf, self._ci, target, 0.0, 0.0, limits)
+        else:
+            n_geo, success, f, i, b = self._single(self._cf, self._ci, target, float(q_seed[0]), float(q_seed[3]),
+                                                   limits)
         K = len(b) // 2
         Q, pos, ori = f[:6 * K].reshape(K, 6), f[6 * K:7 * K], f[7 * K:]
         lim, sing = b[:K], b[K:]

@@ -69,6 +69,7 @@ def _opw_raw(prm, T, q1_free, q4_free, Q, valid, sing):
     base = q1_free * prm[13] - prm[7] if on_axis else math.atan2(Cy, Cx)
     k = math.hypot(a2, c3)
     psi3 = math.atan2(a2, c3)
+    cpsi, spsi = (c3 / k, a2 / k) if k > 0.0 else (1.0, 0.0)
     nz = Cz - c1
     for s in range(2):
         cx1 = m if s == 0 else -m
@@ -94,15 +95,22 @@ def _opw_raw(prm, T, q1_free, q4_free, Q, valid, sing):
         bacos = math.acos(D)
         sacos = 0.0 if snap else math.sqrt((1.0 - D) * (1.0 + D))
         base2 = math.atan2(nx, nz)
+        r = math.sqrt(nx * nx + nz * nz)
+        cB, sB = (nz / r, nx / r) if r > 0.0 else (1.0, 0.0)  # cos/sin(base2)
         for e in range(2):
             if e == 0 or snap:
                 beta, sb = bacos, sacos
             else:
                 beta, sb = -bacos, -sacos
             th3 = beta - psi3
-            th2 = base2 - math.atan2(k * sb, c2 + k * D)
-            phi = th2 + th3
-            cp, sp = math.cos(phi), math.sin(phi)
+            gx, gy = c2 + k * D, k * sb
+            th2 = base2 - math.atan2(gy, gx)
+            # cos/sin of phi = th2 + th3 = base2 - gamma + beta - psi3, by angle addition
+            rg = math.sqrt(gx * gx + gy * gy)
+            cg, sgm = (gx / rg, gy / rg) if rg > 0.0 else (1.0, 0.0)
+            ca, sa = cB * cg + sB * sgm, sB * cg - cB * sgm
+            ca, sa = ca * D - sa * sb, sa * D + ca * sb
+            cp, sp = ca * cpsi + sa * spsi, sa * cpsi - ca * spsi
             M00 = cp * u0 - sp * T[2, 0]
             M01 = cp * u1 - sp * T[2, 1]
             M02 = cp * u2 - sp * T[2, 2]
