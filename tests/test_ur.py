@@ -208,3 +208,40 @@ def test_bad_input(ur5):
         ur.inverse(p, np.full((4, 4), np.nan))
     with pytest.raises(InputError, match=r"\(N, 6\)"):
         ur.forward(p, np.zeros(5))
+
+
+def test_compiled_kernel_matches_the_numpy_reference(arm):
+    """``inverse`` (numba kernel) and ``_solve`` (numpy, the readable derivation): same branches,
+    same missing ones, same singular flags, on generic and on singular configurations."""
+    _, robot, p = arm
+    rng = np.random.default_rng(8)
+    q = rng.uniform(robot.lower, robot.upper, (600, 6))
+    q[:100, 4] = rng.choice([0.0, np.pi], 100)  # wrist singular
+    q[100:200, 2] = rng.choice([0.0, np.pi], 100)  # elbow stretched / folded
+    T = robot.fk(q)
+    Q0, s0 = ur._solve(p, T, 0.3, 0.4)
+    Q1, sing1 = ur.inverse_with_flags(p, T, q1_free=0.3, q6_free=0.4)
+    assert np.array_equal(np.isnan(Q0), np.isnan(Q1))
+    d = np.abs(wrap_angle(Q0 - Q1))
+    assert np.nanmax(d[200:]) < 1e-10  # generic: rounding only
+    assert np.nanmax(d[:200]) < 1e-6  # double roots: acos near +-1 amplifies rounding to ~sqrt(eps)
+    assert np.nanmax(_poses_error(p, Q1[:200], T[:200])) < 1e-10  # and still exact poses
+    assert np.array_equal(s0[200:] < ur.SINGULAR_TOL, sing1[200:])
+
+
+def test_special_values_and_near_singularities(arm):
+    """Joint values at and within 1e-12 .. 1e-5 of the singular ones (0, +-pi/2, +-pi), mixed
+    with random ones: never an empty answer, every branch exact (found by a hypothesis run:
+    q5 = -1e-12 with a stretched elbow; folded elbows with a slack on the elbow cosine)."""
+    _, robot, p = arm
+    rng = np.random.default_rng(9)
+    q = rng.uniform(-2 * np.pi, 2 * np.pi, (20000, 6))
+    special = np.array([0, np.pi / 2, -np.pi / 2, np.pi, -np.pi, 1e-12, -1e-12, 1e-9, -1e-9, 1e-7, -1e-7, 1e-5])
+    m = rng.random(q.shape) < 0.4
+    q[m] = rng.choice(special, m.sum())
+    q[0] = (3.0, 0.0, 0.0, 3.25, -1e-12, 0.0)
+    T = robot.fk(q)
+    Q = ur.inverse(p, T)
+    err = _poses_error(p, Q, T)
+    assert (~np.isnan(err)).any(axis=1).all()
+    assert np.nanmax(err) < 1e-10

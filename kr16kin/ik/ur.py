@@ -33,6 +33,10 @@ exactly 0 mod 2 pi: ``robot.ik`` returns up to 8 * 2^5 = 256 solutions at a gene
 and ``robot.ik(T, limits=False)`` / ``robot.ik_batch`` give one per branch (8). Narrow the
 URDF limits (or declare the joints ``continuous``: one turn, [-pi, pi]) to get fewer.
 
+Implementation: :func:`_solve` is the numpy reference of the steps above (all poses and
+branches at once); :func:`inverse` runs the same steps compiled with numba, pose by pose in
+scalar code (``_kernel``, cached on disk), microseconds a pose; the tests check that both agree.
+
 Singularities (flagged by :func:`inverse_with_flags`): wrist (axis 6 parallel to axes
 2-4, both ``q5`` roots meet: a one-parameter family of solutions, since axes 4 and 6 are
 parallel but ``d5`` apart; the caller's ``q6_free`` is kept and joints 2-4 follow), shoulder
@@ -43,9 +47,11 @@ keeps one representative configuration that reproduces the pose; nothing divides
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError, KinematicsError
@@ -58,10 +64,20 @@ FAMILY = "ur"
 AXIS_TOL = 1e-7
 #: Distance tolerance of the structural checks [m].
 DIST_TOL = 1e-7
-#: Slack allowed beyond |cos| = 1 before a branch is declared out of reach.
+#: Slack allowed beyond |cos| = 1 before a branch is declared out of reach (for the elbow
+#: folded, times |a2 - a3| / (a2 + a3): the same slack in distance as stretched).
 REACH_TOL = 1e-10
 #: ``sin`` of a branch angle under which the branch counts as singular.
 SINGULAR_TOL = 1e-6
+#: Wrist sine under which q6 is free (turning it moves the pose by under 3e-13).
+WRIST_EXACT = 1e-13
+#: Wrist sine under which q6 may be nudged back into the elbow's reach (see _solve, step 4).
+WRIST_NEAR = 1e-6
+
+
+def _wrap(x: NDArray) -> NDArray:
+    """Angles wrapped to [-pi, pi)."""
+    return np.mod(x + np.pi, 2 * np.pi) - np.pi
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,7 +310,8 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     up = u - (u @ h6)[..., None] * h6
     sn, cs = np.cross(yp, up) @ h6, np.sum(yp * up, axis=-1)
     # both norms are |sin| of the wrist angle; below 1e-13 q6 is free to within 3e-13 rad of pose error
-    wrist_sing = np.minimum(np.linalg.norm(yp, axis=-1), np.linalg.norm(up, axis=-1)) < 1e-13
+    wrist_sine = np.minimum(np.linalg.norm(yp, axis=-1), np.linalg.norm(up, axis=-1))
+    wrist_sing = wrist_sine < WRIST_EXACT
     q6_keep = np.broadcast_to(np.asarray(q6_free, dtype=float), (N,))[:, None, None]
     q6 = np.where(wrist_sing, q6_keep, np.arctan2(sn, cs))
     R5h1 = _rot(h5, np.cos(q5), -np.sin(q5), h1)  # R5^T h1
@@ -327,18 +344,35 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     # Wrist singular: q6 is free, and V moves on a circle of radius d5 about W as it turns.
     # Where the caller's q6 leaves V out of the elbow's reach, take the q6 putting V where
     # the elbow is nearest a right angle (|V - axis 2|^2 = a2^2 + a3^2).
-    fix = wrist_sing & (np.abs(k) > 1.0 + REACH_TOL)
-    if fix.any():
+    # Nearly singular (sine under WRIST_NEAR): q6 is determined but ill-conditioned (error
+    # ~ eps / sine), which can push V out of reach of a stretched or folded elbow (where
+    # clipping the elbow cosine would cost pose accuracy); turn q6 by the least angle that
+    # brings V back to the reach boundary, if that costs under 1e-12 of pose (angle x sine).
+    fold = abs(L1 - L2) / (L1 + L2)  # folded, V is |L1 - L2| from axis 2: the slack on k shrinks with it
+
+    def k_tol(k: NDArray) -> NDArray:
+        return REACH_TOL * np.where(k > 0, 1.0, fold)
+
+    fix = wrist_sing & (np.abs(k) > 1.0 + k_tol(k))
+    near = ~wrist_sing & (wrist_sine < WRIST_NEAR) & (np.abs(k) > 1.0)  # any excess: clipping it costs pose
+    if fix.any() or near.any():
         rc, ru = np.hypot(cx, cy)[:, :, None], float(np.hypot(ux, uy))
-        cos_t = (L1**2 + L2**2 - rc**2 - ru**2) / np.maximum(2 * rc * ru, 1e-300)
-        target = np.arctan2(cy, cx)[:, :, None] - np.arctan2(uy, ux) + np.arccos(np.clip(cos_t, -1.0, 1.0))
+        D2 = np.where(near, np.where(k > 0, (L1 + L2) ** 2, (L1 - L2) ** 2), L1**2 + L2**2)
+        cos_t = (D2 - rc**2 - ru**2) / np.maximum(2 * rc * ru, 1e-300)
+        base = np.arctan2(cy, cx)[:, :, None] - np.arctan2(uy, ux)
+        a = np.arccos(np.clip(cos_t, -1.0, 1.0))
+        plus, minus = base + a, base - a
+        nearer = np.abs(_wrap(plus - psi)) <= np.abs(_wrap(minus - psi))
+        target = np.where(near & ~nearer, minus, plus)
         s_dir = np.sign(x5)[:, :, None]  # R5 h6 = s_dir n: turning q6 by t turns psi by -s_dir t
-        q6 = np.where(fix, q6 + s_dir * (psi - target), q6)
+        dq6 = _wrap(s_dir * (psi - target))
+        apply = fix | (near & (np.abs(dq6) * wrist_sine < 1e-12))
+        q6 = np.where(apply, q6 + dq6, q6)
         psi = psi_of(q6)
         tx, ty, k = elbow_k(psi)
     a, b = A3 - A2, V0 - A3
     al_a, al_b = np.arctan2(a @ e2, a @ e1), np.arctan2(b @ e2, b @ e1)
-    ok3 = np.abs(k) <= 1.0 + REACH_TOL
+    ok3 = np.abs(k) <= 1.0 + k_tol(k)
     ac3 = np.arccos(np.clip(k, -1.0, 1.0))
     th3 = al_a - al_b + np.stack([ac3, -ac3], axis=2)  # (N, 2 s, 2 e, 2 w)
     gx = L1 * np.cos(al_a) + L2 * np.cos(al_b + th3)
@@ -386,7 +420,7 @@ def inverse(
     Raises:
         InputError: ``T`` of the wrong shape or holding NaN/inf.
     """
-    return _solve(params, T, q1_free, q6_free)[0]
+    return _solve_fast(params, T, q1_free, q6_free)[0]
 
 
 def inverse_with_flags(
@@ -407,5 +441,222 @@ def inverse_with_flags(
     Raises:
         InputError: ``T`` of the wrong shape or holding NaN/inf.
     """
-    Q, sines = _solve(params, T, q1_free, q6_free)
+    Q, sines = _solve_fast(params, T, q1_free, q6_free)
     return Q, sines < singular_tol
+
+
+# ----------------------------------------------------------------------------- compiled kernel
+#
+# The same computation as _solve, pose by pose in scalar code (numba): _solve's numpy
+# temporaries make one pose cost ~1 ms; the kernel takes microseconds. _solve stays the
+# readable reference, and tests/test_ur.py checks that both agree.
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _pack(params: URParameters) -> NDArray[np.float64]:
+    """The constants of the kernel, ``(40,)``: what _solve derives from ``params`` before its pose loop."""
+    h, pts, M, W0 = params.axes, params.points, params.tip_zero, params.wrist_point
+    h1, n, h5, h6 = h[0], h[1], h[4], h[5]
+    ey = np.cross(h1, n)
+    e1, e2 = h1, -ey
+    RM, tM = M[:3, :3], M[:3, 3]
+    V0 = pts[3] + ((W0 - pts[3]) @ n) * n
+    C = float((h5 @ h6) * (n @ h5))
+    A, B = float(n @ h6) - C, float(n @ np.cross(h5, h6))
+    u = V0 - W0
+    a, b = pts[2] - pts[1], V0 - pts[2]
+    c = np.concatenate([
+        h1, n, h5, h6, ey,  # 0..14
+        pts[0], pts[1],  # 15..20
+        RM.T @ (W0 - tM), RM.T @ h6,  # 21..26: wrist point and axis 6 in the tip frame
+        [float(n @ (W0 - pts[0])), C, A, B, A**2 + B**2, float(u @ e1), float(u @ e2),  # 27..33
+         float(np.arctan2(a @ e2, a @ e1)), float(np.arctan2(b @ e2, b @ e1)), params.a2, params.a3,  # 34..37
+         params.signs[2], params.signs[3]],  # 38, 39
+    ])
+    return np.ascontiguousarray(c, dtype=float)
+
+
+@njit(cache=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, inline="always")
+def _rot3(h0, h1, h2, c, s, x0, x1, x2):
+    """Rotate ``x`` about the unit axis ``h`` by the angle of cosine ``c``, sine ``s`` (Rodrigues)."""
+    k0, k1, k2 = _cross(h0, h1, h2, x0, x1, x2)
+    d = (h0 * x0 + h1 * x1 + h2 * x2) * (1.0 - c)
+    return x0 * c + k0 * s + h0 * d, x1 * c + k1 * s + h1 * d, x2 * c + k2 * s + h2 * d
+
+
+@njit(cache=True, inline="always")
+def _wrap_pi(x):
+    """``x`` wrapped to (-pi, pi], as ``pi - mod(pi - x, 2 pi)``."""
+    t = math.pi - x
+    return math.pi - (t - _TWO_PI * math.floor(t / _TWO_PI))
+
+
+@njit(cache=True, inline="always")
+def _wrap_m(x):
+    """``x`` wrapped to [-pi, pi), as ``mod(x + pi, 2 pi) - pi``."""
+    t = x + math.pi
+    return t - _TWO_PI * math.floor(t / _TWO_PI) - math.pi
+
+
+@njit(cache=True, error_model="numpy")
+def _kernel(c, RM, T, q1_free, q6_free, Q, S):  # noqa: C901 - one straight-line derivation
+    """Branches ``Q`` (N, 8, 6) and double-root sines ``S`` (N, 8) of the poses ``T`` (N, 4, 4)."""
+    h10, h11, h12, n0, n1, n2 = c[0], c[1], c[2], c[3], c[4], c[5]
+    h50, h51, h52, h60, h61, h62 = c[6], c[7], c[8], c[9], c[10], c[11]
+    y0_, y1_, y2_ = c[12], c[13], c[14]  # ey
+    p00, p01, p02, A20, A21, A22 = c[15], c[16], c[17], c[18], c[19], c[20]
+    wt0, wt1, wt2, m60, m61, m62 = c[21], c[22], c[23], c[24], c[25], c[26]
+    delta, C, A, B, Rr2, ux, uy = c[27], c[28], c[29], c[30], c[31], c[32], c[33]
+    al_a, al_b, L1, L2, sg3, sg4 = c[34], c[35], c[36], c[37], c[38], c[39]
+    # e1 = h1, e2 = -ey
+    phi5 = math.atan2(B, A)
+    sqR = math.sqrt(Rr2)
+    ru = math.hypot(ux, uy)
+    aux = math.atan2(uy, ux)
+    LL = L1 * L1 + L2 * L2
+    fold = abs(L1 - L2) / (L1 + L2)
+    for i in range(T.shape[0]):
+        R00, R01, R02 = T[i, 0, 0], T[i, 0, 1], T[i, 0, 2]
+        R10, R11, R12 = T[i, 1, 0], T[i, 1, 1], T[i, 1, 2]
+        R20, R21, R22 = T[i, 2, 0], T[i, 2, 1], T[i, 2, 2]
+        # 1. shoulder
+        W0_ = T[i, 0, 3] + R00 * wt0 + R01 * wt1 + R02 * wt2
+        W1_ = T[i, 1, 3] + R10 * wt0 + R11 * wt1 + R12 * wt2
+        W2_ = T[i, 2, 3] + R20 * wt0 + R21 * wt1 + R22 * wt2
+        v0, v1, v2 = W0_ - p00, W1_ - p01, W2_ - p02
+        vx = v0 * n0 + v1 * n1 + v2 * n2
+        vy = v0 * y0_ + v1 * y1_ + v2 * y2_
+        r = math.hypot(vx, vy)
+        on_axis = r < 1e-12
+        ratio = 0.0 if on_axis else delta / r
+        ok1 = abs(ratio) <= 1.0 + REACH_TOL
+        ac1 = math.acos(min(1.0, max(-1.0, ratio)))
+        phi = q1_free[i] if on_axis else math.atan2(vy, vx)
+        sin1 = 0.0 if on_axis else math.sin(ac1)
+        # axis 6 of the target in the base frame
+        t60 = R00 * m60 + R01 * m61 + R02 * m62
+        t61 = R10 * m60 + R11 * m61 + R12 * m62
+        t62 = R20 * m60 + R21 * m61 + R22 * m62
+        for s in range(2):
+            q1 = phi if on_axis else (phi + ac1 if s == 0 else phi - ac1)
+            c1, s1 = math.cos(q1), math.sin(q1)
+            r0, r1, r2 = c1 * n0 + s1 * y0_, c1 * n1 + s1 * y1_, c1 * n2 + s1 * y2_  # R1 n
+            # 2. wrist
+            c5 = r0 * t60 + r1 * t61 + r2 * t62
+            k0, k1, k2 = _cross(r0, r1, r2, t60, t61, t62)
+            sin2 = k0 * k0 + k1 * k1 + k2 * k2 - (1.0 - Rr2) + 2.0 * c5 * C - C * C
+            x5 = (c5 - C) / sqR
+            ac5 = math.atan2(math.sqrt(max(sin2, 0.0)), c5 - C)
+            # y = RM^T-free form of step 3: y = R_M (R_T^T R1n)
+            a0 = R00 * r0 + R10 * r1 + R20 * r2
+            a1 = R01 * r0 + R11 * r1 + R21 * r2
+            a2 = R02 * r0 + R12 * r1 + R22 * r2
+            yv0 = RM[0, 0] * a0 + RM[0, 1] * a1 + RM[0, 2] * a2
+            yv1 = RM[1, 0] * a0 + RM[1, 1] * a1 + RM[1, 2] * a2
+            yv2 = RM[2, 0] * a0 + RM[2, 1] * a1 + RM[2, 2] * a2
+            dy = yv0 * h60 + yv1 * h61 + yv2 * h62
+            yp0, yp1, yp2 = yv0 - dy * h60, yv1 - dy * h61, yv2 - dy * h62
+            nyp = math.sqrt(yp0 * yp0 + yp1 * yp1 + yp2 * yp2)
+            # step 4 constants of this shoulder: E1^-1 W in the plane
+            b0, b1, b2 = _rot3(h10, h11, h12, c1, -s1, v0, v1, v2)
+            wb0, wb1, wb2 = p00 + b0 - A20, p01 + b1 - A21, p02 + b2 - A22
+            cx = wb0 * h10 + wb1 * h11 + wb2 * h12
+            cy = -(wb0 * y0_ + wb1 * y1_ + wb2 * y2_)
+            for w in range(2):
+                q5 = phi5 + ac5 if w == 0 else phi5 - ac5
+                cq5, sq5 = math.cos(q5), math.sin(q5)
+                u0, u1, u2 = _rot3(h50, h51, h52, cq5, -sq5, n0, n1, n2)  # R5^T n
+                du = u0 * h60 + u1 * h61 + u2 * h62
+                up0, up1, up2 = u0 - du * h60, u1 - du * h61, u2 - du * h62
+                nup = math.sqrt(up0 * up0 + up1 * up1 + up2 * up2)
+                x0, x1, x2 = _cross(yp0, yp1, yp2, up0, up1, up2)
+                sn = x0 * h60 + x1 * h61 + x2 * h62
+                cs = yp0 * up0 + yp1 * up1 + yp2 * up2
+                wsine = min(nyp, nup)
+                wrist_sing = wsine < WRIST_EXACT
+                q6 = q6_free[i] if wrist_sing else math.atan2(sn, cs)
+                g0, g1, g2 = _rot3(h50, h51, h52, cq5, -sq5, h10, h11, h12)  # R5^T h1
+                psi = 0.0
+                k = 0.0
+                tx = 0.0
+                ty = 0.0
+                for rep in range(2):
+                    if rep == 1:
+                        near = not wrist_sing
+                        if abs(k) <= (1.0 if near else 1.0 + (REACH_TOL if k > 0 else REACH_TOL * fold)) \
+                                or wsine >= WRIST_NEAR:
+                            break
+                        rc = math.hypot(cx, cy)
+                        if near:
+                            D2 = (L1 + L2) ** 2 if k > 0 else (L1 - L2) ** 2
+                        else:
+                            D2 = LL
+                        cos_t = (D2 - rc * rc - ru * ru) / max(2.0 * rc * ru, 1e-300)
+                        base = math.atan2(cy, cx) - aux
+                        a = math.acos(min(1.0, max(-1.0, cos_t)))
+                        target = base + a
+                        if near and abs(_wrap_m(base - a - psi)) < abs(_wrap_m(base + a - psi)):
+                            target = base - a
+                        s_dir = 1.0 if x5 > 0 else (-1.0 if x5 < 0 else 0.0)
+                        dq6 = _wrap_m(s_dir * (psi - target))
+                        if near and abs(dq6) * wsine >= 1e-12:
+                            break
+                        q6 = q6 + dq6
+                    z0, z1, z2 = _rot3(h60, h61, h62, math.cos(q6), -math.sin(q6), g0, g1, g2)
+                    # R_M^T z, then R_T, then R1^T
+                    d0 = RM[0, 0] * z0 + RM[1, 0] * z1 + RM[2, 0] * z2
+                    d1 = RM[0, 1] * z0 + RM[1, 1] * z1 + RM[2, 1] * z2
+                    d2 = RM[0, 2] * z0 + RM[1, 2] * z1 + RM[2, 2] * z2
+                    f0 = R00 * d0 + R01 * d1 + R02 * d2
+                    f1 = R10 * d0 + R11 * d1 + R12 * d2
+                    f2 = R20 * d0 + R21 * d1 + R22 * d2
+                    e0, e1_, e2_ = _rot3(h10, h11, h12, c1, -s1, f0, f1, f2)
+                    psi = math.atan2(-(e0 * y0_ + e1_ * y1_ + e2_ * y2_), e0 * h10 + e1_ * h11 + e2_ * h12)
+                    cp, sp = math.cos(psi), math.sin(psi)
+                    tx = cx + cp * ux - sp * uy
+                    ty = cy + sp * ux + cp * uy
+                    k = (tx * tx + ty * ty - LL) / (2.0 * L1 * L2)
+                ok = ok1 and abs(k) <= 1.0 + (REACH_TOL if k > 0 else REACH_TOL * fold)
+                ac3 = math.acos(min(1.0, max(-1.0, k)))
+                sine = min(sin1, math.sin(ac3), math.sin(ac5))
+                at = math.atan2(ty, tx)
+                for e in range(2):
+                    j = 4 * s + 2 * e + w
+                    S[i, j] = sine
+                    if not ok:
+                        for m in range(6):
+                            Q[i, j, m] = np.nan
+                        continue
+                    th3 = al_a - al_b + (ac3 if e == 0 else -ac3)
+                    gx = L1 * math.cos(al_a) + L2 * math.cos(al_b + th3)
+                    gy = L1 * math.sin(al_a) + L2 * math.sin(al_b + th3)
+                    th2 = at - math.atan2(gy, gx)
+                    th4 = psi - th2 - th3
+                    Q[i, j, 0] = _wrap_pi(q1)
+                    Q[i, j, 1] = _wrap_pi(th2)
+                    Q[i, j, 2] = _wrap_pi(sg3 * th3)
+                    Q[i, j, 3] = _wrap_pi(sg4 * th4)
+                    Q[i, j, 4] = _wrap_pi(q5)
+                    Q[i, j, 5] = _wrap_pi(q6)
+
+
+def _solve_fast(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
+                q6_free: ArrayLike | float) -> tuple[NDArray, NDArray]:
+    """:func:`_solve` by the compiled kernel (same results to rounding)."""
+    T = np.ascontiguousarray(_as_targets(T))
+    N = len(T)
+    c = params.__dict__.get("_kernel_constants")
+    if c is None:
+        c = _pack(params)
+        object.__setattr__(params, "_kernel_constants", c)
+    q1f = np.ascontiguousarray(np.broadcast_to(np.asarray(q1_free, dtype=float), (N,)))
+    q6f = np.ascontiguousarray(np.broadcast_to(np.asarray(q6_free, dtype=float), (N,)))
+    Q, S = np.empty((N, 8, 6)), np.empty((N, 8))
+    _kernel(c, np.ascontiguousarray(params.tip_zero[:3, :3]), T, q1f, q6f, Q, S)
+    return Q, S
