@@ -16,7 +16,7 @@ contender once, in turn, so that machine load hits all of them alike). Ratios ar
 the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (1 thread: our
 batched call is single-threaded), single pose within 3x of eaik's single call.
 
-    python tools/bench_ik.py [--n 100000] [--single 2000] [--repeats 5] [--out tools/results/bench_ik.md]
+    python tools/bench_ik.py [--n 100000] [--single 2000] [--repeats 9] [--out tools/results/bench_ik.md]
 """
 
 from __future__ import annotations
@@ -69,9 +69,18 @@ def ssik_from_robot(robot: Robot) -> Any:
         return ssik.Manipulator.from_urdf(str(robot.urdf_path), ee=robot.tip_link)
 
 
+def ur5() -> Robot:
+    """example-robot-data's UR5 (version 6 installs data only: found through its file list)."""
+    from importlib.metadata import distribution
+
+    dist = distribution("example-robot-data")
+    return Robot.from_urdf(next(dist.locate_file(f) for f in dist.files or () if f.name == "ur5_robot.urdf"))
+
+
 #: (label, robot factory, eaik factory); the robot factory returns the arm without tool.
 ARMS: list[tuple[str, Callable[[], Robot], Callable[[Robot], Any]]] = [
     ("KUKA KR 16-2", Robot.kr16, eaik_from_robot),
+    ("Universal Robots UR5 (example-robot-data; UR family, joints +-360 deg)", ur5, eaik_from_robot),
 ]
 
 
@@ -111,10 +120,11 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         f()
         return time.perf_counter() - t0
 
-    s: dict[str, list[float]] = {k: [] for k in ("ik", "solve", "as_pose", "eaik", "ssik", "batch", "solve_batch",
-                                                 "eaik_b1", "eaik_b2")}
+    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_raw", "solve", "as_pose", "eaik", "ssik", "batch",
+                                                 "solve_batch", "eaik_b1", "eaik_b2")}
     for _ in range(repeats):
         s["ik"].append(loop(tooled.ik, Ts))
+        s["ik_raw"].append(loop(lambda t: tooled.ik(t, limits=False), Ts))
         s["solve"].append(loop(solver.solve, Ts))
         s["as_pose"].append(loop(as_pose, Ts))
         s["eaik"].append(loop(er.calculate_IK, Ts))
@@ -131,7 +141,8 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     eaik_n = np.mean([int(np.sum(~np.asarray(e.is_LS, bool))) for e in er.calculate_IK_batched(T_list[:n_single], 1)])
     out = {
         "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats,
-        "ik_us": _median_us(s["ik"], n_single), "solve_us": _median_us(s["solve"], n_single),
+        "ik_us": _median_us(s["ik"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
+        "sols_ik_raw": float(np.mean([len(tooled.ik(t, limits=False)) for t in Ts])), "solve_us": _median_us(s["solve"], n_single),
         "as_pose_us": _median_us(s["as_pose"], n_single), "eaik_us": _median_us(s["eaik"], n_single),
         "batch_us": _median_us(s["batch"], n), "solve_batch_us": _median_us(s["solve_batch"], n),
         "eaik_b1_us": _median_us(s["eaik_b1"], n), "eaik_b2_us": _median_us(s["eaik_b2"], n),
@@ -175,6 +186,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             f"{r['sols_ik']:.2f} |",
             f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
             f"| of which the target validation (`kr16kin.poses.as_pose`) | {r['as_pose_us']:.1f} | |",
+            f"| `robot.ik(T, limits=False)`: the geometric branches only, as eaik | {r['ik_raw_us']:.1f} | "
+            f"{r['sols_ik_raw']:.2f} |",
             f"| eaik `calculate_IK(T)` (C++, pybind11; raw branches) | {r['eaik_us']:.1f} | {r['sols_eaik']:.2f} |",
             f"| ssik `solve(T)` (limits and windings) | {ssik_us} | {ssik_sols} |",
             f"| `robot.ik_batch(T)`: validation, tool frame, 8 branches, in-limit representatives, masks | "
@@ -187,16 +200,21 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             "| --- | ---: | :---: |",
             f"| batched <= 1/3 of eaik batched (1 thread) per pose | {ratio_b:.2f} of eaik "
             f"({r['eaik_b1_us'] / r['batch_us']:.1f}x faster) | {'yes' if ratio_b <= 1 / 3 else 'no'} |",
+            f"| batched solver call (validated targets) vs eaik batched, 1 thread | "
+            f"{r['solve_batch_us'] / r['eaik_b1_us']:.2f} of eaik | |",
             f"| batched vs eaik batched, 2 threads | {r['batch_us'] / r['eaik_b2_us']:.2f} of eaik | |",
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
             f"| single solver call (validated target) within 3x of eaik | {r['solve_us'] / r['eaik_us']:.2f}x eaik "
             f"| {'yes' if r['solve_us'] / r['eaik_us'] <= 3 else 'no'} |",
+            f"| single `robot.ik(T, limits=False)` (same branches as eaik) within 3x of eaik | "
+            f"{r['ik_raw_us'] / r['eaik_us']:.2f}x eaik | {'yes' if r['ik_raw_us'] / r['eaik_us'] <= 3 else 'no'} |",
             "",
         ]
     lines += [
         "Notes: eaik returns the raw geometric branches (no joint limits, no windings, no residuals, no labels); "
         "ssik and `robot.ik` return every in-limit solution including the extra windings of joints whose range "
-        "exceeds 360 deg (A1, A4, A6 on the KR 16-2), hence more solutions per pose. "
+        "exceeds 360 deg (A1, A4, A6 on the KR 16-2; all but the elbow on the UR5: up to 8 x 2^5 = 256), hence more "
+        "solutions per pose. "
         "`robot.ik_batch` keeps 8 fixed slots (one representative each). ",
         "",
     ]
@@ -208,7 +226,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100_000, help="poses of the batched timing")
     ap.add_argument("--single", type=int, default=2000, help="poses of the single-pose timings")
     ap.add_argument("--ssik", type=int, default=200, help="poses of the ssik timing (it is slower)")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_ik.md")
     args = ap.parse_args()
     rows = []

@@ -106,6 +106,11 @@ class AnalyticSolver:
         maxrep = (1 + np.floor((hi - lo + 2 * LIMIT_TOL) / _TWO_PI)).astype(np.int64)
         cf, ci = kernels.pack_constants(prm, order, pre, post, lo, hi, maxrep, robot._W, robot._T_base_world,
                                         robot._T_last_tip @ robot.tool, g.forward, g.phi)
+        # Load (or, the first time on a machine, compile) both kernels now, not inside the first solve.
+        T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
+        kernels.opw_single(cf, ci, T0, 0.0, 0.0, True)
+        kernels.opw_batch(prm, order, pre, post, T0[None], lo, hi, True, np.empty((1, 8, 6)),
+                          *(np.empty((1, 8), bool) for _ in range(3)))
         return {"prm": prm, "order": order, "pre": pre, "post": post, "lo": lo, "hi": hi, "cf": cf, "ci": ci,
                 "single": kernels.opw_single, "batch": kernels.opw_batch}
 
