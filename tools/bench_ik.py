@@ -106,6 +106,13 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     T_flange = Ts[:n_ssik] @ np.linalg.inv(TOOL)  # ssik solves for the flange
     solver = solver_for(tooled, "analytic")
     tooled.ik(T[0]), tooled.ik_batch(T[:10]), er.calculate_IK(T[0])  # warm-up (compiled kernels load)
+    # Keep the run to minutes: an arm whose single call takes over 0.5 ms gets 1/10 of the poses.
+    t0 = time.perf_counter()
+    for t in T[:20]:
+        tooled.ik(t)
+    if (time.perf_counter() - t0) / 20 > 5e-4:
+        n_single = max(20, n_single // 10)
+        Ts = T[:n_single]
     if sk is not None:
         sk.solve(T_flange[0])
 
