@@ -209,29 +209,53 @@ def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sin
 
 
 @njit(cache=True, error_model="numpy")
-def _fk(W, Tb, F, q, out, w1, R, Rn, Ri, p, R1, p1):
+def _fk(W, code, Tb, F, q, out, w1, R, Rn, Ri, p, R1, p1):
     """TCP pose of ``q`` through the joint tables ``W`` (6, 3, 10) into ``out`` (4x4), and the
-    wrist point (origin of joint 5) in joint-1 coordinates into ``w1`` (3,); the rest are work arrays."""
+    wrist point (origin of joint 5) in joint-1 coordinates into ``w1`` (3,); the rest are work arrays.
+
+    ``code[i]`` (from :func:`joint_codes`): ``8 * negative + 4 * identity_placement_rotation + axis``,
+    ``axis`` 0/1/2 for a joint turning about +-x/y/z of its frame (then only two columns of R
+    change), 3 for any other axis (the general Rodrigues product ``R @ (A0 + sin q A1 + cos q A2)``).
+    """
     for r in range(3):
         p[r] = Tb[r, 3]
         for c in range(3):
             R[r, c] = Tb[r, c]
     for i in range(W.shape[0]):
-        s, c = math.sin(q[i]), math.cos(q[i])
-        for r in range(3):
-            for k in range(3):
-                Ri[r, k] = W[i, r, k] + s * W[i, r, 3 + k] + c * W[i, r, 6 + k]
         for r in range(3):
             p[r] += R[r, 0] * W[i, 0, 9] + R[r, 1] * W[i, 1, 9] + R[r, 2] * W[i, 2, 9]
         if i == 4:  # origin of joint 5, in joint-1 coordinates
             for r in range(3):
                 w1[r] = R1[0, r] * (p[0] - p1[0]) + R1[1, r] * (p[1] - p1[1]) + R1[2, r] * (p[2] - p1[2])
-        for r in range(3):
-            for k in range(3):
-                Rn[r, k] = R[r, 0] * Ri[0, k] + R[r, 1] * Ri[1, k] + R[r, 2] * Ri[2, k]
-        for r in range(3):
-            for k in range(3):
-                R[r, k] = Rn[r, k]
+        s, c = math.sin(q[i]), math.cos(q[i])
+        axis = code[i] & 3
+        if axis == 3:
+            for r in range(3):
+                for k in range(3):
+                    Ri[r, k] = W[i, r, k] + s * W[i, r, 3 + k] + c * W[i, r, 6 + k]
+            for r in range(3):
+                for k in range(3):
+                    Rn[r, k] = R[r, 0] * Ri[0, k] + R[r, 1] * Ri[1, k] + R[r, 2] * Ri[2, k]
+            for r in range(3):
+                for k in range(3):
+                    R[r, k] = Rn[r, k]
+        else:
+            if code[i] & 8:  # about the negative axis: Rot(-a, q) = Rot(a, -q)
+                s = -s
+            if not code[i] & 4:  # R @ Rp, Rp = A0 + A2 (the placement rotation)
+                for r in range(3):
+                    for k in range(3):
+                        Rn[r, k] = (R[r, 0] * (W[i, 0, k] + W[i, 0, 6 + k]) + R[r, 1] * (W[i, 1, k] + W[i, 1, 6 + k])
+                                    + R[r, 2] * (W[i, 2, k] + W[i, 2, 6 + k]))
+                for r in range(3):
+                    for k in range(3):
+                        R[r, k] = Rn[r, k]
+            # R @ Rot(axis, q): columns a, b with Rot = [[c, -s], [s, c]] in the (a, b) plane
+            ja, jb = (1, 2) if axis == 0 else ((2, 0) if axis == 1 else (0, 1))
+            for r in range(3):
+                x, y = R[r, ja], R[r, jb]
+                R[r, ja] = x * c + y * s
+                R[r, jb] = y * c - x * s
         if i == 0:
             for r in range(3):
                 p1[r] = p[r]
@@ -243,10 +267,29 @@ def _fk(W, Tb, F, q, out, w1, R, Rn, Ri, p, R1, p1):
         out[r, 3] += p[r]
 
 
+def joint_codes(W: np.ndarray, tol: float = 0.0) -> np.ndarray:
+    """Per joint of the tables ``W`` (6, 3, 10): the ``code`` of :func:`_fk` (exact structure only:
+    an axis or placement that is not exactly principal/identity takes the general path)."""
+    codes = []
+    for A0, A1, A2 in ((w[:, 0:3], w[:, 3:6], w[:, 6:9]) for w in W):
+        Rp = A0 + A2
+        K = Rp.T @ A1  # the axis' cross-product matrix
+        a = np.array([K[2, 1], K[0, 2], K[1, 0]])
+        axis = int(np.argmax(np.abs(a)))
+        principal = abs(abs(a[axis]) - 1.0) <= tol and np.all(np.abs(np.delete(a, axis)) <= tol)
+        code = axis if principal else 3
+        if principal and np.array_equal(Rp, np.eye(3)):
+            code += 4
+        if principal and a[axis] < 0:
+            code += 8
+        codes.append(code)
+    return np.array(codes, dtype=np.int64)
+
+
 def pack_constants(prm, order, pre, post, lo, hi, maxrep, W, Tb, F, forward, phi) -> tuple[np.ndarray, np.ndarray]:
     """The constants of :func:`opw_single` as one float and one int array (fewer arguments: less call overhead)."""
     cf = np.concatenate([np.ravel(x) for x in (prm, pre, post, lo, hi, W, Tb, F, forward, [phi])]).astype(float)
-    ci = np.concatenate([np.ravel(order), np.ravel(maxrep)]).astype(np.int64)
+    ci = np.concatenate([np.ravel(order), np.ravel(maxrep), joint_codes(np.asarray(W))]).astype(np.int64)
     return cf, ci
 
 
@@ -270,25 +313,36 @@ def opw_single(cf, ci, target, q1_free, q4_free, limits):
     phi = cf[278]
     order = ci[0:8]
     maxrep = ci[8:14]
-    Tf = np.empty((4, 4))
-    tmp = np.empty((4, 4))
-    R = np.empty((8, 6))
-    v = np.empty(8, np.bool_)
-    sg = np.empty(8, np.bool_)
-    _mat4(pre, target, tmp)
-    _mat4(tmp, post, Tf)
-    _opw_raw(prm, Tf, q1_free, q4_free, R, v, sg)
+    code = ci[14:20]
     cap = 8
     for j in range(6):
         cap *= maxrep[j]
-    Q = np.empty((cap, 6))
-    slot = np.empty(cap, np.int64)
+    # all scratch space in three allocations (views below)
+    wf = np.empty(16 + 16 + 48 + 6 + 6 + 16 + 3 + 54 + 9 + 24 + 6 * cap)
+    wi = np.empty(cap + 12, np.int64)
+    wb = np.zeros(24, np.bool_)
+    Tf = wf[0:16].reshape(4, 4)
+    tmp = wf[16:32].reshape(4, 4)
+    R = wf[32:80].reshape(8, 6)
+    base = wf[80:86]
+    cand = wf[86:92]
+    T = wf[92:108].reshape(4, 4)
+    w1 = wf[108:111]
+    w = wf[111:165].reshape(6, 3, 3)
+    wv = wf[165:174].reshape(3, 3)
+    res = wf[174:198].reshape(8, 3)  # pos, ori, back per slot
+    Q = wf[198:198 + 6 * cap].reshape(cap, 6)
+    slot = wi[0:cap]
+    nrep = wi[cap:cap + 6]
+    idx = wi[cap + 6:cap + 12]
+    v = wb[0:8]
+    sg = wb[8:16]
+    done = wb[16:24]
+    _mat4(pre, target, tmp)
+    _mat4(tmp, post, Tf)
+    _opw_raw(prm, Tf, q1_free, q4_free, R, v, sg)
     K = 0
     n_geo = 0
-    base = np.empty(6)
-    nrep = np.empty(6, np.int64)
-    idx = np.empty(6, np.int64)
-    cand = np.empty(6)
     for i in range(8):
         o = order[i]
         if not v[o]:
@@ -312,6 +366,8 @@ def opw_single(cf, ci, target, q1_free, q4_free, limits):
                 cand[j] = min(hi[j], max(lo[j], x)) if limits else x
             dup = False
             for kk in range(K):
+                if slot[kk] == i:  # windings of one branch differ by 2 pi in some joint
+                    continue
                 dmax = 0.0
                 for j in range(6):
                     d = cand[j] - Q[kk, j]
@@ -338,21 +394,15 @@ def opw_single(cf, ci, target, q1_free, q4_free, limits):
     f = np.empty(8 * K)
     ii = np.empty(2 * K, np.int64)
     b = np.empty(2 * K, np.bool_)
-    T = np.empty((4, 4))
-    w1 = np.empty(3)
-    w = np.empty((6, 3, 3))
-    wv = np.empty((3, 3))
     # Residuals by FK of each geometric branch (slot); its windings q + 2 pi k are the same pose
     # and share them. Branch labels need the wrist point, also from this FK.
-    res = np.empty((8, 3))  # pos, ori, back
-    done = np.zeros(8, np.bool_)
     success = False
     for kk in range(K):
         q = Q[kk]
         sl = slot[kk]
         if not done[sl]:
             done[sl] = True
-            _fk(W, Tb, F, q, T, w1, w[0], w[1], w[2], wv[0], w[3], wv[1])
+            _fk(W, code, Tb, F, q, T, w1, w[0], w[1], w[2], wv[0], w[3], wv[1])
             dx, dy, dz = T[0, 3] - target[0, 3], T[1, 3] - target[1, 3], T[2, 3] - target[2, 3]
             res[sl, 0] = math.sqrt(dx * dx + dy * dy + dz * dz)
             # rotation angle of M = T_R^T target_R, from its trace and skew part
