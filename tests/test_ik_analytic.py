@@ -141,6 +141,25 @@ def test_targets_se3_kuka_and_seed_order(kr16):
     assert all(np.abs(r.solutions - x).max(1).min() < 1e-12 for x in S)
 
 
+def test_mounted_arm_round_trip_and_reported_residuals(tmp_path):
+    # A1 tilted and displaced (family frames not identity, joint axes not along the frame axes):
+    # the in-limit set still contains q, and the residuals the result reports are those of
+    # Pinocchio's FK of each returned solution.
+    from arms import opw_urdf
+
+    path = tmp_path / "mounted.urdf"
+    path.write_text(opw_urdf("kr6_r700", mount=((0.3, -0.2, 1.1), (2.5, 0.4, -0.7))))
+    robot = Robot.from_urdf(path, base="world", tip="tool0")
+    for q in random_q(robot, 100, seed=19):
+        T = robot.fk(q)
+        r = robot.ik(T)
+        assert np.abs(r.solutions - q).max(1).min() < 1e-6
+        pos, ori = closure(robot, r.solutions, T)
+        np.testing.assert_allclose(r.position_residuals, pos, atol=1e-14)
+        np.testing.assert_allclose(r.orientation_residuals, ori, atol=1e-14)
+        assert pos.max() < 1e-10 and ori.max() < 1e-10
+
+
 # ----------------------------------------------------------------------------- other solvers
 
 
