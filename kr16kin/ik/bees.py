@@ -21,7 +21,8 @@ Modes:
   (``position_tol``/``orientation_tol``, 1e-6 m / 1e-6 rad by default), on the evaluation
   budget or on the time limit. Unreachable or unsolved targets return the best
   configuration with ``success=False``, its residuals and a message.
-* ``polish=True``: the BA stops at a coarse fitness (``polish_from``, 1e-6) and
+* ``polish=True``: the BA stops at a coarse fitness (``polish_from``, 0.1, then 100x lower
+  each time LM fails) and
   Levenberg-Marquardt (:class:`kr16kin.ik.numeric.LevenbergMarquardt`, Pinocchio Jacobians,
   SE(3) log error) finishes from the best site (then from the other final sites if needed);
   default tolerances 1e-10 m / 1e-10 rad. ``info["polished"]`` says so, so that pure-BA
@@ -112,16 +113,20 @@ class BeesSolver:
         orientation_weight: rho [m/rad] of the pose fitness (default 0.5).
         all_branches: find every distinct in-limit solution (default False: one solution).
         polish: finish with Levenberg-Marquardt (default False: pure BA).
-        parameters: ``"default"``, ``"paper"`` or a :class:`kr16kin.optim.BeesParameters`.
+        parameters: a preset name (``"default"``, ``"paper"``, ``"niching"``) or a
+            :class:`kr16kin.optim.BeesParameters` (default: ``"default"``; ``"niching"`` with
+            ``all_branches``).
         seed: seed of the BA (default 0; the same seed gives the same result).
         max_evaluations: fitness evaluations per BA run (default 400 000; all_branches: the
             per-run ``branch_evaluations`` applies, this caps the total).
         time_limit: wall-time budget [s] of the whole solve (default 5).
         position_tol, orientation_tol: success tolerances [m], [rad] (default 1e-6 for pure
             BA, 1e-10 with polish; orientation ignored for ``objective="position"``).
-        polish_from: fitness at which BA hands over to LM (default 1e-6).
-        branch_evaluations: evaluation budget of one niching run (default 8000 with polish,
-            80 000 without); niche_radius [rad] (default 0.2); max_runs per sub-box (default 4).
+        polish_from: fitness at which BA first hands over to LM (default 0.1; then 100x lower
+            each time LM fails, down to the pure-BA fitness).
+        branch_evaluations: evaluation budget of one niching run (default 2000 with polish,
+            60 000 without); niche_radius [rad] (default 0.5); max_runs successful runs per
+            sub-box (default 4); retries: failed runs tolerated per sub-box (default 1).
     """
 
     name = "bees"
@@ -149,7 +154,7 @@ class BeesSolver:
         orientation_weight: float = ORIENTATION_WEIGHT,
         all_branches: bool = False,
         polish: bool = False,
-        parameters: BeesParameters | str = "default",
+        parameters: BeesParameters | str | None = None,
         seed: int = 0,
         max_evaluations: int = 400_000,
         time_limit: float = 5.0,
@@ -185,6 +190,8 @@ class BeesSolver:
         _number("retries", retries, integer=True, positive=False)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise InputError(f"seed must be an integer, got {seed!r}")
+        if parameters is None:
+            parameters = "niching" if all_branches else "default"
         params = BeesParameters.preset(parameters) if isinstance(parameters, str) else parameters
         if not isinstance(params, BeesParameters):
             raise InputError(f"parameters must be a preset name or BeesParameters, got {type(parameters).__name__}")
@@ -200,7 +207,7 @@ class BeesSolver:
                    polish_from=max(polish_from, f_done), t0=t0, time_limit=float(time_limit),
                    ptol=ptol, otol=otol)
         if all_branches:
-            budget = branch_evaluations or (5000 if polish else 80_000)
+            budget = branch_evaluations or (2000 if polish else 60_000)
             return self._all_branches(ctx, seed, budget, max_evaluations, niche_radius, max_runs, retries)
         return self._one(ctx, seed, max_evaluations, q_seed)
 
@@ -211,7 +218,7 @@ class BeesSolver:
         """One search in the box ``[lo, hi]``: ``(q, met, stats)``, ``met`` when ``q`` meets the tolerances.
 
         Pure BA: one run down to the fitness that guarantees the tolerances. With polish: BA to
-        ``polish_from``, LM (clamped to the box) from the best point, then the two best sites; if
+        ``polish_from``, LM (in the joint limits) from the best point, then the best sites; if
         none converges (or ``accept(q)`` refuses it), the BA goes on from its sites to a 100x lower
         fitness, and so on down to the pure-BA fitness.
         """
@@ -240,7 +247,7 @@ class BeesSolver:
                 break
             good = res.sites[np.isfinite(res.site_f)]
             for q0 in np.concatenate([res.x[None], good[:_LM_SITES]]):
-                q, its = self._lm_run(ctx, q0, lo, hi)
+                q, its = self._lm_run(ctx, q0, self.robot.lower, self.robot.upper)
                 stats["lm_iterations"] += its
                 stats["lm_starts"] += 1
                 if self._meets(ctx, q) and (accept is None or accept(q)):

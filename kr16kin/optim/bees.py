@@ -15,8 +15,12 @@ Parameters (names of the literature in brackets; see :class:`BeesParameters`):
   dimension's range (the paper's "patch radius").
 * ``shrink``: after an iteration in which no forager improved on its site, that site's
   neighbourhood is multiplied by ``shrink`` (neighbourhood shrinking); an improvement moves
-  the site onto the forager and keeps the neighbourhood (or multiplies it by ``grow`` > 1,
-  capped at the initial size: an optional step-size adaptation, off in the standard BA).
+  the site onto the forager and keeps the neighbourhood.
+* two step-size adaptations beyond the standard BA (both off in the ``paper`` preset, on in
+  ``default``): ``grow`` > 1 multiplies the neighbourhood of an improving site (capped at the
+  initial size), and ``momentum`` draws that fraction of a site's recruits along its last
+  improving move (``c ~ U[0, 2]`` times it, plus a quarter-size uniform jitter): a pattern
+  move that follows the narrow curved valleys of the IK fitness.
 * ``stagnation`` (ni, stlim): a site that fails to improve for that many consecutive
   iterations is abandoned (the best point ever seen is kept apart, so nothing is lost) and
   relocated by ``relocation``:
@@ -41,10 +45,24 @@ Stops on the first of: ``max_iterations``, ``target`` (best f <= target), ``max_
 ``seed`` makes runs bit-identical (given a deterministic objective). NaN objective values
 count as +inf.
 
-Default preset and why: measured by ``tools/bench_bees.py`` on the KR 16 IK problems
-(see ``tools/results/bench_bees.md``): a larger swarm per call (the objective's per-call
-cost dominates vectorised FK), more recruits on fewer elite sites, a slower shrink and a
-longer stagnation limit converge to 1e-6 m / 1e-6 rad where the paper's settings stall.
+Presets and why (measured by ``tools/bench_bees.py``, ``tools/results/bench_bees.md``, on
+100 seeded KR 16 IK targets with a 130 000-evaluation budget):
+
+* ``default``: n = 30, m = 4, e = 1, nep = 30, nsp = 15, patch 0.1, shrink 0.5, ni = 10,
+  re-scouting, grow 1.2, momentum 0.5. A small swarm per iteration converges in the fewest
+  evaluations, a fast shrink in the fewest iterations (each iteration costs one call of the
+  batch FK, whose fixed cost dominates at this size: shrink 0.5 instead of 0.7 took the
+  position objective from 72 to 50 median iterations). Without ``grow``/``momentum`` (shrink
+  0.7) the pose objective succeeded on 76% of 50 targets, with them on 100% of the same 50.
+  Re-scouting rather than Eq. 30: over the 100 targets the two rules need the same median
+  evaluations (a converging site rarely stagnates ``ni`` times) and succeed alike (position
+  100% / 100%, pose 95% / 94%); re-scouting keeps the global search unbiased, so it is the
+  default.
+* ``paper``: the KR 16 study's settings (50 scouts, 3 sites, 1 elite, 4 recruits, patch 0.02,
+  ni = 3, Eq. 30; shrink 0.8 and w = 1, which it does not give). It approaches the target but
+  does not reach 1e-6 m within the budget (0% in the benchmark).
+* ``niching``: more sites and scouts (n = 60, m = 6, e = 2), shrink 0.7, no adaptations: keeps
+  several basins alive in one run; the IK plugin's ``all_branches`` mode uses it.
 """
 
 from __future__ import annotations
@@ -60,7 +78,7 @@ __all__ = ["BeesParameters", "BeesResult", "PRESETS", "Relocation", "StopReason"
 
 Relocation = Literal["eq30", "rescout"]
 StopReason = Literal["max_iterations", "target", "max_evaluations", "time_limit"]
-PresetName = Literal["default", "paper"]
+PresetName = Literal["default", "paper", "niching"]
 Objective = Callable[[NDArray[np.float64]], ArrayLike]
 
 
@@ -72,16 +90,16 @@ class BeesParameters:
         ValueError: a parameter out of range; the message names it and the expected range.
     """
 
-    n_scouts: int = 100  # n
-    n_sites: int = 6  # m
-    n_elite: int = 2  # e
-    n_elite_recruits: int = 40  # nep
+    n_scouts: int = 30  # n
+    n_sites: int = 4  # m
+    n_elite: int = 1  # e
+    n_elite_recruits: int = 30  # nep
     n_site_recruits: int = 15  # nsp
-    patch: float = 0.05  # ngh, fraction of each dimension's range
-    shrink: float = 0.7  # neighbourhood factor after a stagnant iteration
+    patch: float = 0.1  # ngh, fraction of each dimension's range
+    shrink: float = 0.5  # neighbourhood factor after a stagnant iteration
     grow: float = 1.2  # neighbourhood factor after an improving iteration (1: standard BA)
-    momentum: float = 0.5  # fraction of a site's recruits drawn along its last improving move
-    stagnation: int = 12  # ni: stagnant iterations before a site is abandoned
+    momentum: float = 0.5  # fraction of a site's recruits drawn along its last improving move (0: standard BA)
+    stagnation: int = 10  # ni: stagnant iterations before a site is abandoned
     relocation: Relocation = "rescout"
     weight: float = 1.0  # w of Eq. 30
 
@@ -118,7 +136,7 @@ class BeesParameters:
 
     @classmethod
     def preset(cls, name: PresetName, **overrides: object) -> BeesParameters:
-        """A named preset (``"default"`` or ``"paper"``), optionally with some fields replaced.
+        """A named preset (``"default"``, ``"paper"``, ``"niching"``), optionally with some fields replaced.
 
         Raises:
             ValueError: unknown preset or field name, or an invalid value.
@@ -132,12 +150,16 @@ class BeesParameters:
         return replace(PRESETS[name], **overrides)  # type: ignore[arg-type]
 
 
-#: ``paper``: the KR 16 study's settings (50 scouts, 3 sites, 1 elite, 4 recruits, patch
-#: 0.02, ni = 3, Eq. 30). It gives no shrink factor or w: the standard BA's 0.8 and w = 1.
+#: The named presets (see the module docstring for the measurements behind them).
 PRESETS: dict[str, BeesParameters] = {
     "paper": BeesParameters(n_scouts=50, n_sites=3, n_elite=1, n_elite_recruits=4, n_site_recruits=4,
-                            patch=0.02, shrink=0.8, stagnation=3, relocation="eq30", weight=1.0),
+                            patch=0.02, shrink=0.8, grow=1.0, momentum=0.0, stagnation=3, relocation="eq30",
+                            weight=1.0),
     "default": BeesParameters(),
+    # more sites and scouts per iteration, so that one run keeps several basins alive: what the IK
+    # plugin's all_branches mode uses by default
+    "niching": BeesParameters(n_scouts=60, n_sites=6, n_elite=2, n_elite_recruits=30, n_site_recruits=15,
+                              shrink=0.7, grow=1.0, momentum=0.0),
 }
 
 
