@@ -15,6 +15,8 @@ Conventions (see also the README):
 
 from __future__ import annotations
 
+import math
+
 from typing import Any
 
 import numpy as np
@@ -115,8 +117,18 @@ def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
     T = np.array(target, dtype=float)
     if T.shape != (4, 4):
         raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3, got shape {T.shape}")
-    _finite(T, what)
-    _check_rotations(T, what)
+    # The same checks as _check_rotations in scalar Python (numpy reductions on a 4x4 cost
+    # ~20 us, most of a single-pose IK call); any doubt falls through to the numpy checks,
+    # which raise with the full message.
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), last = T.tolist()
+    if not math.isfinite(a + b + c + x + d + e + f + y + g + h + i + z + sum(last)):
+        _finite(T, what)
+    c00, c11, c22 = a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0
+    c01, c02, c12 = a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i
+    err = math.sqrt(c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12))
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if not (err <= ORTHONORMAL_TOL and det > 0) or last != [0.0, 0.0, 0.0, 1.0]:
+        _check_rotations(T, what)
     return T
 
 
