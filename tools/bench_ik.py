@@ -129,18 +129,22 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
 
     s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_raw", "solve", "as_pose", "eaik", "ssik", "batch",
                                                  "solve_batch", "eaik_b1", "eaik_b2")}
-    for _ in range(repeats):
-        s["ik"].append(loop(tooled.ik, Ts))
-        s["ik_raw"].append(loop(lambda t: tooled.ik(t, limits=False), Ts))
-        s["solve"].append(loop(solver.solve, Ts))
-        s["as_pose"].append(loop(as_pose, Ts))
-        s["eaik"].append(loop(er.calculate_IK, Ts))
-        if sk is not None:
-            s["ssik"].append(loop(sk.solve, T_flange))
-        s["batch"].append(timed(lambda: tooled.ik_batch(T)))
-        s["solve_batch"].append(timed(lambda: solver.solve_batch(T)))
-        s["eaik_b1"].append(timed(lambda: er.calculate_IK_batched(T_list, 1)))
-        s["eaik_b2"].append(timed(lambda: er.calculate_IK_batched(T_list, 2)))
+    runs: list[tuple[str, Callable[[], float]]] = [
+        ("ik", lambda: loop(tooled.ik, Ts)),
+        ("ik_raw", lambda: loop(lambda t: tooled.ik(t, limits=False), Ts)),
+        ("solve", lambda: loop(solver.solve, Ts)),
+        ("as_pose", lambda: loop(as_pose, Ts)),
+        ("eaik", lambda: loop(er.calculate_IK, Ts)),
+        ("batch", lambda: timed(lambda: tooled.ik_batch(T))),
+        ("solve_batch", lambda: timed(lambda: solver.solve_batch(T))),
+        ("eaik_b1", lambda: timed(lambda: er.calculate_IK_batched(T_list, 1))),
+        ("eaik_b2", lambda: timed(lambda: er.calculate_IK_batched(T_list, 2))),
+    ]
+    if sk is not None:
+        runs.append(("ssik", lambda: loop(sk.solve, T_flange)))
+    for rep in range(repeats):  # every contender once per repeat, the order rotated (no position bias)
+        for name, run in runs[rep % len(runs):] + runs[:rep % len(runs)]:
+            s[name].append(run())
 
     # solutions per pose (outside the timings)
     ours = np.mean([len(tooled.ik(t)) for t in Ts])
