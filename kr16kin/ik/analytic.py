@@ -10,16 +10,21 @@ Section 4; UR-type arms if ``kr16kin.ik.ur`` is installed). Steps of :meth:`~Ana
    branch: a joint whose range exceeds 2 pi (A1 at +-185 deg, A4 and A6 at +-350 deg on the
    KR 16-2) can give two; branches with no in-limit representative are dropped;
 4. coincident branches (stretched or folded elbow, A5 = 0) are returned once;
-5. the result through :func:`kr16kin.ik.base.make_result` (residuals measured by FK, branch
-   labels by :func:`kr16kin.ik.base.label_branches`, the same rule for every solver).
+5. the :class:`~kr16kin.ik.base.IKResult`: residuals measured by the robot's own forward
+   kinematics (the chain of Pinocchio joint placements and axes, not the family's
+   parameters), limit flags, and branch labels by the rule of
+   :func:`kr16kin.ik.base.label_branches` (the same for every solver).
+
+Steps 2-5 run in compiled code (:mod:`kr16kin.ik.kernels`, numba); for a family with its own
+inverse (UR) step 2 is that family's and steps 3-5 the same kernel.
 
 Singularities: at A5 = 0 only A4 + A6 is determined, A4 keeps the seed's value (0 without a
 seed); with the wrist centre on the A1 axis A1 is free, the seed's A1 (or 0) is used; both are
 flagged ``singular``. An unreachable pose gives an empty result whose message says how far
 out it is; a pose whose solutions all violate the limits says so.
 
-:meth:`~AnalyticSolver.solve_batch` does steps 1-3 for ``(N, 4, 4)`` targets in numpy, no
-loop over poses, keeping the fixed 8 slots (one in-limit representative per slot).
+:meth:`~AnalyticSolver.solve_batch` does steps 1-3 for ``(N, 4, 4)`` targets in one compiled
+loop, keeping the fixed 8 slots (one in-limit representative per slot).
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .base import BRANCH_TABLE, ORIENTATION_TOL, POSITION_TOL, IKResult, _geometry, make_result
+from .base import BRANCH_TABLE, ORIENTATION_TOL, POSITION_TOL, IKResult, _geometry
 from .families import Family, detect
 
 if TYPE_CHECKING:
@@ -87,32 +92,37 @@ class AnalyticSolver:
         self._lower, self._upper = robot.lower, robot.upper
         self._tool_inv = np.linalg.inv(robot.tool)
         self._tool_identity = bool(np.array_equal(robot.tool, np.eye(4)))
-        #: joints whose range holds more than one turn (they may have several in-limit representatives)
-        self._multi = np.flatnonzero(self._upper - self._lower >= _TWO_PI - 2 * LIMIT_TOL)
-        self._jit = self._kernel_args() if self.family.kind == "opw" else None
-        if self._jit is not None:
-            self._single, self._cf, self._ci = self._jit["single"], self._jit["cf"], self._jit["ci"]
+        self._opw = self.family.kind == "opw"
+        self._jit = self._kernel_args()
+        self._single, self._cf, self._ci = self._jit["single"], self._jit["cf"], self._jit["ci"]
 
     def _kernel_args(self) -> dict:
-        """Constant arrays of the compiled OPW kernels (:mod:`kr16kin.ik.kernels`)."""
+        """Constant arrays of the compiled kernels (:mod:`kr16kin.ik.kernels`)."""
         from . import kernels
 
         fam, robot, g = self.family, self.robot, _geometry(self.robot)
-        prm = kernels.pack_params(fam.params)
-        order = np.ascontiguousarray(fam.order, dtype=np.int64)
-        pre = np.linalg.inv(fam.T_base_family)
-        post = self._tool_inv @ np.linalg.inv(fam.T_family_tip)
+        opw_family = fam.kind == "opw"
+        # a family with its own inverse (UR) hands over branches already in slot order
+        prm = kernels.pack_params(fam.params) if opw_family else np.zeros(19)
+        order = np.ascontiguousarray(fam.order if opw_family else np.arange(8), dtype=np.int64)
+        pre = np.linalg.inv(fam.T_base_family) if opw_family else np.eye(4)
+        post = self._tool_inv @ np.linalg.inv(fam.T_family_tip) if opw_family else self._tool_inv
         lo, hi = np.ascontiguousarray(self._lower), np.ascontiguousarray(self._upper)
         maxrep = (1 + np.floor((hi - lo + 2 * LIMIT_TOL) / _TWO_PI)).astype(np.int64)
         cf, ci = kernels.pack_constants(prm, order, pre, post, lo, hi, maxrep, robot._W, robot._T_base_world,
                                         robot._T_last_tip @ robot.tool, g.forward, g.phi)
-        # Load (or, the first time on a machine, compile) both kernels now, not inside the first solve.
+        # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
-        kernels.opw_single(cf, ci, T0, 0.0, 0.0, True)
-        kernels.opw_batch(prm, order, pre, post, T0[None], lo, hi, True, np.empty((1, 8, 6)),
-                          *(np.empty((1, 8), bool) for _ in range(3)))
+        if opw_family:
+            kernels.opw_single(cf, ci, T0, 0.0, 0.0, True)
+            kernels.opw_batch(prm, order, pre, post, T0[None], lo, hi, True, np.empty((1, 8, 6)),
+                              *(np.empty((1, 8), bool) for _ in range(3)))
+        else:
+            kernels.post_single(cf, ci, T0, np.zeros((8, 6)), np.ones(8, bool), np.zeros(8, bool), True)
+            kernels.post_batch(np.zeros((1, 8, 6)), lo, hi, True, np.empty((1, 8), bool), np.empty((1, 8), bool))
         return {"prm": prm, "order": order, "pre": pre, "post": post, "lo": lo, "hi": hi, "cf": cf, "ci": ci,
-                "single": kernels.opw_single, "batch": kernels.opw_batch}
+                "single": kernels.opw_single if opw_family else kernels.post_single,
+                "batch": kernels.opw_batch if opw_family else kernels.post_batch}
 
     # ------------------------------------------------------------------ single pose
 
@@ -127,39 +137,18 @@ class AnalyticSolver:
             limits: True: only in-limit solutions, every winding; False: the raw 8 branches.
         """
         t0 = time.perf_counter()
-        if self._jit is not None:
-            return self._solve_jit(target, q_seed, limits, t0)
-        T = target if self._tool_identity else target @ self._tool_inv
-        Q, sing = self.family.inverse(T[None], q_seed)
-        Q, sing = Q[0], None if sing is None else sing[0]
-        slot = np.flatnonzero(~np.isnan(Q[:, 0]))
-        n_geo = len(slot)
-        Q = Q[slot]
-        sing = None if sing is None else sing[slot]
-        message = ""
-        if n_geo == 0:
-            message = self.family.reach_message(T)
-        elif limits:
-            Q, keep = self._windings(Q)
-            slot, sing = slot[keep], None if sing is None else sing[keep]
-            if len(Q) == 0:
-                message = (f"all {n_geo} geometric solutions lie outside the joint limits "
-                           "(limits=False gives the raw branches)")
-        if len(Q) > 1:
-            keep = _unique(Q, wrap=not limits)
-            Q, slot, sing = Q[keep], slot[keep], None if sing is None else sing[keep]
-        return make_result(self.robot, target, Q, solver=self.name, t_start=t0, message=message, singular=sing,
-                           info={"geometric_branches": n_geo, "branch_slots": tuple(int(s) for s in slot),
-                                 "family": self.family.kind})
-
-    def _solve_jit(self, target: NDArray[np.float64], q_seed: NDArray[np.float64] | None, limits: bool,
-                   t0: float) -> IKResult:
-        """:meth:`solve` for OPW arms through the compiled kernel (same steps, same result)."""
-        if q_seed is None:
-            n_geo, success, f, i, b = self._single(self._cf, self._ci, target, 0.0, 0.0, limits)
-        else:
-            n_geo, success, f, i, b = self._single(self._cf, self._ci, target, float(q_seed[0]), float(q_seed[3]),
-                                                   limits)
+        if self._opw:
+            if q_seed is None:
+                n_geo, success, f, i, b = self._single(self._cf, self._ci, target, 0.0, 0.0, limits)
+            else:
+                n_geo, success, f, i, b = self._single(self._cf, self._ci, target, float(q_seed[0]),
+                                                       float(q_seed[3]), limits)
+        else:  # the family's own inverse, then the same compiled windings/residuals/labels
+            T = target if self._tool_identity else target @ self._tool_inv
+            Q, sing = self.family.inverse(T[None], q_seed)
+            R = np.ascontiguousarray(Q[0])
+            sg = np.zeros(8, bool) if sing is None else np.ascontiguousarray(sing[0], dtype=bool)
+            n_geo, success, f, i, b = self._single(self._cf, self._ci, target, R, ~np.isnan(R[:, 0]), sg, limits)
         K = len(b) // 2
         Q, pos, ori = f[:6 * K].reshape(K, 6), f[6 * K:7 * K], f[7 * K:]
         lim, sing = b[:K], b[K:]
@@ -175,26 +164,8 @@ class AnalyticSolver:
                        f"{POSITION_TOL:g} m / {ORIENTATION_TOL:g} rad")
         branches = tuple(map(BRANCH_TABLE.__getitem__, i[K:].tolist()))
         return IKResult(Q, branches, pos, ori, lim, sing, success, message, self.name, time.perf_counter() - t0,
-                        target, {"geometric_branches": n_geo, "branch_slots": tuple(i[:K].tolist()), "family": "opw"})
-
-    def _windings(self, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int_]]:
-        """Every in-limit representative of each row of ``Q`` and the row it came from."""
-        lo, hi = self._lower, self._upper
-        Q = Q + _TWO_PI * np.ceil((lo - LIMIT_TOL - Q) / _TWO_PI)  # lowest representative >= lo
-        src = np.flatnonzero((Q <= hi + LIMIT_TOL).all(1))
-        Q = Q[src]
-        for j in self._multi:
-            new = Q
-            idx = src
-            while True:
-                up = new[:, j] + _TWO_PI <= hi[j] + LIMIT_TOL
-                if not up.any():
-                    break
-                new, idx = new[up].copy(), idx[up]
-                new[:, j] += _TWO_PI
-                Q, src = np.concatenate([Q, new]), np.concatenate([src, idx])
-        order = np.argsort(src, kind="stable")
-        return np.clip(Q[order], lo, hi), src[order]
+                        target, {"geometric_branches": n_geo, "branch_slots": tuple(i[:K].tolist()),
+                                 "family": self.family.kind})
 
     # ------------------------------------------------------------------ batch
 
@@ -206,40 +177,17 @@ class AnalyticSolver:
             limits: True: each branch moved to an in-limit representative where one exists;
                 False: the raw branches wrapped to (-pi, pi].
         """
-        if self._jit is not None:
-            k = self._jit
-            N = len(targets)
-            Q = np.empty((N, 8, 6))
-            valid, inl, sing = (np.empty((N, 8), bool) for _ in range(3))
+        k = self._jit
+        N = len(targets)
+        valid, inl = np.empty((N, 8), bool), np.empty((N, 8), bool)
+        if self._opw:
+            Q, sing = np.empty((N, 8, 6)), np.empty((N, 8), bool)
             k["batch"](k["prm"], k["order"], k["pre"], k["post"], np.ascontiguousarray(targets), k["lo"], k["hi"],
                        limits, Q, valid, inl, sing)
             return BatchIKResult(Q, valid, inl, sing)
         T = targets if self._tool_identity else targets @ self._tool_inv
         Q, sing = self.family.inverse(T)
-        valid = ~np.isnan(Q[..., 0])
-        lo, hi = self._lower, self._upper
-        if limits:
-            Qm = Q + _TWO_PI * np.ceil((lo - LIMIT_TOL - Q) / _TWO_PI)
-            inl = (Qm <= hi + LIMIT_TOL).all(-1)
-            Q = np.where(inl[..., None], np.clip(Qm, lo, hi), Q)
-        else:
-            with np.errstate(invalid="ignore"):
-                inl = ((Q >= lo - LIMIT_TOL) & (Q <= hi + LIMIT_TOL)).all(-1)
-        if sing is None:
-            sing = np.zeros(valid.shape, bool)
-        return BatchIKResult(Q, valid, inl & valid, sing)
-
-
-def _unique(Q: NDArray[np.float64], wrap: bool = False) -> NDArray[np.int_]:
-    """Indices of the rows of ``Q`` that do not repeat an earlier row (within :data:`DUPLICATE_TOL`).
-
-    ``wrap``: compare angles modulo 2 pi (raw branches, where a coincident pair may be
-    wrapped to +pi in one slot and -pi in the other); otherwise windings are distinct.
-    """
-    d = Q[:, None, :] - Q[None, :, :]
-    if wrap:
-        d = d - _TWO_PI * np.round(d / _TWO_PI)
-    d = np.abs(d).max(-1)
-    dup = np.triu(d < DUPLICATE_TOL, 1).any(0)
-    return np.flatnonzero(~dup)
+        Q = np.ascontiguousarray(Q, dtype=float)
+        k["batch"](Q, k["lo"], k["hi"], limits, valid, inl)
+        return BatchIKResult(Q, valid, inl, np.zeros((N, 8), bool) if sing is None else np.asarray(sing, bool))
 

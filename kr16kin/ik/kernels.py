@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["opw_batch", "opw_single", "pack_params", "pack_constants"]
+__all__ = ["opw_batch", "opw_single", "post_single", "post_batch", "pack_params", "pack_constants"]
 
 _TWO_PI = 2.0 * math.pi
 _EXACT_TOL = 1e-12
@@ -304,6 +304,22 @@ def opw_single(cf, ci, target, q1_free, q4_free, limits):
     prm = cf[0:19]
     pre = cf[19:35].reshape(4, 4)
     post = cf[35:51].reshape(4, 4)
+    wf = np.empty(80)
+    Tf = wf[0:16].reshape(4, 4)
+    tmp = wf[16:32].reshape(4, 4)
+    R = wf[32:80].reshape(8, 6)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    _mat4(pre, target, tmp)
+    _mat4(tmp, post, Tf)
+    _opw_raw(prm, Tf, q1_free, q4_free, R, v, sg)
+    return post_single(cf, ci, target, R, v, sg, limits)
+
+
+@njit(cache=True, error_model="numpy")
+def post_single(cf, ci, target, R, v, sg, limits):
+    """Steps 3-5 of :func:`opw_single` for raw branches ``R`` (8, 6) of any family (``v``: exists,
+    ``sg``: singular), so that a family with its own inverse (UR) shares them. Same returns."""
     lo = cf[51:57]
     hi = cf[57:63]
     W = cf[63:243].reshape(6, 3, 10)
@@ -318,29 +334,20 @@ def opw_single(cf, ci, target, q1_free, q4_free, limits):
     for j in range(6):
         cap *= maxrep[j]
     # all scratch space in three allocations (views below)
-    wf = np.empty(16 + 16 + 48 + 6 + 6 + 16 + 3 + 54 + 9 + 24 + 6 * cap)
+    wf = np.empty(6 + 6 + 16 + 3 + 54 + 9 + 24 + 6 * cap)
     wi = np.empty(cap + 12, np.int64)
-    wb = np.zeros(24, np.bool_)
-    Tf = wf[0:16].reshape(4, 4)
-    tmp = wf[16:32].reshape(4, 4)
-    R = wf[32:80].reshape(8, 6)
-    base = wf[80:86]
-    cand = wf[86:92]
-    T = wf[92:108].reshape(4, 4)
-    w1 = wf[108:111]
-    w = wf[111:165].reshape(6, 3, 3)
-    wv = wf[165:174].reshape(3, 3)
-    res = wf[174:198].reshape(8, 3)  # pos, ori, back per slot
-    Q = wf[198:198 + 6 * cap].reshape(cap, 6)
+    done = np.zeros(8, np.bool_)
+    base = wf[0:6]
+    cand = wf[6:12]
+    T = wf[12:28].reshape(4, 4)
+    w1 = wf[28:31]
+    w = wf[31:85].reshape(6, 3, 3)
+    wv = wf[85:94].reshape(3, 3)
+    res = wf[94:118].reshape(8, 3)  # pos, ori, back per slot
+    Q = wf[118:118 + 6 * cap].reshape(cap, 6)
     slot = wi[0:cap]
     nrep = wi[cap:cap + 6]
     idx = wi[cap + 6:cap + 12]
-    v = wb[0:8]
-    sg = wb[8:16]
-    done = wb[16:24]
-    _mat4(pre, target, tmp)
-    _mat4(tmp, post, Tf)
-    _opw_raw(prm, Tf, q1_free, q4_free, R, v, sg)
     K = 0
     n_geo = 0
     for i in range(8):
@@ -437,3 +444,29 @@ def opw_single(cf, ci, target, q1_free, q4_free, limits):
         b[kk] = inside
         b[K + kk] = sg[order[sl]]
     return n_geo, success, f, ii, b
+
+
+@njit(cache=True, error_model="numpy")
+def post_batch(Q, lo, hi, limits, valid, inl):
+    """In place on raw branches ``Q`` (N, 8, 6) of any family: with ``limits`` each existing
+    branch moved to its lowest in-limit representative where one exists; ``valid``/``inl`` (N, 8)."""
+    q = np.empty(6)
+    for n in range(Q.shape[0]):
+        for i in range(8):
+            if Q[n, i, 0] != Q[n, i, 0]:  # NaN: no such branch
+                valid[n, i] = False
+                inl[n, i] = False
+                continue
+            valid[n, i] = True
+            ok = True
+            for j in range(6):
+                x = Q[n, i, j]
+                if limits:
+                    x = x + _TWO_PI * math.ceil((lo[j] - _LIMIT_TOL - x) / _TWO_PI)
+                q[j] = x
+                if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
+                    ok = False
+            inl[n, i] = ok
+            if ok and limits:
+                for j in range(6):
+                    Q[n, i, j] = min(hi[j], max(lo[j], q[j]))
