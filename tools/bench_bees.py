@@ -282,7 +282,8 @@ def main() -> None:
                 f"the per-pose ratios: {stats[f'paired_{objective}']:.1f}x); evaluations ratio "
                 f"{stats[f'ref_{objective}']['evals'] / sub['evals']:.2f}.", ""]
     out += ["## Relocation rule of abandoned sites (`default` preset otherwise)", "",
-            "| rule | objective | poses | success | median evaluations | median time [ms] |", "|---|---|---|---|---|---|"]
+            "| rule | objective | poses | success | median evaluations | median time [ms] |",
+            "|---|---|---|---|---|---|"]
     for objective in ("position", "pose"):
         for rule in ("rescout", "eq30"):
             st = stats[f"{rule}_{objective}"]

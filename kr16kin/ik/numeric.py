@@ -175,8 +175,8 @@ class NumericSolver:
         _positive("time_limit", time_limit)
         _positive("position_tol", position_tol)
         _positive("orientation_tol", orientation_tol)
-        if max_restarts is not None and (isinstance(max_restarts, bool) or not isinstance(max_restarts, (int, np.integer))
-                                         or max_restarts < 0):
+        bad_type = isinstance(max_restarts, bool) or not isinstance(max_restarts, (int, np.integer))
+        if max_restarts is not None and (bad_type or max_restarts < 0):
             raise InputError(f"max_restarts must be an integer >= 0 or None, got {max_restarts!r}")
         r = self.robot
         q0 = (r.lower + r.upper) / 2 if q_seed is None else np.asarray(q_seed, dtype=float)

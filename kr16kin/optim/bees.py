@@ -191,7 +191,8 @@ class BeesResult:
 def _check_box(lower: ArrayLike, upper: ArrayLike) -> tuple[NDArray, NDArray]:
     lo, hi = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
     if lo.ndim != 1 or lo.shape != hi.shape or lo.size == 0:
-        raise ValueError(f"lower and upper must be 1-D of the same non-zero length, got shapes {lo.shape} and {hi.shape}")
+        raise ValueError(f"lower and upper must be 1-D of the same non-zero length, got shapes {lo.shape} "
+                         f"and {hi.shape}")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise ValueError(f"bounds must be finite, got lower={lo}, upper={hi}")
     bad = np.flatnonzero(lo >= hi)
