@@ -50,6 +50,16 @@ def _wrap(a):
     return a
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _lowest(x, floor):
+    """The representative ``x + 2 pi k`` nearest above ``floor`` (loops: ``x`` is within a turn of it)."""
+    while x < floor:
+        x += _TWO_PI
+    while x - _TWO_PI >= floor:
+        x -= _TWO_PI
+    return x
+
+
 @njit(cache=True, error_model="numpy")
 def _opw_raw(prm, T, q1_free, q4_free, Q, valid, sing):
     """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6) (robot convention).
@@ -196,7 +206,7 @@ def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sin
             for j in range(6):
                 x = R[o, j]
                 if limits:
-                    x = x + _TWO_PI * math.ceil((lo[j] - _LIMIT_TOL - x) / _TWO_PI)
+                    x = _lowest(x, lo[j] - _LIMIT_TOL)
                 q[j] = x
                 if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
                     ok = False
@@ -359,7 +369,7 @@ def post_single(cf, ci, target, R, v, sg, limits):
         for j in range(6):
             x = R[o, j]
             if limits:
-                x = x + _TWO_PI * math.ceil((lo[j] - _LIMIT_TOL - x) / _TWO_PI)
+                x = _lowest(x, lo[j] - _LIMIT_TOL)
                 nrep[j] = 1 + int(math.floor((hi[j] + _LIMIT_TOL - x) / _TWO_PI)) if x <= hi[j] + _LIMIT_TOL else 0
             else:
                 nrep[j] = 1
@@ -462,7 +472,7 @@ def post_batch(Q, lo, hi, limits, valid, inl):
             for j in range(6):
                 x = Q[n, i, j]
                 if limits:
-                    x = x + _TWO_PI * math.ceil((lo[j] - _LIMIT_TOL - x) / _TWO_PI)
+                    x = _lowest(x, lo[j] - _LIMIT_TOL)
                 q[j] = x
                 if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
                     ok = False
