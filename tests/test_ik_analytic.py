@@ -378,6 +378,12 @@ def test_cli_ik_prints_every_solution(kr16, capsys):
     assert "S=" in text and "T=" in text and "front/up/noflip" in text
     assert main(["ik", "3", "0", "0.6", "0", "0", "0"]) == 1
     assert "beyond" in capsys.readouterr().out
+    assert main(["ik", *map(str, k), "--kuka", "--solver", "nope"]) == 1
+    err = capsys.readouterr().err
+    assert "nope" in err and all(name in err for name in available())
+    assert main(["ik", *map(str, k), "--kuka", "--raw", "--json"]) == 0
+    raw = json.loads(capsys.readouterr().out)["solutions"]
+    assert len(raw) == len(kr16.ik(T, limits=False))
 
 
 if __name__ == "__main__":  # pragma: no cover
