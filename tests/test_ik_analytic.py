@@ -102,6 +102,23 @@ def test_single_round_trip_10k_contains_q_with_every_winding(kr16):
     np.testing.assert_allclose(ori, r.orientation_residuals, atol=1e-15)
 
 
+def test_compiled_kernel_equals_the_numpy_reference(kr16):
+    # kr16kin.ik.opw.inverse (numpy, the derivation as written) against the compiled kernel
+    # behind ik_batch, raw branches, at generic and at singular configurations
+    from kr16kin.ik.families import detect
+
+    Q = random_q(kr16, 3000, seed=20)
+    Q[:500, 4] = 0.0  # wrist singular
+    Q[500:1000, 2] = -2.99 * np.pi / 180  # about stretched
+    T = kr16.fk_batch(Q)
+    ref, ref_sing = detect(kr16).inverse(T)
+    b = kr16.ik_batch(T, limits=False)
+    np.testing.assert_array_equal(np.isnan(ref), np.isnan(b.solutions))
+    ok = ~np.isnan(ref)
+    assert np.abs(wrapped(ref[ok] - b.solutions[ok])).max() < 1e-9
+    np.testing.assert_array_equal(ref_sing, b.singular)
+
+
 def test_tool_frame_is_applied(kr16):
     tool = np.eye(4)
     tool[:3, 3] = (0.02, -0.01, 0.25)
