@@ -416,6 +416,9 @@ class Robot:
         a = check_q(q, self.dof)
         single = a.ndim == 1
         a = np.atleast_2d(a)
+        if a.shape[0] < self._FK_SMALL:
+            out = self._fk_small(a)
+            return out[0] if single else out
         out = np.empty((a.shape[0], 4, 4))
         # Chunks small enough for the temporaries to stay in cache (memory traffic dominates).
         for k in range(0, a.shape[0], self._FK_CHUNK):
@@ -423,6 +426,23 @@ class Robot:
         return out[0] if single else out
 
     _FK_CHUNK = 4096
+    #: Below this batch size, (N, 4, 4) matrix products beat the entry-by-entry arithmetic,
+    #: whose fixed cost is ~0.3 ms a call (measured crossover ~300 on a 2-core x86_64).
+    _FK_SMALL = 256
+
+    def _fk_small(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
+        """FK of a small batch by chained ``(n, 4, 4)`` products (the swarms of the BA)."""
+        s, c = np.sin(a), np.cos(a)
+        W = self._W
+        Mi = np.zeros((a.shape[0], 4, 4))
+        Mi[:, 3, 3] = 1.0
+        M: NDArray[np.float64] | None = None
+        for i in range(self.dof):
+            Mi[:, :3, :3] = W[i, :, 0:3] + s[:, i, None, None] * W[i, :, 3:6] + c[:, i, None, None] * W[i, :, 6:9]
+            Mi[:, :3, 3] = W[i, :, 9]
+            M = self._T_base_world @ Mi if M is None else M @ Mi
+        assert M is not None
+        return M @ (self._T_last_tip @ self.tool)
 
     def _fk_chunk(self, a: NDArray[np.float64], out: NDArray[np.float64]) -> None:
         """FK of one chunk, entry by entry on contiguous ``(n,)`` arrays, skipping the zero

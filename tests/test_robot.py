@@ -89,7 +89,14 @@ def test_batch_fk_matches_pinocchio(kr16):
         ref = kr16.data.oMf[kr16.model.getFrameId("tool0")].homogeneous
         assert np.abs(batch[i][:3, 3] - ref[:3, 3]).max() < 1e-12
         assert orientation_distance(batch[i], ref) < 1e-12
-    np.testing.assert_allclose(kr16.fk_position_batch(Q[:10]), batch[:10, :3, 3], atol=0)
+    # small batches (the BA's swarms) take the (n, 4, 4)-product path: same answers
+    small = kr16.fk_batch(Q[idx[:100]])
+    for T, i in zip(small, idx[:100]):
+        pin.framesForwardKinematics(kr16.model, kr16.data, Q[i])
+        ref = kr16.data.oMf[kr16.model.getFrameId("tool0")].homogeneous
+        assert np.abs(T[:3, 3] - ref[:3, 3]).max() < 1e-12
+        assert orientation_distance(T, ref) < 1e-12
+    np.testing.assert_allclose(kr16.fk_position_batch(Q[:10]), batch[:10, :3, 3], atol=1e-14)
 
 
 def test_fk_shapes(kr16):
