@@ -141,8 +141,21 @@ def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
         T = T[None]
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise InputError(f"{what} must have shape (N, 4, 4), got {T.shape}")
-    _finite(T, what)
-    _check_rotations(T, what)
+    if not np.isfinite(T.sum()):
+        _finite(T, what)
+    # |R^T R - I|_F and det(R) on (N,) columns (cheaper than batched 3x3 products and det);
+    # any doubt falls through to the numpy checks, which raise with the full message.
+    R = [[T[:, r, c] for c in range(3)] for r in range(3)]
+    err2 = np.zeros(T.shape[0])
+    for i in range(3):
+        for j in range(i, 3):
+            g = R[0][i] * R[0][j] + R[1][i] * R[1][j] + R[2][i] * R[2][j] - float(i == j)
+            err2 += g * g if i == j else 2.0 * g * g
+    det = (R[0][0] * (R[1][1] * R[2][2] - R[1][2] * R[2][1]) - R[0][1] * (R[1][0] * R[2][2] - R[1][2] * R[2][0])
+           + R[0][2] * (R[1][0] * R[2][1] - R[1][1] * R[2][0]))
+    if ((err2 > ORTHONORMAL_TOL**2).any() or (det <= 0).any()
+            or (np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)) > 1e-12).any()):
+        _check_rotations(T, what)
     return T
 
 

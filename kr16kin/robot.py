@@ -528,13 +528,18 @@ class Robot:
             UnknownSolverError: ``solver`` is not registered.
             InputError: a malformed target or seed.
         """
-        from .ik.registry import solver_for
-
         T = as_pose(target, "target")
         seed = None if q_seed is None else check_q(q_seed, self.dof, "q_seed")
         if seed is not None and seed.ndim != 1:
             raise InputError(f"q_seed must have shape ({self.dof},), got {seed.shape}")
-        result = solver_for(self, solver).solve(T, q_seed=seed, **options)
+        s = self.__dict__.get("_ik_solvers", {}).get(solver)  # the registry's per-robot cache
+        if s is None:
+            from .ik.registry import solver_for
+
+            s = solver_for(self, solver)
+        if options:
+            _check_options(solver, s, options)
+        result = s.solve(T, q_seed=seed, **options)
         return result.sorted_by(seed) if seed is not None else result
 
     def ik_batch(self, targets: Any, **options: Any) -> Any:
@@ -544,4 +549,28 @@ class Robot:
         """
         from .ik.registry import solver_for
 
-        return solver_for(self, "analytic").solve_batch(as_poses(targets, "targets"), **options)
+        s = solver_for(self, "analytic")
+        if options:
+            _check_options("analytic", s, options, "solve_batch")
+        return s.solve_batch(as_poses(targets, "targets"), **options)
+
+
+_OPTIONS: dict[tuple[type, str], frozenset[str] | None] = {}
+
+
+def _check_options(name: str, solver: Any, options: dict[str, Any], method: str = "solve") -> None:
+    """Refuse options the solver's ``method`` does not take, naming the ones it does."""
+    import inspect
+
+    key = (type(solver), method)
+    if key not in _OPTIONS:
+        params = inspect.signature(getattr(type(solver), method)).parameters.values()
+        _OPTIONS[key] = (None if any(p.kind is p.VAR_KEYWORD for p in params)
+                         else frozenset(p.name for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
+                                        and p.name not in ("self", "target", "targets", "q_seed")))
+    accepted = _OPTIONS[key]
+    if accepted is not None:
+        bad = sorted(set(options) - accepted)
+        if bad:
+            raise InputError(f"solver {name!r} has no option {', '.join(map(repr, bad))}; "
+                             f"it takes {', '.join(sorted(accepted)) or 'no options'}")

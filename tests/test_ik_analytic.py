@@ -405,3 +405,13 @@ def test_cli_ik_prints_every_solution(kr16, capsys):
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+def test_unknown_solver_option_is_an_input_error_naming_the_accepted_ones(kr16):
+    T = kr16.fk(np.full(6, 0.3))
+    with pytest.raises(InputError, match=r"no option 'bogus'.*it takes limits"):
+        kr16.ik(T, bogus=1)
+    with pytest.raises(InputError, match=r"'numeric' has no option 'limits'.*max_iterations"):
+        kr16.ik(T, solver="numeric", limits=False)
+    with pytest.raises(InputError, match="no option 'foo'"):
+        kr16.ik_batch(T[None], foo=1)

@@ -43,7 +43,8 @@ def ik(args: argparse.Namespace) -> int:
         print_json(d)
         return 0 if r.success else 1
     print(f"solver {r.solver}: {len(r)} solution(s) in {r.time_s * 1e6:.0f} us"
-          + ("" if args.raw else " (in-limit, every winding; --raw for the geometric branches)"))
+          + ("" if args.raw or args.solver != "analytic"
+             else " (in-limit, every winding; --raw for the geometric branches)"))
     if len(r) == 0 or r.message:
         print(r.message)
     if len(r):
