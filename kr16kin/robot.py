@@ -164,36 +164,6 @@ def _make_continuous_revolute(root: ET.Element, names: set[str]) -> None:
             lim.set("upper", repr(math.pi))
 
 
-def _is_zero(x: Any) -> bool:
-    return isinstance(x, float) and abs(x) < 1e-15
-
-
-def _mul(x: Any, y: Any) -> Any:
-    """Product of two entries, each a float or an array; exact zeros stay the float 0.0."""
-    if _is_zero(x) or _is_zero(y):
-        return 0.0
-    if isinstance(y, float):
-        x, y = y, x
-    if isinstance(x, float):
-        return y if x == 1.0 else (-y if x == -1.0 else x * y)
-    return x * y
-
-
-def _sum(*terms: Any) -> Any:
-    nonzero = [t for t in terms if not _is_zero(t)]
-    if not nonzero:
-        return 0.0
-    total = nonzero[0]
-    for t in nonzero[1:]:
-        total = total + t
-    return total
-
-
-def _lin(a0: float, a1: float, s: NDArray, a2: float, c: NDArray) -> Any:
-    """``a0 + a1 s + a2 c`` with zero coefficients skipped."""
-    return _sum(float(a0), _mul(float(a1), s), _mul(float(a2), c))
-
-
 # ----------------------------------------------------------------------------- Robot
 
 
@@ -410,58 +380,23 @@ class Robot:
     def fk_batch(self, q: ArrayLike) -> NDArray[np.float64]:
         """Vectorised FK for ``(N, 6)`` configurations -> ``(N, 4, 4)`` (no Python loop over N).
 
-        Agrees with Pinocchio to about 1e-15 (tested to 1e-12). Used by the Bees Algorithm to
-        evaluate whole swarms at once.
+        A compiled kernel (:func:`kr16kin.fk_kernel.fk_batch`) over the per-joint tables
+        ``self._W``, any batch size. Agrees with Pinocchio to about 1e-15 (tested to 1e-12).
+        Used by the Bees Algorithm to evaluate whole swarms at once.
         """
         a = check_q(q, self.dof)
         single = a.ndim == 1
-        a = np.atleast_2d(a)
-        if a.shape[0] < self._FK_SMALL:
-            out = self._fk_small(a)
-            return out[0] if single else out
+        a = np.ascontiguousarray(np.atleast_2d(a))
         out = np.empty((a.shape[0], 4, 4))
-        # Chunks small enough for the temporaries to stay in cache (memory traffic dominates).
-        for k in range(0, a.shape[0], self._FK_CHUNK):
-            self._fk_chunk(a[k:k + self._FK_CHUNK], out[k:k + self._FK_CHUNK])
+        self._fk_kernel(a, self._W, self._T_base_world, self._T_last_tip @ self.tool, out)
         return out[0] if single else out
 
-    _FK_CHUNK = 4096
-    #: Below this batch size, (N, 4, 4) matrix products beat the entry-by-entry arithmetic,
-    #: whose fixed cost is ~0.3 ms a call (measured crossover ~300 on a 2-core x86_64).
-    _FK_SMALL = 256
+    @cached_property
+    def _fk_kernel(self) -> Any:
+        # imported on first use, so that ``import kr16kin`` does not load numba
+        from kr16kin.fk_kernel import fk_batch
 
-    def _fk_small(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
-        """FK of a small batch by chained ``(n, 4, 4)`` products (the swarms of the BA)."""
-        s, c = np.sin(a), np.cos(a)
-        W = self._W
-        Mi = np.zeros((a.shape[0], 4, 4))
-        Mi[:, 3, 3] = 1.0
-        M: NDArray[np.float64] | None = None
-        for i in range(self.dof):
-            Mi[:, :3, :3] = W[i, :, 0:3] + s[:, i, None, None] * W[i, :, 3:6] + c[:, i, None, None] * W[i, :, 6:9]
-            Mi[:, :3, 3] = W[i, :, 9]
-            M = self._T_base_world @ Mi if M is None else M @ Mi
-        assert M is not None
-        return M @ (self._T_last_tip @ self.tool)
-
-    def _fk_chunk(self, a: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """FK of one chunk, entry by entry on contiguous ``(n,)`` arrays, skipping the zero
-        coefficients of each joint's ``A0 + sin q A1 + cos q A2`` (aligned axes make most of them zero)."""
-        s, c = np.sin(a.T), np.cos(a.T)
-        Tb = self._T_base_world
-        R: list[list[Any]] = [[float(Tb[i, j]) for j in range(3)] for i in range(3)]
-        p: list[Any] = [float(Tb[i, 3]) for i in range(3)]
-        for i in range(self.dof):
-            A0, A1, A2, P = self._W[i, :, 0:3], self._W[i, :, 3:6], self._W[i, :, 6:9], self._W[i, :, 9]
-            Ri = [[_lin(A0[k, j], A1[k, j], s[i], A2[k, j], c[i]) for j in range(3)] for k in range(3)]
-            p = [_sum(p[r], *(_mul(R[r][k], P[k]) for k in range(3))) for r in range(3)]
-            R = [[_sum(*(_mul(R[r][k], Ri[k][j]) for k in range(3))) for j in range(3)] for r in range(3)]
-        F = self._T_last_tip @ self.tool
-        for r in range(3):
-            for j in range(3):
-                out[:, r, j] = _sum(*(_mul(R[r][k], F[k, j]) for k in range(3)))
-            out[:, r, 3] = _sum(p[r], *(_mul(R[r][k], F[k, 3]) for k in range(3)))
-        out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+        return fk_batch
 
     def fk_position_batch(self, q: ArrayLike) -> NDArray[np.float64]:
         """TCP positions [m] only, ``(N, 3)``: what the paper's position fitness needs."""

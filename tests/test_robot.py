@@ -89,7 +89,7 @@ def test_batch_fk_matches_pinocchio(kr16):
         ref = kr16.data.oMf[kr16.model.getFrameId("tool0")].homogeneous
         assert np.abs(batch[i][:3, 3] - ref[:3, 3]).max() < 1e-12
         assert orientation_distance(batch[i], ref) < 1e-12
-    # small batches (the BA's swarms) take the (n, 4, 4)-product path: same answers
+    # small batches (the BA's swarms): same answers
     small = kr16.fk_batch(Q[idx[:100]])
     for T, i in zip(small, idx[:100]):
         pin.framesForwardKinematics(kr16.model, kr16.data, Q[i])
@@ -97,6 +97,45 @@ def test_batch_fk_matches_pinocchio(kr16):
         assert np.abs(T[:3, 3] - ref[:3, 3]).max() < 1e-12
         assert orientation_distance(T, ref) < 1e-12
     np.testing.assert_allclose(kr16.fk_position_batch(Q[:10]), batch[:10, :3, 3], atol=1e-14)
+
+
+def _oblique_arm_urdf() -> str:
+    """A made-up 6R chain with oblique axes, rotated joint origins and a fixed link above the
+    base (nothing a KR 16-specific shortcut of the batch FK could get right by accident)."""
+    rng = np.random.default_rng(11)
+    joints = []
+    parents = ["base"] + [f"l{i}" for i in range(1, 7)]
+    for i in range(6):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        xyz, rpy = rng.uniform(-0.3, 0.3, 3), rng.uniform(-np.pi, np.pi, 3)
+        joints.append(f"""
+  <joint name="j{i + 1}" type="revolute"><parent link="{parents[i]}"/><child link="l{i + 1}"/>
+    <origin xyz="{' '.join(f'{v:.17g}' for v in xyz)}" rpy="{' '.join(f'{v:.17g}' for v in rpy)}"/>
+    <axis xyz="{' '.join(f'{v:.17g}' for v in axis)}"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>""")
+    links = "".join(f'<link name="{n}"/>' for n in ["world", "base", *parents[1:], "tip"])
+    return f"""<robot name="oblique">{links}
+  <joint name="mount" type="fixed"><parent link="world"/><child link="base"/>
+    <origin xyz="0.1 -0.2 0.3" rpy="0.3 -0.2 1.1"/></joint>{''.join(joints)}
+  <joint name="flange" type="fixed"><parent link="l6"/><child link="tip"/>
+    <origin xyz="0.05 0.02 0.11" rpy="0.4 0.1 -0.7"/></joint>
+</robot>"""
+
+
+def test_batch_fk_generic_chain_matches_pinocchio():
+    """fk_batch (the compiled kernel) on an oblique-axis chain with a tool, against Pinocchio
+    one configuration at a time, for batch sizes 1, small (BA swarms) and large."""
+    tool = tf((0.01, -0.02, 0.15), rot((1, 1, 0) / np.sqrt(2), 0.4))
+    r = Robot(_oblique_arm_urdf(), base="base", tip="tip", tool=tool)
+    Q = np.random.default_rng(12).uniform(-3, 3, size=(1200, 6))
+    for n in (1, 7, 1200):
+        batch = r.fk_batch(Q[:n])
+        ref = r.fk_pinocchio(Q[:n])
+        assert batch.shape == (n, 4, 4)
+        assert np.abs(batch - ref).max() < 1e-12
+    assert np.abs(r.fk_batch(Q[3]) - r.fk(Q[3])).max() < 1e-12
+    # a non-contiguous view gives the same answers
+    assert np.abs(r.fk_batch(Q[::-3]) - r.fk_pinocchio(Q[::-3])).max() < 1e-12
 
 
 def test_fk_shapes(kr16):
