@@ -38,7 +38,9 @@ site's neighbourhood (clipped to the box) and ``n - m`` scouts uniformly in the 
 (3) the whole swarm is evaluated in **one** call of the objective ``f(X) -> (P,)`` with
 ``X`` of shape ``(P, d)``; (4) each site moves to its best forager if better, else
 shrinks and counts a stagnant iteration; (5) sites and scouts are ranked together and the
-best ``m`` become the sites of the next iteration (elite first).
+best ``m`` become the sites of the next iteration (elite first). Steps (2), (4) and (5) run as
+two compiled (numba) kernels over the sites; the random draws stay with the ``Generator`` in
+the order above, so a seed gives the same run as the array form of the same steps.
 
 Stops on the first of: ``max_iterations``, ``target`` (best f <= target), ``max_evaluations``
 (an iteration that would exceed it is not started), ``time_limit`` [s] of wall time.
@@ -71,7 +73,10 @@ import time
 from dataclasses import dataclass, fields, replace
 from typing import Callable, Literal
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["BeesParameters", "BeesResult", "PRESETS", "Relocation", "StopReason", "minimize"]
@@ -214,6 +219,122 @@ def _check_count(name: str, v: int | None) -> None:
         raise ValueError(f"{name} must be a positive integer or None, got {v!r}")
 
 
+@njit(cache=True, error_model="numpy")
+def _foragers(X, sites, patch, step, counts, pending, U, c, momentum, lo, hi):  # pragma: no cover - compiled
+    """Rows ``0 .. sum(counts)`` of the swarm ``X``: each site's recruits (step (2)).
+
+    A recruit is ``site + U * patch``; the first ``ceil(momentum * k)`` of a site's ``k``
+    recruits are pattern moves ``(site + c * step) + 0.25 U * patch`` (``c`` consumed in
+    order); a relocated (pending) site sends its own position (``U`` row ignored). Clipped to
+    the box. The same floating-point operations, in the same order, as the array form
+    ``centres + U * halfw`` / ``centres + c * step + 0.25 * U * halfw``.
+    """
+    m, d = sites.shape
+    row = 0
+    jc = 0
+    for i in range(m):
+        k = counts[i]
+        nmom = 0
+        if momentum > 0.0 and not pending[i]:
+            nmom = int(math.ceil(momentum * k))
+        for r in range(k):
+            for j in range(d):
+                if pending[i]:
+                    x = sites[i, j] + 0.0 * patch[i, j]
+                elif r < nmom:
+                    x = (sites[i, j] + c[jc, 0] * step[i, j]) + (0.25 * U[row, j]) * patch[i, j]
+                else:
+                    x = sites[i, j] + U[row, j] * patch[i, j]
+                if x < lo[j]:
+                    x = lo[j]
+                elif x > hi[j]:
+                    x = hi[j]
+                X[row, j] = x
+            if r < nmom:
+                jc += 1
+            row += 1
+    return row
+
+
+@njit(cache=True, error_model="numpy")
+def _update(X, F, nr, sites, site_f, patch, step, stale, counts, pending, patch0, shrink, grow,
+            best):  # pragma: no cover - compiled
+    """Steps (4) and (5) in place: each site's local-search outcome, the global best (``best``:
+    ``[f, index in X]``, index -1 if unchanged), then sites and scouts (rows ``nr ..`` of ``X``)
+    ranked together (stable: a tie keeps the earlier one, sites before scouts), the best ``m``
+    kept. Returns the new ``(sites, site_f, patch, stale, step)``."""
+    m, d = sites.shape
+    P = F.shape[0]
+    # (4) local search outcome per site
+    start = 0
+    for i in range(m):
+        k = counts[i]
+        gmin = np.inf
+        arg = -1
+        for r in range(start, start + k):
+            if F[r] < gmin:
+                gmin = F[r]
+                arg = r
+        if k > 0 and arg < 0:  # every forager at +inf: the first one (as argmin)
+            arg = start
+        better = gmin < site_f[i] or pending[i]
+        if better:
+            for j in range(d):
+                step[i, j] = 0.0 if pending[i] else X[arg, j] - sites[i, j]
+                sites[i, j] = X[arg, j]
+            if grow != 1.0 and not pending[i]:
+                for j in range(d):
+                    g = patch[i, j] * grow
+                    patch[i, j] = g if g < patch0[j] else patch0[j]
+            site_f[i] = gmin
+            stale[i] = 0
+        else:
+            for j in range(d):
+                patch[i, j] *= shrink
+            stale[i] += 1
+        pending[i] = False
+        start += k
+    # global best (first occurrence of the minimum)
+    jb = -1
+    fb = np.inf
+    for r in range(P):
+        if F[r] < fb:
+            fb = F[r]
+            jb = r
+    if jb >= 0 and fb < best[0]:
+        best[0] = fb
+        best[1] = jb
+    else:
+        best[1] = -1
+    # (5) ranking sites with scouts: the first m of a stable sort of [site_f, F[nr:]]
+    ns = P - nr
+    if m == 0:
+        return sites, site_f, patch, stale, step
+    allf = np.empty(m + ns)
+    allf[:m] = site_f
+    allf[m:] = F[nr:]
+    keep = np.argsort(allf, kind="mergesort")[:m]
+    new_sites = np.empty((m, d))
+    new_f = np.empty(m)
+    new_patch = np.empty((m, d))
+    new_stale = np.zeros(m, dtype=stale.dtype)
+    new_step = np.zeros((m, d))
+    for t in range(m):
+        o = keep[t]
+        new_f[t] = allf[o]
+        if o < m:
+            for j in range(d):
+                new_sites[t, j] = sites[o, j]
+                new_patch[t, j] = patch[o, j]
+                new_step[t, j] = step[o, j]
+            new_stale[t] = stale[o]
+        else:
+            for j in range(d):
+                new_sites[t, j] = X[nr + o - m, j]
+                new_patch[t, j] = patch0[j]
+    return new_sites, new_f, new_patch, new_stale, new_step
+
+
 def minimize(
     objective: Objective,
     lower: ArrayLike,
@@ -285,9 +406,12 @@ def minimize(
     ib = int(np.argmin(F))
     best_x, best_f = X[ib].copy(), float(F[ib])
     history = [best_f]
-    k_rec = np.array([p.n_elite_recruits] * e + [p.n_site_recruits] * (m - e), dtype=int)
     reason: StopReason | None = None
 
+    k_rec = np.array([p.n_elite_recruits] * e + [p.n_site_recruits] * (m - e), dtype=np.int64)
+    n_mom = sum(math.ceil(p.momentum * int(k)) for k in k_rec) if p.momentum > 0 else 0
+    no_c = np.zeros((0, 1))
+    best = np.array([best_f, -1.0])
     while True:
         it = len(history)
         if target is not None and best_f <= target:
@@ -296,86 +420,42 @@ def minimize(
             reason = "max_iterations"
         elif time_limit is not None and time.perf_counter() - t0 >= time_limit:
             reason = "time_limit"
-        counts = np.where(pending, 1, k_rec)
-        batch = int(counts.sum()) + (n - m)
+        if pending.any():
+            counts = np.where(pending, 1, k_rec)
+            nm = sum(math.ceil(p.momentum * int(k)) for k in k_rec[~pending]) if p.momentum > 0 else 0
+        else:
+            counts, nm = k_rec, n_mom
+        nr = int(counts.sum())
+        batch = nr + (n - m)
         if reason is None and max_evaluations is not None and evals + batch > max_evaluations:
             reason = "max_evaluations"
         if reason is not None:
             break
-        # ---- foragers (relocated sites: their one new position) and scouts
-        centres = np.repeat(sites, counts, axis=0)
-        halfw = np.repeat(patch, counts, axis=0)
-        pend_rows = np.repeat(pending, counts)
-        U = rng.uniform(-1.0, 1.0, size=(len(centres), d))
-        U[pend_rows] = 0.0
-        R = centres + U * halfw
-        if p.momentum > 0 and m:
-            # the first ceil(momentum * k) recruits of each site: along its last move (pattern move)
-            first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-            rank_in = np.arange(len(centres)) - np.repeat(first, counts)
-            mom = (rank_in < np.ceil(p.momentum * np.repeat(counts, counts))) & ~pend_rows
-            if mom.any():
-                c = rng.uniform(0.0, 2.0, size=(int(mom.sum()), 1))
-                R[mom] = centres[mom] + c * np.repeat(step, counts, axis=0)[mom] + 0.25 * U[mom] * halfw[mom]
-        R = np.clip(R, lo, hi)
-        S = rng.uniform(lo, hi, size=(n - m, d))
-        Fall = _evaluate(objective, np.concatenate([R, S]))
-        evals += len(Fall)
-        FR, FS = Fall[: len(R)], Fall[len(R):]
-        # ---- local search outcome per site
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]]) if m else np.zeros(0, int)
-        if m:
-            # best forager of each site (a site may have no recruits: nsp or nep = 0)
-            grp_min, arg = np.full(m, np.inf), np.zeros(m, dtype=int)
-            nz = counts > 0
-            if nz.any():
-                grp_min[nz] = np.minimum.reduceat(FR, starts[nz])
-                arg[nz] = [s + int(np.argmin(FR[s:s + c])) for s, c in zip(starts[nz], counts[nz])]
-            better = (grp_min < site_f) | pending
-            step[better & ~pending] = R[arg[better & ~pending]] - sites[better & ~pending]
-            step[pending] = 0.0
-            sites[better] = R[arg[better]]
-            site_f[better] = grp_min[better]
-            fail = ~better
-            patch[fail] *= p.shrink
-            if p.grow != 1.0:
-                patch[better & ~pending] = np.minimum(patch[better & ~pending] * p.grow, patch0)
-            stale[better] = 0
-            stale[fail] += 1
-            pending[:] = False
-        # ---- global best
-        if len(Fall):
-            j = int(np.argmin(Fall))
-            if Fall[j] < best_f:
-                best_f = float(Fall[j])
-                best_x = (R[j] if j < len(R) else S[j - len(R)]).copy()
-        # ---- ranking sites with scouts; the best m go on (scouts start fresh)
-        if m and n > m:
-            allf = np.concatenate([site_f, FS])
-            keep = np.argsort(allf, kind="stable")[:m]
-            from_site = keep < m
-            new_sites = np.empty_like(sites)
-            new_sites[from_site] = sites[keep[from_site]]
-            new_sites[~from_site] = S[keep[~from_site] - m]
-            new_patch = np.tile(patch0, (m, 1))
-            new_patch[from_site] = patch[keep[from_site]]
-            new_stale = np.zeros(m, dtype=int)
-            new_stale[from_site] = stale[keep[from_site]]
-            new_step = np.zeros_like(step)
-            new_step[from_site] = step[keep[from_site]]
-            sites, site_f, patch, stale, step = new_sites, allf[keep], new_patch, new_stale, new_step
-        elif m:
-            o = np.argsort(site_f, kind="stable")
-            sites, site_f, patch, stale, step = sites[o], site_f[o], patch[o], stale[o], step[o]
+        # ---- foragers (relocated sites: their one new position) and scouts; the random draws
+        # in this order: U for every forager row, c for the pattern moves, the scouts
+        U = rng.uniform(-1.0, 1.0, size=(nr, d))
+        c = rng.uniform(0.0, 2.0, size=(nm, 1)) if nm else no_c
+        X = np.empty((batch, d))
+        _foragers(X, sites, patch, step, counts, pending, U, c, float(p.momentum), lo, hi)
+        X[nr:] = rng.uniform(lo, hi, size=(n - m, d))
+        F = _evaluate(objective, X)
+        evals += batch
+        # ---- local search outcome per site, global best, ranking sites with scouts
+        sites, site_f, patch, stale, step = _update(X, F, nr, sites, site_f, patch, step, stale, counts,
+                                                    pending, patch0, float(p.shrink), float(p.grow), best)
+        if best[1] >= 0:
+            best_f = float(best[0])
+            best_x = X[int(best[1])].copy()
         # ---- abandonment and relocation (new positions evaluated next iteration)
         gone = np.flatnonzero(stale >= p.stagnation)
         for i in gone:
             if p.relocation == "rescout":
                 sites[i] = rng.uniform(lo, hi)
             else:
+                FS = F[nr:]
                 pool = [k for k in range(e) if k != i and k not in gone]
                 elite = sites[pool[int(rng.integers(len(pool)))]] if pool else (
-                    S[int(np.argmin(FS))] if len(FS) else rng.uniform(lo, hi))
+                    X[nr + int(np.argmin(FS))] if len(FS) else rng.uniform(lo, hi))
                 sites[i] = np.clip(sites[i] + p.weight * rng.uniform() * (elite - sites[i]), lo, hi)
             site_f[i] = np.inf
             patch[i] = patch0
