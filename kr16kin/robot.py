@@ -167,6 +167,24 @@ def _make_continuous_revolute(root: ET.Element, names: set[str]) -> None:
 # ----------------------------------------------------------------------------- Robot
 
 
+def bundled_urdf() -> Any:
+    """The bundled KR 16-2 URDF (an ``importlib.resources`` traversable).
+
+    An installed wheel holds it as package data ``kr16kin.urdf``; a source checkout keeps it in
+    the repository's top-level ``urdf/`` (which the wheel maps to ``kr16kin/urdf``). When the
+    checkout's ``kr16kin/`` is imported ahead of the installed package (``python -m pytest``
+    from the repository puts the current directory first on ``sys.path``), the top-level file
+    is the one used: the same file the wheel ships.
+    """
+    try:
+        return resources.files("kr16kin.urdf") / "kr16_2.urdf"
+    except ModuleNotFoundError:
+        src = Path(__file__).resolve().parent.parent / "urdf" / "kr16_2.urdf"
+        if src.is_file():
+            return src
+        raise URDFError(str(src), "the bundled KR 16-2 URDF is missing (package kr16kin.urdf not installed)") from None
+
+
 class Robot:
     """A 6R arm: Pinocchio model of one URDF chain, with FK, Jacobians and limits.
 
@@ -228,8 +246,7 @@ class Robot:
     @classmethod
     def kr16(cls, tool: Any = None) -> Robot:
         """The bundled KUKA KR 16-2 (base ``base``, tip ``tool0``)."""
-        ref = resources.files("kr16kin.urdf") / "kr16_2.urdf"
-        with resources.as_file(ref) as p:
+        with resources.as_file(bundled_urdf()) as p:
             return cls.from_urdf(p, base="base", tip="tool0", tool=tool)
 
     @classmethod

@@ -174,9 +174,9 @@ def arm_urdf(name: str, directory: Path) -> Path:
     """Path of arm ``name``'s URDF: the bundled KR 16-2, a generated OPW arm written into
     ``directory``, or an example-robot-data file."""
     if name == "kr16":
-        from importlib import resources
+        from kr16kin.robot import bundled_urdf
 
-        return Path(str(resources.files("kr16kin.urdf") / "kr16_2.urdf"))
+        return Path(str(bundled_urdf()))
     if name in OPW_ARMS:
         path = Path(directory) / f"{name}.urdf"
         if not path.exists():

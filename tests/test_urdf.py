@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.metadata
 import importlib.util
+import json
 import sys
 import xml.etree.ElementTree as ET
 from importlib import resources
@@ -12,6 +14,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from kr16kin.robot import bundled_urdf
+
 ROOT = Path(__file__).parent.parent
 
 #: The data sheet's robot mass and the documented estimate of the fixed base (tools/make_kr16_urdf.py).
@@ -20,12 +24,35 @@ BASE_MASS_KG = 50.0
 
 
 def _bundled() -> Path:
-    return Path(str(resources.files("kr16kin.urdf") / "kr16_2.urdf"))
+    return Path(str(bundled_urdf()))
 
 
 def test_package_data_exists():
     assert _bundled().is_file()
     assert (resources.files("kr16kin") / "py.typed").is_file()
+
+
+def test_installed_distribution_ships_the_urdf():
+    """The installed kr16kin (wheel or editable) carries the URDF as package data kr16kin.urdf.
+
+    Checked on the distribution's own record, not by importing: ``python -m pytest`` from the
+    repository imports the checkout's kr16kin/ ahead of the installed one.
+    """
+    # the installed record (a dist-info with RECORD), not a checkout's egg-info found through sys.path
+    installed = [d for d in importlib.metadata.distributions()
+                 if (d.metadata["Name"] or "").lower() == "kr16kin" and d.read_text("RECORD")]
+    assert installed, "kr16kin is not installed (pip install .)"
+    dist = installed[0]
+    direct = json.loads(dist.read_text("direct_url.json") or "{}")
+    if direct.get("dir_info", {}).get("editable"):
+        # an editable install maps kr16kin.urdf onto the checkout's urdf/ (setuptools package-dir)
+        assert any("__editable__" in str(f) for f in dist.files or []), dist.files
+        assert (ROOT / "urdf" / "kr16_2.urdf").is_file()
+    else:
+        shipped = {str(f).replace("\\", "/") for f in dist.files or []}
+        assert {"kr16kin/urdf/kr16_2.urdf", "kr16kin/urdf/__init__.py"} <= shipped
+        installed = Path(str(dist.locate_file("kr16kin/urdf/kr16_2.urdf")))
+        assert installed.read_text() == (ROOT / "urdf" / "kr16_2.urdf").read_text()
 
 
 def test_committed_file_is_what_the_generator_writes():
