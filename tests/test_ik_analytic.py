@@ -415,3 +415,12 @@ def test_unknown_solver_option_is_an_input_error_naming_the_accepted_ones(kr16):
         kr16.ik(T, solver="numeric", limits=False)
     with pytest.raises(InputError, match="no option 'foo'"):
         kr16.ik_batch(T[None], foo=1)
+
+
+def test_batch_keeps_the_wrapped_angle_when_it_is_in_limits(kr16):
+    """A1 = 178 deg (in [-185, 185]) comes back as 178, not as its other in-limit winding -182."""
+    q = np.radians([178.0, -80.0, 95.0, 30.0, 40.0, -60.0])
+    b = kr16.ik_batch(kr16.fk(q)[None])
+    S = b.solutions[0][b.within_limits[0]]
+    assert np.abs(S - q).max(axis=1).min() < 1e-9
+    assert (np.abs(S) <= np.pi + 1e-12).all()  # every in-limit slot keeps its (-pi, pi] value here

@@ -205,8 +205,8 @@ def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sin
             ok = True
             for j in range(6):
                 x = R[o, j]
-                if limits:
-                    x = _lowest(x, lo[j] - _LIMIT_TOL)
+                if limits and not (lo[j] - _LIMIT_TOL <= x <= hi[j] + _LIMIT_TOL):
+                    x = _lowest(x, lo[j] - _LIMIT_TOL)  # the wrapped angle is kept when in limits
                 q[j] = x
                 if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
                     ok = False
@@ -459,7 +459,7 @@ def post_single(cf, ci, target, R, v, sg, limits):
 @njit(cache=True, error_model="numpy")
 def post_batch(Q, lo, hi, limits, valid, inl):
     """In place on raw branches ``Q`` (N, 8, 6) of any family: with ``limits`` each existing
-    branch moved to its lowest in-limit representative where one exists; ``valid``/``inl`` (N, 8)."""
+    branch kept when in limits, else moved to its lowest in-limit representative where one exists; ``valid``/``inl`` (N, 8)."""
     q = np.empty(6)
     for n in range(Q.shape[0]):
         for i in range(8):
@@ -471,8 +471,8 @@ def post_batch(Q, lo, hi, limits, valid, inl):
             ok = True
             for j in range(6):
                 x = Q[n, i, j]
-                if limits:
-                    x = _lowest(x, lo[j] - _LIMIT_TOL)
+                if limits and not (lo[j] - _LIMIT_TOL <= x <= hi[j] + _LIMIT_TOL):
+                    x = _lowest(x, lo[j] - _LIMIT_TOL)  # the wrapped angle is kept when in limits
                 q[j] = x
                 if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
                     ok = False
