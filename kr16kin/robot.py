@@ -125,7 +125,9 @@ def _chain(path: str, root: ET.Element, base: str | None, tip: str | None) -> tu
         leaves = sorted(links - children)
         ok = [lk for lk in leaves if len(movable_path(base, lk)) == 6]
         if not ok:
-            raise URDFError(path, f"no leaf link has 6 movable joints between it and {base!r} (leaves: {leaves})")
+            found = ", ".join(f"{lk}: {len(movable_path(base, lk))}" for lk in leaves)
+            raise URDFError(path, f"no leaf link has 6 movable joints between it and {base!r} "
+                                  f"(movable joints per leaf: {found}); pass tip= to choose the chain")
         # Several leaves may end the same chain (tool0, ee_link, ...): prefer a known name;
         # otherwise they must share their 6 joints.
         named = [t for t in PREFERRED_TIPS if t in ok]

@@ -186,7 +186,7 @@ def test_tool_and_other_base_on_a_ur():
 def test_wrong_chain_length_is_refused(tmp_path, n):
     path = tmp_path / f"chain{n}.urdf"
     path.write_text(chain_urdf(n))
-    with pytest.raises(URDFError, match="6 movable joints"):
+    with pytest.raises(URDFError, match=rf"6 movable joints .*per leaf: tool0: {n}\)"):
         Robot.from_urdf(path)
     with pytest.raises(URDFError, match=rf"expected 6 revolute joints between 'base_link' and 'tool0', found {n}: "
                                         r"joint_1 \(revolute\)"):
