@@ -211,7 +211,7 @@ def _evaluate(objective: Objective, X: NDArray) -> NDArray[np.float64]:
     f = np.asarray(objective(X), dtype=float)
     if f.shape != (len(X),):
         raise ValueError(f"the objective must return shape ({len(X)},) for X of shape {X.shape}, got {f.shape}")
-    return np.where(np.isnan(f), np.inf, f)
+    return np.where(np.isnan(f), np.inf, f) if np.isnan(f).any() else f
 
 
 def _check_count(name: str, v: int | None) -> None:
@@ -220,39 +220,49 @@ def _check_count(name: str, v: int | None) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def _foragers(X, sites, patch, step, counts, pending, U, c, momentum, lo, hi):  # pragma: no cover - compiled
-    """Rows ``0 .. sum(counts)`` of the swarm ``X``: each site's recruits (step (2)).
+def _swarm(X, rnd, nr, nm, sites, patch, step, counts, pending, momentum, lo, width, hi):  # pragma: no cover - compiled
+    """The swarm ``X`` of one iteration (step (2)) from ``rnd``, the iteration's uniform
+    ``[0, 1)`` draws in the order ``U`` (``nr`` x ``d``), ``c`` (``nm``), scouts.
 
-    A recruit is ``site + U * patch``; the first ``ceil(momentum * k)`` of a site's ``k``
-    recruits are pattern moves ``(site + c * step) + 0.25 U * patch`` (``c`` consumed in
-    order); a relocated (pending) site sends its own position (``U`` row ignored). Clipped to
-    the box. The same floating-point operations, in the same order, as the array form
-    ``centres + U * halfw`` / ``centres + c * step + 0.25 * U * halfw``.
+    Those are the draws of ``U = Generator.uniform(-1, 1, (nr, d))``, ``c = uniform(0, 2, nm)``,
+    ``S = uniform(lo, hi, (n - m, d))`` made one after the other (numpy's uniform is
+    ``low + (high - low) * u`` on the same stream), computed the same way. Rows ``0 .. nr``:
+    each site's recruits, ``site + U * patch``, the first ``ceil(momentum * k)`` of a site's
+    ``k`` recruits pattern moves ``(site + c * step) + 0.25 U * patch`` (``c`` consumed in
+    order), a relocated (pending) site its own position; clipped to the box. Rows ``nr ..``:
+    the scouts ``lo + width * u``. The same floating-point operations, in the same order, as
+    the array form ``centres + U * halfw`` / ``centres + c * step + 0.25 * U * halfw``.
     """
     m, d = sites.shape
     row = 0
-    jc = 0
+    jc = nr * d
     for i in range(m):
         k = counts[i]
         nmom = 0
         if momentum > 0.0 and not pending[i]:
             nmom = int(math.ceil(momentum * k))
         for r in range(k):
+            if r < nmom:
+                c = 0.0 + 2.0 * rnd[jc]
+                jc += 1
             for j in range(d):
+                u = -1.0 + 2.0 * rnd[row * d + j]
                 if pending[i]:
                     x = sites[i, j] + 0.0 * patch[i, j]
                 elif r < nmom:
-                    x = (sites[i, j] + c[jc, 0] * step[i, j]) + (0.25 * U[row, j]) * patch[i, j]
+                    x = (sites[i, j] + c * step[i, j]) + (0.25 * u) * patch[i, j]
                 else:
-                    x = sites[i, j] + U[row, j] * patch[i, j]
+                    x = sites[i, j] + u * patch[i, j]
                 if x < lo[j]:
                     x = lo[j]
                 elif x > hi[j]:
                     x = hi[j]
                 X[row, j] = x
-            if r < nmom:
-                jc += 1
             row += 1
+    base = nr * d + nm
+    for r in range(X.shape[0] - nr):
+        for j in range(d):
+            X[nr + r, j] = lo[j] + width[j] * rnd[base + r * d + j]
     return row
 
 
@@ -262,7 +272,7 @@ def _update(X, F, nr, sites, site_f, patch, step, stale, counts, pending, patch0
     """Steps (4) and (5) in place: each site's local-search outcome, the global best (``best``:
     ``[f, index in X]``, index -1 if unchanged), then sites and scouts (rows ``nr ..`` of ``X``)
     ranked together (stable: a tie keeps the earlier one, sites before scouts), the best ``m``
-    kept. Returns the new ``(sites, site_f, patch, stale, step)``."""
+    kept. Returns the new ``(sites, site_f, patch, stale, step)``.""" 
     m, d = sites.shape
     P = F.shape[0]
     # (4) local search outcome per site
@@ -410,7 +420,9 @@ def minimize(
 
     k_rec = np.array([p.n_elite_recruits] * e + [p.n_site_recruits] * (m - e), dtype=np.int64)
     n_mom = sum(math.ceil(p.momentum * int(k)) for k in k_rec) if p.momentum > 0 else 0
-    no_c = np.zeros((0, 1))
+    n_rec = int(k_rec.sum())
+    relocated = False  # whether some site is pending (relocated, not yet evaluated)
+    momentum = float(p.momentum)
     best = np.array([best_f, -1.0])
     while True:
         it = len(history)
@@ -420,24 +432,22 @@ def minimize(
             reason = "max_iterations"
         elif time_limit is not None and time.perf_counter() - t0 >= time_limit:
             reason = "time_limit"
-        if pending.any():
+        if relocated:
             counts = np.where(pending, 1, k_rec)
             nm = sum(math.ceil(p.momentum * int(k)) for k in k_rec[~pending]) if p.momentum > 0 else 0
+            nr = int(counts.sum())
         else:
-            counts, nm = k_rec, n_mom
-        nr = int(counts.sum())
+            counts, nm, nr = k_rec, n_mom, n_rec
         batch = nr + (n - m)
         if reason is None and max_evaluations is not None and evals + batch > max_evaluations:
             reason = "max_evaluations"
         if reason is not None:
             break
-        # ---- foragers (relocated sites: their one new position) and scouts; the random draws
-        # in this order: U for every forager row, c for the pattern moves, the scouts
-        U = rng.uniform(-1.0, 1.0, size=(nr, d))
-        c = rng.uniform(0.0, 2.0, size=(nm, 1)) if nm else no_c
+        # ---- foragers (relocated sites: their one new position) and scouts, from one block of
+        # uniform draws: U for every forager row, c for the pattern moves, the scouts
+        rnd = rng.random(nr * d + nm + (n - m) * d)
         X = np.empty((batch, d))
-        _foragers(X, sites, patch, step, counts, pending, U, c, float(p.momentum), lo, hi)
-        X[nr:] = rng.uniform(lo, hi, size=(n - m, d))
+        _swarm(X, rnd, nr, nm, sites, patch, step, counts, pending, momentum, lo, width, hi)
         F = _evaluate(objective, X)
         evals += batch
         # ---- local search outcome per site, global best, ranking sites with scouts
@@ -447,7 +457,8 @@ def minimize(
             best_f = float(best[0])
             best_x = X[int(best[1])].copy()
         # ---- abandonment and relocation (new positions evaluated next iteration)
-        gone = np.flatnonzero(stale >= p.stagnation)
+        gone = np.flatnonzero(stale >= p.stagnation) if stale.size and stale.max() >= p.stagnation else ()
+        relocated = len(gone) > 0
         for i in gone:
             if p.relocation == "rescout":
                 sites[i] = rng.uniform(lo, hi)
