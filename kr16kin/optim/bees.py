@@ -272,7 +272,7 @@ def _update(X, F, nr, sites, site_f, patch, step, stale, counts, pending, patch0
     """Steps (4) and (5) in place: each site's local-search outcome, the global best (``best``:
     ``[f, index in X]``, index -1 if unchanged), then sites and scouts (rows ``nr ..`` of ``X``)
     ranked together (stable: a tie keeps the earlier one, sites before scouts), the best ``m``
-    kept. Returns the new ``(sites, site_f, patch, stale, step)``.""" 
+    kept. Returns the new ``(sites, site_f, patch, stale, step)``."""
     m, d = sites.shape
     P = F.shape[0]
     # (4) local search outcome per site
