@@ -51,6 +51,10 @@ DUPLICATE_TOL = 1e-7
 _TWO_PI = 2 * np.pi
 
 
+#: Branch tuples by the kernel's label codes (the same few sequences recur along paths).
+_BRANCH_TUPLES: dict[bytes, tuple] = {}
+
+
 @dataclass(frozen=True)
 class BatchIKResult:
     """Closed-form IK of ``N`` targets, all 8 geometric branches in a fixed order.
@@ -162,8 +166,13 @@ class AnalyticSolver:
         elif not success:
             message = (f"best residual {pos.min():.3g} m / {ori.min():.3g} rad exceeds tolerance "
                        f"{POSITION_TOL:g} m / {ORIENTATION_TOL:g} rad")
-        branches = tuple(map(BRANCH_TABLE.__getitem__, i[K:].tolist()))
-        return IKResult(Q, branches, pos, ori, lim, sing, success, message, self.name, time.perf_counter() - t0,
+        key = i[K:].tobytes()
+        branches = _BRANCH_TUPLES.get(key)
+        if branches is None:
+            if len(_BRANCH_TUPLES) > 4096:
+                _BRANCH_TUPLES.clear()
+            branches = _BRANCH_TUPLES[key] = tuple(map(BRANCH_TABLE.__getitem__, i[K:].tolist()))
+        return IKResult._unchecked(Q, branches, pos, ori, lim, sing, success, message, self.name, time.perf_counter() - t0,
                         target, {"geometric_branches": n_geo, "branch_slots": tuple(i[:K].tolist()),
                                  "family": self.family.kind})
 

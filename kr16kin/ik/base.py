@@ -19,7 +19,7 @@ Branch labels (one function, :func:`label_branches`, for every solver and every 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Protocol, runtime_checkable
 
 import numpy as np
@@ -222,6 +222,14 @@ class IKResult:
     target: NDArray[np.float64]
     info: dict[str, Any] = field(default_factory=dict)
 
+    @classmethod
+    def _unchecked(cls, *values: Any) -> IKResult:
+        """Build from the field values in order, bypassing the frozen dataclass ``__init__``
+        (one ``object.__setattr__`` per field: ~1 us, a tenth of a closed-form solve)."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(zip(_IKRESULT_FIELDS, values))
+        return obj
+
     def __len__(self) -> int:
         return len(self.solutions)
 
@@ -360,3 +368,6 @@ def _rotation_angles(R: NDArray[np.float64], R_target: NDArray[np.float64]) -> N
     M = np.swapaxes(R, 1, 2) @ R_target
     axis = np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], 1)
     return np.arctan2(0.5 * np.linalg.norm(axis, axis=1), 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0))
+
+
+_IKRESULT_FIELDS = tuple(f.name for f in fields(IKResult))
