@@ -1,4 +1,4 @@
-"""Benchmark: batched numpy FK against a Python loop over Pinocchio's FK, in one run.
+"""Benchmark: batched FK (a compiled numba kernel) against a Python loop over Pinocchio's FK, in one run.
 
 Configurations per second for N = 10^5 (batched) and for a loop over Pinocchio
 (``framesForwardKinematics`` + reading the flange placement: the least a Python caller
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     t_batch = median_time(lambda: robot.fk_batch(Q), args.repeats)
     t_pin = median_time(loop_pinocchio, args.repeats) * args.n / args.loop_n
     t_fk = median_time(loop_robot_fk, args.repeats) * args.n / args.loop_n
-    for name, t in (("kr16kin fk_batch (numpy, vectorised)", t_batch),
+    for name, t in (("kr16kin fk_batch (compiled kernel, batched)", t_batch),
                     ("Python loop over pinocchio.framesForwardKinematics", t_pin),
                     ("Python loop over Robot.fk", t_fk)):
         rows.append((name, args.n / t, 1e6 * t / args.n, t_pin / t))
