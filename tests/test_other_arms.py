@@ -256,28 +256,20 @@ def test_cli_info_prints_the_family(capsys, arm_dir):
 @pytest.mark.parametrize("name", ARMS)
 def test_bees_finds_a_solution_for_100_reachable_poses(robots, name):
     """``solver="bees"`` with ``polish=True`` (BA to a coarse fitness, Levenberg-Marquardt
-    finishing: pure BA takes ~0.5-1 s a pose) on 100 reachable poses (FK of random in-limit q).
+    finishing: pure BA takes ~0.5-1 s a pose) finds a valid solution for every one of 100
+    reachable poses (FK of random in-limit q), one call each.
 
-    Budget: 50 000 fitness evaluations a run (deterministic; the wall-time limit is set out of
-    the way so that the outcome does not depend on the machine's load) and up to 3 runs with
-    different seeds, a restart as a user would do.
-
-    The issue asks for every one of the 100. Measured: all 700 poses (7 arms) with the BA of
-    commit 34c1546 (690 in the first run); with the BA being reworked at the time of writing,
-    699: KR 6 R700 pose 21 (one arm configuration in limits, A3 0.05 rad from its limit) is
-    missed by every seed tried. Hence at most 2 misses an arm are tolerated here, each an
-    honest result (``success=False`` with a message), and the gap is reported, not hidden.
+    Budget: 50 000 fitness evaluations (deterministic; the wall-time limit is set out of the
+    way so that the outcome does not depend on the machine's load). Poses whose first BA run
+    sticks in a local minimum on a joint limit (KR 6 R700 pose 21, TX40 pose 80) are solved by
+    the solver's own restarts (``info["runs"]`` > 1), not by the test.
     """
     robot = robots[name]
     q = np.random.default_rng(16).uniform(robot.lower, robot.upper, (100, 6))
     T = robot.fk(q)
     missed = []
     for k, Tk in enumerate(T):
-        for attempt in range(3):
-            res = robot.ik(Tk, solver="bees", polish=True, seed=1000 * attempt + k, max_evaluations=50_000,
-                           time_limit=120.0)
-            if res.success:
-                break
+        res = robot.ik(Tk, solver="bees", polish=True, seed=k, max_evaluations=50_000, time_limit=120.0)
         if not res.success:
             assert res.message and len(res.solutions) == 1  # the best configuration, with the reason
             missed.append((k, res.message))
@@ -285,4 +277,4 @@ def test_bees_finds_a_solution_for_100_reachable_poses(robots, name):
         S = np.asarray(res.solutions)
         assert robot.within_limits(S).all()
         assert np.abs(robot.fk(S[0]) - Tk).max() < 1e-9  # checked here, not by the solver's word
-    assert len(missed) <= 2, f"{name}: BA missed {len(missed)} of 100 reachable poses: {missed}"
+    assert not missed, f"{name}: BA missed {len(missed)} of 100 reachable poses: {missed}"

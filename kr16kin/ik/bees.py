@@ -26,7 +26,10 @@ Modes:
   Levenberg-Marquardt (:class:`kr16kin.ik.numeric.LevenbergMarquardt`, Pinocchio Jacobians,
   SE(3) log error) finishes from the best site (then from the other final sites if needed);
   default tolerances 1e-10 m / 1e-10 rad. ``info["polished"]`` says so, so that pure-BA
-  figures stay honest.
+  figures stay honest. A polished run that has not converged within ``_POLISH_RUN``
+  (10 000) evaluations is stuck in a local minimum (typically a joint limit holding the
+  arm a few millimetres off the target): the BA then restarts from fresh scouts (a new
+  seed stream) while the evaluation and time budgets last; ``info["runs"]`` counts them.
 * ``all_branches=True``: every distinct in-limit solution. Design: joints whose range
   exceeds 2 pi are folded into a 2 pi window (their other windings are added at the end,
   each ``q_i +- 2 pi`` inside the limits); the folded box is cut along the two branch
@@ -63,6 +66,7 @@ Objective = Literal["pose", "position"]
 
 _FOLD_MARGIN = 0.5  # [rad]
 _LM_SITES = 6  # LM starts from the best point and up to this many final sites
+_POLISH_RUN = 10_000  # evaluations of one polished BA run before a restart (see the module docstring)
 
 #: rho of the pose fitness [m/rad]: ``f = |dp|^2 + (rho theta)^2``.
 ORIENTATION_WEIGHT = 0.5
@@ -286,7 +290,24 @@ class BeesSolver:
     def _one(self, ctx: dict, seed: int, max_evaluations: int, q_seed) -> IKResult:
         r = self.robot
         initial = None if q_seed is None else np.clip(np.asarray(q_seed, dtype=float), r.lower, r.upper)[None]
-        q, met, st = self._search(ctx, ctx["f"], r.lower, r.upper, seed, max_evaluations, initial)
+        if not ctx["polish"]:  # the paper's method: one BA run
+            q, met, st = self._search(ctx, ctx["f"], r.lower, r.upper, seed, max_evaluations, initial)
+            st["runs"] = 1
+        else:
+            left, runs, total = max_evaluations, 0, 0
+            while True:
+                run_seed = seed if runs == 0 else np.random.SeedSequence(seed, spawn_key=(1000 + runs,))
+                qk, mk, sk = self._search(ctx, ctx["f"], r.lower, r.upper, run_seed, min(left, _POLISH_RUN),
+                                          initial if runs == 0 else None)
+                runs += 1
+                total += sk["evaluations"]
+                left -= sk["evaluations"]
+                if runs == 1 or mk or sk["fitness"] < st["fitness"]:
+                    q, met, st = qk, mk, sk
+                out_of_time = time.perf_counter() - ctx["t0"] >= ctx["time_limit"]
+                if met or out_of_time or left < ctx["params"].n_scouts:
+                    break
+            st = {**st, "evaluations": total, "runs": runs}
         info: dict[str, Any] = {"polished": ctx["polish"], "objective": ctx["objective"], "all_branches": False,
                                 **st}
         out = make_result(r, ctx["T"], q[None], solver=self.name, t_start=ctx["t0"],
