@@ -30,6 +30,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, URDFError
+from .ik.registry import check_options, solver_for
 from .poses import as_pose, as_poses
 
 if TYPE_CHECKING:
@@ -486,13 +487,9 @@ class Robot:
         seed = None if q_seed is None else check_q(q_seed, self.dof, "q_seed")
         if seed is not None and seed.ndim != 1:
             raise InputError(f"q_seed must have shape ({self.dof},), got {seed.shape}")
-        s = self.__dict__.get("_ik_solvers", {}).get(solver)  # the registry's per-robot cache
-        if s is None:
-            from .ik.registry import solver_for
-
-            s = solver_for(self, solver)
+        s = solver_for(self, solver)
         if options:
-            _check_options(solver, s, options)
+            check_options(solver, s, options)
         result = s.solve(T, q_seed=seed, **options)
         return result.sorted_by(seed) if seed is not None else result
 
@@ -501,30 +498,8 @@ class Robot:
 
         See :meth:`kr16kin.ik.analytic.AnalyticSolver.solve_batch`.
         """
-        from .ik.registry import solver_for
-
         s = solver_for(self, "analytic")
         if options:
-            _check_options("analytic", s, options, "solve_batch")
+            check_options("analytic", s, options, "solve_batch")
         return s.solve_batch(as_poses(targets, "targets"), **options)
 
-
-_OPTIONS: dict[tuple[type, str], frozenset[str] | None] = {}
-
-
-def _check_options(name: str, solver: Any, options: dict[str, Any], method: str = "solve") -> None:
-    """Refuse options the solver's ``method`` does not take, naming the ones it does."""
-    import inspect
-
-    key = (type(solver), method)
-    if key not in _OPTIONS:
-        params = inspect.signature(getattr(type(solver), method)).parameters.values()
-        _OPTIONS[key] = (None if any(p.kind is p.VAR_KEYWORD for p in params)
-                         else frozenset(p.name for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
-                                        and p.name not in ("self", "target", "targets", "q_seed")))
-    accepted = _OPTIONS[key]
-    if accepted is not None:
-        bad = sorted(set(options) - accepted)
-        if bad:
-            raise InputError(f"solver {name!r} has no option {', '.join(map(repr, bad))}; "
-                             f"it takes {', '.join(sorted(accepted)) or 'no options'}")

@@ -80,7 +80,7 @@ def test_fk_matches_yourdfpy(kr16):
 
 
 def test_batch_fk_matches_pinocchio(kr16):
-    Q = random_q(kr16, 3000, seed=3)  # crosses the 4096 chunk boundary below only with n > 4096
+    Q = random_q(kr16, 3000, seed=3)
     Q = np.concatenate([Q, random_q(kr16, 5000, seed=4)])
     batch = kr16.fk_batch(Q)
     idx = np.random.default_rng(0).choice(len(Q), 500, replace=False)
@@ -89,7 +89,7 @@ def test_batch_fk_matches_pinocchio(kr16):
         ref = kr16.data.oMf[kr16.model.getFrameId("tool0")].homogeneous
         assert np.abs(batch[i][:3, 3] - ref[:3, 3]).max() < 1e-12
         assert orientation_distance(batch[i], ref) < 1e-12
-    # small batches (the BA's swarms): same answers
+    # a small batch (a BA swarm) on its own: same answers
     small = kr16.fk_batch(Q[idx[:100]])
     for T, i in zip(small, idx[:100]):
         pin.framesForwardKinematics(kr16.model, kr16.data, Q[i])

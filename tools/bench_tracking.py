@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from bench_ik import eaik_from_robot  # tools/ is on sys.path when a tool runs as a script
 from scipy.interpolate import CubicSpline
 
 from kr16kin import Robot
@@ -50,21 +51,6 @@ def median_time(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
-def eaik_robot(robot: Robot):
-    """The KR 16-2 as an eaik H/P robot (joint axes and offsets at q = 0 from the Pinocchio model)."""
-    import eaik.pybindings.EAIK as E
-
-    from kr16kin.ik.base import _axis
-
-    d = robot.model.createData()
-    pin.forwardKinematics(robot.model, d, np.zeros(6))
-    M = [robot._T_base_world @ d.oMi[i].homogeneous for i in range(1, 7)]
-    H = np.array([m[:3, :3] @ _axis(robot, i + 1) for i, m in enumerate(M)])
-    T0 = robot.fk(np.zeros(6))
-    P = np.diff(np.vstack([np.zeros(3), [m[:3, 3] for m in M], T0[:3, 3]]), axis=0)
-    return E.Robot(H.T, P.T, T0[:3, :3], [], True)
-
-
 def fmt(t: float) -> str:
     return f"{t * 1e3:.3f} ms" if t < 1 else f"{t:.3f} s"
 
@@ -82,7 +68,7 @@ def main(argv: list[str] | None = None) -> None:
     # -- 1. tracking -----------------------------------------------------------------------
     import ssik
 
-    er = eaik_robot(robot)
+    er = eaik_from_robot(robot)
     sm = ssik.Manipulator.from_urdf(str(robot.urdf_path), base="base_link", ee="tool0")
     for name, path in paths.items():
         T = path.accuracy_points(21)

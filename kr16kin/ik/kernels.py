@@ -60,6 +60,22 @@ def _lowest(x, floor):
     return x
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _in_limit_rep(x, lo, hi, limits, q):
+    """``q`` (6,) := ``x`` with, under ``limits``, each out-of-limit joint moved to its lowest
+    representative ``x + 2 pi k`` above the lower limit (an in-limit angle is kept); True when
+    every joint of ``q`` is within the limits."""
+    ok = True
+    for j in range(6):
+        v = x[j]
+        if limits and not (lo[j] - _LIMIT_TOL <= v <= hi[j] + _LIMIT_TOL):
+            v = _lowest(v, lo[j] - _LIMIT_TOL)
+        q[j] = v
+        if v > hi[j] + _LIMIT_TOL or v < lo[j] - _LIMIT_TOL:
+            ok = False
+    return ok
+
+
 @njit(cache=True, error_model="numpy")
 def _opw_raw(prm, T, q1_free, q4_free, Q, valid, sing):
     """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6) (robot convention).
@@ -172,7 +188,8 @@ def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sin
 
     ``pre @ target @ post`` is the family-frame end pose (``pre = inv(T_base_family)``,
     ``post = inv(tool) @ inv(T_family_tip)``); slot ``i`` holds raw branch ``order[i]``. With
-    ``limits`` each branch is moved to its lowest in-limit representative where one exists.
+    ``limits`` each branch is kept when in limits, else moved to its lowest in-limit
+    representative where one exists (:func:`_in_limit_rep`).
     """
     N = targets.shape[0]
     Tf = np.empty((4, 4))
@@ -202,14 +219,7 @@ def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sin
                 for j in range(6):
                     Q[n, i, j] = np.nan
                 continue
-            ok = True
-            for j in range(6):
-                x = R[o, j]
-                if limits and not (lo[j] - _LIMIT_TOL <= x <= hi[j] + _LIMIT_TOL):
-                    x = _lowest(x, lo[j] - _LIMIT_TOL)  # the wrapped angle is kept when in limits
-                q[j] = x
-                if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
-                    ok = False
+            ok = _in_limit_rep(R[o], lo, hi, limits, q)
             inl[n, i] = ok
             for j in range(6):
                 if ok and limits:
@@ -459,7 +469,8 @@ def post_single(cf, ci, target, R, v, sg, limits):
 @njit(cache=True, error_model="numpy")
 def post_batch(Q, lo, hi, limits, valid, inl):
     """In place on raw branches ``Q`` (N, 8, 6) of any family: with ``limits`` each existing
-    branch kept when in limits, else moved to its lowest in-limit representative where one exists; ``valid``/``inl`` (N, 8)."""
+    branch kept when in limits, else moved to its lowest in-limit representative where one
+    exists (:func:`_in_limit_rep`); ``valid``/``inl`` (N, 8)."""
     q = np.empty(6)
     for n in range(Q.shape[0]):
         for i in range(8):
@@ -468,14 +479,7 @@ def post_batch(Q, lo, hi, limits, valid, inl):
                 inl[n, i] = False
                 continue
             valid[n, i] = True
-            ok = True
-            for j in range(6):
-                x = Q[n, i, j]
-                if limits and not (lo[j] - _LIMIT_TOL <= x <= hi[j] + _LIMIT_TOL):
-                    x = _lowest(x, lo[j] - _LIMIT_TOL)  # the wrapped angle is kept when in limits
-                q[j] = x
-                if x > hi[j] + _LIMIT_TOL or x < lo[j] - _LIMIT_TOL:
-                    ok = False
+            ok = _in_limit_rep(Q[n, i], lo, hi, limits, q)
             inl[n, i] = ok
             if ok and limits:
                 for j in range(6):

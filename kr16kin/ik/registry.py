@@ -11,17 +11,18 @@ after which ``robot.ik(T, solver="mysolver")`` finds it.
 
 from __future__ import annotations
 
+import inspect
 from functools import lru_cache
 from importlib.metadata import EntryPoint, entry_points
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
-from ..errors import UnknownSolverError
+from ..errors import InputError, UnknownSolverError
 
 if TYPE_CHECKING:
     from ..robot import Robot
     from .base import IKSolver
 
-__all__ = ["GROUP", "available", "get", "solver_for"]
+__all__ = ["GROUP", "available", "check_options", "get", "solver_for"]
 
 GROUP = "kr16kin.ik_solvers"
 
@@ -54,3 +55,27 @@ def solver_for(robot: Robot, name: str) -> IKSolver:
     if name not in cache:
         cache[name] = get(name)(robot)
     return cache[name]
+
+
+_OPTIONS: dict[tuple[type, str], frozenset[str] | None] = {}
+
+
+def check_options(name: str, solver: Any, options: dict[str, Any], method: str = "solve") -> None:
+    """Refuse options the solver's ``method`` does not take, naming the ones it does.
+
+    Raises:
+        InputError: an option ``method`` has no parameter for (solvers taking ``**options``
+            accept everything).
+    """
+    key = (type(solver), method)
+    if key not in _OPTIONS:
+        params = inspect.signature(getattr(type(solver), method)).parameters.values()
+        _OPTIONS[key] = (None if any(p.kind is p.VAR_KEYWORD for p in params)
+                         else frozenset(p.name for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)
+                                        and p.name not in ("self", "target", "targets", "q_seed")))
+    accepted = _OPTIONS[key]
+    if accepted is not None:
+        bad = sorted(set(options) - accepted)
+        if bad:
+            raise InputError(f"solver {name!r} has no option {', '.join(map(repr, bad))}; "
+                             f"it takes {', '.join(sorted(accepted)) or 'no options'}")
