@@ -16,10 +16,10 @@ Conventions (see also the README):
 from __future__ import annotations
 
 import math
-
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
@@ -104,30 +104,51 @@ def _check_rotations(T: NDArray, what: str) -> None:
         raise InputError(f"{what}: last row must be [0, 0, 0, 1], got {np.array2string(bottom)}")
 
 
+@njit(cache=True)
+def _pose_ok(T: NDArray[np.float64]) -> bool:
+    """True when the 4x4 ``T`` is certainly a valid pose: finite, ``|R^T R - I|_F <= ORTHONORMAL_TOL``,
+    ``det R > 0``, last row exactly ``[0, 0, 0, 1]``. False means "check with numpy" (which
+    raises with the full message, or accepts a last row within 1e-12)."""
+    s = 0.0
+    for r in range(4):
+        for c in range(4):
+            s += T[r, c]
+    if not math.isfinite(s) or T[3, 0] != 0.0 or T[3, 1] != 0.0 or T[3, 2] != 0.0 or T[3, 3] != 1.0:
+        return False
+    err = 0.0
+    for i in range(3):
+        for j in range(i, 3):
+            g = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j] - (1.0 if i == j else 0.0)
+            err += g * g if i == j else 2.0 * g * g
+    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
+    return err <= ORTHONORMAL_TOL * ORTHONORMAL_TOL and det > 0.0
+
+
+_F64 = np.dtype(np.float64)
+
+
 def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
-    """Return ``target`` as a validated 4x4 float array.
+    """Return ``target`` as a validated 4x4 float array (always a copy).
 
     Accepts a 4x4 array-like or a :class:`pinocchio.SE3`.
 
     Raises:
         InputError: not 4x4, NaN/inf, a non-orthonormal rotation or a bad last row.
     """
-    if hasattr(target, "homogeneous") and hasattr(target, "rotation"):  # pinocchio.SE3
-        target = target.homogeneous
-    T = np.array(target, dtype=float)
-    if T.shape != (4, 4):
-        raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3, got shape {T.shape}")
-    # The same checks as _check_rotations in scalar Python (numpy reductions on a 4x4 cost
-    # ~20 us, most of a single-pose IK call); any doubt falls through to the numpy checks,
-    # which raise with the full message.
-    (a, b, c, x), (d, e, f, y), (g, h, i, z), last = T.tolist()
-    if not math.isfinite(a + b + c + x + d + e + f + y + g + h + i + z + sum(last)):
+    # Fast path (a float64 4x4 array: what every single-pose IK call passes): one compiled
+    # check, ~0.2 us; numpy reductions on a 4x4 cost ~20 us, most of a single-pose IK call.
+    # Any doubt falls through to the numpy checks, which raise with the full message.
+    if type(target) is np.ndarray and target.dtype is _F64 and target.shape == (4, 4):
+        T = target.copy()
+    else:
+        if hasattr(target, "homogeneous") and hasattr(target, "rotation"):  # pinocchio.SE3
+            target = target.homogeneous
+        T = np.array(target, dtype=float, order="C")
+        if T.shape != (4, 4):
+            raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3, got shape {T.shape}")
+    if not _pose_ok(T):
         _finite(T, what)
-    c00, c11, c22 = a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0
-    c01, c02, c12 = a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i
-    err = math.sqrt(c00 * c00 + c11 * c11 + c22 * c22 + 2.0 * (c01 * c01 + c02 * c02 + c12 * c12))
-    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
-    if not (err <= ORTHONORMAL_TOL and det > 0) or last != [0.0, 0.0, 0.0, 1.0]:
         _check_rotations(T, what)
     return T
 

@@ -484,10 +484,12 @@ class Robot:
             InputError: a malformed target or seed.
         """
         T = as_pose(target, "target")
+        s = solver_for(self, solver)
+        if q_seed is None and not options:  # the common call, without the keyword plumbing
+            return s.solve(T)
         seed = None if q_seed is None else check_q(q_seed, self.dof, "q_seed")
         if seed is not None and seed.ndim != 1:
             raise InputError(f"q_seed must have shape ({self.dof},), got {seed.shape}")
-        s = solver_for(self, solver)
         if options:
             check_options(solver, s, options)
         result = s.solve(T, q_seed=seed, **options)

@@ -240,6 +240,32 @@ def test_branch_index_is_the_label_branches_index(kr16):
     assert [b.index for b in r.branches] == list(r.info["branch_slots"])
 
 
+def test_compiled_result_equals_make_result_field_by_field(kr16):
+    # The closed-form solver builds its IKResult from one compiled call (residuals, limit flags,
+    # labels, Status/Turn); make_result builds it from Pinocchio FK and label_branches in numpy.
+    # Every field must agree, and the fast constructor must set exactly the dataclass fields.
+    from dataclasses import fields
+
+    from kr16kin.ik.base import IKResult, make_result
+
+    names = [f.name for f in fields(IKResult)]
+    for q in random_q(kr16, 50, seed=23):
+        T = kr16.fk(q)
+        for limits in (True, False):
+            r = kr16.ik(T, limits=limits)
+            assert list(r.__dict__) == names
+            m = make_result(kr16, T, r.solutions, solver="analytic", t_start=0.0, singular=r.singular)
+            np.testing.assert_array_equal(r.solutions, m.solutions)
+            np.testing.assert_allclose(r.position_residuals, m.position_residuals, rtol=0, atol=1e-14)
+            np.testing.assert_allclose(r.orientation_residuals, m.orientation_residuals, rtol=0, atol=1e-14)
+            assert r.branches == m.branches
+            np.testing.assert_array_equal(r.within_limits, m.within_limits)
+            assert r.within_limits.dtype == r.singular.dtype == bool
+            assert r.success is m.success is True and r.message == m.message == ""
+            assert np.array_equal(r.target, T) and r.target is not T
+            assert r.info["geometric_branches"] == int(kr16.ik_batch(T).valid.sum())
+
+
 # ----------------------------------------------------------------------------- hard cases
 
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -51,8 +52,8 @@ DUPLICATE_TOL = 1e-7
 _TWO_PI = 2 * np.pi
 
 
-#: Branch tuples by the kernel's label codes (the same few sequences recur along paths).
-_BRANCH_TUPLES: dict[bytes, tuple] = {}
+#: (branches, slots) by the bytes of the kernel's slots and label codes (the same few sequences recur).
+_LABELS: dict[bytes, tuple[tuple, tuple]] = {}
 
 
 @dataclass(frozen=True)
@@ -143,38 +144,40 @@ class AnalyticSolver:
         t0 = time.perf_counter()
         if self._opw:
             if q_seed is None:
-                n_geo, success, f, i, b = self._single(self._cf, self._ci, target, 0.0, 0.0, limits)
+                f, b = self._single(self._cf, self._ci, target, 0.0, 0.0, limits)
             else:
-                n_geo, success, f, i, b = self._single(self._cf, self._ci, target, float(q_seed[0]),
-                                                       float(q_seed[3]), limits)
+                f, b = self._single(self._cf, self._ci, target, float(q_seed[0]), float(q_seed[3]), limits)
         else:  # the family's own inverse, then the same compiled windings/residuals/labels
             T = target if self._tool_identity else target @ self._tool_inv
             Q, sing = self.family.inverse(T[None], q_seed)
             R = np.ascontiguousarray(Q[0])
             sg = np.zeros(8, bool) if sing is None else np.ascontiguousarray(sing[0], dtype=bool)
-            n_geo, success, f, i, b = self._single(self._cf, self._ci, target, R, ~np.isnan(R[:, 0]), sg, limits)
-        K = len(b) // 2
-        Q, pos, ori = f[:6 * K].reshape(K, 6), f[6 * K:7 * K], f[7 * K:]
-        lim, sing = b[:K], b[K:]
+            f, b = self._single(self._cf, self._ci, target, R, ~np.isnan(R[:, 0]), sg, limits)
+        K = len(b) >> 1
+        n_geo, success = f[:2].tolist()
+        pos, ori = f[2 + 6 * K:2 + 7 * K], f[2 + 7 * K:2 + 8 * K]
         message = ""
         if n_geo == 0:
             T = target if self._tool_identity else target @ self._tool_inv
             message = self.family.reach_message(T)
         elif K == 0:
-            message = (f"all {n_geo} geometric solutions lie outside the joint limits "
+            message = (f"all {n_geo:.0f} geometric solutions lie outside the joint limits "
                        "(limits=False gives the raw branches)")
         elif not success:
             message = (f"best residual {pos.min():.3g} m / {ori.min():.3g} rad exceeds tolerance "
                        f"{POSITION_TOL:g} m / {ORIENTATION_TOL:g} rad")
-        key = i[K:].tobytes()
-        branches = _BRANCH_TUPLES.get(key)
-        if branches is None:
-            if len(_BRANCH_TUPLES) > 4096:
-                _BRANCH_TUPLES.clear()
-            branches = _BRANCH_TUPLES[key] = tuple(map(BRANCH_TABLE.__getitem__, i[K:].tolist()))
-        return IKResult._unchecked(Q, branches, pos, ori, lim, sing, success, message, self.name, time.perf_counter() - t0,
-                        target, {"geometric_branches": n_geo, "branch_slots": tuple(i[:K].tolist()),
-                                 "family": self.family.kind})
+        key = f[2 + 8 * K:].tobytes()
+        labels = _LABELS.get(key)
+        if labels is None:
+            if len(_LABELS) > 4096:
+                _LABELS.clear()
+            codes = f[2 + 8 * K:].astype(np.int64).tolist()
+            branches = itemgetter(*codes[K:])(BRANCH_TABLE) if K > 1 else tuple(BRANCH_TABLE[c] for c in codes[K:])
+            labels = _LABELS[key] = (branches, tuple(codes[:K]))
+        return IKResult._unchecked(f[2:2 + 6 * K].reshape(K, 6), labels[0], pos, ori, b[:K], b[K:], success == 1.0,
+                                   message, self.name, time.perf_counter() - t0, target,
+                                   {"geometric_branches": int(n_geo), "branch_slots": labels[1],
+                                    "family": self.family.kind})
 
     # ------------------------------------------------------------------ batch
 

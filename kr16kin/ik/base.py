@@ -19,7 +19,7 @@ Branch labels (one function, :func:`label_branches`, for every solver and every 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Protocol, runtime_checkable
 
 import numpy as np
@@ -223,11 +223,17 @@ class IKResult:
     info: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def _unchecked(cls, *values: Any) -> IKResult:
+    def _unchecked(cls, solutions: Any, branches: Any, position_residuals: Any, orientation_residuals: Any,
+                   within_limits: Any, singular: Any, success: bool, message: str, solver: str, time_s: float,
+                   target: Any, info: dict[str, Any]) -> IKResult:
         """Build from the field values in order, bypassing the frozen dataclass ``__init__``
         (one ``object.__setattr__`` per field: ~1 us, a tenth of a closed-form solve)."""
-        obj = object.__new__(cls)
-        obj.__dict__.update(zip(_IKRESULT_FIELDS, values))
+        obj = _new(cls)
+        _setattr(obj, "__dict__", {
+            "solutions": solutions, "branches": branches, "position_residuals": position_residuals,
+            "orientation_residuals": orientation_residuals, "within_limits": within_limits, "singular": singular,
+            "success": success, "message": message, "solver": solver, "time_s": time_s, "target": target,
+            "info": info})
         return obj
 
     def __len__(self) -> int:
@@ -370,4 +376,5 @@ def _rotation_angles(R: NDArray[np.float64], R_target: NDArray[np.float64]) -> N
     return np.arctan2(0.5 * np.linalg.norm(axis, axis=1), 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0))
 
 
-_IKRESULT_FIELDS = tuple(f.name for f in fields(IKResult))
+_new, _setattr = object.__new__, object.__setattr__
+

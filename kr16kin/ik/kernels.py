@@ -229,87 +229,77 @@ def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sin
 
 
 @njit(cache=True, error_model="numpy")
-def _fk(W, code, Tb, F, q, out, w1, R, Rn, Ri, p, R1, p1):
-    """TCP pose of ``q`` through the joint tables ``W`` (6, 3, 10) into ``out`` (4x4), and the
-    wrist point (origin of joint 5) in joint-1 coordinates into ``w1`` (3,); the rest are work arrays.
+def _fk_rows(W, Tb, F, Q, n, out, w1):
+    """TCP poses of ``Q[:n]`` through the joint tables ``W`` (6, 3, 10) into ``out[:n]`` (4x4, the
+    last row not written), and the wrist points (origin of joint 5) in joint-1 coordinates into
+    ``w1[:n]`` (3,).
 
-    ``code[i]`` (from :func:`joint_codes`): ``8 * negative + 4 * identity_placement_rotation + axis``,
-    ``axis`` 0/1/2 for a joint turning about +-x/y/z of its frame (then only two columns of R
-    change), 3 for any other axis (the general Rodrigues product ``R @ (A0 + sin q A1 + cos q A2)``).
+    Each joint turns the frame by ``Rp @ Rot(axis, q) = A0 + sin q A1 + cos q A2`` (its table
+    ``W[i, :, 0:9]``) after moving along the placement ``W[i, :, 9]``. Scalar code, the frame in
+    locals: about 1.6x faster than array work space. Consecutive rows sharing A1-A3 share the
+    chain up to joint 3 (the two wrist branches of one arm posture do), computed once.
     """
-    for r in range(3):
-        p[r] = Tb[r, 3]
-        for c in range(3):
-            R[r, c] = Tb[r, c]
-    for i in range(W.shape[0]):
-        for r in range(3):
-            p[r] += R[r, 0] * W[i, 0, 9] + R[r, 1] * W[i, 1, 9] + R[r, 2] * W[i, 2, 9]
-        if i == 4:  # origin of joint 5, in joint-1 coordinates
-            for r in range(3):
-                w1[r] = R1[0, r] * (p[0] - p1[0]) + R1[1, r] * (p[1] - p1[1]) + R1[2, r] * (p[2] - p1[2])
-        s, c = math.sin(q[i]), math.cos(q[i])
-        axis = code[i] & 3
-        if axis == 3:
-            for r in range(3):
-                for k in range(3):
-                    Ri[r, k] = W[i, r, k] + s * W[i, r, 3 + k] + c * W[i, r, 6 + k]
-            for r in range(3):
-                for k in range(3):
-                    Rn[r, k] = R[r, 0] * Ri[0, k] + R[r, 1] * Ri[1, k] + R[r, 2] * Ri[2, k]
-            for r in range(3):
-                for k in range(3):
-                    R[r, k] = Rn[r, k]
+    k00 = k01 = k02 = k10 = k11 = k12 = k20 = k21 = k22 = kx = ky = kz = 0.0  # frame after joint 3
+    a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = ax = ay = az = 0.0  # frame of joint 1
+    pq0 = pq1 = pq2 = math.nan
+    for m in range(n):
+        q = Q[m]
+        if q[0] == pq0 and q[1] == pq1 and q[2] == pq2:
+            i0 = 3
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = k00, k01, k02, k10, k11, k12, k20, k21, k22
+            px, py, pz = kx, ky, kz
         else:
-            if code[i] & 8:  # about the negative axis: Rot(-a, q) = Rot(a, -q)
-                s = -s
-            if not code[i] & 4:  # R @ Rp, Rp = A0 + A2 (the placement rotation)
-                for r in range(3):
-                    for k in range(3):
-                        Rn[r, k] = (R[r, 0] * (W[i, 0, k] + W[i, 0, 6 + k]) + R[r, 1] * (W[i, 1, k] + W[i, 1, 6 + k])
-                                    + R[r, 2] * (W[i, 2, k] + W[i, 2, 6 + k]))
-                for r in range(3):
-                    for k in range(3):
-                        R[r, k] = Rn[r, k]
-            # R @ Rot(axis, q): columns a, b with Rot = [[c, -s], [s, c]] in the (a, b) plane
-            ja, jb = (1, 2) if axis == 0 else ((2, 0) if axis == 1 else (0, 1))
-            for r in range(3):
-                x, y = R[r, ja], R[r, jb]
-                R[r, ja] = x * c + y * s
-                R[r, jb] = y * c - x * s
-        if i == 0:
-            for r in range(3):
-                p1[r] = p[r]
-                for k in range(3):
-                    R1[r, k] = R[r, k]
-    for r in range(3):
+            i0 = 0
+            r00, r01, r02 = Tb[0, 0], Tb[0, 1], Tb[0, 2]
+            r10, r11, r12 = Tb[1, 0], Tb[1, 1], Tb[1, 2]
+            r20, r21, r22 = Tb[2, 0], Tb[2, 1], Tb[2, 2]
+            px, py, pz = Tb[0, 3], Tb[1, 3], Tb[2, 3]
+            pq0, pq1, pq2 = q[0], q[1], q[2]
+        for i in range(i0, 6):
+            tx, ty, tz = W[i, 0, 9], W[i, 1, 9], W[i, 2, 9]
+            px += r00 * tx + r01 * ty + r02 * tz
+            py += r10 * tx + r11 * ty + r12 * tz
+            pz += r20 * tx + r21 * ty + r22 * tz
+            if i == 4:  # origin of joint 5, in joint-1 coordinates
+                dx, dy, dz = px - ax, py - ay, pz - az
+                w1[m, 0] = a00 * dx + a10 * dy + a20 * dz
+                w1[m, 1] = a01 * dx + a11 * dy + a21 * dz
+                w1[m, 2] = a02 * dx + a12 * dy + a22 * dz
+            s, c = math.sin(q[i]), math.cos(q[i])
+            m00 = W[i, 0, 0] + s * W[i, 0, 3] + c * W[i, 0, 6]
+            m01 = W[i, 0, 1] + s * W[i, 0, 4] + c * W[i, 0, 7]
+            m02 = W[i, 0, 2] + s * W[i, 0, 5] + c * W[i, 0, 8]
+            m10 = W[i, 1, 0] + s * W[i, 1, 3] + c * W[i, 1, 6]
+            m11 = W[i, 1, 1] + s * W[i, 1, 4] + c * W[i, 1, 7]
+            m12 = W[i, 1, 2] + s * W[i, 1, 5] + c * W[i, 1, 8]
+            m20 = W[i, 2, 0] + s * W[i, 2, 3] + c * W[i, 2, 6]
+            m21 = W[i, 2, 1] + s * W[i, 2, 4] + c * W[i, 2, 7]
+            m22 = W[i, 2, 2] + s * W[i, 2, 5] + c * W[i, 2, 8]
+            r00, r01, r02 = (r00 * m00 + r01 * m10 + r02 * m20, r00 * m01 + r01 * m11 + r02 * m21,
+                             r00 * m02 + r01 * m12 + r02 * m22)
+            r10, r11, r12 = (r10 * m00 + r11 * m10 + r12 * m20, r10 * m01 + r11 * m11 + r12 * m21,
+                             r10 * m02 + r11 * m12 + r12 * m22)
+            r20, r21, r22 = (r20 * m00 + r21 * m10 + r22 * m20, r20 * m01 + r21 * m11 + r22 * m21,
+                             r20 * m02 + r21 * m12 + r22 * m22)
+            if i == 0:
+                ax, ay, az = px, py, pz
+                a00, a01, a02, a10, a11, a12, a20, a21, a22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
+            elif i == 2:
+                kx, ky, kz = px, py, pz
+                k00, k01, k02, k10, k11, k12, k20, k21, k22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
         for k in range(4):
-            out[r, k] = R[r, 0] * F[0, k] + R[r, 1] * F[1, k] + R[r, 2] * F[2, k]
-        out[r, 3] += p[r]
-
-
-def joint_codes(W: np.ndarray, tol: float = 0.0) -> np.ndarray:
-    """Per joint of the tables ``W`` (6, 3, 10): the ``code`` of :func:`_fk` (exact structure only:
-    an axis or placement that is not exactly principal/identity takes the general path)."""
-    codes = []
-    for A0, A1, A2 in ((w[:, 0:3], w[:, 3:6], w[:, 6:9]) for w in W):
-        Rp = A0 + A2
-        K = Rp.T @ A1  # the axis' cross-product matrix
-        a = np.array([K[2, 1], K[0, 2], K[1, 0]])
-        axis = int(np.argmax(np.abs(a)))
-        principal = abs(abs(a[axis]) - 1.0) <= tol and np.all(np.abs(np.delete(a, axis)) <= tol)
-        code = axis if principal else 3
-        if principal and np.array_equal(Rp, np.eye(3)):
-            code += 4
-        if principal and a[axis] < 0:
-            code += 8
-        codes.append(code)
-    return np.array(codes, dtype=np.int64)
+            out[m, 0, k] = r00 * F[0, k] + r01 * F[1, k] + r02 * F[2, k]
+            out[m, 1, k] = r10 * F[0, k] + r11 * F[1, k] + r12 * F[2, k]
+            out[m, 2, k] = r20 * F[0, k] + r21 * F[1, k] + r22 * F[2, k]
+        out[m, 0, 3] += px
+        out[m, 1, 3] += py
+        out[m, 2, 3] += pz
 
 
 def pack_constants(prm, order, pre, post, lo, hi, maxrep, W, Tb, F, forward, phi) -> tuple[np.ndarray, np.ndarray]:
     """The constants of :func:`opw_single` as one float and one int array (fewer arguments: less call overhead)."""
     cf = np.concatenate([np.ravel(x) for x in (prm, pre, post, lo, hi, W, Tb, F, forward, [phi])]).astype(float)
-    ci = np.concatenate([np.ravel(order), np.ravel(maxrep), joint_codes(np.asarray(W))]).astype(np.int64)
+    ci = np.concatenate([np.ravel(order), np.ravel(maxrep)]).astype(np.int64)
     return cf, ci
 
 
@@ -317,9 +307,14 @@ def pack_constants(prm, order, pre, post, lo, hi, maxrep, W, Tb, F, forward, phi
 def opw_single(cf, ci, target, q1_free, q4_free, limits):
     """Every solution of one TCP ``target`` (4x4): see the module docstring.
 
-    ``cf, ci``: from :func:`pack_constants`. Returns ``(n_geo, success, f, i, b)`` with, for K
-    solutions, ``f = [Q (K*6), pos (K), ori (K)]``, ``i = [slot (K), 64 * status + turn (K)]`` and
-    ``b = [within_limits (K), singular (K)]``; ``success``: some solution within 1e-9 m and 1e-9 rad.
+    ``cf, ci``: from :func:`pack_constants`. Returns ``(f, b)`` with, for K solutions (two arrays,
+    not five: each returned array costs a few hundred ns of boxing)::
+
+        f = [n_geo, success, Q (K*6), pos (K), ori (K), slot (K), 64 * status + turn (K)]
+        b = [within_limits (K), singular (K)]
+
+    ``n_geo``: geometric branches found (before limits); ``success`` (1.0/0.0): some solution
+    within 1e-9 m and 1e-9 rad; slots and labels are whole numbers stored as floats.
     """
     prm = cf[0:19]
     pre = cf[19:35].reshape(4, 4)
@@ -349,25 +344,23 @@ def post_single(cf, ci, target, R, v, sg, limits):
     phi = cf[278]
     order = ci[0:8]
     maxrep = ci[8:14]
-    code = ci[14:20]
     cap = 8
     for j in range(6):
         cap *= maxrep[j]
-    # all scratch space in three allocations (views below)
-    wf = np.empty(6 + 6 + 16 + 3 + 54 + 9 + 24 + 6 * cap)
-    wi = np.empty(cap + 12, np.int64)
-    done = np.zeros(8, np.bool_)
+    # all scratch space in two allocations (views below)
+    wf = np.empty(6 + 6 + 48 + 128 + 24 + 24 + 6 * cap)
+    wi = np.empty(cap + 20, np.int64)
     base = wf[0:6]
     cand = wf[6:12]
-    T = wf[12:28].reshape(4, 4)
-    w1 = wf[28:31]
-    w = wf[31:85].reshape(6, 3, 3)
-    wv = wf[85:94].reshape(3, 3)
-    res = wf[94:118].reshape(8, 3)  # pos, ori, back per slot
-    Q = wf[118:118 + 6 * cap].reshape(cap, 6)
+    Qfk = wf[12:60].reshape(8, 6)  # the first solution of each slot, for the residual FK
+    Tfk = wf[60:188].reshape(8, 4, 4)
+    w1 = wf[188:212].reshape(8, 3)
+    res = wf[212:236].reshape(8, 3)  # pos, ori, back per FK row
+    Q = wf[236:236 + 6 * cap].reshape(cap, 6)
     slot = wi[0:cap]
     nrep = wi[cap:cap + 6]
     idx = wi[cap + 6:cap + 12]
+    row = wi[cap + 12:cap + 20]  # FK row of each slot
     K = 0
     n_geo = 0
     for i in range(8):
@@ -418,52 +411,64 @@ def post_single(cf, ci, target, R, v, sg, limits):
                 if idx[j] < nrep[j]:
                     break
                 idx[j] = 0
-    f = np.empty(8 * K)
-    ii = np.empty(2 * K, np.int64)
+    f = np.empty(2 + 10 * K)
     b = np.empty(2 * K, np.bool_)
     # Residuals by FK of each geometric branch (slot); its windings q + 2 pi k are the same pose
     # and share them. Branch labels need the wrist point, also from this FK.
+    n_fk = 0
+    for sl in range(8):
+        row[sl] = -1
+    for kk in range(K):
+        sl = slot[kk]
+        if row[sl] < 0:
+            row[sl] = n_fk
+            for j in range(6):
+                Qfk[n_fk, j] = Q[kk, j]
+            n_fk += 1
+    _fk_rows(W, Tb, F, Qfk, n_fk, Tfk, w1)
+    for n in range(n_fk):
+        T = Tfk[n]
+        dx, dy, dz = T[0, 3] - target[0, 3], T[1, 3] - target[1, 3], T[2, 3] - target[2, 3]
+        res[n, 0] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        # rotation angle of M = T_R^T target_R, from its trace and skew part
+        tr = 0.0
+        for r in range(3):
+            tr += T[0, r] * target[0, r] + T[1, r] * target[1, r] + T[2, r] * target[2, r]
+        m21 = T[0, 2] * target[0, 1] + T[1, 2] * target[1, 1] + T[2, 2] * target[2, 1]
+        m12 = T[0, 1] * target[0, 2] + T[1, 1] * target[1, 2] + T[2, 1] * target[2, 2]
+        m02 = T[0, 0] * target[0, 2] + T[1, 0] * target[1, 2] + T[2, 0] * target[2, 2]
+        m20 = T[0, 2] * target[0, 0] + T[1, 2] * target[1, 0] + T[2, 2] * target[2, 0]
+        m10 = T[0, 1] * target[0, 0] + T[1, 1] * target[1, 0] + T[2, 1] * target[2, 0]
+        m01 = T[0, 0] * target[0, 1] + T[1, 0] * target[1, 1] + T[2, 0] * target[2, 1]
+        ax = math.sqrt((m21 - m12) ** 2 + (m02 - m20) ** 2 + (m10 - m01) ** 2)
+        res[n, 1] = math.atan2(0.5 * ax, 0.5 * (tr - 1.0))
+        res[n, 2] = 1.0 if w1[n, 0] * forward[0] + w1[n, 1] * forward[1] + w1[n, 2] * forward[2] < 0 else 0.0
     success = False
     for kk in range(K):
         q = Q[kk]
         sl = slot[kk]
-        if not done[sl]:
-            done[sl] = True
-            _fk(W, code, Tb, F, q, T, w1, w[0], w[1], w[2], wv[0], w[3], wv[1])
-            dx, dy, dz = T[0, 3] - target[0, 3], T[1, 3] - target[1, 3], T[2, 3] - target[2, 3]
-            res[sl, 0] = math.sqrt(dx * dx + dy * dy + dz * dz)
-            # rotation angle of M = T_R^T target_R, from its trace and skew part
-            tr = 0.0
-            for r in range(3):
-                tr += T[0, r] * target[0, r] + T[1, r] * target[1, r] + T[2, r] * target[2, r]
-            m21 = T[0, 2] * target[0, 1] + T[1, 2] * target[1, 1] + T[2, 2] * target[2, 1]
-            m12 = T[0, 1] * target[0, 2] + T[1, 1] * target[1, 2] + T[2, 1] * target[2, 2]
-            m02 = T[0, 0] * target[0, 2] + T[1, 0] * target[1, 2] + T[2, 0] * target[2, 2]
-            m20 = T[0, 2] * target[0, 0] + T[1, 2] * target[1, 0] + T[2, 2] * target[2, 0]
-            m10 = T[0, 1] * target[0, 0] + T[1, 1] * target[1, 0] + T[2, 1] * target[2, 0]
-            m01 = T[0, 0] * target[0, 1] + T[1, 0] * target[1, 1] + T[2, 0] * target[2, 1]
-            ax = math.sqrt((m21 - m12) ** 2 + (m02 - m20) ** 2 + (m10 - m01) ** 2)
-            res[sl, 1] = math.atan2(0.5 * ax, 0.5 * (tr - 1.0))
-            res[sl, 2] = 1.0 if w1[0] * forward[0] + w1[1] * forward[1] + w1[2] * forward[2] < 0 else 0.0
-        f[6 * K + kk] = res[sl, 0]
-        f[7 * K + kk] = res[sl, 1]
-        if res[sl, 0] <= _POSITION_TOL and res[sl, 1] <= _ORIENTATION_TOL:
+        n = row[sl]
+        f[2 + 6 * K + kk] = res[n, 0]
+        f[2 + 7 * K + kk] = res[n, 1]
+        if res[n, 0] <= _POSITION_TOL and res[n, 1] <= _ORIENTATION_TOL:
             success = True
         inside = True
         t = 0
         for j in range(6):
-            f[6 * kk + j] = q[j]
+            f[2 + 6 * kk + j] = q[j]
             if q[j] < lo[j] - _LIMIT_FLAG_TOL or q[j] > hi[j] + _LIMIT_FLAG_TOL:
                 inside = False
             if q[j] < 0:
                 t |= 1 << j
         up = _wrap(q[2] - phi) >= 0
         flip = q[4] <= 0
-        ii[kk] = sl
-        ii[K + kk] = 64 * (int(res[sl, 2] > 0) | (int(up) << 1) | (int(flip) << 2)) + t
+        f[2 + 8 * K + kk] = sl
+        f[2 + 9 * K + kk] = 64 * (int(res[n, 2] > 0) | (int(up) << 1) | (int(flip) << 2)) + t
         b[kk] = inside
         b[K + kk] = sg[order[sl]]
-    return n_geo, success, f, ii, b
+    f[0] = n_geo
+    f[1] = 1.0 if success else 0.0
+    return f, b
 
 
 @njit(cache=True, error_model="numpy")

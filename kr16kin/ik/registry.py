@@ -51,10 +51,14 @@ def get(name: str) -> type[IKSolver]:
 
 def solver_for(robot: Robot, name: str) -> IKSolver:
     """The instance of solver ``name`` for ``robot``, built once and kept on the robot."""
-    cache = robot.__dict__.setdefault("_ik_solvers", {})
-    if name not in cache:
-        cache[name] = get(name)(robot)
-    return cache[name]
+    try:
+        return robot.__dict__["_ik_solvers"][name]
+    except KeyError:
+        cache = robot.__dict__.setdefault("_ik_solvers", {})
+        cache[name] = solver = get(name)(robot)
+        return solver
+    except TypeError:  # an unhashable name
+        raise UnknownSolverError(name, available()) from None
 
 
 _OPTIONS: dict[tuple[type, str], frozenset[str] | None] = {}
