@@ -245,3 +245,48 @@ def test_special_values_and_near_singularities(arm):
     err = _poses_error(p, Q, T)
     assert (~np.isnan(err)).any(axis=1).all()
     assert np.nanmax(err) < 1e-10
+
+
+def test_single_pose_kernel_equals_the_family_inverse_path(arm):
+    """``robot.ik`` on a UR arm runs tool removal, the kernel and the windings in one compiled
+    call (``ur.single``); the same result must come from the Python path: the tool removed
+    in numpy, ``inverse_with_flags`` (through the family, in slot order), then
+    ``kernels.post_single``. With a tool frame, with and without a seed, on generic and
+    wrist-singular poses (where A6 is the seed's)."""
+    from kr16kin.ik import kernels
+    from kr16kin.ik.registry import solver_for
+
+    _, robot, _ = arm
+    tool = np.eye(4)
+    tool[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    tool[:3, 3] = (0.02, -0.01, 0.15)
+    tooled = robot.with_tool(tool)
+    s = solver_for(tooled, "analytic")
+    ci = s._ci.copy()
+    ci[:8] = np.arange(8)  # the family's inverse already returns slot order
+    rng = np.random.default_rng(31)
+    q = rng.uniform(robot.lower, robot.upper, (60, 6))
+    q[:20, 4] = 0.0
+    n_kept = 0
+    for k, (qk, T) in enumerate(zip(q, tooled.fk(q))):
+        seed = None if k % 2 else rng.uniform(-3, 3, 6)
+        for limits in (True, False):
+            r = s.solve(T, q_seed=seed, limits=limits)
+            Q, sing = s.family.inverse((T @ np.linalg.inv(tool))[None], seed)
+            R = np.ascontiguousarray(Q[0])
+            f, b = kernels.post_single(s._cf[:kernels.CF_SIZE], ci, T, R, ~np.isnan(R[:, 0]),
+                                       np.ascontiguousarray(sing[0]), limits)
+            K = len(b) // 2
+            assert len(r) == K > 0
+            np.testing.assert_allclose(r.solutions, f[2:2 + 6 * K].reshape(K, 6), rtol=0, atol=1e-12)
+            assert np.array_equal(r.within_limits, b[:K]) and np.array_equal(r.singular, b[K:])
+            # labels: equal, except that rounding may flip the sign of A5 = 0 at a wrist singularity
+            codes = np.array([64 * x.status + x.turn for x in r.branches])
+            assert np.array_equal(codes[~r.singular], f[2 + 9 * K:][~r.singular].astype(int))
+            assert list(r.info["branch_slots"]) == f[2 + 8 * K:2 + 9 * K].astype(int).tolist()
+            assert r.success and r.position_residuals.max() < 1e-10
+            if limits and k >= 20:  # generic: the generating configuration is among the solutions
+                assert np.abs(r.solutions - qk).max(1).min() < 1e-6
+            if seed is not None and k < 20:
+                n_kept += int(np.isclose(r.solutions[:, 5], seed[5], atol=1e-9).any())
+    assert n_kept >= 5  # the seed's A6 is used at the wrist singularity

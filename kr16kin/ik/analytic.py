@@ -15,8 +15,9 @@ Section 4; UR-type arms if ``kr16kin.ik.ur`` is installed). Steps of :meth:`~Ana
    parameters), limit flags, and branch labels by the rule of
    :func:`kr16kin.ik.base.label_branches` (the same for every solver).
 
-Steps 2-5 run in compiled code (:mod:`kr16kin.ik.kernels`, numba); for a family with its own
-inverse (UR) step 2 is that family's and steps 3-5 the same kernel.
+Steps 1-5 run in one compiled call (numba): :func:`kernels.opw_single <kr16kin.ik.kernels.opw_single>`,
+or for a family with its own inverse (UR) :func:`kr16kin.ik.ur.single`; both end in the same
+:func:`~kr16kin.ik.kernels.post_single` (steps 3-5). Python builds the result object only.
 
 Singularities: at A5 = 0 only A4 + A6 is determined, A4 keeps the seed's value (0 without a
 seed); with the wrist centre on the A1 axis A1 is free, the seed's A1 (or 0) is used; both are
@@ -98,6 +99,7 @@ class AnalyticSolver:
         self._tool_inv = np.linalg.inv(robot.tool)
         self._tool_identity = bool(np.array_equal(robot.tool, np.eye(4)))
         self._opw = self.family.kind == "opw"
+        self._free_wrist = 3 if self._opw else 5
         self._jit = self._kernel_args()
         self._single, self._cf, self._ci = self._jit["single"], self._jit["cf"], self._jit["ci"]
 
@@ -107,27 +109,31 @@ class AnalyticSolver:
 
         fam, robot, g = self.family, self.robot, _geometry(self.robot)
         opw_family = fam.kind == "opw"
-        # a family with its own inverse (UR) hands over branches already in slot order
         prm = kernels.pack_params(fam.params) if opw_family else np.zeros(19)
-        order = np.ascontiguousarray(fam.order if opw_family else np.arange(8), dtype=np.int64)
+        order = np.ascontiguousarray(fam.order, dtype=np.int64)  # slot i holds raw branch order[i]
         pre = np.linalg.inv(fam.T_base_family) if opw_family else np.eye(4)
         post = self._tool_inv @ np.linalg.inv(fam.T_family_tip) if opw_family else self._tool_inv
         lo, hi = np.ascontiguousarray(self._lower), np.ascontiguousarray(self._upper)
         maxrep = (1 + np.floor((hi - lo + 2 * LIMIT_TOL) / _TWO_PI)).astype(np.int64)
         cf, ci = kernels.pack_constants(prm, order, pre, post, lo, hi, maxrep, robot._W, robot._T_base_world,
                                         robot._T_last_tip @ robot.tool, g.forward, g.phi)
+        if opw_family:
+            single, batch = kernels.opw_single, kernels.opw_batch
+        else:  # the family's own compiled inverse, then the same windings/residuals/labels
+            from . import ur
+
+            cf = np.concatenate([cf, ur.pack_single(fam.params, self._tool_inv)])
+            single, batch = ur.single, kernels.post_batch
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
+        single(cf, ci, T0, 0.0, 0.0, True)
         if opw_family:
-            kernels.opw_single(cf, ci, T0, 0.0, 0.0, True)
-            kernels.opw_batch(prm, order, pre, post, T0[None], lo, hi, True, np.empty((1, 8, 6)),
-                              *(np.empty((1, 8), bool) for _ in range(3)))
+            batch(prm, order, pre, post, T0[None], lo, hi, True, np.empty((1, 8, 6)),
+                  *(np.empty((1, 8), bool) for _ in range(3)))
         else:
-            kernels.post_single(cf, ci, T0, np.zeros((8, 6)), np.ones(8, bool), np.zeros(8, bool), True)
-            kernels.post_batch(np.zeros((1, 8, 6)), lo, hi, True, np.empty((1, 8), bool), np.empty((1, 8), bool))
+            batch(np.zeros((1, 8, 6)), lo, hi, True, np.empty((1, 8), bool), np.empty((1, 8), bool))
         return {"prm": prm, "order": order, "pre": pre, "post": post, "lo": lo, "hi": hi, "cf": cf, "ci": ci,
-                "single": kernels.opw_single if opw_family else kernels.post_single,
-                "batch": kernels.opw_batch if opw_family else kernels.post_batch}
+                "single": single, "batch": batch}
 
     # ------------------------------------------------------------------ single pose
 
@@ -142,17 +148,10 @@ class AnalyticSolver:
             limits: True: only in-limit solutions, every winding; False: the raw 8 branches.
         """
         t0 = time.perf_counter()
-        if self._opw:
-            if q_seed is None:
-                f, b = self._single(self._cf, self._ci, target, 0.0, 0.0, limits)
-            else:
-                f, b = self._single(self._cf, self._ci, target, float(q_seed[0]), float(q_seed[3]), limits)
-        else:  # the family's own inverse, then the same compiled windings/residuals/labels
-            T = target if self._tool_identity else target @ self._tool_inv
-            Q, sing = self.family.inverse(T[None], q_seed)
-            R = np.ascontiguousarray(Q[0])
-            sg = np.zeros(8, bool) if sing is None else np.ascontiguousarray(sing[0], dtype=bool)
-            f, b = self._single(self._cf, self._ci, target, R, ~np.isnan(R[:, 0]), sg, limits)
+        if q_seed is None:
+            f, b = self._single(self._cf, self._ci, target, 0.0, 0.0, limits)
+        else:  # the free joints at singularities: A1, and A4 (OPW) or A6 (UR)
+            f, b = self._single(self._cf, self._ci, target, float(q_seed[0]), float(q_seed[self._free_wrist]), limits)
         K = len(b) >> 1
         n_geo, success = f[:2].tolist()
         pos, ori = f[2 + 6 * K:2 + 7 * K], f[2 + 7 * K:2 + 8 * K]

@@ -296,9 +296,15 @@ def _fk_rows(W, Tb, F, Q, n, out, w1):
         out[m, 2, 3] += pz
 
 
+#: Length of the float constants of :func:`post_single` (a family's own single-pose kernel,
+#: :func:`kr16kin.ik.ur.single`, appends its constants after them).
+CF_SIZE = 279
+
+
 def pack_constants(prm, order, pre, post, lo, hi, maxrep, W, Tb, F, forward, phi) -> tuple[np.ndarray, np.ndarray]:
     """The constants of :func:`opw_single` as one float and one int array (fewer arguments: less call overhead)."""
     cf = np.concatenate([np.ravel(x) for x in (prm, pre, post, lo, hi, W, Tb, F, forward, [phi])]).astype(float)
+    assert cf.shape == (CF_SIZE,), cf.shape
     ci = np.concatenate([np.ravel(order), np.ravel(maxrep)]).astype(np.int64)
     return cf, ci
 

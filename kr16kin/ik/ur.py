@@ -36,6 +36,8 @@ URDF limits (or declare the joints ``continuous``: one turn, [-pi, pi]) to get f
 Implementation: :func:`_solve` is the numpy reference of the steps above (all poses and
 branches at once); :func:`inverse` runs the same steps compiled with numba, pose by pose in
 scalar code (``_kernel``, cached on disk), microseconds a pose; the tests check that both agree.
+:func:`single` is the single-pose entry of ``robot.ik``: tool frame, ``_kernel`` and the
+analytic layer's windings, residuals and labels in one compiled call.
 
 Singularities (flagged by :func:`inverse_with_flags`): wrist (axis 6 parallel to axes
 2-4, both ``q5`` roots meet: a one-parameter family of solutions, since axes 4 and 6 are
@@ -55,6 +57,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError, KinematicsError
+from . import kernels
 
 __all__ = ["URParameters", "forward", "inverse", "inverse_with_flags", "FAMILY", "SINGULAR_TOL"]
 
@@ -644,6 +647,38 @@ def _kernel(c, RM, T, q1_free, q6_free, Q, S):  # noqa: C901 - one straight-line
                     Q[i, j, 3] = _wrap_pi(sg4 * th4)
                     Q[i, j, 4] = _wrap_pi(q5)
                     Q[i, j, 5] = _wrap_pi(q6)
+
+
+def pack_single(params: URParameters, tool_inv: ArrayLike) -> NDArray[np.float64]:
+    """The constants :func:`single` reads after :data:`kernels.CF_SIZE`: the kernel's (40), the
+    tip rotation at q = 0 (9) and the inverse tool frame (16)."""
+    return np.concatenate([_pack(params), np.ravel(params.tip_zero[:3, :3]), np.ravel(tool_inv)])
+
+
+@njit(cache=True, error_model="numpy")
+def single(cf, ci, target, q1_free, q6_free, limits):
+    """Every solution of one TCP ``target`` (4x4), compiled from end to end: the tool frame
+    removed, the 8 branches of :func:`_kernel`, then :func:`kernels.post_single` (slot order,
+    windings, residuals, labels; the same returns).
+
+    ``cf``: :func:`kernels.pack_constants` followed by :func:`pack_single`; ``ci``: the former's.
+    """
+    u = kernels.CF_SIZE
+    w = np.empty(16 + 48 + 8 + 2)
+    T = w[0:16].reshape(1, 4, 4)
+    Q = w[16:64].reshape(1, 8, 6)
+    S = w[64:72].reshape(1, 8)
+    free = w[72:74]
+    free[0] = q1_free
+    free[1] = q6_free
+    kernels._mat4(target, cf[u + 49:u + 65].reshape(4, 4), T[0])
+    _kernel(cf[u:u + 40], cf[u + 40:u + 49].reshape(3, 3), T, free[0:1], free[1:2], Q, S)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    for i in range(8):
+        v[i] = Q[0, i, 0] == Q[0, i, 0]  # not NaN
+        sg[i] = S[0, i] < SINGULAR_TOL
+    return kernels.post_single(cf, ci, target, Q[0], v, sg, limits)
 
 
 def _solve_fast(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
