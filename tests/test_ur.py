@@ -249,7 +249,7 @@ def test_special_values_and_near_singularities(arm):
 
 def test_single_pose_kernel_equals_the_family_inverse_path(arm):
     """``robot.ik`` on a UR arm runs tool removal, the kernel and the windings in one compiled
-    call (``ur.single``); the same result must come from the Python path: the tool removed
+    call (``kernels.ur_single``); the same result must come from the Python path: the tool removed
     in numpy, ``inverse_with_flags`` (through the family, in slot order), then
     ``kernels.post_single``. With a tool frame, with and without a seed, on generic and
     wrist-singular poses (where A6 is the seed's)."""
@@ -282,8 +282,8 @@ def test_single_pose_kernel_equals_the_family_inverse_path(arm):
             assert np.array_equal(r.within_limits, b[:K]) and np.array_equal(r.singular, b[K:])
             # labels: equal, except that rounding may flip the sign of A5 = 0 at a wrist singularity
             codes = np.array([64 * x.status + x.turn for x in r.branches])
-            assert np.array_equal(codes[~r.singular], f[2 + 9 * K:][~r.singular].astype(int))
-            assert list(r.info["branch_slots"]) == f[2 + 8 * K:2 + 9 * K].astype(int).tolist()
+            assert np.array_equal(codes[~r.singular], f[2 + 9 * K:].view(np.int64)[~r.singular])
+            assert list(r.info["branch_slots"]) == f[2 + 8 * K:2 + 9 * K].view(np.int64).tolist()
             assert r.success and r.position_residuals.max() < 1e-10
             if limits and k >= 20:  # generic: the generating configuration is among the solutions
                 assert np.abs(r.solutions - qk).max(1).min() < 1e-6

@@ -33,6 +33,7 @@ from typing import Any, Callable
 import numpy as np
 
 from kr16kin import Robot
+from kr16kin.ik.analytic import _LABELS
 from kr16kin.ik.registry import solver_for
 from kr16kin.poses import as_pose
 
@@ -127,10 +128,15 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         f()
         return time.perf_counter() - t0
 
-    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_raw", "solve", "as_pose", "eaik", "ssik", "batch",
-                                                 "solve_batch", "eaik_b1", "eaik_b2")}
+    def ik_cold(t: Any) -> Any:  # as if every pose had a label sequence never seen before
+        _LABELS.clear()
+        return tooled.ik(t)
+
+    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
+                                                 "batch", "solve_batch", "eaik_b1", "eaik_b2")}
     runs: list[tuple[str, Callable[[], float]]] = [
         ("ik", lambda: loop(tooled.ik, Ts)),
+        ("ik_cold", lambda: loop(ik_cold, Ts)),
         ("ik_raw", lambda: loop(lambda t: tooled.ik(t, limits=False), Ts)),
         ("solve", lambda: loop(solver.solve, Ts)),
         ("as_pose", lambda: loop(as_pose, Ts)),
@@ -152,7 +158,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     eaik_n = np.mean([int(np.sum(~np.asarray(e.is_LS, bool))) for e in er.calculate_IK_batched(T_list[:n_single], 1)])
     out = {
         "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats,
-        "ik_us": _median_us(s["ik"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
+        "ik_us": _median_us(s["ik"], n_single), "ik_cold_us": _median_us(s["ik_cold"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
         "sols_ik_raw": float(np.mean([len(tooled.ik(t, limits=False)) for t in Ts])), "solve_us": _median_us(s["solve"], n_single),
         "as_pose_us": _median_us(s["as_pose"], n_single), "eaik_us": _median_us(s["eaik"], n_single),
         "batch_us": _median_us(s["batch"], n), "solve_batch_us": _median_us(s["solve_batch"], n),
@@ -180,7 +186,7 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
         "`python tools/bench_ik.py` reproduces this file.",
         "",
     ]
-    for label, r in rows:
+    for n_arm, (label, r) in enumerate(rows):
         ssik_us = f"{r['ssik_us']:.1f}" if "ssik_us" in r else "n/a"
         ssik_sols = f"{r['sols_ssik']:.2f}" if "sols_ssik" in r else "n/a"
         ratio_b = r["batch_us"] / r["eaik_b1_us"]
@@ -195,6 +201,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             "| --- | ---: | ---: |",
             f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult | {r['ik_us']:.1f} | "
             f"{r['sols_ik']:.2f} |",
+            f"| `robot.ik(T)` with the label cache cleared before each call (worst case: no label sequence "
+            f"seen before) | {r['ik_cold_us']:.1f} | |",
             f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
             f"| of which the target validation (`kr16kin.poses.as_pose`) | {r['as_pose_us']:.1f} | |",
             f"| `robot.ik(T, limits=False)`: the geometric branches only, as eaik | {r['ik_raw_us']:.1f} | "
@@ -207,7 +215,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             f"| eaik `calculate_IK_batched`, 1 thread | {r['eaik_b1_us']:.2f} | |",
             f"| eaik `calculate_IK_batched`, 2 threads | {r['eaik_b2_us']:.2f} | |",
             "",
-            "| target (issue 3) | measured | met |",
+            "| target (issue 3) | measured | met |" if n_arm == 0 else
+            "| issue 3's targets (set for the KR 16-2), applied to this arm | measured | met |",
             "| --- | ---: | :---: |",
             f"| batched <= 1/3 of eaik batched (1 thread) per pose | {ratio_b:.2f} of eaik "
             f"({r['eaik_b1_us'] / r['batch_us']:.1f}x faster) | {'yes' if ratio_b <= 1 / 3 else 'no'} |",
@@ -226,7 +235,10 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
         "ssik and `robot.ik` return every in-limit solution including the extra windings of joints whose range "
         "exceeds 360 deg (A1, A4, A6 on the KR 16-2; all but the elbow on the UR5: up to 8 x 2^5 = 256), hence more "
         "solutions per pose. "
-        "`robot.ik_batch` keeps 8 fixed slots (one representative each). ",
+        "`robot.ik_batch` keeps 8 fixed slots (one representative each). "
+        "`robot.ik` keeps the tuples of branch labels it has built, keyed by the pose's label codes (the same "
+        "sequences recur: 2000 random KR 16-2 poses give about 450); every repeat after the first finds them, "
+        "hence the worst-case row with the cache cleared before each call.",
         "",
     ]
     return "\n".join(lines)

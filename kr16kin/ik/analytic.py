@@ -16,7 +16,7 @@ Section 4; UR-type arms if ``kr16kin.ik.ur`` is installed). Steps of :meth:`~Ana
    :func:`kr16kin.ik.base.label_branches` (the same for every solver).
 
 Steps 1-5 run in one compiled call (numba): :func:`kernels.opw_single <kr16kin.ik.kernels.opw_single>`,
-or for a family with its own inverse (UR) :func:`kr16kin.ik.ur.single`; both end in the same
+or for a family with its own inverse (UR) :func:`kernels.ur_single <kr16kin.ik.kernels.ur_single>`; both end in the same
 :func:`~kr16kin.ik.kernels.post_single` (steps 3-5). Python builds the result object only.
 
 Singularities: at A5 = 0 only A4 + A6 is determined, A4 keeps the seed's value (0 without a
@@ -123,7 +123,7 @@ class AnalyticSolver:
             from . import ur
 
             cf = np.concatenate([cf, ur.pack_single(fam.params, self._tool_inv)])
-            single, batch = ur.single, kernels.post_batch
+            single, batch = kernels.ur_single, kernels.post_batch
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
         single(cf, ci, T0, 0.0, 0.0, True)
@@ -170,7 +170,7 @@ class AnalyticSolver:
         if labels is None:
             if len(_LABELS) > 4096:
                 _LABELS.clear()
-            codes = f[2 + 8 * K:].astype(np.int64).tolist()
+            codes = f[2 + 8 * K:].view(np.int64).tolist()
             branches = itemgetter(*codes[K:])(BRANCH_TABLE) if K > 1 else tuple(BRANCH_TABLE[c] for c in codes[K:])
             labels = _LABELS[key] = (branches, tuple(codes[:K]))
         return IKResult._unchecked(f[2:2 + 6 * K].reshape(K, 6), labels[0], pos, ori, b[:K], b[K:], success == 1.0,

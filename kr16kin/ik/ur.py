@@ -35,9 +35,10 @@ URDF limits (or declare the joints ``continuous``: one turn, [-pi, pi]) to get f
 
 Implementation: :func:`_solve` is the numpy reference of the steps above (all poses and
 branches at once); :func:`inverse` runs the same steps compiled with numba, pose by pose in
-scalar code (``_kernel``, cached on disk), microseconds a pose; the tests check that both agree.
-:func:`single` is the single-pose entry of ``robot.ik``: tool frame, ``_kernel`` and the
-analytic layer's windings, residuals and labels in one compiled call.
+scalar code (:func:`kr16kin.ik.kernels.ur_raw`, cached on disk), microseconds a pose; the
+tests check that both agree. :func:`kr16kin.ik.kernels.ur_single` is the single-pose entry of
+``robot.ik``: tool frame, the inverse and the analytic layer's windings, residuals and labels
+in one compiled call.
 
 Singularities (flagged by :func:`inverse_with_flags`): wrist (axis 6 parallel to axes
 2-4, both ``q5`` roots meet: a one-parameter family of solutions, since axes 4 and 6 are
@@ -49,11 +50,9 @@ keeps one representative configuration that reproduces the pose; nothing divides
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError, KinematicsError
@@ -69,13 +68,13 @@ AXIS_TOL = 1e-7
 DIST_TOL = 1e-7
 #: Slack allowed beyond |cos| = 1 before a branch is declared out of reach (for the elbow
 #: folded, times |a2 - a3| / (a2 + a3): the same slack in distance as stretched).
-REACH_TOL = 1e-10
+REACH_TOL = kernels.UR_REACH_TOL
 #: ``sin`` of a branch angle under which the branch counts as singular.
-SINGULAR_TOL = 1e-6
+SINGULAR_TOL = kernels.UR_SINGULAR_TOL
 #: Wrist sine under which q6 is free (turning it moves the pose by under 3e-13).
-WRIST_EXACT = 1e-13
+WRIST_EXACT = kernels.UR_WRIST_EXACT
 #: Wrist sine under which q6 may be nudged back into the elbow's reach (see _solve, step 4).
-WRIST_NEAR = 1e-6
+WRIST_NEAR = kernels.UR_WRIST_NEAR
 
 
 def _wrap(x: NDArray) -> NDArray:
@@ -450,11 +449,9 @@ def inverse_with_flags(
 
 # ----------------------------------------------------------------------------- compiled kernel
 #
-# The same computation as _solve, pose by pose in scalar code (numba): _solve's numpy
-# temporaries make one pose cost ~1 ms; the kernel takes microseconds. _solve stays the
+# The same computation as _solve, pose by pose in scalar code (kernels.ur_raw, numba): _solve's
+# numpy temporaries make one pose cost ~1 ms; the kernel takes microseconds. _solve stays the
 # readable reference, and tests/test_ur.py checks that both agree.
-
-_TWO_PI = 2.0 * math.pi
 
 
 def _pack(params: URParameters) -> NDArray[np.float64]:
@@ -480,205 +477,10 @@ def _pack(params: URParameters) -> NDArray[np.float64]:
     return np.ascontiguousarray(c, dtype=float)
 
 
-@njit(cache=True, inline="always")
-def _cross(a0, a1, a2, b0, b1, b2):
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
-
-@njit(cache=True, inline="always")
-def _rot3(h0, h1, h2, c, s, x0, x1, x2):
-    """Rotate ``x`` about the unit axis ``h`` by the angle of cosine ``c``, sine ``s`` (Rodrigues)."""
-    k0, k1, k2 = _cross(h0, h1, h2, x0, x1, x2)
-    d = (h0 * x0 + h1 * x1 + h2 * x2) * (1.0 - c)
-    return x0 * c + k0 * s + h0 * d, x1 * c + k1 * s + h1 * d, x2 * c + k2 * s + h2 * d
-
-
-@njit(cache=True, inline="always")
-def _wrap_pi(x):
-    """``x`` wrapped to (-pi, pi], as ``pi - mod(pi - x, 2 pi)``."""
-    t = math.pi - x
-    return math.pi - (t - _TWO_PI * math.floor(t / _TWO_PI))
-
-
-@njit(cache=True, inline="always")
-def _wrap_m(x):
-    """``x`` wrapped to [-pi, pi), as ``mod(x + pi, 2 pi) - pi``."""
-    t = x + math.pi
-    return t - _TWO_PI * math.floor(t / _TWO_PI) - math.pi
-
-
-@njit(cache=True, error_model="numpy")
-def _kernel(c, RM, T, q1_free, q6_free, Q, S):  # noqa: C901 - one straight-line derivation
-    """Branches ``Q`` (N, 8, 6) and double-root sines ``S`` (N, 8) of the poses ``T`` (N, 4, 4)."""
-    h10, h11, h12, n0, n1, n2 = c[0], c[1], c[2], c[3], c[4], c[5]
-    h50, h51, h52, h60, h61, h62 = c[6], c[7], c[8], c[9], c[10], c[11]
-    y0_, y1_, y2_ = c[12], c[13], c[14]  # ey
-    p00, p01, p02, A20, A21, A22 = c[15], c[16], c[17], c[18], c[19], c[20]
-    wt0, wt1, wt2, m60, m61, m62 = c[21], c[22], c[23], c[24], c[25], c[26]
-    delta, C, A, B, Rr2, ux, uy = c[27], c[28], c[29], c[30], c[31], c[32], c[33]
-    al_a, al_b, L1, L2, sg3, sg4 = c[34], c[35], c[36], c[37], c[38], c[39]
-    # e1 = h1, e2 = -ey
-    phi5 = math.atan2(B, A)
-    sqR = math.sqrt(Rr2)
-    ru = math.hypot(ux, uy)
-    aux = math.atan2(uy, ux)
-    LL = L1 * L1 + L2 * L2
-    fold = abs(L1 - L2) / (L1 + L2)
-    for i in range(T.shape[0]):
-        R00, R01, R02 = T[i, 0, 0], T[i, 0, 1], T[i, 0, 2]
-        R10, R11, R12 = T[i, 1, 0], T[i, 1, 1], T[i, 1, 2]
-        R20, R21, R22 = T[i, 2, 0], T[i, 2, 1], T[i, 2, 2]
-        # 1. shoulder
-        W0_ = T[i, 0, 3] + R00 * wt0 + R01 * wt1 + R02 * wt2
-        W1_ = T[i, 1, 3] + R10 * wt0 + R11 * wt1 + R12 * wt2
-        W2_ = T[i, 2, 3] + R20 * wt0 + R21 * wt1 + R22 * wt2
-        v0, v1, v2 = W0_ - p00, W1_ - p01, W2_ - p02
-        vx = v0 * n0 + v1 * n1 + v2 * n2
-        vy = v0 * y0_ + v1 * y1_ + v2 * y2_
-        r = math.hypot(vx, vy)
-        on_axis = r < 1e-12
-        ratio = 0.0 if on_axis else delta / r
-        ok1 = abs(ratio) <= 1.0 + REACH_TOL
-        ac1 = math.acos(min(1.0, max(-1.0, ratio)))
-        phi = q1_free[i] if on_axis else math.atan2(vy, vx)
-        sin1 = 0.0 if on_axis else math.sin(ac1)
-        # axis 6 of the target in the base frame
-        t60 = R00 * m60 + R01 * m61 + R02 * m62
-        t61 = R10 * m60 + R11 * m61 + R12 * m62
-        t62 = R20 * m60 + R21 * m61 + R22 * m62
-        for s in range(2):
-            q1 = phi if on_axis else (phi + ac1 if s == 0 else phi - ac1)
-            c1, s1 = math.cos(q1), math.sin(q1)
-            r0, r1, r2 = c1 * n0 + s1 * y0_, c1 * n1 + s1 * y1_, c1 * n2 + s1 * y2_  # R1 n
-            # 2. wrist
-            c5 = r0 * t60 + r1 * t61 + r2 * t62
-            k0, k1, k2 = _cross(r0, r1, r2, t60, t61, t62)
-            sin2 = k0 * k0 + k1 * k1 + k2 * k2 - (1.0 - Rr2) + 2.0 * c5 * C - C * C
-            x5 = (c5 - C) / sqR
-            ac5 = math.atan2(math.sqrt(max(sin2, 0.0)), c5 - C)
-            # y = RM^T-free form of step 3: y = R_M (R_T^T R1n)
-            a0 = R00 * r0 + R10 * r1 + R20 * r2
-            a1 = R01 * r0 + R11 * r1 + R21 * r2
-            a2 = R02 * r0 + R12 * r1 + R22 * r2
-            yv0 = RM[0, 0] * a0 + RM[0, 1] * a1 + RM[0, 2] * a2
-            yv1 = RM[1, 0] * a0 + RM[1, 1] * a1 + RM[1, 2] * a2
-            yv2 = RM[2, 0] * a0 + RM[2, 1] * a1 + RM[2, 2] * a2
-            dy = yv0 * h60 + yv1 * h61 + yv2 * h62
-            yp0, yp1, yp2 = yv0 - dy * h60, yv1 - dy * h61, yv2 - dy * h62
-            nyp = math.sqrt(yp0 * yp0 + yp1 * yp1 + yp2 * yp2)
-            # step 4 constants of this shoulder: E1^-1 W in the plane
-            b0, b1, b2 = _rot3(h10, h11, h12, c1, -s1, v0, v1, v2)
-            wb0, wb1, wb2 = p00 + b0 - A20, p01 + b1 - A21, p02 + b2 - A22
-            cx = wb0 * h10 + wb1 * h11 + wb2 * h12
-            cy = -(wb0 * y0_ + wb1 * y1_ + wb2 * y2_)
-            for w in range(2):
-                q5 = phi5 + ac5 if w == 0 else phi5 - ac5
-                cq5, sq5 = math.cos(q5), math.sin(q5)
-                u0, u1, u2 = _rot3(h50, h51, h52, cq5, -sq5, n0, n1, n2)  # R5^T n
-                du = u0 * h60 + u1 * h61 + u2 * h62
-                up0, up1, up2 = u0 - du * h60, u1 - du * h61, u2 - du * h62
-                nup = math.sqrt(up0 * up0 + up1 * up1 + up2 * up2)
-                x0, x1, x2 = _cross(yp0, yp1, yp2, up0, up1, up2)
-                sn = x0 * h60 + x1 * h61 + x2 * h62
-                cs = yp0 * up0 + yp1 * up1 + yp2 * up2
-                wsine = min(nyp, nup)
-                wrist_sing = wsine < WRIST_EXACT
-                q6 = q6_free[i] if wrist_sing else math.atan2(sn, cs)
-                g0, g1, g2 = _rot3(h50, h51, h52, cq5, -sq5, h10, h11, h12)  # R5^T h1
-                psi = 0.0
-                k = 0.0
-                tx = 0.0
-                ty = 0.0
-                for rep in range(2):
-                    if rep == 1:
-                        near = not wrist_sing
-                        if abs(k) <= (1.0 if near else 1.0 + (REACH_TOL if k > 0 else REACH_TOL * fold)) \
-                                or wsine >= WRIST_NEAR:
-                            break
-                        rc = math.hypot(cx, cy)
-                        if near:
-                            D2 = (L1 + L2) ** 2 if k > 0 else (L1 - L2) ** 2
-                        else:
-                            D2 = LL
-                        cos_t = (D2 - rc * rc - ru * ru) / max(2.0 * rc * ru, 1e-300)
-                        base = math.atan2(cy, cx) - aux
-                        a = math.acos(min(1.0, max(-1.0, cos_t)))
-                        target = base + a
-                        if near and abs(_wrap_m(base - a - psi)) < abs(_wrap_m(base + a - psi)):
-                            target = base - a
-                        s_dir = 1.0 if x5 > 0 else (-1.0 if x5 < 0 else 0.0)
-                        dq6 = _wrap_m(s_dir * (psi - target))
-                        if near and abs(dq6) * wsine >= 1e-12:
-                            break
-                        q6 = q6 + dq6
-                    z0, z1, z2 = _rot3(h60, h61, h62, math.cos(q6), -math.sin(q6), g0, g1, g2)
-                    # R_M^T z, then R_T, then R1^T
-                    d0 = RM[0, 0] * z0 + RM[1, 0] * z1 + RM[2, 0] * z2
-                    d1 = RM[0, 1] * z0 + RM[1, 1] * z1 + RM[2, 1] * z2
-                    d2 = RM[0, 2] * z0 + RM[1, 2] * z1 + RM[2, 2] * z2
-                    f0 = R00 * d0 + R01 * d1 + R02 * d2
-                    f1 = R10 * d0 + R11 * d1 + R12 * d2
-                    f2 = R20 * d0 + R21 * d1 + R22 * d2
-                    e0, e1_, e2_ = _rot3(h10, h11, h12, c1, -s1, f0, f1, f2)
-                    psi = math.atan2(-(e0 * y0_ + e1_ * y1_ + e2_ * y2_), e0 * h10 + e1_ * h11 + e2_ * h12)
-                    cp, sp = math.cos(psi), math.sin(psi)
-                    tx = cx + cp * ux - sp * uy
-                    ty = cy + sp * ux + cp * uy
-                    k = (tx * tx + ty * ty - LL) / (2.0 * L1 * L2)
-                ok = ok1 and abs(k) <= 1.0 + (REACH_TOL if k > 0 else REACH_TOL * fold)
-                ac3 = math.acos(min(1.0, max(-1.0, k)))
-                sine = min(sin1, math.sin(ac3), math.sin(ac5))
-                at = math.atan2(ty, tx)
-                for e in range(2):
-                    j = 4 * s + 2 * e + w
-                    S[i, j] = sine
-                    if not ok:
-                        for m in range(6):
-                            Q[i, j, m] = np.nan
-                        continue
-                    th3 = al_a - al_b + (ac3 if e == 0 else -ac3)
-                    gx = L1 * math.cos(al_a) + L2 * math.cos(al_b + th3)
-                    gy = L1 * math.sin(al_a) + L2 * math.sin(al_b + th3)
-                    th2 = at - math.atan2(gy, gx)
-                    th4 = psi - th2 - th3
-                    Q[i, j, 0] = _wrap_pi(q1)
-                    Q[i, j, 1] = _wrap_pi(th2)
-                    Q[i, j, 2] = _wrap_pi(sg3 * th3)
-                    Q[i, j, 3] = _wrap_pi(sg4 * th4)
-                    Q[i, j, 4] = _wrap_pi(q5)
-                    Q[i, j, 5] = _wrap_pi(q6)
-
-
 def pack_single(params: URParameters, tool_inv: ArrayLike) -> NDArray[np.float64]:
-    """The constants :func:`single` reads after :data:`kernels.CF_SIZE`: the kernel's (40), the
-    tip rotation at q = 0 (9) and the inverse tool frame (16)."""
+    """The constants :func:`kr16kin.ik.kernels.ur_single` reads after ``kernels.CF_SIZE``: the
+    kernel's (40), the tip rotation at q = 0 (9) and the inverse tool frame (16)."""
     return np.concatenate([_pack(params), np.ravel(params.tip_zero[:3, :3]), np.ravel(tool_inv)])
-
-
-@njit(cache=True, error_model="numpy")
-def single(cf, ci, target, q1_free, q6_free, limits):
-    """Every solution of one TCP ``target`` (4x4), compiled from end to end: the tool frame
-    removed, the 8 branches of :func:`_kernel`, then :func:`kernels.post_single` (slot order,
-    windings, residuals, labels; the same returns).
-
-    ``cf``: :func:`kernels.pack_constants` followed by :func:`pack_single`; ``ci``: the former's.
-    """
-    u = kernels.CF_SIZE
-    w = np.empty(16 + 48 + 8 + 2)
-    T = w[0:16].reshape(1, 4, 4)
-    Q = w[16:64].reshape(1, 8, 6)
-    S = w[64:72].reshape(1, 8)
-    free = w[72:74]
-    free[0] = q1_free
-    free[1] = q6_free
-    kernels._mat4(target, cf[u + 49:u + 65].reshape(4, 4), T[0])
-    _kernel(cf[u:u + 40], cf[u + 40:u + 49].reshape(3, 3), T, free[0:1], free[1:2], Q, S)
-    v = np.empty(8, np.bool_)
-    sg = np.empty(8, np.bool_)
-    for i in range(8):
-        v[i] = Q[0, i, 0] == Q[0, i, 0]  # not NaN
-        sg[i] = S[0, i] < SINGULAR_TOL
-    return kernels.post_single(cf, ci, target, Q[0], v, sg, limits)
 
 
 def _solve_fast(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
@@ -693,5 +495,5 @@ def _solve_fast(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     q1f = np.ascontiguousarray(np.broadcast_to(np.asarray(q1_free, dtype=float), (N,)))
     q6f = np.ascontiguousarray(np.broadcast_to(np.asarray(q6_free, dtype=float), (N,)))
     Q, S = np.empty((N, 8, 6)), np.empty((N, 8))
-    _kernel(c, np.ascontiguousarray(params.tip_zero[:3, :3]), T, q1f, q6f, Q, S)
+    kernels.ur_raw(c, np.ascontiguousarray(params.tip_zero[:3, :3]), T, q1f, q6f, Q, S)
     return Q, S
