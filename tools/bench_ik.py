@@ -132,10 +132,20 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         _LABELS.clear()
         return tooled.ik(t)
 
-    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
+    # a stream of poses never solved before: each repeat its own n_single poses, the cache emptied at the start
+    fresh = iter(tooled.fk_batch(rng.uniform(robot.lower, robot.upper, (repeats * n_single, robot.dof)))
+                 .reshape(repeats, n_single, 4, 4))
+
+    def ik_fresh() -> float:
+        poses = next(fresh)
+        _LABELS.clear()
+        return loop(tooled.ik, poses)
+
+    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_fresh", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
                                                  "batch", "solve_batch", "eaik_b1", "eaik_b2")}
     runs: list[tuple[str, Callable[[], float]]] = [
         ("ik", lambda: loop(tooled.ik, Ts)),
+        ("ik_fresh", ik_fresh),
         ("ik_cold", lambda: loop(ik_cold, Ts)),
         ("ik_raw", lambda: loop(lambda t: tooled.ik(t, limits=False), Ts)),
         ("solve", lambda: loop(solver.solve, Ts)),
@@ -158,7 +168,8 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     eaik_n = np.mean([int(np.sum(~np.asarray(e.is_LS, bool))) for e in er.calculate_IK_batched(T_list[:n_single], 1)])
     out = {
         "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats,
-        "ik_us": _median_us(s["ik"], n_single), "ik_cold_us": _median_us(s["ik_cold"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
+        "ik_us": _median_us(s["ik"], n_single), "ik_cold_us": _median_us(s["ik_cold"], n_single),
+        "ik_fresh_us": _median_us(s["ik_fresh"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
         "sols_ik_raw": float(np.mean([len(tooled.ik(t, limits=False)) for t in Ts])), "solve_us": _median_us(s["solve"], n_single),
         "as_pose_us": _median_us(s["as_pose"], n_single), "eaik_us": _median_us(s["eaik"], n_single),
         "batch_us": _median_us(s["batch"], n), "solve_batch_us": _median_us(s["solve_batch"], n),
@@ -201,6 +212,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             "| --- | ---: | ---: |",
             f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult | {r['ik_us']:.1f} | "
             f"{r['sols_ik']:.2f} |",
+            f"| `robot.ik(T)` on a stream of poses never solved before (label cache empty at its start) | "
+            f"{r['ik_fresh_us']:.1f} | |",
             f"| `robot.ik(T)` with the label cache cleared before each call (worst case: no label sequence "
             f"seen before) | {r['ik_cold_us']:.1f} | |",
             f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
@@ -224,6 +237,10 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             f"{r['solve_batch_us'] / r['eaik_b1_us']:.2f} of eaik | |",
             f"| batched vs eaik batched, 2 threads | {r['batch_us'] / r['eaik_b2_us']:.2f} of eaik | |",
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
+            f"| the same on a stream of poses never solved before | {r['ik_fresh_us'] / r['eaik_us']:.2f}x eaik | "
+            f"{'yes' if r['ik_fresh_us'] / r['eaik_us'] <= 3 else 'no'} |",
+            f"| the same, label cache cleared before each call (worst case) | {r['ik_cold_us'] / r['eaik_us']:.2f}x eaik "
+            f"| |",
             f"| single solver call (validated target) within 3x of eaik | {r['solve_us'] / r['eaik_us']:.2f}x eaik "
             f"| {'yes' if r['solve_us'] / r['eaik_us'] <= 3 else 'no'} |",
             f"| single `robot.ik(T, limits=False)` (same branches as eaik) within 3x of eaik | "

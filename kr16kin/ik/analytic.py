@@ -33,6 +33,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from operator import itemgetter
+from struct import unpack as _unpack
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -170,9 +171,9 @@ class AnalyticSolver:
         if labels is None:
             if len(_LABELS) > 4096:
                 _LABELS.clear()
-            codes = f[2 + 8 * K:].view(np.int64).tolist()
+            codes = _unpack(f"{2 * K}q", key)  # slots, then 64 * status + turn (int64)
             branches = itemgetter(*codes[K:])(BRANCH_TABLE) if K > 1 else tuple(BRANCH_TABLE[c] for c in codes[K:])
-            labels = _LABELS[key] = (branches, tuple(codes[:K]))
+            labels = _LABELS[key] = (branches, codes[:K])
         return IKResult._unchecked(f[2:2 + 6 * K].reshape(K, 6), labels[0], pos, ori, b[:K], b[K:], success == 1.0,
                                    message, self.name, time.perf_counter() - t0, target,
                                    {"geometric_branches": int(n_geo), "branch_slots": labels[1],
