@@ -159,37 +159,55 @@ def _targets(path: Path | ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArr
     return np.linspace(0, 1, len(T)), T
 
 
-def _pick(robot: Robot, res: IKResult, bidx: NDArray[np.int_], good: NDArray[np.bool_], b: int,
-          ref: NDArray[np.float64], skip_singular: bool) -> tuple[NDArray[np.float64] | None, str, str]:
-    """Best solution of branch ``b`` for reference ``ref``: (q or None, reason, branch name).
+def _candidates(robot: Robot, res: IKResult, position_tol: float, orientation_tol: float) -> tuple | None:
+    """What :func:`_pick` needs of one point's result, computed once for all 8 branches:
+    ``(Q, k_lo, k_hi, winds, good, singular, by_branch)`` (None when there is no solution).
 
-    ``bidx``: each solution's branch index; ``good``: its residuals are within tolerance.
+    ``k_lo``/``k_hi``: the range of turns ``k`` keeping ``Q + 2 pi k`` inside the limits;
+    ``winds``: that range is not empty; ``by_branch``: solution indices per branch index.
     """
     if len(res) == 0:
-        return None, f"no IK solution ({res.message or 'unreachable'})", ""
-    idx = np.flatnonzero(bidx == b)
-    if not len(idx):
-        return None, "branch absent at this pose", ""
-    name = res.branches[idx[0]].name
-    idx = idx[good[idx]]
-    if not len(idx):
-        return None, "residual above tolerance", name
-    if skip_singular:
-        ns = idx[~res.singular[idx]]
-        if not len(ns):
-            return None, "singular", name
-        idx = ns
-    Q = res.solutions[idx]
+        return None
+    Q = res.solutions
     k_lo = np.ceil((robot.lower - _WIND_TOL - Q) / _TWO_PI)
     k_hi = np.floor((robot.upper + _WIND_TOL - Q) / _TWO_PI)
-    ok = np.all(k_lo <= k_hi, axis=1)
-    if not ok.any():
-        bad = np.flatnonzero(k_lo[0] > k_hi[0])
-        why = "; ".join(f"A{j + 1} = {np.degrees(Q[0, j]):.1f} deg, limits [{np.degrees(robot.lower[j]):.0f}, "
+    good = (res.position_residuals <= position_tol) & (res.orientation_residuals <= orientation_tol)
+    by_branch: dict[int, list[int]] = {}
+    for i, br in enumerate(res.branches):
+        by_branch.setdefault(br.index, []).append(i)
+    return (Q, k_lo, k_hi, np.all(k_lo <= k_hi, axis=1).tolist(), good.tolist(), res.singular.tolist(),
+            by_branch)
+
+
+def _pick(robot: Robot, res: IKResult, cand: tuple | None, b: int, ref: NDArray[np.float64],
+          skip_singular: bool) -> tuple[NDArray[np.float64] | None, str, str]:
+    """Best solution of branch ``b`` for reference ``ref``: (q or None, reason, branch name).
+
+    ``cand``: :func:`_candidates` of ``res``.
+    """
+    if cand is None:
+        return None, f"no IK solution ({res.message or 'unreachable'})", ""
+    Q, k_lo, k_hi, winds, good, singular, by_branch = cand
+    idx = by_branch.get(b)
+    if not idx:
+        return None, "branch absent at this pose", ""
+    name = res.branches[idx[0]].name
+    idx = [i for i in idx if good[i]]
+    if not idx:
+        return None, "residual above tolerance", name
+    if skip_singular:
+        idx = [i for i in idx if not singular[i]]
+        if not idx:
+            return None, "singular", name
+    ok = [i for i in idx if winds[i]]
+    if not ok:
+        bad = np.flatnonzero(k_lo[idx[0]] > k_hi[idx[0]])
+        why = "; ".join(f"A{j + 1} = {np.degrees(Q[idx[0], j]):.1f} deg, limits [{np.degrees(robot.lower[j]):.0f}, "
                         f"{np.degrees(robot.upper[j]):.0f}]" for j in bad)
         return None, f"outside joint limits ({why})", name
-    Qw = Q[ok] + _TWO_PI * np.clip(np.round((ref - Q[ok]) / _TWO_PI), k_lo[ok], k_hi[ok])
-    return Qw[int(np.argmin(np.linalg.norm(Qw - ref, axis=1)))], "", name
+    Qo = Q[ok]
+    Qw = Qo + _TWO_PI * np.clip(np.round((ref - Qo) / _TWO_PI), k_lo[ok], k_hi[ok])
+    return Qw[int(np.argmin(np.linalg.norm(Qw - ref, axis=1)))] if len(ok) > 1 else Qw[0], "", name
 
 
 def _accepts(robot: Robot, solver: str, option: str) -> bool:
@@ -244,8 +262,7 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
         if on_point is not None:
             on_point(k, len(T))
     results = tuple(res_list)
-    labels = [np.array([br.index for br in r.branches], dtype=int) for r in results]
-    good = [(r.position_residuals <= position_tol) & (r.orientation_residuals <= orientation_tol) for r in results]
+    cands = [_candidates(robot, r, position_tol, orientation_tol) for r in results]
     P = len(T)
     tracks = []
     for b in range(N_BRANCHES):
@@ -255,7 +272,7 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
         ref = start
         seen = False
         for k, res in enumerate(results):
-            q, why, nm = _pick(robot, res, labels[k], good[k], b, ref, skip_singular)
+            q, why, nm = _pick(robot, res, cands[k], b, ref, skip_singular)
             if why == "residual above tolerance":
                 why += f" ({position_tol:g} m / {orientation_tol:g} rad)"
             name = name or nm
