@@ -19,7 +19,6 @@ from arms import ARMS, FAMILY, OPW_ARMS, UR_DH, chain_urdf, erd_file, load_arm, 
 
 from kr16kin import Robot
 from kr16kin.errors import KinematicsError, URDFError
-from kr16kin.ik import available
 from kr16kin.ik.base import wrap_angle
 from kr16kin.ik.families import detect
 
@@ -278,3 +277,71 @@ def test_bees_finds_a_solution_for_100_reachable_poses(robots, name):
         assert robot.within_limits(S).all()
         assert np.abs(robot.fk(S[0]) - Tk).max() < 1e-9  # checked here, not by the solver's word
     assert not missed, f"{name}: BA missed {len(missed)} of 100 reachable poses: {missed}"
+
+
+def _distinct(Q: np.ndarray, wrap: bool, tol: float = 1e-7) -> np.ndarray:
+    """The rows of ``Q`` kept by a greedy duplicate removal (max joint difference, mod 2 pi with
+    ``wrap``, under ``tol``)."""
+    out: list[np.ndarray] = []
+    for q in Q:
+        if not any(np.abs(np.angle(np.exp(1j * (q - p))) if wrap else q - p).max() < tol for p in out):
+            out.append(q)
+    return np.array(out).reshape(-1, Q.shape[1])
+
+
+def _singular_configurations(name: str, robot: Robot, rng: np.random.Generator) -> np.ndarray:
+    """Configurations at and near (1e-9 .. 1e-6 rad) the arm's singularities: wrist, elbow
+    stretched/folded and, on the TX40 (b != 0), the shoulder (wrist centre at the distance b
+    from A1, where the two shoulder branches meet)."""
+    from kr16kin.ik.base import _geometry
+
+    fam = detect(robot)
+    Q = []
+    for delta in (0.0, 1e-9, 1e-8, 1e-7, 1e-6):
+        for _ in range(6):
+            q = rng.uniform(0.8 * robot.lower, 0.8 * robot.upper)
+            if fam.kind == "opw":
+                phi = _geometry(robot).phi
+                qs = [q.copy() for _ in range(4)]
+                qs[0][4] = delta  # wrist
+                qs[1][2] = phi + delta  # stretched
+                qs[2][2] = phi + np.pi + delta  # folded
+                if name == "tx40":  # a2 = 0, c2 = c3: the wrist centre is at distance b from A1 when q3 = -2 q2
+                    qs[3][1] = rng.uniform(-1.0, 1.0)
+                    qs[3][2] = -2 * qs[3][1] + delta
+            else:
+                qs = [q.copy() for _ in range(4)]
+                qs[0][4], qs[1][4] = delta, np.pi + delta  # wrist
+                qs[2][2], qs[3][2] = delta, np.pi - delta  # elbow stretched / folded
+            Q += [x for x in qs if np.all((x >= robot.lower) & (x <= robot.upper))]
+    return np.array(Q)
+
+
+@pytest.mark.parametrize("name", ["kr16", "tx40", "ur5"])
+def test_coincident_branches_are_returned_once_and_nothing_else_is_dropped(robots, name):
+    """At and near singularities two geometric branches can coincide: ``robot.ik`` must return
+    each solution once, and must not drop a distinct one. Reference: the raw branches of
+    ``ik_batch`` with a greedy duplicate removal in numpy, then (with limits) every in-limit
+    winding of each, by brute force."""
+    robot = robots[name]
+    rng = np.random.default_rng(41)
+    Q = _singular_configurations(name, robot, rng)
+    assert len(Q) >= 60
+    T = robot.fk(Q)
+    raw = robot.ik_batch(T, limits=False)
+    ks = np.array(np.meshgrid(*[np.arange(-2, 3)] * 6, indexing="ij")).reshape(6, -1).T
+    n_coincident = 0
+    for k in range(len(Q)):
+        distinct = _distinct(raw.solutions[k][raw.valid[k]], wrap=True)
+        n_coincident += int(raw.valid[k].sum() > len(distinct))
+        r = robot.ik(T[k], limits=False)
+        d = np.abs(np.angle(np.exp(1j * (r.solutions[:, None] - distinct[None])))).max(-1)
+        assert len(r) == len(distinct) and (d.min(0) < 1e-7).all(), (name, Q[k])
+        C = (distinct[:, None] + 2 * np.pi * ks[None]).reshape(-1, 6)
+        C = _distinct(C[np.all((C >= robot.lower - 1e-10) & (C <= robot.upper + 1e-10), axis=1)], wrap=False)
+        r = robot.ik(T[k])
+        d = np.abs(r.solutions[:, None] - C[None]).max(-1)
+        assert len(r) == len(C) and (d.min(0) < 1e-7).all() and (d.min(1) < 1e-7).all(), (name, Q[k])
+        own = np.abs(r.solutions[:, None] - r.solutions[None]).max(-1) + np.eye(len(r))
+        assert len(r) < 2 or own.min() >= 1e-7  # no duplicates
+    assert n_coincident >= 10  # the cases this test is about did occur

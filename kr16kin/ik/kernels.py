@@ -96,6 +96,8 @@ def _opw_raw(prm, T, q1_free, q4_free, Q, valid, sing):
     rho2 = Cx * Cx + Cy * Cy
     rho = math.sqrt(rho2)
     m2 = rho2 - b * b
+    if 0.0 > m2 >= -2.0 * abs(b) * _REACH_TOL:  # rounding at the shoulder singularity (rho = |b|): reachable
+        m2 = 0.0
     m = math.sqrt(m2) if m2 > 0.0 else 0.0
     on_axis = rho < _EXACT_TOL
     base = q1_free * prm[13] - prm[7] if on_axis else math.atan2(Cy, Cx)
@@ -397,8 +399,12 @@ def post_single(cf, ci, target, R, v, sg, limits):
                 x = base[j] + _TWO_PI * idx[j]
                 cand[j] = min(hi[j], max(lo[j], x)) if limits else x
             dup = False
-            for kk in range(K):
-                if slot[kk] == i:  # windings of one branch differ by 2 pi in some joint
+            # Only branches flagged singular can coincide: two branches within _DUPLICATE_TOL share
+            # a double root whose sine is then under the flag's threshold (OPW: the elbow's sin(beta),
+            # the shoulder's m, the wrist's sin(A5); UR: its three double-root sines), and the flag
+            # is set on both. Generic poses skip the O(K^2) comparison.
+            for kk in range(K if sg[o] else 0):
+                if slot[kk] == i or not sg[order[slot[kk]]]:  # windings of one branch differ by 2 pi
                     continue
                 dmax = 0.0
                 for j in range(6):

@@ -153,6 +153,7 @@ def inverse(
     # --- shoulder: (N, 2)
     rho = np.hypot(C[:, 0], C[:, 1])
     m2 = rho**2 - p.b**2
+    m2 = np.where((m2 < 0) & (m2 >= -2 * abs(p.b) * _REACH_TOL), 0.0, m2)  # rounding at rho = |b|: reachable
     m = np.sqrt(np.maximum(m2, 0.0))
     base = np.arctan2(C[:, 1], C[:, 0])
     on_axis = rho < _EXACT_TOL
