@@ -307,10 +307,10 @@ def test_wrist_centre_on_a1_axis(kr16, z, rpy, a1_seed):
 
 @given(st.lists(finite, min_size=6, max_size=6), st.sampled_from(["stretched", "folded"]))
 def test_stretched_and_folded_elbow_give_no_duplicates(kr16, u, kind):
-    from kr16kin.ik.base import _geometry
+    from kr16kin.ik import elbow_angle
 
     q = kr16.lower + (np.array(u) + 1) / 2 * (kr16.upper - kr16.lower)
-    q[2] = _geometry(kr16).phi + (0.0 if kind == "stretched" else np.pi)
+    q[2] = elbow_angle(kr16) + (0.0 if kind == "stretched" else np.pi)
     T = kr16.fk(q)
     # seeded: q may also be wrist singular (A5 = 0), where only the seed fixes A4
     r = kr16.ik(T, q_seed=q, limits=False)

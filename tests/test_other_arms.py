@@ -20,6 +20,7 @@ from arms import ARMS, FAMILY, OPW_ARMS, UR_DH, chain_urdf, erd_file, load_arm, 
 from kr16kin import Robot
 from kr16kin.errors import KinematicsError, URDFError
 from kr16kin.ik.base import wrap_angle
+from kr16kin.ik.base import _axis
 from kr16kin.ik.families import detect
 
 TWO_PI = 2 * np.pi
@@ -293,7 +294,7 @@ def _singular_configurations(name: str, robot: Robot, rng: np.random.Generator) 
     """Configurations at and near (1e-9 .. 1e-6 rad) the arm's singularities: wrist, elbow
     stretched/folded and, on the TX40 (b != 0), the shoulder (wrist centre at the distance b
     from A1, where the two shoulder branches meet)."""
-    from kr16kin.ik.base import _geometry
+    from kr16kin.ik import elbow_angle
 
     fam = detect(robot)
     Q = []
@@ -301,7 +302,7 @@ def _singular_configurations(name: str, robot: Robot, rng: np.random.Generator) 
         for _ in range(6):
             q = rng.uniform(0.8 * robot.lower, 0.8 * robot.upper)
             if fam.kind == "opw":
-                phi = _geometry(robot).phi
+                phi = elbow_angle(robot)
                 qs = [q.copy() for _ in range(4)]
                 qs[0][4] = delta  # wrist
                 qs[1][2] = phi + delta  # stretched
@@ -345,3 +346,27 @@ def test_coincident_branches_are_returned_once_and_nothing_else_is_dropped(robot
         own = np.abs(r.solutions[:, None] - r.solutions[None]).max(-1) + np.eye(len(r))
         assert len(r) < 2 or own.min() >= 1e-7  # no duplicates
     assert n_coincident >= 10  # the cases this test is about did occur
+
+
+def test_elbow_angle_is_where_the_arm_is_stretched(robots):
+    """At A3 = elbow_angle the wrist point (origin of joint 5), seen along A3, is on the line
+    from joint 2 through joint 3, beyond joint 3; at elbow_angle + pi it is on that line folded
+    back. Checked with Pinocchio's joint placements at random values of the other joints."""
+    import pinocchio as pin
+
+    from kr16kin.ik import elbow_angle
+
+    rng = np.random.default_rng(43)
+    for arm, robot in robots.items():
+        phi = elbow_angle(robot)
+        m, d = robot.model, robot.model.createData()
+        for q in rng.uniform(robot.lower, robot.upper, (20, 6)):
+            for extra, sign in ((0.0, 1.0), (np.pi, -1.0)):
+                q[2] = phi + extra
+                pin.forwardKinematics(m, d, q)
+                o2, o3, o5 = (d.oMi[i].translation for i in (2, 3, 5))
+                a3 = d.oMi[3].rotation @ _axis(robot, 3)
+                u, v = o3 - o2, o5 - o3
+                u, v = u - a3 * (a3 @ u), v - a3 * (a3 @ v)
+                assert np.linalg.norm(np.cross(u, v)) < 1e-12 * np.linalg.norm(u) * np.linalg.norm(v), arm
+                assert sign * (u @ v) > 0, arm

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from .base import Branch, IKResult, IKSolution, IKSolver, label_branches, make_result, wrap_angle
+from .base import Branch, IKResult, IKSolution, IKSolver, elbow_angle, label_branches, make_result, wrap_angle
 from .registry import GROUP, available, get, solver_for
 
 if TYPE_CHECKING:
@@ -26,6 +26,7 @@ __all__ = [
     "solver_for",
     "ik_batch",
     "label_branches",
+    "elbow_angle",
     "make_result",
     "wrap_angle",
 ]

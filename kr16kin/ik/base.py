@@ -37,6 +37,7 @@ __all__ = [
     "IKSolver",
     "make_result",
     "label_branches",
+    "elbow_angle",
     "wrist_points",
     "wrap_angle",
     "POSITION_TOL",
@@ -133,6 +134,14 @@ def _geometry(robot: Robot) -> _BranchGeometry:
     if g is None:
         g = robot.__dict__["_branch_geometry"] = _BranchGeometry(robot)
     return g
+
+
+def elbow_angle(robot: Robot) -> float:
+    """The A3 angle [rad] at which the arm is stretched: the wrist point (origin of joint 5),
+    seen along the A3 axis, lies on the line from joint 2 through joint 3. It separates elbow
+    ``up`` from ``down`` in :func:`label_branches`; at this angle + pi the arm is folded.
+    Both are elbow singularities."""
+    return _geometry(robot).phi
 
 
 _BRANCHES: dict[tuple[int, int], Branch] = {}

@@ -55,7 +55,7 @@ from numpy.typing import NDArray
 
 from ..errors import InputError
 from ..optim.bees import BeesParameters, minimize
-from .base import IKResult, _geometry, make_result
+from .base import IKResult, elbow_angle, make_result
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -331,7 +331,7 @@ class BeesSolver:
         hi_f = np.where(folded, np.minimum(hi, centre + np.pi + _FOLD_MARGIN), hi)
         period = np.where(folded, 2 * np.pi, 0.0)
         lo_fold = np.where(folded, centre - np.pi, lo)  # found solutions are kept in [c - pi, c + pi)
-        boxes = _sub_boxes(lo_f, hi_f, [(2, _geometry(r).phi), (4, 0.0)])
+        boxes = _sub_boxes(lo_f, hi_f, [(2, elbow_angle(r)), (4, 0.0)])
         found: list[NDArray] = []
         evals = runs = lm_its = 0
         stopped = ""
