@@ -162,12 +162,17 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         for name, run in runs[rep % len(runs):] + runs[:rep % len(runs)]:
             s[name].append(run())
 
+    # distinct label sequences among the single-pose targets (the label cache's size after one pass)
+    _LABELS.clear()
+    for t in Ts:
+        tooled.ik(t)
+    n_label_seqs = len(_LABELS)
     # solutions per pose (outside the timings)
     ours = np.mean([len(tooled.ik(t)) for t in Ts])
     b = tooled.ik_batch(T)
     eaik_n = np.mean([int(np.sum(~np.asarray(e.is_LS, bool))) for e in er.calculate_IK_batched(T_list[:n_single], 1)])
     out = {
-        "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats,
+        "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats, "label_seqs": n_label_seqs,
         "ik_us": _median_us(s["ik"], n_single), "ik_cold_us": _median_us(s["ik_cold"], n_single),
         "ik_fresh_us": _median_us(s["ik_fresh"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
         "sols_ik_raw": float(np.mean([len(tooled.ik(t, limits=False)) for t in Ts])), "solve_us": _median_us(s["solve"], n_single),
@@ -212,8 +217,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             "| --- | ---: | ---: |",
             f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult | {r['ik_us']:.1f} | "
             f"{r['sols_ik']:.2f} |",
-            f"| `robot.ik(T)` on a stream of poses never solved before (label cache empty at its start) | "
-            f"{r['ik_fresh_us']:.1f} | |",
+            f"| `robot.ik(T)` on a stream of poses never solved before (label cache empty at its start; the "
+            f"{r['n_single']} poses give {r['label_seqs']} distinct label sequences) | {r['ik_fresh_us']:.1f} | |",
             f"| `robot.ik(T)` with the label cache cleared before each call (worst case: no label sequence "
             f"seen before) | {r['ik_cold_us']:.1f} | |",
             f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
@@ -254,8 +259,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
         "solutions per pose. "
         "`robot.ik_batch` keeps 8 fixed slots (one representative each). "
         "`robot.ik` keeps the tuples of branch labels it has built, keyed by the pose's label codes (the same "
-        "sequences recur: 2000 random KR 16-2 poses give about 450); every repeat after the first finds them, "
-        "hence the worst-case row with the cache cleared before each call.",
+        "sequences recur, see the count in the stream row); every repeat after the first finds them, hence the "
+        "stream and worst-case rows.",
         "",
     ]
     return "\n".join(lines)

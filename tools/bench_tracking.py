@@ -23,12 +23,12 @@ from __future__ import annotations
 
 import argparse
 import platform
-import time
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from bench_ik import eaik_from_robot  # tools/ is on sys.path when a tool runs as a script
+import bench_fk  # tools/ is on sys.path when a tool runs as a script
+from bench_ik import eaik_from_robot
 from scipy.interpolate import CubicSpline
 
 from kr16kin import Robot
@@ -43,12 +43,7 @@ RESULTS = Path(__file__).parent / "results" / "bench_tracking.md"
 
 def median_time(fn, repeats: int) -> float:
     fn()  # warm-up (caches, lazy imports)
-    times = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return float(np.median(times))
+    return bench_fk.median_time(fn, repeats)
 
 
 def fmt(t: float) -> str:

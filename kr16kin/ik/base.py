@@ -44,6 +44,8 @@ __all__ = [
     "ORIENTATION_TOL",
 ]
 
+_new, _setattr = object.__new__, object.__setattr__  # for IKResult._unchecked
+
 #: Residuals under which a solution counts as reproducing its target (closed-form level).
 POSITION_TOL = 1e-9  # [m]
 ORIENTATION_TOL = 1e-9  # [rad]
@@ -383,7 +385,3 @@ def _rotation_angles(R: NDArray[np.float64], R_target: NDArray[np.float64]) -> N
     M = np.swapaxes(R, 1, 2) @ R_target
     axis = np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], 1)
     return np.arctan2(0.5 * np.linalg.norm(axis, axis=1), 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0))
-
-
-_new, _setattr = object.__new__, object.__setattr__
-
