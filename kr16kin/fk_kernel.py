@@ -25,7 +25,7 @@ from numba import njit
 __all__ = ["fk_batch"]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def fk_batch(q, W, Tb, F, out):  # pragma: no cover - compiled
     """``out[k] = Tb @ prod_i [[R_i(q[k, i]), P_i], [0, 1]] @ F`` for each row of ``q`` ``(N, dof)``.
 

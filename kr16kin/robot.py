@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from .chain import Chain, ChainJoint, JointTable, load_chain
 from .errors import InputError, URDFError
 from .joints import check_q
+from .parallel import run_rows
 from .poses import as_pose
 
 if TYPE_CHECKING:
@@ -398,7 +399,7 @@ class Robot:
             a = self._chain.table.angles(a)
         a = np.ascontiguousarray(a)
         out = np.empty((a.shape[0], 4, 4))
-        self._fk_kernel(a, self._W, self._T_base_world, self._F, out)
+        run_rows(self._fk_kernel, len(a), (a, self._W, self._T_base_world, self._F, out), (0, 4))
         return out[0] if single else out
 
     @cached_property

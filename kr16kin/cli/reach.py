@@ -94,7 +94,7 @@ def reach(args: argparse.Namespace) -> int:
     from ..errors import InputError
     from ..parallel import get_num_threads, set_num_threads
     from ..poses import from_kuka
-    from ..reach import capability_map, cone, summary
+    from ..reach import capability_map, cone, summary, warmup
 
     if args.orientations < 1:
         raise InputError(f"--orientations must be a positive integer, got {args.orientations}")
@@ -111,9 +111,14 @@ def reach(args: argparse.Namespace) -> int:
         orientations = cone(args.orientations, half_angle=float(np.radians(args.cone_deg)))
     tool = from_kuka(*args.tool) if args.tool else None
     client = _client(args)
-    where = ("in-process on %d threads" % get_num_threads() if client is None
+    where = (f"in-process on {get_num_threads()} threads" if client is None
              else f"on {len(client.scheduler_info()['workers'])} Dask workers")
     progress = _Progress(not args.no_progress and not args.json)
+    t0 = time.perf_counter()
+    warmup(robot if tool is None else robot.with_tool(tool))  # compile or load the kernels outside the timing
+    if scene is not None:
+        robot.in_collision(np.zeros((1, robot.dof)), scene)
+    warmup_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     try:
         ds = capability_map(robot, resolution=args.resolution, orientations=orientations, tool=tool, scene=scene,
@@ -123,7 +128,7 @@ def reach(args: argparse.Namespace) -> int:
             client.close()
     elapsed = time.perf_counter() - t0
     s = summary(ds)
-    s.update(seconds=elapsed, where=where, store=args.output, poses_solved=int(ds.attrs["poses_solved"]),
+    s.update(seconds=elapsed, warmup_s=warmup_s, where=where, store=args.output, poses_solved=int(ds.attrs["poses_solved"]),
              orientation_sampling=ds.attrs["orientation_sampling"])
     if args.html:
         from ..viz.reach import save_map_html
@@ -140,7 +145,8 @@ def reach(args: argparse.Namespace) -> int:
     print(f"capability map of {robot.name}: {nx} x {ny} x {nz} voxels at {args.resolution:g} m, "
           f"{s['n_orientations']} orientations ({s['orientation_sampling']})")
     rate = s["poses_solved"] / elapsed if elapsed > 0 else float("nan")
-    print(f"{s['poses_solved']:,} poses solved in {elapsed:.1f} s ({rate / 1e6:.2f} M poses/s) {where}")
+    print(f"{s['poses_solved']:,} poses solved in {elapsed:.1f} s ({rate / 1e6:.3f} M poses/s) {where}"
+          f" (after {warmup_s:.1f} s loading the kernels)")
     print(f"reachable volume  {s['reachable_volume_m3']:8.3f} m^3  (at least one orientation)")
     print(f"dexterous volume  {s['dexterous_volume_m3']:8.3f} m^3  (every orientation)")
     for name, v in s.get("branch_volume_m3", {}).items():

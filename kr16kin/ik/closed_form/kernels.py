@@ -190,7 +190,7 @@ def _mat4(A, B, out):
             out[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c] + A[r, 3] * B[3, c]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def opw_batch(prm, order, pre, post, targets, lo, hi, limits, Q, valid, inl, sing):
     """All 8 branches of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6) and the masks (N, 8).
 
@@ -491,7 +491,7 @@ def post_single(cf, ci, target, R, v, sg, limits):
     return f, b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def post_batch(Q, lo, hi, limits, valid, inl):
     """In place on raw branches ``Q`` (N, 8, 6) of any family: with ``limits`` each existing
     branch kept when in limits, else moved to its lowest in-limit representative where one

@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import InputError
+from ...parallel import run_rows
 from ..registry import RAW_BRANCHES
 from ..result import BRANCH_TABLE, ORIENTATION_TOL, POSITION_TOL, IKResult, _geometry
 from .detect import Family, detect
@@ -201,12 +202,12 @@ class AnalyticSolver:
         valid, inl = np.empty((N, 8), bool), np.empty((N, 8), bool)
         if self._opw:
             Q, sing = np.empty((N, 8, 6)), np.empty((N, 8), bool)
-            k["batch"](k["prm"], k["order"], k["pre"], k["post"], np.ascontiguousarray(targets), k["lo"], k["hi"],
-                       limits, Q, valid, inl, sing)
+            run_rows(k["batch"], N, (k["prm"], k["order"], k["pre"], k["post"], np.ascontiguousarray(targets), k["lo"],
+                                     k["hi"], limits, Q, valid, inl, sing), (4, 8, 9, 10, 11))
             return BatchIKResult(Q, valid, inl, sing)
         T = targets if self._tool_identity else targets @ self._tool_inv
         Q, sing = self.family.inverse(T)
         Q = np.ascontiguousarray(Q, dtype=float)
-        k["batch"](Q, k["lo"], k["hi"], limits, valid, inl)
+        run_rows(k["batch"], N, (Q, k["lo"], k["hi"], limits, valid, inl), (0, 4, 5))
         return BatchIKResult(Q, valid, inl, np.zeros((N, 8), bool) if sing is None else np.asarray(sing, bool))
 

@@ -1,0 +1,123 @@
+"""Threads for the batch kernels (kr16kin.parallel): parallel results equal serial ones bit for bit.
+
+The oracle is the serial call itself (1 thread, the rows in one kernel call): every array
+of the parallel call must have the same bytes, NaN payloads included. Thread counts that
+do not divide the batch (3, 5) exercise uneven row ranges; the row split is checked to
+cover every row exactly once, and the kernels to have run on more than one thread.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import kr16kin
+from kr16kin.errors import InputError
+from kr16kin.parallel import MIN_ROWS_PER_THREAD, _split, get_num_threads, map_unordered, run_rows, set_num_threads
+
+N = 6 * MIN_ROWS_PER_THREAD + 123  # enough rows for 5 threads, not a multiple of any count used
+
+
+@pytest.fixture()
+def threads():
+    yield set_num_threads
+    set_num_threads(None)
+
+
+def _bits(a: np.ndarray) -> bytes:
+    return np.ascontiguousarray(a).tobytes()
+
+
+def _targets(robot, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(robot.lower, robot.upper, (N, 6))
+    q[:500, 4] = 0.0  # wrist singular
+    q[500:1000, 2] = -1.5707963267948966 + 0.05235987755982988  # near the elbow singularity
+    T = robot.fk_batch(q)
+    T[1000:1200, :3, 3] *= 5.0  # out of reach: NaN branches
+    return T
+
+
+def test_ik_batch_parallel_equals_serial_bit_for_bit(kr16, threads):
+    T = _targets(kr16, 1)
+    threads(1)
+    ref = kr16.ik_batch(T)
+    ref_raw = kr16.ik_batch(T, limits=False)
+    assert np.isnan(ref.solutions).any() and ref.within_limits.any() and not ref.within_limits.all()
+    for n in (2, 3, 5):
+        threads(n)
+        got = kr16.ik_batch(T)
+        for name in ("solutions", "valid", "within_limits", "singular"):
+            assert _bits(getattr(got, name)) == _bits(getattr(ref, name)), (n, name)
+        assert _bits(kr16.ik_batch(T, limits=False).solutions) == _bits(ref_raw.solutions), n
+
+
+def test_ur_family_batch_parallel_equals_serial(threads, tmp_path):
+    from arms import load_arm
+
+    robot = load_arm("ur5", tmp_path)
+    T = _targets(robot, 2)
+    threads(1)
+    ref = robot.ik_batch(T)
+    threads(3)
+    got = robot.ik_batch(T)
+    for name in ("solutions", "valid", "within_limits"):
+        assert _bits(getattr(got, name)) == _bits(getattr(ref, name)), name
+
+
+def test_fk_batch_parallel_equals_serial_bit_for_bit(kr16, threads):
+    q = np.random.default_rng(3).uniform(kr16.lower, kr16.upper, (N, 6))
+    threads(1)
+    ref = kr16.fk_batch(q)
+    for n in (2, 3, 5):
+        threads(n)
+        assert _bits(kr16.fk_batch(q)) == _bits(ref), n
+
+
+def test_run_rows_splits_every_row_once_on_several_threads(threads):
+    seen = np.zeros(N, int)
+    names = set()
+
+    def kernel(rows, out):
+        names.add(threading.current_thread().name)
+        out[:] += 1
+        seen[rows[0]:rows[-1] + 1] += 1
+
+    out = np.zeros(N, int)
+    run_rows(kernel, N, (np.arange(N), out), (0, 1), threads=4)
+    assert (out == 1).all() and (seen == 1).all() and len(names) == 4
+    for n_rows, parts in ((10, 3), (N, 5), (7, 7)):
+        b = _split(n_rows, parts)
+        assert b[0][0] == 0 and b[-1][1] == n_rows and all(x[1] == y[0] for x, y in zip(b, b[1:]))
+        assert max(s - a for a, s in b) - min(s - a for a, s in b) <= 1
+    # small batches stay on the calling thread
+    names.clear()
+    run_rows(kernel, 100, (np.arange(100), np.zeros(100, int)), (0, 1), threads=4)
+    assert names == {threading.current_thread().name}
+
+
+def test_no_nested_parallelism_and_unordered_map(threads):
+    threads(3)
+
+    def inner(i: int) -> tuple[int, int]:
+        return i * i, get_num_threads()
+
+    got = dict(map_unordered(inner, range(20)))
+    assert {k: v[0] for k, v in got.items()} == {i: i * i for i in range(20)}
+    assert {v[1] for v in got.values()} == {1}  # inside a worker the kernels run serially
+    assert get_num_threads() == 3
+
+
+def test_set_num_threads_validates_and_is_exported(threads, monkeypatch):
+    assert kr16kin.set_num_threads is set_num_threads
+    for bad in (0, -1, 1.5, True, "2"):
+        with pytest.raises(InputError):
+            set_num_threads(bad)
+    threads(None)
+    monkeypatch.setenv("KR16KIN_NUM_THREADS", "3")
+    assert get_num_threads() == 3
+    monkeypatch.setenv("KR16KIN_NUM_THREADS", "zero")
+    with pytest.raises(InputError, match="KR16KIN_NUM_THREADS"):
+        get_num_threads()
