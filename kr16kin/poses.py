@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
+from .parallel import run_rows
 
 __all__ = [
     "pose",
@@ -135,6 +136,16 @@ def _pose_ok(T: NDArray[np.float64]) -> bool:
     return err <= ORTHONORMAL_TOL * ORTHONORMAL_TOL and det > 0.0
 
 
+@njit(cache=True, nogil=True)
+def _poses_ok(T: NDArray[np.float64], ok: NDArray[np.bool_]) -> None:
+    """:func:`_pose_ok` of each pose of ``T`` ``(N, 4, 4)`` into ``ok`` ``(N,)`` (run over threads by as_poses)."""
+    for n in range(T.shape[0]):
+        ok[n] = _pose_ok(T[n])
+
+
+#: Batches of at least this many poses are checked by the compiled :func:`_poses_ok`, over threads.
+_COMPILED_BATCH = 4096
+
 _F64 = np.dtype(np.float64)
 
 
@@ -172,6 +183,11 @@ def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
         T = T[None]
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise InputError(f"{what} must have shape (N, 4, 4), got {T.shape}")
+    if T.shape[0] >= _COMPILED_BATCH:
+        ok = np.empty(T.shape[0], np.bool_)
+        run_rows(_poses_ok, T.shape[0], (T, ok), (0, 1))
+        if ok.all():
+            return T
     if not np.isfinite(T.sum()):
         _finite(T, what)
     # |R^T R - I|_F and det(R) on (N,) columns (cheaper than batched 3x3 products and det);

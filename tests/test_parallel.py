@@ -79,15 +79,18 @@ def test_fk_batch_parallel_equals_serial_bit_for_bit(kr16, threads):
 def test_run_rows_splits_every_row_once_on_several_threads(threads):
     seen = np.zeros(N, int)
     names = set()
+    together = threading.Barrier(4, timeout=30)  # passes only if the 4 row ranges run at the same time
 
     def kernel(rows, out):
         names.add(threading.current_thread().name)
         out[:] += 1
         seen[rows[0]:rows[-1] + 1] += 1
+        together.wait()
 
     out = np.zeros(N, int)
     run_rows(kernel, N, (np.arange(N), out), (0, 1), threads=4)
     assert (out == 1).all() and (seen == 1).all() and len(names) == 4
+    together = threading.Barrier(1)
     for n_rows, parts in ((10, 3), (N, 5), (7, 7)):
         b = _split(n_rows, parts)
         assert b[0][0] == 0 and b[-1][1] == n_rows and all(x[1] == y[0] for x, y in zip(b, b[1:]))
@@ -121,3 +124,26 @@ def test_set_num_threads_validates_and_is_exported(threads, monkeypatch):
     monkeypatch.setenv("KR16KIN_NUM_THREADS", "zero")
     with pytest.raises(InputError, match="KR16KIN_NUM_THREADS"):
         get_num_threads()
+
+
+def test_large_batches_are_validated_like_small_ones(kr16, threads):
+    """as_poses checks batches of >= 4096 poses with a compiled kernel over threads: same verdicts, same messages."""
+    from kr16kin.poses import as_poses
+
+    threads(2)
+    T = kr16.fk_batch(np.random.default_rng(4).uniform(kr16.lower, kr16.upper, (N, 6)))
+    assert _bits(as_poses(T)) == _bits(T)
+    for k, (r, c, v) in {17: (0, 0, 1.1), N - 1: (1, 2, np.nan), 5000: (3, 3, 2.0)}.items():
+        bad = T.copy()
+        bad[k, r, c] = v
+        with pytest.raises(InputError) as big:
+            as_poses(bad)
+        with pytest.raises(InputError) as small:
+            as_poses(bad[k - 10:k + 1] if k >= 10 else bad[:k + 1])
+        assert str(big.value).split("(pose")[0].split(":")[0] == str(small.value).split("(pose")[0].split(":")[0]
+        if "(pose" in str(big.value):
+            assert f"(pose {k})" in str(big.value)
+    flipped = T.copy()
+    flipped[3000, :3, 0] *= -1  # a reflection: det = -1
+    with pytest.raises(InputError, match="pose 3000"):
+        kr16.ik_batch(flipped)
