@@ -6,7 +6,9 @@ address on a real cluster (SLURM, Kubernetes, ... through the usual Dask deploye
 1. a worker plugin (:class:`ReachWorker`, registered with ``client.register_plugin``) runs
    on every worker, including workers that join later: it sets the kernels to one thread
    (the worker's own threads run the tasks) and loads or compiles them
-   (:func:`kr16kin.reach.warmup.warmup`), once per worker process;
+   (:func:`kr16kin.reach.warmup.warmup`), once per worker process (the plugin is idempotent: a
+   second map on the same cluster does not run it again; kernels compiled for one arm serve
+   every arm of its family, and a new family's kernels load on first use);
 2. the robot and the map's constants go to every worker once
    (``client.scatter(..., broadcast=True)``: the :class:`~kr16kin.robot.Robot` pickles as its
    URDF text, tool and chain ends);
@@ -50,6 +52,7 @@ def _plugin_class() -> type:
         """On each worker: kernels on one thread, compiled or loaded from the disk cache now."""
 
         name = "kr16kin-reach"
+        idempotent = True  # registered once per cluster: the kernels serve every later map and robot
 
         def __init__(self, robot: Robot) -> None:
             self.robot = robot
