@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError
+from ..errors import InputError, KinematicsError
 from ..parallel import map_unordered
 from ..poses import as_pose
 from . import orientations as _orient
@@ -134,7 +134,10 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
     R, sampling = _rotations(orientations)
     if len(R) >= 2**20:
         raise InputError(f"at most 2^20 orientations per map, got {len(R)}")
-    robot.ik_batch(robot.fk(np.zeros(robot.dof))[None])  # the closed form exists (else KinematicsError), compiled
+    if robot.default_solver() != "analytic":
+        raise KinematicsError(f"capability maps need a closed-form IK family (OPW or UR); {robot.name} has none "
+                              f"(robot.default_solver() is {robot.default_solver()!r})")
+    robot.ik_batch(robot.fk(np.zeros(robot.dof))[None])  # compiled or loaded now, not in the first chunk
     spec = MapSpec(make_grid(robot, resolution, chunk), np.ascontiguousarray(R), True, scene)
     attrs = _attrs(robot, spec, sampling)
     blocks = spec.grid.blocks()
