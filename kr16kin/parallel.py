@@ -132,11 +132,11 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     if n == 1:
         kernel(*args)
         return
-    rows = set(rows)
+    sliced = set(rows)
 
     def call(bounds: tuple[int, int]) -> None:
         a, b = bounds
-        kernel(*(x[a:b] if i in rows else x for i, x in enumerate(args)))
+        kernel(*(x[a:b] if i in sliced else x for i, x in enumerate(args)))
 
     parts = _split(n_rows, n)
     futures = [_executor(n - 1).submit(call, p) for p in parts[1:]]
@@ -159,17 +159,20 @@ def map_unordered(func: Callable[[T], R], items: Iterable[T], *, threads: int | 
     pool = _executor(n)
     pending: dict[Future[R], T] = {}
     it = iter(items)
-    for item in it:  # keep 2 tasks per thread queued: bounded memory on huge item lists
+
+    def submit_next() -> bool:
+        try:
+            item = next(it)
+        except StopIteration:
+            return False
         pending[pool.submit(func, item)] = item
-        if len(pending) >= 2 * n:
+        return True
+
+    for _ in range(2 * n):  # keep 2 tasks per thread queued: bounded memory on huge item lists
+        if not submit_next():
             break
     while pending:
         done = next(as_completed(pending))
         item = pending.pop(done)
-        nxt = next(it, _END)
-        if nxt is not _END:
-            pending[pool.submit(func, nxt)] = nxt  # type: ignore[arg-type]
+        submit_next()
         yield item, done.result()
-
-
-_END = object()

@@ -53,7 +53,8 @@ class _Progress:
     """A tqdm bar over chunks, or a plain line on stderr every 5 %."""
 
     def __init__(self, enabled: bool) -> None:
-        self.enabled, self.bar, self.last = enabled, None, -1
+        self.enabled, self.last = enabled, -1
+        self.bar: Any = None  # a tqdm bar, False without tqdm
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:

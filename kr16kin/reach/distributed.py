@@ -46,9 +46,10 @@ def _distributed() -> Any:
 
 
 def _plugin_class() -> type:
-    distributed = _distributed()
+    _distributed()
+    from distributed import WorkerPlugin
 
-    class _ReachWorker(distributed.WorkerPlugin):
+    class _ReachWorker(WorkerPlugin):
         """On each worker: kernels on one thread, compiled or loaded from the disk cache now."""
 
         name = "kr16kin-reach"

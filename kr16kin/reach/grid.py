@@ -53,7 +53,7 @@ class ReachBound:
         d = np.asarray(points, dtype=float) - self.centre
         h = d @ self.axis
         rho = np.linalg.norm(d - h[:, None] * self.axis, axis=1)
-        return np.hypot(rho - self.radius, h)
+        return np.asarray(np.hypot(rho - self.radius, h), dtype=np.float64)
 
     def box(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lower, upper)`` corners [m] of the axis-aligned box around every reachable TCP position."""
@@ -115,7 +115,7 @@ class Grid:
 
 def _axis_centres(lo: float, hi: float, resolution: float) -> NDArray[np.float64]:
     k0, k1 = math.floor(lo / resolution), math.ceil(hi / resolution)
-    return np.arange(k0, k1 + 1) * resolution
+    return np.arange(k0, k1 + 1, dtype=np.float64) * resolution
 
 
 def make_grid(robot: Robot, resolution: float, chunk: int) -> Grid:
@@ -135,4 +135,4 @@ def make_grid(robot: Robot, resolution: float, chunk: int) -> Grid:
     n = math.prod(len(a) for a in axes)
     if n > 2**31:
         raise InputError(f"resolution {r} m gives {n} voxels (more than 2^31): choose a coarser one")
-    return Grid(*axes, resolution=r, chunk=int(chunk), bound=bound)
+    return Grid(x=axes[0], y=axes[1], z=axes[2], resolution=r, chunk=int(chunk), bound=bound)

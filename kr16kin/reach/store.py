@@ -34,7 +34,7 @@ from .chunk import BRANCH_NAMES, BlockResult, MapSpec
 __all__ = ["to_dataset", "create_store", "write_block", "open_map", "VARIABLES"]
 
 #: The large variables: dims, dtype, attributes.
-VARIABLES: dict[str, tuple[tuple[str, ...], str, dict[str, str]]] = {
+VARIABLES: dict[str, tuple[tuple[str, ...], str, dict[str, Any]]] = {
     "index": (("x", "y", "z"), "float32",
               {"units": "1", "long_name": "fraction of sampled tool orientations with a counting solution"}),
     "branch_index": (("x", "y", "z", "branch"), "float32",
@@ -121,11 +121,10 @@ def write_block(store: str | os.PathLike, spec: MapSpec, r: BlockResult, *, bran
     """Write one chunk's values into the store's arrays (the region of exactly one zarr chunk)."""
     import zarr
 
-    group = zarr.open_group(store, mode="r+")
     sl = spec.grid.slices(r.block)
     arrays = _block_arrays(spec, r)
     for name in _names(branches):
-        group[name][sl] = arrays[name]
+        zarr.open_array(store, path=name, mode="r+")[sl] = arrays[name]
 
 
 def open_map(store: str | os.PathLike) -> Any:
