@@ -41,6 +41,7 @@ _lock = threading.Lock()
 _requested: int | None = None
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
+_pool_pid = 0
 _local = threading.local()
 
 T = TypeVar("T")
@@ -89,14 +90,13 @@ def _mark_worker() -> None:
 
 def _executor(n: int) -> ThreadPoolExecutor:
     """A pool of at least ``n`` threads, kept for the process (threads idle between batches)."""
-    global _pool, _pool_size
+    global _pool, _pool_size, _pool_pid
     with _lock:
-        if _pool is None or _pool_size < n:
-            old = _pool
+        if _pool is None or _pool_size < n or _pool_pid != os.getpid():  # a forked child has none of its threads
+            # a smaller pool is dropped, not shut down: a thread may still be submitting to it; its idle
+            # threads end when the last reference to it goes
             _pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="kr16kin", initializer=_mark_worker)
-            _pool_size = n
-            if old is not None:
-                old.shutdown(wait=False)
+            _pool_size, _pool_pid = n, os.getpid()
         return _pool
 
 

@@ -147,3 +147,15 @@ def test_large_batches_are_validated_like_small_ones(kr16, threads):
     flipped[3000, :3, 0] *= -1  # a reflection: det = -1
     with pytest.raises(InputError, match="pose 3000"):
         kr16.ik_batch(flipped)
+
+
+def test_a_forked_child_gets_its_own_threads(kr16, threads):
+    import multiprocessing as mp
+
+    threads(2)
+    q = np.random.default_rng(8).uniform(kr16.lower, kr16.upper, (N, 6))
+    ref = kr16.fk_batch(q)  # the parent's pool exists now
+    ctx = mp.get_context("fork")
+    with ctx.Pool(1) as pool:
+        got = pool.apply_async(kr16.fk_batch, (q,)).get(timeout=60)  # without a fresh pool: a hang
+    assert _bits(got) == _bits(ref)
