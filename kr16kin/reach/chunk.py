@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import KinematicsError
 from .grid import Block, Grid
 
 if TYPE_CHECKING:
@@ -82,8 +83,9 @@ def jacobian_tables(robot: Robot) -> JacobianTables:
     ``A0 + A2`` is a joint placement's rotation ``Rp`` and ``A1 = Rp K`` with ``K`` the
     cross-product matrix of the joint's own axis ``a``; its parent-frame axis is ``Rp a``.
     """
-    table = getattr(robot, "joint_table", None)
-    W = np.ascontiguousarray(table.rodrigues if table is not None else robot._W, dtype=float)
+    W = np.ascontiguousarray(robot.joint_table.rodrigues, dtype=float)
+    if W.shape != (6, 3, 10):  # a mimic joint adds rows; no closed-form family accepts such a chain
+        raise KinematicsError(f"capability maps need 6 independent joints and no mimic joint, got a table of {W.shape}")
     Rp = W[:, :, 0:3] + W[:, :, 6:9]
     K = np.einsum("nji,njk->nik", Rp, W[:, :, 3:6])
     b = np.ascontiguousarray(np.einsum("nij,nj->ni", Rp, np.stack([K[:, 2, 1], K[:, 0, 2], K[:, 1, 0]], -1)))
