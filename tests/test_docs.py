@@ -1,4 +1,5 @@
-"""The README's set-up commands are the ones CI runs; the entry points declared are the ones found."""
+"""The documentation runs: the README's set-up commands are the ones CI runs, every Python
+example of README.md and docs/*.md runs as written, every relative link points at a file."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).parent.parent
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
 def _readme_commands() -> list[str]:
@@ -30,13 +32,44 @@ def test_ci_runs_the_readme_test_command_verbatim():
     assert _readme_commands()[1] in ci
 
 
-def _python_blocks() -> list[str]:
-    return re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+def _python_blocks() -> list[tuple[str, str]]:
+    """``(page:k, code)`` for every fenced Python block of the README and of docs/*.md."""
+    out = []
+    for page in PAGES:
+        for k, code in enumerate(re.findall(r"```python\n(.*?)```", page.read_text(), re.S)):
+            out.append((f"{page.relative_to(ROOT)}:{k}", code))
+    return out
 
 
-@pytest.mark.parametrize("k", range(len(_python_blocks())))
-def test_readme_python_examples_run(k, tmp_path):
-    """Every Python example of the README runs as written (in a scratch directory)."""
-    code = _python_blocks()[k]
+@pytest.mark.parametrize(("name", "code"), _python_blocks(), ids=[n for n, _ in _python_blocks()])
+def test_python_examples_run(name, code, tmp_path):
+    """Every Python example of the README and of the docs pages runs as written (in a scratch directory)."""
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, f"README example {k} failed:\n{code}\n{r.stderr[-2000:]}"
+    assert r.returncode == 0, f"example {name} failed:\n{code}\n{r.stderr[-2000:]}"
+
+
+def test_docs_have_python_examples():
+    """The split into docs/ kept the examples: each of these pages still has at least one."""
+    names = {n.split(":")[0] for n, _ in _python_blocks()}
+    for page in ("README.md", "docs/ik.md", "docs/bees.md", "docs/motion.md", "docs/accuracy.md",
+                 "docs/viewer.md", "docs/other_arms.md"):
+        assert page in names, page
+
+
+@pytest.mark.parametrize("page", PAGES, ids=[str(p.relative_to(ROOT)) for p in PAGES])
+def test_relative_links_resolve(page):
+    """Every relative link and image of a page points at an existing file (anchors stripped)."""
+    missing = []
+    for target in re.findall(r"\]\(([^)\s]+)\)", page.read_text()):
+        if re.match(r"[a-z]+:", target) or target.startswith("#"):
+            continue
+        if not (page.parent / target.split("#", 1)[0]).exists():
+            missing.append(target)
+    assert not missing, f"{page.name}: {missing}"
+
+
+def test_readme_links_every_docs_page():
+    """Each docs/*.md page is reachable from the README's documentation index."""
+    readme = (ROOT / "README.md").read_text()
+    orphans = [p.name for p in PAGES[1:] if f"](docs/{p.name})" not in readme]
+    assert not orphans, orphans
