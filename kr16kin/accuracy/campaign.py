@@ -14,13 +14,18 @@ CSV layout (one header row naming the units; lines starting with ``#`` are comme
 Joint columns are ``q1_deg .. q6_deg`` or ``q1_rad .. q6_rad``, position columns ``x_mm,
 y_mm, z_mm`` or ``x_m, y_m, z_m`` (one unit per group, columns in any order, extra columns
 ignored). Rows holding NaN, inf, empty or non-numeric fields are rejected, all of them at
-once, with their line numbers.
+once, with their line numbers. Files are UTF-8, with or without a byte-order mark (Excel's
+"CSV UTF-8"), LF or CRLF line ends, fields separated by commas (or semicolons, when the
+header has no comma), optionally quoted. The rows are parsed by numpy's compiled reader
+(``np.loadtxt``) into the final array (``tools/bench_campaign.py`` measures time and memory).
 """
 
 from __future__ import annotations
 
 import csv
 import io
+import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,6 +90,12 @@ def _units(header: list[str], where: str) -> tuple[list[int], float, list[int], 
 def read_campaign(source: str | Path | io.TextIOBase) -> Campaign:
     """Read a campaign CSV (see the module docstring for the layout).
 
+    The data rows are parsed by numpy's compiled reader (``np.loadtxt``) straight into the
+    ``(N, 9)`` float array: memory about the size of that array (0.4x the file for
+    ``repr``-formatted values), not of the text. UTF-8 with or without a byte-order mark
+    (Excel's "CSV UTF-8"), LF or CRLF line ends, comma- or semicolon-separated. A file that
+    does not parse is read again line by line to name every bad line.
+
     Args:
         source: a path, or an open text file.
 
@@ -92,56 +103,119 @@ def read_campaign(source: str | Path | io.TextIOBase) -> Campaign:
         The :class:`Campaign`, in radians and metres.
 
     Raises:
-        InputError: unreadable file, no header, missing unit columns, or rows with NaN / inf /
-            empty / non-numeric values (every such line number is listed).
+        InputError: unreadable file, not UTF-8, no header, missing unit columns, or rows with
+            NaN / inf / empty / non-numeric values (every such line number is listed).
     """
     if isinstance(source, (str, Path)):
         where = str(source)
         try:
-            text = Path(source).read_text()
+            f: io.TextIOBase = open(source, encoding="utf-8-sig", newline=None)  # noqa: SIM115 - closed below
         except OSError as exc:
             raise InputError(f"{where}: cannot read campaign ({exc.strerror or exc})") from None
+        reopen = lambda: open(source, encoding="utf-8-sig", newline=None)  # noqa: E731
+        path: str | Path | None = source
     else:
-        where, text = getattr(source, "name", "<stream>"), source.read()
+        where = getattr(source, "name", "<stream>")
+        text = source.read()
+        f = io.StringIO(text.removeprefix("\ufeff"))
+        reopen = lambda: io.StringIO(text.removeprefix("\ufeff"))  # noqa: E731
+        path = None
+    with f:
+        try:
+            comments, header, delim, header_line = _header(f)
+        except UnicodeDecodeError:
+            raise InputError(f"{where}: {_not_utf8(path)}") from None
+        if header is None:
+            raise InputError(f"{where}: no header row (expected e.g. {','.join(q + '_deg' for q in _Q)},"
+                             "x_mm,y_mm,z_mm)")
+        qi, qs, xi, xs = _units(header, where)
+        need = qi + xi
+        try:
+            with warnings.catch_warnings():  # "input contained no data": reported below in our words
+                warnings.simplefilter("ignore", UserWarning)
+                data = np.loadtxt(f, delimiter=delim, comments="#", usecols=need, ndmin=2, quotechar='"',
+                                  dtype=float)
+            ok = bool(np.isfinite(data).all())
+        except (ValueError, UnicodeDecodeError):
+            data, ok = None, False
+    if not ok:
+        with reopen() as g:
+            _diagnose(g, where, header, need, delim, header_line, path)  # raises with the bad lines
+        raise InputError(f"{where}: the campaign's rows do not parse as numbers")  # pragma: no cover - defensive
+    if not len(data):
+        raise InputError(f"{where}: the campaign has no data rows")
+    q = data[:, :6]
+    q *= qs
+    p = data[:, 6:]
+    p *= xs
+    return Campaign(q, p, tuple(comments))
+
+
+def _not_utf8(source: str | Path | None) -> str:
+    """The message for a file that is not UTF-8, naming the first bad byte and its line."""
+    where = ""
+    if source is not None:
+        import codecs
+
+        dec = codecs.getincrementaldecoder("utf-8")()
+        offset, lines = 0, 1
+        with open(source, "rb") as b:
+            for block in iter(lambda: b.read(1 << 20), b""):
+                try:
+                    dec.decode(block)
+                except UnicodeDecodeError as exc:
+                    start = max(exc.start, 0)
+                    lines += block.count(b"\n", 0, start)
+                    where = f" (byte 0x{block[start]:02x} at offset {offset + start}, line {lines})"
+                    break
+                offset += len(block)
+                lines += block.count(b"\n")
+    return f"not UTF-8 text{where}; save it as UTF-8 (Excel: 'CSV UTF-8')"
+
+
+def _header(f: io.TextIOBase) -> tuple[list[str], list[str] | None, str, int]:
+    """Read up to the header row: ``(comments, header fields, delimiter, its line number)``."""
     comments: list[str] = []
-    header: list[str] | None = None
-    rows: list[tuple[int, list[str]]] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    for lineno, line in enumerate(iter(f.readline, ""), start=1):
         s = line.strip()
         if not s:
             continue
         if s.startswith("#"):
-            if header is None:
-                comments.append(s[1:].strip())
+            comments.append(s[1:].strip())
             continue
-        fields = next(csv.reader([s]))
-        if header is None:
-            header = fields
-        else:
-            rows.append((lineno, fields))
-    if header is None:
-        raise InputError(f"{where}: no header row (expected e.g. {','.join(q + '_deg' for q in _Q)},x_mm,y_mm,z_mm)")
-    qi, qs, xi, xs = _units(header, where)
-    need = qi + xi
-    data = np.empty((len(rows), 9))
+        delim = ";" if ";" in s and "," not in s else ","
+        return comments, next(csv.reader([s], delimiter=delim)), delim, lineno
+    return comments, None, ",", 0
+
+
+def _diagnose(f: io.TextIOBase, where: str, header: list[str], need: list[int], delim: str, header_line: int,
+              path: str | Path | None) -> None:
+    """Stream the rows after the header and raise :class:`InputError` naming every bad line (20 shown)."""
     bad: list[str] = []
-    for r, (lineno, fields) in enumerate(rows):
-        try:
-            vals = [float(fields[k]) for k in need]
-        except (ValueError, IndexError):
-            bad.append(f"line {lineno}: missing or non-numeric value")
-            continue
-        if not np.all(np.isfinite(vals)):
-            names = [header[k].strip() for k, v in zip(need, vals) if not np.isfinite(v)]
-            bad.append(f"line {lineno}: NaN/inf in {', '.join(names)}")
-            continue
-        data[r] = vals
-    if bad:
-        shown = "; ".join(bad[:20]) + (f"; ... ({len(bad)} rows in all)" if len(bad) > 20 else "")
+    n_bad = 0
+    try:
+        for lineno, line in enumerate(iter(f.readline, ""), start=1):
+            s = line.strip()
+            if lineno <= header_line or not s or s.startswith("#"):
+                continue
+            fields = next(csv.reader([s], delimiter=delim))
+            try:
+                vals = [float(fields[k]) for k in need]
+            except (ValueError, IndexError):
+                n_bad += 1
+                if len(bad) < 20:
+                    bad.append(f"line {lineno}: missing or non-numeric value")
+                continue
+            if not all(math.isfinite(v) for v in vals):
+                n_bad += 1
+                if len(bad) < 20:
+                    names = [header[k].strip() for k, v in zip(need, vals) if not math.isfinite(v)]
+                    bad.append(f"line {lineno}: NaN/inf in {', '.join(names)}")
+    except UnicodeDecodeError:
+        raise InputError(f"{where}: {_not_utf8(path)}") from None
+    if n_bad:
+        shown = "; ".join(bad) + (f"; ... ({n_bad} rows in all)" if n_bad > 20 else "")
         raise InputError(f"{where}: rejected rows: {shown}")
-    if not len(rows):
-        raise InputError(f"{where}: the campaign has no data rows")
-    return Campaign(data[:, :6] * qs, data[:, 6:] * xs, tuple(comments))
 
 
 def write_campaign(path: str | Path, q: ArrayLike, positions: ArrayLike, *, deg: bool = True, mm: bool = True,
