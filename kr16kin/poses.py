@@ -191,21 +191,51 @@ def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
 
 
 def from_kuka(
-    x_mm: float, y_mm: float, z_mm: float, a_deg: float, b_deg: float, c_deg: float
+    x_mm: ArrayLike,
+    y_mm: float | None = None,
+    z_mm: float | None = None,
+    a_deg: float | None = None,
+    b_deg: float | None = None,
+    c_deg: float | None = None,
 ) -> NDArray[np.float64]:
-    """KUKA ``{X, Y, Z, A, B, C}`` (mm, deg; intrinsic Z-Y'-X'') to a 4x4 pose in metres."""
-    v = _finite(np.array([x_mm, y_mm, z_mm, a_deg, b_deg, c_deg], dtype=float), "KUKA XYZABC")
-    T = np.eye(4)
-    T[:3, 3] = v[:3] / 1000.0
-    T[:3, :3] = Rotation.from_euler("ZYX", v[3:], degrees=True).as_matrix()
-    return T
+    """KUKA ``{X, Y, Z, A, B, C}`` (mm, deg; intrinsic Z-Y'-X'') to a 4x4 pose in metres.
+
+    Takes six numbers, or one array of them as :func:`to_kuka` returns it: ``(6,)`` gives a
+    ``(4, 4)`` pose, ``(N, 6)`` an ``(N, 4, 4)`` batch.
+
+    Raises:
+        InputError: not six values (or a ``(6,)`` / ``(N, 6)`` array), or NaN/inf.
+    """
+    rest = (y_mm, z_mm, a_deg, b_deg, c_deg)
+    try:
+        v = np.array(x_mm if all(r is None for r in rest) else [x_mm, *rest], dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"KUKA XYZABC must be numbers [mm, deg], got {x_mm!r}"
+                         + ("" if all(r is None for r in rest) else f", {', '.join(map(repr, rest))}")) from None
+    if all(r is None for r in rest):
+        if not (v.shape == (6,) or (v.ndim == 2 and v.shape[1] == 6)):
+            raise InputError(f"from_kuka takes X, Y, Z [mm], A, B, C [deg], or an array of shape (6,) or (N, 6); "
+                             f"got shape {v.shape}")
+    elif any(r is None for r in rest):
+        raise InputError("from_kuka takes six values X, Y, Z [mm], A, B, C [deg], or one (6,) / (N, 6) array; "
+                         f"got {sum(r is not None for r in rest) + 1} values")
+    _finite(v, "KUKA XYZABC")
+    V = np.atleast_2d(v)
+    T = np.broadcast_to(np.eye(4), (len(V), 4, 4)).copy()
+    T[:, :3, 3] = V[:, :3] / 1000.0
+    if len(V):
+        T[:, :3, :3] = Rotation.from_euler("ZYX", V[:, 3:], degrees=True).as_matrix()
+    return T[0] if v.ndim == 1 else T
 
 
 def to_kuka(T: Any) -> NDArray[np.float64]:
     """A 4x4 pose to KUKA ``[X, Y, Z, A, B, C]`` (mm, deg; A, C in (-180, 180], B in [-90, 90]).
 
-    At B = +-90 deg (gimbal lock) A and C are not unique; C is then set to 0.
+    A batch ``(N, 4, 4)`` gives ``(N, 6)``. At B = +-90 deg (gimbal lock) A and C are not
+    unique; C is then set to 0.
     """
+    if isinstance(T, np.ndarray) and T.ndim == 3:
+        return np.array([to_kuka(M) for M in as_poses(T)]).reshape(len(T), 6)
     M = as_pose(T)
     out = np.empty(6)
     out[:3] = M[:3, 3] * 1000.0

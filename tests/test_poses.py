@@ -142,3 +142,29 @@ def test_rotation_angle_and_axis_angle_matrices_match_scipy():
     assert np.abs(th - np.abs(angles[:200])).max() < 1e-12
     assert abs(float(rotation_angle(np.eye(3), R[-3])) - 1e-9) < 1e-15
     assert abs(float(rotation_angle(np.eye(3), R[-2])) - (np.pi - 1e-9)) < 1e-12
+
+
+# ---------------------------------------------------------------- from_kuka takes what to_kuka gives
+
+
+def test_from_kuka_accepts_to_kukas_vector_and_batches():
+    rng = np.random.default_rng(3)
+    V = np.column_stack([rng.uniform(-2000, 2000, (50, 3)), rng.uniform(-179, 179, (50, 1)),
+                         rng.uniform(-89, 89, (50, 1)), rng.uniform(-179, 179, (50, 1))])
+    loop = np.array([from_kuka(*v) for v in V])  # the six-number form is the oracle
+    assert np.array_equal(from_kuka(V), loop)  # (N, 6) -> (N, 4, 4)
+    assert np.array_equal(from_kuka(V[7]), loop[7])  # (6,) -> (4, 4)
+    assert np.abs(from_kuka(to_kuka(loop[7])) - loop[7]).max() < 1e-12  # to_kuka's output goes straight back
+    assert np.abs(to_kuka(loop) - V).max() < 1e-9  # and to_kuka takes the batch
+    assert from_kuka(np.empty((0, 6))).shape == (0, 4, 4)
+
+
+@pytest.mark.parametrize("bad", [np.zeros(5), np.zeros((3, 7)), np.zeros((2, 3, 6))])
+def test_from_kuka_refuses_other_shapes(bad):
+    with pytest.raises(InputError, match=r"\(6,\) or \(N, 6\)"):
+        from_kuka(bad)
+
+
+def test_from_kuka_refuses_a_partial_call():
+    with pytest.raises(InputError, match="six values"):
+        from_kuka(1.0, 2.0, 3.0)
