@@ -7,12 +7,14 @@ orientation ``R(s)``, parametrised by normalised arc length ``s`` in [0, 1]:
 * :class:`Line` from one pose to another;
 * :class:`Arc`, a circular arc given by three points (:meth:`Arc.through`) or by centre,
   axis, start point and swept angle;
-* :class:`Polyline` through several points (straight segments, arc-length parametrised).
+* :class:`Polyline` through several points (straight segments, arc-length parametrised);
+* :class:`PosePolyline` through several poses, each vertex with its own rotation (a path
+  file's rows, :mod:`kr16kin.motion.pathfile`).
 
 Orientation is either held constant (the first pose's rotation, ``orientation="constant"``)
 or slerped from the first to the last rotation (``"slerp"``, uniform in ``s``).
-:meth:`Path.accuracy_points` gives ``n`` poses equally spaced in arc length;
-:meth:`Path.closest` gives the nearest point of the path to given positions (what the
+:meth:`CartesianPath.accuracy_points` gives ``n`` poses equally spaced in arc length;
+:meth:`CartesianPath.closest` gives the nearest point of the path to given positions (what the
 verification measures deviation against). SI units: metres, radians.
 """
 
@@ -26,9 +28,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import InputError
-from ..poses import as_pose
+from ..poses import as_pose, as_poses
 
-__all__ = ["Path", "Line", "Arc", "Polyline", "Orientation", "MIN_LENGTH"]
+__all__ = ["CartesianPath", "Line", "Arc", "Polyline", "PosePolyline", "Orientation", "MIN_LENGTH"]
 
 Orientation = Literal["constant", "slerp"]
 
@@ -53,7 +55,7 @@ def _rotation(R: Any, what: str) -> NDArray[np.float64]:
     return as_pose(a, what)[:3, :3]
 
 
-class Path(ABC):
+class CartesianPath(ABC):
     """A TCP path ``s in [0, 1] -> pose``, ``s`` being the normalised arc length.
 
     Attributes:
@@ -135,7 +137,7 @@ class Path(ABC):
         return np.clip(a, 0.0, 1.0)
 
 
-class Line(Path):
+class Line(CartesianPath):
     """The straight segment between the positions of two poses.
 
     Args:
@@ -168,7 +170,7 @@ class Line(Path):
         return (p - self.p0) @ self._d / self._L**2
 
 
-class Arc(Path):
+class Arc(CartesianPath):
     """A circular arc: ``centre + R_axis(s * angle) (start - centre)``.
 
     Args:
@@ -247,7 +249,7 @@ class Arc(Path):
         return s
 
 
-class Polyline(Path):
+class Polyline(CartesianPath):
     """Straight segments through ``points`` ``(K, 3)``, parametrised by arc length.
 
     Raises:
@@ -286,6 +288,39 @@ class Polyline(Path):
         k = np.argmin(dist, axis=1)
         i = np.arange(len(p))
         return self._cum[k] + t[i, k] * (self._cum[k + 1] - self._cum[k])
+
+
+
+class PosePolyline(Polyline):
+    """Straight segments through the positions of ``poses`` ``(K, 4, 4)``, each vertex with its own rotation.
+
+    Between two vertices the rotation turns from the first's to the second's by slerp, uniform
+    in arc length along the segment (``orientation == "vertices"``).
+
+    Raises:
+        InputError: fewer than 2 poses, malformed poses, or two consecutive poses at the same
+            position (a turn on the spot is not a path of the TCP).
+    """
+
+    def __init__(self, poses: Any) -> None:
+        T = as_poses(poses, "polyline poses")
+        P = T[:, :3, 3]
+        if len(T) < 2:
+            raise InputError(f"a pose polyline needs at least 2 poses, got {len(T)}")
+        seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+        same = np.flatnonzero(seg <= MIN_LENGTH)
+        if len(same):
+            k = int(same[0])
+            raise InputError(f"poses {k} and {k + 1} are at the same position {P[k]} m: a path moves the TCP "
+                             "(merge them, or drop one)")
+        super().__init__(P, rotation=T[0])
+        self.orientation = "vertices"  # type: ignore[assignment]
+        self.vertex_rotations = T[:, :3, :3].copy()
+        self.R1 = self.vertex_rotations[-1]
+        self._vertex_slerp = Slerp(self._cum, Rotation.from_matrix(self.vertex_rotations))
+
+    def rotations(self, s: ArrayLike) -> NDArray[np.float64]:
+        return self._vertex_slerp(self._check_s(s)).as_matrix()
 
 
 def _point_pose(x: Any, rotation: Any, what: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

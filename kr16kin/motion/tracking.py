@@ -41,7 +41,7 @@ from ..ik.result import IKResult, label_branches
 from ..joints import TWO_PI as _TWO_PI
 from ..joints import check_q, nearest_winding, turns
 from ..poses import as_poses
-from .paths import Path
+from .paths import CartesianPath
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -164,8 +164,8 @@ def unwind(q: NDArray[np.float64], ref: NDArray[np.float64], lower: NDArray[np.f
     return nearest_winding(q, ref, lower, upper, _WIND_TOL)
 
 
-def _targets(path: Path | ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    if isinstance(path, Path):
+def _targets(path: CartesianPath | ArrayLike, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    if isinstance(path, CartesianPath):
         s = path.accuracy_params(n)
         return s, path.poses(s)
     T = as_poses(path, "targets")
@@ -237,7 +237,7 @@ def _pick(robot: Robot, res: IKResult, cand: _Candidates | None, b: int, ref: ND
     return Qw[int(np.argmin(np.linalg.norm(Qw - ref, axis=1)))] if len(ok) > 1 else Qw[0], None, "", name
 
 
-def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str = "analytic",
+def track_path(robot: Robot, path: CartesianPath | ArrayLike, n: int = 21, *, solver: str = "analytic",
                q_start: ArrayLike | None = None, step_bound: float = DEFAULT_STEP_BOUND,
                position_tol: float = 1e-6, orientation_tol: float = 1e-6, skip_singular: bool = True,
                on_point: Callable[[int, int], None] | None = None, scene: Scene | None = None,
@@ -246,7 +246,7 @@ def track_path(robot: Robot, path: Path | ArrayLike, n: int = 21, *, solver: str
 
     Args:
         robot: the arm.
-        path: a :class:`kr16kin.motion.paths.Path`, or ``(P, 4, 4)`` target poses (then ``n`` is unused).
+        path: a :class:`kr16kin.motion.paths.CartesianPath`, or ``(P, 4, 4)`` target poses (then ``n`` is unused).
         n: number of accuracy points (>= 2).
         solver: a registered IK solver name; ``options`` go to it (e.g. ``all_branches=True``).
         q_start: configuration the first point's winding is chosen nearest to (default: mid-range).
@@ -338,7 +338,7 @@ class ReferenceTrack:
     time_s: float
 
 
-def reference_track(robot: Robot, path: Path, q_start: ArrayLike, n: int = 21, *, step: float = 0.005,
+def reference_track(robot: Robot, path: CartesianPath, q_start: ArrayLike, n: int = 21, *, step: float = 0.005,
                     solver: str = "numeric", step_bound: float = DEFAULT_STEP_BOUND, position_tol: float = 1e-6,
                     orientation_tol: float = 1e-6, **options: Any) -> ReferenceTrack:
     """Continuation of one branch along ``path`` from ``q_start`` in Cartesian steps of ``step`` [m].

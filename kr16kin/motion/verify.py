@@ -5,8 +5,8 @@ compares the flange path with the desired one, noting that "using more accuracy 
 increase the precision of tracking". Here:
 
 * :func:`path_deviation`: FK (``robot.fk_batch``) of sampled configurations against a
-  :class:`kr16kin.motion.paths.Path`: the *position deviation* of each sample is its distance to the
-  nearest point of the path (:meth:`Path.closest`), the *orientation deviation* the rotation
+  :class:`kr16kin.motion.paths.CartesianPath`: the *position deviation* of each sample is its distance to the
+  nearest point of the path (:meth:`CartesianPath.closest`), the *orientation deviation* the rotation
   angle between the TCP rotation and the path's rotation at that nearest point.
 * :func:`verify_trajectory`: the same for a :class:`kr16kin.motion.interpolation.JointTrajectory`
   sampled at ``samples`` (>= 1000 by default) times, plus the TCP error at the knots
@@ -31,7 +31,7 @@ from ..poses import orientation_distance
 from ..joints import check_q
 
 if TYPE_CHECKING:
-    from .paths import Path
+    from .paths import CartesianPath
     from ..robot import Robot
     from ..scene import Scene
 
@@ -83,7 +83,7 @@ class Deviation:
                    else {})}
 
 
-def path_deviation(robot: Robot, path: Path, q: ArrayLike) -> Deviation:
+def path_deviation(robot: Robot, path: CartesianPath, q: ArrayLike) -> Deviation:
     """Deviation from ``path`` of the TCP at configurations ``q`` ``(M, 6)``.
 
     Raises:
@@ -96,7 +96,7 @@ def path_deviation(robot: Robot, path: Path, q: ArrayLike) -> Deviation:
     return Deviation(T[:, :3, 3].copy(), s, dist, ori, np.zeros(0))
 
 
-def verify_trajectory(robot: Robot, path: Path, trajectory: JointTrajectory, samples: int = 1000,
+def verify_trajectory(robot: Robot, path: CartesianPath, trajectory: JointTrajectory, samples: int = 1000,
                       knot_targets: ArrayLike | None = None, scene: Scene | None = None) -> Deviation:
     """Dense FK of ``trajectory`` (``samples`` equally spaced times) against ``path``.
 

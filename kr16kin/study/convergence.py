@@ -20,7 +20,7 @@ from ..motion.tracking import track_path
 from ..motion.verify import verify_trajectory
 
 if TYPE_CHECKING:
-    from ..motion.paths import Path
+    from ..motion.paths import CartesianPath
     from ..robot import Robot
 
 __all__ = ["convergence", "COUNTS"]
@@ -29,7 +29,7 @@ __all__ = ["convergence", "COUNTS"]
 COUNTS = (5, 11, 21, 41, 81)
 
 
-def convergence(robot: Robot, path: Path, branch: int, *, counts: Sequence[int] = COUNTS,
+def convergence(robot: Robot, path: CartesianPath, branch: int, *, counts: Sequence[int] = COUNTS,
                 methods: Sequence[str] = METHODS, solver: str = "analytic", samples: int = 1000,
                 q_start: ArrayLike | None = None, **options: Any) -> list[dict[str, Any]]:
     """Deviation of branch ``branch`` tracked with each count of accuracy points, per method.

@@ -44,7 +44,7 @@ from scipy.spatial.transform import Rotation
 from ..dynamics import RATED_PAYLOAD, Payload, Simulation, TorqueStats, joint_torques, simulate, torque_stats
 from ..ik.result import wrap_angle
 from ..motion.interpolation import METHODS, JointTrajectory, SampledTrajectory
-from ..motion.paths import Arc, Line, Path
+from ..motion.paths import Arc, Line, CartesianPath
 from ..robot import Robot
 from ..scene import Scene
 from .cell import demo_cell
@@ -58,7 +58,7 @@ __all__ = ["demo_paths", "run_demo", "run_path", "bees_status", "DemoRun", "Path
 HOME = np.array([0.0, -np.pi / 2, np.pi / 2, 0.0, np.pi / 2, 0.0])
 
 
-def demo_paths(robot: Robot) -> dict[str, Path]:
+def demo_paths(robot: Robot) -> dict[str, CartesianPath]:
     """The demo's two paths (sized for the KR 16-2; metres, base frame), tool held constant.
 
     The flange z axis points down, tilted 40 deg towards the robot (about base y). The paths lie
@@ -93,7 +93,7 @@ class PathRun:
     """Everything computed for one path."""
 
     name: str
-    path: Path
+    path: CartesianPath
     analytic: Tracking
     bees: Tracking | None
     reference: ReferenceTrack | None
@@ -152,7 +152,7 @@ def _ref_branch(tr: Tracking) -> int | None:
     return min(cands, key=lambda b: float(np.linalg.norm(b.q[0] - HOME))).index
 
 
-def _interpolate_branch(robot: Robot, path: Path, br: BranchRun, s: NDArray, duration: float, samples: int,
+def _interpolate_branch(robot: Robot, path: CartesianPath, br: BranchRun, s: NDArray, duration: float, samples: int,
                         methods: Sequence[str], method: str, payload: Payload | None,
                         scene: Scene | None = None) -> None:
     a, b = br.run  # type: ignore[misc]
@@ -171,7 +171,7 @@ def _interpolate_branch(robot: Robot, path: Path, br: BranchRun, s: NDArray, dur
     br.torque_stats = torque_stats(br.torques, robot.effort_limits)
 
 
-def run_path(robot: Robot, name: str, path: Path, *, points: int = 21, bees: bool = True, samples: int = 1000,
+def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, bees: bool = True, samples: int = 1000,
              method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = 0.25,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, sim_dt: float = 2e-3,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
@@ -261,7 +261,7 @@ def run_path(robot: Robot, name: str, path: Path, *, points: int = 21, bees: boo
 
 def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True, samples: int = 1000,
              method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = 0.25,
-             counts: Sequence[int] = COUNTS, do_simulate: bool = True, paths: dict[str, Path] | None = None,
+             counts: Sequence[int] = COUNTS, do_simulate: bool = True, paths: dict[str, CartesianPath] | None = None,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
              timing: bool = True, scene: Scene | None | str = "demo") -> DemoRun:
     """Run the demo on ``robot`` (default: the bundled KR 16-2) and return everything it computed.

@@ -30,7 +30,7 @@ from ..dynamics import Payload, TorqueStats, joint_torques, torque_stats
 from ..errors import InfeasibleTimingError
 from ..export.krl import KrlProgram, build_program
 from ..motion.interpolation import SampledTrajectory
-from ..motion.paths import Arc, Path
+from ..motion.paths import Arc, CartesianPath
 from ..motion.timing import TimeOptimalTrajectory, VelocityScaled, time_optimal, velocity_scaled
 from ..motion.tracking import Tracking
 from ..motion.verify import Deviation, verify_trajectory
@@ -85,7 +85,7 @@ class PathTiming:
                 "branches": [b.to_dict() for b in self.branches]}
 
 
-def time_path(robot: Robot, name: str, path: Path, tracking: Tracking, *, payload: Payload | None = None,
+def time_path(robot: Robot, name: str, path: CartesianPath, tracking: Tracking, *, payload: Payload | None = None,
               samples: int = 1000, progress: Callable[[str], None] = print) -> PathTiming:
     """Steps 1-4 of the module docstring for every branch of ``tracking`` (``path``'s accuracy points)."""
     t0 = time.perf_counter()
