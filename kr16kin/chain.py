@@ -195,11 +195,13 @@ class Chain:
 # ----------------------------------------------------------------------------- parsing
 
 
-def _parse(where: str, text: str) -> ET.Element:
+def _parse(where: str, text: str | bytes) -> ET.Element:
+    """Parse URDF XML; bytes are decoded by the XML parser (UTF-8, or the encoding the XML declaration names)."""
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
-        raise URDFError(where, f"not valid XML ({exc})") from None
+        hint = " or not in the encoding its XML declaration names (default UTF-8)" if isinstance(text, bytes) else ""
+        raise URDFError(where, f"not valid XML{hint} ({exc})") from None
     if root.tag != "robot":
         raise URDFError(where, f"root element is <{root.tag}>, expected <robot>")
     return root
@@ -441,7 +443,7 @@ def _make_continuous_revolute(root: ET.Element, names: set[str]) -> None:
 # ----------------------------------------------------------------------------- the model
 
 
-def load_chain(urdf_text: str, *, where: str = "<string>", base: str | None = None,
+def load_chain(urdf_text: str | bytes, *, where: str = "<string>", base: str | None = None,
                tip: str | None = None) -> Chain:
     """Parse, check and model the 6R chain of a URDF; see the module docstring.
 

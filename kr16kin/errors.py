@@ -24,6 +24,7 @@ __all__ = [
     "CollisionGeometryError",
     "ViewerServerError",
     "BrowserError",
+    "OutputError",
 ]
 
 
@@ -106,3 +107,17 @@ class CollisionGeometryError(Kr16kinError, ValueError):
         self.robot = robot
         self.reason = reason
         super().__init__(f"{robot}: {reason}")
+
+
+class OutputError(Kr16kinError):
+    """An output file cannot be written where asked (one of the inputs, a folder, an unwritable place).
+
+    Attributes:
+        path: the output asked for.
+        reason: why it cannot be written there.
+    """
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")

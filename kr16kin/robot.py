@@ -76,6 +76,14 @@ def bundled_urdf() -> Any:
         raise URDFError(str(src), "the bundled KR 16-2 URDF is missing (package kr16kin.urdf not installed)") from None
 
 
+
+def _mesh_reason(exc: BaseException) -> str:
+    """The reason in a Pinocchio/coal mesh error, without its C++ file/function/line preamble."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    keep = [ln.removeprefix("message: ") for ln in lines
+            if not ln.startswith(("From file:", "in function:", "at line:", "Hint:"))]
+    return "; ".join(keep) or type(exc).__name__
+
 class Robot:
     """A 6R arm: Pinocchio model of one URDF chain, with FK, Jacobians and limits.
 
@@ -94,7 +102,7 @@ class Robot:
 
     def __init__(
         self,
-        urdf_text: str,
+        urdf_text: str | bytes,
         *,
         path: str | Path | None = None,
         base: str | None = None,
@@ -171,7 +179,7 @@ class Robot:
         """
         p = Path(path)
         try:
-            text = p.read_text()
+            text = p.read_bytes()  # decoded by the XML parser, which honours a declared encoding
         except OSError as exc:
             raise URDFError(p, f"cannot read file ({exc.strerror or exc})") from None
         return cls(text, path=p, base=base, tip=tip, tool=tool, package_dirs=package_dirs)
@@ -315,7 +323,11 @@ class Robot:
         return self._chain.T_last_joint_tip
 
     def visual_model(self) -> pin.GeometryModel:
-        """The URDF's visual geometry for :attr:`model` (reduced like it), built on each call."""
+        """The URDF's visual geometry for :attr:`model` (reduced like it), built on each call.
+
+        Raises:
+            URDFError: a mesh is missing or is not a mesh (Pinocchio's C++ message, without its preamble).
+        """
         return self._geometry(pin.GeometryType.VISUAL)
 
     def collision_model(self) -> pin.GeometryModel:
@@ -324,7 +336,12 @@ class Robot:
 
     def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
         c = self._chain
-        geom = pin.buildGeomFromUrdfString(c.full_model, c.xml, kind, package_dirs=self.package_dirs)
+        try:
+            geom = pin.buildGeomFromUrdfString(c.full_model, c.xml, kind, package_dirs=self.package_dirs)
+        except (ValueError, RuntimeError) as exc:  # Pinocchio/coal: a mesh missing, or not a mesh
+            raise URDFError(self.urdf_path or "<string>", f"its {str(kind).rsplit('.', 1)[-1].lower()} geometry cannot "
+                            f"be loaded: {_mesh_reason(exc)} (mesh folders searched: "
+                            f"{', '.join(self.package_dirs) or 'none'})") from None
         if c.locked:
             _, geom = pin.buildReducedModel(c.full_model, geom, list(c.locked), pin.neutral(c.full_model))
         return geom

@@ -155,9 +155,9 @@ def test_demo_cell_blocks_branches_and_checks_the_runs(demo_run, kr16):
 
 
 def test_demo_bad_input(tmp_path, capsys):
-    assert main(["demo", "--points", "1", "-o", str(tmp_path / "a"), "-q"]) == 1
+    assert main(["demo", "--points", "1", "-o", str(tmp_path / "a"), "-q"]) == 2
     assert "accuracy points must be an integer >= 2, got 1" in capsys.readouterr().err
-    assert main(["demo", "--payload-kg", "-2", "-o", str(tmp_path / "b"), "-q"]) == 1
+    assert main(["demo", "--payload-kg", "-2", "-o", str(tmp_path / "b"), "-q"]) == 2
     assert "payload mass must be a finite number >= 0 kg, got -2.0" in capsys.readouterr().err
     assert main(["demo", "--scene", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "c"), "-q"]) == 1
     assert "missing.toml: cannot read file" in capsys.readouterr().err

@@ -254,8 +254,8 @@ def test_cli_errors(tmp_path, capsys):
 
     f = tmp_path / "bad.csv"
     f.write_text("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm\n0,0,0,0,0,0,1,2,3\n0,0,nan,0,0,0,1,2,3\n")
-    assert main(["errormodel", "fit", str(f), "-o", str(tmp_path / "m.json")]) == 1
+    assert main(["errormodel", "fit", str(f), "-o", str(tmp_path / "m.json")]) == 3  # input file
     assert "line 3: NaN/inf in q3_deg" in capsys.readouterr().err
     f.write_text("q1_deg,q2_deg,q3_deg,q4_deg,q5_deg,q6_deg,x_mm,y_mm,z_mm\n0,0,0,0,0,0,1,2,3\n")
-    assert main(["errormodel", "fit", str(f), "--model", "none", "-o", str(tmp_path / "m.json")]) == 1
+    assert main(["errormodel", "fit", str(f), "--model", "none", "-o", str(tmp_path / "m.json")]) == 2  # usage
     assert "needs --calibrate" in capsys.readouterr().err

@@ -402,9 +402,9 @@ def test_cli_ik_prints_every_solution(kr16, capsys):
     k = to_kuka(kr16.fk(q))
     assert main(["ik", *map(str, k), "--kuka", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    S = np.array([s["q"] for s in out["solutions"]])
+    S = np.array([s["q_rad"] for s in out["solutions"]])
     assert len(S) == len(kr16.ik(kr16.fk(q))) and np.abs(S - q).max(1).min() < 1e-6
-    assert all(s["position_residual"] < 1e-9 for s in out["solutions"])
+    assert all(s["position_residual_m"] < 1e-9 for s in out["solutions"])
     T = kr16.fk(q)
     from scipy.spatial.transform import Rotation
 
@@ -414,7 +414,7 @@ def test_cli_ik_prints_every_solution(kr16, capsys):
     assert "S=" in text and "T=" in text and "front/up/noflip" in text
     assert main(["ik", "3", "0", "0.6", "0", "0", "0"]) == 1
     assert "beyond" in capsys.readouterr().out
-    assert main(["ik", *map(str, k), "--kuka", "--solver", "nope"]) == 1
+    assert main(["ik", *map(str, k), "--kuka", "--solver", "nope"]) == 2  # usage
     err = capsys.readouterr().err
     assert "nope" in err and all(name in err for name in available())
     assert main(["ik", *map(str, k), "--kuka", "--raw", "--json"]) == 0

@@ -378,7 +378,7 @@ def test_cli_view_ik_writes_the_branch_page(tmp_path, capsys, eight):
 
 def test_cli_view_ik_unreachable_is_a_page_with_the_message(tmp_path, capsys):
     out = tmp_path / "none.html"
-    assert main(["view", "ik", *map(str, UNREACHABLE), "--kuka", "-o", str(out)]) == 0
+    assert main(["view", "ik", *map(str, UNREACHABLE), "--kuka", "-o", str(out)]) == 1  # as `kr16kin ik`
     assert "no solution" in out.read_text()
 
 
@@ -392,5 +392,5 @@ def test_cli_view_track(tmp_path, capsys, kr16):
     assert main(["view", "track", "--branch", "4", "--points", "11", "-o", str(tmp_path / "x.html")]) == 1
     err = capsys.readouterr().err
     assert "branch 4" in err and "cannot follow" in err
-    assert main(["view", "track", "--branch", "9", "-o", str(tmp_path / "x.html")]) == 1
+    assert main(["view", "track", "--branch", "9", "-o", str(tmp_path / "x.html")]) == 2  # usage
     assert "0..7" in capsys.readouterr().err

@@ -7,8 +7,19 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from ..poses import to_kuka
-from .common import add_base_frame_arg, add_robot_args, base_frame, load_robot, matrix_str, print_json
+from .common import (
+    add_base_frame_arg,
+    add_robot_args,
+    base_frame,
+    joint_values,
+    json_document,
+    kuka_dict,
+    load_robot,
+    matrix_str,
+    prepare,
+    print_json,
+    tool_dict,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,8 +53,9 @@ def info_dict(robot) -> dict:
                                           robot.effort_limits, masses)
         ],
         "moving_mass_kg": float(pin.computeTotalMass(robot.model)),
-        "zero_pose_flange": T0.tolist(),
-        "zero_pose_kuka": to_kuka(T0).tolist(),
+        "tool": tool_dict(robot),
+        "zero_pose_m": T0.tolist(),
+        "zero_pose_kuka": kuka_dict(T0),
         "ik_family": family_dict(robot),
     }
 
@@ -61,18 +73,29 @@ def family_dict(robot) -> dict:
     except KinematicsError as exc:
         return {"kind": None, "reason": str(exc)}
     params = fam.params.as_dict() if hasattr(fam.params, "as_dict") else asdict(fam.params)
-    out = {"kind": fam.kind, "params": {k: list(v) if isinstance(v, tuple) else v for k, v in params.items()}}
+    out = {"kind": fam.kind, "params": {_param_key(k): list(v) if isinstance(v, tuple) else v
+                                        for k, v in params.items()}}
     if fam.kind == "opw":
-        out["T_base_family"] = fam.T_base_family.tolist()
-        out["T_family_tip"] = fam.T_family_tip.tolist()
+        out["T_base_family_m"] = fam.T_base_family.tolist()
+        out["T_family_tip_m"] = fam.T_family_tip.tolist()
     return out
+
+
+def _param_key(name: str) -> str:
+    """A family parameter's JSON key with its unit: lengths [m], ``offsets`` [rad], sign factors bare."""
+    if name == "offsets":
+        return "offsets_rad"
+    if "sign" in name:
+        return name
+    return f"{name}_m"
 
 
 def info(args: argparse.Namespace) -> int:
     robot = load_robot(args)
+    prepare(robot, ())
     d = info_dict(robot)
     if args.json:
-        print_json(d)
+        print_json(json_document("info", d))
         return 0
     print(f"robot      {d['name']}   ({d['urdf'] or 'bundled'})")
     print(f"chain      {d['base']} -> {d['tip']}, {robot.dof} revolute joints")
@@ -82,38 +105,47 @@ def info(args: argparse.Namespace) -> int:
         print(f"{j['name']:<{w}}{j['type']:<12}{j['lower_deg']:>10.1f}{j['upper_deg']:>10.1f}"
               f"{j['velocity_deg_s']:>8.0f}{j['effort_Nm']:>8.0f}{j['mass_kg']:>8.2f}  {j['child']}")
     print(f"moving mass {d['moving_mass_kg']:.2f} kg (pinocchio.computeTotalMass)")
-    k = d["zero_pose_kuka"]
-    print("flange at q = 0:")
-    print(matrix_str(np.array(d["zero_pose_flange"])))
+    k = list(d["zero_pose_kuka"].values())
+    print(("TCP (tool " + _kuka_str(d["tool"]) + ")") if d["tool"] else "flange", "at q = 0:")
+    print(matrix_str(np.array(d["zero_pose_m"])))
     print(f"  KUKA  X {k[0]:.3f}  Y {k[1]:.3f}  Z {k[2]:.3f} mm   A {k[3]:.3f}  B {k[4]:.3f}  C {k[5]:.3f} deg")
     fam = d["ik_family"]
     if fam["kind"] is None:
-        print(f"IK family  none (solver=\"analytic\" refuses this arm): {fam['reason']}")
+        print(f"IK family  none (--solver analytic refuses this arm): {fam['reason']}")
         return 0
     label = {"opw": "opw (ortho-parallel base, spherical wrist)", "ur": "ur (axes 2-4 parallel, offset wrist)"}
     print(f"IK family  {label.get(fam['kind'], fam['kind'])}, parameters derived from the model:")
     for key, v in fam["params"].items():
         if isinstance(v, list):  # offsets [rad] or sign corrections
-            shown = " ".join(f"{x:.6g}" for x in v) + ("  [rad]" if key == "offsets" else "")
+            shown = " ".join(f"{x:.6g}" for x in v) + ("  [rad]" if key.endswith("_rad") else "")
         else:
             shown = f"{v:.6g}  [m]"
-        print(f"  {key:<17}{shown}")
+        print(f"  {key.removesuffix('_m').removesuffix('_rad'):<17}{shown}")
     return 0
+
+
+def _kuka_str(k: dict[str, float]) -> str:
+    return "  ".join(f"{key[0]} {v:.3f}" for key, v in k.items()).replace("  A", " mm   A", 1) + " deg"
 
 
 def fk(args: argparse.Namespace) -> int:
     robot = load_robot(args)
-    q = np.radians(args.q) if args.deg else np.array(args.q)
-    T = robot.fk(q, base_frame=base_frame(args))
-    k = to_kuka(T)
-    lim = robot.within_limits(q)
+    q = joint_values(robot, args.q, deg=args.deg, option="A1..A6")
+    prepare(robot, ())
+    base = base_frame(args)
+    T = robot.fk(q, base_frame=base)
+    k = kuka_dict(T)
+    lim = bool(robot.within_limits(q))
     if args.json:
-        print_json({"q_rad": q.tolist(), "pose": T.tolist(),
-                    "kuka": dict(zip(["X_mm", "Y_mm", "Z_mm", "A_deg", "B_deg", "C_deg"], k.tolist())),
-                    "within_limits": lim})
+        print_json(json_document("fk", {"robot": robot.name, "tool": tool_dict(robot),
+                                        "base_frame": None if base is None else kuka_dict(base), "q_rad": q.tolist(),
+                                        "q_deg": np.degrees(q).tolist(), "pose_m": T.tolist(), "kuka": k,
+                                        "within_limits": lim}))
         return 0
     print(f"q [deg]  {'  '.join(f'{x:.4f}' for x in np.degrees(q))}" + ("" if lim else "   (outside joint limits)"))
-    print(f"{robot.tip_link} in {robot.base_link}:")
+    tcp = f"TCP (tool {_kuka_str(tool_dict(robot))})" if tool_dict(robot) else robot.tip_link
+    print(f"{tcp} in {robot.base_link if base is None else 'the --base-frame'}:")
     print(matrix_str(T))
-    print(f"KUKA  X {k[0]:.3f}  Y {k[1]:.3f}  Z {k[2]:.3f} mm   A {k[3]:.4f}  B {k[4]:.4f}  C {k[5]:.4f} deg")
+    print(f"KUKA  X {k['X_mm']:.3f}  Y {k['Y_mm']:.3f}  Z {k['Z_mm']:.3f} mm   "
+          f"A {k['A_deg']:.4f}  B {k['B_deg']:.4f}  C {k['C_deg']:.4f} deg")
     return 0

@@ -1,21 +1,66 @@
-"""Helpers shared by the command modules: loading the robot, reading poses, printing."""
+"""Helpers shared by the command modules: the robot, poses, seeds, tool frames, JSON documents.
+
+Options that several commands share are added by one function each (``add_robot_args``,
+``add_tool_arg``, ``add_output_args``), so that a new command gets the same words, units
+and checks. Units on the command line: metres and radians, or millimetres and degrees
+where an option says so (``--kuka``, ``--tool``); a seed takes the target's units.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
+from ..poses import from_kuka, to_kuka
 from ..robot import Robot
+from .exits import reading
+
+#: Version of every JSON document the command line writes (``"format_version"``).
+FORMAT_VERSION = 1
+
+KUKA_KEYS = ("X_mm", "Y_mm", "Z_mm", "A_deg", "B_deg", "C_deg")
 
 
-def add_robot_args(p: argparse.ArgumentParser) -> None:
-    """``--urdf F --base L --tip L``: which robot (default: the bundled KR 16-2)."""
+def add_robot_args(p: argparse.ArgumentParser, *, tool: bool = True) -> None:
+    """``--urdf F --base L --tip L`` (which robot; default the bundled KR 16-2) and ``--tool``."""
     p.add_argument("--urdf", metavar="FILE", help="URDF file (default: the bundled KUKA KR 16-2)")
     p.add_argument("--base", metavar="LINK", help="base link of the chain (default: found automatically)")
     p.add_argument("--tip", metavar="LINK", help="tip link of the chain (default: found automatically)")
+    if tool:
+        add_tool_arg(p)
+
+
+def add_tool_arg(p: argparse.ArgumentParser) -> None:
+    """``--tool X Y Z A B C``: the tool centre point in the tip frame (KUKA ``$TOOL``, mm and deg)."""
+    p.add_argument("--tool", nargs=6, type=float, metavar=("X", "Y", "Z", "A", "B", "C"),
+                   help="tool frame in the tip (flange) frame, KUKA $TOOL: X Y Z [mm], A B C [deg] "
+                        "(default: none, the TCP is the tip link)")
+
+
+def add_output_args(p: argparse.ArgumentParser) -> None:
+    """``--no-clobber``: refuse existing outputs (by default they are replaced, and said so)."""
+    p.add_argument("--no-clobber", action="store_true",
+                   help="refuse to replace existing output files (default: replace them and say so)")
+
+
+def tool_pose(args: argparse.Namespace) -> np.ndarray | None:
+    """The ``--tool`` transform (4x4, metres), or ``None``.
+
+    Raises:
+        InputError: a non-finite value.
+    """
+    values = getattr(args, "tool", None)
+    if values is None:
+        return None
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"--tool needs 6 finite numbers (X Y Z mm, A B C deg), got {' '.join(map(str, values))}")
+    return from_kuka(values)
 
 
 def add_base_frame_arg(p: argparse.ArgumentParser) -> None:
@@ -33,11 +78,18 @@ def base_frame(args: argparse.Namespace) -> Any:
 
 
 def load_robot(args: argparse.Namespace) -> Robot:
+    """The robot of ``--urdf/--base/--tip`` with the ``--tool`` frame.
+
+    Raises:
+        InputFileError: the URDF cannot be read or used (exit code 3).
+    """
+    tool = tool_pose(args)
     if args.urdf:
-        return Robot.from_urdf(args.urdf, base=args.base, tip=args.tip)
+        with reading(args.urdf, "URDF"):
+            return Robot.from_urdf(args.urdf, base=args.base, tip=args.tip, tool=tool)
     if args.base or args.tip:
-        return Robot.from_urdf(_bundled(), base=args.base, tip=args.tip)
-    return Robot.kr16()
+        return Robot.from_urdf(_bundled(), base=args.base, tip=args.tip, tool=tool)
+    return Robot.kr16(tool=tool)
 
 
 def _bundled() -> str:
@@ -46,9 +98,75 @@ def _bundled() -> str:
     return str(resources.files("kr16kin.urdf") / "kr16_2.urdf")
 
 
+def add_pose_args(p: argparse.ArgumentParser) -> None:
+    """The target pose ``X Y Z A B C`` and ``--kuka``."""
+    p.add_argument("pose", nargs=6, type=float, metavar="V",
+                   help="X Y Z [m] and A B C [rad] (R = Rz(A) Ry(B) Rx(C)); mm and deg with --kuka")
+    p.add_argument("--kuka", action="store_true", help="KUKA XYZABC: millimetres and degrees (the seed too)")
+
+
+def target_pose(args: argparse.Namespace) -> np.ndarray:
+    """The 4x4 target [m] of ``pose`` (``--kuka``: mm, deg; otherwise m, rad).
+
+    Raises:
+        InputError: a non-finite value.
+    """
+    v = np.asarray(args.pose, dtype=float)
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"the pose needs 6 finite numbers, got {' '.join(map(str, args.pose))}")
+    if args.kuka:
+        return from_kuka(v)
+    return from_kuka(np.concatenate([1000.0 * v[:3], np.degrees(v[3:])]))
+
+
+def joint_values(robot: Robot, values: Sequence[float], *, deg: bool, option: str,
+                 check_limits: bool = False) -> np.ndarray:
+    """Joint values of an option in radians, validated (``deg``: given in degrees).
+
+    Raises:
+        InputError: a non-finite value, or (``check_limits``) a value outside the joint limits,
+            reported in the option's own unit.
+    """
+    v = np.asarray(values, dtype=float)
+    unit = "deg" if deg else "rad"
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"{option} needs {robot.dof} finite joint values [{unit}], got {' '.join(map(str, values))}")
+    q = np.radians(v) if deg else v
+    if check_limits:
+        conv = np.degrees if deg else (lambda x: x)
+        for i, (x, lo, hi) in enumerate(zip(q, robot.lower, robot.upper)):
+            if not lo - 1e-9 <= x <= hi + 1e-9:
+                hint = "" if deg else " (the seed is in radians; with --kuka it is in degrees)"
+                raise InputError(f"{option}: A{i + 1} = {v[i]:g} {unit} is outside the joint limits "
+                                 f"[{conv(lo):.4g}, {conv(hi):.4g}] {unit}{hint}")
+    return q
+
+
+def kuka_dict(T: np.ndarray) -> dict[str, float]:
+    """KUKA XYZABC of a pose, with units in the keys."""
+    return dict(zip(KUKA_KEYS, (float(x) for x in to_kuka(T))))
+
+
+def tool_dict(robot: Robot) -> dict[str, float] | None:
+    """The robot's tool frame as KUKA XYZABC (``None`` without one)."""
+    return None if np.array_equal(robot.tool, np.eye(4)) else kuka_dict(robot.tool)
+
+
+def json_document(kind: str, body: dict[str, Any]) -> dict[str, Any]:
+    """A JSON document of the command line: ``{"format": "kr16kin.<kind>", "format_version": 1, ...}``."""
+    return {"format": f"kr16kin.{kind}", "format_version": FORMAT_VERSION, **body}
+
+
 def matrix_str(T: np.ndarray) -> str:
     return "\n".join("  [" + "  ".join(f"{x: .6f}" for x in row) + "]" for row in T)
 
 
 def print_json(obj: Any) -> None:
     print(json.dumps(obj, indent=2))
+
+
+def prepare(robot: Robot | None, solvers: Sequence[str] = ("analytic",)) -> None:
+    """Compile (or load) the kernels a command needs before its timed work, with the first-use notice."""
+    from ..study.warmup import steps_for, warm_up
+
+    warm_up(steps_for(robot, solvers))

@@ -8,6 +8,10 @@
   (the reference robot's URDF inside; ``--urdf-out`` writes the calibrated URDF too).
 * ``eval``: the before / after table of a saved model on a campaign; "before" is the robot
   of ``--urdf`` (default the bundled KR 16-2).
+
+Every output is checked before the work starts (not an input, not a folder, writable) and
+written atomically (:mod:`kr16kin.cli.outputs`); input files that cannot be used exit with
+code 3, outputs that cannot be written with code 4 (nothing written).
 """
 
 from __future__ import annotations
@@ -17,13 +21,25 @@ import argparse
 import numpy as np
 
 from ..accuracy.calibration import calibrate, write_urdf
-from ..accuracy.campaign import read_campaign, write_campaign
-from ..accuracy.errormodel import (ErrorModel, FourierErrorModel, NullErrorModel, PolynomialErrorModel, cross_validate,
-                          error_stats, load_model)
-from ..errors import InputError
+from ..accuracy.campaign import Campaign, read_campaign, write_campaign
+from ..accuracy.errormodel import (
+    ErrorModel,
+    FourierErrorModel,
+    NullErrorModel,
+    PolynomialErrorModel,
+    cross_validate,
+    error_stats,
+    load_model,
+)
 from ..accuracy.jointerrors import JointFourierErrorModel
 from ..accuracy.simulate import SimulatedArm
-from .common import add_robot_args, load_robot, print_json
+from ..errors import InputError
+from .common import add_output_args, add_robot_args, json_document, load_robot, prepare, print_json
+from .exits import reading
+from .outputs import OutputPlan
+
+#: Rows per block when ``eval`` computes the errors of a large campaign (bounds the memory of FK and features).
+EVAL_BLOCK = 100_000
 
 _KIND = {"fourier": "fourier", "polynomial": "polynomial", "joint-fourier": "joint_fourier"}
 
@@ -41,6 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rad", action="store_true", help="write joints in radians (default degrees)")
     p.add_argument("--metres", action="store_true", help="write positions in metres (default millimetres)")
     p.add_argument("--truth-urdf", metavar="FILE", help="also write the simulated arm's true geometry as URDF")
+    add_output_args(p)
     p.set_defaults(func=simulate)
 
     p = s.add_parser("fit", help="fit an error model (and/or calibrate) on a campaign CSV, save it as JSON")
@@ -56,28 +73,42 @@ def register(sub: argparse._SubParsersAction) -> None:
                                                             "offsets); the model then fits what is left")
     p.add_argument("-o", "--output", required=True, metavar="JSON", help="model file to write")
     p.add_argument("--urdf-out", metavar="FILE", help="with --calibrate: write the calibrated robot's URDF")
+    add_output_args(p)
     add_robot_args(p)
     p.set_defaults(func=fit)
 
     p = s.add_parser("eval", help="before/after position errors of a saved model on a campaign CSV")
     p.add_argument("model", metavar="JSON", help="model written by `kr16kin errormodel fit`")
     p.add_argument("data", metavar="CSV", help="campaign to evaluate on (preferably not the training one)")
-    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--json", action="store_true", help="print JSON (format kr16kin.errormodel-eval)")
     add_robot_args(p)
     p.set_defaults(func=evaluate)
 
 
 def simulate(args: argparse.Namespace) -> int:
-    arm = SimulatedArm.create(seed=args.arm_seed, noise_um=args.noise_um)
-    c = arm.campaign(args.n, seed=args.seed)
-    write_campaign(args.output, c.q, c.positions, deg=not args.rad, mm=not args.metres, comments=list(c.comments))
-    rms, mx = error_stats(c.positions - arm.nominal.fk_position_batch(c.q))
-    print(f"wrote {len(c)} measurements to {args.output}: error of the nominal model RMS {rms * 1e3:.4f} mm, "
-          f"max {mx * 1e3:.4f} mm")
-    if args.truth_urdf:
-        write_urdf(arm.truth, args.truth_urdf)
-        print(f"wrote the true geometry (without transmission errors) to {args.truth_urdf}")
+    if args.n < 1:
+        raise InputError(f"-n must be >= 1, got {args.n}")
+    with OutputPlan(no_clobber=args.no_clobber) as plan:
+        out = plan.file(args.output, "-o")
+        truth = plan.file(args.truth_urdf, "--truth-urdf") if args.truth_urdf else None
+        prepare(None, ())
+        arm = SimulatedArm.create(seed=args.arm_seed, noise_um=args.noise_um)
+        c = arm.campaign(args.n, seed=args.seed)
+        write_campaign(out.tmp, c.q, c.positions, deg=not args.rad, mm=not args.metres, comments=list(c.comments))
+        if truth is not None:
+            write_urdf(arm.truth, truth.tmp)
+        rms, mx = error_stats(c.positions - arm.nominal.fk_position_batch(c.q))
+        lines = plan.commit()
+    print(f"{len(c)} measurements: error of the nominal model RMS {rms * 1e3:.4f} mm, max {mx * 1e3:.4f} mm")
+    for line in lines:
+        print(line + (" (the true geometry, without transmission errors)" if truth and line.endswith(truth.target)
+                      else ""))
     return 0
+
+
+def _campaign(path: str) -> Campaign:
+    with reading(path, "campaign"):
+        return read_campaign(path)
 
 
 def _order_arg(args: argparse.Namespace) -> int:
@@ -85,41 +116,47 @@ def _order_arg(args: argparse.Namespace) -> int:
 
 
 def fit(args: argparse.Namespace) -> int:
-    nominal = load_robot(args)
-    c = read_campaign(args.data)
+    if args.model == "none" and not args.calibrate:
+        raise InputError("--model none needs --calibrate (otherwise there is nothing to fit)")
+    if args.urdf_out and not args.calibrate:
+        raise InputError("--urdf-out needs --calibrate (without it the robot is not changed)")
+    with OutputPlan([args.data, args.urdf], no_clobber=args.no_clobber) as plan:
+        out = plan.file(args.output, "-o")
+        urdf_out = plan.file(args.urdf_out, "--urdf-out") if args.urdf_out else None
+        nominal = load_robot(args)
+        c = _campaign(args.data)
+        prepare(nominal, ())
+        model = _fit(args, nominal, c)
+        _report(model, nominal, c)
+        model.save(out.tmp)
+        if urdf_out is not None:
+            write_urdf(model.robot, urdf_out.tmp)
+        for line in plan.commit():
+            what = " (the calibrated robot)" if urdf_out and line.endswith(urdf_out.target) else (
+                f" ({model.kind}, {model.n_terms} terms)")
+            print(line + what)
+    return 0
+
+
+def _fit(args: argparse.Namespace, nominal, c: Campaign) -> ErrorModel:
     ref = nominal
-    model: ErrorModel
     if args.calibrate:
         joint = args.model == "joint-fourier"
         cal = calibrate(nominal, c.q, c.positions, harmonics=args.harmonics if joint else 0)
         print(cal.summary())
         ref = cal.robot
-        if args.urdf_out:
-            write_urdf(ref, args.urdf_out)
-            print(f"wrote the calibrated robot to {args.urdf_out}")
         if joint or args.model == "none":
-            model = cal.model
-            _report(model, nominal, c)
-            model.save(args.output)
-            print(f"wrote {args.output}")
-            return 0
-    elif args.model == "none":
-        raise InputError("--model none needs --calibrate (otherwise there is nothing to fit)")
+            return cal.model
     if args.cv:
         cv = cross_validate(ref, c.q, c.positions, kind=_KIND[args.model], orders=range(1, 7), ridge=args.ridge)
         print("cross-validated RMS [mm]: " + "  ".join(f"{k}: {v * 1e3:.4f}" for k, v in cv.scores.items())
               + f"  -> {cv.best}")
-        model = cv.model
-    elif args.model == "fourier":
-        model = FourierErrorModel(ref, args.harmonics, ridge=args.ridge).fit(c.q, c.positions)
-    elif args.model == "polynomial":
-        model = PolynomialErrorModel(ref, args.degree, ridge=args.ridge).fit(c.q, c.positions)
-    else:
-        model = JointFourierErrorModel(ref, args.harmonics, ridge=args.ridge).fit(c.q, c.positions)
-    _report(model, nominal, c)
-    model.save(args.output)
-    print(f"wrote {args.output} ({model.kind}, {model.n_terms} terms)")
-    return 0
+        return cv.model
+    if args.model == "fourier":
+        return FourierErrorModel(ref, args.harmonics, ridge=args.ridge).fit(c.q, c.positions)
+    if args.model == "polynomial":
+        return PolynomialErrorModel(ref, args.degree, ridge=args.ridge).fit(c.q, c.positions)
+    return JointFourierErrorModel(ref, args.harmonics, ridge=args.ridge).fit(c.q, c.positions)
 
 
 def _report(model: ErrorModel, nominal, c) -> None:
@@ -136,21 +173,33 @@ def _row(err: np.ndarray) -> dict[str, float]:
             "rms_x_mm": ax[0] * 1e3, "rms_y_mm": ax[1] * 1e3, "rms_z_mm": ax[2] * 1e3}
 
 
+def _errors(predict, c: Campaign) -> np.ndarray:
+    """``measured - predict(q)`` in blocks of :data:`EVAL_BLOCK` rows (memory of one block's FK, not N's)."""
+    err = np.empty_like(c.positions)
+    for a in range(0, len(c), EVAL_BLOCK):
+        b = min(a + EVAL_BLOCK, len(c))
+        err[a:b] = c.positions[a:b] - predict(c.q[a:b])
+    return err
+
+
 def evaluate(args: argparse.Namespace) -> int:
-    model = load_model(args.model)
+    with reading(args.model, "error model"):
+        model = load_model(args.model)
     nominal = load_robot(args)
-    c = read_campaign(args.data)
-    before = _row(c.positions - nominal.fk_position_batch(c.q))
-    after = _row(c.positions - model.predict_positions(c.q))
+    c = _campaign(args.data)
+    prepare(nominal, ())
+    before = _row(_errors(nominal.fk_position_batch, c))
+    after = _row(_errors(model.predict_positions, c))
     label = model.kind if not isinstance(model, NullErrorModel) else "calibrated robot"
+    ratio = after["rms_mm"] / before["rms_mm"] if before["rms_mm"] else None
     if args.json:
-        print_json({"n": len(c), "model": model.kind, "before": before, "after": after,
-                    "ratio": after["rms_mm"] / before["rms_mm"] if before["rms_mm"] else None})
+        print_json(json_document("errormodel-eval", {"n_measurements": len(c), "model": model.kind,
+                                                     "before": before, "after": after, "rms_ratio": ratio}))
         return 0
     print(f"{len(c)} measurements from {args.data}; model {args.model} ({label})")
     cols = ["rms_mm", "max_mm", "mean_mm", "rms_x_mm", "rms_y_mm", "rms_z_mm"]
     print(f"{'':<10}" + "".join(f"{k.replace('_mm', ' mm'):>12}" for k in cols))
     for name, row in (("before", before), ("after", after)):
         print(f"{name:<10}" + "".join(f"{row[k]:>12.4f}" for k in cols))
-    print(f"after/before RMS: {after['rms_mm'] / before['rms_mm']:.3f}" if before["rms_mm"] else "")
+    print(f"after/before RMS: {ratio:.3f}" if ratio is not None else "")
     return 0

@@ -41,7 +41,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("path", metavar="line|arc|PATH_FILE", help="a demo path, or a CSV / KRL .dat of TCP poses")
     p.add_argument("--branch", required=True, metavar="NAME", help="branch, e.g. front/up/noflip, or 0..7")
     p.add_argument("-o", "--output", required=True, metavar="PROG.src", help="the .src to write (and its .dat)")
-    p.add_argument("--tool", nargs=6, type=float, metavar="V", help="TCP in the flange frame: X Y Z mm A B C deg")
     add_base_frame_arg(p)
     p.add_argument("--vel", type=float, default=0.25, help="$VEL.CP [m/s] (default 0.25)")
     p.add_argument("--acc", type=float, default=2.3, help="$ACC.CP [m/s^2] (default 2.3)")
@@ -120,9 +119,7 @@ def program(args: argparse.Namespace) -> int:
     from ..motion.tracking import track_path
     from ..study.demo import HOME, demo_paths
 
-    robot = load_robot(args)
-    if args.tool:
-        robot = robot.with_tool(from_kuka(*args.tool))
+    robot = load_robot(args)  # with the --tool of add_robot_args
     B = base_frame(args)
     if args.path in ("line", "arc"):
         path = demo_paths(robot)[args.path]

@@ -52,7 +52,11 @@ from ..motion.tracking import BranchTrack, ReferenceTrack, Tracking, reference_t
 from ..motion.verify import Deviation, path_deviation, verify_trajectory
 from .convergence import COUNTS, convergence
 
-__all__ = ["demo_paths", "run_demo", "run_path", "bees_status", "DemoRun", "PathRun", "BranchRun", "HOME"]
+__all__ = ["DEFAULT_SPEED", "demo_paths", "run_demo", "run_path", "bees_status", "DemoRun", "PathRun", "BranchRun",
+           "HOME"]
+
+#: Mean TCP speed [m/s] of the demo's trajectories (and of ``kr16kin view track``) unless the joints need longer.
+DEFAULT_SPEED = 0.25
 
 #: The KR 16-2's home configuration (A2 = -90 deg, A3 = +90 deg, flange pointing down) [rad].
 HOME = np.array([0.0, -np.pi / 2, np.pi / 2, 0.0, np.pi / 2, 0.0])
@@ -172,7 +176,7 @@ def _interpolate_branch(robot: Robot, path: CartesianPath, br: BranchRun, s: NDA
 
 
 def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, bees: bool = True, samples: int = 1000,
-             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = 0.25,
+             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, sim_dt: float = 2e-3,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
              timing: bool = True, scene: Scene | None = None) -> PathRun:
@@ -260,7 +264,7 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
 
 
 def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True, samples: int = 1000,
-             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = 0.25,
+             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, paths: dict[str, CartesianPath] | None = None,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
              timing: bool = True, scene: Scene | None | str = "demo") -> DemoRun:

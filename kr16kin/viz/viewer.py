@@ -57,6 +57,8 @@ Layout = Literal["grid", "overlay"]
 BRANCH_OPACITY = 0.55
 COLLISION_HEX = "#73000d"  # kr16kin.viz.obstacles.COLLISION_RGB
 TARGET_AXIS_M = 0.18  # length of the drawn target axes [m]
+PATH_COLOUR = 0x1060D0  # the desired path (tube) of a track view
+POINT_COLOUR = 0x18A050  # the accuracy points (spheres) of a track view
 
 
 def _windings(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
@@ -107,6 +109,7 @@ class Viewer:
         self._size = size
         self._title = robot.name
         self._overlay = ""
+        self.legend_rows: list[tuple[str, str]] = []  # (colour, text) of the legend of play()
         self._initial_time: float | None = None
         self.clear()
 
@@ -350,17 +353,12 @@ class Viewer:
                 self._robot("first_collision", (0.85, 0.85, 0.85, 0.5), highlight=colliding_links(
                     [hit.pair], self._links)).display(Q[hit.index])
         if path is not None:
-            self._polyline("desired_path", path, 0x1060d0)
-        tcp = self.robot.fk_batch(Q[idx])[:, :3, 3] if hasattr(self.robot, "fk_batch") else None
-        if tcp is not None and len(tcp) > 1:
-            line = (self._T_world_base[:3, :3] @ tcp.T).T + self._T_world_base[:3, 3]
-            self.vis["tcp_trace"].set_object(mg.Line(mg.PointsGeometry(line.T.astype(np.float32)),
-                                                     mg.LineBasicMaterial(color=0xd02090)))
+            self._polyline("desired_path", path, PATH_COLOUR)
         if pts is not None:
             r = 0.0075 * max(self._size, 0.3) / 1.5
             for i, p in enumerate(pts):
                 node = self.vis[f"points/p{i}"]
-                node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=0x18a050))
+                node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=POINT_COLOUR))
                 node.set_transform(self._T_world_base @ tf.translation_matrix(p))
         anim = meshcat.animation.Animation(default_framerate=30)
         geom, gdata = viz.visual_model, viz.visual_data
@@ -374,14 +372,16 @@ class Viewer:
         self.vis.set_animation(anim, play=False, repetitions=10**6 if loop else 1)  # three.js: 0 also plays once
         self._initial_time = None if initial_time is None else float(initial_time) - float(t[0])
         self._title = f"{self.robot.name}: trajectory of {len(t)} samples over {t[-1] - t[0]:.3g} s"
+        # The legend lists what the scene draws, nothing else (a TCP trace would lie under the
+        # desired path, micrometres away, and could not be seen).
         rows = [("", label)] if label else []
-        rows.append(("#d02090", "TCP (forward kinematics)"))
         if path is not None:
-            rows.insert(len(rows) - 1, ("#1060d0", f"desired path ({len(path)} points)"))
+            rows.append((f"#{PATH_COLOUR:06x}", f"desired path ({len(path)} points)"))
         if pts is not None:
-            rows.append(("#18a050", f"{len(pts)} accuracy points"))
+            rows.append((f"#{POINT_COLOUR:06x}", f"{len(pts)} accuracy points"))
         if self.scene is not None:
             rows.append((COLLISION_HEX, str(hit)) if hit else ("", f"no collision in {self.scene.name} ({len(t)} samples)"))
+        self.legend_rows = rows
         self._overlay = legend_html(self._title, rows)
 
     @property

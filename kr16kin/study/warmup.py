@@ -1,0 +1,174 @@
+"""Compile the numba kernels before they are used or timed, and say so when that takes a while.
+
+The kernels (FK, the closed forms, the Bees Algorithm) are compiled on first use and cached
+on disk by numba (``cache=True``): 10-20 s once per installation, then a fraction of a
+second to load. :func:`warm_up` runs :data:`STEPS` (each a small call of the public API
+that compiles one group of kernels) before a command's timed work, so that no reported
+timing includes compilation, and prints :data:`NOTICE` once on stderr when a step's kernels
+are not in the disk cache yet (:func:`cold_steps`). ``kr16kin warmup`` runs every step (for
+a container image build, say).
+
+A new group of kernels is one entry in :data:`STEPS`: a name, the dispatchers it compiles
+(``"module:function"``, checked against numba's cache index), the seconds it takes cold
+(for the notice), and the call that compiles it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["NOTICE", "STEPS", "Step", "cold_steps", "steps_for", "warm_up"]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One group of kernels: what compiles it, and how long that takes cold (measured, 2 shared cores)."""
+
+    name: str
+    kernels: tuple[str, ...]
+    cold_s: float
+    run: Callable[[], None]
+
+
+def _kr16():
+    from ..robot import Robot
+
+    return Robot.kr16()
+
+
+def _fk() -> None:
+    from ..poses import as_pose
+
+    robot = _kr16()
+    as_pose(robot.fk(np.zeros(6)))
+    robot.fk_batch(np.zeros((2, 6)))
+
+
+def _opw() -> None:
+    robot = _kr16()
+    T = robot.fk(np.radians([10, -80, 95, 30, 40, -60]))
+    robot.ik(T)
+    robot.ik_batch(T[None])
+
+
+#: A UR5 by its published DH table (d1, a2, a3, d4, d5, d6), only to compile the UR kernels.
+_UR5 = """<robot name="ur5_dh"><link name="base"/>{links}
+<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.089159"/>{lim}</joint>
+<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin rpy="1.5707963267948966 0 0"/>{lim}</joint>
+<joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="-0.425 0 0"/>{lim}</joint>
+<joint name="j4" type="revolute"><parent link="l3"/><child link="l4"/><origin xyz="-0.39225 0 0.10915"/>{lim}</joint>
+<joint name="j5" type="revolute"><parent link="l4"/><child link="l5"/>
+ <origin xyz="0 -0.09465 0" rpy="1.5707963267948966 0 0"/>{lim}</joint>
+<joint name="j6" type="revolute"><parent link="l5"/><child link="l6"/>
+ <origin xyz="0 0.0823 0" rpy="-1.5707963267948966 0 0"/>{lim}</joint>
+</robot>"""
+
+
+def _ur() -> None:
+    from ..robot import Robot
+
+    link = ('<link name="l{i}"><inertial><mass value="1"/>'
+            '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    lim = '<axis xyz="0 0 1"/><limit lower="-6.283" upper="6.283" effort="100" velocity="3"/>'
+    robot = Robot(_UR5.format(links="".join(link.format(i=i) for i in range(1, 7)), lim=lim))
+    T = robot.fk(np.array([0.3, -1.2, 1.1, -0.4, 0.9, 0.2]))
+    robot.ik(T)
+    robot.ik_batch(T[None])
+
+
+def _bees() -> None:
+    robot = _kr16()
+    T = robot.fk(np.radians([10, -80, 95, 30, 40, -60]))
+    robot.ik(T, solver="bees", seed=0, max_evaluations=2000)
+
+
+#: Every group of kernels, in the order :func:`warm_up` runs them.
+STEPS: tuple[Step, ...] = (
+    Step("forward kinematics", ("kr16kin.fk_kernel:fk_batch", "kr16kin.poses:_pose_ok"), 4.0, _fk),
+    Step("closed-form IK (OPW family)",
+         ("kr16kin.ik.closed_form.kernels:opw_single", "kr16kin.ik.closed_form.kernels:opw_batch"), 8.0, _opw),
+    Step("closed-form IK (UR family)",
+         ("kr16kin.ik.closed_form.kernels:ur_single", "kr16kin.ik.closed_form.kernels:post_batch"), 6.0, _ur),
+    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 6.0, _bees),
+)
+
+#: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
+NOTICE = "kr16kin: compiling kernels on first use (about {s:.0f} s, cached afterwards)"
+
+_done: set[str] = set()
+
+
+def _dispatcher(spec: str):
+    module, name = spec.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _cached(spec: str) -> bool:
+    """Whether numba's disk cache holds a compiled version of ``spec`` for its current source."""
+    d = _dispatcher(spec)
+    if d.signatures:  # already compiled or loaded in this process
+        return True
+    try:
+        return bool(d._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba internals moved: assume not cached (at worst one extra notice)
+        return False
+
+
+def cold_steps(steps: Iterable[Step] | None = None) -> list[Step]:
+    """The steps whose kernels are neither compiled in this process nor in the disk cache."""
+    return [s for s in (STEPS if steps is None else steps)
+            if s.name not in _done and not all(_cached(k) for k in s.kernels)]
+
+
+def _select(names: Sequence[str] | None) -> list[Step]:
+    if names is None:
+        return list(STEPS)
+    by_name = {s.name: s for s in STEPS}
+    return [by_name[n] for n in names]
+
+
+def warm_up(names: Sequence[str] | None = None, *,
+            notify: Callable[[str], None] | None = None) -> dict[str, float]:
+    """Run the steps ``names`` (default every one) not yet run in this process; ``{name: seconds}``.
+
+    ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any of them is cold.
+    """
+    steps = [s for s in _select(names) if s.name not in _done]
+    cold = cold_steps(steps)
+    if cold:
+        say = notify or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        say(NOTICE.format(s=sum(s.cold_s for s in cold)))
+    times = {}
+    for s in steps:
+        t = time.perf_counter()
+        s.run()
+        times[s.name] = time.perf_counter() - t
+        _done.add(s.name)
+    return times
+
+
+def steps_for(robot=None, solvers: Iterable[str] = ("analytic",)) -> list[str]:
+    """The steps a command on ``robot`` with ``solvers`` needs: FK, the arm's closed form, the BA."""
+    names = ["forward kinematics"]
+    solvers = set(solvers)
+    if "analytic" in solvers or "bees" in solvers:  # the BA's labels and polish use the closed form too
+        kind = "opw"
+        if robot is not None:
+            from ..errors import KinematicsError
+            from ..ik.closed_form.detect import detect
+
+            try:
+                kind = detect(robot).kind
+            except KinematicsError:
+                kind = None
+        if kind in ("opw", "ur"):
+            names.append(f"closed-form IK ({kind.upper()} family)")
+    if "bees" in solvers:
+        names.append("Bees Algorithm")
+    return names
