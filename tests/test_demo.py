@@ -62,7 +62,7 @@ def test_demo_summary_numbers(demo_run, kr16):
     assert s["bees"]["run"] == bees_status(kr16)[0]
     for name in ("line", "arc"):
         p = s["paths"][name]
-        assert len(p["branches"]) == 8 and p["reference_lost_at"] is None
+        assert len(p["branches"]) == 8 and p["reference_lost_at_fraction"] is None
         assert p["reference_q_error_rad"] < 1e-8  # numeric continuation == closed-form branch
         done = [b for b in p["branches"] if b["interpolated_run"] is not None]
         assert len(done) >= 2  # front/up noflip and flip; the demo cell blocks front/down and back/down
@@ -122,6 +122,11 @@ def test_demo_points_csv_and_figures(demo_run, kr16):
         for fig in ("fig6_joints", "fig7_xyz", "fig8_deviation", "fig9_torques"):
             png = d / f"{name}_{fig}.png"
             assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+            from PIL import Image
+
+            assert min(Image.open(png).info["dpi"]) >= 150
+            svg, pdf = png.with_suffix(".svg").read_text(), png.with_suffix(".pdf").read_bytes()
+            assert "<svg" in svg and svg.count("<path") > 20 and pdf.startswith(b"%PDF")
         assert (d / f"{name}_reference.csv").exists() and (d / f"{name}_simulation.csv").exists()
     for page in ("branches.html", "track.html"):
         text = (d / page).read_text()
@@ -192,3 +197,161 @@ def test_demo_cycle_times_and_programs(demo_run, kr16):
                 r = kr16.ik_kuka(*(p[c] for c in "XYZABC"), p["S"], p["T"])
                 assert len(r) == 1 and np.abs(r.solutions[0] - q[k - 1]).max() < 1e-5
         assert (d / f"{name}_timing.csv").exists() and (d / f"{name}_timing_torques.png").stat().st_size > 10_000
+
+
+# ---------------------------------------------------------------- the files as a reader of the paper uses them
+
+
+def test_demo_summary_is_a_unit_safe_document(demo_run):
+    from test_cli import unitless_numbers
+
+    d = demo_run[3]
+    s = json.loads((d / "summary.json").read_text())
+    assert s["format"] == "kr16kin.demo-summary" and s["format_version"] == 1
+    assert unitless_numbers(s) == []
+    assert s["files"] == sorted(p.name for p in d.iterdir())  # every file, and only those, listed
+    assert s["warmup_s"] >= 0 and s["tool"] is None
+
+
+def test_absent_branches_are_listed_with_their_reason(demo_run):
+    d = demo_run[3]
+    s = json.loads((d / "summary.json").read_text())
+    for name, p in s["paths"].items():
+        with_file = {int(f.stem.split("branch")[1]) for f in d.glob(f"{name}_branch*.csv")}
+        absent = {a["index"]: a for a in p["absent_branches"]}
+        assert set(absent) | with_file == set(range(8)) and not set(absent) & with_file
+        assert {4, 5} <= set(absent)  # back/up: outside the A2/A5 limits on both demo paths
+        assert all(a["reason"] and a["name"] for a in absent.values())
+        assert "A2" in absent[4]["reason"] and "limits" in absent[4]["reason"]
+
+
+def test_branch_csv_names_its_branch_and_orientation(demo_run, kr16):
+    from kr16kin.poses import from_kuka
+
+    d = demo_run[3]
+    for f in sorted(d.glob("*_branch*.csv"))[::2]:
+        header, rows = _read(f)
+        col = {h: i for i, h in enumerate(header)}
+        b = int(f.stem.split("branch")[1])
+        assert {r[col["branch"]] for r in rows} == {str(b)}
+        q = np.array([[float(r[col[f"q_a{j}_rad"]]) for j in range(1, 7)] for r in rows])
+        # KUKA Turn, from its definition: bit i-1 set when A_i < 0; Status bit 2: A5 <= 0 (flip)
+        turn = (q < 0) @ (1 << np.arange(6))
+        assert [int(r[col["turn"]]) for r in rows] == turn.tolist()
+        assert all(((int(r[col["status"]]) >> 2) & 1) == int(qq[4] <= 0) for r, qq in zip(rows, q))
+        xyz_abc = np.array([[float(r[col[k]]) for k in ("x_m", "y_m", "z_m", "a_deg", "b_deg", "c_deg")]
+                            for r in rows])
+        T = from_kuka(np.column_stack([1000 * xyz_abc[:, :3], xyz_abc[:, 3:]]))
+        assert np.abs(T - kr16.fk_batch(q)).max() < 1e-9
+
+
+def test_points_csv_times_are_on_the_branch_trajectories(demo_run):
+    d = demo_run[3]
+    for name in ("line", "arc"):
+        header, rows = _read(d / f"{name}_points.csv")
+        col = {h: i for i, h in enumerate(header)}
+        for b in (0, 2):
+            bh, brows = _read(d / f"{name}_branch{b}.csv")
+            bc = {h: i for i, h in enumerate(bh)}
+            t = np.array([float(r[bc["t_s"]]) for r in brows])
+            Qb = np.array([[float(r[bc[f"q_a{j}_rad"]]) for j in range(1, 7)] for r in brows])
+            mine = [r for r in rows if r[col["solver"]] == "analytic" and r[col["branch"]] == str(b)]
+            timed = [r for r in mine if r[col["t_s"]]]
+            assert timed and all(r[col["feasible"]] == "1" for r in timed)
+            tk = np.array([float(r[col["t_s"]]) for r in timed])
+            assert tk[0] == pytest.approx(0.0, abs=1e-12) and tk[-1] == pytest.approx(t[-1], rel=1e-9)
+            qk = np.array([[float(x) for x in r[-6:]] for r in timed])
+            interp = np.column_stack([np.interp(tk, t, Qb[:, j]) for j in range(6)])
+            assert np.abs(interp - qk).max() < 2e-3  # the sampled trajectory is at the point's q at t_s
+
+
+@pytest.fixture(scope="module")
+def small_run(kr16):
+    from kr16kin.study.demo import run_demo
+
+    return run_demo(kr16, points=POINTS, bees=False, samples=200, counts=(), do_simulate=False, timing=False,
+                    scene=None, progress=lambda m: None)
+
+
+def test_fig7_points_lie_on_their_branch_curves(small_run, kr16):
+    """On the data behind Fig. 7: each accuracy point, at its plotted time, is where its branch's
+    trajectory puts the TCP (FK of the trajectory evaluated at that time), to 1e-6 m."""
+    from kr16kin.study.files import _shift, fig7_data
+
+    worst_old = 0.0
+    for pr in small_run.paths.values():
+        curves, points = fig7_data(small_run, pr)
+        assert set(points) == set(curves) and len(points) >= 6
+        for br in pr.branches:
+            if br.samples is None:
+                continue
+            lab = f"{br.track.index} {br.track.name}"
+            tk, pk = points[lab]
+            jt = br.trajectories[small_run.method]
+            q, _, _ = jt.evaluate(tk - _shift(pr, br))
+            assert np.abs(kr16.fk_batch(q)[:, :3, 3] - pk).max() < 1e-6, (pr.name, lab)
+            # the figure of 0.1.0 put the points at s * D: off the curve (the test can fail)
+            a, e = br.run
+            t_old = np.clip(pr.analytic.s[a:e + 1] * pr.duration - _shift(pr, br), 0, jt.duration)
+            q_old, _, _ = jt.evaluate(t_old)
+            worst_old = max(worst_old, float(np.abs(kr16.fk_batch(q_old)[:, :3, 3] - pk).max()))
+    assert worst_old > 5e-3
+
+
+def test_figures_legends_outside_the_data_and_only_drawn_items(small_run):
+    from kr16kin.study.files import fig7_data
+    from kr16kin.viz import figures as F
+
+    pr = small_run.paths["arc"]
+    curves, points = fig7_data(small_run, pr)
+    done = [b for b in pr.branches if b.samples is not None]
+    dev = {f"{b.track.index} {b.track.name}": (b.samples.t, b.deviations[small_run.method].position) for b in done}
+    tau = {f"{b.track.index} {b.track.name}": (b.samples.t, b.torques) for b in done}
+    q = {f"{b.track.index} {b.track.name}": (b.samples.t, b.samples.q) for b in done}
+    figs = [F.make_flange_xyz(curves, points), F.make_deviation(dev), F.make_torques(tau, [500] * 6),
+            F.make_joint_angles(q, knots=None)]
+    for fig in figs:
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        for leg in fig.legends:
+            box = leg.get_window_extent(r)
+            assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and fig.bbox.y0 <= box.y0 <= box.y1 <= fig.bbox.y1
+            for ax in fig.axes:
+                assert not box.overlaps(ax.get_tightbbox(r)), "legend over an axes"
+            drawn = {a.get_label() for ax in fig.axes for a in ax.get_lines()
+                     if len(a.get_xdata()) and np.isfinite(np.asarray(a.get_ydata(), float)).any()}
+            for text in leg.get_texts():
+                assert text.get_text() in drawn, text.get_text()
+        F._plt().close(fig)
+    # the wrist-flip twins put the TCP at the same place: one curve, one legend entry for both
+    merged = F.merge_identical(curves)
+    assert len(merged) == 3 and all("\n= " in k for k in merged)
+
+
+def test_demo_output_checked_before_the_run(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["demo", "-o", str(f)]) == 4
+    out, err = capsys.readouterr()
+    assert "not a folder" in err and "[line]" not in out and f.read_text() == "x"
+    assert main(["demo", "-o", "/proc/kr16kin_demo"]) == 4
+    assert "[line]" not in capsys.readouterr().out
+    full = tmp_path / "full"
+    full.mkdir()
+    (full / "old.csv").write_text("1")
+    assert main(["demo", "-o", str(full), "--no-clobber"]) == 4
+    assert "not empty" in capsys.readouterr().err and [p.name for p in full.iterdir()] == ["old.csv"]
+
+
+def test_demo_failure_leaves_no_output_folder(tmp_path, capsys, monkeypatch):
+    import kr16kin.cli.demo as cli_demo
+
+    def broken(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli_demo, "write_outputs", broken)
+    out = tmp_path / "new" / "demo"
+    code = main(["demo", "-o", str(out), "--points", "3", "--samples", "20", "--no-bees", "--no-convergence",
+                 "--no-simulation", "--no-figures", "--no-html", "-q"])
+    assert code == 5 and "No space left" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # the folder made for the run is gone too

@@ -165,8 +165,8 @@ def print_json(obj: Any) -> None:
     print(json.dumps(obj, indent=2))
 
 
-def prepare(robot: Robot | None, solvers: Sequence[str] = ("analytic",)) -> None:
+def prepare(robot: Robot | None, solvers: Sequence[str] = ("analytic",), scene: Any = None) -> None:
     """Compile (or load) the kernels a command needs before its timed work, with the first-use notice."""
     from ..study.warmup import steps_for, warm_up
 
-    warm_up(steps_for(robot, solvers))
+    warm_up(steps_for(robot, solvers, scene=scene))

@@ -33,7 +33,8 @@ from contextlib import contextmanager
 from enum import IntEnum
 from pathlib import Path
 
-from ..errors import (BrowserError, InputError, KinematicsError, Kr16kinError, OutputError, UnknownSolverError,
+from ..errors import (BrowserError, InfeasibleTimingError, InputError, KinematicsError, Kr16kinError, OutputError,
+                      UnknownSolverError,
                       URDFError, ViewerServerError)
 
 __all__ = ["EXIT_CODES_HELP", "Exit", "InputFileError", "NoResult", "cli_words", "exit_code", "reading"]

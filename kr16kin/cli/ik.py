@@ -84,7 +84,7 @@ def ik(args: argparse.Namespace) -> int:
     if scene is not None or args.collision_free:
         options.update(scene=scene, collision_free=args.collision_free)
     base = base_frame(args)
-    prepare(robot, (args.solver,))
+    prepare(robot, (args.solver,), scene)
     r = robot.ik(T, solver=args.solver, q_seed=seed, base_frame=base, **options)
     code = Exit.OK if r.success else Exit.NO_RESULT
     if args.json:

@@ -196,11 +196,11 @@ def write_demo_outputs(run: Any, pr: Any, out: FilePath, *, figures: bool = True
     if figures and done:
         from ..viz.figures import fig_torques
 
-        files.append(fig_torques(out / f"{pr.name}_timing_torques.png",
+        files += (fig_torques(out / f"{pr.name}_timing_torques.png",
                                  {f"{b.index} {b.name} ({b.time_optimal.duration:.3f} s)": (b.samples.t, b.torques)
                                   for b in done}, run.robot.effort_limits,
                                  title=f"{pr.name}: time-optimal joint torques against their limits (payload "
-                                       f"{pt.payload.mass if pt.payload else 0:g} kg)"))
+                                       f"{pt.payload.mass if pt.payload else 0:g} kg)"))  # PNG, SVG, PDF
     return files
 
 

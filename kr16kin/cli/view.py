@@ -126,7 +126,7 @@ def view_ik(args: argparse.Namespace) -> int:
     plan, html, png = _plan(args)
     with plan:
         scene = _scene(args)
-        prepare(robot, (args.solver,))
+        prepare(robot, (args.solver,), scene)
         r = robot.ik(T, solver=args.solver, **({"scene": scene} if scene is not None else {}))
         with _viewer(robot, args, scene) as v:
             v.show_branches(r, layout=args.layout, all_windings=args.all_windings)
@@ -162,7 +162,7 @@ def view_track(args: argparse.Namespace) -> int:
     plan, html, png = _plan(args, args.path if is_file else None)
     with plan:
         scene = _scene(args)
-        prepare(robot)
+        prepare(robot, scene=scene)
         tr = track_path(robot, path, args.points, q_start=HOME, scene=scene)
         if args.branch is None:
             cands = [b for b in tr.branches if b.complete] or [b for b in tr.branches if b.longest_run()]

@@ -27,8 +27,10 @@ collides with the cell or with itself at an accuracy point is infeasible there (
 link_2 vs table"), the BA searches collision-free postures directly (``avoid_collisions``),
 and every interpolated run is checked at each of its dense samples (first time and pair).
 
-:func:`run_demo` returns everything as a :class:`DemoRun`; ``kr16kin.cli.demo`` writes the
-figures, CSV/JSON and pages and prints the summary.
+Before any of it the kernels are loaded (compiled on first use, with a notice on stderr:
+:mod:`kr16kin.study.warmup`), so that no timing includes compilation.
+:func:`run_demo` returns everything as a :class:`DemoRun`; :mod:`kr16kin.study.files` writes
+the figures, CSV/JSON and pages, :mod:`kr16kin.study.summary` the summary.
 """
 
 from __future__ import annotations
@@ -129,6 +131,7 @@ class DemoRun:
     bees_run: bool = False
     bees_message: str = ""
     problems: list[str] = field(default_factory=list)  # outputs that could not be written
+    warmup_s: float = 0.0  # loading (or compiling) the kernels, before and outside every timing
     scene: Scene | None = None  # the cell collisions were checked against
 
 
@@ -284,7 +287,8 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         raise InputError(f"speed must be > 0 m/s, got {speed!r}")
     if int(samples) < 2:
         raise InputError(f"samples must be >= 2, got {samples!r}")
-    t0 = time.perf_counter()
+    from .warmup import steps_for, warm_up
+
     if scene == "demo":
         scene = demo_cell() if robot is None or robot.name == "kuka_kr16_2" else None  # laid out for the KR 16-2
     elif scene is not None and not isinstance(scene, Scene):
@@ -297,9 +301,13 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         bees_msg = "" if bees else why
         if not bees:
             progress(f"Bees Algorithm NOT RUN: {why}; continuing with the analytic solver only")
+    t_warm = time.perf_counter()
+    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene))  # outside every timing
+    warmup_s = time.perf_counter() - t_warm
+    t0 = time.perf_counter()
     out = {name: run_path(robot, name, p, points=points, bees=bees, samples=samples, method=method,
                           payload=payload, speed=speed, counts=counts, do_simulate=do_simulate,
                           bees_options=bees_options, progress=progress, timing=timing, scene=scene)
            for name, p in paths.items()}
     return DemoRun(robot, out, method, points, samples, payload, speed, time.perf_counter() - t0,
-                   bees_run=bool(bees), bees_message=bees_msg, scene=scene)
+                   bees_run=bool(bees), bees_message=bees_msg, scene=scene, warmup_s=warmup_s)

@@ -28,7 +28,12 @@ __all__ = ["NOTICE", "STEPS", "Step", "cold_steps", "steps_for", "warm_up"]
 
 @dataclass(frozen=True)
 class Step:
-    """One group of kernels: what compiles it, and how long that takes cold (measured, 2 shared cores)."""
+    """One group of kernels: what compiles it, and about how long that takes cold.
+
+    ``cold_s``: the compile times of ``kr16kin warmup`` in a fresh cache (``NUMBA_CACHE_DIR``
+    empty), 7 / 54 / 16 / 24 % of the total, scaled to the 18 s that FK, OPW IK and the BA
+    take on an idle 2-core machine; a loaded machine takes several times longer.
+    """
 
     name: str
     kernels: tuple[str, ...]
@@ -82,6 +87,12 @@ def _ur() -> None:
     robot.ik_batch(T[None])
 
 
+def _collisions() -> None:
+    from .cell import demo_cell
+
+    _kr16().in_collision(np.zeros((2, 6)), demo_cell())
+
+
 def _bees() -> None:
     robot = _kr16()
     T = robot.fk(np.radians([10, -80, 95, 30, 40, -60]))
@@ -90,12 +101,13 @@ def _bees() -> None:
 
 #: Every group of kernels, in the order :func:`warm_up` runs them.
 STEPS: tuple[Step, ...] = (
-    Step("forward kinematics", ("kr16kin.fk_kernel:fk_batch", "kr16kin.poses:_pose_ok"), 4.0, _fk),
+    Step("forward kinematics", ("kr16kin.fk_kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
     Step("closed-form IK (OPW family)",
-         ("kr16kin.ik.closed_form.kernels:opw_single", "kr16kin.ik.closed_form.kernels:opw_batch"), 8.0, _opw),
+         ("kr16kin.ik.closed_form.kernels:opw_single", "kr16kin.ik.closed_form.kernels:opw_batch"), 10.0, _opw),
     Step("closed-form IK (UR family)",
-         ("kr16kin.ik.closed_form.kernels:ur_single", "kr16kin.ik.closed_form.kernels:post_batch"), 6.0, _ur),
+         ("kr16kin.ik.closed_form.kernels:ur_single", "kr16kin.ik.closed_form.kernels:post_batch"), 4.0, _ur),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 6.0, _bees),
+    Step("collision prefilter", ("kr16kin.broadphase_kernel:classify",), 3.0, _collisions),
 )
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
@@ -153,8 +165,9 @@ def warm_up(names: Sequence[str] | None = None, *,
     return times
 
 
-def steps_for(robot=None, solvers: Iterable[str] = ("analytic",)) -> list[str]:
-    """The steps a command on ``robot`` with ``solvers`` needs: FK, the arm's closed form, the BA."""
+def steps_for(robot=None, solvers: Iterable[str] = ("analytic",), scene=None) -> list[str]:
+    """The steps a command on ``robot`` with ``solvers`` (and a collision ``scene``) needs: FK, the arm's
+    closed form, the BA, the collision prefilter."""
     names = ["forward kinematics"]
     solvers = set(solvers)
     if "analytic" in solvers or "bees" in solvers:  # the BA's labels and polish use the closed form too
@@ -171,4 +184,6 @@ def steps_for(robot=None, solvers: Iterable[str] = ("analytic",)) -> list[str]:
             names.append(f"closed-form IK ({kind.upper()} family)")
     if "bees" in solvers:
         names.append("Bees Algorithm")
+    if scene is not None:
+        names.append("collision prefilter")
     return names

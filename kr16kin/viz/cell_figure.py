@@ -85,8 +85,9 @@ def _hull(ax: Any, P: NDArray[np.float64], **style: Any) -> None:
 
 
 def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, point: int | None = None, *,
-             desired: NDArray[np.float64] | None = None, title: str = "") -> FilePath:
-    """Write the cell figure (see the module docstring) for accuracy point ``point`` (default: the middle).
+             desired: NDArray[np.float64] | None = None, title: str = "") -> list[FilePath]:
+    """Write the cell figure (see the module docstring) for accuracy point ``point`` (default: the middle),
+    as PNG, SVG and PDF like the demo's other figures (:func:`kr16kin.viz.figures._save`); return the paths.
 
     Args:
         tracking: a :class:`kr16kin.motion.tracking.Tracking` computed with this ``scene``.
@@ -144,8 +145,8 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, poin
     fig.legend(loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(title or f"{scene.name}: every in-limit branch at accuracy point {k} (dashed: in collision)")
     fig.tight_layout(rect=(0, 0.2, 1, 0.95))
+    from .figures import _save
+
     p = FilePath(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=80)
-    plt.close(fig)
-    return p
+    return _save(fig, p)

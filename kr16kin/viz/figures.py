@@ -2,25 +2,52 @@
 
 * :func:`fig_joint_angles` (Fig. 6): each joint against time, one curve per branch
   (interpolated), the accuracy points as dots, BA's points as crosses and the ADAMS-like
-  reference as a red line.
-* :func:`fig_flange_xyz` (Fig. 7): flange x, y, z against time for each branch, with the
-  desired path's coordinates at the accuracy points.
-* :func:`fig_deviation` (Fig. 8): distance of the flange to the desired path, per branch.
+  reference as a red dashed line.
+* :func:`fig_flange_xyz` (Fig. 7): TCP x, y, z against time for each branch, with the
+  accuracy points plotted at the times each branch's trajectory passes them (so each point
+  lies on its branch's curve).
+* :func:`fig_deviation` (Fig. 8): distance of the TCP to the desired path, per branch.
 * :func:`fig_torques` (Fig. 9): joint torques per branch with the effort limits.
 
-All take plain arrays (SI units in, degrees / millimetres on the axes) and write a PNG;
-they use the non-interactive Agg backend and close their figures.
+Each ``fig_*`` writes the figure as PNG (:data:`DPI` dpi) and, beside it, as SVG and PDF
+(vector, for print), and returns the three paths; ``make_*`` builds the same figure and
+returns it (what the tests inspect). Legends sit in a column right of the axes and list only
+artists that are drawn; curves that coincide
+(a branch and its wrist-flip twin in Figs. 7-8) are drawn once under the joined label
+(:func:`merge_identical`). All take plain arrays
+(SI units in, degrees / millimetres on the axes); they use the non-interactive Agg backend
+and close their figures.
 """
 
 from __future__ import annotations
 
-from pathlib import Path as FilePath
-from typing import Any, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["fig_joint_angles", "fig_flange_xyz", "fig_deviation", "fig_torques"]
+__all__ = [
+    "DPI",
+    "FORMATS",
+    "fig_deviation",
+    "fig_flange_xyz",
+    "fig_joint_angles",
+    "fig_torques",
+    "make_deviation",
+    "make_flange_xyz",
+    "make_joint_angles",
+    "make_torques",
+    "merge_identical",
+]
+
+#: Resolution of the PNG files.
+DPI = 150
+#: The files written for each figure, by suffix (PNG first).
+FORMATS = (".png", ".svg", ".pdf")
+
+Series = Mapping[str, tuple[NDArray, NDArray]]
 
 
 def _plt() -> Any:
@@ -33,101 +60,161 @@ def _plt() -> Any:
 
 
 def _colors(n: int) -> list[Any]:
-    plt = _plt()
-    cmap = plt.get_cmap("tab10")
+    cmap = _plt().get_cmap("tab10")
     return [cmap(i % 10) for i in range(n)]
 
 
-def _save(fig: Any, path: str | FilePath) -> FilePath:
-    p = FilePath(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=80)
+#: Fraction of the figure width left of the legend column (axes inside it, the legend right of it).
+AXES_RIGHT = 0.78
+
+
+def _figure(rows: int, cols: int, size: tuple[float, float]) -> tuple[Any, Any]:
+    fig, axes = _plt().subplots(rows, cols, figsize=size, squeeze=False)
+    fig.subplots_adjust(left=0.06, right=AXES_RIGHT, top=0.88 if rows == 1 else 0.91, bottom=0.13 if rows == 1 else 0.08,
+                        wspace=0.32, hspace=0.38)
+    return fig, axes
+
+
+def _legend(fig: Any, **kw: Any) -> None:
+    """The figure's legend in the column right of the axes (a fixed layout: cheaper to save than a
+    constrained one, and tests check that the legend meets no axes)."""
+    fig.legend(loc="center left", bbox_to_anchor=(AXES_RIGHT + 0.01, 0.5), fontsize=8, frameon=False, **kw)
+
+
+def merge_identical(series: Series) -> dict[str, tuple[NDArray, NDArray]]:
+    """``series`` with curves that are the same to rounding (same times, values within 1e-12 of their
+    scale) drawn once, under the joined label (``"0 front/up/noflip\\n= 1 front/up/flip"``): the wrist-flip
+    twin of a branch puts the TCP at the same place, and a curve hidden under its twin would be a
+    legend entry with nothing to see. The joined label takes two lines."""
+    out: dict[str, tuple[NDArray, NDArray]] = {}
+    for lab, (t, y) in series.items():
+        for key, (t0, y0) in list(out.items()):
+            if t0.shape == t.shape and y0.shape == y.shape and np.array_equal(t0, t):
+                scale = max(1.0, float(np.nanmax(np.abs(y0))) if y0.size else 1.0)
+                if np.nanmax(np.abs(y0 - y), initial=0.0) <= 1e-12 * scale:
+                    out[f"{key}\n= {lab}"] = out.pop(key)
+                    break
+        else:
+            out[lab] = (t, y)
+    return out
+
+
+def _save(fig: Any, path: str | Path) -> list[Path]:
+    p = Path(path)
+    out = []
+    for suffix in FORMATS:
+        q = p if suffix == p.suffix.lower() else p.with_suffix(suffix)
+        fig.savefig(q, dpi=DPI)
+        out.append(q)
     _plt().close(fig)
-    return p
+    return out
 
 
-def fig_joint_angles(path: str | FilePath, series: Mapping[str, tuple[NDArray, NDArray]],
-                     knots: Mapping[str, tuple[NDArray, NDArray]] | None = None,
-                     bees: Mapping[str, tuple[NDArray, NDArray]] | None = None,
-                     reference: tuple[NDArray, NDArray] | None = None, title: str = "") -> FilePath:
+def make_joint_angles(series: Series, knots: Series | None = None, bees: Series | None = None,
+                      reference: tuple[NDArray, NDArray] | None = None, title: str = "") -> Any:
     """Fig. 6: joint angles [deg] against time [s]; ``series[label] = (t (M,), q (M, 6))``."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7), sharex=False)
+    fig, axes = _figure(2, 3, (14, 7))
     cols = dict(zip(series, _colors(len(series))))
     for j, ax in enumerate(axes.flat):
         for lab, (t, q) in series.items():
             ax.plot(t, np.degrees(q[:, j]), color=cols[lab], lw=1.2, label=lab if j == 0 else None)
+        first = True
         for lab, (t, q) in (knots or {}).items():
-            ax.plot(t, np.degrees(q[:, j]), "o", ms=3, color=cols.get(lab, "k"))
+            ax.plot(t, np.degrees(q[:, j]), "o", ms=3, color=cols.get(lab, "k"),
+                    label="accuracy points (analytic IK)" if j == 0 and first and len(t) else None)
+            first = first and not len(t)
+        first = True
         for lab, (t, q) in (bees or {}).items():
             ax.plot(t, np.degrees(q[:, j]), "x", ms=5, color=cols.get(lab, "b"),
-                    label="BA" if j == 0 and lab == next(iter(bees)) else None)
-        if reference is not None:
+                    label="accuracy points (BA)" if j == 0 and first and len(t) else None)
+            first = first and not len(t)
+        if reference is not None and len(reference[0]):
             ax.plot(reference[0], np.degrees(reference[1][:, j]), "r--", lw=1.5,
                     label="reference (continuation)" if j == 0 else None)
         ax.set_title(f"A{j + 1}")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("angle [deg]")
         ax.grid(alpha=0.3)
-    fig.legend(loc="lower center", ncol=5, fontsize=8)
+    _legend(fig)
     fig.suptitle(title or "Joint angles by branch (Fig. 6)")
-    fig.subplots_adjust(left=0.06, right=0.98, top=0.9, bottom=0.17, wspace=0.3, hspace=0.4)
-    return _save(fig, path)
+    return fig
 
 
-def fig_flange_xyz(path: str | FilePath, series: Mapping[str, tuple[NDArray, NDArray]],
-                   desired: tuple[NDArray, NDArray], title: str = "") -> FilePath:
-    """Fig. 7: flange x, y, z [mm] against time; ``series[label] = (t, tcp (M, 3))``,
-    ``desired = (t_k (P,), p_k (P, 3))`` the accuracy points."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+def make_flange_xyz(series: Series, points: Series, title: str = "") -> Any:
+    """Fig. 7: TCP x, y, z [mm] against time; ``series[label] = (t, tcp (M, 3))``, ``points[label] =
+    (t_k, p_k (K, 3))``: the accuracy points at the times branch ``label``'s trajectory passes them."""
+    fig, axes = _figure(1, 3, (14, 4.2))
+    series = merge_identical(series)
     cols = dict(zip(series, _colors(len(series))))
-    for j, ax in enumerate(axes):
+    for j, ax in enumerate(axes.flat):
         for lab, (t, p) in series.items():
             ax.plot(t, 1000 * p[:, j], color=cols[lab], lw=1.0, label=lab if j == 0 else None)
-        ax.plot(desired[0], 1000 * desired[1][:, j], "ko", ms=4, label="accuracy points" if j == 0 else None)
+        first = True
+        for lab, (t, p) in points.items():
+            ax.plot(t, 1000 * p[:, j], "o", ms=4, mfc="none", mec="k", mew=0.8,
+                    label="accuracy points (at the time\neach branch passes them)" if j == 0 and first and len(t)
+                    else None)
+            first = first and not len(t)
         ax.set_title("xyz"[j])
         ax.set_xlabel("t [s]")
         ax.set_ylabel(f"{'xyz'[j]} [mm]")
         ax.grid(alpha=0.3)
-    fig.legend(loc="lower center", ncol=5, fontsize=8)
-    fig.suptitle(title or "Flange position against the path (Fig. 7)")
-    fig.subplots_adjust(left=0.06, right=0.98, top=0.85, bottom=0.3, wspace=0.3)
-    return _save(fig, path)
+    _legend(fig)
+    fig.suptitle(title or "TCP position against the accuracy points (Fig. 7)")
+    return fig
 
 
-def fig_deviation(path: str | FilePath, series: Mapping[str, tuple[NDArray, NDArray]], title: str = "") -> FilePath:
-    """Fig. 8: distance [mm] of the flange to the desired path; ``series[label] = (t, d (M,))``."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(9, 4.5))
+def make_deviation(series: Series, title: str = "") -> Any:
+    """Fig. 8: distance [mm] of the TCP to the desired path; ``series[label] = (t, d (M,))``."""
+    fig, axes = _figure(1, 1, (11, 4.5))
+    ax = axes[0, 0]
+    series = merge_identical(series)
     for (lab, (t, d)), c in zip(series.items(), _colors(len(series))):
         ax.semilogy(t, np.maximum(1000 * d, 1e-9), color=c, lw=1.0, label=lab)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("deviation from the path [mm]")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8, ncol=2)
     ax.set_title(title or "Path deviation (Fig. 8)")
-    fig.subplots_adjust(left=0.1, right=0.97, top=0.92, bottom=0.12)
-    return _save(fig, path)
+    _legend(fig)
+    return fig
 
 
-def fig_torques(path: str | FilePath, series: Mapping[str, tuple[NDArray, NDArray]],
-                effort_limits: Sequence[float], title: str = "") -> FilePath:
+def make_torques(series: Series, effort_limits: Sequence[float], title: str = "") -> Any:
     """Fig. 9: joint torques [N m] against time; ``series[label] = (t, tau (M, 6))``."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    fig, axes = _figure(2, 3, (14, 7))
+    series = merge_identical(series)
     cols = dict(zip(series, _colors(len(series))))
     for j, ax in enumerate(axes.flat):
         for lab, (t, tau) in series.items():
             ax.plot(t, tau[:, j], color=cols[lab], lw=1.0, label=lab if j == 0 else None)
         lim = float(effort_limits[j])
-        ax.axhline(lim, color="grey", ls=":", lw=1)
+        ax.axhline(lim, color="grey", ls=":", lw=1, label="effort limit (URDF)" if j == 0 else None)
         ax.axhline(-lim, color="grey", ls=":", lw=1)
         ax.set_title(f"A{j + 1} (limit {lim:.0f} N m)")
         ax.set_xlabel("t [s]")
         ax.set_ylabel("torque [N m]")
         ax.grid(alpha=0.3)
-    fig.legend(loc="lower center", ncol=5, fontsize=8)
+    _legend(fig)
     fig.suptitle(title or "Joint torques by branch (Fig. 9)")
-    fig.subplots_adjust(left=0.06, right=0.98, top=0.9, bottom=0.17, wspace=0.3, hspace=0.4)
-    return _save(fig, path)
+    return fig
+
+
+def fig_joint_angles(path: str | Path, series: Series, knots: Series | None = None, bees: Series | None = None,
+                     reference: tuple[NDArray, NDArray] | None = None, title: str = "") -> list[Path]:
+    """:func:`make_joint_angles`, written as PNG, SVG and PDF (``path`` names the PNG)."""
+    return _save(make_joint_angles(series, knots, bees, reference, title), path)
+
+
+def fig_flange_xyz(path: str | Path, series: Series, points: Series, title: str = "") -> list[Path]:
+    """:func:`make_flange_xyz`, written as PNG, SVG and PDF."""
+    return _save(make_flange_xyz(series, points, title), path)
+
+
+def fig_deviation(path: str | Path, series: Series, title: str = "") -> list[Path]:
+    """:func:`make_deviation`, written as PNG, SVG and PDF."""
+    return _save(make_deviation(series, title), path)
+
+
+def fig_torques(path: str | Path, series: Series, effort_limits: Sequence[float], title: str = "") -> list[Path]:
+    """:func:`make_torques`, written as PNG, SVG and PDF."""
+    return _save(make_torques(series, effort_limits, title), path)
