@@ -254,3 +254,22 @@ def test_live_server_page_shows_the_scene(browser, kr16, pages):
         assert shot.hue_mask(branch_rgb(k)).sum() > 1000, k
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
+
+
+def test_track_legend_lists_only_what_is_drawn(browser, kr16, pages, tmp_path):
+    """Every coloured entry of the track view's legend is visible in the rendered scene."""
+    from kr16kin.study.demo import demo_paths
+    from kr16kin.viz import Viewer
+
+    path = demo_paths(kr16)["arc"]
+    with Viewer(kr16) as v:
+        v.play(pages["traj"], desired_path=path.positions(np.linspace(0, 1, 200)),
+               points=path.accuracy_points(21)[:, :3, 3])
+        rows = [(c, text) for c, text in v.legend_rows if c]
+        page = v.save_html(tmp_path / "track.html")
+    assert [t.split(" (")[0] for _, t in rows] == ["desired path", "21 accuracy points"]
+    shot = render(browser, page, t=0.0)
+    for colour, text in rows:
+        assert shot.hue_mask(_hex01(int(colour[1:], 16)), tol_deg=10).sum() > 50, text
+        assert text in shot.text
+    assert "TCP" not in shot.text

@@ -6,6 +6,11 @@ exit code 0 on Debian's Chromium), a throw-away profile and ``HOME``/``XDG_*`` p
 a temporary directory, so that nothing is written into the user's home. The page's
 animation time can be chosen through the URL fragment (``#t=1.5``, see
 :mod:`kr16kin.viz.scene`).
+
+The profile folder is ``<tmp>/kr16kin-chromium-<pid>-XXXX`` (about 2.6 MB), removed when
+the screenshot is done. A process killed meanwhile (SIGKILL) cannot remove it, so every
+:func:`screenshot` first removes the folders of this user whose process is gone
+(:func:`clean_stale_profiles`).
 """
 
 from __future__ import annotations
@@ -18,7 +23,9 @@ from pathlib import Path
 
 from ..errors import BrowserError
 
-__all__ = ["find_chromium", "screenshot", "BrowserError", "CHROMIUM_FLAGS"]
+__all__ = ["find_chromium", "screenshot", "clean_stale_profiles", "BrowserError", "CHROMIUM_FLAGS"]
+
+PROFILE_PREFIX = "kr16kin-chromium-"
 
 CHROMIUM_FLAGS = (
     "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-quic",
@@ -39,6 +46,49 @@ def find_chromium() -> str | None:
     return None
 
 
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
+
+
+def clean_stale_profiles(tmp: str | os.PathLike | None = None, *, min_age_s: float = 3600.0) -> list[Path]:
+    """Remove the Chromium profile folders left in ``tmp`` by killed processes; return what was removed.
+
+    Only folders of this user are touched: ``kr16kin-chromium-<pid>-*`` whose process is gone,
+    and unnamed ones (``kr16kin-chromium-*`` without a pid, from kr16kin 0.1.0) older than
+    ``min_age_s``. Symlinks are never followed.
+    """
+    import re
+    import time
+
+    base = Path(tmp or tempfile.gettempdir())
+    removed = []
+    try:
+        entries = list(base.iterdir())
+    except OSError:
+        return removed
+    for d in entries:
+        if not d.name.startswith(PROFILE_PREFIX):
+            continue
+        try:
+            st = d.lstat()
+        except OSError:
+            continue
+        if not d.is_dir() or d.is_symlink() or st.st_uid != os.getuid():
+            continue
+        m = re.fullmatch(re.escape(PROFILE_PREFIX) + r"(\d+)-.+", d.name)
+        stale = (not _process_alive(int(m.group(1)))) if m else (time.time() - st.st_mtime > min_age_s)
+        if stale:
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d)
+    return removed
+
+
 def screenshot(html: str | os.PathLike, png: str | os.PathLike, *, size: tuple[int, int] = (1024, 768),
                t: float | None = None, timeout_s: float = 60.0, chromium: str | None = None) -> Path:
     """Render ``html`` (a file) to ``png`` in headless Chromium and return the PNG's path.
@@ -57,7 +107,8 @@ def screenshot(html: str | os.PathLike, png: str | os.PathLike, *, size: tuple[i
     out.parent.mkdir(parents=True, exist_ok=True)
     if out.exists():
         out.unlink()
-    with tempfile.TemporaryDirectory(prefix="kr16kin-chromium-") as tmp:
+    clean_stale_profiles()
+    with tempfile.TemporaryDirectory(prefix=f"{PROFILE_PREFIX}{os.getpid()}-") as tmp:
         env = dict(os.environ, HOME=tmp, XDG_CONFIG_HOME=tmp, XDG_CACHE_HOME=tmp)
         cmd = [exe, *CHROMIUM_FLAGS, f"--user-data-dir={tmp}", f"--window-size={size[0]},{size[1]}",
                f"--screenshot={out}", url]

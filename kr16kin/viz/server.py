@@ -10,8 +10,12 @@ be stopped on demand:
   ``http://127.0.0.1:...``; the child started here binds the web server to ``127.0.0.1``
   too (:data:`SERVE_LOOPBACK`), and :meth:`MeshcatServer.start` checks that both
   announced URLs are on loopback and stops the server otherwise;
-* on Linux the child gets ``PR_SET_PDEATHSIG = SIGTERM``, so it dies with this process
-  even when this process is killed;
+* the child lives exactly as long as this process, whichever thread started it: its stdin
+  is a pipe whose only write end this process holds (close-on-exec, so no other child
+  inherits it); a thread of the child exits it when that pipe reaches end of file, which
+  the kernel causes when this process ends for any reason, SIGKILL included. (Linux's
+  ``PR_SET_PDEATHSIG``, used before, fires when the *thread* that started the child ends:
+  a viewer started from a worker thread lost its server when that thread finished.);
 * :meth:`MeshcatServer.stop` closes the client socket, terminates the child and waits
   for it (SIGKILL after a timeout). The client socket has send/receive timeouts, so a
   dead server gives an error instead of a hang.
@@ -20,10 +24,8 @@ be stopped on demand:
 from __future__ import annotations
 
 import atexit
-import ctypes
 import os
 import selectors
-import signal
 import subprocess
 import sys
 import time
@@ -40,7 +42,22 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 #: The child's program: meshcat's server with its web server bound to 127.0.0.1.
 SERVE_LOOPBACK = """
+import os
+import threading
+
 from meshcat.servers import zmqserver
+
+
+def _exit_with_parent():  # stdin is a pipe held open by the parent process only
+    try:
+        while os.read(0, 4096):
+            pass
+    except OSError:
+        pass
+    os._exit(0)
+
+
+threading.Thread(target=_exit_with_parent, daemon=True).start()
 
 class LoopbackBridge(zmqserver.ZMQWebSocketBridge):
     def make_app(self):
@@ -59,12 +76,6 @@ except KeyboardInterrupt:
 """
 
 
-def _die_with_parent() -> None:  # runs in the child between fork and exec
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:
-        pass
 
 
 class MeshcatServer:
@@ -97,11 +108,10 @@ class MeshcatServer:
         """
         if self.process is not None:
             return self
-        preexec = _die_with_parent if sys.platform.startswith("linux") else None
         self.process = subprocess.Popen(
             [sys.executable, "-u", "-c", SERVE_LOOPBACK],
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL, bufsize=0,
-            preexec_fn=preexec, env=dict(os.environ),
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.PIPE, bufsize=0,
+            close_fds=True, env=dict(os.environ),
         )
         atexit.register(self.stop)
         try:
@@ -186,6 +196,8 @@ class MeshcatServer:
         if proc is None:
             return
         atexit.unregister(self.stop)
+        if proc.stdin is not None:
+            proc.stdin.close()  # end of file: the child's watcher exits it
         if proc.poll() is None:
             proc.terminate()
             try:
