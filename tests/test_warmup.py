@@ -1,0 +1,76 @@
+"""First use is not silent: the kernel warm-up and its notice, checked against numba's own disk
+cache (a fresh module compiled in a temporary folder: cold, then cached for a new process)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import pytest
+from numba.core.registry import CPUDispatcher
+
+from kr16kin.cli import main
+from kr16kin.study import warmup as W
+
+
+def test_every_step_names_compiled_kernels():
+    for step in W.STEPS:
+        for spec in step.kernels:
+            assert isinstance(W._dispatcher(spec), CPUDispatcher), spec
+
+
+@pytest.fixture()
+def fresh_kernel(tmp_path, monkeypatch):
+    mod = tmp_path / "k16_fresh_kernel.py"
+    mod.write_text(textwrap.dedent("""
+        from numba import njit
+
+        @njit(cache=True)
+        def plus_one(x):
+            return x + 1.0
+    """))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import importlib
+
+    m = importlib.import_module("k16_fresh_kernel")
+    step = W.Step("test kernel", ("k16_fresh_kernel:plus_one",), 0.1, lambda: m.plus_one(1.0))
+    yield tmp_path, step
+    W._done.discard(step.name)
+    sys.modules.pop("k16_fresh_kernel", None)
+
+
+def test_notice_once_when_cold_then_silent(fresh_kernel, monkeypatch):
+    tmp_path, step = fresh_kernel
+    monkeypatch.setattr(W, "STEPS", (step,))
+    assert W.cold_steps() == [step]  # nothing in numba's cache yet
+    said = []
+    W.warm_up(notify=said.append)
+    assert said == [W.NOTICE.format(s=0.1)]
+    W.warm_up(notify=said.append)
+    assert len(said) == 1  # done in this process
+    # a new process finds the kernel in numba's disk cache: no notice
+    code = (f"import sys; sys.path.insert(0, {str(tmp_path)!r});"
+            "from kr16kin.study import warmup as W; import k16_fresh_kernel as m;"
+            "s = W.Step('t', ('k16_fresh_kernel:plus_one',), 0.1, lambda: m.plus_one(1.0));"
+            "print(len(W.cold_steps([s])))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "0"
+
+
+def test_warmup_command_reports_every_step(capsys):
+    assert main(["warmup"]) == 0
+    out = capsys.readouterr().out
+    for step in W.STEPS:
+        assert step.name in out
+    assert "total" in out
+    assert W.cold_steps() == []  # all compiled (or loaded) now
+
+
+def test_steps_for_a_command():
+    from kr16kin import Robot
+
+    kr16 = Robot.kr16()
+    assert W.steps_for(kr16, ("analytic",)) == ["forward kinematics", "closed-form IK (OPW family)"]
+    assert W.steps_for(kr16, ("numeric",)) == ["forward kinematics"]
+    assert W.steps_for(kr16, ("bees",))[-1] == "Bees Algorithm"
