@@ -27,7 +27,7 @@ from kr16kin.poses import from_kuka, to_kuka
 
 #: Key endings that state a unit, and keys that hold counts, indices, codes or versions.
 UNIT_SUFFIXES = ("_m", "_mm", "_rad", "_deg", "_s", "_kg", "_Nm", "_m_s", "_rad_s", "_rad_s2", "_deg_s", "_kg_m2",
-                 "_ratio", "_fraction")
+                 "_m2", "_m_rad", "_ratio", "_fraction")
 UNITLESS = {"format_version", "index", "branch", "status", "turn", "k", "points", "samples", "harmonics", "degree",
             "n", "count", "run", "runs", "jumps", "reference_branch", "interpolated_run", "rank", "signs",
             "sign_corrections"}
@@ -128,6 +128,15 @@ def test_ik_json_reproduces_the_target(capsys, kr16):
     assert len(Q) == len(kr16.ik(kr16.fk(q)))
     assert np.abs(kr16.fk_batch(Q) - kr16.fk(q)).max() < 1e-9
     np.testing.assert_allclose(np.radians([s["q_deg"] for s in d["solutions"]]), Q, atol=1e-12)
+    assert unitless_numbers(d) == []
+
+
+@pytest.mark.parametrize("solver", ["bees", "numeric"])
+def test_iterative_solvers_json_has_units(capsys, kr16, solver):
+    T = kr16.fk(np.radians([10, -80, 95, 30, 40, -60]))
+    code, out, _ = run(capsys, "ik", *map(repr, to_kuka(T).tolist()), "--kuka", "--solver", solver, "--json")
+    d = json.loads(out)
+    assert code == 0 and d["solver"] == solver and d["info"]["n_evaluations"] > 0
     assert unitless_numbers(d) == []
 
 

@@ -4,6 +4,7 @@ example of README.md and docs/*.md runs as written, every relative link points a
 from __future__ import annotations
 
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -46,6 +47,33 @@ def test_python_examples_run(name, code, tmp_path):
     """Every Python example of the README and of the docs pages runs as written (in a scratch directory)."""
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, f"example {name} failed:\n{code}\n{r.stderr[-2000:]}"
+
+
+def _command_blocks() -> list[tuple[str, list[str]]]:
+    """``(page:k, commands)`` for every ``bash`` block of docs/*.md made of ``kr16kin`` commands only."""
+    out = []
+    for page in PAGES[1:]:
+        for k, block in enumerate(re.findall(r"```bash\n(.*?)```", page.read_text(), re.S)):
+            lines = [ln.split("  #")[0].strip() for ln in block.splitlines() if ln.strip()]
+            if lines and all(ln.startswith("kr16kin ") for ln in lines):
+                out.append((f"{page.relative_to(ROOT)}:{k}", lines))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "commands"), _command_blocks(), ids=[n for n, _ in _command_blocks()])
+def test_docs_commands_run(name, commands, tmp_path):
+    """Every command block of the docs pages runs as written, in order, each exiting 0 (in a scratch directory)."""
+    for cmd in commands:
+        r = subprocess.run(shlex.split(cmd), cwd=tmp_path, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, f"{name}: {cmd} exited {r.returncode}:\n{r.stderr[-2000:]}"
+
+
+def test_docs_exit_code_table_is_the_cli_one():
+    from kr16kin.cli.exits import Exit
+
+    text = (ROOT / "docs" / "cli.md").read_text().split("## Exit codes", 1)[1].split("\n## ", 1)[0]
+    assert {int(c) for c in re.findall(r"^\| (\d+) \|", text, re.M)} == {int(c) for c in Exit}
 
 
 def test_docs_have_python_examples():

@@ -57,8 +57,14 @@ def solutions_json(r: Any) -> list[dict[str, Any]]:
             for s in r]
 
 
+#: Solver diagnostics named with their units: the BA's fitness (Eq. 31, plus ``(0.5 m/rad theta)^2`` for
+#: poses) is in m^2; LM's error is the norm of the SE(3) log ``(v [m], w [rad])``, 1 m counted as 1 rad.
+INFO_KEYS = {"fitness": "fitness_m2", "error_norm": "error_norm_m_rad"}
+
+
 def solver_info(info: dict[str, Any]) -> dict[str, Any]:
-    """A solver's scalar diagnostics; counts (integers) are named ``n_<name>`` (``n_evaluations``)."""
+    """A solver's scalar diagnostics; counts (integers) are named ``n_<name>`` (``n_evaluations``),
+    values get their unit (:data:`INFO_KEYS`)."""
     out: dict[str, Any] = {}
     for k, v in info.items():
         if isinstance(v, bool) or isinstance(v, (str, type(None))):
@@ -66,7 +72,7 @@ def solver_info(info: dict[str, Any]) -> dict[str, Any]:
         elif isinstance(v, (int, np.integer)):
             out[k if k.startswith("n_") else f"n_{k}"] = int(v)
         elif isinstance(v, (float, np.floating)):
-            out[k] = float(v)
+            out[INFO_KEYS.get(k, k)] = float(v)
     return out
 
 
