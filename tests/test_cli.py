@@ -30,7 +30,9 @@ UNIT_SUFFIXES = ("_m", "_mm", "_rad", "_deg", "_s", "_kg", "_Nm", "_m_s", "_rad_
                  "_m2", "_m_rad", "_ratio", "_fraction")
 UNITLESS = {"format_version", "index", "branch", "status", "turn", "k", "points", "samples", "harmonics", "degree",
             "n", "count", "run", "runs", "jumps", "reference_branch", "interpolated_run", "rank", "signs",
-            "sign_corrections"}
+            "sign_corrections", "gridpoints", "stretch", "gain", "peak_ratio"}
+#: Dicts whose entries are all dimensionless (ratios of a quantity to its limit).
+UNITLESS_DICTS = {"ratios"}
 
 
 def unitless_numbers(obj, where: str = "") -> list[str]:
@@ -46,6 +48,8 @@ def unitless_numbers(obj, where: str = "") -> list[str]:
                 key in {"X_mm", "Y_mm", "Z_mm", "A_deg", "B_deg", "C_deg"})
             if numeric and not named:
                 bad.append(f"{where}/{key}")
+            if key in UNITLESS_DICTS:
+                continue
             if not (key.endswith(UNIT_SUFFIXES) and isinstance(v, (list, dict))):  # a unit covers its contents
                 bad += unitless_numbers(v, f"{where}/{key}")
     elif isinstance(obj, list):

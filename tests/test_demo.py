@@ -164,7 +164,7 @@ def test_demo_bad_input(tmp_path, capsys):
     assert "accuracy points must be an integer >= 2, got 1" in capsys.readouterr().err
     assert main(["demo", "--payload-kg", "-2", "-o", str(tmp_path / "b"), "-q"]) == 2
     assert "payload mass must be a finite number >= 0 kg, got -2.0" in capsys.readouterr().err
-    assert main(["demo", "--scene", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "c"), "-q"]) == 1
+    assert main(["demo", "--scene", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "c"), "-q"]) == 3  # input
     assert "missing.toml: cannot read file" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["demo", "--counts", "5,1"])
@@ -250,13 +250,16 @@ def test_points_csv_times_are_on_the_branch_trajectories(demo_run):
     for name in ("line", "arc"):
         header, rows = _read(d / f"{name}_points.csv")
         col = {h: i for i, h in enumerate(header)}
-        for b in (0, 2):
-            bh, brows = _read(d / f"{name}_branch{b}.csv")
+        files = sorted(d.glob(f"{name}_branch*.csv"))
+        assert files
+        for f in files:
+            b = int(f.stem.split("branch")[1])
+            bh, brows = _read(f)
             bc = {h: i for i, h in enumerate(bh)}
             t = np.array([float(r[bc["t_s"]]) for r in brows])
             Qb = np.array([[float(r[bc[f"q_a{j}_rad"]]) for j in range(1, 7)] for r in brows])
             mine = [r for r in rows if r[col["solver"]] == "analytic" and r[col["branch"]] == str(b)]
-            timed = [r for r in mine if r[col["t_s"]]]
+            timed = [r for r in mine if r[col["t_s"]] != "nan"]
             assert timed and all(r[col["feasible"]] == "1" for r in timed)
             tk = np.array([float(r[col["t_s"]]) for r in timed])
             assert tk[0] == pytest.approx(0.0, abs=1e-12) and tk[-1] == pytest.approx(t[-1], rel=1e-9)

@@ -56,7 +56,8 @@ def test_csv_rows_as_excel_writes_them(tmp_path):
 @pytest.mark.parametrize(("text", "message"), [
     ("1,2,3,4,5,6\n", "at least 2 rows"),
     ("1,2,3,4,5,6\n1,2,3,4,5\n", "line 2: expected 6 finite numbers"),
-    ("1,2,3,4,5,6\n7,8,9,x,1,1\n", "line 2: expected 6 numbers"),
+    ("1,2,3,4,5,6\n7,8,9,x,1,1\n", "line 2: expected numbers X Y Z A B C"),
+    ("X,Y,Z,A,B,C\n1,2,3,4,5,6\n7,8,9,0,1,1\n", "line 1: the header 'X,Y,Z,A,B,C' does not name the unit of X, Y, Z, A, B, C"),
     ("1,2,3,4,5,6\n1,2,3,9,9,9\n", "poses 0 and 1 are at the same position"),
     ("1,2,3,nan,5,6\n7,8,9,0,1,1\n", "line 1: expected 6 finite numbers"),
 ])
@@ -65,6 +66,22 @@ def test_bad_csv_rows(tmp_path, text, message):
     f.write_text(text)
     with pytest.raises(InputError, match=message):
         read_path_file(f)
+
+
+def test_a_header_with_units_sets_them(tmp_path):
+    """Metres and radians by name, columns in another order, an extra column: the same path as mm/deg rows
+    (what ``kr16kin program`` reads, too)."""
+    T = from_kuka(np.array(ROWS, dtype=float))
+    abc = np.radians(np.array(ROWS, dtype=float)[:, 3:])
+    f = tmp_path / "m.csv"
+    f.write_text("point,c_rad,x_m,y_m,z_m,a_rad,b_rad\n" + "".join(
+        f"p{k},{float(abc[k, 2])!r},{float(T[k, 0, 3])!r},{float(T[k, 1, 3])!r},{float(T[k, 2, 3])!r},"
+        f"{float(abc[k, 0])!r},{float(abc[k, 1])!r}\n"
+        for k in range(len(ROWS))))
+    p = read_path_file(f)
+    q = read_path_file(_csv(tmp_path))
+    s = np.linspace(0, 1, 21)
+    assert np.abs(p.poses(s) - q.poses(s)).max() < 1e-12
 
 
 def test_not_utf8_path_file(tmp_path):

@@ -3,12 +3,15 @@
 CSV (what a spreadsheet or a teach pendant export gives)::
 
     # optional comment lines
-    X_mm,Y_mm,Z_mm,A_deg,B_deg,C_deg        (optional header: any words, it is skipped)
+    X_mm,Y_mm,Z_mm,A_deg,B_deg,C_deg        (optional header naming the units)
     450,50,950,0,-140,0
     750,-50,1100,0,-140,0
 
 one pose per row, KUKA XYZABC (``R = Rz(A) Ry(B) Rx(C)``), separated by commas, semicolons,
-tabs or spaces; UTF-8 with or without a byte-order mark, LF or CRLF line ends (Excel's "CSV
+tabs or spaces. Without a header the columns are X Y Z [mm] A B C [deg]; a header must name
+each column's unit (``x_mm``/``x_m``, ``a_deg``/``a_rad``, or ``X [mm]``, ``A (rad)``; any
+order, other columns ignored: the CSV of ``kr16kin program`` reads the same), and one that
+does not is refused rather than guessed; UTF-8 with or without a byte-order mark, LF or CRLF line ends (Excel's "CSV
 UTF-8"). The rows become a :class:`~kr16kin.motion.paths.PosePolyline`: straight segments
 through the positions, the orientation turning from row to row.
 
@@ -31,6 +34,7 @@ import csv
 import io
 import json
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -75,24 +79,53 @@ def read_path_file(path: str | Path) -> CartesianPath:
     return _from_rows(text, f"path file {p}")
 
 
+_HEADER = re.compile(r"^\s*([xyzabc])\s*(?:_|\[|\(|\s)\s*(mm|m|deg|rad)\s*[\])]?\s*$", re.I)
+_SCALE = {"mm": 1.0, "m": 1000.0, "deg": 1.0, "rad": 180.0 / math.pi}  # to mm and deg
+
+
+def _header(fields: list[str], where: str, lineno: int) -> tuple[list[int], list[float]]:
+    """Columns and scales (to mm, deg) of X Y Z A B C from a header that names their units."""
+    found: dict[str, tuple[int, float]] = {}
+    for i, f in enumerate(fields):
+        m = _HEADER.match(f)
+        if m:
+            found.setdefault(m.group(1).lower(), (i, _SCALE[m.group(2).lower()]))
+    missing = [k for k in "xyzabc" if k not in found]
+    if missing:
+        raise InputError(f"{where}: line {lineno}: the header {','.join(fields)!r} does not name the unit of "
+                         f"{', '.join(k.upper() for k in missing)} (expected e.g. x_mm or 'X [mm]', a_deg or "
+                         "'A [rad]'); without a header the rows are X Y Z [mm] A B C [deg]")
+    bad = [k for k in "xyz" if found[k][1] not in (1.0, 1000.0)] + [k for k in "abc" if found[k][1] in (1.0, 1000.0)
+                                                                      and found[k][1] != 1.0]
+    if bad:  # pragma: no cover - the regex pairs units with any letter; lengths for xyz, angles for abc
+        raise InputError(f"{where}: line {lineno}: wrong kind of unit for {', '.join(bad)}")
+    return [found[k][0] for k in "xyzabc"], [found[k][1] for k in "xyzabc"]
+
+
 def _from_rows(text: str, where: str) -> PosePolyline:
     rows: list[list[float]] = []
+    header: tuple[list[int], list[float]] | None = None
     for lineno, line in enumerate(io.StringIO(text, newline=None), start=1):
         s = line.strip()
         if not s or s.startswith("#"):
             continue
         delim = ";" if ";" in s else ("," if "," in s else None)
         fields = next(csv.reader([s], delimiter=delim)) if delim else s.split()
-        fields = [f.strip() for f in fields if f.strip() != ""]
+        fields = [f.strip() for f in fields]
         try:
-            values = [float(f) for f in fields]
-        except ValueError:
-            if not rows:  # a header
+            if header is not None:
+                cols, scale = header
+                picked = [float(fields[c]) * k for c, k in zip(cols, scale)]
+            else:
+                picked = [float(f) for f in fields if f != ""]
+        except (ValueError, IndexError):
+            if header is None and not rows:
+                header = _header(fields, where, lineno)
                 continue
-            raise InputError(f"{where}: line {lineno}: expected 6 numbers X Y Z [mm] A B C [deg], got {s!r}") from None
-        if len(values) != 6 or not all(math.isfinite(v) for v in values):
-            raise InputError(f"{where}: line {lineno}: expected 6 finite numbers X Y Z [mm] A B C [deg], got {s!r}")
-        rows.append(values)
+            raise InputError(f"{where}: line {lineno}: expected numbers X Y Z A B C, got {s!r}") from None
+        if len(picked) != 6 or not all(map(math.isfinite, picked)):
+            raise InputError(f"{where}: line {lineno}: expected 6 finite numbers X Y Z A B C, got {s!r}")
+        rows.append(picked)
     if len(rows) < 2:
         raise InputError(f"{where}: a path needs at least 2 rows X Y Z A B C, found {len(rows)}")
     try:

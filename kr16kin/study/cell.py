@@ -35,7 +35,7 @@ def scene_summary(run: Any) -> dict[str, Any] | None:
     scene = run.scene
     if scene is None:
         return None
-    out: dict[str, Any] = {"name": scene.name, "obstacles": scene.names, "mount": scene.mount.tolist(), "paths": {}}
+    out: dict[str, Any] = {"name": scene.name, "obstacles": scene.names, "mount_m": scene.mount.tolist(), "paths": {}}
     for pr in run.paths.values():
         out["paths"][pr.name] = {
             "blocked": {b.name: _blocked(b) for b in pr.analytic.branches if _blocked(b)},

@@ -5,7 +5,7 @@ Per path (``line``, ``arc``):
 * ``<path>_points.csv``: every solver x branch x accuracy point: ``solver, branch, name, k,
   s, t_s, feasible, reason, q_a1_rad .. q_a6_rad``; ``t_s`` is the time at which that
   branch's interpolated trajectory (the one in ``<path>_branch<b>.csv``) passes the point,
-  empty where the branch does not pass it;
+  ``nan`` where the branch does not pass it (as ``q`` at infeasible points);
 * ``<path>_branch<b>.csv``: the sampled trajectory of branch ``b``, all numbers: ``t_s,
   branch, status, turn`` (KUKA S/T of each sample's configuration), ``q``, ``qd``, ``qdd``, ``tau``,
   the TCP ``x_m, y_m, z_m, a_deg, b_deg, c_deg`` (KUKA A, B, C) and its deviation from
@@ -52,8 +52,7 @@ def _csv(path: Path, header: list[str], rows: Any) -> Path:
         w = csv.writer(f)
         w.writerow(header)
         for r in rows:
-            w.writerow(["" if isinstance(x, float) and np.isnan(x) else
-                        f"{x:.12g}" if isinstance(x, (float, np.floating)) else x for x in r])
+            w.writerow([f"{x:.12g}" if isinstance(x, (float, np.floating)) else x for x in r])
     return path
 
 
