@@ -84,7 +84,8 @@ def test_help_lists_every_exit_code(capsys):
 def test_cli_words_replace_library_keywords():
     assert cli_words("several chains of 6 joints from 'base': tips ['a', 'b']; pass tip=") == \
         "several chains of 6 joints from 'base': tips ['a', 'b']; pass --tip LINK"
-    assert cli_words('Use solver="numeric" or solver="bees" instead.') == "Use --solver numeric or --solver bees instead."
+    assert cli_words('Use solver="numeric" or solver="bees" instead.') == \
+        "Use --solver numeric or --solver bees instead."
     assert cli_words("tip='tool0' given") == "tip='tool0' given"  # a value, not the keyword
 
 

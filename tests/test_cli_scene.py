@@ -28,7 +28,7 @@ def test_ik_json_flags_each_solution(kr16, pose_mm_deg, capsys):
     cell = demo_cell()
     assert d["solutions"]
     for s in d["solutions"]:
-        hits = kr16.collisions(np.array(s["q"]), cell)
+        hits = kr16.collisions(np.array(s["q_rad"]), cell)
         assert (s["collision"] is None) == (not hits)
         assert s["collision"] is None or tuple(s["collision"]) in hits
 
@@ -45,7 +45,7 @@ def test_ik_table_and_collision_free(kr16, pose_mm_deg, capsys):
 def test_bad_scene_file_is_an_error_not_a_traceback(tmp_path, pose_mm_deg, capsys):
     f = tmp_path / "cell.toml"
     f.write_text('[[obstacle]]\ntype = "box"\nsize = [1, 1, 1]\n')
-    assert main(["ik", *pose_mm_deg, "--kuka", "--scene", str(f)]) == 1
+    assert main(["ik", *pose_mm_deg, "--kuka", "--scene", str(f)]) == 3  # input file
     err = capsys.readouterr().err
     assert "kr16kin ik: error:" in err and "declare the units" in err
 

@@ -62,11 +62,15 @@ def _command_blocks() -> list[tuple[str, list[str]]]:
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("name", "commands"), _command_blocks(), ids=[n for n, _ in _command_blocks()])
-def test_docs_commands_run(name, commands, tmp_path):
-    """Every command block of the docs pages runs as written, in order, each exiting 0 (in a scratch directory)."""
+def test_docs_commands_run(name, commands, tmp_path, monkeypatch, capsys):
+    """Every command block of the docs pages runs as written, in order, each exiting 0 (in a scratch
+    directory; through ``kr16kin.cli.main`` in this process, which is what the console script calls)."""
+    from kr16kin.cli import main
+
+    monkeypatch.chdir(tmp_path)
     for cmd in commands:
-        r = subprocess.run(shlex.split(cmd), cwd=tmp_path, capture_output=True, text=True, timeout=600)
-        assert r.returncode == 0, f"{name}: {cmd} exited {r.returncode}:\n{r.stderr[-2000:]}"
+        code = main(shlex.split(cmd)[1:])
+        assert code == 0, f"{name}: {cmd} exited {code}:\n{capsys.readouterr().err[-2000:]}"
 
 
 def test_docs_exit_code_table_is_the_cli_one():

@@ -61,13 +61,13 @@ def test_program_from_its_own_dat_and_a_csv(tmp_path, capsys):
 def test_program_errors(tmp_path, capsys):
     assert main(["program", "line", "--branch", "front/down/noflip", "-o", str(tmp_path / "x.src")]) == 1
     assert "cannot follow the whole path" in capsys.readouterr().err
-    assert main(["program", "line", "--branch", "sideways", "-o", str(tmp_path / "x.src")]) == 1
+    assert main(["program", "line", "--branch", "sideways", "-o", str(tmp_path / "x.src")]) == 2  # usage
     assert "unknown branch 'sideways'" in capsys.readouterr().err
     bad = tmp_path / "bad.csv"
     bad.write_text("x_mm,y_mm,z_mm,a_deg,b_deg\n1,2,3,4,5\n")
-    assert main(["program", str(bad), "--branch", "0", "-o", str(tmp_path / "x.src")]) == 1
+    assert main(["program", str(bad), "--branch", "0", "-o", str(tmp_path / "x.src")]) == 3  # input file
     assert "lacks a c_deg or c_rad column" in capsys.readouterr().err
-    assert main(["program", "line", "--branch", "0", "-o", str(tmp_path / "9lives.src")]) == 1
+    assert main(["program", "line", "--branch", "0", "-o", str(tmp_path / "9lives.src")]) == 2  # usage
     assert "KRL identifier" in capsys.readouterr().err
 
 

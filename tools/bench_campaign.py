@@ -5,7 +5,8 @@ A campaign of ``--rows`` configurations (2e6 by default, about 340 MB of CSV wri
 model (r = 3) fitted on 300 other configurations. Each variant runs in a fresh Python process
 and reports the time of its work (imports excluded) and the peak of its resident memory during
 that work above what it held before (Linux ``VmHWM``, reset through ``/proc/self/clear_refs``),
-with the whole process's peak (``ru_maxrss`` of ``os.wait4``); medians of ``--repeats`` runs, the variants interleaved, after one uncounted ``eval`` per
+with the whole process's peak (``ru_maxrss`` of ``os.wait4``); medians of ``--repeats`` runs, the variants
+interleaved, after one uncounted ``eval`` per
 tree (which compiles that tree's kernels):
 
 * ``read_campaign``: the reader of this tree, and of the baseline tree;

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InfeasibleTimingError, InputError
 from ..poses import from_kuka
+from .exits import NoResult, reading
 from .common import add_base_frame_arg, add_robot_args, base_frame, load_robot
 
 __all__ = ["print_demo_timing", "read_path_file", "register", "write_demo_outputs"]
@@ -126,7 +127,8 @@ def program(args: argparse.Namespace) -> int:
         tr = track_path(robot, path, args.points, q_start=HOME)
         motion = args.motion or ("circ" if isinstance(path, Arc) else "lin")
     else:
-        poses = read_path_file(args.path, robot, B)
+        with reading(args.path, "path file"):  # exit code 3 if it cannot be used
+            poses = read_path_file(args.path, robot, B)
         if B is not None:
             poses = B @ poses
         tr = track_path(robot, poses, q_start=HOME)
@@ -135,7 +137,7 @@ def program(args: argparse.Namespace) -> int:
     if not b.complete:
         bad = [k for k, r in enumerate(b.reasons) if r]
         why = f"point {bad[0]}: {b.reasons[bad[0]]}" if bad else f"joint jumps at points {list(b.jumps)}"
-        raise InputError(f"branch {b.index} {b.name} cannot follow the whole path ({b.n_feasible}/{len(b.q)} points "
+        raise NoResult(f"branch {b.index} {b.name} cannot follow the whole path ({b.n_feasible}/{len(b.q)} points "
                          f"feasible; {why})")
     k = args.payload_kg / RATED_PAYLOAD.mass
     payload = Payload(args.payload_kg, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * max(k, 0.0))

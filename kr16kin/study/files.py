@@ -78,7 +78,10 @@ def _shift(pr: PathRun, br: BranchRun) -> float:
     return float(pr.analytic.s[br.run[0]] * pr.duration) if br.run is not None else 0.0
 
 
-def fig7_data(run: DemoRun, pr: PathRun) -> tuple[dict[str, tuple[NDArray, NDArray]], dict[str, tuple[NDArray, NDArray]]]:
+Curves = dict[str, tuple[NDArray, NDArray]]
+
+
+def fig7_data(run: DemoRun, pr: PathRun) -> tuple[Curves, Curves]:
     """The data behind Fig. 7: per branch label, the TCP curve ``(t, xyz)`` and the accuracy points
     ``(t_k, p_k)`` at the times that branch's trajectory passes them (same time axis)."""
     curves, points = {}, {}

@@ -111,7 +111,8 @@ def _ranges(idx: list[int]) -> str:
     return ("point " if len(idx) == 1 else "points ") + ", ".join(parts)
 
 
-def print_summary(run: DemoRun, file: Any = None, path_sections: Sequence[Callable[[PathRun, Any], None]] = ()) -> None:
+def print_summary(run: DemoRun, file: Any = None,
+                  path_sections: Sequence[Callable[[PathRun, Any], None]] = ()) -> None:
     """The terminal table (degrees, micrometres); ``path_sections(path_run, file)`` add lines per path."""
     f = file or sys.stdout
     if run.bees_run:

@@ -65,7 +65,8 @@ def _opw() -> None:
 #: A UR5 by its published DH table (d1, a2, a3, d4, d5, d6), only to compile the UR kernels.
 _UR5 = """<robot name="ur5_dh"><link name="base"/>{links}
 <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.089159"/>{lim}</joint>
-<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin rpy="1.5707963267948966 0 0"/>{lim}</joint>
+<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+ <origin rpy="1.5707963267948966 0 0"/>{lim}</joint>
 <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="-0.425 0 0"/>{lim}</joint>
 <joint name="j4" type="revolute"><parent link="l3"/><child link="l4"/><origin xyz="-0.39225 0 0.10915"/>{lim}</joint>
 <joint name="j5" type="revolute"><parent link="l4"/><child link="l5"/>

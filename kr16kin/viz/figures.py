@@ -70,7 +70,8 @@ AXES_RIGHT = 0.78
 
 def _figure(rows: int, cols: int, size: tuple[float, float]) -> tuple[Any, Any]:
     fig, axes = _plt().subplots(rows, cols, figsize=size, squeeze=False)
-    fig.subplots_adjust(left=0.06, right=AXES_RIGHT, top=0.88 if rows == 1 else 0.91, bottom=0.13 if rows == 1 else 0.08,
+    fig.subplots_adjust(left=0.06, right=AXES_RIGHT, top=0.88 if rows == 1 else 0.91,
+                        bottom=0.13 if rows == 1 else 0.08,
                         wspace=0.32, hspace=0.38)
     return fig, axes
 
