@@ -289,3 +289,18 @@ def test_text_outputs(capsys):
 
 if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(pytest.main([str(Path(__file__)), "-q"]))
+
+
+def test_ik_on_an_arm_without_closed_form_uses_the_general_solver(capsys, tmp_path):
+    p2 = np.pi / 2
+    xarm = Robot.from_dh(a=[0, 0.28948866, 0.0775, 0, 0.076, 0], alpha=[-p2, 0, -p2, p2, -p2, 0],
+                         d=[0.267, 0, 0, 0.3425, 0, 0.097], theta=[0, -1.3849179, 1.3849179, 0, 0, 0], name="xarm6",
+                         path=tmp_path / "xarm6.urdf")
+    q = np.array([0.3, 0.2, -1.0, 0.7, 1.0, -0.4])
+    T = xarm.fk(q)
+    code, out, _ = run(capsys, "ik", *map(repr, to_kuka(T).tolist()), "--kuka", "--urdf", str(xarm.urdf_path),
+                       "--json")
+    d = json.loads(out)
+    assert code == 0 and d["solver"] == "general"  # as robot.ik would
+    Q = np.array([s["q_rad"] for s in d["solutions"]])
+    assert np.abs(Q - q).max(axis=1).min() < 1e-9 and np.abs(xarm.fk_batch(Q) - T).max() < 1e-9

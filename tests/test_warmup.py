@@ -7,6 +7,7 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 from numba.core.registry import CPUDispatcher
 
@@ -74,3 +75,12 @@ def test_steps_for_a_command():
     assert W.steps_for(kr16, ("analytic",)) == ["forward kinematics", "closed-form IK (OPW family)"]
     assert W.steps_for(kr16, ("numeric",)) == ["forward kinematics"]
     assert W.steps_for(kr16, ("bees",))[-1] == "Bees Algorithm"
+
+
+def test_steps_for_an_arm_without_closed_form():
+    from kr16kin import Robot
+
+    p2 = np.pi / 2
+    xarm = Robot.from_dh(a=[0, 0.28948866, 0.0775, 0, 0.076, 0], alpha=[-p2, 0, -p2, p2, -p2, 0],
+                         d=[0.267, 0, 0, 0.3425, 0, 0.097], theta=[0, -1.3849179, 1.3849179, 0, 0, 0], name="xarm6")
+    assert W.steps_for(xarm) == ["forward kinematics", "general 6R IK"]  # its default solver

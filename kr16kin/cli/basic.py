@@ -111,7 +111,8 @@ def info(args: argparse.Namespace) -> int:
     print(f"  KUKA  X {k[0]:.3f}  Y {k[1]:.3f}  Z {k[2]:.3f} mm   A {k[3]:.3f}  B {k[4]:.3f}  C {k[5]:.3f} deg")
     fam = d["ik_family"]
     if fam["kind"] is None:
-        print(f"IK family  none (--solver analytic refuses this arm): {fam['reason']}")
+        print(f"IK family  none (kr16kin ik uses the general 6R solver; --solver analytic refuses this arm): "
+              f"{fam['reason']}")
         return 0
     label = {"opw": "opw (ortho-parallel base, spherical wrist)", "ur": "ur (axes 2-4 parallel, offset wrist)"}
     print(f"IK family  {label.get(fam['kind'], fam['kind'])}, parameters derived from the model:")

@@ -33,8 +33,9 @@ from .scene_option import add_scene_arg, collision_text, load_scene
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ik", help="inverse kinematics: every solution for a TCP pose X Y Z A B C")
     add_pose_args(p)
-    p.add_argument("--solver", default="analytic", metavar="NAME",
-                   help="IK solver (kr16kin.ik.available(); default: analytic)")
+    p.add_argument("--solver", metavar="NAME",
+                   help="IK solver (kr16kin.ik.available(); default: the arm's closed form if it has one, else "
+                        "general: every solution either way)")
     p.add_argument("--seed", nargs=6, type=float, metavar="A",
                    help="seed A1..A6 in the target's angle unit (rad; deg with --kuka), inside the joint limits: "
                         "sorts solutions by distance, fixes free joints at singularities")
@@ -102,7 +103,7 @@ def ik(args: argparse.Namespace) -> int:
             "seed_rad": None if seed is None else seed.tolist(), "solutions": solutions_json(r), "info": info}))
         return code
     print(f"solver {r.solver}: {len(r)} solution(s) in {r.time_s * 1e6:.0f} us"
-          + ("" if args.raw or args.solver != "analytic"
+          + ("" if args.raw or r.solver not in ("analytic", "general")
              else " (in-limit, every winding; --raw for the geometric branches)"))
     if len(r) == 0 or r.message:
         print(r.message)

@@ -44,7 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     q = vsub.add_parser("ik", help="every IK solution of one pose, one semi-transparent robot per branch")
     add_pose_args(q)
-    q.add_argument("--solver", default="analytic", metavar="NAME", help="IK solver (default: analytic)")
+    q.add_argument("--solver", metavar="NAME",
+                   help="IK solver (default: the arm's closed form if it has one, else general)")
     q.add_argument("--layout", choices=("grid", "overlay"), default="grid",
                    help="robots side by side (default) or all on one base")
     q.add_argument("--all-windings", action="store_true",

@@ -94,6 +94,18 @@ def _collisions() -> None:
     _kr16().in_collision(np.zeros((2, 6)), demo_cell())
 
 
+def _general() -> None:
+    from ..robot import Robot
+
+    p2 = np.pi / 2  # an offset wrist (UFactory xArm 6, standard DH): no closed-form family
+    arm = Robot.from_dh(a=[0, 0.28948866, 0.0775, 0, 0.076, 0], alpha=[-p2, 0, -p2, p2, -p2, 0],
+                        d=[0.267, 0, 0, 0.3425, 0, 0.097], theta=[0, -1.3849179, 1.3849179, 0, 0, 0],
+                        name="kr16kin_warmup_xarm6")
+    T = arm.fk(np.array([0.3, 0.2, -1.0, 0.7, 1.0, -0.4]))
+    arm.ik(T, solver="general")
+    arm.ik_batch(T[None])
+
+
 def _bees() -> None:
     robot = _kr16()
     T = robot.fk(np.radians([10, -80, 95, 30, 40, -60]))
@@ -107,6 +119,8 @@ STEPS: tuple[Step, ...] = (
          ("kr16kin.ik.closed_form.kernels:opw_single", "kr16kin.ik.closed_form.kernels:opw_batch"), 10.0, _opw),
     Step("closed-form IK (UR family)",
          ("kr16kin.ik.closed_form.kernels:ur_single", "kr16kin.ik.closed_form.kernels:post_batch"), 4.0, _ur),
+    Step("general 6R IK", ("kr16kin.ik.general_kernels:candidates", "kr16kin.ik.general_kernels:refine"), 15.0,
+         _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 6.0, _bees),
     Step("collision prefilter", ("kr16kin.broadphase_kernel:classify",), 3.0, _collisions),
 )
@@ -166,12 +180,16 @@ def warm_up(names: Sequence[str] | None = None, *,
     return times
 
 
-def steps_for(robot=None, solvers: Iterable[str] = ("analytic",), scene=None) -> list[str]:
+def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None) -> list[str]:
     """The steps a command on ``robot`` with ``solvers`` (and a collision ``scene``) needs: FK, the arm's
-    closed form, the BA, the collision prefilter."""
+    closed form or the general solver, the BA, the collision prefilter. ``None`` in ``solvers`` is the
+    robot's default (:meth:`kr16kin.robot.Robot.default_solver`)."""
     names = ["forward kinematics"]
     solvers = set(solvers)
-    if "analytic" in solvers or "bees" in solvers:  # the BA's labels and polish use the closed form too
+    if None in solvers:
+        solvers.discard(None)
+        solvers.add(robot.default_solver() if robot is not None else "analytic")
+    if solvers & {"analytic", "bees", "general"}:  # the BA's labels and polish use the closed form too
         kind = "opw"
         if robot is not None:
             from ..errors import KinematicsError
@@ -181,8 +199,10 @@ def steps_for(robot=None, solvers: Iterable[str] = ("analytic",), scene=None) ->
                 kind = detect(robot).kind
             except KinematicsError:
                 kind = None
-        if kind in ("opw", "ur"):
+        if kind in ("opw", "ur") and solvers & {"analytic", "bees"}:
             names.append(f"closed-form IK ({kind.upper()} family)")
+        if "general" in solvers or (kind is None and "bees" in solvers):
+            names.append("general 6R IK")
     if "bees" in solvers:
         names.append("Bees Algorithm")
     if scene is not None:
