@@ -279,7 +279,7 @@ def small_run(kr16):
 def test_fig7_points_lie_on_their_branch_curves(small_run, kr16):
     """On the data behind Fig. 7: each accuracy point, at its plotted time, is where its branch's
     trajectory puts the TCP (FK of the trajectory evaluated at that time), to 1e-6 m."""
-    from kr16kin.study.files import _shift, fig7_data
+    from kr16kin.study.files import fig7_data, time_shift
 
     worst_old = 0.0
     for pr in small_run.paths.values():
@@ -291,11 +291,11 @@ def test_fig7_points_lie_on_their_branch_curves(small_run, kr16):
             lab = f"{br.track.index} {br.track.name}"
             tk, pk = points[lab]
             jt = br.trajectories[small_run.method]
-            q, _, _ = jt.evaluate(tk - _shift(pr, br))
+            q, _, _ = jt.evaluate(tk - time_shift(pr, br))
             assert np.abs(kr16.fk_batch(q)[:, :3, 3] - pk).max() < 1e-6, (pr.name, lab)
             # the figure of 0.1.0 put the points at s * D: off the curve (the test can fail)
             a, e = br.run
-            t_old = np.clip(pr.analytic.s[a:e + 1] * pr.duration - _shift(pr, br), 0, jt.duration)
+            t_old = np.clip(pr.analytic.s[a:e + 1] * pr.duration - time_shift(pr, br), 0, jt.duration)
             q_old, _, _ = jt.evaluate(t_old)
             worst_old = max(worst_old, float(np.abs(kr16.fk_batch(q_old)[:, :3, 3] - pk).max()))
     assert worst_old > 5e-3

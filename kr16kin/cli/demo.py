@@ -23,6 +23,7 @@ from ..study.convergence import COUNTS
 from ..study.demo import DEFAULT_SPEED, run_demo
 from ..study.files import write_outputs
 from ..study.summary import print_summary
+from ..viz.demo_figures import pages, path_figures
 from .common import add_output_args, add_tool_arg, tool_pose
 from .exits import Exit, reading
 from .outputs import OutputPlan
@@ -96,8 +97,9 @@ def demo(args: argparse.Namespace) -> int:
                        payload=payload, speed=args.speed, counts=() if args.no_convergence else args.counts,
                        do_simulate=not args.no_simulation, progress=progress, scene=scene)
         progress(f"writing {folder.path}/")
-        files = write_outputs(run, folder.staging, figures=not args.no_figures, html=not args.no_html,
-                              progress=progress, path_writers=(write_demo_outputs,))  # + cycle times, KRL programs
+        files = write_outputs(run, folder.staging, figures=not args.no_figures, progress=progress,
+                              path_writers=(path_figures, write_demo_outputs),  # figures; cycle times, KRL
+                              pages=None if args.no_html else pages)
         lines = plan.commit()
     print_summary(run, path_sections=(print_demo_timing,))
     print(f"\n{len(files)} files in {folder.path}/   total {time.perf_counter() - t0:.1f} s "

@@ -13,11 +13,12 @@ Per path (``line``, ``arc``):
   their reason in ``summary.json`` (``paths.<path>.absent_branches``);
 * ``<path>_reference.csv``, ``<path>_simulation*.csv``, ``<path>_convergence.csv``;
 * ``<path>_fig6_joints``, ``_fig7_xyz``, ``_fig8_deviation``, ``_fig9_torques``, each as
-  ``.png`` (150 dpi), ``.svg`` and ``.pdf``;
+  ``.png`` (150 dpi), ``.svg`` and ``.pdf`` (:mod:`kr16kin.viz.demo_figures`; the data of Fig. 7
+  is :func:`fig7_data` here);
 * ``<path>_path.json``: the path itself (:mod:`kr16kin.motion.pathfile`; ``kr16kin view
   track --path line_path.json`` reads it back);
 * with a cell (the demo cell by default): ``<path>_cell`` (every branch at the middle point
-  in the cell, :func:`kr16kin.viz.cell_figure.fig_cell`);
+  in the cell, :func:`kr16kin.viz.cell_figure.fig_cell`, written by :mod:`kr16kin.viz.demo_figures`);
 * whatever the ``path_writers`` given to :func:`write_outputs` add (the command line adds the
   cycle times and KRL programs of :func:`kr16kin.cli.program.write_demo_outputs`).
 
@@ -42,7 +43,7 @@ from ..poses import to_kuka
 from .demo import BranchRun, DemoRun, PathRun
 from .summary import json_default, summary_dict
 
-__all__ = ["fig7_data", "point_times", "write_outputs"]
+__all__ = ["branch_label", "fig7_data", "point_times", "time_shift", "write_outputs"]
 
 J = [f"a{i}" for i in range(1, 7)]
 
@@ -73,7 +74,7 @@ def point_times(pr: PathRun, br: BranchRun, method: str) -> NDArray[np.float64]:
     return t
 
 
-def _shift(pr: PathRun, br: BranchRun) -> float:
+def time_shift(pr: PathRun, br: BranchRun) -> float:
     """Where a branch's time 0 sits on the figures' axis: its run starts at ``s_a * duration``."""
     return float(pr.analytic.s[br.run[0]] * pr.duration) if br.run is not None else 0.0
 
@@ -88,8 +89,8 @@ def fig7_data(run: DemoRun, pr: PathRun) -> tuple[Curves, Curves]:
     for br in pr.branches:
         if br.samples is None:
             continue
-        lab = _label(br)
-        t0 = _shift(pr, br)
+        lab = branch_label(br)
+        t0 = time_shift(pr, br)
         curves[lab] = (br.samples.t + t0, br.deviations[run.method].tcp)
         tk = point_times(pr, br, run.method)
         ok = np.isfinite(tk)
@@ -97,7 +98,8 @@ def fig7_data(run: DemoRun, pr: PathRun) -> tuple[Curves, Curves]:
     return curves, points
 
 
-def _label(br: BranchRun) -> str:
+def branch_label(br: BranchRun) -> str:
+    """``"0 front/up/noflip"``: the branch's name on the figures."""
     return f"{br.track.index} {br.track.name}"
 
 
@@ -153,79 +155,19 @@ def _write_path(run: DemoRun, pr: PathRun, out: Path) -> list[Path]:
     return files
 
 
-def _figures(run: DemoRun, pr: PathRun, out: Path) -> list[Path]:
-    from ..viz.figures import fig_deviation, fig_flange_xyz, fig_joint_angles, fig_torques
-
-    done = [b for b in pr.branches if b.samples is not None]
-    s, D = pr.analytic.s, pr.duration
-    series = {_label(b): (b.samples.t + _shift(pr, b), b.samples.q) for b in done}
-    knots, bees = {}, {}
-    for b in done:
-        t = point_times(pr, b, run.method) + _shift(pr, b)
-        k = np.flatnonzero(b.track.feasible & np.isfinite(t))
-        knots[_label(b)] = (t[k], b.track.q[k])
-        if pr.bees is not None:
-            bb = pr.bees.branches[b.track.index]
-            k = np.flatnonzero(bb.feasible & np.isfinite(t))
-            if len(k):
-                bees[_label(b)] = (t[k], bb.q[k])
-    ref = None
-    rb = pr.reference_branch
-    if pr.reference is not None and rb is not None and pr.branches[rb].samples is not None:
-        b = pr.branches[rb]
-        a, e = b.run
-        sd = pr.reference.s_dense
-        ok = np.all(np.isfinite(pr.reference.q_dense), axis=1) & (sd >= s[a]) & (sd <= s[e])
-        t_ref = s[a] * D + b.trajectories[run.method].time_at((sd[ok] - s[a]) / (s[e] - s[a]))
-        ref = (t_ref, pr.reference.q_dense[ok])
-    files = fig_joint_angles(out / f"{pr.name}_fig6_joints.png", series, knots, bees or None, ref,
-                             title=f"{pr.name}: joint angles by branch ({run.method}; dots analytic IK"
-                                   f"{', x BA' if bees else ''})")
-    curves, points = fig7_data(run, pr)
-    files += fig_flange_xyz(out / f"{pr.name}_fig7_xyz.png", curves, points,
-                            title=f"{pr.name}: TCP x, y, z by branch, accuracy points at the times each branch "
-                                  "passes them")
-    dev = {_label(b): (b.samples.t + _shift(pr, b), b.deviations[run.method].position) for b in done}
-    if pr.simulation is not None and pr.simulation_deviation is not None:
-        dev["simulation (ABA)"] = (pr.simulation.t + _shift(pr, pr.branches[rb]), pr.simulation_deviation.position)
-    files += fig_deviation(out / f"{pr.name}_fig8_deviation.png", dev,
-                           title=f"{pr.name}: distance of the TCP to the path ({run.method})")
-    tau = {_label(b): (b.samples.t + _shift(pr, b), b.torques) for b in done}
-    files += fig_torques(out / f"{pr.name}_fig9_torques.png", tau, run.robot.effort_limits,
-                         title=f"{pr.name}: joint torques by branch (payload "
-                               f"{run.payload.mass if run.payload else 0:g} kg)")
-    if run.scene is not None:
-        from ..viz.cell_figure import fig_cell
-
-        files += fig_cell(out / f"{pr.name}_cell.png", run.robot, run.scene, pr.analytic,
-                          desired=pr.path.positions(np.linspace(0, 1, 200)),
-                          title=f"{pr.name} in {run.scene.name}: every branch at the middle accuracy point")
-    return files
-
-
-def _html(run: DemoRun, out: Path) -> list[Path]:
-    from ..viz import save_branches_html, save_track_html
-
-    pr = next(iter(run.paths.values()))
-    mid = len(pr.analytic.results) // 2
-    files = [Path(save_branches_html(run.robot, pr.analytic.results[mid], out / "branches.html", scene=run.scene))]
-    if pr.reference_branch is not None and pr.branches[pr.reference_branch].samples is not None:
-        desired = pr.path.positions(np.linspace(0, 1, 200))
-        files.append(Path(save_track_html(run.robot, pr.branches[pr.reference_branch].samples, out / "track.html",
-                                          desired_path=desired, points=pr.analytic.targets[:, :3, 3],
-                                          scene=run.scene)))
-    return files
-
-
 PathWriter = Callable[..., list[Path]]
 
 
-def write_outputs(run: DemoRun, out: Path, *, figures: bool = True, html: bool = True,
-                  progress: Callable[[str], None] = print, path_writers: Sequence[PathWriter] = ()) -> list[Path]:
+def write_outputs(run: DemoRun, out: Path, *, figures: bool = True, progress: Callable[[str], None] = print,
+                  path_writers: Sequence[PathWriter] = (), pages: Callable[[DemoRun, Path], list[Path]] | None = None
+                  ) -> list[Path]:
     """Write the demo's files into the existing folder ``out``; return their paths (``summary.json`` last).
 
-    ``path_writers``: more sections, each called as ``writer(run, path_run, out, figures=figures)``
-    for every path and returning the files it wrote (listed in ``summary.json`` like the others).
+    The CSV and JSON files are written here; the sections above this layer come as hooks (the
+    command line passes them): ``path_writers``, each called as ``writer(run, path_run, out,
+    figures=figures)`` for every path (the figures of :mod:`kr16kin.viz.demo_figures`, the cycle
+    times and KRL programs), and ``pages(run, out)``, the browser pages. Every file they return
+    is listed in ``summary.json`` like the others.
 
     A browser page that cannot be written (no WebGL scene, say) is reported in ``run.problems``,
     the progress and ``summary.json``, and the other files are still written.
@@ -233,14 +175,12 @@ def write_outputs(run: DemoRun, out: Path, *, figures: bool = True, html: bool =
     files: list[Path] = []
     for pr in run.paths.values():
         files += _write_path(run, pr, out)
-        if figures:
-            files += _figures(run, pr, out)
         for writer in path_writers:
             files += writer(run, pr, out, figures=figures)
     problems: list[str] = []
-    if html:
+    if pages is not None:
         try:
-            files += _html(run, out)
+            files += pages(run, out)
         except Exception as exc:  # noqa: BLE001 - reported (progress, summary.json, exit status), not hidden
             problems.append(f"browser pages NOT written: {type(exc).__name__}: {exc}")
             progress(problems[-1])

@@ -1,0 +1,90 @@
+"""The demo's figures and browser pages, written for :func:`kr16kin.study.files.write_outputs`.
+
+* :func:`path_figures`: per path the paper's Figs. 6-9 (:mod:`kr16kin.viz.figures`; Fig. 7 from
+  :func:`kr16kin.study.files.fig7_data`: each accuracy point at the time its branch passes it)
+  and, with a cell, the cell figure (:mod:`kr16kin.viz.cell_figure`), each as PNG, SVG, PDF;
+* :func:`pages`: ``branches.html`` and ``track.html`` (:mod:`kr16kin.viz`).
+
+They sit in the viz layer (the study layer below it does not draw); the command line passes
+them to ``write_outputs`` as hooks.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..study.demo import DemoRun, PathRun
+from ..study.files import branch_label, fig7_data, point_times, time_shift
+from .figures import fig_deviation, fig_flange_xyz, fig_joint_angles, fig_torques
+
+__all__ = ["pages", "path_figures"]
+
+
+def path_figures(run: DemoRun, pr: PathRun, out: Path, *, figures: bool = True) -> list[Path]:
+    """The paper's Figs. 6-9 of one path (and the cell figure with a cell), each as PNG, SVG and PDF."""
+    if not figures:
+        return []
+
+    done = [b for b in pr.branches if b.samples is not None]
+    s, D = pr.analytic.s, pr.duration
+    series = {branch_label(b): (b.samples.t + time_shift(pr, b), b.samples.q) for b in done}
+    knots, bees = {}, {}
+    for b in done:
+        t = point_times(pr, b, run.method) + time_shift(pr, b)
+        k = np.flatnonzero(b.track.feasible & np.isfinite(t))
+        knots[branch_label(b)] = (t[k], b.track.q[k])
+        if pr.bees is not None:
+            bb = pr.bees.branches[b.track.index]
+            k = np.flatnonzero(bb.feasible & np.isfinite(t))
+            if len(k):
+                bees[branch_label(b)] = (t[k], bb.q[k])
+    ref = None
+    rb = pr.reference_branch
+    if pr.reference is not None and rb is not None and pr.branches[rb].samples is not None:
+        b = pr.branches[rb]
+        a, e = b.run
+        sd = pr.reference.s_dense
+        ok = np.all(np.isfinite(pr.reference.q_dense), axis=1) & (sd >= s[a]) & (sd <= s[e])
+        t_ref = s[a] * D + b.trajectories[run.method].time_at((sd[ok] - s[a]) / (s[e] - s[a]))
+        ref = (t_ref, pr.reference.q_dense[ok])
+    files = fig_joint_angles(out / f"{pr.name}_fig6_joints.png", series, knots, bees or None, ref,
+                             title=f"{pr.name}: joint angles by branch ({run.method}; dots analytic IK"
+                                   f"{', x BA' if bees else ''})")
+    curves, points = fig7_data(run, pr)
+    files += fig_flange_xyz(out / f"{pr.name}_fig7_xyz.png", curves, points,
+                            title=f"{pr.name}: TCP x, y, z by branch, accuracy points at the times each branch "
+                                  "passes them")
+    dev = {branch_label(b): (b.samples.t + time_shift(pr, b), b.deviations[run.method].position) for b in done}
+    if pr.simulation is not None and pr.simulation_deviation is not None:
+        dev["simulation (ABA)"] = (pr.simulation.t + time_shift(pr, pr.branches[rb]), pr.simulation_deviation.position)
+    files += fig_deviation(out / f"{pr.name}_fig8_deviation.png", dev,
+                           title=f"{pr.name}: distance of the TCP to the path ({run.method})")
+    tau = {branch_label(b): (b.samples.t + time_shift(pr, b), b.torques) for b in done}
+    files += fig_torques(out / f"{pr.name}_fig9_torques.png", tau, run.robot.effort_limits,
+                         title=f"{pr.name}: joint torques by branch (payload "
+                               f"{run.payload.mass if run.payload else 0:g} kg)")
+    if run.scene is not None:
+        from .cell_figure import fig_cell
+
+        files += fig_cell(out / f"{pr.name}_cell.png", run.robot, run.scene, pr.analytic,
+                          desired=pr.path.positions(np.linspace(0, 1, 200)),
+                          title=f"{pr.name} in {run.scene.name}: every branch at the middle accuracy point")
+    return files
+
+
+def pages(run: DemoRun, out: Path) -> list[Path]:
+    """``branches.html`` (the branches at the middle point of the first path) and ``track.html`` (its
+    reference branch moving along it)."""
+    from . import save_branches_html, save_track_html
+
+    pr = next(iter(run.paths.values()))
+    mid = len(pr.analytic.results) // 2
+    files = [Path(save_branches_html(run.robot, pr.analytic.results[mid], out / "branches.html", scene=run.scene))]
+    if pr.reference_branch is not None and pr.branches[pr.reference_branch].samples is not None:
+        desired = pr.path.positions(np.linspace(0, 1, 200))
+        files.append(Path(save_track_html(run.robot, pr.branches[pr.reference_branch].samples, out / "track.html",
+                                          desired_path=desired, points=pr.analytic.targets[:, :3, 3],
+                                          scene=run.scene)))
+    return files
