@@ -44,10 +44,31 @@ def test_reach_cli_text_summary(tmp_path, capsys):
 
 
 def test_reach_cli_bad_input(capsys):
-    assert main(["reach", "--orientations", "0"]) == 1
+    assert main(["reach", "--orientations", "0"]) == 2  # usage
     assert "orientations" in capsys.readouterr().err
-    assert main(["reach", "--scheduler", "tcp://127.0.0.1:1"]) == 1
+    assert main(["reach", "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "-o STORE" in capsys.readouterr().err
+
+
+def test_reach_cli_outputs_are_checked_first_and_replaced_whole(tmp_path, capsys):
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(__import__("kr16kin").Robot.kr16().urdf_path.read_text())
+    assert main(["reach", "--urdf", str(urdf), "-o", str(urdf), "--no-progress"]) == 4  # an input: refused
+    assert "input" in capsys.readouterr().err
+    assert main(["reach", "--resolution", "0.4", "-o", str(tmp_path / "none" / "m.zarr"), "--no-progress"]) == 4
+    assert "does not exist" in capsys.readouterr().err
+    store = tmp_path / "m.zarr"
+    assert main(["reach", "--resolution", "0.5", "--orientations", "2", "-o", str(store), "--no-progress"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    first = open_map(store)["index"].values
+    assert main(["reach", "--resolution", "0.5", "--orientations", "2", "-o", str(store), "--no-clobber",
+                 "--no-progress"]) == 4
+    assert "--no-clobber" in capsys.readouterr().err
+    assert main(["reach", "--resolution", "0.4", "--orientations", "2", "-o", str(store), "--no-progress"]) == 0
+    assert "replaced" in capsys.readouterr().out
+    again = open_map(store)["index"].values
+    assert again.shape != first.shape  # the old store was replaced, not merged into
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no staging left
 
 
 @pytest.mark.slow

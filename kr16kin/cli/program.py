@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InfeasibleTimingError, InputError
 from ..poses import from_kuka
+from .exits import NoResult, reading
 from .common import add_base_frame_arg, add_robot_args, base_frame, load_robot
 
 __all__ = ["print_demo_timing", "read_path_file", "register", "write_demo_outputs"]
@@ -41,7 +42,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("path", metavar="line|arc|PATH_FILE", help="a demo path, or a CSV / KRL .dat of TCP poses")
     p.add_argument("--branch", required=True, metavar="NAME", help="branch, e.g. front/up/noflip, or 0..7")
     p.add_argument("-o", "--output", required=True, metavar="PROG.src", help="the .src to write (and its .dat)")
-    p.add_argument("--tool", nargs=6, type=float, metavar="V", help="TCP in the flange frame: X Y Z mm A B C deg")
     add_base_frame_arg(p)
     p.add_argument("--vel", type=float, default=0.25, help="$VEL.CP [m/s] (default 0.25)")
     p.add_argument("--acc", type=float, default=2.3, help="$ACC.CP [m/s^2] (default 2.3)")
@@ -120,16 +120,15 @@ def program(args: argparse.Namespace) -> int:
     from ..motion.tracking import track_path
     from ..study.demo import HOME, demo_paths
 
-    robot = load_robot(args)
-    if args.tool:
-        robot = robot.with_tool(from_kuka(*args.tool))
+    robot = load_robot(args)  # with the --tool of add_robot_args
     B = base_frame(args)
     if args.path in ("line", "arc"):
         path = demo_paths(robot)[args.path]
         tr = track_path(robot, path, args.points, q_start=HOME)
         motion = args.motion or ("circ" if isinstance(path, Arc) else "lin")
     else:
-        poses = read_path_file(args.path, robot, B)
+        with reading(args.path, "path file"):  # exit code 3 if it cannot be used
+            poses = read_path_file(args.path, robot, B)
         if B is not None:
             poses = B @ poses
         tr = track_path(robot, poses, q_start=HOME)
@@ -138,7 +137,7 @@ def program(args: argparse.Namespace) -> int:
     if not b.complete:
         bad = [k for k, r in enumerate(b.reasons) if r]
         why = f"point {bad[0]}: {b.reasons[bad[0]]}" if bad else f"joint jumps at points {list(b.jumps)}"
-        raise InputError(f"branch {b.index} {b.name} cannot follow the whole path ({b.n_feasible}/{len(b.q)} points "
+        raise NoResult(f"branch {b.index} {b.name} cannot follow the whole path ({b.n_feasible}/{len(b.q)} points "
                          f"feasible; {why})")
     k = args.payload_kg / RATED_PAYLOAD.mass
     payload = Payload(args.payload_kg, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * max(k, 0.0))
@@ -199,11 +198,11 @@ def write_demo_outputs(run: Any, pr: Any, out: FilePath, *, figures: bool = True
     if figures and done:
         from ..viz.figures import fig_torques
 
-        files.append(fig_torques(out / f"{pr.name}_timing_torques.png",
+        files += (fig_torques(out / f"{pr.name}_timing_torques.png",
                                  {f"{b.index} {b.name} ({b.time_optimal.duration:.3f} s)": (b.samples.t, b.torques)
                                   for b in done}, run.robot.effort_limits,
                                  title=f"{pr.name}: time-optimal joint torques against their limits (payload "
-                                       f"{pt.payload.mass if pt.payload else 0:g} kg)"))
+                                       f"{pt.payload.mass if pt.payload else 0:g} kg)"))  # PNG, SVG, PDF
     return files
 
 

@@ -16,11 +16,18 @@ degrees for ``--cone-deg`` and the ``--tool`` angles (KUKA X Y Z mm, A B C deg).
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
-from .common import add_robot_args, load_robot, print_json
+from ..errors import OutputError
+from .common import FORMAT_VERSION, add_output_args, add_robot_args, load_robot, print_json
+from .exits import reading
+from .outputs import OutputPlan
 from .scene_option import add_scene_arg, load_scene
 
 
@@ -32,8 +39,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--down", action="store_true", help="tool pointing down: approach axis within --cone-deg of -z")
     p.add_argument("--cone-deg", type=float, default=30.0, metavar="DEG",
                    help="half angle of the --down cone [deg] (default 30; 0: exactly down, spins only)")
-    p.add_argument("--tool", nargs=6, type=float, metavar="V",
-                   help="tool (tip link -> TCP) X Y Z mm A B C deg, like KUKA $TOOL (default: the robot's own)")
     p.add_argument("-o", "--output", metavar="STORE", help="zarr store to write the map into (path or URL)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, metavar="N", help="run on a local Dask cluster of N worker processes")
@@ -46,6 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_scene_arg(p)
     add_robot_args(p)
+    add_output_args(p)
     p.set_defaults(func=reach)
 
 
@@ -81,7 +87,7 @@ def _client(args: argparse.Namespace) -> Any:
     try:
         import distributed
     except ImportError:
-        raise SystemExit('kr16kin reach: --workers/--scheduler need dask.distributed: pip install "kr16kin[dask]"')
+        raise OSError('--workers/--scheduler need dask.distributed: pip install "kr16kin[dask]"') from None
     if args.scheduler:
         return distributed.Client(args.scheduler)
     from ..reach.distributed import local_client
@@ -89,13 +95,58 @@ def _client(args: argparse.Namespace) -> Any:
     return local_client(args.workers)
 
 
+class _Store:
+    """The ``-o`` zarr store: written into a sibling folder, renamed into place when the map is complete.
+
+    A URL (``s3://...``) is written in place (object stores have no rename). A local store that
+    exists is replaced (and said so) unless ``--no-clobber``; an interrupted run leaves no store.
+    """
+
+    def __init__(self, target: str | None, plan: OutputPlan, no_clobber: bool) -> None:
+        self.target, self.path, self.tmp = target, None, None
+        if target is None or "://" in target:
+            return
+        path = Path(target).expanduser().resolve()
+        plan._claim(target, "-o")
+        if path.exists() and not path.is_dir():
+            raise OutputError(target, "exists and is not a folder (a zarr store is a folder)")
+        if path.exists() and no_clobber:
+            raise OutputError(target, "exists (--no-clobber); nothing written")
+        if not path.parent.is_dir():
+            raise OutputError(target, f"folder {path.parent} does not exist")
+        try:
+            self.tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.kr16kin-"))
+        except OSError as exc:
+            raise OutputError(target, f"cannot write in {path.parent} ({exc.strerror or exc})") from None
+        self.path = path
+
+    @property
+    def where(self) -> str | None:
+        """Where the map is written during the run."""
+        return str(self.tmp / "map.zarr") if self.tmp is not None else self.target
+
+    def commit(self) -> str | None:
+        if self.tmp is None or self.path is None:
+            return None
+        existed = self.path.exists()
+        if existed:
+            shutil.rmtree(self.path)
+        os.replace(self.tmp / "map.zarr", self.path)
+        self.tmp.rmdir()
+        self.tmp = None
+        return f"{'replaced' if existed else 'wrote'} {self.target}"
+
+    def abort(self) -> None:
+        if self.tmp is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+
+
 def reach(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..errors import InputError
-    from ..parallel import get_num_threads, set_num_threads
-    from ..poses import from_kuka
-    from ..reach import capability_map, cone, summary, warmup
+    from ..parallel import set_num_threads
+    from ..reach import cone
 
     if args.orientations < 1:
         raise InputError(f"--orientations must be a positive integer, got {args.orientations}")
@@ -103,56 +154,78 @@ def reach(args: argparse.Namespace) -> int:
         raise InputError(f"--workers must be a positive integer, got {args.workers}")
     if args.scheduler and not args.output:
         raise InputError("--scheduler needs -o STORE (a path or URL every worker can write): workers write the map")
-    robot = load_robot(args)
-    scene = load_scene(args)
+    robot = load_robot(args)  # with the --tool frame
+    scene = None
+    if args.scene:
+        with reading(args.scene, "cell file"):
+            scene = load_scene(args)
     if args.threads is not None:
         set_num_threads(args.threads)
     orientations: Any = args.orientations
     if args.down:
         orientations = cone(args.orientations, half_angle=float(np.radians(args.cone_deg)))
-    tool = from_kuka(*args.tool) if args.tool else None
-    client = _client(args)
-    where = (f"in-process on {get_num_threads()} threads" if client is None
-             else f"on {len(client.scheduler_info()['workers'])} Dask workers")
-    progress = _Progress(not args.no_progress and not args.json)
-    t0 = time.perf_counter()
-    warmup(robot if tool is None else robot.with_tool(tool))  # compile or load the kernels outside the timing
-    if scene is not None:
-        robot.in_collision(np.zeros((1, robot.dof)), scene)
-    warmup_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    try:
-        ds = capability_map(robot, resolution=args.resolution, orientations=orientations, tool=tool, scene=scene,
-                            client=client, store=args.output, chunk=args.chunk, progress=progress)
-    finally:
-        if client is not None:
-            client.close()
-    elapsed = time.perf_counter() - t0
-    s = summary(ds)
-    s.update(seconds=elapsed, warmup_s=warmup_s, where=where, store=args.output, poses_solved=int(ds.attrs["poses_solved"]),
-             orientation_sampling=ds.attrs["orientation_sampling"])
-    if args.html:
-        from ..viz.reach import save_map_html
+    with OutputPlan([args.urdf, args.scene], no_clobber=args.no_clobber) as plan:
+        store = _Store(args.output, plan, args.no_clobber)
+        html = plan.file(args.html, "--html") if args.html else None
+        figure = plan.file(args.figure, "--figure") if args.figure else None
+        try:
+            s, ds, elapsed = _run(robot, scene, orientations, args, store.where)
+            if html is not None:
+                from ..viz.reach import save_map_html
 
-        s["html"] = str(save_map_html(robot if tool is None else robot.with_tool(tool), ds, args.html))
-    if args.figure:
-        from ..viz.reach import fig_map_slices
+                save_map_html(robot, ds, html)
+            if figure is not None:
+                from ..viz.reach import fig_map_slices
 
-        s["figure"] = str(fig_map_slices(ds, args.figure))
+                fig_map_slices(ds, figure)
+            lines = [line for line in [store.commit()] if line] + plan.commit()
+        finally:
+            store.abort()
+    s.update(store=args.output, html=args.html, figure=args.figure)
     if args.json:
-        print_json(s)
+        print_json({"format": "kr16kin.reach", "format_version": FORMAT_VERSION, **s})
         return 0
     nx, ny, nz = (len(ds[c]) for c in "xyz")
     print(f"capability map of {robot.name}: {nx} x {ny} x {nz} voxels at {args.resolution:g} m, "
           f"{s['n_orientations']} orientations ({s['orientation_sampling']})")
     rate = s["poses_solved"] / elapsed if elapsed > 0 else float("nan")
-    print(f"{s['poses_solved']:,} poses solved in {elapsed:.1f} s ({rate / 1e6:.3f} M poses/s) {where}"
-          f" (after {warmup_s:.1f} s loading the kernels)")
+    print(f"{s['poses_solved']:,} poses solved in {elapsed:.1f} s ({rate / 1e6:.3f} M poses/s) {s['where']}"
+          f" (after {s['warmup_s']:.1f} s loading the kernels)")
     print(f"reachable volume  {s['reachable_volume_m3']:8.3f} m^3  (at least one orientation)")
     print(f"dexterous volume  {s['dexterous_volume_m3']:8.3f} m^3  (every orientation)")
     for name, v in s.get("branch_volume_m3", {}).items():
         print(f"  {name:<18} {v:8.3f} m^3")
-    for key in ("store", "html", "figure"):
-        if s.get(key):
-            print(f"written: {s[key]}")
+    for line in lines:
+        print(line)
     return 0
+
+
+def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, store: str | None
+         ) -> tuple[dict[str, Any], Any, float]:
+    """The map, its summary and the time it took (the kernels loaded first, outside the timing)."""
+    import numpy as np
+
+    from ..parallel import get_num_threads
+    from ..reach import capability_map, summary, warmup
+
+    client = _client(args)
+    where = (f"in-process on {get_num_threads()} threads" if client is None
+             else f"on {len(client.scheduler_info()['workers'])} Dask workers")
+    progress = _Progress(not args.no_progress and not args.json)
+    t0 = time.perf_counter()
+    warmup(robot)  # compile or load the kernels outside the timing
+    if scene is not None:
+        robot.in_collision(np.zeros((1, robot.dof)), scene)
+    warmup_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    try:
+        ds = capability_map(robot, resolution=args.resolution, orientations=orientations, scene=scene,
+                            client=client, store=store, chunk=args.chunk, progress=progress)
+    finally:
+        if client is not None:
+            client.close()
+    elapsed = time.perf_counter() - t0
+    s = summary(ds)
+    s.update(seconds=elapsed, warmup_s=warmup_s, where=where, poses_solved=int(ds.attrs["poses_solved"]),
+             orientation_sampling=ds.attrs["orientation_sampling"])
+    return s, ds, elapsed

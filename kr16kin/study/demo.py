@@ -27,8 +27,10 @@ collides with the cell or with itself at an accuracy point is infeasible there (
 link_2 vs table"), the BA searches collision-free postures directly (``avoid_collisions``),
 and every interpolated run is checked at each of its dense samples (first time and pair).
 
-:func:`run_demo` returns everything as a :class:`DemoRun`; ``kr16kin.cli.demo`` writes the
-figures, CSV/JSON and pages and prints the summary.
+Before any of it the kernels are loaded (compiled on first use, with a notice on stderr:
+:mod:`kr16kin.study.warmup`), so that no timing includes compilation.
+:func:`run_demo` returns everything as a :class:`DemoRun`; :mod:`kr16kin.study.files` writes
+the figures, CSV/JSON and pages, :mod:`kr16kin.study.summary` the summary.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from scipy.spatial.transform import Rotation
 from ..dynamics import RATED_PAYLOAD, Payload, Simulation, TorqueStats, joint_torques, simulate, torque_stats
 from ..ik.result import wrap_angle
 from ..motion.interpolation import METHODS, JointTrajectory, SampledTrajectory
-from ..motion.paths import Arc, Line, Path
+from ..motion.paths import Arc, Line, CartesianPath
 from ..robot import Robot
 from ..scene import Scene
 from .cell import demo_cell
@@ -52,13 +54,17 @@ from ..motion.tracking import BranchTrack, ReferenceTrack, Tracking, reference_t
 from ..motion.verify import Deviation, path_deviation, verify_trajectory
 from .convergence import COUNTS, convergence
 
-__all__ = ["demo_paths", "run_demo", "run_path", "bees_status", "DemoRun", "PathRun", "BranchRun", "HOME"]
+__all__ = ["DEFAULT_SPEED", "demo_paths", "run_demo", "run_path", "bees_status", "DemoRun", "PathRun", "BranchRun",
+           "HOME"]
+
+#: Mean TCP speed [m/s] of the demo's trajectories (and of ``kr16kin view track``) unless the joints need longer.
+DEFAULT_SPEED = 0.25
 
 #: The KR 16-2's home configuration (A2 = -90 deg, A3 = +90 deg, flange pointing down) [rad].
 HOME = np.array([0.0, -np.pi / 2, np.pi / 2, 0.0, np.pi / 2, 0.0])
 
 
-def demo_paths(robot: Robot) -> dict[str, Path]:
+def demo_paths(robot: Robot) -> dict[str, CartesianPath]:
     """The demo's two paths (sized for the KR 16-2; metres, base frame), tool held constant.
 
     The flange z axis points down, tilted 40 deg towards the robot (about base y). The paths lie
@@ -93,7 +99,7 @@ class PathRun:
     """Everything computed for one path."""
 
     name: str
-    path: Path
+    path: CartesianPath
     analytic: Tracking
     bees: Tracking | None
     reference: ReferenceTrack | None
@@ -125,6 +131,7 @@ class DemoRun:
     bees_run: bool = False
     bees_message: str = ""
     problems: list[str] = field(default_factory=list)  # outputs that could not be written
+    warmup_s: float = 0.0  # loading (or compiling) the kernels, before and outside every timing
     scene: Scene | None = None  # the cell collisions were checked against
 
 
@@ -152,7 +159,7 @@ def _ref_branch(tr: Tracking) -> int | None:
     return min(cands, key=lambda b: float(np.linalg.norm(b.q[0] - HOME))).index
 
 
-def _interpolate_branch(robot: Robot, path: Path, br: BranchRun, s: NDArray, duration: float, samples: int,
+def _interpolate_branch(robot: Robot, path: CartesianPath, br: BranchRun, s: NDArray, duration: float, samples: int,
                         methods: Sequence[str], method: str, payload: Payload | None,
                         scene: Scene | None = None) -> None:
     a, b = br.run  # type: ignore[misc]
@@ -171,8 +178,8 @@ def _interpolate_branch(robot: Robot, path: Path, br: BranchRun, s: NDArray, dur
     br.torque_stats = torque_stats(br.torques, robot.effort_limits)
 
 
-def run_path(robot: Robot, name: str, path: Path, *, points: int = 21, bees: bool = True, samples: int = 1000,
-             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = 0.25,
+def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, bees: bool = True, samples: int = 1000,
+             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, sim_dt: float = 2e-3,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
              timing: bool = True, scene: Scene | None = None) -> PathRun:
@@ -260,8 +267,8 @@ def run_path(robot: Robot, name: str, path: Path, *, points: int = 21, bees: boo
 
 
 def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True, samples: int = 1000,
-             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = 0.25,
-             counts: Sequence[int] = COUNTS, do_simulate: bool = True, paths: dict[str, Path] | None = None,
+             method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
+             counts: Sequence[int] = COUNTS, do_simulate: bool = True, paths: dict[str, CartesianPath] | None = None,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
              timing: bool = True, scene: Scene | None | str = "demo") -> DemoRun:
     """Run the demo on ``robot`` (default: the bundled KR 16-2) and return everything it computed.
@@ -280,7 +287,8 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         raise InputError(f"speed must be > 0 m/s, got {speed!r}")
     if int(samples) < 2:
         raise InputError(f"samples must be >= 2, got {samples!r}")
-    t0 = time.perf_counter()
+    from .warmup import steps_for, warm_up
+
     if scene == "demo":
         scene = demo_cell() if robot is None or robot.name == "kuka_kr16_2" else None  # laid out for the KR 16-2
     elif scene is not None and not isinstance(scene, Scene):
@@ -293,9 +301,13 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         bees_msg = "" if bees else why
         if not bees:
             progress(f"Bees Algorithm NOT RUN: {why}; continuing with the analytic solver only")
+    t_warm = time.perf_counter()
+    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene))  # outside every timing
+    warmup_s = time.perf_counter() - t_warm
+    t0 = time.perf_counter()
     out = {name: run_path(robot, name, p, points=points, bees=bees, samples=samples, method=method,
                           payload=payload, speed=speed, counts=counts, do_simulate=do_simulate,
                           bees_options=bees_options, progress=progress, timing=timing, scene=scene)
            for name, p in paths.items()}
     return DemoRun(robot, out, method, points, samples, payload, speed, time.perf_counter() - t0,
-                   bees_run=bool(bees), bees_message=bees_msg, scene=scene)
+                   bees_run=bool(bees), bees_message=bees_msg, scene=scene, warmup_s=warmup_s)
