@@ -347,7 +347,7 @@ class TrajectoryCollision:
     count: int
 
     def to_dict(self) -> dict[str, Any]:
-        return {"time_s": self.time, "index": self.index, "pair": list(self.pair), "colliding_samples": self.count}
+        return {"time_s": self.time, "index": self.index, "pair": list(self.pair), "n_colliding_samples": self.count}
 
     def __str__(self) -> str:
         return f"collision at t = {self.time:.3f} s: {pair_label(self.pair)} ({self.count} colliding samples)"

@@ -133,9 +133,11 @@ def test_demo_points_csv_and_figures(demo_run, kr16):
         assert "<html" in text.lower() and len(text) > 10_000
 
 
-def test_demo_cell_blocks_branches_and_checks_the_runs(demo_run, kr16):
-    """The default cell: points the tracker blocks are in collision by a direct query, the others free;
-    every interpolated run was checked densely and found free; the summary and the cell figure say so."""
+def test_demo_cell_is_reported_beside_the_whole_study(demo_run, kr16):
+    """The default cell reports, it does not prune: every in-limit branch is in the study (six of
+    eight on the demo paths); the points reported as colliding collide by a direct query, with the
+    pair named, and every other feasible point is free; a dense collision reported for a run is a
+    colliding configuration of that run's trajectory; the summary and the cell figure say so."""
     rc, out, _, d = demo_run
     s = json.loads((d / "summary.json").read_text())
     assert s["scene"]["obstacles"] == ["floor", "table", "pillar", "fence", "fixture"]
@@ -144,19 +146,32 @@ def test_demo_cell_blocks_branches_and_checks_the_runs(demo_run, kr16):
         blocked = s["scene"]["paths"][name]["blocked"]
         assert {"back/down/noflip", "back/down/flip"} <= set(blocked) and "front/up/noflip" not in blocked
         assert blocked["back/down/flip"]["pairs"] == ["link_2 vs pillar"]
-        assert s["scene"]["paths"][name]["dense_collisions"] == {}
-        for b in s["paths"][name]["branches"]:
-            for dev in b["deviation"].values():
-                assert dev["collision"] is None
         header, rows = _read(d / f"{name}_points.csv")
+        bi, fi = header.index("branch"), header.index("feasible")
+        names = {b["index"]: b["name"] for b in s["paths"][name]["branches"]}
+        assert len(list(d.glob(f"{name}_branch*.csv"))) == 6  # every in-limit branch, colliding or not
         for r in rows:
-            q = np.array(r[-6:], dtype=float)
-            if r[header.index("feasible")] == "1":
-                assert not kr16.in_collision(q, cell)
+            if r[0] != "analytic" or r[fi] != "1":
+                continue
+            q, b, k = np.array(r[-6:], dtype=float), int(r[bi]), int(r[header.index("k")])
+            hits = kr16.collisions(q, cell)
+            listed = b in {i for i, n in names.items() if n in blocked and k in blocked[n]["points"]}
+            assert bool(hits) == listed, (name, b, k, hits)
+        for bname, hit in s["scene"]["paths"][name]["dense_collisions"].items():
+            b = next(br for br in s["paths"][name]["branches"] if br["name"] == bname)
+            assert tuple(hit["pair"]) in {tuple(p) for p in kr16.collisions(_sample_q(d, name, b["index"], hit), cell)}
         png = d / f"{name}_cell.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
-    assert "collision blocks 4 of the 6 in-limit branches" in out and "link_2 vs pillar" in out
-    assert "dense collision check (300 samples per interpolated run, 2 runs): no collision" in out
+    assert "collisions at the accuracy points on 4 of the 6 in-limit branches" in out and "link_2 vs pillar" in out
+    assert "dense collision check (300 samples per interpolated run, 6 runs)" in out
+
+
+def _sample_q(d, name, index, hit):
+    """The configuration of branch ``index``'s trajectory at the dense collision's sample (its CSV,
+    the same samples as the dense check)."""
+    header, rows = _read(d / f"{name}_branch{index}.csv")
+    cols = [header.index(c) for c in header if c.startswith("q_a") and c.endswith("_rad")]
+    return np.array([float(rows[hit["index"]][c]) for c in cols])
 
 
 def test_demo_bad_input(tmp_path, capsys):
@@ -182,9 +197,16 @@ def test_demo_cycle_times_and_programs(demo_run, kr16):
     s = json.loads((d / "summary.json").read_text())
     for name in ("line", "arc"):
         timed = [b for b in s["paths"][name]["timing"]["branches"] if "time_optimal" in b]
-        assert len(timed) >= 2  # the demo cell leaves front/up (noflip, flip) complete
+        assert len(timed) >= 4  # every complete branch is timed, in the cell or not
+        blocked = s["scene"]["paths"][name]["blocked"]
+        for b in timed:  # a branch that collides in the cell is timed but gets no program, and says why
+            assert (b["program"] is None) == (b["name"] in blocked or "program_reason" in b)
+            if b["program"] is None:
+                assert "collides in" in b["program_reason"]
+                assert not (d / f"{name}_branch{b['index']}.src").exists()
+        assert any(b["program"] for b in timed)
         header, rows = _read(d / f"{name}_points.csv")
-        for b in timed:
+        for b in (b for b in timed if b["program"]):
             to, vs = b["time_optimal"], b["velocity_scaled"]
             assert to["duration_s"] <= vs["feasible_duration_s"] and to["ratios"]["peak"] <= 1 + 1e-6
             assert b["deviation"]["max_position_m"] < 1e-4 and max(b["torques"]["peak_ratio"]) <= 1.01

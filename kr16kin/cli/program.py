@@ -182,7 +182,7 @@ def write_demo_outputs(run: Any, pr: Any, out: FilePath, *, figures: bool = True
         vs, to = b.velocity_scaled, b.time_optimal
         rows.append([b.index, b.name, vs.paper.duration, int(vs.feasible), vs.trajectory.duration, to.duration,
                      b.gain, to.ratios.peak, " ".join(to.ratios.binding()), b.deviation.max_position,
-                     to.compute_time_s, ""])
+                     to.compute_time_s, b.program_reason])
         s = b.samples
         cols = (["t_s"] + [f"q_a{j}_rad" for j in J] + [f"qd_a{j}_rad_s" for j in J] + [f"qdd_a{j}_rad_s2" for j in J]
                 + [f"tau_a{j}_Nm" for j in J] + ["dev_position_m"])
@@ -233,3 +233,6 @@ def print_demo_timing(pr: Any, file: Any = None) -> None:
         print(f"  {b.index} {b.name:<18}{vs.paper.duration:>9.3f}{ok:>8}{to.duration:>10.3f}{b.gain * 100:>6.1f}%"
               f"{to.ratios.peak:>6.2f}{b.deviation.max_position * 1e6:>9.3g}{to.compute_time_s * 1e3:>6.0f}  "
               f"{', '.join(to.ratios.binding())}", file=file)
+    for b in pt.branches:
+        if b.program_reason:
+            print(f"  {b.index} {b.name}: {b.program_reason}", file=file)

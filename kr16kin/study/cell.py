@@ -10,8 +10,11 @@ link arm on the robot's -y side) passes, so back/down is blocked along both path
 fence behind the robot and a fixture on the table block nothing on the demo paths but
 count in the benchmark (5 obstacles). front/up (noflip and flip) stays free.
 
-:func:`scene_summary` and :func:`scene_lines` give the demo's ``summary.json`` and terminal
-summary their cell part (which branches collision blocks, and the dense check).
+:func:`cell_points` checks every branch of the demo's (collision-free) study at its accuracy
+points against the cell; :func:`scene_summary` and :func:`scene_lines` give the demo's
+``summary.json`` and terminal summary their cell part (which branches the cell blocks, where
+and with what, and the dense check of each interpolated run). The cell reports; it does not
+remove branches from the study.
 """
 
 from __future__ import annotations
@@ -19,15 +22,49 @@ from __future__ import annotations
 from importlib import resources
 from typing import Any
 
+import numpy as np
+
+from ..collision import first_collision, pair_label
+from ..motion.tracking import Tracking
+from ..robot import Robot
 from ..scene import Scene
 
-__all__ = ["demo_cell", "scene_summary", "scene_lines"]
+__all__ = ["cell_points", "demo_cell", "point_ranges", "scene_summary", "scene_lines"]
 
 
 def demo_cell() -> Scene:
     """The demo's :class:`kr16kin.scene.Scene` (read from the packaged ``cell.toml``)."""
     with resources.as_file(resources.files("kr16kin.study") / "cell.toml") as p:
         return Scene.load(p)
+
+
+def point_ranges(idx: list[int]) -> str:
+    """``[0, 1, 2, 5]`` -> ``"points 0-2, 5"``."""
+    parts, start = [], idx[0]
+    for a, b in zip(idx, idx[1:] + [None]):
+        if b != a + 1:
+            parts.append(f"{start}-{a}" if a > start else f"{a}")
+            start = b
+    return ("point " if len(idx) == 1 else "points ") + ", ".join(parts)
+
+
+def cell_points(robot: Robot, scene: Scene, tracking: Tracking) -> dict[int, dict[str, Any]]:
+    """Per branch index, the accuracy points where its (feasible) configuration collides, and with what.
+
+    ``{index: {"points": [k, ...], "pairs": ["link_2 vs table", ...]}}``, only branches with a
+    collision; a point where the branch has no solution is not checked.
+    """
+    out: dict[int, dict[str, Any]] = {}
+    for b in tracking.branches:
+        pts, pairs = [], set()
+        for k in np.flatnonzero(b.feasible):
+            pair = first_collision(robot, b.q[k], scene)
+            if pair is not None:
+                pts.append(int(k))
+                pairs.add(pair_label(pair))
+        if pts:
+            out[b.index] = {"points": pts, "pairs": sorted(pairs)}
+    return out
 
 
 def scene_summary(run: Any) -> dict[str, Any] | None:
@@ -38,7 +75,7 @@ def scene_summary(run: Any) -> dict[str, Any] | None:
     out: dict[str, Any] = {"name": scene.name, "obstacles": scene.names, "mount_m": scene.mount.tolist(), "paths": {}}
     for pr in run.paths.values():
         out["paths"][pr.name] = {
-            "blocked": {b.name: _blocked(b) for b in pr.analytic.branches if _blocked(b)},
+            "blocked": {pr.analytic.branches[i].name: info for i, info in pr.cell.items()},
             "dense_collisions": {br.track.name: dev.collision.to_dict()
                                  for br in pr.branches for m, dev in br.deviations.items()
                                  if m == run.method and dev.collision is not None},
@@ -46,28 +83,18 @@ def scene_summary(run: Any) -> dict[str, Any] | None:
     return out
 
 
-def _blocked(track: Any) -> dict[str, Any]:
-    """The accuracy points where ``track`` collides, and with what."""
-    pts = [k for k, r in enumerate(track.reasons) if r.startswith("collision: ")]
-    if not pts:
-        return {}
-    return {"points": pts, "pairs": sorted({track.reasons[k][len("collision: "):] for k in pts})}
-
-
 def scene_lines(run: Any, pr: Any) -> list[str]:
     """Lines of the terminal summary for path ``pr``: which branches the cell blocks, the dense check."""
     scene = run.scene
     if scene is None:
         return ["cell: none (no collision checks)"]
-    exist = [b for b in pr.analytic.branches  # in the limits somewhere: feasible, or blocked only by collision
-             if any(f or r.startswith("collision: ") for f, r in zip(b.feasible, b.reasons))]
-    blocked = [b for b in pr.analytic.branches if _blocked(b)]
-    lines = [f"cell {scene.name!r} ({len(scene)} obstacles: {', '.join(scene.names)}): collision blocks "
-             f"{len(blocked)} of the {len(exist)} in-limit branches at one or more points"]
-    for b in blocked:
-        info = _blocked(b)
-        lines.append(f"    {b.index} {b.name}: {len(info['points'])}/{len(b.reasons)} points, "
-                     f"{'; '.join(info['pairs'])}")
+    exist = [b for b in pr.analytic.branches if b.feasible.any()]  # in the limits at some point
+    lines = [f"cell {scene.name!r} ({len(scene)} obstacles: {', '.join(scene.names)}): collisions at the accuracy "
+             f"points on {len(pr.cell)} of the {len(exist)} in-limit branches (reported; the study keeps them)"]
+    for i, info in pr.cell.items():
+        b = pr.analytic.branches[i]
+        lines.append(f"    {b.index} {b.name}: {len(info['points'])}/{len(b.feasible)} points "
+                     f"({point_ranges(info['points'])}), {'; '.join(info['pairs'])}")
     runs = [br for br in pr.branches if br.deviations.get(run.method) is not None]
     hits = [(br, br.deviations[run.method].collision) for br in runs if br.deviations[run.method].collision]
     samples = runs[0].deviations[run.method].to_dict()["samples"] if runs else 0

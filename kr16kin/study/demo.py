@@ -21,11 +21,13 @@ KR 16-2, tool tilted 40 deg from straight down, well inside the workspace):
 8. unless ``timing=False``, per complete branch the cycle time with the paper's velocity scaling and
    time-optimal under torque limits, and a KRL program (:mod:`kr16kin.study.timing`).
 
-With a ``scene`` (by default the demo cell, :func:`kr16kin.study.cell.demo_cell`: a table
-under the paths, a pillar beside the robot), steps 2 and 4 check collisions: a branch that
-collides with the cell or with itself at an accuracy point is infeasible there ("collision:
-link_2 vs table"), the BA searches collision-free postures directly (``avoid_collisions``),
-and every interpolated run is checked at each of its dense samples (first time and pair).
+The study itself is the paper's: the free arm, every branch. With a ``scene`` (by default the
+demo cell, :func:`kr16kin.study.cell.demo_cell`: a table under the paths, a pillar beside the
+robot) the cell is reported beside it, branch by branch: the accuracy points where a branch
+collides with the cell or with itself, and with what (:func:`kr16kin.study.cell.cell_points`,
+``PathRun.cell``), and the first colliding sample of every interpolated run (the dense check of
+step 4). Step 8 writes a KRL program only for a branch that is free in the cell along its
+time-optimal trajectory: the others are timed and say why they have no program.
 
 Before any of it the kernels are loaded (compiled on first use, with a notice on stderr:
 :mod:`kr16kin.study.warmup`), so that no timing includes compilation.
@@ -49,7 +51,7 @@ from ..motion.interpolation import METHODS, JointTrajectory, SampledTrajectory
 from ..motion.paths import Arc, Line, CartesianPath
 from ..robot import Robot
 from ..scene import Scene
-from .cell import demo_cell
+from .cell import cell_points, demo_cell
 from ..motion.tracking import BranchTrack, ReferenceTrack, Tracking, reference_track, track_path
 from ..motion.verify import Deviation, path_deviation, verify_trajectory
 from .convergence import COUNTS, convergence
@@ -114,6 +116,7 @@ class PathRun:
     convergence: list[dict[str, Any]] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     timing: Any = None  # kr16kin.study.timing.PathTiming: cycle times, time-optimal torques, KRL programs
+    cell: dict[int, dict[str, Any]] = field(default_factory=dict)  # branch index -> colliding points and pairs
 
 
 @dataclass
@@ -186,23 +189,27 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
     """Steps 1-7 of the module docstring for one path (collision-checked against ``scene`` if given)."""
     timings: dict[str, float] = {}
     t = time.perf_counter()
-    cell = f", collisions with {scene.name!r}" if scene is not None else ""
-    progress(f"[{name}] {points} accuracy points, {path.length * 1000:.0f} mm; analytic IK, all branches{cell}")
-    an = track_path(robot, path, points, solver="analytic", q_start=HOME, scene=scene)
+    progress(f"[{name}] {points} accuracy points, {path.length * 1000:.0f} mm; analytic IK, all branches")
+    an = track_path(robot, path, points, solver="analytic", q_start=HOME)
     timings["analytic_tracking_s"] = time.perf_counter() - t
+    cell: dict[int, dict[str, Any]] = {}
+    if scene is not None:
+        t = time.perf_counter()
+        progress(f"[{name}] every branch at the accuracy points in the cell {scene.name!r}")
+        cell = cell_points(robot, scene, an)
+        timings["cell_check_s"] = time.perf_counter() - t
     ba = None
     if bees:
         t = time.perf_counter()
         progress(f"[{name}] Bees Algorithm IK, all branches, {points} points (polished)")
-        opts = {"all_branches": True, "polish": True, **({"avoid_collisions": True} if scene is not None else {}),
-                **(bees_options or {})}
+        opts = {"all_branches": True, "polish": True, **(bees_options or {})}
         t_ba = t
 
         def tick(k: int, n: int) -> None:
             if (k + 1) % max(1, n // 4) == 0 and k + 1 < n:
                 progress(f"[{name}]   BA {k + 1}/{n} points ({time.perf_counter() - t_ba:.1f} s)")
 
-        ba = track_path(robot, path, points, solver="bees", q_start=HOME, on_point=tick, scene=scene, **opts)
+        ba = track_path(robot, path, points, solver="bees", q_start=HOME, on_point=tick, **opts)
         timings["bees_tracking_s"] = time.perf_counter() - t
     rb = _ref_branch(an)
     ref, ref_err = None, None
@@ -241,11 +248,12 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
         if br.run is not None:
             _interpolate_branch(robot, path, br, s, duration, samples, METHODS, method, payload, scene)
     timings["interpolation_verification_torques_s"] = time.perf_counter() - t
-    pr = PathRun(name, path, an, ba, ref, rb, ref_err, runs, duration, timings=timings)
+    pr = PathRun(name, path, an, ba, ref, rb, ref_err, runs, duration, timings=timings, cell=cell)
     if timing:
         from .timing import time_path
 
-        pr.timing = time_path(robot, name, path, an, payload=payload, samples=samples, progress=progress)
+        pr.timing = time_path(robot, name, path, an, payload=payload, samples=samples, progress=progress,
+                              scene=scene, blocked=cell)
         timings["timing_programs_s"] = pr.timing.time_s
     if do_simulate and rb is not None and runs[rb].run is not None:
         t = time.perf_counter()

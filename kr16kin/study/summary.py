@@ -17,6 +17,7 @@ import numpy as np
 
 from ..motion.interpolation import METHODS
 from ..poses import to_kuka
+from .cell import point_ranges as _ranges
 from .cell import scene_lines, scene_summary
 from .demo import DemoRun, PathRun
 
@@ -99,16 +100,6 @@ def summary_dict(run: DemoRun) -> dict[str, Any]:
         p["timing"] = pr.timing.to_dict() if pr.timing is not None else None
         d["paths"][pr.name] = p
     return d
-
-
-def _ranges(idx: list[int]) -> str:
-    """``[0, 1, 2, 5]`` -> ``"points 0-2, 5"``."""
-    parts, start = [], idx[0]
-    for a, b in zip(idx, idx[1:] + [None]):
-        if b != a + 1:
-            parts.append(f"{start}-{a}" if a > start else f"{a}")
-            start = b
-    return ("point " if len(idx) == 1 else "points ") + ", ".join(parts)
 
 
 def print_summary(run: DemoRun, file: Any = None,

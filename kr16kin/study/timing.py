@@ -14,12 +14,15 @@ For every branch that follows the whole path (all accuracy points feasible, cont
    ``CIRC`` through those of an arc, the branch's Status/Turn at each.
 
 A branch that does not follow the whole path is listed with the reason (its first infeasible point).
+With a ``scene``, a branch that collides at an accuracy point (``blocked``) or along its
+time-optimal trajectory (every sample checked) is timed but gets no program
+(``program_reason`` says where and with what): a program is meant for the controller.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +38,8 @@ from ..motion.timing import TimeOptimalTrajectory, VelocityScaled, time_optimal,
 from ..motion.tracking import Tracking
 from ..motion.verify import Deviation, verify_trajectory
 from ..robot import Robot
+from ..scene import Scene
+from .cell import point_ranges
 
 __all__ = ["BranchTiming", "PathTiming", "time_path"]
 
@@ -53,6 +58,7 @@ class BranchTiming:
     torques: NDArray[np.float64] | None = None
     torque_stats: TorqueStats | None = None
     program: KrlProgram | None = None
+    program_reason: str = ""  # why there is no program although the branch was timed
 
     @property
     def gain(self) -> float | None:
@@ -67,7 +73,8 @@ class BranchTiming:
             d.update(velocity_scaled=self.velocity_scaled.to_dict(), time_optimal=self.time_optimal.to_dict(),
                      gain=self.gain, deviation=self.deviation.to_dict() if self.deviation else None,
                      torques=self.torque_stats.to_dict() if self.torque_stats else None,
-                     program=self.program.name if self.program else None)
+                     program=self.program.name if self.program else None,
+                     **({"program_reason": self.program_reason} if self.program_reason else {}))
         return d
 
 
@@ -86,8 +93,13 @@ class PathTiming:
 
 
 def time_path(robot: Robot, name: str, path: CartesianPath, tracking: Tracking, *, payload: Payload | None = None,
-              samples: int = 1000, progress: Callable[[str], None] = print) -> PathTiming:
-    """Steps 1-4 of the module docstring for every branch of ``tracking`` (``path``'s accuracy points)."""
+              samples: int = 1000, progress: Callable[[str], None] = print, scene: Scene | None = None,
+              blocked: Mapping[int, Mapping[str, Any]] | None = None) -> PathTiming:
+    """Steps 1-4 of the module docstring for every branch of ``tracking`` (``path``'s accuracy points).
+
+    ``scene``: the cell the programs must be free in; ``blocked``: per branch index the accuracy
+    points that collide in it (:func:`kr16kin.study.cell.cell_points`).
+    """
     t0 = time.perf_counter()
     out = PathTiming(name, payload=payload)
     progress(f"[{name}] time-optimal timing (TOPP-RA, torque limits) and KRL program per branch")
@@ -106,12 +118,21 @@ def time_path(robot: Robot, name: str, path: CartesianPath, tracking: Tracking, 
         except InfeasibleTimingError as exc:
             bt_out.reason = str(exc)
             continue
-        bt_out.deviation = verify_trajectory(robot, path, to, samples, knot_targets=tracking.targets)
+        bt_out.deviation = verify_trajectory(robot, path, to, samples, knot_targets=tracking.targets, scene=scene)
         bt_out.samples = to.sample(samples)
         s = bt_out.samples
         bt_out.torques = joint_torques(robot, s.q, s.qd, s.qdd, payload)
         bt_out.torque_stats = torque_stats(bt_out.torques, robot.effort_limits)
         vs = bt_out.velocity_scaled
+        info = (blocked or {}).get(bt.index)
+        if info:
+            bt_out.program_reason = (f"no program: collides in {scene.name if scene else 'the cell'!r} at accuracy "
+                                     f"{point_ranges(info['points'])} ({'; '.join(info['pairs'])})")
+            continue
+        if bt_out.deviation.collision is not None:
+            bt_out.program_reason = (f"no program: the time-optimal trajectory collides in "
+                                     f"{scene.name if scene else 'the cell'!r}: {bt_out.deviation.collision}")
+            continue
         bt_out.program = build_program(
             robot, bt.q, motion=motion, name=f"{name}_branch{bt.index}",
             comments=(f" kr16kin: {name}, branch {bt.index} {bt.name}, {len(bt.q)} accuracy points",
