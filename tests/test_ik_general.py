@@ -80,6 +80,31 @@ def test_random_arms_every_solution() -> None:
     assert found > 10  # the search found more than the generating configurations
 
 
+@pytest.mark.slow
+def test_200_random_arms_x_10_poses_generating_configuration_and_residuals() -> None:
+    """The issue's 200 random arms x 10 poses from random configurations: the generating
+    configuration is always among the solutions, every solution reproduces the pose to 1e-9 (by
+    Pinocchio's FK, not the solver's own residual), none is a duplicate, at most 16. (The
+    multi-start comparison, thousands of starts per pose, runs on the sample above and in
+    tools/bench_general.py.)"""
+    rng = np.random.default_rng(200)
+    worst, missed = 0.0, []
+    for i in range(200):
+        robot = Robot.from_dh(**_table(random_dh(rng)), name=f"r{i}")
+        Q0 = rng.uniform(-np.pi, np.pi, (10, 6))
+        for q0, T in zip(Q0, robot.fk_batch(Q0)):
+            r = robot.ik(T, solver="general", limits=False)
+            if not _contains(r.solutions, q0):
+                missed.append((i, q0))
+                continue
+            assert len(r) <= MAX_SOLUTIONS
+            assert len(np.unique(np.round(r.solutions, 6), axis=0)) == len(r)
+            F = robot.fk_batch(r.solutions)
+            worst = max(worst, float(np.abs(F[:, :3, 3] - T[:3, 3]).max()), float(np.abs(F[:, :3, :3] - T[:3, :3]).max()))
+    assert not missed, f"generating configuration missed on {len(missed)} of 2000 poses, e.g. arm {missed[0]}"
+    assert worst <= 1e-9
+
+
 @pytest.mark.parametrize("name", OFFSET_WRIST)
 def test_offset_wrist_arms_every_solution(name: str) -> None:
     robot = _dh_robot(name)
