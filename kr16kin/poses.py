@@ -265,6 +265,9 @@ def to_kuka(T: Any) -> NDArray[np.float64]:
     else:
         a, c = np.arctan2(R[1, 0], R[0, 0]), np.arctan2(R[2, 1], R[2, 2])
     out[3:] = np.degrees([a, b, c])
+    for k in (3, 5):  # arctan2(-0.0, x < 0) = -pi: A and C in (-180, 180] as documented
+        if out[k] <= -180.0:
+            out[k] += 360.0
     return out
 
 

@@ -168,3 +168,19 @@ def test_from_kuka_refuses_other_shapes(bad):
 def test_from_kuka_refuses_a_partial_call():
     with pytest.raises(InputError, match="six values"):
         from_kuka(1.0, 2.0, 3.0)
+
+
+def test_to_kuka_angles_in_the_documented_range_with_signed_zeros():
+    """A and C in (-180, 180]: a rotation by pi whose off-diagonal entries are -0.0 (as a product
+    of rotations or a text file's "-0.000000" gives) reads A = 180, not -180."""
+    from kr16kin.poses import from_kuka, to_kuka
+
+    for a, c in [(180, 0), (0, 180), (180, 180), (-180, -180)]:
+        T = from_kuka(100, 200, 300, a, 0, c)
+        for M in (T, np.where(T == 0, -0.0, T), np.round(T, 6) * 1.0):
+            k = to_kuka(M)
+            assert -180 < k[3] <= 180 and -180 < k[5] <= 180, (a, c, k)
+            np.testing.assert_allclose(from_kuka(*k), M, atol=1e-12)
+    M = np.eye(4)
+    M[:2, :2] = [[-1.0, 0.0], [-0.0, -1.0]]  # arctan2(-0.0, -1) = -pi
+    assert to_kuka(M)[3] == 180.0
