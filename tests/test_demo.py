@@ -199,14 +199,15 @@ def test_demo_cycle_times_and_programs(demo_run, kr16):
         timed = [b for b in s["paths"][name]["timing"]["branches"] if "time_optimal" in b]
         assert len(timed) >= 4  # every complete branch is timed, in the cell or not
         blocked = s["scene"]["paths"][name]["blocked"]
-        for b in timed:  # a branch that collides in the cell is timed but gets no program, and says why
-            assert (b["program"] is None) == (b["name"] in blocked or "program_reason" in b)
-            if b["program"] is None:
-                assert "collides in" in b["program_reason"]
-                assert not (d / f"{name}_branch{b['index']}.src").exists()
-        assert any(b["program"] for b in timed)
+        for b in timed:  # every complete branch has a program; one that collides in the cell warns in it
+            src = (d / f"{b['program']}.src").read_text()
+            assert (b["name"] in blocked) <= bool(b["cell_collision"])
+            assert ("WARNING" in src) == bool(b["cell_collision"])
+            if b["name"] in blocked:
+                assert "collides in" in b["cell_collision"] and blocked[b["name"]]["pairs"][0] in src
+        assert any(b["cell_collision"] for b in timed) and not all(b["cell_collision"] for b in timed)
         header, rows = _read(d / f"{name}_points.csv")
-        for b in (b for b in timed if b["program"]):
+        for b in timed:
             to, vs = b["time_optimal"], b["velocity_scaled"]
             assert to["duration_s"] <= vs["feasible_duration_s"] and to["ratios"]["peak"] <= 1 + 1e-6
             assert b["deviation"]["max_position_m"] < 1e-4 and max(b["torques"]["peak_ratio"]) <= 1.01

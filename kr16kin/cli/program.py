@@ -177,12 +177,12 @@ def write_demo_outputs(run: Any, pr: Any, out: FilePath, *, figures: bool = True
     J = range(1, 7)
     for b in pt.branches:
         if b.time_optimal is None:
-            rows.append([b.index, b.name, "", "", "", "", "", "", "", "", "", b.reason])
+            rows.append([b.index, b.name, "", "", "", "", "", "", "", "", "", b.reason, ""])
             continue
         vs, to = b.velocity_scaled, b.time_optimal
         rows.append([b.index, b.name, vs.paper.duration, int(vs.feasible), vs.trajectory.duration, to.duration,
                      b.gain, to.ratios.peak, " ".join(to.ratios.binding()), b.deviation.max_position,
-                     to.compute_time_s, b.program_reason])
+                     to.compute_time_s, "", b.cell_collision])
         s = b.samples
         cols = (["t_s"] + [f"q_a{j}_rad" for j in J] + [f"qd_a{j}_rad_s" for j in J] + [f"qdd_a{j}_rad_s2" for j in J]
                 + [f"tau_a{j}_Nm" for j in J] + ["dev_position_m"])
@@ -193,7 +193,7 @@ def write_demo_outputs(run: Any, pr: Any, out: FilePath, *, figures: bool = True
     files.insert(0, _csv(out / f"{pr.name}_timing.csv",
                          ["branch", "name", "velocity_scaled_s", "velocity_scaled_within_limits", "feasible_scaled_s",
                           "time_optimal_s", "gain", "peak_ratio", "binding", "max_deviation_m", "compute_s",
-                          "reason"], rows))
+                          "reason", "cell_collision"], rows))
     done = [b for b in pt.branches if b.time_optimal is not None]
     if figures and done:
         from ..viz.figures import fig_torques
@@ -234,5 +234,6 @@ def print_demo_timing(pr: Any, file: Any = None) -> None:
               f"{to.ratios.peak:>6.2f}{b.deviation.max_position * 1e6:>9.3g}{to.compute_time_s * 1e3:>6.0f}  "
               f"{', '.join(to.ratios.binding())}", file=file)
     for b in pt.branches:
-        if b.program_reason:
-            print(f"  {b.index} {b.name}: {b.program_reason}", file=file)
+        if b.cell_collision:
+            print(f"  {b.index} {b.name}: program {b.program.name if b.program else '-'} WARNS that the branch "
+                  f"{b.cell_collision}", file=file)

@@ -26,8 +26,8 @@ demo cell, :func:`kr16kin.study.cell.demo_cell`: a table under the paths, a pill
 robot) the cell is reported beside it, branch by branch: the accuracy points where a branch
 collides with the cell or with itself, and with what (:func:`kr16kin.study.cell.cell_points`,
 ``PathRun.cell``), and the first colliding sample of every interpolated run (the dense check of
-step 4). Step 8 writes a KRL program only for a branch that is free in the cell along its
-time-optimal trajectory: the others are timed and say why they have no program.
+step 4). Step 8 writes a KRL program for every complete branch; one that collides in the cell
+carries the collision in its header (a warning) and in ``summary.json`` (``cell_collision``).
 
 Before any of it the kernels are loaded (compiled on first use, with a notice on stderr:
 :mod:`kr16kin.study.warmup`), so that no timing includes compilation.

@@ -15,8 +15,9 @@ For every branch that follows the whole path (all accuracy points feasible, cont
 
 A branch that does not follow the whole path is listed with the reason (its first infeasible point).
 With a ``scene``, a branch that collides at an accuracy point (``blocked``) or along its
-time-optimal trajectory (every sample checked) is timed but gets no program
-(``program_reason`` says where and with what): a program is meant for the controller.
+time-optimal trajectory (every sample checked) still gets its program, with the collision
+(where, with what) in ``cell_collision`` and as a warning in the program's header: a program is
+meant for a controller, and this one would hit the cell.
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ class BranchTiming:
     torques: NDArray[np.float64] | None = None
     torque_stats: TorqueStats | None = None
     program: KrlProgram | None = None
-    program_reason: str = ""  # why there is no program although the branch was timed
+    cell_collision: str = ""  # where the branch collides in the cell ("" free, or no cell)
 
     @property
     def gain(self) -> float | None:
@@ -74,7 +75,7 @@ class BranchTiming:
                      gain=self.gain, deviation=self.deviation.to_dict() if self.deviation else None,
                      torques=self.torque_stats.to_dict() if self.torque_stats else None,
                      program=self.program.name if self.program else None,
-                     **({"program_reason": self.program_reason} if self.program_reason else {}))
+                     cell_collision=self.cell_collision or None)
         return d
 
 
@@ -125,18 +126,19 @@ def time_path(robot: Robot, name: str, path: CartesianPath, tracking: Tracking, 
         bt_out.torque_stats = torque_stats(bt_out.torques, robot.effort_limits)
         vs = bt_out.velocity_scaled
         info = (blocked or {}).get(bt.index)
+        cell = repr(scene.name) if scene is not None else "the cell"
         if info:
-            bt_out.program_reason = (f"no program: collides in {scene.name if scene else 'the cell'!r} at accuracy "
-                                     f"{point_ranges(info['points'])} ({'; '.join(info['pairs'])})")
-            continue
-        if bt_out.deviation.collision is not None:
-            bt_out.program_reason = (f"no program: the time-optimal trajectory collides in "
-                                     f"{scene.name if scene else 'the cell'!r}: {bt_out.deviation.collision}")
-            continue
+            bt_out.cell_collision = (f"collides in {cell} at accuracy {point_ranges(info['points'])} "
+                                     f"({'; '.join(info['pairs'])})")
+        elif bt_out.deviation.collision is not None:
+            bt_out.cell_collision = f"the time-optimal trajectory collides in {cell}: {bt_out.deviation.collision}"
+        warning = ((f" WARNING: {bt_out.cell_collision}; do not run it in this cell",) if bt_out.cell_collision
+                   else ())
         bt_out.program = build_program(
             robot, bt.q, motion=motion, name=f"{name}_branch{bt.index}",
             comments=(f" kr16kin: {name}, branch {bt.index} {bt.name}, {len(bt.q)} accuracy points",
                       (f" cycle time along the path: time-optimal {to.duration:.3f} s (payload "
-                       f"{payload.mass if payload else 0:g} kg), velocity-scaled {vs.trajectory.duration:.3f} s")))
+                       f"{payload.mass if payload else 0:g} kg), velocity-scaled {vs.trajectory.duration:.3f} s"),
+                      *warning))
     out.time_s = time.perf_counter() - t0
     return out
