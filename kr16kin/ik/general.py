@@ -196,18 +196,17 @@ class GeneralSolver:
         except np.linalg.LinAlgError:
             return np.zeros((0, 6))
 
-    @staticmethod
-    def _merge(Q: NDArray, res: NDArray, smin: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    def _distinct(self, Q: NDArray, res: NDArray) -> NDArray:
+        """Indices of the distinct rows of ``Q`` (DUPLICATE_TOL, mod 2 pi), the most accurate of each group."""
+        order = np.argsort(res.sum(1), kind="stable")
+        keep = np.empty(len(Q), np.int64)
+        return keep[: self._gk.distinct(np.ascontiguousarray(Q), order, DUPLICATE_TOL, keep)]
+
+    def _merge(self, Q: NDArray, res: NDArray, smin: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Distinct rows (DUPLICATE_TOL, mod 2 pi), the most accurate of each group kept, sorted by angles."""
         if len(Q) > 1:
-            order = np.argsort(res.sum(1), kind="stable")
-            Q, res, smin = Q[order], res[order], smin[order]
-            d = np.abs(Q[:, None, :] - Q[None, :, :]) % _TWO_PI
-            close = np.minimum(d, _TWO_PI - d).max(axis=2) < DUPLICATE_TOL
-            keep = np.ones(len(Q), bool)
-            for i in range(1, len(Q)):
-                keep[i] = not np.any(close[i, :i] & keep[:i])
-            Q, res, smin = Q[keep], res[keep], smin[keep]
+            k = self._distinct(Q, res)
+            Q, res, smin = Q[k], res[k], smin[k]
             order = np.lexsort(Q.T[::-1])
             Q, res, smin = Q[order], res[order], smin[order]
         return Q, res, smin
@@ -237,7 +236,7 @@ class GeneralSolver:
             Qs.append(Q)
             Rs.append(res)
             Ss.append(smin)
-            if use_adaptive and len(self._merge(Q, res, smin)[0]) == n_conv:
+            if use_adaptive and (n_conv < 2 or len(self._distinct(Q, res)) == n_conv):
                 break
         Q, res, smin = self._merge(np.concatenate(Qs), np.concatenate(Rs), np.concatenate(Ss))
         return Q, res, smin, info

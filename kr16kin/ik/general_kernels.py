@@ -24,7 +24,34 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["refine", "fk_jac"]
+__all__ = ["distinct", "fk_jac", "refine"]
+
+
+@njit(cache=True, error_model="numpy")
+def distinct(Q, order, tol, keep):
+    """Greedy de-duplication of the rows of ``Q`` (K, 6) visited in ``order``: a row is kept unless
+    one already kept is within ``tol`` of it in every joint (angles mod 2 pi). The kept row
+    indices go to ``keep[:m]`` in visiting order; returns ``m``."""
+    two_pi = 2.0 * math.pi
+    m = 0
+    for a in range(len(order)):
+        i = order[a]
+        dup = False
+        for b in range(m):
+            j = keep[b]
+            near = True
+            for k in range(Q.shape[1]):
+                d = abs(Q[i, k] - Q[j, k]) % two_pi
+                if min(d, two_pi - d) >= tol:
+                    near = False
+                    break
+            if near:
+                dup = True
+                break
+        if not dup:
+            keep[m] = i
+            m += 1
+    return m
 
 
 @njit(cache=True, error_model="numpy")
