@@ -11,7 +11,8 @@ from conftest import random_q
 from kr16kin import Robot
 from kr16kin.errors import KinematicsError
 from kr16kin.ik.closed_form import opw
-from kr16kin.ik.closed_form.detect import detect, opw_parameters
+from kr16kin.ik.closed_form.detect import detect, zero_geometry
+from kr16kin.ik.tolerances import TOL
 
 D = np.pi / 180
 
@@ -43,7 +44,7 @@ def test_published_parameter_sets_are_recovered(name, tmp_path):
     # URDFs generated from opw_kinematics' published sets: the derived parameters must
     # give the same forward kinematics and the same lengths (offsets/signs may be normalised).
     robot = load_arm(name, tmp_path)
-    params, B, E = opw_parameters(robot)
+    params, B, E = opw.derive(zero_geometry(robot), TOL.geometry)
     ref = OPW_ARMS[name]
     got = [params.a1, params.a2, params.b, params.c1, params.c2, params.c3, params.c4]
     np.testing.assert_allclose(got, [ref[k] for k in ("a1", "a2", "b", "c1", "c2", "c3", "c4")], atol=1e-12)

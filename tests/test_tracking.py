@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from kr16kin.study.demo import HOME, demo_paths
 from kr16kin.errors import InputError, UnknownSolverError
 from kr16kin.ik.result import wrap_angle
-from kr16kin.ik.closed_form.detect import opw_parameters
+from kr16kin.ik.closed_form.detect import detect
 from kr16kin.motion.paths import Line
 from kr16kin.poses import orientation_distance
 from kr16kin.motion.tracking import DEFAULT_STEP_BOUND, reference_track, track_path, unwind
@@ -106,7 +106,7 @@ def test_unwind():
 
 def test_out_of_reach_points_flagged_per_point(kr16):
     """A line running out of the workspace: exactly the points beyond reach are flagged, with the reason."""
-    p, _, _ = opw_parameters(kr16)
+    p = detect(kr16).params
     T0 = kr16.fk(np.zeros(6))  # flange along +x at the height of joint 2's axis minus a2
     x = np.linspace(1.2, 2.2, 21)
     start, end = T0.copy(), T0.copy()

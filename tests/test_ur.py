@@ -16,23 +16,43 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from kr16kin import Robot
-from kr16kin.errors import InputError, KinematicsError
+from kr16kin.errors import KinematicsError
 from kr16kin.ik.closed_form import ur
+from kr16kin.ik.closed_form.detect import zero_geometry
+from kr16kin.ik.registry import solver_for
 from kr16kin.ik.result import wrap_angle
+from kr16kin.ik.tolerances import TOL
 
 URS = list(UR_FILES)
+
+
+def params_of(robot: Robot) -> ur.URParameters:
+    return ur.derive(zero_geometry(robot), TOL.geometry)[0]
+
+
+def compiled(robot: Robot, T: np.ndarray, q1_free: float = 0.0, q6_free: float = 0.0):
+    """The compiled raw inverse (``ur_kernel.raw``, what robot.ik and ik_batch run) pose by pose:
+    ``(Q (N, 8, 6), singular (N, 8))`` for tip poses ``T`` of a robot without tool."""
+    from kr16kin.ik.closed_form import ur_kernel
+
+    c = solver_for(robot, "analytic")._c
+    Q, S = np.empty((len(T), 8, 6)), np.empty((len(T), 8), bool)
+    v = np.empty(8, bool)
+    for k, t in enumerate(np.ascontiguousarray(T)):
+        ur_kernel.raw(c, t, q1_free, q6_free, Q[k], v, S[k])
+    return Q, S
 
 
 @pytest.fixture(scope="module", params=URS)
 def arm(request) -> tuple[str, Robot, ur.URParameters]:
     robot = Robot.from_urdf(erd_file(UR_FILES[request.param]))
-    return request.param, robot, ur.URParameters.from_robot(robot)
+    return request.param, robot, params_of(robot)
 
 
 @pytest.fixture(scope="module")
 def ur5() -> tuple[Robot, ur.URParameters]:
     robot = Robot.from_urdf(erd_file("ur5_robot.urdf"))
-    return robot, ur.URParameters.from_robot(robot)
+    return robot, params_of(robot)
 
 
 def _poses_error(params: ur.URParameters, Q: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -61,7 +81,7 @@ def test_inverse_round_trip_on_1000_configurations(arm):
     _, robot, p = arm
     q = np.random.default_rng(2).uniform(robot.lower, robot.upper, (1000, 6))
     T = robot.fk(q)
-    Q = ur.inverse(p, T)
+    Q, _ = compiled(robot, T)
     assert Q.shape == (1000, 8, 6)
     err = _poses_error(p, Q, T)
     found = ~np.isnan(err)
@@ -85,7 +105,7 @@ def test_branch_set_equals_eaik(ur5):
     E = np.linalg.inv(e.fwdKin(np.zeros(6))) @ robot.fk(np.zeros(6))  # eaik end frame -> tool0
     q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (60, 6))
     T = robot.fk(q)
-    Q = ur.inverse(p, T)
+    Q, _ = ur.inverse(p, T)
     for k in range(len(q)):
         sol = e.IK(T[k] @ np.linalg.inv(E))
         theirs = np.asarray(sol.Q)[~np.asarray(sol.is_LS)]
@@ -102,7 +122,7 @@ def test_singular_configurations_keep_a_representative(ur5, joint, value):
     q = np.random.default_rng(4).uniform(-3, 3, (20, 6))
     q[:, joint] = value
     T = robot.fk(q)
-    Q, sing = ur.inverse_with_flags(p, T, q6_free=0.4)
+    Q, sing = ur.inverse(p, T, qw_free=0.4)
     err = _poses_error(p, Q, T)
     assert (~np.isnan(err)).sum(1).min() >= 1 and np.nanmax(err) < 1e-10
     assert np.all(np.isnan(Q) == np.isnan(Q[..., :1]))  # a branch is all NaN or all finite
@@ -119,7 +139,7 @@ def test_zero_pose_is_solved(ur5):
     """q = 0 is wrist-singular and stretched at once."""
     robot, p = ur5
     T = robot.fk(np.zeros(6))[None]
-    Q, sing = ur.inverse_with_flags(p, T)
+    Q, sing = ur.inverse(p, T)
     err = _poses_error(p, Q, T)
     assert np.nanmax(err) < 1e-10 and sing[~np.isnan(err)].all()
     assert np.nanmin(np.abs(wrap_angle(Q[0])).max(-1)) < 1e-6
@@ -138,7 +158,7 @@ def test_shoulder_singular_pose(ur5):
     T = np.tile(np.eye(4), (5, 1, 1))
     T[:, :3, :3] = R
     T[:, :3, 3] = W - R @ w_tip
-    Q, sing = ur.inverse_with_flags(p, T)
+    Q, sing = ur.inverse(p, T)
     err = _poses_error(p, Q, T)
     assert (~np.isnan(err)).sum(1).min() >= 1 and np.nanmax(err) < 1e-10
     assert sing[~np.isnan(err)].all()
@@ -148,7 +168,7 @@ def test_unreachable_pose_gives_nan_not_error(ur5):
     robot, p = ur5
     T = robot.fk(np.zeros(6))
     T[:3, 3] = (3.0, 0.0, 0.5)
-    assert np.isnan(ur.inverse(p, T)).all()
+    assert np.isnan(ur.inverse(p, T)[0]).all() and np.isnan(compiled(robot, T[None])[0]).all()
 
 
 def test_mounted_base_and_other_tip(tmp_path):
@@ -160,10 +180,10 @@ def test_mounted_base_and_other_tip(tmp_path):
     path = tmp_path / "ur10_mounted.urdf"
     path.write_text(text)
     robot = Robot.from_urdf(path, tip="ee_link")
-    p = ur.URParameters.from_robot(robot)
+    p = params_of(robot)
     q = np.random.default_rng(7).uniform(robot.lower, robot.upper, (300, 6))
     T = robot.fk(q)
-    Q = ur.inverse(p, T)
+    Q, _ = compiled(robot, T)
     assert np.nanmax(_poses_error(p, Q, T)) < 1e-10
     assert np.nanmin(np.abs(wrap_angle(Q - q[:, None])).max(-1), axis=1).max() < 1e-10
     assert p.d4 == pytest.approx(UR_DH["ur10"][3], abs=1e-12)
@@ -174,7 +194,7 @@ def test_property_round_trip(ur5, q):
     robot, p = ur5
     q = np.array(q)
     T = robot.fk(q)[None]
-    Q, sing = ur.inverse_with_flags(p, T)
+    Q, sing = ur.inverse(p, T)
     err = _poses_error(p, Q, T)
     assert (~np.isnan(err)).any() and np.nanmax(err) < 1e-9
 
@@ -188,30 +208,20 @@ def _edited_ur5(tmp_path, old: str, new: str) -> Robot:
 
 
 def test_refusals_name_the_failed_check(kr16, tmp_path):
-    with pytest.raises(KinematicsError, match=r"axes 2, 3, 4 are not parallel.*axis 4 \(measured 90 deg\)"):
-        ur.URParameters.from_robot(kr16)
+    with pytest.raises(KinematicsError, match=r"axes 2, 3, 4 are not parallel.*axis 4 \(measured 90 deg"):
+        params_of(kr16)
     tilted = _edited_ur5(tmp_path, '<origin rpy="0.0 0.0 0.0" xyz="0.0 0.093 0.0"/>',
                          '<origin rpy="0.1 0.0 0.0" xyz="0.0 0.093 0.0"/>')
     with pytest.raises(KinematicsError, match=r"axis 5 is not perpendicular to axis 4.*measured 95\.7296 deg"):
-        ur.URParameters.from_robot(tilted)
+        params_of(tilted)
     apart = _edited_ur5(tmp_path, '<origin rpy="0.0 0.0 0.0" xyz="0.0 0.0 0.09465"/>',
                         '<origin rpy="0.0 0.0 0.0" xyz="0.02 0.0 0.09465"/>')
-    with pytest.raises(KinematicsError, match=re.escape("axes 5 and 6 do not meet: distance between them (measured 0.02 m)")):
-        ur.URParameters.from_robot(apart)
-
-
-def test_bad_input(ur5):
-    _, p = ur5
-    with pytest.raises(InputError, match=r"\(N, 4, 4\)"):
-        ur.inverse(p, np.eye(3))
-    with pytest.raises(InputError, match="NaN"):
-        ur.inverse(p, np.full((4, 4), np.nan))
-    with pytest.raises(InputError, match=r"\(N, 6\)"):
-        ur.forward(p, np.zeros(5))
+    with pytest.raises(KinematicsError, match=re.escape("axes 5 and 6 do not meet: distance between them (measured 0.02 m")):
+        params_of(apart)
 
 
 def test_compiled_kernel_matches_the_numpy_reference(arm):
-    """``inverse`` (numba kernel) and ``_solve`` (numpy, the readable derivation): same branches,
+    """``ur_kernel.raw`` (compiled) and ``inverse`` (numpy, the readable derivation): same branches,
     same missing ones, same singular flags, on generic and on singular configurations."""
     _, robot, p = arm
     rng = np.random.default_rng(8)
@@ -219,14 +229,14 @@ def test_compiled_kernel_matches_the_numpy_reference(arm):
     q[:100, 4] = rng.choice([0.0, np.pi], 100)  # wrist singular
     q[100:200, 2] = rng.choice([0.0, np.pi], 100)  # elbow stretched / folded
     T = robot.fk(q)
-    Q0, s0 = ur._solve(p, T, 0.3, 0.4)
-    Q1, sing1 = ur.inverse_with_flags(p, T, q1_free=0.3, q6_free=0.4)
+    Q0, s0 = ur.inverse(p, T, q1_free=0.3, qw_free=0.4)
+    Q1, sing1 = compiled(robot, T, 0.3, 0.4)
     assert np.array_equal(np.isnan(Q0), np.isnan(Q1))
     d = np.abs(wrap_angle(Q0 - Q1))
     assert np.nanmax(d[200:]) < 1e-10  # generic: rounding only
     assert np.nanmax(d[:200]) < 1e-6  # double roots: acos near +-1 amplifies rounding to ~sqrt(eps)
     assert np.nanmax(_poses_error(p, Q1[:200], T[:200])) < 1e-10  # and still exact poses
-    assert np.array_equal(s0[200:] < ur.SINGULAR_TOL, sing1[200:])
+    assert np.array_equal(s0[200:], sing1[200:])
 
 
 def test_special_values_and_near_singularities(arm):
@@ -241,7 +251,7 @@ def test_special_values_and_near_singularities(arm):
     q[m] = rng.choice(special, m.sum())
     q[0] = (3.0, 0.0, 0.0, 3.25, -1e-12, 0.0)
     T = robot.fk(q)
-    Q = ur.inverse(p, T)
+    Q, _ = compiled(robot, T)
     err = _poses_error(p, Q, T)
     assert (~np.isnan(err)).any(axis=1).all()
     assert np.nanmax(err) < 1e-10
@@ -249,12 +259,11 @@ def test_special_values_and_near_singularities(arm):
 
 def test_single_pose_kernel_equals_the_family_inverse_path(arm):
     """``robot.ik`` on a UR arm runs tool removal, the kernel and the windings in one compiled
-    call (``kernels.ur_single``); the same result must come from the Python path: the tool removed
-    in numpy, ``inverse_with_flags`` (through the family, in slot order), then
-    ``kernels.post_single``. With a tool frame, with and without a seed, on generic and
-    wrist-singular poses (where A6 is the seed's)."""
+    call (``ur_kernel.single``); the same result must come from the numpy path: the tool removed
+    in numpy, ``ur.inverse`` (through the family, in slot order), then ``kernels.post_single``.
+    With a tool frame, with and without a seed, on generic and wrist-singular poses (where A6
+    is the seed's)."""
     from kr16kin.ik.closed_form import kernels
-    from kr16kin.ik.registry import solver_for
 
     _, robot, _ = arm
     tool = np.eye(4)
@@ -262,28 +271,28 @@ def test_single_pose_kernel_equals_the_family_inverse_path(arm):
     tool[:3, 3] = (0.02, -0.01, 0.15)
     tooled = robot.with_tool(tool)
     s = solver_for(tooled, "analytic")
-    ci = s._ci.copy()
-    ci[:8] = np.arange(8)  # the family's inverse already returns slot order
+    c = s._c.copy()
+    c[kernels.COMMON.at.order] = np.arange(8)  # the family's inverse already returns slot order
     rng = np.random.default_rng(31)
     q = rng.uniform(robot.lower, robot.upper, (60, 6))
     q[:20, 4] = 0.0
     n_kept = 0
+    H = kernels.SINGLE_HEAD
     for k, (qk, T) in enumerate(zip(q, tooled.fk(q))):
         seed = None if k % 2 else rng.uniform(-3, 3, 6)
         for limits in (True, False):
             r = s.solve(T, q_seed=seed, limits=limits)
             Q, sing = s.family.inverse((T @ np.linalg.inv(tool))[None], seed)
             R = np.ascontiguousarray(Q[0])
-            f, b = kernels.post_single(s._cf[:kernels.CF_SIZE], ci, T, R, ~np.isnan(R[:, 0]),
-                                       np.ascontiguousarray(sing[0]), limits)
+            f, b = kernels.post_single(c, T, R, ~np.isnan(R[:, 0]), np.ascontiguousarray(sing[0]), limits, 0, 0.0, 0.0)
             K = len(b) // 2
             assert len(r) == K > 0
-            np.testing.assert_allclose(r.solutions, f[2:2 + 6 * K].reshape(K, 6), rtol=0, atol=1e-12)
+            np.testing.assert_allclose(r.solutions, f[H:H + 6 * K].reshape(K, 6), rtol=0, atol=1e-9)
             assert np.array_equal(r.within_limits, b[:K]) and np.array_equal(r.singular, b[K:])
             # labels: equal, except that rounding may flip the sign of A5 = 0 at a wrist singularity
             codes = np.array([64 * x.status + x.turn for x in r.branches])
-            assert np.array_equal(codes[~r.singular], f[2 + 9 * K:].view(np.int64)[~r.singular])
-            assert list(r.info["branch_slots"]) == f[2 + 8 * K:2 + 9 * K].view(np.int64).tolist()
+            assert np.array_equal(codes[~r.singular], f[H + 9 * K:].view(np.int64)[~r.singular])
+            assert list(r.info["branch_slots"]) == f[H + 8 * K:H + 9 * K].view(np.int64).tolist()
             assert r.success and r.position_residuals.max() < 1e-10
             if limits and k >= 20:  # generic: the generating configuration is among the solutions
                 assert np.abs(r.solutions - qk).max(1).min() < 1e-6

@@ -4,16 +4,23 @@ Every solver (closed form, numeric, Bees Algorithm, a third party's) returns the
 :class:`IKResult`, built with :func:`make_result` so that residuals, limit flags,
 singularity flags and branch labels are computed the same way for all of them.
 
-Branch labels (one function, :func:`label_branches`, for every solver and every arm):
+Branch labels (one rule for every solver and every arm: :func:`label_branches`, and the
+closed-form kernels, both compile down to :func:`kr16kin.ik.chain_kernels.label_code`):
 
 * shoulder ``front``/``back``: the wrist point (origin of joint 5) lies in front of or
   behind the A1 axis, "front" being the side the wrist is on at q = 0. KUKA Status bit 0
   is 1 for ``back`` (overhead area).
-* elbow ``up``/``down``: A3 >= phi or A3 < phi (angles wrapped to (-pi, pi]), phi being the
-  A3 angle at which A2, A3 and the wrist point are collinear (-2.99 deg on the KR 16-2).
+* elbow ``up``/``down``: ``wrap(A3 - phi) >= 0`` or ``< 0`` (wrapped to (-pi, pi]), phi being
+  the A3 angle at which A2, A3 and the wrist point are collinear (-2.99 deg on the KR 16-2).
   KUKA Status bit 1 is 1 for ``up``.
-* wrist ``noflip``/``flip``: A5 > 0 or A5 <= 0. KUKA Status bit 2 is 1 for ``flip``.
+* wrist ``noflip``/``flip``: ``wrap(A5) > 0`` or ``<= 0``. KUKA Status bit 2 is 1 for ``flip``.
 * KUKA Turn: bit i-1 is 1 when joint i is negative.
+
+Ties: a value within ``TOL.label_tie`` (1e-12 rad or m) of a boundary (the stretched or
+folded arm, A5 = 0, the wrist point on the A1 axis) is a tie, broken the same way by every
+solver: ``up``, ``flip``, ``front``. Two solutions that differ only by rounding at such a
+boundary therefore get the same label (and are within ``TOL.duplicate``, so a solver
+returns one of them).
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from .tolerances import ORIENTATION_TOL, POSITION_TOL
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -45,11 +53,6 @@ __all__ = [
 ]
 
 _new, _setattr = object.__new__, object.__setattr__  # for IKResult._unchecked
-
-#: Residuals under which a solution counts as reproducing its target (closed-form level).
-POSITION_TOL = 1e-9  # [m]
-ORIENTATION_TOL = 1e-9  # [rad]
-
 
 def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
     """Angles wrapped to (-pi, pi]."""
@@ -174,19 +177,18 @@ def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
 
 
 def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
-    """The :class:`Branch` of every configuration in ``Q`` (``(K, 6)``), same rule for every solver."""
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    """The :class:`Branch` of every configuration in ``Q`` (``(K, 6)``), same rule for every solver
+    (the module docstring; compiled, the function the closed-form kernels use)."""
+    from .chain_kernels import chain_constants, labels
+
+    Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     if len(Q) == 0:
         return []
-    g = _geometry(robot)
-    back = wrist_points(robot, Q) @ g.forward < 0
-    up = wrap_angle(Q[:, 2] - g.phi) >= 0
-    flip = Q[:, 4] <= 0
-    status = back.astype(int) | (up.astype(int) << 1) | (flip.astype(int) << 2)
-    turn = (Q < 0) @ (1 << np.arange(Q.shape[1]))
-    if Q.shape[1] == 6:
-        return list(map(BRANCH_TABLE.__getitem__, (64 * status + turn).tolist()))
-    return [_branch(s, t) for s, t in zip(status.tolist(), turn.tolist())]
+    if Q.shape[1] != 6:
+        raise InputError(f"Q must have shape (K, 6), got {Q.shape}")
+    codes = np.empty(len(Q), np.int64)
+    labels(chain_constants(robot), Q, codes)
+    return list(map(BRANCH_TABLE.__getitem__, codes.tolist()))
 
 
 @dataclass(frozen=True)

@@ -1,3 +1,7 @@
-"""Closed-form IK: which family an arm admits (:mod:`.detect`: OPW or UR, proven by FK),
-the families' inverses (:mod:`.opw`, :mod:`.ur`), the compiled kernels (:mod:`.kernels`)
-and the solver registered as ``"analytic"`` (:mod:`.solver`)."""
+"""Closed-form IK, one package with the same small interface per family.
+
+:mod:`.family` (the interface and a detected family), :mod:`.detect` (which family fits,
+proven by FK), :mod:`.opw` and :mod:`.ur` (the families: derivation, forward, numpy
+reference inverse), :mod:`.kernels`, :mod:`.opw_kernel`, :mod:`.ur_kernel` (compiled), and
+:mod:`.solver` (the solver registered as ``"analytic"``).
+"""

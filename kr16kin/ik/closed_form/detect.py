@@ -1,215 +1,78 @@
-"""Which closed form an arm admits: detect the OPW (or UR) family and derive its parameters.
+"""Which closed form an arm admits, proven by forward kinematics.
 
-:func:`detect` reads the Pinocchio model at ``q = 0`` (joint origins and axes in the base
-frame), checks the geometry the OPW closed form needs (Brandstötter et al. 2014) and derives
-its parameters, never typed in:
+:func:`detect` reads the robot at ``q = 0`` (joint axes and points, tip pose, in the base
+frame: :class:`~.family.ZeroGeometry`) and, family by family (:data:`FAMILIES`, OPW first):
 
-1. A2 perpendicular to A1; 2. A3 parallel to A2; 3. A4 perpendicular to A3;
-4. A5 perpendicular to A4; 5. A6 perpendicular to A5; 6. A4 and A5 intersect (the wrist
-centre); 7. A6 passes through the wrist centre; 8. the derived model reproduces the robot's
-forward kinematics at random configurations.
+1. ``derive`` checks the family's structure to ``TOL.geometry_loose`` (axes parallel,
+   perpendicular, intersecting: the checks are listed in :mod:`.opw` and :mod:`.ur`) and
+   builds the exact family model nearest the geometry (its parameters, never typed in);
+2. check 8, for every family: that model's FK must reproduce the robot's (Pinocchio chain)
+   on a sample of configurations; the measured difference is the family's
+   :class:`~.family.Snap`;
+3. a difference up to ``TOL.family_fk`` (1e-10) is an exact family: its closed-form
+   branches are used as they are. Up to ``TOL.snap_fk`` the model was snapped (a vendor file
+   rounding pi/2 to 1.5708): the closed form runs on the snapped model and every branch is
+   refined by Newton steps on the exact model (``Family.refined``). Beyond, the family is
+   refused with the measured error.
 
-The canonical base frame has z along A1 (pointed like the base z axis), its origin where A1
-passes nearest the base origin and x towards the A2 axis, so ``a1 >= 0``; the tip link's
-pose is ``T_base_family @ forward(params, q) @ T_family_tip``. A1 need not be the base z
-axis: any mounting is mapped by ``T_base_family``.
-
-When the OPW checks fail, :func:`detect` tries ``kr16kin.ik.closed_form.ur`` (three parallel axes) if
-that module exists; the :class:`KinematicsError` lists why each family was refused.
-
-Both families give the same thing: raw branches ``(N, 8, 6)`` in the URDF's joint
-convention for tip-link poses in the base frame, ordered so that slot ``i`` carries the
-:class:`~kr16kin.ik.result.Branch` whose ``index`` is ``i`` at generic poses.
+A family is never used on a model it does not reproduce. When none fits, the
+:class:`~kr16kin.errors.KinematicsError` lists why each was refused. The checks take a few
+milliseconds (``Family.check_time_s``).
 """
 
 from __future__ import annotations
 
-import importlib
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Literal
+import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError
-from . import opw
+from ..tolerances import TOL, Tolerances
+from . import opw, ur
+from .family import Family, FamilyType, Snap, ZeroGeometry
 
 if TYPE_CHECKING:
     from ...robot import Robot
 
-__all__ = ["Family", "detect", "opw_parameters", "GEOMETRY_TOL"]
+__all__ = ["FAMILIES", "detect", "zero_geometry", "fk_difference"]
 
-#: Tolerance [rad for angles between axes, m for distances] of the geometry checks.
-GEOMETRY_TOL = 1e-8
-
-
-@dataclass(frozen=True, eq=False)
-class Family:
-    """A closed-form family an arm belongs to, with the frames mapping it onto the robot."""
-
-    kind: Literal["opw", "ur"]
-    params: Any
-    T_base_family: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
-    T_family_tip: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
-    order: NDArray[np.int_] = field(default_factory=lambda: np.arange(8))
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "_base_inv", np.linalg.inv(self.T_base_family))
-        object.__setattr__(self, "_tip_inv", np.linalg.inv(self.T_family_tip))
-        object.__setattr__(self, "_frames_identity", bool(np.array_equal(self.T_base_family, np.eye(4))
-                                                            and np.array_equal(self.T_family_tip, np.eye(4))))
-        object.__setattr__(self, "_permuted", not np.array_equal(self.order, np.arange(8)))
-
-    def _to_family(self, T_tip: NDArray[np.float64]) -> NDArray[np.float64]:
-        return T_tip if self._frames_identity else self._base_inv @ T_tip @ self._tip_inv
-
-    def inverse(self, T_tip: NDArray[np.float64], q_seed: NDArray[np.float64] | None = None,
-                ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | None]:
-        """Raw branches ``(N, 8, 6)`` (NaN: missing) for tip-link poses ``(N, 4, 4)`` in the base frame.
-
-        ``q_seed`` (``(6,)``, robot convention) supplies the free joints at singularities
-        (A1 with the wrist centre on the A1 axis; A4 (OPW) or A6 (UR) at a wrist singularity);
-        0 without it. Returns ``(Q, singular)``; ``singular`` ``(N, 8)`` or None when the
-        family does not say.
-        """
-        seed = np.zeros(6) if q_seed is None else q_seed
-        if self.kind == "opw":
-            Q, sing = opw.inverse(self.params, self._to_family(T_tip), q1_free=seed[0], q4_free=seed[3])
-        else:
-            ur = importlib.import_module(f"{__package__}.ur")
-            if hasattr(ur, "inverse_with_flags"):
-                Q, sing = ur.inverse_with_flags(self.params, T_tip, q1_free=seed[0], q6_free=seed[5])
-            else:
-                Q, sing = np.asarray(ur.inverse(self.params, T_tip), dtype=float), None
-        if self._permuted:
-            Q = Q[:, self.order]
-            sing = None if sing is None else sing[:, self.order]
-        return Q, sing
-
-    def reach_message(self, T_tip: NDArray[np.float64]) -> str:
-        """Why the tip pose ``T_tip`` (4x4) has no geometric solution, with the distance when known."""
-        if self.kind == "opw":
-            r = opw.reach_margin(self.params, self._to_family(T_tip.reshape(-1, 4, 4)))[0]
-            best = int(np.argmin(r.max(1)))
-            out, inner = r[best]
-            if out > 0:
-                return f"out of reach: the wrist centre is {out:.6g} m beyond the arm's reach"
-            if inner > 0:
-                return f"out of reach: the wrist centre is {inner:.6g} m inside the arm's inner limit"
-        return "out of reach: no geometric solution exists for this pose"
+#: The families tried, in order.
+FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY)
 
 
-def _zero_pose(robot: Robot) -> tuple[NDArray, NDArray, NDArray]:
-    """Joint origins ``(6, 3)``, unit axes ``(6, 3)`` in the base frame at q = 0, and the tip pose."""
+def zero_geometry(robot: Robot) -> ZeroGeometry:
+    """Joint points and unit axes ``(6, 3)`` in the base frame at q = 0, and the tip link's pose."""
     import pinocchio as pin
 
     from ..result import _axis
 
+    if robot.dof != 6:
+        raise KinematicsError(f"a closed-form family needs 6 joints, the chain has {robot.dof}")
     d = robot.model.createData()
     pin.forwardKinematics(robot.model, d, np.zeros(robot.dof))
     Tb = robot._T_base_world
     M = [Tb @ d.oMi[i].homogeneous for i in range(1, robot.dof + 1)]
-    origins = np.array([m[:3, 3] for m in M])
-    axes = np.array([m[:3, :3] @ _axis(robot, i + 1) for i, m in enumerate(M)])
-    return origins, axes, robot.fk(np.zeros(robot.dof)) @ np.linalg.inv(robot.tool)
+    return ZeroGeometry(np.array([m[:3, 3] for m in M]), np.array([m[:3, :3] @ _axis(robot, i + 1)
+                                                                   for i, m in enumerate(M)]),
+                        robot.fk(np.zeros(robot.dof)) @ np.linalg.inv(robot.tool))
 
 
-def _line_closest(p1: NDArray, d1: NDArray, p2: NDArray, d2: NDArray) -> tuple[NDArray, float]:
-    """Midpoint of the common perpendicular of two lines and their distance."""
-    n = np.cross(d1, d2)
-    if np.linalg.norm(n) < 1e-12:  # parallel
-        w = p2 - p1
-        return p1, float(np.linalg.norm(w - d1 * (d1 @ w)))
-    A = np.array([d1, -d2]).T
-    t, *_ = np.linalg.lstsq(A, p2 - p1, rcond=None)
-    a, b = p1 + t[0] * d1, p2 + t[1] * d2
-    return 0.5 * (a + b), float(np.linalg.norm(a - b))
+def _sample(robot: Robot) -> NDArray[np.float64]:
+    """The check's configurations: seeded, across every joint's full turn, and q = 0."""
+    Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (16, robot.dof))
+    Q[0] = 0.0
+    return Q
 
 
-def _ry(t: float) -> NDArray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def _rz(t: float) -> NDArray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def opw_parameters(robot: Robot, tol: float = GEOMETRY_TOL) -> tuple[opw.OPWParameters, NDArray, NDArray]:
-    """Derive ``(params, T_base_family, T_family_tip)`` from the model at q = 0.
-
-    Raises:
-        KinematicsError: a geometry check fails (the message names it and the measured value).
-    """
-    if robot.dof != 6:
-        raise KinematicsError(f"OPW needs 6 joints, the chain has {robot.dof}")
-    P, Z, T_tip0 = _zero_pose(robot)
-
-    def need(ok: bool, what: str, value: float) -> None:
-        if not ok:
-            raise KinematicsError(f"OPW check failed: {what} (measured {value:.3g}, tolerance {tol:g})")
-
-    need(abs(Z[0] @ Z[1]) <= tol, "A2 perpendicular to A1: |cos(A1, A2)|", abs(Z[0] @ Z[1]))
-    need(np.linalg.norm(np.cross(Z[1], Z[2])) <= tol, "A3 parallel to A2: |sin(A2, A3)|", np.linalg.norm(np.cross(Z[1], Z[2])))
-    need(abs(Z[2] @ Z[3]) <= tol, "A4 perpendicular to A3: |cos(A3, A4)|", abs(Z[2] @ Z[3]))
-    need(abs(Z[3] @ Z[4]) <= tol, "A5 perpendicular to A4: |cos(A4, A5)|", abs(Z[3] @ Z[4]))
-    need(abs(Z[4] @ Z[5]) <= tol, "A6 perpendicular to A5: |cos(A5, A6)|", abs(Z[4] @ Z[5]))
-    Cw, d45 = _line_closest(P[3], Z[3], P[4], Z[4])
-    need(d45 <= tol, "A4 and A5 intersect: distance between the axes [m]", d45)
-    w6 = Cw - P[5]
-    d6 = float(np.linalg.norm(w6 - Z[5] * (Z[5] @ w6)))
-    need(d6 <= tol, "A6 passes through the A4/A5 intersection (wrist centre): distance [m]", d6)
-
-    # Canonical base frame.
-    ez = Z[0] * (1.0 if Z[0][2] >= 0 else -1.0) if abs(Z[0][2]) > tol else Z[0]
-    o = P[0] - ez * (ez @ P[0])  # foot of the base origin on A1
-    h = P[1] - o
-    c1 = float(h @ ez)
-    h = h - c1 * ez
-    h = h - Z[1] * (Z[1] @ h)
-    a1 = float(np.linalg.norm(h))
-    ex = h / a1 if a1 > tol else np.cross(Z[1], ez) / np.linalg.norm(np.cross(Z[1], ez))
-    ey = np.cross(ez, ex)
-    B = np.eye(4)
-    B[:3, :3], B[:3, 3] = np.column_stack([ex, ey, ez]), o
-    Rinv = B[:3, :3].T
-    pts = (P - o) @ Rinv.T
-    ax = Z @ Rinv.T
-    C = (Cw - o) @ Rinv.T
-    sgn = lambda x: 1 if x >= 0 else -1  # noqa: E731
-    s = [sgn(Z[0] @ ez), sgn(ax[1][1]), sgn(ax[2][1]), 0, 0, 0]
-    v = pts[2] - pts[1]
-    th2 = float(np.arctan2(v[0], v[2]))
-    c2 = float(np.hypot(v[0], v[2]))
-    w = C - pts[2]
-    w[1] = 0.0
-    s[3] = sgn(w @ ax[3]) if abs(w @ ax[3]) > tol else 1
-    u4 = s[3] * ax[3]
-    phi = float(np.arctan2(u4[0], u4[2]))
-    xloc = np.array([np.cos(phi), 0.0, -np.sin(phi)])
-    a2, c3 = float(w @ xloc), float(w @ u4)
-    z5 = _ry(phi).T @ ax[4]
-    s[4] = sgn(z5[1])
-    th4 = float(np.arctan2(-s[4] * z5[0], s[4] * z5[1]))
-    z6 = (_ry(phi) @ _rz(th4)).T @ ax[5]
-    s[5] = sgn(z6[2])
-    th5 = float(np.arctan2(s[5] * z6[0], s[5] * z6[2]))
-    u6 = s[5] * ax[5]
-    c4 = float(((np.linalg.inv(B) @ T_tip0)[:3, 3] - C) @ u6)
-    offsets = tuple(0.0 if abs(x) < 1e-13 else float(x) for x in (0.0, -th2, th2 - phi, -th4, -th5, 0.0))
-    params = opw.OPWParameters(a1, a2, float(C[1]), c1, c2, c3, c4, offsets, tuple(s))
-    F0 = opw.forward(params, np.zeros(6))[0]
-    E = np.linalg.inv(F0) @ np.linalg.inv(B) @ T_tip0
-    # Snap round-off so that exact geometries keep exact (identity) frames.
-    B[np.abs(B) < 1e-14] = 0.0
-    E[np.abs(E) < 1e-14] = 0.0
-    E[np.abs(E - 1) < 1e-14] = 1.0
-    # Check 8: the derived model reproduces the robot's FK.
-    Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (16, 6))
-    err = np.abs(B @ opw.forward(params, Q) @ E - robot.fk_batch(Q) @ np.linalg.inv(robot.tool)).max()
-    need(err <= 10 * tol, "the derived OPW model reproduces the model's forward kinematics: max error", err)
-    return params, B, E
+def fk_difference(A: NDArray[np.float64], B: NDArray[np.float64]) -> Snap:
+    """Max position distance [m] and rotation angle [rad] between pose batches ``A``, ``B``."""
+    pos = float(np.linalg.norm(A[:, :3, 3] - B[:, :3, 3], axis=1).max())
+    M = np.swapaxes(A[:, :3, :3], 1, 2) @ B[:, :3, :3]
+    v = np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], 1)
+    ang = np.arctan2(0.5 * np.linalg.norm(v, axis=1), 0.5 * (np.trace(M, axis1=1, axis2=2) - 1.0))
+    return Snap(pos, float(ang.max()))
 
 
 def _branch_order(robot: Robot, fam: Family) -> NDArray[np.int_]:
@@ -218,8 +81,7 @@ def _branch_order(robot: Robot, fam: Family) -> NDArray[np.int_]:
 
     lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
     q = lo + (hi - lo) * np.array([0.61, 0.37, 0.71, 0.43, 0.83, 0.29])
-    T_tip = robot.fk(q) @ np.linalg.inv(robot.tool)
-    Q, _ = fam.inverse(T_tip[None])
+    Q, _ = fam.inverse((robot.fk(q) @ np.linalg.inv(robot.tool))[None])
     if np.isnan(Q[0]).any():
         return np.arange(8)
     idx = np.array([b.index for b in label_branches(robot, Q[0])])
@@ -230,33 +92,40 @@ def _branch_order(robot: Robot, fam: Family) -> NDArray[np.int_]:
     return order
 
 
-def detect(robot: Robot) -> Family:
-    """The closed-form family of ``robot``: OPW first, then UR (if ``kr16kin.ik.closed_form.ur`` exists).
+def _try(robot: Robot, ftype: FamilyType, geometry: ZeroGeometry, Q: NDArray, T_ref: NDArray,
+         tol: Tolerances) -> Family:
+    params, B, E = ftype.derive(geometry, tol.geometry_loose)
+    fam = Family(ftype, params, B, E)
+    snap = fk_difference(fam.forward(Q), T_ref)
+    err = max(snap.position, snap.orientation)
+    if not err <= tol.snap_fk:
+        raise KinematicsError(
+            f"check 8 failed: the derived {ftype.kind.upper()} model does not reproduce the model's forward "
+            f"kinematics (measured {snap.position:.3g} m / {snap.orientation:.3g} rad, tolerance {tol.snap_fk:g})")
+    fam = Family(ftype, params, B, E, snap=snap, refined=err > tol.family_fk)
+    return Family(ftype, params, B, E, _branch_order(robot, fam), snap, fam.refined)
+
+
+def detect(robot: Robot, tol: Tolerances = TOL) -> Family:
+    """The closed-form family of ``robot`` (module docstring).
 
     Raises:
         KinematicsError: no family fits; the message says why each was refused and suggests
             ``solver="bees"`` or ``solver="numeric"``.
     """
+    t0 = time.perf_counter()
+    geometry = zero_geometry(robot)
+    Q = _sample(robot)
+    T_ref = robot.fk_batch(Q) @ np.linalg.inv(robot.tool)
     reasons = []
-    fam = None
-    try:
-        params, B, E = opw_parameters(robot)
-        fam = Family("opw", params, B, E)
-    except KinematicsError as exc:
-        reasons.append(f"OPW: {exc}")
-    if fam is None:
+    for ftype in FAMILIES:
         try:
-            ur = importlib.import_module(f"{__package__}.ur")
-        except ImportError:
-            ur = None
-            reasons.append("UR: no UR-family solver installed (kr16kin.ik.closed_form.ur)")
-        if ur is not None:
-            try:
-                fam = Family("ur", ur.URParameters.from_robot(robot))
-            except KinematicsError as exc:
-                reasons.append(f"UR: {exc}")
-    if fam is None:
-        raise KinematicsError(
-            f"{robot.name}: no closed-form IK family fits this arm; " + "; ".join(reasons)
-            + '. Use solver="numeric" or solver="bees" instead.')
-    return Family(fam.kind, fam.params, fam.T_base_family, fam.T_family_tip, _branch_order(robot, fam))
+            fam = _try(robot, ftype, geometry, Q, T_ref, tol)
+        except KinematicsError as exc:
+            reasons.append(f"{ftype.kind.upper()}: {exc}")
+            continue
+        object.__setattr__(fam, "check_time_s", time.perf_counter() - t0)
+        return fam
+    raise KinematicsError(
+        f"{robot.name}: no closed-form IK family fits this arm; " + "; ".join(reasons)
+        + '. Use solver="numeric" or solver="bees" instead.')

@@ -31,23 +31,35 @@ Branch order (fixed): index ``4 * shoulder + 2 * elbow + wrist`` with shoulder 0
 elbow 0 = ``beta >= 0``, wrist 0 = ``theta5 >= 0``. A missing branch is NaN. Singular cases:
 wrist centre on the A1 axis (``theta1`` free: the caller's value is used), ``theta5 = 0``
 (only ``theta4 + theta6`` matters: the caller's ``theta4`` is kept), stretched/folded elbow
-(``|cos beta|`` within 1e-12 of 1: ``beta`` snapped to 0 or pi, both elbow slots equal).
-Angles are returned wrapped to (-pi, pi] in the robot's convention.
+(``|cos beta| = 1`` once clipped: both elbow slots equal). Near the stretched arm the two
+elbow roots ``+-beta`` stay distinct down to rounding (a pose made at A3 = phi + 1e-6 gives
+both phi +- 1e-6): only solutions within ``TOL.duplicate`` of each other are merged, by the
+solver. Angles are returned wrapped to (-pi, pi] in the robot's convention.
+
+Derivation of the parameters from a model (:func:`derive`, the family interface of
+:mod:`.family`): on the zero-pose geometry, 1. A2 perpendicular to A1; 2. A3 parallel to A2;
+3. A4 perpendicular to A3; 4. A5 perpendicular to A4; 5. A6 perpendicular to A5; 6. A4 and
+A5 intersect (the wrist centre); 7. A6 passes through the wrist centre, each to ``tol``;
+then the geometry is snapped onto them exactly (axes projected in that order, the wrist
+axes moved through the wrist centre) and the parameters read off it. The canonical base
+frame has z along A1 (pointed like the base z axis), its origin where A1 passes nearest
+the base origin and x towards the A2 axis, so ``a1 >= 0``. Check 8 (the model reproduces
+the robot's FK) is :mod:`.detect`'s, for every family.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["OPWParameters", "forward", "inverse", "reach_margin", "SINGULAR_TOL"]
+from ...errors import KinematicsError
+from ..tolerances import TOL
+from .family import FamilyType, ZeroGeometry, closest_points
 
-#: Below this, ``sin(theta5)`` [-] / the wrist centre's distance to A1 [m] / ``sin(beta)`` flag a singularity.
-SINGULAR_TOL = 1e-6
-_EXACT_TOL = 1e-12  # below this the free angle is set from the caller's value
-_REACH_TOL = 1e-10  # |cos beta| up to 1 + this is clipped (a stretched arm), beyond it is out of reach
+__all__ = ["OPWParameters", "forward", "inverse", "reach_margin", "derive", "FAMILY"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +81,10 @@ class OPWParameters:
         object.__setattr__(self, "sign_corrections", tuple(int(s) for s in self.sign_corrections))
         if len(self.offsets) != 6 or len(self.sign_corrections) != 6 or any(s not in (-1, 1) for s in self.sign_corrections):
             raise ValueError(f"need 6 offsets and 6 sign corrections of +-1, got {self.offsets}, {self.sign_corrections}")
+
+    def as_dict(self) -> dict[str, Any]:
+        """The parameters by name (tuples as lists), for printing (``kr16kin info``)."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
 
 def _rot(theta1: NDArray, phi: NDArray) -> tuple[NDArray, ...]:
@@ -129,7 +145,7 @@ def inverse(
     T: ArrayLike,
     *,
     q1_free: ArrayLike | float = 0.0,
-    q4_free: ArrayLike | float = 0.0,
+    qw_free: ArrayLike | float = 0.0,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """All 8 geometric branches for end-frame poses ``T`` (``(N, 4, 4)``, canonical base frame).
 
@@ -138,12 +154,12 @@ def inverse(
         T: ``(N, 4, 4)`` (or ``(4, 4)``) end-frame poses.
         q1_free: robot-convention A1 value [rad] used where the wrist centre is on the A1 axis
             (scalar or ``(N,)``).
-        q4_free: robot-convention A4 value [rad] kept where A5 is singular (scalar or ``(N,)``).
+        qw_free: robot-convention A4 value [rad] kept where A5 is singular (scalar or ``(N,)``).
 
     Returns:
         ``(Q, singular)``: ``Q`` of shape ``(N, 8, 6)`` in the robot's joint convention, wrapped
         to (-pi, pi], NaN rows for missing branches; ``singular`` ``(N, 8)`` bool, True within
-        :data:`SINGULAR_TOL` of a wrist, shoulder or elbow singularity.
+        ``TOL.singular`` of a wrist, shoulder or elbow singularity.
     """
     T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
     N = len(T)
@@ -153,10 +169,10 @@ def inverse(
     # --- shoulder: (N, 2)
     rho = np.hypot(C[:, 0], C[:, 1])
     m2 = rho**2 - p.b**2
-    m2 = np.where((m2 < 0) & (m2 >= -2 * abs(p.b) * _REACH_TOL), 0.0, m2)  # rounding at rho = |b|: reachable
+    m2 = np.where((m2 < 0) & (m2 >= -2 * abs(p.b) * TOL.reach), 0.0, m2)  # rounding at rho = |b|: reachable
     m = np.sqrt(np.maximum(m2, 0.0))
     base = np.arctan2(C[:, 1], C[:, 0])
-    on_axis = rho < _EXACT_TOL
+    on_axis = rho < TOL.exact
     if on_axis.any():
         base = np.where(on_axis, np.broadcast_to(np.asarray(q1_free, float) * sg[0] - off[0], (N,)), base)
     cx1 = np.stack([m, -m], 1)
@@ -166,10 +182,9 @@ def inverse(
     nx = cx1 - p.a1
     nz = (C[:, 2] - p.c1)[:, None]
     D = (nx**2 + nz**2 - p.c2**2 - k**2) / (2 * p.c2 * k)
-    ok = (np.abs(D) <= 1 + _REACH_TOL) & (m2 >= 0)[:, None]
-    snap = np.abs(D) >= 1 - _EXACT_TOL  # stretched/folded: one elbow solution, in both slots
-    D = np.where(snap, np.sign(D), D)
-    beta = np.arccos(np.clip(D, -1.0, 1.0))[:, :, None] * np.where(snap[:, :, None], 1.0, np.array([1.0, -1.0]))
+    ok = (np.abs(D) <= 1 + TOL.reach) & (m2 >= 0)[:, None]
+    D = np.clip(D, -1.0, 1.0)
+    beta = np.arccos(D)[:, :, None] * np.array([1.0, -1.0])  # equal when |D| = 1: both slots hold it
     sb, cb = np.sin(beta), np.cos(beta)
     th3 = beta - psi3
     th2 = np.arctan2(nx, nz)[:, :, None] - np.arctan2(k * sb, p.c2 + k * cb)
@@ -186,9 +201,9 @@ def inverse(
     s5 = np.hypot(M0[..., 2], M1[..., 2])
     th5 = np.arctan2(s5, M2[..., 2])
     th4 = np.arctan2(M1[..., 2], M0[..., 2])
-    wsing = s5 < _EXACT_TOL
+    wsing = s5 < TOL.exact
     if wsing.any():
-        free4 = np.broadcast_to(np.asarray(q4_free, float) * sg[3] - off[3], (N,))[:, None, None]
+        free4 = np.broadcast_to(np.asarray(qw_free, float) * sg[3] - off[3], (N,))[:, None, None]
         th4 = np.where(wsing, free4, th4)
         th5 = np.where(wsing, np.where(M2[..., 2] >= 0, 0.0, np.pi), th5)
     sum46 = np.arctan2(M1[..., 0] - M0[..., 1], M0[..., 0] + M1[..., 1])
@@ -207,7 +222,137 @@ def inverse(
         th[..., 1, 3:] = np.where(wsing[..., None], th[..., 0, 3:], th[..., 1, 3:])
     Q = _wrap((th + off) * sg).reshape(N, 8, 6)
     Q[~np.repeat(ok, 4, axis=1)] = np.nan
-    sing = (np.abs(np.sin(th5)) < SINGULAR_TOL)[..., None] | (np.abs(sb) < SINGULAR_TOL)[..., None] \
-        | (np.sqrt(np.maximum(m2, 0)) < SINGULAR_TOL)[:, None, None, None]
+    sing = (np.abs(np.sin(th5)) < TOL.singular)[..., None] | (np.abs(sb) < TOL.singular)[..., None] \
+        | (np.sqrt(np.maximum(m2, 0)) < TOL.singular)[:, None, None, None]
     sing = np.broadcast_to(sing, (N, 2, 2, 2)).reshape(N, 8) & ~np.isnan(Q[..., 0])
     return Q, sing
+
+
+def reach_message(p: OPWParameters, T: NDArray[np.float64]) -> str:
+    """Why the end-frame pose ``T`` (4x4, family frame) has no solution, with the distance."""
+    r = reach_margin(p, T.reshape(-1, 4, 4))[0]
+    out, inner = r[int(np.argmin(r.max(1)))]
+    if out > 0:
+        return f"out of reach: the wrist centre is {out:.6g} m beyond the arm's reach"
+    if inner > 0:
+        return f"out of reach: the wrist centre is {inner:.6g} m inside the arm's inner limit"
+    return "out of reach: no geometric solution exists for this pose"
+
+
+# ----------------------------------------------------------------------------- derivation from a model
+
+
+def _ry(t: float) -> NDArray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _rz(t: float) -> NDArray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _unit(v: NDArray) -> NDArray:
+    return v / np.linalg.norm(v)
+
+
+def _checked(g: ZeroGeometry, tol: float) -> tuple[NDArray, NDArray, NDArray]:
+    """Checks 1-7 on ``g`` to ``tol``; the geometry snapped onto them: ``(points, axes, wrist centre)``.
+
+    Raises:
+        KinematicsError: a check fails (the message names it and the measured value).
+    """
+    P, Z = g.points.copy(), g.axes / np.linalg.norm(g.axes, axis=1, keepdims=True)
+
+    def need(value: float, what: str) -> None:
+        if not value <= tol:
+            raise KinematicsError(f"OPW check failed: {what} (measured {value:.3g}, tolerance {tol:g})")
+
+    need(abs(Z[0] @ Z[1]), "A2 perpendicular to A1: |cos(A1, A2)|")
+    need(float(np.linalg.norm(np.cross(Z[1], Z[2]))), "A3 parallel to A2: |sin(A2, A3)|")
+    need(abs(Z[2] @ Z[3]), "A4 perpendicular to A3: |cos(A3, A4)|")
+    need(abs(Z[3] @ Z[4]), "A5 perpendicular to A4: |cos(A4, A5)|")
+    need(abs(Z[4] @ Z[5]), "A6 perpendicular to A5: |cos(A5, A6)|")
+    a, b, d45 = closest_points(P[3], Z[3], P[4], Z[4])
+    need(d45, "A4 and A5 intersect: distance between the axes [m]")
+    Cw = 0.5 * (a + b)
+    w6 = Cw - P[5]
+    need(float(np.linalg.norm(w6 - Z[5] * (Z[5] @ w6))),
+         "A6 passes through the A4/A5 intersection (wrist centre): distance [m]")
+    # snap, in the order of the checks (each axis projected off the one it must be perpendicular to)
+    Z[1] = _unit(Z[1] - (Z[1] @ Z[0]) * Z[0])
+    Z[2] = np.sign(Z[2] @ Z[1]) * Z[1]
+    Z[3] = _unit(Z[3] - (Z[3] @ Z[1]) * Z[1])
+    Z[4] = _unit(Z[4] - (Z[4] @ Z[3]) * Z[3])
+    Z[5] = _unit(Z[5] - (Z[5] @ Z[4]) * Z[4])
+    P[3] = P[4] = P[5] = Cw
+    return P, Z, Cw
+
+
+def derive(g: ZeroGeometry, tol: float) -> tuple[OPWParameters, NDArray, NDArray]:
+    """The exact OPW model nearest ``g``: ``(params, T_base_family, T_family_tip)`` (module docstring).
+
+    Raises:
+        KinematicsError: a structural check fails beyond ``tol`` [rad, m].
+    """
+    P, Z, Cw = _checked(g, tol)
+    tiny = 1e-12  # below this a direction is undefined (a1 = 0, A1 horizontal) and a choice is made
+    ez = Z[0] * (1.0 if Z[0][2] >= 0 else -1.0) if abs(Z[0][2]) > tiny else Z[0]
+    o = P[0] - ez * (ez @ P[0])  # foot of the base origin on A1
+    h = P[1] - o
+    c1 = float(h @ ez)
+    h = h - c1 * ez
+    h = h - Z[1] * (Z[1] @ h)
+    a1 = float(np.linalg.norm(h))
+    ex = h / a1 if a1 > tiny else _unit(np.cross(Z[1], ez))
+    ey = np.cross(ez, ex)
+    B = np.eye(4)
+    B[:3, :3], B[:3, 3] = np.column_stack([ex, ey, ez]), o
+    Rinv = B[:3, :3].T
+    pts = (P - o) @ Rinv.T
+    ax = Z @ Rinv.T
+    C = (Cw - o) @ Rinv.T
+    sgn = lambda x: 1 if x >= 0 else -1  # noqa: E731
+    s = [sgn(Z[0] @ ez), sgn(ax[1][1]), sgn(ax[2][1]), 0, 0, 0]
+    v = pts[2] - pts[1]
+    th2 = float(np.arctan2(v[0], v[2]))
+    c2 = float(np.hypot(v[0], v[2]))
+    w = C - pts[2]
+    w[1] = 0.0
+    s[3] = sgn(w @ ax[3]) if abs(w @ ax[3]) > tiny else 1
+    u4 = s[3] * ax[3]
+    phi = float(np.arctan2(u4[0], u4[2]))
+    xloc = np.array([np.cos(phi), 0.0, -np.sin(phi)])
+    a2, c3 = float(w @ xloc), float(w @ u4)
+    z5 = _ry(phi).T @ ax[4]
+    s[4] = sgn(z5[1])
+    th4 = float(np.arctan2(-s[4] * z5[0], s[4] * z5[1]))
+    z6 = (_ry(phi) @ _rz(th4)).T @ ax[5]
+    s[5] = sgn(z6[2])
+    th5 = float(np.arctan2(s[5] * z6[0], s[5] * z6[2]))
+    u6 = s[5] * ax[5]
+    c4 = float(((np.linalg.inv(B) @ g.tip)[:3, 3] - C) @ u6)
+    offsets = tuple(0.0 if abs(x) < 1e-13 else float(x) for x in (0.0, -th2, th2 - phi, -th4, -th5, 0.0))
+    params = OPWParameters(a1, a2, float(C[1]), c1, c2, c3, c4, offsets, tuple(s))
+    E = np.linalg.inv(forward(params, np.zeros(6))[0]) @ np.linalg.inv(B) @ g.tip
+    # Snap round-off so that exact geometries keep exact (identity) frames.
+    B[np.abs(B) < 1e-14] = 0.0
+    E[np.abs(E) < 1e-14] = 0.0
+    E[np.abs(E - 1) < 1e-14] = 1.0
+    return params, B, E
+
+
+def kernel_fields(p: OPWParameters) -> dict[str, Any]:
+    """The OPW kernel's constants (:data:`kr16kin.ik.closed_form.opw_kernel.LAYOUT`)."""
+    return {"opw": [p.a1, p.a2, p.b, p.c1, p.c2, p.c3, p.c4], "offsets": p.offsets, "signs": p.sign_corrections}
+
+
+def _kernels() -> tuple[Any, Any, Any]:
+    from . import opw_kernel
+
+    return opw_kernel.LAYOUT, opw_kernel.single, opw_kernel.batch
+
+
+#: The OPW family (the interface of :mod:`.family`).
+FAMILY = FamilyType("opw", "opw (ortho-parallel base, spherical wrist)", 3, derive, forward, inverse, reach_message,
+                    kernel_fields, _kernels)

@@ -33,14 +33,17 @@ exactly 0 mod 2 pi: ``robot.ik`` returns up to 8 * 2^5 = 256 solutions at a gene
 and ``robot.ik(T, limits=False)`` / ``robot.ik_batch`` give one per branch (8). Narrow the
 URDF limits (or declare the joints ``continuous``: one turn, [-pi, pi]) to get fewer.
 
-Implementation: :func:`_solve` is the numpy reference of the steps above (all poses and
-branches at once); :func:`inverse` runs the same steps compiled with numba, pose by pose in
-scalar code (:func:`kr16kin.ik.closed_form.kernels.ur_raw`, cached on disk), microseconds a pose; the
-tests check that both agree. :func:`kr16kin.ik.closed_form.kernels.ur_single` is the single-pose entry of
-``robot.ik``: tool frame, the inverse and the analytic layer's windings, residuals and labels
-in one compiled call.
+Derivation from a model (:func:`derive`, the family interface of :mod:`.family`): the
+structure is checked on the zero-pose geometry to ``tol``, then snapped onto it exactly
+(:meth:`URParameters.from_geometry`); the wrist point ``W0`` is where axes 5 and 6 meet,
+wherever the URDF puts joint 6's origin on its axis (at the wrist point as in
+example-robot-data's files, or at the flange as in ROS-Industrial's ``ur_description``).
 
-Singularities (flagged by :func:`inverse_with_flags`): wrist (axis 6 parallel to axes
+Implementation: :func:`inverse` is the numpy reference of the steps above (all poses and
+branches at once); :mod:`.ur_kernel` runs the same steps compiled, pose by pose in scalar
+code; the tests check that both agree.
+
+Singularities (flagged in :func:`inverse`'s second return): wrist (axis 6 parallel to axes
 2-4, both ``q5`` roots meet: a one-parameter family of solutions, since axes 4 and 6 are
 parallel but ``d5`` apart; the caller's ``q6_free`` is kept and joints 2-4 follow), shoulder
 (both ``q1`` roots meet at ``r = |delta|``; or ``W`` on axis 1 when ``delta = 0``, ``q1`` free:
@@ -51,40 +54,26 @@ keeps one representative configuration that reproduces the pose; nothing divides
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ...errors import InputError, KinematicsError
-from . import kernels
+from ...errors import KinematicsError
+from ..tolerances import TOL
+from .family import FamilyType, ZeroGeometry, closest_points
 
-__all__ = ["URParameters", "forward", "inverse", "inverse_with_flags", "FAMILY", "SINGULAR_TOL"]
-
-FAMILY = "ur"
-
-#: Angle tolerance of the structural checks [rad] (URDFs round pi/2 to ~1e-11).
-AXIS_TOL = 1e-7
-#: Distance tolerance of the structural checks [m].
-DIST_TOL = 1e-7
-#: Slack allowed beyond |cos| = 1 before a branch is declared out of reach (for the elbow
-#: folded, times |a2 - a3| / (a2 + a3): the same slack in distance as stretched).
-REACH_TOL = kernels.UR_REACH_TOL
-#: ``sin`` of a branch angle under which the branch counts as singular.
-SINGULAR_TOL = kernels.UR_SINGULAR_TOL
-#: Wrist sine under which q6 is free (turning it moves the pose by under 3e-13).
-WRIST_EXACT = kernels.UR_WRIST_EXACT
-#: Wrist sine under which q6 may be nudged back into the elbow's reach (see _solve, step 4).
-WRIST_NEAR = kernels.UR_WRIST_NEAR
+__all__ = ["URParameters", "forward", "inverse", "derive", "FAMILY"]
 
 
 def _wrap(x: NDArray) -> NDArray:
-    """Angles wrapped to [-pi, pi)."""
+    """Angles wrapped to [-pi, pi) (the shortest turn between two angles, in step 4's nudge)."""
     return np.mod(x + np.pi, 2 * np.pi) - np.pi
 
 
 @dataclass(frozen=True, eq=False)
 class URParameters:
-    """Geometry of a UR-type arm in its base frame at q = 0 (derived by :meth:`from_robot`).
+    """Geometry of a UR-type arm in its base frame at q = 0 (derived by :func:`derive`).
 
     Attributes:
         axes: ``(6, 3)`` unit joint axes ``h_i`` (URDF directions) in the base frame.
@@ -117,37 +106,21 @@ class URParameters:
     d6: float
 
     @classmethod
-    def from_robot(cls, robot: object) -> URParameters:
-        """Derive the parameters from a :class:`kr16kin.Robot`'s Pinocchio model at q = 0.
+    def from_geometry(cls, axes: ArrayLike, points: ArrayLike, tip_zero: ArrayLike, tol: float = TOL.geometry,
+                      ) -> URParameters:
+        """The exact UR model nearest the axes, axis points and tip pose at q = 0 (base frame).
+
+        The structure is checked to ``tol`` [rad, m], then snapped onto it: axes 3 and 4 set
+        parallel to axis 2 (``n``), axes 1 and 5 made perpendicular to ``n``, axis 6 to axis 5,
+        and axis 6 moved onto its intersection with axis 5 (the wrist point ``W0``).
 
         Raises:
-            KinematicsError: the arm is not of the UR family; the message names the failed
-                check and its measured value.
-        """
-        import pinocchio as pin
-
-        m = robot.model  # type: ignore[attr-defined]
-        d = m.createData()
-        pin.framesForwardKinematics(m, d, np.zeros(m.nq))
-        T_base_world = np.linalg.inv(d.oMf[m.getFrameId(robot.base_link)].homogeneous)  # type: ignore[attr-defined]
-        axes, points = np.empty((6, 3)), np.empty((6, 3))
-        for i in range(6):
-            T = T_base_world @ d.oMi[i + 1].homogeneous
-            axes[i] = T[:3, :3] @ _joint_axis(m.joints[i + 1])
-            points[i] = T[:3, 3]
-        M = T_base_world @ d.oMf[m.getFrameId(robot.tip_link)].homogeneous  # type: ignore[attr-defined]
-        return cls.from_geometry(axes, points, M)
-
-    @classmethod
-    def from_geometry(cls, axes: ArrayLike, points: ArrayLike, tip_zero: ArrayLike) -> URParameters:
-        """Parameters from the axes, axis points and tip pose at q = 0 (base frame).
-
-        Raises:
-            KinematicsError: the geometry is not of the UR family (see :meth:`from_robot`).
+            KinematicsError: the geometry is not of the UR family beyond ``tol``; the message
+                names the failed check and its measured value.
         """
         h = np.asarray(axes, dtype=float)
         h = h / np.linalg.norm(h, axis=1, keepdims=True)
-        p = np.asarray(points, dtype=float)
+        p = np.array(points, dtype=float)
         M = np.asarray(tip_zero, dtype=float)
         n = h[1]
 
@@ -156,25 +129,28 @@ class URParameters:
 
         def fail(what: str, value: float, unit: str = "deg") -> None:
             shown = f"{np.degrees(value):.6g} deg" if unit == "deg" else f"{value:.6g} m"
-            raise KinematicsError(f"not a UR-type arm: {what} (measured {shown})")
+            raise KinematicsError(f"not a UR-type arm: {what} (measured {shown}, tolerance {tol:g})")
 
         for i in (2, 3):
             a = angle(h[i], n)
-            if min(a, np.pi - a) > AXIS_TOL:
+            if not min(a, np.pi - a) <= tol:
                 fail(f"axes 2, 3, 4 are not parallel: angle between axis 2 and axis {i + 1}", a)
         checks = ((0, 1, "axis 1 is not perpendicular to axes 2-4"), (3, 4, "axis 5 is not perpendicular to axis 4"),
                   (4, 5, "axis 6 is not perpendicular to axis 5"))
         for i, j, what in checks:
             a = angle(h[i], h[j])
-            if abs(a - np.pi / 2) > AXIS_TOL:
+            if not abs(a - np.pi / 2) <= tol:
                 fail(f"{what}: angle between axes {i + 1} and {j + 1}", a)
-        # wrist point: where axes 5 and 6 meet (closest points of the two lines)
-        w56 = np.cross(h[4], h[5])
-        gap = float(abs((p[5] - p[4]) @ w56) / np.linalg.norm(w56))
-        if gap > DIST_TOL:
+        gap = closest_points(p[4], h[4], p[5], h[5])[2]
+        if not gap <= tol:
             fail("axes 5 and 6 do not meet: distance between them", gap, "m")
-        t6 = float(np.cross(p[4] - p[5], h[4]) @ w56 / (w56 @ w56))
-        W0 = p[5] + t6 * h[5]
+        # snap onto the exact structure
+        h[2], h[3] = np.sign(h[2] @ n) * n, np.sign(h[3] @ n) * n
+        h[0] = _unit(h[0] - (h[0] @ n) * n)
+        h[4] = _unit(h[4] - (h[4] @ n) * n)
+        h[5] = _unit(h[5] - (h[5] @ h[4]) * h[4])
+        W0, on6, _ = closest_points(p[4], h[4], p[5], h[5])  # the wrist point: where axes 5 and 6 meet
+        p[5] = p[5] + (W0 - on6)
         V0 = p[3] + ((W0 - p[3]) @ n) * n  # foot of W0 on axis 4
         signs = np.array([1.0, 1.0, np.sign(h[2] @ n), np.sign(h[3] @ n), 1.0, 1.0])
         e1 = h[0]
@@ -185,7 +161,7 @@ class URParameters:
 
         a2 = float(np.linalg.norm(planar(p[2] - p[1])))
         a3 = float(np.linalg.norm(planar(V0 - p[2])))
-        if a2 < DIST_TOL or a3 < DIST_TOL:
+        if a2 < DIST_MIN or a3 < DIST_MIN:
             fail("the parallel axes 2-4 do not form a 2R arm: distance axis 2 - axis 3 or axis 3 - axis 4",
                  min(a2, a3), "m")
         return cls(
@@ -200,15 +176,12 @@ class URParameters:
                 "signs": self.signs.tolist(), "offsets": self.offsets.tolist()}
 
 
-def _joint_axis(jm: object) -> NDArray[np.float64]:
-    short = jm.shortname()  # type: ignore[attr-defined]
-    fixed = {"JointModelRX": (1.0, 0, 0), "JointModelRY": (0, 1.0, 0), "JointModelRZ": (0, 0, 1.0)}.get(short)
-    if fixed is not None:
-        return np.array(fixed)
-    if "RevoluteUnaligned" not in short:
-        raise KinematicsError(f"joint model {short} is not revolute")
-    a = np.asarray(jm.extract().axis, dtype=float)  # type: ignore[attr-defined]
-    return a / np.linalg.norm(a)
+def _unit(v: NDArray) -> NDArray:
+    return v / np.linalg.norm(v)
+
+
+#: Below this distance [m] two parallel axes coincide (no 2R arm).
+DIST_MIN = 1e-7
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -228,15 +201,9 @@ def _rot_matrices(h: NDArray, q: NDArray) -> NDArray:
 
 
 def forward(params: URParameters, q: ArrayLike) -> NDArray[np.float64]:
-    """Tip pose(s) in the base frame, by the product of exponentials: ``(6,)`` -> ``(4, 4)``,
-    ``(N, 6)`` -> ``(N, 4, 4)``. Independent of Pinocchio (used to test it and :func:`inverse`).
-
-    Raises:
-        InputError: ``q`` is not of shape ``(6,)`` or ``(N, 6)``.
-    """
+    """Tip pose(s) of the (snapped) UR model in the base frame, by the product of exponentials:
+    ``(6,)`` -> ``(4, 4)``, ``(N, 6)`` -> ``(N, 4, 4)``. Independent of Pinocchio."""
     a = np.asarray(q, dtype=float)
-    if a.ndim not in (1, 2) or a.shape[-1] != 6:
-        raise InputError(f"q must have shape (6,) or (N, 6), got {a.shape}")
     Q = np.atleast_2d(a)
     R = np.broadcast_to(np.eye(3), (len(Q), 3, 3))
     t = np.zeros((len(Q), 3))
@@ -253,22 +220,28 @@ def forward(params: URParameters, q: ArrayLike) -> NDArray[np.float64]:
     return out[0] if a.ndim == 1 else out
 
 
-def _as_targets(T: ArrayLike) -> NDArray[np.float64]:
-    a = np.asarray(T, dtype=float)
-    if a.ndim == 2:
-        a = a[None]
-    if a.ndim != 3 or a.shape[1:] != (4, 4):
-        raise InputError(f"T must have shape (4, 4) or (N, 4, 4), got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise InputError("T holds NaN or inf")
-    return a
+def inverse(params: URParameters, T: ArrayLike, *, q1_free: ArrayLike | float = 0.0,
+            qw_free: ArrayLike | float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``), base frame: the
+    numpy reference of the steps in the module docstring (the compiled kernel is
+    :func:`kr16kin.ik.closed_form.ur_kernel.raw`).
 
+    Args:
+        params: the arm's parameters (:func:`derive`).
+        T: tip-link poses in the base frame (no tool).
+        q1_free: A1 value [rad] used where the wrist point lies on axis 1 (only possible when
+            ``d4 = 0``; scalar or ``(N,)``).
+        qw_free: A6 value [rad] kept where the wrist is singular (axis 6 parallel to axes 2-4:
+            a one-parameter family of solutions; scalar or ``(N,)``).
 
-def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
-           q6_free: ArrayLike | float) -> tuple[NDArray, NDArray]:
-    """All 8 branches ``(N, 8, 6)`` and, per branch, the smallest sine of the three
-    double-root angles (shoulder, elbow, wrist) ``(N, 8)``: 0 at a singularity."""
-    T = _as_targets(T)
+    Returns:
+        ``(Q, singular)``: ``(N, 8, 6)`` joint values [rad] in the URDF's convention, wrapped to
+        (-pi, pi], branch ``4 * shoulder + 2 * elbow + wrist``, NaN rows for branches out of
+        reach; ``(N, 8)`` True where the sine of the shoulder, elbow or wrist double-root angle
+        is under ``TOL.singular``.
+    """
+    T = np.asarray(T, dtype=float).reshape(-1, 4, 4)
+    q6_free = qw_free
     N = len(T)
     h, pts, M = params.axes, params.points, params.tip_zero
     h1, n, h5, h6 = h[0], h[1], h[4], h[5]
@@ -284,9 +257,9 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     vx, vy = v @ n, v @ ey
     r = np.hypot(vx, vy)
     delta = float(n @ (W0 - pts[0]))
-    on_axis = r < 1e-12
+    on_axis = r < TOL.exact
     ratio = np.where(on_axis, 0.0, delta / np.where(on_axis, 1.0, r))
-    ok1 = np.abs(ratio) <= 1.0 + REACH_TOL
+    ok1 = np.abs(ratio) <= 1.0 + TOL.reach
     ac1 = np.arccos(np.clip(ratio, -1.0, 1.0))
     phi = np.where(on_axis, np.broadcast_to(np.asarray(q1_free, dtype=float), (N,)), np.arctan2(vy, vx))
     q1 = phi[:, None] + np.where(on_axis[:, None], 0.0, np.stack([ac1, -ac1], axis=1))  # (N, 2)
@@ -313,7 +286,7 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     sn, cs = np.cross(yp, up) @ h6, np.sum(yp * up, axis=-1)
     # both norms are |sin| of the wrist angle; below 1e-13 q6 is free to within 3e-13 rad of pose error
     wrist_sine = np.minimum(np.linalg.norm(yp, axis=-1), np.linalg.norm(up, axis=-1))
-    wrist_sing = wrist_sine < WRIST_EXACT
+    wrist_sing = wrist_sine < TOL.ur_wrist_exact
     q6_keep = np.broadcast_to(np.asarray(q6_free, dtype=float), (N,))[:, None, None]
     q6 = np.where(wrist_sing, q6_keep, np.arctan2(sn, cs))
     R5h1 = _rot(h5, np.cos(q5), -np.sin(q5), h1)  # R5^T h1
@@ -346,17 +319,17 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
     # Wrist singular: q6 is free, and V moves on a circle of radius d5 about W as it turns.
     # Where the caller's q6 leaves V out of the elbow's reach, take the q6 putting V where
     # the elbow is nearest a right angle (|V - axis 2|^2 = a2^2 + a3^2).
-    # Nearly singular (sine under WRIST_NEAR): q6 is determined but ill-conditioned (error
+    # Nearly singular (sine under TOL.ur_wrist_near): q6 is determined but ill-conditioned (error
     # ~ eps / sine), which can push V out of reach of a stretched or folded elbow (where
     # clipping the elbow cosine would cost pose accuracy); turn q6 by the least angle that
     # brings V back to the reach boundary, if that costs under 1e-12 of pose (angle x sine).
     fold = abs(L1 - L2) / (L1 + L2)  # folded, V is |L1 - L2| from axis 2: the slack on k shrinks with it
 
     def k_tol(k: NDArray) -> NDArray:
-        return REACH_TOL * np.where(k > 0, 1.0, fold)
+        return TOL.reach * np.where(k > 0, 1.0, fold)
 
     fix = wrist_sing & (np.abs(k) > 1.0 + k_tol(k))
-    near = ~wrist_sing & (wrist_sine < WRIST_NEAR) & (np.abs(k) > 1.0)  # any excess: clipping it costs pose
+    near = ~wrist_sing & (wrist_sine < TOL.ur_wrist_near) & (np.abs(k) > 1.0)  # any excess: clipping it costs pose
     if fix.any() or near.any():
         rc, ru = np.hypot(cx, cy)[:, :, None], float(np.hypot(ux, uy))
         D2 = np.where(near, np.where(k > 0, (L1 + L2) ** 2, (L1 - L2) ** 2), L1**2 + L2**2)
@@ -395,67 +368,27 @@ def _solve(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
         np.broadcast_to(np.sin(ac3)[:, :, None, :], shape),
         np.broadcast_to(np.sin(ac5)[:, :, None, None], shape),
     ]).reshape(N, 8)
-    return Q, sines
+    return Q, (sines < TOL.singular) & ~np.isnan(Q[..., 0])
 
 
-def inverse(
-    params: URParameters,
-    T: ArrayLike,
-    *,
-    q1_free: ArrayLike | float = 0.0,
-    q6_free: ArrayLike | float = 0.0,
-) -> NDArray[np.float64]:
-    """Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``), base frame.
+def reach_message(params: URParameters, T: NDArray[np.float64]) -> str:
+    """Why the tip pose ``T`` has no solution (the UR inverse has no distance to report)."""
+    return "out of reach: no geometric solution exists for this pose"
 
-    Args:
-        params: the arm's parameters (:meth:`URParameters.from_robot`).
-        T: tip-link poses in the base frame (no tool: the analytic layer removes it).
-        q1_free: A1 value [rad] used where the wrist point lies on axis 1 (only possible when
-            ``d4 = 0``; scalar or ``(N,)``).
-        q6_free: A6 value [rad] kept where the wrist is singular (axis 6 parallel to axes 2-4:
-            a one-parameter family of solutions; scalar or ``(N,)``).
 
-    Returns:
-        ``(N, 8, 6)`` joint values [rad] in the URDF's convention, wrapped to (-pi, pi],
-        branch ``4 * shoulder + 2 * elbow + wrist``, NaN rows for branches out of reach.
+def derive(g: ZeroGeometry, tol: float) -> tuple[URParameters, NDArray, NDArray]:
+    """The exact UR model nearest ``g`` (:meth:`URParameters.from_geometry`), in the robot's own
+    frames (identity family frames).
 
     Raises:
-        InputError: ``T`` of the wrong shape or holding NaN/inf.
+        KinematicsError: a structural check fails beyond ``tol`` [rad, m].
     """
-    return _solve_fast(params, T, q1_free, q6_free)[0]
+    return URParameters.from_geometry(g.axes, g.points, g.tip, tol), np.eye(4), np.eye(4)
 
 
-def inverse_with_flags(
-    params: URParameters,
-    T: ArrayLike,
-    *,
-    q1_free: ArrayLike | float = 0.0,
-    q6_free: ArrayLike | float = 0.0,
-    singular_tol: float = SINGULAR_TOL,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """:func:`inverse` and, per branch, whether it is singular: ``(Q, singular)``, the same
-    pair as :func:`kr16kin.ik.closed_form.opw.inverse`.
-
-    ``singular`` ``(N, 8)`` is True where the sine of the shoulder, elbow or wrist double-root
-    angle is under ``singular_tol``: the branch is one representative of a double root or of
-    a continuum (see the module docstring).
-
-    Raises:
-        InputError: ``T`` of the wrong shape or holding NaN/inf.
-    """
-    Q, sines = _solve_fast(params, T, q1_free, q6_free)
-    return Q, sines < singular_tol
-
-
-# ----------------------------------------------------------------------------- compiled kernel
-#
-# The same computation as _solve, pose by pose in scalar code (kernels.ur_raw, numba): _solve's
-# numpy temporaries make one pose cost ~1 ms; the kernel takes microseconds. _solve stays the
-# readable reference, and tests/test_ur.py checks that both agree.
-
-
-def _pack(params: URParameters) -> NDArray[np.float64]:
-    """The constants of the kernel, ``(40,)``: what _solve derives from ``params`` before its pose loop."""
+def kernel_fields(params: URParameters) -> dict[str, Any]:
+    """What the kernel derives from ``params`` before its pose loop
+    (:data:`kr16kin.ik.closed_form.ur_kernel.LAYOUT`, names as in :func:`inverse`)."""
     h, pts, M, W0 = params.axes, params.points, params.tip_zero, params.wrist_point
     h1, n, h5, h6 = h[0], h[1], h[4], h[5]
     ey = np.cross(h1, n)
@@ -466,34 +399,19 @@ def _pack(params: URParameters) -> NDArray[np.float64]:
     A, B = float(n @ h6) - C, float(n @ np.cross(h5, h6))
     u = V0 - W0
     a, b = pts[2] - pts[1], V0 - pts[2]
-    c = np.concatenate([
-        h1, n, h5, h6, ey,  # 0..14
-        pts[0], pts[1],  # 15..20
-        RM.T @ (W0 - tM), RM.T @ h6,  # 21..26: wrist point and axis 6 in the tip frame
-        [float(n @ (W0 - pts[0])), C, A, B, A**2 + B**2, float(u @ e1), float(u @ e2),  # 27..33
-         float(np.arctan2(a @ e2, a @ e1)), float(np.arctan2(b @ e2, b @ e1)), params.a2, params.a3,  # 34..37
-         params.signs[2], params.signs[3]],  # 38, 39
-    ])
-    return np.ascontiguousarray(c, dtype=float)
+    return {"h1": h1, "n": n, "h5": h5, "h6": h6, "ey": ey, "p1": pts[0], "p2": pts[1],
+            "w_tip": RM.T @ (W0 - tM), "h6_tip": RM.T @ h6, "RM": RM, "delta": float(n @ (W0 - pts[0])), "C": C,
+            "A": A, "B": B, "R2": A**2 + B**2, "ux": float(u @ e1), "uy": float(u @ e2),
+            "al_a": float(np.arctan2(a @ e2, a @ e1)), "al_b": float(np.arctan2(b @ e2, b @ e1)),
+            "L1": params.a2, "L2": params.a3, "sg3": params.signs[2], "sg4": params.signs[3]}
 
 
-def pack_single(params: URParameters, tool_inv: ArrayLike) -> NDArray[np.float64]:
-    """The constants :func:`kr16kin.ik.closed_form.kernels.ur_single` reads after ``kernels.CF_SIZE``: the
-    kernel's (40), the tip rotation at q = 0 (9) and the inverse tool frame (16)."""
-    return np.concatenate([_pack(params), np.ravel(params.tip_zero[:3, :3]), np.ravel(tool_inv)])
+def _kernels() -> tuple[Any, Any, Any]:
+    from . import ur_kernel
+
+    return ur_kernel.LAYOUT, ur_kernel.single, ur_kernel.batch
 
 
-def _solve_fast(params: URParameters, T: ArrayLike, q1_free: ArrayLike | float,
-                q6_free: ArrayLike | float) -> tuple[NDArray, NDArray]:
-    """:func:`_solve` by the compiled kernel (same results to rounding)."""
-    T = np.ascontiguousarray(_as_targets(T))
-    N = len(T)
-    c = params.__dict__.get("_kernel_constants")
-    if c is None:
-        c = _pack(params)
-        object.__setattr__(params, "_kernel_constants", c)
-    q1f = np.ascontiguousarray(np.broadcast_to(np.asarray(q1_free, dtype=float), (N,)))
-    q6f = np.ascontiguousarray(np.broadcast_to(np.asarray(q6_free, dtype=float), (N,)))
-    Q, S = np.empty((N, 8, 6)), np.empty((N, 8))
-    kernels.ur_raw(c, np.ascontiguousarray(params.tip_zero[:3, :3]), T, q1f, q6f, Q, S)
-    return Q, S
+#: The UR family (the interface of :mod:`.family`).
+FAMILY = FamilyType("ur", "ur (axes 2-4 parallel, offset wrist)", 5, derive, forward, inverse, reach_message,
+                    kernel_fields, _kernels)

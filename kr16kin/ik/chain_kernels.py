@@ -1,0 +1,248 @@
+"""The robot's joint chain, compiled: FK with wrist points, residuals, and the one labelling rule.
+
+Every compiled IK kernel (the closed forms of :mod:`kr16kin.ik.closed_form`, the Newton
+refinement of :mod:`kr16kin.ik.refine`) and :func:`kr16kin.ik.result.label_branches` (which
+every other solver's results go through) measure and label configurations with the
+functions here, so that the same ``q`` gets the same residuals and the same
+:class:`~kr16kin.ik.result.Branch` whichever solver found it.
+
+Constants: one float vector of layout :data:`LABELS` per robot (:func:`chain_constants`):
+the chain :data:`CHAIN` (per-joint tables ``W`` ``(6, 3, 10)`` = ``[A0 | A1 | A2 | placement
+translation]`` with ``Rp Rot(a, q) = A0 + sin q A1 + cos q A2``, as in
+:meth:`kr16kin.Robot.fk_batch`; unit axes in the joints' own frames; base-to-first-joint
+``Tb``; last-joint-to-TCP ``F``, tool included), then the label geometry (``forward``, the
+front direction in joint-1 coordinates, and ``phi``, the stretched-arm A3 angle, of
+:class:`kr16kin.ik.result._BranchGeometry`) and the tie tolerance ``TOL.label_tie``.
+
+Trigonometry is :func:`sincos` (Cody-Waite reduction by pi/2 and fdlibm's kernel
+polynomials: within 2.3e-16 of libm on |x| <= 10, three times faster).
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..jit import njit
+from .layout import Layout
+from .tolerances import TOL
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "wrap", "residual", "fk_rows", "chain_frames",
+           "label_code", "labels"]
+
+_TWO_PI = 2.0 * math.pi
+
+CHAIN = Layout("chain", W=(6, 3, 10), axes=(6, 3), Tb=(4, 4), F=(4, 4))
+LABELS = CHAIN.extend("labels", forward=3, phi=(), tol_label_tie=())
+_C = LABELS.at
+
+_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def chain_fields(robot: Robot) -> dict[str, NDArray[np.float64] | float]:
+    """The :data:`LABELS` fields of ``robot`` (TCP with its tool frame)."""
+    from .result import _axis, _geometry
+
+    g = _geometry(robot)
+    return {"W": robot._W, "axes": np.array([_axis(robot, i) for i in range(1, 7)]), "Tb": robot._T_base_world,
+            "F": robot._T_last_tip @ robot.tool, "forward": g.forward, "phi": g.phi, "tol_label_tie": TOL.label_tie}
+
+
+def chain_constants(robot: Robot) -> NDArray[np.float64]:
+    """The :data:`LABELS` vector of ``robot`` (computed once per robot)."""
+    c = _CONSTANTS.get(robot)
+    if c is None:
+        c = _CONSTANTS[robot] = LABELS.pack(**chain_fields(robot))
+    return c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sincos(x):
+    """``(sin x, cos x)``: Cody-Waite reduction by pi/2 and fdlibm's kernel polynomials."""
+    k = math.floor(x * 0.63661977236758134308 + 0.5)
+    r = (x - k * 1.57079632673412561417) - k * 6.07710050650619224932e-11
+    z = r * r
+    s = r + r * z * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (
+        -1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 + z * (
+            -2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))))
+    c = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (
+        2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (
+            2.08757232129817482790e-09 - z * 1.13596475577881948265e-11)))))
+    q = int(k) & 3
+    if q == 0:
+        return s, c
+    if q == 1:
+        return c, -s
+    if q == 2:
+        return -s, -c
+    return -c, s
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def wrap(a):
+    """``a`` wrapped to (-pi, pi], exactly (an angle already inside is returned as is)."""
+    while a > math.pi:
+        a -= _TWO_PI
+    while a <= -math.pi:
+        a += _TWO_PI
+    return a
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def residual(T, target):
+    """Position distance [m] and rotation angle [rad] between the poses ``T`` and ``target``."""
+    dx, dy, dz = T[0, 3] - target[0, 3], T[1, 3] - target[1, 3], T[2, 3] - target[2, 3]
+    tr = 0.0
+    for r in range(3):
+        tr += T[0, r] * target[0, r] + T[1, r] * target[1, r] + T[2, r] * target[2, r]
+    m21 = T[0, 2] * target[0, 1] + T[1, 2] * target[1, 1] + T[2, 2] * target[2, 1]
+    m12 = T[0, 1] * target[0, 2] + T[1, 1] * target[1, 2] + T[2, 1] * target[2, 2]
+    m02 = T[0, 0] * target[0, 2] + T[1, 0] * target[1, 2] + T[2, 0] * target[2, 2]
+    m20 = T[0, 2] * target[0, 0] + T[1, 2] * target[1, 0] + T[2, 2] * target[2, 0]
+    m10 = T[0, 1] * target[0, 0] + T[1, 1] * target[1, 0] + T[2, 1] * target[2, 0]
+    m01 = T[0, 0] * target[0, 1] + T[1, 0] * target[1, 1] + T[2, 0] * target[2, 1]
+    ax = math.sqrt((m21 - m12) ** 2 + (m02 - m20) ** 2 + (m10 - m01) ** 2)
+    return math.sqrt(dx * dx + dy * dy + dz * dz), math.atan2(0.5 * ax, 0.5 * (tr - 1.0))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
+    """``64 * status + turn`` of configuration ``q`` (6,) whose wrist point (origin of joint 5,
+    joint-1 coordinates) is ``w``: the one labelling rule of :mod:`kr16kin.ik.result`.
+
+    ``back``: ``w . forward < -tie``; ``up``: ``wrap(q3 - phi) >= -tie`` (or within ``tie`` of
+    the folded arm at ``-pi``); ``flip``: ``wrap(q5) <= tie``; turn bit ``i``: ``q[i] < 0``.
+    Values within ``tie`` of a boundary are ties, decided the same way by every solver.
+    """
+    back = wx * fx + wy * fy + wz * fz < -tie
+    d = wrap(q[2] - phi)
+    up = d >= -tie or d <= -math.pi + tie
+    flip = wrap(q[4]) <= tie
+    t = 0
+    for j in range(6):
+        if q[j] < 0:
+            t |= 1 << j
+    return 64 * (int(back) | (int(up) << 1) | (int(flip) << 2)) + t
+
+
+@njit(cache=True, error_model="numpy")
+def fk_rows(c, Q, n, out, w1):
+    """TCP poses of ``Q[:n]`` by the robot's chain (:data:`COMMON`'s ``W``, ``Tb``, ``F``) into
+    ``out[:n]`` (4x4, last row not written), and the wrist points (origin of joint 5) in
+    joint-1 coordinates into ``w1[:n]`` (3,). Consecutive rows sharing A1-A3 (the two wrist
+    branches of one arm posture) share the chain up to joint 3, computed once."""
+    W = c[_C.W].reshape(6, 3, 10)
+    Tb = c[_C.Tb].reshape(4, 4)
+    F = c[_C.F].reshape(4, 4)
+    k00 = k01 = k02 = k10 = k11 = k12 = k20 = k21 = k22 = kx = ky = kz = 0.0  # frame after joint 3
+    a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = ax = ay = az = 0.0  # frame of joint 1
+    pq0 = pq1 = pq2 = math.nan
+    for m in range(n):
+        q = Q[m]
+        if q[0] == pq0 and q[1] == pq1 and q[2] == pq2:
+            i0 = 3
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = k00, k01, k02, k10, k11, k12, k20, k21, k22
+            px, py, pz = kx, ky, kz
+        else:
+            i0 = 0
+            r00, r01, r02 = Tb[0, 0], Tb[0, 1], Tb[0, 2]
+            r10, r11, r12 = Tb[1, 0], Tb[1, 1], Tb[1, 2]
+            r20, r21, r22 = Tb[2, 0], Tb[2, 1], Tb[2, 2]
+            px, py, pz = Tb[0, 3], Tb[1, 3], Tb[2, 3]
+            pq0, pq1, pq2 = q[0], q[1], q[2]
+        for i in range(i0, 6):
+            tx, ty, tz = W[i, 0, 9], W[i, 1, 9], W[i, 2, 9]
+            px += r00 * tx + r01 * ty + r02 * tz
+            py += r10 * tx + r11 * ty + r12 * tz
+            pz += r20 * tx + r21 * ty + r22 * tz
+            if i == 4:  # origin of joint 5, in joint-1 coordinates
+                dx, dy, dz = px - ax, py - ay, pz - az
+                w1[m, 0] = a00 * dx + a10 * dy + a20 * dz
+                w1[m, 1] = a01 * dx + a11 * dy + a21 * dz
+                w1[m, 2] = a02 * dx + a12 * dy + a22 * dz
+            s, co = sincos(q[i])
+            m00 = W[i, 0, 0] + s * W[i, 0, 3] + co * W[i, 0, 6]
+            m01 = W[i, 0, 1] + s * W[i, 0, 4] + co * W[i, 0, 7]
+            m02 = W[i, 0, 2] + s * W[i, 0, 5] + co * W[i, 0, 8]
+            m10 = W[i, 1, 0] + s * W[i, 1, 3] + co * W[i, 1, 6]
+            m11 = W[i, 1, 1] + s * W[i, 1, 4] + co * W[i, 1, 7]
+            m12 = W[i, 1, 2] + s * W[i, 1, 5] + co * W[i, 1, 8]
+            m20 = W[i, 2, 0] + s * W[i, 2, 3] + co * W[i, 2, 6]
+            m21 = W[i, 2, 1] + s * W[i, 2, 4] + co * W[i, 2, 7]
+            m22 = W[i, 2, 2] + s * W[i, 2, 5] + co * W[i, 2, 8]
+            r00, r01, r02 = (r00 * m00 + r01 * m10 + r02 * m20, r00 * m01 + r01 * m11 + r02 * m21,
+                             r00 * m02 + r01 * m12 + r02 * m22)
+            r10, r11, r12 = (r10 * m00 + r11 * m10 + r12 * m20, r10 * m01 + r11 * m11 + r12 * m21,
+                             r10 * m02 + r11 * m12 + r12 * m22)
+            r20, r21, r22 = (r20 * m00 + r21 * m10 + r22 * m20, r20 * m01 + r21 * m11 + r22 * m21,
+                             r20 * m02 + r21 * m12 + r22 * m22)
+            if i == 0:
+                ax, ay, az = px, py, pz
+                a00, a01, a02, a10, a11, a12, a20, a21, a22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
+            elif i == 2:
+                kx, ky, kz = px, py, pz
+                k00, k01, k02, k10, k11, k12, k20, k21, k22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
+        for k in range(4):
+            out[m, 0, k] = r00 * F[0, k] + r01 * F[1, k] + r02 * F[2, k]
+            out[m, 1, k] = r10 * F[0, k] + r11 * F[1, k] + r12 * F[2, k]
+            out[m, 2, k] = r20 * F[0, k] + r21 * F[1, k] + r22 * F[2, k]
+        out[m, 0, 3] += px
+        out[m, 1, 3] += py
+        out[m, 2, 3] += pz
+
+
+@njit(cache=True, error_model="numpy")
+def chain_frames(c, q, z, o, T):
+    """TCP pose ``T`` (4x4), joint axes ``z`` (6, 3) and joint origins ``o`` (6, 3), base frame."""
+    W = c[_C.W].reshape(6, 3, 10)
+    ax = c[_C.axes].reshape(6, 3)
+    Tb = c[_C.Tb].reshape(4, 4)
+    F = c[_C.F].reshape(4, 4)
+    R = np.empty((3, 3))
+    M = np.empty((3, 3))
+    S = np.empty((3, 3))
+    p = np.empty(3)
+    for r in range(3):
+        p[r] = Tb[r, 3]
+        for k in range(3):
+            R[r, k] = Tb[r, k]
+    for i in range(6):
+        for r in range(3):
+            p[r] += R[r, 0] * W[i, 0, 9] + R[r, 1] * W[i, 1, 9] + R[r, 2] * W[i, 2, 9]
+            o[i, r] = p[r]
+        s, co = math.sin(q[i]), math.cos(q[i])
+        for r in range(3):
+            for k in range(3):
+                M[r, k] = W[i, r, k] + s * W[i, r, 3 + k] + co * W[i, r, 6 + k]
+        for r in range(3):
+            for k in range(3):
+                S[r, k] = R[r, 0] * M[0, k] + R[r, 1] * M[1, k] + R[r, 2] * M[2, k]
+        for r in range(3):
+            for k in range(3):
+                R[r, k] = S[r, k]
+            z[i, r] = R[r, 0] * ax[i, 0] + R[r, 1] * ax[i, 1] + R[r, 2] * ax[i, 2]
+    for r in range(3):
+        for k in range(4):
+            T[r, k] = R[r, 0] * F[0, k] + R[r, 1] * F[1, k] + R[r, 2] * F[2, k]
+        T[r, 3] += p[r]
+    T[3, 0] = T[3, 1] = T[3, 2] = 0.0
+    T[3, 3] = 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def labels(c, Q, codes):
+    """``codes[k]`` := :func:`label_code` of ``Q[k]`` (``(K, 6)``), wrist points by :func:`fk_rows`."""
+    n = Q.shape[0]
+    out = np.empty((n, 4, 4))
+    w1 = np.empty((n, 3))
+    fk_rows(c, Q, n, out, w1)
+    f = c[_C.forward]
+    for k in range(n):
+        codes[k] = label_code(Q[k], w1[k, 0], w1[k, 1], w1[k, 2], f[0], f[1], f[2], c[_C.phi], c[_C.tol_label_tie])

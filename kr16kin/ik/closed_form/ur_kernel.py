@@ -1,0 +1,232 @@
+"""Compiled kernels of the UR family: the inverse of :func:`kr16kin.ik.closed_form.ur.inverse`
+pose by pose in scalar code, and its single-pose and batched entries.
+
+* :func:`raw`: the 8 raw branches of one tip-link pose (base frame), the steps of :mod:`.ur`;
+* :func:`single`: one TCP target -> :func:`kernels.post_single <.kernels.post_single>`;
+* :func:`batch`: ``(N, 4, 4)`` TCP targets -> 8 slots each; ``valid`` = exists and reproduces
+  the target, residuals by the robot's chain (:func:`.kernels.chain_residuals`).
+
+Constants: one vector of layout :data:`LAYOUT`, :data:`.kernels.COMMON` plus what
+:func:`kr16kin.ik.closed_form.ur.kernel_fields` derives from the parameters before the pose
+loop (named as there).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...jit import njit
+from . import kernels as K
+
+__all__ = ["LAYOUT", "raw", "single", "batch"]
+
+LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3, h6_tip=3, RM=(3, 3), delta=(),
+                         C=(), A=(), B=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=())
+_L = LAYOUT.at
+
+
+@njit(cache=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, inline="always")
+def _rot3(h0, h1, h2, c, s, x0, x1, x2):
+    """Rotate ``x`` about the unit axis ``h`` by the angle of cosine ``c``, sine ``s`` (Rodrigues)."""
+    k0, k1, k2 = _cross(h0, h1, h2, x0, x1, x2)
+    d = (h0 * x0 + h1 * x1 + h2 * x2) * (1.0 - c)
+    return x0 * c + k0 * s + h0 * d, x1 * c + k1 * s + h1 * d, x2 * c + k2 * s + h2 * d
+
+
+@njit(cache=True, inline="always")
+def _wrap_m(x):
+    """``x`` wrapped to [-pi, pi), as ``mod(x + pi, 2 pi) - pi``."""
+    t = x + math.pi
+    return t - 2.0 * math.pi * math.floor(t / (2.0 * math.pi)) - math.pi
+
+
+@njit(cache=True, error_model="numpy")
+def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
+    """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6)."""
+    h10, h11, h12 = c[_L.h1][0], c[_L.h1][1], c[_L.h1][2]
+    n0, n1, n2 = c[_L.n][0], c[_L.n][1], c[_L.n][2]
+    h50, h51, h52 = c[_L.h5][0], c[_L.h5][1], c[_L.h5][2]
+    h60, h61, h62 = c[_L.h6][0], c[_L.h6][1], c[_L.h6][2]
+    y0_, y1_, y2_ = c[_L.ey][0], c[_L.ey][1], c[_L.ey][2]
+    p00, p01, p02 = c[_L.p1][0], c[_L.p1][1], c[_L.p1][2]
+    A20, A21, A22 = c[_L.p2][0], c[_L.p2][1], c[_L.p2][2]
+    wt0, wt1, wt2 = c[_L.w_tip][0], c[_L.w_tip][1], c[_L.w_tip][2]
+    m60, m61, m62 = c[_L.h6_tip][0], c[_L.h6_tip][1], c[_L.h6_tip][2]
+    RM = c[_L.RM].reshape(3, 3)
+    delta, C, A, B, Rr2, ux, uy = c[_L.delta], c[_L.C], c[_L.A], c[_L.B], c[_L.R2], c[_L.ux], c[_L.uy]
+    al_a, al_b, L1, L2, sg3, sg4 = c[_L.al_a], c[_L.al_b], c[_L.L1], c[_L.L2], c[_L.sg3], c[_L.sg4]
+    reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
+    w_exact, w_near = c[_L.tol_ur_wrist_exact], c[_L.tol_ur_wrist_near]
+    phi5 = math.atan2(B, A)
+    sqR = math.sqrt(Rr2)
+    ru = math.hypot(ux, uy)
+    aux = math.atan2(uy, ux)
+    LL = L1 * L1 + L2 * L2
+    fold = abs(L1 - L2) / (L1 + L2)
+    R00, R01, R02 = T[0, 0], T[0, 1], T[0, 2]
+    R10, R11, R12 = T[1, 0], T[1, 1], T[1, 2]
+    R20, R21, R22 = T[2, 0], T[2, 1], T[2, 2]
+    # 1. shoulder
+    W0_ = T[0, 3] + R00 * wt0 + R01 * wt1 + R02 * wt2
+    W1_ = T[1, 3] + R10 * wt0 + R11 * wt1 + R12 * wt2
+    W2_ = T[2, 3] + R20 * wt0 + R21 * wt1 + R22 * wt2
+    v0, v1, v2 = W0_ - p00, W1_ - p01, W2_ - p02
+    vx = v0 * n0 + v1 * n1 + v2 * n2
+    vy = v0 * y0_ + v1 * y1_ + v2 * y2_
+    r = math.hypot(vx, vy)
+    on_axis = r < exact
+    ratio = 0.0 if on_axis else delta / r
+    ok1 = abs(ratio) <= 1.0 + reach
+    ac1 = math.acos(min(1.0, max(-1.0, ratio)))
+    phi = q1_free if on_axis else math.atan2(vy, vx)
+    sin1 = 0.0 if on_axis else math.sin(ac1)
+    # axis 6 of the target in the base frame
+    t60 = R00 * m60 + R01 * m61 + R02 * m62
+    t61 = R10 * m60 + R11 * m61 + R12 * m62
+    t62 = R20 * m60 + R21 * m61 + R22 * m62
+    for s in range(2):
+        q1 = phi if on_axis else (phi + ac1 if s == 0 else phi - ac1)
+        s1, c1 = K.sincos(q1)
+        r0, r1, r2 = c1 * n0 + s1 * y0_, c1 * n1 + s1 * y1_, c1 * n2 + s1 * y2_  # R1 n
+        # 2. wrist
+        c5 = r0 * t60 + r1 * t61 + r2 * t62
+        k0, k1, k2 = _cross(r0, r1, r2, t60, t61, t62)
+        sin2 = k0 * k0 + k1 * k1 + k2 * k2 - (1.0 - Rr2) + 2.0 * c5 * C - C * C
+        x5 = (c5 - C) / sqR
+        ac5 = math.atan2(math.sqrt(max(sin2, 0.0)), c5 - C)
+        # y = RM^T-free form of step 3: y = R_M (R_T^T R1n)
+        a0 = R00 * r0 + R10 * r1 + R20 * r2
+        a1 = R01 * r0 + R11 * r1 + R21 * r2
+        a2 = R02 * r0 + R12 * r1 + R22 * r2
+        yv0 = RM[0, 0] * a0 + RM[0, 1] * a1 + RM[0, 2] * a2
+        yv1 = RM[1, 0] * a0 + RM[1, 1] * a1 + RM[1, 2] * a2
+        yv2 = RM[2, 0] * a0 + RM[2, 1] * a1 + RM[2, 2] * a2
+        dy = yv0 * h60 + yv1 * h61 + yv2 * h62
+        yp0, yp1, yp2 = yv0 - dy * h60, yv1 - dy * h61, yv2 - dy * h62
+        nyp = math.sqrt(yp0 * yp0 + yp1 * yp1 + yp2 * yp2)
+        # step 4 constants of this shoulder: E1^-1 W in the plane
+        b0, b1, b2 = _rot3(h10, h11, h12, c1, -s1, v0, v1, v2)
+        wb0, wb1, wb2 = p00 + b0 - A20, p01 + b1 - A21, p02 + b2 - A22
+        cx = wb0 * h10 + wb1 * h11 + wb2 * h12
+        cy = -(wb0 * y0_ + wb1 * y1_ + wb2 * y2_)
+        for w in range(2):
+            q5 = phi5 + ac5 if w == 0 else phi5 - ac5
+            sq5, cq5 = K.sincos(q5)
+            u0, u1, u2 = _rot3(h50, h51, h52, cq5, -sq5, n0, n1, n2)  # R5^T n
+            du = u0 * h60 + u1 * h61 + u2 * h62
+            up0, up1, up2 = u0 - du * h60, u1 - du * h61, u2 - du * h62
+            nup = math.sqrt(up0 * up0 + up1 * up1 + up2 * up2)
+            x0, x1, x2 = _cross(yp0, yp1, yp2, up0, up1, up2)
+            sn = x0 * h60 + x1 * h61 + x2 * h62
+            cs = yp0 * up0 + yp1 * up1 + yp2 * up2
+            wsine = min(nyp, nup)
+            wrist_sing = wsine < w_exact
+            q6 = q6_free if wrist_sing else math.atan2(sn, cs)
+            g0, g1, g2 = _rot3(h50, h51, h52, cq5, -sq5, h10, h11, h12)  # R5^T h1
+            psi = 0.0
+            k = 0.0
+            tx = 0.0
+            ty = 0.0
+            for rep in range(2):
+                if rep == 1:
+                    near = not wrist_sing
+                    if abs(k) <= (1.0 if near else 1.0 + (reach if k > 0 else reach * fold)) \
+                            or wsine >= w_near:
+                        break
+                    rc = math.hypot(cx, cy)
+                    if near:
+                        D2 = (L1 + L2) ** 2 if k > 0 else (L1 - L2) ** 2
+                    else:
+                        D2 = LL
+                    cos_t = (D2 - rc * rc - ru * ru) / max(2.0 * rc * ru, 1e-300)
+                    base = math.atan2(cy, cx) - aux
+                    a = math.acos(min(1.0, max(-1.0, cos_t)))
+                    target = base + a
+                    if near and abs(_wrap_m(base - a - psi)) < abs(_wrap_m(base + a - psi)):
+                        target = base - a
+                    s_dir = 1.0 if x5 > 0 else (-1.0 if x5 < 0 else 0.0)
+                    dq6 = _wrap_m(s_dir * (psi - target))
+                    if near and abs(dq6) * wsine >= 1e-12:
+                        break
+                    q6 = q6 + dq6
+                sq6, cq6 = K.sincos(q6)
+                z0, z1, z2 = _rot3(h60, h61, h62, cq6, -sq6, g0, g1, g2)
+                # R_M^T z, then R_T, then R1^T
+                d0 = RM[0, 0] * z0 + RM[1, 0] * z1 + RM[2, 0] * z2
+                d1 = RM[0, 1] * z0 + RM[1, 1] * z1 + RM[2, 1] * z2
+                d2 = RM[0, 2] * z0 + RM[1, 2] * z1 + RM[2, 2] * z2
+                f0 = R00 * d0 + R01 * d1 + R02 * d2
+                f1 = R10 * d0 + R11 * d1 + R12 * d2
+                f2 = R20 * d0 + R21 * d1 + R22 * d2
+                e0, e1_, e2_ = _rot3(h10, h11, h12, c1, -s1, f0, f1, f2)
+                psi = math.atan2(-(e0 * y0_ + e1_ * y1_ + e2_ * y2_), e0 * h10 + e1_ * h11 + e2_ * h12)
+                sp, cp = K.sincos(psi)
+                tx = cx + cp * ux - sp * uy
+                ty = cy + sp * ux + cp * uy
+                k = (tx * tx + ty * ty - LL) / (2.0 * L1 * L2)
+            ok = ok1 and abs(k) <= 1.0 + (reach if k > 0 else reach * fold)
+            ac3 = math.acos(min(1.0, max(-1.0, k)))
+            sine = min(sin1, math.sin(ac3), math.sin(ac5))
+            at = math.atan2(ty, tx)
+            for e in range(2):
+                j = 4 * s + 2 * e + w
+                sing[j] = ok and sine < singular
+                valid[j] = ok
+                if not ok:
+                    for m in range(6):
+                        Q[j, m] = np.nan
+                    continue
+                th3 = al_a - al_b + (ac3 if e == 0 else -ac3)
+                gx = L1 * math.cos(al_a) + L2 * math.cos(al_b + th3)
+                gy = L1 * math.sin(al_a) + L2 * math.sin(al_b + th3)
+                th2 = at - math.atan2(gy, gx)
+                th4 = psi - th2 - th3
+                Q[j, 0] = K.wrap(q1)
+                Q[j, 1] = K.wrap(th2)
+                Q[j, 2] = K.wrap(sg3 * th3)
+                Q[j, 3] = K.wrap(sg4 * th4)
+                Q[j, 4] = K.wrap(q5)
+                Q[j, 5] = K.wrap(q6)
+
+
+@njit(cache=True, error_model="numpy")
+def single(c, target, q1_free, q6_free, limits):
+    """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
+    w = np.empty(80)
+    T = w[0:16].reshape(4, 4)
+    tmp = w[16:32].reshape(4, 4)
+    R = w[32:80].reshape(8, 6)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    K.family_frame(c, target, T, tmp)
+    raw(c, T, q1_free, q6_free, R, v, sg)
+    n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v) if c[_L.refined] != 0.0 else (0, 0.0, 0.0)
+    return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
+
+
+@njit(cache=True, error_model="numpy")
+def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
+    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
+    w = np.empty(112)
+    T = w[0:16].reshape(4, 4)
+    tmp = w[16:32].reshape(4, 4)
+    R = w[32:80].reshape(8, 6)
+    res = w[80:96].reshape(8, 2)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    refined = c[_L.refined] != 0.0
+    for n in range(targets.shape[0]):
+        K.family_frame(c, targets[n], T, tmp)
+        raw(c, T, 0.0, 0.0, R, v, sg)
+        if refined:
+            K.refine_raw(c, targets[n], R, v)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing)
+        K.chain_residuals(c, targets[n], Q[n], res)
+        K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

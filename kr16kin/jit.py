@@ -1,0 +1,156 @@
+"""Compiled kernels: numba's ``njit`` with a disk cache that cannot go stale.
+
+numba's own disk cache (``njit(cache=True)``) decides that a cached kernel is fresh by the
+stamp of the kernel's own source file. A kernel that calls a compiled function of another
+file, or reads a constant (a tolerance, a layout's slices) defined in another file, keeps
+its old machine code after that other file changes: silently stale results.
+
+:func:`njit` here is a drop-in replacement (same arguments) whose cache is keyed by a
+stamp covering everything a kernel can depend on: the SHA-256 of its module's source and of
+every module of the same package that module imports, transitively (imports anywhere in
+the file, read with :mod:`ast`), plus the versions of the package, numba, numpy and Python.
+A change in any of them invalidates the cache of every kernel of that module, so a stale
+kernel is impossible by construction; a source that did not change keeps its cache (the
+first-use compile time of 10-20 s is paid once per change, not once per process).
+
+The cache files live where numba puts them (the module's ``__pycache__``, or
+``NUMBA_CACHE_DIR`` when set, or the user cache directory when neither is writable).
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import numba
+import numpy as np
+from numba.core import caching, config
+
+__all__ = ["njit", "make_njit", "source_stamp"]
+
+
+def _module_file(package_root: Path, package: str, module: str) -> Path | None:
+    """The source file of the absolute module name ``module`` if it lies in ``package``."""
+    parts = module.split(".")
+    if parts[0] != package:
+        return None
+    base = package_root.joinpath(*parts[1:])
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _imports(path: Path, package_root: Path, package: str) -> set[Path]:
+    """Files of ``package`` that the module at ``path`` imports (anywhere in the file)."""
+    rel = path.relative_to(package_root).with_suffix("")
+    mod_parts = [package, *rel.parts]
+    if mod_parts[-1] == "__init__":
+        mod_parts = mod_parts[:-1]
+        pkg_parts = mod_parts
+    else:
+        pkg_parts = mod_parts[:-1]
+    out: set[Path] = set()
+    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
+        names: list[str] = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg_parts[:len(pkg_parts) - node.level + 1]
+                prefix = ".".join(base + ([node.module] if node.module else []))
+            else:
+                prefix = node.module or ""
+            names = [prefix] + [f"{prefix}.{a.name}" for a in node.names]  # a name may be a submodule
+        for name in names:
+            f = _module_file(package_root, package, name)
+            if f is not None:
+                out.add(f)
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def _closure(path: Path, package_root: Path, package: str) -> tuple[Path, ...]:
+    """``path`` and every file of ``package`` it imports, transitively, sorted."""
+    seen: set[Path] = set()
+    todo = [path]
+    while todo:
+        f = todo.pop()
+        if f not in seen:
+            seen.add(f)
+            todo.extend(_imports(f, package_root, package) - seen)
+    return tuple(sorted(seen))
+
+
+@functools.lru_cache(maxsize=None)
+def _file_hash(path: Path, mtime_ns: int, size: int) -> bytes:
+    return hashlib.sha256(path.read_bytes()).digest()  # (mtime, size) in the key: an edit is re-read
+
+
+def source_stamp(path: str | Path, package_root: str | Path, package: str, version: str = "") -> str:
+    """The cache stamp of the module at ``path``: a SHA-256 over its source, the sources of
+    every module of ``package`` (rooted at ``package_root``) it imports, transitively, and the
+    versions of ``package`` (``version``), numba, numpy and Python."""
+    root = Path(package_root).resolve()
+    h = hashlib.sha256(f"{package} {version}; numba {numba.__version__}; numpy {np.__version__}; "
+                       f"{sys.version}".encode())
+    for f in _closure(Path(path).resolve(), root, package):
+        st = f.stat()
+        h.update(str(f.relative_to(root)).encode())
+        h.update(_file_hash(f, st.st_mtime_ns, st.st_size))
+    return h.hexdigest()
+
+
+def make_njit(package_root: str | Path, package: str, version: str = "") -> Callable[..., Any]:
+    """An ``njit`` whose ``cache=True`` uses :func:`source_stamp` over ``package`` as the freshness stamp."""
+    root = Path(package_root).resolve()
+
+    class _Stamped:
+        """Mixin: numba's locators, with the closure's stamp instead of the file's."""
+
+        def get_source_stamp(self) -> str:
+            return source_stamp(self._py_file, root, package, version)  # type: ignore[attr-defined]
+
+    locators = [type(f"Stamped{c.__name__}", (_Stamped, c), {})
+                for c in (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+                          caching.UserWideCacheLocator)]
+
+    class _Impl(caching.CompileResultCacheImpl):
+        _locator_classes = locators
+
+    class _Cache(caching.FunctionCache):
+        _impl_class = _Impl
+
+    def njit(*args: Any, **kwargs: Any) -> Any:
+        cache = kwargs.pop("cache", False)
+
+        def decorate(func: Callable[..., Any]) -> Any:
+            disp = numba.njit(**kwargs)(func)
+            if cache and not config.DISABLE_JIT:
+                disp._cache = _Cache(func)  # what Dispatcher.enable_caching does, with our cache class
+            return disp
+
+        if args and callable(args[0]) and len(args) == 1:
+            return decorate(args[0])
+        if args:
+            raise TypeError("njit takes keyword options only (signatures are not used in kr16kin)")
+        return decorate
+
+    return njit
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("kr16kin")
+    except Exception:  # noqa: BLE001 - a source checkout without metadata: the sources still key the cache
+        return "unknown"
+
+
+#: ``numba.njit`` for kr16kin's kernels: ``cache=True`` keyed by the sources (module docstring).
+njit = make_njit(Path(__file__).parent, "kr16kin", _version())
