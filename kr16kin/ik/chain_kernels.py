@@ -10,8 +10,9 @@ Constants: one float vector of layout :data:`LABELS` per robot (:func:`chain_con
 the chain :data:`CHAIN` (per-joint tables ``W`` ``(6, 3, 10)`` = ``[A0 | A1 | A2 | placement
 translation]`` with ``Rp Rot(a, q) = A0 + sin q A1 + cos q A2``, as in
 :meth:`kr16kin.Robot.fk_batch`; unit axes in the joints' own frames; base-to-first-joint
-``Tb``; last-joint-to-TCP ``F``, tool included), then the label geometry (``forward``, the
-front direction in joint-1 coordinates, and ``phi``, the stretched-arm A3 angle, of
+``Tb``; last-joint-to-TCP ``F``, tool included), then the label geometry (``wrist``, the
+wrist point in link-4 coordinates, ``forward``, the front direction in joint-1 coordinates,
+and ``phi``, the stretched-arm A3 angle, of
 :class:`kr16kin.ik.result._BranchGeometry`) and the tie tolerance ``TOL.label_tie``.
 
 Trigonometry is :func:`sincos` (Cody-Waite reduction by pi/2 and fdlibm's kernel
@@ -40,7 +41,7 @@ __all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "wrap", "residual", "
 _TWO_PI = 2.0 * math.pi
 
 CHAIN = Layout("chain", W=(6, 3, 10), axes=(6, 3), Tb=(4, 4), F=(4, 4))
-LABELS = CHAIN.extend("labels", forward=3, phi=(), tol_label_tie=())
+LABELS = CHAIN.extend("labels", wrist=3, forward=3, phi=(), tol_label_tie=())
 _C = LABELS.at
 
 _CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
@@ -52,7 +53,8 @@ def chain_fields(robot: Robot) -> dict[str, NDArray[np.float64] | float]:
 
     g = _geometry(robot)
     return {"W": robot._W, "axes": np.array([_axis(robot, i) for i in range(1, 7)]), "Tb": robot._T_base_world,
-            "F": robot._T_last_tip @ robot.tool, "forward": g.forward, "phi": g.phi, "tol_label_tie": TOL.label_tie}
+            "F": robot._T_last_tip @ robot.tool, "wrist": g.wrist, "forward": g.forward, "phi": g.phi,
+            "tol_label_tie": TOL.label_tie}
 
 
 def chain_constants(robot: Robot) -> NDArray[np.float64]:
@@ -114,8 +116,8 @@ def residual(T, target):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
-    """``64 * status + turn`` of configuration ``q`` (6,) whose wrist point (origin of joint 5,
-    joint-1 coordinates) is ``w``: the one labelling rule of :mod:`kr16kin.ik.result`.
+    """``64 * status + turn`` of configuration ``q`` (6,) whose wrist point (joint-1 coordinates)
+    is ``w``: the one labelling rule of :mod:`kr16kin.ik.result`.
 
     ``back``: ``w . forward < -tie``; ``up``: ``wrap(q3 - phi) >= -tie`` (or within ``tie`` of
     the folded arm at ``-pi``); ``flip``: ``wrap(q5) <= tie``; turn bit ``i``: ``q[i] < 0``.
@@ -135,12 +137,14 @@ def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
 @njit(cache=True, error_model="numpy")
 def fk_rows(c, Q, n, out, w1):
     """TCP poses of ``Q[:n]`` by the robot's chain (:data:`COMMON`'s ``W``, ``Tb``, ``F``) into
-    ``out[:n]`` (4x4, last row not written), and the wrist points (origin of joint 5) in
-    joint-1 coordinates into ``w1[:n]`` (3,). Consecutive rows sharing A1-A3 (the two wrist
+    ``out[:n]`` (4x4, last row not written), and the wrist points (``wrist``: where axis 5 passes
+    nearest axis 4, fixed in link 4) in joint-1 coordinates into ``w1[:n]`` (3,). Consecutive
+    rows sharing A1-A3 (the two wrist
     branches of one arm posture) share the chain up to joint 3, computed once."""
     W = c[_C.W].reshape(6, 3, 10)
     Tb = c[_C.Tb].reshape(4, 4)
     F = c[_C.F].reshape(4, 4)
+    wr = c[_C.wrist]
     k00 = k01 = k02 = k10 = k11 = k12 = k20 = k21 = k22 = kx = ky = kz = 0.0  # frame after joint 3
     a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = ax = ay = az = 0.0  # frame of joint 1
     pq0 = pq1 = pq2 = math.nan
@@ -162,11 +166,6 @@ def fk_rows(c, Q, n, out, w1):
             px += r00 * tx + r01 * ty + r02 * tz
             py += r10 * tx + r11 * ty + r12 * tz
             pz += r20 * tx + r21 * ty + r22 * tz
-            if i == 4:  # origin of joint 5, in joint-1 coordinates
-                dx, dy, dz = px - ax, py - ay, pz - az
-                w1[m, 0] = a00 * dx + a10 * dy + a20 * dz
-                w1[m, 1] = a01 * dx + a11 * dy + a21 * dz
-                w1[m, 2] = a02 * dx + a12 * dy + a22 * dz
             s, co = sincos(q[i])
             m00 = W[i, 0, 0] + s * W[i, 0, 3] + co * W[i, 0, 6]
             m01 = W[i, 0, 1] + s * W[i, 0, 4] + co * W[i, 0, 7]
@@ -183,7 +182,14 @@ def fk_rows(c, Q, n, out, w1):
                              r10 * m02 + r11 * m12 + r12 * m22)
             r20, r21, r22 = (r20 * m00 + r21 * m10 + r22 * m20, r20 * m01 + r21 * m11 + r22 * m21,
                              r20 * m02 + r21 * m12 + r22 * m22)
-            if i == 0:
+            if i == 3:  # the wrist point (fixed in link 4), in joint-1 coordinates
+                dx = px + r00 * wr[0] + r01 * wr[1] + r02 * wr[2] - ax
+                dy = py + r10 * wr[0] + r11 * wr[1] + r12 * wr[2] - ay
+                dz = pz + r20 * wr[0] + r21 * wr[1] + r22 * wr[2] - az
+                w1[m, 0] = a00 * dx + a10 * dy + a20 * dz
+                w1[m, 1] = a01 * dx + a11 * dy + a21 * dz
+                w1[m, 2] = a02 * dx + a12 * dy + a22 * dz
+            elif i == 0:
                 ax, ay, az = px, py, pz
                 a00, a01, a02, a10, a11, a12, a20, a21, a22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
             elif i == 2:

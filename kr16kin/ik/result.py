@@ -7,8 +7,9 @@ singularity flags and branch labels are computed the same way for all of them.
 Branch labels (one rule for every solver and every arm: :func:`label_branches`, and the
 closed-form kernels, both compile down to :func:`kr16kin.ik.chain_kernels.label_code`):
 
-* shoulder ``front``/``back``: the wrist point (origin of joint 5) lies in front of or
-  behind the A1 axis, "front" being the side the wrist is on at q = 0. KUKA Status bit 0
+* shoulder ``front``/``back``: the wrist point (where axis 5 passes nearest axis 4: the wrist
+  centre of an OPW arm, wherever the URDF puts joint 5's origin) lies in front of or behind
+  the A1 axis, "front" being the side the wrist is on at q = 0. KUKA Status bit 0
   is 1 for ``back`` (overhead area).
 * elbow ``up``/``down``: ``wrap(A3 - phi) >= 0`` or ``< 0`` (wrapped to (-pi, pi]), phi being
   the A3 angle at which A2, A3 and the wrist point are collinear (-2.99 deg on the KR 16-2).
@@ -93,9 +94,18 @@ class _BranchGeometry:
         d = m.createData()
         q0 = np.zeros(robot.dof)
         pin.forwardKinematics(m, d, q0)
-        oM1, oM2, oM3, oM5 = (d.oMi[i] for i in (1, 2, 3, 5))
+        oM1, oM2, oM3, oM4 = (d.oMi[i] for i in (1, 2, 3, 4))
+        # The wrist point: where axis 5 passes nearest axis 4 (the wrist centre of an OPW arm,
+        # the A4/A5 intersection of a UR arm), in link-4 coordinates: a point of the arm, not of
+        # the URDF's layout (joint 5's origin may sit anywhere on its axis).
+        a4 = _axis(robot, 4)
+        t5, a5 = np.array(m.jointPlacements[5].translation), m.jointPlacements[5].rotation @ _axis(robot, 5)
+        n = np.cross(a4, a5)
+        nn = float(n @ n)
+        self.wrist = t5 + (float(np.cross(t5, a4) @ n) / nn) * a5 if nn > 1e-18 else t5
+        W = oM4.act(self.wrist)
         a1 = _axis(robot, 1)
-        w1 = oM1.actInv(oM5.translation)  # wrist point in joint-1 frame
+        w1 = oM1.actInv(W)  # wrist point in joint-1 frame
         f = w1 - a1 * (a1 @ w1)
         self.a1 = a1
         self.data = m.createData()  # for residual FK (kept apart from robot.data)
@@ -104,20 +114,20 @@ class _BranchGeometry:
         # Elbow: signed angle about axis 3 from the wrist point (seen from joint 3) to the
         # direction joint 2 -> joint 3, both in joint-3 coordinates at q3 = 0.
         a3 = _axis(robot, 3)
-        u = oM3.actInv(oM5.translation)
+        u = oM3.actInv(W)
         v = oM3.rotation.T @ (oM3.translation - oM2.translation)
         u, v = u - a3 * (a3 @ u), v - a3 * (a3 @ v)
         self.phi = float(np.arctan2(a3 @ np.cross(u, v), u @ v)) if np.linalg.norm(v) > 1e-9 else 0.0
         # Rodrigues tables of joints 2..4 (R_i(q) = A0 + sin q A1 + cos q A2, placement rotation
-        # included) and the placements' translations 2..5: the wrist point in joint-1
-        # coordinates is P2 + R2 (P3 + R3 (P4 + R4 P5)), evaluated for whole batches at once.
+        # included) and the placements' translations 2..4: the wrist point in joint-1
+        # coordinates is P2 + R2 (P3 + R3 (P4 + R4 wrist)), evaluated for whole batches at once.
         self.tables = []
         for i in (2, 3, 4):
             a = _axis(robot, i)
             K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
             Rp = m.jointPlacements[i].rotation
             self.tables.append((Rp @ (np.eye(3) + K @ K), Rp @ K, -Rp @ K @ K))
-        self.P = [np.array(m.jointPlacements[i].translation) for i in (2, 3, 4, 5)]
+        self.P = [np.array(m.jointPlacements[i].translation) for i in (2, 3, 4)] + [self.wrist]
 
 
 def _axis(robot: Robot, i: int) -> NDArray[np.float64]:
@@ -142,8 +152,8 @@ def _geometry(robot: Robot) -> _BranchGeometry:
 
 
 def elbow_angle(robot: Robot) -> float:
-    """The A3 angle [rad] at which the arm is stretched: the wrist point (origin of joint 5),
-    seen along the A3 axis, lies on the line from joint 2 through joint 3. It separates elbow
+    """The A3 angle [rad] at which the arm is stretched: the wrist point (where axis 5 passes
+    nearest axis 4), seen along the A3 axis, lies on the line from joint 2 through joint 3. It separates elbow
     ``up`` from ``down`` in :func:`label_branches`; at this angle + pi the arm is folded.
     Both are elbow singularities."""
     return _geometry(robot).phi
@@ -166,7 +176,7 @@ BRANCH_TABLE: tuple[Branch, ...] = tuple(_branch(c >> 6, c & 63) for c in range(
 
 
 def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
-    """The wrist point (origin of joint 5) in joint-1 coordinates, ``(K, 3)``, vectorised."""
+    """The wrist point (where axis 5 passes nearest axis 4) in joint-1 coordinates, ``(K, 3)``, vectorised."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     g = _geometry(robot)
     v = np.broadcast_to(g.P[3], (len(Q), 3))

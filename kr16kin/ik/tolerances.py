@@ -35,6 +35,11 @@ class Tolerances:
             the stretched or folded arm exactly.
         reach: [-] an elbow (or UR shoulder) cosine up to ``1 + reach`` is clipped onto 1
             (stretched arm), beyond it the pose is out of reach.
+        reach_snapped: [-] the same on a snapped family model, which may miss a pose the exact
+            model reaches by up to the snap distance (Newton refinement decides).
+        snap_seed: [-] on a snapped family model, elbow and shoulder cosines are kept this far
+            inside +-1, so that the two roots of a (near) double root are distinct starts for
+            the refinement (from the double root itself, Newton steps cannot move off it).
         singular: [-] below this sine a branch is flagged ``singular``.
         limit: [rad] a solution this far outside a limit is at the limit (clipped onto it).
         limit_flag: [rad] ``within_limits`` is True up to this far outside.
@@ -56,6 +61,8 @@ class Tolerances:
     refine_iterations: int = 12
     exact: float = 1e-12
     reach: float = 1e-10
+    reach_snapped: float = 1e-3
+    snap_seed: float = 1e-6
     singular: float = 1e-6
     limit: float = 1e-10
     limit_flag: float = 1e-12

@@ -35,6 +35,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
     """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6), robot convention."""
     p, off, sg = c[_L.opw], c[_L.offsets], c[_L.signs]
     exact, reach, singular = c[_L.tol_exact], c[_L.tol_reach], c[_L.tol_singular]
+    dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
     a1, a2, b, c1, c2, c3, c4 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     Cx = T[0, 3] - c4 * T[0, 2]
     Cy = T[1, 3] - c4 * T[1, 2]
@@ -68,7 +69,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
         nx = cx1 - a1
         D = (nx * nx + nz * nz - c2 * c2 - k * k) / (2.0 * c2 * k)
         ok = abs(D) <= 1.0 + reach and m2 >= 0.0
-        D = min(1.0, max(-1.0, D))
+        D = min(dmax, max(-dmax, D))
         bacos = math.acos(D)
         sacos = math.sqrt((1.0 - D) * (1.0 + D))  # 1 - D is exact near the stretched arm (D close to 1)
         base2 = math.atan2(nx, nz)

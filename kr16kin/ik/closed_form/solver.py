@@ -123,11 +123,14 @@ class AnalyticSolver:
         fam, robot = self.family, self.robot
         lo, hi = robot.lower, robot.upper
         tcp_end = fam.T_family_tip @ robot.tool
+        tols = TOL.fields()
+        if fam.refined:  # the snapped model may miss a pose the exact one reaches: refinement decides
+            tols["tol_reach"] = TOL.reach_snapped
         return layout.pack(
             **chain_fields(robot), pre=np.linalg.inv(fam.T_base_family),
             post=np.linalg.inv(robot.tool) @ np.linalg.inv(fam.T_family_tip), tcp_end=tcp_end[:3, 3], lo=lo, hi=hi,
             maxrep=1 + np.floor((hi - lo + 2 * TOL.limit) / _TWO_PI), order=fam.order, refined=float(fam.refined),
-            **{k: v for k, v in TOL.fields().items() if k != "tol_label_tie"}, **fam.type.kernel_fields(fam.params))
+            **{k: v for k, v in tols.items() if k != "tol_label_tie"}, **fam.type.kernel_fields(fam.params))
 
     # ------------------------------------------------------------------ single pose
 

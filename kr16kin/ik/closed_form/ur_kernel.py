@@ -64,6 +64,7 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
     al_a, al_b, L1, L2, sg3, sg4 = c[_L.al_a], c[_L.al_b], c[_L.L1], c[_L.L2], c[_L.sg3], c[_L.sg4]
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
     w_exact, w_near = c[_L.tol_ur_wrist_exact], c[_L.tol_ur_wrist_near]
+    dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
     phi5 = math.atan2(B, A)
     sqR = math.sqrt(Rr2)
     ru = math.hypot(ux, uy)
@@ -84,7 +85,7 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
     on_axis = r < exact
     ratio = 0.0 if on_axis else delta / r
     ok1 = abs(ratio) <= 1.0 + reach
-    ac1 = math.acos(min(1.0, max(-1.0, ratio)))
+    ac1 = math.acos(min(dmax, max(-dmax, ratio)))
     phi = q1_free if on_axis else math.atan2(vy, vx)
     sin1 = 0.0 if on_axis else math.sin(ac1)
     # axis 6 of the target in the base frame
@@ -172,7 +173,7 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 ty = cy + sp * ux + cp * uy
                 k = (tx * tx + ty * ty - LL) / (2.0 * L1 * L2)
             ok = ok1 and abs(k) <= 1.0 + (reach if k > 0 else reach * fold)
-            ac3 = math.acos(min(1.0, max(-1.0, k)))
+            ac3 = math.acos(min(dmax, max(-dmax, k)))
             sine = min(sin1, math.sin(ac3), math.sin(ac5))
             at = math.atan2(ty, tx)
             for e in range(2):
