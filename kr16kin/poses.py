@@ -19,11 +19,11 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
+from .jit import njit
 
 __all__ = [
     "pose",
@@ -35,10 +35,16 @@ __all__ = [
     "orientation_distance",
     "pose_distance",
     "ORTHONORMAL_TOL",
+    "PROJECTION_TOL",
+    "project_rotations",
 ]
 
-#: How far ``R.T @ R`` may be from the identity (Frobenius norm) for a rotation to be accepted.
-ORTHONORMAL_TOL = 1e-6
+#: How far ``R.T @ R`` may be from the identity (Frobenius norm) for a rotation to be accepted:
+#: any rotation written with 6 decimals and read back is (rounding moves it by up to 3e-6).
+ORTHONORMAL_TOL = 1e-5
+#: Accepted rotations farther than this from orthonormal are projected onto SO(3) (a pose read
+#: back from text with 6 decimals is ~1e-6 off; one made by multiplying rotations is ~1e-16 off).
+PROJECTION_TOL = 1e-14
 
 
 def _finite(a: NDArray, what: str) -> NDArray:
@@ -88,9 +94,10 @@ def pose(
 
 def _check_rotations(T: NDArray, what: str) -> None:
     R = T[..., :3, :3]
-    err = np.linalg.norm(np.swapaxes(R, -1, -2) @ R - np.eye(3), axis=(-2, -1))
-    det = np.linalg.det(R)
-    bad = (err > ORTHONORMAL_TOL) | (det < 0)
+    with np.errstate(over="ignore", invalid="ignore"):  # huge entries: inf or NaN, refused below
+        err = np.linalg.norm(np.swapaxes(R, -1, -2) @ R - np.eye(3), axis=(-2, -1))
+        det = np.linalg.det(R)
+    bad = ~(err <= ORTHONORMAL_TOL) | ~(det > 0)  # NaN (overflowing entries) is bad too
     if np.any(bad):
         i = int(np.flatnonzero(bad.ravel())[0])
         e, d = float(np.ravel(err)[i]), float(np.ravel(det)[i])
@@ -104,11 +111,27 @@ def _check_rotations(T: NDArray, what: str) -> None:
         raise InputError(f"{what}: last row must be [0, 0, 0, 1], got {np.array2string(bottom)}")
 
 
+def project_rotations(T: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``T`` (``(..., 4, 4)``, rotations accepted by the checks) with each rotation replaced, in
+    place, by its polar factor (the nearest rotation in the Frobenius norm, by SVD) where it is
+    more than :data:`PROJECTION_TOL` from orthonormal; returns ``T``."""
+    R = T[..., :3, :3]
+    err = np.linalg.norm(np.swapaxes(R, -1, -2) @ R - np.eye(3), axis=(-2, -1))
+    far = err > PROJECTION_TOL
+    if np.any(far):
+        U, _, Vt = np.linalg.svd(R[far])
+        R[far] = U @ Vt
+    return T
+
+
 @njit(cache=True)
-def _pose_ok(T: NDArray[np.float64]) -> bool:
+def _pose_ok(T: NDArray[np.float64]) -> bool:  # pragma: no cover - compiled
     """True when the 4x4 ``T`` is certainly a valid pose: finite, ``|R^T R - I|_F <= ORTHONORMAL_TOL``,
-    ``det R > 0``, last row exactly ``[0, 0, 0, 1]``. False means "check with numpy" (which
-    raises with the full message, or accepts a last row within 1e-12)."""
+    ``det R > 0``, last row exactly ``[0, 0, 0, 1]``; its rotation is then projected onto SO(3) in
+    place when more than :data:`PROJECTION_TOL` from orthonormal (Newton-Schulz iteration
+    ``R <- R (3 I - R^T R) / 2``, which converges quadratically to the polar factor: 1e-6 ->
+    1e-12 -> rounding). False means "check with numpy" (which raises with the full message, or
+    accepts a last row within 1e-12)."""
     s = 0.0
     for r in range(4):
         for c in range(4):
@@ -122,7 +145,39 @@ def _pose_ok(T: NDArray[np.float64]) -> bool:
             err += g * g if i == j else 2.0 * g * g
     det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
            + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
-    return err <= ORTHONORMAL_TOL * ORTHONORMAL_TOL and det > 0.0
+    if not (err <= ORTHONORMAL_TOL * ORTHONORMAL_TOL and det > 0.0):
+        return False
+    G = np.empty((3, 3))
+    R = np.empty((3, 3))
+    for _ in range(6):
+        if err <= PROJECTION_TOL * PROJECTION_TOL:
+            break
+        for i in range(3):
+            for j in range(3):
+                G[i, j] = -0.5 * (T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j])
+            G[i, i] += 1.5
+        for r in range(3):
+            for j in range(3):
+                R[r, j] = T[r, 0] * G[0, j] + T[r, 1] * G[1, j] + T[r, 2] * G[2, j]
+        err = 0.0
+        for r in range(3):
+            for j in range(3):
+                T[r, j] = R[r, j]
+        for i in range(3):
+            for j in range(i, 3):
+                g = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j] - (1.0 if i == j else 0.0)
+                err += g * g if i == j else 2.0 * g * g
+    return True
+
+
+@njit(cache=True)
+def _poses_ok(T: NDArray[np.float64]) -> bool:  # pragma: no cover - compiled
+    """:func:`_pose_ok` on every pose of ``T`` ``(N, 4, 4)`` (the same check as a single pose gets)."""
+    ok = True
+    for n in range(T.shape[0]):
+        if not _pose_ok(T[n]):
+            ok = False
+    return ok
 
 
 _F64 = np.dtype(np.float64)
@@ -131,7 +186,11 @@ _F64 = np.dtype(np.float64)
 def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
     """Return ``target`` as a validated 4x4 float array (always a copy).
 
-    Accepts a 4x4 array-like or a :class:`pinocchio.SE3`.
+    Accepts a 4x4 array-like or a :class:`pinocchio.SE3`. A rotation within
+    :data:`ORTHONORMAL_TOL` of orthonormal is accepted and, when more than
+    :data:`PROJECTION_TOL` off (a pose read back from text with 6 decimals), replaced by the
+    nearest rotation (polar decomposition): the pose returned, and what solvers measure their
+    residuals against, is that projection.
 
     Raises:
         InputError: not 4x4, NaN/inf, a non-orthonormal rotation or a bad last row.
@@ -150,33 +209,28 @@ def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
     if not _pose_ok(T):
         _finite(T, what)
         _check_rotations(T, what)
+        project_rotations(T)
     return T
 
 
 def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
-    """Return ``targets`` as a validated ``(N, 4, 4)`` array (a single pose gives N = 1)."""
+    """Return ``targets`` as a validated ``(N, 4, 4)`` array (a single pose gives N = 1, always a
+    copy): each pose checked and projected exactly as :func:`as_pose` does.
+
+    Raises:
+        InputError: not ``(N, 4, 4)``, or a pose :func:`as_pose` would refuse (the message names it).
+    """
     if isinstance(targets, (list, tuple)) and targets and hasattr(targets[0], "homogeneous"):
         targets = [t.homogeneous for t in targets]
-    T = np.array(targets, dtype=float)
+    T = np.array(targets, dtype=float, order="C")
     if T.ndim == 2:
         T = T[None]
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise InputError(f"{what} must have shape (N, 4, 4), got {T.shape}")
-    if not np.isfinite(T.sum()):
+    if not _poses_ok(T):  # the compiled check of each pose; any doubt: numpy, with the full message
         _finite(T, what)
-    # |R^T R - I|_F and det(R) on (N,) columns (cheaper than batched 3x3 products and det);
-    # any doubt falls through to the numpy checks, which raise with the full message.
-    R = [[T[:, r, c] for c in range(3)] for r in range(3)]
-    err2 = np.zeros(T.shape[0])
-    for i in range(3):
-        for j in range(i, 3):
-            g = R[0][i] * R[0][j] + R[1][i] * R[1][j] + R[2][i] * R[2][j] - float(i == j)
-            err2 += g * g if i == j else 2.0 * g * g
-    det = (R[0][0] * (R[1][1] * R[2][2] - R[1][2] * R[2][1]) - R[0][1] * (R[1][0] * R[2][2] - R[1][2] * R[2][0])
-           + R[0][2] * (R[1][0] * R[2][1] - R[1][1] * R[2][0]))
-    if ((err2 > ORTHONORMAL_TOL**2).any() or (det <= 0).any()
-            or (np.abs(T[:, 3] - (0.0, 0.0, 0.0, 1.0)) > 1e-12).any()):
         _check_rotations(T, what)
+        project_rotations(T)
     return T
 
 

@@ -495,6 +495,17 @@ class Robot:
         result = s.solve(T, q_seed=seed, **options)
         return result.sorted_by(seed) if seed is not None else result
 
+    @property
+    def family(self) -> Any:
+        """The closed-form IK family of this arm (:class:`kr16kin.ik.closed_form.family.Family`):
+        its kind, parameters, and whether it is exact or was snapped (``refined``, ``snap``: how
+        far the snapped model is from this one), proven by FK when the solver was built.
+
+        Raises:
+            KinematicsError: no closed-form family fits (the message says why each was refused).
+        """
+        return solver_for(self, "analytic").family
+
     def ik_batch(self, targets: Any, **options: Any) -> Any:
         """Closed-form IK of ``(N, 4, 4)`` targets: every geometric branch, ``(N, 8, 6)``.
 

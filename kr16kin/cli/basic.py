@@ -50,8 +50,6 @@ def info_dict(robot) -> dict:
 def family_dict(robot) -> dict:
     """The closed-form family :func:`kr16kin.ik.closed_form.detect.detect` finds and its derived parameters,
     or why none fits (``kind`` None)."""
-    from dataclasses import asdict
-
     from ..errors import KinematicsError
     from ..ik.closed_form.detect import detect
 
@@ -59,12 +57,7 @@ def family_dict(robot) -> dict:
         fam = detect(robot)
     except KinematicsError as exc:
         return {"kind": None, "reason": str(exc)}
-    params = fam.params.as_dict() if hasattr(fam.params, "as_dict") else asdict(fam.params)
-    out = {"kind": fam.kind, "params": {k: list(v) if isinstance(v, tuple) else v for k, v in params.items()}}
-    if fam.kind == "opw":
-        out["T_base_family"] = fam.T_base_family.tolist()
-        out["T_family_tip"] = fam.T_family_tip.tolist()
-    return out
+    return {**fam.as_dict(), "summary": fam.describe()}
 
 
 def info(args: argparse.Namespace) -> int:
@@ -97,6 +90,7 @@ def info(args: argparse.Namespace) -> int:
         else:
             shown = f"{v:.6g}  [m]"
         print(f"  {key:<17}{shown}")
+    print(f"  {fam['summary']}")
     return 0
 
 

@@ -116,7 +116,31 @@ class AnalyticSolver:
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
         self._single(self._c, T0, 0.0, 0.0, True)
-        self.solve_batch(T0[None])
+        t0 = time.perf_counter()
+        self._check_round_trip()
+        object.__setattr__(self.family, "check_time_s", self.family.check_time_s + time.perf_counter() - t0)
+
+    def _check_round_trip(self) -> None:
+        """Check 9: on the sample of check 8, every pose's generating configuration is among the
+        compiled inverse's valid branches (what check 8, on the forward model alone, cannot see:
+        constants of the inverse derived wrongly).
+
+        Raises:
+            KinematicsError: a configuration is not found (the message gives how far the nearest is).
+        """
+        from ...errors import KinematicsError
+        from .detect import _sample
+
+        Q = _sample(self.robot)
+        b = self.solve_batch(self.robot.fk_batch(Q), limits=False)
+        d = np.abs(np.pi - np.mod(np.pi - (b.solutions - Q[:, None]), _TWO_PI)).max(-1)
+        d = np.where(b.valid, d, np.inf).min(1)
+        if not (d <= 1e-6).all():
+            k = int(np.argmax(d))
+            raise KinematicsError(
+                f"{self.robot.name}: check 9 failed: the {self.family.kind.upper()} closed form does not return the "
+                f"configuration {np.round(Q[k], 4).tolist()} its pose was made from (nearest valid branch "
+                f"{d[k]:.3g} rad away)")
 
     def _constants(self, layout) -> NDArray[np.float64]:
         """The kernels' constant vector (``layout``: :data:`.kernels.COMMON` plus the family's fields)."""
