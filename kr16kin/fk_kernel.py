@@ -11,7 +11,7 @@ Generic in the chain (any number of revolute joints, any axes); configurations a
 one at a time in scalar code (no temporaries), which removes the fixed cost of the numpy
 paths on small batches (the swarms of the Bees Algorithm) and is faster on large ones too.
 
-Compiled on first use and cached on disk (``cache=True``); imported lazily by the robot so
+Compiled on first use and cached on disk (``cache=True``, :mod:`kr16kin.jit`); imported lazily by the robot so
 that ``import kr16kin`` does not load numba.
 """
 
@@ -20,7 +20,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from .jit import njit
 
 __all__ = ["fk_batch"]
 

@@ -76,8 +76,9 @@ from typing import Callable, Literal
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
+
+from ..jit import njit
 
 __all__ = ["BeesParameters", "BeesResult", "PRESETS", "Relocation", "StopReason", "minimize"]
 
