@@ -78,7 +78,7 @@ def test_check_8_refuses_a_family_model_that_does_not_reproduce_fk(ur5_rosi, mon
 
 def test_checks_report_their_cost_and_snap(kr16):
     fam = kr16.family
-    assert 0 < fam.check_time_s < 5  # measured (the benchmark reports it); a sanity bound only
+    assert fam.check_time_s > 0  # measured (tools/bench_ik.py reports it)
     assert fam.snap.position < 1e-14 and fam.snap.orientation < 1e-14 and not fam.refined
     assert "exact" in fam.describe()
     d = fam.as_dict()

@@ -28,7 +28,9 @@ def wrapped(a):
     return np.pi - np.mod(np.pi - np.asarray(a), 2 * np.pi)
 
 
-TINY = [0.0, 1e-17, -1e-17, 6e-17, -6e-17, 1e-15, -1e-15, 1e-13, -1e-13, 1e-9, -1e-9, 1e-7, -1e-7, 1.4e-6, -1.4e-6]
+# at and around the boundaries, and on both sides of the tie band (TOL.label_tie = 1e-7), away from its edge
+TINY = [0.0, 1e-17, -1e-17, 6e-17, -6e-17, 1e-15, -1e-15, 1e-13, -1e-13, 1e-9, -1e-9, 9e-8, -9e-8, 1.1e-7, -1.1e-7,
+        1.4e-6, -1.4e-6]
 
 
 def _wrist_on_a1(robot, q):

@@ -121,7 +121,8 @@ def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
 
     ``back``: ``w . forward < -tie``; ``up``: ``wrap(q3 - phi) >= -tie`` (or within ``tie`` of
     the folded arm at ``-pi``); ``flip``: ``wrap(q5) <= tie``; turn bit ``i``: ``q[i] < 0``.
-    Values within ``tie`` of a boundary are ties, decided the same way by every solver.
+    Values within ``tie`` (``TOL.label_tie``) of a boundary are ties, decided the same way by
+    every solver.
     """
     back = wx * fx + wy * fy + wz * fz < -tie
     d = wrap(q[2] - phi)

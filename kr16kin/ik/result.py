@@ -17,11 +17,12 @@ closed-form kernels, both compile down to :func:`kr16kin.ik.chain_kernels.label_
 * wrist ``noflip``/``flip``: ``wrap(A5) > 0`` or ``<= 0``. KUKA Status bit 2 is 1 for ``flip``.
 * KUKA Turn: bit i-1 is 1 when joint i is negative.
 
-Ties: a value within ``TOL.label_tie`` (1e-12 rad or m) of a boundary (the stretched or
+Ties: a value within ``TOL.label_tie`` (1e-7 rad or m) of a boundary (A3 at the stretched or
 folded arm, A5 = 0, the wrist point on the A1 axis) is a tie, broken the same way by every
-solver: ``up``, ``flip``, ``front``. Two solutions that differ only by rounding at such a
-boundary therefore get the same label (and are within ``TOL.duplicate``, so a solver
-returns one of them).
+solver: ``front``, ``up``, ``flip``. There the two branches meet (a double root or a
+continuum of solutions): configurations closer than this to the boundary are, to the
+solvers' accuracy, on it, and two solutions that differ by rounding or by a numeric solver's
+convergence get the same label.
 """
 
 from __future__ import annotations

@@ -40,13 +40,18 @@ class Tolerances:
         snap_seed: [-] on a snapped family model, elbow and shoulder cosines are kept this far
             inside +-1, so that the two roots of a (near) double root are distinct starts for
             the refinement (from the double root itself, Newton steps cannot move off it).
+        double_root: [-] below this sine of a double-root angle (the elbow at the stretched or
+            folded arm, the UR shoulder) the two roots are one solution: rounding in a target
+            splits a double root by up to ~sqrt(eps) ~ 1e-8 rad, farther apart (a pose made at
+            A3 = phi + 1e-6) they are two.
         singular: [-] below this sine a branch is flagged ``singular``.
         limit: [rad] a solution this far outside a limit is at the limit (clipped onto it).
         limit_flag: [rad] ``within_limits`` is True up to this far outside.
         duplicate: [rad] solutions closer than this (max over joints) are one solution.
         label_tie: [rad, m] where a branch label is decided (A3 at the stretched-arm angle,
             A5 at 0, the wrist point on the A1 axis), values within this of the boundary are
-            ties: ``up``, ``flip``, ``front``.
+            ties: ``up``, ``flip``, ``front`` (the double-root tolerance: closer, the two
+            branches are one solution).
         ur_wrist_exact: [-] UR wrist sine under which A6 is free.
         ur_wrist_near: [-] UR wrist sine under which A6 may be nudged back into the elbow's reach.
     """
@@ -63,11 +68,12 @@ class Tolerances:
     reach: float = 1e-10
     reach_snapped: float = 1e-3
     snap_seed: float = 1e-6
+    double_root: float = 1e-7
     singular: float = 1e-6
     limit: float = 1e-10
     limit_flag: float = 1e-12
     duplicate: float = 1e-7
-    label_tie: float = 1e-12
+    label_tie: float = 1e-7
     ur_wrist_exact: float = 1e-13
     ur_wrist_near: float = 1e-6
 

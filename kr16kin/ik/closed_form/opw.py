@@ -31,10 +31,9 @@ Branch order (fixed): index ``4 * shoulder + 2 * elbow + wrist`` with shoulder 0
 elbow 0 = ``beta >= 0``, wrist 0 = ``theta5 >= 0``. A missing branch is NaN. Singular cases:
 wrist centre on the A1 axis (``theta1`` free: the caller's value is used), ``theta5 = 0``
 (only ``theta4 + theta6`` matters: the caller's ``theta4`` is kept), stretched/folded elbow
-(``|cos beta| = 1`` once clipped: both elbow slots equal). Near the stretched arm the two
-elbow roots ``+-beta`` stay distinct down to rounding (a pose made at A3 = phi + 1e-6 gives
-both phi +- 1e-6): only solutions within ``TOL.duplicate`` of each other are merged, by the
-solver. Angles are returned wrapped to (-pi, pi] in the robot's convention.
+(``|sin beta|`` under ``TOL.double_root``, 1e-7: the double root that rounding in the target
+splits by up to ~1e-8; both elbow slots equal). Farther from the stretched arm the two elbow
+roots ``+-beta`` are kept (a pose made at A3 = phi + 1e-6 gives both phi +- 1e-6). Angles are returned wrapped to (-pi, pi] in the robot's convention.
 
 Derivation of the parameters from a model (:func:`derive`, the family interface of
 :mod:`.family`): on the zero-pose geometry, 1. A2 perpendicular to A1; 2. A3 parallel to A2;
@@ -184,6 +183,7 @@ def inverse(
     D = (nx**2 + nz**2 - p.c2**2 - k**2) / (2 * p.c2 * k)
     ok = (np.abs(D) <= 1 + TOL.reach) & (m2 >= 0)[:, None]
     D = np.clip(D, -1.0, 1.0)
+    D = np.where(np.sqrt((1.0 - D) * (1.0 + D)) < TOL.double_root, np.sign(D), D)  # a double root: one solution
     beta = np.arccos(D)[:, :, None] * np.array([1.0, -1.0])  # equal when |D| = 1: both slots hold it
     sb, cb = np.sin(beta), np.cos(beta)
     th3 = beta - psi3
@@ -344,7 +344,11 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[OPWParameters, NDArray, NDArray
 
 def kernel_fields(p: OPWParameters) -> dict[str, Any]:
     """The OPW kernel's constants (:data:`kr16kin.ik.closed_form.opw_kernel.LAYOUT`)."""
-    return {"opw": [p.a1, p.a2, p.b, p.c1, p.c2, p.c3, p.c4], "offsets": p.offsets, "signs": p.sign_corrections}
+    k = float(np.hypot(p.a2, p.c3))  # > 0 and c2 > 0 on any arm with an elbow
+    elbow = [k, float(np.arctan2(p.a2, p.c3)), p.c3 / k if k else 1.0, p.a2 / k if k else 0.0,
+             1.0 / (2.0 * p.c2 * k) if k and p.c2 else 0.0]
+    return {"opw": [p.a1, p.a2, p.b, p.c1, p.c2, p.c3, p.c4], "offsets": p.offsets, "signs": p.sign_corrections,
+            "elbow": elbow}
 
 
 def _kernels() -> tuple[Any, Any, Any]:

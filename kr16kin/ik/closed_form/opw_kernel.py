@@ -9,10 +9,15 @@ pose by pose in scalar code, and its single-pose and batched entries.
   and reproduces the target": each slot's residuals measured by :func:`residuals`, the OPW
   model's own forward kinematics evaluated at the slot's joint values (fresh sines and
   cosines), which check 8 of :mod:`.detect` proved equal to the robot's FK to
-  ``TOL.family_fk`` at load; a snapped family is refined and measured on the robot's chain.
+  ``TOL.family_fk`` at load. Where the stored joint values are the derived angles (checked
+  joint by joint, up to whole turns), the model is evaluated with the cosines and sines the
+  derivation found for them (no new trigonometry: what keeps the residual within the batch's
+  time); a value clipped onto a limit is evaluated afresh. A snapped family is refined and
+  measured on the robot's chain.
 
 Constants: one vector of layout :data:`LAYOUT` (:data:`.kernels.COMMON` plus the OPW lengths
-``a1, a2, b, c1, c2, c3, c4``, the joint offsets and the sign corrections).
+``a1, a2, b, c1, c2, c3, c4``, the joint offsets, the sign corrections, and ``elbow``:
+``k = hypot(a2, c3)``, ``psi3 = atan2(a2, c3)``, its cosine and sine, ``1 / (2 c2 k)``).
 """
 
 from __future__ import annotations
@@ -26,13 +31,58 @@ from . import kernels as K
 
 __all__ = ["LAYOUT", "raw", "single", "batch", "residuals"]
 
-LAYOUT = K.COMMON.extend("opw", opw=7, offsets=6, signs=6)
+LAYOUT = K.COMMON.extend("opw", opw=7, offsets=6, signs=6, elbow=5)
 _L = LAYOUT.at
+
+
+#: Columns of the ``trig`` rows of :func:`_raw`: the six paper angles, then cosine and sine of
+#: t1, t2, t2 + t3, t4, t5, t6.
+TRIG = 18
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _store_trig(trig, i, th1, th2, th3, th4, th5, th6, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10,
+                M11, wsing):
+    """``trig[i]`` and ``trig[i + 1]`` (the flipped wrist) of :func:`_raw`, the wrist's cosines and
+    sines from the rotation ``M`` they were read from (atan2's arguments, normalised by the
+    identities of a rotation's entries)."""
+    c5, sn5 = M22, s5  # s5^2 + M22^2 = 1: a column of the rotation M
+    if wsing:
+        sn4, c4 = K.sincos(th4)
+        c5, sn5 = (1.0, 0.0) if M22 >= 0 else (-1.0, 0.0)
+    else:
+        c4, sn4 = M02 / s5, M12 / s5
+    if M22 >= 0:  # t6 = sigma - t4; |(M00 + M11, M10 - M01)| = 1 + M22
+        r = 1.0 / (1.0 + M22)
+        x, y = (M00 + M11) * r, (M10 - M01) * r
+        c6, sn6 = x * c4 + y * sn4, y * c4 - x * sn4
+    else:  # t6 = t4 - delta; |(M00 - M11, M10 + M01)| = 1 - M22
+        r = 1.0 / (1.0 - M22)
+        x, y = -(M00 - M11) * r, -(M10 + M01) * r
+        c6, sn6 = c4 * x + sn4 * y, sn4 * x - c4 * y
+    for f in range(2):
+        t = trig[i + f]
+        t[0], t[1], t[2] = th1, th2, th3
+        t[6], t[7], t[8], t[9], t[10], t[11] = ct1, st1, ca2, sa2, cp, sp
+        if f == 0 or wsing:
+            t[3], t[4], t[5] = th4, th5, th6
+            t[12], t[13], t[14], t[15], t[16], t[17] = c4, sn4, c5, sn5, c6, sn6
+        else:  # (t4 + pi, -t5, t6 + pi)
+            t[3], t[4], t[5] = th4 + math.pi, -th5, th6 + math.pi
+            t[12], t[13], t[14], t[15], t[16], t[17] = -c4, -sn4, c5, -sn5, -c6, -sn6
 
 
 @njit(cache=True, error_model="numpy")
 def raw(c, T, q1_free, q4_free, Q, valid, sing):
     """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6), robot convention."""
+    _raw(c, T, q1_free, q4_free, Q, valid, sing, np.empty((1, 1)), False)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
+    """:func:`raw`; with ``want_trig``, also ``trig[i]`` := the paper angles ``t1..t6`` of branch
+    ``i`` and the cosines and sines the derivation found for ``t1, t2, t2 + t3, t4, t5, t6``
+    (:data:`TRIG`), from which :func:`_trig_residual` recomposes its pose without new sines."""
     p, off, sg = c[_L.opw], c[_L.offsets], c[_L.signs]
     exact, reach, singular = c[_L.tol_exact], c[_L.tol_reach], c[_L.tol_singular]
     dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
@@ -47,18 +97,17 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
         m2 = 0.0
     m = math.sqrt(m2) if m2 > 0.0 else 0.0
     on_axis = rho < exact
-    base = q1_free * sg[0] - off[0] if on_axis else math.atan2(Cy, Cx)
-    k = math.hypot(a2, c3)
-    psi3 = math.atan2(a2, c3)
-    cpsi, spsi = (c3 / k, a2 / k) if k > 0.0 else (1.0, 0.0)
+    el = c[_L.elbow]
+    k, psi3, cpsi, spsi, inv2ck = el[0], el[1], el[2], el[3], el[4]
     nz = Cz - c1
     for s in range(2):
         cx1 = m if s == 0 else -m
-        th1 = base - math.atan2(b, cx1)
         if on_axis or m2 < 0.0:
+            th1 = (q1_free * sg[0] - off[0] if on_axis else math.atan2(Cy, Cx)) - math.atan2(b, cx1)
             st1, ct1 = K.sincos(th1)
-        else:  # cos/sin(atan2(Cy, Cx) - atan2(b, cx1)), hypot(b, cx1) = rho
+        else:  # th1 = atan2(Cy, Cx) - atan2(b, cx1), by angle subtraction (hypot(b, cx1) = rho)
             ct1, st1 = (Cx * cx1 + Cy * b) / rho2, (Cy * cx1 - Cx * b) / rho2
+            th1 = math.atan2(st1, ct1)
         # rows of Rz(th1)^T R: u (x), v (y); R's third row is T[2, :3]
         u0 = ct1 * T[0, 0] + st1 * T[1, 0]
         u1 = ct1 * T[0, 1] + st1 * T[1, 1]
@@ -67,31 +116,32 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
         v1 = -st1 * T[0, 1] + ct1 * T[1, 1]
         v2 = -st1 * T[0, 2] + ct1 * T[1, 2]
         nx = cx1 - a1
-        D = (nx * nx + nz * nz - c2 * c2 - k * k) / (2.0 * c2 * k)
+        D = (nx * nx + nz * nz - c2 * c2 - k * k) * inv2ck
         ok = abs(D) <= 1.0 + reach and m2 >= 0.0
         D = min(dmax, max(-dmax, D))
-        bacos = math.acos(D)
         sacos = math.sqrt((1.0 - D) * (1.0 + D))  # 1 - D is exact near the stretched arm (D close to 1)
-        base2 = math.atan2(nx, nz)
+        if sacos < c[_L.tol_double_root]:  # stretched or folded: one solution, in both elbow slots
+            D, sacos = (1.0 if D > 0.0 else -1.0), 0.0
+        bacos = math.acos(D)
         r = math.sqrt(nx * nx + nz * nz)
         cB, sB = (nz / r, nx / r) if r > 0.0 else (1.0, 0.0)  # cos/sin(base2)
         for e in range(2):
             beta, sb = (bacos, sacos) if e == 0 else (-bacos, -sacos)
             th3 = beta - psi3
             gx, gy = c2 + k * D, k * sb
-            th2 = base2 - math.atan2(gy, gx)
-            # cos/sin of phi = th2 + th3 = base2 - gamma + beta - psi3, by angle addition
+            # th2 = atan2(nx, nz) - atan2(gy, gx) and phi = th2 + th3, by angle addition
             rg = math.sqrt(gx * gx + gy * gy)
             cg, sgm = (gx / rg, gy / rg) if rg > 0.0 else (1.0, 0.0)
-            ca, sa = cB * cg + sB * sgm, sB * cg - cB * sgm
-            ca, sa = ca * D - sa * sb, sa * D + ca * sb
+            ca2, sa2 = cB * cg + sB * sgm, sB * cg - cB * sgm  # cos/sin(th2)
+            th2 = math.atan2(sa2, ca2)
+            ca, sa = ca2 * D - sa2 * sb, sa2 * D + ca2 * sb
             cp, sp = ca * cpsi + sa * spsi, sa * cpsi - ca * spsi
             M00 = cp * u0 - sp * T[2, 0]
             M01 = cp * u1 - sp * T[2, 1]
             M02 = cp * u2 - sp * T[2, 2]
             M22 = sp * u2 + cp * T[2, 2]
             M10, M11, M12 = v0, v1, v2
-            s5 = math.hypot(M02, M12)
+            s5 = math.sqrt(M02 * M02 + M12 * M12)
             th5 = math.atan2(s5, M22)
             th4 = math.atan2(M12, M02)
             wsing = s5 < exact
@@ -110,6 +160,9 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
                 for j in range(6):
                     Q[i, j] = Q[i + 1, j] = np.nan
                 continue
+            if want_trig:
+                _store_trig(trig, i, th1, th2, th3, th4, th5, th6, ct1, st1, ca2, sa2, cp, sp, s5, M22,
+                            M02, M12, M00, M01, M10, M11, wsing)
             Q[i, 0] = Q[i + 1, 0] = K.wrap((th1 + off[0]) * sg[0])
             Q[i, 1] = Q[i + 1, 1] = K.wrap((th2 + off[1]) * sg[1])
             Q[i, 2] = Q[i + 1, 2] = K.wrap((th3 + off[2]) * sg[2])
@@ -140,59 +193,134 @@ def single(c, target, q1_free, q4_free, limits):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def residuals(c, Tt, Tf, Qn, res):
+def _forward_residual(p, off, sg, te, k, cpsi, spsi, q, Tt, Tf):
+    """TCP position [m] and rotation [rad] residuals of ``q`` by the OPW model's forward
+    kinematics (fresh sines and cosines of its joint values); ``p, off, sg`` the lengths,
+    offsets, sign corrections, ``te`` the TCP in the end frame, ``k, cpsi, spsi`` the elbow's
+    ``hypot(a2, c3)`` and the cosine and sine of ``atan2(a2, c3)``; ``Tt`` = ``pre @ target``
+    (the target in the family base frame), ``Tf`` its family end frame."""
+    a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
+    s1, cs1 = K.sincos(q[0] * sg[0] - off[0])
+    t2 = q[1] * sg[1] - off[1]
+    s2, cs2 = K.sincos(t2)
+    sp, cp = K.sincos(t2 + q[2] * sg[2] - off[2])
+    cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
+    cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
+    Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
+    r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
+    r10, r11, r12 = s1 * cp, cs1, s1 * sp
+    r20, r22 = -sp, cp
+    s4, c4_ = K.sincos(q[3] * sg[3] - off[3])
+    s5, c5 = K.sincos(q[4] * sg[4] - off[4])
+    s6, c6 = K.sincos(q[5] * sg[5] - off[5])
+    e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
+    e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
+    e20, e21, e22 = -s5 * c6, s5 * s6, c5
+    m00 = r00 * e00 + r01 * e10 + r02 * e20
+    m01 = r00 * e01 + r01 * e11 + r02 * e21
+    m02 = r00 * e02 + r01 * e12 + r02 * e22
+    m10 = r10 * e00 + r11 * e10 + r12 * e20
+    m11 = r10 * e01 + r11 * e11 + r12 * e21
+    m12 = r10 * e02 + r11 * e12 + r12 * e22
+    m20 = r20 * e00 + r22 * e20
+    m21 = r20 * e01 + r22 * e21
+    m22 = r20 * e02 + r22 * e22
+    # TCP: end frame (wrist centre + c4 along its z) then the TCP's offset te in that frame
+    dx = Cx + c4 * m02 + m00 * te[0] + m01 * te[1] + m02 * te[2] - Tt[0, 3]
+    dy = Cy + c4 * m12 + m10 * te[0] + m11 * te[1] + m12 * te[2] - Tt[1, 3]
+    dz = Cz + c4 * m22 + m20 * te[0] + m21 * te[1] + m22 * te[2] - Tt[2, 3]
+    tr = m00 * Tf[0, 0] + m10 * Tf[1, 0] + m20 * Tf[2, 0] + m01 * Tf[0, 1] + m11 * Tf[1, 1] + m21 * Tf[2, 1] \
+        + m02 * Tf[0, 2] + m12 * Tf[1, 2] + m22 * Tf[2, 2]
+    x = m02 * Tf[0, 1] + m12 * Tf[1, 1] + m22 * Tf[2, 1] - (m01 * Tf[0, 2] + m11 * Tf[1, 2] + m21 * Tf[2, 2])
+    y = m00 * Tf[0, 2] + m10 * Tf[1, 2] + m20 * Tf[2, 2] - (m02 * Tf[0, 0] + m12 * Tf[1, 0] + m22 * Tf[2, 0])
+    z = m01 * Tf[0, 0] + m11 * Tf[1, 0] + m21 * Tf[2, 0] - (m00 * Tf[0, 1] + m10 * Tf[1, 1] + m20 * Tf[2, 1])
+    sn, cs = 0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0)  # sin and cos of the angle
+    # below 1e-4 rad, angle = sin/cos to 1e-12 relative (the residuals of a valid branch): no atan2
+    return math.sqrt(dx * dx + dy * dy + dz * dz), sn / cs if sn < 1e-4 and cs > 0.0 else math.atan2(sn, cs)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _trig_residual(p, te, k, cpsi, spsi, t, Tt, Tf):
+    """:func:`_forward_residual` from the cosines and sines a branch was derived with (``t``, a
+    :data:`TRIG` row of :func:`_raw`), no new trigonometry."""
+    a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
+    cs1, s1, cs2, s2, cp, sp = t[6], t[7], t[8], t[9], t[10], t[11]
+    cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
+    cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
+    Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
+    r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
+    r10, r11, r12 = s1 * cp, cs1, s1 * sp
+    r20, r22 = -sp, cp
+    c4_, s4, c5, s5, c6, s6 = t[12], t[13], t[14], t[15], t[16], t[17]
+    e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
+    e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
+    e20, e21, e22 = -s5 * c6, s5 * s6, c5
+    m00 = r00 * e00 + r01 * e10 + r02 * e20
+    m01 = r00 * e01 + r01 * e11 + r02 * e21
+    m02 = r00 * e02 + r01 * e12 + r02 * e22
+    m10 = r10 * e00 + r11 * e10 + r12 * e20
+    m11 = r10 * e01 + r11 * e11 + r12 * e21
+    m12 = r10 * e02 + r11 * e12 + r12 * e22
+    m20 = r20 * e00 + r22 * e20
+    m21 = r20 * e01 + r22 * e21
+    m22 = r20 * e02 + r22 * e22
+    # TCP: end frame (wrist centre + c4 along its z) then the TCP's offset te in that frame
+    dx = Cx + c4 * m02 + m00 * te[0] + m01 * te[1] + m02 * te[2] - Tt[0, 3]
+    dy = Cy + c4 * m12 + m10 * te[0] + m11 * te[1] + m12 * te[2] - Tt[1, 3]
+    dz = Cz + c4 * m22 + m20 * te[0] + m21 * te[1] + m22 * te[2] - Tt[2, 3]
+    tr = m00 * Tf[0, 0] + m10 * Tf[1, 0] + m20 * Tf[2, 0] + m01 * Tf[0, 1] + m11 * Tf[1, 1] + m21 * Tf[2, 1] \
+        + m02 * Tf[0, 2] + m12 * Tf[1, 2] + m22 * Tf[2, 2]
+    x = m02 * Tf[0, 1] + m12 * Tf[1, 1] + m22 * Tf[2, 1] - (m01 * Tf[0, 2] + m11 * Tf[1, 2] + m21 * Tf[2, 2])
+    y = m00 * Tf[0, 2] + m10 * Tf[1, 2] + m20 * Tf[2, 2] - (m02 * Tf[0, 0] + m12 * Tf[1, 0] + m22 * Tf[2, 0])
+    z = m01 * Tf[0, 0] + m11 * Tf[1, 0] + m21 * Tf[2, 0] - (m00 * Tf[0, 1] + m10 * Tf[1, 1] + m20 * Tf[2, 1])
+    sn, cs = 0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0)  # sin and cos of the angle
+    # below 1e-4 rad, angle = sin/cos to 1e-12 relative (the residuals of a valid branch): no atan2
+    return math.sqrt(dx * dx + dy * dy + dz * dz), sn / cs if sn < 1e-4 and cs > 0.0 else math.atan2(sn, cs)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def residuals(c, Tt, Tf, Qn, trig, res, slot, done):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6)
     by the OPW model's forward kinematics at its joint values; ``Tt`` = ``pre @ target`` (the
-    target in the family base frame), ``Tf`` its family end frame. NaN rows give NaN."""
+    target in the family base frame), ``Tf`` its family end frame; NaN rows give NaN.
+
+    Where each stored joint value is its branch's derived angle (``trig``, :func:`_raw`) up to
+    whole turns, to 1e-12 rad, the pose is recomposed from the cosines and sines the branch was
+    derived with (:func:`_trig_residual`: the same forward model, evaluated at the same angles
+    to rounding, without new trigonometry; the two wrist branches of an arm posture multiply
+    out to the same products, bit for bit, so the second reuses the first's residual);
+    otherwise (a value clipped onto a limit) from fresh sines and cosines of the stored values
+    (:func:`_forward_residual`). ``slot`` (8,) int and ``done`` (8,) bool: scratch.
+    """
     p, off, sg, te = c[_L.opw], c[_L.offsets], c[_L.signs], c[_L.tcp_end]
-    a1, a2, b, c1, c2, c3, c4 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
-    k = math.hypot(a2, c3)
-    cpsi, spsi = (c3 / k, a2 / k) if k > 0.0 else (1.0, 0.0)
-    pq0 = pq1 = pq2 = math.nan
-    r00 = r01 = r02 = r10 = r11 = r12 = r20 = r21 = r22 = Cx = Cy = Cz = 0.0
+    k, cpsi, spsi = c[_L.elbow][0], c[_L.elbow][2], c[_L.elbow][3]
+    inv_tp = 1.0 / (2.0 * math.pi)
+    for i in range(8):
+        done[i] = False  # per raw branch: measured, and linked
     for i in range(8):
         q = Qn[i]
         if q[0] != q[0]:
             res[i, 0] = res[i, 1] = np.nan
             continue
-        if not (q[0] == pq0 and q[1] == pq1 and q[2] == pq2):  # the arm: shared by the two wrist slots
-            pq0, pq1, pq2 = q[0], q[1], q[2]
-            t1, t2 = q[0] * sg[0] - off[0], q[1] * sg[1] - off[1]
-            s1, cs1 = K.sincos(t1)
-            s2, cs2 = K.sincos(t2)
-            sp, cp = K.sincos(t2 + q[2] * sg[2] - off[2])
-            cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
-            cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
-            Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
-            r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
-            r10, r11, r12 = s1 * cp, cs1, s1 * sp
-            r20, r21, r22 = -sp, 0.0, cp
-        s4, c4_ = K.sincos(q[3] * sg[3] - off[3])
-        s5, c5 = K.sincos(q[4] * sg[4] - off[4])
-        s6, c6 = K.sincos(q[5] * sg[5] - off[5])
-        e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
-        e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
-        e20, e21, e22 = -s5 * c6, s5 * s6, c5
-        m00 = r00 * e00 + r01 * e10 + r02 * e20
-        m01 = r00 * e01 + r01 * e11 + r02 * e21
-        m02 = r00 * e02 + r01 * e12 + r02 * e22
-        m10 = r10 * e00 + r11 * e10 + r12 * e20
-        m11 = r10 * e01 + r11 * e11 + r12 * e21
-        m12 = r10 * e02 + r11 * e12 + r12 * e22
-        m20 = r20 * e00 + r21 * e10 + r22 * e20
-        m21 = r20 * e01 + r21 * e11 + r22 * e21
-        m22 = r20 * e02 + r21 * e12 + r22 * e22
-        # TCP: end frame (wrist centre + c4 along its z) then the TCP's offset te in that frame
-        dx = Cx + c4 * m02 + m00 * te[0] + m01 * te[1] + m02 * te[2] - Tt[0, 3]
-        dy = Cy + c4 * m12 + m10 * te[0] + m11 * te[1] + m12 * te[2] - Tt[1, 3]
-        dz = Cz + c4 * m22 + m20 * te[0] + m21 * te[1] + m22 * te[2] - Tt[2, 3]
-        res[i, 0] = math.sqrt(dx * dx + dy * dy + dz * dz)
-        tr = m00 * Tf[0, 0] + m10 * Tf[1, 0] + m20 * Tf[2, 0] + m01 * Tf[0, 1] + m11 * Tf[1, 1] + m21 * Tf[2, 1] \
-            + m02 * Tf[0, 2] + m12 * Tf[1, 2] + m22 * Tf[2, 2]
-        x = m02 * Tf[0, 1] + m12 * Tf[1, 1] + m22 * Tf[2, 1] - (m01 * Tf[0, 2] + m11 * Tf[1, 2] + m21 * Tf[2, 2])
-        y = m00 * Tf[0, 2] + m10 * Tf[1, 2] + m20 * Tf[2, 2] - (m02 * Tf[0, 0] + m12 * Tf[1, 0] + m22 * Tf[2, 0])
-        z = m01 * Tf[0, 0] + m11 * Tf[1, 0] + m21 * Tf[2, 0] - (m00 * Tf[0, 1] + m10 * Tf[1, 1] + m20 * Tf[2, 1])
-        res[i, 1] = math.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0))
+        o = int(c[_L.order][i])
+        t = trig[o]
+        linked = True
+        for j in range(6):
+            d = (q[j] * sg[j] - off[j] - t[j]) * inv_tp
+            if abs(d - math.floor(d + 0.5)) > 1.6e-13:  # 1e-12 rad
+                linked = False
+                break
+        if not linked:
+            res[i, 0], res[i, 1] = _forward_residual(p, off, sg, te, k, cpsi, spsi, q, Tt, Tf)
+            continue
+        partner = o ^ 1  # the other wrist branch: its cosines and sines are these with signs flipped in
+        if done[partner]:  # pairs (the same products, bit for bit): the same residual
+            r = slot[partner]
+            res[i, 0], res[i, 1] = res[r, 0], res[r, 1]
+        else:
+            res[i, 0], res[i, 1] = _trig_residual(p, te, k, cpsi, spsi, t, Tt, Tf)
+        done[o] = True
+        slot[o] = i
 
 
 @njit(cache=True, error_model="numpy")
@@ -208,15 +336,18 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     sg = np.empty(8, np.bool_)
     refined = c[_L.refined] != 0.0
     pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
+    trig = np.empty((8, TRIG))
+    slot = np.empty(8, np.int64)
+    done = np.empty(8, np.bool_)
     for n in range(targets.shape[0]):
         K.mat4(pre, targets[n], Tt)
         K.mat4(Tt, post, Tf)
-        raw(c, Tf, 0.0, 0.0, R, v, sg)
+        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, not refined)
         if refined:
             K.refine_raw(c, targets[n], R, v)
         K.store_batch(c, n, R, v, sg, limits, Q, inl, sing)
         if refined:
             K.chain_residuals(c, targets[n], Q[n], res)
         else:
-            residuals(c, Tt, Tf, Q[n], res)
+            residuals(c, Tt, Tf, Q[n], trig, res, slot, done)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

@@ -121,9 +121,9 @@ class AnalyticSolver:
         object.__setattr__(self.family, "check_time_s", self.family.check_time_s + time.perf_counter() - t0)
 
     def _check_round_trip(self) -> None:
-        """Check 9: on the sample of check 8, every pose's generating configuration is among the
-        compiled inverse's valid branches (what check 8, on the forward model alone, cannot see:
-        constants of the inverse derived wrongly).
+        """Check 9: on the random configurations of check 8, every pose's generating configuration
+        is among the compiled inverse's valid branches (what check 8, on the forward model alone,
+        cannot see: constants of the inverse derived wrongly).
 
         Raises:
             KinematicsError: a configuration is not found (the message gives how far the nearest is).
@@ -131,7 +131,7 @@ class AnalyticSolver:
         from ...errors import KinematicsError
         from .detect import _sample
 
-        Q = _sample(self.robot)
+        Q = _sample(self.robot)[1:]  # not q = 0: singular on many arms (a continuum of solutions there)
         b = self.solve_batch(self.robot.fk_batch(Q), limits=False)
         d = np.abs(np.pi - np.mod(np.pi - (b.solutions - Q[:, None]), _TWO_PI)).max(-1)
         d = np.where(b.valid, d, np.inf).min(1)

@@ -260,7 +260,8 @@ def inverse(params: URParameters, T: ArrayLike, *, q1_free: ArrayLike | float = 
     on_axis = r < TOL.exact
     ratio = np.where(on_axis, 0.0, delta / np.where(on_axis, 1.0, r))
     ok1 = np.abs(ratio) <= 1.0 + TOL.reach
-    ac1 = np.arccos(np.clip(ratio, -1.0, 1.0))
+    r1 = np.clip(ratio, -1.0, 1.0)
+    ac1 = np.arccos(np.where((1.0 - r1) * (1.0 + r1) < TOL.double_root**2, np.sign(r1), r1))  # double root: one
     phi = np.where(on_axis, np.broadcast_to(np.asarray(q1_free, dtype=float), (N,)), np.arctan2(vy, vx))
     q1 = phi[:, None] + np.where(on_axis[:, None], 0.0, np.stack([ac1, -ac1], axis=1))  # (N, 2)
     c1, s1 = np.cos(q1), np.sin(q1)
@@ -348,7 +349,8 @@ def inverse(params: URParameters, T: ArrayLike, *, q1_free: ArrayLike | float = 
     a, b = A3 - A2, V0 - A3
     al_a, al_b = np.arctan2(a @ e2, a @ e1), np.arctan2(b @ e2, b @ e1)
     ok3 = np.abs(k) <= 1.0 + k_tol(k)
-    ac3 = np.arccos(np.clip(k, -1.0, 1.0))
+    k3 = np.clip(k, -1.0, 1.0)
+    ac3 = np.arccos(np.where((1.0 - k3) * (1.0 + k3) < TOL.double_root**2, np.sign(k3), k3))  # double root: one
     th3 = al_a - al_b + np.stack([ac3, -ac3], axis=2)  # (N, 2 s, 2 e, 2 w)
     gx = L1 * np.cos(al_a) + L2 * np.cos(al_b + th3)
     gy = L1 * np.sin(al_a) + L2 * np.sin(al_b + th3)

@@ -85,7 +85,10 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
     on_axis = r < exact
     ratio = 0.0 if on_axis else delta / r
     ok1 = abs(ratio) <= 1.0 + reach
-    ac1 = math.acos(min(dmax, max(-dmax, ratio)))
+    r1 = min(dmax, max(-dmax, ratio))
+    if (1.0 - r1) * (1.0 + r1) < c[_L.tol_double_root] ** 2:  # a double root: one solution
+        r1 = 1.0 if r1 > 0.0 else -1.0
+    ac1 = math.acos(r1)
     phi = q1_free if on_axis else math.atan2(vy, vx)
     sin1 = 0.0 if on_axis else math.sin(ac1)
     # axis 6 of the target in the base frame
@@ -173,7 +176,10 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 ty = cy + sp * ux + cp * uy
                 k = (tx * tx + ty * ty - LL) / (2.0 * L1 * L2)
             ok = ok1 and abs(k) <= 1.0 + (reach if k > 0 else reach * fold)
-            ac3 = math.acos(min(dmax, max(-dmax, k)))
+            k3 = min(dmax, max(-dmax, k))
+            if (1.0 - k3) * (1.0 + k3) < c[_L.tol_double_root] ** 2:  # stretched or folded: one solution
+                k3 = 1.0 if k3 > 0.0 else -1.0
+            ac3 = math.acos(k3)
             sine = min(sin1, math.sin(ac3), math.sin(ac5))
             at = math.atan2(ty, tx)
             for e in range(2):
