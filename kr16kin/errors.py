@@ -5,7 +5,8 @@ parse, an unknown solver, an invalid parameter). Expected failures, such as a po
 of reach, are results with a reason (see :class:`kr16kin.ik.IKResult`), not exceptions.
 
 Every class that concerns bad input also derives from :class:`ValueError`, so
-``except ValueError`` keeps working for code that does not know this package.
+``except ValueError`` keeps working for code that does not know this package. The viewer's
+two (a server or a browser that does not start) concern the environment, not the input.
 """
 
 from __future__ import annotations
@@ -18,7 +19,12 @@ __all__ = [
     "URDFError",
     "KinematicsError",
     "UnknownSolverError",
-    "NotWithinLimitsError",
+    "InfeasibleTimingError",
+    "SceneError",
+    "CollisionGeometryError",
+    "ViewerServerError",
+    "BrowserError",
+    "OutputError",
 ]
 
 
@@ -59,11 +65,59 @@ class UnknownSolverError(Kr16kinError, ValueError):
         )
 
 
-class NotWithinLimitsError(Kr16kinError, ValueError):
-    """A joint value lies outside its limits where in-limit values are required."""
+class ViewerServerError(Kr16kinError):
+    """The meshcat server did not start, did not answer, or is not on loopback."""
 
-    def __init__(self, joint: str, value: float, lower: float, upper: float) -> None:
-        self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
-        super().__init__(
-            f"joint {joint} = {value:.6g} rad is outside its limits [{lower:.6g}, {upper:.6g}] rad"
-        )
+
+class BrowserError(Kr16kinError):
+    """No usable Chromium, or it did not produce a screenshot."""
+
+
+class InfeasibleTimingError(Kr16kinError):
+    """No timing of a joint path respects the limits (gravity alone exceeds a torque limit, or the
+    time-optimal solver found no feasible parameterisation).
+
+    Attributes:
+        reason: what makes it infeasible; joint: ``"A2"``... when one joint is to blame, else None.
+    """
+
+    def __init__(self, reason: str, joint: str | None = None) -> None:
+        self.reason, self.joint = reason, joint
+        super().__init__(reason)
+
+
+class SceneError(Kr16kinError, ValueError):
+    """A cell file cannot be used: it does not parse, lacks its units, or holds a bad obstacle.
+
+    Attributes:
+        path: the file (or ``"<string>"``).
+        reason: what is wrong with it (naming the obstacle and field).
+    """
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class CollisionGeometryError(Kr16kinError, ValueError):
+    """Collisions were asked of a robot whose URDF has no usable ``<collision>`` geometry."""
+
+    def __init__(self, robot: str, reason: str) -> None:
+        self.robot = robot
+        self.reason = reason
+        super().__init__(f"{robot}: {reason}")
+
+
+class OutputError(Kr16kinError):
+    """An output file cannot be written where asked (one of the inputs, a folder, an unwritable place).
+
+    Attributes:
+        path: the output asked for.
+        reason: why it cannot be written there.
+    """
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")

@@ -16,7 +16,7 @@ Conventions (see also the README):
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from .errors import InputError
 from .jit import njit
+from .parallel import run_rows
 
 __all__ = [
     "pose",
@@ -34,6 +35,8 @@ __all__ = [
     "position_distance",
     "orientation_distance",
     "pose_distance",
+    "rotation_angle",
+    "axis_angle_matrices",
     "ORTHONORMAL_TOL",
     "PROJECTION_TOL",
     "project_rotations",
@@ -45,6 +48,14 @@ ORTHONORMAL_TOL = 1e-5
 #: Accepted rotations farther than this from orthonormal are projected onto SO(3) (a pose read
 #: back from text with 6 decimals is ~1e-6 off; one made by multiplying rotations is ~1e-16 off).
 PROJECTION_TOL = 1e-14
+
+
+def _numbers(x: Any, what: str, order: Literal["C", "K"] = "K") -> NDArray[np.float64]:
+    """``x`` as a float array, or an :class:`InputError` naming it (text, dicts, ragged lists)."""
+    try:
+        return np.array(x, dtype=float, order=order)
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3 of numbers, got {x!r:.80}") from None
 
 
 def _finite(a: NDArray, what: str) -> NDArray:
@@ -170,14 +181,12 @@ def _pose_ok(T: NDArray[np.float64]) -> bool:  # pragma: no cover - compiled
     return True
 
 
-@njit(cache=True)
-def _poses_ok(T: NDArray[np.float64]) -> bool:  # pragma: no cover - compiled
-    """:func:`_pose_ok` on every pose of ``T`` ``(N, 4, 4)`` (the same check as a single pose gets)."""
-    ok = True
+@njit(cache=True, nogil=True)
+def _poses_ok(T: NDArray[np.float64], ok: NDArray[np.bool_]) -> None:  # pragma: no cover - compiled
+    """:func:`_pose_ok` of each pose of ``T`` ``(N, 4, 4)`` into ``ok`` ``(N,)``: the same check (and
+    projection, in place) as a single pose gets, row by row (run over threads by :func:`as_poses`)."""
     for n in range(T.shape[0]):
-        if not _pose_ok(T[n]):
-            ok = False
-    return ok
+        ok[n] = _pose_ok(T[n])
 
 
 _F64 = np.dtype(np.float64)
@@ -196,14 +205,14 @@ def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
         InputError: not 4x4, NaN/inf, a non-orthonormal rotation or a bad last row.
     """
     # Fast path (a float64 4x4 array: what every single-pose IK call passes): one compiled
-    # check, ~0.2 us; numpy reductions on a 4x4 cost ~20 us, most of a single-pose IK call.
+    # check instead of numpy reductions, whose fixed cost would dominate a single-pose IK call.
     # Any doubt falls through to the numpy checks, which raise with the full message.
     if type(target) is np.ndarray and target.dtype is _F64 and target.shape == (4, 4):
         T = target.copy()
     else:
         if hasattr(target, "homogeneous") and hasattr(target, "rotation"):  # pinocchio.SE3
             target = target.homogeneous
-        T = np.array(target, dtype=float, order="C")
+        T = _numbers(target, what, order="C")
         if T.shape != (4, 4):
             raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3, got shape {T.shape}")
     if not _pose_ok(T):
@@ -222,12 +231,16 @@ def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
     """
     if isinstance(targets, (list, tuple)) and targets and hasattr(targets[0], "homogeneous"):
         targets = [t.homogeneous for t in targets]
-    T = np.array(targets, dtype=float, order="C")
+    T = _numbers(targets, what, order="C")
     if T.ndim == 2:
         T = T[None]
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise InputError(f"{what} must have shape (N, 4, 4), got {T.shape}")
-    if not _poses_ok(T):  # the compiled check of each pose; any doubt: numpy, with the full message
+    ok = np.empty(T.shape[0], np.bool_)
+    # the compiled check (and projection) of each pose, over threads for a large batch; any doubt:
+    # numpy, with the full message
+    run_rows(_poses_ok, T.shape[0], (T, ok), (0, 1))
+    if not ok.all():
         _finite(T, what)
         _check_rotations(T, what)
         project_rotations(T)
@@ -235,21 +248,51 @@ def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
 
 
 def from_kuka(
-    x_mm: float, y_mm: float, z_mm: float, a_deg: float, b_deg: float, c_deg: float
+    x_mm: ArrayLike,
+    y_mm: float | None = None,
+    z_mm: float | None = None,
+    a_deg: float | None = None,
+    b_deg: float | None = None,
+    c_deg: float | None = None,
 ) -> NDArray[np.float64]:
-    """KUKA ``{X, Y, Z, A, B, C}`` (mm, deg; intrinsic Z-Y'-X'') to a 4x4 pose in metres."""
-    v = _finite(np.array([x_mm, y_mm, z_mm, a_deg, b_deg, c_deg], dtype=float), "KUKA XYZABC")
-    T = np.eye(4)
-    T[:3, 3] = v[:3] / 1000.0
-    T[:3, :3] = Rotation.from_euler("ZYX", v[3:], degrees=True).as_matrix()
-    return T
+    """KUKA ``{X, Y, Z, A, B, C}`` (mm, deg; intrinsic Z-Y'-X'') to a 4x4 pose in metres.
+
+    Takes six numbers, or one array of them as :func:`to_kuka` returns it: ``(6,)`` gives a
+    ``(4, 4)`` pose, ``(N, 6)`` an ``(N, 4, 4)`` batch.
+
+    Raises:
+        InputError: not six values (or a ``(6,)`` / ``(N, 6)`` array), or NaN/inf.
+    """
+    rest = (y_mm, z_mm, a_deg, b_deg, c_deg)
+    try:
+        v = np.array(x_mm if all(r is None for r in rest) else [x_mm, *rest], dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"KUKA XYZABC must be numbers [mm, deg], got {x_mm!r}"
+                         + ("" if all(r is None for r in rest) else f", {', '.join(map(repr, rest))}")) from None
+    if all(r is None for r in rest):
+        if not (v.shape == (6,) or (v.ndim == 2 and v.shape[1] == 6)):
+            raise InputError(f"from_kuka takes X, Y, Z [mm], A, B, C [deg], or an array of shape (6,) or (N, 6); "
+                             f"got shape {v.shape}")
+    elif any(r is None for r in rest):
+        raise InputError("from_kuka takes six values X, Y, Z [mm], A, B, C [deg], or one (6,) / (N, 6) array; "
+                         f"got {sum(r is not None for r in rest) + 1} values")
+    _finite(v, "KUKA XYZABC")
+    V = np.atleast_2d(v)
+    T = np.broadcast_to(np.eye(4), (len(V), 4, 4)).copy()
+    T[:, :3, 3] = V[:, :3] / 1000.0
+    if len(V):
+        T[:, :3, :3] = Rotation.from_euler("ZYX", V[:, 3:], degrees=True).as_matrix()
+    return T[0] if v.ndim == 1 else T
 
 
 def to_kuka(T: Any) -> NDArray[np.float64]:
     """A 4x4 pose to KUKA ``[X, Y, Z, A, B, C]`` (mm, deg; A, C in (-180, 180], B in [-90, 90]).
 
-    At B = +-90 deg (gimbal lock) A and C are not unique; C is then set to 0.
+    A batch ``(N, 4, 4)`` gives ``(N, 6)``. At B = +-90 deg (gimbal lock) A and C are not
+    unique; C is then set to 0.
     """
+    if isinstance(T, np.ndarray) and T.ndim == 3:
+        return np.array([to_kuka(M) for M in as_poses(T)]).reshape(len(T), 6)
     M = as_pose(T)
     out = np.empty(6)
     out[:3] = M[:3, 3] * 1000.0
@@ -276,15 +319,30 @@ def position_distance(T1: Any, T2: Any) -> NDArray[np.float64] | float:
 def orientation_distance(T1: Any, T2: Any) -> NDArray[np.float64] | float:
     """Angle [rad] of the relative rotation ``R1^T R2``, in [0, pi] (or batches, broadcast)."""
     A, B = _pair(T1, T2)
-    R = np.swapaxes(A[..., :3, :3], -1, -2) @ B[..., :3, :3]
-    # Robust angle: atan2(|axis part|, trace part) avoids arccos's loss near 0 and pi.
-    s = 0.5 * np.linalg.norm(
-        np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1),
-        axis=-1,
-    )
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
-    ang = np.arctan2(s, c)
+    ang = rotation_angle(A[..., :3, :3], B[..., :3, :3])
     return float(ang) if ang.ndim == 0 else ang
+
+
+def rotation_angle(R_a: ArrayLike, R_b: ArrayLike) -> NDArray[np.float64]:
+    """Angle [rad] of ``R_a^T R_b`` in [0, pi], for rotations ``(..., 3, 3)`` (broadcast).
+
+    The one rotation distance of the package (the rotational part of SE(3)'s log error).
+    ``atan2(|axis part|, trace part)``: no loss of accuracy near 0 and pi, as ``arccos`` has.
+    """
+    M = np.swapaxes(np.asarray(R_a, dtype=float), -1, -2) @ R_b
+    x, y, z = M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]
+    s = 0.5 * np.sqrt(x * x + y * y + z * z)
+    c = 0.5 * (M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2] - 1.0)
+    return np.arctan2(s, c)
+
+
+def axis_angle_matrices(axis: ArrayLike, angles: ArrayLike) -> NDArray[np.float64]:
+    """Rotations about the unit ``axis`` ``(3,)`` by ``angles`` ``(N,)`` [rad], ``(N, 3, 3)`` (Rodrigues)."""
+    a = np.asarray(axis, dtype=float)
+    K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+    t = np.asarray(angles, dtype=float)
+    s, c = np.sin(t)[:, None, None], np.cos(t)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
 
 
 def pose_distance(T1: Any, T2: Any) -> tuple[Any, Any]:

@@ -136,7 +136,7 @@ def test_tool_frame_is_applied(kr16):
 def test_targets_se3_kuka_and_seed_order(kr16):
     import pinocchio as pin
 
-    from kr16kin.ik import ik_batch
+    from kr16kin.ik import solve_batch
     from kr16kin.poses import from_kuka, to_kuka
 
     q = random_q(kr16, 1, seed=18)[0]
@@ -151,7 +151,7 @@ def test_targets_se3_kuka_and_seed_order(kr16):
     assert np.abs(s.solutions[0] - q).max() < 1e-9  # q is the nearest to a seed next to it
     other = kr16.lower + 0.3 * (kr16.upper - kr16.lower)
     np.testing.assert_array_equal(r.nearest(other).q, r.solutions[np.argmin(np.linalg.norm(r.solutions - other, axis=1))])
-    b1, b2 = ik_batch(kr16, T[None]), kr16.ik_batch(T[None])
+    b1, b2 = solve_batch(kr16, T[None]), kr16.ik_batch(T[None])
     np.testing.assert_array_equal(b1.solutions, b2.solutions)
     # the batched slots hold the single call's in-limit solutions (one representative each)
     S = b2.solutions[0][b2.within_limits[0]]
@@ -182,16 +182,9 @@ def test_mounted_arm_round_trip_and_reported_residuals(tmp_path):
 
 def eaik_robot(robot):
     import eaik.pybindings.EAIK as E
-    import pinocchio as pin
-
-    from kr16kin.ik.result import _axis
-
-    d = robot.model.createData()
-    pin.forwardKinematics(robot.model, d, np.zeros(6))
-    M = [robot._T_base_world @ d.oMi[i].homogeneous for i in range(1, 7)]
-    H = np.array([m[:3, :3] @ _axis(robot, i + 1) for i, m in enumerate(M)])
+    origins, H = robot.axis_lines()
     T0 = robot.fk(np.zeros(6))
-    P = np.diff(np.vstack([np.zeros(3), [m[:3, 3] for m in M], T0[:3, 3]]), axis=0)
+    P = np.diff(np.vstack([np.zeros(3), origins, T0[:3, 3]]), axis=0)
     return E.Robot(H.T, P.T, T0[:3, :3], [], True)
 
 
@@ -409,9 +402,9 @@ def test_cli_ik_prints_every_solution(kr16, capsys):
     k = to_kuka(kr16.fk(q))
     assert main(["ik", *map(str, k), "--kuka", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    S = np.array([s["q"] for s in out["solutions"]])
+    S = np.array([s["q_rad"] for s in out["solutions"]])
     assert len(S) == len(kr16.ik(kr16.fk(q))) and np.abs(S - q).max(1).min() < 1e-6
-    assert all(s["position_residual"] < 1e-9 for s in out["solutions"])
+    assert all(s["position_residual_m"] < 1e-9 for s in out["solutions"])
     T = kr16.fk(q)
     from scipy.spatial.transform import Rotation
 
@@ -421,7 +414,7 @@ def test_cli_ik_prints_every_solution(kr16, capsys):
     assert "S=" in text and "T=" in text and "front/up/noflip" in text
     assert main(["ik", "3", "0", "0.6", "0", "0", "0"]) == 1
     assert "beyond" in capsys.readouterr().out
-    assert main(["ik", *map(str, k), "--kuka", "--solver", "nope"]) == 1
+    assert main(["ik", *map(str, k), "--kuka", "--solver", "nope"]) == 2  # usage
     err = capsys.readouterr().err
     assert "nope" in err and all(name in err for name in available())
     assert main(["ik", *map(str, k), "--kuka", "--raw", "--json"]) == 0

@@ -47,7 +47,9 @@ def test_mid_range_seed_solves_random_poses_to_1e10(robot):
     rng = np.random.default_rng(1)
     for q in rng.uniform(robot.lower, robot.upper, (25, 6)):
         T = robot.fk(q)
-        res = robot.ik(T, solver="numeric", position_tol=1e-10, orientation_tol=1e-10)
+        # a restart budget, not the default 0.1 s time limit: the same answer on a loaded machine
+        res = robot.ik(T, solver="numeric", position_tol=1e-10, orientation_tol=1e-10, max_restarts=50,
+                       time_limit=60.0)
         assert res.success, res.message
         F = robot.fk_pinocchio(res.solutions[0])
         assert np.linalg.norm(F[:3, 3] - T[:3, 3]) <= 1e-10
@@ -75,7 +77,7 @@ def test_seed_is_used_and_restarts_counted(robot):
 def test_unreachable_returns_best_with_reason(robot):
     T = np.eye(4)
     T[:3, 3] = [3.0, 0.0, 1.0]
-    res = robot.ik(T, solver="numeric", max_restarts=3)
+    res = robot.ik(T, solver="numeric", max_restarts=3, time_limit=60.0)
     assert not res.success and len(res) == 1
     assert res.info["restarts"] == 3 and "exceeds tolerance" in res.message
     assert 1.0 < res.position_residuals[0] < 1.6

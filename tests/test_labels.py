@@ -149,7 +149,7 @@ def test_wrist_point_is_where_axis_5_passes_nearest_axis_4(kr16):
 
     data = kr16.model.createData()
     pin.forwardKinematics(kr16.model, data, np.zeros(6))
-    w = kr16._T_base_world @ data.oMi[1].homogeneous @ np.r_[wrist_points(kr16, np.zeros(6))[0], 1.0]
+    w = kr16.T_base_world @ data.oMi[1].homogeneous @ np.r_[wrist_points(kr16, np.zeros(6))[0], 1.0]
     assert d < 1e-12 and np.linalg.norm(w[:3] - b) < 1e-12
 
 

@@ -122,3 +122,49 @@ def test_distances():
     d = position_distance(np.stack([A, B]), A)
     np.testing.assert_allclose(d, [0, 0.5])
     assert pose_distance(A, B) == (pytest.approx(0.5), pytest.approx(0.25))
+
+
+def test_rotation_angle_and_axis_angle_matrices_match_scipy():
+    """The one rotation distance and the one Rodrigues helper against scipy's rotation vectors,
+    including angles near 0 and near pi (where arccos-based formulas lose digits)."""
+    from scipy.spatial.transform import Rotation
+
+    from kr16kin.poses import axis_angle_matrices, rotation_angle
+
+    rng = np.random.default_rng(7)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angles = np.concatenate([rng.uniform(-np.pi, np.pi, 200), [0.0, 1e-9, np.pi - 1e-9, np.pi]])
+    R = axis_angle_matrices(axis, angles)
+    assert np.abs(R - Rotation.from_rotvec(angles[:, None] * axis).as_matrix()).max() < 1e-14
+    A = Rotation.random(200, random_state=8).as_matrix()
+    th = rotation_angle(A, A @ R[:200])
+    assert np.abs(th - np.abs(angles[:200])).max() < 1e-12
+    assert abs(float(rotation_angle(np.eye(3), R[-3])) - 1e-9) < 1e-15
+    assert abs(float(rotation_angle(np.eye(3), R[-2])) - (np.pi - 1e-9)) < 1e-12
+
+
+# ---------------------------------------------------------------- from_kuka takes what to_kuka gives
+
+
+def test_from_kuka_accepts_to_kukas_vector_and_batches():
+    rng = np.random.default_rng(3)
+    V = np.column_stack([rng.uniform(-2000, 2000, (50, 3)), rng.uniform(-179, 179, (50, 1)),
+                         rng.uniform(-89, 89, (50, 1)), rng.uniform(-179, 179, (50, 1))])
+    loop = np.array([from_kuka(*v) for v in V])  # the six-number form is the oracle
+    assert np.array_equal(from_kuka(V), loop)  # (N, 6) -> (N, 4, 4)
+    assert np.array_equal(from_kuka(V[7]), loop[7])  # (6,) -> (4, 4)
+    assert np.abs(from_kuka(to_kuka(loop[7])) - loop[7]).max() < 1e-12  # to_kuka's output goes straight back
+    assert np.abs(to_kuka(loop) - V).max() < 1e-9  # and to_kuka takes the batch
+    assert from_kuka(np.empty((0, 6))).shape == (0, 4, 4)
+
+
+@pytest.mark.parametrize("bad", [np.zeros(5), np.zeros((3, 7)), np.zeros((2, 3, 6))])
+def test_from_kuka_refuses_other_shapes(bad):
+    with pytest.raises(InputError, match=r"\(6,\) or \(N, 6\)"):
+        from_kuka(bad)
+
+
+def test_from_kuka_refuses_a_partial_call():
+    with pytest.raises(InputError, match="six values"):
+        from_kuka(1.0, 2.0, 3.0)

@@ -124,13 +124,11 @@ def geometry_of(robot: Robot) -> Geometry:
     """The :class:`Geometry` of a loaded robot (its joint frames at q = 0 through Pinocchio)."""
     import pinocchio as pin
 
-    from kr16kin.ik.result import _axis
-
     d = robot.model.createData()
-    pin.forwardKinematics(robot.model, d, np.zeros(6))
-    Tb = robot._T_base_world
-    frames = np.array([Tb @ d.oMi[i].homogeneous for i in range(1, 7)])
-    axes = np.array([_axis(robot, i) for i in range(1, 7)])
+    pin.forwardKinematics(robot.model, d, np.zeros(robot.model.nq))
+    Tb = robot.T_base_world
+    frames = np.array([Tb @ d.oMi[i].homogeneous for i in robot.joint_ids])
+    axes = np.asarray(robot.joint_axes)
     tip = robot.fk(np.zeros(6)) @ np.linalg.inv(robot.tool)
     return Geometry(frames, axes, tip, np.column_stack([robot.lower, robot.upper]), robot.name)
 

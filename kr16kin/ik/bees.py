@@ -15,6 +15,13 @@ Fitness (:func:`ik_fitness`), ``p``/``R`` the TCP pose of ``q``, ``p_d``/``R_d``
   translational term is the plain position error rather than the log's ``v`` so that
   ``f <= min(tol_p, rho tol_o)^2`` guarantees both residual tolerances.
 
+Collisions (``avoid_collisions=True``): the fitness of a configuration that collides with
+itself or with ``scene`` (or comes closer than ``clearance`` [m]) is raised by
+:data:`kr16kin.collision.COLLISION_PENALTY` (1 m^2), so that the swarm searches the free
+postures directly (the paper's reason for wanting every posture: obstacles); a solution
+is accepted only if free (LM polish included). ``robot.ik(T, solver="bees", scene=cell,
+avoid_collisions=True)`` passes the scene through.
+
 Modes:
 
 * default: one run of the BA, stopped when the fitness guarantees the tolerances
@@ -46,15 +53,19 @@ Modes:
 
 from __future__ import annotations
 
-import itertools
+import dataclasses
 import time
-from typing import TYPE_CHECKING, Any, Literal
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
+from ..joints import fold, unique, windings, wrapped_difference
 from ..optim.bees import BeesParameters, minimize
+from ..poses import rotation_angle
+from .registry import SCENE
 from .result import IKResult, elbow_angle, make_result
 
 if TYPE_CHECKING:
@@ -66,10 +77,48 @@ Objective = Literal["pose", "position"]
 
 _FOLD_MARGIN = 0.5  # [rad]
 _LM_SITES = 6  # LM starts from the best point and up to this many final sites
+_SAME = 1e-6  # [rad] found solutions closer than this (max over joints) are one
 _POLISH_RUN = 10_000  # evaluations of one polished BA run before a restart (see the module docstring)
 
 #: rho of the pose fitness [m/rad]: ``f = |dp|^2 + (rho theta)^2``.
 ORIENTATION_WEIGHT = 0.5
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What every search of one :meth:`BeesSolver.solve` call shares (validated options, fitness, clock)."""
+
+    T: NDArray[np.float64]  # the 4x4 base-frame target
+    f: Callable[[NDArray[np.float64]], NDArray[np.float64]]  # the fitness
+    objective: Objective
+    params: BeesParameters
+    f_done: float  # fitness that guarantees the tolerances
+    polish: bool
+    polish_from: float  # fitness at which BA first hands over to LM
+    t0: float  # perf_counter() at the start [s]
+    time_limit: float  # [s]
+    ptol: float  # [m]
+    otol: float  # [rad] (inf for objective="position")
+    free: Callable[[NDArray[np.float64]], bool] | None = None  # accepts only collision-free q (avoid_collisions)
+    M_d: Any = None  # the world-frame target as a pinocchio.SE3 (with polish)
+
+
+@dataclass
+class _Stats:
+    """Counters of one search, as reported in ``IKResult.info``."""
+
+    iterations: int = 0
+    evaluations: int = 0
+    history: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    lm_iterations: int = 0
+    lm_starts: int = 0
+    stop_reason: str = ""
+    fitness: float = np.inf
+
+    def as_info(self) -> dict[str, Any]:
+        return {"iterations": self.iterations, "evaluations": self.evaluations, "history": self.history,
+                "lm_iterations": self.lm_iterations, "lm_starts": self.lm_starts,
+                "stop_reason": self.stop_reason, "fitness": self.fitness}
 
 
 def ik_fitness(robot: Robot, target: NDArray[np.float64], objective: Objective = "pose",
@@ -90,11 +139,7 @@ def ik_fitness(robot: Robot, target: NDArray[np.float64], objective: Objective =
     def pose(X: NDArray[np.float64]) -> NDArray[np.float64]:
         F = fk(X)
         dp = F[:, :3, 3] - p_d
-        M = np.swapaxes(F[:, :3, :3], 1, 2) @ R_d
-        s = 0.5 * np.sqrt((M[:, 2, 1] - M[:, 1, 2]) ** 2 + (M[:, 0, 2] - M[:, 2, 0]) ** 2
-                          + (M[:, 1, 0] - M[:, 0, 1]) ** 2)
-        c = 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0)
-        theta = np.arctan2(s, c)
+        theta = rotation_angle(F[:, :3, :3], R_d)
         return np.einsum("ni,ni->n", dp, dp) + rho2 * theta * theta
 
     return position if objective == "position" else pose
@@ -131,9 +176,13 @@ class BeesSolver:
         branch_evaluations: evaluation budget of one niching run (default 2000 with polish,
             60 000 without); niche_radius [rad] (default 0.5); max_runs successful runs per
             sub-box (default 4); retries: failed runs tolerated per sub-box (default 1).
+        avoid_collisions: count collision in the fitness and accept only free solutions (default
+            False); scene: the :class:`kr16kin.scene.Scene` (None: self-collision only; passed
+            on by ``robot.ik(..., scene=)``); clearance: [m] closer than this counts as colliding.
     """
 
     name = "bees"
+    capabilities = frozenset({SCENE})  # solve(T, scene=...): the collision-free search (avoid_collisions)
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
@@ -169,17 +218,20 @@ class BeesSolver:
         niche_radius: float = 0.5,
         max_runs: int = 4,
         retries: int = 1,
+        scene: Any = None,
+        avoid_collisions: bool = False,
+        clearance: float = 0.0,
     ) -> IKResult:
         """Solve IK for the 4x4 base-frame ``target``; see the class docstring for the options.
 
         Raises:
-            InputError: an option of the wrong type or out of range (ValueError from the
-                optimiser for invalid BA parameters).
+            InputError: an option of the wrong type or out of range, or an evaluation budget
+                below what one BA run needs (the message names the minimum).
         """
         t0 = time.perf_counter()
         if objective not in ("pose", "position"):
             raise InputError(f"objective must be 'pose' or 'position', got {objective!r}")
-        for flag, v in (("all_branches", all_branches), ("polish", polish)):
+        for flag, v in (("all_branches", all_branches), ("polish", polish), ("avoid_collisions", avoid_collisions)):
             if not isinstance(v, (bool, np.bool_)):
                 raise InputError(f"{flag} must be True or False, got {v!r}")
         _number("orientation_weight", orientation_weight)
@@ -192,13 +244,22 @@ class BeesSolver:
         _number("niche_radius", niche_radius)
         _number("max_runs", max_runs, integer=True)
         _number("retries", retries, integer=True, positive=False)
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise InputError(f"seed must be an integer, got {seed!r}")
+        _number("clearance", clearance, positive=False)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError(f"seed must be an integer >= 0, got {seed!r}")
         if parameters is None:
             parameters = "niching" if all_branches else "default"
         params = BeesParameters.preset(parameters) if isinstance(parameters, str) else parameters
         if not isinstance(params, BeesParameters):
             raise InputError(f"parameters must be a preset name or BeesParameters, got {type(parameters).__name__}")
+        budget = (branch_evaluations or (2000 if polish else 60_000)) if all_branches else max_evaluations
+        if budget < params.n_scouts:  # one scattering of the scouts: the least a BA run evaluates
+            what = "branch_evaluations" if all_branches else "max_evaluations"
+            raise InputError(f"{what} = {budget} is below the minimum {params.n_scouts} "
+                             f"(one scattering of n_scouts = {params.n_scouts})")
+        if all_branches and max_evaluations < budget:
+            raise InputError(f"max_evaluations = {max_evaluations} is below the minimum {budget} for all_branches "
+                             f"(one niching run of branch_evaluations = {budget})")
         default_tol = 1e-10 if polish else 1e-6
         ptol = default_tol if position_tol is None else float(position_tol)
         otol = default_tol if orientation_tol is None else float(orientation_tol)
@@ -206,19 +267,23 @@ class BeesSolver:
             otol = np.inf
         T = np.asarray(target, dtype=float)
         f = ik_fitness(self.robot, T, objective, orientation_weight)
+        free = None
+        if avoid_collisions:
+            from ..collision import collision_objective
+
+            f, free = collision_objective(self.robot, f, scene, clearance)
         f_done = ptol ** 2 if objective == "position" else min(ptol, orientation_weight * otol) ** 2
-        ctx = dict(T=T, f=f, objective=objective, params=params, f_done=f_done, polish=polish,
-                   polish_from=max(polish_from, f_done), t0=t0, time_limit=float(time_limit),
-                   ptol=ptol, otol=otol)
+        run = _Run(T=T, f=f, objective=objective, params=params, f_done=f_done, polish=polish,
+                   polish_from=max(polish_from, f_done), t0=t0, time_limit=float(time_limit), ptol=ptol, otol=otol,
+                   free=free, M_d=self.lm.world_target(T) if polish else None)
         if all_branches:
-            budget = branch_evaluations or (2000 if polish else 60_000)
-            return self._all_branches(ctx, seed, budget, max_evaluations, niche_radius, max_runs, retries)
-        return self._one(ctx, seed, max_evaluations, q_seed)
+            return self._all_branches(run, seed, budget, max_evaluations, niche_radius, max_runs, retries)
+        return self._one(run, seed, max_evaluations, q_seed)
 
     # ------------------------------------------------------------------ the search
 
-    def _search(self, ctx: dict, f, lo: NDArray, hi: NDArray, seed: Any, max_evaluations: int,
-                initial: NDArray | None = None, accept=None) -> tuple[NDArray, bool, dict[str, Any]]:
+    def _search(self, run: _Run, f, lo: NDArray, hi: NDArray, seed: Any, max_evaluations: int,
+                initial: NDArray | None = None, accept=None) -> tuple[NDArray, bool, _Stats]:
         """One search in the box ``[lo, hi]``: ``(q, met, stats)``, ``met`` when ``q`` meets the tolerances.
 
         Pure BA: one run down to the fitness that guarantees the tolerances. With polish: BA to
@@ -227,100 +292,97 @@ class BeesSolver:
         fitness, and so on down to the pure-BA fitness.
         """
         ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-        p = ctx["params"]
-        stats: dict[str, Any] = {"iterations": 0, "evaluations": 0, "history": [], "lm_iterations": 0,
-                                 "lm_starts": 0, "stop_reason": "", "fitness": np.inf}
-        goal = ctx["polish_from"] if ctx["polish"] else ctx["f_done"]
+        p = run.params
+        stats = _Stats()
+        history: list[NDArray] = []
+        goal = run.polish_from if run.polish else run.f_done
         best_q = None
         while True:
-            left_t = ctx["time_limit"] - (time.perf_counter() - ctx["t0"])
-            left_e = max_evaluations - stats["evaluations"]
+            left_t = run.time_limit - (time.perf_counter() - run.t0)
+            left_e = max_evaluations - stats.evaluations
             if left_t <= 0 or left_e < p.n_scouts:
-                stats["stop_reason"] = "time_limit" if left_t <= 0 else "max_evaluations"
+                stats.stop_reason = "time_limit" if left_t <= 0 else "max_evaluations"
                 break
             res = minimize(f, lo, hi, parameters=p, seed=np.random.default_rng(ss.spawn(1)[0]),
-                           target=max(goal, ctx["f_done"]), max_iterations=None, max_evaluations=left_e,
+                           target=max(goal, run.f_done), max_iterations=None, max_evaluations=left_e,
                            time_limit=left_t, initial=initial)
-            stats["iterations"] += res.iterations
-            stats["evaluations"] += res.evaluations
-            stats["history"].append(res.history)
-            stats["stop_reason"] = res.stop_reason
-            if res.f < stats["fitness"]:
-                stats["fitness"], best_q = res.f, res.x
-            if not ctx["polish"]:
+            stats.iterations += res.iterations
+            stats.evaluations += res.evaluations
+            history.append(res.history)
+            stats.stop_reason = res.stop_reason
+            if res.f < stats.fitness:
+                stats.fitness, best_q = res.f, res.x
+            if not run.polish:
                 break
             good = res.sites[np.isfinite(res.site_f)]
             for q0 in np.concatenate([res.x[None], good[:_LM_SITES]]):
-                q, its = self._lm_run(ctx, q0, self.robot.lower, self.robot.upper)
-                stats["lm_iterations"] += its
-                stats["lm_starts"] += 1
-                if self._meets(ctx, q) and (accept is None or accept(q)):
-                    stats["history"] = np.concatenate(stats["history"])
+                q, its = self._lm_run(run, q0, self.robot.lower, self.robot.upper)
+                stats.lm_iterations += its
+                stats.lm_starts += 1
+                if self._meets(run, q) and (accept is None or accept(q)):
+                    stats.history = np.concatenate(history)
                     return q, True, stats
-            if res.stop_reason != "target" or goal <= ctx["f_done"]:
+            if res.stop_reason != "target" or goal <= run.f_done:
                 break
             goal /= 100.0
             initial = np.concatenate([res.x[None], good])[: p.n_scouts]
-        stats["history"] = np.concatenate(stats["history"]) if stats["history"] else np.zeros(0)
-        met = best_q is not None and self._meets(ctx, best_q) and (accept is None or accept(best_q))
+        stats.history = np.concatenate(history) if history else np.zeros(0)
+        met = best_q is not None and self._meets(run, best_q) and (accept is None or accept(best_q))
         return (best_q if best_q is not None else (lo + hi) / 2), bool(met), stats
 
-    def _lm_run(self, ctx: dict, q0: NDArray, lo: NDArray, hi: NDArray) -> tuple[NDArray, int]:
-        lm = self.lm
-        if "M_d" not in ctx:
-            ctx["M_d"] = lm.world_target(ctx["T"])
-        q, _, it, _, _ = lm.run(q0, ctx["M_d"], objective=ctx["objective"], tol=1e-13, max_iterations=30,
+    def _lm_run(self, run: _Run, q0: NDArray, lo: NDArray, hi: NDArray) -> tuple[NDArray, int]:
+        q, _, it, _, _ = self.lm.run(q0, run.M_d, objective=run.objective, tol=1e-13, max_iterations=30,
                                 lower=lo, upper=hi)
         return q, it
 
-    def _meets(self, ctx: dict, q: NDArray) -> bool:
+    def _meets(self, run: _Run, q: NDArray) -> bool:
         F = self.robot.fk(q)  # one configuration: Pinocchio
-        T = ctx["T"]
-        if np.linalg.norm(F[:3, 3] - T[:3, 3]) > ctx["ptol"]:
+        T = run.T
+        if np.linalg.norm(F[:3, 3] - T[:3, 3]) > run.ptol:
             return False
-        if ctx["objective"] == "position":
+        if run.objective == "position":
             return True
-        M = F[:3, :3].T @ T[:3, :3]
-        c = 0.5 * (np.trace(M) - 1.0)
-        s = 0.5 * np.linalg.norm([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
-        return float(np.arctan2(s, c)) <= ctx["otol"]
+        return float(rotation_angle(F[:3, :3], T[:3, :3])) <= run.otol
 
     # ------------------------------------------------------------------ one solution
 
-    def _one(self, ctx: dict, seed: int, max_evaluations: int, q_seed) -> IKResult:
+    def _one(self, run: _Run, seed: int, max_evaluations: int, q_seed) -> IKResult:
         r = self.robot
         initial = None if q_seed is None else np.clip(np.asarray(q_seed, dtype=float), r.lower, r.upper)[None]
-        if not ctx["polish"]:  # the paper's method: one BA run
-            q, met, st = self._search(ctx, ctx["f"], r.lower, r.upper, seed, max_evaluations, initial)
-            st["runs"] = 1
+        if not run.polish:  # the paper's method: one BA run
+            q, met, st = self._search(run, run.f, r.lower, r.upper, seed, max_evaluations, initial,
+                                      accept=run.free)
+            runs = 1
         else:
             left, runs, total = max_evaluations, 0, 0
             while True:
                 run_seed = seed if runs == 0 else np.random.SeedSequence(seed, spawn_key=(1000 + runs,))
-                qk, mk, sk = self._search(ctx, ctx["f"], r.lower, r.upper, run_seed, min(left, _POLISH_RUN),
-                                          initial if runs == 0 else None)
+                qk, mk, sk = self._search(run, run.f, r.lower, r.upper, run_seed, min(left, _POLISH_RUN),
+                                          initial if runs == 0 else None, accept=run.free)
                 runs += 1
-                total += sk["evaluations"]
-                left -= sk["evaluations"]
-                if runs == 1 or mk or sk["fitness"] < st["fitness"]:
+                total += sk.evaluations
+                left -= sk.evaluations
+                if runs == 1 or mk or sk.fitness < st.fitness:
                     q, met, st = qk, mk, sk
-                out_of_time = time.perf_counter() - ctx["t0"] >= ctx["time_limit"]
-                if met or out_of_time or left < ctx["params"].n_scouts:
+                out_of_time = time.perf_counter() - run.t0 >= run.time_limit
+                if met or out_of_time or left < run.params.n_scouts:
                     break
-            st = {**st, "evaluations": total, "runs": runs}
-        info: dict[str, Any] = {"polished": ctx["polish"], "objective": ctx["objective"], "all_branches": False,
-                                **st}
-        out = make_result(r, ctx["T"], q[None], solver=self.name, t_start=ctx["t0"],
-                          position_tol=ctx["ptol"], orientation_tol=ctx["otol"], info=info)
+            st = dataclasses.replace(st, evaluations=total)
+        info: dict[str, Any] = {"polished": run.polish, "objective": run.objective, "all_branches": False,
+                                **st.as_info(), "runs": runs}
+        out = make_result(r, run.T, q[None], solver=self.name, t_start=run.t0,
+                          position_tol=run.ptol, orientation_tol=run.otol, info=info)
         if not out.success:
-            why = (f"BA stopped on {st['stop_reason']} after {st['evaluations']} evaluations at fitness "
-                   f"{st['fitness']:.3g}" + ("; LM polish did not converge" if ctx["polish"] else ""))
+            why = (f"BA stopped on {st.stop_reason} after {st.evaluations} evaluations at fitness "
+                   f"{st.fitness:.3g}" + ("; LM polish did not converge" if run.polish else "")
+                   + (" (fitness >= 1: the best configuration collides)" if run.free is not None
+                      and st.fitness >= 1.0 else ""))
             out = _with_message(out, f"{why}; {out.message}")
         return out
 
     # ------------------------------------------------------------------ every branch
 
-    def _all_branches(self, ctx: dict, seed: int, budget: int, max_total: int, radius: float,
+    def _all_branches(self, run: _Run, seed: int, budget: int, max_total: int, radius: float,
                       max_runs: int, retries: int) -> IKResult:
         r = self.robot
         lo, hi = r.lower.copy(), r.upper.copy()
@@ -339,21 +401,21 @@ class BeesSolver:
 
         def new(q: NDArray) -> bool:
             qf = _fold(q, lo_fold, period)
-            return all(_distance(qf, g, period) > 1e-6 for g in found)
+            return all(_distance(qf, g, period) > _SAME for g in found) and (run.free is None or run.free(q))
 
         for b, (blo, bhi) in enumerate(boxes):
             local: list[NDArray] = []  # found in this sub-box: the niches to avoid
             misses = 0
             for k in range(max_runs + retries):
-                if time.perf_counter() - ctx["t0"] >= ctx["time_limit"]:
+                if time.perf_counter() - run.t0 >= run.time_limit:
                     stopped = "time_limit"
                     break
                 if evals + budget > max_total:
                     stopped = "max_evaluations"
                     break
-                f = _derated(ctx["f"], local, radius, period) if local else ctx["f"]
-                q, met, st = self._search(ctx, f, blo, bhi, seeds[b * (max_runs + retries) + k], budget, accept=new)
-                evals, runs, lm_its = evals + st["evaluations"], runs + 1, lm_its + st["lm_iterations"]
+                f = _derated(run.f, local, radius, period) if local else run.f
+                q, met, st = self._search(run, f, blo, bhi, seeds[b * (max_runs + retries) + k], budget, accept=new)
+                evals, runs, lm_its = evals + st.evaluations, runs + 1, lm_its + st.lm_iterations
                 if not met:
                     misses += 1
                     if misses > retries:
@@ -363,12 +425,12 @@ class BeesSolver:
                 local.append(found[-1])
             if stopped:
                 break
-        Q = _unique(_windings(found, lo, hi, folded))
-        info = {"evaluations": evals, "runs": runs, "sub_boxes": len(boxes), "polished": ctx["polish"],
-                "lm_iterations": lm_its, "objective": ctx["objective"], "all_branches": True,
+        Q = unique(windings(np.array(found).reshape(-1, r.dof), lo, hi), _SAME)
+        info = {"evaluations": evals, "runs": runs, "sub_boxes": len(boxes), "polished": run.polish,
+                "lm_iterations": lm_its, "objective": run.objective, "all_branches": True,
                 "distinct_solutions": len(found), "stop_reason": stopped or "exhausted"}
-        out = make_result(r, ctx["T"], Q, solver=self.name, t_start=ctx["t0"], position_tol=ctx["ptol"],
-                          orientation_tol=ctx["otol"], info=info)
+        out = make_result(r, run.T, Q, solver=self.name, t_start=run.t0, position_tol=run.ptol,
+                          orientation_tol=run.otol, info=info)
         if stopped:
             msg = f"search cut short by {stopped} after {runs} BA runs; the set may be incomplete"
             out = _with_message(out, f"{msg}; {out.message}" if out.message else msg)
@@ -382,8 +444,6 @@ class BeesSolver:
 
 
 def _with_message(res: IKResult, message: str) -> IKResult:
-    import dataclasses
-
     return dataclasses.replace(res, message=message)
 
 
@@ -404,14 +464,13 @@ def _sub_boxes(lo: NDArray, hi: NDArray, cuts: list[tuple[int, float]]) -> list[
 
 
 def _fold(q: NDArray, lo_f: NDArray, period: NDArray) -> NDArray:
-    p = np.where(period > 0, period, 1.0)
-    return np.where(period > 0, lo_f + np.mod(q - lo_f, p), q)
+    """``q`` with each folded joint (``period > 0``) moved into its window ``[lo_f, lo_f + 2 pi)``."""
+    return np.where(period > 0, fold(q, lo_f), q)
 
 
 def _distance(a: NDArray, b: NDArray, period: NDArray) -> float:
-    d = a - b
-    d = np.where(period > 0, np.pi - np.abs(np.mod(d, 2 * np.pi) - np.pi), np.abs(d))
-    return float(np.max(d))
+    """Max over joints of ``|a - b|``, modulo one turn on the folded joints."""
+    return float(np.max(np.where(period > 0, wrapped_difference(a, b), np.abs(a - b))))
 
 
 def _derated(f, found: list[NDArray], radius: float, period: NDArray):
@@ -420,32 +479,8 @@ def _derated(f, found: list[NDArray], radius: float, period: NDArray):
     wrap = period > 0
 
     def g(X: NDArray) -> NDArray:
-        D = X[:, None, :] - G[None]
-        D = np.where(wrap, np.pi - np.abs(np.mod(D, 2 * np.pi) - np.pi), D)
+        D = np.where(wrap, wrapped_difference(X[:, None, :], G[None]), X[:, None, :] - G[None])
         u = np.einsum("nkd,nkd->nk", D, D) / radius ** 2
         return f(X) + (np.clip(1.0 - u, 0.0, None) ** 2).sum(axis=1)
 
     return g
-
-
-def _windings(found: list[NDArray], lo: NDArray, hi: NDArray, folded: NDArray) -> NDArray:
-    """Every ``q + 2 pi k`` (k integer on the folded joints) inside the limits."""
-    out = []
-    for q in found:
-        options = []
-        for i in range(len(q)):
-            if not folded[i]:
-                options.append([q[i]])
-                continue
-            k0, k1 = int(np.ceil((lo[i] - q[i]) / (2 * np.pi))), int(np.floor((hi[i] - q[i]) / (2 * np.pi)))
-            options.append([q[i] + 2 * np.pi * k for k in range(k0, k1 + 1)])
-        out += [np.array(c) for c in itertools.product(*options)]
-    return np.array(out).reshape(-1, len(lo))
-
-
-def _unique(Q: NDArray, tol: float = 1e-6) -> NDArray:
-    keep: list[NDArray] = []
-    for q in Q:
-        if all(np.max(np.abs(q - k)) > tol for k in keep):
-            keep.append(q)
-    return np.array(keep).reshape(-1, Q.shape[1])

@@ -13,7 +13,7 @@ translation]`` with ``Rp Rot(a, q) = A0 + sin q A1 + cos q A2``, as in
 ``Tb``; last-joint-to-TCP ``F``, tool included), then the label geometry (``wrist``, the
 wrist point in link-4 coordinates, ``forward``, the front direction in joint-1 coordinates,
 and ``phi``, the stretched-arm A3 angle, of
-:class:`kr16kin.ik.result._BranchGeometry`) and the tie tolerance ``TOL.label_tie``.
+:class:`kr16kin.ik.label_geometry._BranchGeometry`) and the tie tolerance ``TOL.label_tie``.
 
 Trigonometry is :func:`sincos` (Cody-Waite reduction by pi/2 and fdlibm's kernel
 polynomials: within 2.3e-16 of libm on |x| <= 10, three times faster).
@@ -48,12 +48,16 @@ _CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def chain_fields(robot: Robot) -> dict[str, NDArray[np.float64] | float]:
-    """The :data:`LABELS` fields of ``robot`` (TCP with its tool frame)."""
-    from .result import _axis, _geometry
+    """The :data:`LABELS` fields of ``robot`` (TCP with its tool frame; a chain of its 6
+    independent joints: with mimic joints, :class:`~kr16kin.errors.KinematicsError`)."""
+    from ..errors import KinematicsError
+    from .label_geometry import _geometry
 
+    if robot.joint_table.has_mimic:
+        raise KinematicsError(f"{robot.name}: the compiled chain holds 6 joints; this chain has mimic joints")
     g = _geometry(robot)
-    return {"W": robot._W, "axes": np.array([_axis(robot, i) for i in range(1, 7)]), "Tb": robot._T_base_world,
-            "F": robot._T_last_tip @ robot.tool, "wrist": g.wrist, "forward": g.forward, "phi": g.phi,
+    return {"W": robot.joint_table.rodrigues, "axes": robot.joint_axes, "Tb": robot.T_base_world,
+            "F": robot.T_last_joint_tip @ robot.tool, "wrist": g.wrist, "forward": g.forward, "phi": g.phi,
             "tol_label_tie": TOL.label_tie}
 
 

@@ -25,6 +25,7 @@ configuration found is returned; ``success`` says whether it meets the tolerance
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import TYPE_CHECKING, Literal
 
@@ -53,24 +54,37 @@ def _positive(name: str, v: float, integer: bool = False, allow_none: bool = Fal
 
 
 class LevenbergMarquardt:
-    """The local solver on one robot's Pinocchio model (own ``data``; not thread-safe)."""
+    """The local solver on one robot's Pinocchio model (scratch ``data`` per thread: safe to share)."""
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
         self.model = robot.model
-        self.data = robot.model.createData()
-        self.fid = robot._tip_frame
+        self._tls = threading.local()
+        self.fid = robot.tip_frame_id
         self.lower, self.upper = robot.lower, robot.upper
         self.tool = pin.SE3(robot.tool)
         self.X_tool_inv = self.tool.inverse().action
-        self.T_world_base = pin.SE3(robot._T_world_base)
+        self.T_world_base = pin.SE3(robot.T_world_base)
+
+    @property
+    def data(self) -> pin.Data:
+        """The calling thread's Pinocchio data for :attr:`model`."""
+        try:
+            return self._tls.data
+        except AttributeError:
+            d = self._tls.data = self.model.createData()
+            return d
 
     def world_target(self, T: NDArray[np.float64]) -> pin.SE3:
         """The base-frame 4x4 target as a world-frame ``pin.SE3``."""
         return self.T_world_base * pin.SE3(T)
 
     def _error(self, q: NDArray, M_d: pin.SE3, position: bool, jac: bool) -> tuple[NDArray, NDArray | None]:
-        m, d = self.model, self.data
+        m = self.model
+        try:
+            d = self._tls.data
+        except AttributeError:
+            d = self.data
         if jac:
             pin.computeJointJacobians(m, d, q)
             pin.updateFramePlacement(m, d, self.fid)
@@ -175,6 +189,8 @@ class NumericSolver:
         _positive("time_limit", time_limit)
         _positive("position_tol", position_tol)
         _positive("orientation_tol", orientation_tol)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InputError(f"seed must be an integer >= 0, got {seed!r}")
         bad_type = isinstance(max_restarts, bool) or not isinstance(max_restarts, (int, np.integer))
         if max_restarts is not None and (bad_type or max_restarts < 0):
             raise InputError(f"max_restarts must be an integer >= 0 or None, got {max_restarts!r}")

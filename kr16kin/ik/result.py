@@ -35,6 +35,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..joints import wrap
+from ..poses import rotation_angle
+from .label_geometry import _geometry
 from .tolerances import ORIENTATION_TOL, POSITION_TOL
 
 if TYPE_CHECKING:
@@ -56,10 +59,8 @@ __all__ = [
 
 _new, _setattr = object.__new__, object.__setattr__  # for IKResult._unchecked
 
-def wrap_angle(a: ArrayLike) -> NDArray[np.float64]:
-    """Angles wrapped to (-pi, pi]."""
-    a = np.asarray(a, dtype=float)
-    return np.pi - np.mod(np.pi - a, 2 * np.pi)
+#: Angles wrapped to (-pi, pi] (:func:`kr16kin.joints.wrap`, under its historical name here).
+wrap_angle = wrap
 
 
 @dataclass(frozen=True)
@@ -83,73 +84,6 @@ class Branch:
 
     def __str__(self) -> str:
         return f"{self.name} S={self.status} (B{self.status:03b}) T={self.turn} (B{self.turn:06b})"
-
-
-class _BranchGeometry:
-    """Constants of :func:`label_branches` for one robot, computed once from its model."""
-
-    def __init__(self, robot: Robot) -> None:
-        import pinocchio as pin
-
-        m = robot.model
-        d = m.createData()
-        q0 = np.zeros(robot.dof)
-        pin.forwardKinematics(m, d, q0)
-        oM1, oM2, oM3, oM4 = (d.oMi[i] for i in (1, 2, 3, 4))
-        # The wrist point: where axis 5 passes nearest axis 4 (the wrist centre of an OPW arm,
-        # the A4/A5 intersection of a UR arm), in link-4 coordinates: a point of the arm, not of
-        # the URDF's layout (joint 5's origin may sit anywhere on its axis).
-        a4 = _axis(robot, 4)
-        t5, a5 = np.array(m.jointPlacements[5].translation), m.jointPlacements[5].rotation @ _axis(robot, 5)
-        n = np.cross(a4, a5)
-        nn = float(n @ n)
-        self.wrist = t5 + (float(np.cross(t5, a4) @ n) / nn) * a5 if nn > 1e-18 else t5
-        W = oM4.act(self.wrist)
-        a1 = _axis(robot, 1)
-        w1 = oM1.actInv(W)  # wrist point in joint-1 frame
-        f = w1 - a1 * (a1 @ w1)
-        self.a1 = a1
-        self.data = m.createData()  # for residual FK (kept apart from robot.data)
-        self.lower, self.upper = robot.lower, robot.upper
-        self.forward = f / np.linalg.norm(f) if np.linalg.norm(f) > 1e-9 else _perp(a1)
-        # Elbow: signed angle about axis 3 from the wrist point (seen from joint 3) to the
-        # direction joint 2 -> joint 3, both in joint-3 coordinates at q3 = 0.
-        a3 = _axis(robot, 3)
-        u = oM3.actInv(W)
-        v = oM3.rotation.T @ (oM3.translation - oM2.translation)
-        u, v = u - a3 * (a3 @ u), v - a3 * (a3 @ v)
-        self.phi = float(np.arctan2(a3 @ np.cross(u, v), u @ v)) if np.linalg.norm(v) > 1e-9 else 0.0
-        # Rodrigues tables of joints 2..4 (R_i(q) = A0 + sin q A1 + cos q A2, placement rotation
-        # included) and the placements' translations 2..4: the wrist point in joint-1
-        # coordinates is P2 + R2 (P3 + R3 (P4 + R4 wrist)), evaluated for whole batches at once.
-        self.tables = []
-        for i in (2, 3, 4):
-            a = _axis(robot, i)
-            K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-            Rp = m.jointPlacements[i].rotation
-            self.tables.append((Rp @ (np.eye(3) + K @ K), Rp @ K, -Rp @ K @ K))
-        self.P = [np.array(m.jointPlacements[i].translation) for i in (2, 3, 4)] + [self.wrist]
-
-
-def _axis(robot: Robot, i: int) -> NDArray[np.float64]:
-    """Unit axis of joint ``i`` (1-based) in its own frame."""
-    jm = robot.model.joints[i]
-    ax = {"JointModelRX": (1.0, 0, 0), "JointModelRY": (0, 1.0, 0), "JointModelRZ": (0, 0, 1.0)}.get(jm.shortname())
-    a = np.asarray(ax if ax is not None else jm.extract().axis, dtype=float)
-    return a / np.linalg.norm(a)
-
-
-def _perp(a: NDArray) -> NDArray:
-    t = np.array([1.0, 0, 0]) if abs(a[0]) < 0.9 else np.array([0, 1.0, 0])
-    p = t - a * (a @ t)
-    return p / np.linalg.norm(p)
-
-
-def _geometry(robot: Robot) -> _BranchGeometry:
-    g = robot.__dict__.get("_branch_geometry")
-    if g is None:
-        g = robot.__dict__["_branch_geometry"] = _BranchGeometry(robot)
-    return g
 
 
 def elbow_angle(robot: Robot) -> float:
@@ -177,14 +111,31 @@ BRANCH_TABLE: tuple[Branch, ...] = tuple(_branch(c >> 6, c & 63) for c in range(
 
 
 def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
-    """The wrist point (where axis 5 passes nearest axis 4) in joint-1 coordinates, ``(K, 3)``, vectorised."""
+    """The wrist point (where axis 5 passes nearest axis 4) in joint-1 coordinates, ``(K, 3)``,
+    vectorised over the robot's joint table (mimic joints included)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    g = _geometry(robot)
-    v = np.broadcast_to(g.P[3], (len(Q), 3))
-    for (A0, A1, A2), P, j in zip(g.tables[::-1], g.P[2::-1], (3, 2, 1)):
-        s, c = np.sin(Q[:, j])[:, None], np.cos(Q[:, j])[:, None]
-        v = P + v @ A0.T + s * (v @ A1.T) + c * (v @ A2.T)
+    t = robot.joint_table
+    i, j = int(t.independent[0]), int(t.independent[3])
+    A, W = t.angles(Q), t.rodrigues
+    v = np.broadcast_to(_geometry(robot).wrist, (len(Q), 3))
+    for r in range(j, i, -1):  # rows j .. i + 1: v := p_r + R_r(angle) v
+        s, c = np.sin(A[:, r])[:, None], np.cos(A[:, r])[:, None]
+        v = W[r, :, 9] + v @ W[r, :, 0:3].T + s * (v @ W[r, :, 3:6].T) + c * (v @ W[r, :, 6:9].T)
     return v
+
+
+def _label_codes(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.int64]:
+    """:func:`kr16kin.ik.chain_kernels.label_code` in numpy (chains with mimic joints, which the
+    compiled chain does not hold): the same comparisons on the same quantities."""
+    from .tolerances import TOL
+
+    g, tie = _geometry(robot), TOL.label_tie
+    back = wrist_points(robot, Q) @ g.forward < -tie
+    d = wrap(Q[:, 2] - g.phi)
+    up = (d >= -tie) | (d <= -np.pi + tie)
+    flip = wrap(Q[:, 4]) <= tie
+    status = back.astype(np.int64) | (up.astype(np.int64) << 1) | (flip.astype(np.int64) << 2)
+    return 64 * status + (Q < 0) @ (1 << np.arange(6))
 
 
 def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
@@ -197,8 +148,11 @@ def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
         return []
     if Q.shape[1] != 6:
         raise InputError(f"Q must have shape (K, 6), got {Q.shape}")
-    codes = np.empty(len(Q), np.int64)
-    labels(chain_constants(robot), Q, codes)
+    if robot.joint_table.has_mimic:
+        codes = _label_codes(robot, Q)
+    else:
+        codes = np.empty(len(Q), np.int64)
+        labels(chain_constants(robot), Q, codes)
     return list(map(BRANCH_TABLE.__getitem__, codes.tolist()))
 
 
@@ -212,6 +166,7 @@ class IKSolution:
     orientation_residual: float  # [rad]
     within_limits: bool
     singular: bool
+    collision: tuple[str, str] | None = None  # first colliding pair, when checked (see IKResult.collisions)
 
 
 @dataclass(frozen=True)
@@ -231,6 +186,9 @@ class IKResult:
         time_s: wall time of the solve [s].
         target: the 4x4 target pose.
         info: solver-specific facts (iterations, evaluations, ``polished``, ...).
+        collisions: ``None`` when collisions were not checked (no ``scene=``); else one entry per
+            solution, ``None`` (free) or the first colliding pair's names, e.g. ``("link_3", "table")``
+            (:func:`kr16kin.collision.flag_ik`).
     """
 
     solutions: NDArray[np.float64]
@@ -245,6 +203,7 @@ class IKResult:
     time_s: float
     target: NDArray[np.float64]
     info: dict[str, Any] = field(default_factory=dict)
+    collisions: tuple[tuple[str, str] | None, ...] | None = None
 
     @classmethod
     def _unchecked(cls, solutions: Any, branches: Any, position_residuals: Any, orientation_residuals: Any,
@@ -257,7 +216,7 @@ class IKResult:
             "solutions": solutions, "branches": branches, "position_residuals": position_residuals,
             "orientation_residuals": orientation_residuals, "within_limits": within_limits, "singular": singular,
             "success": success, "message": message, "solver": solver, "time_s": time_s, "target": target,
-            "info": info})
+            "info": info, "collisions": None})
         return obj
 
     def __len__(self) -> int:
@@ -265,7 +224,8 @@ class IKResult:
 
     def __getitem__(self, i: int) -> IKSolution:
         return IKSolution(self.solutions[i].copy(), self.branches[i], float(self.position_residuals[i]),
-                          float(self.orientation_residuals[i]), bool(self.within_limits[i]), bool(self.singular[i]))
+                          float(self.orientation_residuals[i]), bool(self.within_limits[i]), bool(self.singular[i]),
+                          None if self.collisions is None else self.collisions[i])
 
     def __iter__(self) -> Iterator[IKSolution]:
         return (self[i] for i in range(len(self)))
@@ -275,7 +235,8 @@ class IKResult:
         idx = np.arange(len(self))[np.asarray(mask)] if len(self) else np.zeros(0, int)
         return IKResult(self.solutions[idx], tuple(self.branches[i] for i in idx), self.position_residuals[idx],
                         self.orientation_residuals[idx], self.within_limits[idx], self.singular[idx],
-                        self.success, self.message, self.solver, self.time_s, self.target, dict(self.info))
+                        self.success, self.message, self.solver, self.time_s, self.target, dict(self.info),
+                        None if self.collisions is None else tuple(self.collisions[i] for i in idx))
 
     def distances(self, q: ArrayLike) -> NDArray[np.float64]:
         """Euclidean joint-space distance [rad] of each solution to ``q`` (windings count)."""
@@ -306,7 +267,8 @@ class IKResult:
             "solutions": [
                 {"q": s.q.tolist(), "branch": s.branch.name, "status": s.branch.status, "turn": s.branch.turn,
                  "position_residual": s.position_residual, "orientation_residual": s.orientation_residual,
-                 "within_limits": s.within_limits, "singular": s.singular}
+                 "within_limits": s.within_limits, "singular": s.singular,
+                 **({} if self.collisions is None else {"collision": list(s.collision) if s.collision else None})}
                 for s in self
             ],
             "info": {k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool, type(None)))},
@@ -343,18 +305,22 @@ def make_result(
     orientation_tol: float = ORIENTATION_TOL,
     info: dict[str, Any] | None = None,
     branches: list[Branch] | None = None,
+    position_offsets: ArrayLike | None = None,
 ) -> IKResult:
     """Build an :class:`IKResult`, measuring each solution's residuals by FK.
 
     ``success`` is True when at least one solution is within both tolerances. ``singular``
     defaults to the smallest singular value of the Jacobian being under 1e-6.
+    ``position_offsets`` ``(K, 3)`` [m], if given, is added to each solution's FK position
+    before its residual is measured (an error model's predicted TCP error).
     """
     Q = np.asarray(solutions, dtype=float).reshape(-1, robot.dof)
     target = np.asarray(target, dtype=float)
     if len(Q):
         T = _fk_small(robot, Q) if len(Q) <= _SMALL_BATCH else robot.fk_batch(Q)
-        pos = np.linalg.norm(T[:, :3, 3] - target[:3, 3], axis=1)
-        ori = _rotation_angles(T[:, :3, :3], target[:3, :3])
+        p = T[:, :3, 3] if position_offsets is None else T[:, :3, 3] + np.reshape(position_offsets, (len(Q), 3))
+        pos = np.linalg.norm(p - target[:3, 3], axis=1)
+        ori = rotation_angle(T[:, :3, :3], target[:3, :3])
         g = _geometry(robot)
         lim = np.all((Q >= g.lower - 1e-12) & (Q <= g.upper + 1e-12), axis=1)
         if singular is None:
@@ -382,19 +348,4 @@ _SMALL_BATCH = 64
 
 def _fk_small(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.float64]:
     """TCP poses of a few configurations through Pinocchio (same frames as ``robot.fk``)."""
-    import pinocchio as pin
-
-    g = _geometry(robot)
-    m, d, fid = robot.model, g.data, robot._tip_frame
-    out = np.empty((len(Q), 4, 4))
-    for k, q in enumerate(Q):
-        pin.forwardKinematics(m, d, q)
-        out[k] = pin.updateFramePlacement(m, d, fid).homogeneous
-    return robot._T_base_world @ out @ robot.tool
-
-
-def _rotation_angles(R: NDArray[np.float64], R_target: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angle [rad] of ``R_k^T R_target`` for each ``R_k`` (as :func:`kr16kin.poses.orientation_distance`)."""
-    M = np.swapaxes(R, 1, 2) @ R_target
-    axis = np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], 1)
-    return np.arctan2(0.5 * np.linalg.norm(axis, axis=1), 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0))
+    return robot.fk_pinocchio(Q)

@@ -5,37 +5,37 @@ compares the flange path with the desired one, noting that "using more accuracy 
 increase the precision of tracking". Here:
 
 * :func:`path_deviation`: FK (``robot.fk_batch``) of sampled configurations against a
-  :class:`kr16kin.motion.paths.Path`: the *position deviation* of each sample is its distance to the
-  nearest point of the path (:meth:`Path.closest`), the *orientation deviation* the rotation
+  :class:`kr16kin.motion.paths.CartesianPath`: the *position deviation* of each sample is its distance to the
+  nearest point of the path (:meth:`CartesianPath.closest`), the *orientation deviation* the rotation
   angle between the TCP rotation and the path's rotation at that nearest point.
 * :func:`verify_trajectory`: the same for a :class:`kr16kin.motion.interpolation.JointTrajectory`
   sampled at ``samples`` (>= 1000 by default) times, plus the TCP error at the knots
-  (what a least-squares fit that misses its knots costs in Cartesian terms).
-* :func:`convergence`: max and RMS deviation of one branch for 5, 11, 21, 41, 81 accuracy
-  points per interpolation method.
+  (what a least-squares fit that misses its knots costs in Cartesian terms); with a
+  ``scene``, collision of every sample with it and with the robot itself (the first time
+  and pair, :func:`kr16kin.collision.first_collision_along`), between the accuracy points too.
+
+The convergence study (tracking again with more accuracy points) is
+:func:`kr16kin.study.convergence.convergence`: verification does not call back into tracking.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError
-from .interpolation import METHODS, JointTrajectory
+from .interpolation import JointTrajectory
 from ..poses import orientation_distance
-from ..robot import check_q
+from ..joints import check_q
 
 if TYPE_CHECKING:
-    from .paths import Path
+    from .paths import CartesianPath
     from ..robot import Robot
+    from ..scene import Scene
 
-__all__ = ["Deviation", "path_deviation", "verify_trajectory", "convergence", "COUNTS"]
-
-#: Accuracy-point counts of the convergence study.
-COUNTS = (5, 11, 21, 41, 81)
+__all__ = ["Deviation", "path_deviation", "verify_trajectory"]
 
 
 @dataclass(frozen=True)
@@ -46,6 +46,8 @@ class Deviation:
         tcp: ``(M, 3)`` TCP positions [m]; ``s``: ``(M,)`` parameters of the nearest path points.
         position: ``(M,)`` distance to the path [m]; ``orientation``: ``(M,)`` [rad].
         knot_position: ``(P,)`` TCP distance to each accuracy point at its knot time [m] (empty if n/a).
+        collision: with a scene, the first colliding sample (:class:`kr16kin.collision.TrajectoryCollision`:
+            time, pair) or None when every sample is free; None too when not checked (``checked_collision``).
     """
 
     tcp: NDArray[np.float64]
@@ -53,6 +55,8 @@ class Deviation:
     position: NDArray[np.float64]
     orientation: NDArray[np.float64]
     knot_position: NDArray[np.float64]
+    collision: Any = None
+    checked_collision: bool = False
 
     @property
     def max_position(self) -> float:
@@ -74,10 +78,12 @@ class Deviation:
         return {"max_position_m": self.max_position, "rms_position_m": self.rms_position,
                 "max_orientation_rad": self.max_orientation, "rms_orientation_rad": self.rms_orientation,
                 "max_knot_position_m": float(self.knot_position.max()) if len(self.knot_position) else None,
-                "samples": len(self.position)}
+                "samples": len(self.position),
+                **({"collision": self.collision.to_dict() if self.collision else None} if self.checked_collision
+                   else {})}
 
 
-def path_deviation(robot: Robot, path: Path, q: ArrayLike) -> Deviation:
+def path_deviation(robot: Robot, path: CartesianPath, q: ArrayLike) -> Deviation:
     """Deviation from ``path`` of the TCP at configurations ``q`` ``(M, 6)``.
 
     Raises:
@@ -90,13 +96,15 @@ def path_deviation(robot: Robot, path: Path, q: ArrayLike) -> Deviation:
     return Deviation(T[:, :3, 3].copy(), s, dist, ori, np.zeros(0))
 
 
-def verify_trajectory(robot: Robot, path: Path, trajectory: JointTrajectory, samples: int = 1000,
-                      knot_targets: ArrayLike | None = None) -> Deviation:
+def verify_trajectory(robot: Robot, path: CartesianPath, trajectory: JointTrajectory, samples: int = 1000,
+                      knot_targets: ArrayLike | None = None, scene: Scene | None = None) -> Deviation:
     """Dense FK of ``trajectory`` (``samples`` equally spaced times) against ``path``.
 
     Args:
         knot_targets: ``(P, 4, 4)`` the accuracy points the knots were solved for (default: the
             path's poses at the knots' ``u``, valid when the knots are the path's accuracy points).
+        scene: also check every sample for collision with it and with itself
+            (:func:`kr16kin.collision.first_collision_along`): ``Deviation.collision``.
 
     Raises:
         InputError: ``samples < 2``.
@@ -106,37 +114,9 @@ def verify_trajectory(robot: Robot, path: Path, trajectory: JointTrajectory, sam
     q_knots = trajectory.evaluate(trajectory.t_knots)[0]
     targets = path.poses(trajectory.u_knots) if knot_targets is None else np.asarray(knot_targets, dtype=float)
     knot = np.linalg.norm(robot.fk_batch(q_knots)[:, :3, 3] - targets[:, :3, 3], axis=1)
-    return Deviation(dev.tcp, dev.s, dev.position, dev.orientation, knot)
+    hit = None
+    if scene is not None:
+        from ..collision import first_collision_along
 
-
-def convergence(robot: Robot, path: Path, branch: int, *, counts: Sequence[int] = COUNTS,
-                methods: Sequence[str] = METHODS, solver: str = "analytic", samples: int = 1000,
-                q_start: ArrayLike | None = None, **options: Any) -> list[dict[str, Any]]:
-    """Deviation of branch ``branch`` tracked with each count of accuracy points, per method.
-
-    Returns:
-        One row per (count, method): ``n``, ``method``, ``complete`` (all points feasible,
-        continuous), and when complete ``max_position_m``, ``rms_position_m``,
-        ``max_orientation_rad``, ``rms_orientation_rad``, ``max_knot_position_m``, ``duration_s``.
-
-    Raises:
-        InputError: a count below 2, a branch outside 0..7, an unknown method.
-    """
-    from .tracking import track_path
-
-    if not 0 <= int(branch) < 8:
-        raise InputError(f"branch must be in 0..7, got {branch!r}")
-    bad = [m for m in methods if m not in METHODS]
-    if bad:
-        raise InputError(f"unknown interpolation method(s) {bad}; expected some of {METHODS}")
-    rows = []
-    for n in counts:
-        tr = track_path(robot, path, n, solver=solver, q_start=q_start, **options).branches[int(branch)]
-        for m in methods:
-            row: dict[str, Any] = {"n": int(n), "method": m, "complete": tr.complete}
-            if tr.complete:
-                jt = JointTrajectory(tr.q, m, velocity_limits=robot.velocity_limits)  # type: ignore[arg-type]
-                row.update(verify_trajectory(robot, path, jt, samples).to_dict())
-                row["duration_s"] = jt.duration
-            rows.append(row)
-    return rows
+        hit = first_collision_along(robot, sm.t, sm.q, scene)
+    return Deviation(dev.tcp, dev.s, dev.position, dev.orientation, knot, hit, scene is not None)

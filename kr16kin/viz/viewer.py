@@ -40,8 +40,10 @@ from pinocchio.visualize import MeshcatVisualizer
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..joints import wrap
 from ..poses import to_kuka
 from ..robot import Robot
+from .obstacles import COLLISION_RGB, NEAR, colliding_links, draw_scene, near_obstacles
 from .scene import SceneRecorder
 from .server import MeshcatServer
 from .style import (BACKGROUND_BOTTOM, BACKGROUND_TOP, GRID_VIEW, TARGET_VIEW, TRACK_VIEW, branch_hex, branch_rgb,
@@ -53,17 +55,10 @@ __all__ = ["Viewer", "Layout"]
 Layout = Literal["grid", "overlay"]
 
 BRANCH_OPACITY = 0.55
+COLLISION_HEX = "#73000d"  # kr16kin.viz.obstacles.COLLISION_RGB
 TARGET_AXIS_M = 0.18  # length of the drawn target axes [m]
-
-
-def _visual_model(robot: Robot) -> pin.GeometryModel:
-    """The URDF's visual geometry for ``robot.model`` (reduced like the model when joints are locked)."""
-    full = robot._full_model
-    geom = pin.buildGeomFromUrdfString(full, robot.urdf_text, pin.GeometryType.VISUAL,
-                                       package_dirs=robot.package_dirs)
-    if robot._lock:
-        _, geom = pin.buildReducedModel(full, geom, robot._lock, pin.neutral(full))
-    return geom
+PATH_COLOUR = 0x1060D0  # the desired path (tube) of a track view
+POINT_COLOUR = 0x18A050  # the accuracy points (spheres) of a track view
 
 
 def _windings(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
@@ -72,9 +67,7 @@ def _windings(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
     Groups keep the order of their first member; within a group the members with ``ok``
     (within limits) come first, then the smallest ``|q|``.
     """
-    from ..ik.result import wrap_angle
-
-    keys = np.round(wrap_angle(Q), 7)
+    keys = np.round(wrap(Q), 7)
     groups: dict[bytes, list[int]] = {}
     for i, k in enumerate(keys):
         groups.setdefault(np.where(np.abs(k - np.pi) < 1e-7, -np.pi, k).tobytes(), []).append(i)
@@ -91,20 +84,23 @@ class Viewer:
             (``viewer.url`` is the page to open); ``False`` builds the scene for export only.
         look_at, camera: world points [m] the camera orbits and stands at (default: framed
             from the arm's size at q = 0).
+        scene: a :class:`kr16kin.scene.Scene` drawn in every view (translucent grey); links in
+            contact with it or with the robot itself are drawn red (:mod:`kr16kin.viz.obstacles`).
 
     Raises:
         ViewerServerError: ``server=True`` and the server does not start on loopback.
     """
 
     def __init__(self, robot: Robot, *, server: bool = False, look_at: ArrayLike | None = None,
-                 camera: ArrayLike | None = None) -> None:
+                 camera: ArrayLike | None = None, scene: Any = None) -> None:
         self.robot = robot
+        self.scene = scene
         self.server = MeshcatServer().start() if server else None
         self._recorder = SceneRecorder(forward_to=self.server)
         self.vis = meshcat.Visualizer(window=self._recorder)
-        self._geom = _visual_model(robot)
+        self._geom = robot.visual_model()
         self._data = robot.model.createData()
-        self._T_world_base = robot._T_world_base
+        self._T_world_base = robot.T_world_base
         size = float(np.linalg.norm(robot.fk(np.zeros(robot.dof))[:3, 3]))
         la, cam = camera_for(size)
         self.look_at = la if look_at is None else np.asarray(look_at, dtype=float)
@@ -113,6 +109,7 @@ class Viewer:
         self._size = size
         self._title = robot.name
         self._overlay = ""
+        self.legend_rows: list[tuple[str, str]] = []  # (colour, text) of the legend of play()
         self._initial_time: float | None = None
         self.clear()
 
@@ -154,11 +151,14 @@ class Viewer:
         self.vis["floor"].set_object(mg.LineSegments(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=0xb0b4ba)))
 
     def _robot(self, name: str, rgba: tuple[float, float, float, float] | None = None,
-               offset: ArrayLike = (0.0, 0.0, 0.0)) -> Any:
-        """Load one copy of the robot under ``robots/<name>``; ``rgba`` overrides the URDF colours."""
+               offset: ArrayLike = (0.0, 0.0, 0.0), highlight: set[str] | frozenset[str] = frozenset()) -> Any:
+        """Load one copy of the robot under ``robots/<name>``; ``rgba`` overrides the URDF colours,
+        the links named in ``highlight`` (in contact) are drawn red."""
         geom = copy.deepcopy(self._geom)
-        if rgba is not None:
-            for g in geom.geometryObjects:
+        for g in geom.geometryObjects:
+            if self.robot.model.frames[g.parentFrame].name in highlight:
+                g.meshColor = np.array([*COLLISION_RGB, 1.0], dtype=float)
+            elif rgba is not None:
                 g.meshColor = np.array(rgba, dtype=float)
         viz = MeshcatVisualizer(self.robot.model, None, geom, data=self.robot.model.createData())
         viz.initViewer(viewer=self.vis)
@@ -211,16 +211,20 @@ class Viewer:
         Raises:
             InputError: ``q`` of the wrong shape or not finite.
         """
-        from ..robot import check_q
+        from ..joints import check_q
 
         qv = check_q(q, self.robot.dof)
         if qv.ndim != 1:
             raise InputError(f"q must have shape ({self.robot.dof},), got {qv.shape}")
         self._clear_framing(self._arm_points(qv), self.camera - self.look_at, fill=(0.8, 0.8), lift=0.1)
-        self._robot("robot").display(qv)
+        hits = self.robot.collisions(qv, self.scene) if self.scene is not None else []
+        self._draw_scene()
+        self._robot("robot", highlight=colliding_links(hits, self._links)).display(qv)
         T = self.robot.fk(qv)
         self._frame("tcp", T, 0.6 * TARGET_AXIS_M)
-        self._overlay = legend_html(self.robot.name, [("", "q [deg] " + " ".join(f"{x:.1f}" for x in np.degrees(qv)))])
+        rows = [("", "q [deg] " + " ".join(f"{x:.1f}" for x in np.degrees(qv)))]
+        rows += [(COLLISION_HEX, f"collision: {a} vs {b}") for a, b in hits]
+        self._overlay = legend_html(self.robot.name, rows)
 
     def show_branches(self, ik_result: Any, *, layout: Layout = "grid", opacity: float = BRANCH_OPACITY,
                       all_windings: bool = False) -> None:
@@ -258,6 +262,12 @@ class Viewer:
         target = np.asarray(ik_result.target, dtype=float)
         within = np.asarray(getattr(ik_result, "within_limits", np.ones(len(Q), bool)), dtype=bool)
         singular = np.asarray(getattr(ik_result, "singular", np.zeros(len(Q), bool)), dtype=bool)
+        collisions = getattr(ik_result, "collisions", None)
+        if collisions is None and self.scene is not None:
+            from ..collision import flag_ik
+
+            collisions = flag_ik(self.robot, ik_result, self.scene).collisions
+        collisions = collisions if collisions is not None else (None,) * len(Q)
         groups = [[i] for i in range(len(Q))] if all_windings else _windings(Q, within)
         n = len(groups)
         offsets = grid_offsets(n, self._size) if layout == "grid" and n > 1 else np.zeros((max(n, 1), 3))
@@ -267,14 +277,19 @@ class Viewer:
         view = GRID_VIEW if layout == "grid" and n > 1 else TARGET_VIEW if n == 0 else self.camera - self.look_at
         self._clear_framing(np.vstack(pts), view, **({} if n > 1 else {"fill": (0.8, 0.8), "lift": 0.1}))
         rows, labels = [], []
+        grid = layout == "grid" and n > 1
+        near = near_obstacles(self.robot, Q[[g[0] for g in groups]], self.scene) if grid and self.scene else None
         for k, g in enumerate(groups):
             i = g[0]
             br = branches[i]
             rgb = branch_rgb(br.index)
-            self._robot(f"solution_{k}", (*rgb, float(opacity)), offsets[k]).display(Q[i])
+            self._robot(f"solution_{k}", (*rgb, float(opacity)), offsets[k],
+                        colliding_links([collisions[i]], self._links)).display(Q[i])
             if layout == "grid" or k == 0:
                 self._frame(f"target_{k}", target, offset=offsets[k])
+                self._draw_scene(f"scene_{k}", offsets[k], near[k] if near else None)
             flags = ("" if within[i] else "  outside limits") + ("  singular" if singular[i] else "")
+            flags += f"  collision: {collisions[i][0]} vs {collisions[i][1]}" if collisions[i] else ""
             more = [branches[j].turn for j in g[1:]]
             extra = f"  (+{len(more)} winding{'s' if len(more) > 1 else ''}: T={','.join(map(str, more))})" if more else ""
             num = f"{k + 1}. " if layout == "grid" and n > 1 else ""
@@ -286,9 +301,13 @@ class Viewer:
             self.vis[path].set_transform(tf.translation_matrix(where))
         if n == 0:
             self._frame("target_0", target)
+            self._draw_scene()
         k = np.round(to_kuka(target), 1) + 0.0  # no -0.0
         where = (f"target X {k[0]:.1f} Y {k[1]:.1f} Z {k[2]:.1f} mm, A {k[3]:.1f} B {k[4]:.1f} C {k[5]:.1f} deg")
         message = "" if n else f"no solution: {ik_result.message or 'empty IK result'}"
+        if near is not None:
+            rows.append(("", f"{self.scene.name}: obstacles within {NEAR * 1000:.0f} mm of each posture "
+                             "(--layout overlay: the whole cell)"))
         sols = f"{len(Q)} IK solution{'s' if len(Q) != 1 else ''}"
         self._title = f"{self.robot.name}: {sols}" + (f", {n} postures" if n != len(Q) else "")
         self._overlay = legend_html(self._title, [("", where)] + rows, message)
@@ -324,18 +343,22 @@ class Viewer:
         self._clear_framing(np.vstack(seen), TRACK_VIEW, fill=(0.8, 0.8), lift=0.12)
         viz = self._robot("robot")
         viz.display(Q[0])
+        self._draw_scene()
+        hit = None
+        if self.scene is not None:  # the first colliding sample, as a red-linked ghost
+            from ..collision import first_collision_along
+
+            hit = first_collision_along(self.robot, t, Q, self.scene)
+            if hit is not None:
+                self._robot("first_collision", (0.85, 0.85, 0.85, 0.5), highlight=colliding_links(
+                    [hit.pair], self._links)).display(Q[hit.index])
         if path is not None:
-            self._polyline("desired_path", path, 0x1060d0)
-        tcp = self.robot.fk_batch(Q[idx])[:, :3, 3] if hasattr(self.robot, "fk_batch") else None
-        if tcp is not None and len(tcp) > 1:
-            line = (self._T_world_base[:3, :3] @ tcp.T).T + self._T_world_base[:3, 3]
-            self.vis["tcp_trace"].set_object(mg.Line(mg.PointsGeometry(line.T.astype(np.float32)),
-                                                     mg.LineBasicMaterial(color=0xd02090)))
+            self._polyline("desired_path", path, PATH_COLOUR)
         if pts is not None:
             r = 0.0075 * max(self._size, 0.3) / 1.5
             for i, p in enumerate(pts):
                 node = self.vis[f"points/p{i}"]
-                node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=0x18a050))
+                node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=POINT_COLOUR))
                 node.set_transform(self._T_world_base @ tf.translation_matrix(p))
         anim = meshcat.animation.Animation(default_framerate=30)
         geom, gdata = viz.visual_model, viz.visual_data
@@ -349,13 +372,26 @@ class Viewer:
         self.vis.set_animation(anim, play=False, repetitions=10**6 if loop else 1)  # three.js: 0 also plays once
         self._initial_time = None if initial_time is None else float(initial_time) - float(t[0])
         self._title = f"{self.robot.name}: trajectory of {len(t)} samples over {t[-1] - t[0]:.3g} s"
+        # The legend lists what the scene draws, nothing else (a TCP trace would lie under the
+        # desired path, micrometres away, and could not be seen).
         rows = [("", label)] if label else []
-        rows.append(("#d02090", "TCP (forward kinematics)"))
         if path is not None:
-            rows.insert(len(rows) - 1, ("#1060d0", f"desired path ({len(path)} points)"))
+            rows.append((f"#{PATH_COLOUR:06x}", f"desired path ({len(path)} points)"))
         if pts is not None:
-            rows.append(("#18a050", f"{len(pts)} accuracy points"))
+            rows.append((f"#{POINT_COLOUR:06x}", f"{len(pts)} accuracy points"))
+        if self.scene is not None:
+            rows.append((COLLISION_HEX, str(hit)) if hit else ("", f"no collision in {self.scene.name} ({len(t)} samples)"))
+        self.legend_rows = rows
         self._overlay = legend_html(self._title, rows)
+
+    @property
+    def _links(self) -> set[str]:
+        return {f.name for f in self.robot.model.frames}
+
+    def _draw_scene(self, node: str = "scene", offset: ArrayLike = (0.0, 0.0, 0.0), scene: Any = None) -> None:
+        """The scene's obstacles (if any; or those of ``scene``) under ``node``, shifted by ``offset``."""
+        if self.scene is not None:
+            draw_scene(self.vis, scene or self.scene, self._T_world_base, prefix=node, offset=offset)
 
     def _polyline(self, name: str, path: NDArray[np.float64], colour: int) -> None:
         """A path as a 1-px line plus a thin tube of cylinders (at most 200 segments)."""

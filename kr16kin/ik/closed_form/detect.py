@@ -43,20 +43,12 @@ FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY)
 
 
 def zero_geometry(robot: Robot) -> ZeroGeometry:
-    """Joint points and unit axes ``(6, 3)`` in the base frame at q = 0, and the tip link's pose."""
-    import pinocchio as pin
-
-    from ..result import _axis
-
+    """Joint points and unit axes ``(6, 3)`` in the base frame at q = 0 (:meth:`Robot.axis_lines`),
+    and the tip link's pose."""
     if robot.dof != 6:
         raise KinematicsError(f"a closed-form family needs 6 joints, the chain has {robot.dof}")
-    d = robot.model.createData()
-    pin.forwardKinematics(robot.model, d, np.zeros(robot.dof))
-    Tb = robot._T_base_world
-    M = [Tb @ d.oMi[i].homogeneous for i in range(1, robot.dof + 1)]
-    return ZeroGeometry(np.array([m[:3, 3] for m in M]), np.array([m[:3, :3] @ _axis(robot, i + 1)
-                                                                   for i, m in enumerate(M)]),
-                        robot.fk(np.zeros(robot.dof)) @ np.linalg.inv(robot.tool))
+    origins, axes = robot.axis_lines()
+    return ZeroGeometry(origins, axes, robot.fk(np.zeros(robot.dof)) @ np.linalg.inv(robot.tool))
 
 
 def _sample(robot: Robot) -> NDArray[np.float64]:
@@ -111,8 +103,12 @@ def detect(robot: Robot, tol: Tolerances = TOL) -> Family:
 
     Raises:
         KinematicsError: no family fits; the message says why each was refused and suggests
-            ``solver="bees"`` or ``solver="numeric"``.
+            ``solver="general"``, ``solver="bees"`` or ``solver="numeric"``.
     """
+    if robot.mimic_joints:
+        names = ", ".join(j.name for j in robot.mimic_joints)
+        raise KinematicsError(f"{robot.name}: no closed-form IK for a chain with mimic joints ({names}); "
+                              'use solver="general", solver="numeric" or solver="bees" instead.')
     t0 = time.perf_counter()
     geometry = zero_geometry(robot)
     Q = _sample(robot)
@@ -128,4 +124,5 @@ def detect(robot: Robot, tol: Tolerances = TOL) -> Family:
         return fam
     raise KinematicsError(
         f"{robot.name}: no closed-form IK family fits this arm; " + "; ".join(reasons)
-        + '. Use solver="numeric" or solver="bees" instead.')
+        + '. Use solver="general" (every solution: the default of robot.ik for such arms), '
+        'solver="numeric" or solver="bees" instead.')

@@ -42,7 +42,7 @@ _TWO_PI = 2.0 * math.pi
 #: The constants every closed-form kernel reads (families append theirs: ``COMMON.extend``).
 #: ``pre``/``post``: family end frame = ``pre @ TCP @ post``; ``lo``/``hi`` joint limits;
 #: ``maxrep`` most windings of each joint in its range; ``order`` raw branch of each slot;
-#: ``forward``/``phi`` the label geometry (:class:`kr16kin.ik.result._BranchGeometry`);
+#: ``forward``/``phi`` the label geometry (:class:`kr16kin.ik.label_geometry._BranchGeometry`);
 #: ``refined`` 1.0 for a snapped family (refine every branch); ``tol_*`` the tolerances.
 COMMON = LABELS.extend("closed_form", pre=(4, 4), post=(4, 4), tcp_end=3, lo=6, hi=6, maxrep=6, order=8,
                        refined=(), **{k: () for k in TOL.fields() if k != "tol_label_tie"})

@@ -55,6 +55,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import KinematicsError
+from ...joints import wrap
 from ..tolerances import TOL
 from .family import FamilyType, ZeroGeometry, closest_points
 
@@ -115,10 +116,6 @@ def forward(p: OPWParameters, q: ArrayLike) -> NDArray[np.float64]:
     T[:, :3, 3] += p.c4 * T[:, :3, 2]
     T[:, 3, 3] = 1.0
     return T
-
-
-def _wrap(a: NDArray) -> NDArray:
-    return np.pi - np.mod(np.pi - a, 2 * np.pi)
 
 
 def reach_margin(p: OPWParameters, T: ArrayLike) -> NDArray[np.float64]:
@@ -220,7 +217,7 @@ def inverse(
     th[..., 5] = th6[..., None] + np.pi * flip
     if wsing.any():  # one family: both wrist slots hold the same representative
         th[..., 1, 3:] = np.where(wsing[..., None], th[..., 0, 3:], th[..., 1, 3:])
-    Q = _wrap((th + off) * sg).reshape(N, 8, 6)
+    Q = wrap((th + off) * sg).reshape(N, 8, 6)
     Q[~np.repeat(ok, 4, axis=1)] = np.nan
     sing = (np.abs(np.sin(th5)) < TOL.singular)[..., None] | (np.abs(sb) < TOL.singular)[..., None] \
         | (np.sqrt(np.maximum(m2, 0)) < TOL.singular)[:, None, None, None]

@@ -86,7 +86,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
     p, off, sg = c[_L.opw], c[_L.offsets], c[_L.signs]
     exact, reach, singular = c[_L.tol_exact], c[_L.tol_reach], c[_L.tol_singular]
     dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
-    a1, a2, b, c1, c2, c3, c4 = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
     Cx = T[0, 3] - c4 * T[0, 2]
     Cy = T[1, 3] - c4 * T[1, 2]
     Cz = T[2, 3] - c4 * T[2, 2]
@@ -323,7 +323,7 @@ def residuals(c, Tt, Tf, Qn, trig, res, slot, done):
         slot[o] = i
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6) and the masks and
     residuals (N, 8): see the module docstring."""

@@ -44,7 +44,10 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from ...errors import InputError
+from ...parallel import run_rows
 from ..chain_kernels import chain_fields
+from ..registry import RAW_BRANCHES
 from ..result import BRANCH_TABLE, IKResult
 from ..tolerances import TOL
 from .detect import detect
@@ -54,7 +57,10 @@ from .kernels import SINGLE_HEAD
 if TYPE_CHECKING:
     from ...robot import Robot
 
-__all__ = ["AnalyticSolver", "BatchIKResult"]
+__all__ = ["AnalyticSolver", "BatchIKResult", "LIMIT_TOL", "DUPLICATE_TOL"]
+
+#: Under their former names here (the general solver imports them): :data:`TOL` ``.limit`` and ``.duplicate``.
+LIMIT_TOL, DUPLICATE_TOL = TOL.limit, TOL.duplicate
 
 _TWO_PI = 2 * np.pi
 _H = SINGLE_HEAD
@@ -103,6 +109,7 @@ class AnalyticSolver:
     """
 
     name: ClassVar[str] = "analytic"
+    capabilities: ClassVar[frozenset[str]] = frozenset({RAW_BRANCHES})  # solve(T, limits=False)
 
     def __init__(self, robot: Robot) -> None:
         self.robot = robot
@@ -169,6 +176,8 @@ class AnalyticSolver:
             limits: True: only in-limit solutions, every winding; False: the raw 8 branches.
         """
         t0 = time.perf_counter()
+        if limits is not True and limits is not False and not isinstance(limits, np.bool_):
+            raise InputError(f"limits must be True or False, got {limits!r}")
         if q_seed is None:
             f, b = self._single(self._c, target, 0.0, 0.0, limits)
         else:
@@ -215,9 +224,13 @@ class AnalyticSolver:
             limits: True: each branch moved to an in-limit representative where one exists;
                 False: the raw branches wrapped to (-pi, pi].
         """
+        if limits is not True and limits is not False and not isinstance(limits, np.bool_):
+            raise InputError(f"limits must be True or False, got {limits!r}")
         N = len(targets)
         Q = np.empty((N, 8, 6))
         valid, inl, sing = np.empty((N, 8), bool), np.empty((N, 8), bool), np.empty((N, 8), bool)
         pos, ori = np.empty((N, 8)), np.empty((N, 8))
-        self._batch(self._c, np.ascontiguousarray(targets), limits, Q, valid, inl, sing, pos, ori)
+        # large batches split over threads (nogil kernels; rows independent: bit-identical to serial)
+        run_rows(self._batch, N, (self._c, np.ascontiguousarray(targets), limits, Q, valid, inl, sing, pos, ori),
+                 (1, 3, 4, 5, 6, 7, 8))
         return BatchIKResult(Q, valid, inl, sing, pos, ori)

@@ -218,7 +218,7 @@ def single(c, target, q1_free, q6_free, limits):
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
     w = np.empty(112)

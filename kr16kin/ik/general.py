@@ -1,0 +1,379 @@
+"""Every solution of any 6R arm (``solver="general"``): Raghavan-Roth elimination, then Newton on the exact model.
+
+The closed forms (:mod:`kr16kin.ik.closed_form.solver`) cover the OPW and UR families; arms with offset
+wrists (UFactory xArm 6, Kinova Jaco 2, ABB GoFa, Yaskawa HC10, ...) fit neither. A general 6R
+has at most 16 solutions (Lee and Liang 1988; Raghavan and Roth 1993). This solver returns all
+of them, for any 6R chain :class:`kr16kin.Robot` loads.
+
+Why this method. The candidates are the literature's routes to *every* root:
+
+* the Raghavan-Roth elimination to a 12x12 quadratic matrix polynomial in the half-angle
+  tangent of one joint, solved as a 24x24 eigenvalue problem (Manocha and Canny 1994): fixed
+  work (one small eigenproblem and a few linear solves per pose), every root at once, exact
+  for any geometry; its failure modes (a singular leading matrix, roots at ``q = pi``,
+  rank-deficient eliminations on special geometries) are known and have remedies;
+* IK-Geo (Elias and Wen 2022/2025) solves arms with intersecting or parallel axes by
+  subproblems, and the fully general 6R only by a 2D search over two joints for zeros of an
+  error function: no guarantee of finding every zero, and cost that grows with the grid;
+* homotopy continuation (Wampler and Morgan 1991) tracks 16 (or 32/64) paths: complete, but
+  two orders of magnitude slower per pose.
+
+So: the elimination, built numerically from the robot's own joint table
+(:mod:`kr16kin.ik.elimination`, which states the construction), with every candidate refined
+by Newton steps on the exact model (:mod:`kr16kin.ik.general_kernels`).
+
+Steps of :meth:`GeneralSolver.solve`:
+
+1. candidates from the elimination of the formulation chosen for this arm (below), and from
+   the next one when the first reports a degenerate pose (near-singular leading matrix after
+   reparametrisation, or a rank-deficient elimination where the arm had none);
+2. every candidate refined by Newton steps on the exact model to 1e-12 m and 1e-12 rad; those
+   that do not converge to ``POSITION_TOL``/``ORIENTATION_TOL`` (1e-9) are dropped (spurious
+   roots of the elimination);
+3. solutions closer than ``DUPLICATE_TOL`` (1e-7 rad, joint angles mod 2 pi) merged;
+4. limits and windings as the closed-form solver does (:mod:`kr16kin.ik.closed_form.solver`): with
+   ``limits=True`` every in-limit ``q + 2 pi k`` (within ``LIMIT_TOL`` of a limit counts as at
+   it, and is clipped onto it), with ``limits=False`` one representative in (-pi, pi];
+5. labels: the closed-form families' rule (:func:`kr16kin.ik.result.label_branches`) on arms
+   that have a family (shoulder/elbow/wrist exist there); otherwise a :class:`GeneralBranch`:
+   an index (the raw solutions sorted by their angles in (-pi, pi], windings share it) and the
+   KUKA-style Turn bits (bit i-1 set when joint i is negative).
+
+Choosing the formulation. The elimination can be set up in 12 ways (which joint carries the
+eigenvalue, which two are eliminated, loop direction). On a general arm all work; on special
+geometry (parallel or intersecting axes: OPW and UR arms) some eliminations degenerate (the
+eliminated 14x8 matrix loses rank, or equal roots of the eigen joint mix eigenvectors). At
+construction the solver runs each formulation on ``SELF_TEST_POSES`` poses generated from random
+configurations, scores it by the solutions it misses against the union of all formulations and
+by whether it recovers the generating configuration, and keeps them in that order. On each
+pose the next formulation runs too when two candidates of one converged to the same solution
+(distinct roots should give distinct solutions), and on arms with a closed-form family (where
+``robot.ik`` uses the closed form; this solver is then a cross-check) the best three always run
+and are merged: a single one missed 2 of 128 solutions on 20 KR 16-2 poses.
+
+Degenerate cases handled: a singular leading matrix (a root at ``q_e = pi``, or a near-singular
+pencil) by a random offset of the eigen joint's angle (several tried per pose) and by the
+generalised eigensolver (QZ) when none is well conditioned; roots at ``pi`` of the power-product
+joints by fixed random offsets; clustered eigenvalues by separating the eigenspace with the
+monomials' shift structure; extra equations (rank-deficient elimination) by a random
+combination that keeps every root.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import KinematicsError
+from .closed_form.solver import DUPLICATE_TOL, LIMIT_TOL, BatchIKResult
+from .result import ORIENTATION_TOL, POSITION_TOL, Branch, IKResult, label_branches, make_result, wrap_angle
+from .elimination import FORMULATIONS, Formulation, Loop, candidates
+
+if TYPE_CHECKING:
+    from ..robot import Robot
+
+__all__ = ["GeneralSolver", "GeneralBranch", "MAX_SOLUTIONS", "REFINE_TOL", "SELF_TEST_POSES", "CROSS_CHECKS"]
+
+#: A 6R arm has at most 16 solutions (mod 2 pi); ``solve_batch`` keeps this many slots.
+MAX_SOLUTIONS = 16
+#: Newton stops at or under this residual [m and rad].
+REFINE_TOL = 1e-12
+#: Poses of the construction-time self-test that orders the formulations.
+SELF_TEST_POSES = 6
+#: Further formulations run on a pose where two candidates of one converged to the same solution.
+CROSS_CHECKS = 2
+#: Formulations always run (and merged) on arms that have a closed-form family (OPW, UR), whose
+#: parallel and intersecting axes make single eliminations degenerate at some poses.
+FAMILY_FORMULATIONS = 3
+_SINGULAR_TOL = 1e-6
+_TWO_PI = 2.0 * np.pi
+#: Shared GeneralBranch labels by (index, turn).
+_GENERAL_BRANCHES: dict[tuple[int, int], GeneralBranch] = {}
+
+
+@dataclass(frozen=True)
+class GeneralBranch(Branch):
+    """The label of a solution of an arm with no shoulder/elbow/wrist branches: an index and the Turn.
+
+    ``shoulder``, ``elbow``, ``wrist`` and ``status`` are None; ``number`` is the index of the raw
+    solution (sorted by its angles in (-pi, pi]); ``turn`` bit i-1 is set when joint i < 0.
+    """
+
+    number: int = 0
+
+    @property
+    def index(self) -> int:
+        return self.number
+
+    @property
+    def name(self) -> str:
+        return f"solution {self.number}"
+
+    def __str__(self) -> str:
+        return f"#{self.number} T={self.turn} (B{self.turn:06b})"
+
+
+def _loop(robot: Robot) -> Loop:
+    t = robot.joint_table
+    return Loop(tuple(t.placements[i].copy() for i in range(6)),
+                tuple(robot.joint_axes[i].copy() for i in range(6)), robot.T_last_joint_tip @ robot.tool,
+                robot.T_world_base.copy())
+
+
+def _wrapped_distance(A: NDArray, b: NDArray) -> NDArray:
+    d = np.abs(A - b) % _TWO_PI
+    return np.minimum(d, _TWO_PI - d).max(axis=-1)
+
+
+class GeneralSolver:
+    """Every solution of any 6R chain (see the module docstring).
+
+    Raises:
+        KinematicsError: (at construction) the chain is not 6R.
+    """
+
+    name: ClassVar[str] = "general"
+
+    def __init__(self, robot: Robot) -> None:
+        if robot.dof != 6:
+            raise KinematicsError(f"{robot.name}: the general 6R solver needs 6 joints, the chain has {robot.dof}")
+        if robot.mimic_joints:
+            names = ", ".join(j.name for j in robot.mimic_joints)
+            raise KinematicsError(f"{robot.name}: the general 6R solver takes 6 chain joints, this chain has mimic "
+                                  f'joints ({names}); use solver="numeric" or solver="bees" instead.')
+        from . import general_kernels as gk
+
+        self.robot = robot
+        self._gk = gk
+        self._loop = _loop(robot)
+        self._W = np.ascontiguousarray(robot.joint_table.rodrigues)
+        self._axes = np.ascontiguousarray(np.array(self._loop.axes))
+        self._Tb = np.ascontiguousarray(robot.T_base_world)
+        self._F = np.ascontiguousarray(robot.T_last_joint_tip @ robot.tool)
+        self._lower, self._upper = robot.lower, robot.upper
+        self._family = self._has_family(robot)
+        forms = [Formulation(self._loop, d, e) for d, e in FORMULATIONS]
+        self.formulations, self.self_test = self._rank(forms)
+        if self._family:  # special geometry throughout (OPW, UR): the union of the best three
+            self._n_forms = max(self._n_forms, FAMILY_FORMULATIONS)
+
+    @staticmethod
+    def _has_family(robot: Robot) -> bool:
+        from .closed_form.detect import detect
+
+        try:
+            detect(robot)
+        except KinematicsError:
+            return False
+        return True
+
+    # ------------------------------------------------------------------ core
+
+    def _refine(self, T: NDArray, Q: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        n = len(Q)
+        out, res, smin = np.empty((n, 6)), np.empty((n, 2)), np.empty(n)
+        if n:
+            self._gk.refine(self._W, self._axes, self._Tb, self._F, np.ascontiguousarray(T),
+                            np.ascontiguousarray(Q, dtype=float), 15, REFINE_TOL, out, res, smin)
+        return out, res, smin
+
+    def _candidates(self, F: Formulation, T: NDArray, info: dict) -> NDArray:
+        gk = self._gk
+        args = F.compiled_args()
+        buf = np.empty((gk.MAX_CANDIDATES, 6))
+        n, status = gk.candidates(args[0], args[1], args[2], T, *args[3:], buf)
+        info["formulations"].append((F.direction, F.e))
+        if status == gk.OK:
+            return buf[:n]
+        info.setdefault("fallback", []).append(int(status))  # degenerate elimination: eigenvectors, QZ
+        try:
+            return candidates(F, T)[0]
+        except np.linalg.LinAlgError:
+            return np.zeros((0, 6))
+
+    @staticmethod
+    def _merge(Q: NDArray, res: NDArray, smin: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """Distinct rows (DUPLICATE_TOL, mod 2 pi), the most accurate of each group kept, sorted by angles."""
+        if len(Q) > 1:
+            order = np.argsort(res.sum(1), kind="stable")
+            Q, res, smin = Q[order], res[order], smin[order]
+            d = np.abs(Q[:, None, :] - Q[None, :, :]) % _TWO_PI
+            close = np.minimum(d, _TWO_PI - d).max(axis=2) < DUPLICATE_TOL
+            keep = np.ones(len(Q), bool)
+            for i in range(1, len(Q)):
+                keep[i] = not np.any(close[i, :i] & keep[:i])
+            Q, res, smin = Q[keep], res[keep], smin[keep]
+            order = np.lexsort(Q.T[::-1])
+            Q, res, smin = Q[order], res[order], smin[order]
+        return Q, res, smin
+
+    def _solutions(self, T: NDArray, forms: list[Formulation], adaptive: bool = True,
+                   ) -> tuple[NDArray, NDArray, NDArray, dict]:
+        """Distinct converged solutions (K, 6) in (-pi, pi] sorted by their angles, their residuals
+        (K, 2) [m, rad], the Jacobian's smallest singular value (K,), and facts for ``info``.
+
+        Runs every formulation of ``forms``; with ``adaptive`` and a single one, the next ones of
+        :attr:`formulations` run too (up to ``CROSS_CHECKS`` more) while two candidates of the last
+        converged to the same solution: distinct roots should give distinct solutions, so a
+        formulation that degenerates at this pose shows itself that way.
+        """
+        info: dict = {"candidates": 0, "formulations": []}
+        T = np.ascontiguousarray(T)
+        Qs, Rs, Ss = [], [], []
+        use_adaptive = adaptive and len(forms) == 1
+        chain = self.formulations[: 1 + CROSS_CHECKS] if use_adaptive else forms
+        for F in chain:
+            Q = self._candidates(F, T, info)
+            info["candidates"] += len(Q)
+            Q, res, smin = self._refine(T, Q)
+            ok = (res[:, 0] <= POSITION_TOL) & (res[:, 1] <= ORIENTATION_TOL)
+            Q, res, smin = wrap_angle(Q[ok]), res[ok], smin[ok]
+            n_conv = len(Q)
+            Qs.append(Q)
+            Rs.append(res)
+            Ss.append(smin)
+            if use_adaptive and len(self._merge(Q, res, smin)[0]) == n_conv:
+                break
+        Q, res, smin = self._merge(np.concatenate(Qs), np.concatenate(Rs), np.concatenate(Ss))
+        return Q, res, smin, info
+
+    def _forms_for(self, n: int | None) -> list[Formulation]:
+        return self.formulations[: (self._n_forms if n is None else max(1, int(n)))]
+
+    # ------------------------------------------------------------------ formulation choice
+
+    def _rank(self, forms: list[Formulation]) -> tuple[list[Formulation], list[dict]]:
+        """Order the formulations by the self-test of the module docstring."""
+        rng = np.random.default_rng(12345)
+        lo, hi = np.maximum(self._lower, -np.pi), np.minimum(self._upper, np.pi)
+        Qs = rng.uniform(lo, hi, (SELF_TEST_POSES, 6))
+        found = [[None] * SELF_TEST_POSES for _ in forms]
+        for k, q0 in enumerate(Qs):
+            T = self.robot.fk(q0)
+            for f, F in enumerate(forms):
+                try:
+                    found[f][k] = self._solutions(T, [F], adaptive=False)[0]
+                except np.linalg.LinAlgError:
+                    found[f][k] = np.zeros((0, 6))
+        stats = []
+        for f, F in enumerate(forms):
+            missed = hit = 0
+            for k, q0 in enumerate(Qs):
+                union = np.concatenate([found[g][k] for g in range(len(forms))])
+                mine = found[f][k]
+                for q in union:
+                    if len(mine) == 0 or _wrapped_distance(mine, q).min() >= DUPLICATE_TOL:
+                        missed += 1
+                hit += int(len(mine) > 0 and _wrapped_distance(mine, wrap_angle(q0)).min() < 1e-6)
+            stats.append({"formulation": (F.direction, F.e), "missed": missed, "generating_found": hit})
+        order = sorted(range(len(forms)), key=lambda f: (stats[f]["missed"], -stats[f]["generating_found"], f))
+        perfect = sum(1 for f in order if stats[f]["missed"] == 0 and stats[f]["generating_found"] == SELF_TEST_POSES)
+        self._n_forms = 1 if perfect >= 1 else 3
+        return [forms[f] for f in order], [stats[f] for f in order]
+
+    # ------------------------------------------------------------------ windings and labels
+
+    def _windings(self, Q: NDArray, limits: bool) -> tuple[NDArray, NDArray, bool]:
+        """Every in-limit ``q + 2 pi k`` of each row (clipped within LIMIT_TOL), the row each came
+        from, and whether any value was clipped."""
+        if not limits or len(Q) == 0:
+            return Q, np.arange(len(Q)), False
+        lo, hi = self._lower, self._upper
+        first = lo + np.mod(Q - lo + LIMIT_TOL, _TWO_PI) - LIMIT_TOL  # lowest representative >= lo - tol
+        count = np.where(first <= hi + LIMIT_TOL, 1 + np.floor((hi + LIMIT_TOL - first) / _TWO_PI), 0).astype(int)
+        if np.all(count == 1):
+            out = np.clip(first, lo, hi)
+            return out, np.arange(len(Q)), bool(np.any(out != first))
+        rows, src = [], []
+        for n in range(len(Q)):
+            if np.any(count[n] == 0):
+                continue
+            opts = [first[n, j] + _TWO_PI * np.arange(count[n, j]) for j in range(6)]
+            for c in itertools.product(*opts):
+                rows.append(c)
+                src.append(n)
+        out = np.array(rows, dtype=float).reshape(-1, 6)
+        clipped = np.clip(out, lo, hi)
+        return clipped, np.array(src, dtype=int), bool(np.any(clipped != out))
+
+    def _labels(self, Q: NDArray, src: NDArray) -> tuple[Branch, ...]:
+        if self._family:
+            return tuple(label_branches(self.robot, Q))
+        turn = ((Q < 0) @ (1 << np.arange(6))).tolist()
+        cache = _GENERAL_BRANCHES
+        out = []
+        for t, n in zip(turn, src.tolist()):
+            b = cache.get((n, t))
+            if b is None:
+                b = cache[(n, t)] = GeneralBranch(None, None, None, None, t, n)  # type: ignore[arg-type]
+            out.append(b)
+        return tuple(out)
+
+    # ------------------------------------------------------------------ public
+
+    def solve(self, target: NDArray[np.float64], *, q_seed: NDArray[np.float64] | None = None,
+              limits: bool = True, formulations: int | None = None) -> IKResult:
+        """Every solution of one validated 4x4 TCP target.
+
+        Args:
+            target: the TCP pose in the base frame (validated by ``robot.ik``).
+            q_seed: accepted for the common interface (``robot.ik`` sorts by distance to it).
+            limits: True: only in-limit solutions, every winding; False: one per solution in (-pi, pi].
+            formulations: how many eliminations to run and merge (default: 1 when the
+                self-test found one that misses nothing, else 3).
+        """
+        t0 = time.perf_counter()
+        Q, res, smin, info = self._solutions(target, self._forms_for(formulations))
+        n_geo = len(Q)
+        Qw, src, clipped = self._windings(Q, limits)
+        message = ""
+        if n_geo == 0:
+            message = "no solution: the pose is out of reach (no real root of the elimination converged)"
+        elif len(Qw) == 0:
+            message = f"all {n_geo} solutions lie outside the joint limits (limits=False gives them)"
+        info.update(geometric_solutions=n_geo, family=None)
+        branches = self._labels(Qw, src)
+        if clipped:  # values moved onto a limit (by up to LIMIT_TOL): residuals measured again by FK
+            return make_result(self.robot, target, Qw, solver=self.name, t_start=t0, message=message,
+                               singular=smin[src] < _SINGULAR_TOL, info=info, branches=list(branches))
+        lo, hi = self._lower, self._upper
+        inside = np.all((Qw >= lo - 1e-12) & (Qw <= hi + 1e-12), axis=1)
+        return IKResult._unchecked(Qw, branches, res[src, 0], res[src, 1], inside, smin[src] < _SINGULAR_TOL,
+                                   n_geo > 0 and len(Qw) > 0, message, self.name, time.perf_counter() - t0,
+                                   target, info)
+
+    def solve_batch(self, targets: NDArray[np.float64], *, limits: bool = True) -> BatchIKResult:
+        """Every solution of ``(N, 4, 4)`` validated targets, ``MAX_SOLUTIONS`` slots per pose (NaN: none).
+
+        With ``limits`` each solution is moved to its lowest in-limit representative where one
+        exists (as :meth:`kr16kin.ik.closed_form.solver.AnalyticSolver.solve_batch` does per branch).
+        """
+        N = len(targets)
+        Q = np.full((N, MAX_SOLUTIONS, 6), np.nan)
+        valid = np.zeros((N, MAX_SOLUTIONS), bool)
+        inl = np.zeros((N, MAX_SOLUTIONS), bool)
+        sing = np.zeros((N, MAX_SOLUTIONS), bool)
+        pos, ori = np.full((N, MAX_SOLUTIONS), np.nan), np.full((N, MAX_SOLUTIONS), np.nan)
+        forms = self._forms_for(None)
+        lo, hi = self._lower, self._upper
+        for n in range(N):
+            S, res, smin, _ = self._solutions(targets[n], forms)
+            K = min(len(S), MAX_SOLUTIONS)
+            S = S[:K]
+            if limits:
+                rep = lo + np.mod(S - lo + LIMIT_TOL, _TWO_PI) - LIMIT_TOL
+                ok = np.all(rep <= hi + LIMIT_TOL, axis=1)
+                S = np.where(ok[:, None], np.clip(rep, lo, hi), S)
+            else:
+                ok = np.all((S >= lo - LIMIT_TOL) & (S <= hi + LIMIT_TOL), axis=1)
+            Q[n, :K] = S
+            valid[n, :K] = True
+            inl[n, :K] = ok
+            sing[n, :K] = smin[:K] < _SINGULAR_TOL
+            pos[n, :K], ori[n, :K] = res[:K, 0], res[:K, 1]
+        return BatchIKResult(Q, valid, inl, sing, pos, ori)
