@@ -205,8 +205,9 @@ def test_compensated_ik_on_a_calibrated_arm_puts_the_real_tcp_on_target():
     arm = SimulatedArm.create(seed=0)
     train = arm.campaign(250, seed=1)
     cal = calibrate(arm.nominal, train.q, train.positions, harmonics=3)
-    with pytest.raises(InputError, match="nominal="):
-        compensated_ik(cal.robot, arm.nominal.fk(np.zeros(6)), cal.model)
+    # the calibrated arm is within TOL.geometry_loose of the OPW family: its closed form runs on a
+    # snapped copy, refined on the calibrated model, and seeds compensated IK without nominal=
+    assert cal.robot.family.refined
     with pytest.raises(InputError, match="another robot"):
         compensated_ik(arm.nominal, arm.nominal.fk(np.zeros(6)), cal.model)
     for qt in sample_configurations(arm.nominal, 3, seed=30):
@@ -214,6 +215,8 @@ def test_compensated_ik_on_a_calibrated_arm_puts_the_real_tcp_on_target():
         plain = arm.nominal.ik(T)
         res = compensated_ik(cal.robot, T, cal.model, nominal=arm.nominal)
         assert res.success and len(res) == len(plain)
+        own = compensated_ik(cal.robot, T, cal.model)  # seeded by the calibrated arm's snapped closed form
+        assert len(own) == len(res) and np.abs(own.solutions[:, None] - res.solutions[None]).max(-1).min(1).max() < 1e-8
         assert sorted(b.name for b in res.branches) == sorted(b.name for b in plain.branches)
         before = np.linalg.norm(arm.true_positions(plain.solutions) - T[:3, 3], axis=1)
         after = np.linalg.norm(arm.true_positions(res.solutions) - T[:3, 3], axis=1)

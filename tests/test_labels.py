@@ -177,3 +177,22 @@ def test_stretched_elbow_keeps_both_roots(kr16, delta):
     r = kr16.ik(kr16.fk(q))
     near = np.abs(r.solutions[:, 2] - phi) < 1e-5
     assert len(np.unique(np.round(r.solutions[near, 2], 7))) == 1 and 2 * 1e-9 < TOL.duplicate
+
+
+def test_numpy_twin_of_the_compiled_rule_on_the_hard_cases(kr16):
+    """Chains with mimic joints are labelled by a numpy twin of the compiled rule (the compiled
+    chain holds 6 rows): on the hard cases both give the same codes."""
+    from kr16kin.ik.chain_kernels import chain_constants, labels
+    from kr16kin.ik.result import _label_codes
+
+    rng = np.random.default_rng(9)
+    Q = []
+    for kind in ("stretched", "folded", "wrist_on_a1", "a5_zero", "all"):
+        for d1, d2 in zip(rng.choice(TINY, 12), rng.choice(TINY, 12)):
+            q = _make(kr16, rng.uniform(0.05, 0.95, 6), kind, d1, d2)
+            if q is not None:
+                Q.append(q)
+    Q = np.ascontiguousarray(Q)
+    compiled = np.empty(len(Q), np.int64)
+    labels(chain_constants(kr16), Q, compiled)
+    assert len(Q) >= 48 and (_label_codes(kr16, Q) == compiled).all()

@@ -17,7 +17,7 @@ import pinocchio as pin
 import pytest
 from variants import ARMS, canonical, variants
 
-from kr16kin.errors import URDFError
+from kr16kin.errors import KinematicsError
 from kr16kin.ik.closed_form.detect import detect
 
 N_SINGLE, N_BATCH = 30, 300
@@ -66,12 +66,7 @@ def pin_newton(robot, T, q, steps=30):
 
 
 def _load(v, d):
-    try:
-        return v.load(d)
-    except URDFError as exc:
-        if v.mimic:
-            pytest.xfail(f"mimic joints are not loaded yet (issue 12 item 4, the URDF loader): {exc}")
-        raise
+    return v.load(d)
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -79,10 +74,9 @@ def _load(v, d):
 def test_same_solution_sets_as_the_canonical_file(arms, arm, name):
     robot, g, vs, d = arms[arm]
     v = vs[name]
-    if v.mimic:
-        pytest.xfail("a chain written with a mimic joint (A3 in absolute form behind a joint mimicking A2) needs the "
-                     "URDF loader's mimic support (issue 12 item 4) and a joint map in the family detection")
     var = _load(v, d)
+    if v.mimic:
+        return _mimic(robot, var, v)
     fam, fam_c = detect(var), detect(robot)
     assert fam.kind == fam_c.kind
     M_inv = np.linalg.inv(v.T_canonical_variant)
@@ -141,3 +135,31 @@ def _rounded(robot, var, fam, v, M_inv):
     F = var.fk_batch(b.solutions[b.valid])
     assert np.linalg.norm(F[:, :3, 3] - np.repeat(T[:, None], 8, 1)[b.valid][:, :3, 3], axis=1).max() < 2e-12
     assert np.nanmax(b.position_residuals[b.valid]) <= 1.5e-12
+
+
+def _mimic(robot, var, v):
+    """A chain with a mimic joint (A3 in absolute form behind a joint mimicking A2): the closed
+    form refuses it naming the mimic joint (a joint map in the family detection is not done, and
+    the general solver refuses mimic chains too); the canonical solutions, mapped into the
+    variant's joints, reproduce the target on it and label through the numpy twin of the rule,
+    whose wrist points are Pinocchio's."""
+    with pytest.raises(KinematicsError, match="mimic"):
+        detect(var)
+    q, T = _targets(robot, 1, seed=4)
+    rc = robot.ik(T[0], limits=False)
+    Qv = rc.solutions.copy()
+    Qv[:, 2] += Qv[:, 1]  # the variant's A3 is q3 + q2
+    np.testing.assert_allclose(v.to_canonical(Qv), rc.solutions, atol=1e-15)
+    assert np.abs(var.fk_batch(Qv) - T[0]).max() < 1e-12
+    from kr16kin.ik.label_geometry import _geometry
+    from kr16kin.ik.result import label_branches, wrist_points
+
+    assert var.model.nq == 6 and var.joint_table.has_mimic
+    Qv = np.vstack([Qv, np.random.default_rng(2).uniform(-3, 3, (20, 6))])
+    w = wrist_points(var, Qv)
+    g, data, ids = _geometry(var), var.model.createData(), var.joint_ids
+    for qv, wk in zip(Qv, w):
+        pin.forwardKinematics(var.model, data, qv)  # nq = 6: Pinocchio drives the mimic row itself
+        W = data.oMi[ids[3]].act(g.wrist)
+        np.testing.assert_allclose(wk, data.oMi[ids[0]].actInv(W), atol=1e-12)
+    assert len(label_branches(var, Qv)) == len(Qv)
