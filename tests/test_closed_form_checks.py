@@ -131,3 +131,30 @@ def test_batch_residuals_are_the_robot_chain_residuals(kr16):
     pos = np.linalg.norm(F[:, :3, 3] - Tv[:, :3, 3], axis=1)
     np.testing.assert_allclose(b.position_residuals[b.valid], pos, rtol=0, atol=2e-15)
     assert b.valid.any(axis=1).all() and (b.position_residuals[b.valid] <= 1e-9).all()
+
+
+@pytest.mark.parametrize("arm", ["kr16", "ur5_rosi"])
+def test_kernels_read_every_tolerance_from_their_constants(arm, request):
+    """Every tolerance of ``TOL`` is a named field of the kernels' constant vector, with TOL's
+    value (none hand-copied into a kernel): tightening the position tolerance in that vector
+    alone makes the same kernels drop every branch, single and batched."""
+    from kr16kin.ik.tolerances import TOL
+
+    robot = request.getfixturevalue(arm)
+    s = AnalyticSolver(robot)
+    layout = s.family.type.kernels()[0]
+    for name, value in TOL.fields().items():
+        if name != "tol_label_tie" and not (name == "tol_reach" and s.family.refined):
+            assert float(layout.get(s._c, name)) == value, name
+    assert float(layout.get(s._c, "tol_label_tie")) == TOL.label_tie
+    q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (20, 6))
+    T = robot.fk_batch(q)
+    assert s.solve_batch(T).valid.any(axis=1).all()
+    s._c = s._c.copy()
+    s._c[layout.at.tol_position] = -1.0  # no residual passes (some are exactly 0)
+    b = s.solve_batch(T)
+    assert not b.valid.any() and (b.position_residuals[~np.isnan(b.position_residuals)] > 0).any()
+    r = s.solve(T[0])
+    assert len(r) == 0 and "do not reproduce the target" in r.message
+    with pytest.raises(ValueError, match="missing"):
+        layout.pack(tol_position=1.0)

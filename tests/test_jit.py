@@ -89,3 +89,16 @@ def test_stamp_covers_the_transitive_imports_of_the_kernel_modules():
 
     files = {p.name for p in _closure(kernels.resolve(), (ROOT / "kr16kin").resolve(), "kr16kin")}
     assert {"kernels.py", "jit.py", "tolerances.py", "layout.py", "refine.py"} <= files
+
+
+def test_every_compiled_kernel_of_the_package_goes_through_kr16kin_jit():
+    """No module of the package decorates with numba's own ``njit`` (whose disk cache goes stale
+    across modules): a direct scan of the sources."""
+    offenders = []
+    for p in sorted((ROOT / "kr16kin").rglob("*.py")):
+        if p.name == "jit.py":
+            continue
+        text = p.read_text()
+        if "from numba import njit" in text or "numba.njit" in text or "@numba.jit" in text:
+            offenders.append(str(p.relative_to(ROOT)))
+    assert not offenders

@@ -7,14 +7,17 @@ For every arm of :data:`ARMS` (add one with a line there), with a tool frame on 
   already validated target, of ``eaik.Robot.calculate_IK(T)`` (C++ via pybind11) and of
   ``ssik.Manipulator.solve(T)`` (limits and windings);
 * batched, ``N`` poses: microseconds per pose of ``robot.ik_batch(T)`` (validation, tool frame,
-  the 8 branches, in-limit representatives and masks) and of eaik's
-  ``calculate_IK_batched`` with 1 and 2 worker threads (ssik has no batched call);
+  the 8 branches, in-limit representatives, masks and the residual of every branch) on 1 and 2
+  threads (:func:`kr16kin.set_num_threads`) and of eaik's ``calculate_IK_batched`` with 1 and 2
+  worker threads (ssik has no batched call);
+* the load-time checks of the family (``robot.family.check_time_s``: derivation, check 8, check 9);
 * mean solutions per pose of each.
 
 Every timing is the median over ``--repeats`` interleaved repeats (each repeat runs every
 contender once, in turn, so that machine load hits all of them alike). Ratios are against
-the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (1 thread: our
-batched call is single-threaded), single pose within 3x of eaik's single call.
+the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (both on 1
+thread), single pose within 3x of eaik's single call; and of issue 12: ``ik_batch`` within
+1.3 us per pose on the KR 16-2 with the residual in the kernel, load-time checks under 50 ms.
 
     python tools/bench_ik.py [--n 100000] [--single 2000] [--repeats 9] [--out tools/results/bench_ik.md]
 """
@@ -35,6 +38,7 @@ import numpy as np
 from kr16kin import Robot
 from kr16kin.ik.closed_form.solver import _LABELS
 from kr16kin.ik.registry import solver_for
+from kr16kin.parallel import set_num_threads
 from kr16kin.poses import as_pose
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -121,6 +125,15 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         f()
         return time.perf_counter() - t0
 
+    def on_threads(k: int, f: Callable[[], float]) -> Callable[[], float]:
+        def run() -> float:
+            set_num_threads(k)
+            try:
+                return f()
+            finally:
+                set_num_threads(None)
+        return run
+
     def ik_cold(t: Any) -> Any:  # as if every pose had a label sequence never seen before
         _LABELS.clear()
         return tooled.ik(t)
@@ -135,7 +148,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         return loop(tooled.ik, poses)
 
     s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_fresh", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
-                                                 "batch", "solve_batch", "eaik_b1", "eaik_b2")}
+                                                 "batch", "batch2", "solve_batch", "eaik_b1", "eaik_b2")}
     runs: list[tuple[str, Callable[[], float]]] = [
         ("ik", lambda: loop(tooled.ik, Ts)),
         ("ik_fresh", ik_fresh),
@@ -144,8 +157,9 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         ("solve", lambda: loop(solver.solve, Ts)),
         ("as_pose", lambda: loop(as_pose, Ts)),
         ("eaik", lambda: loop(er.calculate_IK, Ts)),
-        ("batch", lambda: timed(lambda: tooled.ik_batch(T))),
-        ("solve_batch", lambda: timed(lambda: solver.solve_batch(T))),
+        ("batch", on_threads(1, lambda: timed(lambda: tooled.ik_batch(T)))),
+        ("batch2", on_threads(2, lambda: timed(lambda: tooled.ik_batch(T)))),
+        ("solve_batch", on_threads(1, lambda: timed(lambda: solver.solve_batch(T)))),
         ("eaik_b1", lambda: timed(lambda: er.calculate_IK_batched(T_list, 1))),
         ("eaik_b2", lambda: timed(lambda: er.calculate_IK_batched(T_list, 2))),
     ]
@@ -170,7 +184,9 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         "ik_fresh_us": _median_us(s["ik_fresh"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
         "sols_ik_raw": float(np.mean([len(tooled.ik(t, limits=False)) for t in Ts])), "solve_us": _median_us(s["solve"], n_single),
         "as_pose_us": _median_us(s["as_pose"], n_single), "eaik_us": _median_us(s["eaik"], n_single),
-        "batch_us": _median_us(s["batch"], n), "solve_batch_us": _median_us(s["solve_batch"], n),
+        "batch_us": _median_us(s["batch"], n), "batch2_us": _median_us(s["batch2"], n),
+        "check_ms": robot.family.check_time_s * 1e3, "family": robot.family.describe(),
+        "solve_batch_us": _median_us(s["solve_batch"], n),
         "eaik_b1_us": _median_us(s["eaik_b1"], n), "eaik_b2_us": _median_us(s["eaik_b2"], n),
         "sols_ik": float(ours), "sols_batch_valid": float(b.valid.sum(1).mean()),
         "sols_batch_in_limits": float(b.within_limits.sum(1).mean()), "sols_eaik": float(eaik_n),
@@ -203,6 +219,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
         lines += [
             f"## {label}",
             "",
+            f"Family: {r['family']}.",
+            "",
             f"Single pose: {r['n_single']} poses ({r['n_ssik']} for ssik) x {r['repeats']} repeats. "
             f"Batched: N = {r['n']} x {r['repeats']} repeats.",
             "",
@@ -222,18 +240,24 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             f"| ssik `solve(T)` (limits and windings) | {ssik_us} | {ssik_sols} |",
             f"| `robot.ik_batch(T)`: validation, tool frame, 8 branches, in-limit representatives, masks | "
             f"{r['batch_us']:.2f} | {r['sols_batch_valid']:.2f} branches, {r['sols_batch_in_limits']:.2f} in limits |",
-            f"| of which the solver on validated targets (`AnalyticSolver.solve_batch`) | {r['solve_batch_us']:.2f} | |",
+            f"| the same on 2 threads (`kr16kin.set_num_threads(2)`) | {r['batch2_us']:.2f} | |",
+            f"| of which the solver on validated targets (`AnalyticSolver.solve_batch`), 1 thread | "
+            f"{r['solve_batch_us']:.2f} | |",
             f"| eaik `calculate_IK_batched`, 1 thread | {r['eaik_b1_us']:.2f} | |",
             f"| eaik `calculate_IK_batched`, 2 threads | {r['eaik_b2_us']:.2f} | |",
             "",
             "| target (issue 3) | measured | met |" if n_arm == 0 else
             "| issue 3's targets (set for the KR 16-2), applied to this arm | measured | met |",
             "| --- | ---: | :---: |",
+            f"| load-time family checks (derivation, check 8, check 9) < 50 ms | {r['check_ms']:.1f} ms | "
+            f"{'yes' if r['check_ms'] < 50 else 'no'} |",
+            *([f"| `ik_batch` (1 thread, residual in the kernel) <= 1.3 us per pose (issue 12) | {r['batch_us']:.2f} | "
+               f"{'yes' if r['batch_us'] <= 1.3 else 'no'} |"] if n_arm == 0 else []),
             f"| batched <= 1/3 of eaik batched (1 thread) per pose | {ratio_b:.2f} of eaik "
             f"({r['eaik_b1_us'] / r['batch_us']:.1f}x faster) | {'yes' if ratio_b <= 1 / 3 else 'no'} |",
             f"| batched solver call (validated targets) vs eaik batched, 1 thread | "
             f"{r['solve_batch_us'] / r['eaik_b1_us']:.2f} of eaik | |",
-            f"| batched vs eaik batched, 2 threads | {r['batch_us'] / r['eaik_b2_us']:.2f} of eaik | |",
+            f"| batched vs eaik batched, both on 2 threads | {r['batch2_us'] / r['eaik_b2_us']:.2f} of eaik | |",
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
             f"| the same on a stream of poses never solved before | {r['ik_fresh_us'] / r['eaik_us']:.2f}x eaik | "
             f"{'yes' if r['ik_fresh_us'] / r['eaik_us'] <= 3 else 'no'} |",

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..joints import wrap
 from ..poses import rotation_angle
+from .label_geometry import _GEOMETRY as _GEOMETRY  # re-exported: the labelling constants, weak on the robot
 from .label_geometry import _geometry
 from .tolerances import ORIENTATION_TOL, POSITION_TOL
 
