@@ -158,3 +158,20 @@ def test_kernels_read_every_tolerance_from_their_constants(arm, request):
     assert len(r) == 0 and "do not reproduce the target" in r.message
     with pytest.raises(ValueError, match="missing"):
         layout.pack(tol_position=1.0)
+
+
+def test_ur_ros_industrial_wrist_singular_poses_are_all_exact(ur5_rosi):
+    """At A5 = 0 on the ROS-Industrial layout (where the sign bug returned 128 wrong solutions of
+    256 with success=True): every returned solution reproduces the target by Pinocchio's FK, and
+    with the generating configuration as seed (it fixes the free A6) that configuration is found."""
+    rng = np.random.default_rng(8)
+    q = rng.uniform(ur5_rosi.lower, ur5_rosi.upper, (8, 6))
+    q[:, 4] = 0.0
+    for qk in q:
+        T = ur5_rosi.fk_pinocchio(qk)
+        r = ur5_rosi.ik(T, q_seed=qk)
+        assert r.success and len(r) > 0
+        err = max(float(np.linalg.norm(ur5_rosi.fk_pinocchio(s)[:3, 3] - T[:3, 3])) for s in r.solutions)
+        assert err < 1e-9
+        d = np.abs(np.pi - np.mod(np.pi - (r.solutions - qk), 2 * np.pi)).max(1)
+        assert d.min() < 1e-6
