@@ -567,6 +567,17 @@ class Robot:
 
         return ik_kuka(self, x, y, z, a, b, c, s, t, base_frame=base_frame)
 
+    @property
+    def family(self) -> Any:
+        """The closed-form IK family of this arm (:class:`kr16kin.ik.closed_form.family.Family`):
+        its kind, parameters, and whether it is exact or was snapped (``refined``, ``snap``: how
+        far the snapped model is from this one), proven by FK when the solver was built.
+
+        Raises:
+            KinematicsError: no closed-form family fits (the message says why each was refused).
+        """
+        return (_IK.registry or _load_ik()).solver_for(self, "analytic").family
+
     def ik_batch(self, targets: Any, **options: Any) -> Any:
         """IK of ``(N, 4, 4)`` targets, every solution in fixed slots: ``(N, 8, 6)`` branches by the
         closed form when the arm has one, else ``(N, 16, 6)`` by the general solver (NaN: none).

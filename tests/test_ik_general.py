@@ -170,13 +170,17 @@ def test_near_degenerate_arms(kind: str) -> None:
         t["a"][4] += 1e-6
     robot = Robot.from_dh(**t, name=f"kr16_{kind}")
     exact = Robot.from_dh(**KR16_STANDARD, name="kr16_exact")
-    assert exact.default_solver() == "analytic" and robot.default_solver() == "general"
+    # 1e-6 off the family is within TOL.geometry_loose: the closed form runs on a snapped copy,
+    # refined by Newton steps on this model; the general solver is asked for explicitly below
+    assert exact.default_solver() == "analytic" and robot.default_solver() == "analytic" and robot.family.refined
     rng = np.random.default_rng(5)
     for k in range(2):
         q0 = rng.uniform(-2.5, 2.5, 6)
         _check_pose(robot, q0, 1000, seed=k)
         T = robot.fk(q0)
-        g = robot.ik(T, limits=False).solutions
+        g = robot.ik(T, solver="general", limits=False).solutions
+        snapped = robot.ik(T, solver="analytic", limits=False).solutions  # the refined closed form: the same set
+        assert len(snapped) == len(g) and all(_contains(g, q) for q in snapped)
         carried = 0
         for q in exact.ik(T, solver="analytic", limits=False).solutions:
             res = robot.ik(T, solver="numeric", q_seed=q, max_restarts=0)

@@ -63,8 +63,6 @@ def info_dict(robot) -> dict:
 def family_dict(robot) -> dict:
     """The closed-form family :func:`kr16kin.ik.closed_form.detect.detect` finds and its derived parameters,
     or why none fits (``kind`` None)."""
-    from dataclasses import asdict
-
     from ..errors import KinematicsError
     from ..ik.closed_form.detect import detect
 
@@ -72,12 +70,14 @@ def family_dict(robot) -> dict:
         fam = detect(robot)
     except KinematicsError as exc:
         return {"kind": None, "reason": str(exc)}
-    params = fam.params.as_dict() if hasattr(fam.params, "as_dict") else asdict(fam.params)
+    d = fam.as_dict()
     out = {"kind": fam.kind, "params": {_param_key(k): list(v) if isinstance(v, tuple) else v
-                                        for k, v in params.items()}}
+                                        for k, v in d["params"].items()}}
     if fam.kind == "opw":
         out["T_base_family_m"] = fam.T_base_family.tolist()
         out["T_family_tip_m"] = fam.T_family_tip.tolist()
+    out.update({k: d[k] for k in ("refined", "snap_position_m", "snap_orientation_rad", "check_time_s")})
+    out["summary"] = fam.describe()
     return out
 
 
@@ -122,6 +122,7 @@ def info(args: argparse.Namespace) -> int:
         else:
             shown = f"{v:.6g}  [m]"
         print(f"  {key.removesuffix('_m').removesuffix('_rad'):<17}{shown}")
+    print(f"  {fam['summary']}")
     return 0
 
 

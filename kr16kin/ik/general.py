@@ -357,10 +357,11 @@ class GeneralSolver:
         valid = np.zeros((N, MAX_SOLUTIONS), bool)
         inl = np.zeros((N, MAX_SOLUTIONS), bool)
         sing = np.zeros((N, MAX_SOLUTIONS), bool)
+        pos, ori = np.full((N, MAX_SOLUTIONS), np.nan), np.full((N, MAX_SOLUTIONS), np.nan)
         forms = self._forms_for(None)
         lo, hi = self._lower, self._upper
         for n in range(N):
-            S, _, smin, _ = self._solutions(targets[n], forms)
+            S, res, smin, _ = self._solutions(targets[n], forms)
             K = min(len(S), MAX_SOLUTIONS)
             S = S[:K]
             if limits:
@@ -373,4 +374,5 @@ class GeneralSolver:
             valid[n, :K] = True
             inl[n, :K] = ok
             sing[n, :K] = smin[:K] < _SINGULAR_TOL
-        return BatchIKResult(Q, valid, inl, sing)
+            pos[n, :K], ori[n, :K] = res[:K, 0], res[:K, 1]
+        return BatchIKResult(Q, valid, inl, sing, pos, ori)

@@ -4,22 +4,30 @@ Every solver (closed form, numeric, Bees Algorithm, a third party's) returns the
 :class:`IKResult`, built with :func:`make_result` so that residuals, limit flags,
 singularity flags and branch labels are computed the same way for all of them.
 
-Branch labels (one function, :func:`label_branches`, for every solver and every arm):
+Branch labels (one rule for every solver and every arm: :func:`label_branches`, and the
+closed-form kernels, both compile down to :func:`kr16kin.ik.chain_kernels.label_code`):
 
-* shoulder ``front``/``back``: the wrist point (origin of joint 5) lies in front of or
-  behind the A1 axis, "front" being the side the wrist is on at q = 0. KUKA Status bit 0
+* shoulder ``front``/``back``: the wrist point (where axis 5 passes nearest axis 4: the wrist
+  centre of an OPW arm, wherever the URDF puts joint 5's origin) lies in front of or behind
+  the A1 axis, "front" being the side the wrist is on at q = 0. KUKA Status bit 0
   is 1 for ``back`` (overhead area).
-* elbow ``up``/``down``: A3 >= phi or A3 < phi (angles wrapped to (-pi, pi]), phi being the
-  A3 angle at which A2, A3 and the wrist point are collinear (-2.99 deg on the KR 16-2).
+* elbow ``up``/``down``: ``wrap(A3 - phi) >= 0`` or ``< 0`` (wrapped to (-pi, pi]), phi being
+  the A3 angle at which A2, A3 and the wrist point are collinear (-2.99 deg on the KR 16-2).
   KUKA Status bit 1 is 1 for ``up``.
-* wrist ``noflip``/``flip``: A5 > 0 or A5 <= 0. KUKA Status bit 2 is 1 for ``flip``.
+* wrist ``noflip``/``flip``: ``wrap(A5) > 0`` or ``<= 0``. KUKA Status bit 2 is 1 for ``flip``.
 * KUKA Turn: bit i-1 is 1 when joint i is negative.
+
+Ties: a value within ``TOL.label_tie`` (1e-7 rad or m) of a boundary (A3 at the stretched or
+folded arm, A5 = 0, the wrist point on the A1 axis) is a tie, broken the same way by every
+solver: ``front``, ``up``, ``flip``. There the two branches meet (a double root or a
+continuum of solutions): configurations closer than this to the boundary are, to the
+solvers' accuracy, on it, and two solutions that differ by rounding or by a numeric solver's
+convergence get the same label.
 """
 
 from __future__ import annotations
 
 import time
-import weakref
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Protocol, runtime_checkable
 
@@ -29,6 +37,9 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..joints import wrap
 from ..poses import rotation_angle
+from .label_geometry import _GEOMETRY as _GEOMETRY  # re-exported: the labelling constants, weak on the robot
+from .label_geometry import _geometry
+from .tolerances import ORIENTATION_TOL, POSITION_TOL
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -48,11 +59,6 @@ __all__ = [
 ]
 
 _new, _setattr = object.__new__, object.__setattr__  # for IKResult._unchecked
-
-#: Residuals under which a solution counts as reproducing its target (closed-form level).
-POSITION_TOL = 1e-9  # [m]
-ORIENTATION_TOL = 1e-9  # [rad]
-
 
 #: Angles wrapped to (-pi, pi] (:func:`kr16kin.joints.wrap`, under its historical name here).
 wrap_angle = wrap
@@ -81,54 +87,9 @@ class Branch:
         return f"{self.name} S={self.status} (B{self.status:03b}) T={self.turn} (B{self.turn:06b})"
 
 
-class _BranchGeometry:
-    """Constants of :func:`label_branches` for one robot, computed once from its model."""
-
-    def __init__(self, robot: Robot) -> None:
-        import pinocchio as pin
-
-        m = robot.model
-        d = m.createData()
-        q0 = np.zeros(robot.dof)
-        pin.forwardKinematics(m, d, q0)
-        ids = robot.joint_ids
-        oM2, oM3 = d.oMi[ids[1]], d.oMi[ids[2]]
-        oM1, oM5 = d.oMi[ids[0]], d.oMi[ids[4]]
-        a1 = robot.joint_axes[0]
-        w1 = oM1.actInv(oM5.translation)  # wrist point in joint-1 frame
-        f = w1 - a1 * (a1 @ w1)
-        self.a1 = a1
-        self.lower, self.upper = robot.lower, robot.upper
-        self.forward = f / np.linalg.norm(f) if np.linalg.norm(f) > 1e-9 else _perp(a1)
-        # Elbow: signed angle about axis 3 from the wrist point (seen from joint 3) to the
-        # direction joint 2 -> joint 3, both in joint-3 coordinates at q3 = 0.
-        a3 = robot.joint_axes[2]
-        u = oM3.actInv(oM5.translation)
-        v = oM3.rotation.T @ (oM3.translation - oM2.translation)
-        u, v = u - a3 * (a3 @ u), v - a3 * (a3 @ v)
-        self.phi = float(np.arctan2(a3 @ np.cross(u, v), u @ v)) if np.linalg.norm(v) > 1e-9 else 0.0
-
-
-def _perp(a: NDArray) -> NDArray:
-    t = np.array([1.0, 0, 0]) if abs(a[0]) < 0.9 else np.array([0, 1.0, 0])
-    p = t - a * (a @ t)
-    return p / np.linalg.norm(p)
-
-
-#: robot -> its labelling constants; weak on the robot.
-_GEOMETRY: weakref.WeakKeyDictionary[Robot, _BranchGeometry] = weakref.WeakKeyDictionary()
-
-
-def _geometry(robot: Robot) -> _BranchGeometry:
-    g = _GEOMETRY.get(robot)
-    if g is None:
-        g = _GEOMETRY.setdefault(robot, _BranchGeometry(robot))
-    return g
-
-
 def elbow_angle(robot: Robot) -> float:
-    """The A3 angle [rad] at which the arm is stretched: the wrist point (origin of joint 5),
-    seen along the A3 axis, lies on the line from joint 2 through joint 3. It separates elbow
+    """The A3 angle [rad] at which the arm is stretched: the wrist point (where axis 5 passes
+    nearest axis 4), seen along the A3 axis, lies on the line from joint 2 through joint 3. It separates elbow
     ``up`` from ``down`` in :func:`label_branches`; at this angle + pi the arm is folded.
     Both are elbow singularities."""
     return _geometry(robot).phi
@@ -151,26 +112,49 @@ BRANCH_TABLE: tuple[Branch, ...] = tuple(_branch(c >> 6, c & 63) for c in range(
 
 
 def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
-    """The wrist point (origin of joint 5) in joint-1 coordinates, ``(K, 3)``, vectorised."""
+    """The wrist point (where axis 5 passes nearest axis 4) in joint-1 coordinates, ``(K, 3)``,
+    vectorised over the robot's joint table (mimic joints included)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     t = robot.joint_table
-    return t.origin_in(Q, int(t.independent[0]), int(t.independent[4]))
+    i, j = int(t.independent[0]), int(t.independent[3])
+    A, W = t.angles(Q), t.rodrigues
+    v = np.broadcast_to(_geometry(robot).wrist, (len(Q), 3))
+    for r in range(j, i, -1):  # rows j .. i + 1: v := p_r + R_r(angle) v
+        s, c = np.sin(A[:, r])[:, None], np.cos(A[:, r])[:, None]
+        v = W[r, :, 9] + v @ W[r, :, 0:3].T + s * (v @ W[r, :, 3:6].T) + c * (v @ W[r, :, 6:9].T)
+    return v
+
+
+def _label_codes(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.int64]:
+    """:func:`kr16kin.ik.chain_kernels.label_code` in numpy (chains with mimic joints, which the
+    compiled chain does not hold): the same comparisons on the same quantities."""
+    from .tolerances import TOL
+
+    g, tie = _geometry(robot), TOL.label_tie
+    back = wrist_points(robot, Q) @ g.forward < -tie
+    d = wrap(Q[:, 2] - g.phi)
+    up = (d >= -tie) | (d <= -np.pi + tie)
+    flip = wrap(Q[:, 4]) <= tie
+    status = back.astype(np.int64) | (up.astype(np.int64) << 1) | (flip.astype(np.int64) << 2)
+    return 64 * status + (Q < 0) @ (1 << np.arange(6))
 
 
 def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
-    """The :class:`Branch` of every configuration in ``Q`` (``(K, 6)``), same rule for every solver."""
-    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    """The :class:`Branch` of every configuration in ``Q`` (``(K, 6)``), same rule for every solver
+    (the module docstring; compiled, the function the closed-form kernels use)."""
+    from .chain_kernels import chain_constants, labels
+
+    Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
     if len(Q) == 0:
         return []
-    g = _geometry(robot)
-    back = wrist_points(robot, Q) @ g.forward < 0
-    up = wrap_angle(Q[:, 2] - g.phi) >= 0
-    flip = Q[:, 4] <= 0
-    status = back.astype(int) | (up.astype(int) << 1) | (flip.astype(int) << 2)
-    turn = (Q < 0) @ (1 << np.arange(Q.shape[1]))
-    if Q.shape[1] == 6:
-        return list(map(BRANCH_TABLE.__getitem__, (64 * status + turn).tolist()))
-    return [_branch(s, t) for s, t in zip(status.tolist(), turn.tolist())]
+    if Q.shape[1] != 6:
+        raise InputError(f"Q must have shape (K, 6), got {Q.shape}")
+    if robot.joint_table.has_mimic:
+        codes = _label_codes(robot, Q)
+    else:
+        codes = np.empty(len(Q), np.int64)
+        labels(chain_constants(robot), Q, codes)
+    return list(map(BRANCH_TABLE.__getitem__, codes.tolist()))
 
 
 @dataclass(frozen=True)

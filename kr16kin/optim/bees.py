@@ -70,10 +70,10 @@ from typing import Callable, Literal
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..jit import njit
 
 __all__ = ["BeesParameters", "BeesResult", "PRESETS", "Relocation", "StopReason", "minimize"]
 

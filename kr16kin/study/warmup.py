@@ -116,9 +116,9 @@ def _bees() -> None:
 STEPS: tuple[Step, ...] = (
     Step("forward kinematics", ("kr16kin.fk_kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
     Step("closed-form IK (OPW family)",
-         ("kr16kin.ik.closed_form.kernels:opw_single", "kr16kin.ik.closed_form.kernels:opw_batch"), 10.0, _opw),
+         ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 10.0, _opw),
     Step("closed-form IK (UR family)",
-         ("kr16kin.ik.closed_form.kernels:ur_single", "kr16kin.ik.closed_form.kernels:post_batch"), 4.0, _ur),
+         ("kr16kin.ik.closed_form.ur_kernel:single", "kr16kin.ik.closed_form.ur_kernel:batch"), 4.0, _ur),
     Step("general 6R IK", ("kr16kin.ik.general_kernels:candidates", "kr16kin.ik.general_kernels:refine"), 15.0,
          _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 6.0, _bees),
