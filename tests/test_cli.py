@@ -13,7 +13,6 @@ import json
 import re
 import shutil
 import subprocess
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ import pytest
 from arms import chain_urdf
 
 from kr16kin import Robot
+from kr16kin.robot import bundled_urdf
 from kr16kin.cli import build_parser, main
 from kr16kin.cli.exits import Exit, cli_words
 from kr16kin.poses import from_kuka, to_kuka
@@ -219,7 +219,7 @@ def test_non_finite_tool_is_a_usage_error(capsys):
 
 
 def _bundled_text() -> str:
-    return (resources.files("kr16kin.urdf") / "kr16_2.urdf").read_text()
+    return bundled_urdf().read_text()
 
 
 def test_urdf_in_iso_8859_1_loads_like_its_utf8_twin(tmp_path, kr16):

@@ -16,12 +16,12 @@
 
 from __future__ import annotations
 
-from importlib import resources
 
 import numpy as np
 import pytest
 
 from kr16kin import Robot
+from kr16kin.robot import bundled_urdf
 from kr16kin.errors import InputError
 from kr16kin.reach import capability_map, cone, open_map, summary, uniform
 from kr16kin.reach.chunk import BRANCH_NAMES, jacobian_tables
@@ -93,7 +93,7 @@ def test_reach_bound_holds_for_random_configurations(kr16):
 
 
 def _variant_with_lateral_offset(b: float) -> Robot:
-    text = resources.files("kr16kin.urdf").joinpath("kr16_2.urdf").read_text()
+    text = bundled_urdf().read_text()
     old = '<origin xyz="0.26 0 0" rpy="0 0 0"/>\n    <parent link="link_1"/>'
     assert text.count(old) == 1
     return Robot(text.replace(old, f'<origin xyz="0.26 {b} 0" rpy="0 0 0"/>\n    <parent link="link_1"/>'),
