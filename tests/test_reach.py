@@ -24,6 +24,7 @@ from kr16kin import Robot
 from kr16kin.robot import bundled_urdf
 from kr16kin.errors import InputError
 from kr16kin.reach import capability_map, cone, open_map, summary, uniform
+from kr16kin.reach.capability import DEFAULT_CHUNK
 from kr16kin.reach.chunk import BRANCH_NAMES, jacobian_tables
 from kr16kin.reach.grid import reach_bound
 
@@ -247,7 +248,7 @@ def test_zarr_store_and_lazy_reopen(kr16, coarse, tmp_path):
     path = tmp_path / "m.zarr"
     coarse.to_zarr(path, consolidated=False)
     back = open_map(path)
-    assert back["index"].encoding["chunks"] == (8, 8, 8)
+    assert back["index"].encoding["chunks"] == tuple(min(DEFAULT_CHUNK, n) for n in coarse["index"].shape)
     assert hasattr(back["index"].data, "dask")  # lazy: nothing read yet
     for v in VARS:
         assert np.array_equal(back[v].values, coarse[v].values, equal_nan=True)
@@ -256,6 +257,9 @@ def test_zarr_store_and_lazy_reopen(kr16, coarse, tmp_path):
     for v in VARS:
         assert np.array_equal(written[v].values, coarse[v].values, equal_nan=True)
     assert np.array_equal(written["rotations"].values, coarse["rotations"].values)
+    small = capability_map(kr16, resolution=0.2, orientations=16, chunk=5)  # the chunking changes nothing
+    for v in VARS:
+        assert np.array_equal(small[v].values, coarse[v].values, equal_nan=True)
 
 
 @pytest.mark.slow

@@ -44,7 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     where.add_argument("--workers", type=int, metavar="N", help="run on a local Dask cluster of N worker processes")
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://HOST:PORT)")
     p.add_argument("--threads", type=int, metavar="N", help="in-process threads (default: every core)")
-    p.add_argument("--chunk", type=int, default=8, metavar="N", help="voxels per chunk edge (default 8)")
+    p.add_argument("--chunk", type=int, default=None, metavar="N",
+                   help="voxels per chunk edge: one task each (default 16)")
     p.add_argument("--html", metavar="FILE", help="write the browser view (point cloud coloured by index)")
     p.add_argument("--figure", metavar="FILE", help="write horizontal and vertical slices (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -220,7 +221,8 @@ def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, st
     t0 = time.perf_counter()
     try:
         ds = capability_map(robot, resolution=args.resolution, orientations=orientations, scene=scene,
-                            client=client, store=store, chunk=args.chunk, progress=progress)
+                            client=client, store=store, progress=progress,
+                            **({} if args.chunk is None else {"chunk": args.chunk}))
     finally:
         if client is not None:
             client.close()

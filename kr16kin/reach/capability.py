@@ -46,8 +46,11 @@ if TYPE_CHECKING:
 
 __all__ = ["capability_map", "summary", "DEFAULT_CHUNK"]
 
-#: Voxels per chunk edge: 512 voxels, 32 768 poses at 64 orientations (tens of ms of IK).
-DEFAULT_CHUNK = 8
+#: Voxels per chunk edge: 4096 voxels, 262 144 poses at 64 orientations (a few tenths of a second
+#: of IK): large enough that a cluster's per-task cost is small against the work (a 2-worker
+#: LocalCluster reached 0.67-0.79 of the in-process throughput with 8^3 chunks, 0.85-1.02 with
+#: 16^3, tools/results/bench_reach.md), as fast in-process.
+DEFAULT_CHUNK = 16
 
 Progress = Callable[[int, int], None]
 
