@@ -32,6 +32,7 @@ import kr16kin
 from kr16kin import Robot
 from kr16kin.parallel import set_num_threads
 from kr16kin.reach import capability_map, uniform
+from kr16kin.reach.capability import DEFAULT_CHUNK
 from kr16kin.reach.chunk import MapSpec, compute_block
 from kr16kin.reach.grid import make_grid
 
@@ -184,7 +185,7 @@ def map_section(robot: Robot, resolution: float, repeats: int) -> tuple[list[str
     nvox = int(np.prod(ref["index"].shape))
     rows = [
         f"{resolution * 100:g} cm x 64 orientations: {nvox} voxels, {poses:,} poses solved (voxels the reach bound "
-        f"rules out are not solved), {len(make_grid(robot, resolution, 8).blocks())} chunks of 8^3 voxels; "
+        f"rules out are not solved), {len(make_grid(robot, resolution, DEFAULT_CHUNK).blocks())} chunks of {DEFAULT_CHUNK}^3 voxels; "
         f"{repeats} interleaved repeats; load average {load_before} before, {load_after} after; {idle_note(first)}. "
         f"Identical arrays in-process and on the cluster: {'yes' if same else 'NO'}.",
         "",
