@@ -91,7 +91,13 @@ class OutputPlan:
 
     # ------------------------------------------------------------------ declaring
 
-    def _claim(self, target: str | os.PathLike, option: str) -> Path:
+    def claim(self, target: str | os.PathLike, option: str) -> Path:
+        """Reserve output ``target`` (set by ``option``) and return it resolved; for outputs this plan
+        does not write itself (a store written by workers).
+
+        Raises:
+            OutputError: empty, one of the inputs, or already claimed by another option.
+        """
         text = str(target)
         if not text.strip():
             raise OutputError(text, f"empty output name ({option})")
@@ -111,7 +117,7 @@ class OutputPlan:
             OutputError: it is an input or another output, a folder or not a regular file, its
                 folder is missing or not writable, or it exists under ``no_clobber``.
         """
-        path = self._claim(target, option)
+        path = self.claim(target, option)
         text = str(target)
         if path.is_dir():
             raise OutputError(text, f"is a folder; {option} needs a file name")
@@ -139,7 +145,7 @@ class OutputPlan:
             OutputError: it is a file, it or a parent cannot be created or written, or it is not
                 empty under ``no_clobber``.
         """
-        path = self._claim(target, option)
+        path = self.claim(target, option)
         text = str(target)
         if path.exists() and not path.is_dir():
             raise OutputError(text, f"exists and is not a folder; {option} needs a folder")

@@ -108,7 +108,7 @@ class _Store:
         if target is None or "://" in target:
             return
         path = Path(target).expanduser().resolve()
-        plan._claim(target, "-o")
+        plan.claim(target, "-o")
         if path.exists() and not path.is_dir():
             raise OutputError(target, "exists and is not a folder (a zarr store is a folder)")
         if path.exists() and no_clobber:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..collision import first_collision, pair_label
+from ..collision import first_collision, in_collision, pair_label
 from ..motion.tracking import Tracking
 from ..robot import Robot
 from ..scene import Scene
@@ -56,14 +56,13 @@ def cell_points(robot: Robot, scene: Scene, tracking: Tracking) -> dict[int, dic
     """
     out: dict[int, dict[str, Any]] = {}
     for b in tracking.branches:
-        pts, pairs = [], set()
-        for k in np.flatnonzero(b.feasible):
-            pair = first_collision(robot, b.q[k], scene)
-            if pair is not None:
-                pts.append(int(k))
-                pairs.add(pair_label(pair))
-        if pts:
-            out[b.index] = {"points": pts, "pairs": sorted(pairs)}
+        k = np.flatnonzero(b.feasible)
+        if not len(k):
+            continue
+        hit = k[in_collision(robot, b.q[k], scene)]  # one batched query, then the pair of each hit
+        if len(hit):
+            pairs = {pair_label(first_collision(robot, b.q[i], scene)) for i in hit}
+            out[b.index] = {"points": [int(i) for i in hit], "pairs": sorted(pairs)}
     return out
 
 
