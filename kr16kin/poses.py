@@ -158,6 +158,8 @@ def _pose_ok(T: NDArray[np.float64]) -> bool:  # pragma: no cover - compiled
            + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
     if not (err <= ORTHONORMAL_TOL * ORTHONORMAL_TOL and det > 0.0):
         return False
+    if err <= PROJECTION_TOL * PROJECTION_TOL:  # nothing to project (no scratch to allocate)
+        return True
     G = np.empty((3, 3))
     R = np.empty((3, 3))
     for _ in range(6):

@@ -133,6 +133,32 @@ def test_batch_residuals_are_the_robot_chain_residuals(kr16):
     assert b.valid.any(axis=1).all() and (b.position_residuals[b.valid] <= 1e-9).all()
 
 
+def test_batch_residual_of_a_slot_clipped_onto_a_limit_is_measured_afresh(kr16):
+    """A branch that leaves a joint limit by less than ``TOL.limit`` is clipped onto it: its
+    slot then holds a value its derivation did not produce, and the reported residual must be
+    that of the clipped configuration (Pinocchio FK: about 1e-11 m here), not the derived
+    one's (rounding, 1e-16)."""
+    from kr16kin.ik.tolerances import TOL
+
+    rng = np.random.default_rng(11)
+    q = rng.uniform(kr16.lower, kr16.upper, (40, 6))
+    over = 0.5 * TOL.limit
+    q[:20, 1] = kr16.upper[1] + over  # A2 (range under one turn): no winding brings it inside
+    q[20:, 2] = kr16.lower[2] - over
+    T = kr16.fk_batch(q)
+    b = kr16.ik_batch(T)
+    ok = b.valid & b.within_limits
+    F = kr16.fk_batch(b.solutions[ok])
+    pos = np.linalg.norm(F[:, :3, 3] - np.repeat(T[:, None], 8, 1)[ok][:, :3, 3], axis=1)
+    np.testing.assert_allclose(b.position_residuals[ok], pos, rtol=0, atol=2e-15)
+    d = b.solutions - q[:, None]
+    hit = np.abs(d - 2 * np.pi * np.round(d / (2 * np.pi))).max(axis=2) < 1e-9  # the generating configuration (mod 2 pi)
+    assert hit.sum(axis=1).min() >= 1  # every generating configuration is returned, clipped onto its limit
+    at_limit = b.solutions[hit]
+    assert (np.isclose(at_limit[:20, 1], kr16.upper[1], rtol=0, atol=0)).all()
+    assert (b.position_residuals[hit] > 1e-13).all() and (b.position_residuals[hit] <= TOL.position).all()
+
+
 @pytest.mark.parametrize("arm", ["kr16", "ur5_rosi"])
 def test_kernels_read_every_tolerance_from_their_constants(arm, request):
     """Every tolerance of ``TOL`` is a named field of the kernels' constant vector, with TOL's

@@ -30,11 +30,11 @@ import math
 import numpy as np
 
 from ...jit import njit
-from ..chain_kernels import LABELS, fk_rows, label_code, residual, sincos, wrap
+from ..chain_kernels import LABELS, atan2, fk_rows, label_code, residual, sincos, wrap
 from ..refine import newton_row
 from ..tolerances import TOL
 
-__all__ = ["COMMON", "SINGLE_HEAD", "chain_residuals", "family_frame", "finish_batch", "fk_rows", "label_code", "mat4",
+__all__ = ["COMMON", "SINGLE_HEAD", "atan2", "chain_residuals", "family_frame", "finish_batch", "fk_rows", "label_code", "mat4",
            "post_single", "refine_raw", "residual", "sincos", "store_batch", "wrap"]
 
 _TWO_PI = 2.0 * math.pi
@@ -67,9 +67,14 @@ def _lowest(x, floor):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def mat4(A, B, out):
-    for r in range(4):
-        for k in range(4):
-            out[r, k] = A[r, 0] * B[0, k] + A[r, 1] * B[1, k] + A[r, 2] * B[2, k] + A[r, 3] * B[3, k]
+    """``out`` := ``A @ B`` for rigid transforms (4x4, last rows ``[0, 0, 0, 1]``): the top three
+    rows multiplied out, the last row set."""
+    for r in range(3):
+        for k in range(3):
+            out[r, k] = A[r, 0] * B[0, k] + A[r, 1] * B[1, k] + A[r, 2] * B[2, k]
+        out[r, 3] = A[r, 0] * B[0, 3] + A[r, 1] * B[1, 3] + A[r, 2] * B[2, 3] + A[r, 3]
+    out[3, 0] = out[3, 1] = out[3, 2] = 0.0
+    out[3, 3] = 1.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -230,14 +235,17 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def store_batch(c, n, R, v, sg, limits, Q, inl, sing):
+def store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped):
     """Slot ``i`` of pose ``n`` := raw branch ``order[i]`` of ``R`` (8, 6), with ``limits`` its lowest
     in-limit representative where one exists (clipped onto a limit it is within ``TOL.limit``
-    of); NaN where it does not exist. ``inl``: it lies in the limits; ``sing``: flagged."""
+    of); NaN where it does not exist. ``inl``: it lies in the limits; ``sing``: flagged;
+    ``clipped[i]`` (8,): a joint value was clipped (otherwise every value is the raw one plus
+    whole turns)."""
     lo, hi, lim_tol = c[_C.lo], c[_C.hi], c[_C.tol_limit]
     for i in range(8):
         o = int(c[_C.order][i])
         sing[n, i] = sg[o]
+        clipped[i] = False
         if not v[o]:
             inl[n, i] = False
             for j in range(6):
@@ -254,7 +262,10 @@ def store_batch(c, n, R, v, sg, limits, Q, inl, sing):
         inl[n, i] = ok
         if ok and limits:
             for j in range(6):
-                Q[n, i, j] = min(hi[j], max(lo[j], Q[n, i, j]))
+                x = Q[n, i, j]
+                if x > hi[j] or x < lo[j]:
+                    Q[n, i, j] = hi[j] if x > hi[j] else lo[j]
+                    clipped[i] = True
 
 
 @njit(cache=True, inline="always", error_model="numpy")

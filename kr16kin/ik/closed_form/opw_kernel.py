@@ -9,11 +9,11 @@ pose by pose in scalar code, and its single-pose and batched entries.
   and reproduces the target": each slot's residuals measured by :func:`residuals`, the OPW
   model's own forward kinematics evaluated at the slot's joint values (fresh sines and
   cosines), which check 8 of :mod:`.detect` proved equal to the robot's FK to
-  ``TOL.family_fk`` at load. Where the stored joint values are the derived angles (checked
-  joint by joint, up to whole turns), the model is evaluated with the cosines and sines the
-  derivation found for them (no new trigonometry: what keeps the residual within the batch's
-  time); a value clipped onto a limit is evaluated afresh. A snapped family is refined and
-  measured on the robot's chain.
+  ``TOL.family_fk`` at load. Where the stored joint values are the derived angles up to
+  whole turns (every slot not clipped onto a limit), the model is evaluated with the cosines
+  and sines the derivation found for them (no new trigonometry: what keeps the residual
+  within the batch's time); a slot clipped onto a limit is evaluated afresh. A snapped family
+  is refined and measured on the robot's chain.
 
 Constants: one vector of layout :data:`LAYOUT` (:data:`.kernels.COMMON` plus the OPW lengths
 ``a1, a2, b, c1, c2, c3, c4``, the joint offsets, the sign corrections, and ``elbow``:
@@ -107,7 +107,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
             st1, ct1 = K.sincos(th1)
         else:  # th1 = atan2(Cy, Cx) - atan2(b, cx1), by angle subtraction (hypot(b, cx1) = rho)
             ct1, st1 = (Cx * cx1 + Cy * b) / rho2, (Cy * cx1 - Cx * b) / rho2
-            th1 = math.atan2(st1, ct1)
+            th1 = K.atan2(st1, ct1)
         # rows of Rz(th1)^T R: u (x), v (y); R's third row is T[2, :3]
         u0 = ct1 * T[0, 0] + st1 * T[1, 0]
         u1 = ct1 * T[0, 1] + st1 * T[1, 1]
@@ -133,7 +133,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
             rg = math.sqrt(gx * gx + gy * gy)
             cg, sgm = (gx / rg, gy / rg) if rg > 0.0 else (1.0, 0.0)
             ca2, sa2 = cB * cg + sB * sgm, sB * cg - cB * sgm  # cos/sin(th2)
-            th2 = math.atan2(sa2, ca2)
+            th2 = K.atan2(sa2, ca2)
             ca, sa = ca2 * D - sa2 * sb, sa2 * D + ca2 * sb
             cp, sp = ca * cpsi + sa * spsi, sa * cpsi - ca * spsi
             M00 = cp * u0 - sp * T[2, 0]
@@ -142,16 +142,16 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
             M22 = sp * u2 + cp * T[2, 2]
             M10, M11, M12 = v0, v1, v2
             s5 = math.sqrt(M02 * M02 + M12 * M12)
-            th5 = math.atan2(s5, M22)
-            th4 = math.atan2(M12, M02)
+            th5 = K.atan2(s5, M22)
+            th4 = K.atan2(M12, M02)
             wsing = s5 < exact
             if wsing:
                 th4 = q4_free * sg[3] - off[3]
                 th5 = 0.0 if M22 >= 0 else math.pi
             if M22 >= 0:
-                th6 = math.atan2(M10 - M01, M00 + M11) - th4
+                th6 = K.atan2(M10 - M01, M00 + M11) - th4
             else:
-                th6 = th4 - math.atan2(-(M10 + M01), -(M00 - M11))
+                th6 = th4 - K.atan2(-(M10 + M01), -(M00 - M11))
             flag = ok and (s5 < singular or abs(sb) < singular or m < singular)
             i = 4 * s + 2 * e
             valid[i] = valid[i + 1] = ok
@@ -279,46 +279,39 @@ def _trig_residual(p, te, k, cpsi, spsi, t, Tt, Tf):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def residuals(c, Tt, Tf, Qn, trig, res, slot, done):
+def residuals(c, Tt, Tf, Qn, trig, clipped, res, slot, done):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6)
     by the OPW model's forward kinematics at its joint values; ``Tt`` = ``pre @ target`` (the
     target in the family base frame), ``Tf`` its family end frame; NaN rows give NaN.
 
-    Where each stored joint value is its branch's derived angle (``trig``, :func:`_raw`) up to
-    whole turns, to 1e-12 rad, the pose is recomposed from the cosines and sines the branch was
-    derived with (:func:`_trig_residual`: the same forward model, evaluated at the same angles
-    to rounding, without new trigonometry; the two wrist branches of an arm posture multiply
-    out to the same products, bit for bit, so the second reuses the first's residual);
-    otherwise (a value clipped onto a limit) from fresh sines and cosines of the stored values
-    (:func:`_forward_residual`). ``slot`` (8,) int and ``done`` (8,) bool: scratch.
+    A slot that :func:`.kernels.store_batch` did not clip holds its branch's derived angles
+    (``trig``, :func:`_raw`) up to whole turns (wrapping and choosing a winding add multiples of
+    2 pi, nothing else): its pose is recomposed from the cosines and sines the branch was
+    derived with (:func:`_trig_residual`: the same forward model at the same angles to
+    rounding, without new trigonometry; the two wrist branches of an arm posture multiply out
+    to the same products, bit for bit, so the second reuses the first's residual). A slot
+    with a value clipped onto a limit is measured from fresh sines and cosines of its stored
+    values (:func:`_forward_residual`). ``slot`` (8,) int and ``done`` (8,) bool: scratch.
     """
     p, off, sg, te = c[_L.opw], c[_L.offsets], c[_L.signs], c[_L.tcp_end]
     k, cpsi, spsi = c[_L.elbow][0], c[_L.elbow][2], c[_L.elbow][3]
-    inv_tp = 1.0 / (2.0 * math.pi)
     for i in range(8):
-        done[i] = False  # per raw branch: measured, and linked
+        done[i] = False  # per raw branch: measured from its derivation
     for i in range(8):
         q = Qn[i]
         if q[0] != q[0]:
             res[i, 0] = res[i, 1] = np.nan
             continue
-        o = int(c[_L.order][i])
-        t = trig[o]
-        linked = True
-        for j in range(6):
-            d = (q[j] * sg[j] - off[j] - t[j]) * inv_tp
-            if abs(d - math.floor(d + 0.5)) > 1.6e-13:  # 1e-12 rad
-                linked = False
-                break
-        if not linked:
+        if clipped[i]:
             res[i, 0], res[i, 1] = _forward_residual(p, off, sg, te, k, cpsi, spsi, q, Tt, Tf)
             continue
+        o = int(c[_L.order][i])
         partner = o ^ 1  # the other wrist branch: its cosines and sines are these with signs flipped in
         if done[partner]:  # pairs (the same products, bit for bit): the same residual
             r = slot[partner]
             res[i, 0], res[i, 1] = res[r, 0], res[r, 1]
         else:
-            res[i, 0], res[i, 1] = _trig_residual(p, te, k, cpsi, spsi, t, Tt, Tf)
+            res[i, 0], res[i, 1] = _trig_residual(p, te, k, cpsi, spsi, trig[o], Tt, Tf)
         done[o] = True
         slot[o] = i
 
@@ -339,15 +332,16 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     trig = np.empty((8, TRIG))
     slot = np.empty(8, np.int64)
     done = np.empty(8, np.bool_)
+    clipped = np.empty(8, np.bool_)
     for n in range(targets.shape[0]):
         K.mat4(pre, targets[n], Tt)
         K.mat4(Tt, post, Tf)
         _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, not refined)
         if refined:
             K.refine_raw(c, targets[n], R, v)
-        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
         if refined:
             K.chain_residuals(c, targets[n], Q[n], res)
         else:
-            residuals(c, Tt, Tf, Q[n], trig, res, slot, done)
+            residuals(c, Tt, Tf, Q[n], trig, clipped, res, slot, done)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

@@ -395,7 +395,12 @@ def kernel_fields(params: URParameters) -> dict[str, Any]:
             "w_tip": RM.T @ (W0 - tM), "h6_tip": RM.T @ h6, "RM": RM, "delta": float(n @ (W0 - pts[0])), "C": C,
             "A": A, "B": B, "R2": A**2 + B**2, "ux": float(u @ e1), "uy": float(u @ e2),
             "al_a": float(np.arctan2(a @ e2, a @ e1)), "al_b": float(np.arctan2(b @ e2, b @ e1)),
-            "L1": params.a2, "L2": params.a3, "sg3": params.signs[2], "sg4": params.signs[3]}
+            "L1": params.a2, "L2": params.a3, "sg3": params.signs[2], "sg4": params.signs[3],
+            # per-robot constants of the pose loop
+            "phi5": float(np.arctan2(B, A)), "sqR": float(np.sqrt(A**2 + B**2)), "ru": float(np.hypot(u @ e1, u @ e2)),
+            "aux": float(np.arctan2(u @ e2, u @ e1)), "LL": params.a2**2 + params.a3**2,
+            "fold": abs(params.a2 - params.a3) / (params.a2 + params.a3),
+            "g_a": params.a2 * np.array([np.cos(np.arctan2(a @ e2, a @ e1)), np.sin(np.arctan2(a @ e2, a @ e1))])}
 
 
 def _kernels() -> tuple[Any, Any, Any]:

@@ -23,7 +23,8 @@ from . import kernels as K
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 
 LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3, h6_tip=3, RM=(3, 3), delta=(),
-                         C=(), A=(), B=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=())
+                         C=(), A=(), B=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=(),
+                         phi5=(), sqR=(), ru=(), aux=(), LL=(), fold=(), g_a=2)
 _L = LAYOUT.at
 
 
@@ -60,17 +61,13 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
     wt0, wt1, wt2 = c[_L.w_tip][0], c[_L.w_tip][1], c[_L.w_tip][2]
     m60, m61, m62 = c[_L.h6_tip][0], c[_L.h6_tip][1], c[_L.h6_tip][2]
     RM = c[_L.RM].reshape(3, 3)
-    delta, C, A, B, Rr2, ux, uy = c[_L.delta], c[_L.C], c[_L.A], c[_L.B], c[_L.R2], c[_L.ux], c[_L.uy]
+    delta, C, Rr2, ux, uy = c[_L.delta], c[_L.C], c[_L.R2], c[_L.ux], c[_L.uy]
     al_a, al_b, L1, L2, sg3, sg4 = c[_L.al_a], c[_L.al_b], c[_L.L1], c[_L.L2], c[_L.sg3], c[_L.sg4]
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
     w_exact, w_near = c[_L.tol_ur_wrist_exact], c[_L.tol_ur_wrist_near]
     dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
-    phi5 = math.atan2(B, A)
-    sqR = math.sqrt(Rr2)
-    ru = math.hypot(ux, uy)
-    aux = math.atan2(uy, ux)
-    LL = L1 * L1 + L2 * L2
-    fold = abs(L1 - L2) / (L1 + L2)
+    phi5, sqR, ru, aux, LL, fold = c[_L.phi5], c[_L.sqR], c[_L.ru], c[_L.aux], c[_L.LL], c[_L.fold]
+    ga0, ga1 = c[_L.g_a][0], c[_L.g_a][1]  # L1 (cos, sin)(al_a)
     R00, R01, R02 = T[0, 0], T[0, 1], T[0, 2]
     R10, R11, R12 = T[1, 0], T[1, 1], T[1, 2]
     R20, R21, R22 = T[2, 0], T[2, 1], T[2, 2]
@@ -89,8 +86,8 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
     if (1.0 - r1) * (1.0 + r1) < c[_L.tol_double_root] ** 2:  # a double root: one solution
         r1 = 1.0 if r1 > 0.0 else -1.0
     ac1 = math.acos(r1)
-    phi = q1_free if on_axis else math.atan2(vy, vx)
-    sin1 = 0.0 if on_axis else math.sin(ac1)
+    phi = q1_free if on_axis else K.atan2(vy, vx)
+    sin1 = 0.0 if on_axis else math.sqrt((1.0 - r1) * (1.0 + r1))  # sin(acos r1)
     # axis 6 of the target in the base frame
     t60 = R00 * m60 + R01 * m61 + R02 * m62
     t61 = R10 * m60 + R11 * m61 + R12 * m62
@@ -104,7 +101,9 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
         k0, k1, k2 = _cross(r0, r1, r2, t60, t61, t62)
         sin2 = k0 * k0 + k1 * k1 + k2 * k2 - (1.0 - Rr2) + 2.0 * c5 * C - C * C
         x5 = (c5 - C) / sqR
-        ac5 = math.atan2(math.sqrt(max(sin2, 0.0)), c5 - C)
+        sn5 = math.sqrt(max(sin2, 0.0))
+        ac5 = K.atan2(sn5, c5 - C)
+        sin5 = sn5 / math.hypot(sn5, c5 - C) if sn5 > 0.0 else 0.0  # sin(ac5)
         # y = RM^T-free form of step 3: y = R_M (R_T^T R1n)
         a0 = R00 * r0 + R10 * r1 + R20 * r2
         a1 = R01 * r0 + R11 * r1 + R21 * r2
@@ -132,7 +131,7 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
             cs = yp0 * up0 + yp1 * up1 + yp2 * up2
             wsine = min(nyp, nup)
             wrist_sing = wsine < w_exact
-            q6 = q6_free if wrist_sing else math.atan2(sn, cs)
+            q6 = q6_free if wrist_sing else K.atan2(sn, cs)
             g0, g1, g2 = _rot3(h50, h51, h52, cq5, -sq5, h10, h11, h12)  # R5^T h1
             psi = 0.0
             k = 0.0
@@ -170,7 +169,7 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 f1 = R10 * d0 + R11 * d1 + R12 * d2
                 f2 = R20 * d0 + R21 * d1 + R22 * d2
                 e0, e1_, e2_ = _rot3(h10, h11, h12, c1, -s1, f0, f1, f2)
-                psi = math.atan2(-(e0 * y0_ + e1_ * y1_ + e2_ * y2_), e0 * h10 + e1_ * h11 + e2_ * h12)
+                psi = K.atan2(-(e0 * y0_ + e1_ * y1_ + e2_ * y2_), e0 * h10 + e1_ * h11 + e2_ * h12)
                 sp, cp = K.sincos(psi)
                 tx = cx + cp * ux - sp * uy
                 ty = cy + sp * ux + cp * uy
@@ -180,8 +179,8 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
             if (1.0 - k3) * (1.0 + k3) < c[_L.tol_double_root] ** 2:  # stretched or folded: one solution
                 k3 = 1.0 if k3 > 0.0 else -1.0
             ac3 = math.acos(k3)
-            sine = min(sin1, math.sin(ac3), math.sin(ac5))
-            at = math.atan2(ty, tx)
+            sine = min(sin1, math.sqrt((1.0 - k3) * (1.0 + k3)), sin5)  # sin(ac3) = sqrt(1 - k3^2)
+            at = K.atan2(ty, tx)
             for e in range(2):
                 j = 4 * s + 2 * e + w
                 sing[j] = ok and sine < singular
@@ -191,9 +190,8 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
                         Q[j, m] = np.nan
                     continue
                 th3 = al_a - al_b + (ac3 if e == 0 else -ac3)
-                gx = L1 * math.cos(al_a) + L2 * math.cos(al_b + th3)
-                gy = L1 * math.sin(al_a) + L2 * math.sin(al_b + th3)
-                th2 = at - math.atan2(gy, gx)
+                sb3, cb3 = K.sincos(al_b + th3)
+                th2 = at - K.atan2(ga1 + L2 * sb3, ga0 + L2 * cb3)
                 th4 = psi - th2 - th3
                 Q[j, 0] = K.wrap(q1)
                 Q[j, 1] = K.wrap(th2)
@@ -228,12 +226,13 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     res = w[80:96].reshape(8, 2)
     v = np.empty(8, np.bool_)
     sg = np.empty(8, np.bool_)
+    clipped = np.empty(8, np.bool_)
     refined = c[_L.refined] != 0.0
     for n in range(targets.shape[0]):
         K.family_frame(c, targets[n], T, tmp)
         raw(c, T, 0.0, 0.0, R, v, sg)
         if refined:
             K.refine_raw(c, targets[n], R, v)
-        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
         K.chain_residuals(c, targets[n], Q[n], res)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)
