@@ -91,6 +91,7 @@ CROSS_CHECKS = 2
 #: parallel and intersecting axes make single eliminations degenerate at some poses.
 FAMILY_FORMULATIONS = 3
 _SINGULAR_TOL = 1e-6
+_TURN_BITS = 1 << np.arange(6)
 _TWO_PI = 2.0 * np.pi
 #: Shared GeneralBranch labels by (index, turn).
 _GENERAL_BRANCHES: dict[tuple[int, int], GeneralBranch] = {}
@@ -156,6 +157,7 @@ class GeneralSolver:
         self._Tb = np.ascontiguousarray(robot.T_base_world)
         self._F = np.ascontiguousarray(robot.T_last_joint_tip @ robot.tool)
         self._lower, self._upper = robot.lower, robot.upper
+        self._lo_flag, self._hi_flag = self._lower - 1e-12, self._upper + 1e-12  # within_limits flags
         self._family = self._has_family(robot)
         forms = [Formulation(self._loop, d, e) for d, e in FORMULATIONS]
         self.formulations, self.self_test = self._rank(forms)
@@ -182,19 +184,31 @@ class GeneralSolver:
                             np.ascontiguousarray(Q, dtype=float), 15, REFINE_TOL, out, res, smin)
         return out, res, smin
 
-    def _candidates(self, F: Formulation, T: NDArray, info: dict) -> NDArray:
+    def _formulation(self, F: Formulation, T: NDArray, info: dict) -> tuple[NDArray, NDArray, NDArray, int]:
+        """The distinct converged solutions of one formulation, sorted (:meth:`_solutions`), and
+        how many converged before duplicates were merged."""
         gk = self._gk
+        n = gk.MAX_CANDIDATES  # scratch and outputs per call: a solver may be shared by threads
+        b = (np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)), np.empty(n), np.empty((n, 6)), np.empty((n, 2)),
+             np.empty(n))
         args = F.compiled_args()
-        buf = np.empty((gk.MAX_CANDIDATES, 6))
-        n, status = gk.candidates(args[0], args[1], args[2], T, *args[3:], buf)
+        n_c, status, n_conv, k = gk.solutions(self._W, self._axes, self._Tb, self._F, args[0], args[1], args[2], T,
+                                              *args[3:], 15, REFINE_TOL, POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL,
+                                              *b)
         info["formulations"].append((F.direction, F.e))
+        info["candidates"] += n_c
         if status == gk.OK:
-            return buf[:n]
+            return b[4][:k].copy(), b[5][:k].copy(), b[6][:k].copy(), n_conv
         info.setdefault("fallback", []).append(int(status))  # degenerate elimination: eigenvectors, QZ
         try:
-            return candidates(F, T)[0]
+            C = candidates(F, T)[0]
         except np.linalg.LinAlgError:
-            return np.zeros((0, 6))
+            C = np.zeros((0, 6))
+        info["candidates"] += len(C) - n_c
+        Q, res, smin = self._refine(T, C)
+        ok = (res[:, 0] <= POSITION_TOL) & (res[:, 1] <= ORIENTATION_TOL)
+        Q, res, smin = wrap_angle(Q[ok]), res[ok], smin[ok]
+        return (*self._merge(Q, res, smin), len(Q))
 
     def _distinct(self, Q: NDArray, res: NDArray) -> NDArray:
         """Indices of the distinct rows of ``Q`` (DUPLICATE_TOL, mod 2 pi), the most accurate of each group."""
@@ -227,17 +241,14 @@ class GeneralSolver:
         use_adaptive = adaptive and len(forms) == 1
         chain = self.formulations[: 1 + CROSS_CHECKS] if use_adaptive else forms
         for F in chain:
-            Q = self._candidates(F, T, info)
-            info["candidates"] += len(Q)
-            Q, res, smin = self._refine(T, Q)
-            ok = (res[:, 0] <= POSITION_TOL) & (res[:, 1] <= ORIENTATION_TOL)
-            Q, res, smin = wrap_angle(Q[ok]), res[ok], smin[ok]
-            n_conv = len(Q)
+            Q, res, smin, n_conv = self._formulation(F, T, info)
             Qs.append(Q)
             Rs.append(res)
             Ss.append(smin)
-            if use_adaptive and (n_conv < 2 or len(self._distinct(Q, res)) == n_conv):
+            if use_adaptive and (n_conv < 2 or len(Q) == n_conv):
                 break
+        if len(Qs) == 1:  # already distinct and sorted
+            return Qs[0], Rs[0], Ss[0], info
         Q, res, smin = self._merge(np.concatenate(Qs), np.concatenate(Rs), np.concatenate(Ss))
         return Q, res, smin, info
 
@@ -303,7 +314,7 @@ class GeneralSolver:
     def _labels(self, Q: NDArray, src: NDArray) -> tuple[Branch, ...]:
         if self._family:
             return tuple(label_branches(self.robot, Q))
-        turn = ((Q < 0) @ (1 << np.arange(6))).tolist()
+        turn = ((Q < 0) @ _TURN_BITS).tolist()
         cache = _GENERAL_BRANCHES
         out = []
         for t, n in zip(turn, src.tolist()):
@@ -340,8 +351,7 @@ class GeneralSolver:
         if clipped:  # values moved onto a limit (by up to LIMIT_TOL): residuals measured again by FK
             return make_result(self.robot, target, Qw, solver=self.name, t_start=t0, message=message,
                                singular=smin[src] < _SINGULAR_TOL, info=info, branches=list(branches))
-        lo, hi = self._lower, self._upper
-        inside = np.all((Qw >= lo - 1e-12) & (Qw <= hi + 1e-12), axis=1)
+        inside = ((Qw >= self._lo_flag) & (Qw <= self._hi_flag)).all(1)
         return IKResult._unchecked(Qw, branches, res[src, 0], res[src, 1], inside, smin[src] < _SINGULAR_TOL,
                                    n_geo > 0 and len(Qw) > 0, message, self.name, time.perf_counter() - t0,
                                    target, info)

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from ..jit import njit
 
-__all__ = ["distinct", "fk_jac", "refine"]
+__all__ = ["distinct", "fk_jac", "refine", "solutions"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -1011,3 +1011,54 @@ def candidates(P, F, Twb, T, form, K, Kinv, bc_map, basis, Qout):  # noqa: C901 
                 Qout[count, int(form[5 + m])] = th[m]
             count += 1
     return count, OK
+
+
+@njit(cache=True, error_model="numpy")
+def solutions(W, axes, Tb, Fc, P, F, Twb, T, form, K, Kinv, bc_map, basis, max_iter, tol, pos_tol, ori_tol, dup_tol,
+              cand, out, res, smin, Qd, Rd, Sd):
+    """One formulation's solutions of the TCP target ``T``, compiled end to end: the candidates of
+    :func:`candidates`, each refined by :func:`refine` on the chain ``W, axes, Tb, Fc``, those
+    within ``pos_tol``/``ori_tol`` kept and wrapped to (-pi, pi], duplicates merged as
+    :func:`distinct` does (most accurate first: by the sum of the residuals, stable) and the
+    survivors sorted by their angles (lexicographic, as ``numpy.lexsort`` on the columns).
+
+    ``cand``, ``out`` (MAX_CANDIDATES, 6), ``res`` (MAX_CANDIDATES, 2), ``smin`` (MAX_CANDIDATES,):
+    scratch; the ``k`` distinct solutions go to ``Qd[:k]``, their residuals to ``Rd[:k]``, the
+    Jacobian's smallest singular value to ``Sd[:k]``. Returns ``(n_candidates, status,
+    n_converged, k)``; with a status other than OK nothing else was done (the caller falls back
+    to the eigenvector route).
+    """
+    n_c, status = candidates(P, F, Twb, T, form, K, Kinv, bc_map, basis, cand)
+    if status != OK:
+        return n_c, status, 0, 0
+    refine(W, axes, Tb, Fc, T, cand[:n_c], max_iter, tol, out, res, smin)
+    two_pi = 2.0 * math.pi
+    m = 0
+    for i in range(n_c):
+        if res[i, 0] <= pos_tol and res[i, 1] <= ori_tol:
+            for j in range(6):
+                out[m, j] = math.pi - ((math.pi - out[i, j]) % two_pi)
+            res[m, 0], res[m, 1], smin[m] = res[i, 0], res[i, 1], smin[i]
+            m += 1
+    order = np.argsort(res[:m, 0] + res[:m, 1], kind="mergesort")
+    keep = np.empty(m, np.int64)
+    k = distinct(out[:m], order, dup_tol, keep)
+    for a in range(1, k):  # insertion sort of the kept rows, lexicographic
+        x = keep[a]
+        b = a - 1
+        while b >= 0:
+            y = keep[b]
+            j = 0
+            while j < 5 and out[y, j] == out[x, j]:
+                j += 1
+            if out[y, j] <= out[x, j]:
+                break
+            keep[b + 1] = y
+            b -= 1
+        keep[b + 1] = x
+    for a in range(k):
+        i = keep[a]
+        for j in range(6):
+            Qd[a, j] = out[i, j]
+        Rd[a, 0], Rd[a, 1], Sd[a] = res[i, 0], res[i, 1], smin[i]
+    return n_c, OK, m, k
