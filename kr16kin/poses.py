@@ -136,13 +136,14 @@ def project_rotations(T: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 @njit(cache=True)
-def _pose_ok(T: NDArray[np.float64]) -> bool:  # pragma: no cover - compiled
+def _pose_ok(T: NDArray[np.float64], project: bool = True) -> bool:  # pragma: no cover - compiled
     """True when the 4x4 ``T`` is certainly a valid pose: finite, ``|R^T R - I|_F <= ORTHONORMAL_TOL``,
     ``det R > 0``, last row exactly ``[0, 0, 0, 1]``; its rotation is then projected onto SO(3) in
     place when more than :data:`PROJECTION_TOL` from orthonormal (Newton-Schulz iteration
     ``R <- R (3 I - R^T R) / 2``, which converges quadratically to the polar factor: 1e-6 ->
     1e-12 -> rounding). False means "check with numpy" (which raises with the full message, or
-    accepts a last row within 1e-12)."""
+    accepts a last row within 1e-12). With ``project`` False, ``T`` is only read: a pose that
+    needs projecting gives False."""
     s = 0.0
     for r in range(4):
         for c in range(4):
@@ -160,6 +161,8 @@ def _pose_ok(T: NDArray[np.float64]) -> bool:  # pragma: no cover - compiled
         return False
     if err <= PROJECTION_TOL * PROJECTION_TOL:  # nothing to project (no scratch to allocate)
         return True
+    if not project:
+        return False
     G = np.empty((3, 3))
     R = np.empty((3, 3))
     for _ in range(6):
@@ -189,6 +192,13 @@ def _poses_ok(T: NDArray[np.float64], ok: NDArray[np.bool_]) -> None:  # pragma:
     projection, in place) as a single pose gets, row by row (run over threads by :func:`as_poses`)."""
     for n in range(T.shape[0]):
         ok[n] = _pose_ok(T[n])
+
+
+@njit(cache=True, nogil=True)
+def _poses_clean(T: NDArray[np.float64], ok: NDArray[np.bool_]) -> None:  # pragma: no cover - compiled
+    """``ok[n]`` := pose ``n`` of ``T`` passes :func:`_pose_ok` with nothing to project (``T`` only read)."""
+    for n in range(T.shape[0]):
+        ok[n] = _pose_ok(T[n], False)
 
 
 _F64 = np.dtype(np.float64)
@@ -224,13 +234,26 @@ def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
     return T
 
 
-def as_poses(targets: Any, what: str = "poses") -> NDArray[np.float64]:
-    """Return ``targets`` as a validated ``(N, 4, 4)`` array (a single pose gives N = 1, always a
-    copy): each pose checked and projected exactly as :func:`as_pose` does.
+def as_poses(targets: Any, what: str = "poses", *, copy: bool = True) -> NDArray[np.float64]:
+    """Return ``targets`` as a validated ``(N, 4, 4)`` array (a single pose gives N = 1): each pose
+    checked and projected exactly as :func:`as_pose` does.
+
+    Args:
+        targets: ``(N, 4, 4)`` or ``(4, 4)`` array-like, or a list of :class:`pinocchio.SE3`.
+        what: the name used in error messages.
+        copy: True: always a copy. False: ``targets`` itself when it is already a C-contiguous
+            float64 ``(N, 4, 4)`` array that needs no projection (for callers that only read it:
+            a batch of 1e5 poses is 13 MB not copied).
 
     Raises:
         InputError: not ``(N, 4, 4)``, or a pose :func:`as_pose` would refuse (the message names it).
     """
+    if (not copy and type(targets) is np.ndarray and targets.dtype is _F64 and targets.ndim == 3
+            and targets.shape[1:] == (4, 4) and targets.flags.c_contiguous):
+        clean = np.empty(targets.shape[0], np.bool_)
+        run_rows(_poses_clean, targets.shape[0], (targets, clean), (0, 1))
+        if clean.all():
+            return targets
     if isinstance(targets, (list, tuple)) and targets and hasattr(targets[0], "homogeneous"):
         targets = [t.homogeneous for t in targets]
     T = _numbers(targets, what, order="C")

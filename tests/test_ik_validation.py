@@ -64,6 +64,27 @@ def test_six_decimal_readback_is_accepted_projected_and_solved(kr16):
     assert r.success and r.orientation_residuals[0] < 1e-9
 
 
+def test_batch_validation_without_copy_reads_and_never_writes_the_callers_array(kr16):
+    """``as_poses(copy=False)`` (what ``ik_batch`` uses) hands a clean batch through as is, and
+    copies (then projects) a batch that needs projecting, leaving the caller's array untouched;
+    a malformed batch is refused with the copying path's message."""
+    q = np.random.default_rng(10).uniform(kr16.lower, kr16.upper, (300, 6))
+    T = kr16.fk_batch(q)
+    assert as_poses(T, copy=False) is T and as_poses(T) is not T
+    T6 = np.round(T, 6)
+    before = T6.copy()
+    P = as_poses(T6, copy=False)
+    assert P is not T6 and np.array_equal(T6, before)
+    np.testing.assert_array_equal(P, as_poses(T6))
+    np.testing.assert_array_equal(kr16.ik_batch(T6).solutions, kr16.ik_batch(P).solutions)
+    assert np.array_equal(T6, before)
+    for says, bad in _bad_poses(T[0]).items():
+        with pytest.raises(InputError, match=re.escape(says)):
+            as_poses(np.stack([T[1], bad]), copy=False)
+    F = np.asfortranarray(T)  # not C-contiguous: copied
+    assert as_poses(F, copy=False) is not F
+
+
 def test_exact_rotations_are_left_alone(kr16):
     T = kr16.fk(np.random.default_rng(9).uniform(kr16.lower, kr16.upper, (50, 6)))
     err = np.linalg.norm(np.swapaxes(T[:, :3, :3], 1, 2) @ T[:, :3, :3] - np.eye(3), axis=(1, 2))

@@ -152,7 +152,7 @@ def solve_batch(robot: Robot, targets: Any, **options: Any) -> BatchIKResult:
     s: Any = solver_for(robot, name)  # AnalyticSolver or GeneralSolver: both have solve_batch
     if options:
         check_options(name, s, options, "solve_batch")
-    return s.solve_batch(as_poses(targets, "targets"), **options)
+    return s.solve_batch(as_poses(targets, "targets", copy=False), **options)  # the solvers only read them
 
 
 _OPTIONS: dict[tuple[type, str], frozenset[str] | None] = {}

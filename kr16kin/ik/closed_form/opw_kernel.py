@@ -35,14 +35,12 @@ LAYOUT = K.COMMON.extend("opw", opw=7, offsets=6, signs=6, elbow=5)
 _L = LAYOUT.at
 
 
-#: Columns of the ``trig`` rows of :func:`_raw`: the six paper angles, then cosine and sine of
-#: t1, t2, t2 + t3, t4, t5, t6.
-TRIG = 18
+#: Columns of the ``trig`` rows of :func:`_raw`: cosine and sine of t1, t2, t2 + t3, t4, t5, t6.
+TRIG = 12
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _store_trig(trig, i, th1, th2, th3, th4, th5, th6, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10,
-                M11, wsing):
+def _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, wsing):
     """``trig[i]`` and ``trig[i + 1]`` (the flipped wrist) of :func:`_raw`, the wrist's cosines and
     sines from the rotation ``M`` they were read from (atan2's arguments, normalised by the
     identities of a rotation's entries)."""
@@ -62,14 +60,11 @@ def _store_trig(trig, i, th1, th2, th3, th4, th5, th6, ct1, st1, ca2, sa2, cp, s
         c6, sn6 = c4 * x + sn4 * y, sn4 * x - c4 * y
     for f in range(2):
         t = trig[i + f]
-        t[0], t[1], t[2] = th1, th2, th3
-        t[6], t[7], t[8], t[9], t[10], t[11] = ct1, st1, ca2, sa2, cp, sp
+        t[0], t[1], t[2], t[3], t[4], t[5] = ct1, st1, ca2, sa2, cp, sp
         if f == 0 or wsing:
-            t[3], t[4], t[5] = th4, th5, th6
-            t[12], t[13], t[14], t[15], t[16], t[17] = c4, sn4, c5, sn5, c6, sn6
+            t[6], t[7], t[8], t[9], t[10], t[11] = c4, sn4, c5, sn5, c6, sn6
         else:  # (t4 + pi, -t5, t6 + pi)
-            t[3], t[4], t[5] = th4 + math.pi, -th5, th6 + math.pi
-            t[12], t[13], t[14], t[15], t[16], t[17] = -c4, -sn4, c5, -sn5, -c6, -sn6
+            t[6], t[7], t[8], t[9], t[10], t[11] = -c4, -sn4, c5, -sn5, -c6, -sn6
 
 
 @njit(cache=True, error_model="numpy")
@@ -80,9 +75,9 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
-    """:func:`raw`; with ``want_trig``, also ``trig[i]`` := the paper angles ``t1..t6`` of branch
-    ``i`` and the cosines and sines the derivation found for ``t1, t2, t2 + t3, t4, t5, t6``
-    (:data:`TRIG`), from which :func:`_trig_residual` recomposes its pose without new sines."""
+    """:func:`raw`; with ``want_trig``, also ``trig[i]`` := the cosines and sines the derivation of
+    branch ``i`` found for its paper angles ``t1, t2, t2 + t3, t4, t5, t6`` (:data:`TRIG`), from
+    which :func:`_trig_residual` recomposes its pose without new sines."""
     p, off, sg = c[_L.opw], c[_L.offsets], c[_L.signs]
     exact, reach, singular = c[_L.tol_exact], c[_L.tol_reach], c[_L.tol_singular]
     dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
@@ -161,8 +156,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
                     Q[i, j] = Q[i + 1, j] = np.nan
                 continue
             if want_trig:
-                _store_trig(trig, i, th1, th2, th3, th4, th5, th6, ct1, st1, ca2, sa2, cp, sp, s5, M22,
-                            M02, M12, M00, M01, M10, M11, wsing)
+                _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, wsing)
             Q[i, 0] = Q[i + 1, 0] = K.wrap((th1 + off[0]) * sg[0])
             Q[i, 1] = Q[i + 1, 1] = K.wrap((th2 + off[1]) * sg[1])
             Q[i, 2] = Q[i + 1, 2] = K.wrap((th3 + off[2]) * sg[2])
@@ -244,14 +238,14 @@ def _trig_residual(p, te, k, cpsi, spsi, t, Tt, Tf):
     """:func:`_forward_residual` from the cosines and sines a branch was derived with (``t``, a
     :data:`TRIG` row of :func:`_raw`), no new trigonometry."""
     a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
-    cs1, s1, cs2, s2, cp, sp = t[6], t[7], t[8], t[9], t[10], t[11]
+    cs1, s1, cs2, s2, cp, sp = t[0], t[1], t[2], t[3], t[4], t[5]
     cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
     cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
     Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
     r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
     r10, r11, r12 = s1 * cp, cs1, s1 * sp
     r20, r22 = -sp, cp
-    c4_, s4, c5, s5, c6, s6 = t[12], t[13], t[14], t[15], t[16], t[17]
+    c4_, s4, c5, s5, c6, s6 = t[6], t[7], t[8], t[9], t[10], t[11]
     e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
     e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
     e20, e21, e22 = -s5 * c6, s5 * s6, c5
