@@ -124,6 +124,7 @@ class Robot:
         self.model = c.model
         self._tls = threading.local()
         self._default_solver: str | None = None
+        self._default_ik: Any = None  # its instance, for robot.ik's common call
         #: IK solver instances by name, built and kept by :func:`kr16kin.ik.registry.solver_for`
         #: (a solver holds its robot, so the robot holds it: both go together).
         self.solver_instances: dict[str, Any] = {}
@@ -536,6 +537,12 @@ class Robot:
             UnknownSolverError: ``solver`` is not registered.
             InputError: a malformed target, seed or option.
         """
+        if solver is None and q_seed is None and base_frame is None and not options:
+            # the common call: the default solver on the validated target, no keyword plumbing
+            s = self._default_ik
+            if s is None:
+                s = self._default_ik = (_IK.registry or _load_ik()).solver_for(self, self.default_solver())
+            return s.solve(as_pose(target, "target"))
         if base_frame is not None:
             target = as_pose(base_frame, "base_frame") @ as_pose(target, "target")
         if solver is None:
