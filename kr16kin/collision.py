@@ -43,7 +43,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .broadphase import SpherePrefilter
-from .errors import InputError
+from .errors import InputError, check_flag
 from .joints import check_q
 from .scene import Scene
 from .selfcollision import RobotGeometry, _no_cached_guess, robot_geometry
@@ -292,8 +292,7 @@ def flag_ik(robot: Robot, result: IKResult, scene: Scene | None = None, collisio
     Raises:
         InputError: ``collision_free`` not a bool, a bad scene or margin.
     """
-    if not isinstance(collision_free, (bool, np.bool_)):
-        raise InputError(f"collision_free must be True or False, got {collision_free!r}")
+    check_flag(collision_free, "collision_free")
     c = checker(robot, scene, margin)
     cols = tuple(c.first(q) for q in result.solutions)
     out = replace(result, collisions=cols)

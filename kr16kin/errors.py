@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 __all__ = [
     "Kr16kinError",
     "InputError",
@@ -34,6 +36,14 @@ class Kr16kinError(Exception):
 
 class InputError(Kr16kinError, ValueError):
     """An argument has the wrong shape, type or value (NaN, inf, non-orthonormal, ...)."""
+
+
+def check_flag(value: object, name: str) -> bool:
+    """``value`` if it is a bool (Python's or numpy's), else :class:`InputError` naming ``name``:
+    a flag given as ``"no"`` or ``0`` is refused, not taken for its truth value."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise InputError(f"{name} must be True or False, got {value!r}")
 
 
 class URDFError(Kr16kinError, ValueError):

@@ -537,12 +537,13 @@ class Robot:
             UnknownSolverError: ``solver`` is not registered.
             InputError: a malformed target, seed or option.
         """
-        if solver is None and q_seed is None and base_frame is None and not options:
-            # the common call: the default solver on the validated target, no keyword plumbing
+        if solver is None and q_seed is None and base_frame is None and (not options or options.keys() == {"limits"}):
+            # the common calls: the default solver (closed form or general, both take ``limits``)
+            # on the validated target, no keyword plumbing
             s = self._default_ik
             if s is None:
                 s = self._default_ik = (_IK.registry or _load_ik()).solver_for(self, self.default_solver())
-            return s.solve(as_pose(target, "target"))
+            return s.solve(as_pose(target, "target"), **options)
         if base_frame is not None:
             target = as_pose(base_frame, "base_frame") @ as_pose(target, "target")
         if solver is None:

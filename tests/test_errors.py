@@ -31,6 +31,8 @@ CASES = [
     ("q_seed shape", lambda r, T: r.ik(T, q_seed=np.zeros(5)), InputError, r"q_seed must have shape \(6,\)"),
     ("limits not bool", lambda r, T: r.ik(T, limits="no"), InputError, r"limits must be True or False, got 'no'"),
     ("batch limits", lambda r, T: r.ik_batch(T[None], limits=3), InputError, r"limits must be True or False, got 3"),
+    ("general limits", lambda r, T: r.ik(T, solver="general", limits="no"), InputError,
+     r"limits must be True or False, got 'no'"),
     ("unknown solver", lambda r, T: r.ik(T, solver="nope"), UnknownSolverError, r"'nope'; available: analytic"),
     ("unhashable solver", lambda r, T: r.ik(T, solver=[]), UnknownSolverError, r"\[\]"),
     ("unknown option", lambda r, T: r.ik(T, colour=1), InputError, r"no option 'colour'"),
@@ -68,3 +70,20 @@ def test_every_exception_lives_in_errors_and_shares_one_base():
     classes = [getattr(errors, n) for n in errors.__all__]
     assert all(issubclass(c, errors.Kr16kinError) and c.__module__ == "kr16kin.errors" for c in classes)
     assert server.ViewerServerError is errors.ViewerServerError and browser.BrowserError is errors.BrowserError
+
+
+def test_general_arm_batch_refuses_a_limits_flag_that_is_not_a_bool():
+    """On an arm of no closed-form family ``ik_batch`` goes to the general solver, which took
+    ``limits="no"`` for True."""
+    from dh_arms import DH_ARMS
+
+    t = DH_ARMS["xarm6"]
+    r = Robot.from_dh(**{k: t[k] for k in ("a", "alpha", "d", "theta")}, convention=t["convention"], name="xarm6")
+    T = r.fk(np.full(6, 0.3))
+    assert r.default_solver() == "general"
+    for bad in ("no", 0, None):
+        with pytest.raises(InputError, match=f"limits must be True or False, got {bad!r}"):
+            r.ik_batch(T[None], limits=bad)
+        with pytest.raises(InputError, match=f"limits must be True or False, got {bad!r}"):
+            r.ik(T, limits=bad)
+    assert r.ik_batch(T[None], limits=np.bool_(False)).valid.any()

@@ -61,7 +61,7 @@ from typing import TYPE_CHECKING, Any, Callable, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import InputError
+from ..errors import InputError, check_flag
 from ..joints import fold, unique, windings, wrapped_difference
 from ..optim.bees import BeesParameters, minimize
 from ..poses import rotation_angle
@@ -232,8 +232,7 @@ class BeesSolver:
         if objective not in ("pose", "position"):
             raise InputError(f"objective must be 'pose' or 'position', got {objective!r}")
         for flag, v in (("all_branches", all_branches), ("polish", polish), ("avoid_collisions", avoid_collisions)):
-            if not isinstance(v, (bool, np.bool_)):
-                raise InputError(f"{flag} must be True or False, got {v!r}")
+            check_flag(v, flag)
         _number("orientation_weight", orientation_weight)
         _number("max_evaluations", max_evaluations, integer=True)
         _number("time_limit", time_limit)

@@ -69,7 +69,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import KinematicsError
+from ..errors import KinematicsError, check_flag
 from .closed_form.solver import DUPLICATE_TOL, LIMIT_TOL, BatchIKResult
 from .result import ORIENTATION_TOL, POSITION_TOL, Branch, IKResult, label_branches, make_result, wrap_angle
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
@@ -338,6 +338,7 @@ class GeneralSolver:
                 self-test found one that misses nothing, else 3).
         """
         t0 = time.perf_counter()
+        limits = check_flag(limits, "limits")
         Q, res, smin, info = self._solutions(target, self._forms_for(formulations))
         n_geo = len(Q)
         Qw, src, clipped = self._windings(Q, limits)
@@ -362,6 +363,7 @@ class GeneralSolver:
         With ``limits`` each solution is moved to its lowest in-limit representative where one
         exists (as :meth:`kr16kin.ik.closed_form.solver.AnalyticSolver.solve_batch` does per branch).
         """
+        limits = check_flag(limits, "limits")
         N = len(targets)
         Q = np.full((N, MAX_SOLUTIONS, 6), np.nan)
         valid = np.zeros((N, MAX_SOLUTIONS), bool)

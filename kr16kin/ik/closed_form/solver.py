@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import InputError
+from ...errors import check_flag
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
 from ..registry import RAW_BRANCHES
@@ -176,8 +176,8 @@ class AnalyticSolver:
             limits: True: only in-limit solutions, every winding; False: the raw 8 branches.
         """
         t0 = time.perf_counter()
-        if limits is not True and limits is not False and not isinstance(limits, np.bool_):
-            raise InputError(f"limits must be True or False, got {limits!r}")
+        if limits is not True and limits is not False:
+            limits = check_flag(limits, "limits")
         if q_seed is None:
             f, b = self._single(self._c, target, 0.0, 0.0, limits)
         else:
@@ -224,8 +224,8 @@ class AnalyticSolver:
             limits: True: each branch moved to an in-limit representative where one exists;
                 False: the raw branches wrapped to (-pi, pi].
         """
-        if limits is not True and limits is not False and not isinstance(limits, np.bool_):
-            raise InputError(f"limits must be True or False, got {limits!r}")
+        if limits is not True and limits is not False:
+            limits = check_flag(limits, "limits")
         N = len(targets)
         Q = np.empty((N, 8, 6))
         valid, inl, sing = np.empty((N, 8), bool), np.empty((N, 8), bool), np.empty((N, 8), bool)
