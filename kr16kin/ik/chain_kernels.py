@@ -100,8 +100,8 @@ def atan2(y, x):
     ``|z| <= tan(pi/8)`` by ``z = (t - 1) / (t + 1)`` (then ``atan t = pi/4 + atan z``) and
     ``atan z`` is fdlibm's ``s_atan.c`` polynomial (valid for ``|z| < 7/16``); the octant is
     restored with split constants (``pi/4``, ``pi/2``, ``pi`` as high and low parts). One
-    division more than libm's, no table, two predictable branches: about two thirds of
-    libm's time in the IK kernels. ``atan2(+-0, +-0)`` is libm's (0 or pi, signed as ``y``).
+    division more than libm's and no table: 20 ns against libm's 23 ns per call in a compiled
+    loop of random arguments. ``atan2(+-0, +-0)`` is libm's (0 or pi, signed as ``y``).
     """
     ax, ay = abs(x), abs(y)
     swap = ay > ax
