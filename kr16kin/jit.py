@@ -11,7 +11,7 @@ every module of the same package that module imports, transitively (imports anyw
 the file, read with :mod:`ast`), plus the versions of the package, numba, numpy and Python.
 A change in any of them invalidates the cache of every kernel of that module, so a stale
 kernel is impossible by construction; a source that did not change keeps its cache (the
-first-use compile time of 10-20 s is paid once per change, not once per process).
+first-use compile time, a minute or two, is paid once per change, not once per process).
 
 The cache files live where numba puts them (the module's ``__pycache__``, or
 ``NUMBA_CACHE_DIR`` when set, or the user cache directory when neither is writable).

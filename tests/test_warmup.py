@@ -68,6 +68,21 @@ def test_warmup_command_reports_every_step(capsys):
     assert W.cold_steps() == []  # all compiled (or loaded) now
 
 
+def test_each_step_compiles_or_loads_the_kernels_it_names():
+    """In a new process, each step leaves its kernels compiled (or loaded from the cache): a step
+    whose call misses its kernel would leave it out of the cache and bring the notice back on
+    every run (the collision step once called the prefilter with a batch below its minimum)."""
+    code = ("from kr16kin.study import warmup as W\n"
+            "for s in W.STEPS:\n"
+            "    W.warm_up([s.name], notify=lambda m: None)\n"
+            "    missing = [k for k in s.kernels if not W._dispatcher(k).signatures]\n"
+            "    print(s.name, missing)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    lines = out.strip().splitlines()
+    assert len(lines) == len(W.STEPS)
+    assert all(line.endswith(" []") for line in lines), out
+
+
 def test_steps_for_a_command():
     from kr16kin import Robot
 

@@ -1,8 +1,9 @@
 """Compile the numba kernels before they are used or timed, and say so when that takes a while.
 
 The kernels (FK, the closed forms, the Bees Algorithm) are compiled on first use and cached
-on disk by numba (``cache=True``): 10-20 s once per installation, then a fraction of a
-second to load. :func:`warm_up` runs :data:`STEPS` (each a small call of the public API
+on disk by numba (``cache=True``): about two minutes for all of them once per installation
+(one for FK and the OPW closed form) on an idle 2-core machine, then a fraction of a second
+to load. :func:`warm_up` runs :data:`STEPS` (each a small call of the public API
 that compiles one group of kernels) before a command's timed work, so that no reported
 timing includes compilation, and prints :data:`NOTICE` once on stderr when a step's kernels
 are not in the disk cache yet (:func:`cold_steps`). ``kr16kin warmup`` runs every step (for
@@ -31,8 +32,8 @@ class Step:
     """One group of kernels: what compiles it, and about how long that takes cold.
 
     ``cold_s``: the compile times of ``kr16kin warmup`` in a fresh cache (``NUMBA_CACHE_DIR``
-    empty), 7 / 54 / 16 / 24 % of the total, scaled to the 18 s that FK, OPW IK and the BA
-    take on an idle 2-core machine; a loaded machine takes several times longer.
+    empty) on an idle 2-core machine (2026-12-23: 2.0, 65, 16.5, 38, 2.0 s and under a second
+    for the prefilter, 124 s in all); a loaded machine takes several times longer.
     """
 
     name: str
@@ -91,7 +92,8 @@ def _ur() -> None:
 def _collisions() -> None:
     from .cell import demo_cell
 
-    _kr16().in_collision(np.zeros((2, 6)), demo_cell())
+    # a batch large enough to go through the prefilter (smaller ones skip it, and its kernel)
+    _kr16().in_collision(np.zeros((64, 6)), demo_cell())
 
 
 def _general() -> None:
@@ -116,13 +118,13 @@ def _bees() -> None:
 STEPS: tuple[Step, ...] = (
     Step("forward kinematics", ("kr16kin.fk_kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
     Step("closed-form IK (OPW family)",
-         ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 10.0, _opw),
+         ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 65.0, _opw),
     Step("closed-form IK (UR family)",
-         ("kr16kin.ik.closed_form.ur_kernel:single", "kr16kin.ik.closed_form.ur_kernel:batch"), 4.0, _ur),
-    Step("general 6R IK", ("kr16kin.ik.general_kernels:candidates", "kr16kin.ik.general_kernels:refine"), 15.0,
+         ("kr16kin.ik.closed_form.ur_kernel:single", "kr16kin.ik.closed_form.ur_kernel:batch"), 16.0, _ur),
+    Step("general 6R IK", ("kr16kin.ik.general_kernels:solutions", "kr16kin.ik.general_kernels:refine"), 38.0,
          _general),
-    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 6.0, _bees),
-    Step("collision prefilter", ("kr16kin.broadphase_kernel:classify",), 3.0, _collisions),
+    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees),
+    Step("collision prefilter", ("kr16kin.broadphase_kernel:classify",), 1.0, _collisions),
 )
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
