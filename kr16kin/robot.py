@@ -124,7 +124,6 @@ class Robot:
         self.model = c.model
         self._tls = threading.local()
         self._default_solver: str | None = None
-        self._default_ik: Any = None  # its instance, for robot.ik's common call
         #: IK solver instances by name, built and kept by :func:`kr16kin.ik.registry.solver_for`
         #: (a solver holds its robot, so the robot holds it: both go together).
         self.solver_instances: dict[str, Any] = {}
@@ -538,12 +537,11 @@ class Robot:
             InputError: a malformed target, seed or option.
         """
         if solver is None and q_seed is None and base_frame is None and (not options or options.keys() == {"limits"}):
-            # the common calls: the default solver (closed form or general, both take ``limits``)
-            # on the validated target, no keyword plumbing
-            s = self._default_ik
-            if s is None:
-                s = self._default_ik = (_IK.registry or _load_ik()).solver_for(self, self.default_solver())
-            return s.solve(as_pose(target, "target"), **options)
+            # the common calls, once the default solver (closed form or general, both take
+            # ``limits``) is built: straight to it on the validated target, no keyword plumbing
+            s = self.solver_instances.get(self._default_solver or "")
+            if s is not None:
+                return s.solve(as_pose(target, "target"), **options)
         if base_frame is not None:
             target = as_pose(base_frame, "base_frame") @ as_pose(target, "target")
         if solver is None:

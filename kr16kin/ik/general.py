@@ -188,23 +188,23 @@ class GeneralSolver:
         """The distinct converged solutions of one formulation, sorted (:meth:`_solutions`), and
         how many converged before duplicates were merged."""
         gk = self._gk
-        n = gk.MAX_CANDIDATES  # scratch and outputs per call: a solver may be shared by threads
-        b = (np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)), np.empty(n), np.empty((n, 6)), np.empty((n, 2)),
-             np.empty(n))
+        n = gk.MAX_CANDIDATES  # scratch and outputs per call (a solver may be shared by threads)
+        Q, res, smin = np.empty((n, 6)), np.empty((n, 2)), np.empty(n)
         args = F.compiled_args()
         n_c, status, n_conv, k = gk.solutions(self._W, self._axes, self._Tb, self._F, args[0], args[1], args[2], T,
                                               *args[3:], 15, REFINE_TOL, POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL,
-                                              *b)
+                                              np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)), np.empty(n),
+                                              Q, res, smin)
         info["formulations"].append((F.direction, F.e))
-        info["candidates"] += n_c
         if status == gk.OK:
-            return b[4][:k].copy(), b[5][:k].copy(), b[6][:k].copy(), n_conv
+            info["candidates"] += n_c
+            return Q[:k], res[:k], smin[:k], n_conv
         info.setdefault("fallback", []).append(int(status))  # degenerate elimination: eigenvectors, QZ
         try:
             C = candidates(F, T)[0]
         except np.linalg.LinAlgError:
             C = np.zeros((0, 6))
-        info["candidates"] += len(C) - n_c
+        info["candidates"] += len(C)
         Q, res, smin = self._refine(T, C)
         ok = (res[:, 0] <= POSITION_TOL) & (res[:, 1] <= ORIENTATION_TOL)
         Q, res, smin = wrap_angle(Q[ok]), res[ok], smin[ok]

@@ -32,8 +32,8 @@ class Step:
     """One group of kernels: what compiles it, and about how long that takes cold.
 
     ``cold_s``: the compile times of ``kr16kin warmup`` in a fresh cache (``NUMBA_CACHE_DIR``
-    empty) on an idle 2-core machine (2026-12-23: 2.0, 65, 16.5, 38, 2.0 s and under a second
-    for the prefilter, 124 s in all); a loaded machine takes several times longer.
+    empty) on an idle 2-core machine (two runs on 2026-12-23: 2.0, 59-65, 16-16.5, 34-38, 2.0-2.3
+    and 2.6 s, 115-124 s in all); a loaded machine takes several times longer.
     """
 
     name: str
@@ -124,7 +124,7 @@ STEPS: tuple[Step, ...] = (
     Step("general 6R IK", ("kr16kin.ik.general_kernels:solutions", "kr16kin.ik.general_kernels:refine"), 38.0,
          _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees),
-    Step("collision prefilter", ("kr16kin.broadphase_kernel:classify",), 1.0, _collisions),
+    Step("collision prefilter", ("kr16kin.broadphase_kernel:classify",), 3.0, _collisions),
 )
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).

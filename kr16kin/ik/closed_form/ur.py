@@ -389,18 +389,18 @@ def kernel_fields(params: URParameters) -> dict[str, Any]:
     V0 = pts[3] + ((W0 - pts[3]) @ n) * n
     C = float((h5 @ h6) * (n @ h5))
     A, B = float(n @ h6) - C, float(n @ np.cross(h5, h6))
-    u = V0 - W0
+    ux, uy = float((V0 - W0) @ e1), float((V0 - W0) @ e2)
     a, b = pts[2] - pts[1], V0 - pts[2]
+    al_a = float(np.arctan2(a @ e2, a @ e1))
+    L1, L2 = params.a2, params.a3
     return {"h1": h1, "n": n, "h5": h5, "h6": h6, "ey": ey, "p1": pts[0], "p2": pts[1],
             "w_tip": RM.T @ (W0 - tM), "h6_tip": RM.T @ h6, "RM": RM, "delta": float(n @ (W0 - pts[0])), "C": C,
-            "A": A, "B": B, "R2": A**2 + B**2, "ux": float(u @ e1), "uy": float(u @ e2),
-            "al_a": float(np.arctan2(a @ e2, a @ e1)), "al_b": float(np.arctan2(b @ e2, b @ e1)),
-            "L1": params.a2, "L2": params.a3, "sg3": params.signs[2], "sg4": params.signs[3],
-            # per-robot constants of the pose loop
-            "phi5": float(np.arctan2(B, A)), "sqR": float(np.sqrt(A**2 + B**2)), "ru": float(np.hypot(u @ e1, u @ e2)),
-            "aux": float(np.arctan2(u @ e2, u @ e1)), "LL": params.a2**2 + params.a3**2,
-            "fold": abs(params.a2 - params.a3) / (params.a2 + params.a3),
-            "g_a": params.a2 * np.array([np.cos(np.arctan2(a @ e2, a @ e1)), np.sin(np.arctan2(a @ e2, a @ e1))])}
+            "R2": A**2 + B**2, "ux": ux, "uy": uy, "al_a": al_a, "al_b": float(np.arctan2(b @ e2, b @ e1)),
+            "L1": L1, "L2": L2, "sg3": params.signs[2], "sg4": params.signs[3],
+            # constants of the pose loop, derived once per robot
+            "phi5": float(np.arctan2(B, A)), "sqR": float(np.hypot(A, B)), "ru": float(np.hypot(ux, uy)),
+            "aux": float(np.arctan2(uy, ux)), "LL": L1**2 + L2**2, "fold": abs(L1 - L2) / (L1 + L2),
+            "g_a": L1 * np.array([np.cos(al_a), np.sin(al_a)])}
 
 
 def _kernels() -> tuple[Any, Any, Any]:

@@ -23,7 +23,7 @@ from . import kernels as K
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 
 LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3, h6_tip=3, RM=(3, 3), delta=(),
-                         C=(), A=(), B=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=(),
+                         C=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=(),
                          phi5=(), sqR=(), ru=(), aux=(), LL=(), fold=(), g_a=2)
 _L = LAYOUT.at
 
