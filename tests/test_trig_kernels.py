@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from kr16kin.ik.chain_kernels import atan2, sincos
+from kr16kin.ik.chain_kernels import atan2, atan2_lanes, sincos
 from kr16kin.jit import njit
 
 
@@ -22,6 +22,12 @@ from kr16kin.jit import njit
 def _atan2_all(y, x, out):  # pragma: no cover - compiled
     for i in range(y.size):
         out[i] = atan2(y[i], x[i])
+
+
+@njit
+def _atan2_lanes_rows(y, x, out):  # pragma: no cover - compiled
+    for r in range(y.shape[0]):  # rows of 20 lanes, as the OPW kernel calls it
+        atan2_lanes(y[r], x[r], out[r], y.shape[1])
 
 
 @njit
@@ -73,6 +79,20 @@ def test_atan2_nan_in_nan_out():
     nan = float("nan")
     out = _atan2([nan, nan, 1.0, 0.0, nan], [1.0, 0.0, nan, nan, nan])
     assert np.isnan(out).all()
+
+
+def test_atan2_lanes_is_atan2_lane_by_lane():
+    """The SIMD loop the OPW kernel reads its angles with gives the scalar function's values,
+    bit for bit (the same arithmetic), on every octant and the special values."""
+    rng = np.random.default_rng(2)
+    y, x = rng.normal(size=(5000, 20)), rng.normal(size=(5000, 20))
+    y[0, :6], x[0, :6] = [0.0, -0.0, 0.0, -0.0, 1.0, 1.0], [0.0, 0.0, -0.0, -0.0, 1.0, -1.0]
+    y[1, :3], x[1, :3] = [1.0, -1.0, 1.0], [1.0 / np.tan(np.pi / 8), -1.0, 1e-300]
+    out = np.empty_like(y)
+    _atan2_lanes_rows(y, x, out)
+    np.testing.assert_array_equal(out, _atan2(y.ravel(), x.ravel()).reshape(y.shape))
+    assert _ulps(out, np.arctan2(y, x)).max() <= 3.0
+    assert (np.signbit(out[0, :4]) == np.signbit(np.arctan2(y[0, :4], x[0, :4]))).all()
 
 
 def test_sincos_within_2_3e_16_of_libm_on_ten_radians():

@@ -36,7 +36,7 @@ from .tolerances import TOL
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "wrap", "residual", "fk_rows", "chain_frames",
+__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "fk_rows", "chain_frames",
            "label_code", "labels"]
 
 _TWO_PI = 2.0 * math.pi
@@ -96,19 +96,21 @@ def sincos(x):
 def atan2(y, x):
     """``atan2(y, x)`` of finite ``y, x`` [rad, in [-pi, pi]], within 3 ulp of libm (NaN in, NaN out).
 
-    The ratio ``t = min(|x|, |y|) / max(|x|, |y|)`` in [0, 1] is brought into
-    ``|z| <= tan(pi/8)`` by ``z = (t - 1) / (t + 1)`` (then ``atan t = pi/4 + atan z``) and
-    ``atan z`` is fdlibm's ``s_atan.c`` polynomial (valid for ``|z| < 7/16``); the octant is
-    restored with split constants (``pi/4``, ``pi/2``, ``pi`` as high and low parts). One
-    division more than libm's and no table: 20 ns against libm's 23 ns per call in a compiled
-    loop of random arguments. ``atan2(+-0, +-0)`` is libm's (0 or pi, signed as ``y``).
+    With ``num, den = min(|x|, |y|), max(|x|, |y|)``, ``z = num / den`` or, above
+    ``tan(pi/8)``, ``z = (num - den) / (num + den)`` (then ``atan(num / den) = pi/4 + atan z``)
+    lies in ``|z| <= tan(pi/8)``, and ``atan z`` is fdlibm's ``s_atan.c`` polynomial (valid
+    for ``|z| < 7/16``); the octant is restored with split constants (``pi/4``, ``pi/2``,
+    ``pi`` as high and low parts). One division and no branch (every choice is a select): a
+    loop of calls over arrays compiles to SIMD code, which is how the closed-form kernels
+    call it (:func:`atan2_lanes`). ``atan2(+-0, +-0)`` is libm's (0 or pi, signed as ``y``).
     """
     ax, ay = abs(x), abs(y)
     swap = ay > ax
     num, den = (ax, ay) if swap else (ay, ax)
-    t = num / den if den != 0.0 else num * 0.0  # both 0: 0; NaN stays NaN
-    big = t > 0.41421356237309503  # tan(pi/8)
-    z = (t - 1.0) / (t + 1.0) if big else t
+    big = num > 0.41421356237309503 * den  # tan(pi/8)
+    zn = num - den if big else num
+    zd = num + den if big else den
+    z = zn / (zd if zd != 0.0 else 1.0)  # both 0: 0
     z2 = z * z
     w = z2 * z2
     s1 = z2 * (3.33333333333329318027e-01 + w * (1.42857142725034663711e-01 + w * (9.09088713343650656196e-02 + w * (
@@ -116,15 +118,21 @@ def atan2(y, x):
     s2 = w * (-1.99999999998764832476e-01 + w * (-1.11111104054623557880e-01 + w * (
         -7.69187620504482999495e-02 + w * (-5.83357013379057348645e-02 + w * -3.65315727442169155270e-02))))
     a = z - z * (s1 + s2)
-    if big:
-        a = 7.85398163397448278999e-01 + (a + 3.06161699786838301793e-17)
-    left = x < 0.0 or (x == 0.0 and math.copysign(1.0, x) < 0.0)
-    if swap:  # pi/2 -+ a
-        a = 1.57079632679489655800e+00 + (a + 6.12323399573676603587e-17) if left else \
-            1.57079632679489655800e+00 - (a - 6.12323399573676603587e-17)
-    elif left:  # pi - a
-        a = 3.14159265358979311600e+00 - (a - 1.22464679914735317723e-16)
+    a = (7.85398163397448278999e-01 if big else 0.0) + (a + (3.06161699786838301793e-17 if big else 0.0))
+    left = math.copysign(1.0, x) < 0.0  # x < 0 or x = -0
+    # swap: pi/2 + a (left) or pi/2 - a; else pi - a (left) or a: hi + (+-a + lo), exact for the last
+    hi = 1.57079632679489655800e+00 if swap else (3.14159265358979311600e+00 if left else 0.0)
+    lo = 6.12323399573676603587e-17 if swap else (1.22464679914735317723e-16 if left else 0.0)
+    a = hi + ((-a if swap != left else a) + lo) + ((x - x) + (y - y))  # + 0 (a >= +0), or NaN for a NaN argument
     return math.copysign(a, y)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def atan2_lanes(Y, X, out, n):
+    """``out[i]`` := :func:`atan2` ``(Y[i], X[i])`` for ``i < n``: one loop without branches, which
+    the compiler turns into SIMD code (four angles per instruction with AVX2)."""
+    for i in range(n):
+        out[i] = atan2(Y[i], X[i])
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -30,11 +30,11 @@ import math
 import numpy as np
 
 from ...jit import njit
-from ..chain_kernels import LABELS, atan2, fk_rows, label_code, residual, sincos, wrap
+from ..chain_kernels import LABELS, atan2, atan2_lanes, fk_rows, label_code, residual, sincos, wrap
 from ..refine import newton_row
 from ..tolerances import TOL
 
-__all__ = ["COMMON", "SINGLE_HEAD", "atan2", "chain_residuals", "family_frame", "finish_batch", "fk_rows", "label_code", "mat4",
+__all__ = ["COMMON", "SINGLE_HEAD", "atan2", "atan2_lanes", "chain_residuals", "family_frame", "finish_batch", "fk_rows", "label_code", "mat4",
            "post_single", "refine_raw", "residual", "sincos", "store_batch", "wrap"]
 
 _TWO_PI = 2.0 * math.pi

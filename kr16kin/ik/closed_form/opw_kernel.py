@@ -1,8 +1,9 @@
 """Compiled kernels of the OPW family: the inverse of :func:`kr16kin.ik.closed_form.opw.inverse`
 pose by pose in scalar code, and its single-pose and batched entries.
 
-* :func:`raw`: the 8 raw branches of one family-frame pose (the numpy reference's formulas,
-  with the sines and cosines of A1 and of the elbow angle taken algebraically);
+* :func:`_raw` (inlined into both entries): the 8 raw branches of one family-frame pose (the
+  numpy reference's formulas, with the sines and cosines of A1 and of the elbow angle taken
+  algebraically), every angle of them read by one SIMD ``atan2`` over :data:`LANES` lanes;
 * :func:`single`: one TCP target -> :func:`kernels.post_single <.kernels.post_single>`'s
   every in-limit solution, residuals by the robot's chain, labels;
 * :func:`batch`: ``(N, 4, 4)`` TCP targets -> 8 slots each, with ``valid`` meaning "exists
@@ -29,7 +30,7 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 
-__all__ = ["LAYOUT", "raw", "single", "batch", "residuals"]
+__all__ = ["LAYOUT", "LANES", "single", "batch", "residuals"]
 
 LAYOUT = K.COMMON.extend("opw", opw=7, offsets=6, signs=6, elbow=5)
 _L = LAYOUT.at
@@ -67,17 +68,24 @@ def _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00
             t[6], t[7], t[8], t[9], t[10], t[11] = -c4, -sn4, c5, -sn5, -c6, -sn6
 
 
-@njit(cache=True, error_model="numpy")
-def raw(c, T, q1_free, q4_free, Q, valid, sing):
-    """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6), robot convention."""
-    _raw(c, T, q1_free, q4_free, Q, valid, sing, np.empty((1, 1)), False)
+#: Angles :func:`_raw` reads with one :func:`~kr16kin.ik.chain_kernels.atan2_lanes` call: per
+#: shoulder ``s``, ``t1`` (lane ``s``) and the elbow angle (``2 + s``); per arm branch
+#: ``b = 2 s + e``, ``t2`` (``4 + b``), ``t5`` (``8 + b``), ``t4`` (``12 + b``) and the wrist's sum
+#: or difference angle (``16 + b``).
+LANES = 20
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
-    """:func:`raw`; with ``want_trig``, also ``trig[i]`` := the cosines and sines the derivation of
+def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
+    """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6), robot
+    convention (``valid``: exists, ``sing``: flagged singular); with ``want_trig``, also ``trig[i]`` := the cosines and sines the derivation of
     branch ``i`` found for its paper angles ``t1, t2, t2 + t3, t4, t5, t6`` (:data:`TRIG`), from
-    which :func:`_trig_residual` recomposes its pose without new sines."""
+    which :func:`_trig_residual` recomposes its pose without new sines.
+
+    Two passes: the first derives every branch's cosines and sines and the arguments of the
+    angles read from them (``lanes[0]``, ``lanes[1]``: y, x of :data:`LANES`); one SIMD
+    ``atan2`` over the lanes (``lanes[2]``); the second assembles the joint values.
+    ``wsing`` (4,) bool: scratch (the wrist singularity of each arm branch)."""
     p, off, sg = c[_L.opw], c[_L.offsets], c[_L.signs]
     exact, reach, singular = c[_L.tol_exact], c[_L.tol_reach], c[_L.tol_singular]
     dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
@@ -92,17 +100,20 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
         m2 = 0.0
     m = math.sqrt(m2) if m2 > 0.0 else 0.0
     on_axis = rho < exact
+    direct1 = on_axis or m2 < 0.0  # t1 by subtracting angles (lanes 0, 1 then hold its sine and cosine)
     el = c[_L.elbow]
     k, psi3, cpsi, spsi, inv2ck = el[0], el[1], el[2], el[3], el[4]
     nz = Cz - c1
+    Y, X, A = lanes[0], lanes[1], lanes[2]
     for s in range(2):
         cx1 = m if s == 0 else -m
-        if on_axis or m2 < 0.0:
+        if direct1:
             th1 = (q1_free * sg[0] - off[0] if on_axis else math.atan2(Cy, Cx)) - math.atan2(b, cx1)
             st1, ct1 = K.sincos(th1)
+            A[s] = th1  # kept over the atan2 pass: lane s is restored from here
         else:  # th1 = atan2(Cy, Cx) - atan2(b, cx1), by angle subtraction (hypot(b, cx1) = rho)
             ct1, st1 = (Cx * cx1 + Cy * b) / rho2, (Cy * cx1 - Cx * b) / rho2
-            th1 = K.atan2(st1, ct1)
+        Y[s], X[s] = st1, ct1
         # rows of Rz(th1)^T R: u (x), v (y); R's third row is T[2, :3]
         u0 = ct1 * T[0, 0] + st1 * T[1, 0]
         u1 = ct1 * T[0, 1] + st1 * T[1, 1]
@@ -117,18 +128,16 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
         sacos = math.sqrt((1.0 - D) * (1.0 + D))  # 1 - D is exact near the stretched arm (D close to 1)
         if sacos < c[_L.tol_double_root]:  # stretched or folded: one solution, in both elbow slots
             D, sacos = (1.0 if D > 0.0 else -1.0), 0.0
-        bacos = math.acos(D)
+        Y[2 + s], X[2 + s] = sacos, D  # the elbow angle acos(D)
         r = math.sqrt(nx * nx + nz * nz)
         cB, sB = (nz / r, nx / r) if r > 0.0 else (1.0, 0.0)  # cos/sin(base2)
         for e in range(2):
-            beta, sb = (bacos, sacos) if e == 0 else (-bacos, -sacos)
-            th3 = beta - psi3
+            sb = sacos if e == 0 else -sacos
             gx, gy = c2 + k * D, k * sb
             # th2 = atan2(nx, nz) - atan2(gy, gx) and phi = th2 + th3, by angle addition
             rg = math.sqrt(gx * gx + gy * gy)
             cg, sgm = (gx / rg, gy / rg) if rg > 0.0 else (1.0, 0.0)
             ca2, sa2 = cB * cg + sB * sgm, sB * cg - cB * sgm  # cos/sin(th2)
-            th2 = K.atan2(sa2, ca2)
             ca, sa = ca2 * D - sa2 * sb, sa2 * D + ca2 * sb
             cp, sp = ca * cpsi + sa * spsi, sa * cpsi - ca * spsi
             M00 = cp * u0 - sp * T[2, 0]
@@ -137,33 +146,50 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
             M22 = sp * u2 + cp * T[2, 2]
             M10, M11, M12 = v0, v1, v2
             s5 = math.sqrt(M02 * M02 + M12 * M12)
-            th5 = K.atan2(s5, M22)
-            th4 = K.atan2(M12, M02)
-            wsing = s5 < exact
-            if wsing:
-                th4 = q4_free * sg[3] - off[3]
-                th5 = 0.0 if M22 >= 0 else math.pi
-            if M22 >= 0:
-                th6 = K.atan2(M10 - M01, M00 + M11) - th4
-            else:
-                th6 = th4 - K.atan2(-(M10 + M01), -(M00 - M11))
+            a = 2 * s + e
+            Y[4 + a], X[4 + a] = sa2, ca2
+            Y[8 + a], X[8 + a] = s5, M22
+            Y[12 + a], X[12 + a] = M12, M02
+            if M22 >= 0:  # t6 = atan2(M10 - M01, M00 + M11) - t4
+                Y[16 + a], X[16 + a] = M10 - M01, M00 + M11
+            else:  # t6 = t4 - atan2(-(M10 + M01), -(M00 - M11))
+                Y[16 + a], X[16 + a] = -(M10 + M01), -(M00 - M11)
+            ws = s5 < exact
+            wsing[a] = ws
             flag = ok and (s5 < singular or abs(sb) < singular or m < singular)
             i = 4 * s + 2 * e
             valid[i] = valid[i + 1] = ok
             sing[i] = sing[i + 1] = flag
-            if not ok:
+            if ok and want_trig:
+                th4 = q4_free * sg[3] - off[3]  # read only at a wrist singularity
+                _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, ws)
+    if direct1:
+        d0, d1 = A[0], A[1]
+    K.atan2_lanes(Y, X, A, LANES)
+    if direct1:
+        A[0], A[1] = d0, d1
+    for s in range(2):
+        th1 = A[s]
+        for e in range(2):
+            i = 4 * s + 2 * e
+            if not valid[i]:
                 for j in range(6):
                     Q[i, j] = Q[i + 1, j] = np.nan
                 continue
-            if want_trig:
-                _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, wsing)
+            a = 2 * s + e
+            th3 = (A[2 + s] if e == 0 else -A[2 + s]) - psi3
+            th2, th5, th4, g6 = A[4 + a], A[8 + a], A[12 + a], A[16 + a]
+            if wsing[a]:
+                th4 = q4_free * sg[3] - off[3]
+                th5 = 0.0 if X[8 + a] >= 0 else math.pi
+            th6 = g6 - th4 if X[8 + a] >= 0 else th4 - g6
             Q[i, 0] = Q[i + 1, 0] = K.wrap((th1 + off[0]) * sg[0])
             Q[i, 1] = Q[i + 1, 1] = K.wrap((th2 + off[1]) * sg[1])
             Q[i, 2] = Q[i + 1, 2] = K.wrap((th3 + off[2]) * sg[2])
             Q[i, 3] = K.wrap((th4 + off[3]) * sg[3])
             Q[i, 4] = K.wrap((th5 + off[4]) * sg[4])
             Q[i, 5] = K.wrap((th6 + off[5]) * sg[5])
-            if wsing:  # one family: both wrist slots hold the same representative
+            if wsing[a]:  # one family: both wrist slots hold the same representative
                 Q[i + 1, 3], Q[i + 1, 4], Q[i + 1, 5] = Q[i, 3], Q[i, 4], Q[i, 5]
             else:
                 Q[i + 1, 3] = K.wrap((th4 + math.pi + off[3]) * sg[3])
@@ -174,14 +200,14 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig):
 @njit(cache=True, error_model="numpy")
 def single(c, target, q1_free, q4_free, limits):
     """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
-    w = np.empty(80)
+    w = np.empty(80 + 3 * LANES)
     Tf = w[0:16].reshape(4, 4)
     tmp = w[16:32].reshape(4, 4)
     R = w[32:80].reshape(8, 6)
-    v = np.empty(8, np.bool_)
-    sg = np.empty(8, np.bool_)
+    b = np.empty(20, np.bool_)
+    v, sg, wsing = b[0:8], b[8:16], b[16:20]
     K.family_frame(c, target, Tf, tmp)
-    raw(c, Tf, q1_free, q4_free, R, v, sg)
+    _raw(c, Tf, q1_free, q4_free, R, v, sg, tmp, False, w[80:].reshape(3, LANES), wsing)
     n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v) if c[_L.refined] != 0.0 else (0, 0.0, 0.0)
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
@@ -324,13 +350,15 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     refined = c[_L.refined] != 0.0
     pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
     trig = np.empty((8, TRIG))
+    lanes = np.empty((3, LANES))
+    wsing = np.empty(4, np.bool_)
     slot = np.empty(8, np.int64)
     done = np.empty(8, np.bool_)
     clipped = np.empty(8, np.bool_)
     for n in range(targets.shape[0]):
         K.mat4(pre, targets[n], Tt)
         K.mat4(Tt, post, Tf)
-        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, not refined)
+        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, not refined, lanes, wsing)
         if refined:
             K.refine_raw(c, targets[n], R, v)
         K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
