@@ -142,8 +142,9 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
     us = {k: 1e6 * v[0] / (loop_n if k == "pin" else n) for k, v in r.items()}
     cpu = {k: 1e6 * v[1] / (loop_n if k == "pin" else n) for k, v in r.items()}
     # per-repeat speed-ups (same repeat, adjacent calls), then their median
-    sp_ik = float(np.median(np.array(r["ik1"][2]) / np.array(r["ik2"][2])))
-    sp_fk = float(np.median(np.array(r["fk1"][2]) / np.array(r["fk2"][2])))
+    ratios_ik = np.array(r["ik1"][2]) / np.array(r["ik2"][2])
+    ratios_fk = np.array(r["fk1"][2]) / np.array(r["fk2"][2])
+    sp_ik, sp_fk = float(np.median(ratios_ik)), float(np.median(ratios_fk))
     fk_vs_pin = us["pin"] / us["fk2"]
     rows = [
         f"N = {n} random in-limit poses, {repeats} interleaved repeats; load average {load_before} before, "
@@ -156,8 +157,9 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
     for k, name, th in (("ik1", "robot.ik_batch", 1), ("ik2", "robot.ik_batch", 2), ("fk1", "robot.fk_batch", 1),
                         ("fk2", "robot.fk_batch", 2), ("pin", "Python loop over pinocchio.framesForwardKinematics", 1)):
         rows.append(f"| `{name}` | {th} | {us[k]:.3f} | {1e6 / us[k]:,.0f} | {cpu[k]:.3f} |")
-    rows += ["", f"Speed-up 1 -> 2 threads (median of per-repeat ratios): ik_batch {sp_ik:.2f}x, "
-                 f"fk_batch {sp_fk:.2f}x. Batched FK (2 threads) vs the Pinocchio loop: {fk_vs_pin:.1f}x "
+    rows += ["", f"Speed-up 1 -> 2 threads (median of per-repeat ratios): ik_batch {sp_ik:.2f}x "
+                 f"(repeats {ratios_ik.min():.2f}-{ratios_ik.max():.2f}x), fk_batch {sp_fk:.2f}x "
+                 f"({ratios_fk.min():.2f}-{ratios_fk.max():.2f}x). Batched FK (2 threads) vs the Pinocchio loop: {fk_vs_pin:.1f}x "
                  f"(1 thread: {us['pin'] / us['fk1']:.1f}x)."]
     return rows, {"ik2_us": us["ik2"], "sp_ik": sp_ik, "fk_vs_pin": fk_vs_pin, "same": same}
 

@@ -3,7 +3,7 @@
 :func:`warmup` is what a Dask worker runs once (:mod:`kr16kin.reach.distributed`), and what
 ``kr16kin.warmup`` is: the batched FK, the batched closed-form IK of ``robot`` (the bundled
 KR 16-2 by default) and the map's reduction, each called once on a tiny input. The first
-call on a machine compiles (about a minute on an idle 2-core machine); later processes load the cached
+call on a machine compiles (about 45 s on an idle 2-core machine); later processes load the cached
 machine code.
 """
 

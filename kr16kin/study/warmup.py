@@ -33,7 +33,8 @@ class Step:
 
     ``cold_s``: the compile times of ``kr16kin warmup`` in a fresh cache (``NUMBA_CACHE_DIR``
     empty) on an idle 2-core machine (two runs on 2026-12-23: 2.0, 59-65, 16-16.5, 34-38, 2.0-2.3
-    and 2.6 s, 115-124 s in all); a loaded machine takes several times longer.
+    and 2.6 s, 115-124 s in all; the OPW kernels 40.6 s, 91 s in all, once their angles were read
+    by one SIMD ``atan2`` loop); a loaded machine takes several times longer.
     """
 
     name: str
@@ -118,7 +119,7 @@ def _bees() -> None:
 STEPS: tuple[Step, ...] = (
     Step("forward kinematics", ("kr16kin.fk_kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
     Step("closed-form IK (OPW family)",
-         ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 65.0, _opw),
+         ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 45.0, _opw),
     Step("closed-form IK (UR family)",
          ("kr16kin.ik.closed_form.ur_kernel:single", "kr16kin.ik.closed_form.ur_kernel:batch"), 16.0, _ur),
     Step("general 6R IK", ("kr16kin.ik.general_kernels:solutions", "kr16kin.ik.general_kernels:refine"), 38.0,
