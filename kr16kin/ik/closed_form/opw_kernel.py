@@ -12,8 +12,9 @@ pose by pose in scalar code, and its single-pose and batched entries.
   cosines), which check 8 of :mod:`.detect` proved equal to the robot's FK to
   ``TOL.family_fk`` at load. Where the stored joint values are the derived angles up to
   whole turns (every slot not clipped onto a limit), the model is evaluated with the cosines
-  and sines the derivation found for them (no new trigonometry: what keeps the residual
-  within the batch's time); a slot clipped onto a limit is evaluated afresh. A snapped family
+  and sines the derivation found for them (no new trigonometry, and one SIMD loop over the 4
+  arm branches: what keeps the residual within the batch's time); a slot clipped onto a limit
+  is evaluated afresh. A snapped family
   is refined and measured on the robot's chain.
 
 Constants: one vector of layout :data:`LAYOUT` (:data:`.kernels.COMMON` plus the OPW lengths
@@ -36,15 +37,17 @@ LAYOUT = K.COMMON.extend("opw", opw=7, offsets=6, signs=6, elbow=5)
 _L = LAYOUT.at
 
 
-#: Columns of the ``trig`` rows of :func:`_raw`: cosine and sine of t1, t2, t2 + t3, t4, t5, t6.
+#: Rows of :func:`_raw`'s ``trig`` (one column per arm branch): cosine and sine of t1, t2,
+#: t2 + t3, t4, t5, t6.
 TRIG = 12
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, wsing):
-    """``trig[i]`` and ``trig[i + 1]`` (the flipped wrist) of :func:`_raw`, the wrist's cosines and
-    sines from the rotation ``M`` they were read from (atan2's arguments, normalised by the
-    identities of a rotation's entries)."""
+def _store_trig(trig, a, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, wsing):
+    """``trig[:, a]`` of :func:`_raw`: arm branch ``a``'s cosines and sines, the wrist's from the
+    rotation ``M`` they were read from (atan2's arguments, normalised by the identities of a
+    rotation's entries). The flipped wrist ``(t4 + pi, -t5, t6 + pi)`` negates ``c4, s4, s5, c6,
+    s6``, which the products of :func:`_trig_residuals` cancel exactly: one column serves both."""
     c5, sn5 = M22, s5  # s5^2 + M22^2 = 1: a column of the rotation M
     if wsing:
         sn4, c4 = K.sincos(th4)
@@ -59,13 +62,8 @@ def _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00
         r = 1.0 / (1.0 - M22)
         x, y = -(M00 - M11) * r, -(M10 + M01) * r
         c6, sn6 = c4 * x + sn4 * y, sn4 * x - c4 * y
-    for f in range(2):
-        t = trig[i + f]
-        t[0], t[1], t[2], t[3], t[4], t[5] = ct1, st1, ca2, sa2, cp, sp
-        if f == 0 or wsing:
-            t[6], t[7], t[8], t[9], t[10], t[11] = c4, sn4, c5, sn5, c6, sn6
-        else:  # (t4 + pi, -t5, t6 + pi)
-            t[6], t[7], t[8], t[9], t[10], t[11] = -c4, -sn4, c5, -sn5, -c6, -sn6
+    trig[0, a], trig[1, a], trig[2, a], trig[3, a], trig[4, a], trig[5, a] = ct1, st1, ca2, sa2, cp, sp
+    trig[6, a], trig[7, a], trig[8, a], trig[9, a], trig[10, a], trig[11, a] = c4, sn4, c5, sn5, c6, sn6
 
 
 #: Angles :func:`_raw` reads with one :func:`~kr16kin.ik.chain_kernels.atan2_lanes` call: per
@@ -78,9 +76,10 @@ LANES = 20
 @njit(cache=True, inline="always", error_model="numpy")
 def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
     """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6), robot
-    convention (``valid``: exists, ``sing``: flagged singular); with ``want_trig``, also ``trig[i]`` := the cosines and sines the derivation of
-    branch ``i`` found for its paper angles ``t1, t2, t2 + t3, t4, t5, t6`` (:data:`TRIG`), from
-    which :func:`_trig_residual` recomposes its pose without new sines.
+    convention (``valid``: exists, ``sing``: flagged singular); with ``want_trig``, also
+    ``trig[:, a]`` (``(TRIG, 4)``) := the cosines and sines the derivation of arm branch ``a``
+    (raw branches ``2 a`` and ``2 a + 1``) found for its paper angles ``t1, t2, t2 + t3, t4, t5,
+    t6`` (:data:`TRIG`), from which :func:`_trig_residuals` recomposes its pose without new sines.
 
     Two passes: the first derives every branch's cosines and sines and the arguments of the
     angles read from them (``lanes[0]``, ``lanes[1]``: y, x of :data:`LANES`); one SIMD
@@ -160,9 +159,9 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
             i = 4 * s + 2 * e
             valid[i] = valid[i + 1] = ok
             sing[i] = sing[i + 1] = flag
-            if ok and want_trig:
+            if want_trig:  # every arm branch (finite values; a branch that does not exist is never read)
                 th4 = q4_free * sg[3] - off[3]  # read only at a wrist singularity
-                _store_trig(trig, i, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, ws)
+                _store_trig(trig, a, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, ws)
     if direct1:
         d0, d1 = A[0], A[1]
     K.atan2_lanes(Y, X, A, LANES)
@@ -212,14 +211,15 @@ def single(c, target, q1_free, q4_free, limits):
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _forward_residual(p, off, sg, te, k, cpsi, spsi, q, Tt, Tf):
-    """TCP position [m] and rotation [rad] residuals of ``q`` by the OPW model's forward
+@njit(cache=True, error_model="numpy")
+def _forward_residual(p, off, sg, te, k, cpsi, spsi, Qn, i, Tt, Tf):
+    """TCP position [m] and rotation [rad] residuals of ``q = Qn[i]`` by the OPW model's forward
     kinematics (fresh sines and cosines of its joint values); ``p, off, sg`` the lengths,
     offsets, sign corrections, ``te`` the TCP in the end frame, ``k, cpsi, spsi`` the elbow's
     ``hypot(a2, c3)`` and the cosine and sine of ``atan2(a2, c3)``; ``Tt`` = ``pre @ target``
     (the target in the family base frame), ``Tf`` its family end frame."""
     a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
+    q = Qn[i]
     s1, cs1 = K.sincos(q[0] * sg[0] - off[0])
     t2 = q[1] * sg[1] - off[1]
     s2, cs2 = K.sincos(t2)
@@ -254,52 +254,56 @@ def _forward_residual(p, off, sg, te, k, cpsi, spsi, q, Tt, Tf):
     x = m02 * Tf[0, 1] + m12 * Tf[1, 1] + m22 * Tf[2, 1] - (m01 * Tf[0, 2] + m11 * Tf[1, 2] + m21 * Tf[2, 2])
     y = m00 * Tf[0, 2] + m10 * Tf[1, 2] + m20 * Tf[2, 2] - (m02 * Tf[0, 0] + m12 * Tf[1, 0] + m22 * Tf[2, 0])
     z = m01 * Tf[0, 0] + m11 * Tf[1, 0] + m21 * Tf[2, 0] - (m00 * Tf[0, 1] + m10 * Tf[1, 1] + m20 * Tf[2, 1])
-    sn, cs = 0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0)  # sin and cos of the angle
-    # below 1e-4 rad, angle = sin/cos to 1e-12 relative (the residuals of a valid branch): no atan2
-    return math.sqrt(dx * dx + dy * dy + dz * dz), sn / cs if sn < 1e-4 and cs > 0.0 else math.atan2(sn, cs)
+    # the angle from its sine and cosine
+    return math.sqrt(dx * dx + dy * dy + dz * dz), K.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _trig_residual(p, te, k, cpsi, spsi, t, Tt, Tf):
-    """:func:`_forward_residual` from the cosines and sines a branch was derived with (``t``, a
-    :data:`TRIG` row of :func:`_raw`), no new trigonometry."""
+def _trig_residuals(p, te, k, cpsi, spsi, trig, Tt, Tf, out, n):
+    """``out[:, a]`` := :func:`_forward_residual` of arm branch ``a < n`` from the cosines and sines
+    it was derived with (``trig[:, a]``, :func:`_raw`), no new trigonometry: one loop over the
+    arm branches without branches, which the compiler turns into SIMD code. ``n`` (4) must be a
+    run-time value: a loop of a known 4 trips is unrolled before it can be vectorised."""
     a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
-    cs1, s1, cs2, s2, cp, sp = t[0], t[1], t[2], t[3], t[4], t[5]
-    cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
-    cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
-    Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
-    r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
-    r10, r11, r12 = s1 * cp, cs1, s1 * sp
-    r20, r22 = -sp, cp
-    c4_, s4, c5, s5, c6, s6 = t[6], t[7], t[8], t[9], t[10], t[11]
-    e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
-    e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
-    e20, e21, e22 = -s5 * c6, s5 * s6, c5
-    m00 = r00 * e00 + r01 * e10 + r02 * e20
-    m01 = r00 * e01 + r01 * e11 + r02 * e21
-    m02 = r00 * e02 + r01 * e12 + r02 * e22
-    m10 = r10 * e00 + r11 * e10 + r12 * e20
-    m11 = r10 * e01 + r11 * e11 + r12 * e21
-    m12 = r10 * e02 + r11 * e12 + r12 * e22
-    m20 = r20 * e00 + r22 * e20
-    m21 = r20 * e01 + r22 * e21
-    m22 = r20 * e02 + r22 * e22
-    # TCP: end frame (wrist centre + c4 along its z) then the TCP's offset te in that frame
-    dx = Cx + c4 * m02 + m00 * te[0] + m01 * te[1] + m02 * te[2] - Tt[0, 3]
-    dy = Cy + c4 * m12 + m10 * te[0] + m11 * te[1] + m12 * te[2] - Tt[1, 3]
-    dz = Cz + c4 * m22 + m20 * te[0] + m21 * te[1] + m22 * te[2] - Tt[2, 3]
-    tr = m00 * Tf[0, 0] + m10 * Tf[1, 0] + m20 * Tf[2, 0] + m01 * Tf[0, 1] + m11 * Tf[1, 1] + m21 * Tf[2, 1] \
-        + m02 * Tf[0, 2] + m12 * Tf[1, 2] + m22 * Tf[2, 2]
-    x = m02 * Tf[0, 1] + m12 * Tf[1, 1] + m22 * Tf[2, 1] - (m01 * Tf[0, 2] + m11 * Tf[1, 2] + m21 * Tf[2, 2])
-    y = m00 * Tf[0, 2] + m10 * Tf[1, 2] + m20 * Tf[2, 2] - (m02 * Tf[0, 0] + m12 * Tf[1, 0] + m22 * Tf[2, 0])
-    z = m01 * Tf[0, 0] + m11 * Tf[1, 0] + m21 * Tf[2, 0] - (m00 * Tf[0, 1] + m10 * Tf[1, 1] + m20 * Tf[2, 1])
-    sn, cs = 0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0)  # sin and cos of the angle
-    # below 1e-4 rad, angle = sin/cos to 1e-12 relative (the residuals of a valid branch): no atan2
-    return math.sqrt(dx * dx + dy * dy + dz * dz), sn / cs if sn < 1e-4 and cs > 0.0 else math.atan2(sn, cs)
+    te0, te1, te2 = te[0], te[1], te[2]
+    px, py, pz = Tt[0, 3], Tt[1, 3], Tt[2, 3]
+    f00, f01, f02, f10, f11, f12 = Tf[0, 0], Tf[0, 1], Tf[0, 2], Tf[1, 0], Tf[1, 1], Tf[1, 2]
+    f20, f21, f22 = Tf[2, 0], Tf[2, 1], Tf[2, 2]
+    for a in range(n):
+        cs1, s1, cs2, s2, cp, sp = trig[0, a], trig[1, a], trig[2, a], trig[3, a], trig[4, a], trig[5, a]
+        cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
+        cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
+        Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
+        r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
+        r10, r11, r12 = s1 * cp, cs1, s1 * sp
+        r20, r22 = -sp, cp
+        c4_, s4, c5, s5, c6, s6 = trig[6, a], trig[7, a], trig[8, a], trig[9, a], trig[10, a], trig[11, a]
+        e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
+        e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
+        e20, e21, e22 = -s5 * c6, s5 * s6, c5
+        m00 = r00 * e00 + r01 * e10 + r02 * e20
+        m01 = r00 * e01 + r01 * e11 + r02 * e21
+        m02 = r00 * e02 + r01 * e12 + r02 * e22
+        m10 = r10 * e00 + r11 * e10 + r12 * e20
+        m11 = r10 * e01 + r11 * e11 + r12 * e21
+        m12 = r10 * e02 + r11 * e12 + r12 * e22
+        m20 = r20 * e00 + r22 * e20
+        m21 = r20 * e01 + r22 * e21
+        m22 = r20 * e02 + r22 * e22
+        # TCP: end frame (wrist centre + c4 along its z) then the TCP's offset te in that frame
+        dx = Cx + c4 * m02 + m00 * te0 + m01 * te1 + m02 * te2 - px
+        dy = Cy + c4 * m12 + m10 * te0 + m11 * te1 + m12 * te2 - py
+        dz = Cz + c4 * m22 + m20 * te0 + m21 * te1 + m22 * te2 - pz
+        tr = m00 * f00 + m10 * f10 + m20 * f20 + m01 * f01 + m11 * f11 + m21 * f21 + m02 * f02 + m12 * f12 + m22 * f22
+        x = m02 * f01 + m12 * f11 + m22 * f21 - (m01 * f02 + m11 * f12 + m21 * f22)
+        y = m00 * f02 + m10 * f12 + m20 * f22 - (m02 * f00 + m12 * f10 + m22 * f20)
+        z = m01 * f00 + m11 * f10 + m21 * f20 - (m00 * f01 + m10 * f11 + m20 * f21)
+        out[0, a] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        out[1, a] = K.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0))  # the angle from its sine and cosine
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def residuals(c, Tt, Tf, Qn, trig, clipped, res, slot, done):
+def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6)
     by the OPW model's forward kinematics at its joint values; ``Tt`` = ``pre @ target`` (the
     target in the family base frame), ``Tf`` its family end frame; NaN rows give NaN.
@@ -307,33 +311,23 @@ def residuals(c, Tt, Tf, Qn, trig, clipped, res, slot, done):
     A slot that :func:`.kernels.store_batch` did not clip holds its branch's derived angles
     (``trig``, :func:`_raw`) up to whole turns (wrapping and choosing a winding add multiples of
     2 pi, nothing else): its pose is recomposed from the cosines and sines the branch was
-    derived with (:func:`_trig_residual`: the same forward model at the same angles to
+    derived with (:func:`_trig_residuals`: the same forward model at the same angles to
     rounding, without new trigonometry; the two wrist branches of an arm posture multiply out
-    to the same products, bit for bit, so the second reuses the first's residual). A slot
+    to the same products, bit for bit, so they share their arm branch's residual). A slot
     with a value clipped onto a limit is measured from fresh sines and cosines of its stored
-    values (:func:`_forward_residual`). ``slot`` (8,) int and ``done`` (8,) bool: scratch.
+    values (:func:`_forward_residual`). ``arm`` (2, 4): scratch.
     """
     p, off, sg, te = c[_L.opw], c[_L.offsets], c[_L.signs], c[_L.tcp_end]
     k, cpsi, spsi = c[_L.elbow][0], c[_L.elbow][2], c[_L.elbow][3]
+    _trig_residuals(p, te, k, cpsi, spsi, trig, Tt, Tf, arm, Qn.shape[0] // 2)  # 4 arm branches, known at run time
     for i in range(8):
-        done[i] = False  # per raw branch: measured from its derivation
-    for i in range(8):
-        q = Qn[i]
-        if q[0] != q[0]:
+        if Qn[i, 0] != Qn[i, 0]:
             res[i, 0] = res[i, 1] = np.nan
-            continue
-        if clipped[i]:
-            res[i, 0], res[i, 1] = _forward_residual(p, off, sg, te, k, cpsi, spsi, q, Tt, Tf)
-            continue
-        o = int(c[_L.order][i])
-        partner = o ^ 1  # the other wrist branch: its cosines and sines are these with signs flipped in
-        if done[partner]:  # pairs (the same products, bit for bit): the same residual
-            r = slot[partner]
-            res[i, 0], res[i, 1] = res[r, 0], res[r, 1]
+        elif clipped[i]:  # rare: a call (not inlined into the pose loop)
+            res[i, 0], res[i, 1] = _forward_residual(p, off, sg, te, k, cpsi, spsi, Qn, i, Tt, Tf)
         else:
-            res[i, 0], res[i, 1] = _trig_residual(p, te, k, cpsi, spsi, trig[o], Tt, Tf)
-        done[o] = True
-        slot[o] = i
+            a = int(c[_L.order][i]) >> 1
+            res[i, 0], res[i, 1] = arm[0, a], arm[1, a]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -349,11 +343,10 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     sg = np.empty(8, np.bool_)
     refined = c[_L.refined] != 0.0
     pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
-    trig = np.empty((8, TRIG))
+    trig = np.empty((TRIG, 4))
+    arm = np.empty((2, 4))
     lanes = np.empty((3, LANES))
     wsing = np.empty(4, np.bool_)
-    slot = np.empty(8, np.int64)
-    done = np.empty(8, np.bool_)
     clipped = np.empty(8, np.bool_)
     for n in range(targets.shape[0]):
         K.mat4(pre, targets[n], Tt)
@@ -365,5 +358,5 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
         if refined:
             K.chain_residuals(c, targets[n], Q[n], res)
         else:
-            residuals(c, Tt, Tf, Q[n], trig, clipped, res, slot, done)
+            residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)
