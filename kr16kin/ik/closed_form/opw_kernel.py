@@ -211,28 +211,29 @@ def single(c, target, q1_free, q4_free, limits):
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
-@njit(cache=True, error_model="numpy")
-def _forward_residual(p, off, sg, te, k, cpsi, spsi, Qn, i, Tt, Tf):
-    """TCP position [m] and rotation [rad] residuals of ``q = Qn[i]`` by the OPW model's forward
-    kinematics (fresh sines and cosines of its joint values); ``p, off, sg`` the lengths,
-    offsets, sign corrections, ``te`` the TCP in the end frame, ``k, cpsi, spsi`` the elbow's
-    ``hypot(a2, c3)`` and the cosine and sine of ``atan2(a2, c3)``; ``Tt`` = ``pre @ target``
-    (the target in the family base frame), ``Tf`` its family end frame."""
-    a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
-    q = Qn[i]
-    s1, cs1 = K.sincos(q[0] * sg[0] - off[0])
-    t2 = q[1] * sg[1] - off[1]
-    s2, cs2 = K.sincos(t2)
-    sp, cp = K.sincos(t2 + q[2] * sg[2] - off[2])
+@njit(cache=True, inline="always", error_model="numpy")
+def _frame(p, te, k, cpsi, spsi, Tt, Tf):
+    """The scalars :func:`_model_residual` reads, as one tuple: ``a1, b, c1, c2, c4`` and ``k,
+    cos psi3, sin psi3`` (the elbow's ``hypot(a2, c3)`` and the cosine and sine of ``atan2(a2,
+    c3)``), the TCP ``te`` in the end frame, the target's position in the family base frame
+    (``Tt = pre @ target``) and the rotation of its family end frame ``Tf``."""
+    return (p[0], p[2], p[3], p[4], p[6], k, cpsi, spsi, te[0], te[1], te[2], Tt[0, 3], Tt[1, 3], Tt[2, 3],
+            Tf[0, 0], Tf[0, 1], Tf[0, 2], Tf[1, 0], Tf[1, 1], Tf[1, 2], Tf[2, 0], Tf[2, 1], Tf[2, 2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _model_residual(g, cs1, s1, cs2, s2, cp, sp, c4_, s4, c5, s5, c6, s6):
+    """TCP position [m] and rotation [rad] residuals of the OPW model's forward kinematics at the
+    paper angles of cosines and sines ``(cs1, s1)`` (t1), ``(cs2, s2)`` (t2), ``(cp, sp)``
+    (t2 + t3), then t4, t5, t6; ``g``: :func:`_frame`. Straight-line code: a loop of calls
+    compiles to SIMD code."""
+    a1, b, c1, c2, c4, k, cpsi, spsi, te0, te1, te2, px, py, pz, f00, f01, f02, f10, f11, f12, f20, f21, f22 = g
     cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
     cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
     Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
     r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
     r10, r11, r12 = s1 * cp, cs1, s1 * sp
     r20, r22 = -sp, cp
-    s4, c4_ = K.sincos(q[3] * sg[3] - off[3])
-    s5, c5 = K.sincos(q[4] * sg[4] - off[4])
-    s6, c6 = K.sincos(q[5] * sg[5] - off[5])
     e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
     e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
     e20, e21, e22 = -s5 * c6, s5 * s6, c5
@@ -246,60 +247,42 @@ def _forward_residual(p, off, sg, te, k, cpsi, spsi, Qn, i, Tt, Tf):
     m21 = r20 * e01 + r22 * e21
     m22 = r20 * e02 + r22 * e22
     # TCP: end frame (wrist centre + c4 along its z) then the TCP's offset te in that frame
-    dx = Cx + c4 * m02 + m00 * te[0] + m01 * te[1] + m02 * te[2] - Tt[0, 3]
-    dy = Cy + c4 * m12 + m10 * te[0] + m11 * te[1] + m12 * te[2] - Tt[1, 3]
-    dz = Cz + c4 * m22 + m20 * te[0] + m21 * te[1] + m22 * te[2] - Tt[2, 3]
-    tr = m00 * Tf[0, 0] + m10 * Tf[1, 0] + m20 * Tf[2, 0] + m01 * Tf[0, 1] + m11 * Tf[1, 1] + m21 * Tf[2, 1] \
-        + m02 * Tf[0, 2] + m12 * Tf[1, 2] + m22 * Tf[2, 2]
-    x = m02 * Tf[0, 1] + m12 * Tf[1, 1] + m22 * Tf[2, 1] - (m01 * Tf[0, 2] + m11 * Tf[1, 2] + m21 * Tf[2, 2])
-    y = m00 * Tf[0, 2] + m10 * Tf[1, 2] + m20 * Tf[2, 2] - (m02 * Tf[0, 0] + m12 * Tf[1, 0] + m22 * Tf[2, 0])
-    z = m01 * Tf[0, 0] + m11 * Tf[1, 0] + m21 * Tf[2, 0] - (m00 * Tf[0, 1] + m10 * Tf[1, 1] + m20 * Tf[2, 1])
-    # the angle from its sine and cosine
+    dx = Cx + c4 * m02 + m00 * te0 + m01 * te1 + m02 * te2 - px
+    dy = Cy + c4 * m12 + m10 * te0 + m11 * te1 + m12 * te2 - py
+    dz = Cz + c4 * m22 + m20 * te0 + m21 * te1 + m22 * te2 - pz
+    tr = m00 * f00 + m10 * f10 + m20 * f20 + m01 * f01 + m11 * f11 + m21 * f21 + m02 * f02 + m12 * f12 + m22 * f22
+    x = m02 * f01 + m12 * f11 + m22 * f21 - (m01 * f02 + m11 * f12 + m21 * f22)
+    y = m00 * f02 + m10 * f12 + m20 * f22 - (m02 * f00 + m12 * f10 + m22 * f20)
+    z = m01 * f00 + m11 * f10 + m21 * f20 - (m00 * f01 + m10 * f11 + m20 * f21)
+    # the rotation angle from its sine and cosine
     return math.sqrt(dx * dx + dy * dy + dz * dz), K.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0))
 
 
+@njit(cache=True, error_model="numpy")
+def _forward_residual(off, sg, g, Qn, i):
+    """:func:`_model_residual` of ``q = Qn[i]`` from fresh sines and cosines of its joint values
+    (``off``, ``sg``: the joint offsets and sign corrections; ``g``: :func:`_frame`)."""
+    q = Qn[i]
+    s1, cs1 = K.sincos(q[0] * sg[0] - off[0])
+    t2 = q[1] * sg[1] - off[1]
+    s2, cs2 = K.sincos(t2)
+    sp, cp = K.sincos(t2 + q[2] * sg[2] - off[2])
+    s4, c4 = K.sincos(q[3] * sg[3] - off[3])
+    s5, c5 = K.sincos(q[4] * sg[4] - off[4])
+    s6, c6 = K.sincos(q[5] * sg[5] - off[5])
+    return _model_residual(g, cs1, s1, cs2, s2, cp, sp, c4, s4, c5, s5, c6, s6)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def _trig_residuals(p, te, k, cpsi, spsi, trig, Tt, Tf, out, n):
-    """``out[:, a]`` := :func:`_forward_residual` of arm branch ``a < n`` from the cosines and sines
+def _trig_residuals(g, trig, out, n):
+    """``out[:, a]`` := :func:`_model_residual` of arm branch ``a < n`` from the cosines and sines
     it was derived with (``trig[:, a]``, :func:`_raw`), no new trigonometry: one loop over the
     arm branches without branches, which the compiler turns into SIMD code. ``n`` (4) must be a
     run-time value: a loop of a known 4 trips is unrolled before it can be vectorised."""
-    a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
-    te0, te1, te2 = te[0], te[1], te[2]
-    px, py, pz = Tt[0, 3], Tt[1, 3], Tt[2, 3]
-    f00, f01, f02, f10, f11, f12 = Tf[0, 0], Tf[0, 1], Tf[0, 2], Tf[1, 0], Tf[1, 1], Tf[1, 2]
-    f20, f21, f22 = Tf[2, 0], Tf[2, 1], Tf[2, 2]
     for a in range(n):
-        cs1, s1, cs2, s2, cp, sp = trig[0, a], trig[1, a], trig[2, a], trig[3, a], trig[4, a], trig[5, a]
-        cx1 = c2 * s2 + k * (sp * cpsi + cp * spsi) + a1
-        cz1 = c2 * cs2 + k * (cp * cpsi - sp * spsi)
-        Cx, Cy, Cz = cx1 * cs1 - b * s1, cx1 * s1 + b * cs1, cz1 + c1
-        r00, r01, r02 = cs1 * cp, -s1, cs1 * sp  # Rz(t1) Ry(t2 + t3)
-        r10, r11, r12 = s1 * cp, cs1, s1 * sp
-        r20, r22 = -sp, cp
-        c4_, s4, c5, s5, c6, s6 = trig[6, a], trig[7, a], trig[8, a], trig[9, a], trig[10, a], trig[11, a]
-        e00, e01, e02 = c4_ * c5 * c6 - s4 * s6, -c4_ * c5 * s6 - s4 * c6, c4_ * s5  # Rz(t4) Ry(t5) Rz(t6)
-        e10, e11, e12 = s4 * c5 * c6 + c4_ * s6, -s4 * c5 * s6 + c4_ * c6, s4 * s5
-        e20, e21, e22 = -s5 * c6, s5 * s6, c5
-        m00 = r00 * e00 + r01 * e10 + r02 * e20
-        m01 = r00 * e01 + r01 * e11 + r02 * e21
-        m02 = r00 * e02 + r01 * e12 + r02 * e22
-        m10 = r10 * e00 + r11 * e10 + r12 * e20
-        m11 = r10 * e01 + r11 * e11 + r12 * e21
-        m12 = r10 * e02 + r11 * e12 + r12 * e22
-        m20 = r20 * e00 + r22 * e20
-        m21 = r20 * e01 + r22 * e21
-        m22 = r20 * e02 + r22 * e22
-        # TCP: end frame (wrist centre + c4 along its z) then the TCP's offset te in that frame
-        dx = Cx + c4 * m02 + m00 * te0 + m01 * te1 + m02 * te2 - px
-        dy = Cy + c4 * m12 + m10 * te0 + m11 * te1 + m12 * te2 - py
-        dz = Cz + c4 * m22 + m20 * te0 + m21 * te1 + m22 * te2 - pz
-        tr = m00 * f00 + m10 * f10 + m20 * f20 + m01 * f01 + m11 * f11 + m21 * f21 + m02 * f02 + m12 * f12 + m22 * f22
-        x = m02 * f01 + m12 * f11 + m22 * f21 - (m01 * f02 + m11 * f12 + m21 * f22)
-        y = m00 * f02 + m10 * f12 + m20 * f22 - (m02 * f00 + m12 * f10 + m22 * f20)
-        z = m01 * f00 + m11 * f10 + m21 * f20 - (m00 * f01 + m10 * f11 + m20 * f21)
-        out[0, a] = math.sqrt(dx * dx + dy * dy + dz * dz)
-        out[1, a] = K.atan2(0.5 * math.sqrt(x * x + y * y + z * z), 0.5 * (tr - 1.0))  # the angle from its sine and cosine
+        out[0, a], out[1, a] = _model_residual(g, trig[0, a], trig[1, a], trig[2, a], trig[3, a], trig[4, a],
+                                               trig[5, a], trig[6, a], trig[7, a], trig[8, a], trig[9, a],
+                                               trig[10, a], trig[11, a])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -317,14 +300,14 @@ def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm):
     with a value clipped onto a limit is measured from fresh sines and cosines of its stored
     values (:func:`_forward_residual`). ``arm`` (2, 4): scratch.
     """
-    p, off, sg, te = c[_L.opw], c[_L.offsets], c[_L.signs], c[_L.tcp_end]
-    k, cpsi, spsi = c[_L.elbow][0], c[_L.elbow][2], c[_L.elbow][3]
-    _trig_residuals(p, te, k, cpsi, spsi, trig, Tt, Tf, arm, Qn.shape[0] // 2)  # 4 arm branches, known at run time
+    el = c[_L.elbow]
+    g = _frame(c[_L.opw], c[_L.tcp_end], el[0], el[2], el[3], Tt, Tf)
+    _trig_residuals(g, trig, arm, Qn.shape[0] // 2)  # 4 arm branches, known at run time
     for i in range(8):
         if Qn[i, 0] != Qn[i, 0]:
             res[i, 0] = res[i, 1] = np.nan
         elif clipped[i]:  # rare: a call (not inlined into the pose loop)
-            res[i, 0], res[i, 1] = _forward_residual(p, off, sg, te, k, cpsi, spsi, Qn, i, Tt, Tf)
+            res[i, 0], res[i, 1] = _forward_residual(c[_L.offsets], c[_L.signs], g, Qn, i)
         else:
             a = int(c[_L.order][i]) >> 1
             res[i, 0], res[i, 1] = arm[0, a], arm[1, a]
