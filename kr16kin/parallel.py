@@ -8,7 +8,8 @@ configuration) is computed by exactly the same machine code whichever thread tak
 however the rows are grouped, so a parallel result is bit-identical to the serial one
 (tests/test_parallel.py checks it).
 
-Threads over contiguous row ranges rather than numba's ``prange``: no threading layer to
+Threads over contiguous row ranges (taken in turn as the threads finish one, so that a core
+slowed down by another process does not hold the batch up) rather than numba's ``prange``: no threading layer to
 choose (TBB/OpenMP/workqueue) nor to fork safely inside Dask worker processes, no second
 compile of every kernel with ``parallel=True``, and the same pool serves the capability
 map's chunks (:mod:`kr16kin.reach`). The thread count is process-wide:
@@ -31,11 +32,14 @@ from typing import Any, TypeVar
 
 from .errors import InputError
 
-__all__ = ["set_num_threads", "get_num_threads", "run_rows", "map_unordered", "MIN_ROWS_PER_THREAD"]
+__all__ = ["set_num_threads", "get_num_threads", "run_rows", "map_unordered", "MIN_ROWS_PER_THREAD", "RANGES_PER_THREAD"]
 
 #: Below this many rows per thread a batch runs on the calling thread alone (a thread hand-off
 #: costs tens of microseconds, about a thousand poses of IK).
 MIN_ROWS_PER_THREAD = 4096
+
+#: Most row ranges per thread in :func:`run_rows` (each at least :data:`MIN_ROWS_PER_THREAD` rows).
+RANGES_PER_THREAD = 4
 
 _lock = threading.Lock()
 _requested: int | None = None
@@ -113,12 +117,17 @@ def _split(n_rows: int, parts: int) -> list[tuple[int, int]]:
 
 def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows: Sequence[int], *,
              threads: int | None = None) -> None:
-    """Call ``kernel(*args)`` over ``range(n_rows)`` split in contiguous row ranges, one per thread.
+    """Call ``kernel(*args)`` over ``range(n_rows)`` split in contiguous row ranges, on several threads.
 
     ``args[i]`` for ``i`` in ``rows`` are arrays whose first axis has ``n_rows`` entries; each
     call receives the slices ``a[start:stop]`` of those (views: the kernel writes its outputs
     in place) and the other arguments unchanged. The kernel must treat rows independently
     and release the GIL (``nogil=True``), or the threads only take turns.
+
+    A large batch is cut into up to :data:`RANGES_PER_THREAD` ranges per thread, which the
+    threads take in turn as they finish one: a thread slowed down (another process on its
+    core) takes fewer, so the batch ends when the work does, not when the slowest fixed share
+    does.
 
     Args:
         kernel: the compiled function.
@@ -138,9 +147,20 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
         a, b = bounds
         kernel(*(x[a:b] if i in sliced else x for i, x in enumerate(args)))
 
-    parts = _split(n_rows, n)
-    futures = [_executor(n - 1).submit(call, p) for p in parts[1:]]
-    call(parts[0])  # the calling thread takes the first range
+    k = max(1, min(RANGES_PER_THREAD, n_rows // (n * MIN_ROWS_PER_THREAD)))
+    todo = iter(_split(n_rows, n * k))
+    take = threading.Lock()
+
+    def work() -> None:
+        while True:
+            with take:
+                bounds = next(todo, None)
+            if bounds is None:
+                return
+            call(bounds)
+
+    futures = [_executor(n - 1).submit(work) for _ in range(n - 1)]
+    work()  # the calling thread works too
     for f in futures:
         f.result()
 

@@ -9,13 +9,14 @@ cover every row exactly once, and the kernels to have run on more than one threa
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
 
 import kr16kin
 from kr16kin.errors import InputError
-from kr16kin.parallel import MIN_ROWS_PER_THREAD, _split, get_num_threads, map_unordered, run_rows, set_num_threads
+from kr16kin.parallel import MIN_ROWS_PER_THREAD, RANGES_PER_THREAD, _split, get_num_threads, map_unordered, run_rows, set_num_threads
 
 N = 6 * MIN_ROWS_PER_THREAD + 123  # enough rows for 5 threads, not a multiple of any count used
 
@@ -99,6 +100,25 @@ def test_run_rows_splits_every_row_once_on_several_threads(threads):
     names.clear()
     run_rows(kernel, 100, (np.arange(100), np.zeros(100, int)), (0, 1), threads=4)
     assert names == {threading.current_thread().name}
+
+
+def test_run_rows_hands_the_ranges_of_a_slow_thread_to_the_others():
+    """A thread held up on its first range (as by another process on its core) leaves the other
+    ranges to the free thread: the batch does not wait for a fixed share of the slow one."""
+    n_rows = 2 * RANGES_PER_THREAD * MIN_ROWS_PER_THREAD
+    taken: dict[str, int] = {}
+    out = np.zeros(n_rows, int)
+
+    def kernel(rows, out):
+        name = threading.current_thread().name
+        taken[name] = taken.get(name, 0) + 1
+        out[:] += 1
+        if name == "MainThread" and taken[name] == 1:
+            time.sleep(1.0)
+
+    run_rows(kernel, n_rows, (np.arange(n_rows), out), (0, 1), threads=2)
+    assert (out == 1).all()
+    assert taken["MainThread"] == 1 and sum(taken.values()) == 2 * RANGES_PER_THREAD
 
 
 def test_no_nested_parallelism_and_unordered_map(threads):
