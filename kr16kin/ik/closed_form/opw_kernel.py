@@ -89,6 +89,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
     exact, reach, singular = c[_L.tol_exact], c[_L.tol_reach], c[_L.tol_singular]
     dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
     a1, b, c1, c2, c4 = p[0], p[2], p[3], p[4], p[6]
+    th4_free = q4_free * sg[3] - off[3]  # t4 at a wrist singularity
     Cx = T[0, 3] - c4 * T[0, 2]
     Cy = T[1, 3] - c4 * T[1, 2]
     Cz = T[2, 3] - c4 * T[2, 2]
@@ -160,8 +161,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
             valid[i] = valid[i + 1] = ok
             sing[i] = sing[i + 1] = flag
             if want_trig:  # every arm branch (finite values; a branch that does not exist is never read)
-                th4 = q4_free * sg[3] - off[3]  # read only at a wrist singularity
-                _store_trig(trig, a, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, ws)
+                _store_trig(trig, a, th4_free, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, ws)
     if direct1:
         d0, d1 = A[0], A[1]
     K.atan2_lanes(Y, X, A, LANES)
@@ -179,7 +179,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
             th3 = (A[2 + s] if e == 0 else -A[2 + s]) - psi3
             th2, th5, th4, g6 = A[4 + a], A[8 + a], A[12 + a], A[16 + a]
             if wsing[a]:
-                th4 = q4_free * sg[3] - off[3]
+                th4 = th4_free
                 th5 = 0.0 if X[8 + a] >= 0 else math.pi
             th6 = g6 - th4 if X[8 + a] >= 0 else th4 - g6
             Q[i, 0] = Q[i + 1, 0] = K.wrap((th1 + off[0]) * sg[0])
@@ -206,7 +206,7 @@ def single(c, target, q1_free, q4_free, limits):
     b = np.empty(20, np.bool_)
     v, sg, wsing = b[0:8], b[8:16], b[16:20]
     K.family_frame(c, target, Tf, tmp)
-    _raw(c, Tf, q1_free, q4_free, R, v, sg, tmp, False, w[80:].reshape(3, LANES), wsing)
+    _raw(c, Tf, q1_free, q4_free, R, v, sg, tmp, False, w[80:].reshape(3, LANES), wsing)  # no trig: tmp unused
     n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v) if c[_L.refined] != 0.0 else (0, 0.0, 0.0)
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
