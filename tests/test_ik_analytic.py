@@ -79,6 +79,63 @@ def test_batch_round_trip_10k(kr16):
     assert (np.nanmin(d, axis=1) < 1e-6).all()
 
 
+_FIELDS = ("solutions", "valid", "within_limits", "singular", "position_residuals", "orientation_residuals")
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_batch_out_overwrites_a_previous_result_with_the_fresh_one(kr16, threads):
+    from kr16kin.parallel import set_num_threads
+
+    set_num_threads(threads)
+    try:
+        n = 12_000  # 2 threads take row ranges
+        T1 = kr16.fk_batch(random_q(kr16, n, seed=21))
+        T2 = kr16.fk_batch(random_q(kr16, n, seed=22))
+        T2[::3, :3, 3] = [4.0, 1.0, 2.0]  # a third 4.6 m away, out of reach: slots that were filled by T1 must become NaN / False
+        out = kr16.ik_batch(T1)
+        assert out.valid[::3].any()
+        fresh = kr16.ik_batch(T2)
+        got = kr16.ik_batch(T2, out=out)
+        assert got is out
+        for f in _FIELDS:
+            assert np.array_equal(getattr(got, f), getattr(fresh, f), equal_nan=True), f
+        assert not got.valid[::3].any() and np.isnan(got.solutions[::3]).all()
+        S = got.solutions[got.valid]
+        pos, ori = closure(kr16, S, np.repeat(T2, got.valid.sum(1), axis=0))
+        assert pos.max() < 1e-10 and ori.max() < 1e-10
+    finally:
+        set_num_threads(None)
+
+
+def test_batch_out_that_does_not_fit_is_refused_naming_it(kr16):
+    from dataclasses import replace
+
+    T = kr16.fk_batch(random_q(kr16, 5, seed=23))
+    out = kr16.ik_batch(T)
+    with pytest.raises(InputError, match=r"out.solutions is float64 \(5, 8, 6\); expected float64 \(4, 8, 6\)"):
+        kr16.ik_batch(T[:4], out=out)
+    with pytest.raises(InputError, match="out is a tuple; expected a BatchIKResult"):
+        kr16.ik_batch(T, out=tuple(getattr(out, f) for f in _FIELDS))
+    with pytest.raises(InputError, match=r"out.position_residuals is float32 \(5, 8\); expected float64"):
+        kr16.ik_batch(T, out=replace(out, position_residuals=out.position_residuals.astype(np.float32)))
+    with pytest.raises(InputError, match="out.solutions must be a C-contiguous"):
+        kr16.ik_batch(T, out=replace(out, solutions=np.asfortranarray(out.solutions)))
+    frozen = out.valid.copy()
+    frozen.flags.writeable = False
+    with pytest.raises(InputError, match="out.valid must be a C-contiguous, writeable"):
+        kr16.ik_batch(T, out=replace(out, valid=frozen))
+    with pytest.raises(InputError, match="out.orientation_residuals shares memory with out.position_residuals"):
+        kr16.ik_batch(T, out=replace(out, orientation_residuals=out.position_residuals))
+    buf = np.zeros(5 * 8 * 6 + 5 * 16)
+    Tv = buf[:80].reshape(5, 4, 4)
+    Tv[:] = T
+    with pytest.raises(InputError, match="out.solutions shares memory with the targets"):
+        kr16.ik_batch(Tv, out=replace(out, solutions=buf[:240].reshape(5, 8, 6)))
+    before = {f: getattr(out, f).copy() for f in _FIELDS}
+    for f in _FIELDS:  # a refused out is left as it was
+        assert np.array_equal(getattr(out, f), before[f], equal_nan=True)
+
+
 def test_single_round_trip_10k_contains_q_with_every_winding(kr16):
     Q = random_q(kr16, 10_000, seed=12)
     T = kr16.fk_batch(Q)

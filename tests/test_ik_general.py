@@ -271,6 +271,13 @@ def test_ik_batch_general_arm() -> None:
         single = robot.ik(robot.fk(Q0[n]), limits=False).solutions
         assert len(single) == len(S) and all(_contains(S, q) for q in single)
     assert np.isnan(b.solutions[~b.valid]).all()
+    # out=: the same arrays overwritten with another batch's result, as a fresh call gives it
+    Q1 = rng.uniform(-np.pi, np.pi, (12, 6))
+    fresh = robot.ik_batch(robot.fk(Q1))
+    got = robot.ik_batch(robot.fk(Q1), out=b)
+    assert got is b
+    for f in ("solutions", "valid", "within_limits", "singular", "position_residuals", "orientation_residuals"):
+        assert np.array_equal(getattr(got, f), getattr(fresh, f), equal_nan=True), f
 
 
 def test_unreachable_pose_is_a_result() -> None:

@@ -157,6 +157,16 @@ def test_sampled_voxels_equal_a_direct_count_with_robot_ik(kr16, coarse):
             assert np.isnan(manip)
 
 
+def test_chunk_ik_in_groups_of_any_size_gives_the_same_map(kr16, coarse, monkeypatch):
+    from kr16kin.reach import chunk
+
+    M = len(coarse["rotations"])
+    monkeypatch.setattr(chunk, "POSES_PER_CALL", 7 * M + 5)  # 7 voxels per ik_batch call, a short last group
+    ds = capability_map(kr16, resolution=0.2, orientations=16)
+    for v in VARS:
+        assert np.array_equal(ds[v].values, coarse[v].values, equal_nan=True), v
+
+
 def test_scene_map_equals_a_direct_collision_free_count(kr16):
     from kr16kin.study.cell import demo_cell
 

@@ -1,7 +1,10 @@
 """Benchmark: batch kernels on 1 and 2 threads, capability maps in-process and on a LocalCluster, one run.
 
-1. ``robot.ik_batch`` and ``robot.fk_batch`` (N random in-limit poses) on 1 and 2 threads,
-   repeats interleaved; a Python loop over Pinocchio's FK as the FK peer.
+1. ``robot.ik_batch`` (fresh result arrays, and ``out=`` a previous result) and
+   ``robot.fk_batch`` (N random in-limit poses) on 1 and 2 threads, repeats interleaved; a
+   Python loop over Pinocchio's FK as the FK peer; and, as the machine's own reference for
+   what a second thread can give at that moment, a compiled multiply-add loop over an
+   L1-resident array (no memory traffic, no kr16kin code) on 1 and 2 threads.
 2. A capability map (``--map-resolution``, 64 orientations) in-process on 2 threads and on
    a 2-worker ``LocalCluster`` (1 thread each), repeats interleaved; identical arrays checked.
 3. The full KR 16-2 map at 5 cm x 64 orientations in-process, written to a zarr store.
@@ -12,7 +15,7 @@ The machine is shared: the load average is recorded beside every measurement (``
 wall-time medians are reported with it, and CPU times beside them. Results go to
 ``tools/results/bench_reach.md``.
 
-    python tools/bench_reach.py [--n 200000] [--repeats 7] [--skip-full]
+    python tools/bench_reach.py [--n 200000] [--repeats 15] [--skip-full]
 """
 
 from __future__ import annotations
@@ -22,9 +25,11 @@ import os
 import platform
 import shutil
 import tempfile
+import threading
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -113,6 +118,27 @@ def with_threads(n: int, fn):
     return run
 
 
+@numba.njit(nogil=True, cache=True)
+def _probe_kernel(a: np.ndarray, b: np.ndarray, reps: int) -> float:  # pragma: no cover - compiled
+    for _ in range(reps):
+        for i in range(a.shape[0]):
+            b[i] = a[i] * b[i] * 0.999 + 0.001
+    return b[0]
+
+
+_PROBE = [(np.random.default_rng(k).random(512), np.random.default_rng(k + 9).random(512)) for k in range(2)]
+_PROBE_REPS = 200_000  # about 0.02 s on one thread
+
+
+def probe(threads: int) -> None:
+    """The machine reference: the same total multiply-add work split over ``threads`` threads."""
+    ts = [threading.Thread(target=_probe_kernel, args=(*_PROBE[i], _PROBE_REPS // threads)) for i in range(threads)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+
+
 def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[list[str], dict]:
     rng = np.random.default_rng(0)
     Q = rng.uniform(robot.lower, robot.upper, (n, 6))
@@ -132,19 +158,29 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
     set_num_threads(2)
     ik2, fk2 = robot.ik_batch(T), robot.fk_batch(Q)
     set_num_threads(None)
-    same = (np.array_equal(ik1.solutions.view(np.uint64), ik2.solutions.view(np.uint64))
-            and np.array_equal(ik1.within_limits, ik2.within_limits) and np.array_equal(fk1, fk2))
+    out = robot.ik_batch(T)
+    robot.ik_batch(T, out=out)
+    same = all(np.array_equal(getattr(ik1, f).view(np.uint8), getattr(b, f).view(np.uint8))
+               for b in (ik2, out) for f in ("solutions", "valid", "within_limits", "singular",
+                                             "position_residuals", "orientation_residuals")) and np.array_equal(fk1, fk2)
+    probe(1)
     load_before, first = load(), len(IDLE)
     r = interleaved({"ik1": with_threads(1, lambda: robot.ik_batch(T)), "ik2": with_threads(2, lambda: robot.ik_batch(T)),
+                     "ik1o": with_threads(1, lambda: robot.ik_batch(T, out=out)),
+                     "ik2o": with_threads(2, lambda: robot.ik_batch(T, out=out)),
                      "fk1": with_threads(1, lambda: robot.fk_batch(Q)), "fk2": with_threads(2, lambda: robot.fk_batch(Q)),
-                     "pin": pin_loop}, repeats)
+                     "pin": pin_loop, "probe1": lambda: probe(1), "probe2": lambda: probe(2)}, repeats)
     load_after = load()
     us = {k: 1e6 * v[0] / (loop_n if k == "pin" else n) for k, v in r.items()}
     cpu = {k: 1e6 * v[1] / (loop_n if k == "pin" else n) for k, v in r.items()}
-    # per-repeat speed-ups (same repeat, adjacent calls), then their median
-    ratios_ik = np.array(r["ik1"][2]) / np.array(r["ik2"][2])
-    ratios_fk = np.array(r["fk1"][2]) / np.array(r["fk2"][2])
-    sp_ik, sp_fk = float(np.median(ratios_ik)), float(np.median(ratios_fk))
+
+    def speedup(one: str, two: str) -> tuple[float, float, float]:
+        """Median, min and max of the per-repeat ratios (same repeat, adjacent calls)."""
+        x = np.array(r[one][2]) / np.array(r[two][2])
+        return float(np.median(x)), float(x.min()), float(x.max())
+
+    sp_ik, sp_iko, sp_fk, sp_probe = (speedup("ik1", "ik2"), speedup("ik1o", "ik2o"), speedup("fk1", "fk2"),
+                                      speedup("probe1", "probe2"))
     fk_vs_pin = us["pin"] / us["fk2"]
     rows = [
         f"N = {n} random in-limit poses, {repeats} interleaved repeats; load average {load_before} before, "
@@ -154,14 +190,21 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
         "| call | threads | us / pose (wall, median) | poses / s | CPU us / pose |",
         "|---|---:|---:|---:|---:|",
     ]
-    for k, name, th in (("ik1", "robot.ik_batch", 1), ("ik2", "robot.ik_batch", 2), ("fk1", "robot.fk_batch", 1),
-                        ("fk2", "robot.fk_batch", 2), ("pin", "Python loop over pinocchio.framesForwardKinematics", 1)):
+    for k, name, th in (("ik1", "robot.ik_batch(T)", 1), ("ik2", "robot.ik_batch(T)", 2),
+                        ("ik1o", "robot.ik_batch(T, out=res)", 1), ("ik2o", "robot.ik_batch(T, out=res)", 2),
+                        ("fk1", "robot.fk_batch", 1), ("fk2", "robot.fk_batch", 2),
+                        ("pin", "Python loop over pinocchio.framesForwardKinematics", 1)):
         rows.append(f"| `{name}` | {th} | {us[k]:.3f} | {1e6 / us[k]:,.0f} | {cpu[k]:.3f} |")
-    rows += ["", f"Speed-up 1 -> 2 threads (median of per-repeat ratios): ik_batch {sp_ik:.2f}x "
-                 f"(repeats {ratios_ik.min():.2f}-{ratios_ik.max():.2f}x), fk_batch {sp_fk:.2f}x "
-                 f"({ratios_fk.min():.2f}-{ratios_fk.max():.2f}x). Batched FK (2 threads) vs the Pinocchio loop: {fk_vs_pin:.1f}x "
-                 f"(1 thread: {us['pin'] / us['fk1']:.1f}x)."]
-    return rows, {"ik2_us": us["ik2"], "sp_ik": sp_ik, "fk_vs_pin": fk_vs_pin, "same": same}
+
+    def sp(x: tuple[float, float, float]) -> str:
+        return f"{x[0]:.2f}x (repeats {x[1]:.2f}-{x[2]:.2f}x)"
+
+    rows += ["", f"Speed-up 1 -> 2 threads (median of per-repeat ratios): ik_batch {sp(sp_ik)}; with `out=` "
+                 f"{sp(sp_iko)}; fk_batch {sp(sp_fk)}. The machine reference (a compiled multiply-add loop, no "
+                 f"memory traffic, {1e3 * r['probe1'][0]:.0f} ms on 1 thread): {sp(sp_probe)}. Batched FK (2 threads) "
+                 f"vs the Pinocchio loop: {fk_vs_pin:.1f}x (1 thread: {us['pin'] / us['fk1']:.1f}x)."]
+    return rows, {"ik2_us": us["ik2"], "ik2o_us": us["ik2o"], "sp_ik": sp_ik[0], "sp_iko": sp_iko[0],
+                  "sp_probe": sp_probe[0], "fk_vs_pin": fk_vs_pin, "same": same}
 
 
 def map_section(robot: Robot, resolution: float, repeats: int) -> tuple[list[str], dict]:
@@ -276,7 +319,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=200_000)
     ap.add_argument("--loop-n", type=int, default=20_000)
-    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--map-resolution", type=float, default=0.1)
     ap.add_argument("--map-repeats", type=int, default=5)
     ap.add_argument("--sample", type=int, default=40, help="chunks timed for the 1 cm estimate")
@@ -300,6 +343,8 @@ def main(argv: list[str] | None = None) -> None:
     lines += ["", "## Targets", "", "| target | measured | met |", "|---|---:|:---:|",
               f"| ik_batch <= 0.65 us/pose on 2 threads | {k['ik2_us']:.3f} | {'yes' if k['ik2_us'] <= 0.65 else 'no'} |",
               f"| ik_batch >= 1.7x from 1 to 2 threads | {k['sp_ik']:.2f}x | {'yes' if k['sp_ik'] >= 1.7 else 'no'} |",
+              f"| the same with `out=` (a loop over batches) | {k['sp_iko']:.2f}x (machine reference "
+              f"{k['sp_probe']:.2f}x) | {'yes' if k['sp_iko'] >= 1.7 else 'no'} |",
               f"| batched FK >= 5x the Pinocchio loop | {k['fk_vs_pin']:.1f}x | {'yes' if k['fk_vs_pin'] >= 5 else 'no'} |",
               f"| LocalCluster >= 80% of in-process throughput | {m['ratio']:.2f} | {'yes' if m['ratio'] >= 0.8 else 'no'} |",
               f"| parallel = serial bit for bit; cluster = in-process | {k['same'] and m['same']} | "

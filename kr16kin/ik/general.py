@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import KinematicsError, check_flag
-from .closed_form.solver import DUPLICATE_TOL, LIMIT_TOL, BatchIKResult
+from .closed_form.solver import DUPLICATE_TOL, LIMIT_TOL, BatchIKResult, out_arrays
 from .result import ORIENTATION_TOL, POSITION_TOL, Branch, IKResult, label_branches, make_result, wrap_angle
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
 
@@ -357,19 +357,28 @@ class GeneralSolver:
                                    n_geo > 0 and len(Qw) > 0, message, self.name, time.perf_counter() - t0,
                                    target, info)
 
-    def solve_batch(self, targets: NDArray[np.float64], *, limits: bool = True) -> BatchIKResult:
+    def solve_batch(self, targets: NDArray[np.float64], *, limits: bool = True,
+                    out: BatchIKResult | None = None) -> BatchIKResult:
         """Every solution of ``(N, 4, 4)`` validated targets, ``MAX_SOLUTIONS`` slots per pose (NaN: none).
 
         With ``limits`` each solution is moved to its lowest in-limit representative where one
         exists (as :meth:`kr16kin.ik.closed_form.solver.AnalyticSolver.solve_batch` does per branch).
+        ``out``: a previous result on as many targets, overwritten and returned.
+
+        Raises:
+            InputError: ``out`` does not fit (:func:`kr16kin.ik.closed_form.solver.out_arrays`).
         """
         limits = check_flag(limits, "limits")
         N = len(targets)
-        Q = np.full((N, MAX_SOLUTIONS, 6), np.nan)
-        valid = np.zeros((N, MAX_SOLUTIONS), bool)
-        inl = np.zeros((N, MAX_SOLUTIONS), bool)
-        sing = np.zeros((N, MAX_SOLUTIONS), bool)
-        pos, ori = np.full((N, MAX_SOLUTIONS), np.nan), np.full((N, MAX_SOLUTIONS), np.nan)
+        S = MAX_SOLUTIONS
+        if out is None:
+            out = BatchIKResult(np.empty((N, S, 6)), np.empty((N, S), bool), np.empty((N, S), bool),
+                                np.empty((N, S), bool), np.empty((N, S)), np.empty((N, S)))
+        Q, valid, inl, sing, pos, ori = out_arrays(out, N, S, targets)
+        for a in (Q, pos, ori):
+            a.fill(np.nan)
+        for a in (valid, inl, sing):
+            a.fill(False)
         forms = self._forms_for(None)
         lo, hi = self._lower, self._upper
         for n in range(N):
@@ -387,4 +396,4 @@ class GeneralSolver:
             inl[n, :K] = ok
             sing[n, :K] = smin[:K] < _SINGULAR_TOL
             pos[n, :K], ori[n, :K] = res[:K, 0], res[:K, 1]
-        return BatchIKResult(Q, valid, inl, sing, pos, ori)
+        return out

@@ -28,7 +28,7 @@ from .grid import Block, Grid
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["MapSpec", "BlockResult", "compute_block", "jacobian_tables", "JacobianTables", "targets_for", "BRANCH_NAMES"]
+__all__ = ["MapSpec", "BlockResult", "compute_block", "jacobian_tables", "JacobianTables", "targets_for", "BRANCH_NAMES", "POSES_PER_CALL"]
 
 #: Branch ``i`` of :meth:`Robot.ik_batch`'s fixed order, named as :attr:`kr16kin.ik.result.Branch.name`
 #: (index = 4 * shoulder back + 2 * elbow down + wrist flip).
@@ -97,12 +97,21 @@ def jacobian_tables(robot: Robot) -> JacobianTables:
     return JacobianTables(W, b, R1, np.ascontiguousarray(p2), np.ascontiguousarray(U.T[2:]), abs(S[0, 0] * S[1, 1]))
 
 
-def targets_for(points: NDArray[np.float64], rotations: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(V M, 4, 4)`` poses, voxel-major: pose ``v M + m`` is rotation ``m`` at point ``v``."""
+#: Poses per IK call inside a chunk: the chunk's voxels go through ``ik_batch`` in groups of about
+#: this many poses, each group written into the previous group's arrays (``out=``). The IK
+#: arrays of a chunk are then ~9 MB, not ~140 MB of fresh pages per chunk of 262 144 poses.
+POSES_PER_CALL = 16384
+
+
+def targets_for(points: NDArray[np.float64], rotations: NDArray[np.float64],
+                out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    """``(V M, 4, 4)`` poses, voxel-major: pose ``v M + m`` is rotation ``m`` at point ``v``
+    (written into ``out``, ``(V M, 4, 4)`` C-contiguous, when given)."""
     V, M = len(points), len(rotations)
-    T = np.zeros((V, M, 4, 4))
+    T = np.empty((V, M, 4, 4)) if out is None else out.reshape(V, M, 4, 4)
     T[:, :, :3, :3] = rotations[None]
     T[:, :, :3, 3] = points[:, None, :]
+    T[:, :, 3, :3] = 0.0
     T[:, :, 3, 3] = 1.0
     return T.reshape(V * M, 4, 4)
 
@@ -146,14 +155,20 @@ def compute_block(robot: Robot, spec: MapSpec, block: Block) -> BlockResult:
     n_targets = 0
     if len(cand):
         M = spec.n_orientations
-        T = targets_for(points[cand], spec.rotations)
-        n_targets = len(T)
-        res = robot.ik_batch(T)
-        Q = np.ascontiguousarray(res.solutions)
-        ok = np.ascontiguousarray(res.within_limits & res.valid)
-        if spec.scene is not None:
-            ok = _collision_free(robot, spec.scene, Q, ok)
+        step = max(1, POSES_PER_CALL // M)  # voxels per IK call
+        tables = jacobian_tables(robot)
         c, r, w = np.empty((len(cand), 8), np.int32), np.empty(len(cand), np.int32), np.empty(len(cand))
-        kernels.reduce_chunk(Q, ok, M, *jacobian_tables(robot), spec.manipulability, c, r, w)
+        T_buf = np.empty((min(step, len(cand)) * M, 4, 4))
+        res = None
+        for a in range(0, len(cand), step):
+            b = min(a + step, len(cand))
+            n = (b - a) * M
+            T = targets_for(points[cand[a:b]], spec.rotations, T_buf[:n])
+            res = robot.ik_batch(T, out=res if res is not None and len(res) == n else None)
+            ok = res.within_limits & res.valid
+            if spec.scene is not None:
+                ok = _collision_free(robot, spec.scene, res.solutions, ok)
+            kernels.reduce_chunk(res.solutions, ok, M, *tables, spec.manipulability, c[a:b], r[a:b], w[a:b])
+            n_targets += n
         counts[cand], reach[cand], manip[cand] = c, r, w
     return BlockResult(block, counts.reshape(*shape, 8), reach.reshape(shape), manip.reshape(shape), n_targets)

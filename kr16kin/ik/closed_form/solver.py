@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import check_flag
+from ...errors import InputError, check_flag
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
 from ..registry import RAW_BRANCHES
@@ -57,7 +57,7 @@ from .kernels import SINGLE_HEAD
 if TYPE_CHECKING:
     from ...robot import Robot
 
-__all__ = ["AnalyticSolver", "BatchIKResult", "LIMIT_TOL", "DUPLICATE_TOL"]
+__all__ = ["AnalyticSolver", "BatchIKResult", "out_arrays", "LIMIT_TOL", "DUPLICATE_TOL"]
 
 #: Under their former names here (the general solver imports them): :data:`TOL` ``.limit`` and ``.duplicate``.
 LIMIT_TOL, DUPLICATE_TOL = TOL.limit, TOL.duplicate
@@ -99,6 +99,38 @@ class BatchIKResult:
     def counts(self) -> NDArray[np.int_]:
         """``(N,)`` number of valid in-limit branches per target."""
         return self.within_limits.sum(1)
+
+
+def out_arrays(out: object, n: int, slots: int, targets: NDArray[np.float64]) -> tuple[NDArray, ...]:
+    """The arrays of ``out``, checked as the ``out=`` of a batch solve of ``n`` targets in ``slots``
+    slots: a :class:`BatchIKResult` with arrays of exactly the shapes and dtypes that solve
+    returns, C-contiguous, writeable, sharing memory neither with ``targets`` nor with each other.
+
+    Raises:
+        InputError: naming what does not fit and what was expected.
+    """
+    if not isinstance(out, BatchIKResult):
+        raise InputError(f"out is a {type(out).__name__}; expected a BatchIKResult "
+                         f"(the result of a batch solve of {n} targets by the same solver)")
+    want = (("solutions", (n, slots, 6), np.float64), ("valid", (n, slots), np.bool_),
+            ("within_limits", (n, slots), np.bool_), ("singular", (n, slots), np.bool_),
+            ("position_residuals", (n, slots), np.float64), ("orientation_residuals", (n, slots), np.float64))
+    arrays = []
+    for name, shape, dtype in want:
+        a = getattr(out, name)
+        if not isinstance(a, np.ndarray) or a.shape != shape or a.dtype != dtype:
+            got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+            raise InputError(f"out.{name} is {got}; expected {np.dtype(dtype)} {shape} "
+                             f"(the result of a batch solve of {n} targets by the same solver)")
+        if not (a.flags.c_contiguous and a.flags.writeable):
+            raise InputError(f"out.{name} must be a C-contiguous, writeable array")
+        if np.may_share_memory(a, targets):
+            raise InputError(f"out.{name} shares memory with the targets")
+        for other, b in zip(want, arrays):
+            if np.may_share_memory(a, b):
+                raise InputError(f"out.{name} shares memory with out.{other[0]}")
+        arrays.append(a)
+    return tuple(arrays)
 
 
 class AnalyticSolver:
@@ -216,21 +248,30 @@ class AnalyticSolver:
 
     # ------------------------------------------------------------------ batch
 
-    def solve_batch(self, targets: NDArray[np.float64], *, limits: bool = True) -> BatchIKResult:
+    def solve_batch(self, targets: NDArray[np.float64], *, limits: bool = True,
+                    out: BatchIKResult | None = None) -> BatchIKResult:
         """All 8 branches of ``(N, 4, 4)`` validated TCP targets, in one compiled loop.
 
         Args:
             targets: TCP poses in the base frame (validated by ``robot.ik_batch``).
             limits: True: each branch moved to an in-limit representative where one exists;
                 False: the raw branches wrapped to (-pi, pi].
+            out: a previous result on as many targets, overwritten and returned (a loop over
+                batches then writes into memory it already has, instead of fresh pages).
+
+        Raises:
+            InputError: ``out`` does not fit (:func:`out_arrays`).
         """
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
         N = len(targets)
-        Q = np.empty((N, 8, 6))
-        valid, inl, sing = np.empty((N, 8), bool), np.empty((N, 8), bool), np.empty((N, 8), bool)
-        pos, ori = np.empty((N, 8)), np.empty((N, 8))
+        targets = np.ascontiguousarray(targets)
+        if out is None:
+            Q = np.empty((N, 8, 6))
+            valid, inl, sing = np.empty((N, 8), bool), np.empty((N, 8), bool), np.empty((N, 8), bool)
+            pos, ori = np.empty((N, 8)), np.empty((N, 8))
+        else:
+            Q, valid, inl, sing, pos, ori = out_arrays(out, N, 8, targets)
         # large batches split over threads (nogil kernels; rows independent: bit-identical to serial)
-        run_rows(self._batch, N, (self._c, np.ascontiguousarray(targets), limits, Q, valid, inl, sing, pos, ori),
-                 (1, 3, 4, 5, 6, 7, 8))
-        return BatchIKResult(Q, valid, inl, sing, pos, ori)
+        run_rows(self._batch, N, (self._c, targets, limits, Q, valid, inl, sing, pos, ori), (1, 3, 4, 5, 6, 7, 8))
+        return BatchIKResult(Q, valid, inl, sing, pos, ori) if out is None else out
