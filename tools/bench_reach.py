@@ -4,7 +4,10 @@
    ``robot.fk_batch`` (N random in-limit poses) on 1 and 2 threads, repeats interleaved; a
    Python loop over Pinocchio's FK as the FK peer; and, as the machine's own reference for
    what a second thread can give at that moment, a compiled multiply-add loop over an
-   L1-resident array (no memory traffic, no kr16kin code) on 1 and 2 threads.
+   L1-resident array (no memory traffic, no kr16kin code) on 1 and 2 threads. The two CPUs
+   of a virtual machine can share one physical core's execution units (SMT siblings on the
+   host, other guests): code bound by SIMD throughput then gains far less than 2x from a
+   second thread, and the reference shows when that happens.
 2. A capability map (``--map-resolution``, 64 orientations) in-process on 2 threads and on
    a 2-worker ``LocalCluster`` (1 thread each), repeats interleaved; identical arrays checked.
 3. The full KR 16-2 map at 5 cm x 64 orientations in-process, written to a zarr store.
@@ -127,7 +130,7 @@ def _probe_kernel(a: np.ndarray, b: np.ndarray, reps: int) -> float:  # pragma: 
 
 
 _PROBE = [(np.random.default_rng(k).random(512), np.random.default_rng(k + 9).random(512)) for k in range(2)]
-_PROBE_REPS = 200_000  # about 0.02 s on one thread
+_PROBE_REPS = 1_000_000  # about 0.07 s on one thread
 
 
 def probe(threads: int) -> None:
@@ -200,8 +203,9 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
         return f"{x[0]:.2f}x (repeats {x[1]:.2f}-{x[2]:.2f}x)"
 
     rows += ["", f"Speed-up 1 -> 2 threads (median of per-repeat ratios): ik_batch {sp(sp_ik)}; with `out=` "
-                 f"{sp(sp_iko)}; fk_batch {sp(sp_fk)}. The machine reference (a compiled multiply-add loop, no "
-                 f"memory traffic, {1e3 * r['probe1'][0]:.0f} ms on 1 thread): {sp(sp_probe)}. Batched FK (2 threads) "
+                 f"{sp(sp_iko)}; fk_batch {sp(sp_fk)}. The machine reference (a compiled multiply-add loop over an "
+                 f"L1-resident array: bound by the core's SIMD throughput, no memory traffic, no kr16kin code; "
+                 f"{1e3 * r['probe1'][0]:.0f} ms on 1 thread): {sp(sp_probe)}. Batched FK (2 threads) "
                  f"vs the Pinocchio loop: {fk_vs_pin:.1f}x (1 thread: {us['pin'] / us['fk1']:.1f}x)."]
     return rows, {"ik2_us": us["ik2"], "ik2o_us": us["ik2o"], "sp_ik": sp_ik[0], "sp_iko": sp_iko[0],
                   "sp_probe": sp_probe[0], "fk_vs_pin": fk_vs_pin, "same": same}
