@@ -1,7 +1,8 @@
 """Benchmark: batch kernels on 1 and 2 threads, capability maps in-process and on a LocalCluster, one run.
 
-1. ``robot.ik_batch`` (fresh result arrays, and ``out=`` a previous result) and
-   ``robot.fk_batch`` (N random in-limit poses) on 1 and 2 threads, repeats interleaved; a
+1. ``robot.ik_batch`` (fresh result arrays, each timed call right after an untimed one as in
+   a loop; and ``out=`` a previous result) and ``robot.fk_batch`` (N random in-limit poses)
+   on 1 and 2 threads, repeats interleaved; a
    Python loop over Pinocchio's FK as the FK peer; and, as the machine's own reference for
    what a second thread can give at that moment, a compiled multiply-add loop over an
    L1-resident array (no memory traffic, no kr16kin code) on 1 and 2 threads. The two CPUs
@@ -91,13 +92,21 @@ def timed(fn) -> tuple[float, float]:
 IDLE: list[float] = []  # idle fraction before each repeat, for the report
 
 
-def interleaved(fns: dict, repeats: int) -> dict[str, tuple[float, float, list[float]]]:
-    """Median wall and CPU time of each function; calls interleaved, each repeat started on an idle machine."""
+def interleaved(fns: dict, repeats: int, primed: tuple[str, ...] = ()) -> dict[str, tuple[float, float, list[float]]]:
+    """Median wall and CPU time of each function; calls interleaved, each repeat started on an idle machine.
+
+    A function named in ``primed`` is called once untimed right before each timed call: the
+    timed call then meets the memory state of a loop of such calls (pages just freed by the
+    previous call), not that of memory left free for seconds, which a virtual machine may
+    have handed back to its host (every page of it then faults again on first touch).
+    """
     walls: dict[str, list[float]] = {k: [] for k in fns}
     cpus: dict[str, list[float]] = {k: [] for k in fns}
     for _ in range(repeats):
         IDLE.append(wait_idle())
         for k, f in fns.items():
+            if k in primed:
+                f()
             w, c = timed(f)
             walls[k].append(w)
             cpus[k].append(c)
@@ -172,7 +181,8 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
                      "ik1o": with_threads(1, lambda: robot.ik_batch(T, out=out)),
                      "ik2o": with_threads(2, lambda: robot.ik_batch(T, out=out)),
                      "fk1": with_threads(1, lambda: robot.fk_batch(Q)), "fk2": with_threads(2, lambda: robot.fk_batch(Q)),
-                     "pin": pin_loop, "probe1": lambda: probe(1), "probe2": lambda: probe(2)}, repeats)
+                     "pin": pin_loop, "probe1": lambda: probe(1), "probe2": lambda: probe(2)}, repeats,
+                    primed=("ik1", "ik2", "fk1", "fk2"))
     load_after = load()
     us = {k: 1e6 * v[0] / (loop_n if k == "pin" else n) for k, v in r.items()}
     cpu = {k: 1e6 * v[1] / (loop_n if k == "pin" else n) for k, v in r.items()}
