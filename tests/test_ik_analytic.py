@@ -112,6 +112,7 @@ def test_batch_out_that_does_not_fit_is_refused_naming_it(kr16):
 
     T = kr16.fk_batch(random_q(kr16, 5, seed=23))
     out = kr16.ik_batch(T)
+    before = {f: getattr(out, f).copy() for f in _FIELDS}
     with pytest.raises(InputError, match=r"out.solutions is float64 \(5, 8, 6\); expected float64 \(4, 8, 6\)"):
         kr16.ik_batch(T[:4], out=out)
     with pytest.raises(InputError, match="out is a tuple; expected a BatchIKResult"):
@@ -131,7 +132,6 @@ def test_batch_out_that_does_not_fit_is_refused_naming_it(kr16):
     Tv[:] = T
     with pytest.raises(InputError, match="out.solutions shares memory with the targets"):
         kr16.ik_batch(Tv, out=replace(out, solutions=buf[:240].reshape(5, 8, 6)))
-    before = {f: getattr(out, f).copy() for f in _FIELDS}
     for f in _FIELDS:  # a refused out is left as it was
         assert np.array_equal(getattr(out, f), before[f], equal_nan=True)
 

@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import KinematicsError, check_flag
-from .closed_form.solver import DUPLICATE_TOL, LIMIT_TOL, BatchIKResult, out_arrays
+from .closed_form.solver import DUPLICATE_TOL, LIMIT_TOL, BatchIKResult, batch_arrays
 from .result import ORIENTATION_TOL, POSITION_TOL, Branch, IKResult, label_branches, make_result, wrap_angle
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
 
@@ -366,15 +366,11 @@ class GeneralSolver:
         ``out``: a previous result on as many targets, overwritten and returned.
 
         Raises:
-            InputError: ``out`` does not fit (:func:`kr16kin.ik.closed_form.solver.out_arrays`).
+            InputError: ``out`` does not fit (:func:`kr16kin.ik.closed_form.solver.batch_arrays`).
         """
         limits = check_flag(limits, "limits")
         N = len(targets)
-        S = MAX_SOLUTIONS
-        if out is None:
-            out = BatchIKResult(np.empty((N, S, 6)), np.empty((N, S), bool), np.empty((N, S), bool),
-                                np.empty((N, S), bool), np.empty((N, S)), np.empty((N, S)))
-        Q, valid, inl, sing, pos, ori = out_arrays(out, N, S, targets)
+        Q, valid, inl, sing, pos, ori = arrays = batch_arrays(out, N, MAX_SOLUTIONS, targets)
         for a in (Q, pos, ori):
             a.fill(np.nan)
         for a in (valid, inl, sing):
@@ -396,4 +392,4 @@ class GeneralSolver:
             inl[n, :K] = ok
             sing[n, :K] = smin[:K] < _SINGULAR_TOL
             pos[n, :K], ori[n, :K] = res[:K, 0], res[:K, 1]
-        return out
+        return BatchIKResult(*arrays) if out is None else out

@@ -57,7 +57,7 @@ from .kernels import SINGLE_HEAD
 if TYPE_CHECKING:
     from ...robot import Robot
 
-__all__ = ["AnalyticSolver", "BatchIKResult", "out_arrays", "LIMIT_TOL", "DUPLICATE_TOL"]
+__all__ = ["AnalyticSolver", "BatchIKResult", "batch_arrays", "LIMIT_TOL", "DUPLICATE_TOL"]
 
 #: Under their former names here (the general solver imports them): :data:`TOL` ``.limit`` and ``.duplicate``.
 LIMIT_TOL, DUPLICATE_TOL = TOL.limit, TOL.duplicate
@@ -101,14 +101,18 @@ class BatchIKResult:
         return self.within_limits.sum(1)
 
 
-def out_arrays(out: object, n: int, slots: int, targets: NDArray[np.float64]) -> tuple[NDArray, ...]:
-    """The arrays of ``out``, checked as the ``out=`` of a batch solve of ``n`` targets in ``slots``
-    slots: a :class:`BatchIKResult` with arrays of exactly the shapes and dtypes that solve
-    returns, C-contiguous, writeable, sharing memory neither with ``targets`` nor with each other.
+def batch_arrays(out: object, n: int, slots: int, targets: NDArray[np.float64]) -> tuple[NDArray, ...]:
+    """The six arrays a batch solve of ``n`` targets in ``slots`` slots writes, in
+    :class:`BatchIKResult`'s order: fresh ones when ``out`` is None, else those of ``out``,
+    checked: a :class:`BatchIKResult` with arrays of exactly these shapes and dtypes,
+    C-contiguous, writeable, sharing memory neither with ``targets`` nor with each other.
 
     Raises:
         InputError: naming what does not fit and what was expected.
     """
+    if out is None:
+        return (np.empty((n, slots, 6)), np.empty((n, slots), bool), np.empty((n, slots), bool),
+                np.empty((n, slots), bool), np.empty((n, slots)), np.empty((n, slots)))
     if not isinstance(out, BatchIKResult):
         raise InputError(f"out is a {type(out).__name__}; expected a BatchIKResult "
                          f"(the result of a batch solve of {n} targets by the same solver)")
@@ -260,18 +264,13 @@ class AnalyticSolver:
                 batches then writes into memory it already has, instead of fresh pages).
 
         Raises:
-            InputError: ``out`` does not fit (:func:`out_arrays`).
+            InputError: ``out`` does not fit (:func:`batch_arrays`).
         """
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
         N = len(targets)
         targets = np.ascontiguousarray(targets)
-        if out is None:
-            Q = np.empty((N, 8, 6))
-            valid, inl, sing = np.empty((N, 8), bool), np.empty((N, 8), bool), np.empty((N, 8), bool)
-            pos, ori = np.empty((N, 8)), np.empty((N, 8))
-        else:
-            Q, valid, inl, sing, pos, ori = out_arrays(out, N, 8, targets)
+        Q, valid, inl, sing, pos, ori = arrays = batch_arrays(out, N, 8, targets)
         # large batches split over threads (nogil kernels; rows independent: bit-identical to serial)
         run_rows(self._batch, N, (self._c, targets, limits, Q, valid, inl, sing, pos, ori), (1, 3, 4, 5, 6, 7, 8))
-        return BatchIKResult(Q, valid, inl, sing, pos, ori) if out is None else out
+        return BatchIKResult(*arrays) if out is None else out
