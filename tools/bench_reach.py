@@ -19,7 +19,11 @@ The machine is shared: the load average is recorded beside every measurement (``
 wall-time medians are reported with it, and CPU times beside them. Results go to
 ``tools/results/bench_reach.md``.
 
-    python tools/bench_reach.py [--n 200000] [--repeats 15] [--skip-full]
+Repeats: 45 for the kernels, 9 for the maps. A single repeat's 1 -> 2 thread ratio on this
+kind of machine ranges over 1.0-3.1x; with 15 repeats the median of the ratios ranged over
+1.60-1.95x in five runs of one day, so one run's verdict on a 1.7x target was decided by the spread.
+
+    python tools/bench_reach.py [--n 200000] [--repeats 45] [--map-repeats 9] [--skip-full]
 """
 
 from __future__ import annotations
@@ -333,9 +337,9 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=200_000)
     ap.add_argument("--loop-n", type=int, default=20_000)
-    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--repeats", type=int, default=45)
     ap.add_argument("--map-resolution", type=float, default=0.1)
-    ap.add_argument("--map-repeats", type=int, default=5)
+    ap.add_argument("--map-repeats", type=int, default=9)
     ap.add_argument("--sample", type=int, default=40, help="chunks timed for the 1 cm estimate")
     ap.add_argument("--skip-full", action="store_true")
     args = ap.parse_args(argv)
@@ -356,11 +360,11 @@ def main(argv: list[str] | None = None) -> None:
     lines += ["", "## Per-chunk cost and a 1 cm map on 100 workers", ""] + estimate_section(robot, args.sample)
     lines += ["", "## Targets", "", "| target | measured | met |", "|---|---:|:---:|",
               f"| ik_batch <= 0.65 us/pose on 2 threads | {k['ik2_us']:.3f} | {'yes' if k['ik2_us'] <= 0.65 else 'no'} |",
-              f"| ik_batch >= 1.7x from 1 to 2 threads | {k['sp_ik']:.2f}x | {'yes' if k['sp_ik'] >= 1.7 else 'no'} |",
-              f"| the same with `out=` (a loop over batches) | {k['sp_iko']:.2f}x (machine reference "
+              f"| ik_batch >= 1.7x from 1 to 2 threads | {k['sp_ik']:.3f}x | {'yes' if k['sp_ik'] >= 1.7 else 'no'} |",
+              f"| the same with `out=` (a loop over batches) | {k['sp_iko']:.3f}x (machine reference "
               f"{k['sp_probe']:.2f}x) | {'yes' if k['sp_iko'] >= 1.7 else 'no'} |",
               f"| batched FK >= 5x the Pinocchio loop | {k['fk_vs_pin']:.1f}x | {'yes' if k['fk_vs_pin'] >= 5 else 'no'} |",
-              f"| LocalCluster >= 80% of in-process throughput | {m['ratio']:.2f} | {'yes' if m['ratio'] >= 0.8 else 'no'} |",
+              f"| LocalCluster >= 80% of in-process throughput | {m['ratio']:.3f} | {'yes' if m['ratio'] >= 0.8 else 'no'} |",
               f"| parallel = serial bit for bit; cluster = in-process | {k['same'] and m['same']} | "
               f"{'yes' if k['same'] and m['same'] else 'no'} |", ""]
     RESULTS.parent.mkdir(exist_ok=True)

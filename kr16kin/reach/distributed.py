@@ -87,7 +87,10 @@ def run_blocks(client: Any, robot: Robot, spec: MapSpec, blocks: list, *, store:
     """Every chunk of ``blocks`` as a task on ``client``'s cluster (module doc); results as they finish."""
     distributed = _distributed()
     client.register_plugin(ReachWorker(robot))
-    robot_f, spec_f = client.scatter([robot, spec], broadcast=True)
+    # hash=False: dask would otherwise name the data by its content, which for a Robot means
+    # pickling it and rebuilding it from the pickle twice (11 ms a map; 0.25-0.4 s the first
+    # time in a process). The futures are released when the map ends: a content key saves nothing.
+    robot_f, spec_f = client.scatter([robot, spec], broadcast=True, hash=False)
     where = None if store is None else os.fspath(store)
     futures = client.map(_task, [robot_f] * len(blocks), [spec_f] * len(blocks), blocks,
                          [where] * len(blocks), [branches] * len(blocks), pure=False)
