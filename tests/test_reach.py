@@ -167,6 +167,33 @@ def test_chunk_ik_in_groups_of_any_size_gives_the_same_map(kr16, coarse, monkeyp
         assert np.array_equal(ds[v].values, coarse[v].values, equal_nan=True), v
 
 
+def test_a_chunk_does_not_see_what_earlier_chunks_left_in_its_thread_buffers(kr16, coarse):
+    """Each thread keeps its IK buffers between chunks (chunk._scratch). Poisoned with what would
+    count as reached (q = 0 in every slot, every mask True), they must not change a chunk."""
+    from dataclasses import fields
+
+    from kr16kin.reach import chunk
+    from kr16kin.reach.grid import make_grid
+
+    spec = chunk.MapSpec(make_grid(kr16, 0.2, DEFAULT_CHUNK), np.ascontiguousarray(coarse["rotations"].values))
+    block = (0, 0, 0)
+    T, res, ok = chunk._scratch(chunk.POSES_PER_CALL)
+    assert chunk._scratch(1) is chunk._scratch(chunk.POSES_PER_CALL)  # this thread's own: kept, not made anew
+    for f in fields(res):
+        getattr(res, f.name)[...] = 0.0 if getattr(res, f.name).dtype == np.float64 else True
+    ok[...] = True
+    T[...] = 0.0
+    got = chunk.compute_block(kr16, spec, block)
+    assert chunk._scratch(1)[1] is res  # the poisoned buffers were the ones used
+    from kr16kin.reach.store import _block_arrays
+
+    sx, sy, sz = spec.grid.slices(block)
+    want = coarse.isel(x=sx, y=sy, z=sz)
+    assert got.n_targets > 0 and 0 < got.reach.sum() < got.n_targets  # a chunk with reached and missed poses
+    for v, a in _block_arrays(spec, got).items():
+        assert np.array_equal(a, want[v].values, equal_nan=True), v
+
+
 def test_scene_map_equals_a_direct_collision_free_count(kr16):
     from kr16kin.study.cell import demo_cell
 

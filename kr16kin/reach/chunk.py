@@ -16,7 +16,7 @@ Dask workers call the same :func:`compute_block`, which is why their maps are id
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -98,8 +98,12 @@ def jacobian_tables(robot: Robot) -> JacobianTables:
 
 
 #: Poses per IK call inside a chunk: the chunk's voxels go through ``ik_batch`` in groups of about
-#: this many poses, each group written into the previous group's arrays (``out=``). The IK
-#: arrays of a chunk are then ~9 MB, not ~140 MB of fresh pages per chunk of 262 144 poses.
+#: this many poses, each group written into the same arrays (``out=``): the targets, the IK result
+#: and the mask, ~11 MB, kept by each thread that computes chunks (:func:`_scratch`) so that the
+#: next group, chunk and map reuse them. Fresh arrays per chunk would be ~140 MB of fresh pages for
+#: a chunk of 262 144 poses in one call, and ~11 MB per chunk in groups; a Dask worker (which
+#: glibc is told to hand freed memory back to the system: ``MALLOC_TRIM_THRESHOLD_``) faults
+#: them in again for every chunk.
 POSES_PER_CALL = 16384
 
 
@@ -117,6 +121,27 @@ def targets_for(points: NDArray[np.float64], rotations: NDArray[np.float64],
 
 
 _local = threading.local()
+
+
+def _scratch(n: int) -> tuple[NDArray[np.float64], Any, NDArray[np.bool_]]:
+    """Buffers for IK groups of up to ``n`` poses: targets ``(n, 4, 4)``, a
+    :class:`~kr16kin.ik.closed_form.solver.BatchIKResult` of ``n`` rows and a mask ``(n, 8)``.
+    This thread's own (see :data:`POSES_PER_CALL`), unless a group is larger than that: a map of
+    more than :data:`POSES_PER_CALL` orientations solves one voxel per group, in arrays of its own."""
+    s = getattr(_local, "scratch", None)
+    if s is None or len(s[0]) < n:
+        from ..ik.closed_form.solver import BatchIKResult, batch_arrays
+
+        T = np.empty((n, 4, 4))
+        s = (T, BatchIKResult(*batch_arrays(None, n, 8, T)), np.empty((n, 8), np.bool_))
+        if n <= POSES_PER_CALL:
+            _local.scratch = s
+    return s
+
+
+def _head(res: Any, n: int) -> Any:
+    """The first ``n`` rows of a batch result (views: C-contiguous, writeable, as ``out=`` wants them)."""
+    return type(res)(*(getattr(res, f.name)[:n] for f in fields(res)))
 
 
 def _own_copy(robot: Robot) -> Robot:
@@ -158,14 +183,13 @@ def compute_block(robot: Robot, spec: MapSpec, block: Block) -> BlockResult:
         step = max(1, POSES_PER_CALL // M)  # voxels per IK call
         tables = jacobian_tables(robot)
         c, r, w = np.empty((len(cand), 8), np.int32), np.empty(len(cand), np.int32), np.empty(len(cand))
-        T_buf = np.empty((min(step, len(cand)) * M, 4, 4))
-        res = None
+        T_buf, res_buf, ok_buf = _scratch(min(step, len(cand)) * M)
         for a in range(0, len(cand), step):
             b = min(a + step, len(cand))
             n = (b - a) * M
             T = targets_for(points[cand[a:b]], spec.rotations, T_buf[:n])
-            res = robot.ik_batch(T, out=res if res is not None and len(res) == n else None)
-            ok = res.within_limits & res.valid
+            res = robot.ik_batch(T, out=_head(res_buf, n))
+            ok = np.logical_and(res.within_limits, res.valid, out=ok_buf[:n])
             if spec.scene is not None:
                 ok = _collision_free(robot, spec.scene, res.solutions, ok)
             kernels.reduce_chunk(res.solutions, ok, M, *tables, spec.manipulability, c[a:b], r[a:b], w[a:b])
