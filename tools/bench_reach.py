@@ -20,7 +20,7 @@ wall-time medians are reported with it, and CPU times beside them. Results go to
 ``tools/results/bench_reach.md``.
 
 Repeats: 45 for the kernels, 9 for the maps. A single repeat's 1 -> 2 thread ratio on this
-kind of machine ranges over 1.0-3.1x; with 15 repeats the median of the ratios ranged over
+kind of machine ranges over 1.0-3.6x; with 15 repeats the median of the ratios ranged over
 1.60-1.95x in five runs of one day, so one run's verdict on a 1.7x target was decided by the spread.
 
     python tools/bench_reach.py [--n 200000] [--repeats 45] [--map-repeats 9] [--skip-full]
