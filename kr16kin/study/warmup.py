@@ -129,7 +129,7 @@ STEPS: tuple[Step, ...] = (
 )
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
-NOTICE = "kr16kin: compiling kernels on first use (about {s:.0f} s, cached afterwards)"
+NOTICE = "kr16kin: compiling kernels on first use (about {s:.0f} s on an idle 2-core machine, longer on a busy one; cached afterwards)"
 
 _done: set[str] = set()
 
