@@ -174,6 +174,7 @@ def test_a_chunk_does_not_see_what_earlier_chunks_left_in_its_thread_buffers(kr1
 
     from kr16kin.reach import chunk
     from kr16kin.reach.grid import make_grid
+    from kr16kin.reach.store import _block_arrays
 
     spec = chunk.MapSpec(make_grid(kr16, 0.2, DEFAULT_CHUNK), np.ascontiguousarray(coarse["rotations"].values))
     block = (0, 0, 0)
@@ -185,8 +186,6 @@ def test_a_chunk_does_not_see_what_earlier_chunks_left_in_its_thread_buffers(kr1
     T[...] = 0.0
     got = chunk.compute_block(kr16, spec, block)
     assert chunk._scratch(1)[1] is res  # the poisoned buffers were the ones used
-    from kr16kin.reach.store import _block_arrays
-
     sx, sy, sz = spec.grid.slices(block)
     want = coarse.isel(x=sx, y=sy, z=sz)
     assert got.n_targets > 0 and 0 < got.reach.sum() < got.n_targets  # a chunk with reached and missed poses

@@ -35,6 +35,7 @@ import shutil
 import tempfile
 import threading
 import time
+from dataclasses import fields
 from pathlib import Path
 
 import numba
@@ -176,9 +177,8 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
     set_num_threads(None)
     out = robot.ik_batch(T)
     robot.ik_batch(T, out=out)
-    same = all(np.array_equal(getattr(ik1, f).view(np.uint8), getattr(b, f).view(np.uint8))
-               for b in (ik2, out) for f in ("solutions", "valid", "within_limits", "singular",
-                                             "position_residuals", "orientation_residuals")) and np.array_equal(fk1, fk2)
+    same = all(np.array_equal(getattr(ik1, f.name).view(np.uint8), getattr(b, f.name).view(np.uint8))
+               for b in (ik2, out) for f in fields(ik1)) and np.array_equal(fk1, fk2)
     probe(1)
     load_before, first = load(), len(IDLE)
     r = interleaved({"ik1": with_threads(1, lambda: robot.ik_batch(T)), "ik2": with_threads(2, lambda: robot.ik_batch(T)),
@@ -221,7 +221,7 @@ def kernels_section(robot: Robot, n: int, repeats: int, loop_n: int) -> tuple[li
                  f"L1-resident array: bound by the core's SIMD throughput, no memory traffic, no kr16kin code; "
                  f"{1e3 * r['probe1'][0]:.0f} ms on 1 thread): {sp(sp_probe)}. Batched FK (2 threads) "
                  f"vs the Pinocchio loop: {fk_vs_pin:.1f}x (1 thread: {us['pin'] / us['fk1']:.1f}x)."]
-    return rows, {"ik2_us": us["ik2"], "ik2o_us": us["ik2o"], "sp_ik": sp_ik[0], "sp_iko": sp_iko[0],
+    return rows, {"ik2_us": us["ik2"], "sp_ik": sp_ik[0], "sp_iko": sp_iko[0],
                   "sp_probe": sp_probe[0], "fk_vs_pin": fk_vs_pin, "same": same}
 
 
