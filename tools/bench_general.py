@@ -11,9 +11,11 @@ least squares on Pinocchio FK). Contenders, each on the same poses:
 * ``robot.ik(T, solver="bees", all_branches=True, polish=True)`` (the Bees Algorithm plugin);
 * a 200-start numeric search: ``robot.ik(T, solver="numeric", q_seed=q, max_restarts=0)`` from
   200 random configurations, distinct converged results kept;
-* ``ik_geo`` (PyPI, the Rust IK-Geo): ``Robot.gen_six_dof(h, p)`` (its general 6R mode) and, for
-  arms with joints 2 and 3 parallel, ``Robot.two_parallel(h, p)``; a returned solution counts only
-  if FK reproduces the pose to 1e-6 (it flags least-squares approximations itself);
+* ``ik_geo`` (PyPI, the Rust IK-Geo): ``Robot.gen_six_dof(h, p)`` (its general 6R mode), for
+  arms with joints 2 and 3 parallel ``Robot.two_parallel(h, p)``, and for the KR 16-2 (spherical
+  wrist) ``Robot.spherical_two_parallel(h, p)``; the rotation is passed transposed, since the
+  binding reads a numpy matrix in column order; a returned solution counts only if FK reproduces
+  the pose to 1e-6 (the table also gives the median over poses of its best solution's FK error);
 * ``eaik`` (IK-Geo in C++): whether it accepts the arm.
 
 Recall: reference solutions found (within 1e-6 rad, angles mod 2 pi) over reference solutions.
@@ -86,21 +88,25 @@ def _numeric200(robot: Robot, T: np.ndarray, rng: np.random.Generator) -> np.nda
     return np.array(found).reshape(-1, 6)
 
 
-def _ikgeo(make, robot: Robot, T: np.ndarray, R0: np.ndarray) -> tuple[np.ndarray, int]:
-    """Solutions of an ik_geo robot that reproduce ``T`` to 1e-6, and how many it returned in all
-    (``-1``: it panicked: a Rust panic surfaces as ``pyo3_runtime.PanicException``, a BaseException)."""
+def _ikgeo(make, robot: Robot, T: np.ndarray, R0: np.ndarray) -> tuple[np.ndarray, int, float]:
+    """Solutions of an ik_geo robot that reproduce ``T`` to 1e-6, how many it returned in all
+    (``-1``: it panicked: a Rust panic surfaces as ``pyo3_runtime.PanicException``, a BaseException),
+    and the smallest FK error of any returned solution (inf when none)."""
     try:
-        sols = make.get_ik(T[:3, :3] @ R0.T, T[:3, 3])
+        # The binding reads a numpy 3x3 in column order: pass the transpose to give it R (with R
+        # itself it solves a transposed target; checked on UR5, which it then solves to 3e-16).
+        sols = make.get_ik((T[:3, :3] @ R0.T).T, T[:3, 3])
     except (KeyboardInterrupt, SystemExit):
         raise
     except BaseException:  # noqa: BLE001
-        return np.zeros((0, 6)), -1
+        return np.zeros((0, 6)), -1, np.inf
     Q = np.array([s[0] for s in sols], float).reshape(-1, 6)
+    n = len(Q)
+    Q = Q[np.isfinite(Q).all(axis=1)]
     if not len(Q):
-        return Q, 0
-    E = robot.fk(Q)
-    ok = (np.abs(E - T).max(axis=(1, 2)) < 1e-6)
-    return Q[ok], len(Q)
+        return Q, n, np.inf
+    err = np.abs(robot.fk(Q) - T).max(axis=(1, 2))
+    return Q[err < 1e-6], n, float(err.min())
 
 
 def bench_arm(name: str, robot: Robot, poses: int, slow_poses: int, starts: int, seed: int) -> list[dict]:
@@ -115,9 +121,12 @@ def bench_arm(name: str, robot: Robot, poses: int, slow_poses: int, starts: int,
     H, P, R0 = _hp(robot)
     rows: dict[str, dict] = {}
 
-    def add(key: str, found: np.ndarray, ref: np.ndarray, dt: float, extra: int | None = None) -> None:
+    def add(key: str, found: np.ndarray, ref: np.ndarray, dt: float, extra: int | None = None,
+            best: float | None = None) -> None:
         r = rows.setdefault(key, {"contender": key, "found": 0, "ref": 0, "times": [], "returned": 0, "poses": 0,
-                                  "panics": 0})
+                                  "panics": 0, "best": []})
+        if best is not None:
+            r["best"].append(best)
         r["found"] += _recall(found, ref)
         r["ref"] += len(ref)
         r["times"].append(dt)
@@ -135,19 +144,16 @@ def bench_arm(name: str, robot: Robot, poses: int, slow_poses: int, starts: int,
         if robot.default_solver() == "analytic":
             out, dt = min((_timed(lambda: robot.ik(T, limits=False)) for _ in range(3)), key=lambda x: x[1])
             add("closed form (analytic)", np.unique(np.round(out.solutions, 10), axis=0), ref, dt)
-        try:
-            g6 = ik_geo.Robot.gen_six_dof(H, P)
-            (Q, n), dt = _timed(lambda: _ikgeo(g6, robot, T, R0))
-            add("ik_geo gen_six_dof", Q, ref, dt, n)
-        except Exception as exc:  # noqa: BLE001 - reported as it is
-            rows.setdefault("ik_geo gen_six_dof", {"contender": "ik_geo gen_six_dof", "error": repr(exc)})
-        if abs(abs(H[1] @ H[2]) - 1) < 1e-9:
+        modes = ["gen_six_dof"] + (["two_parallel"] if abs(abs(H[1] @ H[2]) - 1) < 1e-9 else []) \
+            + (["spherical_two_parallel"] if robot.default_solver() == "analytic" else [])
+        for mode in modes:
+            key = f"ik_geo {mode}"
             try:
-                g2 = ik_geo.Robot.two_parallel(H, P)
-                (Q, n), dt = _timed(lambda: _ikgeo(g2, robot, T, R0))
-                add("ik_geo two_parallel", Q, ref, dt, n)
-            except Exception as exc:  # noqa: BLE001
-                rows.setdefault("ik_geo two_parallel", {"contender": "ik_geo two_parallel", "error": repr(exc)})
+                g = getattr(ik_geo.Robot, mode)(H, P)
+                (Q, n, best), dt = _timed(lambda: _ikgeo(g, robot, T, R0))
+                add(key, Q, ref, dt, n, best)
+            except Exception as exc:  # noqa: BLE001 - reported as it is
+                rows.setdefault(key, {"contender": key, "error": repr(exc)})
         if k < slow_poses:
             out, dt = _timed(lambda: robot.ik(T, solver="bees", all_branches=True, polish=True, seed=k))
             Qb = out.solutions[out.position_residuals <= 1e-9] if len(out) else out.solutions
@@ -237,20 +243,22 @@ def main() -> None:
              f"numpy {version('numpy')}, ik_geo {version('ik_geo')}, eaik {version('eaik')}. "
              f"{a.poses} poses per arm ({a.slow_poses} for the Bees Algorithm and the 200-start search), "
              f"reference: {a.starts}-start search (tests/multistart.py). Times: median over poses, one thread.", "",
-             "| arm | contender | recall | solutions returned / poses | median time per pose | vs general |",
-             "|---|---|---:|---:|---:|---:|"]
+             "| arm | contender | recall | solutions returned / poses | median time per pose | vs general | "
+             "ik_geo: median best FK error |",
+             "|---|---|---:|---:|---:|---:|---:|"]
     for name in chosen:
         mine = [r for r in rows if r["arm"] == name]
         g = next(r for r in mine if r["contender"] == "general")
         for r in mine:
             if "error" in r:
-                lines.append(f"| {name} | {r['contender']} | error: {r['error']} | | | |")
+                lines.append(f"| {name} | {r['contender']} | error: {r['error']} | | | | |")
                 continue
             ratio = r["median_us"] / g["median_us"]
             t = f"{r['median_us']:.0f} us" if r["median_us"] < 1e5 else f"{r['median_us'] / 1e6:.2f} s"
             panics = f" ({r['panics']} panics)" if r.get("panics") else ""
+            best = f"{np.median(r['best']):.1e}" if r.get("best") else ""
             lines.append(f"| {name} | {r['contender']} | {100 * r['recall']:.1f}% ({r['found']}/{r['ref']}) | "
-                         f"{r['returned']}/{r['poses']}{panics} | {t} | {ratio:.2g}x |")
+                         f"{r['returned']}/{r['poses']}{panics} | {t} | {ratio:.2g}x | {best} |")
     lines += ["", "eaik (IK-Geo in C++) on these arms:", ""] + [f"* {n}: {v}" for n, v in accepts.items()]
     if rnd:
         lines += ["", f"Random DH arms (lengths 0.05-1 m, random twists): {rnd['arms']} arms x "
