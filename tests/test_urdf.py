@@ -79,23 +79,27 @@ def _links():
     return [lk for lk in root.findall("link") if lk.find("inertial") is not None]
 
 
-def _boxes(link):
-    """Axis-aligned bounding boxes (in the link frame) of the collision primitives."""
-    out = []
-    for col in link.findall("collision"):
-        c = np.array([float(x) for x in col.find("origin").get("xyz").split()])
-        rpy = [float(x) for x in col.find("origin").get("rpy").split()]
-        g = col.find("geometry")[0]
-        if g.tag == "box":
-            half = np.array([float(x) for x in g.get("size").split()]) / 2
-        elif g.tag == "cylinder":
-            r, h = float(g.get("radius")), float(g.get("length"))
-            R = pin.rpy.rpyToMatrix(*rpy)
-            half = np.abs(R) @ np.array([r, r, h / 2])
-        else:
-            half = np.full(3, float(g.get("radius")))
-        out.append((c - half, c + half))
-    return out
+#: Links whose estimated centre of mass lies outside the real shape (documented in
+#: tools/make_kr16_urdf.py: the mass estimate predates the meshes and is kept unchanged).
+COM_OUTSIDE_REAL_SHAPE = {"link_2", "link_6"}
+
+
+def _hull(link_name):
+    """The link's collision mesh as coal's convex hull, loaded directly from the STL."""
+    import coal
+
+    bvh = coal.MeshLoader().load(str(ROOT / "urdf" / "meshes" / "collision" / f"{link_name}.stl"), np.ones(3))
+    bvh.buildConvexHull(True, "Qt")
+    return bvh.convex
+
+
+def _signed_distance_to_hull(link_name, point):
+    import coal
+
+    T = coal.Transform3s()
+    T.setTranslation(np.asarray(point, dtype=float))
+    return coal.distance(_hull(link_name), coal.Transform3s(), coal.Sphere(1e-9), T,
+                         coal.DistanceRequest(), coal.DistanceResult())
 
 
 @pytest.mark.parametrize("link", _links(), ids=lambda lk: lk.get("name"))
@@ -111,11 +115,23 @@ def test_inertia_physically_valid(link):
     a, b, c = ev
     assert a + b >= c and a + c >= b and b + c >= a, "principal moments must satisfy the triangle inequality"
     com = np.array([float(x) for x in inertial.find("origin").get("xyz").split()])
-    boxes = _boxes(link)
-    assert boxes, "every massive link has collision geometry"
-    lo = np.min([b[0] for b in boxes], axis=0)
-    hi = np.max([b[1] for b in boxes], axis=0)
-    assert np.all(com >= lo - 1e-9) and np.all(com <= hi + 1e-9), f"COM {com} outside the link's geometry"
+    d = _signed_distance_to_hull(link.get("name"), com)
+    if link.get("name") in COM_OUTSIDE_REAL_SHAPE:
+        assert d > 0, "the estimate was documented as outside the real shape; update the docstring and this list"
+    else:
+        assert d < 0, f"COM {com} outside the link's real shape by {d * 1e3:.1f} mm"
+
+
+def test_geometry_is_the_shipped_meshes():
+    """Every link with mass collides as its ROS-I STL and is drawn as its DAE, in its own frame."""
+    for lk in _links():
+        name = lk.get("name")
+        col, vis = lk.findall("collision"), lk.findall("visual")
+        assert [c.find("geometry/mesh").get("filename") for c in col] == [f"meshes/collision/{name}.stl"]
+        assert [v.find("geometry/mesh").get("filename") for v in vis] == [f"meshes/visual/{name}.dae"]
+        for el in col + vis:
+            assert el.find("origin").get("xyz") == "0 0 0" and el.find("origin").get("rpy") == "0 0 0"
+            assert (_bundled().parent / el.find("geometry/mesh").get("filename")).is_file()
 
 
 def test_every_link_has_a_visual():

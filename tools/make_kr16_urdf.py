@@ -8,35 +8,29 @@ ROS-Industrial ``kuka_kr16_support`` convention, copied number by number from
   moving links as 185 kg, split by the size of their housings and the motors and
   gearboxes they carry (rotating column 70, lower arm 45, elbow housing with the
   A4-A6 motors 50, forearm 15, wrist 4, flange 1).
-* Each link is a few solid primitives (boxes, cylinders) in its own frame at q = 0;
-  each primitive gets a share of the link's mass, and the link's centre of mass and
-  inertia about it are the composite of the primitives (parallel-axis theorem). A
-  composite of solid bodies is physically valid by construction: positive-definite
-  inertia satisfying the triangle inequality, centre of mass inside the primitives'
-  bounding box. The same primitives are the visual geometry.
-* Collision geometry: each visual primitive padded by :data:`PADDING` (5 mm) on every
-  side (a box grows by 10 mm per dimension, a cylinder by 5 mm in radius and 10 mm in
-  length), so every collision shape bounds its visual with 5 mm to spare. The visuals
-  follow the chain's numbers (link arm from joint 2 to joint 3, c2 = 0.68 m, plus its
-  hubs; arm from the A3 housing to the wrist centre, c3 = 0.67 m; flange disc at
-  c4 = 0.158 m, radius 31.5 mm) and the data sheet's outline (base footprint about
-  0.5 m). Two placements are set by the joint limits, which the controller allows
-  without the arm touching itself: the link arm sits beside the arm's A3 housing
-  (:data:`LINK_ARM_Y`, 0.21 m off the chain plane), so that A3 folds to +154 deg past it
-  (in the chain plane it met the forearm tube from A3 = 126 deg); the forearm tube ends
-  0.12 m behind the wrist centre, the wrist fork (a 0.10 m box) bridging the rest, so that
-  the flange clears it up to |A5| = 130 deg (with the tube reaching to 0.09 m the padded
-  shapes met from 125 deg). ``tests/test_collision.py`` checks that each joint sweeps its
-  whole range from home without self-contact. Padding rather than one hull per link
-  keeps each shape tight (a bounding box of link_1's column and housing would reach
-  0.2 m beyond either). ``urdf/kr16_2.srdf`` (the self-collision pairs to skip) is
-  written from this geometry by :func:`kr16kin.selfcollision.disabled_pairs` with
-  :data:`SRDF_SAMPLES` configurations, seed :data:`SRDF_SEED`.
+* Each link's mass is spread over a few solid primitives (boxes, cylinders) in its own
+  frame at q = 0 (:data:`LINKS`); the link's centre of mass and inertia about it are the
+  composite of the primitives (parallel-axis theorem). A composite of solid bodies is
+  physically valid by construction: positive-definite inertia satisfying the triangle
+  inequality. These primitives are an estimate of the mass distribution only, made before
+  the real meshes were shipped, and are not written as geometry. Checked against the real
+  shape (``tests/test_urdf.py``), the centre of mass lies inside the link's convex hull for
+  every link but two: link_2's estimate puts its arm at y = +0.21 m (:data:`LINK_ARM_Y`) where
+  the real arm lies at y = -0.077 .. -0.277 m (the estimated centre of mass is 0.29 m outside
+  the hull), and link_6's flange disc sits 4 mm behind the real flange. They are kept, with
+  FK, so that the dynamics stay comparable; re-estimating them is open.
+* Geometry: the real shape of the robot, the ROS-Industrial ``kuka_kr16_support`` meshes
+  shipped in ``urdf/meshes/`` (source commit and licence in ``urdf/meshes/README.md``),
+  referenced by paths relative to the URDF, in each link's own frame (identity origins, as in
+  ``kr16_2_macro.xacro``): ``<collision>`` the convex STL hull of each link
+  (``meshes/collision/<link>.stl``, base_link included), ``<visual>`` the COLLADA mesh from
+  KUKA's CAD (``meshes/visual/<link>.dae``). ``urdf/kr16_2.srdf`` (the self-collision pairs
+  to skip) is written by :func:`srdf` from this URDF.
 * Effort limits: static gravity torque of the stretched arm with the rated 16 kg
   payload (A2 about 1000 N m, A3 about 250 N m) with a factor of about 2 for
   acceleration; wrist limits from the rated wrist moments with the same margin.
 
-Run ``python tools/make_kr16_urdf.py`` after changing a number; ``tests/test_urdf.py``
+Run ``python tools/make_kr16_urdf.py`` (``--srdf``: the SRDF too) after changing a number; ``tests/test_urdf.py``
 checks that the committed file is what this script writes.
 """
 
@@ -51,8 +45,8 @@ import numpy as np
 OUT = Path(__file__).resolve().parents[1] / "urdf" / "kr16_2.urdf"
 SRDF = OUT.with_suffix(".srdf")
 DEG = math.pi / 180.0
-PADDING = 0.005  # [m] collision shape = visual primitive grown by this on every side
-LINK_ARM_Y = 0.21  # [m] the link arm (link_2) beside the arm's A3 housing (half width 0.13) + its own 0.08
+LINK_ARM_Y = 0.21  # [m] where the mass estimate puts link_2's arm (kept: the inertias are unchanged)
+MESHES = "meshes"  # the mesh folder, relative to the URDF (urdf/meshes/)
 SRDF_SAMPLES = 10_000  # in-limit configurations sampled for the self-collision matrix (MoveIt's default)
 SRDF_SEED = 0
 
@@ -74,9 +68,6 @@ class Box:
 
     def xml(self) -> tuple[str, str]:
         return f'<box size="{_f(self.size)}"/>', "0 0 0"
-
-    def padded(self, d: float) -> Box:
-        return Box(tuple(round(x + 2 * d, 9) for x in self.size), self.centre, self.mass)
 
 
 @dataclass(frozen=True)
@@ -100,9 +91,6 @@ class Cyl:
         # URDF cylinders lie along their own z axis.
         rpy = {"x": f"0 {_g(math.pi / 2)} 0", "y": f"{_g(math.pi / 2)} 0 0", "z": "0 0 0"}[self.axis]
         return f'<cylinder radius="{_g(self.radius)}" length="{_g(self.length)}"/>', rpy
-
-    def padded(self, d: float) -> Cyl:
-        return Cyl(round(self.radius + d, 9), round(self.length + 2 * d, 9), self.centre, self.axis, self.mass)
 
 
 @dataclass(frozen=True)
@@ -182,15 +170,13 @@ def link_xml(link: Link) -> str:
              f'      <inertia ixx="{i[0, 0]:.6f}" ixy="{i[0, 1]:.6f}" ixz="{i[0, 2]:.6f}" '
              f'iyy="{i[1, 1]:.6f}" iyz="{i[1, 2]:.6f}" izz="{i[2, 2]:.6f}"/>',
              "    </inertial>"]
-    for kind in ("visual", "collision"):
-        for shape in link.shapes:
-            geometry, rpy = (shape if kind == "visual" else shape.padded(PADDING)).xml()
-            lines += [f"    <{kind}>",
-                      f'      <origin xyz="{_f(shape.centre)}" rpy="{rpy}"/>',
-                      f"      <geometry>{geometry}</geometry>"]
-            if kind == "visual":
-                lines.append(f'      <material name="{link.material[0]}"/>')
-            lines.append(f"    </{kind}>")
+    for kind, folder, ext in (("visual", "visual", "dae"), ("collision", "collision", "stl")):
+        lines += [f"    <{kind}>",
+                  '      <origin xyz="0 0 0" rpy="0 0 0"/>',
+                  f'      <geometry><mesh filename="{MESHES}/{folder}/{link.name}.{ext}"/></geometry>']
+        if kind == "visual":
+            lines.append(f'      <material name="{link.material[0]}"/>')
+        lines.append(f"    </{kind}>")
     lines.append("  </link>")
     return "\n".join(lines)
 
@@ -213,8 +199,9 @@ def urdf() -> str:
     parts = ['<?xml version="1.0"?>',
              "<!-- KUKA KR 16-2 for kr16kin. Generated by tools/make_kr16_urdf.py: edit that file, not this one.",
              "     Chain, limits and velocities: ROS-Industrial kuka_kr16_support convention (kr16_2_macro.xacro).",
-             "     Inertial parameters, effort limits and geometry: project estimates from primitive solids, see",
-             f"     the generator's docstring. Moving mass {moving:g} kg + base {composite(LINKS[0].shapes)[0]:g} kg"
+             "     Geometry: the ROS-Industrial kuka_kr16_support meshes in meshes/ (source and licence: meshes/README.md).",
+             "     Inertial parameters and effort limits: project estimates from primitive solids, see the",
+             f"     generator's docstring. Moving mass {moving:g} kg + base {composite(LINKS[0].shapes)[0]:g} kg"
              " = about 235 kg (data sheet). -->",
              '<robot name="kuka_kr16_2">']
     for name, rgba in sorted(materials):
@@ -248,11 +235,16 @@ def srdf() -> str:
                                    f"in-limit configurations, seed {SRDF_SEED} (kr16kin.selfcollision.disabled_pairs).")
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    """Write the URDF; with ``--srdf`` also the SRDF (sampled, slower)."""
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
     OUT.write_text(urdf())
     print(f"wrote {OUT}")
-    SRDF.write_text(srdf())
-    print(f"wrote {SRDF}")
+    if "--srdf" in args:
+        SRDF.write_text(srdf())
+        print(f"wrote {SRDF}")
 
 
 if __name__ == "__main__":
