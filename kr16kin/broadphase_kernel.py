@@ -1,9 +1,11 @@
-"""Compiled (numba) kernel of :class:`kr16kin.broadphase.SpherePrefilter`.
+"""Compiled (numba) kernels of :class:`kr16kin.broadphase.Prefilter`.
 
 One configuration at a time in scalar code: the joint frames from the Rodrigues tables
-``W`` (as :mod:`kr16kin.fk_kernel`, in Pinocchio's world frame), the world centres of every
-outer and inner sphere, then the checked pairs in order, leaving at the first certain
-contact. Compiled on first use and cached on disk; imported lazily.
+``W`` (as :mod:`kr16kin.fk_kernel`, in Pinocchio's world frame), then the checked pairs in
+order: bounding spheres first (the broad phase), then outer spheres, then inner spheres,
+each placed in the world on first need. :func:`classify` leaves a configuration at its
+first certain contact; :func:`pair_codes` gives every pair's code. Compiled on first use and
+cached on disk; imported lazily.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import math
 import numpy as np
 from .jit import njit
 
-__all__ = ["classify"]
+__all__ = ["classify", "pair_codes"]
 
 HIT, FREE, UNSURE = 1, 0, 2
 
@@ -33,6 +35,15 @@ def _sdf(kind, D, T, m, x, y, z):  # pragma: no cover - compiled
         orr, oz = max(dr, 0.0), max(dz, 0.0)
         return math.sqrt(orr * orr + oz * oz) + min(max(dr, dz), 0.0)
     return math.sqrt(lx * lx + ly * ly + lz * lz) - D[m, 0]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _at(R, p, j, c, k):  # pragma: no cover - compiled
+    """World position of point ``c[k]`` given in joint ``j``'s frame."""
+    x = p[j, 0] + R[j, 0, 0] * c[k, 0] + R[j, 0, 1] * c[k, 1] + R[j, 0, 2] * c[k, 2]
+    y = p[j, 1] + R[j, 1, 0] * c[k, 0] + R[j, 1, 1] * c[k, 1] + R[j, 1, 2] * c[k, 2]
+    z = p[j, 2] + R[j, 2, 0] * c[k, 0] + R[j, 2, 1] * c[k, 1] + R[j, 2, 2] * c[k, 2]
+    return x, y, z
 
 
 @njit(cache=True, error_model="numpy")
@@ -65,8 +76,73 @@ def _place(joint, off, c, out, R, p, g):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def classify(Q, W, joint, ok, out_off, out_c, out_r, in_off, in_c, in_r, obs_kind, obs_dims, obs_T, pairs,
-             lo, hi, codes):  # pragma: no cover - compiled
+def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind, obs_dims,
+          obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, wo, wi, placed_o, placed_i):  # pragma: no cover
+    """Code of pair ``k``: 0 free, 1 colliding, 2 undecided (see kr16kin.broadphase)."""
+    n_geo = joint.shape[0]
+    a, b = pairs[k, 0], pairs[k, 1]
+    ax, ay, az = _at(R, p, joint[a], bound_c, a)
+    if b >= n_geo:
+        m = b - n_geo
+        dx, dy, dz = ax - ob_bc[m, 0], ay - ob_bc[m, 1], az - ob_bc[m, 2]
+        if math.sqrt(dx * dx + dy * dy + dz * dz) - bound_r[a] - ob_br[m] > hi:
+            return FREE
+        if not placed_o[a]:
+            _place(joint, out_off, out_c, wo, R, p, a)
+            placed_o[a] = True
+        kind = obs_kind[m]
+        d_out = 1e300
+        if kind < 3:
+            for i in range(out_off[a], out_off[a + 1]):
+                d_out = min(d_out, _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i])
+        else:
+            for i in range(out_off[a], out_off[a + 1]):
+                for j in range(ob_off[m], ob_off[m + 1]):
+                    dx, dy, dz = wo[i, 0] - ob_c[j, 0], wo[i, 1] - ob_c[j, 1], wo[i, 2] - ob_c[j, 2]
+                    d_out = min(d_out, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_r[j])
+        if d_out > hi:
+            return FREE
+        if kind == 3 or in_off[a + 1] == in_off[a]:
+            return UNSURE
+        if not placed_i[a]:
+            _place(joint, in_off, in_c, wi, R, p, a)
+            placed_i[a] = True
+        for i in range(in_off[a], in_off[a + 1]):
+            if _sdf(kind, obs_dims, obs_T, m, wi[i, 0], wi[i, 1], wi[i, 2]) - in_r[i] < lo:
+                return HIT
+        return UNSURE
+    bx, by, bz = _at(R, p, joint[b], bound_c, b)
+    dx, dy, dz = ax - bx, ay - by, az - bz
+    if math.sqrt(dx * dx + dy * dy + dz * dz) - bound_r[a] - bound_r[b] > hi:
+        return FREE
+    for g in (a, b):
+        if not placed_o[g]:
+            _place(joint, out_off, out_c, wo, R, p, g)
+            placed_o[g] = True
+    d_out = 1e300
+    for i in range(out_off[a], out_off[a + 1]):
+        for j in range(out_off[b], out_off[b + 1]):
+            dx, dy, dz = wo[i, 0] - wo[j, 0], wo[i, 1] - wo[j, 1], wo[i, 2] - wo[j, 2]
+            d_out = min(d_out, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j])
+    if d_out > hi:
+        return FREE
+    if in_off[a + 1] == in_off[a] or in_off[b + 1] == in_off[b]:
+        return UNSURE
+    for g in (a, b):
+        if not placed_i[g]:
+            _place(joint, in_off, in_c, wi, R, p, g)
+            placed_i[g] = True
+    for i in range(in_off[a], in_off[a + 1]):
+        for j in range(in_off[b], in_off[b + 1]):
+            dx, dy, dz = wi[i, 0] - wi[j, 0], wi[i, 1] - wi[j, 1], wi[i, 2] - wi[j, 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - in_r[i] - in_r[j] < lo:
+                return HIT
+    return UNSURE
+
+
+@njit(cache=True, error_model="numpy")
+def classify(Q, W, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind, obs_dims, obs_T,
+             ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, codes):  # pragma: no cover - compiled
     """``codes[n]``: 1 certainly colliding, 0 certainly free, 2 undecided (see kr16kin.broadphase)."""
     n_geo = joint.shape[0]
     dof = Q.shape[1]
@@ -75,55 +151,56 @@ def classify(Q, W, joint, ok, out_off, out_c, out_r, in_off, in_c, in_r, obs_kin
     Ri = np.empty((3, 3))
     wo = np.empty((out_c.shape[0], 3))
     wi = np.empty((in_c.shape[0], 3))
-    placed = np.zeros(n_geo, dtype=np.bool_)  # inner centres of object g computed for this configuration
+    placed_o = np.zeros(n_geo, dtype=np.bool_)
+    placed_i = np.zeros(n_geo, dtype=np.bool_)
     for n in range(Q.shape[0]):
         _frames(W, Q[n], R, p, Ri)
-        for g in range(n_geo):
-            _place(joint, out_off, out_c, wo, R, p, g)
-            placed[g] = False
+        placed_o[:] = False
+        placed_i[:] = False
         code = FREE
         for k in range(pairs.shape[0]):
-            a, b = pairs[k, 0], pairs[k, 1]
-            if not ok[a]:
-                code = UNSURE
-                continue
-            d_out, d_in = 1e300, 1e300
-            if b >= n_geo:
-                m = b - n_geo
-                kind = obs_kind[m]
-                if kind < 0:
-                    code = UNSURE
-                    continue
-                for i in range(out_off[a], out_off[a + 1]):
-                    d_out = min(d_out, _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i])
-                if d_out > hi:
-                    continue  # separated: the inner spheres, inside the outer ones, cannot reach
-                if not placed[a]:
-                    _place(joint, in_off, in_c, wi, R, p, a)
-                    placed[a] = True
-                for i in range(in_off[a], in_off[a + 1]):
-                    d_in = min(d_in, _sdf(kind, obs_dims, obs_T, m, wi[i, 0], wi[i, 1], wi[i, 2]) - in_r[i])
-            else:
-                if not ok[b]:
-                    code = UNSURE
-                    continue
-                for i in range(out_off[a], out_off[a + 1]):
-                    for j in range(out_off[b], out_off[b + 1]):
-                        dx, dy, dz = wo[i, 0] - wo[j, 0], wo[i, 1] - wo[j, 1], wo[i, 2] - wo[j, 2]
-                        d_out = min(d_out, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j])
-                if d_out > hi:
-                    continue
-                for g in (a, b):
-                    if not placed[g]:
-                        _place(joint, in_off, in_c, wi, R, p, g)
-                        placed[g] = True
-                for i in range(in_off[a], in_off[a + 1]):
-                    for j in range(in_off[b], in_off[b + 1]):
-                        dx, dy, dz = wi[i, 0] - wi[j, 0], wi[i, 1] - wi[j, 1], wi[i, 2] - wi[j, 2]
-                        d_in = min(d_in, math.sqrt(dx * dx + dy * dy + dz * dz) - in_r[i] - in_r[j])
-            if d_in < lo:
+            c = _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind,
+                      obs_dims, obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, wo, wi, placed_o, placed_i)
+            if c == HIT:
                 code = HIT
                 break
-            code = UNSURE
+            if c == UNSURE:
+                code = UNSURE
         codes[n] = code
     return codes
+
+
+@njit(cache=True, error_model="numpy")
+def pair_codes(q, W, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind, obs_dims, obs_T,
+               ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, P, codes, X):  # pragma: no cover - compiled
+    """Every pair's code for one configuration ``q``, and each robot object's world pose ``X[g] = frame @ P[g]``."""
+    n_geo = joint.shape[0]
+    dof = q.shape[0]
+    R = np.empty((dof + 1, 3, 3))
+    p = np.empty((dof + 1, 3))
+    Ri = np.empty((3, 3))
+    wo = np.empty((out_c.shape[0], 3))
+    wi = np.empty((in_c.shape[0], 3))
+    placed_o = np.zeros(n_geo, dtype=np.bool_)
+    placed_i = np.zeros(n_geo, dtype=np.bool_)
+    _frames(W, q, R, p, Ri)
+    for g in range(n_geo):
+        j = joint[g]
+        for r in range(3):
+            for c in range(4):
+                X[g, r, c] = R[j, r, 0] * P[g, 0, c] + R[j, r, 1] * P[g, 1, c] + R[j, r, 2] * P[g, 2, c]
+            X[g, r, 3] += p[j, r]
+        X[g, 3, 0] = 0.0
+        X[g, 3, 1] = 0.0
+        X[g, 3, 2] = 0.0
+        X[g, 3, 3] = 1.0
+    code = FREE
+    for k in range(pairs.shape[0]):
+        c = _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind,
+                  obs_dims, obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, wo, wi, placed_o, placed_i)
+        codes[k] = c
+        if c == HIT:
+            code = HIT
+        elif c == UNSURE and code == FREE:
+            code = UNSURE
+    return code

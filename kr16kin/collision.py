@@ -1,12 +1,16 @@
 """Collision queries: the robot against itself and a :class:`kr16kin.scene.Scene`, through coal.
 
-What is checked, for a robot (its :class:`kr16kin.selfcollision.RobotGeometry`) and a scene:
+What is checked, for a robot (its :class:`kr16kin.selfcollision.RobotGeometry`: the URDF's
+``<collision>`` primitives and meshes, a mesh as its convex hull by default) and a scene:
 
 * self-collision: the link pairs the self-collision matrix keeps (adjacent, never and
   always colliding pairs skipped, :mod:`kr16kin.selfcollision`);
-* the scene: every moving robot geometry against every obstacle. Geometry fixed to the
-  base (``base_link`` on the KR 16-2) is not checked against the scene: it does not move,
-  and it is where the robot is mounted (a pedestal or floor under it would always touch).
+* the scene: every robot geometry against every obstacle, the fixed base (``base_link``)
+  included: an obstacle inside or touching the base is reported, e.g. ``("base_link",
+  "pillar")``. One exception, the robot's support: an obstacle lying wholly at or below the
+  lowest point of a fixed geometry, along the base frame's z axis (a floor or pedestal top
+  at z <= 0 under the KR 16-2's base), is not checked against that fixed geometry (it is
+  still checked against every moving link).
 
 Frames: obstacles are given in the cell frame; the scene's ``mount`` places the robot's
 base in it, and the queries place each obstacle at ``T_world_base @ inv(mount) @ pose``
@@ -17,36 +21,33 @@ Pairs are named at link level, ``("link_4", "pillar")`` or ``("link_2", "link_4"
 robot link first. Scene pairs are checked before self pairs, so the first reported pair
 names an obstacle whenever one is hit.
 
-Speed: a compiled sphere prefilter (:mod:`kr16kin.broadphase`) first settles, exactly, the
-configurations far from any contact or deep in one. A batch (``(N, 6)``) sends the rest
-in C++ through Pinocchio's ``computeCollisionsInParallel`` on a ``BroadPhaseManagerPool``
-(a dynamic AABB tree: pairs whose axis-aligned boxes do not overlap never reach the narrow
-phase; each configuration stops at its first contact), one thread. A single configuration
-goes through ``pinocchio.computeCollisions`` on the ordered pair list, also stopping at
-the first contact (and always when its pair is asked for, unless the prefilter found it
-free). All use coal's exact narrow phase (GJK/EPA or the analytic pair routines) from a
-fresh initial guess (see ``_no_cached_guess`` in :mod:`kr16kin.selfcollision`), so a batch
-answer equals the single answers.
+How: an exact sphere prefilter and broad phase (:mod:`kr16kin.broadphase`, compiled) settles
+every pair that is surely free (bounding spheres, then outer spheres, apart by more than the
+clearance) or surely colliding (an inner sphere within the clearance); coal's narrow phase
+(``coal.collide`` with ``security_margin = clearance``, GJK/EPA or the analytic routines,
+from a fresh initial guess) decides the rest, pair by pair, stopping at the first contact
+when only a verdict is asked. A batch is the single query over its rows, so batch and single
+answers are equal. Every call builds its own coal requests and transforms (per thread), so a
+:class:`kr16kin.Robot` may be shared by threads with bit-identical answers.
 
-``margin`` [m] (a clearance): a pair counts as colliding when closer than ``margin``
-(coal's ``security_margin``).
+``clearance`` [m]: a pair closer than ``clearance`` counts as colliding.
 """
 
 from __future__ import annotations
 
+import threading
 from collections import Counter
 from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .broadphase import SpherePrefilter
+from .broadphase import Prefilter, shape_spheres
 from .errors import InputError, check_flag
 from .joints import check_q
 from .scene import Scene
-from .selfcollision import RobotGeometry, _no_cached_guess, robot_geometry
+from .selfcollision import RobotGeometry, robot_geometry
 
 if TYPE_CHECKING:
     from .ik.result import IKResult
@@ -58,7 +59,9 @@ __all__ = ["Checker", "Clearance", "checker", "in_collision", "collisions", "fir
 
 Pair = tuple[str, str]
 _CACHE_SIZE = 8
-_PREFILTER_MIN = 16  # batches smaller than this skip the numpy prefilter (its fixed cost)
+#: Obstacles larger than this or further from the robot [m] are refused: coal's GJK tolerance is
+#: absolute, and a cell is not kilometres across.
+MAX_EXTENT = 1e4
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,9 @@ class Clearance:
     """:func:`distance`'s answer: the smallest distance over the checked pairs.
 
     Attributes:
-        distance: [m]; negative when the pair penetrates (its depth, for primitive pairs).
+        distance: [m]; negative when the pair penetrates (minus coal's penetration depth, EPA on
+            the convex shapes). ``distance <= 0`` exactly when :func:`in_collision` (clearance 0)
+            reports a contact.
         pair: the pair's names, robot link first.
         points: ``(2, 3)`` the nearest points on each, in the robot's base frame [m].
     """
@@ -81,158 +86,257 @@ def pair_label(pair: Pair) -> str:
     return f"{pair[0]} vs {pair[1]}"
 
 
-def _margin(margin: float) -> float:
+def _clearance(clearance: Any) -> float:
+    if isinstance(clearance, bool):
+        raise InputError(f"clearance must be a number >= 0 [m], got {clearance!r}")
     try:
-        m = float(margin)
+        m = float(clearance)
     except (TypeError, ValueError):
-        raise InputError(f"margin must be a number >= 0 [m], got {margin!r}") from None
-    if not (np.isfinite(m) and m >= 0):
-        raise InputError(f"margin must be a number >= 0 [m], got {margin!r}")
+        raise InputError(f"clearance must be a number >= 0 [m], got {clearance!r}") from None
+    if not (np.isfinite(m) and 0 <= m <= 10.0):
+        raise InputError(f"clearance must be a number in [0, 10] [m], got {clearance!r}")
     return m
 
 
-class Checker:
-    """A robot's collision geometry with a scene's obstacles and the checked pairs.
+def _z_range(geom: Any, T: NDArray[np.float64]) -> tuple[float, float]:
+    """Exact lowest and highest z of a coal shape placed at ``T``."""
+    kind = type(geom).__name__
+    R, z0 = T[:3, :3], float(T[2, 3])
+    if kind == "Box":
+        e = float(np.abs(R[2]) @ np.asarray(geom.halfSide, dtype=float))
+    elif kind == "Sphere":
+        e = float(geom.radius)
+    elif kind in ("Cylinder", "Capsule"):
+        c = abs(float(R[2, 2]))
+        r, h = float(geom.radius), float(geom.halfLength)
+        e = c * h + (r * float(np.sqrt(max(0.0, 1 - c * c))) if kind == "Cylinder" else r)
+    else:
+        V = np.array(geom.points() if hasattr(geom, "points") else geom.vertices(), dtype=float).reshape(-1, 3)
+        z = V @ R[2] + z0
+        return float(z.min()), float(z.max())
+    return z0 - e, z0 + e
 
-    Build through :func:`checker` (cached per robot, scene and margin).
+
+_SPHERES: dict[int, tuple[RobotGeometry, list[Any]]] = {}
+
+
+def _robot_spheres(rg: RobotGeometry) -> list[Any]:
+    hit = _SPHERES.get(id(rg))
+    if hit is not None and hit[0] is rg:
+        return hit[1]
+    s = [shape_spheres(o.geometry) for o in rg.model.geometryObjects]
+    _SPHERES[id(rg)] = (rg, s)
+    return s
+
+
+class Checker:
+    """A robot's collision geometry with a scene's obstacles, the checked pairs and their prefilter.
+
+    Build through :func:`checker` (cached per robot, scene and clearance). Stateless between
+    calls (coal's requests and results are per call), so one checker serves any thread.
 
     Attributes:
-        geometry: the ``pinocchio.GeometryModel`` (robot objects, then obstacles) with its pairs.
-        pairs: the name pair of each geometry pair (robot link first), scene pairs first.
+        pairs: the name pair of each checked pair (robot link first), scene pairs first.
         n_scene_pairs, n_self_pairs: how many of each.
+        clearance: [m].
     """
 
-    def __init__(self, robot: Robot, scene: Scene | None = None, margin: float = 0.0) -> None:
+    def __init__(self, robot: Robot, scene: Scene | None = None, clearance: float = 0.0) -> None:
+        import coal
+
         rg: RobotGeometry = robot_geometry(robot)
         self.robot = robot
         self.scene = scene if scene is not None else Scene()
-        self.margin = _margin(margin)
-        gm = rg.model.copy()
-        n_robot = gm.ngeoms
-        names = list(rg.links)
+        self.clearance = _clearance(clearance)
+        objs = rg.model.geometryObjects
+        n = len(objs)
+        self._n = n
         T_world = robot.T_world_base @ np.linalg.inv(self.scene.mount)
+        obs, poses = [], []
         for o in self.scene.objects:
-            gm.addGeometryObject(pin.GeometryObject(o.name, 0, 0, pin.SE3(T_world @ o.pose), o.geometry()))
-            names.append(o.name)
-        moving = [i for i in range(n_robot) if rg.joints[i] > 0]
-        scene_pairs = [(i, n_robot + k) for i in moving for k in range(len(self.scene))]
+            g = o.geometry()
+            T = T_world @ o.pose
+            c, r = shape_spheres(g)[:2]
+            far = np.abs(c @ T[:3, :3].T + T[:3, 3]).max() + r.max() if len(r) else 0.0
+            if not far <= MAX_EXTENT:
+                raise InputError(f"obstacle {o.name!r} reaches {far:.3g} m from the robot; the collision "
+                                 f"queries take obstacles within {MAX_EXTENT:g} m")
+            obs.append(g)
+            poses.append(T)
+        names = list(rg.links) + [o.name for o in self.scene.objects]
+        placements = np.array([o.placement.homogeneous for o in objs]).reshape(-1, 4, 4)
+        joints = np.array([o.parentJoint for o in objs], dtype=np.int64)
+        T_bw = robot.T_base_world
+        scene_pairs = []
+        for i in range(n):
+            zmin = None
+            if joints[i] == 0:
+                zmin = _z_range(objs[i].geometry, T_bw @ placements[i])[0]
+            for k in range(len(obs)):
+                if zmin is not None and _z_range(obs[k], T_bw @ poses[k])[1] <= zmin + 1e-9:
+                    continue  # the robot's support under its fixed base (module docstring)
+                scene_pairs.append((i, n + k))
         self_pairs = rg.self_pairs()
-        for i, j in scene_pairs + self_pairs:
-            gm.addCollisionPair(pin.CollisionPair(i, j))
-        self.geometry = gm
-        self.pairs: list[Pair] = [(names[i], names[j]) for i, j in scene_pairs + self_pairs]
+        all_pairs = scene_pairs + self_pairs
+        self.pairs: list[Pair] = [(names[i], names[j]) for i, j in all_pairs]
         self.n_scene_pairs, self.n_self_pairs = len(scene_pairs), len(self_pairs)
-        self._model = robot.model
-        self._data = robot.model.createData()
-        self._gdata = self._new_data(gm)
-        self._pool: Any = None
-        self._prefilter: SpherePrefilter | None = None
-        self._code = np.empty(1, dtype=np.int8)
-        self._T_base_world = robot.T_base_world
+        self._pair_idx = np.array(all_pairs, dtype=np.int64).reshape(-1, 2)
+        self._geoms = [o.geometry for o in objs] + obs
+        self._tls = threading.local()
+        self._obs_tf = [coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
+                        for T in poses]
+        table = robot.joint_table
+        self._angles = table.angles if table.has_mimic else None
+        # a fixed geometry against an obstacle: one verdict for every configuration, decided now
+        static = np.array([joints[i] == 0 and j >= n for i, j in all_pairs], dtype=bool)
+        X0 = placements  # joint 0 is the world: a fixed object is at its placement
+        self._static_hits = [int(k) for k in np.flatnonzero(static) if self._collide(int(k), X0, {})]
+        self._dyn = np.flatnonzero(~static)
+        self.prefilter = Prefilter([o.geometry for o in objs], joints, placements, obs,
+                                   np.array(poses).reshape(-1, 4, 4), self._pair_idx[self._dyn], table.rodrigues,
+                                   self.clearance, _robot_spheres(rg))
+        self._T_base_world = T_bw
 
-    def _new_data(self, gm: pin.GeometryModel) -> pin.GeometryData:
-        gd = gm.createData()
-        _no_cached_guess(gd)
-        for req in gd.collisionRequests:
-            req.security_margin = self.margin
-        return gd
+    # ------------------------------------------------------------------ coal, per thread
 
-    @property
-    def pool(self) -> Any:
-        """The one-thread ``BroadPhaseManagerPool`` of the batch queries (built on first use)."""
-        if self._pool is None:
-            pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(self._model, self.geometry, 1)
-            for gd in pool.getGeometryDatas():
-                _no_cached_guess(gd)
-                for req in gd.collisionRequests:
-                    req.security_margin = self.margin
-            pool.update(pool.getGeometryDatas()[0])  # re-sync the managers with the edited requests
-            self._pool = pool
-        return self._pool
+    def _coal(self) -> Any:
+        t = self._tls
+        try:
+            return t.state
+        except AttributeError:
+            import coal
+
+            req = coal.CollisionRequest()
+            req.security_margin = self.clearance
+            req.num_max_contacts = 1
+            req0 = coal.CollisionRequest()
+            req0.num_max_contacts = 1
+            dreq = coal.DistanceRequest()
+            dreq.enable_nearest_points = True
+            dreq.enable_signed_distance = True
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)
+                for r in (req, req0, dreq):
+                    r.enable_cached_gjk_guess = False
+            t.state = (coal, req, req0, dreq)
+            return t.state
+
+    def _tf(self, X: NDArray[np.float64], cache: dict[int, Any], j: int) -> Any:
+        if j >= self._n:
+            return self._obs_tf[j - self._n]
+        tf = cache.get(j)
+        if tf is None:
+            import coal
+
+            tf = cache[j] = coal.Transform3s(np.ascontiguousarray(X[j, :3, :3]), np.ascontiguousarray(X[j, :3, 3]))
+        return tf
+
+    def _collide(self, k: int, X: NDArray[np.float64], cache: dict[int, Any], req: Any = None) -> bool:
+        coal, req_c, _, _ = self._coal()
+        a, b = self._pair_idx[k]
+        res = coal.CollisionResult()
+        g = self._geoms
+        return bool(coal.collide(g[a], self._tf(X, cache, a), g[b], self._tf(X, cache, b), req or req_c, res))
+
+    def _joint_q(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self._angles(q[None])[0]) if self._angles is not None else q
+
+    def _hits(self, q: NDArray[np.float64], stop: bool) -> list[int]:
+        """Indices of the colliding pairs at ``q`` in check order (only the first with ``stop``)."""
+        out: list[int] = list(self._static_hits[:1] if stop else self._static_hits)
+        if (out and stop) or not len(self._dyn):
+            return out
+        code, pc, X = self.prefilter.pair_codes(self._joint_q(q))
+        if code == 0:
+            return out
+        cache: dict[int, Any] = {}
+        for i in np.flatnonzero(pc):
+            k = int(self._dyn[i])
+            if pc[i] == 1 or self._collide(k, X, cache):
+                out.append(k)
+                if stop:
+                    break
+        return sorted(out)
 
     # ------------------------------------------------------------------ queries
 
-    def _settled(self, q: NDArray[np.float64]) -> int:
-        """The prefilter's verdict on one configuration: 1 colliding, 0 free, 2 undecided."""
-        self._code[0] = 2
-        self.prefilter.classify_into(q[None], self._code)
-        return int(self._code[0])
-
-    def _coal_any(self, q: NDArray[np.float64]) -> bool:
-        return bool(pin.computeCollisions(self._model, self._data, self.geometry, self._gdata, q, True))
-
     def any(self, q: NDArray[np.float64]) -> bool:
-        """Whether ``q`` ``(6,)`` collides: the prefilter's verdict, else coal's (first contact stops it)."""
-        if not self.pairs:
-            return False
-        code = self._settled(q)
-        return code == 1 if code != 2 else self._coal_any(q)
+        """Whether ``q`` ``(6,)`` collides (closer than the clearance)."""
+        return bool(self._hits(q, True))
 
-    @property
-    def prefilter(self) -> SpherePrefilter:
-        """The numpy sphere prefilter of the batch queries (:mod:`kr16kin.broadphase`)."""
-        if self._prefilter is None:
-            self._prefilter = SpherePrefilter(self)
-        return self._prefilter
-
-    def batch(self, Q: NDArray[np.float64], *, prefilter: bool = True) -> NDArray[np.bool_]:
-        """``(N,)`` bool for ``(N, 6)`` configurations.
-
-        The sphere prefilter settles the configurations far from or deep in a contact; the
-        rest go through the C++ broad phase (first contact per configuration).
-        ``prefilter=False``: everything through the broad phase.
-        """
+    def batch(self, Q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """``(N,)`` bool for ``(N, 6)`` configurations: the compiled prefilter over the batch, coal on the undecided."""
+        out = np.zeros(len(Q), dtype=bool)
         if len(Q) == 0 or not self.pairs:
-            return np.zeros(len(Q), dtype=bool)
-        if not prefilter or len(Q) < _PREFILTER_MIN:
-            return self._pool_batch(Q)
-        hit, free = self.prefilter.classify(Q)
-        todo = np.flatnonzero(~(hit | free))
-        if len(todo):
-            hit[todo] = self._pool_batch(Q[todo])
-        return hit
-
-    def _pool_batch(self, Q: NDArray[np.float64]) -> NDArray[np.bool_]:
-        return np.asarray(pin.computeCollisionsInParallel(1, self.pool, np.asfortranarray(Q.T), True), dtype=bool)
+            return out
+        if self._static_hits:
+            out[:] = True
+            return out
+        if not len(self._dyn):
+            return out
+        Qj = np.ascontiguousarray(self._angles(Q) if self._angles is not None else Q, dtype=float)
+        codes = self.prefilter.classify(Qj)
+        out[codes == 1] = True
+        for i in np.flatnonzero(codes == 2):
+            out[i] = bool(self._hits(np.ascontiguousarray(Q[i]), True))
+        return out
 
     def first(self, q: NDArray[np.float64]) -> Pair | None:
         """The first colliding pair of ``q`` in check order (scene pairs first), or None."""
-        if not self.pairs or self._settled(q) == 0 or not self._coal_any(q):
-            return None
-        for k, r in enumerate(self._gdata.collisionResults):
-            if r.isCollision():
-                return self.pairs[k]
-        raise AssertionError("pinocchio reported a collision but no pair holds one")  # pragma: no cover
+        h = self._hits(q, True)
+        return self.pairs[h[0]] if h else None
 
     def all(self, q: NDArray[np.float64]) -> list[Pair]:
         """Every colliding link/obstacle pair of ``q`` (each once, in check order)."""
-        if not self.pairs:
-            return []
-        pin.computeCollisions(self._model, self._data, self.geometry, self._gdata, q, False)
-        hits = [self.pairs[k] for k, r in enumerate(self._gdata.collisionResults) if r.isCollision()]
-        return list(dict.fromkeys(hits))
+        return list(dict.fromkeys(self.pairs[k] for k in self._hits(q, False)))
 
     def distance(self, q: NDArray[np.float64]) -> Clearance:
-        """The smallest distance over the checked pairs at ``q``."""
+        """The smallest signed distance over the checked pairs at ``q`` (clearance not applied)."""
         if not self.pairs:
             raise InputError("no pair to measure: the scene is empty and every self-collision pair is disabled")
-        k = int(pin.computeDistances(self._model, self._data, self.geometry, self._gdata, q))
-        r = self._gdata.distanceResults[k]
-        P = np.array([r.getNearestPoint1(), r.getNearestPoint2()])
-        P = P @ self._T_base_world[:3, :3].T + self._T_base_world[:3, 3]
-        return Clearance(float(r.min_distance), self.pairs[k], P)
+        coal, _, req0, dreq = self._coal()
+        _, _, X = self.prefilter.pair_codes(self._joint_q(q))
+        pf, n = self.prefilter, self._n
+        A, B = self._pair_idx[:, 0], self._pair_idx[:, 1]
+        ca = np.einsum("kij,kj->ki", X[A, :3, :3], pf.bound_c[A]) + X[A, :3, 3]
+        rb = np.where(B >= n, pf.ob_br[np.maximum(B - n, 0)], pf.bound_r[np.minimum(B, n - 1)])
+        cb = np.where((B >= n)[:, None], pf.ob_bc[np.maximum(B - n, 0)],
+                      np.einsum("kij,kj->ki", X[np.minimum(B, n - 1), :3, :3], pf.bound_c[np.minimum(B, n - 1)])
+                      + X[np.minimum(B, n - 1), :3, 3])
+        lb = np.linalg.norm(ca - cb, axis=1) - pf.bound_r[A] - rb  # exact lower bounds
+        cache: dict[int, Any] = {}
+        best, best_k, best_P = np.inf, -1, np.zeros((2, 3))
+        g = self._geoms
+        for k in np.argsort(lb, kind="stable"):
+            if lb[k] > best:
+                break
+            a, b = self._pair_idx[k]
+            res = coal.DistanceResult()
+            ta, tb = self._tf(X, cache, a), self._tf(X, cache, b)
+            d = float(coal.distance(g[a], ta, g[b], tb, dreq, res))
+            if d < 1e-5:  # reconcile with the collision verdict near contact
+                hit = bool(coal.collide(g[a], ta, g[b], tb, req0, coal.CollisionResult()))
+                d = min(d, 0.0) if hit else max(d, 0.0)
+            if d < best:
+                best, best_k = d, int(k)
+                best_P = np.array([res.getNearestPoint1(), res.getNearestPoint2()])
+        P = best_P @ self._T_base_world[:3, :3].T + self._T_base_world[:3, 3]
+        return Clearance(best, self.pairs[best_k], P)
 
 
-def checker(robot: Robot, scene: Scene | None = None, margin: float = 0.0) -> Checker:
+def checker(robot: Robot, scene: Scene | None = None, clearance: float = 0.0) -> Checker:
     """The :class:`Checker` of ``robot`` in ``scene`` (None: self-collision only), cached on the robot.
 
     Raises:
         CollisionGeometryError: the robot's URDF has no usable collision geometry.
-        InputError: ``scene`` is not a :class:`Scene`, or a negative ``margin``.
+        InputError: ``scene`` is not a :class:`Scene`, a bad ``clearance``, an obstacle beyond
+            :data:`MAX_EXTENT`.
     """
     if scene is not None and not isinstance(scene, Scene):
         raise InputError(f"scene must be a kr16kin.scene.Scene or None, got {type(scene).__name__}")
-    m = _margin(margin)
+    m = _clearance(clearance)
     cache: dict[tuple[int, float], tuple[Any, Checker]] = robot.collision_checkers
     key = (id(scene), m)
     hit = cache.get(key)
@@ -240,10 +344,9 @@ def checker(robot: Robot, scene: Scene | None = None, margin: float = 0.0) -> Ch
         return hit[1]
     c = Checker(robot, scene, m)
     if len(cache) >= _CACHE_SIZE:
-        cache.pop(next(iter(cache)))
+        cache.pop(next(iter(cache)), None)
     cache[key] = (scene, c)
     return c
-
 
 def _q(robot: Robot, q: ArrayLike, single: bool = False) -> NDArray[np.float64]:
     a = check_q(q, robot.dof)
@@ -253,35 +356,45 @@ def _q(robot: Robot, q: ArrayLike, single: bool = False) -> NDArray[np.float64]:
 
 
 def in_collision(robot: Robot, q: ArrayLike, scene: Scene | None = None, *,
-                 margin: float = 0.0) -> bool | NDArray[np.bool_]:
+                 clearance: float = 0.0) -> bool | NDArray[np.bool_]:
     """Whether ``q`` collides: ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool. Self-collision always counts.
 
+    Closer than ``clearance`` [m] counts as colliding.
+
     Raises:
-        InputError: malformed ``q``, ``scene`` or ``margin``.
+        InputError: malformed ``q``, ``scene`` or ``clearance``.
         CollisionGeometryError: the robot has no collision geometry.
     """
     a = _q(robot, q)
-    c = checker(robot, scene, margin)
+    c = checker(robot, scene, clearance)
     return c.any(a) if a.ndim == 1 else c.batch(np.ascontiguousarray(a))
 
 
-def collisions(robot: Robot, q: ArrayLike, scene: Scene | None = None, *, margin: float = 0.0) -> list[Pair]:
-    """Every colliding pair at ``q`` ``(6,)``, by name (robot link first); ``[]`` when free."""
-    return checker(robot, scene, margin).all(_q(robot, q, True))
+def collisions(robot: Robot, q: ArrayLike, scene: Scene | None = None, *, clearance: float = 0.0) -> list[Pair]:
+    """Every pair at ``q`` ``(6,)`` closer than ``clearance`` [m], by name (robot link first); ``[]`` when free."""
+    return checker(robot, scene, clearance).all(_q(robot, q, True))
 
 
-def first_collision(robot: Robot, q: ArrayLike, scene: Scene | None = None, *, margin: float = 0.0) -> Pair | None:
-    """The first colliding pair at ``q`` ``(6,)`` (an obstacle pair when there is one), or None."""
-    return checker(robot, scene, margin).first(_q(robot, q, True))
+def first_collision(robot: Robot, q: ArrayLike, scene: Scene | None = None, *,
+                    clearance: float = 0.0) -> Pair | None:
+    """The first pair at ``q`` ``(6,)`` closer than ``clearance`` (an obstacle pair when there is one), or None."""
+    return checker(robot, scene, clearance).first(_q(robot, q, True))
 
 
 def distance(robot: Robot, q: ArrayLike, scene: Scene | None = None) -> Clearance:
-    """The smallest distance at ``q`` ``(6,)`` over the checked pairs, its pair and nearest points."""
+    """The smallest signed distance at ``q`` ``(6,)`` over the checked pairs, its pair and nearest points.
+
+    Negative when penetrating (coal's EPA depth on the convex shapes); never more than the
+    real distance (pairs are skipped only when an exact lower bound exceeds the best found).
+
+    Raises:
+        InputError: malformed ``q`` or ``scene``, or nothing to measure (empty scene, no self pair).
+    """
     return checker(robot, scene).distance(_q(robot, q, True))
 
 
 def flag_ik(robot: Robot, result: IKResult, scene: Scene | None = None, collision_free: bool = False, *,
-            margin: float = 0.0) -> IKResult:
+            clearance: float = 0.0) -> IKResult:
     """``result`` with :attr:`IKResult.collisions` filled in (the first colliding pair per solution).
 
     The one place where every solver's answer is checked (:meth:`kr16kin.Robot.ik` calls it
@@ -290,10 +403,10 @@ def flag_ik(robot: Robot, result: IKResult, scene: Scene | None = None, collisio
     also needs a solution left.
 
     Raises:
-        InputError: ``collision_free`` not a bool, a bad scene or margin.
+        InputError: ``collision_free`` not a bool, a bad scene or clearance.
     """
     check_flag(collision_free, "collision_free")
-    c = checker(robot, scene, margin)
+    c = checker(robot, scene, clearance)
     cols = tuple(c.first(q) for q in result.solutions)
     out = replace(result, collisions=cols)
     if not collision_free:
@@ -331,7 +444,7 @@ def collision_objective(robot: Robot, fitness: Any, scene: Scene | None = None, 
         return fitness(X) + penalty * c.batch(np.ascontiguousarray(X))
 
     def free(q: NDArray[np.float64]) -> bool:
-        return not c.any(np.asarray(q, dtype=float))
+        return not c.any(np.ascontiguousarray(q, dtype=float))
 
     return f, free
 
@@ -352,8 +465,8 @@ class TrajectoryCollision:
         return f"collision at t = {self.time:.3f} s: {pair_label(self.pair)} ({self.count} colliding samples)"
 
 
-def first_collision_along(robot: Robot, t: ArrayLike, Q: ArrayLike, scene: Scene | None = None) \
-        -> TrajectoryCollision | None:
+def first_collision_along(robot: Robot, t: ArrayLike, Q: ArrayLike, scene: Scene | None = None, *,
+                          clearance: float = 0.0) -> TrajectoryCollision | None:
     """The first of the ``(M, 6)`` samples ``Q`` (at times ``t`` ``(M,)``) that collides, or None.
 
     One batched query over all samples, then the pair of the first colliding one.
@@ -365,7 +478,7 @@ def first_collision_along(robot: Robot, t: ArrayLike, Q: ArrayLike, scene: Scene
     ta = np.asarray(t, dtype=float).ravel()
     if len(ta) != len(Qa):
         raise InputError(f"t has {len(ta)} times for {len(Qa)} configurations")
-    c = checker(robot, scene)
+    c = checker(robot, scene, clearance)
     hit = c.batch(np.ascontiguousarray(Qa))
     if not hit.any():
         return None

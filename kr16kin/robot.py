@@ -110,7 +110,13 @@ class Robot:
         tip: str | None = None,
         tool: Any = None,
         package_dirs: list[str] | None = None,
+        collision_meshes: Literal["hull", "exact"] = "hull",
     ) -> None:
+        if collision_meshes not in ("hull", "exact"):
+            raise InputError(f"collision_meshes must be 'hull' or 'exact', got {collision_meshes!r}")
+        #: How collision meshes are checked: ``"hull"`` their convex hull (default, never optimistic),
+        #: ``"exact"`` the triangle surface (a BVH; an obstacle wholly inside is not a contact).
+        self.collision_meshes = collision_meshes
         where = str(path) if path is not None else "<string>"
         c: Chain = load_chain(urdf_text, where=where, base=base, tip=tip)
         self._chain = c
@@ -145,7 +151,7 @@ class Robot:
     def __reduce__(self) -> tuple[Any, ...]:
         # rebuilt from its URDF text: Pinocchio data and thread-local scratch are not pickled
         return (_rebuild, (self._chain.xml, self.urdf_path, self.base_link, self.tip_link, np.array(self.tool),
-                           self.package_dirs))
+                           self.package_dirs, self.collision_meshes))
 
     # ---------------------------------------------------------------- constructors
 
@@ -164,6 +170,7 @@ class Robot:
         *,
         tool: Any = None,
         package_dirs: list[str] | None = None,
+        collision_meshes: Literal["hull", "exact"] = "hull",
     ) -> Robot:
         """Load the 6R chain of a URDF file.
 
@@ -172,7 +179,11 @@ class Robot:
             base, tip: link names of the chain's ends. ``None`` picks the root link and the
                 leaf with 6 revolute joints above it (``tool0``, ``flange``, ``ee_link`` preferred).
             tool: optional 4x4 tool transform from the tip link to the tool centre point.
-            package_dirs: where ``package://`` meshes are looked for (viewer only).
+            package_dirs: where ``package://`` meshes are looked for (``dir/pkg/...``, or ``dir/...``
+                when ``dir`` is the package; :func:`kr16kin.meshes.resolve`); relative mesh paths
+                are taken from the URDF's folder, then these. Default: the URDF's folder.
+            collision_meshes: ``"hull"`` (default): each collision mesh is checked as its convex
+                hull, a solid (never optimistic); ``"exact"``: as its triangle surface (a BVH).
 
         Raises:
             URDFError: the file is missing or unusable (see :mod:`kr16kin.chain` for the checks).
@@ -183,7 +194,8 @@ class Robot:
             text = p.read_bytes()  # decoded by the XML parser, which honours a declared encoding
         except OSError as exc:
             raise URDFError(p, f"cannot read file ({exc.strerror or exc})") from None
-        return cls(text, path=p, base=base, tip=tip, tool=tool, package_dirs=package_dirs)
+        return cls(text, path=p, base=base, tip=tip, tool=tool, package_dirs=package_dirs,
+                   collision_meshes=collision_meshes)
 
     @classmethod
     def from_dh(cls, a: ArrayLike, alpha: ArrayLike, d: ArrayLike, theta: ArrayLike | None = None, *,
@@ -225,7 +237,7 @@ class Robot:
     def with_tool(self, tool: Any) -> Robot:
         """A copy of this robot whose TCP is ``tip @ tool``."""
         return Robot(self._chain.xml, path=self.urdf_path, base=self.base_link, tip=self.tip_link,
-                     tool=tool, package_dirs=self.package_dirs)
+                     tool=tool, package_dirs=self.package_dirs, collision_meshes=self.collision_meshes)
 
     # ---------------------------------------------------------------- properties
 
@@ -327,24 +339,77 @@ class Robot:
         """The URDF's visual geometry for :attr:`model` (reduced like it), built on each call.
 
         Raises:
-            URDFError: a mesh is missing or is not a mesh (Pinocchio's C++ message, without its preamble).
+            URDFError: a mesh is missing or is not a mesh (named, with the folders searched).
         """
         return self._geometry(pin.GeometryType.VISUAL)
 
     def collision_model(self) -> pin.GeometryModel:
-        """The URDF's collision geometry for :attr:`model` (reduced like it), built on each call."""
+        """The URDF's collision geometry for :attr:`model` (reduced like it), built on each call.
+
+        Primitives as the URDF gives them; each mesh (``package://``, ``file://``, absolute or
+        relative to the URDF, :func:`kr16kin.meshes.resolve`) loaded and validated by
+        :func:`kr16kin.meshes.load`, as its convex hull (a solid; :attr:`collision_meshes`
+        ``"hull"``, the default) or its exact triangle surface (``"exact"``, a BVH).
+
+        Raises:
+            URDFError: a mesh is missing, unreadable or invalid (the file named, with the
+                folders searched or the reason).
+        """
         return self._geometry(pin.GeometryType.COLLISION)
 
+    def _resolved_xml(self, kind: pin.GeometryType) -> tuple[str, list[tuple[Path, NDArray[np.float64]]]]:
+        """The URDF text with every mesh of ``kind`` given by its resolved absolute path, and those meshes."""
+        import xml.etree.ElementTree as ET
+
+        from .meshes import resolve
+
+        tag = "collision" if kind == pin.GeometryType.COLLISION else "visual"
+        where = str(self.urdf_path) if self.urdf_path else "<string>"
+        root = ET.fromstring(self._chain.xml)
+        base_dir = self.urdf_path.parent if self.urdf_path is not None else None
+        found: list[tuple[Path, NDArray[np.float64]]] = []
+        for el in root.iter(tag):
+            for mesh in el.iter("mesh"):
+                name = mesh.get("filename")
+                if not name:
+                    raise URDFError(where, f"a <{tag}> <mesh> has no filename")
+                p = resolve(name, base_dir=base_dir, package_dirs=self.package_dirs, where=where).resolve()
+                mesh.set("filename", str(p))
+                try:
+                    sc = np.array([float(x) for x in (mesh.get("scale") or "1 1 1").split()])
+                except ValueError:
+                    sc = np.zeros(0)
+                if sc.shape != (3,) or not np.all(np.isfinite(sc)) or np.any(sc == 0):
+                    raise URDFError(where, f"mesh {name!r} has scale {mesh.get('scale')!r}; expected 3 non-zero numbers")
+                found.append((p, sc))
+        return ET.tostring(root, encoding="unicode"), found
+
     def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
+        from .errors import InputError as _InputError
+        from .meshes import load
+
         c = self._chain
+        where = str(self.urdf_path) if self.urdf_path else "<string>"
+        xml, found = self._resolved_xml(kind)
+        loaded = {}
+        if kind == pin.GeometryType.COLLISION:
+            for p, sc in found:  # validated before Pinocchio's loader sees them
+                try:
+                    loaded[str(p)] = load(p, sc, what="collision mesh")
+                except _InputError as exc:
+                    raise URDFError(where, str(exc)) from None
         try:
-            geom = pin.buildGeomFromUrdfString(c.full_model, c.xml, kind, package_dirs=self.package_dirs)
-        except (ValueError, RuntimeError) as exc:  # Pinocchio/coal: a mesh missing, or not a mesh
-            raise URDFError(self.urdf_path or "<string>", f"its {str(kind).rsplit('.', 1)[-1].lower()} geometry cannot "
-                            f"be loaded: {_mesh_reason(exc)} (mesh folders searched: "
-                            f"{', '.join(self.package_dirs) or 'none'})") from None
+            geom = pin.buildGeomFromUrdfString(c.full_model, xml, kind, package_dirs=self.package_dirs)
+        except (ValueError, RuntimeError) as exc:  # Pinocchio/coal: a mesh that is not a mesh
+            raise URDFError(where, f"its {str(kind).rsplit('.', 1)[-1].lower()} geometry cannot "
+                            f"be loaded: {_mesh_reason(exc)}") from None
         if c.locked:
             _, geom = pin.buildReducedModel(c.full_model, geom, list(c.locked), pin.neutral(c.full_model))
+        if kind == pin.GeometryType.COLLISION:
+            for o in geom.geometryObjects:
+                m = loaded.get(str(o.meshPath)) if o.meshPath else None
+                if m is not None:
+                    o.geometry = m.bvh if self.collision_meshes == "exact" else m.hull
         return geom
 
     # ---------------------------------------------------------------- limits
@@ -550,19 +615,19 @@ class Robot:
 
     # ---------------------------------------------------------------- collisions (kr16kin.collision)
 
-    def in_collision(self, q: ArrayLike, scene: Any = None) -> bool | NDArray[np.bool_]:
-        """Whether ``q`` collides with itself or ``scene``: ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool.
+    def in_collision(self, q: ArrayLike, scene: Any = None, *, clearance: float = 0.0) -> bool | NDArray[np.bool_]:
+        """Whether ``q`` collides with itself or ``scene`` (closer than ``clearance`` [m] counts):
+        ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool. See :func:`kr16kin.collision.in_collision`."""
+        return _collision().in_collision(self, q, scene, clearance=clearance)
 
-        See :func:`kr16kin.collision.in_collision`.
-        """
-        return _collision().in_collision(self, q, scene)
-
-    def collisions(self, q: ArrayLike, scene: Any = None) -> list[tuple[str, str]]:
-        """Every colliding pair at ``q`` by name, e.g. ``[("link_3", "table")]`` (:func:`kr16kin.collision.collisions`)."""
-        return _collision().collisions(self, q, scene)
+    def collisions(self, q: ArrayLike, scene: Any = None, *, clearance: float = 0.0) -> list[tuple[str, str]]:
+        """Every pair closer than ``clearance`` [m] at ``q`` by name, e.g. ``[("link_3", "table")]``
+        (:func:`kr16kin.collision.collisions`)."""
+        return _collision().collisions(self, q, scene, clearance=clearance)
 
     def distance(self, q: ArrayLike, scene: Any = None) -> Any:
-        """Smallest distance [m] at ``q``, its pair and nearest points (:func:`kr16kin.collision.distance`)."""
+        """Smallest signed distance [m] at ``q`` (negative: penetration depth), its pair and nearest
+        points (:func:`kr16kin.collision.distance`)."""
         return _collision().distance(self, q, scene)
 
     def ik_kuka(self, x: float, y: float, z: float, a: float, b: float, c: float, s: int | str, t: int | str, *,
@@ -618,5 +683,6 @@ def _collision() -> Any:
 
 
 def _rebuild(xml: str, path: Path | None, base: str, tip: str, tool: NDArray[np.float64],
-             package_dirs: list[str]) -> Robot:
-    return Robot(xml, path=path, base=base, tip=tip, tool=tool, package_dirs=package_dirs)
+             package_dirs: list[str], collision_meshes: Literal["hull", "exact"] = "hull") -> Robot:
+    return Robot(xml, path=path, base=base, tip=tip, tool=tool, package_dirs=package_dirs,
+                 collision_meshes=collision_meshes)
