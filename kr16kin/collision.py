@@ -154,15 +154,8 @@ class Checker:
         T_world = robot.T_world_base @ np.linalg.inv(self.scene.mount)
         obs, poses = [], []
         for o in self.scene.objects:
-            g = o.geometry()
-            T = T_world @ o.pose
-            c, r = shape_spheres(g)[:2]
-            far = np.abs(c @ T[:3, :3].T + T[:3, 3]).max() + r.max() if len(r) else 0.0
-            if not far <= MAX_EXTENT:
-                raise InputError(f"obstacle {o.name!r} reaches {far:.3g} m from the robot; the collision "
-                                 f"queries take obstacles within {MAX_EXTENT:g} m")
-            obs.append(g)
-            poses.append(T)
+            obs.append(o.geometry())
+            poses.append(T_world @ o.pose)
         names = list(rg.links) + [o.name for o in self.scene.objects]
         placements = np.array([o.placement.homogeneous for o in objs]).reshape(-1, 4, 4)
         joints = np.array([o.parentJoint for o in objs], dtype=np.int64)
@@ -195,6 +188,13 @@ class Checker:
         self.prefilter = Prefilter([o.geometry for o in objs], joints, placements, obs,
                                    np.array(poses).reshape(-1, 4, 4), self._pair_idx[self._dyn], table.rodrigues,
                                    self.clearance, _robot_spheres(rg))
+        pf = self.prefilter
+        far = np.abs(pf.ob_bc).max(axis=1) + pf.ob_br if len(obs) else np.zeros(0)
+        bad = np.flatnonzero(~(far <= MAX_EXTENT))
+        if len(bad):
+            o = self.scene.objects[int(bad[0])]
+            raise InputError(f"obstacle {o.name!r} reaches {far[bad[0]]:.3g} m from the robot; the collision "
+                             f"queries take obstacles within {MAX_EXTENT:g} m")
         self._T_base_world = T_bw
 
     # ------------------------------------------------------------------ coal, per thread
@@ -212,7 +212,6 @@ class Checker:
             req0 = coal.CollisionRequest()
             req0.num_max_contacts = 1
             dreq = coal.DistanceRequest()
-            dreq.enable_nearest_points = True
             dreq.enable_signed_distance = True
             import warnings
 
