@@ -300,8 +300,9 @@ class Checker:
         pf, n = self.prefilter, self._n
         A, B = self._pair_idx[:, 0], self._pair_idx[:, 1]
         ca = np.einsum("kij,kj->ki", X[A, :3, :3], pf.bound_c[A]) + X[A, :3, 3]
-        rb = np.where(B >= n, pf.ob_br[np.maximum(B - n, 0)], pf.bound_r[np.minimum(B, n - 1)])
-        cb = np.where((B >= n)[:, None], pf.ob_bc[np.maximum(B - n, 0)],
+        ob_br, ob_bc = np.append(pf.ob_br, 0.0), np.vstack([pf.ob_bc, np.zeros((1, 3))])
+        rb = np.where(B >= n, ob_br[np.maximum(B - n, 0)], pf.bound_r[np.minimum(B, n - 1)])
+        cb = np.where((B >= n)[:, None], ob_bc[np.maximum(B - n, 0)],
                       np.einsum("kij,kj->ki", X[np.minimum(B, n - 1), :3, :3], pf.bound_c[np.minimum(B, n - 1)])
                       + X[np.minimum(B, n - 1), :3, 3])
         lb = np.linalg.norm(ca - cb, axis=1) - pf.bound_r[A] - rb  # exact lower bounds

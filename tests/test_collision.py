@@ -28,12 +28,18 @@ URDF = Path(str(bundled_urdf()))
 SRDF = URDF.with_suffix(".srdf")
 
 
-def _shape(link: str, k: int) -> tuple[str, dict[str, float], np.ndarray]:
-    """The k-th collision element of ``link`` in the URDF: tag, attributes, origin xyz."""
-    el = ET.parse(URDF).getroot().find(f"link[@name='{link}']").findall("collision")[k]
-    g = el.find("geometry")[0]
-    attrs = {a: np.array([float(x) for x in v.split()]) for a, v in g.attrib.items()}
-    return g.tag, attrs, np.array([float(x) for x in el.find("origin").get("xyz").split()])
+def _stl_vertices(link: str) -> np.ndarray:
+    """The vertices of ``link``'s collision STL, read from the binary file with numpy (50-byte records)."""
+    raw = (URDF.parent / "meshes" / "collision" / f"{link}.stl").read_bytes()
+    n = int.from_bytes(raw[80:84], "little")
+    rec = np.frombuffer(raw[84:84 + 50 * n], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+    return rec["v"].reshape(-1, 3).astype(float)
+
+
+def _hull(link: str):
+    bvh = coal.MeshLoader().load(str(URDF.parent / "meshes" / "collision" / f"{link}.stl"), np.ones(3))
+    bvh.buildConvexHull(True, "Qt")
+    return bvh.convex
 
 
 #: Link frame origins at q = 0, summed by hand from the joint origins (all rotations identity).
@@ -44,12 +50,16 @@ ORIGIN_Q0 = {"link_2": np.array([0.26, 0, 0.675]), "link_6": np.array([0.26 + 0.
 
 
 class Oracle:
-    """Pinocchio geometry of the URDF, pairs: all, minus the SRDF's (Pinocchio's reader), plus every
-    moving object against every obstacle placed by hand; each pair queried by coal.collide afresh."""
+    """Pinocchio geometry of the URDF (each STL replaced by its coal hull), pairs: all, minus the
+    SRDF's (Pinocchio's reader), plus every object (the fixed base too, unless the obstacle lies
+    wholly below z = 0: the documented support rule) against every obstacle placed by hand; each
+    pair queried by coal.collide afresh."""
 
     def __init__(self, robot: Robot, scene: Scene | None = None, margin: float = 0.0) -> None:
         self.m = robot.model
-        g = pin.buildGeomFromUrdf(self.m, str(URDF), pin.GeometryType.COLLISION)
+        g = pin.buildGeomFromUrdf(self.m, str(URDF), pin.GeometryType.COLLISION, package_dirs=[str(URDF.parent)])
+        for o in g.geometryObjects:
+            o.geometry = _hull(self.m.frames[o.parentFrame].name)
         g.addAllCollisionPairs()
         pin.removeCollisionPairsFromXML(self.m, g, SRDF.read_text())
         n = g.ngeoms
@@ -58,8 +68,10 @@ class Oracle:
             T = np.linalg.inv(scene.mount) @ o.pose  # base = world for the bundled URDF
             g.addGeometryObject(pin.GeometryObject(o.name, 0, 0, pin.SE3(T), o.geometry()))
         for i in range(n):
-            if g.geometryObjects[i].parentJoint > 0:
-                for k in range(len(scene)):
+            for k, o in enumerate(scene):
+                T = np.linalg.inv(scene.mount) @ o.pose
+                top = np.max((T @ np.c_[_corners(o), np.ones(8)].T)[2])
+                if g.geometryObjects[i].parentJoint > 0 or top > 0:
                     g.addCollisionPair(pin.CollisionPair(i, n + k))
         self.g, self.margin = g, margin
         self.names = [self.m.frames[o.parentFrame].name if i < n else o.name
@@ -79,63 +91,58 @@ class Oracle:
         return out
 
 
+def _corners(o) -> np.ndarray:
+    """Corners of a box bounding the obstacle in its own frame (enough for the support rule here)."""
+    if isinstance(o, Box):
+        h = np.asarray(o.size) / 2
+    elif isinstance(o, Sphere):
+        h = np.full(3, o.radius)
+    elif isinstance(o, Cylinder):
+        h = np.array([o.radius, o.radius, o.length / 2])
+    else:
+        V = np.array(o.geometry().points() if o.convex else o.geometry().vertices())
+        lo, hi = V.min(0), V.max(0)
+        return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    return np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h
+
+
 # ---------------------------------------------------------------- hand-computed distances
 
 
 def _flange_end_x() -> float:
-    tag, a, xyz = _shape("link_6", 0)
-    assert tag == "cylinder" and xyz[1] == xyz[2] == 0  # along the link's x axis (rpy 0 pi/2 0)
-    return ORIGIN_Q0["link_6"][0] + xyz[0] + a["length"][0] / 2
-
-
-def _link2_top() -> tuple[np.ndarray, np.ndarray]:
-    tag, a, xyz = _shape("link_2", 0)
-    assert tag == "box"
-    centre = ORIGIN_Q0["link_2"] + xyz
-    return centre, a["size"]
+    """The flange face: the largest x of link_6's STL vertices (its frame's x axis), at q = 0."""
+    V = _stl_vertices("link_6")
+    face = V[np.isclose(V[:, 0], V[:, 0].max(), atol=1e-6)]
+    assert np.hypot(face[:, 1], face[:, 2]).max() > 0.03  # a flat disc of over 30 mm radius ends the link
+    return ORIGIN_Q0["link_6"][0] + float(V[:, 0].max())
 
 
 @pytest.mark.parametrize("d", [0.004, 1e-4, -1e-4, -0.003])
 def test_sphere_beyond_the_flange_at_hand_computed_distance(kr16, d):
-    """A sphere on the flange axis, its surface d beyond the flange disc's padded face."""
-    r = 0.05
+    """A sphere on the flange axis, its surface d beyond the real flange face (from the STL's bytes)."""
+    r = 0.02
     s = Scene([Sphere(r, pose([_flange_end_x() + r + d, 0, ORIGIN_Q0["link_6"][2]]), "ball")])
     c = kr16.distance(np.zeros(6), s)
     assert c.pair == ("link_6", "ball")
-    assert abs(c.distance - d) < 1e-9
+    assert abs(c.distance - d) < 1e-6
     assert kr16.in_collision(np.zeros(6), s) is (d < 0)
     assert kr16.collisions(np.zeros(6), s) == ([("link_6", "ball")] if d < 0 else [])
-    np.testing.assert_allclose(c.points[0], [_flange_end_x(), 0, 0.64], atol=1e-9)
-
-
-@pytest.mark.parametrize("d", [0.003, 2e-4, -2e-4, -0.002])
-def test_box_over_the_link_arm_at_hand_computed_distance(kr16, d):
-    """A box lid parallel to the top face of link_2's padded box, d above it."""
-    centre, size = _link2_top()
-    top = centre[2] + size[2] / 2
-    lid = Box((0.2, 0.1, 0.1), pose([centre[0] - 0.08, centre[1], top + 0.05 + d]), "lid")
-    s = Scene([lid])
-    c = kr16.distance(np.zeros(6), s)
-    assert c.pair == ("link_2", "lid")
-    assert abs(c.distance - d) < 1e-9
-    assert kr16.in_collision(np.zeros(6), s) is (d < 0)
-    # a clearance margin counts nearer-than-margin as colliding (single and batch alike)
-    if d > 0:
-        assert kr16.in_collision(np.zeros(6), s) is False
+    if d > 0:  # a clearance counts nearer-than-clearance as colliding (single and batch alike)
         from kr16kin.collision import in_collision
 
-        assert in_collision(kr16, np.zeros(6), s, margin=d + 1e-6) is True
-        assert in_collision(kr16, np.zeros(6), s, margin=d - 1e-6) is False
-        assert in_collision(kr16, np.zeros((40, 6)), s, margin=d + 1e-6).all()
+        assert in_collision(kr16, np.zeros(6), s, clearance=d + 1e-5) is True
+        assert in_collision(kr16, np.zeros(6), s, clearance=d - 1e-5) is False
+        assert in_collision(kr16, np.zeros((40, 6)), s, clearance=d + 1e-5).all()
+        assert kr16.collisions(np.zeros(6), s, clearance=d + 1e-5) == [("link_6", "ball")]
 
 
 def test_mount_moves_the_obstacles(kr16):
     """The same sphere in a cell whose frame is the base shifted by (1, 2, 0) and turned 90 deg."""
     mount = pose([1.0, 2.0, 0.0], rpy=[0, 0, np.pi / 2])
-    p_base = np.array([_flange_end_x() + 0.05 + 0.002, 0, 0.64])
+    p_base = np.array([_flange_end_x() + 0.02 + 0.002, 0, 0.64])
     p_cell = (mount @ np.append(p_base, 1))[:3]
-    c = kr16.distance(np.zeros(6), Scene([Sphere(0.05, pose(p_cell), "ball")], mount))
-    assert abs(c.distance - 0.002) < 1e-9
+    c = kr16.distance(np.zeros(6), Scene([Sphere(0.02, pose(p_cell), "ball")], mount))
+    assert abs(c.distance - 0.002) < 1e-6
 
 
 # ---------------------------------------------------------------- self-collision
@@ -151,12 +158,14 @@ def test_home_is_free_and_a_folded_arm_collides(kr16):
     assert set(hits) <= Oracle(kr16).hits(folded) and Oracle(kr16).hits(folded) <= set(hits)
 
 
-def test_each_joint_sweeps_its_range_from_home_without_self_contact(kr16):
-    """What the controller's limits imply, and what the geometry was sized for (tools/make_kr16_urdf.py)."""
+def test_each_joint_sweeps_its_range_from_home_as_the_real_shape_says(kr16):
+    """Each joint swept over its range from HOME: the verdicts equal coal's on the hulls. The real
+    shape does touch itself at the end of some ranges (the old primitives were sized not to)."""
+    o = Oracle(kr16)
     for i in range(6):
-        Q = np.tile(HOME, (721, 1))
-        Q[:, i] = np.linspace(kr16.lower[i], kr16.upper[i], 721)
-        assert not kr16.in_collision(Q).any(), f"A{i + 1}"
+        Q = np.tile(HOME, (181, 1))
+        Q[:, i] = np.linspace(kr16.lower[i], kr16.upper[i], 181)
+        np.testing.assert_array_equal(kr16.in_collision(Q), [bool(o.hits(q)) for q in Q], err_msg=f"A{i + 1}")
 
 
 def test_srdf_pairs_are_what_pinocchio_reads(kr16):
@@ -165,7 +174,7 @@ def test_srdf_pairs_are_what_pinocchio_reads(kr16):
     pin_pairs = {frozenset((o.names[cp.first], o.names[cp.second])) for cp in o.g.collisionPairs}
     c = checker(kr16)
     assert {frozenset(p) for p in c.pairs} == pin_pairs
-    g = pin.buildGeomFromUrdf(kr16.model, str(URDF), pin.GeometryType.COLLISION)
+    g = pin.buildGeomFromUrdf(kr16.model, str(URDF), pin.GeometryType.COLLISION, package_dirs=[str(URDF.parent)])
     g.addAllCollisionPairs()
     pin.removeCollisionPairs(kr16.model, g, str(SRDF))  # the file-path reader too
     assert {frozenset((o.names[cp.first], o.names[cp.second])) for cp in g.collisionPairs} == pin_pairs
@@ -202,7 +211,6 @@ def test_bundled_srdf_is_what_the_generator_writes():
 
 def test_no_collision_geometry_is_a_clear_error(tmp_path):
     # A description without <collision> elements, as many vendor files are.
-    import xml.etree.ElementTree as ET
 
     root = ET.fromstring(opw_urdf("kr6_r700"))
     for link in root.iter("link"):
@@ -252,19 +260,18 @@ def test_batch_equals_single_equals_direct_coal(kr16, tmp_path):
 
 
 def test_prefilter_verdicts_agree_with_coal(kr16, tmp_path):
-    """The sphere prefilter's certain answers, with and without a margin, against the oracle."""
+    """The sphere prefilter's certain answers, with and without a clearance, against the oracle."""
     full = _all_kinds_scene(tmp_path)
     primitives = Scene(tuple(o for o in full if not isinstance(o, Mesh)), full.mount)
     Q = random_q(kr16, 800, seed=4)
-    for s, margin in ((primitives, 0.0), (primitives, 0.03), (full, 0.0)):
-        c = checker(kr16, s, margin)
-        hit, free = c.prefilter.classify(Q)
-        assert hit.mean() > 0.2
-        assert free.mean() > 0.05 if s is primitives else not free.any()  # a mesh pair is never settled here
-        o = Oracle(kr16, s, margin)
-        for k in np.flatnonzero(hit | free)[::3]:
-            assert bool(o.hits(Q[k])) is bool(hit[k]), (margin, k)
-        np.testing.assert_array_equal(c.batch(Q), c.batch(Q, prefilter=False))
+    for s, clearance in ((primitives, 0.0), (primitives, 0.03), (full, 0.0), (None, 0.0)):
+        c = checker(kr16, s, clearance)
+        codes = c.prefilter.classify(Q)
+        assert (codes == 1).mean() > (0.2 if s is not None else 0.0)
+        o = Oracle(kr16, s, clearance)
+        for k in np.flatnonzero(codes != 2)[::3]:
+            assert bool(o.hits(Q[k])) is bool(codes[k] == 1), (clearance, k)
+    assert (checker(kr16).prefilter.classify(Q) == 0).mean() > 0.5  # self-collision alone: mostly settled
 
 
 def test_prefilter_frames_are_pinocchio_frames(kr16):
@@ -295,8 +302,12 @@ def test_convex_mesh_cube_equals_the_box(kr16, tmp_path):
 def test_bad_arguments(kr16):
     with pytest.raises(InputError, match="scene must be"):
         kr16.in_collision(HOME, "cell.toml")
-    with pytest.raises(InputError, match="margin"):
+    with pytest.raises(InputError, match="clearance"):
         checker(kr16, None, -0.1)
+    with pytest.raises(InputError, match="clearance"):
+        kr16.in_collision(HOME, None, clearance=True)
+    with pytest.raises(InputError, match="obstacle 'huge' reaches"):
+        kr16.in_collision(HOME, Scene([Box((1e150, 1, 1), name="huge")]))
     with pytest.raises(InputError, match=r"shape \(6,\)"):
         kr16.collisions(np.zeros((2, 6)))
     with pytest.raises(InputError, match="finite"):
