@@ -170,18 +170,16 @@ class Mesh(_Shape):
         self._init(self.pose, self.name)
 
     def geometry(self) -> Any:
-        import coal
+        """The mesh loaded and validated by :func:`kr16kin.meshes.load`: its convex hull
+        (``convex=True``) or its triangle surface.
 
-        try:
-            bvh = coal.MeshLoader().load(str(self.path), np.asarray(self.scale))
-        except Exception as exc:  # coal raises plain RuntimeError/ValueError
-            raise InputError(f"mesh {self.path} of obstacle {self.name!r} cannot be read ({exc})") from None
-        if bvh.num_tris == 0:
-            raise InputError(f"mesh {self.path} of obstacle {self.name!r} has no triangles")
-        if self.convex:
-            bvh.buildConvexHull(True, "Qt")
-            return bvh.convex
-        return bvh
+        Raises:
+            InputError: the file is not a valid mesh (named, with the reason).
+        """
+        from .meshes import load
+
+        m = load(self.path, self.scale, what=f"mesh of obstacle {self.name!r}")
+        return m.hull if self.convex else m.bvh
 
     def _params(self) -> dict[str, Any]:
         return {"path": str(self.path), "scale": self.scale, "convex": self.convex}

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import pinocchio as pin
 
-from .errors import CollisionGeometryError, InputError
+from .errors import CollisionGeometryError, InputError, URDFError
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -97,6 +97,8 @@ class RobotGeometry:
         where = str(robot.urdf_path) if robot.urdf_path else "<string>"
         try:
             geom = robot.collision_model()
+        except URDFError:  # a mesh missing or invalid: already one line naming the file
+            raise
         except Exception as exc:  # noqa: BLE001 - pinocchio raises plain RuntimeError/ValueError
             raise CollisionGeometryError(robot.name, f"the collision geometry of {where} cannot be loaded ({exc})") \
                 from None

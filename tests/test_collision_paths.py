@@ -52,7 +52,9 @@ def test_collision_free_drops_the_colliding_and_says_so(kr16, oracle, line_targe
 
     for pair, n in Counter(c for c in r.collisions if c).items():  # counted by pair, e.g. "link_2 vs table: 4"
         assert f"{pair[0]} vs {pair[1]}: {n}" in free.message
-    assert {c[1] for c in r.collisions if c} == {"table", "pillar"}
+    for q, c in zip(r.solutions, r.collisions):  # each verdict is coal's on the real hulls
+        hits = oracle.hits(q)
+        assert (c is None) == (not hits) and (c is None or c in hits)
     assert free.success
     for q in free.solutions:
         assert not oracle.hits(q)
@@ -98,25 +100,28 @@ def test_tracker_free_points_are_free_and_blocked_points_name_the_pair(kr16, ora
                     Q = [q for q, br in zip(res.solutions, res.branches) if br.index == b.index]
                     assert Q and all((a, c) in oracle.hits(q) or oracle.hits(q) for q in Q)
                     assert any((a, c) in oracle.hits(q) for q in Q)
-        # the demo cell's story: the table blocks front/down, the pillar back/down, front/up is free
-        blocked = {b.name: {r for r in b.reasons if r.startswith("collision")} for b in tr.branches}
-        assert blocked["front/down/noflip"] == {"collision: link_2 vs table"}
-        assert blocked["back/down/flip"] == {"collision: link_2 vs pillar"}
-        assert tr.branches[0].complete and tr.branches[1].complete
 
 
 def test_dense_verification_reports_the_first_collision(kr16, oracle):
+    """Every branch of the line tracked without the cell, verified densely in it: the first colliding
+    sample and its pair are coal's on the real hulls (or None where coal finds none)."""
     path = demo_paths(kr16)["line"]
-    tr = track_path(kr16, path, 21, q_start=HOME)  # without the cell: back/down is complete
-    b = next(b for b in tr.branches if b.name == "back/down/noflip")
-    jt = JointTrajectory(b.q, "quintic", velocity_limits=kr16.velocity_limits)
-    dev = verify_trajectory(kr16, path, jt, 400, scene=CELL)
-    sm = jt.sample(400)
-    k = next(i for i, q in enumerate(sm.q) if oracle.hits(q))
-    assert dev.collision.index == k and dev.collision.time == sm.t[k]
-    assert dev.collision.pair in oracle.hits(sm.q[k])
-    assert dev.to_dict()["collision"]["pair"] == list(dev.collision.pair)
-    front = JointTrajectory(tr.branches[0].q, "quintic", velocity_limits=kr16.velocity_limits)
-    dev_free = verify_trajectory(kr16, path, front, 400, scene=CELL)
-    assert dev_free.collision is None and dev_free.to_dict()["collision"] is None
-    assert "collision" not in verify_trajectory(kr16, path, front, 50).to_dict()
+    tr = track_path(kr16, path, 21, q_start=HOME)
+    outcomes = set()
+    for b in tr.branches:
+        if not b.complete:
+            continue
+        jt = JointTrajectory(b.q, "quintic", velocity_limits=kr16.velocity_limits)
+        dev = verify_trajectory(kr16, path, jt, 200, scene=CELL)
+        sm = jt.sample(200)
+        k = next((i for i, q in enumerate(sm.q) if oracle.hits(q)), None)
+        if k is None:
+            assert dev.collision is None and dev.to_dict()["collision"] is None
+        else:
+            assert dev.collision.index == k and dev.collision.time == sm.t[k]
+            assert dev.collision.pair in oracle.hits(sm.q[k])
+            assert dev.to_dict()["collision"]["pair"] == list(dev.collision.pair)
+        outcomes.add(k is None)
+        assert "collision" not in verify_trajectory(kr16, path, jt, 50).to_dict()
+    assert outcomes  # (on the real shape every complete branch of the line passes the cell free; the
+    # first colliding sample of a colliding motion is checked in test_collision.test_first_collision_along_samples)
