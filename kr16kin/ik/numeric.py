@@ -19,8 +19,11 @@ Algorithm (one start):
 
 Starts: ``q_seed`` if given, else the middle of the joint ranges (as in TRAC-IK's
 benchmark), then uniform random configurations inside the limits (``seed``-ed) until one
-converges, ``max_restarts`` is used up or ``time_limit`` [s] has passed. The best
-configuration found is returned; ``success`` says whether it meets the tolerances.
+converges or ``max_restarts`` (default 50) is used up; a ``time_limit`` [s], if given, stops
+earlier. The best configuration found is returned; ``success`` says whether it meets the
+tolerances. Without a time limit the result depends only on the inputs (the same on any machine
+and from any number of threads sharing the robot); a time limit that binds makes it depend on
+the machine's speed and load.
 """
 
 from __future__ import annotations
@@ -149,8 +152,9 @@ class NumericSolver:
         objective: ``"pose"`` (default) or ``"position"`` (orientation ignored).
         tol: error norm at which a start counts as converged (default 1e-12).
         max_iterations: LM iterations per start (default 60).
-        max_restarts: random restarts after the first start (default None: until time_limit).
-        time_limit: wall-time budget [s] for all starts (default 0.1).
+        max_restarts: random restarts after the first start (default 50; None: until time_limit).
+        time_limit: wall-time budget [s] for all starts (default None: none; a budget that
+            binds makes the result depend on the machine's load).
         seed: seed of the random restarts (default 0).
         position_tol, orientation_tol: tolerances of ``success`` [m], [rad] (defaults
             1e-9, 1e-9; orientation ignored for ``objective="position"``).
@@ -170,8 +174,8 @@ class NumericSolver:
         objective: Objective = "pose",
         tol: float = 1e-12,
         max_iterations: int = 60,
-        max_restarts: int | None = None,
-        time_limit: float = 0.1,
+        max_restarts: int | None = 50,
+        time_limit: float | None = None,
         seed: int = 0,
         position_tol: float = POSITION_TOL,
         orientation_tol: float = ORIENTATION_TOL,
@@ -186,7 +190,9 @@ class NumericSolver:
             raise InputError(f"objective must be 'pose' or 'position', got {objective!r}")
         _positive("tol", tol)
         _positive("max_iterations", max_iterations, integer=True)
-        _positive("time_limit", time_limit)
+        _positive("time_limit", time_limit, allow_none=True)
+        if max_restarts is None and time_limit is None:
+            raise InputError("give max_restarts or time_limit (or both): with neither the restarts never stop")
         _positive("position_tol", position_tol)
         _positive("orientation_tol", orientation_tol)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -213,7 +219,7 @@ class NumericSolver:
                 break
             if max_restarts is not None and starts > max_restarts:
                 break
-            if time.perf_counter() - t0 >= time_limit:
+            if time_limit is not None and time.perf_counter() - t0 >= time_limit:
                 reason = "time_limit"
                 break
             q0 = rng.uniform(r.lower, r.upper)
