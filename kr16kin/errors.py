@@ -38,12 +38,22 @@ class InputError(Kr16kinError, ValueError):
     """An argument has the wrong shape, type or value (NaN, inf, non-orthonormal, ...)."""
 
 
+def short_repr(value: object, limit: int = 80) -> str:
+    """``repr(value)`` on one line (runs of whitespace, newlines included, made one space), cut to
+    ``limit`` characters with ``...``: what an error message quotes of a bad value."""
+    try:
+        text = " ".join(repr(value).split())
+    except Exception:  # a repr that fails (or recurses too deep) still gives a message
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def check_flag(value: object, name: str) -> bool:
     """``value`` if it is a bool (Python's or numpy's), else :class:`InputError` naming ``name``:
     a flag given as ``"no"`` or ``0`` is refused, not taken for its truth value."""
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
-    raise InputError(f"{name} must be True or False, got {value!r}")
+    raise InputError(f"{name} must be True or False, got {short_repr(value)}")
 
 
 class URDFError(Kr16kinError, ValueError):

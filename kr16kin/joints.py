@@ -23,7 +23,7 @@ import itertools
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError
+from .errors import InputError, short_repr
 
 __all__ = ["TWO_PI", "check_q", "wrap", "fold", "wrapped_difference", "turns", "nearest_winding", "windings",
            "unique", "unique_indices"]
@@ -40,7 +40,7 @@ def check_q(q: ArrayLike, dof: int = 6, what: str = "q") -> NDArray[np.float64]:
     try:
         a: NDArray[np.float64] = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
-        raise InputError(f"{what} must be an array of {dof} joint values [rad], got {q!r:.80}") from None
+        raise InputError(f"{what} must be an array of {dof} joint values [rad], got {short_repr(q)}") from None
     if a.ndim not in (1, 2) or a.shape[-1] != dof:
         raise InputError(f"{what} must have shape ({dof},) or (N, {dof}), got {a.shape}")
     bad = ~np.isfinite(a)

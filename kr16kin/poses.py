@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
-from .errors import InputError
+from .errors import InputError, short_repr
 from .jit import njit
 from .parallel import run_rows
 
@@ -55,12 +55,17 @@ def _numbers(x: Any, what: str, order: Literal["C", "K"] = "K") -> NDArray[np.fl
     try:
         return np.array(x, dtype=float, order=order)
     except (TypeError, ValueError):
-        raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3 of numbers, got {x!r:.80}") from None
+        raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3 of numbers, got {short_repr(x)}") from None
 
 
 def _finite(a: NDArray, what: str) -> NDArray:
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{what} holds NaN or inf: {np.array2string(a, precision=6)}")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = f" (pose {idx[0]})" if a.ndim == 3 else ""
+        element = f" element [{', '.join(map(str, idx[-2:] if a.ndim == 3 else idx))}]" if idx else ""
+        raise InputError(f"{what}{where}:{element} is {a[idx]}; expected finite numbers "
+                         f"({int(bad.sum())} NaN or inf in all)")
     return a
 
 
@@ -118,8 +123,12 @@ def _check_rotations(T: NDArray, what: str) -> None:
             f"tolerance {ORTHONORMAL_TOL:g})"
         )
     bottom = T[..., 3, :]
-    if np.any(np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])) > 1e-12):
-        raise InputError(f"{what}: last row must be [0, 0, 0, 1], got {np.array2string(bottom)}")
+    off = np.abs(bottom - np.array([0.0, 0.0, 0.0, 1.0])) > 1e-12
+    if np.any(off):
+        i = int(np.flatnonzero(off.any(axis=-1).ravel())[0])
+        where = f" (pose {i})" if T.ndim == 3 else ""
+        row = bottom.reshape(-1, 4)[i]
+        raise InputError(f"{what}{where}: last row must be [0, 0, 0, 1], got [{', '.join(f'{v:g}' for v in row)}]")
 
 
 def project_rotations(T: NDArray[np.float64]) -> NDArray[np.float64]:
