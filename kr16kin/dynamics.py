@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InputError
+from .errors import InputError, short_repr
 from .joints import check_q
 
 if TYPE_CHECKING:
@@ -65,15 +65,15 @@ class Payload:
     inertia: NDArray[np.float64] = field(default_factory=lambda: np.zeros((3, 3)))
 
     def __post_init__(self) -> None:
-        m = float(self.mass) if np.isscalar(self.mass) else np.nan
+        real = isinstance(self.mass, (int, float, np.integer, np.floating)) and not isinstance(self.mass, (bool, np.bool_))
+        try:
+            m = float(self.mass) if real else np.nan
+        except OverflowError:
+            m = np.inf
         if not np.isfinite(m) or m < 0:
-            raise InputError(f"payload mass must be a finite number >= 0 kg, got {self.mass!r}")
-        c = np.asarray(self.com, dtype=float)
-        if c.shape != (3,) or not np.all(np.isfinite(c)):
-            raise InputError(f"payload com must be a finite 3-vector [m], got {np.asarray(self.com)!r}")
-        inertia = np.asarray(self.inertia, dtype=float)
-        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
-            raise InputError(f"payload inertia must be a finite 3x3 matrix [kg m^2], got shape {inertia.shape}")
+            raise InputError(f"payload mass must be a finite number >= 0 kg, got {short_repr(self.mass)}")
+        c = _reals(self.com, (3,), "payload com must be a finite 3-vector [m]")
+        inertia = _reals(self.inertia, (3, 3), "payload inertia must be a finite 3x3 matrix [kg m^2]")
         scale = max(1e-12, float(np.abs(inertia).max()))
         if np.abs(inertia - inertia.T).max() > 1e-9 * scale:
             raise InputError(f"payload inertia must be symmetric, got {inertia.tolist()}")
@@ -91,6 +91,18 @@ class Payload:
 
     def to_dict(self) -> dict[str, Any]:
         return {"mass_kg": self.mass, "com_m": self.com.tolist(), "inertia_kg_m2": self.inertia.tolist()}
+
+
+def _reals(x: Any, shape: tuple[int, ...], expected: str) -> NDArray[np.float64]:
+    """``x`` as a float array of ``shape`` if it holds finite real numbers (no text, no bools)."""
+    try:
+        raw = np.asarray(x)
+        a = raw.astype(float) if raw.dtype.kind in "iuf" else None
+    except (TypeError, ValueError, OverflowError):
+        a = None
+    if a is None or a.shape != shape or not np.all(np.isfinite(a)):
+        raise InputError(f"{expected}, got {short_repr(x)}")
+    return a
 
 
 def _cylinder(m: float, r: float, h: float) -> NDArray[np.float64]:

@@ -14,11 +14,18 @@ reported; ``convex=True`` uses the mesh's convex hull, a solid, instead.
 
 Units: SI (metres, radians) in Python. :meth:`Scene.load` reads a TOML cell file that
 declares its own units (mm and deg, or m and rad): :mod:`kr16kin.cellfile`.
+
+Magnitudes: every size, radius, length and mesh scale is a finite positive real number (not a
+string, not a bool) of at most :data:`MAX_EXTENT` = 1000 m, and every position (obstacle poses,
+the mount) at most :data:`MAX_EXTENT` from the cell's origin on each axis: a robot cell is metres
+across, and beyond that the collision library's distances lose all precision (a 1e150 m box gave
+a distance of -1.8e308 where the contact test found none).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar, Iterator, Union
@@ -26,24 +33,44 @@ from typing import Any, ClassVar, Iterator, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError
+from .errors import InputError, check_flag, short_repr
 from .poses import as_pose
 
-__all__ = ["Box", "Sphere", "Cylinder", "Mesh", "Obstacle", "Scene"]
+__all__ = ["Box", "Sphere", "Cylinder", "Mesh", "Obstacle", "Scene", "MAX_EXTENT"]
+
+#: The largest size, radius, length, mesh scale and |coordinate| of a position in a scene [m].
+MAX_EXTENT = 1000.0
 
 
-def _positive(what: str, v: Any) -> float:
+def _positive(what: str, v: Any, unit: str = " [m]", limit: float = MAX_EXTENT) -> float:
+    """``v`` as a float if it is a real number (not text, not a bool) in ``(0, limit]``."""
+    ok = isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
     try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} must be a positive number [m], got {v!r}") from None
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(f"{what} must be a positive number [m], got {v!r}")
+        x = float(v) if ok else math.nan
+    except OverflowError:  # an int of 400 digits
+        x = math.inf
+    if not (math.isfinite(x) and 0 < x <= limit):
+        raise InputError(f"{what} must be a number in (0, {limit:g}]{unit}, got {short_repr(v)}")
     return x
 
 
+def _numbers(what: str, v: Any, n: int, shape: str) -> tuple[Any, ...]:
+    """``v`` as a tuple of ``n`` entries if it is a flat sequence (list, tuple, 1-D array) of them."""
+    if isinstance(v, np.ndarray):
+        v = list(v) if v.ndim == 1 else None
+    if not isinstance(v, (list, tuple)) or len(v) != n:
+        raise InputError(f"{what} must be {shape}, got {short_repr(v)}")
+    return tuple(v)
+
+
 def _pose_or_identity(pose: Any, what: str) -> NDArray[np.float64]:
-    return np.eye(4) if pose is None else as_pose(pose, what)
+    T = np.eye(4) if pose is None else as_pose(pose, what)
+    far = np.abs(T[:3, 3]) > MAX_EXTENT
+    if far.any():
+        axis = "xyz"[int(np.argmax(far))]
+        raise InputError(f"{what}: position {axis} = {T['xyz'.index(axis), 3]:g} m is farther than "
+                         f"{MAX_EXTENT:g} m from the cell's origin")
+    return T
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,7 +79,7 @@ class _Shape:
 
     def _init(self, pose: Any, name: Any) -> None:
         if not isinstance(name, str):
-            raise InputError(f"an obstacle's name must be a string, got {name!r}")
+            raise InputError(f"an obstacle's name must be a string, got {short_repr(name)}")
         object.__setattr__(self, "pose", _pose_or_identity(pose, f"pose of {self.kind} {name!r}"))
 
     def geometry(self) -> Any:
@@ -83,9 +110,7 @@ class Box(_Shape):
     kind: ClassVar[str] = "box"
 
     def __post_init__(self) -> None:
-        s = np.asarray(self.size, dtype=float).ravel() if not isinstance(self.size, str) else np.zeros(0)
-        if s.shape != (3,):
-            raise InputError(f"size of box {self.name!r} must be 3 edge lengths (x, y, z) [m], got {self.size!r}")
+        s = _numbers(f"size of box {self.name!r}", self.size, 3, "3 edge lengths (x, y, z) [m]")
         object.__setattr__(self, "size", tuple(_positive(f"size[{i}] of box {self.name!r}", v) for i, v in enumerate(s)))
         self._init(self.pose, self.name)
 
@@ -159,14 +184,18 @@ class Mesh(_Shape):
     kind: ClassVar[str] = "mesh"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.path, (str, os.PathLike)):
+            raise InputError(f"path of mesh {self.name!r} must be a file path, got {short_repr(self.path)}")
         p = Path(self.path)
         if not p.is_file():
             raise InputError(f"mesh file of obstacle {self.name!r} not found: {p}")
         object.__setattr__(self, "path", p)
-        s = np.broadcast_to(np.asarray(self.scale, dtype=float), (3,)) if np.ndim(self.scale) <= 1 else None
-        if s is None or s.shape != (3,):
-            raise InputError(f"scale of mesh {self.name!r} must be a number or 3 numbers, got {self.scale!r}")
-        object.__setattr__(self, "scale", tuple(_positive(f"scale of mesh {self.name!r}", v) for v in s))
+        scale = self.scale
+        s = (scale,) * 3 if isinstance(scale, (int, float, np.integer, np.floating)) else _numbers(
+            f"scale of mesh {self.name!r}", scale, 3, "a number or 3 numbers")
+        object.__setattr__(self, "scale", tuple(_positive(f"scale[{i}] of mesh {self.name!r}", v, "")
+                                                for i, v in enumerate(s)))
+        object.__setattr__(self, "convex", check_flag(self.convex, f"convex of mesh {self.name!r}"))
         self._init(self.pose, self.name)
 
     def geometry(self) -> Any:
@@ -195,12 +224,14 @@ class Scene:
     """Obstacles in a cell and the robot's mount pose in it.
 
     Attributes:
-        objects: the obstacles (names unique; an unnamed one is called ``box_1``, ``sphere_2``...).
+        objects: the obstacles (names unique; an unnamed one is called ``box_1``, ``sphere_2``...,
+            its kind and place, or ``box_1_2`` when an obstacle named ``box_1`` is already there).
         mount: 4x4 pose of the robot's base frame in the cell frame (default identity).
         name: a label for summaries.
 
     Raises:
-        InputError: an object that is not an obstacle, a repeated name, a bad mount pose.
+        InputError: an object that is not an obstacle, a repeated name, a bad mount pose (or one
+            farther than :data:`MAX_EXTENT`).
     """
 
     objects: tuple[Obstacle, ...] = ()
@@ -208,16 +239,30 @@ class Scene:
     name: str = "cell"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.objects, (list, tuple)):
+            raise InputError(f"a scene's objects must be a tuple or list of obstacles, got {short_repr(self.objects)}")
+        if not isinstance(self.name, str):
+            raise InputError(f"a scene's name must be a string, got {short_repr(self.name)}")
         objs = list(self.objects)
         for i, o in enumerate(objs):
             if not isinstance(o, _Shape):
                 raise InputError(f"scene object {i} must be a Box, Sphere, Cylinder or Mesh, got {type(o).__name__}")
-            if not o.name:
-                objs[i] = replace(o, name=f"{o.kind}_{i + 1}")
-        names = [o.name for o in objs]
-        dup = sorted({n for n in names if names.count(n) > 1})
+        counts: dict[str, int] = {}
+        for o in objs:
+            if o.name:
+                counts[o.name] = counts.get(o.name, 0) + 1
+        dup = sorted(n for n, c in counts.items() if c > 1)
         if dup:
             raise InputError(f"obstacle names must be unique in a scene; repeated: {', '.join(map(repr, dup))}")
+        taken = set(counts)
+        for i, o in enumerate(objs):
+            if not o.name:  # box_3; box_3_2 if a named obstacle is already called box_3
+                auto, k = f"{o.kind}_{i + 1}", 1
+                while auto in taken:
+                    k += 1
+                    auto = f"{o.kind}_{i + 1}_{k}"
+                taken.add(auto)
+                objs[i] = replace(o, name=auto)
         object.__setattr__(self, "objects", tuple(objs))
         object.__setattr__(self, "mount", _pose_or_identity(self.mount, "mount"))
 
