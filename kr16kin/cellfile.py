@@ -64,7 +64,7 @@ def load(path: str | Path) -> Scene:
     """
     p = Path(path)
     try:
-        text = read_input_text(p, kind="cell", what="cell file")
+        text = read_input_text(p, kind="cell", what="cell file", encoding="UTF-8")
     except InputError as exc:
         raise SceneError(p, "cannot read the cell file: " + str(exc).replace(f"cell file {str(p)!r} ", "", 1)) from None
     return loads(text, base_dir=p.parent, source=str(p))

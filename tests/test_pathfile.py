@@ -60,7 +60,7 @@ def test_csv_rows_as_excel_writes_them(tmp_path):
     ("X,Y,Z,A,B,C\n1,2,3,4,5,6\n7,8,9,0,1,1\n",
      "line 1: the header 'X,Y,Z,A,B,C' does not name the unit of X, Y, Z, A, B, C"),
     ("1,2,3,4,5,6\n1,2,3,9,9,9\n", "poses 0 and 1 are at the same position"),
-    ("1,2,3,nan,5,6\n7,8,9,0,1,1\n", "line 1: expected 6 finite numbers"),
+    ("1,2,3,nan,5,6\n7,8,9,0,1,1\n", "line 1: expected numbers X Y Z A B C .ASCII digits., got 'nan'"),
 ])
 def test_bad_csv_rows(tmp_path, text, message):
     f = tmp_path / "p.csv"
