@@ -138,7 +138,12 @@ def model_with_payload(robot: Robot, payload: Payload | None) -> pin.Model:
     """The robot's Pinocchio model, or a copy with ``payload`` appended at the tip frame.
 
     The copy is cached per robot and payload value.
+
+    Raises:
+        InputError: ``payload`` is neither None nor a :class:`Payload`.
     """
+    if payload is not None and not isinstance(payload, Payload):
+        raise InputError(f"payload must be a kr16kin.dynamics.Payload or None, got {short_repr(payload)}")
     if payload is None or payload.mass == 0 and not payload.inertia.any():
         return robot.model
     cache = _caches(robot).payload_models

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..dynamics import Payload, joint_torques
-from ..errors import InfeasibleTimingError, InputError
+from ..errors import InfeasibleTimingError, InputError, short_repr
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -47,9 +47,14 @@ if TYPE_CHECKING:
 __all__ = [
     "DEFAULT_RAMP_TIME",
     "KR16_2_AXIS_SPEEDS_DEG_S",
+    "LIMIT_RANGE",
+    "MAX_GRIDPOINTS",
+    "MAX_SAMPLES",
+    "check_count",
     "LimitRatios",
     "Limits",
     "joint_limits",
+    "limit_vector",
     "limit_ratios",
     "stretch_factor",
 ]
@@ -60,6 +65,20 @@ log = logging.getLogger(__name__)
 KR16_2_AXIS_SPEEDS_DEG_S = (156.0, 156.0, 156.0, 330.0, 330.0, 615.0)
 #: Default acceleration limit = velocity limit / this time [s] (an assumption, see the module docstring).
 DEFAULT_RAMP_TIME = 0.1
+#: The range a limit given by the caller must lie in (SI: rad/s, rad/s^2, rad/s^3, N m): outside
+#: it no timing is meaningful (ruckig and TOPP-RA fail on 1e-300 or 1e300 without saying which).
+LIMIT_RANGE = (1e-6, 1e6)
+#: Most samples a timing is checked or sampled on (1e6 samples of q, qd, qdd, tau: 190 MB).
+MAX_SAMPLES = 1_000_000
+#: Most TOPP-RA stages of :func:`kr16kin.motion.timing.time_optimal`.
+MAX_GRIDPOINTS = 100_000
+
+
+def check_count(m: Any, what: str, low: int, high: int) -> int:
+    """``m`` as an int if it is an integer (not a bool) in ``[low, high]``, else :class:`InputError`."""
+    if isinstance(m, (bool, np.bool_)) or not isinstance(m, (int, np.integer)) or not low <= m <= high:
+        raise InputError(f"{what} must be an integer in [{low}, {high}], got {short_repr(m)}")
+    return int(m)
 
 
 @dataclass(frozen=True)
@@ -82,12 +101,19 @@ class Limits:
                 "sources": {k: list(v) for k, v in self.sources.items()}}
 
 
-def _vector(x: Any, dof: int, what: str, unit: str) -> NDArray[np.float64]:
-    a = np.asarray(x, dtype=float)
+def limit_vector(x: Any, dof: int, what: str, unit: str) -> NDArray[np.float64]:
+    """A limit given as a number or ``(dof,)`` numbers (not text, not bools) in :data:`LIMIT_RANGE`."""
+    lo, hi = LIMIT_RANGE
+    try:
+        raw = np.asarray(x)
+        a = raw.astype(float) if raw.dtype.kind in "iuf" else np.empty(0)
+    except (TypeError, ValueError, OverflowError):
+        a = np.empty(0)
     if a.ndim == 0:
         a = np.full(dof, float(a))
-    if a.shape != (dof,) or not np.all(a > 0) or not np.all(np.isfinite(a)):
-        raise InputError(f"{what} must be a positive finite number or ({dof},) such [{unit}], got {np.asarray(x)!r}")
+    if a.shape != (dof,) or not np.all((a >= lo) & (a <= hi)):
+        raise InputError(f"{what} must be a number or ({dof},) numbers in [{lo:g}, {hi:g}] [{unit}], "
+                         f"got {short_repr(x)}")
     return a
 
 
@@ -101,7 +127,7 @@ def joint_limits(robot: Robot, velocity_limits: ArrayLike | None = None, acceler
     """
     dof, names = robot.dof, robot.joint_names
     if velocity_limits is not None:
-        vel, v_src = _vector(velocity_limits, dof, "velocity_limits", "rad/s"), ("user",) * dof
+        vel, v_src = limit_vector(velocity_limits, dof, "velocity_limits", "rad/s"), ("user",) * dof
     else:
         urdf = robot.velocity_limits
         vel, src = urdf.copy(), []
@@ -117,13 +143,16 @@ def joint_limits(robot: Robot, velocity_limits: ArrayLike | None = None, acceler
                 raise InputError(f"{names[j]}: the URDF has no velocity limit ({urdf[j]!r}); pass velocity_limits=")
         v_src = tuple(src)
     if acceleration_limits is not None:
-        acc, a_src = _vector(acceleration_limits, dof, "acceleration_limits", "rad/s^2"), ("user",) * dof
+        acc, a_src = limit_vector(acceleration_limits, dof, "acceleration_limits", "rad/s^2"), ("user",) * dof
     else:
         acc, a_src = vel / DEFAULT_RAMP_TIME, (f"default: velocity / {DEFAULT_RAMP_TIME:g} s",) * dof
     effort: NDArray[np.float64] | None
-    if torque_limits is False or torque_limits is None:
+    flag = bool(torque_limits) if isinstance(torque_limits, (bool, np.bool_)) else torque_limits
+    if isinstance(torque_limits, str):
+        raise InputError(f"torque_limits must be True, False, None or (6,) numbers [N m], got {short_repr(torque_limits)}")
+    if flag is False or flag is None:
         effort, e_src = None, ("none",) * dof
-    elif torque_limits is True:
+    elif flag is True:
         effort = robot.effort_limits
         bad = [f"{names[j]} ({effort[j]!r})" for j in range(dof) if not (np.isfinite(effort[j]) and effort[j] > 0)]
         if bad:
@@ -131,7 +160,7 @@ def joint_limits(robot: Robot, velocity_limits: ArrayLike | None = None, acceler
                              f"or torque_limits=False")
         e_src = ("URDF",) * dof
     else:
-        effort, e_src = _vector(torque_limits, dof, "torque_limits", "N m"), ("user",) * dof
+        effort, e_src = limit_vector(torque_limits, dof, "torque_limits", "N m"), ("user",) * dof
     return Limits(vel, acc, effort, {"velocity": v_src, "acceleration": a_src, "effort": e_src})
 
 

@@ -30,7 +30,7 @@ from ..dynamics import Payload
 from ..errors import InputError
 from ..robot import check_q
 from .interpolation import SampledTrajectory
-from .limits import LimitRatios, Limits, fit_to_limits, joint_limits
+from .limits import MAX_SAMPLES, LimitRatios, Limits, check_count, fit_to_limits, joint_limits, limit_vector
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -40,6 +40,11 @@ __all__ = ["DEFAULT_JERK_TIME", "PointToPointTrajectory", "point_to_point"]
 #: Default jerk limit = acceleration limit / this time [s] (an assumption, like the acceleration default).
 DEFAULT_JERK_TIME = 0.05
 _CHECK_SAMPLES = 2001
+#: What ruckig's result codes mean (``ruckig.Result``); any other negative code is "error".
+_RUCKIG_ERRORS = {-100: "invalid input", -101: "trajectory duration exceeds its limit",
+                  -102: "the move leaves the position limits", -104: "zero limits",
+                  -110: "no duration could be computed for these limits",
+                  -111: "the joints could not be synchronised"}
 
 
 def _ruckig() -> Any:
@@ -104,8 +109,7 @@ class PointToPointTrajectory:
         Raises:
             InputError: ``m < 2``.
         """
-        if int(m) < 2:
-            raise InputError(f"need at least 2 samples, got {m!r}")
+        m = check_count(m, "samples", 2, MAX_SAMPLES)
         t = np.linspace(0, self.duration, int(m))
         return SampledTrajectory(t, *self.evaluate(t))
 
@@ -131,13 +135,8 @@ def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike, *, paylo
     if a.ndim != 1 or b.ndim != 1:
         raise InputError(f"q_start and q_goal must have shape ({robot.dof},), got {a.shape} and {b.shape}")
     limits = joint_limits(robot, velocity_limits, acceleration_limits, torque_limits)
-    if jerk_limits is None:
-        jerk = limits.acceleration / DEFAULT_JERK_TIME
-    else:
-        jerk = np.asarray(jerk_limits, dtype=float) * np.ones(robot.dof)
-        if jerk.shape != (robot.dof,) or not np.all(np.isfinite(jerk) & (jerk > 0)):
-            raise InputError(f"jerk_limits must be a positive finite number or ({robot.dof},) such [rad/s^3], "
-                             f"got {np.asarray(jerk_limits)!r}")
+    jerk = (limits.acceleration / DEFAULT_JERK_TIME if jerk_limits is None
+            else limit_vector(jerk_limits, robot.dof, "jerk_limits", "rad/s^3"))
     rk = _ruckig()
     inp = rk.InputParameter(robot.dof)
     inp.current_position, inp.target_position = a.tolist(), b.tolist()
@@ -149,10 +148,12 @@ def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike, *, paylo
     traj = rk.Trajectory(robot.dof)
     try:
         result = rk.Ruckig(robot.dof).calculate(inp, traj)
-    except RuntimeError as exc:  # ruckig raises on invalid input
-        raise InputError(f"ruckig rejected the move: {exc}") from None
+    except Exception as exc:  # RuckigError (not a RuntimeError), with the whole input over many lines
+        first = next((line.strip() for line in str(exc).splitlines() if line.strip()), type(exc).__name__)
+        raise InputError(f"ruckig rejected the move ({first})") from None
     if result not in (rk.Result.Working, rk.Result.Finished):
-        raise InputError(f"ruckig found no trajectory ({result})")
+        raise InputError(f"ruckig found no trajectory: {_RUCKIG_ERRORS.get(int(result), 'error')} "
+                         f"(code {int(result)})")
     out = PointToPointTrajectory(traj, a, b, limits, jerk, payload)
     s = out.sample(_CHECK_SAMPLES)
     out.stretch, out.ratios = fit_to_limits(robot, s.q, s.qd, s.qdd, limits, payload)

@@ -53,7 +53,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..dynamics import Payload, model_with_payload
 from ..errors import InfeasibleTimingError, InputError
 from .interpolation import JointTrajectory, Method, SampledTrajectory
-from .limits import LimitRatios, Limits, check_gravity, fit_to_limits, joint_limits, limit_ratios, stretch_factor
+from .limits import MAX_GRIDPOINTS, MAX_SAMPLES, LimitRatios, Limits, check_count, check_gravity, fit_to_limits, joint_limits, limit_ratios, stretch_factor
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -134,8 +134,7 @@ class TimeOptimalTrajectory:
         Raises:
             InputError: ``m < 2``.
         """
-        if int(m) < 2:
-            raise InputError(f"need at least 2 samples, got {m!r}")
+        m = check_count(m, "samples", 2, MAX_SAMPLES)
         t = np.linspace(0, self.duration, int(m))
         return SampledTrajectory(t, *self.evaluate(t))
 
@@ -227,17 +226,16 @@ def time_optimal(robot: Robot, q_knots: ArrayLike, *, payload: Payload | None = 
         velocity_limits, acceleration_limits, torque_limits: overrides, see
             :func:`kr16kin.motion.limits.joint_limits` (``torque_limits=False``: no torque constraint).
         u_knots, method: the curve's knot parameters and interpolant, as for :class:`JointTrajectory`.
-        gridpoints: number of TOPP-RA stages (>= 10).
+        gridpoints: number of TOPP-RA stages (10 to :data:`MAX_GRIDPOINTS`).
 
     Raises:
-        InputError: malformed knots or limits, a standing path, ``gridpoints < 10``.
+        InputError: malformed knots or limits, a standing path, ``gridpoints`` out of range.
         InfeasibleTimingError: gravity alone exceeds a torque limit somewhere on the path, or
             TOPP-RA finds no feasible timing.
     """
     ta = _toppra()  # imported once per process (seconds), not counted in compute_time_s
     t0 = time.perf_counter()
-    if not isinstance(gridpoints, (int, np.integer)) or gridpoints < 10:
-        raise InputError(f"gridpoints must be an integer >= 10, got {gridpoints!r}")
+    gridpoints = check_count(gridpoints, "gridpoints", 10, MAX_GRIDPOINTS)
     curve = _curve(q_knots, method, u_knots)
     limits = joint_limits(robot, velocity_limits, acceleration_limits, torque_limits)
     grid = np.linspace(0.0, 1.0, int(gridpoints) + 1)
@@ -305,6 +303,7 @@ def velocity_scaled(robot: Robot, q_knots: ArrayLike, *, payload: Payload | None
     Raises:
         InputError, InfeasibleTimingError: as :func:`time_optimal`.
     """
+    samples = check_count(samples, "samples", 2, MAX_SAMPLES)
     limits = joint_limits(robot, velocity_limits, acceleration_limits, torque_limits)
     _curve(q_knots, method, u_knots)
     paper = JointTrajectory(q_knots, method, u_knots=u_knots, velocity_limits=limits.velocity)

@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import InputError, KinematicsError
+from ..errors import InputError, KinematicsError, check_flag, short_repr
 from ..parallel import map_unordered
 from ..poses import as_pose
 from . import orientations as _orient
@@ -131,6 +131,12 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
         InputError: a bad resolution, orientation set, tool, chunk or scene.
         KinematicsError: the arm has no closed-form solver.
     """
+    for name, value in (("resolution", resolution), ("chunk", chunk)):  # types only; make_grid checks ranges
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise InputError(f"{name} must be a number, got {short_repr(value)}")
+    check_flag(branches, "branches")
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress must be callable as progress(done, total), got {short_repr(progress)}")
     if tool is not None:
         robot = robot.with_tool(as_pose(tool, "tool"))
     _scene_check(scene)
