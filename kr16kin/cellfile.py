@@ -121,7 +121,9 @@ def dumps(scene: Scene, *, length: str = "mm", angle: str = "deg") -> str:
 
 
 def _quote(s: str) -> str:
-    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """``s`` as a TOML basic string: quotes, backslashes and control characters escaped."""
+    return '"' + "".join(f"\\{c}" if c in '"\\' else c if " " <= c != "\x7f" else f"\\u{ord(c):04x}"
+                         for c in s) + '"'
 
 
 def _choice(table: dict[str, Any], key: str, options: dict[str, float], what: str) -> float:

@@ -392,3 +392,20 @@ def test_nan_in_a_pose_names_the_element_on_one_line(robot, i, j):
     with pytest.raises(InputError) as exc:
         as_poses(np.stack([np.eye(4), np.eye(4), T]), "targets")
     _one_line(exc, "pose 2", f"[{i}, {j}]")
+
+
+@pytest.mark.parametrize("name", ['quote " and \\ backslash', "new\nline\ttab", "del \x7f", "Köln ４ 😀", ""])
+def test_hostile_names_round_trip_through_toml(name):
+    """The writer's strings are read back by Python's own TOML parser as they were."""
+    import tomllib
+
+    s = Scene((Box((1, 1, 1), name=name or "x"), Sphere(0.2)), name=name)
+    text = s.to_toml()
+    assert tomllib.loads(text)["name"] == name
+    assert Scene.loads(text) == s
+
+
+def test_cell_text_must_be_text():
+    with pytest.raises(SceneError) as exc:
+        Scene.loads(UNITS.encode())
+    _one_line(exc, "bytes")
