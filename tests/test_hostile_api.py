@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -397,7 +398,10 @@ def test_nan_in_a_pose_names_the_element_on_one_line(robot, i, j):
 @pytest.mark.parametrize("name", ['quote " and \\ backslash', "new\nline\ttab", "del \x7f", "Köln ４ 😀", ""])
 def test_hostile_names_round_trip_through_toml(name):
     """The writer's strings are read back by Python's own TOML parser as they were."""
-    import tomllib
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover - Python 3.10
+        import tomli as tomllib
 
     s = Scene((Box((1, 1, 1), name=name or "x"), Sphere(0.2)), name=name)
     text = s.to_toml()
