@@ -19,7 +19,7 @@ Algorithm (one start):
 
 Starts: ``q_seed`` if given, else the middle of the joint ranges (as in TRAC-IK's
 benchmark), then uniform random configurations inside the limits (``seed``-ed) until one
-converges or ``max_restarts`` (default 50) is used up; a ``time_limit`` [s], if given, stops
+converges or ``max_restarts`` (default 20) is used up; a ``time_limit`` [s], if given, stops
 earlier. The best configuration found is returned; ``success`` says whether it meets the
 tolerances. Without a time limit the result depends only on the inputs (the same on any machine
 and from any number of threads sharing the robot); a time limit that binds makes it depend on
@@ -152,7 +152,7 @@ class NumericSolver:
         objective: ``"pose"`` (default) or ``"position"`` (orientation ignored).
         tol: error norm at which a start counts as converged (default 1e-12).
         max_iterations: LM iterations per start (default 60).
-        max_restarts: random restarts after the first start (default 50; None: until time_limit).
+        max_restarts: random restarts after the first start (default 20; None: until time_limit).
         time_limit: wall-time budget [s] for all starts (default None: none; a budget that
             binds makes the result depend on the machine's load).
         seed: seed of the random restarts (default 0).
@@ -174,7 +174,7 @@ class NumericSolver:
         objective: Objective = "pose",
         tol: float = 1e-12,
         max_iterations: int = 60,
-        max_restarts: int | None = 50,
+        max_restarts: int | None = 20,
         time_limit: float | None = None,
         seed: int = 0,
         position_tol: float = POSITION_TOL,
