@@ -6,23 +6,17 @@ reduced like :attr:`kr16kin.Robot.model` when joints off the chain are locked; e
 geometry object is named by its link (its parent frame). Objects attached to the universe
 (joint 0: the fixed base and anything fixed to it) do not move.
 
-Self-collision matrix, the way MoveIt's setup assistant builds its SRDF
-(``compute_default_collisions``): for every pair of links,
-
-* ``Adjacent``: on the same rigid body (same parent joint: fixed-joint neighbours) or on
-  bodies joined by one joint (the parent joint of one is the parent of the other's);
-* ``Never``: no contact in any of ``samples`` configurations drawn uniformly inside the
-  joint limits (``numpy.random.default_rng(seed)``; 10 000 by default, MoveIt's default);
-* ``Always``: in contact in at least ``always_fraction`` (0.95, MoveIt's default) of them.
-
-These pairs are disabled; the others are checked. MoveIt's fourth reason, ``Default``
-(in contact at the zero configuration), is not applied: a pair touching at one
-configuration is not thereby harmless. The matrix is written and read as SRDF
-``<disable_collisions link1= link2= reason=/>`` elements, the format
-:func:`pinocchio.removeCollisionPairsFromXML` reads; a robot loaded from ``arm.urdf``
-uses ``arm.srdf`` beside it when there is one (the bundled KR 16-2 ships
-``urdf/kr16_2.srdf``, written by ``tools/make_kr16_urdf.py``), else it samples the matrix
-on first use (seed 0, about a second).
+Self-collision pairs skipped (:mod:`kr16kin.selfpairs` derives them): a pair of links is exempt
+only if it is ``Adjacent`` (on one rigid body, or on two bodies joined by one joint) or
+``Never`` closer than the margin (:data:`kr16kin.selfpairs.MARGIN`, 10 mm) anywhere in the joint
+box: its minimum distance, found by sampling the joints that move the pair (corners and limits
+included) and a local minimisation from the closest samples, stays above the margin. Every other
+pair is checked. Meshes count as their convex hulls (never farther than the mesh). The pairs are
+written and read as SRDF ``<disable_collisions link1= link2= reason=/>`` elements, the format
+:func:`pinocchio.removeCollisionPairsFromXML` reads. A robot loaded from ``arm.urdf`` uses
+``arm.srdf`` beside it when there is one (the bundled KR 16-2 ships ``urdf/kr16_2.srdf``,
+written by ``tools/make_kr16_srdf.py`` with 1e6 samples per pair); else the pairs are derived
+on first use with :data:`DEFAULT_SAMPLES` per pair (seed 0; seconds), the same way.
 """
 
 from __future__ import annotations
@@ -30,7 +24,7 @@ from __future__ import annotations
 import logging
 import weakref
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -39,30 +33,34 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import CollisionGeometryError, InputError
+from .selfpairs import MARGIN, link_shapes, pair_clearances
 
 if TYPE_CHECKING:
     from .robot import Robot
 
 __all__ = ["DisabledPair", "RobotGeometry", "robot_geometry", "use_srdf", "disabled_pairs", "srdf_text",
-           "read_srdf", "DEFAULT_SAMPLES", "ALWAYS_FRACTION"]
+           "read_srdf", "DEFAULT_SAMPLES", "MARGIN"]
 
 log = logging.getLogger(__name__)
 
-#: Configurations sampled for the self-collision matrix (MoveIt's default "sampling density").
-DEFAULT_SAMPLES = 10_000
-#: A pair in contact in at least this fraction of the samples is "Always" colliding (MoveIt's default).
-ALWAYS_FRACTION = 0.95
+#: Configurations sampled per link pair when a robot without an SRDF derives its pairs at load time
+#: (then minimised from the closest; the bundled SRDF used 1e6).
+DEFAULT_SAMPLES = 20_000
 
-Reason = Literal["Adjacent", "Never", "Always"]
+Reason = Literal["Adjacent", "Never"]
 
 
 @dataclass(frozen=True, order=True)
 class DisabledPair:
-    """A link pair not checked for self-collision, and why (MoveIt's SRDF reasons)."""
+    """A link pair not checked for self-collision, and why (MoveIt's SRDF reasons).
+
+    ``min_distance`` [m]: the smallest distance the derivation found (NaN when adjacent or read from a file).
+    """
 
     link1: str
     link2: str
     reason: Reason
+    min_distance: float = field(default=float("nan"), compare=False)
 
 
 def _no_cached_guess(gdata: pin.GeometryData) -> None:
@@ -158,9 +156,9 @@ def robot_geometry(robot: Robot) -> RobotGeometry:
     if srdf is not None and srdf.is_file():
         return use_srdf(robot, srdf)
     g = RobotGeometry(robot)
-    log.info("%s: sampling the self-collision matrix (%d configurations)", robot.name, DEFAULT_SAMPLES)
+    log.info("%s: deriving the self-collision pairs to skip (%d configurations per pair)", robot.name, DEFAULT_SAMPLES)
     g.disabled = tuple(sorted(disabled_pairs(robot, geometry=g)))
-    g.source = f"sampled ({DEFAULT_SAMPLES} configurations, seed 0)"
+    g.source = f"derived ({DEFAULT_SAMPLES} configurations per pair + minimisation, seed 0, margin {MARGIN * 1e3:g} mm)"
     return _install(robot, g)
 
 
@@ -189,61 +187,39 @@ def _install(robot: Robot, g: RobotGeometry) -> RobotGeometry:
     return g
 
 
-def disabled_pairs(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0,
-                   always_fraction: float = ALWAYS_FRACTION,
+def disabled_pairs(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0, margin: float = MARGIN,
                    geometry: RobotGeometry | None = None) -> list[DisabledPair]:
-    """The self-collision pairs to skip: adjacent, never and always colliding (see the module docstring).
+    """The self-collision pairs to skip: adjacent, or never closer than ``margin`` [m] (module docstring).
 
-    Deterministic for a given robot, ``samples`` and ``seed``.
+    The search (:func:`kr16kin.selfpairs.pair_clearances`) runs on the URDF's collision geometry,
+    meshes as their convex hulls; ``samples`` configurations per pair. Deterministic for a given
+    robot, ``samples`` and ``seed``.
 
     Raises:
-        InputError: ``samples`` not a positive integer or ``always_fraction`` outside (0, 1].
+        InputError: ``samples`` not a positive integer, ``margin`` negative, or a joint with more than one dof.
+        CollisionGeometryError: the URDF has no usable collision geometry.
     """
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
-        raise InputError(f"samples must be a positive integer, got {samples!r}")
-    if not 0 < always_fraction <= 1:
-        raise InputError(f"always_fraction must be in (0, 1], got {always_fraction!r}")
     g = geometry or RobotGeometry(robot)
-    out = [DisabledPair(*sorted(p), "Adjacent") for p in g.link_pairs() if g.adjacent(*p)]
-    candidates = [p for p in g.link_pairs() if not g.adjacent(*p)]
-    gm = g.model.copy()
-    wanted = set(map(frozenset, candidates))
-    index: dict[frozenset[str], list[int]] = {}
-    for i in range(gm.ngeoms):
-        for j in range(i + 1, gm.ngeoms):
-            key = frozenset((g.links[i], g.links[j]))
-            if g.links[i] != g.links[j] and key in wanted:
-                index.setdefault(key, []).append(len(gm.collisionPairs))
-                gm.addCollisionPair(pin.CollisionPair(i, j))
-    m = robot.model
-    data, gdata = m.createData(), gm.createData()
-    _no_cached_guess(gdata)
-    rng = np.random.default_rng(seed)
-    Q = rng.uniform(robot.lower, robot.upper, (int(samples), robot.dof))
-    rows = [index.get(frozenset(p), []) for p in candidates]
-    hits = np.zeros(len(candidates), dtype=np.int64)
-    results = gdata.collisionResults
-    for q in Q:
-        pin.computeCollisions(m, data, gm, gdata, q, False)
-        flags = [r.isCollision() for r in results]
-        for c, ks in enumerate(rows):
-            if any(flags[k] for k in ks):
-                hits[c] += 1
-    for p, h in zip(candidates, hits):
-        if h == 0:
-            out.append(DisabledPair(*sorted(p), "Never"))
-        elif h >= always_fraction * samples:
-            out.append(DisabledPair(*sorted(p), "Always"))
-    return sorted(out)
+    found = pair_clearances(robot.model, link_shapes(robot.model, g.model), robot.lower, robot.upper,
+                            samples=samples, seed=seed, margin=margin)
+    return sorted(DisabledPair(p.link1, p.link2, "Adjacent" if p.adjacent else "Never", p.min_distance)
+                  for p in found if p.exempt)
 
 
-def srdf_text(robot: Robot, pairs: list[DisabledPair], comment: str = "") -> str:
-    """An SRDF document holding ``pairs`` as ``<disable_collisions>`` elements."""
-    lines = ['<?xml version="1.0"?>', f'<robot name="{robot.name}">']
+def srdf_text(robot: Robot | str, pairs: list[DisabledPair], comment: str = "") -> str:
+    """An SRDF document holding ``pairs`` as ``<disable_collisions>`` elements.
+
+    ``comment`` (lines) goes in an XML comment at the top; a pair with a known ``min_distance``
+    gets it as a comment on its line.
+    """
+    name = robot if isinstance(robot, str) else robot.name
+    lines = ['<?xml version="1.0"?>', f'<robot name="{name}">']
     if comment:
-        lines.append(f"  <!-- {comment} -->")
-    lines += [f'  <disable_collisions link1="{p.link1}" link2="{p.link2}" reason="{p.reason}"/>'
-              for p in sorted(pairs)]
+        body = "\n       ".join(comment.replace("--", "-").splitlines())
+        lines.append(f"  <!-- {body} -->")
+    for p in sorted(pairs):
+        note = "" if np.isnan(p.min_distance) else f"  <!-- min distance found {p.min_distance * 1e3:.1f} mm -->"
+        lines.append(f'  <disable_collisions link1="{p.link1}" link2="{p.link2}" reason="{p.reason}"/>{note}')
     lines += ["</robot>", ""]
     return "\n".join(lines)
 

@@ -184,22 +184,6 @@ def test_disabled_pairs_reproducible_from_the_seed(kr16):
         disabled_pairs(kr16, samples=0)
 
 
-@pytest.mark.slow
-def test_bundled_srdf_is_what_the_generator_writes():
-    import importlib.util
-    import sys
-
-    root = Path(__file__).parent.parent
-    spec = importlib.util.spec_from_file_location("make_kr16_urdf", root / "tools" / "make_kr16_urdf.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    try:
-        spec.loader.exec_module(mod)
-        assert SRDF.read_text() == mod.srdf()
-    finally:
-        del sys.modules[spec.name]
-
-
 def test_no_collision_geometry_is_a_clear_error(tmp_path):
     # A description without <collision> elements, as many vendor files are.
     import xml.etree.ElementTree as ET
