@@ -99,7 +99,7 @@ class Shot:
         return (dh <= tol_deg) & (sat >= min_sat) & (mx > 0.15) & self.scene_mask()
 
 
-def render(browser, html: Path, t: float | None = None) -> Shot:
+def render(browser, html: Path, t: float | None = None, js: str | None = None) -> Shot:
     page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
     requests: list[str] = []
     page.on("request", lambda r: requests.append(r.url))
@@ -107,6 +107,8 @@ def render(browser, html: Path, t: float | None = None) -> Shot:
         url = html.resolve().as_uri() + ("" if t is None else f"#t={t!r}")
         page.goto(url)
         page.wait_for_function("window.kr16kin_ready === true", timeout=30_000)
+        if js:
+            page.evaluate(js)
         # two animation frames: the scene has been drawn and the labels placed
         page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
         page.wait_for_timeout(150)
@@ -273,3 +275,85 @@ def test_track_legend_lists_only_what_is_drawn(browser, kr16, pages, tmp_path):
         assert shot.hue_mask(_hex01(int(colour[1:], 16)), tol_deg=10).sum() > 50, text
         assert text in shot.text
     assert "TCP" not in shot.text
+
+
+# ---------------------------------------------------------------- a robot drawn from mesh visuals
+
+
+def _mesh_visual_urdf(tmp_path: Path) -> tuple[Path, tuple[float, float, float]]:
+    """The bundled kinematics and collision elements, the shipped DAE files as <visual> meshes (relative
+    paths, no <material>: the DAE's own colours); and link_2's DAE diffuse colour, read from the file."""
+    import xml.etree.ElementTree as ET
+
+    from kr16kin.robot import bundled_urdf
+
+    urdf = Path(str(bundled_urdf()))
+    dae = urdf.parent / "meshes" / "visual"
+    root = ET.parse(urdf).getroot()
+    for link in root.iter("link"):
+        for el in link.findall("visual"):
+            link.remove(el)
+        mesh = dae / f"{link.get('name')}.dae"
+        if mesh.is_file():
+            v = ET.SubElement(link, "visual")
+            ET.SubElement(v, "origin", xyz="0 0 0", rpy="0 0 0")
+            ET.SubElement(ET.SubElement(v, "geometry"), "mesh", filename=os.path.relpath(mesh, tmp_path))
+    out = tmp_path / "arm.urdf"
+    out.write_text(ET.tostring(root, encoding="unicode"))
+    ns = {"c": "http://www.collada.org/2005/11/COLLADASchema"}
+    colour = ET.parse(dae / "link_2.dae").getroot().find(".//c:diffuse/c:color", ns).text.split()
+    return out, tuple(float(x) for x in colour[:3])
+
+
+def _changed(a: Shot, b: Shot) -> np.ndarray:
+    """Scene pixels that differ between two shots by more than a faint shade."""
+    d = np.abs(a.rgb.astype(int) - b.rgb.astype(int)).sum(-1)
+    return (d > 40) & a.scene_mask() & b.scene_mask()
+
+
+def test_mesh_visuals_are_drawn_and_collision_hulls_toggle(browser, tmp_path):
+    from kr16kin import Robot
+    from kr16kin.viz import Viewer
+    from kr16kin.viz.viewer import HULL_RGBA
+
+    path, orange = _mesh_visual_urdf(tmp_path)
+    robot = Robot.from_urdf(path)
+    assert all(g.meshPath.endswith(".dae") for g in robot.visual_model().geometryObjects)
+    q = np.radians([30.0, -80.0, 95.0, 0.0, 40.0, 0.0])
+    with Viewer(robot) as v:
+        v.show(q)
+        page = v.save_html(tmp_path / "mesh.html")
+        v.vis["robots"].delete()  # the same camera, floor and background, no robot
+        v.vis["tcp"].delete()
+        empty = v.save_html(tmp_path / "empty.html")
+    with Viewer(robot, show_collision=True) as v:
+        v.show(q)
+        hulls = v.save_html(tmp_path / "hulls.html")
+    a, e, h = render(browser, page), render(browser, empty), render(browser, hulls)
+    # the robot: a large region of pixels unlike the empty scene, standing where the arm is (centre)
+    robot_px = _changed(a, e)
+    ys, xs = np.nonzero(robot_px)
+    assert robot_px.sum() > 15_000, robot_px.sum()
+    assert ys.max() - ys.min() > 200 and abs(np.median(xs) - SIZE[0] / 2) < 250
+    # drawn from the DAE files with their own materials: link_2's orange is there, not in the empty scene
+    assert a.hue_mask(orange, tol_deg=8).sum() > 3000 and e.hue_mask(orange, tol_deg=8).sum() == 0
+    # the collision hulls: hidden by default, shown with show_collision=True, and switched on in the page
+    green = HULL_RGBA[:3]
+    assert a.hue_mask(green, tol_deg=15).sum() < 50
+    assert h.hue_mask(green, tol_deg=15).sum() > 5000
+    switch_on = 'viewer.set_property(["meshcat", "robots", "robot", "collisions"], "visible", true); viewer.set_dirty()'
+    on = render(browser, page, js=switch_on)  # what the controls' "visible" box of that path does
+    assert on.hue_mask(green, tol_deg=15).sum() > 5000
+    assert e.hue_mask(green, tol_deg=15).sum() == 0
+
+
+def test_mesh_robot_branches_take_their_colours(browser, tmp_path):
+    """A DAE keeps its own materials in meshcat: the branch copies must still show their branch hues."""
+    from kr16kin import Robot
+
+    path, _ = _mesh_visual_urdf(tmp_path)
+    robot = Robot.from_urdf(path)
+    result = robot.ik(from_kuka(*EIGHT))
+    shot = render(browser, save_branches_html(robot, result, tmp_path / "branches.html"))
+    for k in sorted({b.index for b in result.branches}):
+        assert shot.hue_mask(branch_rgb(k)).sum() > 1000, k

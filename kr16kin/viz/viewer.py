@@ -1,8 +1,14 @@
 """The meshcat view of a robot: one pose, every IK branch, an animated trajectory.
 
 A thin layer over Pinocchio's :class:`pinocchio.visualize.MeshcatVisualizer`, which loads
-the URDF's visual geometry (primitives and meshes, with the URDF material colours) into a
-meshcat scene; one ``MeshcatVisualizer`` per robot copy, each under its own node.
+the robot's visual model, whatever its URDF holds, into a meshcat scene: primitives, or meshes
+(DAE with their own materials, OBJ, STL; ``package://``, ``file://`` and relative paths found
+through :attr:`Robot.package_dirs`), in the URDF material colours where it names one. One
+``MeshcatVisualizer`` per robot copy, each under its own node ``robots/<name>``, with two
+children: ``visuals`` and ``collisions``. ``collisions`` holds the collision geometry as the
+checks see it (each mesh as its convex hull, primitives as they are), translucent green; it is
+hidden unless ``show_collision=True``, and can be switched in the page's controls ("Open
+Controls", ``meshcat/robots/<name>/collisions``, "visible").
 
 * ``Viewer(robot)`` builds the scene offline (in this process, nothing is started);
   ``Viewer(robot, server=True)`` also mirrors it live to a meshcat server bound to
@@ -31,6 +37,7 @@ import os
 from pathlib import Path
 from typing import Any, Literal
 
+import coal
 import meshcat
 import meshcat.geometry as mg
 import meshcat.transformations as tf
@@ -57,6 +64,7 @@ Layout = Literal["grid", "overlay"]
 BRANCH_OPACITY = 0.55
 COLLISION_HEX = "#73000d"  # kr16kin.viz.obstacles.COLLISION_RGB
 TARGET_AXIS_M = 0.18  # length of the drawn target axes [m]
+HULL_RGBA = (0.1, 0.75, 0.3, 0.45)  # the collision geometry (convex hulls), when shown
 PATH_COLOUR = 0x1060D0  # the desired path (tube) of a track view
 POINT_COLOUR = 0x18A050  # the accuracy points (spheres) of a track view
 
@@ -75,6 +83,35 @@ def _windings(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
     return [sorted(g, key=lambda i: (not ok[i], float(np.abs(Q[i]).sum()), i)) for g in groups.values()]
 
 
+def _collision_hulls(robot: Robot, *, required: bool) -> pin.GeometryModel | None:
+    """The robot's collision model for drawing, each mesh replaced by its convex hull (what the checks use).
+
+    ``None`` when the robot has no collision geometry or it cannot be loaded, unless ``required``.
+
+    Raises:
+        URDFError: ``required`` and a collision mesh cannot be loaded.
+        CollisionGeometryError: ``required`` and the URDF has no ``<collision>`` elements.
+    """
+    from ..errors import CollisionGeometryError, URDFError
+
+    try:
+        geom = robot.collision_model()
+    except URDFError:
+        if required:
+            raise
+        return None
+    if geom.ngeoms == 0:
+        if required:
+            raise CollisionGeometryError(robot.name, "show_collision=True, but the URDF has no <collision> elements")
+        return None
+    for o in geom.geometryObjects:
+        if isinstance(o.geometry, coal.BVHModelBase):
+            o.geometry.buildConvexHull(True, "Qt")
+            o.geometry = o.geometry.convex
+            o.meshPath = ""  # drawn from the hull, not from the file
+    return geom
+
+
 class Viewer:
     """A meshcat scene of ``robot``, offline (default) or mirrored to a local server.
 
@@ -86,14 +123,23 @@ class Viewer:
             from the arm's size at q = 0).
         scene: a :class:`kr16kin.scene.Scene` drawn in every view (translucent grey); links in
             contact with it or with the robot itself are drawn red (:mod:`kr16kin.viz.obstacles`).
+        show_collision: draw the collision geometry (convex hulls of meshes) over the visual
+            one; either way it is in the page, switchable in its controls.
 
     Raises:
         ViewerServerError: ``server=True`` and the server does not start on loopback.
+        URDFError: a visual mesh cannot be loaded; or ``show_collision=True`` and the collision
+            geometry cannot be loaded.
+        CollisionGeometryError: ``show_collision=True`` and the URDF has no collision geometry.
     """
 
     def __init__(self, robot: Robot, *, server: bool = False, look_at: ArrayLike | None = None,
-                 camera: ArrayLike | None = None, scene: Any = None) -> None:
+                 camera: ArrayLike | None = None, scene: Any = None, show_collision: bool = False) -> None:
+        from ..errors import check_flag
+
         self.robot = robot
+        self.show_collision = check_flag(show_collision, "show_collision")
+        self._hulls = _collision_hulls(robot, required=self.show_collision)
         self.scene = scene
         self.server = MeshcatServer().start() if server else None
         self._recorder = SceneRecorder(forward_to=self.server)
@@ -156,13 +202,22 @@ class Viewer:
         the links named in ``highlight`` (in contact) are drawn red."""
         geom = copy.deepcopy(self._geom)
         for g in geom.geometryObjects:
-            if self.robot.model.frames[g.parentFrame].name in highlight:
-                g.meshColor = np.array([*COLLISION_RGB, 1.0], dtype=float)
-            elif rgba is not None:
-                g.meshColor = np.array(rgba, dtype=float)
-        viz = MeshcatVisualizer(self.robot.model, None, geom, data=self.robot.model.createData())
+            red = self.robot.model.frames[g.parentFrame].name in highlight
+            if not red and rgba is None:
+                continue
+            g.meshColor = np.array([*COLLISION_RGB, 1.0] if red else rgba, dtype=float)
+            g.overrideMaterial = True
+            if g.meshPath.lower().endswith(".dae") and isinstance(g.geometry, coal.BVHModelBase):
+                # meshcat's DAE loader keeps the file's own materials: draw the mesh's triangles
+                # (as loaded, already scaled) in the colour instead
+                g.meshPath, g.meshScale = "", np.ones(3)
+        hulls = copy.deepcopy(self._hulls) if self._hulls is not None else None
+        viz = MeshcatVisualizer(self.robot.model, hulls, geom, data=self.robot.model.createData())
         viz.initViewer(viewer=self.vis)
-        viz.loadViewerModel(rootNodeName=f"robots/{name}")
+        viz.loadViewerModel(rootNodeName=f"robots/{name}", collision_color=list(HULL_RGBA))
+        if hulls is not None:
+            viz.display_collisions = True  # placed with the visuals by display(), shown or not:
+            self.vis[f"robots/{name}/collisions"].set_property("visible", self.show_collision)
         if np.any(np.asarray(offset) != 0):
             self.vis[f"robots/{name}"].set_transform(tf.translation_matrix(offset))
         self._robots.append(viz)
@@ -361,14 +416,16 @@ class Viewer:
                 node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=POINT_COLOUR))
                 node.set_transform(self._T_world_base @ tf.translation_matrix(p))
         anim = meshcat.animation.Animation(default_framerate=30)
-        geom, gdata = viz.visual_model, viz.visual_data
-        names = [viz.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in geom.geometryObjects]
+        kinds = [(viz.visual_model, viz.visual_data, pin.GeometryType.VISUAL)]
+        if viz.collision_model is not None:
+            kinds.append((viz.collision_model, viz.collision_data, pin.GeometryType.COLLISION))
         for i in idx:
             pin.forwardKinematics(self.robot.model, viz.data, Q[i])
-            pin.updateGeometryPlacements(self.robot.model, viz.data, geom, gdata)
             with anim.at_frame(self.vis, float((t[i] - t[0]) * 30.0)) as frame:
-                for k, name in enumerate(names):
-                    frame[name].set_transform(gdata.oMg[k].homogeneous)
+                for geom, gdata, kind in kinds:
+                    pin.updateGeometryPlacements(self.robot.model, viz.data, geom, gdata)
+                    for k, g in enumerate(geom.geometryObjects):
+                        frame[viz.getViewerNodeName(g, kind)].set_transform(gdata.oMg[k].homogeneous)
         self.vis.set_animation(anim, play=False, repetitions=10**6 if loop else 1)  # three.js: 0 also plays once
         self._initial_time = None if initial_time is None else float(initial_time) - float(t[0])
         self._title = f"{self.robot.name}: trajectory of {len(t)} samples over {t[-1] - t[0]:.3g} s"
