@@ -134,44 +134,78 @@ def test_demo_points_csv_and_figures(demo_run, kr16):
 
 
 def test_demo_cell_is_reported_beside_the_whole_study(demo_run, kr16):
-    """The default cell reports, it does not prune: every in-limit branch is in the study (six of
-    eight on the demo paths); the points reported as colliding collide by a direct query, with the
-    pair named, and every other feasible point is free; a dense collision reported for a run is a
-    colliding configuration of that run's trajectory; the summary and the cell figure say so."""
+    """The default cell reports, it does not prune: every in-limit branch is in the study; the points
+    reported as colliding are closer than the clearance by a direct query (the pair named), every other
+    in-limit point is not; a dense collision reported for a run is such a configuration of that run's
+    trajectory (its CSV); each minimum clearance is a distance the collision query gives at a branch's
+    configuration and no in-limit point is closer; the terminal story is generated from the verdicts."""
+    from kr16kin.collision import collisions, distance
+    from kr16kin.study.cell import DEMO_CLEARANCE, _collision_options
+
     rc, out, _, d = demo_run
     s = json.loads((d / "summary.json").read_text())
     assert s["scene"]["obstacles"] == ["floor", "table", "pillar", "fence", "fixture"]
-    cell = demo_cell()
+    assert s["scene"]["clearance_m"] == DEMO_CLEARANCE == 0.020
+    cell, opts = demo_cell(), _collision_options(DEMO_CLEARANCE)
     for name in ("line", "arc"):
-        blocked = s["scene"]["paths"][name]["blocked"]
-        assert {"back/down/noflip", "back/down/flip"} <= set(blocked) and "front/up/noflip" not in blocked
-        assert blocked["back/down/flip"]["pairs"] == ["link_2 vs pillar"]
+        verdicts = s["scene"]["paths"][name]
         header, rows = _read(d / f"{name}_points.csv")
-        bi, fi = header.index("branch"), header.index("feasible")
-        names = {b["index"]: b["name"] for b in s["paths"][name]["branches"]}
-        assert len(list(d.glob(f"{name}_branch*.csv"))) == 6  # every in-limit branch, colliding or not
+        bi, fi, ki = header.index("branch"), header.index("feasible"), header.index("k")
+        in_limits = {}
         for r in rows:
-            if r[0] != "analytic" or r[fi] != "1":
-                continue
-            q, b, k = np.array(r[-6:], dtype=float), int(r[bi]), int(r[header.index("k")])
-            hits = kr16.collisions(q, cell)
-            listed = b in {i for i, n in names.items() if n in blocked and k in blocked[n]["points"]}
-            assert bool(hits) == listed, (name, b, k, hits)
-        for bname, hit in s["scene"]["paths"][name]["dense_collisions"].items():
-            b = next(br for br in s["paths"][name]["branches"] if br["name"] == bname)
-            assert tuple(hit["pair"]) in {tuple(p) for p in kr16.collisions(_sample_q(d, name, b["index"], hit), cell)}
+            if r[0] == "analytic" and r[fi] == "1":
+                in_limits.setdefault(int(r[bi]), []).append((int(r[ki]), np.array(r[-6:], dtype=float)))
+        assert {v["index"] for v in verdicts["branches"].values()} == set(in_limits)
+        assert len(list(d.glob(f"{name}_branch*.csv"))) == len(in_limits)  # colliding or not, all in the study
+        for bname, v in verdicts["branches"].items():
+            closest = np.inf
+            for k, q in in_limits[v["index"]]:
+                hits = collisions(kr16, q, cell, **opts)
+                assert bool(hits) == (k in v["colliding"]["points"]), (name, bname, k, hits)
+                if hits:
+                    assert {f"{a} vs {b}" for a, b in hits} & set(v["colliding"]["pairs"])
+                closest = min(closest, distance(kr16, q, cell).distance)
+            assert v["min_clearance_m"] <= closest + 1e-9  # the minimum also covers the dense samples
+            where = v["min_clearance_where"]
+            if where.startswith("point "):
+                q = dict(in_limits[v["index"]])[int(where.split()[1])]
+                assert distance(kr16, q, cell).distance == pytest.approx(v["min_clearance_m"], abs=1e-9)
+            if v["dense"]["first"] is not None:
+                q = _sample_q_at(d, name, v["index"], v["dense"]["first"]["index"])
+                assert collisions(kr16, q, cell, **opts)
+            assert v["collides"] == bool(v["colliding"]["points"] or v["dense"]["first"])
+            assert (bname in verdicts["colliding"]) == v["collides"] and v["label"] in out  # the story is the verdict
         png = d / f"{name}_cell.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
-    assert "collisions at the accuracy points on 4 of the 6 in-limit branches" in out and "link_2 vs pillar" in out
-    assert "dense collision check (300 samples per interpolated run, 6 runs)" in out
+        n = len(verdicts["colliding"])
+        assert f"clearance 20 mm: {n} of the {len(in_limits)} in-limit branches collide on {name}" in out
 
 
-def _sample_q(d, name, index, hit):
-    """The configuration of branch ``index``'s trajectory at the dense collision's sample (its CSV,
-    the same samples as the dense check)."""
+def test_cell_figure_and_summary_agree_branch_by_branch(demo_run):
+    """The cell figure's legend as drawn (read back from the figure into <path>_cell_legend.json) and the
+    summary's verdicts: one entry per in-limit branch, dashed exactly when the summary says it collides,
+    labelled with the same text (what it hits and its minimum clearance)."""
+    d = demo_run[3]
+    s = json.loads((d / "summary.json").read_text())
+    for name in ("line", "arc"):
+        verdicts = s["scene"]["paths"][name]["branches"]
+        legend = json.loads((d / f"{name}_cell_legend.json").read_text())["entries"]
+        entries = {e["label"].split(":")[0]: e for e in legend if e["label"] != "path"}
+        assert set(entries) == {f"{v['index']} {n}" for n, v in verdicts.items()}
+        for n, v in verdicts.items():
+            e = entries[f"{v['index']} {n}"]
+            assert e["linestyle"] == ("--" if v["collides"] else "-"), (name, n)
+            assert e["label"].split(" [drawn at")[0] == v["label"]
+            assert ("collides" in e["label"]) == v["collides"]
+            assert f"min clearance {v['min_clearance_m'] * 1e3:.0f} mm" in e["label"]
+
+
+def _sample_q_at(d, name, index, k):
+    """The configuration of branch ``index``'s sampled trajectory at sample ``k`` (its CSV: the samples
+    the dense check saw)."""
     header, rows = _read(d / f"{name}_branch{index}.csv")
     cols = [header.index(c) for c in header if c.startswith("q_a") and c.endswith("_rad")]
-    return np.array([float(rows[hit["index"]][c]) for c in cols])
+    return np.array([float(rows[k][c]) for c in cols])
 
 
 def test_demo_bad_input(tmp_path, capsys):
@@ -198,14 +232,14 @@ def test_demo_cycle_times_and_programs(demo_run, kr16):
     for name in ("line", "arc"):
         timed = [b for b in s["paths"][name]["timing"]["branches"] if "time_optimal" in b]
         assert len(timed) >= 4  # every complete branch is timed, in the cell or not
-        blocked = s["scene"]["paths"][name]["blocked"]
+        blocked = {n: v for n, v in s["scene"]["paths"][name]["branches"].items() if v["colliding"]["points"]}
         for b in timed:  # every complete branch has a program; one that collides in the cell warns in it
             src = (d / f"{b['program']}.src").read_text()
             assert (b["name"] in blocked) <= bool(b["cell_collision"])
             assert ("WARNING" in src) == bool(b["cell_collision"])
             if b["name"] in blocked:
-                assert "collides in" in b["cell_collision"] and blocked[b["name"]]["pairs"][0] in src
-        assert any(b["cell_collision"] for b in timed) and not all(b["cell_collision"] for b in timed)
+                assert "collides in" in b["cell_collision"] and blocked[b["name"]]["colliding"]["pairs"][0] in src
+        assert {b["name"] for b in timed if b["cell_collision"]} >= set(blocked) & {b["name"] for b in timed}
         header, rows = _read(d / f"{name}_points.csv")
         for b in timed:
             to, vs = b["time_optimal"], b["velocity_scaled"]

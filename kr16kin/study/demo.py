@@ -23,11 +23,12 @@ KR 16-2, tool tilted 40 deg from straight down, well inside the workspace):
 
 The study itself is the paper's: the free arm, every branch. With a ``scene`` (by default the
 demo cell, :func:`kr16kin.study.cell.demo_cell`: a table under the paths, a pillar beside the
-robot) the cell is reported beside it, branch by branch: the accuracy points where a branch
-collides with the cell or with itself, and with what (:func:`kr16kin.study.cell.cell_points`,
-``PathRun.cell``), and the first colliding sample of every interpolated run (the dense check of
-step 4). Step 8 writes a KRL program for every complete branch; one that collides in the cell
-carries the collision in its header (a warning) and in ``summary.json`` (``cell_collision``).
+robot) the cell is reported beside it, branch by branch, with a clearance (``clearance``, 20 mm by
+default): the accuracy points and the samples of its interpolated run where a branch comes closer
+than that to the cell or to itself, with what, and its minimum clearance along the path
+(:func:`kr16kin.study.cell.cell_verdicts`, ``PathRun.cell``). Step 8 writes a KRL program for every
+complete branch; one that collides in the cell carries the collision in its header (a warning) and in
+``summary.json`` (``cell_collision``).
 
 Before any of it the kernels are loaded (compiled on first use, with a notice on stderr:
 :mod:`kr16kin.study.warmup`), so that no timing includes compilation.
@@ -51,7 +52,7 @@ from ..motion.interpolation import METHODS, JointTrajectory, SampledTrajectory
 from ..motion.paths import Arc, Line, CartesianPath
 from ..robot import Robot
 from ..scene import Scene
-from .cell import cell_points, demo_cell
+from .cell import DEMO_CLEARANCE, CellVerdicts, cell_verdicts, demo_cell
 from ..motion.tracking import BranchTrack, ReferenceTrack, Tracking, reference_track, track_path
 from ..motion.verify import Deviation, path_deviation, verify_trajectory
 from .convergence import COUNTS, convergence
@@ -116,7 +117,7 @@ class PathRun:
     convergence: list[dict[str, Any]] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     timing: Any = None  # kr16kin.study.timing.PathTiming: cycle times, time-optimal torques, KRL programs
-    cell: dict[int, dict[str, Any]] = field(default_factory=dict)  # branch index -> colliding points and pairs
+    cell: CellVerdicts | None = None  # what every branch meets in the scene (None: no scene)
 
 
 @dataclass
@@ -136,6 +137,7 @@ class DemoRun:
     problems: list[str] = field(default_factory=list)  # outputs that could not be written
     warmup_s: float = 0.0  # loading (or compiling) the kernels, before and outside every timing
     scene: Scene | None = None  # the cell collisions were checked against
+    clearance: float = DEMO_CLEARANCE  # [m] closer than this to the cell counts as colliding
 
 
 def bees_status(robot: Robot, solver: str = "bees") -> tuple[bool, str]:
@@ -185,19 +187,13 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
              method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, sim_dt: float = 2e-3,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
-             timing: bool = True, scene: Scene | None = None) -> PathRun:
-    """Steps 1-7 of the module docstring for one path (collision-checked against ``scene`` if given)."""
+             timing: bool = True, scene: Scene | None = None, clearance: float = DEMO_CLEARANCE) -> PathRun:
+    """Steps 1-7 of the module docstring for one path (checked against ``scene`` with ``clearance`` [m] if given)."""
     timings: dict[str, float] = {}
     t = time.perf_counter()
     progress(f"[{name}] {points} accuracy points, {path.length * 1000:.0f} mm; analytic IK, all branches")
     an = track_path(robot, path, points, solver="analytic", q_start=HOME)
     timings["analytic_tracking_s"] = time.perf_counter() - t
-    cell: dict[int, dict[str, Any]] = {}
-    if scene is not None:
-        t = time.perf_counter()
-        progress(f"[{name}] every branch at the accuracy points in the cell {scene.name!r}")
-        cell = cell_points(robot, scene, an)
-        timings["cell_check_s"] = time.perf_counter() - t
     ba = None
     if bees:
         t = time.perf_counter()
@@ -248,12 +244,19 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
         if br.run is not None:
             _interpolate_branch(robot, path, br, s, duration, samples, METHODS, method, payload, scene)
     timings["interpolation_verification_torques_s"] = time.perf_counter() - t
+    cell = None
+    if scene is not None:
+        t = time.perf_counter()
+        progress(f"[{name}] every branch in the cell {scene.name!r}, clearance {clearance * 1e3:g} mm")
+        cell = cell_verdicts(robot, scene, an, {br.track.index: br.samples for br in runs if br.samples is not None},
+                             clearance=clearance, path=name)
+        timings["cell_check_s"] = time.perf_counter() - t
     pr = PathRun(name, path, an, ba, ref, rb, ref_err, runs, duration, timings=timings, cell=cell)
     if timing:
         from .timing import time_path
 
         pr.timing = time_path(robot, name, path, an, payload=payload, samples=samples, progress=progress,
-                              scene=scene, blocked=cell)
+                              scene=scene, blocked=cell.blocked() if cell is not None else None)
         timings["timing_programs_s"] = pr.timing.time_s
     if do_simulate and rb is not None and runs[rb].run is not None:
         t = time.perf_counter()
@@ -278,16 +281,21 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
              method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, paths: dict[str, CartesianPath] | None = None,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
-             timing: bool = True, scene: Scene | None | str = "demo") -> DemoRun:
+             timing: bool = True, scene: Scene | None | str = "demo", clearance: float = DEMO_CLEARANCE) -> DemoRun:
     """Run the demo on ``robot`` (default: the bundled KR 16-2) and return everything it computed.
 
     ``scene``: the cell collisions are checked against; ``"demo"`` (default) the demo cell on the
-    bundled KR 16-2 (none on another robot), ``None`` no collision checks.
+    bundled KR 16-2 (none on another robot), ``None`` no collision checks. ``clearance`` [m]:
+    closer than this to the cell (or in a checked self pair) counts as colliding (default 20 mm).
 
     Raises:
-        InputError: ``points < 2``, ``samples < 2``, an unknown ``method``, a non-positive ``speed``.
+        InputError: ``points < 2``, ``samples < 2``, an unknown ``method``, a non-positive ``speed``, a
+            negative ``clearance``.
     """
     from ..errors import InputError
+
+    if not (isinstance(clearance, (int, float)) and np.isfinite(clearance) and clearance >= 0):
+        raise InputError(f"clearance must be a finite distance >= 0 [m], got {clearance!r}")
 
     if method not in METHODS:
         raise InputError(f"method must be one of {METHODS}, got {method!r}")
@@ -315,7 +323,9 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
     t0 = time.perf_counter()
     out = {name: run_path(robot, name, p, points=points, bees=bees, samples=samples, method=method,
                           payload=payload, speed=speed, counts=counts, do_simulate=do_simulate,
-                          bees_options=bees_options, progress=progress, timing=timing, scene=scene)
+                          bees_options=bees_options, progress=progress, timing=timing, scene=scene,
+                          clearance=clearance)
            for name, p in paths.items()}
     return DemoRun(robot, out, method, points, samples, payload, speed, time.perf_counter() - t0,
-                   bees_run=bool(bees), bees_message=bees_msg, scene=scene, warmup_s=warmup_s)
+                   bees_run=bool(bees), bees_message=bees_msg, scene=scene, warmup_s=warmup_s,
+                   clearance=float(clearance))

@@ -18,7 +18,9 @@ Per path (``line``, ``arc``):
 * ``<path>_path.json``: the path itself (:mod:`kr16kin.motion.pathfile`; ``kr16kin view
   track --path line_path.json`` reads it back);
 * with a cell (the demo cell by default): ``<path>_cell`` (every branch at the middle point
-  in the cell, :func:`kr16kin.viz.cell_figure.fig_cell`, written by :mod:`kr16kin.viz.demo_figures`);
+  in the cell, styled and labelled from the path's :class:`kr16kin.study.cell.CellVerdicts`,
+  :func:`kr16kin.viz.cell_figure.fig_cell`, written by :mod:`kr16kin.viz.demo_figures`) and
+  ``<path>_cell_legend.json`` (that figure's legend as drawn: label, line style, colour per entry);
 * whatever the ``path_writers`` given to :func:`write_outputs` add (the command line adds the
   cycle times and KRL programs of :func:`kr16kin.cli.program.write_demo_outputs`).
 

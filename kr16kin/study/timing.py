@@ -99,7 +99,7 @@ def time_path(robot: Robot, name: str, path: CartesianPath, tracking: Tracking, 
     """Steps 1-4 of the module docstring for every branch of ``tracking`` (``path``'s accuracy points).
 
     ``scene``: the cell the programs must be free in; ``blocked``: per branch index the accuracy
-    points that collide in it (:func:`kr16kin.study.cell.cell_points`).
+    points that collide in it (:meth:`kr16kin.study.cell.CellVerdicts.blocked`).
     """
     t0 = time.perf_counter()
     out = PathTiming(name, payload=payload)

@@ -3,14 +3,15 @@
 :func:`fig_cell` draws, in the robot's base frame (millimetres on the axes), the outline of
 each obstacle of a :class:`kr16kin.scene.Scene` projected on the x-z plane (side view) and
 the x-y plane (top view) - the convex hull of its corners, or of points on its surface for
-cylinders and spheres - the desired path, and for each branch that exists at one accuracy
-point its arm as a polyline (base, joint origins, flange) in the branch's colour: solid
-when free, dashed with the colliding pair in the legend when it collides (a branch
-blocked there; the legend also counts the blocked points along the whole path), the
-collision shapes of the link in contact filled in that colour (the link arm sits beside
-the chain's plane, so the top view shows what meets the pillar). The floor (anything
-below the base plane) is left out of the top view. Agg backend, figure closed after
-writing.
+cylinders and spheres - the desired path, and each branch of the cell's verdicts
+(:class:`kr16kin.study.cell.CellVerdicts`) as its arm's polyline (base, joint origins, flange) at
+one accuracy point (the middle one, or the branch's nearest in-limit point), in the branch's
+colour. Style and legend come from the verdicts and nothing else: dashed when the branch collides
+somewhere along the path (closer than the clearance), solid when free, labelled with
+:meth:`BranchVerdict.label` (what it hits, where, and its minimum clearance) - the same text as the
+demo's summary. The legend as drawn (each entry's label, line style and colour, read back from
+the figure) is written beside the images as ``<name>_legend.json``. The floor (anything below the
+base plane) is left out of the top view. Agg backend, figure closed after writing.
 """
 
 from __future__ import annotations
@@ -52,28 +53,6 @@ def outline_points(o: Any, T: NDArray[np.float64]) -> NDArray[np.float64]:
     return local @ T[:3, :3].T + T[:3, 3]
 
 
-def link_outline(robot: Any, q: NDArray[np.float64], links: set[str]) -> NDArray[np.float64]:
-    """Outline points [m, base frame] of the collision shapes of ``links`` at ``q`` (boxes and cylinders)."""
-    import pinocchio as pin
-
-    from ..selfcollision import robot_geometry
-
-    g = robot_geometry(robot)
-    data, gdata = robot.model.createData(), g.model.createData()
-    pin.updateGeometryPlacements(robot.model, data, g.model, gdata, np.asarray(q, dtype=float))
-    Tb = robot.T_base_world
-    out = [np.zeros((0, 3))]
-    for k, (o, link) in enumerate(zip(g.model.geometryObjects, g.links)):
-        if link not in links:
-            continue
-        kind = type(o.geometry).__name__
-        shape = (Box(tuple(2 * np.asarray(o.geometry.halfSide))) if kind == "Box" else
-                 Cylinder(o.geometry.radius, 2 * o.geometry.halfLength) if kind == "Cylinder" else None)
-        if shape is not None:
-            out.append(outline_points(shape, Tb @ gdata.oMg[k].homogeneous))
-    return np.vstack(out)
-
-
 def _hull(ax: Any, P: NDArray[np.float64], **style: Any) -> None:
     if len(P) < 3:
         return
@@ -84,22 +63,25 @@ def _hull(ax: Any, P: NDArray[np.float64], **style: Any) -> None:
     ax.fill(*P[v].T, **style)
 
 
-def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, point: int | None = None, *,
-             desired: NDArray[np.float64] | None = None, title: str = "") -> list[FilePath]:
+def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, verdicts: Any, point: int | None = None,
+             *, desired: NDArray[np.float64] | None = None, title: str = "") -> list[FilePath]:
     """Write the cell figure (see the module docstring) for accuracy point ``point`` (default: the middle),
-    as PNG, SVG and PDF like the demo's other figures (:func:`kr16kin.viz.figures._save`); return the paths.
+    as PNG, SVG and PDF like the demo's other figures (:func:`kr16kin.viz.figures._save`), and its legend
+    as JSON; return the paths.
 
     Args:
-        tracking: a :class:`kr16kin.motion.tracking.Tracking` computed with this ``scene``.
+        tracking: the :class:`kr16kin.motion.tracking.Tracking` the verdicts were made on (the postures).
+        verdicts: its :class:`kr16kin.study.cell.CellVerdicts` (styles and labels).
         desired: ``(K, 3)`` the path [m, base frame] (default: the tracking's accuracy points).
     """
+    import json
+
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     k = len(tracking.s) // 2 if point is None else int(point)
-    res = tracking.results[k]
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.6))
     views = ((0, 2, "x [mm]", "z [mm]", "side view (x-z)"), (0, 1, "x [mm]", "y [mm]", "top view (x-y)"))
     for o, T in zip(scene, scene.poses_in_base()):
@@ -112,24 +94,16 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, poin
                 c = P.mean(0)
                 ax.annotate(o.name, (c[i], c[j]), ha="center", va="center", fontsize=8, color="0.25")
     line = (tracking.targets[:, :3, 3] if desired is None else np.asarray(desired)) * 1000
-    for b in tracking.branches:
-        why = b.reasons[k]
-        if b.feasible[k]:
-            q, hit = b.q[k], None
-        elif why.startswith("collision: "):  # blocked: any solution of the branch (windings look alike)
-            q = next(q for q, br in zip(res.solutions, res.branches) if br.index == b.index)
-            hit = why[len("collision: "):]
-        else:
-            continue  # absent here, or outside the joint limits
+    by_index = {b.index: b for b in tracking.branches}
+    for v in verdicts.branches:
+        b = by_index[v.index]
+        at = min(v.points, key=lambda p: (abs(p - k), p))  # the middle point, or the nearest in the limits
+        q = b.q[at]
         pts = np.vstack([np.zeros(3), robot.joint_origins(q), robot.fk(q)[:3, 3]]) * 1000
-        n_blocked = sum(r.startswith("collision") for r in b.reasons)
-        label = f"{b.index} {b.name}: " + (f"collision: {hit}" if hit else "free")
-        label += f" ({n_blocked}/{len(tracking.s)} points blocked)" if n_blocked else ""
-        shapes = link_outline(robot, q, {hit.split(" vs ")[0]}) * 1000 if hit else np.zeros((0, 3))
+        label = v.label() + ("" if at == k else f" [drawn at point {at}]")
         for ax, (i, j, *_rest) in zip(axes, views):
-            ax.plot(pts[:, i], pts[:, j], "-" if hit is None else "--", color=branch_hex(b.index), lw=2.2,
+            ax.plot(pts[:, i], pts[:, j], "--" if v.collides else "-", color=branch_hex(v.index), lw=2.2,
                     marker="o", ms=3.5, label=label if ax is axes[0] else None)
-            _hull(ax, shapes[:, [i, j]], color=branch_hex(b.index), alpha=0.3, lw=0)  # the link in contact
     for ax, (i, j, xl, yl, name) in zip(axes, views):
         ax.plot(line[:, i], line[:, j], color="#1060d0", lw=2.5, label="path" if ax is axes[0] else None)
         ax.plot(*line[k, [i, j]], "*", color="#1060d0", ms=12)
@@ -142,11 +116,19 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, poin
     axes[0].set_ylim(-100, 2100)
     axes[1].set_xlim(-1400, 1700)
     axes[1].set_ylim(-1000, 1000)
-    fig.legend(loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.suptitle(title or f"{scene.name}: every in-limit branch at accuracy point {k} (dashed: in collision)")
-    fig.tight_layout(rect=(0, 0.2, 1, 0.95))
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=1, fontsize=7, frameon=False)
+    fig.suptitle(title or f"{scene.name}: every in-limit branch at accuracy point {k} "
+                          f"(dashed: closer than {verdicts.clearance * 1e3:g} mm somewhere on the path)")
+    fig.tight_layout(rect=(0, 0.26, 1, 0.95))
+    legend = [{"label": t, "linestyle": h.get_linestyle(), "color": matplotlib.colors.to_hex(h.get_color())}
+              for h, t in zip(handles, labels)]
     from .figures import _save
 
     p = FilePath(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    return _save(fig, p)
+    files = _save(fig, p)
+    j = p.with_name(p.stem + "_legend.json")
+    j.write_text(json.dumps({"format": "kr16kin.cell-figure-legend", "format_version": 1, "point": k,
+                             "clearance_m": verdicts.clearance, "entries": legend}, indent=1) + "\n")
+    return [*files, j]

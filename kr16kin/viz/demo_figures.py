@@ -65,12 +65,13 @@ def path_figures(run: DemoRun, pr: PathRun, out: Path, *, figures: bool = True) 
     files += fig_torques(out / f"{pr.name}_fig9_torques.png", tau, run.robot.effort_limits,
                          title=f"{pr.name}: joint torques by branch (payload "
                                f"{run.payload.mass if run.payload else 0:g} kg)")
-    if run.scene is not None:
+    if run.scene is not None and pr.cell is not None:
         from .cell_figure import fig_cell
 
-        files += fig_cell(out / f"{pr.name}_cell.png", run.robot, run.scene, pr.analytic,
+        files += fig_cell(out / f"{pr.name}_cell.png", run.robot, run.scene, pr.analytic, pr.cell,
                           desired=pr.path.positions(np.linspace(0, 1, 200)),
-                          title=f"{pr.name} in {run.scene.name}: every branch at the middle accuracy point")
+                          title=f"{pr.name} in {run.scene.name}: every in-limit branch at the middle accuracy point "
+                                f"(dashed: closer than {pr.cell.clearance * 1e3:g} mm somewhere on the path)")
     return files
 
 
