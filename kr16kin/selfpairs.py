@@ -332,9 +332,9 @@ def pair_clearances(model: pin.Model, links: list[LinkShapes], lower: Any, upper
     for a, b in combinations(sorted(links, key=lambda s: (s.joint, s.link)), 2):
         ja, jb = a.joint, b.joint
         adjacent = ja == jb or parents[ja] == jb or parents[jb] == ja
-        names = tuple(sorted((a.link, b.link)))
+        n1, n2 = sorted((a.link, b.link))
         if adjacent:
-            out.append(PairClearance(*names, True, (), 0, float("nan"), float("nan"), None, True))
+            out.append(PairClearance(n1, n2, True, (), 0, float("nan"), float("nan"), None, True))
             continue
         path = _Path(model, ja, jb)
         rng = np.random.default_rng([seed, ja, jb])
@@ -342,5 +342,5 @@ def pair_clearances(model: pin.Model, links: list[LinkShapes], lower: Any, upper
         d, x, sampled = _search(_Pair(a, b), path, lo, hi, int(samples), int(seeds), float(margin), rng)
         q = np.zeros(model.nq)
         q[path.iq] = x
-        out.append(PairClearance(*names, False, tuple(path.iq), int(samples), sampled, d, q, d > margin))
+        out.append(PairClearance(n1, n2, False, tuple(path.iq), int(samples), sampled, d, q, d > margin))
     return sorted(out, key=lambda p: (p.link1, p.link2))

@@ -45,6 +45,14 @@ def _collision_options(clearance: float) -> dict[str, float]:
     return {"margin": float(clearance)}
 
 
+def _first_pair(robot: Robot, q: Any, scene: Scene, opts: dict[str, float]) -> str:
+    """The label of the first colliding pair at ``q`` (one the batched query flagged)."""
+    pair = first_collision(robot, q, scene, **opts)
+    if pair is None:
+        raise RuntimeError("the batched and the single collision query disagree")  # a bug, never a verdict
+    return pair_label(pair)
+
+
 def demo_cell() -> Scene:
     """The demo's :class:`kr16kin.scene.Scene` (read from the packaged ``cell.toml``)."""
     with resources.as_file(resources.files("kr16kin.study") / "cell.toml") as p:
@@ -170,7 +178,7 @@ def cell_verdicts(robot: Robot, scene: Scene, tracking: Tracking, runs: Mapping[
             continue
         Q = b.q[k]
         hit = k[np.atleast_1d(in_collision(robot, Q, scene, **opts))]
-        pairs = sorted({pair_label(first_collision(robot, b.q[i], scene, **opts)) for i in hit})
+        pairs = sorted({_first_pair(robot, b.q[i], scene, opts) for i in hit})
         sm = samples.get(b.index)
         dense_first, count, times = None, 0, []
         if sm is not None and len(sm.t):
@@ -178,7 +186,7 @@ def cell_verdicts(robot: Robot, scene: Scene, tracking: Tracking, runs: Mapping[
             count, times = int(flags.sum()), list(sm.t)
             if count:
                 j = int(np.argmax(flags))
-                dense_first = (float(sm.t[j]), pair_label(first_collision(robot, sm.q[j], scene, **opts)), j)
+                dense_first = (float(sm.t[j]), _first_pair(robot, sm.q[j], scene, opts), j)
             Q = np.vstack([Q, sm.q])
         d = [distance(robot, q, scene) for q in Q]
         m = int(np.argmin([c.distance for c in d]))
