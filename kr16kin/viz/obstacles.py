@@ -87,7 +87,4 @@ def near_obstacles(robot: Any, Q: ArrayLike, scene: Scene, within: float = NEAR)
 
 def _scene_distance(c: Any, q: NDArray[np.float64]) -> float:
     """Smallest distance over the robot-obstacle pairs only (the first ``n_scene_pairs``)."""
-    import pinocchio as pin
-
-    pin.computeDistances(c._model, c._data, c.geometry, c._gdata, q)
-    return min(c._gdata.distanceResults[k].min_distance for k in range(c.n_scene_pairs))
+    return float(c.distance(q, scene_only=True).distance)
