@@ -50,10 +50,14 @@ def test_status_turn_literals_and_reasons(kr16):
     assert len(r) == 0 and ("outside its limits" in r.message or "does not exist" in r.message)
     r = kr16.ik_kuka(3000.0, 0, 600, 0, 0, 0, 2, 0)
     assert len(r) == 0 and "reach" in r.message
-    for bad in (8, -1, "B1000", "x", 2.0, True):
+    for bad in (256, -1, "B100000000", "x", 2.0, True, "\u00b2", "'B012'", "\u0661"):
         with pytest.raises(InputError, match="S"):
             kr16.ik_kuka(*x, bad, 0)
-    assert parse_status_turn("'b101010'", "T", 6) == 42
+    assert parse_status_turn("'b101010'", "T", 6) == 42 and parse_status_turn("'H2A'", "T", 8) == 42
+    r = kr16.ik_kuka(*x, b.status | 16, b.turn | 128)  # bit 4 of S (a KRC4's S 18), bit 7 of T: kept, not used
+    assert len(r) == 1 and np.allclose(r.solutions[0], q, atol=1e-10)
+    assert (r.branches[0].status, r.branches[0].turn) == (b.status, b.turn)
+    assert r.info["extra_s_bits"] == 16 and r.info["extra_t_bits"] == 128 and r.info["s"] == b.status | 16
 
 
 def test_base_frame_on_fk_ik_and_ik_kuka(kr16):
@@ -85,7 +89,7 @@ def test_program_reads_back_to_its_points(kr16, tmp_path, path_name):
     tr = track_path(robot, path, 21, q_start=HOME)
     b = next(b for b in tr.branches if b.complete)
     prog = write_program(robot, b.q, tmp_path / f"{path_name}_prog.src", motion="circ" if path_name == "arc" else "lin",
-                         base_frame=BASE, vel_cp=0.3, c_dis=3.0)
+                         base_frame=BASE, vel_cp=0.3, c_dis=3.0, style="expert")
     src, dat = (tmp_path / f"{path_name}_prog.src").read_bytes(), (tmp_path / f"{path_name}_prog.dat").read_bytes()
     assert src.count(b"\r\n") == src.count(b"\n") and dat.startswith(b"&ACCESS RVP\r\n")
     text = src.decode()
@@ -117,9 +121,9 @@ def test_program_reads_back_to_its_points(kr16, tmp_path, path_name):
 
 def test_numbers_have_the_controllers_precision(kr16):
     tr = track_path(kr16, demo_paths(kr16)["line"], 21, q_start=HOME)
-    prog = build_program(kr16, tr.branches[0].q, base_frame=BASE)
+    prog = build_program(kr16, tr.branches[0].q, base_frame=BASE, style="expert")
     nums = _numbers(prog.dat)
-    assert len(nums) == 2 * 6 + 12 + 20 * 12  # FTOOL, FBASE, the E6AXIS, 20 E6POS (E1..E6 included)
+    assert len(nums) == 2 * 6 + 6 + 20 * 6  # FTOOL, FBASE, the E6AXIS, 20 E6POS (no E1..E6: no external axes)
     for tok in nums:
         assert real(np.float32(tok)) == tok, tok  # the shortest decimal of a float32 (a KRL REAL)
         assert len(tok.lstrip("-").replace(".", "").lstrip("0")) <= 9, tok
@@ -131,7 +135,7 @@ def test_numbers_have_the_controllers_precision(kr16):
 def test_circ_with_an_odd_number_of_segments_adds_an_arc_midpoint(kr16):
     path = demo_paths(kr16)["arc"]
     tr = track_path(kr16, path, 20, q_start=HOME)
-    prog = build_program(kr16, tr.branches[0].q, motion="circ")
+    prog = build_program(kr16, tr.branches[0].q, motion="circ", style="expert")
     assert prog.src.splitlines()[-3] == "CIRC XAUX, XP20"
     aux = np.array([prog.points["XAUX"][c] for c in "XYZ"]) / 1000
     s, dist = path.closest(aux[None])
@@ -153,19 +157,20 @@ def test_read_controller_written_text(kr16, tmp_path):
     pts = read_positions(f)
     assert set(pts) == {"XP1", "XHOME", "P3"}
     assert pts["XP1"]["S"] == 2 and pts["XP1"]["T"] == 42 and pts["XP1"]["X"] == 1125.30103
-    assert pts["XHOME"] == {"A1": 0.0, "A2": -90.0, "A3": 90.0, "A4": 0.0, "A5": 0.0, "A6": 0.0}
+    assert pts["XHOME"] == {"A1": 0.0, "A2": -90.0, "A3": 90.0, "A4": 0.0, "A5": 0.0, "A6": 0.0, "E1": 0.0}
     assert pts["P3"]["S"] is None and pts["P3"]["C"] == 6.0
     r = kr16.ik_kuka(*(pts["XP1"][c] for c in "XYZABC"), pts["XP1"]["S"], pts["XP1"]["T"])
     assert len(r) == 1 and r.branches[0].name == "front/up/noflip"
     f.write_text("DEFDAT x\nDECL E6POS P1={X 1,Y 2,Z 3,A 0,B 0}\nENDDAT\n")
-    with pytest.raises(InputError, match=r"demo.dat:2: E6POS P1 lacks C"):
-        read_positions(f)
+    with pytest.raises(InputError, match=r"demo.dat:2: P1: E6POS lacks C"):
+        read_positions(f, strict=True)
+    assert read_positions(f) == {}  # not strict: the line is skipped (read_krl lists it)
     f.write_text("DECL E6AXIS P1={A1 0,A2 0,A3 0,A4 0,A5 0,A6 0}\nDECL E6AXIS p1={A1 0,A2 0,A3 0,A4 0,A5 0,A6 0}\n")
-    with pytest.raises(InputError, match="declared twice"):
-        read_positions(f)
+    with pytest.raises(InputError, match=r":2: p1 is given a value twice \(first at line 1"):
+        read_positions(f, strict=True)
     f.write_text("DECL E6AXIS P1={A1 0,A2 zero,A3 0,A4 0,A5 0,A6 0}\n")
-    with pytest.raises(InputError, match=":1: P1.A2"):
-        read_positions(f)
+    with pytest.raises(InputError, match=":1: P1: A2: 'zero' is not a KRL number"):
+        read_positions(f, strict=True)
 
 
 def test_program_input_errors(kr16, tmp_path):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kr16kin.cli import main
-from kr16kin.export.krl import read_positions
+from kr16kin.export.krl import read_krl, read_positions
 from kr16kin.motion.tracking import track_path
 from kr16kin.poses import from_kuka, to_kuka
 from kr16kin.study.demo import HOME, demo_paths
@@ -18,15 +18,16 @@ BASE = ["600", "-100", "500", "90", "0", "0"]
 
 def test_program_line_with_tool_and_base(tmp_path, capsys, kr16):
     out = tmp_path / "weld1.src"
-    rc = main(["program", "line", "--branch", "front/up/noflip", "-o", str(out), "--tool", *TOOL,
-               "--base-frame", *BASE, "--vel", "0.4", "--points", "11"])
+    rc = main(["program", "line", "--branch", "front/up/noflip", "-o", str(out), "--tool", *TOOL, "--tool-no", "1",
+               "--base-frame", *BASE, "--base-no", "2", "--vel", "0.4", "--points", "11"])
     text = capsys.readouterr().out
     assert rc == 0 and "cycle time along the path: time-optimal" in text and str(out) in text
     src = out.read_text()
-    assert "DEF weld1( )" in src and "$VEL.CP = 0.4" in src and src.count("LIN XP") == 10
-    pts = read_positions(out.with_suffix(".dat"), frames=True)
-    np.testing.assert_allclose([pts["FTOOL"][c] for c in "XYZABC"], [float(x) for x in TOOL], atol=1e-9)
-    np.testing.assert_allclose([pts["FBASE"][c] for c in "XYZABC"], [float(x) for x in BASE], atol=1e-4)
+    assert "DEF weld1( )" in src and "BAS(#CP_PARAMS,0.4)" in src and src.count("\nLIN XP") == 10
+    assert "INTERRUPT ON 3" in src and "Tool[1] Base[2]" in src
+    d = read_krl(out.with_suffix(".dat"))
+    assert {(v["TOOL_NO"], v["BASE_NO"]) for k, v in d.data.items() if k.startswith("FP")} == {("1", "2")}
+    pts = d.points
     robot = kr16.with_tool(from_kuka(*map(float, TOOL)))
     tr = track_path(robot, demo_paths(robot)["line"], 11, q_start=HOME)
     q = tr.branches[0].q
@@ -38,11 +39,11 @@ def test_program_line_with_tool_and_base(tmp_path, capsys, kr16):
 
 def test_program_from_its_own_dat_and_a_csv(tmp_path, capsys):
     first = tmp_path / "a.src"
-    assert main(["program", "arc", "--branch", "6", "-o", str(first), "--base-frame", *BASE]) == 0
+    assert main(["program", "arc", "--branch", "6", "-o", str(first), "--base-frame", *BASE, "--base-no", "1"]) == 0
     assert "CIRC XP2, XP3 C_DIS" in first.read_text()
     again = tmp_path / "b.src"
     assert main(["program", str(first.with_suffix(".dat")), "--branch", "back/down/noflip", "-o", str(again),
-                 "--base-frame", *BASE]) == 0
+                 "--base-frame", *BASE, "--base-no", "1"]) == 0
     decl = [ln for ln in first.with_suffix(".dat").read_text().splitlines() if ln.startswith("DECL E6")]
     assert decl == [ln for ln in again.with_suffix(".dat").read_text().splitlines() if ln.startswith("DECL E6")]
     pts = read_positions(first.with_suffix(".dat"))
@@ -51,7 +52,8 @@ def test_program_from_its_own_dat_and_a_csv(tmp_path, capsys):
     csv.write_bytes(("\ufeff# from Excel\r\nx_mm,y_mm,z_mm,a_deg,b_deg,c_deg\r\n" + "\r\n".join(rows) + "\r\n")
                     .encode())
     capsys.readouterr()
-    assert main(["program", str(csv), "--branch", "6", "-o", str(tmp_path / "c.src"), "--base-frame", *BASE]) == 0
+    assert main(["program", str(csv), "--branch", "6", "-o", str(tmp_path / "c.src"), "--base-frame", *BASE,
+                 "--base-no", "1"]) == 0
     assert "20 points" in capsys.readouterr().out
     got = read_positions(tmp_path / "c.dat")
     for k in range(2, 21):  # the CSV's first row is the program's XP1

@@ -22,6 +22,7 @@ renamed into place at the commit.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import stat
@@ -33,7 +34,7 @@ from typing import Any
 
 from ..errors import OutputError
 
-__all__ = ["OutputPlan", "PlannedFile", "PlannedFolder"]
+__all__ = ["OutputPlan", "PlannedFile", "PlannedFolder", "commit_all_or_none"]
 
 
 def _resolve(path: str | os.PathLike) -> Path:
@@ -229,3 +230,48 @@ class OutputPlan:
     def __exit__(self, exc_type: Any, *rest: object) -> None:
         if not self._done or exc_type is not None:
             self.abort()
+
+
+def commit_all_or_none(plan: OutputPlan) -> list[str]:
+    """Commit ``plan``'s files as one unit (a KRL ``.src`` and its ``.dat``): all are replaced or none is.
+
+    Existing targets are first renamed aside (beside them), then every temporary file is renamed
+    into place; if a rename fails (or a signal arrives) the files already moved are taken back and
+    the old ones restored. The asides are removed at the end. Folders are not handled here.
+
+    Raises:
+        OutputError: a file was not written, or a rename failed (nothing changed).
+    """
+    for pf in plan.files:
+        if not pf.tmp.exists():
+            raise OutputError(pf.target, "was not written")
+    mode = _umask_mode()
+    aside: list[tuple[PlannedFile, Path]] = []
+    placed: list[PlannedFile] = []
+    try:
+        for pf in plan.files:
+            os.chmod(pf.tmp, stat.S_IMODE(pf.path.stat().st_mode) if pf.path.exists() else mode)
+            if pf.path.exists():
+                fd, old = tempfile.mkstemp(dir=pf.path.parent, prefix=f".{pf.path.stem}.kr16kin-old-",
+                                           suffix=pf.path.suffix)
+                os.close(fd)
+                os.replace(pf.path, old)
+                aside.append((pf, Path(old)))
+        for pf in plan.files:
+            os.replace(pf.tmp, pf.path)
+            placed.append(pf)
+    except BaseException as exc:
+        for pf in placed:
+            with contextlib.suppress(OSError):
+                os.replace(pf.path, pf.tmp)
+        for pf, old in aside:
+            with contextlib.suppress(OSError):
+                os.replace(old, pf.path)
+        if isinstance(exc, OSError):
+            raise OutputError(plan.files[len(placed)].target if len(placed) < len(plan.files) else "",
+                              f"cannot be written ({exc.strerror or exc}); nothing written") from None
+        raise
+    for _, old in aside:
+        old.unlink(missing_ok=True)
+    plan._done = True
+    return [f"{'replaced' if pf.existed else 'wrote'} {pf.target}" for pf in plan.files]
