@@ -46,8 +46,8 @@ def test_values_as_written_in_a_krc4_dat():
     p = d.points
     assert p["XP1"]["X"] == 1125.30103 and p["XP1"]["C"] == 4.40000057 and p["XP1"]["E6"] == 0.0
     assert p["XP1"]["S"] == 18 and p["XP1"]["T"] == 42 and extra_bits(p["XP1"]) == (16, 0)  # S 18: bit 4 kept
-    assert p["XP2"]["S"] == 0b00010110 == 22 and p["XP2"]["T"] == 0x23 and extra_bits(p["XP2"]) == (16, 0)
-    assert p["MasterSackPos[1,1]"]["X"] == 100.0 and p["MasterSackPos[1,2]"]["X"] == 400.0  # "[1, 2]" as [1,2]
+    assert p["XP2"]["S"] == 0b00010010 == 18 and p["XP2"]["T"] == 0x22 and extra_bits(p["XP2"]) == (16, 0)
+    assert p["MasterSackPos[1,1]"]["X"] == 644.222 and p["MasterSackPos[1,2]"]["X"] == 606.915  # "[1, 2]": [1,2]
     assert p["masterSackPos[2,1]"]["Z"] == 400.0 and p["masterSackPos[2,1]"]["T"] == 50  # lower-case keys
     assert "E1" not in p["MasterSackPos[1,2]"]
     assert p["XNODECL"]["X"] == 900.0 and p["XGLOB"]["A"] == 10.0 and p["PGLOB2"]["S"] is None

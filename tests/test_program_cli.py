@@ -3,6 +3,10 @@ checked against FK with the tool and base given on the command line."""
 
 from __future__ import annotations
 
+import hashlib
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -83,3 +87,90 @@ def test_base_frame_flag(cmd, capsys):
         assert main(["ik", "88", "0", "320", "0", "90", "0", "--kuka", "--base-frame", "1000", "0", "1000", "0",
                      "0", "0"]) == 0
         assert "   0.0000   -90.0000    90.0000" in capsys.readouterr().out
+
+
+DATA = Path(__file__).parent / "data" / "krl"
+
+
+def _snapshot(folder: Path) -> dict[str, str]:
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in folder.iterdir() if p.is_file()}
+
+
+def test_program_never_overwrites_an_input_and_writes_a_pair_or_nothing(tmp_path, capsys):
+    a = tmp_path / "in.src"
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(a)]) == 0
+    before = _snapshot(tmp_path)
+    capsys.readouterr()
+    assert main(["program", str(tmp_path / "in.dat"), "--branch", "1", "-o", str(a)]) == 4  # its .dat is the input
+    err = capsys.readouterr().err
+    assert "is also an input" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert _snapshot(tmp_path) == before
+    (tmp_path / "x.src").write_text("keep me")
+    (tmp_path / "x.dat").mkdir()  # the .dat cannot be written: the existing .src stays as it was
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(tmp_path / "x.src")]) == 4
+    assert (tmp_path / "x.src").read_text() == "keep me" and "is a folder" in capsys.readouterr().err
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(tmp_path / "no" / "p.src")]) == 4
+    assert "does not exist" in capsys.readouterr().err and not (tmp_path / "no").exists()
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", "/dev/null"]) == 4
+    assert "not a regular file" in capsys.readouterr().err and not Path("/dev/null.src").exists()
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(tmp_path / "p.txt")]) == 4
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(tmp_path / "in.src"),
+                 "--no-clobber"]) == 4
+    assert not [p for p in tmp_path.iterdir() if ".kr16kin-" in p.name]  # no temporaries after any error
+    assert _snapshot(tmp_path) == {**before, "x.src": hashlib.sha256(b"keep me").hexdigest()}
+
+
+def test_pair_is_restored_when_the_second_rename_fails(tmp_path, monkeypatch, capsys):
+    import os
+
+    out = tmp_path / "p.src"
+    out.write_text("old src")
+    out.with_suffix(".dat").write_text("old dat")
+    real_replace = os.replace
+    calls = []
+
+    def failing(a, b):
+        calls.append((a, b))
+        if str(b).endswith("p.dat") and ".kr16kin-" in str(a) and "-old-" not in str(a):  # the new .dat only
+            raise OSError(28, "No space left on device")
+        return real_replace(a, b)
+
+    monkeypatch.setattr("kr16kin.cli.outputs.os.replace", failing)
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(out)]) == 4
+    assert "No space left on device" in capsys.readouterr().err
+    assert out.read_text() == "old src" and out.with_suffix(".dat").read_text() == "old dat"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.dat", "p.src"]
+
+
+def test_csv_field_over_128_kib_is_one_line(tmp_path, capsys):
+    f = tmp_path / "big.csv"
+    f.write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1,2,3,4,5,6\n\"" + "9" * 140_000 + "\",2,3,4,5,6\n")
+    assert main(["program", str(f), "--branch", "0", "-o", str(tmp_path / "p.src")]) == 3
+    err = capsys.readouterr().err
+    assert "field larger than field limit" in err and len(err.strip().splitlines()) == 1
+    f.write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1,2,3,4,5,6\n4_65.0,2,3,4,5,6\n")
+    assert main(["program", str(f), "--branch", "0", "-o", str(tmp_path / "p.src")]) == 3
+    assert "row 3: '4_65.0' is not a number" in capsys.readouterr().err
+
+
+def test_program_from_a_src_in_several_bases(tmp_path, capsys):
+    for name in ("palletise.src", "palletise.dat", "config.dat"):
+        shutil.copy(DATA / name, tmp_path / name)
+    src = tmp_path / "palletise.src"
+    src.write_text(src.read_text().replace("LIN XNOWHERE\n", "").replace("LIN MasterSackPos[1, 2]\n", "")
+                   .replace("PTP {A1 0.0,A2 -90.0,A3 90.0,A4 0.0,A5 0.0,A6 0.0}\n", ""))
+    out = tmp_path / "again.src"
+    assert main(["program", str(src), "--branch", "front/up/noflip", "-o", str(out)]) == 3
+    assert "XHOME is declared in none of" in capsys.readouterr().err  # XHOME and the frames are in $config.dat
+    assert main(["program", str(src), "--config", str(tmp_path / "config.dat"), "--branch", "0", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "3 paths in different tools or bases (never merged)" in err and "--segment" in err
+    assert "path 3: 4 points (lines 50-62) in tool TOOL_DATA[1], base BASE_DATA[2]" in err
+    assert main(["program", str(src), "--config", str(tmp_path / "config.dat"), "--segment", "3", "--branch",
+                 "front/up/noflip", "-o", str(out)]) == 0
+    d = read_krl(out)
+    assert [(m.tool, m.base) for m in d.motions] == [(1, 2)] * 4  # the input's tool and base numbers
+    pin, pout = read_krl(src).dat.points, d.dat.points
+    for a, b in (("XP4", "XP2"), ("XP5", "XP3"), ("MasterSackPos[1,1]", "XP4")):  # the same poses in the same frames
+        assert all(abs(pout[b][c] - pin[a][c]) < 1e-3 for c in "XYZABC")
+    assert "XNOWHERE" not in src.read_text() and not out.with_name("again.dat").read_text().count("E1 ")

@@ -180,7 +180,7 @@ def _krl_input(args: argparse.Namespace, robot: Any, tool: Any, B: Any) -> tuple
         paths = krl_joint_paths(robot.with_tool(np.eye(4)), args.path, config=args.config, frames=frames,
                                 default_tool=tool, default_base=B)
     if len(paths) > 1 and args.segment is None:
-        listing = "; ".join(f"{k} {p.describe()}" for k, p in enumerate(paths, start=1))
+        listing = "; ".join(f"path {k}: {p.describe()}" for k, p in enumerate(paths, start=1))
         raise InputError(f"{args.path} has {len(paths)} paths in different tools or bases (never merged): "
                          f"{listing}; choose one with --segment K")
     k = 1 if args.segment is None else args.segment

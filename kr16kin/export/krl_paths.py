@@ -74,7 +74,7 @@ class KrlPath:
         """One line: the frames and the points (first and last line)."""
         def frame(v: int | str | None, what: str) -> str:
             return f"{what.upper()}_DATA[{v}]" if isinstance(v, int) and v > 0 else (
-                "flange" if v == 0 and what == "tool" else "$WORLD" if v == 0 else str(v))
+                "flange" if v == 0 and what == "tool" else "$WORLD" if v == 0 else "not set" if v is None else str(v))
         return (f"{len(self.names)} points (lines {self.lines[0]}-{self.lines[-1]}) in tool {frame(self.tool, 'tool')}, "
                 f"base {frame(self.base, 'base')}")
 

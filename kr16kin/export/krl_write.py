@@ -140,7 +140,7 @@ def e6pos(robot: Robot, q: ArrayLike, base_frame: Any = None) -> list[dict[str, 
     Q = np.atleast_2d(check_q(q, robot.dof))
     T = np.atleast_3d(robot.fk(Q, base_frame=base_frame)).reshape(-1, 4, 4)
     out = []
-    for Tk, b in zip(T, label_branches(robot, kuka_axes(Q))):  # an axis at 0 within 1e-12: T bit 0, as KUKA
+    for Tk, b in zip(T, label_branches(robot, kuka_axes(Q))):  # an axis within 1e-9 of 0: T bit 0, as KUKA
         d: dict[str, Any] = dict(zip(_POS_KEYS, to_kuka(Tk).tolist()))
         for k in ("A", "C"):  # A and C in (-180, 180]: -180 as written (float32) is 180
             if real(d[k]) == "-180.0":

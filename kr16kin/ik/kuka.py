@@ -9,8 +9,8 @@ than 360 deg (A1 +-185, A4 and A6 +-350 deg on the KR 16-2). The bits, as in
 * S bit 0: 1 when the wrist point lies behind the A1 axis (overhead area, ``back``);
   bit 1: 1 when A3 >= phi (``up``, phi = -2.99 deg on the KR 16-2); bit 2: 1 when A5 <= 0 (``flip``);
 * T bit i-1: 1 when axis Ai < 0. An axis at 0 is not negative (bit 0), as KUKA defines it; an axis
-  within :data:`SIGN_ZERO` (1e-12 rad) of 0 is at 0 (:func:`kuka_axes`), so that -0.0, -1e-16 (rounding
-  in an FK/IK round trip) and -1e-12 all have bit 0.
+  within :data:`SIGN_ZERO` (1e-9 rad, the accuracy IK solutions are returned to) of 0 is at 0
+  (:func:`kuka_axes`), so that -0.0, -1e-16 and -1e-12 (rounding in an FK/IK round trip) all have bit 0.
 
 S and T are INTs 0..255 in KRL: only bits 0-2 of S and 0-5 of T choose the solution; the other bits
 (bit 4 of S, set by a KRC4 for its own reasons) are accepted and returned in ``info``.
@@ -49,8 +49,9 @@ if TYPE_CHECKING:
 
 __all__ = ["SIGN_ZERO", "ZERO_TOL", "ik_kuka", "kuka_axes", "parse_status_turn"]
 
-#: An axis within this much of 0 [rad] is at 0 for T, and 0 is not negative (T bit 0), as KUKA counts it.
-SIGN_ZERO = 1e-12
+#: An axis within this much of 0 [rad] is at 0 for T, and 0 is not negative (T bit 0), as KUKA counts it
+#: (the accuracy of IK solutions: an axis at 0 comes back from FK -> IK as +-1e-10 or so).
+SIGN_ZERO = 1e-9
 
 #: An axis within this much of 0 [rad] matches either T bit (0.0006 deg: rounding in a written E6POS
 #: moves an axis at 0 by ~3e-7 rad; distinct windings differ by 2 pi).
