@@ -155,8 +155,12 @@ def test_reading_is_one_pass(tmp_path):
     x = rng.uniform(-1000, 1000, n).round(3)
     text = "DEFDAT big\n" + "".join(f"DECL E6POS XP{k}={{X {v},Y 1.0,Z 2.0,A 3.0,B 4.0,C 5.0,S 2,T 10}}\n"
                                     for k, v in enumerate(x)) + "ENDDAT\n"
+    digits = "1" * 30
+    hostile = ("DECL E6POS XH1={" + ",".join(f"X{k} {digits}" for k in range(300)) + "\n"  # never closed
+               "DECL E6POS XH2={X " + ",".join([digits] * 300) + ",1x}\n"  # a bad number at the end
+               "DECL E6POS XH3={X " + ",".join([digits] * 300) + "}\n")
     f = tmp_path / "big.dat"
-    f.write_text(text)
+    f.write_text(text + hostile)
     d = read_krl(f)
-    assert len(d.points) == n and d.skipped == []
+    assert len(d.points) == n and [ln for ln, _ in d.skipped] == [n + 3, n + 4, n + 5]
     np.testing.assert_array_equal([d.points[f"XP{k}"]["X"] for k in range(n)], x)

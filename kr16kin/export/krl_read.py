@@ -44,7 +44,8 @@ POS_KEYS = ("X", "Y", "Z", "A", "B", "C")
 AXIS_KEYS = ("A1", "A2", "A3", "A4", "A5", "A6")
 EXT_KEYS = ("E1", "E2", "E3", "E4", "E5", "E6")
 _POINT_TYPES = {"E6POS", "POS", "E6AXIS", "AXIS"}
-_DATA_TYPES = _POINT_TYPES | {"FRAME", "LOAD", "FDAT", "PDAT", "LDAT"}
+_POSITION_TYPES = _POINT_TYPES | {"FRAME", "LOAD"}
+_DATA_TYPES = _POSITION_TYPES | {"FDAT", "PDAT", "LDAT"}
 _SIMPLE = {"INT", "REAL", "BOOL", "CHAR", "SIGNAL"}
 _MOTIONS = {"PTP": "PTP", "LIN": "LIN", "CIRC": "CIRC", "SPTP": "PTP", "SLIN": "LIN", "SCIRC": "CIRC"}
 _REL_MOTIONS = {"PTP_REL", "LIN_REL", "CIRC_REL", "SPTP_REL", "SLIN_REL", "SCIRC_REL"}
@@ -63,6 +64,11 @@ _INDEX = re.compile(rf"^({_NAME})\s*\[\s*([^\]]*)\]$", re.ASCII)
 _FOLD_MOVE = re.compile(r"^\s*FOLD\s+S?(PTP|LIN|CIRC)\b(.*)$", re.IGNORECASE)
 _FOLD_TOOL = re.compile(r"\bTool\s*\[\s*(\d+)\s*\]", re.IGNORECASE | re.ASCII)
 _FOLD_BASE = re.compile(r"\bBase\s*\[\s*(\d+)\s*\]", re.IGNORECASE | re.ASCII)
+_KNOWN = {t: {*(AXIS_KEYS if t in ("E6AXIS", "AXIS") else POS_KEYS), *EXT_KEYS, ":type",
+              *(("S", "T") if t in ("E6POS", "POS") else ())} for t in ("E6POS", "POS", "E6AXIS", "AXIS", "FRAME")}
+_KNOWN["FRAME"] -= set(EXT_KEYS)
+_NUM = r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"  # one way to match a number: no backtracking
+_REALS = re.compile(rf"{_NUM}(?:,{_NUM})*", re.ASCII)
 _POSITION_LIKE = re.compile(r"[{,:]\s*(?:X|A1)\s", re.IGNORECASE | re.ASCII)
 
 
@@ -183,7 +189,7 @@ def decode_krl(data: bytes, where: str) -> str:
 
 def _canon(name: str) -> str:
     """A name as written with the spaces in its indices removed (``P[1, 2]`` -> ``P[1,2]``)."""
-    return re.sub(r"\s+", "", name)
+    return re.sub(r"\s+", "", name) if (" " in name or "\t" in name) else name
 
 
 def _default_type(base: str) -> str | None:
@@ -266,14 +272,15 @@ class _Reader:
 
     def _decl(self, no: int, m: re.Match[str]) -> None:
         typ = m.group(2).upper()
-        names = [n.strip() for n in re.split(r",(?![^\[]*\])", m.group(3))]
+        names = ([n.strip() for n in re.split(r",(?![^\[]*\])", m.group(3))] if "," in m.group(3)
+                 else [m.group(3).strip()])
         value = m.group(4)
         for n in names:
             im = _INDEX.match(n)
             base = im.group(1) if im else n
             self.out.types[base.upper()] = typ
         if value is None:
-            if typ in _POINT_TYPES | {"FRAME", "LOAD"}:
+            if typ in _POSITION_TYPES:
                 for n in names:
                     if not _INDEX.match(n):
                         self.skip(no, f"{typ} {n} is declared without a value")
@@ -302,7 +309,7 @@ class _Reader:
         typ = typ or _default_type(base)
         if value.lstrip().startswith("{"):
             self._value(no, name, typ, value)
-        elif typ in _POINT_TYPES | {"FRAME", "LOAD"} and _POSITION_LIKE.search(value):
+        elif typ in _POSITION_TYPES and _POSITION_LIKE.search(value):
             self.skip(no, f"{name}: cannot read its value {value.strip()[:40]!r}")
 
     def _act(self, no: int, what: str, value: str) -> None:
@@ -374,7 +381,7 @@ class _Reader:
 
     def _value(self, no: int, name: str, typ: str | None, text: str) -> None:
         text = text.strip()
-        position_like = typ in _POINT_TYPES | {"FRAME", "LOAD"} or bool(_POSITION_LIKE.search(text))
+        position_like = typ in _POSITION_TYPES or bool(_POSITION_LIKE.search(text))
         if not text.startswith("{"):
             if position_like:
                 self.skip(no, f"{name}: value {text[:40]!r} is not an aggregate")
@@ -398,7 +405,7 @@ class _Reader:
             self.skip(no, f"{name}: unknown type {typ} (positions are E6POS, POS, E6AXIS, AXIS, FRAME)")
             return
         up = name.upper()
-        if typ in _POINT_TYPES or typ in ("FRAME", "LOAD"):
+        if typ in _POSITION_TYPES:
             if up in self.first:
                 self.skip(no, f"{name} is given a value twice (first at line {self.first[up]}; "
                               f"KRL names are case-insensitive)")
@@ -433,23 +440,27 @@ class _Reader:
         missing = [k for k in keys if k not in agg]
         if missing:
             raise KrlSyntaxError(f"{typ} lacks {', '.join(missing)}")
-        known = set(keys) | set(EXT_KEYS) | ({"S", "T"} if typ in ("E6POS", "POS") else set()) | {":type"}
+        known = _KNOWN[typ]
         unknown = [k for k in agg if k not in known]
         if unknown:
             raise KrlSyntaxError(f"{typ} has no component {', '.join(unknown)}")
-        out = {k: _real(agg, k) for k in keys}
+        nums = [k for k in agg if k in keys or k in EXT_KEYS]
+        text = ",".join(v if isinstance(v, str) else "{" for v in (agg[k] for k in nums))
+        fast = _REALS.fullmatch(text) is not None  # every number valid at once (one regex per line)
+        out: dict[str, Any] = {k: float(agg[k]) if fast else _real(agg, k) for k in keys}
         if typ in ("E6POS", "POS"):
             for k in ("S", "T"):
                 if k in agg:
-                    v = parse_int(_text(agg, k))
-                    if not 0 <= v <= 255:
+                    n = parse_int(_text(agg, k))
+                    if not 0 <= n <= 255:
                         raise KrlSyntaxError(f"{k} = {agg[k]} is out of range: expected 0 .. 255")
-                    out[k] = v
+                    out[k] = n
                 else:
                     out[k] = None
-        for k in EXT_KEYS:
-            if k in agg and typ != "FRAME":
-                out[k] = _real(agg, k)
+        if typ != "FRAME":
+            for k in EXT_KEYS:
+                if k in agg:
+                    out[k] = float(agg[k]) if fast else _real(agg, k)
         return out, ("frames" if typ == "FRAME" else "points")
 
     # ------------------------------------------------------------------ motions

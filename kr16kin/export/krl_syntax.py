@@ -27,7 +27,7 @@ class KrlSyntaxError(ValueError):
     """A piece of KRL text that is not valid (the reader names the file and line)."""
 
 
-_REAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
+_REAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
 _INT = re.compile(r"[+-]?[0-9]+", re.ASCII)
 _BIN = re.compile(r"'?[bB]([01]+)'?", re.ASCII)
 _HEX = re.compile(r"'?[hH]([0-9A-Fa-f]+)'?", re.ASCII)
@@ -94,8 +94,36 @@ def parse_aggregate(text: str) -> tuple[dict[str, Any], str]:
     s = text.lstrip()
     if not s.startswith("{"):
         raise KrlSyntaxError("expected an aggregate '{...}'")
+    m = _FLAT.match(s)
+    if m is not None:  # no nested aggregate, no string holding ',' or braces: one split (most lines)
+        out = _flat(m.group(1))
+        if out is not None:
+            return out, s[m.end():]
     out, pos = _aggregate(s, 0)
     return out, s[pos:]
+
+
+_FLAT = re.compile(r'\{([^{}"]*(?:"[^",{}]*"[^{}"]*)*)\}')  # unrolled: linear, also on unclosed text
+_TYPE = re.compile(r"\s*([A-Za-z_$][A-Za-z0-9_$]*)\s*:")
+_FLAT_BODY = re.compile(r"\s*[A-Za-z_$][A-Za-z0-9_$]*(?:\[\])?\s+[^,\s][^,]*"
+                        r"(?:,\s*[A-Za-z_$][A-Za-z0-9_$]*(?:\[\])?\s+[^,\s][^,]*)*", re.ASCII)
+
+
+def _flat(body: str) -> dict[str, Any] | None:
+    """A flat aggregate's body as a dict, or None where the careful parser must say what is wrong."""
+    out: dict[str, Any] = {}
+    if ":" in body:
+        m = _TYPE.match(body)
+        if m:
+            out[":type"] = m.group(1).upper()
+            body = body[m.end():]
+    if not body.strip():
+        return out
+    if not _FLAT_BODY.fullmatch(body):
+        return None
+    items = [item.split(None, 1) for item in body.split(",")]
+    out.update({k.upper(): v.rstrip() for k, v in items})
+    return out if len(out) == len(items) + (":type" in out) else None
 
 
 def _aggregate(s: str, pos: int) -> tuple[dict[str, Any], int]:
