@@ -105,8 +105,9 @@ class _Frames:
     def get(self, v: int | str | None, what: str, where: str) -> NDArray[np.float64]:
         if v == 0:
             return np.eye(4)
-        if v is None and self.default[what] is not None:
-            return self.default[what]
+        fallback = self.default[what]
+        if v is None and fallback is not None:
+            return fallback
         if v is None:
             raise InputError(f"{where}: the program does not set its {what} (no FDAT_ACT, BAS(#{what.upper()}, n) or "
                              f"${what.upper()} before it)")
@@ -218,7 +219,7 @@ def _joints(robot: Robot, pt: dict[str, Any], base: NDArray[np.float64],
         return np.radians([pt[k] for k in AXIS_KEYS]), None
     x = [pt[c] for c in POS_KEYS]
     if pt.get("S") is not None and pt.get("T") is not None:
-        r = robot.ik_kuka(*x, pt["S"], pt["T"], base_frame=base)
+        r = robot.ik_kuka(x[0], x[1], x[2], x[3], x[4], x[5], pt["S"], pt["T"], base_frame=base)
         return (r.solutions[0], None) if len(r) else (nan, r.message)
     r = robot.ik(from_kuka(*x), base_frame=base)
     if len(r) == 0:

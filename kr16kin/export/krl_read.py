@@ -426,16 +426,16 @@ class _Reader:
 
     def _convert(self, typ: str, agg: dict[str, Any]) -> tuple[dict[str, Any], str]:
         if typ == "LOAD":
-            out: dict[str, Any] = {"M": _real(agg, "M")}
-            for sub, keys in (("CM", POS_KEYS), ("J", ("X", "Y", "Z"))):
+            load: dict[str, Any] = {"M": _real(agg, "M")}
+            for sub, sub_keys in (("CM", POS_KEYS), ("J", ("X", "Y", "Z"))):
                 v = agg.get(sub)
                 if v is None:
-                    out[sub] = None
+                    load[sub] = None
                 elif not isinstance(v, dict):
                     raise KrlSyntaxError(f"{sub} must be an aggregate, got {v!r}")
                 else:
-                    out[sub] = {k: _real(v, k, sub) for k in keys if k in v}
-            return out, "loads"
+                    load[sub] = {k: _real(v, k, sub) for k in sub_keys if k in v}
+            return load, "loads"
         keys = AXIS_KEYS if typ in ("E6AXIS", "AXIS") else POS_KEYS
         missing = [k for k in keys if k not in agg]
         if missing:

@@ -231,8 +231,9 @@ def _check(robot: Robot, Q: NDArray, name: str, motion: str, vel_cp: float, acc_
                          f"at most 24 characters), got {name!r}")
     if motion not in ("lin", "circ"):
         raise InputError(f"motion must be 'lin' or 'circ', got {motion!r}")
-    for v, what in ((vel_cp, "vel_cp"), (acc_cp, "acc_cp"), *((o, f"vel_ori{i}") for i, o in enumerate(vel_ori, 1)
-                                                              if o is not None)):
+    given: list[tuple[float | None, str]] = [(vel_cp, "vel_cp"), (acc_cp, "acc_cp")]
+    given += [(o, f"vel_ori{i}") for i, o in enumerate(vel_ori, 1) if o is not None]
+    for v, what in given:
         if not (isinstance(v, (int, float, np.floating)) and np.isfinite(v) and v > 0):
             raise InputError(f"{what} must be a positive number, got {v!r}")
     if not (np.isfinite(c_dis) and c_dis >= 0) or not (1 <= round(ptp_percent) <= 100):

@@ -135,7 +135,7 @@ def time_path(robot: Robot, name: str, path: CartesianPath, tracking: Tracking, 
         warning = ((f" WARNING: {bt_out.cell_collision}; do not run it in this cell",) if bt_out.cell_collision
                    else ())
         bt_out.program = build_program(
-            robot, bt.q, motion=motion, name=f"{name}_branch{bt.index}",
+            robot, bt.q, motion=motion, name=f"{name}_branch{bt.index}", style="expert",  # $TOOL from the .dat
             comments=(f" kr16kin: {name}, branch {bt.index} {bt.name}, {len(bt.q)} accuracy points",
                       (f" cycle time along the path: time-optimal {to.duration:.3f} s (payload "
                        f"{payload.mass if payload else 0:g} kg), velocity-scaled {vs.trajectory.duration:.3f} s"),
