@@ -136,6 +136,8 @@ def test_bad_files_are_one_line_errors(tmp_path):
         read_krl(tmp_path / "missing.src")
     with pytest.raises(InputError, match="is a folder"):
         read_krl(tmp_path)
+    with pytest.raises(InputError, match="is a device; expected a regular file"):
+        read_krl("/dev/zero")
     trunc = tmp_path / "t.dat"
     trunc.write_bytes(b"DEFDAT t\r\nDECL E6POS XP1={X 1.0,Y 2.0,Z 3.0,A 0,B 0,C 0,S 2,T 2}\r\nDECL E6POS XP2={X 1.0,Y")
     d = read_krl(trunc)

@@ -64,6 +64,18 @@ def test_program_from_its_own_dat_and_a_csv(tmp_path, capsys):
         assert all(abs(got[f"XP{k}"][c] - pts[f"XP{k + 1}"][c]) < 1e-3 for c in "XYZABC")
 
 
+def test_program_from_a_hand_written_dat_without_fdat(tmp_path, capsys):
+    """A .dat of plain E6POS (no FDAT): its points are TCP poses in --base-frame, as a CSV's are."""
+    f = tmp_path / "plain.dat"
+    f.write_text("DEFDAT plain\n" + "".join(f"DECL E6POS XP{k}={{X {-35.0 + 5 * k},Y 45.0,Z 157.5,A 180,B -40,C 180,"
+                                             f"S 2,T 43}}\n" for k in range(1, 6)) + "ENDDAT\n")
+    assert main(["program", str(f), "--branch", "front/up/noflip", "-o", str(tmp_path / "p.src"), "--expert",
+                 "--base-frame", "500", "0", "800", "0", "0", "0"]) == 0
+    got = read_krl(tmp_path / "p.src").dat
+    assert [round(got.points[f"XP{k}"]["X"], 3) for k in range(2, 6)] == [-25.0, -20.0, -15.0, -10.0]
+    assert got.frames["FBASE"]["Z"] == 800.0
+
+
 def test_program_errors(tmp_path, capsys):
     assert main(["program", "line", "--branch", "front/down/noflip", "-o", str(tmp_path / "x.src")]) == 1
     assert "cannot follow the whole path" in capsys.readouterr().err

@@ -176,9 +176,11 @@ def _krl_input(args: argparse.Namespace, robot: Any, tool: Any, B: Any) -> tuple
         frames[f"TOOL_DATA[{args.tool_no}]"] = tool
     if B is not None and args.base_no:
         frames[f"BASE_DATA[{args.base_no}]"] = B
+    dat = FilePath(args.path).suffix.lower() == ".dat"  # a .dat without FDATs: its points in --tool/--base-frame
     with reading(args.path, "KRL file"):
         paths = krl_joint_paths(robot.with_tool(np.eye(4)), args.path, config=args.config, frames=frames,
-                                default_tool=tool, default_base=B)
+                                default_tool=tool if tool is not None or not dat else np.eye(4),
+                                default_base=B if B is not None or not dat else np.eye(4))
     if len(paths) > 1 and args.segment is None:
         listing = "; ".join(f"path {k}: {p.describe()}" for k, p in enumerate(paths, start=1))
         raise InputError(f"{args.path} has {len(paths)} paths in different tools or bases (never merged): "
