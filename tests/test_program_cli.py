@@ -186,3 +186,17 @@ def test_program_from_a_src_in_several_bases(tmp_path, capsys):
     for a, b in (("XP4", "XP2"), ("XP5", "XP3"), ("MasterSackPos[1,1]", "XP4")):  # the same poses in the same frames
         assert all(abs(pout[b][c] - pin[a][c]) < 1e-3 for c in "XYZABC")
     assert "XNOWHERE" not in src.read_text() and not out.with_name("again.dat").read_text().count("E1 ")
+
+
+def test_program_speeds_against_the_machine_limits(tmp_path, capsys):
+    out = tmp_path / "p.src"
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(out), "--vel", "3.5"]) == 2
+    assert "$VEL.CP = 3.5 m/s is above the machine's limit 3 m/s (the KR 16's $VEL_MA.CP)" in capsys.readouterr().err
+    m = tmp_path / "machine.dat"
+    m.write_text("&ACCESS RVP\nDEFDAT $MACHINE PUBLIC\n$VEL_MA={CP 2.0,ORI1 400.0,ORI2 400.0}\nENDDAT\n")
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(out), "--vel", "2.5",
+                 "--machine", str(m)]) == 2
+    assert f"above the machine's limit 2 m/s ($VEL_MA/$ACC_MA of {m})" in capsys.readouterr().err
+    assert main(["program", "line", "--branch", "0", "--points", "5", "-o", str(out), "--tool", *TOOL]) == 2
+    assert "--tool needs --tool-no N" in capsys.readouterr().err
+    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["machine.dat"]
