@@ -105,6 +105,14 @@ def test_motions_of_a_src_with_inline_forms_and_expert_krl():
                                          "the robot is)"]
 
 
+def test_frames_set_by_variables_are_unknown_not_stale(tmp_path):
+    f = tmp_path / "v.src"
+    f.write_text("DEF v( )\nBAS(#TOOL,2)\nBAS(#BASE,3)\nLIN XP1\nBAS(#TOOL,nTool)\n$BASE=BASE_DATA[nBase]\nLIN XP2\n"
+                 "$TOOL=TOOL_DATA[4]\n$BASE=$NULLFRAME\n$VEL.CP=vel\nLIN XP3\nEND\n")
+    d = read_krl(f, strict=True)
+    assert [(m.tool, m.base, m.velocity) for m in d.motions] == [(2, 3, None), (None, None, None), (4, 0, None)]
+
+
 def test_krc2_file_lowercase_cp1252_crlf_and_bom(tmp_path):
     krc2 = ("&ACCESS RVP\r\n&REL 4\r\n&PARAM TEMPLATE = C:\\KRC\\Roboter\\Template\\vorgabe\r\nDEFDAT  mill\r\n"
             ";FOLD EXTERNAL DECLARATIONS;%{PE}%V3.2.0,%MKUKATPBASIS,%CEXT,%VCOMMON,%P\r\n"

@@ -200,8 +200,8 @@ class _Reader:
             if im and im.group(1).upper().lstrip("$") in ("TOOL_DATA", "BASE_DATA"):
                 try:
                     self.state[key] = parse_int(im.group(2))
-                except KrlSyntaxError as exc:
-                    self.skip(no, f"{what}: {exc}")
+                except KrlSyntaxError:
+                    self.state[key] = None  # an index variable: not known from the text
             elif v in ("$NULLFRAME", "$WORLD", "$ROBROOT"):
                 self.state[key] = 0
             elif re.fullmatch(_NAME, value, re.ASCII):
@@ -247,15 +247,14 @@ class _Reader:
         if not m:
             return
         cmd, arg = m.group(1).upper(), (m.group(2) or "").strip()
+        key = {"PTP_PARAMS": "ptp", "VEL_PTP": "ptp", "CP_PARAMS": "cp", "VEL_CP": "cp", "TOOL": "tool",
+               "BASE": "base"}.get(cmd)
+        if key is None:
+            return
         try:
-            if cmd in ("PTP_PARAMS", "VEL_PTP"):
-                self.state["ptp"] = parse_real(arg)
-            elif cmd in ("CP_PARAMS", "VEL_CP"):
-                self.state["cp"] = parse_real(arg)
-            elif cmd in ("TOOL", "BASE"):
-                self.state[cmd.lower()] = parse_int(arg)
+            self.state[key] = parse_int(arg) if key in ("tool", "base") else parse_real(arg)
         except KrlSyntaxError:
-            pass  # a variable as argument: unknown, as before
+            self.state[key] = None  # a variable as argument: not known from the text
 
     # ------------------------------------------------------------------ values
 
