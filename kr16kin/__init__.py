@@ -13,13 +13,15 @@ Quick start::
 
 from __future__ import annotations
 
+import importlib
 import logging
+from typing import TYPE_CHECKING, Any
 
-from typing import Any
-
-from .errors import InputError, KinematicsError, Kr16kinError, UnknownSolverError, URDFError
-from .parallel import get_num_threads, set_num_threads
-from .robot import Robot
+if TYPE_CHECKING:
+    from .errors import InputError, KinematicsError, Kr16kinError, UnknownSolverError, URDFError
+    from .parallel import get_num_threads, set_num_threads
+    from .reach.warmup import warmup
+    from .robot import Robot
 
 __version__ = "0.1.0"
 
@@ -27,12 +29,19 @@ __all__ = ["Robot", "Kr16kinError", "InputError", "URDFError", "KinematicsError"
            "set_num_threads", "get_num_threads", "warmup", "__version__"]
 
 
-def __getattr__(name: str) -> Any:
-    # kr16kin.warmup (kr16kin.reach.warmup.warmup) is loaded on first use: it imports numba
-    if name == "warmup":
-        from .reach.warmup import warmup
+#: Where each public name lives. Loaded on first use (PEP 562), so that ``import kr16kin`` is
+#: instant: the ``kr16kin`` command handles Ctrl-C before Pinocchio and numba are imported, and
+#: ``kr16kin.warmup`` (numba) is not loaded by ``from kr16kin import Robot``.
+_LAZY = {"Robot": "robot", "set_num_threads": "parallel", "get_num_threads": "parallel", "warmup": "reach.warmup",
+         **{name: "errors" for name in ("InputError", "URDFError", "KinematicsError", "UnknownSolverError",
+                                        "Kr16kinError")}}
 
-        return warmup
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())

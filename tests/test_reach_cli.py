@@ -44,8 +44,9 @@ def test_reach_cli_text_summary(tmp_path, capsys):
 
 
 def test_reach_cli_bad_input(capsys):
-    assert main(["reach", "--orientations", "0"]) == 2  # usage
-    assert "orientations" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:  # usage, from the option's own type
+        main(["reach", "--orientations", "0"])
+    assert exc.value.code == 2 and "--orientations" in capsys.readouterr().err
     assert main(["reach", "--scheduler", "tcp://127.0.0.1:1"]) == 2
     assert "-o STORE" in capsys.readouterr().err
 

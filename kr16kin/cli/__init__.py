@@ -7,17 +7,27 @@ Each module defines ``register(subparsers)``, adding its sub-command(s) with a
 ``--deg``; KUKA XYZABC input (``--kuka``, ``--tool``) is millimetres and degrees.
 
 Errors are messages on stderr with the exit codes of :mod:`kr16kin.cli.exits` (listed by
-``--help``), never tracebacks, except for a bug (code 70), which prints one.
+``--help``), never tracebacks, except for a bug (code 70), which prints one. Ctrl-C is
+handled from the first import on (:mod:`kr16kin.cli.interrupts`): exit 130 and one line.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 import traceback
+import typing
+from pathlib import Path
 
-from .exits import EXIT_CODES_HELP, Exit, exit_code, message
+from . import interrupts
+
+_SCRIPT = Path(sys.argv[0]).name == "kr16kin" or sys.argv[0].endswith("kr16kin/__main__.py")
+if _SCRIPT:  # the console script: Ctrl-C during the imports below is handled too
+    interrupts.install()
+
+from .exits import EXIT_CODES_HELP, Exit, exit_code, message  # noqa: E402
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -29,10 +39,17 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
     """Keeps the exit-code table's layout."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """A usage error is one line on stderr (the option, what was expected, where to look), exit 2."""
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(Exit.USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    parser = argparse.ArgumentParser(prog="kr16kin", description="Kinematics and dynamics of 6R arms (KUKA KR 16-2).",
+    parser = _Parser(prog="kr16kin", description="Kinematics and dynamics of 6R arms (KUKA KR 16-2).",
                                      epilog=EXIT_CODES_HELP, formatter_class=_Formatter)
     parser.add_argument("--version", action="version", version=f"kr16kin {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -57,18 +74,39 @@ def _parsers(parser: argparse.ArgumentParser) -> list[argparse.ArgumentParser]:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``kr16kin`` console script; returns the exit code (:class:`kr16kin.cli.exits.Exit`)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return Exit.USAGE
-    name = " ".join(x for x in (args.command, getattr(args, "action", None), getattr(args, "view", None)) if x)
+    if _SCRIPT:
+        interrupts.reset()
+        return _main(argv)
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    interrupts.reset()
+    interrupts.install()
     try:
-        return int(args.func(args) or 0)
+        return _main(argv)
+    finally:  # called in-process (tests, scripts): the caller's handlers again
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+
+
+def _main(argv: list[str] | None) -> int:
+    name = "kr16kin"
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return Exit.USAGE
+        name = " ".join(x for x in (args.command, getattr(args, "action", None), getattr(args, "view", None)) if x)
+        return _finish(name, int(args.func(args) or 0))
     except BrokenPipeError:  # `kr16kin ... | head`: stop quietly
         sys.stderr.close()
         return 141
+    except SystemExit:  # argparse: usage errors (2), --help (0)
+        if interrupts.requested():
+            return _finish(name, 0)
+        raise
     except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - every failure becomes a message and a code
+        if interrupts.requested():  # whatever a kernel or a library made of the signal
+            return _finish(name, 0)
         code = exit_code(exc)
         if code == Exit.INTERNAL:
             traceback.print_exc()
@@ -77,3 +115,12 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"kr16kin {name}: error: {message(exc)}", file=sys.stderr)
         return int(code)
+
+
+def _finish(name: str, code: int) -> int:
+    """``code``, or the exit status of a signal received meanwhile (with its one line)."""
+    if not interrupts.requested():
+        return code
+    status, what = interrupts.exit_status()
+    print(f"{'kr16kin ' if name != 'kr16kin' else ''}{name}: {what}", file=sys.stderr)
+    return status

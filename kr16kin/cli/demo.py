@@ -24,6 +24,7 @@ from ..study.demo import DEFAULT_SPEED, run_demo
 from ..study.files import write_outputs
 from ..study.summary import print_summary
 from ..viz.demo_figures import pages, path_figures
+from . import interrupts
 from .common import add_output_args, add_tool_arg, tool_pose
 from .exits import Exit, reading
 from .outputs import OutputPlan
@@ -81,6 +82,7 @@ def demo(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
 
     def progress(msg: str) -> None:
+        interrupts.check()  # the demo's optional outputs catch broad errors: a Ctrl-C stops it here
         if not args.quiet:
             print(f"{time.perf_counter() - t0:6.1f} s  {msg}", flush=True)
 

@@ -22,6 +22,8 @@ renamed into place at the commit.
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import os
 import shutil
 import stat
@@ -32,8 +34,52 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import OutputError
+from .interrupts import critical
 
-__all__ = ["OutputPlan", "PlannedFile", "PlannedFolder"]
+__all__ = ["OutputPlan", "PlannedFile", "PlannedFolder", "swap_folder"]
+
+_AT_FDCWD = -100
+_RENAME_EXCHANGE = 2
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap the paths ``a`` and ``b`` in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``);
+    False where the system or the file system does not offer it."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def swap_folder(new: Path, target: Path) -> None:
+    """Put folder ``new`` at ``target``; an existing ``target`` ends up at ``new`` (for the caller
+    to delete). With an atomic exchange ``target`` holds the old folder or the new one at every
+    moment, whole; without one (another system), the old folder is renamed aside first (both
+    stay whole, ``target`` is missing between the two renames).
+
+    Raises:
+        OSError: a rename failed (nothing moved).
+    """
+    if not target.exists():
+        os.rename(new, target)  # also over an empty folder created meanwhile
+        return
+    if _exchange(new, target):
+        return
+    aside = new.with_name(new.name + ".old")
+    os.rename(target, aside)
+    try:
+        os.rename(new, target)
+    except OSError:
+        os.rename(aside, target)
+        raise
+    os.rename(aside, new)
 
 
 def _resolve(path: str | os.PathLike) -> Path:
@@ -173,6 +219,10 @@ class OutputPlan:
         Raises:
             OutputError: a file declared was not written, or a rename failed.
         """
+        with critical():  # a Ctrl-C now is raised once every file is in place
+            return self._commit()
+
+    def _commit(self) -> list[str]:
         lines: list[str] = []
         mode = _umask_mode()
         for pf in self.files:

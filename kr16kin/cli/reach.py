@@ -16,7 +16,8 @@ degrees for ``--cone-deg`` and the ``--tool`` angles (KUKA X Y Z mm, A B C deg).
 from __future__ import annotations
 
 import argparse
-import os
+import math
+import re
 import shutil
 import sys
 import tempfile
@@ -24,28 +25,60 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import OutputError
+from ..errors import InputError, OutputError
 from .common import FORMAT_VERSION, add_output_args, add_robot_args, load_robot, print_json
 from .exits import reading
-from .outputs import OutputPlan
+from .interrupts import critical
+from .limits import check_memory, count, human_bytes, memory_budget, memory_size, number
+from .outputs import OutputPlan, swap_folder
 from .scene_option import add_scene_arg, load_scene
+
+
+#: Bounds of the count options (the estimate then bounds their product).
+MAX_ORIENTATIONS = 2**20 - 1
+MAX_CHUNK = 128
+MAX_THREADS = 1024
+MAX_WORKERS = 1024
+
+#: Resident memory of the process before the map [bytes] (Pinocchio, numba, the kernels: 450 MB measured),
+#: the map's bytes per voxel assembled in memory (the chunks' results, 44 B, then the dataset, 40 B)
+#: or read back from a store for the summary (index and branch_index, 36 B), and per thread (one chunk's
+#: arrays and the IK scratch of :data:`kr16kin.reach.chunk.POSES_PER_CALL` poses).
+BASE_BYTES = 600 * 2**20
+BYTES_PER_VOXEL_IN_MEMORY = 84
+BYTES_PER_VOXEL_STORED = 40
+BYTES_PER_VOXEL_HTML = 24
+SCRATCH_BYTES_PER_THREAD = 12 * 2**20
+BYTES_PER_CHUNK_VOXEL = 100
+
+#: Seconds per solved pose on one thread (closed-form IK and the reduction; docs/reach.md measures
+#: 0.07-0.26 us): the time estimate takes the slow end, without a scene's collision checks.
+SECONDS_PER_POSE = 0.3e-6
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reach", help="capability map: where the TCP reaches, with how many orientations, per branch")
-    p.add_argument("--resolution", type=float, default=0.05, metavar="M", help="voxel edge [m] (default 0.05)")
-    p.add_argument("--orientations", type=int, default=64, metavar="N",
-                   help="tool orientations per voxel (default 64; uniform on SO(3), or in the cone with --down)")
+    p.add_argument("--resolution", type=number(0.0, 10.0, lo_open=True), default=0.05, metavar="M",
+                   help="voxel edge [m] (default 0.05; the voxel count is then bounded by --max-memory)")
+    p.add_argument("--orientations", type=count(1, MAX_ORIENTATIONS), default=64, metavar="N",
+                   help="tool orientations per voxel (default 64, at most 2^20 - 1; uniform on SO(3), or in the "
+                        "cone with --down)")
     p.add_argument("--down", action="store_true", help="tool pointing down: approach axis within --cone-deg of -z")
-    p.add_argument("--cone-deg", type=float, default=30.0, metavar="DEG",
+    p.add_argument("--cone-deg", type=number(0.0, 180.0), default=30.0, metavar="DEG",
                    help="half angle of the --down cone [deg] (default 30; 0: exactly down, spins only)")
-    p.add_argument("-o", "--output", metavar="STORE", help="zarr store to write the map into (path or URL)")
+    p.add_argument("-o", "--output", metavar="STORE",
+                   help="zarr store to write the map into (path or URL); an existing folder is replaced only if "
+                        "it is a map kr16kin wrote (its .kr16kin-map marker), otherwise refused")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="N", help="run on a local Dask cluster of N worker processes")
+    where.add_argument("--workers", type=count(1, MAX_WORKERS), metavar="N",
+                       help="run on a local Dask cluster of N worker processes")
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster at ADDRESS (tcp://HOST:PORT)")
-    p.add_argument("--threads", type=int, metavar="N", help="in-process threads (default: every core)")
-    p.add_argument("--chunk", type=int, default=None, metavar="N",
-                   help="voxels per chunk edge: one task each (default 16)")
+    p.add_argument("--threads", type=count(1, MAX_THREADS), metavar="N", help="in-process threads (default: every core)")
+    p.add_argument("--chunk", type=count(1, MAX_CHUNK), default=None, metavar="N",
+                   help=f"voxels per chunk edge: one task each (default 16, at most {MAX_CHUNK})")
+    p.add_argument("--max-memory", type=memory_size, default=None, metavar="SIZE",
+                   help="refuse a map whose estimated memory is larger (4G, 512M; default half the machine's "
+                        "physical memory, at most half of ulimit -v)")
     p.add_argument("--html", metavar="FILE", help="write the browser view (point cloud coloured by index)")
     p.add_argument("--figure", metavar="FILE", help="write horizontal and vertical slices (PNG)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -82,6 +115,9 @@ class _Progress:
             print(f"capability map: {done}/{total} chunks", file=sys.stderr, flush=True)
 
 
+_ADDRESS = re.compile(r"(?:(?:tcp|tls|ucx|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]+:[0-9]{1,5}")
+
+
 def _client(args: argparse.Namespace) -> Any:
     if args.workers is None and args.scheduler is None:
         return None
@@ -90,29 +126,80 @@ def _client(args: argparse.Namespace) -> Any:
     except ImportError:
         raise OSError('--workers/--scheduler need dask.distributed: pip install "kr16kin[dask]"') from None
     if args.scheduler:
-        return distributed.Client(args.scheduler)
+        try:
+            return distributed.Client(args.scheduler, timeout=SCHEDULER_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError) as exc:
+            first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+            raise OSError(f"--scheduler {args.scheduler}: no Dask scheduler answers there ({first})") from None
     from ..reach.distributed import local_client
 
     return local_client(args.workers)
 
 
-class _Store:
-    """The ``-o`` zarr store: written into a sibling folder, renamed into place when the map is complete.
+#: Seconds to wait for a ``--scheduler`` to answer.
+SCHEDULER_TIMEOUT_S = 10
 
-    A URL (``s3://...``) is written in place (object stores have no rename). A local store that
-    exists is replaced (and said so) unless ``--no-clobber``; an interrupted run leaves no store.
+
+def _check_address(address: str) -> None:
+    if not _ADDRESS.fullmatch(address):
+        raise InputError(f"--scheduler needs a Dask scheduler address such as tcp://HOST:8786, got {address!r}")
+
+
+def _check_url(url: str) -> None:
+    """A store URL whose protocol fsspec knows and can load (``s3://`` needs s3fs, say).
+
+    Raises:
+        OutputError: an unknown protocol or a missing implementation.
+    """
+    proto = url.split("://", 1)[0]
+    if not re.fullmatch(r"[a-z][a-z0-9+.\-]*", proto) or not url.split("://", 1)[1]:
+        raise OutputError(url, "is not a store URL (PROTOCOL://PATH) nor a folder name")
+    try:
+        import fsspec
+
+        fsspec.get_filesystem_class(proto)
+    except ImportError as exc:
+        first = (str(exc).strip().splitlines() or ["not installed"])[0]
+        raise OutputError(url, f"the {proto}:// store needs a package that is not installed ({first})") from None
+    except ValueError:
+        raise OutputError(url, f"unknown store protocol {proto!r}") from None
+
+
+class _Store:
+    """The ``-o`` zarr store: written into a hidden sibling folder, swapped into place when complete.
+
+    A URL (``s3://...``) is written in place (object stores have no rename). A local folder
+    that exists is replaced only if it is empty or a map kr16kin wrote
+    (:func:`kr16kin.reach.store.is_map_store`: its ``.kr16kin-map`` marker); the working
+    folder, a folder holding an input, or a folder of other files is refused before any
+    work. The swap (:func:`kr16kin.cli.outputs.swap_folder`) is one atomic exchange where
+    the file system has it, so that at every moment ``-o`` holds the old map or the new one,
+    whole; an interrupted run leaves neither a partial store nor its temporary folder.
     """
 
     def __init__(self, target: str | None, plan: OutputPlan, no_clobber: bool) -> None:
+        from ..reach.store import is_map_store
+
         self.target, self.path, self.tmp = target, None, None
-        if target is None or "://" in target:
+        if target is None:
             return
-        path = Path(target).expanduser().resolve()
-        plan.claim(target, "-o")
+        if "://" in target:
+            _check_url(target)
+            return
+        path = plan.claim(target, "-o")
         if path.exists() and not path.is_dir():
             raise OutputError(target, "exists and is not a folder (a zarr store is a folder)")
-        if path.exists() and no_clobber:
-            raise OutputError(target, "exists (--no-clobber); nothing written")
+        if path == Path.cwd().resolve() or path in Path.cwd().resolve().parents:
+            raise OutputError(target, "is the working folder (or holds it); -o needs a folder of its own")
+        for inp, given in plan.inputs.items():
+            if path in inp.parents:
+                raise OutputError(target, f"holds an input ({given}); refusing to replace it")
+        if path.is_dir() and any(path.iterdir()):
+            if no_clobber:
+                raise OutputError(target, "exists (--no-clobber); nothing written")
+            if not is_map_store(path):
+                raise OutputError(target, "exists and is not a map kr16kin wrote (its .kr16kin-map marker and "
+                                          "zarr arrays, nothing else); refusing to replace it: choose a new folder")
         if not path.parent.is_dir():
             raise OutputError(target, f"folder {path.parent} does not exist")
         try:
@@ -127,35 +214,102 @@ class _Store:
         return str(self.tmp / "map.zarr") if self.tmp is not None else self.target
 
     def commit(self) -> str | None:
+        """Put the new map in place (the old one, if any, removed after the swap).
+
+        Raises:
+            OutputError: the folder changed meanwhile (files that are not a map), or a rename failed.
+        """
+        from ..reach.store import is_map_store
+
         if self.tmp is None or self.path is None:
             return None
-        existed = self.path.exists()
-        if existed:
-            shutil.rmtree(self.path)
-        os.replace(self.tmp / "map.zarr", self.path)
-        self.tmp.rmdir()
-        self.tmp = None
+        with critical():
+            new = self.tmp / "map.zarr"
+            existed = self.path.exists()
+            if existed and any(self.path.iterdir()) and not is_map_store(self.path):
+                raise OutputError(self.target or "", "was changed during the run (it holds files that are not a "
+                                                     "kr16kin map); the new map is not written")
+            try:
+                swap_folder(new, self.path)
+            except OSError as exc:
+                raise OutputError(self.target or "", f"cannot be written ({exc.strerror or exc})") from None
+            shutil.rmtree(self.tmp, ignore_errors=True)  # the old map, moved here by the swap
+            self.tmp = None
         return f"{'replaced' if existed else 'wrote'} {self.target}"
 
     def abort(self) -> None:
         if self.tmp is not None:
             shutil.rmtree(self.tmp, ignore_errors=True)
+            self.tmp = None
+
+
+def _n_voxels(robot: Any, resolution: float) -> int:
+    """The grid's voxel count (:func:`kr16kin.reach.grid.make_grid`) without building it."""
+    from ..reach.grid import reach_bound
+
+    lo, hi = reach_bound(robot).box()
+    return math.prod(math.ceil(b / resolution) - math.floor(a / resolution) + 1 for a, b in zip(lo, hi))
+
+
+def estimate(robot: Any, args: argparse.Namespace, n_orientations: int) -> dict[str, float]:
+    """Voxels, poses to solve, memory [bytes] and time [s] of the map asked for (before any allocation).
+
+    Poses: the voxels within the reach bound (:mod:`kr16kin.reach.grid`), estimated by the
+    volume of the torus around joint 2's circle (Pappus, plus the end caps: an upper bound),
+    times the orientations.
+    """
+    from ..parallel import get_num_threads
+    from ..reach.capability import DEFAULT_CHUNK
+    from ..reach.grid import reach_bound
+
+    r = float(args.resolution)
+    voxels = _n_voxels(robot, r)
+    if voxels > 2**31:
+        raise InputError(f"--resolution {r:g} m gives about 10^{len(str(voxels)) - 1} voxels (more than 2^31): choose a coarser one")
+    b = reach_bound(robot)
+    rho = b.length + 2 * r
+    torus = 2 * math.pi**2 * b.radius * rho**2 + 4 / 3 * math.pi * rho**3
+    candidates = min(voxels, torus / r**3) if r**3 > 0 else voxels
+    poses = candidates * n_orientations
+    threads = args.workers or args.threads or get_num_threads()
+    chunk = args.chunk or DEFAULT_CHUNK
+    per_voxel = BYTES_PER_VOXEL_STORED if args.output else BYTES_PER_VOXEL_IN_MEMORY
+    memory = (BASE_BYTES + voxels * (per_voxel + (BYTES_PER_VOXEL_HTML if args.html else 0))
+              + min(threads, MAX_THREADS) * (SCRATCH_BYTES_PER_THREAD + chunk**3 * BYTES_PER_CHUNK_VOXEL))
+    return {"voxels": voxels, "poses": poses, "memory_bytes": memory,
+            "seconds": poses * SECONDS_PER_POSE / max(1, threads)}
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 1:
+        return "under 1 s"
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 48 * 3600:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.3g} days"
 
 
 def reach(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..errors import InputError
     from ..parallel import set_num_threads
     from ..reach import cone
 
-    if args.orientations < 1:
-        raise InputError(f"--orientations must be a positive integer, got {args.orientations}")
-    if args.workers is not None and args.workers < 1:
-        raise InputError(f"--workers must be a positive integer, got {args.workers}")
-    if args.scheduler and not args.output:
-        raise InputError("--scheduler needs -o STORE (a path or URL every worker can write): workers write the map")
+    if args.scheduler:
+        _check_address(args.scheduler)
+        if not args.output:
+            raise InputError("--scheduler needs -o STORE (a path or URL every worker can write): workers write the map")
     robot = load_robot(args)  # with the --tool frame
+    est = estimate(robot, args, args.orientations)
+    budget = args.max_memory or memory_budget()
+    check_memory(f"the map at --resolution {args.resolution:g} m ({est['voxels']:,} voxels)", est["memory_bytes"],
+                 budget, "choose a coarser --resolution" + ("" if args.output else " or write it to -o STORE"))
+    print(f"kr16kin reach: {est['voxels']:,} voxels, about {est['poses']:.3g} poses: about "
+          f"{human_bytes(est['memory_bytes'])} of memory (limit {human_bytes(budget)}) and "
+          f"{_duration(est['seconds'])} of IK (estimates)", file=sys.stderr)
     scene = None
     if args.scene:
         with reading(args.scene, "cell file"):

@@ -27,6 +27,7 @@ chunked like the computation).
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -39,7 +40,7 @@ from ..poses import as_pose
 from . import orientations as _orient
 from .chunk import BlockResult, MapSpec, compute_block
 from .grid import make_grid
-from .store import create_store, open_map, to_dataset, write_block
+from .store import create_store, open_map, quiet_marker, to_dataset, write_block
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -156,24 +157,37 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
     if store is not None:
         import zarr
 
-        zarr.open_group(store, mode="r+").attrs.update({"poses_solved": attrs["poses_solved"]})
+        with quiet_marker():
+            zarr.open_group(store, mode="r+").attrs.update({"poses_solved": attrs["poses_solved"]})
         return open_map(store)
     return to_dataset(spec, results, branches=branches, attrs=attrs)
 
 
 def _run_in_process(robot: Robot, spec: MapSpec, blocks: list, store: str | os.PathLike | None, branches: bool,
                     progress: Progress | None) -> list[BlockResult]:
+    # A chunk is written under ``lock``; when the caller stops early (Ctrl-C, an error) no chunk is
+    # written after this returns, so that the caller can delete the store: the chunks still
+    # computing on the pool's threads are dropped.
+    lock, stopped = threading.Lock(), [False]
+
     def one(block: tuple[int, int, int]) -> BlockResult:
         r = compute_block(robot, spec, block)
         if store is not None:
-            write_block(store, spec, r, branches=branches)
+            with lock:
+                if not stopped[0]:
+                    write_block(store, spec, r, branches=branches)
         return r
 
     out: list[BlockResult] = []
-    for done, (_, r) in enumerate(map_unordered(one, blocks), 1):
-        out.append(r if store is None else r.totals())
-        if progress is not None:
-            progress(done, len(blocks))
+    try:
+        for done, (_, r) in enumerate(map_unordered(one, blocks), 1):
+            out.append(r if store is None else r.totals())
+            if progress is not None:
+                progress(done, len(blocks))
+    except BaseException:
+        with lock:
+            stopped[0] = True
+        raise
     return out
 
 

@@ -24,6 +24,8 @@ map is identical to the in-process one.
 from __future__ import annotations
 
 import os
+import signal
+import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -107,7 +109,18 @@ def run_blocks(client: Any, robot: Robot, spec: MapSpec, blocks: list, *, store:
 
 
 def local_client(n_workers: int, threads_per_worker: int = 1) -> Any:
-    """A ``Client`` owning a new ``LocalCluster`` of ``n_workers`` processes (``client.close()`` ends both)."""
+    """A ``Client`` owning a new ``LocalCluster`` of ``n_workers`` processes (``client.close()`` ends both).
+
+    The worker processes are started with SIGINT ignored (they inherit it): a Ctrl-C in the
+    terminal reaches the whole process group, and it is the caller that stops the map and
+    closes the cluster, not each worker with its own traceback.
+    """
     distributed = _distributed()
-    return distributed.Client(n_workers=n_workers, threads_per_worker=threads_per_worker, processes=True,
-                              dashboard_address=None)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
+    try:
+        return distributed.Client(n_workers=n_workers, threads_per_worker=threads_per_worker, processes=True,
+                                  dashboard_address=None)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGINT, previous)

@@ -124,7 +124,8 @@ def make_grid(robot: Robot, resolution: float, chunk: int) -> Grid:
     Raises:
         InputError: ``resolution`` is not a positive finite length, or ``chunk`` not a positive integer.
     """
-    if not isinstance(resolution, (int, float, np.floating)) or not (0 < float(resolution) < math.inf):
+    if (isinstance(resolution, bool) or not isinstance(resolution, (int, float, np.floating))
+            or not (0 < float(resolution) < math.inf)):
         raise InputError(f"resolution must be a positive length [m], got {resolution!r}")
     if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)) or chunk < 1:
         raise InputError(f"chunk must be a positive integer (voxels per chunk edge), got {chunk!r}")

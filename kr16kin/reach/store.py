@@ -19,19 +19,30 @@ group whose arrays are chunked like the map's tasks (one zarr chunk per task, so
 writers never share a chunk); the small variables and coordinates are written by xarray
 when the store is created, each task writes its chunk of the large arrays with zarr
 directly, and :func:`open_map` reopens it lazily (nothing is read until asked).
+
+A store on a local path also holds the marker file :data:`MARKER` (``.kr16kin-map``),
+written with it: ``kr16kin reach -o DIR`` replaces a folder only when :func:`is_map_store`
+recognises it by that marker and by its layout (zarr metadata and arrays, nothing else), so
+that a folder of the user's files is never taken for an old map.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+import warnings
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 
 from .chunk import BRANCH_NAMES, BlockResult, MapSpec
 
-__all__ = ["to_dataset", "create_store", "write_block", "open_map", "VARIABLES"]
+__all__ = ["to_dataset", "create_store", "write_block", "open_map", "is_map_store", "VARIABLES", "MARKER"]
+
+#: The file that marks a folder as a capability map written by kr16kin (module doc).
+MARKER = ".kr16kin-map"
+_MARKER_TEXT = "kr16kin capability map (zarr store): `kr16kin reach -o` may replace this folder whole\n"
 
 #: The large variables: dims, dtype, attributes.
 VARIABLES: dict[str, tuple[tuple[str, ...], str, dict[str, Any]]] = {
@@ -115,6 +126,9 @@ def create_store(store: str | os.PathLike, spec: MapSpec, *, branches: bool, att
         shape = (*spec.grid.shape, 8)[:len(dims)]
         group.create_array(name, shape=shape, chunks=_chunks(spec, dims), dtype=dtype, fill_value=np.nan,
                            dimension_names=dims, attributes=var_attrs)
+    if "://" not in os.fspath(store):
+        with open(os.path.join(os.fspath(store), MARKER), "w", encoding="utf-8") as f:
+            f.write(_MARKER_TEXT)
 
 
 def write_block(store: str | os.PathLike, spec: MapSpec, r: BlockResult, *, branches: bool) -> None:
@@ -125,6 +139,37 @@ def write_block(store: str | os.PathLike, spec: MapSpec, r: BlockResult, *, bran
     arrays = _block_arrays(spec, r)
     for name in _names(branches):
         zarr.open_array(store, path=name, mode="r+")[sl] = arrays[name]
+
+
+@contextmanager
+def quiet_marker() -> Iterator[None]:
+    """zarr lists a group's folder when it opens it and warns about any file it does not know: not the marker."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"Object at \.kr16kin-map is not recognized")
+        yield
+
+
+def is_map_store(path: str | os.PathLike) -> bool:
+    """Whether the folder ``path`` is a map kr16kin wrote: its :data:`MARKER`, its group's
+    ``zarr.json``, and otherwise only folders holding a ``zarr.json`` (the arrays)."""
+    folder = os.fspath(path)
+    try:
+        with open(os.path.join(folder, MARKER), encoding="utf-8") as f:
+            if f.read(len(_MARKER_TEXT) + 1) != _MARKER_TEXT:
+                return False
+        entries = list(os.scandir(folder))
+    except (OSError, UnicodeDecodeError):
+        return False
+    names = {e.name for e in entries}
+    if "zarr.json" not in names:
+        return False
+    for e in entries:
+        if e.name in (MARKER, "zarr.json"):
+            if not e.is_file(follow_symlinks=False):
+                return False
+        elif not (e.is_dir(follow_symlinks=False) and os.path.isfile(os.path.join(e.path, "zarr.json"))):
+            return False
+    return True
 
 
 def open_map(store: str | os.PathLike) -> Any:
@@ -143,7 +188,8 @@ def open_map(store: str | os.PathLike) -> Any:
     except ImportError:
         chunks = None
     try:
-        ds = xr.open_zarr(store, consolidated=False, chunks=chunks)
+        with quiet_marker():
+            ds = xr.open_zarr(store, consolidated=False, chunks=chunks)
     except (FileNotFoundError, KeyError, ValueError) as exc:
         raise InputError(f"{os.fspath(store)!r} is not a readable zarr store ({exc})") from None
     if "index" not in ds or "rotations" not in ds:
