@@ -74,6 +74,8 @@ def base_frame(args: argparse.Namespace) -> Any:
     from ..poses import from_kuka
 
     v = getattr(args, "base_frame", None)
+    if v and not all(math.isfinite(x) for x in v):
+        raise InputError(f"--base-frame needs 6 finite numbers (X Y Z mm, A B C deg), got {' '.join(map(str, v))}")
     return from_kuka(*v) if v else None
 
 
@@ -83,8 +85,11 @@ def load_robot(args: argparse.Namespace) -> Robot:
     Raises:
         InputFileError: the URDF cannot be read or used (exit code 3).
     """
+    from .limits import input_file
+
     tool = tool_pose(args)
     if args.urdf:
+        input_file(args.urdf, what="URDF")
         with reading(args.urdf, "URDF"):
             return Robot.from_urdf(args.urdf, base=args.base, tip=args.tip, tool=tool)
     if args.base or args.tip:

@@ -25,13 +25,19 @@ from ..study.files import write_outputs
 from ..study.summary import print_summary
 from ..viz.demo_figures import pages, path_figures
 from . import interrupts
+from .limits import count, number
 from .common import add_output_args, add_tool_arg, tool_pose
 from .exits import Exit, reading
 from .outputs import OutputPlan
 from .program import print_demo_timing, write_demo_outputs
 from .scene_option import add_scene_arg, load_scene
 
-__all__ = ["register"]
+__all__ = ["register", "MAX_POINTS", "MAX_SAMPLES"]
+
+#: Bounds of the demo's counts: accuracy points per path (IK of 8 branches each, the Bees Algorithm
+#: about 0.1 s a point) and dense samples per trajectory (FK, torques and simulation of each branch).
+MAX_POINTS = 2001
+MAX_SAMPLES = 100_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -39,14 +45,16 @@ def register(sub: argparse._SubParsersAction) -> None:
                        help="the main job: a line and an arc, every branch, interpolation, verification, torques")
     p.add_argument("-o", "--output", default="kr16kin_demo", metavar="DIR",
                    help="output directory (default ./kr16kin_demo)")
-    p.add_argument("--points", type=int, default=21, help="accuracy points per path (default 21)")
+    p.add_argument("--points", type=count(2, MAX_POINTS), default=21,
+                   help=f"accuracy points per path (default 21, at most {MAX_POINTS})")
     p.add_argument("--no-bees", action="store_true", help="skip the Bees Algorithm (analytic solver only)")
     p.add_argument("--method", choices=METHODS, default="quintic",
                    help="interpolation used for torques and simulation")
-    p.add_argument("--samples", type=int, default=1000, help="dense FK samples per trajectory (default 1000)")
-    p.add_argument("--speed", type=float, default=DEFAULT_SPEED,
+    p.add_argument("--samples", type=count(2, MAX_SAMPLES), default=1000,
+                   help=f"dense FK samples per trajectory (default 1000, at most {MAX_SAMPLES:,})")
+    p.add_argument("--speed", type=number(0.0, 100.0, lo_open=True), default=DEFAULT_SPEED,
                    help=f"mean TCP speed [m/s] unless the velocity limits need longer (default {DEFAULT_SPEED:g})")
-    p.add_argument("--payload-kg", type=float, default=RATED_PAYLOAD.mass,
+    p.add_argument("--payload-kg", type=number(0.0, 1000.0), default=RATED_PAYLOAD.mass,
                    help="payload mass [kg] (default the rated 16 kg; COM/inertia scaled from the rated payload)")
     p.add_argument("--counts", type=_counts, default=COUNTS, metavar="N,N,...",
                    help="accuracy-point counts of the convergence study (default 5,11,21,41,81)")
@@ -65,9 +73,9 @@ def _counts(text: str) -> tuple[int, ...]:
     try:
         out = tuple(int(x) for x in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers >= 2, got {text!r}") from None
-    if not out or min(out) < 2:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers >= 2, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers in 2..{MAX_POINTS}, got {text!r}") from None
+    if not out or min(out) < 2 or max(out) > MAX_POINTS:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers in 2..{MAX_POINTS}, got {text!r}")
     return out
 
 

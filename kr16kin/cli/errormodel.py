@@ -36,7 +36,11 @@ from ..accuracy.simulate import SimulatedArm
 from ..errors import InputError
 from .common import add_output_args, add_robot_args, json_document, load_robot, prepare, print_json
 from .exits import reading
+from .limits import count, input_file, number
 from .outputs import OutputPlan
+
+#: Most configurations ``simulate`` writes: 10^7 rows are about 1.4 GB of CSV.
+MAX_CONFIGURATIONS = 10_000_000
 
 #: Rows per block when ``eval`` computes the errors of a large campaign (bounds the memory of FK and features).
 EVAL_BLOCK = 100_000
@@ -49,11 +53,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     s = g.add_subparsers(dest="action", metavar="ACTION", required=True)
 
     p = s.add_parser("simulate", help="a laser-tracker campaign on a simulated KR 16-2 with known errors")
-    p.add_argument("-n", type=int, default=200, help="number of configurations (default 200)")
+    p.add_argument("-n", type=count(1, MAX_CONFIGURATIONS), default=200,
+                   help=f"number of configurations (default 200, at most {MAX_CONFIGURATIONS:,})")
     p.add_argument("-o", "--output", required=True, metavar="CSV", help="campaign file to write")
-    p.add_argument("--seed", type=int, default=1, help="seed of the configurations and the noise (default 1)")
-    p.add_argument("--arm-seed", type=int, default=0, help="seed of the simulated arm's errors (default 0)")
-    p.add_argument("--noise-um", type=float, default=10.0, help="tracker noise per axis [um] (default 10)")
+    p.add_argument("--seed", type=count(0, 2**32 - 1), default=1, help="seed of the configurations and the noise (default 1)")
+    p.add_argument("--arm-seed", type=count(0, 2**32 - 1), default=0, help="seed of the simulated arm's errors (default 0)")
+    p.add_argument("--noise-um", type=number(0.0, 1e6), default=10.0, help="tracker noise per axis [um] (default 10)")
     p.add_argument("--rad", action="store_true", help="write joints in radians (default degrees)")
     p.add_argument("--metres", action="store_true", help="write positions in metres (default millimetres)")
     p.add_argument("--truth-urdf", metavar="FILE", help="also write the simulated arm's true geometry as URDF")
@@ -65,10 +70,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", choices=["fourier", "polynomial", "joint-fourier", "none"], default="fourier",
                    help="fourier (paper Eq. 25), polynomial (Eq. 27), joint-fourier (cyclic joint errors "
                         "through the Jacobian), none (with --calibrate: the calibrated robot alone)")
-    p.add_argument("--harmonics", type=int, default=3, help="r for fourier / joint-fourier (default 3)")
-    p.add_argument("--degree", type=int, default=3, help="k for polynomial (default 3)")
+    p.add_argument("--harmonics", type=count(1, 12), default=3, help="r for fourier / joint-fourier (default 3)")
+    p.add_argument("--degree", type=count(1, 8), default=3, help="k for polynomial (default 3)")
     p.add_argument("--cv", action="store_true", help="choose r or k in 1..6 by 5-fold cross-validation")
-    p.add_argument("--ridge", type=float, default=0.0, help="ridge penalty on the scaled coefficients (default 0)")
+    p.add_argument("--ridge", type=number(0.0, 1e12), default=0.0, help="ridge penalty on the scaled coefficients (default 0)")
     p.add_argument("--calibrate", action="store_true", help="identify the geometry first (joint origins, zero "
                                                             "offsets); the model then fits what is left")
     p.add_argument("-o", "--output", required=True, metavar="JSON", help="model file to write")
@@ -106,7 +111,12 @@ def simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Largest campaign CSV read [bytes]: 2e6 rows are 340 MB (docs/cli.md).
+MAX_CAMPAIGN_BYTES = 4 * 2**30
+
+
 def _campaign(path: str) -> Campaign:
+    input_file(path, what="campaign", max_bytes=MAX_CAMPAIGN_BYTES)
     with reading(path, "campaign"):
         return read_campaign(path)
 
@@ -183,6 +193,7 @@ def _errors(predict, c: Campaign) -> np.ndarray:
 
 
 def evaluate(args: argparse.Namespace) -> int:
+    input_file(args.model, what="error model")
     with reading(args.model, "error model"):
         model = load_model(args.model)
     nominal = load_robot(args)

@@ -142,13 +142,24 @@ def cli_words(message: str) -> str:
     return message
 
 
+#: A library's source location in a message (``/build/coal/src/mesh_loader/assimp.cpp:123``).
+_SOURCE = re.compile(r"(?:\S*/)?[\w.\-]+\.(?:c|cc|cpp|cxx|h|hh|hpp|hxx)(?::\d+)?\b")
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line: its lines joined with ``"; "``, library source paths dropped."""
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    kept = [ln for ln in lines if not ln.startswith(("From file:", "in function:", "at line:"))]
+    return _SOURCE.sub("(library source)", "; ".join(kept or lines))
+
+
 def message(exc: BaseException) -> str:
-    """The one-line (or few-line) message printed for ``exc``."""
+    """The one-line message printed for ``exc``."""
     if isinstance(exc, UnicodeDecodeError):
         return _decode_message(exc)
     if isinstance(exc, KeyboardInterrupt):
         return "interrupted"
     if isinstance(exc, OSError) and not isinstance(exc, Kr16kinError):
         where = f"{exc.filename}: " if exc.filename else ""
-        return f"{where}{exc.strerror or exc}"
-    return cli_words(str(exc))
+        return one_line(f"{where}{exc.strerror or exc}")
+    return one_line(cli_words(str(exc)))

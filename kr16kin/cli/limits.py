@@ -106,7 +106,7 @@ def check_memory(what: str, estimate: float, budget: int, hint: str) -> None:
                          f"{human_bytes(budget)} (--max-memory; default half the machine's memory): {hint}")
 
 
-def input_file(path: str, *, kind: str = "default", what: str = "input file") -> str:
+def input_file(path: str, *, kind: str = "default", what: str = "input file", max_bytes: int | None = None) -> str:
     """``path`` if it names a regular file within its kind's size limit (module doc).
 
     Raises:
@@ -115,7 +115,7 @@ def input_file(path: str, *, kind: str = "default", what: str = "input file") ->
     from ..errors import InputError
 
     try:
-        check_input_file(path, kind=kind, what=what)
+        check_input_file(path, kind=kind, what=what, max_bytes=max_bytes)
     except InputError as exc:
         raise InputFileError(str(exc)) from None
     return path

@@ -307,9 +307,6 @@ def reach(args: argparse.Namespace) -> int:
     budget = args.max_memory or memory_budget()
     check_memory(f"the map at --resolution {args.resolution:g} m ({est['voxels']:,} voxels)", est["memory_bytes"],
                  budget, "choose a coarser --resolution" + ("" if args.output else " or write it to -o STORE"))
-    print(f"kr16kin reach: {est['voxels']:,} voxels, about {est['poses']:.3g} poses: about "
-          f"{human_bytes(est['memory_bytes'])} of memory (limit {human_bytes(budget)}) and "
-          f"{_duration(est['seconds'])} of IK (estimates)", file=sys.stderr)
     scene = None
     if args.scene:
         with reading(args.scene, "cell file"):
@@ -321,8 +318,15 @@ def reach(args: argparse.Namespace) -> int:
         orientations = cone(args.orientations, half_angle=float(np.radians(args.cone_deg)))
     with OutputPlan([args.urdf, args.scene], no_clobber=args.no_clobber) as plan:
         store = _Store(args.output, plan, args.no_clobber)
-        html = plan.file(args.html, "--html") if args.html else None
-        figure = plan.file(args.figure, "--figure") if args.figure else None
+        try:
+            html = plan.file(args.html, "--html") if args.html else None
+            figure = plan.file(args.figure, "--figure") if args.figure else None
+        except BaseException:
+            store.abort()
+            raise
+        print(f"kr16kin reach: {est['voxels']:,} voxels, about {est['poses']:.3g} poses: about "
+              f"{human_bytes(est['memory_bytes'])} of memory (limit {human_bytes(budget)}) and "
+              f"{_duration(est['seconds'])} of IK on an idle machine (estimates)", file=sys.stderr)
         try:
             s, ds, elapsed = _run(robot, scene, orientations, args, store.where)
             if html is not None:

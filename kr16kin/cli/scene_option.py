@@ -31,7 +31,9 @@ def load_scene(args: argparse.Namespace) -> Any:
     if getattr(args, "no_scene", False):
         return None
     if args.scene:
-        return Scene.load(args.scene)
+        from .limits import input_file
+
+        return Scene.load(input_file(args.scene, kind="cell", what="cell file"))
     return "demo" if hasattr(args, "no_scene") else None
 
 

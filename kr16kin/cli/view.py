@@ -22,17 +22,27 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import sys
 
 import numpy as np
 
 from ..errors import InputError
 from .common import add_output_args, add_pose_args, add_robot_args, load_robot, prepare, target_pose
-from .exits import Exit, NoResult, reading
+from .exits import Exit, InputFileError, NoResult, reading
+from .limits import count, input_file, number
 from .outputs import OutputPlan, PlannedFile
 from .scene_option import add_scene_arg, load_scene
 
 DEMO_PATHS = ("line", "arc")
+
+#: Bounds of ``view track``: accuracy points (closed-form IK of 8 branches each) and animation samples
+#: (each a robot configuration written into the page).
+MAX_POINTS = 10_001
+MAX_SAMPLES = 100_000
+
+#: Longest path a file may give [m] (the KR 16-2 reaches 1.6 m: a longer path is a unit mistake or junk).
+MAX_PATH_LENGTH_M = 100.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -57,15 +67,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--path", default="line", metavar="PATH",
                    help="the demo's 'line' or 'arc' (default: line), or a path file: CSV rows X Y Z [mm] A B C "
                         "[deg], or a JSON path object (e.g. the demo's line_path.json)")
-    t.add_argument("--branch", type=int, metavar="N",
+    t.add_argument("--branch", type=count(0, 7), metavar="N",
                    help="branch index 0..7 (default: the complete branch starting nearest the home configuration)")
-    t.add_argument("--points", type=int, default=21, metavar="P", help="accuracy points (default: 21)")
+    t.add_argument("--points", type=count(2, MAX_POINTS), default=21, metavar="P",
+                   help=f"accuracy points (default: 21, at most {MAX_POINTS:,})")
     t.add_argument("--method", choices=("poly6", "cubic", "quintic"), default="quintic",
                    help="joint interpolation (default: quintic)")
-    t.add_argument("--speed", type=float, default=DEFAULT_SPEED, metavar="M_S",
+    t.add_argument("--speed", type=number(0.0, 100.0, lo_open=True), default=DEFAULT_SPEED, metavar="M_S",
                    help="mean TCP speed [m/s] setting the duration (never faster than the joint limits allow; "
                         f"default {DEFAULT_SPEED:g}, as the demo)")
-    t.add_argument("--samples", type=int, default=300, metavar="M", help="animation samples (default: 300)")
+    t.add_argument("--samples", type=count(2, MAX_SAMPLES), default=300, metavar="M",
+                   help=f"animation samples (default: 300, at most {MAX_SAMPLES:,})")
     _common(t, "track.html")
     t.set_defaults(func=view_track)
 
@@ -144,8 +156,14 @@ def _path(args: argparse.Namespace, robot):
 
     if args.path in DEMO_PATHS:
         return args.path, demo_paths(robot)[args.path]
-    with reading(args.path, "path file"):
-        return args.path, read_path_file(args.path)
+    input_file(args.path, kind="path", what="path file")
+    with reading(args.path, "path file"), np.errstate(all="ignore"):
+        path = read_path_file(args.path)
+        length = float(path.length)
+    if not math.isfinite(length) or not 0 < length <= MAX_PATH_LENGTH_M:
+        raise InputFileError(f"path file {args.path}: the path is {length:g} m long; expected a finite length up to "
+                             f"{MAX_PATH_LENGTH_M:g} m (positions in mm without a header)")
+    return args.path, path
 
 
 def view_track(args: argparse.Namespace) -> int:
