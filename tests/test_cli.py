@@ -270,7 +270,7 @@ def test_console_script():
     assert r.returncode == 0
     np.testing.assert_allclose(np.array(json.loads(r.stdout)["pose_m"])[:3, 3], [1.768, 0, 0.64], atol=1e-12)
     r = subprocess.run(["kr16kin", "ik", "1", "2"], capture_output=True, text=True)
-    assert r.returncode == Exit.USAGE and "usage:" in r.stderr
+    assert r.returncode == Exit.USAGE and r.stderr.count("\n") == 1 and "see kr16kin ik --help" in r.stderr  # one line
 
 
 def test_every_command_is_registered():

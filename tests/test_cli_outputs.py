@@ -214,3 +214,41 @@ def test_eval_of_a_model_file_that_is_not_one(campaign, tmp_path, capsys):
     assert main(["errormodel", "eval", str(bad), str(campaign)]) == Exit.INPUT
     assert "not a kr16kin error model" in capsys.readouterr().err
     np.testing.assert_equal(listing(tmp_path), ["m.json"])
+
+
+# ---------------------------------------------------------------- folders replaced whole
+
+
+def test_swap_folder_exchanges_whole_folders(tmp_path):
+    from kr16kin.cli.outputs import swap_folder
+
+    new, target = tmp_path / ".new", tmp_path / "store"
+    new.mkdir()
+    (new / "a").write_text("new")
+    swap_folder(new, target)  # no target yet: a rename
+    assert (target / "a").read_text() == "new" and not new.exists()
+    new.mkdir()
+    (new / "a").write_text("newer")
+    swap_folder(new, target)
+    assert (target / "a").read_text() == "newer" and (new / "a").read_text() == "new"  # the old one, for deletion
+
+
+def test_only_a_marked_zarr_store_counts_as_a_map(tmp_path):
+    """A store written by zarr itself (no marker) is not ours; ours with a user file added is not either."""
+    import zarr
+
+    from kr16kin.reach.store import MARKER, is_map_store
+
+    plain = tmp_path / "plain.zarr"
+    g = zarr.open_group(plain, mode="w")
+    g.create_array("index", shape=(2, 2), dtype="f4")
+    assert not is_map_store(plain)
+    marked = tmp_path / "marked.zarr"
+    (tmp_path / "plain.zarr").rename(marked)
+    from kr16kin.reach import store as store_module
+
+    (marked / MARKER).write_text(store_module._MARKER_TEXT)
+    assert is_map_store(marked)
+    (marked / "thesis.tex").write_text("work")
+    assert not is_map_store(marked)
+    assert not is_map_store(tmp_path / "missing") and not is_map_store(tmp_path)

@@ -101,6 +101,8 @@ CASES: list[tuple[list[str], int, str]] = [
     (["view", "track", "--path", "huge.csv"], 3, "huge.csv"),
     # clear refusals: one line, no library build path
     (["ik", "1.2", "0", "1.4", "0", "1.5", "nan"], 2, "finite"),
+    (["ik", "1e308", "0", "1.4", "0", "1.5", "0"], 2, "within 1 km"),
+    (["ik", "1.2", "0", "1.4", "0", "1.5", "0", "--tool", "1e308", "0", "0", "0", "0", "0"], 2, "--tool"),
     (["fk", "0", "0", "0", "0", "0", "0", "--base-frame", "0", "0", "0", "nan", "0", "0"], 2, "--base-frame"),
     (["ik", "1.2", "0", "1.4", "0", "1.5", "0", "--tool", "0", "0", "nan", "0", "0", "0"], 2, "--tool"),
     (["view", "ik", "1.2", "0", "1.4", "0", "1.5", "0", "--urdf", "badmesh.urdf", "-o", "v.html"], 3, "badmesh.urdf"),

@@ -78,7 +78,8 @@ def test_ctrl_c_in_a_compiled_kernel_and_in_the_demo(tmp_path):
 
 @pytest.mark.skipif(__import__("importlib").util.find_spec("distributed") is None, reason="needs dask.distributed")
 def test_ctrl_c_on_a_local_dask_cluster(tmp_path):
-    p = script(["reach", "--resolution", "0.05", "--orientations", "64", "--workers", "1", "-o", "m.zarr"],
+    p = script(["reach", "--resolution", "0.05", "--orientations", "64", "--workers", "1", "-o", "m.zarr",
+                "--no-progress"],
                tmp_path, start_new_session=True)
     _wait_for(lambda: any(c.name.startswith(".m.zarr.kr16kin-") and any(c.rglob("zarr.json"))
                           for c in tmp_path.iterdir()), timeout=120)  # the store is being written

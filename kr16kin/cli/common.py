@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -25,6 +24,27 @@ from .exits import reading
 FORMAT_VERSION = 1
 
 KUKA_KEYS = ("X_mm", "Y_mm", "Z_mm", "A_deg", "B_deg", "C_deg")
+
+#: Largest translation [mm] and angle [deg] a pose, tool or base frame of the command line may have:
+#: 1 km and 100 turns (past them a value is a unit mistake, and the solvers' arithmetic overflows).
+MAX_POSE_MM = 1e6
+MAX_POSE_DEG = 36000.0
+
+
+def checked_kuka(values: Sequence[float], option: str, given: str = "X Y Z mm, A B C deg") -> np.ndarray:
+    """KUKA XYZABC values (mm, deg) if finite and within :data:`MAX_POSE_MM` / :data:`MAX_POSE_DEG`.
+
+    Raises:
+        InputError: naming ``option`` and the first value out of range.
+    """
+    v = np.asarray(values, dtype=float)
+    with np.errstate(all="ignore"):
+        ok = np.isfinite(v) & (np.abs(v) <= np.r_[[MAX_POSE_MM] * 3, [MAX_POSE_DEG] * 3])
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise InputError(f"{option} needs 6 finite numbers ({given}), {'XYZABC'[i]} within "
+                         f"{'1 km' if i < 3 else '100 turns'}; got {' '.join(map(str, values))}")
+    return v
 
 
 def add_robot_args(p: argparse.ArgumentParser, *, tool: bool = True) -> None:
@@ -58,9 +78,7 @@ def tool_pose(args: argparse.Namespace) -> np.ndarray | None:
     values = getattr(args, "tool", None)
     if values is None:
         return None
-    if not all(math.isfinite(v) for v in values):
-        raise InputError(f"--tool needs 6 finite numbers (X Y Z mm, A B C deg), got {' '.join(map(str, values))}")
-    return from_kuka(values)
+    return from_kuka(checked_kuka(values, "--tool"))
 
 
 def add_base_frame_arg(p: argparse.ArgumentParser) -> None:
@@ -74,9 +92,7 @@ def base_frame(args: argparse.Namespace) -> Any:
     from ..poses import from_kuka
 
     v = getattr(args, "base_frame", None)
-    if v and not all(math.isfinite(x) for x in v):
-        raise InputError(f"--base-frame needs 6 finite numbers (X Y Z mm, A B C deg), got {' '.join(map(str, v))}")
-    return from_kuka(*v) if v else None
+    return from_kuka(checked_kuka(v, "--base-frame")) if v else None
 
 
 def load_robot(args: argparse.Namespace) -> Robot:
@@ -120,8 +136,10 @@ def target_pose(args: argparse.Namespace) -> np.ndarray:
     if not np.all(np.isfinite(v)):
         raise InputError(f"the pose needs 6 finite numbers, got {' '.join(map(str, args.pose))}")
     if args.kuka:
-        return from_kuka(v)
-    return from_kuka(np.concatenate([1000.0 * v[:3], np.degrees(v[3:])]))
+        return from_kuka(checked_kuka(v, "the pose"))
+    with np.errstate(all="ignore"):
+        kuka = np.concatenate([1000.0 * v[:3], np.degrees(v[3:])])
+    return from_kuka(checked_kuka(kuka, "the pose", "X Y Z m, A B C rad; mm and deg with --kuka"))
 
 
 def joint_values(robot: Robot, values: Sequence[float], *, deg: bool, option: str,

@@ -17,7 +17,8 @@ code  name         meaning
                    unwritable place, or exists under ``--no-clobber``; nothing was written
 5     ENVIRONMENT  an outside program or service failed (Chromium, the meshcat server)
 70    INTERNAL     a bug in kr16kin: the traceback is printed, please report it
-130   INTERRUPTED  Ctrl-C
+130   INTERRUPTED  Ctrl-C (SIGINT): one line, no output left half written
+143   TERMINATED   SIGTERM, likewise
 ====  ===========  ==========================================================================
 
 Library exceptions are mapped by class (:func:`exit_code`); errors raised while an input
@@ -51,6 +52,7 @@ class Exit(IntEnum):
     ENVIRONMENT = 5
     INTERNAL = 70
     INTERRUPTED = 130
+    TERMINATED = 143
 
 
 _MEANING = {
@@ -63,6 +65,7 @@ _MEANING = {
     Exit.ENVIRONMENT: "an outside program or service failed (Chromium, meshcat server)",
     Exit.INTERNAL: "a bug in kr16kin (traceback printed; please report it)",
     Exit.INTERRUPTED: "interrupted (Ctrl-C)",
+    Exit.TERMINATED: "terminated (SIGTERM)",
 }
 
 #: The table appended to ``--help``.

@@ -16,6 +16,7 @@ degrees for ``--cone-deg`` and the ``--tool`` angles (KUKA X Y Z mm, A B C deg).
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 import re
 import shutil
@@ -28,6 +29,7 @@ from typing import Any
 from ..errors import InputError, OutputError
 from .common import FORMAT_VERSION, add_output_args, add_robot_args, load_robot, print_json
 from .exits import reading
+from . import interrupts
 from .interrupts import critical
 from .limits import check_memory, count, human_bytes, memory_budget, memory_size, number
 from .outputs import OutputPlan, swap_folder
@@ -324,11 +326,11 @@ def reach(args: argparse.Namespace) -> int:
         except BaseException:
             store.abort()
             raise
-        print(f"kr16kin reach: {est['voxels']:,} voxels, about {est['poses']:.3g} poses: about "
-              f"{human_bytes(est['memory_bytes'])} of memory (limit {human_bytes(budget)}) and "
-              f"{_duration(est['seconds'])} of IK on an idle machine (estimates)", file=sys.stderr)
+        note = (f"kr16kin reach: {est['voxels']:,} voxels, about {est['poses']:.3g} poses: about "
+                f"{human_bytes(est['memory_bytes'])} of memory (limit {human_bytes(budget)}) and "
+                f"{_duration(est['seconds'])} of IK on an idle machine (estimates)")
         try:
-            s, ds, elapsed = _run(robot, scene, orientations, args, store.where)
+            s, ds, elapsed = _run(robot, scene, orientations, args, store.where, note)
             if html is not None:
                 from ..viz.reach import save_map_html
 
@@ -359,15 +361,17 @@ def reach(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, store: str | None
+def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, store: str | None, note: str
          ) -> tuple[dict[str, Any], Any, float]:
-    """The map, its summary and the time it took (the kernels loaded first, outside the timing)."""
+    """The map, its summary and the time it took (the kernels loaded first, outside the timing);
+    ``note`` (the estimate) is printed once the cluster, if any, answers."""
     import numpy as np
 
     from ..parallel import get_num_threads
     from ..reach import capability_map, summary, warmup
 
     client = _client(args)
+    print(note, file=sys.stderr)
     where = (f"in-process on {get_num_threads()} threads" if client is None
              else f"on {len(client.scheduler_info()['workers'])} Dask workers")
     progress = _Progress(not args.no_progress and not args.json)
@@ -383,6 +387,8 @@ def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, st
                             **({} if args.chunk is None else {"chunk": args.chunk}))
     finally:
         if client is not None:
+            if interrupts.requested():  # tasks cut short: the cluster's shutdown logs are not news
+                logging.disable(logging.ERROR)
             client.close()
     elapsed = time.perf_counter() - t0
     s = summary(ds)
