@@ -17,6 +17,7 @@ import argparse
 import importlib
 import signal
 import sys
+import threading
 import traceback
 import typing
 from pathlib import Path
@@ -75,6 +76,9 @@ def _parsers(parser: argparse.ArgumentParser) -> list[argparse.ArgumentParser]:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``kr16kin`` console script; returns the exit code (:class:`kr16kin.cli.exits.Exit`)."""
     if _SCRIPT:
+        interrupts.reset()
+        return _main(argv)
+    if threading.current_thread() is not threading.main_thread():  # signals are the main thread's
         interrupts.reset()
         return _main(argv)
     saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}

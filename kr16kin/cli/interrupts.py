@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
@@ -51,6 +52,8 @@ def _on_signal(signum: int, frame: FrameType | None) -> None:
 
 def install() -> None:
     """Handle SIGINT and SIGTERM as the module doc says (main thread only; idempotent)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
     for sig in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(sig) is not signal.SIG_IGN:  # nohup and friends keep their choice
             signal.signal(sig, _on_signal)
