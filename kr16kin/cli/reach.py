@@ -53,9 +53,10 @@ BYTES_PER_VOXEL_HTML = 24
 SCRATCH_BYTES_PER_THREAD = 12 * 2**20
 BYTES_PER_CHUNK_VOXEL = 100
 
-#: Seconds per solved pose on one thread (closed-form IK and the reduction; docs/reach.md measures
-#: 0.07-0.26 us): the time estimate takes the slow end, without a scene's collision checks.
-SECONDS_PER_POSE = 0.3e-6
+#: Seconds per solved pose and thread, end to end (grid, IK, reduction, assembly): 6.7-7.2 us per pose
+#: on 2 threads measured with ``capability_map`` (0.1 m x 16 and 0.05 m x 4 orientations) on the shared
+#: 2-core machine at load 8-9, 2026-12-24; an idle machine is faster, a ``--scene`` slower.
+SECONDS_PER_POSE = 14e-6
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -328,7 +329,7 @@ def reach(args: argparse.Namespace) -> int:
             raise
         note = (f"kr16kin reach: {est['voxels']:,} voxels, about {est['poses']:.3g} poses: about "
                 f"{human_bytes(est['memory_bytes'])} of memory (limit {human_bytes(budget)}) and "
-                f"{_duration(est['seconds'])} of IK on an idle machine (estimates)")
+                f"{_duration(est['seconds'])} (estimates; a busy 2-core machine's pace)")
         try:
             s, ds, elapsed = _run(robot, scene, orientations, args, store.where, note)
             if html is not None:
