@@ -33,12 +33,6 @@ def scratch(tmp_path_factory) -> Path:
     os.mkfifo(d / "fifo")
     (d / "dense.csv").write_text("".join("450,50,950,0,-140,0\n" for _ in range(50)))
     (d / "huge.csv").write_text("450,50,950,0,-140,0\n1e308,50,950,0,-140,0\n")
-    rng = np.random.default_rng(7)
-    rows = np.column_stack([np.linspace(450, 750, 10**6), rng.uniform(-1, 1, 10**6), np.full(10**6, 1000.0),
-                            np.zeros(10**6), np.full(10**6, -140.0), np.zeros(10**6)])
-    (d / "million.csv").write_text("\n".join(",".join(f"{x:.4f}" for x in r) for r in rows[:: 10**6 // 1000])
-                                   + "\n" + "\n".join(f"{750 + i * 1e-3:.4f},0,1000,0,-140,0"
-                                                      for i in range(10**6 - 1000)) + "\n")
     urdf = (Path(__file__).parents[1] / "urdf" / "kr16_2.urdf").read_text()
     (d / "notamesh.stl").write_text("this is not a mesh\n")
     (d / "badmesh.urdf").write_text(urdf.replace("<visual>", f'<visual><geometry><mesh filename="{d}/notamesh.stl"/>'
@@ -135,14 +129,18 @@ def test_nothing_lost_nothing_left(runs, scratch):
 
 
 @pytest.mark.slow
-def test_a_long_path_file_gives_a_result_or_a_refusal(scratch, tmp_path):
-    """10^6 rows: a page, or one line; within the caps either way (16 s of CPU, 47 s on the busy 2-core machine)."""
-    (r,) = run_many([["view", "track", "--path", str(scratch / "million.csv"), "-o", str(tmp_path / "t.html")]],
-                    tmp_path, timeout=2 * TIME_CAP)
+def test_a_long_path_file_gives_a_result_or_a_refusal(tmp_path):
+    """10^6 rows (a line, then a wiggle): a page, or one line; within the caps either way (16 s of CPU,
+    47 s on the busy 2-core machine)."""
+    rng = np.random.default_rng(7)
+    rows = [f"{x:.4f},{y:.4f},1000,0,-140,0" for x, y in zip(np.linspace(450, 750, 1000), rng.uniform(-1, 1, 1000))]
+    rows += [f"{750 + i * 1e-3:.4f},0,1000,0,-140,0" for i in range(1, 10**6 - 999)]
+    (tmp_path / "million.csv").write_text("\n".join(rows) + "\n")
+    (r,) = run_many([["view", "track", "--path", "million.csv", "-o", "t.html"]], tmp_path, timeout=2 * TIME_CAP)
     assert r.code in (0, 1, 3), r.stderr
     assert "Traceback" not in r.stderr and (r.code == 0 or len(r.lines) == 1), r.stderr
     assert r.code != 0 or (tmp_path / "t.html").stat().st_size > 10_000
-    assert sorted(p.name for p in tmp_path.iterdir()) == (["t.html"] if r.code == 0 else [])
+    assert sorted(p.name for p in tmp_path.iterdir()) == (["million.csv", "t.html"] if r.code == 0 else ["million.csv"])
 
 
 def test_reach_replaces_its_own_map_whole(scratch, tmp_path):
