@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InputError
 from .common import add_output_args, add_pose_args, add_robot_args, load_robot, prepare, target_pose
+from . import interrupts
 from .exits import Exit, InputFileError, NoResult, reading
 from .limits import count, input_file, number
 from .outputs import OutputPlan, PlannedFile
@@ -129,8 +130,8 @@ def _finish(viewer, args: argparse.Namespace, plan: OutputPlan, html: PlannedFil
         print(f"live at {viewer.url}  (press Enter to stop)")
         try:
             sys.stdin.readline()
-        except KeyboardInterrupt:
-            pass
+        except KeyboardInterrupt:  # the documented way to stop the live view: not an interruption
+            interrupts.reset()
 
 
 def view_ik(args: argparse.Namespace) -> int:
