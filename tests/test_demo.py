@@ -175,15 +175,17 @@ def _sample_q(d, name, index, hit):
 
 
 def test_demo_bad_input(tmp_path, capsys):
-    assert main(["demo", "--points", "1", "-o", str(tmp_path / "a"), "-q"]) == 2
-    assert "accuracy points must be an integer >= 2, got 1" in capsys.readouterr().err
-    assert main(["demo", "--payload-kg", "-2", "-o", str(tmp_path / "b"), "-q"]) == 2
-    assert "payload mass must be a finite number >= 0 kg, got -2.0" in capsys.readouterr().err
+    for argv, word in ((["--points", "1"], "--points: expected an integer in 2..2001, got 1"),
+                       (["--payload-kg", "-2"], "--payload-kg: expected a finite number in [0, 1000], got -2")):
+        with pytest.raises(SystemExit) as exc:  # usage, from the option's own type, in one line
+            main(["demo", *argv, "-o", str(tmp_path / "a"), "-q"])
+        assert exc.value.code == 2 and word in capsys.readouterr().err
     assert main(["demo", "--scene", str(tmp_path / "missing.toml"), "-o", str(tmp_path / "c"), "-q"]) == 3  # input
-    assert "missing.toml: cannot read file" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "missing.toml" in err and "does not exist" in err
     with pytest.raises(SystemExit):
         main(["demo", "--counts", "5,1"])
-    assert "expected comma-separated integers >= 2" in capsys.readouterr().err
+    assert "expected comma-separated integers in 2..2001" in capsys.readouterr().err
 
 
 def test_demo_cycle_times_and_programs(demo_run, kr16):

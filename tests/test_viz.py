@@ -392,5 +392,7 @@ def test_cli_view_track(tmp_path, capsys, kr16):
     assert main(["view", "track", "--branch", "4", "--points", "11", "-o", str(tmp_path / "x.html")]) == 1
     err = capsys.readouterr().err
     assert "branch 4" in err and "cannot follow" in err
-    assert main(["view", "track", "--branch", "9", "-o", str(tmp_path / "x.html")]) == 2  # usage
+    with pytest.raises(SystemExit) as exc:  # usage, from the option's own type
+        main(["view", "track", "--branch", "9", "-o", str(tmp_path / "x.html")])
+    assert exc.value.code == 2
     assert "0..7" in capsys.readouterr().err
