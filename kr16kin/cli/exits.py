@@ -17,7 +17,8 @@ code  name         meaning
                    unwritable place, or exists under ``--no-clobber``; nothing was written
 5     ENVIRONMENT  an outside program or service failed (Chromium, the meshcat server)
 70    INTERNAL     a bug in kr16kin: the traceback is printed, please report it
-130   INTERRUPTED  Ctrl-C
+130   INTERRUPTED  Ctrl-C (SIGINT): one line, no output left half written
+143   TERMINATED   SIGTERM, likewise
 ====  ===========  ==========================================================================
 
 Library exceptions are mapped by class (:func:`exit_code`); errors raised while an input
@@ -51,6 +52,7 @@ class Exit(IntEnum):
     ENVIRONMENT = 5
     INTERNAL = 70
     INTERRUPTED = 130
+    TERMINATED = 143
 
 
 _MEANING = {
@@ -63,6 +65,7 @@ _MEANING = {
     Exit.ENVIRONMENT: "an outside program or service failed (Chromium, meshcat server)",
     Exit.INTERNAL: "a bug in kr16kin (traceback printed; please report it)",
     Exit.INTERRUPTED: "interrupted (Ctrl-C)",
+    Exit.TERMINATED: "terminated (SIGTERM)",
 }
 
 #: The table appended to ``--help``.
@@ -142,13 +145,24 @@ def cli_words(message: str) -> str:
     return message
 
 
+#: A library's source location in a message (``/build/coal/src/mesh_loader/assimp.cpp:123``).
+_SOURCE = re.compile(r"(?:\S*/)?[\w.\-]+\.(?:c|cc|cpp|cxx|h|hh|hpp|hxx)(?::\d+)?\b")
+
+
+def one_line(text: str) -> str:
+    """``text`` on one line: its lines joined with ``"; "``, library source paths dropped."""
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    kept = [ln for ln in lines if not ln.startswith(("From file:", "in function:", "at line:"))]
+    return _SOURCE.sub("(library source)", "; ".join(kept or lines))
+
+
 def message(exc: BaseException) -> str:
-    """The one-line (or few-line) message printed for ``exc``."""
+    """The one-line message printed for ``exc``."""
     if isinstance(exc, UnicodeDecodeError):
         return _decode_message(exc)
     if isinstance(exc, KeyboardInterrupt):
         return "interrupted"
     if isinstance(exc, OSError) and not isinstance(exc, Kr16kinError):
         where = f"{exc.filename}: " if exc.filename else ""
-        return f"{where}{exc.strerror or exc}"
-    return cli_words(str(exc))
+        return one_line(f"{where}{exc.strerror or exc}")
+    return one_line(cli_words(str(exc)))
