@@ -27,7 +27,7 @@ from .common import (
     tool_dict,
 )
 from .exits import Exit, reading
-from .scene_option import add_scene_arg, collision_text, load_scene
+from .scene_option import add_scene_arg, clearance_m, collision_text, load_scene
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -89,7 +89,7 @@ def ik(args: argparse.Namespace) -> int:
     else:
         scene = None
     if scene is not None or args.collision_free:
-        options.update(scene=scene, collision_free=args.collision_free)
+        options.update(scene=scene, collision_free=args.collision_free, clearance=clearance_m(args))
     base = base_frame(args)
     prepare(robot, (args.solver,), scene)
     r = robot.ik(T, solver=args.solver, q_seed=seed, base_frame=base, **options)

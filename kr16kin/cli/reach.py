@@ -28,7 +28,7 @@ from ..errors import OutputError
 from .common import FORMAT_VERSION, add_output_args, add_robot_args, load_robot, print_json
 from .exits import reading
 from .outputs import OutputPlan
-from .scene_option import add_scene_arg, load_scene
+from .scene_option import add_scene_arg, clearance_m, load_scene
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -221,7 +221,7 @@ def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, st
     t0 = time.perf_counter()
     try:
         ds = capability_map(robot, resolution=args.resolution, orientations=orientations, scene=scene,
-                            client=client, store=store, progress=progress,
+                            clearance=clearance_m(args), client=client, store=store, progress=progress,
                             **({} if args.chunk is None else {"chunk": args.chunk}))
     finally:
         if client is not None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-__all__ = ["add_scene_arg", "load_scene", "collision_text"]
+__all__ = ["add_scene_arg", "load_scene", "collision_text", "clearance_m"]
 
 
 def add_scene_arg(p: argparse.ArgumentParser, *, demo: bool = False) -> None:
@@ -18,6 +18,24 @@ def add_scene_arg(p: argparse.ArgumentParser, *, demo: bool = False) -> None:
         p.add_argument("--scene", metavar="FILE",
                        help="TOML cell (obstacles, robot mount; see docs/collisions.md): check every solution "
                             "against it and against self-collision")
+        p.add_argument("--clearance", metavar="MM", type=_mm, default=0.0,
+                       help="with --scene (or --collision-free): closer than this [mm] to an obstacle or to "
+                            "itself counts as colliding (default 0)")
+
+
+def _mm(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of millimetres >= 0, got {text!r}") from None
+    if not (v >= 0 and v <= 10_000):
+        raise argparse.ArgumentTypeError(f"expected a number of millimetres in [0, 10000], got {text!r}")
+    return v
+
+
+def clearance_m(args: argparse.Namespace) -> float:
+    """``--clearance`` in metres (0 without the option)."""
+    return float(getattr(args, "clearance", 0.0) or 0.0) / 1000.0
 
 
 def load_scene(args: argparse.Namespace) -> Any:

@@ -30,7 +30,7 @@ from ..errors import InputError
 from .common import add_output_args, add_pose_args, add_robot_args, load_robot, prepare, target_pose
 from .exits import Exit, NoResult, reading
 from .outputs import OutputPlan, PlannedFile
-from .scene_option import add_scene_arg, load_scene
+from .scene_option import add_scene_arg, clearance_m, load_scene
 
 DEMO_PATHS = ("line", "arc")
 
@@ -164,7 +164,7 @@ def view_track(args: argparse.Namespace) -> int:
     with plan:
         scene = _scene(args)
         prepare(robot, scene=scene)
-        tr = track_path(robot, path, args.points, q_start=HOME, scene=scene)
+        tr = track_path(robot, path, args.points, q_start=HOME, scene=scene, clearance=clearance_m(args))
         if args.branch is None:
             cands = [b for b in tr.branches if b.complete] or [b for b in tr.branches if b.longest_run()]
             if not cands:

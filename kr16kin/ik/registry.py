@@ -109,7 +109,8 @@ def solve(robot: Robot, target: Any, solver: str | None = None, *, q_seed: Array
         solver: a name from :func:`available`; None: :meth:`kr16kin.Robot.default_solver`.
         q_seed: if given, ``(6,)``; solutions are sorted by joint-space distance to it.
         **options: passed to the solver (checked against its ``solve`` signature), except
-            ``scene`` and ``collision_free``: the result is flagged by :func:`kr16kin.collision.flag_ik`.
+            ``scene``, ``collision_free`` and ``clearance`` [m]: the result is flagged by
+            :func:`kr16kin.collision.flag_ik` (closer than ``clearance`` counts as colliding).
 
     Raises:
         UnknownSolverError: ``solver`` is not registered.
@@ -125,8 +126,11 @@ def solve(robot: Robot, target: Any, solver: str | None = None, *, q_seed: Array
     if seed is not None and seed.ndim != 1:
         raise InputError(f"q_seed must have shape ({robot.dof},), got {seed.shape}")
     scene, collision_free = options.pop("scene", None), options.pop("collision_free", False)
+    clearance = options.pop("clearance", 0.0)
     if scene is not None and SCENE in capabilities(s):
         options["scene"] = scene  # a solver that searches collision-free (the Bees Algorithm) sees it too
+    if SCENE in capabilities(s) and "clearance" in inspect.signature(s.solve).parameters:
+        options["clearance"] = clearance  # and searches with the same clearance
     if options:
         check_options(solver, s, options)
     result = s.solve(T, q_seed=seed, **options)
@@ -134,7 +138,7 @@ def solve(robot: Robot, target: Any, solver: str | None = None, *, q_seed: Array
     if scene is not None or collision_free is not False:
         from ..collision import flag_ik
 
-        result = flag_ik(robot, result, scene, collision_free)
+        result = flag_ik(robot, result, scene, collision_free, clearance=clearance)
     return result
 
 

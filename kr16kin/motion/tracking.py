@@ -241,7 +241,7 @@ def track_path(robot: Robot, path: CartesianPath | ArrayLike, n: int = 21, *, so
                q_start: ArrayLike | None = None, step_bound: float = DEFAULT_STEP_BOUND,
                position_tol: float = 1e-6, orientation_tol: float = 1e-6, skip_singular: bool = True,
                on_point: Callable[[int, int], None] | None = None, scene: Scene | None = None,
-               **options: Any) -> Tracking:
+               clearance: float = 0.0, **options: Any) -> Tracking:
     """IK of every branch at the ``n`` accuracy points of ``path``, one trajectory per branch.
 
     Args:
@@ -257,6 +257,7 @@ def track_path(robot: Robot, path: CartesianPath | ArrayLike, n: int = 21, *, so
         scene: a :class:`kr16kin.scene.Scene`: a branch colliding with it or with itself at a point
             is infeasible there, reason ``"collision: link_4 vs pillar"`` (robot.ik flags, see
             :func:`kr16kin.collision.flag_ik`).
+        clearance: [m] with ``scene``: closer than this to an obstacle or to itself counts as colliding.
 
     Returns:
         A :class:`Tracking`; infeasible points carry their reason in each :class:`BranchTrack`.
@@ -277,6 +278,7 @@ def track_path(robot: Robot, path: CartesianPath | ArrayLike, n: int = 21, *, so
         options["limits"] = False  # raw branches: a branch outside the limits is named as such, not "absent"
     if scene is not None:
         options["scene"] = scene
+        options["clearance"] = clearance
     res_list = []
     for k, Tk in enumerate(T):
         res_list.append(robot.ik(Tk, solver=solver, **options))

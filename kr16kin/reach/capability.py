@@ -94,6 +94,7 @@ def _attrs(robot: Robot, spec: MapSpec, sampling: str) -> dict[str, Any]:
         "counts": "in-limit closed-form solutions" + ("" if spec.scene is None else
                                                       "; free of self-collision and of collision with the scene"),
         "scene": "none" if spec.scene is None else str(spec.scene.name),
+        "clearance_m": float(spec.clearance),
         "reach_bound": "TCP within reach_bound_length_m of the circle (centre, axis, radius) that joint 2's origin runs on",
         "reach_bound_centre_m": np.asarray(b.centre, dtype=float).tolist(),
         "reach_bound_axis": np.asarray(b.axis, dtype=float).tolist(),
@@ -106,7 +107,8 @@ def _attrs(robot: Robot, spec: MapSpec, sampling: str) -> dict[str, Any]:
 
 
 def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int | ArrayLike = 64,
-                   tool: ArrayLike | None = None, branches: bool = True, scene: Any = None, client: Any = None,
+                   tool: ArrayLike | None = None, branches: bool = True, scene: Any = None, clearance: float = 0.0,
+                   client: Any = None,
                    store: str | os.PathLike | None = None, chunk: int = DEFAULT_CHUNK,
                    progress: Progress | None = None) -> Any:
     """The capability map of ``robot`` as an ``xarray.Dataset`` (layout: :mod:`kr16kin.reach.store`).
@@ -121,6 +123,7 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
         branches: also store the per-branch fractions (``branch_index``).
         scene: count only solutions free of collision with this :class:`kr16kin.scene.Scene` and
             of self-collision (:meth:`Robot.in_collision`); ``None``: no collision check.
+        clearance: [m] with ``scene``: a solution closer than this to an obstacle or itself is not counted.
         client: a ``dask.distributed.Client``: one task per chunk on its cluster.
         store: a zarr store (path or URL reachable by every worker) to write the chunks into;
             the result is then the store reopened lazily. ``None``: assembled in memory.
@@ -141,7 +144,10 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
         raise KinematicsError(f"capability maps need a closed-form IK family (OPW or UR); {robot.name} has none "
                               f"(robot.default_solver() is {robot.default_solver()!r})")
     robot.ik_batch(robot.fk(np.zeros(robot.dof))[None])  # compiled or loaded now, not in the first chunk
-    spec = MapSpec(make_grid(robot, resolution, chunk), np.ascontiguousarray(R), True, scene)
+    from ..collision import _clearance
+
+    spec = MapSpec(make_grid(robot, resolution, chunk), np.ascontiguousarray(R), True, scene,
+                   _clearance(clearance) if scene is not None else 0.0)
     attrs = _attrs(robot, spec, sampling)
     blocks = spec.grid.blocks()
     if store is not None:

@@ -44,6 +44,7 @@ class MapSpec:
     rotations: NDArray[np.float64]
     manipulability: bool = True
     scene: Any = None
+    clearance: float = 0.0  # [m] with a scene: closer counts as colliding
 
     @property
     def n_orientations(self) -> int:
@@ -153,12 +154,13 @@ def _own_copy(robot: Robot) -> Robot:
     return hit[1]
 
 
-def _collision_free(robot: Robot, scene: Any, Q: NDArray[np.float64], ok: NDArray[np.bool_]) -> NDArray[np.bool_]:
+def _collision_free(robot: Robot, scene: Any, Q: NDArray[np.float64], ok: NDArray[np.bool_],
+                    clearance: float = 0.0) -> NDArray[np.bool_]:
     """``ok`` with the solutions in collision with ``scene`` (or with the arm itself) removed."""
     idx = np.flatnonzero(ok.ravel())
     if len(idx) == 0:
         return ok
-    hit = np.asarray(_own_copy(robot).in_collision(Q.reshape(-1, 6)[idx], scene), dtype=bool)
+    hit = np.asarray(_own_copy(robot).in_collision(Q.reshape(-1, 6)[idx], scene, clearance=clearance), dtype=bool)
     out = ok.copy().ravel()
     out[idx[hit]] = False
     return out.reshape(ok.shape)
@@ -191,7 +193,7 @@ def compute_block(robot: Robot, spec: MapSpec, block: Block) -> BlockResult:
             res = robot.ik_batch(T, out=_head(res_buf, n))
             ok = np.logical_and(res.within_limits, res.valid, out=ok_buf[:n])
             if spec.scene is not None:
-                ok = _collision_free(robot, spec.scene, res.solutions, ok)
+                ok = _collision_free(robot, spec.scene, res.solutions, ok, spec.clearance)
             kernels.reduce_chunk(res.solutions, ok, M, *tables, spec.manipulability, c[a:b], r[a:b], w[a:b])
             n_targets += n
         counts[cand], reach[cand], manip[cand] = c, r, w
