@@ -252,9 +252,11 @@ class Prefilter:
     def classify(self, Q: NDArray[np.float64]) -> NDArray[np.int8]:
         """``(N,)`` codes of ``(N, dof)`` joint angles (every chain joint, Pinocchio's order): 1 colliding, 0 free, 2 undecided."""
         from .broadphase_kernel import classify
+        from .parallel import run_rows
 
         codes = np.empty(len(Q), dtype=np.int8)
-        classify(np.ascontiguousarray(Q, dtype=float), *self._args(), codes)
+        args = (np.ascontiguousarray(Q, dtype=float), *self._args(), codes)
+        run_rows(classify, len(Q), args, (0, len(args) - 1))  # threads: kr16kin.parallel (rows independent)
         return codes
 
     def pair_codes(self, q: NDArray[np.float64]) -> tuple[int, NDArray[np.int8], NDArray[np.float64]]:

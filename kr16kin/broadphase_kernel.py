@@ -78,7 +78,12 @@ def _place(joint, off, c, out, R, p, g):  # pragma: no cover - compiled
 @njit(cache=True, error_model="numpy")
 def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind, obs_dims,
           obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, wo, wi, placed_o, placed_i):  # pragma: no cover
-    """Code of pair ``k``: 0 free, 1 colliding, 2 undecided (see kr16kin.broadphase)."""
+    """Code of pair ``k``: 0 free, 1 colliding, 2 undecided (see kr16kin.broadphase).
+
+    Free: every outer sphere of one is further than ``hi`` from the other (tested sphere by
+    sphere against the other's bounding sphere first, leaving at the first that is not).
+    Colliding: some inner sphere within ``lo`` (leaving at the first).
+    """
     n_geo = joint.shape[0]
     a, b = pairs[k, 0], pairs[k, 1]
     ax, ay, az = _at(R, p, joint[a], bound_c, a)
@@ -91,16 +96,24 @@ def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bo
             _place(joint, out_off, out_c, wo, R, p, a)
             placed_o[a] = True
         kind = obs_kind[m]
-        d_out = 1e300
-        if kind < 3:
-            for i in range(out_off[a], out_off[a + 1]):
-                d_out = min(d_out, _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i])
-        else:
-            for i in range(out_off[a], out_off[a + 1]):
-                for j in range(ob_off[m], ob_off[m + 1]):
-                    dx, dy, dz = wo[i, 0] - ob_c[j, 0], wo[i, 1] - ob_c[j, 1], wo[i, 2] - ob_c[j, 2]
-                    d_out = min(d_out, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_r[j])
-        if d_out > hi:
+        free = True
+        for i in range(out_off[a], out_off[a + 1]):
+            dx, dy, dz = wo[i, 0] - ob_bc[m, 0], wo[i, 1] - ob_bc[m, 1], wo[i, 2] - ob_bc[m, 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_br[m] > hi:
+                continue
+            if kind < 3:
+                if _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i] > hi:
+                    continue
+                free = False
+                break
+            for j in range(ob_off[m], ob_off[m + 1]):
+                dx, dy, dz = wo[i, 0] - ob_c[j, 0], wo[i, 1] - ob_c[j, 1], wo[i, 2] - ob_c[j, 2]
+                if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_r[j] <= hi:
+                    free = False
+                    break
+            if not free:
+                break
+        if free:
             return FREE
         if kind == 3 or in_off[a + 1] == in_off[a]:
             return UNSURE
@@ -119,12 +132,19 @@ def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bo
         if not placed_o[g]:
             _place(joint, out_off, out_c, wo, R, p, g)
             placed_o[g] = True
-    d_out = 1e300
+    free = True
     for i in range(out_off[a], out_off[a + 1]):
+        dx, dy, dz = wo[i, 0] - bx, wo[i, 1] - by, wo[i, 2] - bz
+        if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - bound_r[b] > hi:
+            continue
         for j in range(out_off[b], out_off[b + 1]):
             dx, dy, dz = wo[i, 0] - wo[j, 0], wo[i, 1] - wo[j, 1], wo[i, 2] - wo[j, 2]
-            d_out = min(d_out, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j])
-    if d_out > hi:
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j] <= hi:
+                free = False
+                break
+        if not free:
+            break
+    if free:
         return FREE
     if in_off[a + 1] == in_off[a] or in_off[b + 1] == in_off[b]:
         return UNSURE
@@ -140,7 +160,7 @@ def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bo
     return UNSURE
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def classify(Q, W, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind, obs_dims, obs_T,
              ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, codes):  # pragma: no cover - compiled
     """``codes[n]``: 1 certainly colliding, 0 certainly free, 2 undecided (see kr16kin.broadphase)."""
