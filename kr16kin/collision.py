@@ -291,9 +291,15 @@ class Checker:
         """Every colliding link/obstacle pair of ``q`` (each once, in check order)."""
         return list(dict.fromkeys(self.pairs[k] for k in self._hits(q, False)))
 
-    def distance(self, q: NDArray[np.float64]) -> Clearance:
-        """The smallest signed distance over the checked pairs at ``q`` (clearance not applied)."""
-        if not self.pairs:
+    def distance(self, q: NDArray[np.float64], *, scene_only: bool = False) -> Clearance:
+        """The smallest signed distance over the checked pairs at ``q`` (clearance not applied);
+        ``scene_only``: over the robot-obstacle pairs only.
+
+        Raises:
+            InputError: no pair to measure.
+        """
+        n_pairs = self.n_scene_pairs if scene_only else len(self.pairs)
+        if not n_pairs:
             raise InputError("no pair to measure: the scene is empty and every self-collision pair is disabled")
         coal, _, req0, dreq = self._coal()
         _, _, X = self.prefilter.pair_codes(self._joint_q(q))
@@ -306,6 +312,7 @@ class Checker:
                       np.einsum("kij,kj->ki", X[np.minimum(B, n - 1), :3, :3], pf.bound_c[np.minimum(B, n - 1)])
                       + X[np.minimum(B, n - 1), :3, 3])
         lb = np.linalg.norm(ca - cb, axis=1) - pf.bound_r[A] - rb  # exact lower bounds
+        lb[n_pairs:] = np.inf
         cache: dict[int, Any] = {}
         best, best_k, best_P = np.inf, -1, np.zeros((2, 3))
         g = self._geoms
