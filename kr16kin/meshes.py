@@ -107,6 +107,26 @@ def _edges(simplices: NDArray[np.int64]) -> NDArray[np.int64]:
     return np.unique(e, axis=0)
 
 
+def _count_triangles(p: Path) -> int:
+    """The triangle count an STL or OBJ file announces, read before assimp parses it (0: not known)."""
+    suffix = p.suffix.lower()
+    size = p.stat().st_size
+    if suffix == ".stl" and size >= 84:
+        with open(p, "rb") as f:
+            head = f.read(84)
+        if not head.lstrip().startswith(b"solid") or size == 84 + 50 * int.from_bytes(head[80:84], "little"):
+            return int.from_bytes(head[80:84], "little")  # binary: the count is in the header
+    if suffix in (".stl", ".obj") and size > 2**20:  # a text file: count its facets / faces
+        key = b"endfacet" if suffix == ".stl" else b"\nf "
+        n, tail = 0, b""
+        with open(p, "rb") as f:
+            while chunk := f.read(2**22):
+                n += (tail + chunk).count(key)
+                tail = chunk[-(len(key) - 1):]
+        return n
+    return 0
+
+
 def load(path: str | Path, scale: Sequence[float] | float = 1.0, *, what: str = "mesh") -> LoadedMesh:
     """The validated mesh of ``path`` with its vertices times ``scale`` (see the module docstring).
 
@@ -141,12 +161,9 @@ def _load(p: Path, scale: NDArray[np.float64], what: str) -> LoadedMesh:
     from scipy.spatial import ConvexHull, QhullError
 
     name = f"{what} {str(p)!r}"
-    if p.suffix.lower() == ".stl" and p.stat().st_size >= 84:
-        with open(p, "rb") as f:  # a binary STL says its triangle count before assimp reads them all
-            head = f.read(84)
-        n = int.from_bytes(head[80:84], "little")
-        if not head.lstrip().startswith(b"solid") and n > MAX_TRIANGLES:
-            raise InputError(f"{name} has {n} triangles; at most {MAX_TRIANGLES} are accepted (decimate it)")
+    n = _count_triangles(p)
+    if n > MAX_TRIANGLES:
+        raise InputError(f"{name} has {n} triangles; at most {MAX_TRIANGLES} are accepted (decimate it)")
     try:
         bvh = coal.MeshLoader().load(str(p), scale)
     except Exception:  # noqa: BLE001 - assimp's message names its build paths
