@@ -238,7 +238,7 @@ class Prefilter:
         self.ob_off, self.ob_c, self.ob_r = _pack(ob_out)
         self.ob_bc = np.array([b[0] for b in ob_b]).reshape(-1, 3)
         self.ob_br = np.array([b[1] for b in ob_b])
-        self.obs_T = np.ascontiguousarray(np.array([np.linalg.inv(T) for T in obstacle_poses]).reshape(-1, 4, 4))
+        self.obs_T = np.ascontiguousarray(np.linalg.inv(np.asarray(obstacle_poses, dtype=float).reshape(-1, 4, 4)))
         self.pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
         self.W = np.ascontiguousarray(W)
         self.P = np.ascontiguousarray(placements, dtype=float).reshape(-1, 4, 4)

@@ -273,3 +273,28 @@ def test_exact_mesh_option_misses_an_obstacle_wholly_inside(tmp_path):
     s = Scene([Sphere(0.01, _pose(np.eye(3), centre), "inside")])
     assert ("link_2", "inside") in hull.collisions(q, s)
     assert ("link_2", "inside") not in exact.collisions(q, s)
+
+
+def test_a_cell_of_10000_obstacles_answers_and_agrees_with_coal(bundled):
+    """10 000 spheres around the arm: in_collision (single and batch) answers through the broad
+    phase and equals coal's verdict over every link hull x sphere (base_link included)."""
+    import time
+
+    ref = Reference(bundled)
+    rng = np.random.default_rng(30)
+    C = rng.uniform([-10.0, -10.0, 0.0], [10.0, 10.0, 5.0], (10_000, 3))
+    R = rng.uniform(0.005, 0.03, 10_000)
+    s = Scene([Sphere(r, _pose(np.eye(3), c), f"s{i}") for i, (c, r) in enumerate(zip(C, R))])
+    Q = rng.uniform(bundled.lower, bundled.upper, (8, 6))
+    t = time.perf_counter()
+    batch = bundled.in_collision(Q, s)
+    single = [bundled.in_collision(q, s) for q in Q]
+    assert time.perf_counter() - t < 120
+    self_hit = bundled.in_collision(Q)
+    for q, b, one, sh in zip(Q, batch, single, self_hit):
+        tf = ref.placements(q)
+        want = sh or any(ref.collide(HULLS[link], tf[link], coal.Sphere(r), coal.Transform3s(np.eye(3), c))
+                         for link in LINKS for c, r in zip(C, R)
+                         if np.linalg.norm(c - tf[link].getTranslation()) < 1.0 + r)  # every hull lies within 0.79 m of its frame
+        assert b == one == want
+    assert batch.any() and not batch.all()
