@@ -176,6 +176,7 @@ class Checker:
         self._pair_idx = np.array(all_pairs, dtype=np.int64).reshape(-1, 2)
         self._geoms = [o.geometry for o in objs] + obs
         self._tls = threading.local()
+        self._obs_poses = poses
         self._obs_tf = [coal.Transform3s(np.ascontiguousarray(T[:3, :3]), np.ascontiguousarray(T[:3, 3]))
                         for T in poses]
         table = robot.joint_table
@@ -196,6 +197,34 @@ class Checker:
             raise InputError(f"obstacle {o.name!r} reaches {far[bad[0]]:.3g} m from the robot; the collision "
                              f"queries take obstacles within {MAX_EXTENT:g} m")
         self._T_base_world = T_bw
+
+    # ------------------------------------------------------------------ Pinocchio view (compatibility)
+
+    @property
+    def geometry(self) -> Any:
+        """A ``pinocchio.GeometryModel`` of the same shapes and pairs (in :attr:`pairs` order), built on
+        first use, for callers that run Pinocchio's own loops on it (``kr16kin.viz.obstacles`` with
+        ``_model``/``_data``/``_gdata``; not thread-safe: new code calls :meth:`distance`)."""
+        gm = self.__dict__.get("_geometry")
+        if gm is None:
+            import pinocchio as pin
+
+            gm = self.robot.collision_model()
+            for o, T in zip(self.scene.objects, self._obs_poses):
+                gm.addGeometryObject(pin.GeometryObject(o.name, 0, 0, pin.SE3(T), o.geometry()))
+            for i, j in self._pair_idx:
+                gm.addCollisionPair(pin.CollisionPair(int(i), int(j)))
+            self.__dict__["_geometry"] = gm
+            self.__dict__["_model"] = self.robot.model
+            self.__dict__["_data"] = self.robot.model.createData()
+            self.__dict__["_gdata"] = gm.createData()
+        return gm
+
+    def __getattr__(self, name: str) -> Any:
+        if name in ("_model", "_data", "_gdata"):
+            self.geometry  # noqa: B018 - builds them
+            return self.__dict__[name]
+        raise AttributeError(name)
 
     # ------------------------------------------------------------------ coal, per thread
 
