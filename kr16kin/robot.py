@@ -395,7 +395,7 @@ class Robot:
         if kind == pin.GeometryType.COLLISION:
             for p, sc in found:  # validated before Pinocchio's loader sees them
                 try:
-                    loaded[str(p)] = load(p, sc, what="collision mesh")
+                    loaded[str(p)] = load(p, tuple(float(x) for x in sc), what="collision mesh")
                 except _InputError as exc:
                     raise URDFError(where, str(exc)) from None
         try:
