@@ -92,7 +92,7 @@ def main() -> None:
             agree = bool(np.array_equal(ref, mine[: len(ref)]))
             tp_s = f"{tp * 1e6:.0f}"
         else:
-            tp_s, agree = "(not run: > 150 s to build)", "-"
+            tp_s, agree = "not run", "-"
         print(f"| {n or 'self only'} | {tb * 1e6:.0f} | {ts * 1e6:.0f} | {tp_s} | {mine.mean():.2f} | {agree} |"
               f"  <!-- checker built in {build:.2f} s -->")
 
