@@ -1,10 +1,12 @@
 """The robot's collision geometry and its self-collision matrix (which link pairs to skip).
 
-Geometry: the URDF's ``<collision>`` elements (boxes, cylinders, spheres, capsules, meshes)
-loaded by :func:`pinocchio.buildGeomFromUrdfString` against the robot's full model and
-reduced like :attr:`kr16kin.Robot.model` when joints off the chain are locked; each
-geometry object is named by its link (its parent frame). Objects attached to the universe
-(joint 0: the fixed base and anything fixed to it) do not move.
+Geometry: the URDF's ``<collision>`` elements (boxes, cylinders, spheres, capsules, meshes),
+:meth:`kr16kin.Robot.collision_model`: meshes resolved and validated by :mod:`kr16kin.meshes`
+and checked as their convex hulls (or their surfaces, ``collision_meshes="exact"``), reduced
+like :attr:`kr16kin.Robot.model` when joints off the chain are locked; each geometry object
+is named by its link (its parent frame). Objects attached to the universe (joint 0: the
+fixed base and anything fixed to it) do not move, and are checked against the scene too
+(:mod:`kr16kin.collision`).
 
 Self-collision matrix, the way MoveIt's setup assistant builds its SRDF
 (``compute_default_collisions``): for every pair of links,
