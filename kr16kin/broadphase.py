@@ -238,7 +238,7 @@ class Prefilter:
         self.ob_off, self.ob_c, self.ob_r = _pack(ob_out)
         self.ob_bc = np.array([b[0] for b in ob_b]).reshape(-1, 3)
         self.ob_br = np.array([b[1] for b in ob_b])
-        self.obs_T = np.ascontiguousarray(np.array([np.linalg.inv(T) for T in obstacle_poses]).reshape(-1, 4, 4))
+        self.obs_T = np.ascontiguousarray(np.linalg.inv(np.asarray(obstacle_poses, dtype=float).reshape(-1, 4, 4)))
         self.pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1, 2)
         self.W = np.ascontiguousarray(W)
         self.P = np.ascontiguousarray(placements, dtype=float).reshape(-1, 4, 4)
@@ -252,9 +252,11 @@ class Prefilter:
     def classify(self, Q: NDArray[np.float64]) -> NDArray[np.int8]:
         """``(N,)`` codes of ``(N, dof)`` joint angles (every chain joint, Pinocchio's order): 1 colliding, 0 free, 2 undecided."""
         from .broadphase_kernel import classify
+        from .parallel import run_rows
 
         codes = np.empty(len(Q), dtype=np.int8)
-        classify(np.ascontiguousarray(Q, dtype=float), *self._args(), codes)
+        args = (np.ascontiguousarray(Q, dtype=float), *self._args(), codes)
+        run_rows(classify, len(Q), args, (0, len(args) - 1))  # threads: kr16kin.parallel (rows independent)
         return codes
 
     def pair_codes(self, q: NDArray[np.float64]) -> tuple[int, NDArray[np.int8], NDArray[np.float64]]:

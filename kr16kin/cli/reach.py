@@ -33,7 +33,7 @@ from . import interrupts
 from .interrupts import critical
 from .limits import check_memory, count, human_bytes, memory_budget, memory_size, number
 from .outputs import OutputPlan, swap_folder
-from .scene_option import add_scene_arg, load_scene
+from .scene_option import add_scene_arg, clearance_m, load_scene
 
 
 #: Bounds of the count options (the estimate then bounds their product).
@@ -384,7 +384,7 @@ def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, st
     t0 = time.perf_counter()
     try:
         ds = capability_map(robot, resolution=args.resolution, orientations=orientations, scene=scene,
-                            client=client, store=store, progress=progress,
+                            clearance=clearance_m(args), client=client, store=store, progress=progress,
                             **({} if args.chunk is None else {"chunk": args.chunk}))
     finally:
         if client is not None:

@@ -33,7 +33,7 @@ from . import interrupts
 from .exits import Exit, InputFileError, NoResult, reading
 from .limits import count, input_file, number
 from .outputs import OutputPlan, PlannedFile
-from .scene_option import add_scene_arg, load_scene
+from .scene_option import add_scene_arg, clearance_m, load_scene
 
 DEMO_PATHS = ("line", "arc")
 
@@ -183,7 +183,7 @@ def view_track(args: argparse.Namespace) -> int:
     with plan:
         scene = _scene(args)
         prepare(robot, scene=scene)
-        tr = track_path(robot, path, args.points, q_start=HOME, scene=scene)
+        tr = track_path(robot, path, args.points, q_start=HOME, scene=scene, clearance=clearance_m(args))
         if args.branch is None:
             cands = [b for b in tr.branches if b.complete] or [b for b in tr.branches if b.longest_run()]
             if not cands:
