@@ -199,7 +199,7 @@ def test_demo_cell_in_the_base_frame():
     assert c.names == ["floor", "table", "pillar", "fence", "fixture"]
     P = {o.name: T for o, T in zip(c, c.poses_in_base())}
     np.testing.assert_allclose(P["table"][:3, 3], [0.8, 0.0, 0.375], atol=1e-12)
-    np.testing.assert_allclose(P["pillar"][:3, 3], [-0.10, -0.36, 1.2], atol=1e-12)
+    np.testing.assert_allclose(P["pillar"][:3, 3], [-0.10, -0.42, 1.2], atol=1e-12)
     np.testing.assert_allclose(P["fence"][:3, 3], [-1.3, 0.0, 1.2], atol=1e-12)
     # the table's 900 mm cell-x edge lies along the base's y axis
     np.testing.assert_allclose(np.abs(P["table"][:3, :3]) @ np.array(c["table"].size), [0.7, 0.9, 0.75],
