@@ -565,6 +565,14 @@ class Robot:
         """Smallest distance [m] at ``q``, its pair and nearest points (:func:`kr16kin.collision.distance`)."""
         return _collision().distance(self, q, scene)
 
+    def plan(self, start: ArrayLike, goal: Any, **options: Any) -> Any:
+        """A collision-free joint path from ``start`` to ``goal`` (joints, a pose: every IK branch, or a list),
+        as a :class:`kr16kin.plan.PlanResult`; :func:`kr16kin.plan.plan` (options ``scene``, ``time_limit``,
+        ``clearance``, ``seed``, ``planner``, ...)."""
+        from .plan import plan
+
+        return plan(self, start, goal, **options)
+
     def ik_kuka(self, x: float, y: float, z: float, a: float, b: float, c: float, s: int | str, t: int | str, *,
                 base_frame: Any = None) -> IKResult:
         """The one solution a KUKA controller takes for ``E6POS {X x, Y y, Z z, A a, B b, C c, S s, T t}``

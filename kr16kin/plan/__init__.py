@@ -1,0 +1,15 @@
+"""Collision-free motion planning on OMPL: from a start to every IK branch of a goal pose, around the cell.
+
+:func:`plan` (also :meth:`kr16kin.Robot.plan`) returns a :class:`PlanResult`. Modules:
+:mod:`~kr16kin.plan.goals` (goal states), :mod:`~kr16kin.plan.validity` (batched checks of
+states and edges), :mod:`~kr16kin.plan.planner` (the OMPL front end), :mod:`~kr16kin.plan.result`.
+Needs the ``plan`` extra (``pip install 'kr16kin[plan]'``: OMPL's Python bindings).
+"""
+
+from __future__ import annotations
+
+from .planner import PLANNERS, Planner, plan
+from .result import PlanResult
+from .validity import DEFAULT_RESOLUTION, EdgeChecker, reach_radii
+
+__all__ = ["plan", "PlanResult", "PLANNERS", "Planner", "DEFAULT_RESOLUTION", "EdgeChecker", "reach_radii"]

@@ -1,0 +1,172 @@
+"""State and edge validity for the planner: the project's collision checker, edges checked finely.
+
+A state is valid when :mod:`kr16kin.collision` finds it free (self-collision and the scene,
+closer than the clearance counting as a contact). An edge (the straight joint-space segment
+from ``qa`` to ``qb``) is valid when every configuration checked along it is free, and the
+configurations are spaced so that **no point of the robot's collision geometry moves more
+than** ``resolution`` [m] (5 mm by default) between two consecutive checks.
+
+The bound: a point of the geometry carried by joint ``k`` moves, when joint ``i`` (base side
+of ``k``) turns by ``dq_i``, by at most ``r_i |dq_i|``, where ``r_i`` bounds its distance to
+axis ``i`` over *every* configuration (:func:`reach_radii`): the distance of the next joint's
+origin to axis ``i`` (constant in joint ``i``'s frame), plus the lengths of the joint-to-joint
+offsets further out, plus the distance of the geometry's local bounding box corners from its
+joint's origin (triangle inequality). Along a straight edge the displacement of any point is
+therefore at most ``sum_i r_i |qb_i - qa_i|``, and ``n = ceil(sum_i r_i |dq_i| / resolution)``
+equal steps keep each under ``resolution``. Between two free checks a point can then reach at
+most ``resolution / 2`` into an obstacle; with ``clearance >= resolution / 2`` a checked-free
+edge is free.
+
+An edge's ``n`` configurations go to the checker in two batched calls: every 8th one first
+(an edge through an obstacle usually fails there), then the rest.
+
+The checker is reached through :func:`project_checker`, the one place that names the
+collision API's keyword.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from ..collision import Checker
+    from ..robot import Robot
+    from ..scene import Scene
+
+__all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"]
+
+#: Largest motion [m] of any point of the robot between two checked configurations of an edge.
+DEFAULT_RESOLUTION = 0.005
+_COARSE = 8  # stride of the first pass over an edge
+
+
+def project_checker(robot: Robot, scene: Scene | None, clearance: float) -> Checker:
+    """The project's collision checker for ``robot`` in ``scene`` with ``clearance`` [m]."""
+    from ..collision import checker
+
+    return checker(robot, scene, margin=clearance)
+
+
+def reach_radii(robot: Robot) -> NDArray[np.float64]:
+    """``(dof,)`` [m] per joint, a bound on the distance of any collision geometry beyond it to its axis.
+
+    Valid at every configuration (see the module docstring); geometry fixed to the base does not count.
+
+    Raises:
+        CollisionGeometryError: the robot has no collision geometry.
+    """
+    from ..selfcollision import robot_geometry
+
+    rg = robot_geometry(robot)
+    m = robot.model
+    parents = list(m.parents)
+    extent = np.zeros(m.njoints)  # farthest geometry point from each joint's origin, geometry on that joint
+    for obj in rg.model.geometryObjects:
+        j = int(obj.parentJoint)
+        if j == 0:
+            continue
+        g = obj.geometry
+        g.computeLocalAABB()
+        lo, hi = np.asarray(g.aabb_local.min_), np.asarray(g.aabb_local.max_)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        P = obj.placement
+        pts = corners @ np.asarray(P.rotation).T + np.asarray(P.translation)
+        extent[j] = max(extent[j], float(np.linalg.norm(pts, axis=1).max()))
+    offset = np.array([float(np.linalg.norm(m.jointPlacements[j].translation)) for j in range(m.njoints)])
+
+    def beyond(j: int) -> float:
+        """The farthest geometry point from joint ``j``'s origin, over the subtree of ``j``."""
+        best = extent[j]
+        for c in range(1, m.njoints):
+            if parents[c] == j:
+                best = max(best, offset[c] + beyond(c))
+        return best
+
+    radii = np.zeros(robot.dof)
+    for i, jid in enumerate(robot.joint_ids):
+        axis = np.asarray(robot.joint_axes[i], dtype=float)
+        best = 0.0
+        for obj in rg.model.geometryObjects:  # geometry on joint i itself: its distance to the axis
+            if int(obj.parentJoint) == jid:
+                g, P = obj.geometry, obj.placement
+                lo, hi = np.asarray(g.aabb_local.min_), np.asarray(g.aabb_local.max_)
+                corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                                    for z in (lo[2], hi[2])])
+                pts = corners @ np.asarray(P.rotation).T + np.asarray(P.translation)
+                best = max(best, float(np.linalg.norm(pts - np.outer(pts @ axis, axis), axis=1).max()))
+        for c in range(1, m.njoints):
+            if parents[c] == jid:
+                t = np.asarray(m.jointPlacements[c].translation, dtype=float)
+                best = max(best, float(np.linalg.norm(t - (t @ axis) * axis)) + beyond(c))
+        radii[i] = best
+    return radii
+
+
+class EdgeChecker:
+    """Validity of states and straight joint-space edges for one robot, scene and clearance.
+
+    Attributes:
+        checker: the project's :class:`kr16kin.collision.Checker`.
+        radii: :func:`reach_radii` [m]; ``resolution``: the largest point motion between checks [m].
+        n_states, n_edges: how many states and edges were checked (edges: configurations checked in them
+            count in ``n_edge_states``).
+    """
+
+    def __init__(self, robot: Robot, scene: Scene | None, clearance: float = 0.0,
+                 resolution: float = DEFAULT_RESOLUTION) -> None:
+        self.checker = project_checker(robot, scene, clearance)
+        self.radii = reach_radii(robot)
+        self.resolution = float(resolution)
+        self.n_states = self.n_edges = self.n_edge_states = 0
+
+    def steps(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> int:
+        """How many equal steps the edge ``qa -> qb`` needs (>= 1)."""
+        return max(1, math.ceil(float(self.radii @ np.abs(qb - qa)) / self.resolution))
+
+    def state_free(self, q: NDArray[np.float64]) -> bool:
+        """Whether ``q`` ``(6,)`` is free."""
+        self.n_states += 1
+        return not self.checker.any(q)
+
+    def edge_free(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> bool:
+        """Whether the edge ``qa -> qb`` is free at every check, ``qb`` included (``qa`` assumed free)."""
+        self.n_edges += 1
+        n = self.steps(qa, qb)
+        t = np.arange(1, n + 1, dtype=float) / n
+        Q = qa + t[:, None] * (qb - qa)
+        self.n_edge_states += n
+        if n > 2 * _COARSE:
+            first = np.zeros(n, dtype=bool)
+            first[_COARSE - 1::_COARSE] = True
+            first[-1] = True
+            if self.checker.batch(np.ascontiguousarray(Q[first])).any():
+                return False
+            Q = Q[~first]
+        return not bool(self.checker.batch(np.ascontiguousarray(Q)).any())
+
+    def path_hits(self, path: NDArray[np.float64]) -> int:
+        """Dense re-check of a whole path ``(N, 6)``: the index of the first edge that collides, or -1.
+
+        Every edge is sampled at :attr:`resolution` (both ends included) and checked in one batch.
+        """
+        if len(path) == 0:
+            return -1
+        chunks = [path[:1]]
+        owner = [np.array([0])]
+        for k in range(len(path) - 1):
+            n = self.steps(path[k], path[k + 1])
+            t = np.arange(1, n + 1, dtype=float) / n
+            chunks.append(path[k] + t[:, None] * (path[k + 1] - path[k]))
+            owner.append(np.full(n, k))
+        hit = self.checker.batch(np.ascontiguousarray(np.concatenate(chunks)))
+        if not hit.any():
+            return -1
+        return int(np.concatenate(owner)[int(np.argmax(hit))])
+
+    def first_pair(self, q: NDArray[np.float64]) -> Any:
+        """The first colliding pair at ``q`` (robot link first), or None."""
+        return self.checker.first(q)
