@@ -1,0 +1,223 @@
+"""kr16kin.plan against an independent dense check: coal through ``pinocchio.computeCollisions`` on
+the robot's collision GeometryModel (pairs: all, minus the SRDF's, plus every moving object against
+every obstacle, built here), at joint steps of at most 0.1 deg along every returned path."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from kr16kin import Robot
+from kr16kin.errors import InputError
+from kr16kin.plan import PlanResult, reach_radii
+from kr16kin.poses import pose
+from kr16kin.robot import bundled_urdf
+from kr16kin.scene import Box, Cylinder, Scene
+
+SRDF = Path(str(bundled_urdf())).with_suffix(".srdf")
+DENSE = math.radians(0.1)
+
+
+def box(name: str, size: tuple[float, float, float], xyz: tuple[float, float, float]) -> Box:
+    return Box(size, pose(xyz), name)
+
+
+FLOOR = box("floor", (4, 4, 0.1), (0, 0, -0.05))
+#: A wall 0.95 m in front of the robot with a 0.5 m x 0.5 m window centred 0.9 m high.
+WINDOW = Scene([FLOOR, box("wall_low", (0.05, 2.4, 0.65), (0.95, 0, 0.325)),
+                box("wall_high", (0.05, 2.4, 0.9), (0.95, 0, 1.6)),
+                box("wall_left", (0.05, 0.95, 0.5), (0.95, 0.725, 0.9)),
+                box("wall_right", (0.05, 0.95, 0.5), (0.95, -0.725, 0.9))], name="window")
+#: Two pillars 1.1 m apart in front of the robot, a table beyond them.
+PILLARS = Scene([FLOOR, Cylinder(0.1, 2.4, pose((0.7, -0.55, 1.2)), "pillar_a"),
+                 Cylinder(0.1, 2.4, pose((0.7, 0.55, 1.2)), "pillar_b"),
+                 box("table", (0.6, 0.8, 0.7), (1.3, 0, 0.35))], name="pillars")
+#: A TCP pose behind the window, the tool pointing through it (+x).
+THROUGH = pose([1.25, 0, 0.9], rpy=[0, np.pi / 2, 0])
+START = np.radians([90, -90, 90, 0, 90, 0])
+
+
+class Oracle:
+    """The robot's collision GeometryModel with pairs built here; one ``computeCollisions`` per configuration."""
+
+    def __init__(self, robot: Robot, scene: Scene) -> None:
+        self.model = robot.model
+        gm = robot.collision_model()
+        n = gm.ngeoms
+        gm.addAllCollisionPairs()
+        pin.removeCollisionPairsFromXML(self.model, gm, SRDF.read_text())
+        for o in scene:
+            gm.addGeometryObject(pin.GeometryObject(o.name, 0, 0, pin.SE3(np.linalg.inv(scene.mount) @ o.pose),
+                                                    o.geometry()))
+        for i in range(n):
+            if gm.geometryObjects[i].parentJoint > 0:
+                for k in range(n, gm.ngeoms):
+                    gm.addCollisionPair(pin.CollisionPair(i, k))
+        self.gm, self.data, self.gd, self.n = gm, self.model.createData(), gm.createData(), n
+
+    def hit(self, q: np.ndarray) -> bool:
+        return bool(pin.computeCollisions(self.model, self.data, self.gm, self.gd, q, True))
+
+    def pairs(self, q: np.ndarray) -> set[tuple[str, str]]:
+        pin.computeCollisions(self.model, self.data, self.gm, self.gd, q, False)
+        out = set()
+        for k, r in enumerate(self.gd.collisionResults):
+            if r.isCollision():
+                p = self.gm.collisionPairs[k]
+                o = [self.gm.geometryObjects[i] for i in (p.first, p.second)]
+                out.add(tuple(self.model.frames[g.parentFrame].name if i < self.n else g.name
+                              for i, g in zip((p.first, p.second), o)))
+        return out
+
+    def free_along(self, P: np.ndarray) -> bool:
+        """Every edge of ``P`` sampled at joint steps of at most :data:`DENSE`, both ends included."""
+        for a, b in zip(P[:-1], P[1:]):
+            n = max(1, math.ceil(float(np.abs(b - a).max()) / DENSE))
+            if any(self.hit(a + t * (b - a)) for t in np.arange(n + 1) / n):
+                return False
+        return True
+
+
+@pytest.fixture(scope="module")
+def window() -> Oracle:
+    return Oracle(Robot.kr16(), WINDOW)
+
+
+def _check_path(robot: Robot, res: PlanResult, start: np.ndarray, oracle: Oracle) -> None:
+    assert res.ok, res.reason
+    assert res.path.shape[1] == 6 and len(res.path) >= 2
+    np.testing.assert_array_equal(res.path[0], start)
+    assert np.all(res.path >= robot.lower) and np.all(res.path <= robot.upper)
+    assert oracle.free_along(res.path)
+
+
+def test_pose_goal_through_a_window(kr16: Robot, window: Oracle) -> None:
+    """The straight move hits the wall; the plan reaches one of the free IK solutions of the pose."""
+    ik = kr16.ik(THROUGH)
+    free = [q for q, w in zip(ik.solutions, ik.within_limits) if w and not window.hit(q)]
+    assert free and not window.hit(START)
+    assert all(not window.free_along(np.array([START, q])) for q in free)  # no straight way in
+    res = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=5.0, seed=0)
+    _check_path(kr16, res, START, window)
+    np.testing.assert_allclose(kr16.fk(res.path[-1]), THROUGH, atol=1e-9)
+    assert min(np.abs(res.path[-1] - q).max() for q in free) < 1e-12
+    assert res.goal_branch is not None and res.goal_branch == ik.branches[
+        int(np.argmin(np.abs(ik.solutions - res.path[-1]).max(axis=1)))]
+    assert len(res.goals) == len(free)
+
+
+def test_joint_goals_between_pillars(kr16: Robot) -> None:
+    """From one side of a pillar to the other and past the table; RRTConnect and BIT*."""
+    oracle = Oracle(kr16, PILLARS)
+    start, goal = np.radians([-70, -60, 60, 0, 45, 0]), np.radians([70, -60, 60, 0, 45, 0])
+    assert not oracle.hit(start) and not oracle.hit(goal)
+    assert not oracle.free_along(np.array([start, goal]))
+    for planner in ("rrtconnect", "bitstar"):
+        res = kr16.plan(start, goal, scene=PILLARS, time_limit=2.0, seed=1, planner=planner)
+        _check_path(kr16, res, start, oracle)
+        np.testing.assert_array_equal(res.path[-1], goal)
+        assert res.length >= np.linalg.norm(goal - start)  # no path is shorter than the straight line
+
+
+def test_same_seed_same_path(kr16: Robot) -> None:
+    a = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=5.0, seed=7)
+    b = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=5.0, seed=7)
+    assert a.ok and b.ok
+    np.testing.assert_array_equal(a.path, b.path)
+
+
+def test_start_in_collision_names_the_pair(kr16: Robot, window: Oracle) -> None:
+    q = np.radians([0, -90, 90, 0, 90, 0])  # the forearm through the wall above the window
+    truth = window.pairs(q)
+    assert truth
+    res = kr16.plan(q, THROUGH, scene=WINDOW)
+    assert not res.ok and len(res.path) == 0
+    assert res.reason.startswith("the start is in collision (")
+    named = tuple(res.reason.split("(")[1].rstrip(")").split(" vs "))
+    assert named in truth
+
+
+def test_goal_colliding_on_every_branch(kr16: Robot) -> None:
+    """A TCP pose inside a table: every in-limit IK solution puts the flange in it."""
+    scene = Scene([box("table", (0.6, 0.8, 0.7), (1.1, 0, 0.35))])
+    T = pose([1.1, 0, 0.5], rpy=[0, np.pi, 0])
+    oracle = Oracle(kr16, scene)
+    ik = kr16.ik(T)
+    assert len(ik.solutions) and all(oracle.hit(q) for q in ik.solutions)
+    res = kr16.plan(START, T, scene=scene)
+    assert not res.ok
+    assert "collides on every one of its" in res.reason and "vs table" in res.reason
+
+
+def test_unreachable_pose_and_zero_time(kr16: Robot) -> None:
+    far = pose([3.0, 0, 0.5])
+    assert len(kr16.ik(far).solutions) == 0
+    res = kr16.plan(START, far, scene=WINDOW)
+    assert not res.ok and "unreachable" in res.reason
+    res = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=0)
+    assert not res.ok and res.reason == "the time limit is 0 s: no time to plan"
+
+
+def test_no_path_within_the_time(kr16: Robot) -> None:
+    """The window problem needs about half a second: with 20 ms the answer is a reason, given in time."""
+    res = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=0.02)
+    assert not res.ok and res.reason == "no path found within the time limit of 0.02 s"
+    assert res.planning_time < 0.2
+
+
+def test_reach_radii_bound_every_point(kr16: Robot) -> None:
+    """No corner of any collision object's box moves more than sum_i r_i |dq_i| for random small steps."""
+    r = reach_radii(kr16)
+    gm = kr16.collision_model()
+    gd = gm.createData()
+    data = kr16.model.createData()
+    rng = np.random.default_rng(3)
+    corners = []
+    for o in gm.geometryObjects:
+        o.geometry.computeLocalAABB()
+        lo, hi = np.asarray(o.geometry.aabb_local.min_), np.asarray(o.geometry.aabb_local.max_)
+        corners.append(np.array([[x, y, z, 1] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]))
+
+    def points(q: np.ndarray) -> np.ndarray:
+        pin.updateGeometryPlacements(kr16.model, data, gm, gd, q)
+        return np.concatenate([(c @ gd.oMg[k].homogeneous.T)[:, :3] for k, c in enumerate(corners)])
+
+    worst = 0.0
+    for _ in range(300):
+        q = rng.uniform(kr16.lower, kr16.upper)
+        dq = rng.normal(size=6) * 1e-3
+        moved = np.linalg.norm(points(q + dq) - points(q), axis=1).max()
+        worst = max(worst, moved / float(r @ np.abs(dq)))
+    assert worst <= 1.0 + 1e-6
+    assert worst > 0.3  # and the bound is not absurdly loose
+
+
+def test_bad_input(kr16: Robot) -> None:
+    with pytest.raises(InputError, match="planner must be one of"):
+        kr16.plan(START, THROUGH, planner="prm")
+    with pytest.raises(InputError, match="start: A2 = .* outside its limits"):
+        kr16.plan(np.radians([0, 90, 0, 0, 0, 0]), THROUGH)
+    with pytest.raises(InputError, match="goal must be 6 joint values"):
+        kr16.plan(START, np.zeros(5))
+    with pytest.raises(InputError, match="time_limit must be a number >= 0"):
+        kr16.plan(START, THROUGH, time_limit=-1)
+    with pytest.raises(InputError, match="start\\[2\\] = nan"):
+        kr16.plan([0, 0, np.nan, 0, 0, 0], THROUGH)
+
+
+def test_silent_by_default_and_at_exit(tmp_path: Path) -> None:
+    """A plan in a fresh interpreter prints nothing, during the call or at exit (OMPL's log, nanobind's leak report)."""
+    code = ("import numpy as np; from kr16kin import Robot; from kr16kin.scene import Box, Scene; "
+            "from kr16kin.poses import pose; r = Robot.kr16(); "
+            "s = Scene([Box((0.05, 2, 2), pose([0.9, 0, 1.0]), 'wall')]); "
+            "res = r.plan(np.radians([60, -90, 90, 0, 90, 0]), np.radians([-60, -30, 30, 0, 45, 0]), scene=s, "
+            "time_limit=30.0); assert res.ok, res.reason")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout == "" and p.stderr == ""
