@@ -12,7 +12,7 @@ Rows (kr16kin and OMPL interleaved: both on a problem before the next problem):
 * OMPL + plain coal: ``og.SimpleSetup`` with RRTConnect, a Python validity callback calling
   ``pinocchio.computeCollisions`` through a ``BroadPhaseManager`` (dynamic AABB tree, stop at
   the first contact) on the same geometry, OMPL's discrete motion checks every 0.5 deg (joint-space
-  distance), then ``simplifySolution`` with the time left of the 1 s;
+  distance); its time is ``solve``'s, its length after ``simplifySolution()`` (``simplifyMax``, untimed);
 * pyroboplan 1.3 ``RRTPlanner`` (RRT-Connect, bidirectional, 0.5 deg steps, 1 s), raw and after
   its ``shortcut_path``, in its own virtual environment (``--pyroboplan PYTHON``), fed the problems
   as JSON through a subprocess (this file, run with ``--worker``, imports nothing of kr16kin),
@@ -144,8 +144,8 @@ def problems(robot: object, scene: object, oracle: Oracle, n: int, seed: int) ->
 
 
 def plain_ompl(oracle: Oracle, lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b: np.ndarray,
-               seed: int) -> tuple[np.ndarray | None, float, float]:
-    """OMPL RRTConnect on a plain broad-phase coal callback: (path or None, solve time, total time)."""
+               seed: int) -> tuple[np.ndarray | None, np.ndarray | None, float, float]:
+    """OMPL RRTConnect on a plain broad-phase coal callback: (raw path, simplified path, solve time, total time)."""
     import pinocchio as pin
     from ompl import base as ob
     from ompl import geometric as og
@@ -185,13 +185,15 @@ def plain_ompl(oracle: Oracle, lo: np.ndarray, hi: np.ndarray, a: np.ndarray, b:
     status = ss.solve(LIMIT)
     t_solve = time.perf_counter() - t0
     if status != ob.PlannerStatus.EXACT_SOLUTION:
-        return None, t_solve, time.perf_counter() - t0
-    left = LIMIT - (time.perf_counter() - t0)
-    if left > 0:
-        ss.simplifySolution(left)
-    p = ss.getSolutionPath()
-    P = np.array([[p.getState(k)[i] for i in range(6)] for k in range(p.getStateCount())])
-    return P, t_solve, time.perf_counter() - t0
+        return None, None, t_solve, time.perf_counter() - t0
+
+    def array() -> np.ndarray:
+        p = ss.getSolutionPath()
+        return np.array([[p.getState(k)[i] for i in range(6)] for k in range(p.getStateCount())])
+
+    raw = array()
+    ss.simplifySolution()  # no duration: simplifyMax, as SimpleSetup does by default
+    return raw, array(), t_solve, time.perf_counter() - t0
 
 
 def worker() -> None:
@@ -288,13 +290,13 @@ def main() -> None:
         res["kr16kin"]["t"].append(r.planning_time)
         res["kr16kin"]["L"].append(r.length)
         res["kr16kin"]["bad"].append(r.ok and not good)
-        P, ts, tt = plain_ompl(oracle, robot.lower, robot.upper, a, b, k)
-        good = P is not None and oracle.path_free(P)
-        for key, t in (("ompl", tt), ("ompl_solve", ts)):
-            res[key]["ok"].append(good and tt <= LIMIT + 0.05)
+        raw, P, ts, tt = plain_ompl(oracle, robot.lower, robot.upper, a, b, k)
+        for key, path, t in (("ompl_solve", raw, ts), ("ompl", P, tt)):
+            good = path is not None and oracle.path_free(path)
+            res[key]["ok"].append(good and ts <= LIMIT)  # solved within the limit; simplifyMax is untimed
             res[key]["t"].append(t)
-            res[key]["L"].append(_length(P) if P is not None else np.nan)
-            res[key]["bad"].append(P is not None and not good)
+            res[key]["L"].append(_length(path) if path is not None else np.nan)
+            res[key]["bad"].append(path is not None and not good)
     pyro: list[dict] | None = None
     pyro_note = ""
     if Path(args.pyroboplan).exists():  # after the others, not beside them: two cores only
@@ -325,13 +327,13 @@ def _write(args: argparse.Namespace, res: dict, n: int, pyro_note: str) -> None:
     def bad(key: str) -> str:
         return f"{sum(res[key]['bad'])} returned paths collide under the dense check"
 
-    names = {"kr16kin": "kr16kin `robot.plan` (RRTConnect, 5 mm edges, batched; shortcuts)",
-             "ompl": "OMPL RRTConnect + plain coal (broad phase), 0.5 deg, `simplifySolution` (total)",
-             "ompl_solve": "the same, `solve` only (path before simplification)",
+    names = {"kr16kin": "kr16kin `robot.plan` (RRTConnect, 5 mm edges, batched; shortcuts; total)",
+             "ompl_solve": "OMPL RRTConnect + plain coal (broad phase), 0.5 deg: `solve` (raw path)",
+             "ompl": "the same, then `simplifySolution()` (simplifyMax; time: solve + simplify)",
              "pyro": "pyroboplan 1.3 RRT-Connect, 0.5 deg (raw)", "pyro_short": "pyroboplan, after `shortcut_path`"}
     rows = [_row(names[k], res[k]["ok"], res[k]["t"], res[k]["L"], n, bad(k)) for k in names if res[k]["t"]]
-    ours, peer = res["kr16kin"], res["ompl"]
-    ratio_t = np.median(ours["t"]) / np.median(peer["t"])
+    ours, peer, solve = res["kr16kin"], res["ompl"], res["ompl_solve"]
+    ratio_t = np.median(ours["t"]) / np.median(solve["t"])
     Lo = np.nanmedian([x for x, o in zip(ours["L"], ours["ok"]) if o])
     Lp = np.nanmedian([x for x, o in zip(peer["L"], peer["ok"]) if o])
     text = f"""# Benchmark: motion planning (`tools/bench_plan.py`)
@@ -347,7 +349,8 @@ environment (Pinocchio {_pyro_pin(args)}) on the same problems, in the same run.
 |---|---|---|---|---|---|
 {chr(10).join(rows)}
 
-kr16kin / plain OMPL + coal (total): median time ratio {ratio_t:.2f}, median length ratio {Lo / Lp:.2f}.
+kr16kin (everything: goal check, search, shortcuts, dense re-check) against plain OMPL + coal: median
+time ratio {ratio_t:.2f} to its `solve` alone; median length ratio {Lo / Lp:.2f} to its `simplifyMax`ed paths.
 {('pyroboplan: ' + pyro_note) if pyro_note else ''}
 
 Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores **shared with other jobs**

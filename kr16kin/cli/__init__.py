@@ -22,7 +22,7 @@ from .exits import EXIT_CODES_HELP, Exit, exit_code, message
 __all__ = ["COMMANDS", "build_parser", "main"]
 
 #: The command modules, in help order (``kr16kin.cli.<name>``).
-COMMANDS = ["basic", "ik", "demo", "errormodel", "view", "program", "reach", "warmup"]
+COMMANDS = ["basic", "ik", "demo", "errormodel", "view", "program", "plan", "reach", "warmup"]
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):

@@ -52,7 +52,7 @@ if TYPE_CHECKING:
 
 __all__ = ["KrlProgram", "Motion", "build_program", "e6pos", "read_positions", "real", "write_program"]
 
-Motion = Literal["lin", "circ"]
+Motion = Literal["lin", "circ", "ptp"]
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,23}$")  # a KRL identifier: at most 24 characters
 _POS_KEYS = ("X", "Y", "Z", "A", "B", "C")
 _AXIS_KEYS = ("A1", "A2", "A3", "A4", "A5", "A6")
@@ -138,7 +138,8 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
     Args:
         robot: the arm; its ``tool`` is written as ``$TOOL``.
         q: ``(P >= 2, 6)`` [rad], finite (a complete branch).
-        motion: ``"lin"`` or ``"circ"`` (see the module docstring).
+        motion: ``"lin"`` or ``"circ"`` (see the module docstring), or ``"ptp"``: every point an E6AXIS
+            reached by ``PTP`` with an exact stop (the waypoints of a planned joint path, :mod:`kr16kin.plan`).
         name: the module name (a KRL identifier, at most 24 characters).
         base_frame: ``$BASE``, a 4x4 pose in the robot's base frame (default: identity).
         vel_cp: ``$VEL.CP`` [m/s]; acc_cp: ``$ACC.CP`` [m/s^2]; c_dis: ``$APO.CDIS`` [mm] (0: exact stops).
@@ -154,8 +155,8 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
     if not isinstance(name, str) or not _NAME.match(name):
         raise InputError(f"program name must be a KRL identifier (a letter, then letters, digits or _, "
                          f"at most 24 characters), got {name!r}")
-    if motion not in ("lin", "circ"):
-        raise InputError(f"motion must be 'lin' or 'circ', got {motion!r}")
+    if motion not in ("lin", "circ", "ptp"):
+        raise InputError(f"motion must be 'lin', 'circ' or 'ptp', got {motion!r}")
     for v, what in ((vel_cp, "vel_cp"), (acc_cp, "acc_cp")):
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"{what} must be a positive number, got {v!r}")
@@ -166,11 +167,13 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
     points: dict[str, dict[str, Any]] = {"XP1": dict(zip(_AXIS_KEYS, np.degrees(Q[0]).tolist()))}
     decl = ["DECL E6AXIS XP1={" + ",".join(f"{k} {real(v)}" for k, v in points["XP1"].items()) + f",{_EXT}}}"]
     for k, p in enumerate(poses[1:], start=2):
-        points[f"XP{k}"] = p
+        points[f"XP{k}"] = p if motion != "ptp" else dict(zip(_AXIS_KEYS, np.degrees(Q[k - 1]).tolist()))
     moves: list[str] = []
     n = len(Q)
     apo = " C_DIS" if c_dis > 0 else ""
-    if motion == "lin":
+    if motion == "ptp":  # joint waypoints (a planned path): exact stops, a blend would leave the checked segments
+        moves = [f"PTP XP{k}" for k in range(2, n + 1)]
+    elif motion == "lin":
         moves = [f"LIN XP{k}{apo if k < n else ''}" for k in range(2, n + 1)]
     else:
         k = 1
@@ -186,7 +189,9 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
             points["XAUX"] = aux
             moves.append(f"CIRC XAUX, XP{n}")
     for key, p in points.items():
-        if key != "XP1":
+        if "A1" in p and key != "XP1":
+            decl.append(f"DECL E6AXIS {key}={{" + ",".join(f"{c} {real(p[c])}" for c in _AXIS_KEYS) + f",{_EXT}}}")
+        elif key != "XP1":
             decl.append(f"DECL E6POS {key}={{" + ",".join(f"{c} {real(p[c])}" for c in _POS_KEYS)
                         + f",S {p['S']},T {p['T']},{_EXT}}}")
     tool, base = to_kuka(robot.tool), to_kuka(B)

@@ -93,7 +93,8 @@ def plan(robot: Robot, start: Any, goal: Any, *, scene: Scene | None = None, tim
         goal: ``(6,)`` [rad], a 4x4 TCP pose in the base frame (every free IK solution is a goal
             state), or a list of either.
         scene: the cell's obstacles (None: self-collision only).
-        time_limit: [s] for the whole call; 0 answers "no time" at once.
+        time_limit: [s] for the search (straight moves, OMPL, shortcuts), counted once the checker is
+            built and the goal states are known; 0 answers "no time" at once.
         clearance: [m] closer than this to an obstacle or to itself counts as a collision.
         seed: OMPL's random seed (None: not seeded). planner: one of :data:`PLANNERS`.
         resolution: [m] the largest motion of any point of the robot between two checks of an edge.
@@ -134,16 +135,17 @@ def plan(robot: Robot, start: Any, goal: Any, *, scene: Scene | None = None, tim
     if not len(gs.states):
         return _fail(t0, gs.reason, planner=planner)
     G = gs.states
+    ts = time.perf_counter()  # the search starts: the time limit counts from here
     order = np.argsort(np.linalg.norm(G - q0, axis=1), kind="stable")
     for k in order:  # the straight move, when it is free
-        if time.perf_counter() - t0 >= limit:
+        if time.perf_counter() - ts >= limit:
             break
         if edges.edge_free(q0, G[k]):
             return _done(t0, np.array([q0, G[k]]), int(k), gs, edges, planner, waypoints_raw=2, straight=True)
-    left = limit - (time.perf_counter() - t0)
+    left = limit - (time.perf_counter() - ts)
     if left <= 0:
         return _fail(t0, f"no path found within the time limit of {limit:g} s", G, planner, **_counts(edges))
-    path = _ompl_plan(ob, og, ou, robot, edges, q0, G, left, seed, planner, simplify, t0, limit)
+    path = _ompl_plan(ob, og, ou, robot, edges, q0, G, left, seed, planner, simplify, ts + limit)
     if path is None:
         return _fail(t0, f"no path found within the time limit of {limit:g} s", G, planner, **_counts(edges))
     raw, P = path
@@ -168,7 +170,7 @@ def _done(t0: float, P: NDArray[np.float64], k: int, gs: Any, edges: EdgeChecker
 
 def _ompl_plan(ob: Any, og: Any, ou: Any, robot: Robot, edges: EdgeChecker, q0: NDArray[np.float64],
                G: NDArray[np.float64], left: float, seed: int | None, planner: str, simplify: bool,
-               t0: float, limit: float) -> tuple[int, NDArray[np.float64]] | None:
+               deadline: float) -> tuple[int, NDArray[np.float64]] | None:
     """OMPL's part: the path ``(raw waypoint count, (N, 6))``, or None when none was found in time."""
     if seed is not None:
         ou.RNG.setSeed(int(seed) + 1)
@@ -227,5 +229,5 @@ def _ompl_plan(ob: Any, og: Any, ou: Any, robot: Robot, edges: EdgeChecker, q0: 
     P[-1] = G[int(np.argmin(np.linalg.norm(G - P[-1], axis=1)))]
     raw = len(P)
     if simplify:
-        P = shortcut(P, G, edges, t0 + limit)
+        P = shortcut(P, G, edges, deadline)
     return raw, P

@@ -17,8 +17,8 @@ equal steps keep each under ``resolution``. Between two free checks a point can 
 most ``resolution / 2`` into an obstacle; with ``clearance >= resolution / 2`` a checked-free
 edge is free.
 
-An edge's ``n`` configurations go to the checker in two batched calls: every 8th one first
-(an edge through an obstacle usually fails there), then the rest.
+An edge's ``n`` configurations go to the checker coarse to fine, one batched call per pass: every
+64th, then every 16th, every 4th, then the rest (an edge through an obstacle usually fails early).
 
 The checker is reached through :func:`project_checker`, the one place that names the
 collision API's keyword.
@@ -41,7 +41,7 @@ __all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"
 
 #: Largest motion [m] of any point of the robot between two checked configurations of an edge.
 DEFAULT_RESOLUTION = 0.005
-_COARSE = 8  # stride of the first pass over an edge
+_STRIDES = (64, 16, 4)  # the coarse passes over an edge, before the rest
 
 
 def project_checker(robot: Robot, scene: Scene | None, clearance: float) -> Checker:
@@ -133,20 +133,29 @@ class EdgeChecker:
         return not self.checker.any(q)
 
     def edge_free(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> bool:
-        """Whether the edge ``qa -> qb`` is free at every check, ``qb`` included (``qa`` assumed free)."""
+        """Whether the edge ``qa -> qb`` is free at every check, ``qb`` included (``qa`` assumed free).
+
+        Coarse to fine: every 64th configuration first, then every 16th, 4th, and the rest, one batched
+        call each, stopping at the first pass that finds a contact.
+        """
         self.n_edges += 1
         n = self.steps(qa, qb)
         t = np.arange(1, n + 1, dtype=float) / n
         Q = qa + t[:, None] * (qb - qa)
         self.n_edge_states += n
-        if n > 2 * _COARSE:
-            first = np.zeros(n, dtype=bool)
-            first[_COARSE - 1::_COARSE] = True
-            first[-1] = True
-            if self.checker.batch(np.ascontiguousarray(Q[first])).any():
-                return False
-            Q = Q[~first]
-        return not bool(self.checker.batch(np.ascontiguousarray(Q)).any())
+        todo = np.ones(n, dtype=bool)
+        for stride in _STRIDES:
+            if n <= 2 * stride:
+                continue
+            pick = np.zeros(n, dtype=bool)
+            pick[stride - 1::stride] = True
+            pick[-1] = True
+            pick &= todo
+            if pick.any():
+                if self.checker.batch(np.ascontiguousarray(Q[pick])).any():
+                    return False
+                todo &= ~pick
+        return not bool(self.checker.batch(np.ascontiguousarray(Q[todo])).any())
 
     def path_hits(self, path: NDArray[np.float64]) -> int:
         """Dense re-check of a whole path ``(N, 6)``: the index of the first edge that collides, or -1.

@@ -1,0 +1,143 @@
+"""``kr16kin plan``: a collision-free joint path around a cell, timed, as CSV (and a KRL program).
+
+``kr16kin plan --cell CELL.toml --start A1..A6 (--goal A1..A6 | --goal-pose X Y Z A B C [--s S] [--t T])
+--out path.csv [--krl prog.src] [--clearance MM] [--time-limit S] [--seed N] [--planner NAME]``
+
+Degrees and millimetres: ``--start``/``--goal`` in degrees, ``--goal-pose`` KUKA XYZABC (mm, deg) of the
+TCP in the robot's base frame; every free in-limit IK solution of it is a goal (``--s``/``--t``: only the
+solutions with that KUKA Status/Turn). ``--clearance`` [mm]: closer counts as a collision.
+
+The path (:func:`kr16kin.plan.plan`) is timed segment by segment, each straight joint segment from rest
+to rest under the velocity, acceleration and torque limits with the payload (TOPP-RA,
+:func:`kr16kin.motion.timing.time_optimal`): the timed motion stays on the checked segments. The CSV
+holds one row per waypoint (``a1_deg .. a6_deg`` and the arrival time ``t_s``); ``--krl`` writes the
+waypoints as ``PTP`` moves with exact stops (:func:`kr16kin.export.krl.build_program`, ``motion="ptp"``).
+
+Exit 0 with the path; exit 1 (no output file) with a one-line reason when there is none.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InfeasibleTimingError, InputError
+from .common import add_output_args, add_robot_args, joint_values, load_robot
+from .exits import NoResult
+from .outputs import OutputPlan
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plan", help="a collision-free joint path around a cell (OMPL), timed; CSV and KRL")
+    p.add_argument("--cell", required=True, metavar="CELL.toml", help="the cell (obstacles, robot mount)")
+    p.add_argument("--start", required=True, nargs=6, type=float, metavar="A", help="start A1..A6 [deg]")
+    goal = p.add_mutually_exclusive_group(required=True)
+    goal.add_argument("--goal", nargs=6, type=float, metavar="A", help="goal A1..A6 [deg]")
+    goal.add_argument("--goal-pose", nargs=6, type=float, metavar="V",
+                      help="goal TCP pose X Y Z [mm] A B C [deg] in the robot's base frame: every free IK branch")
+    p.add_argument("--s", type=int, metavar="S", help="with --goal-pose: only solutions of KUKA Status S (0..7)")
+    p.add_argument("--t", type=int, metavar="T", help="with --goal-pose: only solutions of KUKA Turn T (0..63)")
+    p.add_argument("--out", required=True, metavar="PATH.csv", help="the path: one row per waypoint")
+    p.add_argument("--krl", metavar="PROG.src", help="also write a KRL program (.src and .dat)")
+    p.add_argument("--clearance", type=float, default=0.0, metavar="MM", help="clearance [mm] (default 0)")
+    p.add_argument("--time-limit", type=float, default=1.0, metavar="S", help="planning time limit [s] (default 1)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
+    p.add_argument("--planner", choices=("rrtconnect", "rrtstar", "bitstar"), default="rrtconnect",
+                   help="OMPL planner (default rrtconnect; rrtstar and bitstar use the whole time limit)")
+    p.add_argument("--payload-kg", type=float, default=16.0, help="payload for the timing (default 16)")
+    p.add_argument("--verbose", action="store_true", help="OMPL's console log")
+    add_robot_args(p)
+    add_output_args(p)
+    p.set_defaults(func=plan_command)
+
+
+def _goal(robot: Any, args: argparse.Namespace) -> Any:
+    from ..poses import from_kuka
+
+    if args.goal is not None:
+        if args.s is not None or args.t is not None:
+            raise InputError("--s and --t go with --goal-pose, not with --goal")
+        return joint_values(robot, args.goal, deg=True, option="--goal", check_limits=True)
+    v = np.asarray(args.goal_pose, dtype=float)
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"--goal-pose needs 6 finite numbers (X Y Z mm, A B C deg), got {' '.join(map(str, v))}")
+    T = from_kuka(v)
+    if args.s is None and args.t is None:
+        return T
+    for flag, x, top in (("--s", args.s, 7), ("--t", args.t, 63)):
+        if x is not None and not 0 <= x <= top:
+            raise InputError(f"{flag} must be 0..{top}, got {x}")
+    ik = robot.ik(T)
+    keep = [q for q, b, w in zip(ik.solutions, ik.branches, ik.within_limits)
+            if w and (args.s is None or b.status == args.s) and (args.t is None or b.turn == args.t)]
+    if not keep:
+        raise NoResult(f"no in-limit IK solution of the goal pose with S {args.s} T {args.t} "
+                       f"({len(ik.solutions)} solutions in all{': ' + ik.message if ik.message else ''})")
+    return keep
+
+
+def _timing(robot: Any, P: np.ndarray, payload_kg: float) -> tuple[np.ndarray | None, str]:
+    """Arrival time [s] at each waypoint, each segment timed from rest to rest, and a summary line."""
+    from ..dynamics import RATED_PAYLOAD, Payload
+    from ..motion.timing import time_optimal
+
+    k = payload_kg / RATED_PAYLOAD.mass
+    payload = Payload(payload_kg, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * max(k, 0.0))
+    t = [0.0]
+    try:
+        for a, b in zip(P[:-1], P[1:]):
+            t.append(t[-1] + time_optimal(robot, np.array([a, b]), payload=payload).duration)
+    except InfeasibleTimingError as exc:
+        return None, f"no timing within the torque limits: {exc}"
+    return np.array(t), (f"time-optimal, stopping at each waypoint: {t[-1]:.3f} s (payload {payload_kg:g} kg, "
+                         "velocity, acceleration and torque limits)")
+
+
+def plan_command(args: argparse.Namespace) -> int:
+    from ..scene import Scene
+
+    robot = load_robot(args)
+    if not (np.isfinite(args.clearance) and args.clearance >= 0):
+        raise InputError(f"--clearance must be a number >= 0 [mm], got {args.clearance}")
+    scene = Scene.load(args.cell)
+    start = joint_values(robot, args.start, deg=True, option="--start", check_limits=True)
+    goal = _goal(robot, args)
+    with OutputPlan([args.cell, args.urdf], no_clobber=args.no_clobber) as out:
+        csv_file = out.file(args.out, "--out")
+        krl = None
+        if args.krl:
+            src = Path(args.krl) if Path(args.krl).suffix else Path(args.krl).with_suffix(".src")
+            krl = (out.file(src, "--krl"), out.file(src.with_suffix(".dat"), "--krl"), src.stem)
+        res = robot.plan(start, goal, scene=scene, time_limit=args.time_limit, clearance=args.clearance * 1e-3,
+                         seed=args.seed, planner=args.planner, verbose=args.verbose)
+        if not res.ok:
+            raise NoResult(res.reason)
+        t, timing = _timing(robot, res.path, args.payload_kg)
+        with open(csv_file.tmp, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["waypoint"] + [f"a{j}_deg" for j in range(1, 7)] + ["t_s"])
+            for i, q in enumerate(res.path):
+                w.writerow([i] + [f"{x:.12g}" for x in np.degrees(q)] + [f"{t[i]:.6g}" if t is not None else ""])
+        if krl is not None:
+            from ..export.krl import build_program
+
+            prog = build_program(robot, res.path, motion="ptp", name=krl[2],
+                                 comments=(f" kr16kin plan: {len(res.path)} waypoints in cell {scene.name or args.cell}",
+                                           " " + timing))
+            with open(krl[0].tmp, "w", newline="\r\n") as f:
+                f.write(prog.src)
+            with open(krl[1].tmp, "w", newline="\r\n") as f:
+                f.write(prog.dat)
+        branch = f"; goal branch {res.goal_branch}" if res.goal_branch is not None else ""
+        print(f"{len(res.path)} waypoints, {res.length:.3f} rad in joint space, planned in {res.planning_time:.3f} s "
+              f"({res.planner}{branch})")
+        print(timing)
+        for line in out.commit():
+            print(line)
+    return 0
