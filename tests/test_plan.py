@@ -4,6 +4,7 @@ every obstacle, built here), at joint steps of at most 0.1 deg along every retur
 
 from __future__ import annotations
 
+import csv
 import math
 import subprocess
 import sys
@@ -221,3 +222,56 @@ def test_silent_by_default_and_at_exit(tmp_path: Path) -> None:
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert p.stdout == "" and p.stderr == ""
+
+
+WINDOW_TOML = """name = "window"
+[units]
+length = "mm"
+angle = "deg"
+""" + "".join(f"""[[obstacle]]
+name = "{o.name}"
+type = "box"
+size = [{', '.join(f'{1000 * x:g}' for x in o.size)}]
+xyz = [{', '.join(f'{1000 * x:g}' for x in o.pose[:3, 3])}]
+""" for o in WINDOW)
+
+
+def test_cli_plan_writes_the_path_and_krl(tmp_path: Path, kr16: Robot, window: Oracle,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """``kr16kin plan`` through the window: CSV rows in degrees, free under the oracle, the last at the pose; KRL PTPs."""
+    from kr16kin.cli import main
+
+    cell = tmp_path / "cell.toml"
+    cell.write_text(WINDOW_TOML)
+    out, src = tmp_path / "path.csv", tmp_path / "move.src"
+    code = main(["plan", "--cell", str(cell), "--start", "90", "-90", "90", "0", "90", "0", "--goal-pose", "1250", "0",
+                 "900", "0", "90", "0", "--out", str(out), "--krl", str(src), "--time-limit", "5"])
+    assert code == 0, capsys.readouterr().err
+    rows = list(csv.DictReader(out.open()))
+    P = np.radians([[float(r[f"a{j}_deg"]) for j in range(1, 7)] for r in rows])
+    np.testing.assert_allclose(P[0], START, atol=1e-12)
+    np.testing.assert_allclose(kr16.fk(P[-1]), THROUGH, atol=1e-9)
+    assert window.free_along(P)
+    t = [float(r["t_s"]) for r in rows]
+    assert t[0] == 0 and all(b > a for a, b in zip(t, t[1:]))
+    moves = [ln for ln in src.read_text().splitlines() if ln.startswith("PTP")]
+    assert moves == [f"PTP XP{k}" for k in range(1, len(P) + 1)]
+    dat = src.with_suffix(".dat").read_text()
+    for k, q in enumerate(np.degrees(P), start=1):
+        decl = next(ln for ln in dat.splitlines() if ln.startswith(f"DECL E6AXIS XP{k}="))
+        vals = [float(x.split()[1]) for x in decl.split("{")[1].rstrip("}").split(",")[:6]]
+        np.testing.assert_allclose(vals, q, atol=1e-4)  # KRL REALs are float32
+
+
+def test_cli_plan_no_result_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from kr16kin.cli import main
+
+    cell = tmp_path / "cell.toml"
+    cell.write_text(WINDOW_TOML)
+    out = tmp_path / "path.csv"
+    code = main(["plan", "--cell", str(cell), "--start", "0", "-90", "90", "0", "90", "0", "--goal", "0", "-90", "90",
+                 "0", "0", "0", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.count("\n") == 1 and "the start is in collision (link_" in err and "vs wall_high" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cell.toml"]
