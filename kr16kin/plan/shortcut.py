@@ -1,11 +1,10 @@
 """Path shortening: greedy shortcuts checked by the planner's own edge validator.
 
 From the first waypoint, connect straight to the farthest later waypoint whose edge is free
-(the last waypoint first, then nearer ones; at the end, any goal state nearer in joint space
-than the one reached), then repeat from there. A second round runs on the path cut into
-segments of at most :data:`SPLIT` [rad], so that shortcuts may start and end inside the
-original segments. Deterministic: no random choice. Every kept edge was checked by
-:meth:`kr16kin.plan.validity.EdgeChecker.edge_free` at its resolution.
+(the last waypoint first, then nearer ones), then repeat from there; finally move the end to any
+goal state nearer to the waypoint before it, when that edge is free. Deterministic: no random
+choice. Every kept edge was checked by :meth:`kr16kin.plan.validity.EdgeChecker.edge_free` at its
+resolution.
 """
 
 from __future__ import annotations
@@ -19,18 +18,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from .validity import EdgeChecker
 
-__all__ = ["shortcut", "SPLIT"]
-
-#: Longest segment [rad] of the second round's subdivided path.
-SPLIT = 0.25
-
-
-def _split(P: NDArray[np.float64], step: float) -> NDArray[np.float64]:
-    out = [P[:1]]
-    for a, b in zip(P[:-1], P[1:]):
-        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
-        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
-    return np.concatenate(out)
+__all__ = ["shortcut"]
 
 
 def _greedy(P: NDArray[np.float64], edges: EdgeChecker, deadline: float) -> NDArray[np.float64]:
@@ -72,6 +60,4 @@ def shortcut(P: NDArray[np.float64], goals: NDArray[np.float64], edges: EdgeChec
         P: ``(N, 6)`` a free path, ``P[-1]`` among ``goals``; goals: ``(K, 6)`` every goal state.
         edges: the validator; deadline: ``time.perf_counter()`` value after which no new shortcut is tried.
     """
-    Q = _better_goal(_greedy(P, edges, deadline), goals, edges, deadline)
-    Q = _better_goal(_greedy(_split(Q, SPLIT), edges, deadline), goals, edges, deadline)
-    return Q
+    return _better_goal(_greedy(P, edges, deadline), goals, edges, deadline)
