@@ -44,6 +44,7 @@ from .poses import as_pose
 
 if TYPE_CHECKING:
     from .ik.result import IKResult
+    from .plan.result import PlanResult
 
 __all__ = ["Robot", "ChainJoint", "check_q", "bundled_urdf"]
 
@@ -565,7 +566,7 @@ class Robot:
         """Smallest distance [m] at ``q``, its pair and nearest points (:func:`kr16kin.collision.distance`)."""
         return _collision().distance(self, q, scene)
 
-    def plan(self, start: ArrayLike, goal: Any, **options: Any) -> Any:
+    def plan(self, start: ArrayLike, goal: Any, **options: Any) -> PlanResult:
         """A collision-free joint path from ``start`` to ``goal`` (joints, a pose: every IK branch, or a list),
         as a :class:`kr16kin.plan.PlanResult`; :func:`kr16kin.plan.plan` (options ``scene``, ``time_limit``,
         ``clearance``, ``seed``, ``planner``, ...)."""

@@ -126,6 +126,22 @@ def test_joint_goals_between_pillars(kr16: Robot) -> None:
         assert res.length >= np.linalg.norm(goal - start)  # no path is shorter than the straight line
 
 
+def test_a_list_of_goals_keeps_the_free_ones(kr16: Robot, window: Oracle) -> None:
+    """Goals as a (K, 6) array and as a list with a pose: colliding goal states are dropped, the rest kept."""
+    hit, free = np.radians([0, -90, 90, 0, 90, 0]), np.radians([-90, -90, 90, 0, 90, 0])
+    assert window.hit(hit) and not window.hit(free)
+    res = kr16.plan(START, np.array([hit, free]), scene=WINDOW, time_limit=5.0)
+    _check_path(kr16, res, START, window)
+    np.testing.assert_array_equal(res.goals, [free])
+    np.testing.assert_array_equal(res.path[-1], free)
+    res = kr16.plan(START, [hit, THROUGH], scene=WINDOW, time_limit=5.0)
+    assert res.ok and len(res.goals) == sum(w and not window.hit(q) for q, w in
+                                            zip(kr16.ik(THROUGH).solutions, kr16.ik(THROUGH).within_limits))
+    res = kr16.plan(START, [hit], scene=WINDOW)
+    assert not res.ok and res.reason == "no free goal state: goal[0] in collision (link_4 vs wall_high)" or \
+        res.reason.startswith("no free goal state: goal in collision (")
+
+
 def test_same_seed_same_path(kr16: Robot) -> None:
     a = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=5.0, seed=7)
     b = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=5.0, seed=7)

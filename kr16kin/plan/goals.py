@@ -1,7 +1,7 @@
 """Goal states of a planning problem: joint goals as they are, pose goals as every IK solution.
 
 A goal is 6 joint values [rad], a 4x4 pose of the TCP in the base frame (or a
-``pinocchio.SE3``), or a list of either. A pose contributes every in-limit solution that
+``pinocchio.SE3``), or a list of either (or a ``(K, 6)`` / ``(K, 4, 4)`` array). A pose contributes every in-limit solution that
 :meth:`kr16kin.Robot.ik` returns (every branch and every winding of A4/A6 and any other joint
 whose range exceeds a turn), minus the ones that collide: the planner then reaches whichever
 is nearest to connect (a multi-goal problem, not one branch chosen beforehand).
@@ -60,7 +60,9 @@ def check_in_limits(robot: Robot, q: NDArray[np.float64], what: str) -> NDArray[
 
 
 def _items(goal: Any) -> list[Any]:
-    """The goal as a list of items, each a (6,) joint vector or a 4x4 pose."""
+    """The goal as a list of items, each a (6,) joint vector or a 4x4 pose (``(K, 6)`` and ``(K, 4, 4)`` arrays split)."""
+    if isinstance(goal, np.ndarray) and (goal.ndim == 3 or (goal.ndim == 2 and goal.shape != (4, 4))):
+        return list(goal)
     if isinstance(goal, (list, tuple)) and goal and not np.isscalar(goal[0]):
         return list(goal)
     return [goal]
