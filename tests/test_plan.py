@@ -138,8 +138,8 @@ def test_a_list_of_goals_keeps_the_free_ones(kr16: Robot, window: Oracle) -> Non
     assert res.ok and len(res.goals) == sum(w and not window.hit(q) for q, w in
                                             zip(kr16.ik(THROUGH).solutions, kr16.ik(THROUGH).within_limits))
     res = kr16.plan(START, [hit], scene=WINDOW)
-    assert not res.ok and res.reason == "no free goal state: goal[0] in collision (link_4 vs wall_high)" or \
-        res.reason.startswith("no free goal state: goal in collision (")
+    assert not res.ok and res.reason.startswith("no free goal state: goal in collision (") and res.reason[-1] == ")"
+    assert tuple(res.reason.split("(")[1].rstrip(")").split(" vs ")) in window.pairs(hit)
 
 
 def test_same_seed_same_path(kr16: Robot) -> None:

@@ -88,7 +88,7 @@ def goal_states(robot: Robot, goal: Any, edges: EdgeChecker) -> GoalSet:
     states: list[NDArray[np.float64]] = []
     branches: list[Branch | None] = []
     why: Counter[str] = Counter()
-    unreachable: list[str] = []
+    unreachable: list[str] = []  # one note per goal item without a free state
     for k, item in enumerate(items):
         what = "goal" if len(items) == 1 else f"goal[{k}]"
         if hasattr(item, "homogeneous"):
@@ -101,7 +101,7 @@ def goal_states(robot: Robot, goal: Any, edges: EdgeChecker) -> GoalSet:
                 states.append(q)
                 branches.append(_branch_of(robot, q))
             else:
-                why[f"{what} in collision ({pair_label(pair)})"] += 1
+                unreachable.append(f"{what} in collision ({pair_label(pair)})")
         elif a.shape == (4, 4):
             res = robot.ik(a)
             sols = res.solutions[np.asarray(res.within_limits, dtype=bool)] if len(res.solutions) else res.solutions
