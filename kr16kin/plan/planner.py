@@ -50,8 +50,6 @@ __all__ = ["plan", "Planner", "PLANNERS"]
 
 Planner = Literal["rrtconnect", "rrtstar", "bitstar"]
 PLANNERS: tuple[str, ...] = get_args(Planner)
-#: RRT extension length [rad] (OMPL's default, a fifth of the joint box's diagonal, is ~4 rad here).
-RANGE = 1.0
 #: Share of the time left that the asymptotically optimal planners plan for (the rest shortens the path).
 OPTIMAL_SHARE = 0.8
 
@@ -211,13 +209,10 @@ def _ompl_plan(ob: Any, og: Any, ou: Any, robot: Robot, edges: EdgeChecker, q0: 
         goal.addState(state(q))
     pdef.setGoal(goal)
     if planner == "rrtconnect":
-        p = og.RRTConnect(si)
-        p.setRange(RANGE)
+        p = og.RRTConnect(si)  # OMPL's default range: a fifth of the joint box's diagonal (3.9 rad on the KR 16-2)
     else:
         pdef.setOptimizationObjective(ob.PathLengthOptimizationObjective(si))
         p = og.RRTstar(si) if planner == "rrtstar" else og.BITstar(si)
-        if planner == "rrtstar":
-            p.setRange(RANGE)
     p.setProblemDefinition(pdef)
     p.setup()
     status = p.solve(left if planner == "rrtconnect" else OPTIMAL_SHARE * left)

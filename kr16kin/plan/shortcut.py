@@ -2,8 +2,9 @@
 
 From the first waypoint, connect straight to the farthest later waypoint whose edge is free
 (the last waypoint first, then nearer ones), then repeat from there; finally move the end to any
-goal state nearer to the waypoint before it, when that edge is free. Deterministic: no random
-choice. Every kept edge was checked by :meth:`kr16kin.plan.validity.EdgeChecker.edge_free` at its
+goal state nearer to the waypoint before it, when that edge is free. A second round runs on the
+path cut into pieces of at most :data:`SPLIT` [rad], so that shortcuts may start and end inside
+the first round's segments. Deterministic: no random choice. Every kept edge was checked by :meth:`kr16kin.plan.validity.EdgeChecker.edge_free` at its
 resolution.
 """
 
@@ -18,7 +19,18 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from .validity import EdgeChecker
 
-__all__ = ["shortcut"]
+__all__ = ["shortcut", "SPLIT"]
+
+#: Longest piece [rad] of the second round's subdivided path.
+SPLIT = 0.5
+
+
+def _split(P: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    out = [P[:1]]
+    for a, b in zip(P[:-1], P[1:]):
+        n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+    return np.concatenate(out)
 
 
 def _greedy(P: NDArray[np.float64], edges: EdgeChecker, deadline: float) -> NDArray[np.float64]:
@@ -60,4 +72,5 @@ def shortcut(P: NDArray[np.float64], goals: NDArray[np.float64], edges: EdgeChec
         P: ``(N, 6)`` a free path, ``P[-1]`` among ``goals``; goals: ``(K, 6)`` every goal state.
         edges: the validator; deadline: ``time.perf_counter()`` value after which no new shortcut is tried.
     """
-    return _better_goal(_greedy(P, edges, deadline), goals, edges, deadline)
+    Q = _better_goal(_greedy(P, edges, deadline), goals, edges, deadline)
+    return _better_goal(_greedy(_split(Q, SPLIT), edges, deadline), goals, edges, deadline)
