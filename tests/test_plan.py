@@ -29,7 +29,7 @@ def box(name: str, size: tuple[float, float, float], xyz: tuple[float, float, fl
     return Box(size, pose(xyz), name)
 
 
-FLOOR = box("floor", (4, 4, 0.1), (0, 0, -0.05))
+FLOOR = box("floor", (4, 4, 0.1), (0, 0, -0.06))  # 1 cm below the base: the base is checked against the scene too
 #: A wall 0.95 m in front of the robot with a 0.5 m x 0.5 m window centred 0.9 m high.
 WINDOW = Scene([FLOOR, box("wall_low", (0.05, 2.4, 0.65), (0.95, 0, 0.325)),
                 box("wall_high", (0.05, 2.4, 0.9), (0.95, 0, 1.6)),

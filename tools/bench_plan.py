@@ -56,7 +56,7 @@ def cells() -> list[tuple[str, object]]:
     def cyl(name: str, r: float, length: float, xyz: tuple[float, float, float]) -> Cylinder:
         return Cylinder(r, length, pose(xyz), name)
 
-    floor = box("floor", (4, 4, 0.1), (0, 0, -0.05))
+    floor = box("floor", (4, 4, 0.1), (0, 0, -0.06))  # 1 cm below the base (a base on the floor would touch it)
     table = box("table", (0.8, 1.2, 0.7), (1.0, 0, 0.35))
     fence = [box("fence_back", (0.05, 3, 2.2), (-0.8, 0, 1.1)), box("fence_left", (3, 0.05, 2.2), (0.5, 1.3, 1.1)),
              box("fence_right", (3, 0.05, 2.2), (0.5, -1.3, 1.1))]
