@@ -44,6 +44,7 @@ from .poses import as_pose
 
 if TYPE_CHECKING:
     from .ik.result import IKResult
+    from .plan.result import PlanResult
 
 __all__ = ["Robot", "ChainJoint", "check_q", "bundled_urdf"]
 
@@ -629,6 +630,14 @@ class Robot:
         """Smallest signed distance [m] at ``q`` (negative: penetration depth), its pair and nearest
         points (:func:`kr16kin.collision.distance`)."""
         return _collision().distance(self, q, scene)
+
+    def plan(self, start: ArrayLike, goal: Any, **options: Any) -> PlanResult:
+        """A collision-free joint path from ``start`` to ``goal`` (joints, a pose: every IK branch, or a list),
+        as a :class:`kr16kin.plan.PlanResult`; :func:`kr16kin.plan.plan` (options ``scene``, ``time_limit``,
+        ``clearance``, ``seed``, ``planner``, ...)."""
+        from .plan import plan
+
+        return plan(self, start, goal, **options)
 
     def ik_kuka(self, x: float, y: float, z: float, a: float, b: float, c: float, s: int | str, t: int | str, *,
                 base_frame: Any = None) -> IKResult:

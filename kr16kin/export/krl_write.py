@@ -66,7 +66,7 @@ if TYPE_CHECKING:
 __all__ = ["KrlProgram", "MachineLimits", "Motion", "build_program", "e6pos", "read_machine_limits", "real",
            "write_program"]
 
-Motion = Literal["lin", "circ"]
+Motion = Literal["lin", "circ", "ptp"]
 Style = Literal["inline", "expert"]
 Precision = Literal["float32", "double"]
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]{0,23}$")  # a KRL identifier: at most 24 characters
@@ -229,8 +229,8 @@ def _check(robot: Robot, Q: NDArray, name: str, motion: str, vel_cp: float, acc_
     if not isinstance(name, str) or not _NAME.match(name):
         raise InputError(f"program name must be a KRL identifier (a letter, then letters, digits or _, "
                          f"at most 24 characters), got {name!r}")
-    if motion not in ("lin", "circ"):
-        raise InputError(f"motion must be 'lin' or 'circ', got {motion!r}")
+    if motion not in ("lin", "circ", "ptp"):
+        raise InputError(f"motion must be 'lin', 'circ' or 'ptp', got {motion!r}")
     given: list[tuple[float | None, str]] = [(vel_cp, "vel_cp"), (acc_cp, "acc_cp")]
     given += [(o, f"vel_ori{i}") for i, o in enumerate(vel_ori, 1) if o is not None]
     for v, what in given:
@@ -265,7 +265,9 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
     Args:
         robot: the arm; its ``tool`` is the TCP (``TOOL_DATA[tool_no]`` or the ``.dat``'s ``FTOOL``).
         q: ``(P >= 2, 6)`` [rad], finite (a complete branch).
-        motion: ``"lin"`` or ``"circ"`` (see the module docstring).
+        motion: ``"lin"`` or ``"circ"`` (see the module docstring), or ``"ptp"``: every point an E6AXIS
+            reached by ``PTP`` with an exact stop (the waypoints of a planned joint path, :mod:`kr16kin.plan`:
+            a blend would leave the checked segments).
         name: the module name (a KRL identifier, at most 24 characters).
         base_frame: the base, a 4x4 pose in the robot's base frame (default: identity, ``$WORLD``).
         vel_cp: CP speed [m/s]; acc_cp: ``$ACC.CP`` [m/s^2] (inline forms: only the default 2.3);
@@ -320,10 +322,12 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
     poses = e6pos(robot, Q, B)
     points: dict[str, dict[str, Any]] = {f"X{pname[0]}": dict(zip(_AXIS_KEYS, np.degrees(Q[0]).tolist()))}
     for k, p in enumerate(poses[1:], start=1):
-        points[f"X{pname[k]}"] = p
+        points[f"X{pname[k]}"] = p if motion != "ptp" else dict(zip(_AXIS_KEYS, np.degrees(Q[k]).tolist()))
     moves: list[tuple[str, list[str], bool]] = []  # (kind, point names, approximated)
     cont = c_dis > 0
-    if motion == "lin":
+    if motion == "ptp":
+        moves = [("PTP", [pname[k]], False) for k in range(1, n)]
+    elif motion == "lin":
         moves = [("LIN", [pname[k]], cont and k < n - 1) for k in range(1, n)]
     else:
         k = 0
@@ -405,7 +409,8 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
         frames += ([f"DECL FRAME FBASE={{{','.join(f'{k} {fmt(x)}' for k, x in zip(_POS_KEYS, base))}}}"]
                    if base_src == "FBASE" else [])
         dat += frames + decl
-    src = head + [f"&COMMENT kr16kin: {len(Q)} accuracy points, {motion.upper()}", "&PARAM EDITMASK = *",
+    what = "waypoints" if motion == "ptp" else "accuracy points"
+    src = head + [f"&COMMENT kr16kin: {len(Q)} {what}, {motion.upper()}", "&PARAM EDITMASK = *",
                   f"DEF {name}( )"] + [f";{c}" for c in comments] + ini + body + ["", "END", ""]
     return KrlProgram(name, "\n".join(src), "\n".join(dat + ["ENDDAT", ""]), points)
 
