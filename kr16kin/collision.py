@@ -117,16 +117,25 @@ def _z_range(geom: Any, T: NDArray[np.float64]) -> tuple[float, float]:
     return z0 - e, z0 + e
 
 
-_SPHERES: dict[int, tuple[RobotGeometry, list[Any]]] = {}
+#: id(coal shape) -> (shape, its sphere sets): a mesh's hull is shared by every robot loading the
+#: file (kr16kin.meshes caches it), so its spheres are computed once per process.
+_SPHERES: dict[int, tuple[Any, Any]] = {}
+_SPHERES_LOCK = threading.Lock()
 
 
 def _robot_spheres(rg: RobotGeometry) -> list[Any]:
-    hit = _SPHERES.get(id(rg))
-    if hit is not None and hit[0] is rg:
-        return hit[1]
-    s = [shape_spheres(o.geometry) for o in rg.model.geometryObjects]
-    _SPHERES[id(rg)] = (rg, s)
-    return s
+    out = []
+    for o in rg.model.geometryObjects:
+        g = o.geometry
+        hit = _SPHERES.get(id(g))
+        if hit is None or hit[0] is not g:
+            hit = (g, shape_spheres(g))
+            with _SPHERES_LOCK:
+                if len(_SPHERES) > 4096:
+                    _SPHERES.clear()
+                _SPHERES[id(g)] = hit
+        out.append(hit[1])
+    return out
 
 
 class Checker:

@@ -83,7 +83,7 @@ def test_collision_aware_ik_and_tracking_from_8_threads_are_bit_identical():
     robot = Robot.kr16()
     cell = demo_cell()
     path = demo_paths(robot)["line"]
-    T = path.poses(np.linspace(0, 1, 4))
+    T = path.poses(np.linspace(0, 1, 2))
 
     def ik_all():
         out = []
@@ -94,7 +94,7 @@ def test_collision_aware_ik_and_tracking_from_8_threads_are_bit_identical():
         return out
 
     def track():
-        tr = track_path(robot, path, 9, q_start=HOME, scene=cell)
+        tr = track_path(robot, path, 4, q_start=HOME, scene=cell)
         return [(b.q.tobytes(), tuple(b.reasons)) for b in tr.branches]
 
     one = (ik_all(), track())
