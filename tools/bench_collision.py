@@ -39,10 +39,8 @@ def cell(n: int, seed: int = 0) -> Scene:
 def plain_loop(robot: Robot, scene: Scene, Q: np.ndarray) -> tuple[float, np.ndarray]:
     c = checker(robot, scene)
     gm = robot.collision_model()
-    n = gm.ngeoms
     for o in scene.objects:
         gm.addGeometryObject(pin.GeometryObject(o.name, 0, 0, pin.SE3(o.pose), o.geometry()))
-    names = [gm.geometryObjects[i].name for i in range(gm.ngeoms)]
     for i, j in c._pair_idx:
         gm.addCollisionPair(pin.CollisionPair(int(i), int(j)))
     d, gd = robot.model.createData(), gm.createData()
@@ -52,7 +50,6 @@ def plain_loop(robot: Robot, scene: Scene, Q: np.ndarray) -> tuple[float, np.nda
     t = time.perf_counter()
     for k, q in enumerate(Q):
         out[k] = pin.computeCollisions(robot.model, d, gm, gd, q, True)
-    del names
     return (time.perf_counter() - t) / len(Q), out
 
 
