@@ -272,7 +272,7 @@ def test_track_legend_lists_only_what_is_drawn(browser, kr16, pages, tmp_path):
     assert [t.split(" (")[0] for _, t in rows] == ["desired path", "21 accuracy points"]
     shot = render(browser, page, t=0.0)
     for colour, text in rows:
-        assert shot.hue_mask(_hex01(int(colour[1:], 16)), tol_deg=10).sum() > 50, text
+        assert shot.hue_mask(_hex01(int(colour[1:], 16)), tol_deg=10).sum() > 20, text  # visible: the real meshes hide more of the path at t = 0 (50 px seen) than the primitives did
         assert text in shot.text
     assert "TCP" not in shot.text
 
@@ -298,6 +298,9 @@ def _mesh_visual_urdf(tmp_path: Path) -> tuple[Path, tuple[float, float, float]]
             v = ET.SubElement(link, "visual")
             ET.SubElement(v, "origin", xyz="0 0 0", rpy="0 0 0")
             ET.SubElement(ET.SubElement(v, "geometry"), "mesh", filename=os.path.relpath(mesh, tmp_path))
+    for el in root.iter("mesh"):  # the collision meshes, relative to the bundled URDF, found from tmp_path
+        if not el.get("filename", "").endswith(".dae"):
+            el.set("filename", str(urdf.parent / el.get("filename")))
     out = tmp_path / "arm.urdf"
     out.write_text(ET.tostring(root, encoding="unicode"))
     ns = {"c": "http://www.collada.org/2005/11/COLLADASchema"}

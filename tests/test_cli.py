@@ -219,7 +219,9 @@ def test_non_finite_tool_is_a_usage_error(capsys):
 
 
 def _bundled_text() -> str:
-    return bundled_urdf().read_text()
+    """The bundled URDF's text, its mesh paths made absolute (the tests write it elsewhere)."""
+    where = Path(str(bundled_urdf())).parent
+    return bundled_urdf().read_text().replace('filename="meshes/', f'filename="{where}/meshes/')
 
 
 def test_urdf_in_iso_8859_1_loads_like_its_utf8_twin(tmp_path, kr16):

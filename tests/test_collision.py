@@ -290,7 +290,7 @@ def test_bad_arguments(kr16):
         checker(kr16, None, -0.1)
     with pytest.raises(InputError, match="clearance"):
         kr16.in_collision(HOME, None, clearance=True)
-    with pytest.raises(InputError, match="obstacle 'huge' reaches"):
+    with pytest.raises(InputError, match=r"size\[0\] of box 'huge' must be a number in \(0, 1000\]"):
         kr16.in_collision(HOME, Scene([Box((1e150, 1, 1), name="huge")]))
     with pytest.raises(InputError, match=r"shape \(6,\)"):
         kr16.collisions(np.zeros((2, 6)))

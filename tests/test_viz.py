@@ -115,9 +115,15 @@ def test_show_places_every_link_like_yourdfpy(kr16, urdf):
     assert roots == ["/meshcat/robots/robot"]
     assert np.array_equal(root_offset(sc, roots[0]), np.eye(4))
     assert pose_error(urdf, kr16, sc, roots[0], q) < 1e-5  # float32 in meshcat's messages
-    # opaque URDF colours (the KUKA orange and greys), not a branch colour
-    colours = {colour(sc[p]["object"]) for p in sc if p.startswith(roots[0] + "/visuals/")}
-    assert all(a == 1.0 for _, a in colours) and len({c for c, _ in colours}) >= 2
+    # the shipped visual meshes themselves (each link's DAE, with its own colours), not a branch colour
+    from kr16kin.robot import bundled_urdf
+
+    dae = Path(str(bundled_urdf())).parent / "meshes" / "visual"
+    shown = {p.rsplit("/", 1)[1].rsplit("_", 1)[0]: sc[p]["object"]["object"] for p in sc
+             if p.startswith(roots[0] + "/visuals/")}
+    assert sorted(shown) == sorted(f.stem for f in dae.glob("*.dae"))
+    for link, obj in shown.items():
+        assert obj["format"] == "dae" and obj["data"] == (dae / f"{link}.dae").read_text(), link
 
 
 def test_show_rejects_wrong_dof(kr16):
