@@ -417,3 +417,30 @@ def test_demo_failure_leaves_no_output_folder(tmp_path, capsys, monkeypatch):
                  "--no-simulation", "--no-figures", "--no-html", "-q"])
     assert code == 5 and "No space left" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []  # the folder made for the run is gone too
+
+
+def test_demo_clearance_option_reaches_the_run(tmp_path, monkeypatch, capsys):
+    """``--clearance MM`` is handed to the run in metres; without it the run gets DEMO_CLEARANCE (the CLI's
+    documented default equals the study's constant)."""
+    import kr16kin.cli.demo as cli_demo
+    from kr16kin.cli.scene_option import DEMO_CLEARANCE_MM
+    from kr16kin.study.cell import DEMO_CLEARANCE
+
+    assert DEMO_CLEARANCE_MM / 1000.0 == DEMO_CLEARANCE
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def fake_run(robot, **kw):
+        seen.append(kw["clearance"])
+        raise Stop
+
+    monkeypatch.setattr(cli_demo, "run_demo", fake_run)
+    for argv, want in (([], DEMO_CLEARANCE), (["--clearance", "5"], 0.005), (["--clearance", "0"], 0.0)):
+        n = len(seen)
+        main(["demo", *argv, "-o", str(tmp_path / f"d{n}"), "-q"])  # the fake run stops it (an internal error)
+        assert len(seen) == n + 1 and seen[-1] == want
+    with pytest.raises(SystemExit) as exc:
+        main(["demo", "--clearance", "-1", "-o", str(tmp_path / "x"), "-q"])
+    assert exc.value.code == 2 and "--clearance" in capsys.readouterr().err

@@ -30,7 +30,7 @@ from .common import add_output_args, add_tool_arg, tool_pose
 from .exits import Exit, reading
 from .outputs import OutputPlan
 from .program import print_demo_timing, write_demo_outputs
-from .scene_option import add_scene_arg, load_scene
+from .scene_option import DEMO_CLEARANCE_MM, add_scene_arg, load_scene
 
 __all__ = ["register", "MAX_POINTS", "MAX_SAMPLES"]
 
@@ -105,7 +105,8 @@ def demo(args: argparse.Namespace) -> int:
         folder = plan.folder(args.output, "-o")  # checked and created now, filled at the end
         run = run_demo(robot, points=args.points, bees=not args.no_bees, samples=args.samples, method=args.method,
                        payload=payload, speed=args.speed, counts=() if args.no_convergence else args.counts,
-                       do_simulate=not args.no_simulation, progress=progress, scene=scene)
+                       do_simulate=not args.no_simulation, progress=progress, scene=scene,
+                       clearance=(DEMO_CLEARANCE_MM if args.clearance is None else args.clearance) / 1000.0)
         progress(f"writing {folder.path}/")
         files = write_outputs(run, folder.staging, figures=not args.no_figures, progress=progress,
                               path_writers=(path_figures, write_demo_outputs),  # figures; cycle times, KRL

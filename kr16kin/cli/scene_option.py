@@ -14,6 +14,9 @@ def add_scene_arg(p: argparse.ArgumentParser, *, demo: bool = False) -> None:
         p.add_argument("--scene", metavar="FILE",
                        help="TOML cell to check collisions against (default: the demo cell, kr16kin/study/cell.toml)")
         p.add_argument("--no-scene", action="store_true", help="no collision checks")
+        p.add_argument("--clearance", metavar="MM", type=_mm, default=None,
+                       help="closer than this [mm] to the cell or to itself counts as colliding "
+                            f"(default {DEMO_CLEARANCE_MM:g}, kr16kin.study.cell.DEMO_CLEARANCE)")
     else:
         p.add_argument("--scene", metavar="FILE",
                        help="TOML cell (obstacles, robot mount; see docs/collisions.md): check every solution "
@@ -31,6 +34,11 @@ def _mm(text: str) -> float:
     if not (v >= 0 and v <= 10_000):
         raise argparse.ArgumentTypeError(f"expected a number of millimetres in [0, 10000], got {text!r}")
     return v
+
+
+#: The demo's default ``--clearance`` [mm]; equal to :data:`kr16kin.study.cell.DEMO_CLEARANCE` (a test checks),
+#: written here so that building the parser imports nothing heavy.
+DEMO_CLEARANCE_MM = 20.0
 
 
 def clearance_m(args: argparse.Namespace) -> float:
