@@ -3,11 +3,10 @@ bit, what the same calls give single-threaded (the oracle, computed first)."""
 
 from __future__ import annotations
 
-import sys
-import threading
 
 import numpy as np
 from conftest import random_q
+from hammer import run_threads
 
 from kr16kin import Robot
 from kr16kin.motion.tracking import track_path
@@ -18,30 +17,7 @@ N_THREADS = 8
 
 
 def _hammer(work, n: int = N_THREADS) -> list:
-    out: list = [None] * n
-    errors: list[BaseException] = []
-    barrier = threading.Barrier(n)
-
-    def run(k: int) -> None:
-        try:
-            barrier.wait()
-            out[k] = work(k)
-        except BaseException as exc:  # re-raised below
-            errors.append(exc)
-
-    old = sys.getswitchinterval()
-    sys.setswitchinterval(1e-6)
-    try:
-        threads = [threading.Thread(target=run, args=(k,)) for k in range(n)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-    finally:
-        sys.setswitchinterval(old)
-    if errors:
-        raise errors[0]
-    return out
+    return run_threads(work, n)
 
 
 def _dist(d):

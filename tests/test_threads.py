@@ -9,12 +9,11 @@ would read another thread's results (with shared data, FK was off by up to 2.6 m
 from __future__ import annotations
 
 import dataclasses
-import sys
-import threading
 
 import numpy as np
 import pytest
 from conftest import random_q
+from hammer import run_threads
 
 from kr16kin import Robot
 from kr16kin.dynamics import joint_torques
@@ -23,30 +22,7 @@ N_THREADS = 4
 
 
 def _run_threads(work, n_threads: int = N_THREADS) -> list:
-    out: list = [None] * n_threads
-    errors: list[BaseException] = []
-    barrier = threading.Barrier(n_threads)
-
-    def run(k: int) -> None:
-        try:
-            barrier.wait()
-            out[k] = work(k)
-        except BaseException as exc:  # reported below
-            errors.append(exc)
-
-    old = sys.getswitchinterval()
-    sys.setswitchinterval(1e-6)
-    try:
-        threads = [threading.Thread(target=run, args=(k,)) for k in range(n_threads)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-    finally:
-        sys.setswitchinterval(old)
-    if errors:
-        raise errors[0]
-    return out
+    return run_threads(work, n_threads)
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ GeometryModel holding the same convex hulls and obstacles, the same pairs, one c
 at a time (stopping at the first contact). Cells of 5 to 10 000 random boxes/spheres/cylinders
 around the robot; random in-limit configurations (seed 0). Medians of ``--repeats`` runs.
 
-    python tools/bench_collision.py [--repeats 3] [--sizes 5,50,500,1000,10000]
+    python tools/bench_collision.py [--repeats 3] [--sizes 5,50,100,500,1000,10000]
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def timed(f, n: int, repeats: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--sizes", default="5,50,500,1000,10000")
+    ap.add_argument("--sizes", default="5,50,100,500,1000,10000")
     ap.add_argument("--n", type=int, default=2000)
     a = ap.parse_args()
     robot = Robot.kr16()
