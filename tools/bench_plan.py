@@ -265,7 +265,6 @@ def main() -> None:
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_plan.md"))
     args = ap.parse_args()
-    load0 = os.getloadavg()[0]
     if args.worker:
         worker()
         return
@@ -354,9 +353,9 @@ kr16kin (everything: goal check, search, shortcuts, dense re-check) against plai
 time ratio {ratio_t:.2f} to its `solve` alone; median length ratio {Lo / Lp:.2f} to its `simplifyMax`ed paths.
 {('pyroboplan: ' + pyro_note) if pyro_note else ''}
 
-Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; load average (1 min) {load0:.1f} at
-the start and {os.getloadavg()[0]:.1f} at the end (other work on the machine shows here); times are from one
-run and move with the load; ratios from the same run are the comparison. Geometry: the URDF's collision
+Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; load average over the last 1, 5
+and 15 min at the end: {" / ".join(f"{x:.1f}" for x in os.getloadavg())} (other work on the machine shows here); times are
+from one run and move with the load; ratios from the same run are the comparison. Geometry: the URDF's collision
 geometry as shipped at this commit; re-run after changing it: `python tools/bench_plan.py`.
 """
     Path(args.out).write_text(text)
