@@ -29,6 +29,7 @@ from ..errors import InfeasibleTimingError, InputError
 from .common import add_output_args, add_robot_args, joint_values, load_robot
 from .exits import NoResult
 from .outputs import OutputPlan
+from .scene_option import millimetres
 
 __all__ = ["register"]
 
@@ -45,7 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--t", type=int, metavar="T", help="with --goal-pose: only solutions of KUKA Turn T (0..63)")
     p.add_argument("--out", required=True, metavar="PATH.csv", help="the path: one row per waypoint")
     p.add_argument("--krl", metavar="PROG.src", help="also write a KRL program (.src and .dat)")
-    p.add_argument("--clearance", type=float, default=0.0, metavar="MM", help="clearance [mm] (default 0)")
+    p.add_argument("--clearance", type=millimetres, default=0.0, metavar="MM", help="clearance [mm] (default 0)")
     p.add_argument("--time-limit", type=float, default=1.0, metavar="S", help="planning time limit [s] (default 1)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--planner", choices=("rrtconnect", "rrtstar", "bitstar"), default="rrtconnect",
@@ -103,8 +104,6 @@ def plan_command(args: argparse.Namespace) -> int:
     from ..scene import Scene
 
     robot = load_robot(args)
-    if not (np.isfinite(args.clearance) and args.clearance >= 0):
-        raise InputError(f"--clearance must be a number >= 0 [mm], got {args.clearance}")
     scene = Scene.load(args.cell)
     start = joint_values(robot, args.start, deg=True, option="--start", check_limits=True)
     goal = _goal(robot, args)

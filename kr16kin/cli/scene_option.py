@@ -14,19 +14,20 @@ def add_scene_arg(p: argparse.ArgumentParser, *, demo: bool = False) -> None:
         p.add_argument("--scene", metavar="FILE",
                        help="TOML cell to check collisions against (default: the demo cell, kr16kin/study/cell.toml)")
         p.add_argument("--no-scene", action="store_true", help="no collision checks")
-        p.add_argument("--clearance", metavar="MM", type=_mm, default=None,
+        p.add_argument("--clearance", metavar="MM", type=millimetres, default=None,
                        help="closer than this [mm] to the cell or to itself counts as colliding "
                             f"(default {DEMO_CLEARANCE_MM:g}, kr16kin.study.cell.DEMO_CLEARANCE)")
     else:
         p.add_argument("--scene", metavar="FILE",
                        help="TOML cell (obstacles, robot mount; see docs/collisions.md): check every solution "
                             "against it and against self-collision")
-        p.add_argument("--clearance", metavar="MM", type=_mm, default=0.0,
+        p.add_argument("--clearance", metavar="MM", type=millimetres, default=0.0,
                        help="with --scene (or --collision-free): closer than this [mm] to an obstacle or to "
                             "itself counts as colliding (default 0)")
 
 
-def _mm(text: str) -> float:
+def millimetres(text: str) -> float:
+    """argparse type of a ``--clearance``-like option: a number of millimetres in [0, 10000]."""
     try:
         v = float(text)
     except ValueError:
