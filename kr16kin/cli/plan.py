@@ -129,10 +129,9 @@ def plan_command(args: argparse.Namespace) -> int:
             prog = build_program(robot, res.path, motion="ptp", name=krl[2],
                                  comments=(f" kr16kin plan: {len(res.path)} waypoints in cell {scene.name or args.cell}",
                                            " " + timing))
-            with open(krl[0].tmp, "w", newline="\r\n") as f:
-                f.write(prog.src)
-            with open(krl[1].tmp, "w", newline="\r\n") as f:
-                f.write(prog.dat)
+            src_bytes, dat_bytes = prog.encoded()  # as the controller stores them: CRLF, Windows-1252
+            krl[0].tmp.write_bytes(src_bytes)
+            krl[1].tmp.write_bytes(dat_bytes)
         branch = f"; goal branch {res.goal_branch}" if res.goal_branch is not None else ""
         print(f"{len(res.path)} waypoints, {res.length:.3f} rad in joint space, planned in {res.planning_time:.3f} s "
               f"({res.planner}{branch})")
