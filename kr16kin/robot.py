@@ -99,7 +99,7 @@ class Robot:
         continuous: ``(6,)`` bool, joints that are continuous in the URDF.
         tool: ``(4, 4)`` the TCP in the tip link's frame.
         solver_instances: the IK solvers built for this robot, by name (kept by the registry);
-            ``collision_checkers`` likewise for :mod:`kr16kin.collision`.
+            ``collision_checkers`` likewise for :mod:`kr16kin.cell.collision`.
     """
 
     def __init__(
@@ -134,7 +134,7 @@ class Robot:
         #: IK solver instances by name, built and kept by :func:`kr16kin.ik.registry.solver_for`
         #: (a solver holds its robot, so the robot holds it: both go together).
         self.solver_instances: dict[str, Any] = {}
-        #: Collision checkers by (scene, margin), built and kept by :mod:`kr16kin.collision` (they hold
+        #: Collision checkers by (scene, margin), built and kept by :mod:`kr16kin.cell.collision` (they hold
         #: the robot, like solvers).
         self.collision_checkers: dict[Any, Any] = {}
         self._tip_frame = c.tip_frame
@@ -181,7 +181,7 @@ class Robot:
                 leaf with 6 revolute joints above it (``tool0``, ``flange``, ``ee_link`` preferred).
             tool: optional 4x4 tool transform from the tip link to the tool centre point.
             package_dirs: where ``package://`` meshes are looked for (``dir/pkg/...``, or ``dir/...``
-                when ``dir`` is the package; :func:`kr16kin.meshes.resolve`); relative mesh paths
+                when ``dir`` is the package; :func:`kr16kin.chain.meshes.resolve`); relative mesh paths
                 are taken from the URDF's folder, then these. Default: the URDF's folder.
             collision_meshes: ``"hull"`` (default): each collision mesh is checked as its convex
                 hull, a solid (never optimistic); ``"exact"``: as its triangle surface (a BVH).
@@ -348,8 +348,8 @@ class Robot:
         """The URDF's collision geometry for :attr:`model` (reduced like it), built on each call.
 
         Primitives as the URDF gives them; each mesh (``package://``, ``file://``, absolute or
-        relative to the URDF, :func:`kr16kin.meshes.resolve`) loaded and validated by
-        :func:`kr16kin.meshes.load`, as its convex hull (a solid; :attr:`collision_meshes`
+        relative to the URDF, :func:`kr16kin.chain.meshes.resolve`) loaded and validated by
+        :func:`kr16kin.chain.meshes.load`, as its convex hull (a solid; :attr:`collision_meshes`
         ``"hull"``, the default) or its exact triangle surface (``"exact"``, a BVH).
 
         Raises:
@@ -362,7 +362,7 @@ class Robot:
         """The URDF text with every mesh of ``kind`` given by its resolved absolute path, and those meshes."""
         import xml.etree.ElementTree as ET
 
-        from .meshes import resolve
+        from .chain.meshes import resolve
 
         tag = "collision" if kind == pin.GeometryType.COLLISION else "visual"
         where = str(self.urdf_path) if self.urdf_path else "<string>"
@@ -387,7 +387,7 @@ class Robot:
 
     def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
         from .errors import InputError as _InputError
-        from .meshes import load
+        from .chain.meshes import load
 
         c = self._chain
         where = str(self.urdf_path) if self.urdf_path else "<string>"
@@ -471,7 +471,7 @@ class Robot:
     def fk_batch(self, q: ArrayLike) -> NDArray[np.float64]:
         """Vectorised FK for ``(N, 6)`` configurations -> ``(N, 4, 4)`` (no Python loop over N).
 
-        A compiled kernel (:func:`kr16kin.fk_kernel.fk_batch`) over the chain's Rodrigues
+        A compiled kernel (:func:`kr16kin.chain.kernel.fk_batch`) over the chain's Rodrigues
         tables (:attr:`joint_table`), any batch size. Agrees with Pinocchio to about 1e-15
         (tested to 1e-12). Used by the Bees Algorithm to evaluate whole swarms at once.
         """
@@ -488,7 +488,7 @@ class Robot:
     @cached_property
     def _fk_kernel(self) -> Callable[..., Any]:
         # imported on first use, so that ``import kr16kin`` does not load numba
-        from kr16kin.fk_kernel import fk_batch
+        from kr16kin.chain.kernel import fk_batch
 
         return fk_batch
 
@@ -590,10 +590,10 @@ class Robot:
             q_seed: if given, solutions are sorted by joint-space distance to it.
             base_frame: if given, ``target`` is expressed in this workpiece frame (4x4, its pose in
                 the robot's base frame, as KUKA's ``$BASE``): the solved pose is ``base_frame @ target``.
-            **options: passed to the solver, except ``scene`` (a :class:`kr16kin.scene.Scene`:
+            **options: passed to the solver, except ``scene`` (a :class:`kr16kin.cell.scene.Scene`:
                 every solution is checked against it and against self-collision,
                 :attr:`IKResult.collisions`) and ``collision_free`` (keep only the free
-                solutions; self-collision only without a scene), see :func:`kr16kin.collision.flag_ik`.
+                solutions; self-collision only without a scene), see :func:`kr16kin.cell.collision.flag_ik`.
 
         Returns:
             An :class:`kr16kin.ik.IKResult`; an unreachable target gives an empty result with a message.
@@ -614,21 +614,21 @@ class Robot:
             solver = self._default_solver or self.default_solver()
         return (_IK.registry or _load_ik()).solve(self, target, solver, q_seed=q_seed, **options)
 
-    # ---------------------------------------------------------------- collisions (kr16kin.collision)
+    # ---------------------------------------------------------------- collisions (kr16kin.cell.collision)
 
     def in_collision(self, q: ArrayLike, scene: Any = None, *, clearance: float = 0.0) -> bool | NDArray[np.bool_]:
         """Whether ``q`` collides with itself or ``scene`` (closer than ``clearance`` [m] counts):
-        ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool. See :func:`kr16kin.collision.in_collision`."""
+        ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool. See :func:`kr16kin.cell.collision.in_collision`."""
         return _collision().in_collision(self, q, scene, clearance=clearance)
 
     def collisions(self, q: ArrayLike, scene: Any = None, *, clearance: float = 0.0) -> list[tuple[str, str]]:
         """Every pair closer than ``clearance`` [m] at ``q`` by name, e.g. ``[("link_3", "table")]``
-        (:func:`kr16kin.collision.collisions`)."""
+        (:func:`kr16kin.cell.collision.collisions`)."""
         return _collision().collisions(self, q, scene, clearance=clearance)
 
     def distance(self, q: ArrayLike, scene: Any = None) -> Any:
         """Smallest signed distance [m] at ``q`` (negative: penetration depth), its pair and nearest
-        points (:func:`kr16kin.collision.distance`)."""
+        points (:func:`kr16kin.cell.collision.distance`)."""
         return _collision().distance(self, q, scene)
 
     def plan(self, start: ArrayLike, goal: Any, **options: Any) -> PlanResult:
@@ -683,11 +683,11 @@ def _load_ik() -> Any:
 
 
 def _collision() -> Any:
-    """:mod:`kr16kin.collision`, imported on first use (it imports this module); a ``from`` import
+    """:mod:`kr16kin.cell.collision`, imported on first use (it imports this module); a ``from`` import
     inside each query would cost more than a batch of the prefilter's work."""
     mod = sys.modules.get(f"{__package__}.collision")
     if mod is None:
-        from . import collision as mod
+        from .cell import collision as mod
     return mod
 
 

@@ -138,7 +138,7 @@ def test_batch_residual_of_a_slot_clipped_onto_a_limit_is_measured_afresh(kr16):
     slot then holds a value its derivation did not produce, and the reported residual must be
     that of the clipped configuration (Pinocchio FK: about 1e-11 m here), not the derived
     one's (rounding, 1e-16)."""
-    from kr16kin.ik.tolerances import TOL
+    from kr16kin.tolerances import TOL
 
     rng = np.random.default_rng(11)
     q = rng.uniform(kr16.lower, kr16.upper, (40, 6))
@@ -164,7 +164,7 @@ def test_kernels_read_every_tolerance_from_their_constants(arm, request):
     """Every tolerance of ``TOL`` is a named field of the kernels' constant vector, with TOL's
     value (none hand-copied into a kernel): tightening the position tolerance in that vector
     alone makes the same kernels drop every branch, single and batched."""
-    from kr16kin.ik.tolerances import TOL
+    from kr16kin.tolerances import TOL
 
     robot = request.getfixturevalue(arm)
     s = AnalyticSolver(robot)

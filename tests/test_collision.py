@@ -1,4 +1,4 @@
-"""kr16kin.collision against independent geometry: hand-computed distances from the URDF's numbers,
+"""kr16kin.cell.collision against independent geometry: hand-computed distances from the URDF's numbers,
 direct coal queries on a geometry model built here (Pinocchio's own SRDF reader for the pairs)."""
 
 from __future__ import annotations
@@ -15,12 +15,12 @@ from conftest import random_q
 from test_scene import CUBE_STL
 
 from kr16kin import Robot
-from kr16kin.collision import checker, first_collision_along
+from kr16kin.cell.collision import checker, first_collision_along
 from kr16kin.errors import CollisionGeometryError, InputError
 from kr16kin.poses import pose
 from kr16kin.robot import bundled_urdf
-from kr16kin.scene import Box, Cylinder, Mesh, Scene, Sphere
-from kr16kin.selfcollision import read_srdf, robot_geometry
+from kr16kin.cell.scene import Box, Cylinder, Mesh, Scene, Sphere
+from kr16kin.cell.selfcollision import read_srdf, robot_geometry
 from kr16kin.study.cell import demo_cell
 from kr16kin.study.demo import HOME
 
@@ -128,7 +128,7 @@ def test_sphere_beyond_the_flange_at_hand_computed_distance(kr16, d):
     assert kr16.in_collision(np.zeros(6), s) is (d < 0)
     assert kr16.collisions(np.zeros(6), s) == ([("link_6", "ball")] if d < 0 else [])
     if d > 0:  # a clearance counts nearer-than-clearance as colliding (single and batch alike)
-        from kr16kin.collision import in_collision
+        from kr16kin.cell.collision import in_collision
 
         assert in_collision(kr16, np.zeros(6), s, clearance=d + 1e-5) is True
         assert in_collision(kr16, np.zeros(6), s, clearance=d - 1e-5) is False
@@ -184,7 +184,7 @@ def test_srdf_pairs_are_what_pinocchio_reads(kr16):
 
 
 def test_disabled_pairs_reproducible_from_the_seed(kr16):
-    from kr16kin.selfcollision import disabled_pairs
+    from kr16kin.cell.selfcollision import disabled_pairs
 
     a = disabled_pairs(kr16, samples=1500, seed=7)
     assert a == disabled_pairs(kr16, samples=1500, seed=7)
@@ -208,7 +208,7 @@ def test_no_collision_geometry_is_a_clear_error(tmp_path):
 
 
 def test_use_srdf_refuses_unknown_links(tmp_path):
-    from kr16kin.selfcollision import use_srdf
+    from kr16kin.cell.selfcollision import use_srdf
 
     r = Robot.kr16()
     with pytest.raises(InputError, match="wrist"):
@@ -260,7 +260,7 @@ def test_prefilter_verdicts_agree_with_coal(kr16, tmp_path):
 
 def test_prefilter_frames_are_pinocchio_frames(kr16):
     c = checker(kr16)
-    from kr16kin.broadphase_kernel import _frames
+    from kr16kin.cell.broadphase_kernel import _frames
 
     R, p, Ri = np.empty((7, 3, 3)), np.empty((7, 3)), np.empty((3, 3))
     d = kr16.model.createData()

@@ -64,7 +64,7 @@ def test_collision_free_drops_the_colliding_and_says_so(kr16, oracle, line_targe
 
 def test_all_colliding_is_an_unsuccessful_result(kr16):
     from kr16kin.poses import pose
-    from kr16kin.scene import Box, Scene
+    from kr16kin.cell.scene import Box, Scene
 
     wall = Scene([Box((3.0, 3.0, 3.0), pose([0, 0, 1.6]), "room")])  # every link but the base inside
     T = kr16.fk(HOME)

@@ -25,7 +25,7 @@ import pinocchio as pin
 import pytest
 
 from kr16kin import Robot
-from kr16kin.scene import Box, Scene, Sphere
+from kr16kin.cell.scene import Box, Scene, Sphere
 
 ROOT = Path(__file__).resolve().parent.parent
 MESHES = ROOT / "urdf" / "meshes"

@@ -139,7 +139,7 @@ def test_demo_cell_is_reported_beside_the_whole_study(demo_run, kr16):
     in-limit point is not; a dense collision reported for a run is such a configuration of that run's
     trajectory (its CSV); each minimum clearance is a distance the collision query gives at a branch's
     configuration and no in-limit point is closer; the terminal story is generated from the verdicts."""
-    from kr16kin.collision import collisions, distance
+    from kr16kin.cell.collision import collisions, distance
     from kr16kin.study.cell import DEMO_CLEARANCE, _collision_options
 
     rc, out, _, d = demo_run

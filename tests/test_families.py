@@ -12,7 +12,7 @@ from kr16kin import Robot
 from kr16kin.errors import KinematicsError
 from kr16kin.ik.closed_form import opw
 from kr16kin.ik.closed_form.detect import detect, zero_geometry
-from kr16kin.ik.tolerances import TOL
+from kr16kin.tolerances import TOL
 
 D = np.pi / 180
 

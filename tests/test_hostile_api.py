@@ -24,7 +24,7 @@ from kr16kin.dynamics import Payload
 from kr16kin.errors import InputError, SceneError
 from kr16kin.motion.pathfile import MAX_ROWS, parse_number, path_from_dict, read_path_file
 from kr16kin.poses import as_pose, as_poses
-from kr16kin.scene import MAX_EXTENT, Box, Cylinder, Mesh, Scene, Sphere
+from kr16kin.cell.scene import MAX_EXTENT, Box, Cylinder, Mesh, Scene, Sphere
 
 UNITS = '[units]\nlength = "mm"\nangle = "deg"\n'
 BOX = '[[obstacle]]\nname = "table"\ntype = "box"\nsize = [700, 900, 750]\nxyz = [800, 0, 375]\n'

@@ -21,7 +21,7 @@ from scipy.optimize import brentq
 
 from kr16kin.ik import elbow_angle, label_branches
 from kr16kin.ik.result import _geometry, wrist_points
-from kr16kin.ik.tolerances import TOL
+from kr16kin.tolerances import TOL
 
 
 def wrapped(a):

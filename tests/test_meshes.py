@@ -1,4 +1,4 @@
-"""kr16kin.meshes: URDF mesh references resolved, bad meshes refused with one clear line."""
+"""kr16kin.chain.meshes: URDF mesh references resolved, bad meshes refused with one clear line."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from kr16kin import Robot
 from kr16kin.errors import InputError, URDFError
-from kr16kin.scene import Mesh, Scene
+from kr16kin.cell.scene import Mesh, Scene
 
 
 def _stl(path, tris) -> None:

@@ -19,7 +19,7 @@ from kr16kin.errors import InputError
 from kr16kin.plan import PlanResult, reach_radii
 from kr16kin.poses import pose
 from kr16kin.robot import bundled_urdf
-from kr16kin.scene import Box, Cylinder, Scene
+from kr16kin.cell.scene import Box, Cylinder, Scene
 
 SRDF = Path(str(bundled_urdf())).with_suffix(".srdf")
 DENSE = math.radians(0.1)
@@ -230,7 +230,7 @@ def test_bad_input(kr16: Robot) -> None:
 
 def test_silent_by_default_and_at_exit(tmp_path: Path) -> None:
     """A plan in a fresh interpreter prints nothing, during the call or at exit (OMPL's log, nanobind's leak report)."""
-    code = ("import numpy as np; from kr16kin import Robot; from kr16kin.scene import Box, Scene; "
+    code = ("import numpy as np; from kr16kin import Robot; from kr16kin.cell.scene import Box, Scene; "
             "from kr16kin.poses import pose; r = Robot.kr16(); "
             "s = Scene([Box((0.05, 2, 2), pose([0.9, 0, 1.0]), 'wall')]); "
             "res = r.plan(np.radians([60, -90, 90, 0, 90, 0]), np.radians([-60, -30, 30, 0, 45, 0]), scene=s, "

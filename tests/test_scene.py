@@ -1,4 +1,4 @@
-"""kr16kin.scene: obstacles, the mount, TOML cells (units declared), checked against hand conversions."""
+"""kr16kin.cell.scene: obstacles, the mount, TOML cells (units declared), checked against hand conversions."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from kr16kin.errors import InputError, SceneError
 from kr16kin.poses import from_kuka, pose
-from kr16kin.scene import Box, Cylinder, Mesh, Scene, Sphere
+from kr16kin.cell.scene import Box, Cylinder, Mesh, Scene, Sphere
 from kr16kin.study.cell import demo_cell
 
 CUBE_STL = """solid cube

@@ -18,7 +18,7 @@ from scipy.optimize import minimize
 from kr16kin import Robot
 from kr16kin.errors import InputError
 from kr16kin.robot import bundled_urdf
-from kr16kin.selfcollision import disabled_pairs, robot_geometry
+from kr16kin.cell.selfcollision import disabled_pairs, robot_geometry
 
 URDF = Path(str(bundled_urdf()))
 SRDF = URDF.with_suffix(".srdf")

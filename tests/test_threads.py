@@ -149,7 +149,7 @@ def _queries(r: Robot, scene, k: int) -> dict:
 
 @pytest.fixture(scope="module")
 def cell():
-    from kr16kin.scene import Box, Scene, Sphere
+    from kr16kin.cell.scene import Box, Scene, Sphere
 
     return Scene((Box((0.6, 0.8, 0.7), np.array([[1, 0, 0, 0.9], [0, 1, 0, 0], [0, 0, 1, 0.35], [0, 0, 0, 1.0]]),
                       "table"),

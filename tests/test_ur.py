@@ -21,7 +21,7 @@ from kr16kin.ik.closed_form import ur
 from kr16kin.ik.closed_form.detect import zero_geometry
 from kr16kin.ik.registry import solver_for
 from kr16kin.ik.result import wrap_angle
-from kr16kin.ik.tolerances import TOL
+from kr16kin.tolerances import TOL
 
 URS = list(UR_FILES)
 

@@ -17,9 +17,9 @@ import numpy as np
 import pinocchio as pin
 
 from kr16kin import Robot
-from kr16kin.collision import checker
+from kr16kin.cell.collision import checker
 from kr16kin.poses import pose
-from kr16kin.scene import Box, Cylinder, Scene, Sphere
+from kr16kin.cell.scene import Box, Cylinder, Scene, Sphere
 
 
 def cell(n: int, seed: int = 0) -> Scene:

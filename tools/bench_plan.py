@@ -47,7 +47,7 @@ DENSE = math.radians(0.1)  # the independent check's step [rad]
 def cells() -> list[tuple[str, object]]:
     """The cells, in the robot's base frame [m]."""
     from kr16kin.poses import pose
-    from kr16kin.scene import Box, Cylinder, Scene
+    from kr16kin.cell.scene import Box, Cylinder, Scene
     from kr16kin.study.cell import demo_cell
 
     def box(name: str, size: tuple[float, float, float], xyz: tuple[float, float, float]) -> Box:
@@ -235,7 +235,7 @@ def worker() -> None:
 
 
 def _obstacles(robot: object, scene: object) -> list[dict]:
-    from kr16kin.scene import Box, Cylinder, Sphere
+    from kr16kin.cell.scene import Box, Cylinder, Sphere
 
     T = robot.T_world_base @ np.linalg.inv(scene.mount)  # type: ignore[attr-defined]
     out = []

@@ -2,7 +2,7 @@
 
 A pair is exempt only if its links are adjacent (joined by one joint) or if its minimum distance
 over the whole joint box stays above :data:`MARGIN` (10 mm). The minimum of each non-adjacent
-pair is searched by :func:`kr16kin.selfpairs.pair_clearances`: :data:`SAMPLES` configurations of
+pair is searched by :func:`kr16kin.cell.selfpairs.pair_clearances`: :data:`SAMPLES` configurations of
 the joints that move the pair (every corner of their box first, draws pinned to a limit with
 probability 0.05 per joint and limit, seed :data:`SEED`), the exact minimum over them by branch
 and bound on bounding spheres, then Nelder-Mead from the 4 closest samples, bounded by the limits.
@@ -26,8 +26,8 @@ import coal
 import numpy as np
 
 from kr16kin import Robot
-from kr16kin.selfcollision import DisabledPair, srdf_text
-from kr16kin.selfpairs import LinkShapes, PairClearance, pair_clearances
+from kr16kin.cell.selfcollision import DisabledPair, srdf_text
+from kr16kin.cell.selfpairs import LinkShapes, PairClearance, pair_clearances
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "urdf" / "kr16_2.srdf"
@@ -71,7 +71,7 @@ def srdf(found: list[PairClearance], seconds: float, samples: int = SAMPLES, see
         "A pair is exempt only if adjacent (joined by one joint) or if its minimum distance over the whole",
         f"joint box stays above the margin, {margin * 1e3:g} mm: {samples} configurations per pair of the joints",
         f"that move it (corners and limits included, seed {seed}), exact minimum over them by branch and bound,",
-        "then Nelder-Mead from the 4 closest samples within the limits (kr16kin.selfpairs.pair_clearances), on",
+        "then Nelder-Mead from the 4 closest samples within the limits (kr16kin.cell.selfpairs.pair_clearances), on",
         "the convex hulls of urdf/meshes/collision/*.stl (coal) placed by the URDF's kinematics.",
         f"Run time {seconds:.0f} s. Checked (closer than the margin somewhere; first such distance found):",
         *checked])

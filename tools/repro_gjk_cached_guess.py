@@ -26,8 +26,8 @@ import pinocchio as pin
 
 from kr16kin import Robot
 from kr16kin.poses import pose
-from kr16kin.scene import Box, Cylinder, Scene, Sphere
-from kr16kin.selfcollision import _no_cached_guess
+from kr16kin.cell.scene import Box, Cylinder, Scene, Sphere
+from kr16kin.cell.selfcollision import _no_cached_guess
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "tools" / "results" / "gjk_cached_guess.md"

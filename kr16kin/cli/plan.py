@@ -101,7 +101,7 @@ def _timing(robot: Any, P: np.ndarray, payload_kg: float) -> tuple[np.ndarray | 
 
 
 def plan_command(args: argparse.Namespace) -> int:
-    from ..scene import Scene
+    from ..cell.scene import Scene
 
     robot = load_robot(args)
     scene = Scene.load(args.cell)

@@ -1,4 +1,4 @@
-"""``--scene cell.toml``: the cell of ``kr16kin ik``, ``kr16kin view`` and ``kr16kin demo`` (:mod:`kr16kin.scene`)."""
+"""``--scene cell.toml``: the cell of ``kr16kin ik``, ``kr16kin view`` and ``kr16kin demo`` (:mod:`kr16kin.cell.scene`)."""
 
 from __future__ import annotations
 
@@ -48,12 +48,12 @@ def clearance_m(args: argparse.Namespace) -> float:
 
 
 def load_scene(args: argparse.Namespace) -> Any:
-    """The :class:`kr16kin.scene.Scene` of ``--scene`` (None without; the demo: ``"demo"`` for its default cell).
+    """The :class:`kr16kin.cell.scene.Scene` of ``--scene`` (None without; the demo: ``"demo"`` for its default cell).
 
     Raises:
         SceneError: the file cannot be read or is not a valid cell.
     """
-    from ..scene import Scene
+    from ..cell.scene import Scene
 
     if getattr(args, "no_scene", False):
         return None

@@ -17,7 +17,7 @@ Fitness (:func:`ik_fitness`), ``p``/``R`` the TCP pose of ``q``, ``p_d``/``R_d``
 
 Collisions (``avoid_collisions=True``): the fitness of a configuration that collides with
 itself or with ``scene`` (or comes closer than ``clearance`` [m]) is raised by
-:data:`kr16kin.collision.COLLISION_PENALTY` (1 m^2), so that the swarm searches the free
+:data:`kr16kin.cell.collision.COLLISION_PENALTY` (1 m^2), so that the swarm searches the free
 postures directly (the paper's reason for wanting every posture: obstacles); a solution
 is accepted only if free (LM polish included). ``robot.ik(T, solver="bees", scene=cell,
 avoid_collisions=True)`` passes the scene through.
@@ -177,7 +177,7 @@ class BeesSolver:
             60 000 without); niche_radius [rad] (default 0.5); max_runs successful runs per
             sub-box (default 4); retries: failed runs tolerated per sub-box (default 1).
         avoid_collisions: count collision in the fitness and accept only free solutions (default
-            False); scene: the :class:`kr16kin.scene.Scene` (None: self-collision only; passed
+            False); scene: the :class:`kr16kin.cell.scene.Scene` (None: self-collision only; passed
             on by ``robot.ik(..., scene=)``); clearance: [m] closer than this counts as colliding.
     """
 
@@ -268,7 +268,7 @@ class BeesSolver:
         f = ik_fitness(self.robot, T, objective, orientation_weight)
         free = None
         if avoid_collisions:
-            from ..collision import collision_objective
+            from ..cell.collision import collision_objective
 
             f, free = collision_objective(self.robot, f, scene, clearance)
         f_done = ptol ** 2 if objective == "position" else min(ptol, orientation_weight * otol) ** 2

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from ..jit import njit
 from .layout import Layout
-from .tolerances import TOL
+from ..tolerances import TOL
 
 if TYPE_CHECKING:
     from ..robot import Robot

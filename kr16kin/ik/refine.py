@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..jit import njit
 from .chain_kernels import chain_constants, chain_frames
-from .tolerances import TOL
+from ..tolerances import TOL
 
 if TYPE_CHECKING:
     from ..robot import Robot

@@ -110,7 +110,7 @@ def solve(robot: Robot, target: Any, solver: str | None = None, *, q_seed: Array
         q_seed: if given, ``(6,)``; solutions are sorted by joint-space distance to it.
         **options: passed to the solver (checked against its ``solve`` signature), except
             ``scene``, ``collision_free`` and ``clearance`` [m]: the result is flagged by
-            :func:`kr16kin.collision.flag_ik` (closer than ``clearance`` counts as colliding).
+            :func:`kr16kin.cell.collision.flag_ik` (closer than ``clearance`` counts as colliding).
 
     Raises:
         UnknownSolverError: ``solver`` is not registered.
@@ -136,7 +136,7 @@ def solve(robot: Robot, target: Any, solver: str | None = None, *, q_seed: Array
     result = s.solve(T, q_seed=seed, **options)
     result = result.sorted_by(seed) if seed is not None else result
     if scene is not None or collision_free is not False:
-        from ..collision import flag_ik
+        from ..cell.collision import flag_ik
 
         result = flag_ik(robot, result, scene, collision_free, clearance=clearance)
     return result

@@ -39,7 +39,7 @@ from ..joints import wrap
 from ..poses import rotation_angle
 from .label_geometry import _GEOMETRY as _GEOMETRY  # re-exported: the labelling constants, weak on the robot
 from .label_geometry import _geometry
-from .tolerances import ORIENTATION_TOL, POSITION_TOL
+from ..tolerances import ORIENTATION_TOL, POSITION_TOL
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -128,7 +128,7 @@ def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
 def _label_codes(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.int64]:
     """:func:`kr16kin.ik.chain_kernels.label_code` in numpy (chains with mimic joints, which the
     compiled chain does not hold): the same comparisons on the same quantities."""
-    from .tolerances import TOL
+    from ..tolerances import TOL
 
     g, tie = _geometry(robot), TOL.label_tie
     back = wrist_points(robot, Q) @ g.forward < -tie
@@ -189,7 +189,7 @@ class IKResult:
         info: solver-specific facts (iterations, evaluations, ``polished``, ...).
         collisions: ``None`` when collisions were not checked (no ``scene=``); else one entry per
             solution, ``None`` (free) or the first colliding pair's names, e.g. ``("link_3", "table")``
-            (:func:`kr16kin.collision.flag_ik`).
+            (:func:`kr16kin.cell.collision.flag_ik`).
     """
 
     solutions: NDArray[np.float64]

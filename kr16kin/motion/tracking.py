@@ -45,7 +45,7 @@ from .paths import CartesianPath
 
 if TYPE_CHECKING:
     from ..robot import Robot
-    from ..scene import Scene
+    from ..cell.scene import Scene
 
 __all__ = ["BranchTrack", "Tracking", "ReferenceTrack", "Infeasible", "track_path", "reference_track", "unwind",
            "DEFAULT_STEP_BOUND", "N_BRANCHES"]
@@ -254,9 +254,9 @@ def track_path(robot: Robot, path: CartesianPath | ArrayLike, n: int = 21, *, so
         position_tol, orientation_tol: [m], [rad] a solution must reproduce its target to these.
         skip_singular: treat solutions flagged singular as infeasible.
         on_point: called as ``on_point(k, P)`` after the IK of point ``k`` of ``P`` (progress display).
-        scene: a :class:`kr16kin.scene.Scene`: a branch colliding with it or with itself at a point
+        scene: a :class:`kr16kin.cell.scene.Scene`: a branch colliding with it or with itself at a point
             is infeasible there, reason ``"collision: link_4 vs pillar"`` (robot.ik flags, see
-            :func:`kr16kin.collision.flag_ik`).
+            :func:`kr16kin.cell.collision.flag_ik`).
         clearance: [m] with ``scene``: closer than this to an obstacle or to itself counts as colliding.
 
     Returns:

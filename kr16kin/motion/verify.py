@@ -12,7 +12,7 @@ increase the precision of tracking". Here:
   sampled at ``samples`` (>= 1000 by default) times, plus the TCP error at the knots
   (what a least-squares fit that misses its knots costs in Cartesian terms); with a
   ``scene``, collision of every sample with it and with the robot itself (the first time
-  and pair, :func:`kr16kin.collision.first_collision_along`), between the accuracy points too.
+  and pair, :func:`kr16kin.cell.collision.first_collision_along`), between the accuracy points too.
 
 The convergence study (tracking again with more accuracy points) is
 :func:`kr16kin.study.convergence.convergence`: verification does not call back into tracking.
@@ -33,7 +33,7 @@ from ..joints import check_q
 if TYPE_CHECKING:
     from .paths import CartesianPath
     from ..robot import Robot
-    from ..scene import Scene
+    from ..cell.scene import Scene
 
 __all__ = ["Deviation", "path_deviation", "verify_trajectory"]
 
@@ -46,7 +46,7 @@ class Deviation:
         tcp: ``(M, 3)`` TCP positions [m]; ``s``: ``(M,)`` parameters of the nearest path points.
         position: ``(M,)`` distance to the path [m]; ``orientation``: ``(M,)`` [rad].
         knot_position: ``(P,)`` TCP distance to each accuracy point at its knot time [m] (empty if n/a).
-        collision: with a scene, the first colliding sample (:class:`kr16kin.collision.TrajectoryCollision`:
+        collision: with a scene, the first colliding sample (:class:`kr16kin.cell.collision.TrajectoryCollision`:
             time, pair) or None when every sample is free; None too when not checked (``checked_collision``).
     """
 
@@ -104,7 +104,7 @@ def verify_trajectory(robot: Robot, path: CartesianPath, trajectory: JointTrajec
         knot_targets: ``(P, 4, 4)`` the accuracy points the knots were solved for (default: the
             path's poses at the knots' ``u``, valid when the knots are the path's accuracy points).
         scene: also check every sample for collision with it and with itself
-            (:func:`kr16kin.collision.first_collision_along`): ``Deviation.collision``.
+            (:func:`kr16kin.cell.collision.first_collision_along`): ``Deviation.collision``.
 
     Raises:
         InputError: ``samples < 2``.
@@ -116,7 +116,7 @@ def verify_trajectory(robot: Robot, path: CartesianPath, trajectory: JointTrajec
     knot = np.linalg.norm(robot.fk_batch(q_knots)[:, :3, 3] - targets[:, :3, 3], axis=1)
     hit = None
     if scene is not None:
-        from ..collision import first_collision_along
+        from ..cell.collision import first_collision_along
 
         hit = first_collision_along(robot, sm.t, sm.q, scene)
     return Deviation(dev.tcp, dev.s, dev.position, dev.orientation, knot, hit, scene is not None)

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..collision import pair_label
+from ..cell.collision import pair_label
 from ..errors import InputError
 from ..ik.result import Branch, label_branches
 from ..joints import check_q

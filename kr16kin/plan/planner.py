@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 import numpy as np
 from numpy.typing import NDArray
 
-from ..collision import pair_label
+from ..cell.collision import pair_label
 from ..errors import InputError
 from ..joints import check_q
 from .goals import check_in_limits, goal_states
@@ -44,7 +44,7 @@ from .validity import DEFAULT_RESOLUTION, EdgeChecker
 
 if TYPE_CHECKING:
     from ..robot import Robot
-    from ..scene import Scene
+    from ..cell.scene import Scene
 
 __all__ = ["plan", "Planner", "PLANNERS"]
 

@@ -1,6 +1,6 @@
 """State and edge validity for the planner: the project's collision checker, edges checked finely.
 
-A state is valid when :mod:`kr16kin.collision` finds it free (self-collision and the scene,
+A state is valid when :mod:`kr16kin.cell.collision` finds it free (self-collision and the scene,
 closer than the clearance counting as a contact). An edge (the straight joint-space segment
 from ``qa`` to ``qb``) is valid when every configuration checked along it is free, and the
 configurations are spaced so that **no point of the robot's collision geometry moves more
@@ -33,9 +33,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from ..collision import Checker
+    from ..cell.collision import Checker
     from ..robot import Robot
-    from ..scene import Scene
+    from ..cell.scene import Scene
 
 __all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"]
 
@@ -46,7 +46,7 @@ _STRIDES = (64, 16, 4)  # the coarse passes over an edge, before the rest
 
 def project_checker(robot: Robot, scene: Scene | None, clearance: float) -> Checker:
     """The project's collision checker for ``robot`` in ``scene`` with ``clearance`` [m]."""
-    from ..collision import checker
+    from ..cell.collision import checker
 
     return checker(robot, scene, clearance)
 
@@ -59,7 +59,7 @@ def reach_radii(robot: Robot) -> NDArray[np.float64]:
     Raises:
         CollisionGeometryError: the robot has no collision geometry.
     """
-    from ..selfcollision import robot_geometry
+    from ..cell.selfcollision import robot_geometry
 
     rg = robot_geometry(robot)
     m = robot.model
@@ -110,7 +110,7 @@ class EdgeChecker:
     """Validity of states and straight joint-space edges for one robot, scene and clearance.
 
     Attributes:
-        checker: the project's :class:`kr16kin.collision.Checker`.
+        checker: the project's :class:`kr16kin.cell.collision.Checker`.
         radii: :func:`reach_radii` [m]; ``resolution``: the largest point motion between checks [m].
         n_states, n_edges: how many states and edges were checked (edges: configurations checked in them
             count in ``n_edge_states``).

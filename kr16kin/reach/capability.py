@@ -70,14 +70,14 @@ def _rotations(orientations: int | ArrayLike) -> tuple[NDArray[np.float64], str]
 
 
 def _scene_check(scene: Any) -> None:
-    from ..scene import Scene
+    from ..cell.scene import Scene
 
     if scene is not None and not isinstance(scene, Scene):
-        raise InputError(f"scene must be a kr16kin.scene.Scene or None, got {type(scene).__name__}")
+        raise InputError(f"scene must be a kr16kin.cell.scene.Scene or None, got {type(scene).__name__}")
     if scene is not None:
         # imported here, before the chunk threads: Robot.in_collision finds the module in
         # sys.modules, where a thread importing it concurrently leaves it half initialised
-        from .. import collision  # noqa: F401
+        from ..cell import collision  # noqa: F401
 
 
 def _attrs(robot: Robot, spec: MapSpec, sampling: str) -> dict[str, Any]:
@@ -122,7 +122,7 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
             (e.g. :func:`kr16kin.reach.orientations.cone` for "tool pointing down").
         tool: a 4x4 tool transform (tip link -> TCP) replacing the robot's own; ``None`` keeps it.
         branches: also store the per-branch fractions (``branch_index``).
-        scene: count only solutions free of collision with this :class:`kr16kin.scene.Scene` and
+        scene: count only solutions free of collision with this :class:`kr16kin.cell.scene.Scene` and
             of self-collision (:meth:`Robot.in_collision`); ``None``: no collision check.
         clearance: [m] with ``scene``: a solution closer than this to an obstacle or itself is not counted.
         client: a ``dask.distributed.Client``: one task per chunk on its cluster.
@@ -151,7 +151,7 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
         raise KinematicsError(f"capability maps need a closed-form IK family (OPW or UR); {robot.name} has none "
                               f"(robot.default_solver() is {robot.default_solver()!r})")
     robot.ik_batch(robot.fk(np.zeros(robot.dof))[None])  # compiled or loaded now, not in the first chunk
-    from ..collision import _clearance
+    from ..cell.collision import _clearance
 
     spec = MapSpec(make_grid(robot, resolution, chunk), np.ascontiguousarray(R), True, scene,
                    _clearance(clearance) if scene is not None else 0.0)

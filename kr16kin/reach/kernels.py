@@ -20,7 +20,7 @@ factorisation ``[c1 c2] = U [S; 0]`` of those two columns (computed once,
 :func:`kr16kin.reach.chunk.jacobian_tables`), ``|det J| = |det S| |det(G [c3 .. c6])|``
 with ``G`` the last four rows of ``U^T``: one 4x4 determinant per solution. The lines of
 joints 3-6 are walked from the chain's Rodrigues table ``W`` ``(6, 3, 10)`` (``R_i(q) = A0 +
-sin q A1 + cos q A2``, translation ``P_i``; the layout of :func:`kr16kin.fk_kernel.fk_batch`)
+sin q A1 + cos q A2``, translation ``P_i``; the layout of :func:`kr16kin.chain.kernel.fk_batch`)
 and each joint's axis in its parent's frame ``b`` ``(6, 3)``, from ``R1`` (the frame after
 joint 1 at ``q1 = 0``) and ``p2`` (joint 2's origin). tests/test_reach.py checks the value
 against ``numpy.linalg.det`` of Pinocchio's Jacobian.

@@ -27,11 +27,11 @@ from typing import Any
 
 import numpy as np
 
-from ..collision import distance, first_collision, in_collision, pair_label
+from ..cell.collision import distance, first_collision, in_collision, pair_label
 from ..errors import InputError
 from ..motion.tracking import Tracking
 from ..robot import Robot
-from ..scene import Scene
+from ..cell.scene import Scene
 
 __all__ = ["BranchVerdict", "CellVerdicts", "DEMO_CLEARANCE", "cell_verdicts", "demo_cell", "point_ranges",
            "scene_summary", "scene_lines"]
@@ -54,7 +54,7 @@ def _first_pair(robot: Robot, q: Any, scene: Scene, opts: dict[str, float]) -> s
 
 
 def demo_cell() -> Scene:
-    """The demo's :class:`kr16kin.scene.Scene` (read from the packaged ``cell.toml``)."""
+    """The demo's :class:`kr16kin.cell.scene.Scene` (read from the packaged ``cell.toml``)."""
     with resources.as_file(resources.files("kr16kin.study") / "cell.toml") as p:
         return Scene.load(p)
 

@@ -51,7 +51,7 @@ from ..ik.result import wrap_angle
 from ..motion.interpolation import METHODS, JointTrajectory, SampledTrajectory
 from ..motion.paths import Arc, Line, CartesianPath
 from ..robot import Robot
-from ..scene import Scene
+from ..cell.scene import Scene
 from .cell import DEMO_CLEARANCE, CellVerdicts, cell_verdicts, demo_cell
 from ..motion.tracking import BranchTrack, ReferenceTrack, Tracking, reference_track, track_path
 from ..motion.verify import Deviation, path_deviation, verify_trajectory
@@ -308,7 +308,7 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
     if scene == "demo":
         scene = demo_cell() if robot is None or robot.name == "kuka_kr16_2" else None  # laid out for the KR 16-2
     elif scene is not None and not isinstance(scene, Scene):
-        raise InputError(f"scene must be a kr16kin.scene.Scene, 'demo' or None, got {scene!r}")
+        raise InputError(f"scene must be a kr16kin.cell.scene.Scene, 'demo' or None, got {scene!r}")
     robot = robot or Robot.kr16()
     paths = paths or demo_paths(robot)
     bees_msg = "not requested (bees=False)"

@@ -39,7 +39,7 @@ from ..motion.timing import TimeOptimalTrajectory, VelocityScaled, time_optimal,
 from ..motion.tracking import Tracking
 from ..motion.verify import Deviation, verify_trajectory
 from ..robot import Robot
-from ..scene import Scene
+from ..cell.scene import Scene
 from .cell import point_ranges
 
 __all__ = ["BranchTiming", "PathTiming", "time_path"]

@@ -117,7 +117,7 @@ def _bees() -> None:
 
 #: Every group of kernels, in the order :func:`warm_up` runs them.
 STEPS: tuple[Step, ...] = (
-    Step("forward kinematics", ("kr16kin.fk_kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
+    Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
     Step("closed-form IK (OPW family)",
          ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 45.0, _opw),
     Step("closed-form IK (UR family)",
@@ -125,7 +125,7 @@ STEPS: tuple[Step, ...] = (
     Step("general 6R IK", ("kr16kin.ik.general_kernels:solutions", "kr16kin.ik.general_kernels:refine"), 38.0,
          _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees),
-    Step("collision prefilter", ("kr16kin.broadphase_kernel:classify",), 3.0, _collisions),
+    Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify",), 3.0, _collisions),
 )
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).

@@ -1,7 +1,7 @@
 """The demo's cell figure: the obstacles, the path and every branch's posture, side and top view.
 
 :func:`fig_cell` draws, in the robot's base frame (millimetres on the axes), the outline of
-each obstacle of a :class:`kr16kin.scene.Scene` projected on the x-z plane (side view) and
+each obstacle of a :class:`kr16kin.cell.scene.Scene` projected on the x-z plane (side view) and
 the x-y plane (top view) - the convex hull of its corners, or of points on its surface for
 cylinders and spheres - the desired path, and each branch of the cell's verdicts
 (:class:`kr16kin.study.cell.CellVerdicts`) as its arm's polyline (base, joint origins, flange) at
@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
-from ..scene import Box, Cylinder, Mesh, Scene, Sphere
+from ..cell.scene import Box, Cylinder, Mesh, Scene, Sphere
 from .style import branch_hex
 
 __all__ = ["fig_cell", "outline_points"]

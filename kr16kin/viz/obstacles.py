@@ -1,4 +1,4 @@
-"""Drawing a :class:`kr16kin.scene.Scene` in meshcat, and which links to colour for a collision.
+"""Drawing a :class:`kr16kin.cell.scene.Scene` in meshcat, and which links to colour for a collision.
 
 The obstacles are drawn translucent grey at ``T_world_base @ inv(mount) @ pose`` (the robot's
 base where :class:`kr16kin.viz.Viewer` puts it), each under ``<prefix>/<name>``. meshcat
@@ -17,7 +17,7 @@ import meshcat.transformations as tf
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..scene import Box, Cylinder, Mesh, Scene, Sphere
+from ..cell.scene import Box, Cylinder, Mesh, Scene, Sphere
 
 __all__ = ["draw_scene", "colliding_links", "near_obstacles", "COLLISION_RGB", "OBSTACLE_HEX", "NEAR"]
 
@@ -75,7 +75,7 @@ NEAR = 0.15
 
 def near_obstacles(robot: Any, Q: ArrayLike, scene: Scene, within: float = NEAR) -> list[Scene]:
     """For each configuration of ``Q``, the sub-scene of obstacles closer than ``within`` [m] to the robot."""
-    from ..collision import Checker
+    from ..cell.collision import Checker
 
     singles = [Checker(robot, Scene((o,), scene.mount, o.name)) for o in scene]
     out = []

@@ -121,7 +121,7 @@ class Viewer:
             (``viewer.url`` is the page to open); ``False`` builds the scene for export only.
         look_at, camera: world points [m] the camera orbits and stands at (default: framed
             from the arm's size at q = 0).
-        scene: a :class:`kr16kin.scene.Scene` drawn in every view (translucent grey); links in
+        scene: a :class:`kr16kin.cell.scene.Scene` drawn in every view (translucent grey); links in
             contact with it or with the robot itself are drawn red (:mod:`kr16kin.viz.obstacles`).
         show_collision: draw the collision geometry (convex hulls of meshes) over the visual
             one; either way it is in the page, switchable in its controls.
@@ -319,7 +319,7 @@ class Viewer:
         singular = np.asarray(getattr(ik_result, "singular", np.zeros(len(Q), bool)), dtype=bool)
         collisions = getattr(ik_result, "collisions", None)
         if collisions is None and self.scene is not None:
-            from ..collision import flag_ik
+            from ..cell.collision import flag_ik
 
             collisions = flag_ik(self.robot, ik_result, self.scene).collisions
         collisions = collisions if collisions is not None else (None,) * len(Q)
@@ -401,7 +401,7 @@ class Viewer:
         self._draw_scene()
         hit = None
         if self.scene is not None:  # the first colliding sample, as a red-linked ghost
-            from ..collision import first_collision_along
+            from ..cell.collision import first_collision_along
 
             hit = first_collision_along(self.robot, t, Q, self.scene)
             if hit is not None:

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError
-from ..tolerances import TOL, Tolerances
+from ...tolerances import TOL, Tolerances
 from . import opw, ur
 from .family import Family, FamilyType, Snap, ZeroGeometry
 

@@ -18,7 +18,7 @@ pose (``raw``), then end in the same steps here:
 
 Constants come in one float vector of layout :data:`COMMON` (extended by each family's
 layout): the robot's chain and label geometry (:data:`kr16kin.ik.chain_kernels.LABELS`), the family frames, joint
-limits, branch order, label geometry and every tolerance (:data:`kr16kin.ik.tolerances.TOL`).
+limits, branch order, label geometry and every tolerance (:data:`kr16kin.tolerances.TOL`).
 Trigonometry in the residual and refinement loops uses :func:`sincos` (fdlibm's kernel
 polynomials, within 2.3e-16 of libm on |x| <= 10, three times faster).
 """
@@ -32,7 +32,7 @@ import numpy as np
 from ...jit import njit
 from ..chain_kernels import LABELS, atan2, atan2_lanes, fk_rows, label_code, residual, sincos, wrap
 from ..refine import newton_row
-from ..tolerances import TOL
+from ...tolerances import TOL
 
 __all__ = ["COMMON", "SINGLE_HEAD", "atan2", "atan2_lanes", "chain_residuals", "family_frame", "finish_batch", "fk_rows", "label_code", "mat4",
            "post_single", "refine_raw", "residual", "sincos", "store_batch", "wrap"]

@@ -56,7 +56,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ...errors import KinematicsError
 from ...joints import wrap
-from ..tolerances import TOL
+from ...tolerances import TOL
 from .family import FamilyType, ZeroGeometry, closest_points
 
 __all__ = ["OPWParameters", "forward", "inverse", "reach_margin", "derive", "FAMILY"]

@@ -49,7 +49,7 @@ from ...parallel import run_rows
 from ..chain_kernels import chain_fields
 from ..registry import RAW_BRANCHES
 from ..result import BRANCH_TABLE, IKResult
-from ..tolerances import TOL
+from ...tolerances import TOL
 from .detect import detect
 from .family import Family
 from .kernels import SINGLE_HEAD

@@ -62,7 +62,7 @@ from numpy.typing import ArrayLike, NDArray
 from ...errors import KinematicsError
 from ...joints import wrap
 from ...poses import axis_angle_matrices
-from ..tolerances import TOL
+from ...tolerances import TOL
 from .family import FamilyType, ZeroGeometry, closest_points
 
 __all__ = ["URParameters", "forward", "inverse", "derive", "FAMILY"]

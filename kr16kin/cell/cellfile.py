@@ -1,4 +1,4 @@
-"""TOML cell files for :class:`kr16kin.scene.Scene`: units declared, poses as xyz + rpy or KUKA abc.
+"""TOML cell files for :class:`kr16kin.cell.scene.Scene`: units declared, poses as xyz + rpy or KUKA abc.
 
 Units: SI (metres, radians) in Python. A TOML cell file declares its own, ``[units]
 length = "mm" | "m"`` and ``angle = "deg" | "rad"`` (both required), and gives each pose as
@@ -38,8 +38,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from .errors import InputError, SceneError, short_repr
-from .files import read_input_text
+from ..errors import InputError, SceneError, short_repr
+from ..files import read_input_text
 from .scene import Box, Cylinder, Mesh, Obstacle, Scene, Sphere
 
 if sys.version_info >= (3, 11):

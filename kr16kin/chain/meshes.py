@@ -1,7 +1,7 @@
 """Mesh files for collision: resolving a URDF's mesh references, loading and validating them.
 
 One place for every mesh kr16kin checks collisions with: a URDF's ``<collision><mesh>``
-(:meth:`kr16kin.Robot.collision_model`) and a scene's :class:`kr16kin.scene.Mesh` obstacle.
+(:meth:`kr16kin.Robot.collision_model`) and a scene's :class:`kr16kin.cell.scene.Mesh` obstacle.
 
 * :func:`resolve` finds the file of a URDF ``filename``: ``package://pkg/rest`` in each
   folder of ``package_dirs`` (``dir/pkg/rest``, or ``dir/rest`` when ``dir`` is the package
@@ -28,8 +28,8 @@ from typing import Any, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, URDFError
-from .files import check_input_file
+from ..errors import InputError, URDFError
+from ..files import check_input_file
 
 __all__ = ["LoadedMesh", "load", "resolve", "MAX_TRIANGLES"]
 

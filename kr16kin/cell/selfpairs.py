@@ -41,7 +41,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["LinkShapes", "PairClearance", "link_shapes", "pair_clearances", "MARGIN", "LIMIT_FRACTION"]
 

@@ -1,7 +1,7 @@
-"""Compiled (numba) kernels of :class:`kr16kin.broadphase.Prefilter`.
+"""Compiled (numba) kernels of :class:`kr16kin.cell.broadphase.Prefilter`.
 
 One configuration at a time in scalar code: the joint frames from the Rodrigues tables
-``W`` (as :mod:`kr16kin.fk_kernel`, in Pinocchio's world frame), then the checked pairs in
+``W`` (as :mod:`kr16kin.chain.kernel`, in Pinocchio's world frame), then the checked pairs in
 order: bounding spheres first (the broad phase), then outer spheres, then inner spheres,
 each placed in the world on first need. :func:`classify` leaves a configuration at its
 first certain contact; :func:`pair_codes` gives every pair's code. Compiled on first use and
@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from .jit import njit
+from ..jit import njit
 
 __all__ = ["classify", "pair_codes"]
 
@@ -78,7 +78,7 @@ def _place(joint, off, c, out, R, p, g):  # pragma: no cover - compiled
 @njit(cache=True, error_model="numpy")
 def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind, obs_dims,
           obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, wo, wi, placed_o, placed_i):  # pragma: no cover
-    """Code of pair ``k``: 0 free, 1 colliding, 2 undecided (see kr16kin.broadphase).
+    """Code of pair ``k``: 0 free, 1 colliding, 2 undecided (see kr16kin.cell.broadphase).
 
     Free: every outer sphere of one is further than ``hi`` from the other (tested sphere by
     sphere against the other's bounding sphere first, leaving at the first that is not).
@@ -163,7 +163,7 @@ def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bo
 @njit(cache=True, nogil=True, error_model="numpy")
 def classify(Q, W, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bound_r, obs_kind, obs_dims, obs_T,
              ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, lo, hi, codes):  # pragma: no cover - compiled
-    """``codes[n]``: 1 certainly colliding, 0 certainly free, 2 undecided (see kr16kin.broadphase)."""
+    """``codes[n]``: 1 certainly colliding, 0 certainly free, 2 undecided (see kr16kin.cell.broadphase)."""
     n_geo = joint.shape[0]
     dof = Q.shape[1]
     R = np.empty((dof + 1, 3, 3))

@@ -2,7 +2,7 @@
 
 A :class:`Scene` holds solid obstacles, each with a pose in the *cell* frame, and the pose
 of the robot's base frame in that cell (``mount``, KUKA's ``$ROBROOT`` in ``$WORLD``).
-Collision queries (:mod:`kr16kin.collision`) map the obstacles into the robot's base frame,
+Collision queries (:mod:`kr16kin.cell.collision`) map the obstacles into the robot's base frame,
 ``T_base_obstacle = inv(mount) @ pose``, where every kr16kin pose lives.
 
 Shapes follow coal's (and URDF's) conventions, centred on their pose's origin: a
@@ -13,7 +13,7 @@ triangle surface: a link entirely inside a closed mesh touches no triangle and i
 reported; ``convex=True`` uses the mesh's convex hull, a solid, instead.
 
 Units: SI (metres, radians) in Python. :meth:`Scene.load` reads a TOML cell file that
-declares its own units (mm and deg, or m and rad): :mod:`kr16kin.cellfile`.
+declares its own units (mm and deg, or m and rad): :mod:`kr16kin.cell.cellfile`.
 
 Magnitudes: every size, radius, length and mesh scale is a finite positive real number (not a
 string, not a bool) of at most :data:`MAX_EXTENT` = 1000 m, and every position (obstacle poses,
@@ -33,8 +33,8 @@ from typing import Any, ClassVar, Iterator, Union
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InputError, check_flag, short_repr
-from .poses import as_pose
+from ..errors import InputError, check_flag, short_repr
+from ..poses import as_pose
 
 __all__ = ["Box", "Sphere", "Cylinder", "Mesh", "Obstacle", "Scene", "MAX_EXTENT"]
 
@@ -199,13 +199,13 @@ class Mesh(_Shape):
         self._init(self.pose, self.name)
 
     def geometry(self) -> Any:
-        """The mesh loaded and validated by :func:`kr16kin.meshes.load`: its convex hull
+        """The mesh loaded and validated by :func:`kr16kin.chain.meshes.load`: its convex hull
         (``convex=True``) or its triangle surface.
 
         Raises:
             InputError: the file is not a valid mesh (named, with the reason).
         """
-        from .meshes import load
+        from ..chain.meshes import load
 
         m = load(self.path, self.scale, what=f"mesh of obstacle {self.name!r}")
         return m.hull if self.convex else m.bvh
@@ -295,11 +295,11 @@ class Scene:
         """This scene with more obstacles."""
         return replace(self, objects=self.objects + tuple(objects))
 
-    # ------------------------------------------------------------------ TOML (kr16kin.cellfile)
+    # ------------------------------------------------------------------ TOML (kr16kin.cell.cellfile)
 
     @classmethod
     def load(cls, path: str | Path) -> Scene:
-        """Read a TOML cell file (format: :mod:`kr16kin.cellfile`, the module docstring).
+        """Read a TOML cell file (format: :mod:`kr16kin.cell.cellfile`, the module docstring).
 
         Raises:
             SceneError: the file cannot be read or parsed, lacks the unit declaration, or

@@ -1,16 +1,16 @@
 """The robot's collision geometry and its self-collision matrix (which link pairs to skip).
 
 Geometry: the URDF's ``<collision>`` elements (boxes, cylinders, spheres, capsules, meshes),
-:meth:`kr16kin.Robot.collision_model`: meshes resolved and validated by :mod:`kr16kin.meshes`
+:meth:`kr16kin.Robot.collision_model`: meshes resolved and validated by :mod:`kr16kin.chain.meshes`
 and checked as their convex hulls (or their surfaces, ``collision_meshes="exact"``), reduced
 like :attr:`kr16kin.Robot.model` when joints off the chain are locked; each geometry object
 is named by its link (its parent frame). Objects attached to the universe (joint 0: the
 fixed base and anything fixed to it) do not move, and are checked against the scene too
-(:mod:`kr16kin.collision`).
+(:mod:`kr16kin.cell.collision`).
 
-Self-collision pairs skipped (:mod:`kr16kin.selfpairs` derives them): a pair of links is exempt
+Self-collision pairs skipped (:mod:`kr16kin.cell.selfpairs` derives them): a pair of links is exempt
 only if it is ``Adjacent`` (on one rigid body, or on two bodies joined by one joint) or
-``Never`` closer than the margin (:data:`kr16kin.selfpairs.MARGIN`, 10 mm) anywhere in the joint
+``Never`` closer than the margin (:data:`kr16kin.cell.selfpairs.MARGIN`, 10 mm) anywhere in the joint
 box: its minimum distance, found by sampling the joints that move the pair (corners and limits
 included) and a local minimisation from the closest samples, stays above the margin. Every other
 pair is checked. Meshes count as their convex hulls (never farther than the mesh). The pairs are
@@ -34,11 +34,11 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import pinocchio as pin
 
-from .errors import CollisionGeometryError, InputError, URDFError
+from ..errors import CollisionGeometryError, InputError, URDFError
 from .selfpairs import MARGIN, link_shapes, pair_clearances
 
 if TYPE_CHECKING:
-    from .robot import Robot
+    from ..robot import Robot
 
 __all__ = ["DisabledPair", "RobotGeometry", "robot_geometry", "use_srdf", "disabled_pairs", "srdf_text",
            "read_srdf", "DEFAULT_SAMPLES", "MARGIN"]
@@ -195,7 +195,7 @@ def disabled_pairs(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 
                    geometry: RobotGeometry | None = None) -> list[DisabledPair]:
     """The self-collision pairs to skip: adjacent, or never closer than ``margin`` [m] (module docstring).
 
-    The search (:func:`kr16kin.selfpairs.pair_clearances`) runs on the URDF's collision geometry,
+    The search (:func:`kr16kin.cell.selfpairs.pair_clearances`) runs on the URDF's collision geometry,
     meshes as their convex hulls; ``samples`` configurations per pair. Deterministic for a given
     robot, ``samples`` and ``seed``.
 

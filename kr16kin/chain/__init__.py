@@ -38,7 +38,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from .errors import URDFError
+from ..errors import URDFError
 
 __all__ = ["Chain", "ChainJoint", "JointTable", "Mimic", "load_chain", "MAX_DEPTH", "PREFERRED_TIPS"]
 

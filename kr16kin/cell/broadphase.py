@@ -14,7 +14,7 @@ Every robot shape and every obstacle gets, once, sets of spheres in its own fram
 * one **bounding sphere** per shape (the broad phase: a pair whose bounding spheres are
   further apart than the clearance is free without looking at its pieces).
 
-Per configuration and checked pair (:mod:`kr16kin.broadphase_kernel`):
+Per configuration and checked pair (:mod:`kr16kin.cell.broadphase_kernel`):
 
 * **free** when the outer spheres of one are further than ``clearance + EPS`` from the
   other (its outer spheres, or, for a box, cylinder or sphere obstacle, its exact signed
@@ -22,7 +22,7 @@ Per configuration and checked pair (:mod:`kr16kin.broadphase_kernel`):
 * **colliding** when an inner sphere of the robot shape reaches within ``clearance - EPS``
   of the obstacle (exact signed distance of a box, cylinder or sphere) or of an inner
   sphere of the other link: then the real shapes do too;
-* **undecided** otherwise: coal decides (:class:`kr16kin.collision.Checker`).
+* **undecided** otherwise: coal decides (:class:`kr16kin.cell.collision.Checker`).
 
 Both verdicts are exact, not approximations (containment is by construction, the
 distances exact); :data:`EPS` (10 um) keeps them clear of coal's GJK tolerance (1e-6).
@@ -252,7 +252,7 @@ class Prefilter:
     def classify(self, Q: NDArray[np.float64]) -> NDArray[np.int8]:
         """``(N,)`` codes of ``(N, dof)`` joint angles (every chain joint, Pinocchio's order): 1 colliding, 0 free, 2 undecided."""
         from .broadphase_kernel import classify
-        from .parallel import run_rows
+        from ..parallel import run_rows
 
         codes = np.empty(len(Q), dtype=np.int8)
         args = (np.ascontiguousarray(Q, dtype=float), *self._args(), codes)

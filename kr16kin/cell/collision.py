@@ -1,10 +1,10 @@
-"""Collision queries: the robot against itself and a :class:`kr16kin.scene.Scene`, through coal.
+"""Collision queries: the robot against itself and a :class:`kr16kin.cell.scene.Scene`, through coal.
 
-What is checked, for a robot (its :class:`kr16kin.selfcollision.RobotGeometry`: the URDF's
+What is checked, for a robot (its :class:`kr16kin.cell.selfcollision.RobotGeometry`: the URDF's
 ``<collision>`` primitives and meshes, a mesh as its convex hull by default) and a scene:
 
 * self-collision: the link pairs the self-collision matrix keeps (adjacent, never and
-  always colliding pairs skipped, :mod:`kr16kin.selfcollision`);
+  always colliding pairs skipped, :mod:`kr16kin.cell.selfcollision`);
 * the scene: every robot geometry against every obstacle, the fixed base (``base_link``)
   included: an obstacle inside or touching the base is reported, e.g. ``("base_link",
   "pillar")``. One exception, the robot's support: an obstacle lying wholly at or below the
@@ -21,7 +21,7 @@ Pairs are named at link level, ``("link_4", "pillar")`` or ``("link_2", "link_4"
 robot link first. Scene pairs are checked before self pairs, so the first reported pair
 names an obstacle whenever one is hit.
 
-How: an exact sphere prefilter and broad phase (:mod:`kr16kin.broadphase`, compiled) settles
+How: an exact sphere prefilter and broad phase (:mod:`kr16kin.cell.broadphase`, compiled) settles
 every pair that is surely free (bounding spheres, then outer spheres, apart by more than the
 clearance) or surely colliding (an inner sphere within the clearance); coal's narrow phase
 (``coal.collide`` with ``security_margin = clearance``, GJK/EPA or the analytic routines,
@@ -44,14 +44,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .broadphase import Prefilter, shape_spheres
-from .errors import InputError, check_flag
-from .joints import check_q
+from ..errors import InputError, check_flag
+from ..joints import check_q
 from .scene import Scene
 from .selfcollision import RobotGeometry, robot_geometry
 
 if TYPE_CHECKING:
-    from .ik.result import IKResult
-    from .robot import Robot
+    from ..ik.result import IKResult
+    from ..robot import Robot
 
 __all__ = ["Checker", "Clearance", "checker", "in_collision", "collisions", "first_collision", "distance",
            "flag_ik", "collision_objective", "first_collision_along", "TrajectoryCollision", "pair_label",
@@ -118,7 +118,7 @@ def _z_range(geom: Any, T: NDArray[np.float64]) -> tuple[float, float]:
 
 
 #: id(coal shape) -> (shape, its sphere sets): a mesh's hull is shared by every robot loading the
-#: file (kr16kin.meshes caches it), so its spheres are computed once per process.
+#: file (kr16kin.chain.meshes caches it), so its spheres are computed once per process.
 _SPHERES: dict[int, tuple[Any, Any]] = {}
 _SPHERES_LOCK = threading.Lock()
 
@@ -380,7 +380,7 @@ def checker(robot: Robot, scene: Scene | None = None, clearance: float = 0.0) ->
             :data:`MAX_EXTENT`.
     """
     if scene is not None and not isinstance(scene, Scene):
-        raise InputError(f"scene must be a kr16kin.scene.Scene or None, got {type(scene).__name__}")
+        raise InputError(f"scene must be a kr16kin.cell.scene.Scene or None, got {type(scene).__name__}")
     m = _clearance(clearance)
     cache: dict[tuple[int, float], tuple[Any, Checker]] = robot.collision_checkers
     key = (id(scene), m)
