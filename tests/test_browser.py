@@ -360,3 +360,91 @@ def test_mesh_robot_branches_take_their_colours(browser, tmp_path):
     shot = render(browser, save_branches_html(robot, result, tmp_path / "branches.html"))
     for k in sorted({b.index for b in result.branches}):
         assert shot.hue_mask(branch_rgb(k)).sum() > 1000, k
+
+
+# ---------------------------------------------------------------- a planned move, animated (kr16kin plan --html)
+
+PILLAR_TOML = """name = "pillar"
+[units]
+length = "mm"
+angle = "deg"
+[[obstacle]]
+name = "pillar"
+type = "box"
+size = [200, 200, 2400]
+xyz = [1000, 0, 1200]
+"""
+
+_PLACEMENTS = """names => {
+  viewer.scene.updateMatrixWorld(true);
+  const root = viewer.scene_tree.find(["meshcat", "robots", "robot"]).object.matrixWorld;
+  const inv = root.clone();
+  if (inv.invert) inv.invert(); else inv.getInverse(root);
+  const out = {};
+  for (const n of names) {
+    const m = viewer.scene_tree.find(["meshcat", "robots", "robot", "visuals", n]).object.matrixWorld;
+    out[n] = inv.clone().multiply(m).elements;
+  }
+  return out;
+}"""
+
+
+def _placements(browser, html: Path, t: float, names: list[str]) -> dict[str, np.ndarray]:
+    """Each visual node's 4x4 placement in the robot's frame, as the browser shows it at animation time ``t``."""
+    page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
+    try:
+        page.goto(html.resolve().as_uri() + f"#t={t!r}")
+        page.wait_for_function("window.kr16kin_ready === true", timeout=30_000)
+        got = page.evaluate(_PLACEMENTS, names)
+    finally:
+        page.close()
+    return {n: np.array(v, dtype=float).reshape(4, 4).T for n, v in got.items()}  # three.js: column-major
+
+
+def _fk_placements(robot, q: np.ndarray) -> dict[str, np.ndarray]:
+    """Pinocchio's FK placement of every visual geometry at ``q``."""
+    import pinocchio as pin
+
+    geom = robot.visual_model()
+    data, gdata = robot.model.createData(), geom.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, geom, gdata)
+    return {g.name: gdata.oMg[k].homogeneous for k, g in enumerate(geom.geometryObjects)}
+
+
+def test_plan_page_plays_the_move_as_fk_says(browser, kr16, tmp_path, capsys):
+    """``kr16kin plan --html``: at each waypoint's arrival time (from the CSV) the browser places every link
+    where Pinocchio's FK puts it at that waypoint; between two waypoints, on the straight joint segment
+    joining them; the links move between times; the tool path is drawn in its colour."""
+    import csv
+
+    from kr16kin.cli import main
+    from kr16kin.viz.viewer import PLAN_COLOUR
+
+    cell, out, html = tmp_path / "cell.toml", tmp_path / "path.csv", tmp_path / "plan.html"
+    cell.write_text(PILLAR_TOML)
+    code = main(["plan", "--cell", str(cell), "--start", "-45", "-60", "60", "0", "60", "0", "--goal", "45", "-60",
+                 "60", "0", "60", "0", "--out", str(out), "--html", str(html), "--time-limit", "10"])
+    assert code == 0, capsys.readouterr().err
+    rows = list(csv.DictReader(out.open()))
+    P = np.radians([[float(r[f"a{j}_deg"]) for j in range(1, 7)] for r in rows])
+    t = np.array([float(r["t_s"]) for r in rows])
+    assert len(P) >= 3  # the straight line hits the pillar: at least one waypoint between
+    names = [g.name for g in kr16.visual_model().geometryObjects]
+    shown = [_placements(browser, html, float(tk), names) for tk in t]
+    for q, got in zip(P, shown):
+        want = _fk_placements(kr16, q)
+        for n in names:
+            np.testing.assert_allclose(got[n], want[n], atol=2e-5, err_msg=n)  # float32 in the page
+    moved = max(np.abs(shown[0][n][:3, 3] - shown[-1][n][:3, 3]).max() for n in names)
+    assert moved > 0.3  # [m]: the arm swings round the pillar
+    # halfway in time along the first segment: a configuration on the segment, strictly inside it
+    mid = _placements(browser, html, float(0.5 * (t[0] + t[1])), names)
+    s = np.linspace(0, 1, 2001)
+    err = [max(np.abs(mid[n][:3, 3] - f[n][:3, 3]).max() for n in names)
+           for f in (_fk_placements(kr16, P[0] + x * (P[1] - P[0])) for x in s)]
+    k = int(np.argmin(err))
+    assert err[k] < 2e-3 and 0.05 < s[k] < 0.95, (err[k], s[k])
+    shot = render(browser, html, t=float(t[1]))
+    assert shot.hue_mask(_hex01(PLAN_COLOUR), tol_deg=10).sum() > 100  # the tool path, drawn
+    assert f"tool path ({len(P)} waypoints)" in shot.text and "no collision in pillar" in shot.text

@@ -1,7 +1,7 @@
 """``kr16kin plan``: a collision-free joint path around a cell, timed, as CSV (and a KRL program).
 
 ``kr16kin plan --cell CELL.toml --start A1..A6 (--goal A1..A6 | --goal-pose X Y Z A B C [--s S] [--t T])
---out path.csv [--krl prog.src] [--clearance MM] [--time-limit S] [--seed N] [--planner NAME]``
+--out path.csv [--krl prog.src] [--html page.html] [--clearance MM] [--time-limit S] [--seed N] [--planner NAME]``
 
 Degrees and millimetres: ``--start``/``--goal`` in degrees, ``--goal-pose`` KUKA XYZABC (mm, deg) of the
 TCP in the robot's base frame; every free in-limit IK solution of it is a goal (``--s``/``--t``: only the
@@ -11,7 +11,8 @@ The path (:func:`kr16kin.plan.plan`) is timed segment by segment, each straight 
 to rest under the velocity, acceleration and torque limits with the payload (TOPP-RA,
 :func:`kr16kin.motion.timing.time_optimal`): the timed motion stays on the checked segments. The CSV
 holds one row per waypoint (``a1_deg .. a6_deg`` and the arrival time ``t_s``); ``--krl`` writes the
-waypoints as ``PTP`` moves with exact stops (:func:`kr16kin.export.krl.build_program`, ``motion="ptp"``).
+waypoints as ``PTP`` moves with exact stops (:func:`kr16kin.export.krl.build_program`, ``motion="ptp"``);
+``--html`` the timed move animated in the cell, the tool's path drawn (:meth:`kr16kin.viz.Viewer.show_plan`).
 
 Exit 0 with the path; exit 1 (no output file) with a one-line reason when there is none.
 """
@@ -46,6 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--t", type=int, metavar="T", help="with --goal-pose: only solutions of KUKA Turn T (0..63)")
     p.add_argument("--out", required=True, metavar="PATH.csv", help="the path: one row per waypoint")
     p.add_argument("--krl", metavar="PROG.src", help="also write a KRL program (.src and .dat)")
+    p.add_argument("--html", metavar="FILE", help="also write the move animated in the cell (one self-contained "
+                                                   "HTML page, as kr16kin view)")
     p.add_argument("--clearance", type=millimetres, default=0.0, metavar="MM", help="clearance [mm] (default 0)")
     p.add_argument("--time-limit", type=float, default=1.0, metavar="S", help="planning time limit [s] (default 1)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
@@ -83,21 +86,18 @@ def _goal(robot: Any, args: argparse.Namespace) -> Any:
     return keep
 
 
-def _timing(robot: Any, P: np.ndarray, payload_kg: float) -> tuple[np.ndarray | None, str]:
-    """Arrival time [s] at each waypoint, each segment timed from rest to rest, and a summary line."""
+def _timing(robot: Any, P: np.ndarray, payload_kg: float) -> tuple[Any, str]:
+    """The path timed segment by segment from rest to rest (None if it cannot be), and a summary line."""
     from ..dynamics import RATED_PAYLOAD, Payload
-    from ..motion.timing import time_optimal
+    from ..motion.segments import time_segments
 
     k = payload_kg / RATED_PAYLOAD.mass
     payload = Payload(payload_kg, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * max(k, 0.0))
-    t = [0.0]
     try:
-        for a, b in zip(P[:-1], P[1:]):
-            t.append(t[-1] + time_optimal(robot, np.array([a, b]), payload=payload).duration)
+        timed = time_segments(robot, P, payload=payload)
     except InfeasibleTimingError as exc:
         return None, f"no timing within the torque limits: {exc}"
-    return np.array(t), (f"time-optimal, stopping at each waypoint: {t[-1]:.3f} s (payload {payload_kg:g} kg, "
-                         "velocity, acceleration and torque limits)")
+    return timed, timed.summary()
 
 
 def plan_command(args: argparse.Namespace) -> int:
@@ -113,11 +113,13 @@ def plan_command(args: argparse.Namespace) -> int:
         if args.krl:
             src = Path(args.krl) if Path(args.krl).suffix else Path(args.krl).with_suffix(".src")
             krl = (out.file(src, "--krl"), out.file(src.with_suffix(".dat"), "--krl"), src.stem)
+        page = out.file(args.html, "--html") if args.html else None
         res = robot.plan(start, goal, scene=scene, time_limit=args.time_limit, clearance=args.clearance * 1e-3,
                          seed=args.seed, planner=args.planner, verbose=args.verbose)
         if not res.ok:
             raise NoResult(res.reason)
-        t, timing = _timing(robot, res.path, args.payload_kg)
+        timed, timing = _timing(robot, res.path, args.payload_kg)
+        t = timed.t_knots if timed is not None else None
         with open(csv_file.tmp, "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(["waypoint"] + [f"a{j}_deg" for j in range(1, 7)] + ["t_s"])
@@ -132,6 +134,13 @@ def plan_command(args: argparse.Namespace) -> int:
             src_bytes, dat_bytes = prog.encoded()  # as the controller stores them: CRLF, Windows-1252
             krl[0].tmp.write_bytes(src_bytes)
             krl[1].tmp.write_bytes(dat_bytes)
+        if page is not None:
+            from ..viz import Viewer
+
+            with Viewer(robot, scene=scene) as v:
+                v.show_plan(timed if timed is not None else res, label=f"kr16kin plan in {scene.name or args.cell}: "
+                            + (timing if timed is not None else "untimed, each segment at the velocity limits"))
+                v.save_html(page.tmp)
         branch = f"; goal branch {res.goal_branch}" if res.goal_branch is not None else ""
         print(f"{len(res.path)} waypoints, {res.length:.3f} rad in joint space, planned in {res.planning_time:.3f} s "
               f"({res.planner}{branch})")

@@ -15,7 +15,9 @@ import html
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["BRANCH_HUES_DEG", "branch_rgb", "branch_hex", "camera_for", "fit_camera", "grid_offsets", "legend_html",
+from ..joints import wrap
+
+__all__ = ["BRANCH_HUES_DEG", "branch_rgb", "branch_hex", "camera_for", "fit_camera", "grid_offsets", "legend_html", "posture_groups",
            "BACKGROUND_TOP", "BACKGROUND_BOTTOM", "VFOV_DEG", "GRID_VIEW", "TRACK_VIEW", "TARGET_VIEW"]
 
 #: Hue [deg] of branch index 0..7.
@@ -112,3 +114,17 @@ def fit_camera(points: ArrayLike, direction: ArrayLike, *, vfov_deg: float = VFO
         lo, hi = (lo, mid) if fits(mid) else (mid, hi)
     shift = -lift * hi * ty * u
     return centre + shift, centre + hi * d + shift
+
+
+def posture_groups(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
+    """Indices of ``Q`` grouped by configuration modulo 2 pi (the same posture, other A4/A6 windings).
+
+    Groups keep the order of their first member; within a group the members with ``ok``
+    (within limits) come first, then the smallest ``|q|``.
+    """
+    keys = np.round(wrap(Q), 7)
+    groups: dict[bytes, list[int]] = {}
+    for i, k in enumerate(keys):
+        groups.setdefault(np.where(np.abs(k - np.pi) < 1e-7, -np.pi, k).tobytes(), []).append(i)
+    ok = np.asarray(ok, dtype=bool)
+    return [sorted(g, key=lambda i: (not ok[i], float(np.abs(Q[i]).sum()), i)) for g in groups.values()]

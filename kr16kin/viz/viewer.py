@@ -21,6 +21,8 @@ Controls", ``meshcat/robots/<name>/collisions``, "visible").
   posture and drawn once (their T values listed), unless ``all_windings=True``.
 * :meth:`Viewer.play` animates the robot along a trajectory (``t`` [s], ``q`` [rad]); the
   desired path is drawn as a line (and a thin tube), accuracy points as spheres.
+* :meth:`Viewer.show_plan` animates a planned move (:func:`kr16kin.plan.plan`, timed or not) in the
+  cell, the tool's path drawn as a line (:mod:`kr16kin.viz.animation`).
 * :meth:`Viewer.save_html` writes one self-contained page (works from ``file://``; the
   animation time can be given at export or in the URL, ``page.html#t=1.5``).
 
@@ -42,19 +44,19 @@ import meshcat
 import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
-import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
-from ..joints import wrap
 from ..poses import to_kuka
 from ..robot import Robot
 from .obstacles import COLLISION_RGB, NEAR, colliding_links, draw_scene, near_obstacles
 from .scene import SceneRecorder
 from .server import MeshcatServer
 from .style import (BACKGROUND_BOTTOM, BACKGROUND_TOP, GRID_VIEW, TARGET_VIEW, TRACK_VIEW, branch_hex, branch_rgb,
-                    camera_for, fit_camera, grid_offsets, legend_html)
+                    camera_for, fit_camera, grid_offsets, legend_html, posture_groups)
+from .animation import animate, polyline
+from .hulls import HULL_RGBA, collision_hulls
 from .trajectory import as_path_points, as_trajectory, sample_frames
 
 __all__ = ["Viewer", "Layout"]
@@ -64,52 +66,9 @@ Layout = Literal["grid", "overlay"]
 BRANCH_OPACITY = 0.55
 COLLISION_HEX = "#73000d"  # kr16kin.viz.obstacles.COLLISION_RGB
 TARGET_AXIS_M = 0.18  # length of the drawn target axes [m]
-HULL_RGBA = (0.1, 0.75, 0.3, 0.45)  # the collision geometry (convex hulls), when shown
 PATH_COLOUR = 0x1060D0  # the desired path (tube) of a track view
 POINT_COLOUR = 0x18A050  # the accuracy points (spheres) of a track view
-
-
-def _windings(Q: NDArray[np.float64], ok: ArrayLike) -> list[list[int]]:
-    """Indices of ``Q`` grouped by configuration modulo 2 pi (the same posture, other A4/A6 windings).
-
-    Groups keep the order of their first member; within a group the members with ``ok``
-    (within limits) come first, then the smallest ``|q|``.
-    """
-    keys = np.round(wrap(Q), 7)
-    groups: dict[bytes, list[int]] = {}
-    for i, k in enumerate(keys):
-        groups.setdefault(np.where(np.abs(k - np.pi) < 1e-7, -np.pi, k).tobytes(), []).append(i)
-    ok = np.asarray(ok, dtype=bool)
-    return [sorted(g, key=lambda i: (not ok[i], float(np.abs(Q[i]).sum()), i)) for g in groups.values()]
-
-
-def _collision_hulls(robot: Robot, *, required: bool) -> pin.GeometryModel | None:
-    """The robot's collision model for drawing, each mesh replaced by its convex hull (what the checks use).
-
-    ``None`` when the robot has no collision geometry or it cannot be loaded, unless ``required``.
-
-    Raises:
-        URDFError: ``required`` and a collision mesh cannot be loaded.
-        CollisionGeometryError: ``required`` and the URDF has no ``<collision>`` elements.
-    """
-    from ..errors import CollisionGeometryError, URDFError
-
-    try:
-        geom = robot.collision_model()
-    except URDFError:
-        if required:
-            raise
-        return None
-    if geom.ngeoms == 0:
-        if required:
-            raise CollisionGeometryError(robot.name, "show_collision=True, but the URDF has no <collision> elements")
-        return None
-    for o in geom.geometryObjects:
-        if isinstance(o.geometry, coal.BVHModelBase):
-            o.geometry.buildConvexHull(True, "Qt")
-            o.geometry = o.geometry.convex
-            o.meshPath = ""  # drawn from the hull, not from the file
-    return geom
+PLAN_COLOUR = 0xC02890  # the tool path and waypoints of a planned move
 
 
 class Viewer:
@@ -139,7 +98,7 @@ class Viewer:
 
         self.robot = robot
         self.show_collision = check_flag(show_collision, "show_collision")
-        self._hulls = _collision_hulls(robot, required=self.show_collision)
+        self._hulls = collision_hulls(robot, required=self.show_collision)
         self.scene = scene
         self.server = MeshcatServer().start() if server else None
         self._recorder = SceneRecorder(forward_to=self.server)
@@ -323,7 +282,7 @@ class Viewer:
 
             collisions = flag_ik(self.robot, ik_result, self.scene).collisions
         collisions = collisions if collisions is not None else (None,) * len(Q)
-        groups = [[i] for i in range(len(Q))] if all_windings else _windings(Q, within)
+        groups = [[i] for i in range(len(Q))] if all_windings else posture_groups(Q, within)
         n = len(groups)
         offsets = grid_offsets(n, self._size) if layout == "grid" and n > 1 else np.zeros((max(n, 1), 3))
         # frame every drawn robot and target frame
@@ -392,41 +351,13 @@ class Viewer:
         pts = as_path_points(points, "points")
         if initial_time is not None and not t[0] <= float(initial_time) <= t[-1]:
             raise InputError(f"initial_time = {initial_time} s is outside the trajectory [{t[0]:g}, {t[-1]:g}] s")
-        idx = sample_frames(len(t), max_frames)
         seen = [self._arm_points(Q[sample_frames(len(t), 12)])]
         seen += [self._world(x) for x in (path, pts) if x is not None]
-        self._clear_framing(np.vstack(seen), TRACK_VIEW, fill=(0.8, 0.8), lift=0.12)
-        viz = self._robot("robot")
-        viz.display(Q[0])
-        self._draw_scene()
-        hit = None
-        if self.scene is not None:  # the first colliding sample, as a red-linked ghost
-            from ..collision import first_collision_along
-
-            hit = first_collision_along(self.robot, t, Q, self.scene)
-            if hit is not None:
-                self._robot("first_collision", (0.85, 0.85, 0.85, 0.5), highlight=colliding_links(
-                    [hit.pair], self._links)).display(Q[hit.index])
+        hit = self._animated(t, Q, np.vstack(seen), max_frames, loop)
         if path is not None:
             self._polyline("desired_path", path, PATH_COLOUR)
         if pts is not None:
-            r = 0.0075 * max(self._size, 0.3) / 1.5
-            for i, p in enumerate(pts):
-                node = self.vis[f"points/p{i}"]
-                node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=POINT_COLOUR))
-                node.set_transform(self._T_world_base @ tf.translation_matrix(p))
-        anim = meshcat.animation.Animation(default_framerate=30)
-        kinds = [(viz.visual_model, viz.visual_data, pin.GeometryType.VISUAL)]
-        if viz.collision_model is not None:
-            kinds.append((viz.collision_model, viz.collision_data, pin.GeometryType.COLLISION))
-        for i in idx:
-            pin.forwardKinematics(self.robot.model, viz.data, Q[i])
-            with anim.at_frame(self.vis, float((t[i] - t[0]) * 30.0)) as frame:
-                for geom, gdata, kind in kinds:
-                    pin.updateGeometryPlacements(self.robot.model, viz.data, geom, gdata)
-                    for k, g in enumerate(geom.geometryObjects):
-                        frame[viz.getViewerNodeName(g, kind)].set_transform(gdata.oMg[k].homogeneous)
-        self.vis.set_animation(anim, play=False, repetitions=10**6 if loop else 1)  # three.js: 0 also plays once
+            self._spheres("points", pts, POINT_COLOUR)
         self._initial_time = None if initial_time is None else float(initial_time) - float(t[0])
         self._title = f"{self.robot.name}: trajectory of {len(t)} samples over {t[-1] - t[0]:.3g} s"
         # The legend lists what the scene draws, nothing else (a TCP trace would lie under the
@@ -441,6 +372,46 @@ class Viewer:
         self.legend_rows = rows
         self._overlay = legend_html(self._title, rows)
 
+    def show_plan(self, plan: Any, *, times: ArrayLike | None = None, scene: Any = None, label: str = "",
+                  initial_time: float | None = None, max_frames: int = 400, loop: bool = True) -> None:
+        """Animate the robot along a planned path in the cell, the tool's path drawn as a line.
+
+        The arm moves along the plan's straight joint segments (:func:`kr16kin.viz.animation.plan_motion`);
+        the TCP's path (FK of every sample) is drawn as a line, its waypoints as spheres; the legend says
+        the waypoints, the duration and, with a scene, the first colliding sample or that none collides.
+
+        Args:
+            plan: a :class:`kr16kin.plan.PlanResult`, its ``(N, 6)`` waypoints [rad], or a timed
+                :class:`kr16kin.motion.segments.SegmentedTrajectory` (``robot.plan`` then ``time_segments``).
+            times: ``(N,)`` arrival times [s] at the waypoints (default: every segment at the joint
+                velocity limits); not with a timed trajectory.
+            scene: the cell (default: the viewer's ``scene``); it becomes the viewer's scene.
+            label, initial_time, max_frames, loop: as for :meth:`play`.
+
+        Raises:
+            InputError: a plan that is not ok (with its reason), malformed waypoints or times,
+                ``initial_time`` out of range.
+        """
+        from .animation import plan_motion
+
+        m = plan_motion(self.robot, plan, times, max_frames)
+        if initial_time is not None and not 0.0 <= float(initial_time) <= m.t[-1]:
+            raise InputError(f"initial_time = {initial_time} s is outside the plan [0, {m.t[-1]:g}] s")
+        self.scene = self.scene if scene is None else scene
+        tcp = self.robot.fk_batch(m.q)[:, :3, 3]
+        seen = np.vstack([self._arm_points(m.q[sample_frames(len(m.t), 12)]), self._world(tcp)])
+        hit = self._animated(m.t, m.q, seen, max_frames + len(m.t_knots), loop)
+        self._polyline("tool_path", tcp, PLAN_COLOUR)
+        self._spheres("waypoints", self.robot.fk_batch(m.waypoints)[:, :3, 3], PLAN_COLOUR)
+        self._initial_time = None if initial_time is None else float(initial_time)
+        how = "timed" if m.timed or times is not None else "at the joint velocity limits"
+        self._title = f"{self.robot.name}: planned move, {len(m.waypoints)} waypoints, {m.t[-1]:.3g} s ({how})"
+        rows = ([("", label)] if label else []) + [(f"#{PLAN_COLOUR:06x}", f"tool path ({len(m.waypoints)} waypoints)")]
+        if self.scene is not None:
+            rows.append((COLLISION_HEX, str(hit)) if hit else ("", f"no collision in {self.scene.name} ({len(m.t)} samples)"))
+        self.legend_rows = rows
+        self._overlay = legend_html(self._title, rows)
+
     @property
     def _links(self) -> set[str]:
         return {f.name for f in self.robot.model.frames}
@@ -451,25 +422,35 @@ class Viewer:
             draw_scene(self.vis, scene or self.scene, self._T_world_base, prefix=node, offset=offset)
 
     def _polyline(self, name: str, path: NDArray[np.float64], colour: int) -> None:
-        """A path as a 1-px line plus a thin tube of cylinders (at most 200 segments)."""
-        world = (self._T_world_base[:3, :3] @ path.T).T + self._T_world_base[:3, 3]
-        self.vis[name]["line"].set_object(mg.Line(mg.PointsGeometry(world.T.astype(np.float32)),
-                                                  mg.LineBasicMaterial(color=colour)))
-        keep = world[sample_frames(len(world), 201)]
-        r = 0.0045 * max(self._size, 0.3) / 1.5
-        for i, (a, b) in enumerate(zip(keep[:-1], keep[1:])):
-            d = b - a
-            n = float(np.linalg.norm(d))
-            if n < 1e-9:
-                continue
-            y = np.array([0.0, 1.0, 0.0])
-            axis = np.cross(y, d / n)
-            s = float(np.linalg.norm(axis))
-            ang = float(np.arctan2(s, y @ (d / n)))
-            R = tf.rotation_matrix(ang, axis / s) if s > 1e-9 else (np.eye(4) if d[1] > 0 else tf.rotation_matrix(np.pi, [1, 0, 0]))
-            node = self.vis[name][f"seg{i}"]
-            node.set_object(mg.Cylinder(n, r), mg.MeshLambertMaterial(color=colour))
-            node.set_transform(tf.translation_matrix((a + b) / 2) @ R)
+        """A base-frame path as a 1-px line plus a thin tube (:func:`kr16kin.viz.animation.polyline`)."""
+        polyline(self.vis[name], self._world(path), colour, 0.0045 * max(self._size, 0.3) / 1.5)
+
+    def _spheres(self, name: str, P: NDArray[np.float64], colour: int) -> None:
+        """Small spheres at the base-frame points ``P``."""
+        r = 0.0075 * max(self._size, 0.3) / 1.5
+        for i, p in enumerate(P):
+            node = self.vis[f"{name}/p{i}"]
+            node.set_object(mg.Sphere(r), mg.MeshLambertMaterial(color=colour))
+            node.set_transform(self._T_world_base @ tf.translation_matrix(p))
+
+    def _animated(self, t: NDArray[np.float64], Q: NDArray[np.float64], seen: NDArray[np.float64],
+                  max_frames: int, loop: bool) -> Any:
+        """The scene framed on ``seen`` (world points), the robot animated along ``(t, Q)`` and, with a
+        scene, its first colliding sample as a red-linked ghost (returned, or None)."""
+        self._clear_framing(seen, TRACK_VIEW, fill=(0.8, 0.8), lift=0.12)
+        viz = self._robot("robot")
+        viz.display(Q[0])
+        self._draw_scene()
+        hit = None
+        if self.scene is not None:
+            from ..collision import first_collision_along
+
+            hit = first_collision_along(self.robot, t, Q, self.scene)
+            if hit is not None:
+                self._robot("first_collision", (0.85, 0.85, 0.85, 0.5), highlight=colliding_links(
+                    [hit.pair], self._links)).display(Q[hit.index])
+        animate(self.vis, viz, t, Q, sample_frames(len(t), max_frames), loop=loop)
+        return hit
 
     # ---------------------------------------------------------------- export, lifetime
 
