@@ -19,7 +19,10 @@ KR 16-2, tool tilted 40 deg from straight down, well inside the workspace):
    and with the payload's mass 10 % off in the controller;
 7. the deviation for 5, 11, 21, 41, 81 accuracy points per method (reference branch);
 8. unless ``timing=False``, per complete branch the cycle time with the paper's velocity scaling and
-   time-optimal under torque limits, and a KRL program (:mod:`kr16kin.study.timing`).
+   time-optimal under torque limits, and a KRL program (:mod:`kr16kin.study.timing`);
+9. unless ``moves=False``, the moves from HOME to the path's start and from its end back to HOME,
+   planned around the cell (OMPL, fixed seed), timed and written as KRL ``PTP`` programs, for the
+   complete branch free in the cell nearest HOME (:mod:`kr16kin.study.moves`).
 
 The study itself is the paper's: the free arm, every branch. With a ``scene`` (by default the
 demo cell, :func:`kr16kin.study.cell.demo_cell`: a table under the paths, a pillar beside the
@@ -118,6 +121,7 @@ class PathRun:
     timings: dict[str, float] = field(default_factory=dict)
     timing: Any = None  # kr16kin.study.timing.PathTiming: cycle times, time-optimal torques, KRL programs
     cell: CellVerdicts | None = None  # what every branch meets in the scene (None: no scene)
+    moves: Any = None  # kr16kin.study.moves.PathMoves: planned moves home -> path start, path end -> home
 
 
 @dataclass
@@ -187,8 +191,9 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
              method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, sim_dt: float = 2e-3,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
-             timing: bool = True, scene: Scene | None = None, clearance: float = DEMO_CLEARANCE) -> PathRun:
-    """Steps 1-7 of the module docstring for one path (checked against ``scene`` with ``clearance`` [m] if given)."""
+             timing: bool = True, scene: Scene | None = None, clearance: float = DEMO_CLEARANCE,
+             moves: bool = True) -> PathRun:
+    """Steps 1-9 of the module docstring for one path (checked against ``scene`` with ``clearance`` [m] if given)."""
     timings: dict[str, float] = {}
     t = time.perf_counter()
     progress(f"[{name}] {points} accuracy points, {path.length * 1000:.0f} mm; analytic IK, all branches")
@@ -258,6 +263,12 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
         pr.timing = time_path(robot, name, path, an, payload=payload, samples=samples, progress=progress,
                               scene=scene, blocked=cell.blocked() if cell is not None else None)
         timings["timing_programs_s"] = pr.timing.time_s
+    if moves:
+        from .moves import plan_moves
+
+        pr.moves = plan_moves(robot, pr, HOME, scene=scene, clearance=clearance, payload=payload, samples=samples,
+                              progress=progress)
+        timings["planned_moves_s"] = pr.moves.time_s
     if do_simulate and rb is not None and runs[rb].run is not None:
         t = time.perf_counter()
         progress(f"[{name}] forward simulation (ABA, computed torque) of {an.branches[rb].name}")
@@ -281,7 +292,8 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
              method: str = "quintic", payload: Payload | None = RATED_PAYLOAD, speed: float = DEFAULT_SPEED,
              counts: Sequence[int] = COUNTS, do_simulate: bool = True, paths: dict[str, CartesianPath] | None = None,
              bees_options: dict[str, Any] | None = None, progress: Callable[[str], None] = print,
-             timing: bool = True, scene: Scene | None | str = "demo", clearance: float = DEMO_CLEARANCE) -> DemoRun:
+             timing: bool = True, scene: Scene | None | str = "demo", clearance: float = DEMO_CLEARANCE,
+             moves: bool = True) -> DemoRun:
     """Run the demo on ``robot`` (default: the bundled KR 16-2) and return everything it computed.
 
     ``scene``: the cell collisions are checked against; ``"demo"`` (default) the demo cell on the
@@ -324,7 +336,7 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
     out = {name: run_path(robot, name, p, points=points, bees=bees, samples=samples, method=method,
                           payload=payload, speed=speed, counts=counts, do_simulate=do_simulate,
                           bees_options=bees_options, progress=progress, timing=timing, scene=scene,
-                          clearance=clearance)
+                          clearance=clearance, moves=moves)
            for name, p in paths.items()}
     return DemoRun(robot, out, method, points, samples, payload, speed, time.perf_counter() - t0,
                    bees_run=bool(bees), bees_message=bees_msg, scene=scene, warmup_s=warmup_s,

@@ -21,6 +21,9 @@ Per path (``line``, ``arc``):
   in the cell, styled and labelled from the path's :class:`kr16kin.study.cell.CellVerdicts`,
   :func:`kr16kin.viz.cell_figure.fig_cell`, written by :mod:`kr16kin.viz.demo_figures`) and
   ``<path>_cell_legend.json`` (that figure's legend as drawn: label, line style, colour per entry);
+* with planned moves (:mod:`kr16kin.study.moves`): ``<path>_moves.csv`` (per move ``approach``/``retreat``
+  its samples, each move's time from 0: ``t_s``, ``q``, ``qd``, ``qdd``, the TCP ``x_m, y_m, z_m``) and the
+  KRL modules ``<path>_approach.src/.dat``, ``<path>_retreat.src/.dat`` (``PTP`` to E6AXIS waypoints);
 * whatever the ``path_writers`` given to :func:`write_outputs` add (the command line adds the
   cycle times and KRL programs of :func:`kr16kin.cli.program.write_demo_outputs`).
 
@@ -154,6 +157,26 @@ def _write_path(run: DemoRun, pr: PathRun, out: Path) -> list[Path]:
     p = out / f"{pr.name}_path.json"
     p.write_text(json.dumps(path_to_dict(pr.path), indent=1))
     files.append(p)
+    if pr.moves is not None:
+        files += _write_moves(run, pr, out)
+    return files
+
+
+def _write_moves(run: DemoRun, pr: PathRun, out: Path) -> list[Path]:
+    """``<path>_moves.csv`` (every timed move's samples) and each move's KRL module."""
+    done = [m for m in pr.moves.moves if m.samples is not None]
+    if not done:
+        return []
+    rows = []
+    for m in done:
+        s = m.samples
+        tcp = run.robot.fk_batch(s.q)[:, :3, 3]
+        rows += [[m.name, *r] for r in np.column_stack([s.t, s.q, s.qd, s.qdd, tcp]).tolist()]
+    files = [_csv(out / f"{pr.name}_moves.csv", ["move", "t_s"] + [f"q_{j}_rad" for j in J] + [f"qd_{j}_rad_s" for j in J]
+                  + [f"qdd_{j}_rad_s2" for j in J] + ["x_m", "y_m", "z_m"], rows)]
+    for m in done:
+        if m.program is not None:
+            files += list(m.program.write(out / f"{m.program.name}.src"))
     return files
 
 

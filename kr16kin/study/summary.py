@@ -3,8 +3,9 @@
 ``summary.json`` is a JSON document like every other the command line writes: a top-level
 ``"format": "kr16kin.demo-summary"`` and ``"format_version"``, units in the keys (``_m``,
 ``_rad``, ``_s``, ``_Nm``, ...; counts and indices bare), the branches that have no
-trajectory listed with their reason (``paths.<path>.absent_branches``), and the files
-written (``files``).
+trajectory listed with their reason (``paths.<path>.absent_branches``), the planned moves
+(``paths.<path>.moves``: branch, per move its waypoints, timing and program, or why not), and the
+files written (``files``).
 """
 
 from __future__ import annotations
@@ -98,6 +99,7 @@ def summary_dict(run: DemoRun) -> dict[str, Any]:
                           "saturated": sim.saturated}
         p["convergence"] = pr.convergence
         p["timing"] = pr.timing.to_dict() if pr.timing is not None else None
+        p["moves"] = pr.moves.to_dict() if pr.moves is not None else None
         d["paths"][pr.name] = p
     return d
 
@@ -153,5 +155,7 @@ def print_summary(run: DemoRun, file: Any = None,
         for section in path_sections:
             section(pr, f)
         for line in scene_lines(run, pr):
+            print(line, file=f)
+        for line in pr.moves.lines() if pr.moves is not None else ():
             print(line, file=f)
         print("timings: " + ", ".join(f"{k[:-2]} {v:.2f} s" for k, v in pr.timings.items()), file=f)

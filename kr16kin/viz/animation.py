@@ -5,7 +5,8 @@
 * :func:`polyline`: a path of world points as a 1-px line plus a thin tube of cylinders.
 * :func:`plan_motion`: the configurations to animate along a planned path
   (:class:`kr16kin.plan.PlanResult`, its ``(N, 6)`` waypoints, or a timed
-  :class:`kr16kin.motion.segments.SegmentedTrajectory`) and when the arm is at each waypoint.
+  :class:`kr16kin.motion.segments.SegmentedTrajectory`, or samples ``t``, ``q`` of any timed motion)
+  and when the arm is at each waypoint.
   Waypoints are joined by straight joint segments (the segments the planner checked): given
   arrival ``times``, each segment is run at constant joint speed; without them, at the speed of
   the joint that needs longest at its velocity limit. A timed trajectory keeps its own time law.
@@ -70,7 +71,8 @@ def polyline(node: Any, world: NDArray[np.float64], colour: int, radius: float) 
 @dataclass(frozen=True)
 class PlanMotion:
     """A plan to animate: samples ``t`` ``(M,)`` [s], ``q`` ``(M, 6)`` [rad]; ``waypoints`` ``(N, 6)`` and
-    ``t_knots`` ``(N,)`` when the arm is at each; ``timed``: the time law came with the plan."""
+    ``t_knots`` ``(N,)`` when the arm is at each (none for plain samples); ``timed``: the time law came
+    with the plan."""
 
     t: NDArray[np.float64]
     q: NDArray[np.float64]
@@ -91,6 +93,11 @@ def plan_motion(robot: Any, plan: Any, times: ArrayLike | None = None, max_frame
         if not plan.ok:
             raise InputError(f"the plan has no path to show: {plan.reason}")
         plan = plan.path
+    if hasattr(plan, "t") and hasattr(plan, "q"):  # samples of a timed motion: shown as they are
+        if times is not None:
+            raise InputError("times= is for waypoints; this trajectory is timed already")
+        t, Q = as_trajectory(plan, robot.dof)
+        return PlanMotion(t - t[0], Q, Q[:0], t[:0], True)
     timed = hasattr(plan, "t_knots") and hasattr(plan, "waypoints") and hasattr(plan, "evaluate")
     if timed:
         if times is not None:

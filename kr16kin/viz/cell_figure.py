@@ -26,7 +26,10 @@ from scipy.spatial import ConvexHull
 from ..scene import Box, Cylinder, Mesh, Scene, Sphere
 from .style import branch_hex
 
-__all__ = ["fig_cell", "outline_points"]
+__all__ = ["MOVE_COLOURS", "fig_cell", "outline_points"]
+
+#: Colours of the planned moves' tool paths (approach, retreat).
+MOVE_COLOURS = ("#c02890", "#d08000")
 
 
 def outline_points(o: Any, T: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -64,7 +67,8 @@ def _hull(ax: Any, P: NDArray[np.float64], **style: Any) -> None:
 
 
 def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, verdicts: Any, point: int | None = None,
-             *, desired: NDArray[np.float64] | None = None, title: str = "") -> list[FilePath]:
+             *, desired: NDArray[np.float64] | None = None, title: str = "",
+             moves: dict[str, NDArray[np.float64]] | None = None) -> list[FilePath]:
     """Write the cell figure (see the module docstring) for accuracy point ``point`` (default: the middle),
     as PNG, SVG and PDF like the demo's other figures (:func:`kr16kin.viz.figures._save`), and its legend
     as JSON; return the paths.
@@ -73,6 +77,7 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, verd
         tracking: the :class:`kr16kin.motion.tracking.Tracking` the verdicts were made on (the postures).
         verdicts: its :class:`kr16kin.study.cell.CellVerdicts` (styles and labels).
         desired: ``(K, 3)`` the path [m, base frame] (default: the tracking's accuracy points).
+        moves: per label, the TCP's path ``(K, 3)`` [m, base frame] of a planned move, drawn dotted.
     """
     import json
 
@@ -107,6 +112,8 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, verd
     for ax, (i, j, xl, yl, name) in zip(axes, views):
         ax.plot(line[:, i], line[:, j], color="#1060d0", lw=2.5, label="path" if ax is axes[0] else None)
         ax.plot(*line[k, [i, j]], "*", color="#1060d0", ms=12)
+        for (lab, P), c in zip((moves or {}).items(), MOVE_COLOURS):
+            ax.plot(P[:, i] * 1000, P[:, j] * 1000, ":", color=c, lw=2.2, label=lab if ax is axes[0] else None)
         ax.set_xlabel(xl)
         ax.set_ylabel(yl)
         ax.set_title(name)
@@ -120,7 +127,7 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, verd
     fig.legend(handles, labels, loc="lower center", ncol=1, fontsize=7, frameon=False)
     fig.suptitle(title or f"{scene.name}: every in-limit branch at accuracy point {k} "
                           f"(dashed: closer than {verdicts.clearance * 1e3:g} mm somewhere on the path)")
-    fig.tight_layout(rect=(0, 0.26, 1, 0.95))
+    fig.tight_layout(rect=(0, max(0.26, 0.04 + 0.03 * len(labels)), 1, 0.95))  # room for the legend below
     legend = [{"label": t, "linestyle": h.get_linestyle(), "color": matplotlib.colors.to_hex(h.get_color())}
               for h, t in zip(handles, labels)]
     from .figures import _save

@@ -65,19 +65,39 @@ def path_figures(run: DemoRun, pr: PathRun, out: Path, *, figures: bool = True) 
     files += fig_torques(out / f"{pr.name}_fig9_torques.png", tau, run.robot.effort_limits,
                          title=f"{pr.name}: joint torques by branch (payload "
                                f"{run.payload.mass if run.payload else 0:g} kg)")
+    files += _moves_figure(run, pr, out)
     if run.scene is not None and pr.cell is not None:
         from .cell_figure import fig_cell
 
+        moves = {f"{m.name} (planned, branch {pr.moves.branch}): tool path": run.robot.fk_batch(m.samples.q)[:, :3, 3]
+                 for m in (pr.moves.moves if pr.moves is not None else []) if m.samples is not None}
         files += fig_cell(out / f"{pr.name}_cell.png", run.robot, run.scene, pr.analytic, pr.cell,
-                          desired=pr.path.positions(np.linspace(0, 1, 200)),
+                          desired=pr.path.positions(np.linspace(0, 1, 200)), moves=moves,
                           title=f"{pr.name} in {run.scene.name}: every in-limit branch at the middle accuracy point "
                                 f"(dashed: closer than {pr.cell.clearance * 1e3:g} mm somewhere on the path)")
     return files
 
 
+def _moves_figure(run: DemoRun, pr: PathRun, out: Path) -> list[Path]:
+    """``<path>_moves``: the joint angles of approach, the path and retreat against the cycle's time."""
+    from ..study.moves import cycle
+
+    cyc = cycle(pr)
+    if cyc is None:
+        return []
+    motion, spans = cyc
+    series = {f"{name} ({a:.2f}-{b:.2f} s)": (motion.t[m], motion.q[m])
+              for name, a, b in spans for m in [(motion.t >= a) & (motion.t <= b)]}
+    return fig_joint_angles(out / f"{pr.name}_moves.png", series,
+                            title=f"{pr.name}: home -> path start -> path end -> home, joint angles (moves planned "
+                                  f"around {run.scene.name if run.scene is not None else 'no cell'}, "
+                                  "time-optimal with the payload, stopping at every waypoint)")
+
+
 def pages(run: DemoRun, out: Path) -> list[Path]:
-    """``branches.html`` (the branches at the middle point of the first path) and ``track.html`` (its
-    reference branch moving along it)."""
+    """``branches.html`` (the branches at the middle point of the first path), ``track.html`` (its
+    reference branch moving along it) and ``cycle.html`` (home -> each path -> home: the planned moves and
+    the paths, animated in the cell, the tool's path drawn)."""
     from . import save_branches_html, save_track_html
 
     pr = next(iter(run.paths.values()))
@@ -88,4 +108,28 @@ def pages(run: DemoRun, out: Path) -> list[Path]:
         files.append(Path(save_track_html(run.robot, pr.branches[pr.reference_branch].samples, out / "track.html",
                                           desired_path=desired, points=pr.analytic.targets[:, :3, 3],
                                           scene=run.scene)))
+    files += _cycle_page(run, out)
     return files
+
+
+def _cycle_page(run: DemoRun, out: Path) -> list[Path]:
+    from ..motion.interpolation import SampledTrajectory
+    from ..study.moves import cycle
+    from .viewer import Viewer
+
+    parts = [c for c in (cycle(pr) for pr in run.paths.values()) if c is not None]
+    if not parts:
+        return []
+    t, q, t0, names = [], [], 0.0, []
+    for k, (motion, spans) in enumerate(parts):
+        keep = slice(1 if k else 0, None)  # every cycle starts and ends at home, at rest
+        t.append(motion.t[keep] + t0)
+        q.append(motion.q[keep])
+        t0 += float(motion.t[-1])
+        names.append(spans[1][0])
+    zeros = np.zeros((sum(len(x) for x in t), run.robot.dof))
+    whole = SampledTrajectory(np.concatenate(t), np.vstack(q), zeros, zeros)
+    with Viewer(run.robot, scene=run.scene) as v:
+        v.show_plan(whole, label=f"home -> {' -> home -> '.join(names)} -> home: planned moves (PTP) and paths, "
+                                 f"{t0:.2f} s")
+        return [v.save_html(out / "cycle.html")]

@@ -381,8 +381,9 @@ class Viewer:
         the waypoints, the duration and, with a scene, the first colliding sample or that none collides.
 
         Args:
-            plan: a :class:`kr16kin.plan.PlanResult`, its ``(N, 6)`` waypoints [rad], or a timed
-                :class:`kr16kin.motion.segments.SegmentedTrajectory` (``robot.plan`` then ``time_segments``).
+            plan: a :class:`kr16kin.plan.PlanResult`, its ``(N, 6)`` waypoints [rad], a timed
+                :class:`kr16kin.motion.segments.SegmentedTrajectory` (``robot.plan`` then ``time_segments``),
+                or samples (``t`` [s], ``q`` [rad]) of a timed motion (such as the demo's cycle).
             times: ``(N,)`` arrival times [s] at the waypoints (default: every segment at the joint
                 velocity limits); not with a timed trajectory.
             scene: the cell (default: the viewer's ``scene``); it becomes the viewer's scene.
@@ -402,11 +403,13 @@ class Viewer:
         seen = np.vstack([self._arm_points(m.q[sample_frames(len(m.t), 12)]), self._world(tcp)])
         hit = self._animated(m.t, m.q, seen, max_frames + len(m.t_knots), loop)
         self._polyline("tool_path", tcp, PLAN_COLOUR)
-        self._spheres("waypoints", self.robot.fk_batch(m.waypoints)[:, :3, 3], PLAN_COLOUR)
+        if len(m.waypoints):
+            self._spheres("waypoints", self.robot.fk_batch(m.waypoints)[:, :3, 3], PLAN_COLOUR)
         self._initial_time = None if initial_time is None else float(initial_time)
         how = "timed" if m.timed or times is not None else "at the joint velocity limits"
-        self._title = f"{self.robot.name}: planned move, {len(m.waypoints)} waypoints, {m.t[-1]:.3g} s ({how})"
-        rows = ([("", label)] if label else []) + [(f"#{PLAN_COLOUR:06x}", f"tool path ({len(m.waypoints)} waypoints)")]
+        n = f"{len(m.waypoints)} waypoints" if len(m.waypoints) else f"{len(m.t)} samples"
+        self._title = f"{self.robot.name}: planned motion, {n}, {m.t[-1]:.3g} s ({how})"
+        rows = ([("", label)] if label else []) + [(f"#{PLAN_COLOUR:06x}", f"tool path ({n})")]
         if self.scene is not None:
             rows.append((COLLISION_HEX, str(hit)) if hit else ("", f"no collision in {self.scene.name} ({len(m.t)} samples)"))
         self.legend_rows = rows
