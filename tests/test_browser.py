@@ -375,37 +375,47 @@ size = [200, 200, 2400]
 xyz = [1000, 0, 1200]
 """
 
-_PLACEMENTS = """names => {
-  viewer.scene.updateMatrixWorld(true);
-  const root = viewer.scene_tree.find(["meshcat", "robots", "robot"]).object.matrixWorld;
-  const inv = root.clone();
-  if (inv.invert) inv.invert(); else inv.getInverse(root);
-  const out = {};
-  for (const n of names) {
-    const m = viewer.scene_tree.find(["meshcat", "robots", "robot", "visuals", n]).object.matrixWorld;
-    out[n] = inv.clone().multiply(m).elements;
+_PLACEMENTS = """([names, times]) => {
+  const out = [];
+  for (const t of times) {
+    viewer.animator.seek(t);  // what the page does for #t=...: the animation's clip at time t
+    viewer.scene.updateMatrixWorld(true);
+    const root = viewer.scene_tree.find(["meshcat", "robots", "robot"]).object.matrixWorld;
+    const inv = root.clone();
+    if (inv.invert) inv.invert(); else inv.getInverse(root);
+    const one = {};
+    for (const n of names) {
+      const m = viewer.scene_tree.find(["meshcat", "robots", "robot", "visuals", n]).object.matrixWorld;
+      one[n] = inv.clone().multiply(m).elements;
+    }
+    out.push(one);
   }
   return out;
 }"""
 
 
-def _placements(browser, html: Path, t: float, names: list[str]) -> dict[str, np.ndarray]:
-    """Each visual node's 4x4 placement in the robot's frame, as the browser shows it at animation time ``t``."""
+def _placements(browser, html: Path, times: list[float], names: list[str]) -> list[dict[str, np.ndarray]]:
+    """Each visual node's 4x4 placement in the robot's frame, as the page shows it at each animation time."""
     page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
     try:
-        page.goto(html.resolve().as_uri() + f"#t={t!r}")
+        page.goto(html.resolve().as_uri())
         page.wait_for_function("window.kr16kin_ready === true", timeout=30_000)
-        got = page.evaluate(_PLACEMENTS, names)
+        got = page.evaluate(_PLACEMENTS, [names, [float(t) for t in times]])
     finally:
         page.close()
-    return {n: np.array(v, dtype=float).reshape(4, 4).T for n, v in got.items()}  # three.js: column-major
+    return [{n: np.array(v, dtype=float).reshape(4, 4).T for n, v in one.items()} for one in got]  # column-major
+
+
+_VISUALS: dict[int, object] = {}
 
 
 def _fk_placements(robot, q: np.ndarray) -> dict[str, np.ndarray]:
     """Pinocchio's FK placement of every visual geometry at ``q``."""
     import pinocchio as pin
 
-    geom = robot.visual_model()
+    if id(robot) not in _VISUALS:  # loaded once: the meshes take 0.1 s
+        _VISUALS[id(robot)] = robot.visual_model()
+    geom = _VISUALS[id(robot)]
     data, gdata = robot.model.createData(), geom.createData()
     pin.forwardKinematics(robot.model, data, q)
     pin.updateGeometryPlacements(robot.model, data, geom, gdata)
@@ -431,7 +441,7 @@ def test_plan_page_plays_the_move_as_fk_says(browser, kr16, tmp_path, capsys):
     t = np.array([float(r["t_s"]) for r in rows])
     assert len(P) >= 3  # the straight line hits the pillar: at least one waypoint between
     names = [g.name for g in kr16.visual_model().geometryObjects]
-    shown = [_placements(browser, html, float(tk), names) for tk in t]
+    *shown, mid = _placements(browser, html, [*t, 0.5 * (t[0] + t[1])], names)
     for q, got in zip(P, shown):
         want = _fk_placements(kr16, q)
         for n in names:
@@ -439,8 +449,7 @@ def test_plan_page_plays_the_move_as_fk_says(browser, kr16, tmp_path, capsys):
     moved = max(np.abs(shown[0][n][:3, 3] - shown[-1][n][:3, 3]).max() for n in names)
     assert moved > 0.3  # [m]: the arm swings round the pillar
     # halfway in time along the first segment: a configuration on the segment, strictly inside it
-    mid = _placements(browser, html, float(0.5 * (t[0] + t[1])), names)
-    s = np.linspace(0, 1, 2001)
+    s = np.linspace(0, 1, 1001)
     err = [max(np.abs(mid[n][:3, 3] - f[n][:3, 3]).max() for n in names)
            for f in (_fk_placements(kr16, P[0] + x * (P[1] - P[0])) for x in s)]
     k = int(np.argmin(err))

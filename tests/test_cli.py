@@ -30,7 +30,7 @@ UNIT_SUFFIXES = ("_m", "_mm", "_rad", "_deg", "_s", "_kg", "_Nm", "_m_s", "_rad_
                  "_m2", "_m_rad", "_ratio", "_fraction")
 UNITLESS = {"format_version", "index", "branch", "status", "turn", "k", "points", "samples", "harmonics", "degree",
             "n", "count", "run", "runs", "jumps", "reference_branch", "interpolated_run", "rank", "signs",
-            "sign_corrections", "gridpoints", "stretch", "gain", "peak_ratio"}
+            "sign_corrections", "gridpoints", "stretch", "gain", "peak_ratio", "seed"}
 #: Dicts whose entries are all dimensionless (ratios of a quantity to its limit).
 UNITLESS_DICTS = {"ratios"}
 

@@ -190,7 +190,7 @@ def test_cell_figure_and_summary_agree_branch_by_branch(demo_run):
     for name in ("line", "arc"):
         verdicts = s["scene"]["paths"][name]["branches"]
         legend = json.loads((d / f"{name}_cell_legend.json").read_text())["entries"]
-        entries = {e["label"].split(":")[0]: e for e in legend if e["label"] != "path"}
+        entries = {e["label"].split(":")[0]: e for e in legend if e["label"] != "path" and "(planned" not in e["label"]}
         assert set(entries) == {f"{v['index']} {n}" for n, v in verdicts.items()}
         for n, v in verdicts.items():
             e = entries[f"{v['index']} {n}"]
@@ -444,3 +444,214 @@ def test_demo_clearance_option_reaches_the_run(tmp_path, monkeypatch, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["demo", "--clearance", "-1", "-o", str(tmp_path / "x"), "-q"])
     assert exc.value.code == 2 and "--clearance" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------- the planned moves (home -> path -> home)
+
+
+def _cell_in_base():
+    """The demo cell's obstacles read from its TOML here (tomllib, not kr16kin's reader), as coal shapes
+    and poses in the robot's base frame (the mount: XYZ in mm and A about z in deg)."""
+    import tomllib
+    from importlib import resources
+
+    import coal
+
+    cell = tomllib.loads((resources.files("kr16kin.study") / "cell.toml").read_text())
+    assert cell["units"] == {"length": "mm", "angle": "deg"}
+    m = cell["robot"]["mount"]
+    assert m["abc"][1:] == [0, 0]
+    a = np.radians(m["abc"][0])
+    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    out = []
+    for o in cell["obstacle"]:
+        p = R.T @ (np.array(o["xyz"], float) - np.array(m["xyz"], float)) / 1000
+        if o["type"] == "box":
+            size = np.array(o["size"], float) / 1000
+            g, top = coal.Box(*size), p[2] + abs(R.T[2]) @ size / 2
+        else:
+            assert o["type"] == "cylinder"
+            g, top = coal.Cylinder(o["radius"] / 1000, o["length"] / 1000), p[2] + o["length"] / 2000
+        out.append((o["name"], g, coal.Transform3s(R.T, p), top))
+    return out
+
+
+class _CoalCell:
+    """coal on the STL hulls (tests/test_collision_real.Reference: Pinocchio FK of its own model) against
+    the cell read above, and the SRDF's enabled self pairs."""
+
+    def __init__(self, robot):
+        from test_collision_real import HULLS, Reference
+
+        self.ref, self.hulls, self.cell = Reference(robot), HULLS, _cell_in_base()
+
+    def near(self, q, margin: float) -> list[tuple[str, str]]:
+        """Every pair closer than ``margin`` [m] at ``q``."""
+        tf = self.ref.placements(q)
+        out = []
+        for name, g, t, top in self.cell:
+            for link, h in self.hulls.items():
+                if link == "base_link" and top <= 1e-9:
+                    continue  # the documented support rule: what is wholly below the base plane carries it
+                if self.ref.collide(h, tf[link], g, t, margin):
+                    out.append((link, name))
+        out += [(a, b) for a, b in self.ref.self_pairs if self.ref.collide(self.hulls[a], tf[a], self.hulls[b], tf[b],
+                                                                           margin)]
+        return out
+
+
+def _ptp_points(src, only_ptp: bool = True):
+    """The E6AXIS targets [deg] of the PTP motions of a program, read with the project's KRL reader
+    (``only_ptp``: every motion must be a PTP with an exact stop)."""
+    from kr16kin.export.krl import read_krl
+
+    k = read_krl(src)
+    assert k.motions and not k.skipped
+    if only_ptp:
+        assert all(m.kind == "PTP" and m.approximation is None for m in k.motions)
+    return np.array([[k.point(m.target)[f"A{i}"] for i in range(1, 7)] for m in k.motions if m.kind == "PTP"],
+                    dtype=float)
+
+
+def test_demo_planned_moves_start_home_reach_the_path_and_are_free_under_coal(demo_run, kr16):
+    """Each path's approach and retreat programs (read back from KRL): PTPs from HOME to the chosen branch
+    at the path's first accuracy point (FK equals the path's own start pose) and from its last one back
+    to HOME; the approach ends where the branch's program starts; every straight joint segment between
+    the PTP points, at steps of 0.1 deg, keeps every pair of the real hulls and the cell (coal, here)
+    clear by the demo's clearance less the planner's 5 mm edge resolution (2.5 mm)."""
+    from kr16kin.study.demo import HOME
+    from kr16kin.study.moves import PLAN_SEED
+
+    d = demo_run[3]
+    s = json.loads((d / "summary.json").read_text())
+    coal_cell = _CoalCell(kr16)
+    clearance = s["scene"]["clearance_m"]
+    paths = demo_paths(kr16)
+    for name in ("line", "arc"):
+        mv = s["paths"][name]["moves"]
+        assert mv["seed"] == PLAN_SEED and mv["clearance_m"] == clearance and mv["branch"] is not None
+        assert not s["scene"]["paths"][name]["branches"][mv["branch_name"]]["collides"]
+        start_pose, end_pose = paths[name].poses(np.array([0.0, 1.0]))
+        A = np.radians(_ptp_points(d / f"{name}_approach.src"))
+        R = np.radians(_ptp_points(d / f"{name}_retreat.src"))
+        np.testing.assert_allclose(A[0], HOME, atol=1e-6)  # KRL REALs are float32
+        np.testing.assert_allclose(R[-1], HOME, atol=1e-6)
+        np.testing.assert_allclose(kr16.fk(A[-1]), start_pose, atol=1e-5)
+        np.testing.assert_allclose(kr16.fk(R[0]), end_pose, atol=1e-5)
+        branch = np.radians(_ptp_points(d / f"{name}_branch{mv['branch']}.src", only_ptp=False))  # its PTP to the start
+        np.testing.assert_allclose(A[-1], branch[0], atol=1e-6)
+        for P in (A, R):
+            for a, b in zip(P[:-1], P[1:]):
+                n = max(1, int(np.ceil(np.abs(b - a).max() / np.radians(0.1))))
+                for x in np.arange(n + 1) / n:
+                    assert coal_cell.near(a + x * (b - a), clearance - 0.0025) == [], (name, x)
+    assert f"planned moves to branch {s['paths']['line']['moves']['branch']}" in demo_run[1]
+    for f in ("line_approach.src", "line_approach.dat", "arc_retreat.src", "line_moves.csv", "arc_moves.png",
+              "cycle.html"):
+        assert f in s["files"], f
+
+
+def _urdf_velocity_limits():
+    """<limit velocity=...> of the six revolute joints of the bundled URDF, read here [rad/s]."""
+    import xml.etree.ElementTree as ET
+
+    from kr16kin.robot import bundled_urdf
+
+    root = ET.parse(str(bundled_urdf())).getroot()
+    v = [float(j.find("limit").get("velocity")) for j in root.iter("joint") if j.get("type") == "revolute"]
+    assert len(v) == 6
+    return np.array(v)
+
+
+def test_demo_planned_moves_timing_within_the_limits(demo_run, kr16):
+    """<path>_moves.csv, per move: from rest at the first PTP point to rest at the last, on the straight
+    segments between the PTP points; velocities and accelerations by finite differences of the written
+    positions within the URDF's velocity limits and the documented acceleration default (velocity / 0.1 s);
+    RNEA torques with the rated payload within the effort limits."""
+    from kr16kin.motion.limits import DEFAULT_RAMP_TIME
+
+    d = demo_run[3]
+    v_max = _urdf_velocity_limits()
+    a_max = v_max / DEFAULT_RAMP_TIME
+    s = json.loads((d / "summary.json").read_text())
+    for name in ("line", "arc"):
+        header, rows = _read(d / f"{name}_moves.csv")
+        assert header[:2] == ["move", "t_s"] and header[2:8] == [f"q_a{j}_rad" for j in range(1, 7)]
+        for move in ("approach", "retreat"):
+            data = np.array([r[1:] for r in rows if r[0] == move], dtype=float)
+            assert len(data) == 300  # --samples
+            t, q, qd, qdd = data[:, 0], data[:, 1:7], data[:, 7:13], data[:, 13:19]
+            P = np.radians(_ptp_points(d / f"{name}_{move}.src"))
+            np.testing.assert_allclose(q[[0, -1]], P[[0, -1]], atol=1e-6)
+            assert t[0] == 0 and np.all(np.diff(t) > 0) and np.abs(qd[[0, -1]]).max() < 1e-9
+            dist = []  # each sample's distance to the polyline of the PTP points [rad]
+            for x in q:
+                u = [np.clip((x - a) @ (b - a) / ((b - a) @ (b - a)), 0, 1) for a, b in zip(P[:-1], P[1:])]
+                dist.append(min(np.linalg.norm(x - a - w * (b - a)) for w, a, b in zip(u, P[:-1], P[1:])))
+            assert max(dist) < 1e-5
+            dt = np.diff(t)
+            vel = np.diff(q, axis=0) / dt[:, None]
+            acc = np.diff(vel, axis=0) / (0.5 * (dt[1:] + dt[:-1]))[:, None]
+            assert np.all(np.abs(vel) <= v_max * (1 + 1e-3)), np.abs(vel).max(0) / v_max
+            assert np.all(np.abs(acc) <= a_max * (1 + 1e-2)), np.abs(acc).max(0) / a_max
+            assert (np.abs(vel).max(0) / v_max).max() > 0.9  # time-optimal: some joint reaches its speed
+            tau = joint_torques(kr16, q, qd, qdd, RATED_PAYLOAD)
+            assert np.all(np.abs(tau) <= kr16.effort_limits * (1 + 1e-3))
+            timing = next(m for m in s["paths"][name]["moves"]["moves"] if m["name"] == move)["timing"]
+            assert timing["duration_s"] == pytest.approx(t[-1], rel=1e-9)
+
+
+def test_demo_planned_moves_are_reproducible(demo_run, kr16):
+    """The same seed plans the same approach again (the demo's output does not depend on the run)."""
+    from kr16kin.study.demo import HOME
+    from kr16kin.study.moves import PLAN_SEED, PLAN_TIME_LIMIT
+
+    d = demo_run[3]
+    s = json.loads((d / "summary.json").read_text())
+    mv = s["paths"]["arc"]["moves"]["moves"][0]
+    res = kr16.plan(HOME, np.array(mv["goal_rad"]), scene=demo_cell(), clearance=s["scene"]["clearance_m"],
+                    seed=PLAN_SEED, time_limit=PLAN_TIME_LIMIT)
+    np.testing.assert_array_equal(res.path, np.array(mv["waypoints_rad"]))
+
+
+def test_demo_moves_in_the_figures(demo_run):
+    """The cell figure's legend (as drawn) lists both moves' tool paths; the moves figure is written."""
+    d = demo_run[3]
+    for name in ("line", "arc"):
+        legend = json.loads((d / f"{name}_cell_legend.json").read_text())["entries"]
+        moves = [e for e in legend if "(planned, branch" in e["label"]]
+        assert [e["label"].split()[0] for e in moves] == ["approach", "retreat"]
+        assert all(e["linestyle"] == ":" for e in moves)
+        for suffix in (".png", ".svg", ".pdf"):
+            assert (d / f"{name}_moves{suffix}").stat().st_size > 5_000
+
+
+from test_browser import _fk_placements, _placements, browser, chromium  # noqa: E402,F401 - the browser fixtures
+
+
+@pytest.mark.browser
+def test_demo_cycle_page_plays_home_path_home(demo_run, kr16, browser):  # noqa: F811 - the fixture
+    """cycle.html in Chromium: at t = 0 every link is where Pinocchio's FK puts it at HOME; when the line's
+    approach ends (its duration in summary.json), where FK puts it at the line's first accuracy point; when
+    the whole cycle ends (home -> line -> home -> arc -> home: the durations in summary.json), at HOME."""
+    from kr16kin.study.demo import HOME
+
+    d = demo_run[3]
+    s = json.loads((d / "summary.json").read_text())
+    mv = s["paths"]["line"]["moves"]
+    t_start = mv["moves"][0]["timing"]["duration_s"]
+    q_start = kr16.ik(demo_paths(kr16)["line"].poses(np.array([0.0]))[0])
+    names = [g.name for g in kr16.visual_model().geometryObjects]
+    at_start = np.array(mv["moves"][0]["goal_rad"])
+    assert any(np.abs(x - at_start).max() < 1e-9 for x in q_start.solutions)  # the goal is an IK solution
+    t_end = sum(m["timing"]["duration_s"] for p in s["paths"].values() for m in p["moves"]["moves"])
+    t_end += sum(s["paths"][p]["timing"]["branches"][s["paths"][p]["moves"]["branch"]]["time_optimal"]["duration_s"]
+                 for p in s["paths"])  # the branches' runs along the paths
+    cases = ((0.0, HOME, 2e-5), (t_start, at_start, 1e-3), (t_end, HOME, 2e-5))
+    *shown, mid = _placements(browser, d / "cycle.html", [t for t, _, _ in cases] + [0.5 * t_start], names)
+    for (t, q, tol), got in zip(cases, shown):
+        want = _fk_placements(kr16, q)
+        for n in names:
+            np.testing.assert_allclose(got[n], want[n], atol=tol, err_msg=(t, n))
+    home = _fk_placements(kr16, HOME)
+    assert max(np.abs(mid[n][:3, 3] - home[n][:3, 3]).max() for n in names) > 0.05  # moving
