@@ -329,6 +329,19 @@ class Checker:
         """Every colliding link/obstacle pair of ``q`` (each once, in check order)."""
         return list(dict.fromkeys(self.pairs[k] for k in self._hits(q, False)))
 
+    def pair_distances(self, X: NDArray[np.float64], ks: NDArray[np.int64]) -> NDArray[np.float64]:
+        """coal's signed distance [m] of the prefilter's pairs ``ks`` (indices into ``prefilter.pairs``),
+        the robot objects at world poses ``X`` ``(n, 4, 4)`` (as :meth:`Prefilter.pair_codes` gives them)."""
+        coal, _, _, dreq = self._coal()
+        cache: dict[int, Any] = {}
+        g = self._geoms
+        out = np.empty(len(ks))
+        for i, k in enumerate(ks):
+            a, b = self._pair_idx[self._dyn[k]]
+            out[i] = coal.distance(g[a], self._tf(X, cache, a), g[b], self._tf(X, cache, b), dreq,
+                                   coal.DistanceResult())
+        return out
+
     def distance(self, q: NDArray[np.float64], *, scene_only: bool = False) -> Clearance:
         """The smallest signed distance over the checked pairs at ``q`` (clearance not applied);
         ``scene_only``: over the robot-obstacle pairs only.

@@ -152,8 +152,10 @@ def plan(robot: Robot, start: Any, goal: Any, *, scene: Scene | None = None, tim
 
 
 def _counts(edges: EdgeChecker) -> dict[str, int]:
+    c = edges.certified
+    more = {} if c is None else {"edge_pairs_measured": c.coal_pairs, "edge_exact_checks": c.exact}
     return {"states_checked": edges.n_states, "edges_checked": edges.n_edges,
-            "edge_configurations_checked": edges.n_edge_states}
+            "edge_configurations_checked": edges.n_edge_states + (c.samples if c is not None else 0), **more}
 
 
 def _done(t0: float, P: NDArray[np.float64], k: int, gs: Any, edges: EdgeChecker, planner: str,

@@ -32,6 +32,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .certify import CertifiedEdges
+
 if TYPE_CHECKING:
     from ..collision import Checker
     from ..robot import Robot
@@ -122,6 +124,9 @@ class EdgeChecker:
         self.radii = reach_radii(robot)
         self.resolution = float(resolution)
         self.n_states = self.n_edges = self.n_edge_states = 0
+        c = self.checker
+        plain = robot.joint_table.has_mimic or not len(c.prefilter.pairs)  # mimic: the march needs every angle
+        self.certified: CertifiedEdges | None = None if plain else CertifiedEdges(robot, c, self.radii, resolution)
 
     def steps(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> int:
         """How many equal steps the edge ``qa -> qb`` needs (>= 1)."""
@@ -139,6 +144,8 @@ class EdgeChecker:
         call each, stopping at the first pass that finds a contact.
         """
         self.n_edges += 1
+        if self.certified is not None:
+            return self.certified.edge_free(qa, qb)
         n = self.steps(qa, qb)
         t = np.arange(1, n + 1, dtype=float) / n
         Q = qa + t[:, None] * (qb - qa)
@@ -157,20 +164,38 @@ class EdgeChecker:
                 todo &= ~pick
         return not bool(self.checker.batch(np.ascontiguousarray(Q[todo])).any())
 
+    def _covered(self, qa: NDArray[np.float64], qb: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which of the edge's parameters ``t`` lie in an interval certified free when the edge was checked."""
+        cover = np.zeros(len(t), dtype=bool)
+        kept = self.certified.kept if self.certified is not None else {}
+        C = kept.get((qa.tobytes(), qb.tobytes()))
+        if C is None:
+            C = kept.get((qb.tobytes(), qa.tobytes()))
+            if C is None:
+                return cover
+            C = np.column_stack([1.0 - C[:, 0] - C[:, 1], C[:, 1]])  # the edge checked the other way
+        for t0, h in C[C[:, 1] > 0]:
+            cover |= (t >= t0) & (t <= t0 + h)
+        return cover
+
     def path_hits(self, path: NDArray[np.float64]) -> int:
         """Dense re-check of a whole path ``(N, 6)``: the index of the first edge that collides, or -1.
 
-        Every edge is sampled at :attr:`resolution` (both ends included) and checked in one batch.
+        Every edge is sampled at :attr:`resolution` (both ends included); a sample is free when it lies
+        in an interval certified free when the planner checked that edge (:mod:`kr16kin.plan.certify`),
+        else it goes to the checker, all in one batch.
         """
         if len(path) == 0:
             return -1
+        path = np.ascontiguousarray(path, dtype=float)
         chunks = [path[:1]]
         owner = [np.array([0])]
         for k in range(len(path) - 1):
             n = self.steps(path[k], path[k + 1])
             t = np.arange(1, n + 1, dtype=float) / n
+            t = t[~self._covered(path[k], path[k + 1], t)]
             chunks.append(path[k] + t[:, None] * (path[k + 1] - path[k]))
-            owner.append(np.full(n, k))
+            owner.append(np.full(len(t), k))
         hit = self.checker.batch(np.ascontiguousarray(np.concatenate(chunks)))
         if not hit.any():
             return -1

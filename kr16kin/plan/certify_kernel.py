@@ -1,0 +1,132 @@
+"""Compiled (numba) march of a certified edge check (:mod:`kr16kin.plan.certify`).
+
+At a configuration ``q`` of the edge ``qa + t dq`` (``t`` in [0, 1]), every checked pair ``k``
+gets an exact lower bound ``lb_k`` on its distance from the sphere tables of
+:class:`kr16kin.broadphase.Prefilter` (the outer spheres contain the shapes; a box, cylinder or
+sphere obstacle by its exact signed distance, a mesh obstacle by its outer spheres; bounding
+spheres first). Along the edge the pair's distance shrinks by at most ``rates[k]`` per unit of
+``t`` (:func:`kr16kin.plan.certify.pair_weights`), so the pair stays further than ``floor``
+(the clearance plus the prefilter's safety band) for ``(lb_k - floor) / rates[k]`` more.
+
+:func:`march` steps from ``t`` by the smallest such interval over the pairs (at least
+``res_t``, the fixed-resolution step) until the edge's end, and stops at the first configuration
+where some pair's bound is not above ``floor`` (``lb`` then holds every pair's bound, ``X`` the robot
+objects' world poses, for coal to decide those pairs). The joint frames, sphere placement and
+signed distances are :mod:`kr16kin.broadphase_kernel`'s.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..broadphase_kernel import _at, _frames, _place, _sdf
+from ..jit import njit
+
+__all__ = ["march"]
+
+_INF = 1e300
+
+
+@njit(cache=True, error_model="numpy")
+def _certify(t, res_t, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind, obs_dims, obs_T, ob_off,
+             ob_c, ob_r, ob_bc, ob_br, pairs, rates, floor, until, lb, wo, placed):  # pragma: no cover - compiled
+    """Refresh ``until`` at ``t`` (pairs not yet certified to the end); how many pairs are not certified.
+
+    A pair's bound: its bounding spheres', enough when they certify it to the edge's end, else its
+    outer spheres'; ``until[k]`` keeps the longer of the old and the new interval. Not certified: the bound
+    is not above ``floor`` and the old interval ends within ``res_t``; ``lb[k]`` is then the bound, else ``_INF``.
+    """
+    n_geo = joint.shape[0]
+    n_unsure = 0
+    placed[:] = False
+    for k in range(pairs.shape[0]):
+        lb[k] = _INF
+        if until[k] >= 1.0:
+            continue
+        a, b = pairs[k, 0], pairs[k, 1]
+        ax, ay, az = _at(R, p, joint[a], bound_c, a)
+        rate = rates[k]
+        if b >= n_geo:
+            m = b - n_geo
+            dx, dy, dz = ax - ob_bc[m, 0], ay - ob_bc[m, 1], az - ob_bc[m, 2]
+            b0 = math.sqrt(dx * dx + dy * dy + dz * dz) - bound_r[a] - ob_br[m]
+        else:
+            bx, by, bz = _at(R, p, joint[b], bound_c, b)
+            dx, dy, dz = ax - bx, ay - by, az - bz
+            b0 = math.sqrt(dx * dx + dy * dy + dz * dz) - bound_r[a] - bound_r[b]
+        if b0 > floor and t + (b0 - floor) / rate >= 1.0:
+            until[k] = 2.0
+            continue
+        if not placed[a]:
+            _place(joint, out_off, out_c, wo, R, p, a)
+            placed[a] = True
+        s = _INF
+        if b >= n_geo:
+            m = b - n_geo
+            kind = obs_kind[m]
+            for i in range(out_off[a], out_off[a + 1]):
+                if kind < 3:
+                    v = _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i]
+                    s = min(s, v)
+                else:
+                    for j in range(ob_off[m], ob_off[m + 1]):
+                        dx, dy, dz = wo[i, 0] - ob_c[j, 0], wo[i, 1] - ob_c[j, 1], wo[i, 2] - ob_c[j, 2]
+                        s = min(s, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_r[j])
+        else:
+            if not placed[b]:
+                _place(joint, out_off, out_c, wo, R, p, b)
+                placed[b] = True
+            for i in range(out_off[a], out_off[a + 1]):
+                for j in range(out_off[b], out_off[b + 1]):
+                    dx, dy, dz = wo[i, 0] - wo[j, 0], wo[i, 1] - wo[j, 1], wo[i, 2] - wo[j, 2]
+                    s = min(s, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j])
+        if s > floor:
+            until[k] = max(until[k], t + (s - floor) / rate)
+        elif until[k] <= t + res_t:
+            lb[k] = s
+            n_unsure += 1
+    return n_unsure
+
+
+@njit(cache=True, error_model="numpy")
+def march(qa, dq, t, res_t, rates, floor, until, W, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind,
+          obs_dims, obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, P, lb, X, cert, nc):  # pragma: no cover - compiled
+    """March the edge from ``t``: ``(t, samples, nc)``; ``t > 1`` when certified to the end.
+
+    ``until[k]``: the pair is certified free up to that ``t`` (in and out). Otherwise ``t`` is the first
+    configuration with a pair not certified (``lb``, ``X`` filled). ``samples``: configurations visited;
+    every certified configuration's ``(t, min(until) - t)`` is written to ``cert[nc]`` (``nc`` returned, advanced).
+    """
+    dof = qa.shape[0]
+    n_geo = joint.shape[0]
+    R = np.empty((dof + 1, 3, 3))
+    p = np.empty((dof + 1, 3))
+    Ri = np.empty((3, 3))
+    wo = np.empty((out_c.shape[0], 3))
+    placed = np.zeros(n_geo, dtype=np.bool_)
+    q = np.empty(dof)
+    samples = 0
+    while True:
+        for i in range(dof):
+            q[i] = qa[i] + t * dq[i]
+        _frames(W, q, R, p, Ri)
+        samples += 1
+        n_unsure = _certify(t, res_t, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind, obs_dims,
+                            obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, rates, floor, until, lb, wo, placed)
+        if n_unsure > 0:
+            for g in range(n_geo):
+                j = joint[g]
+                for r in range(3):
+                    for c in range(4):
+                        X[g, r, c] = R[j, r, 0] * P[g, 0, c] + R[j, r, 1] * P[g, 1, c] + R[j, r, 2] * P[g, 2, c]
+                    X[g, r, 3] += p[j, r]
+            return t, samples, nc
+        h = until.min() - t
+        cert[nc, 0] = t
+        cert[nc, 1] = h
+        nc += 1
+        if t + h >= 1.0:
+            return 2.0, samples, nc
+        t = min(1.0, t + max(h, res_t))
