@@ -182,9 +182,9 @@ def test_unreachable_pose_and_zero_time(kr16: Robot) -> None:
 
 
 def test_no_path_within_the_time(kr16: Robot) -> None:
-    """The window problem needs about half a second: with 20 ms the answer is a reason, given in time."""
-    res = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=0.02)
-    assert not res.ok and res.reason == "no path found within the time limit of 0.02 s"
+    """The window problem needs several tens of milliseconds: with 5 ms the answer is a reason, given in time."""
+    res = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=0.005)
+    assert not res.ok and res.reason == "no path found within the time limit of 0.005 s"
     assert res.planning_time < 0.2
 
 
@@ -291,3 +291,126 @@ def test_cli_plan_no_result_writes_nothing(tmp_path: Path, capsys: pytest.Captur
     assert code == 1
     assert err.count("\n") == 1 and "the start is in collision (link_" in err and "vs wall_high" in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cell.toml"]
+
+
+def _random_edges(robot: Robot, oracle: Oracle, rng: np.random.Generator, n: int, spread: float) -> list:
+    """``n`` edges from free configurations to free ones at most ``spread`` [rad] per joint away."""
+    out = []
+    while len(out) < n:
+        a = rng.uniform(robot.lower, robot.upper)
+        b = np.clip(a + rng.uniform(-spread, spread, 6), robot.lower, robot.upper)
+        if not oracle.hit(a) and not oracle.hit(b):
+            out.append((a, b))
+    return out
+
+
+@pytest.mark.parametrize("scene", [WINDOW, PILLARS], ids=["window", "pillars"])
+def test_certified_intervals_are_free_under_coal(kr16: Robot, scene: Scene) -> None:
+    """Every configuration inside an interval that the certified edge check called free is free for coal,
+    called here directly on the robot's collision geometry and the obstacles (distances over every pair,
+    clearance 0 and 2 cm); edges near the walls (the window's narrow passage, between the pillars)."""
+    from kr16kin.plan import EdgeChecker
+
+    oracle = Oracle(kr16, scene)
+    rng = np.random.default_rng(11)
+    edges_ = _random_edges(kr16, oracle, rng, 30, 1.5) + _random_edges(kr16, oracle, rng, 30, 0.3)
+    path = kr16.plan(START, THROUGH, scene=WINDOW, time_limit=5.0, seed=0).path
+    edges_ += list(zip(path[:-1], path[1:])) if scene is WINDOW else []
+    for clearance in (0.0, 0.02):
+        ec = EdgeChecker(kr16, scene, clearance)
+        assert ec.certified is not None
+        worst, covered, n_free = np.inf, 0.0, 0
+        for a, b in edges_:
+            if not ec.edge_free(a, b):
+                continue
+            n_free += 1
+            C = ec.certified.kept[(a.tobytes(), b.tobytes())]
+            covered += float(np.minimum(C[:, 0] + C[:, 1], 1.0).sum() - 0)  # rough: intervals overlap little
+            for t0, h in C[C[:, 1] > 0]:
+                for t in np.linspace(t0, min(1.0, t0 + h), 6):
+                    q = a + t * (b - a)
+                    pin.computeDistances(kr16.model, oracle.data, oracle.gm, oracle.gd, q)
+                    worst = min(worst, min(r.min_distance for r in oracle.gd.distanceResults))
+        assert n_free >= 10 and ec.certified.coal_pairs > 0  # free edges, some certified by coal near the walls
+        assert worst >= clearance - 1e-6, (clearance, worst)
+        assert worst < clearance + 0.02  # and the checked points come close: the test is not vacuous
+
+
+def test_certified_edges_agree_with_the_dense_oracle(kr16: Robot, window: Oracle) -> None:
+    """Edges the certified check calls free pass the independent 0.1 deg check; every edge it refuses
+    has a configuration in collision, found by the oracle at 0.1 deg."""
+    from kr16kin.plan import EdgeChecker
+
+    ec = EdgeChecker(kr16, WINDOW)
+    rng = np.random.default_rng(5)
+    n_free = n_hit = 0
+    for a, b in _random_edges(kr16, window, rng, 30, 7.0):
+        free = ec.edge_free(a, b)
+        assert window.free_along(np.array([a, b])) == free
+        n_free += free
+        n_hit += not free
+    assert n_free >= 5 and n_hit >= 5
+
+
+def test_object_radii_bound_every_object_and_pair(kr16: Robot) -> None:
+    """No corner of an object's box moves more than sum_i R[g, i] |dq_i|; in the frame of another
+    object, no more than the pair's weights allow (pinocchio's placements, random small steps)."""
+    from kr16kin.collision import checker
+    from kr16kin.plan.certify import object_radii, pair_weights
+
+    R = object_radii(kr16)
+    c = checker(kr16, PILLARS)
+    W = pair_weights(kr16, c)
+    gm = kr16.collision_model()
+    gd, data = gm.createData(), kr16.model.createData()
+    corners = []
+    for o in gm.geometryObjects:
+        o.geometry.computeLocalAABB()
+        lo, hi = np.asarray(o.geometry.aabb_local.min_), np.asarray(o.geometry.aabb_local.max_)
+        corners.append(np.array([[x, y, z, 1] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]))
+
+    def placements(q: np.ndarray) -> list[np.ndarray]:
+        pin.updateGeometryPlacements(kr16.model, data, gm, gd, q)
+        return [gd.oMg[k].homogeneous.copy() for k in range(len(corners))]
+
+    rng = np.random.default_rng(4)
+    worst_obj = worst_pair = 0.0
+    n = len(corners)
+    for _ in range(200):
+        q = rng.uniform(kr16.lower, kr16.upper)
+        dq = rng.normal(size=6) * 1e-3
+        A, B = placements(q), placements(q + dq)
+        for g in range(n):
+            moved = np.linalg.norm((corners[g] @ B[g].T - corners[g] @ A[g].T)[:, :3], axis=1).max()
+            bound = float(R[g] @ np.abs(dq))
+            worst_obj = max(worst_obj, moved / bound if bound > 0 else (0.0 if moved < 1e-12 else np.inf))
+        for k, (a, b) in enumerate(c.prefilter.pairs):
+            if b >= n:
+                continue
+            rel = [np.linalg.inv(X[a]) @ X[b] for X in (A, B)]  # b seen from a
+            moved = np.linalg.norm((corners[b] @ rel[1].T - corners[b] @ rel[0].T)[:, :3], axis=1).max()
+            bound = float(W[k] @ np.abs(dq))
+            worst_pair = max(worst_pair, moved / bound if bound > 0 else (0.0 if moved < 1e-12 else np.inf))
+    assert worst_obj <= 1.0 + 1e-6 and worst_pair <= 1.0 + 1e-6
+    assert worst_obj > 0.3 and worst_pair > 0.3  # and the bounds are not absurdly loose
+
+
+def test_infeasible_first_joint_is_answered_at_once(kr16: Robot) -> None:
+    """A pillar beside the base, closer than the carousel reaches: A1 cannot turn past it. The answer is
+    ok=False within the limit, naming A1; the oracle finds link_1 on the pillar at that A1 whatever the rest."""
+    pillar = Scene([FLOOR, Cylinder(0.08, 2.4, pose((0.0, 0.42, 1.2)), "pillar")], name="pillar beside")
+    oracle = Oracle(kr16, pillar)
+    start, goal = np.radians([-30, -90, 90, 0, 45, 0]), np.radians([-150, -90, 90, 0, 45, 0])  # A1 turns about -z
+    assert not oracle.hit(start) and not oracle.hit(goal)
+    res = kr16.plan(start, goal, scene=pillar, time_limit=1.0)
+    assert not res.ok and res.planning_time < 1.0
+    assert res.reason.startswith("no path: A1 would have to pass ") and res.reason.endswith("(link_1 vs pillar)")
+    a1 = math.radians(float(res.reason.split("pass ")[1].split(" deg")[0]))
+    assert -150 < math.degrees(a1) < -30
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        q = rng.uniform(kr16.lower, kr16.upper)
+        q[0] = a1
+        assert ("link_1", "pillar") in oracle.pairs(q)
+    other = kr16.plan(start, np.radians([30, -90, 90, 0, 45, 0]), scene=pillar, time_limit=5.0, seed=0)
+    assert other.ok and oracle.free_along(other.path)  # the other way round is open

@@ -44,6 +44,8 @@ __all__ = ["object_radii", "pair_weights", "CertifiedEdges"]
 
 _SAFETY = 1 + 1e-9  # rates and radii scaled up by this (rounding)
 _MAX_KEPT = 20000  # edges whose certificates are kept
+_WARM: list[bool] = []  # the march was called once in this process
+_PROBE = np.array([0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875, 1.0])  # probed first by the prefilter alone
 
 
 def _corners(obj: object) -> NDArray[np.float64]:
@@ -133,7 +135,8 @@ class CertifiedEdges:
     """Certified checks of straight edges (module docstring) for one checker.
 
     Attributes:
-        samples: configurations visited by the march; coal_pairs: pairs coal measured; exact: exact verdicts asked.
+        samples: configurations visited by the march; coal_pairs: pairs coal measured; exact: exact verdicts asked;
+            probed: edges refused by the probes alone.
     """
 
     def __init__(self, robot: Robot, checker: Checker, radii: NDArray[np.float64], resolution: float) -> None:
@@ -148,7 +151,13 @@ class CertifiedEdges:
         self._lb = np.empty(len(pf.pairs))
         self._X = np.empty((len(pf.joint), 4, 4))
         self.kept: dict[tuple[bytes, bytes], NDArray[np.float64]] = {}
-        self.samples = self.coal_pairs = self.exact = 0
+        self.samples = self.coal_pairs = self.exact = self.probed = 0
+        if not _WARM:  # compile (or load) the march now, not inside a caller's time limit
+            q = np.zeros(len(radii))
+            self.edge_free(q, q + 1e-9)
+            self.kept.clear()
+            self.samples = self.coal_pairs = self.exact = self.probed = 0
+            _WARM.append(True)
 
     def edge_free(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> bool:
         """Whether every configuration of ``qa -> qb`` is free, ``qb`` included (``qa`` assumed free)."""
@@ -161,6 +170,9 @@ class CertifiedEdges:
         if total == 0.0:
             return True  # no point of the robot moves: qb's geometry is qa's
         res_t = self.resolution / total
+        if (self.checker.prefilter.classify(qa + _PROBE[:, None] * dq) == 1).any():
+            self.probed += 1
+            return False  # a probe certainly collides (the prefilter's inner spheres): no march needed
         rates = np.ascontiguousarray(self.weights @ adq * _SAFETY + 1e-300)
         lb, X, floor = self._lb, self._X, self.floor
         until = np.full(len(rates), -1.0)  # per pair: certified free up to this t

@@ -5,7 +5,9 @@ Steps of one call:
 1. Check the input (bad input raises); a zero time limit is answered at once.
 2. The start must be free: else the result names the colliding pair.
 3. Goal states (:mod:`kr16kin.plan.goals`): joint goals, and every free in-limit IK solution
-   (branch and winding) of a pose goal. None left: the result says why.
+   (branch and winding) of a pose goal. None left: the result says why. Goal states that the first
+   joint cannot reach from the start (:mod:`kr16kin.plan.sweep`: ``link_1`` collides at an A1 value
+   between them, whatever the other joints) are dropped; none left: the result names that A1 value.
 4. If the straight edge from the start to a goal state is free (checked finely), that is the path.
 5. Else OMPL plans in the joint box (``RealVectorStateSpace``, the URDF limits) with
    :class:`kr16kin.plan.validity.EdgeChecker` as its state validity checker and motion validator
@@ -40,6 +42,7 @@ from ..joints import check_q
 from .goals import check_in_limits, goal_states
 from .result import PlanResult
 from .shortcut import shortcut
+from .sweep import blocked_between
 from .validity import DEFAULT_RESOLUTION, EdgeChecker
 
 if TYPE_CHECKING:
@@ -132,14 +135,18 @@ def plan(robot: Robot, start: Any, goal: Any, *, scene: Scene | None = None, tim
     gs = goal_states(robot, goal, edges)
     if not len(gs.states):
         return _fail(t0, gs.reason, planner=planner)
-    G = gs.states
+    why = [blocked_between(robot, edges.checker, float(q0[0]), float(g[0])) for g in gs.states]
+    keep = np.array([i for i, w in enumerate(why) if not w], dtype=np.int64)
+    if not len(keep):
+        return _fail(t0, f"no path: {why[0]}", gs.states, planner, **_counts(edges))
+    G = gs.states[keep]
     ts = time.perf_counter()  # the search starts: the time limit counts from here
     order = np.argsort(np.linalg.norm(G - q0, axis=1), kind="stable")
     for k in order:  # the straight move, when it is free
         if time.perf_counter() - ts >= limit:
             break
         if edges.edge_free(q0, G[k]):
-            return _done(t0, np.array([q0, G[k]]), int(k), gs, edges, planner, waypoints_raw=2, straight=True)
+            return _done(t0, np.array([q0, G[k]]), int(keep[k]), gs, edges, planner, waypoints_raw=2, straight=True)
     left = limit - (time.perf_counter() - ts)
     if left <= 0:
         return _fail(t0, f"no path found within the time limit of {limit:g} s", G, planner, **_counts(edges))
@@ -148,7 +155,7 @@ def plan(robot: Robot, start: Any, goal: Any, *, scene: Scene | None = None, tim
         return _fail(t0, f"no path found within the time limit of {limit:g} s", G, planner, **_counts(edges))
     raw, P = path
     k = int(np.argmin(np.linalg.norm(G - P[-1], axis=1)))
-    return _done(t0, P, k, gs, edges, planner, waypoints_raw=raw, straight=False)
+    return _done(t0, P, int(keep[k]), gs, edges, planner, waypoints_raw=raw, straight=False)
 
 
 def _counts(edges: EdgeChecker) -> dict[str, int]:
