@@ -8,7 +8,8 @@ chosen so that the straight joint-space line between them collides. Limit 1 s pe
 Rows (kr16kin and OMPL interleaved: both on a problem before the next problem):
 
 * ``kr16kin`` ``robot.plan(start, goal, scene=cell, time_limit=1, seed=k)``: RRTConnect, edges
-  checked so that no point moves more than 5 mm between checks, batched; greedy shortcuts;
+  distance-certified (``kr16kin.plan.certify``: steps by the pairs' distance bounds, never shorter
+  than 5 mm of point motion); greedy shortcuts; the dense re-check;
 * OMPL + plain coal: ``og.SimpleSetup`` with RRTConnect, a Python validity callback calling
   ``pinocchio.computeCollisions`` through a ``BroadPhaseManager`` (dynamic AABB tree, stop at
   the first contact) on the same geometry, OMPL's discrete motion checks every 0.5 deg (joint-space
@@ -17,6 +18,9 @@ Rows (kr16kin and OMPL interleaved: both on a problem before the next problem):
   its ``shortcut_path``, in its own virtual environment (``--pyroboplan PYTHON``), fed the problems
   as JSON through a subprocess (this file, run with ``--worker``, imports nothing of kr16kin),
   after the other two (two cores: running it beside them would slow both).
+
+Infeasible problems: the oracle below proves a problem infeasible when an A1 value between its start's
+and goal's puts ``link_1`` (moved by A1 alone) into an obstacle; those are reported apart, not counted.
 
 Every returned path is checked by an independent dense check: ``pinocchio.computeCollisions`` on
 the URDF's collision geometry (pairs: all, minus the SRDF's, plus every moving object against every
@@ -110,6 +114,25 @@ class Oracle:
 
     def hit(self, q: np.ndarray) -> bool:
         return bool(self.pin.computeCollisions(self.model, self.data, self.geometry, self.gdata, q, True))
+
+    def a1_blocked(self, a: np.ndarray, b: np.ndarray, a1_id: int) -> float | None:
+        """An A1 value between ``a[0]`` and ``b[0]`` where an object on the A1 joint alone hits an obstacle, or None.
+
+        Such an object moves with A1 only, so every configuration at that A1 collides and no path joins
+        ``a`` and ``b`` (A1's range is an interval). Checked every 0.25 deg, pair by pair (``computeCollision``).
+        """
+        pin, gm, gd = self.pin, self.geometry, self.gdata
+        objs = [i for i, o in enumerate(gm.geometryObjects) if o.parentJoint == a1_id]
+        pairs = [k for k, p in enumerate(gm.collisionPairs) if p.first in objs and
+                 gm.geometryObjects[p.second].parentJoint == 0]
+        lo, hi = sorted((float(a[0]), float(b[0])))
+        for t in np.arange(lo, hi, math.radians(0.25))[1:]:
+            q = np.zeros(self.model.nq)
+            q[0] = t
+            pin.updateGeometryPlacements(self.model, self.data, gm, gd, q)
+            if any(pin.computeCollision(gm, gd, k) for k in pairs):
+                return float(t)
+        return None
 
     def path_free(self, P: np.ndarray) -> bool:
         for a, b in zip(P[:-1], P[1:]):
@@ -276,20 +299,26 @@ def main() -> None:
     job = {"urdf": str(robot.urdf_path), "srdf": str(Path(str(robot.urdf_path)).with_suffix(".srdf")),
            "limit": LIMIT, "cells": []}
     all_probs = []
+    blocked: list[float | None] = []  # per problem: the A1 value that makes it infeasible (the oracle's proof)
     for ci, (name, scene) in enumerate(cells()):
         oracle = Oracle(robot, scene)
         probs = problems(robot, scene, oracle, args.pairs, seed=ci)
         job["cells"].append({"obstacles": _obstacles(robot, scene), "problems": [[a.tolist(), b.tolist()]
                                                                                  for a, b in probs]})
         all_probs += [(name, scene, oracle, a, b) for a, b in probs]
-        robot.plan(probs[0][0], probs[0][1], scene=scene, time_limit=LIMIT)  # warm: the checker and its kernels
+        blocked += [oracle.a1_blocked(a, b, robot.joint_ids[0]) for a, b in probs]
+    warm = None
     for k, (name, scene, oracle, a, b) in enumerate(all_probs):
+        if scene is not warm:  # warm: the cell's checker (the robot caches 8) and the kernels, before its problems
+            robot.plan(a, b, scene=scene, time_limit=LIMIT)
+            warm = scene
         r = robot.plan(a, b, scene=scene, time_limit=LIMIT, seed=k)
         good = r.ok and oracle.path_free(r.path)
         res["kr16kin"]["ok"].append(good and r.planning_time <= LIMIT)
         res["kr16kin"]["t"].append(r.planning_time)
         res["kr16kin"]["L"].append(r.length)
         res["kr16kin"]["bad"].append(r.ok and not good)
+        res["kr16kin"].setdefault("reason", []).append(r.reason)
         raw, P, ts, tt = plain_ompl(oracle, robot.lower, robot.upper, a, b, k)
         for key, path, t in (("ompl_solve", raw, ts), ("ompl", P, tt)):
             good = path is not None and oracle.path_free(path)
@@ -320,14 +349,23 @@ def main() -> None:
                 res[key]["t"].append(t)
                 res[key]["L"].append(_length(P) if P is not None else np.nan)
                 res[key]["bad"].append(P is not None and not good)
-    _write(args, res, len(all_probs), pyro_note)
+    _write(args, res, blocked, pyro_note)
 
 
-def _write(args: argparse.Namespace, res: dict, n: int, pyro_note: str) -> None:
+def _write(args: argparse.Namespace, res_all: dict, blocked: list, pyro_note: str) -> None:
+    feas = [x is None for x in blocked]
+    n_all, n = len(blocked), sum(feas)
+    res = {k: {f: [x for x, ok in zip(v.get(f, []), feas) if ok] for f in ("ok", "t", "L", "bad")}
+           for k, v in res_all.items()}
+    inf_k = [i for i, f in enumerate(feas) if not f]
+    ours_all = res_all["kr16kin"]
+    inf_ok = sum(not ours_all["ok"][i] and ours_all["reason"][i].startswith("no path: A1") for i in inf_k)
+    inf_t = max((ours_all["t"][i] for i in inf_k), default=0.0)
+
     def bad(key: str) -> str:
         return f"{sum(res[key]['bad'])} returned paths collide under the dense check"
 
-    names = {"kr16kin": "kr16kin `robot.plan` (RRTConnect, 5 mm edges, batched; shortcuts; total)",
+    names = {"kr16kin": "kr16kin `robot.plan` (RRTConnect, distance-certified edges, 5 mm resolution; shortcuts; total)",
              "ompl_solve": "OMPL RRTConnect + plain coal (broad phase), 0.5 deg: `solve` (raw path)",
              "ompl": "the same, then `simplifySolution()` (simplifyMax; time: solve + simplify)",
              "pyro": "pyroboplan 1.3 RRT-Connect, 0.5 deg (raw)", "pyro_short": "pyroboplan, after `shortcut_path`"}
@@ -336,16 +374,24 @@ def _write(args: argparse.Namespace, res: dict, n: int, pyro_note: str) -> None:
     ratio_t = np.median(ours["t"]) / np.median(solve["t"])
     Lo = np.nanmedian([x for x, o in zip(ours["L"], ours["ok"]) if o])
     Lp = np.nanmedian([x for x, o in zip(peer["L"], peer["ok"]) if o])
+    infeasible = (f"""{n_all - n} of the {n_all} problems {'is' if n_all - n == 1 else 'are'} infeasible: their start and goal lie on either side
+of an A1 value where `link_1` (moved by A1 alone) hits an obstacle, found by the independent oracle
+(`computeCollision` on `link_1`'s pairs every 0.25 deg of A1): {', '.join(
+        f"problem {i} ({math.degrees(blocked[i]):.1f} deg)" for i in inf_k)}. They are left out of the table
+(success, times and lengths are over the {n} feasible problems); kr16kin answered {inf_ok} of them
+ok=False with the A1 reason, in at most {inf_t:.3f} s; the peers search until their 1 s limit.
+""" if n < n_all else f"All {n_all} problems are feasible (none is cut by A1, the oracle's test).\n")
     text = f"""# Benchmark: motion planning (`tools/bench_plan.py`)
 
-{n} start/goal problems (joint goals) in 11 cells around the KR 16-2, 1 s limit each;
+{n_all} start/goal problems (joint goals) in 11 cells around the KR 16-2, 1 s limit each;
 in each cell 8 of 10 have a colliding straight joint-space line. Success: a path returned within the
 limit that passes the independent dense check (`pinocchio.computeCollisions` on the URDF's geometry,
 every pair, joint steps <= 0.1 deg). Times: wall time per problem [s]; length: joint-space path
 length [rad] (median over the successes). kr16kin and OMPL interleaved per problem; pyroboplan then ran in its own virtual
 environment (Pinocchio {_pyro_pin(args)}) on the same problems, in the same run.
 
-| method | success within 1 s | median time [s] | p90 time [s] | median length [rad] | note |
+{infeasible}
+| method | success within 1 s (feasible problems) | median time [s] | p90 time [s] | median length [rad] | note |
 |---|---|---|---|---|---|
 {chr(10).join(rows)}
 

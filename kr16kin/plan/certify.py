@@ -139,9 +139,10 @@ class CertifiedEdges:
             probed: edges refused by the probes alone.
     """
 
-    def __init__(self, robot: Robot, checker: Checker, radii: NDArray[np.float64], resolution: float) -> None:
+    def __init__(self, checker: Checker, weights: NDArray[np.float64], radii: NDArray[np.float64],
+                 resolution: float) -> None:
         self.checker = checker
-        self.weights = pair_weights(robot, checker)
+        self.weights = weights  # pair_weights(robot, checker)
         self.radii = radii
         self.resolution = float(resolution)
         pf = checker.prefilter

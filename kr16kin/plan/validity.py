@@ -27,12 +27,13 @@ collision API's keyword.
 from __future__ import annotations
 
 import math
+import weakref
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .certify import CertifiedEdges
+from .certify import CertifiedEdges, pair_weights
 
 if TYPE_CHECKING:
     from ..collision import Checker
@@ -44,6 +45,9 @@ __all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"
 #: Largest motion [m] of any point of the robot between two checked configurations of an edge.
 DEFAULT_RESOLUTION = 0.005
 _STRIDES = (64, 16, 4)  # the coarse passes over an edge, before the rest
+#: per checker: its robot's reach radii and the pair weights (None: no certified edges), computed once
+_DERIVED: weakref.WeakKeyDictionary[Checker, tuple[NDArray[np.float64], NDArray[np.float64] | None]] = \
+    weakref.WeakKeyDictionary()
 
 
 def project_checker(robot: Robot, scene: Scene | None, clearance: float) -> Checker:
@@ -120,13 +124,16 @@ class EdgeChecker:
 
     def __init__(self, robot: Robot, scene: Scene | None, clearance: float = 0.0,
                  resolution: float = DEFAULT_RESOLUTION) -> None:
-        self.checker = project_checker(robot, scene, clearance)
-        self.radii = reach_radii(robot)
+        self.checker = c = project_checker(robot, scene, clearance)
+        hit = _DERIVED.get(c)
+        if hit is None:
+            plain = robot.joint_table.has_mimic or not len(c.prefilter.pairs)  # mimic: the march needs every angle
+            hit = _DERIVED[c] = (reach_radii(robot), None if plain else pair_weights(robot, c))
+        self.radii = hit[0]
         self.resolution = float(resolution)
         self.n_states = self.n_edges = self.n_edge_states = 0
-        c = self.checker
-        plain = robot.joint_table.has_mimic or not len(c.prefilter.pairs)  # mimic: the march needs every angle
-        self.certified: CertifiedEdges | None = None if plain else CertifiedEdges(robot, c, self.radii, resolution)
+        self.certified: CertifiedEdges | None = None if hit[1] is None else CertifiedEdges(
+            c, hit[1], self.radii, resolution)
 
     def steps(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> int:
         """How many equal steps the edge ``qa -> qb`` needs (>= 1)."""
