@@ -45,7 +45,7 @@ __all__ = ["object_radii", "pair_weights", "CertifiedEdges"]
 _SAFETY = 1 + 1e-9  # rates and radii scaled up by this (rounding)
 _MAX_KEPT = 20000  # edges whose certificates are kept
 _WARM: list[bool] = []  # the march was called once in this process
-_PROBE = np.array([0.5, 0.25, 0.75, 0.125, 0.375, 0.625, 0.875, 1.0])  # probed first by the prefilter alone
+_PROBE = np.array([0.5])  # probed first by the prefilter alone
 
 
 def _corners(obj: object) -> NDArray[np.float64]:

@@ -30,24 +30,66 @@ _INF = 1e300
 
 
 @njit(cache=True, error_model="numpy")
+def _outer(k, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind, obs_dims, obs_T, ob_off, ob_c, ob_r,
+           ob_bc, ob_br, pairs, wo, placed):  # pragma: no cover - compiled
+    """Pair ``k``'s lower bound from the outer spheres (each sphere's own bounding test first)."""
+    n_geo = joint.shape[0]
+    a, b = pairs[k, 0], pairs[k, 1]
+    if not placed[a]:
+        _place(joint, out_off, out_c, wo, R, p, a)
+        placed[a] = True
+    s = _INF
+    if b >= n_geo:
+        m = b - n_geo
+        kind = obs_kind[m]
+        for i in range(out_off[a], out_off[a + 1]):
+            dx, dy, dz = wo[i, 0] - ob_bc[m, 0], wo[i, 1] - ob_bc[m, 1], wo[i, 2] - ob_bc[m, 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_br[m] >= s:
+                continue  # this sphere's bound against the obstacle's bounding sphere already exceeds s
+            if kind < 3:
+                s = min(s, _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i])
+            else:
+                for j in range(ob_off[m], ob_off[m + 1]):
+                    dx, dy, dz = wo[i, 0] - ob_c[j, 0], wo[i, 1] - ob_c[j, 1], wo[i, 2] - ob_c[j, 2]
+                    s = min(s, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_r[j])
+        return s
+    if not placed[b]:
+        _place(joint, out_off, out_c, wo, R, p, b)
+        placed[b] = True
+    bx, by, bz = _at(R, p, joint[b], bound_c, b)
+    for i in range(out_off[a], out_off[a + 1]):
+        dx, dy, dz = wo[i, 0] - bx, wo[i, 1] - by, wo[i, 2] - bz
+        if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - bound_r[b] >= s:
+            continue
+        for j in range(out_off[b], out_off[b + 1]):
+            dx, dy, dz = wo[i, 0] - wo[j, 0], wo[i, 1] - wo[j, 1], wo[i, 2] - wo[j, 2]
+            s = min(s, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j])
+    return s
+
+
+@njit(cache=True, error_model="numpy")
 def _certify(t, res_t, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind, obs_dims, obs_T, ob_off,
-             ob_c, ob_r, ob_bc, ob_br, pairs, rates, floor, until, lb, wo, placed):  # pragma: no cover - compiled
+             ob_c, ob_r, ob_bc, ob_br, pairs, rates, floor, until, lb, wo, placed, cand, done):  # pragma: no cover
     """Refresh ``until`` at ``t`` (pairs not yet certified to the end); how many pairs are not certified.
 
-    A pair's bound: its bounding spheres', enough when they certify it to the edge's end, else its
-    outer spheres'; ``until[k]`` keeps the longer of the old and the new interval. Not certified: the bound
+    First every pair's bounding-sphere bound (``cand``: the interval end it gives, or the old one if longer);
+    then, in rounds, the outer-sphere bound of the pairs whose interval would end before ``t`` plus twice
+    the shortest one plus ``res_t`` (the others cannot shorten the next step by more than half).
+    ``until[k]`` keeps the longer of the old and the new interval. Not certified: the outer-sphere bound
     is not above ``floor`` and the old interval ends within ``res_t``; ``lb[k]`` is then the bound, else ``_INF``.
     """
     n_geo = joint.shape[0]
+    K = pairs.shape[0]
     n_unsure = 0
     placed[:] = False
-    for k in range(pairs.shape[0]):
+    for k in range(K):
         lb[k] = _INF
-        if until[k] >= 1.0:
+        done[k] = until[k] >= 1.0
+        cand[k] = until[k]
+        if done[k]:
             continue
         a, b = pairs[k, 0], pairs[k, 1]
         ax, ay, az = _at(R, p, joint[a], bound_c, a)
-        rate = rates[k]
         if b >= n_geo:
             m = b - n_geo
             dx, dy, dz = ax - ob_bc[m, 0], ay - ob_bc[m, 1], az - ob_bc[m, 2]
@@ -56,37 +98,34 @@ def _certify(t, res_t, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs
             bx, by, bz = _at(R, p, joint[b], bound_c, b)
             dx, dy, dz = ax - bx, ay - by, az - bz
             b0 = math.sqrt(dx * dx + dy * dy + dz * dz) - bound_r[a] - bound_r[b]
-        if b0 > floor and t + (b0 - floor) / rate >= 1.0:
-            until[k] = 2.0
-            continue
-        if not placed[a]:
-            _place(joint, out_off, out_c, wo, R, p, a)
-            placed[a] = True
-        s = _INF
-        if b >= n_geo:
-            m = b - n_geo
-            kind = obs_kind[m]
-            for i in range(out_off[a], out_off[a + 1]):
-                if kind < 3:
-                    v = _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i]
-                    s = min(s, v)
-                else:
-                    for j in range(ob_off[m], ob_off[m + 1]):
-                        dx, dy, dz = wo[i, 0] - ob_c[j, 0], wo[i, 1] - ob_c[j, 1], wo[i, 2] - ob_c[j, 2]
-                        s = min(s, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_r[j])
-        else:
-            if not placed[b]:
-                _place(joint, out_off, out_c, wo, R, p, b)
-                placed[b] = True
-            for i in range(out_off[a], out_off[a + 1]):
-                for j in range(out_off[b], out_off[b + 1]):
-                    dx, dy, dz = wo[i, 0] - wo[j, 0], wo[i, 1] - wo[j, 1], wo[i, 2] - wo[j, 2]
-                    s = min(s, math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j])
-        if s > floor:
-            until[k] = max(until[k], t + (s - floor) / rate)
-        elif until[k] <= t + res_t:
-            lb[k] = s
-            n_unsure += 1
+        if b0 > floor:
+            cand[k] = max(cand[k], t + (b0 - floor) / rates[k])
+            if cand[k] >= 1.0:
+                until[k] = 2.0
+                done[k] = True
+    while True:
+        h = _INF
+        for k in range(K):
+            h = min(h, cand[k] - t)
+        horizon = t + 2.0 * max(h, 0.0) + res_t
+        n_new = 0
+        for k in range(K):
+            if done[k] or cand[k] >= horizon:
+                continue
+            done[k] = True
+            n_new += 1
+            s = _outer(k, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind, obs_dims, obs_T, ob_off,
+                       ob_c, ob_r, ob_bc, ob_br, pairs, wo, placed)
+            if s > floor:
+                cand[k] = max(cand[k], t + (s - floor) / rates[k])
+            elif until[k] <= t + res_t:
+                lb[k] = s
+                n_unsure += 1
+                cand[k] = t
+        if n_new == 0:
+            break
+    for k in range(K):
+        until[k] = max(until[k], cand[k]) if lb[k] == _INF else until[k]
     return n_unsure
 
 
@@ -106,6 +145,8 @@ def march(qa, dq, t, res_t, rates, floor, until, W, joint, out_off, out_c, out_r
     Ri = np.empty((3, 3))
     wo = np.empty((out_c.shape[0], 3))
     placed = np.zeros(n_geo, dtype=np.bool_)
+    cand = np.empty(pairs.shape[0])
+    done = np.zeros(pairs.shape[0], dtype=np.bool_)
     q = np.empty(dof)
     samples = 0
     while True:
@@ -114,7 +155,8 @@ def march(qa, dq, t, res_t, rates, floor, until, W, joint, out_off, out_c, out_r
         _frames(W, q, R, p, Ri)
         samples += 1
         n_unsure = _certify(t, res_t, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind, obs_dims,
-                            obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, rates, floor, until, lb, wo, placed)
+                            obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, rates, floor, until, lb, wo, placed,
+                            cand, done)
         if n_unsure > 0:
             for g in range(n_geo):
                 j = joint[g]
