@@ -45,7 +45,7 @@ __all__ = ["object_radii", "pair_weights", "CertifiedEdges"]
 _SAFETY = 1 + 1e-9  # rates and radii scaled up by this (rounding)
 _MAX_KEPT = 20000  # edges whose certificates are kept
 _WARM: list[bool] = []  # the march was called once in this process
-_PROBE = np.array([0.5])  # probed first by the prefilter alone
+_PROBE = np.array([0.5, 0.25, 0.75, 1.0])  # probed first by the prefilter alone
 
 
 def _corners(obj: object) -> NDArray[np.float64]:
@@ -179,22 +179,27 @@ class CertifiedEdges:
         until = np.full(len(rates), -1.0)  # per pair: certified free up to this t
         cert = np.empty((int(np.ceil(1.0 / res_t)) + 3, 2))
         nc, t = 0, 0.0
+        pd, any_hit = self.checker.pair_distances, self.checker.any
         while True:
             t, n, nc = march(qa, dq, t, res_t, rates, floor, until, *self._tables, lb, X, cert, nc)
             self.samples += n
             if t > 1.0:
                 break
             unsure = np.flatnonzero(lb <= floor)
-            d = self.checker.pair_distances(X, unsure)
             self.coal_pairs += len(unsure)
-            free = d > floor
-            until[unsure] = np.where(free, t + (d - floor) / rates[unsure], t)
-            if not free.all():
+            close = False
+            for k, d in zip(unsure.tolist(), pd(X, unsure).tolist()):
+                if d > floor:
+                    until[k] = t + (d - floor) / rates[k]
+                else:
+                    until[k] = t
+                    close = True
+            if close:
                 self.exact += 1
-                if t > 0.0 and self.checker.any(qa + t * dq):
+                if t > 0.0 and any_hit(qa + t * dq):
                     return False
             h = float(until.min()) - t
-            cert[nc] = t, h
+            cert[nc, 0], cert[nc, 1] = t, h
             nc += 1
             if t + h >= 1.0:
                 break
