@@ -354,6 +354,8 @@ def main() -> None:
 
 def _write(args: argparse.Namespace, res_all: dict, blocked: list, pyro_note: str) -> None:
     feas = [x is None for x in blocked]
+    cells_ = [name for name, _ in cells()]
+    per = len(blocked) // len(cells_)  # problems per cell, in cell order
     n_all, n = len(blocked), sum(feas)
     res = {k: {f: [x for x, ok in zip(v.get(f, []), feas) if ok] for f in ("ok", "t", "L", "bad")}
            for k, v in res_all.items()}
@@ -377,7 +379,7 @@ def _write(args: argparse.Namespace, res_all: dict, blocked: list, pyro_note: st
     infeasible = (f"""{n_all - n} of the {n_all} problems {'is' if n_all - n == 1 else 'are'} infeasible: their start and goal lie on either side
 of an A1 value where `link_1` (moved by A1 alone) hits an obstacle, found by the independent oracle
 (`computeCollision` on `link_1`'s pairs every 0.25 deg of A1): {', '.join(
-        f"problem {i} ({math.degrees(blocked[i]):.1f} deg)" for i in inf_k)}. They are left out of the table
+        f"{cells_[i // per]} #{i % per} ({math.degrees(blocked[i]):.1f} deg)" for i in inf_k)}. They are left out of the table
 (success, times and lengths are over the {n} feasible problems); kr16kin answered {inf_ok} of them
 ok=False with the A1 reason, in at most {inf_t:.3f} s; the peers search until their 1 s limit.
 """ if n < n_all else f"All {n_all} problems are feasible (none is cut by A1, the oracle's test).\n")

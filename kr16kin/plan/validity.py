@@ -181,8 +181,13 @@ class EdgeChecker:
             if C is None:
                 return cover
             C = np.column_stack([1.0 - C[:, 0] - C[:, 1], C[:, 1]])  # the edge checked the other way
-        for t0, h in C[C[:, 1] > 0]:
-            cover |= (t >= t0) & (t <= t0 + h)
+        C = C[C[:, 1] > 0]
+        if not len(C):
+            return cover
+        C = C[np.argsort(C[:, 0], kind="stable")]  # disjoint intervals: only the last one starting before t can hold it
+        k = np.searchsorted(C[:, 0], t, side="right") - 1
+        ok = k >= 0
+        cover[ok] = t[ok] <= C[k[ok], 0] + C[k[ok], 1]
         return cover
 
     def path_hits(self, path: NDArray[np.float64]) -> int:
