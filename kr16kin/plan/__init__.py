@@ -1,8 +1,11 @@
 """Collision-free motion planning on OMPL: from a start to every IK branch of a goal pose, around the cell.
 
 :func:`plan` (also :meth:`kr16kin.Robot.plan`) returns a :class:`PlanResult`. Modules:
-:mod:`~kr16kin.plan.goals` (goal states), :mod:`~kr16kin.plan.validity` (batched checks of
-states and edges), :mod:`~kr16kin.plan.planner` (the OMPL front end), :mod:`~kr16kin.plan.result`.
+:mod:`~kr16kin.plan.goals` (goal states), :mod:`~kr16kin.plan.validity` (checks of states and
+edges), :mod:`~kr16kin.plan.certify` (distance-certified edges, compiled in
+:mod:`~kr16kin.plan.certify_kernel`), :mod:`~kr16kin.plan.sweep` (problems the first joint makes
+infeasible), :mod:`~kr16kin.plan.shortcut`, :mod:`~kr16kin.plan.planner` (the OMPL front end),
+:mod:`~kr16kin.plan.result`.
 Needs the ``plan`` extra (``pip install 'kr16kin[plan]'``: OMPL's Python bindings).
 """
 

@@ -17,8 +17,12 @@ equal steps keep each under ``resolution``. Between two free checks a point can 
 most ``resolution / 2`` into an obstacle; with ``clearance >= resolution / 2`` a checked-free
 edge is free.
 
-An edge's ``n`` configurations go to the checker coarse to fine, one batched call per pass: every
-64th, then every 16th, every 4th, then the rest (an edge through an obstacle usually fails early).
+How the edge is checked: by :class:`kr16kin.plan.certify.CertifiedEdges` (distance-certified
+steps, never shorter than ``resolution``: every stretch between two checks is certified free or
+within the bound above), except on a robot with mimic joints, where the ``n`` configurations go to
+the checker coarse to fine, one batched call per pass: every 64th, then every 16th, every 4th,
+then the rest. The dense re-check (:meth:`EdgeChecker.path_hits`) samples every edge at
+``resolution`` and sends to the checker the samples that no certified interval of that edge covers.
 
 The checker is reached through :func:`project_checker`, the one place that names the
 collision API's keyword.
