@@ -17,8 +17,12 @@ equal steps keep each under ``resolution``. Between two free checks a point can 
 most ``resolution / 2`` into an obstacle; with ``clearance >= resolution / 2`` a checked-free
 edge is free.
 
-An edge's ``n`` configurations go to the checker coarse to fine, one batched call per pass: every
-64th, then every 16th, every 4th, then the rest (an edge through an obstacle usually fails early).
+How the edge is checked: by :class:`kr16kin.plan.certify.CertifiedEdges` (distance-certified
+steps, never shorter than ``resolution``: every stretch between two checks is certified free or
+within the bound above), except on a robot with mimic joints, where the ``n`` configurations go to
+the checker coarse to fine, one batched call per pass: every 64th, then every 16th, every 4th,
+then the rest. The dense re-check (:meth:`EdgeChecker.path_hits`) samples every edge at
+``resolution`` and sends to the checker the samples that no certified interval of that edge covers.
 
 The checker is reached through :func:`project_checker`, the one place that names the
 collision API's keyword.
@@ -27,10 +31,13 @@ collision API's keyword.
 from __future__ import annotations
 
 import math
+import weakref
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from .certify import CertifiedEdges, pair_weights
 
 if TYPE_CHECKING:
     from ..cell.collision import Checker
@@ -42,6 +49,9 @@ __all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"
 #: Largest motion [m] of any point of the robot between two checked configurations of an edge.
 DEFAULT_RESOLUTION = 0.005
 _STRIDES = (64, 16, 4)  # the coarse passes over an edge, before the rest
+#: per checker: its robot's reach radii and the pair weights (None: no certified edges), computed once
+_DERIVED: weakref.WeakKeyDictionary[Checker, tuple[NDArray[np.float64], NDArray[np.float64] | None]] = \
+    weakref.WeakKeyDictionary()
 
 
 def project_checker(robot: Robot, scene: Scene | None, clearance: float) -> Checker:
@@ -118,10 +128,16 @@ class EdgeChecker:
 
     def __init__(self, robot: Robot, scene: Scene | None, clearance: float = 0.0,
                  resolution: float = DEFAULT_RESOLUTION) -> None:
-        self.checker = project_checker(robot, scene, clearance)
-        self.radii = reach_radii(robot)
+        self.checker = c = project_checker(robot, scene, clearance)
+        hit = _DERIVED.get(c)
+        if hit is None:
+            plain = robot.joint_table.has_mimic or not len(c.prefilter.pairs)  # mimic: the march needs every angle
+            hit = _DERIVED[c] = (reach_radii(robot), None if plain else pair_weights(robot, c))
+        self.radii = hit[0]
         self.resolution = float(resolution)
         self.n_states = self.n_edges = self.n_edge_states = 0
+        self.certified: CertifiedEdges | None = None if hit[1] is None else CertifiedEdges(
+            c, hit[1], self.radii, resolution)
 
     def steps(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> int:
         """How many equal steps the edge ``qa -> qb`` needs (>= 1)."""
@@ -139,6 +155,8 @@ class EdgeChecker:
         call each, stopping at the first pass that finds a contact.
         """
         self.n_edges += 1
+        if self.certified is not None:
+            return self.certified.edge_free(qa, qb)
         n = self.steps(qa, qb)
         t = np.arange(1, n + 1, dtype=float) / n
         Q = qa + t[:, None] * (qb - qa)
@@ -157,20 +175,43 @@ class EdgeChecker:
                 todo &= ~pick
         return not bool(self.checker.batch(np.ascontiguousarray(Q[todo])).any())
 
+    def _covered(self, qa: NDArray[np.float64], qb: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Which of the edge's parameters ``t`` lie in an interval certified free when the edge was checked."""
+        cover = np.zeros(len(t), dtype=bool)
+        kept = self.certified.kept if self.certified is not None else {}
+        C = kept.get((qa.tobytes(), qb.tobytes()))
+        if C is None:
+            C = kept.get((qb.tobytes(), qa.tobytes()))
+            if C is None:
+                return cover
+            C = np.column_stack([1.0 - C[:, 0] - C[:, 1], C[:, 1]])  # the edge checked the other way
+        C = C[C[:, 1] > 0]
+        if not len(C):
+            return cover
+        C = C[np.argsort(C[:, 0], kind="stable")]  # disjoint intervals: only the last one starting before t can hold it
+        k = np.searchsorted(C[:, 0], t, side="right") - 1
+        ok = k >= 0
+        cover[ok] = t[ok] <= C[k[ok], 0] + C[k[ok], 1]
+        return cover
+
     def path_hits(self, path: NDArray[np.float64]) -> int:
         """Dense re-check of a whole path ``(N, 6)``: the index of the first edge that collides, or -1.
 
-        Every edge is sampled at :attr:`resolution` (both ends included) and checked in one batch.
+        Every edge is sampled at :attr:`resolution` (both ends included); a sample is free when it lies
+        in an interval certified free when the planner checked that edge (:mod:`kr16kin.plan.certify`),
+        else it goes to the checker, all in one batch.
         """
         if len(path) == 0:
             return -1
+        path = np.ascontiguousarray(path, dtype=float)
         chunks = [path[:1]]
         owner = [np.array([0])]
         for k in range(len(path) - 1):
             n = self.steps(path[k], path[k + 1])
             t = np.arange(1, n + 1, dtype=float) / n
+            t = t[~self._covered(path[k], path[k + 1], t)]
             chunks.append(path[k] + t[:, None] * (path[k + 1] - path[k]))
-            owner.append(np.full(n, k))
+            owner.append(np.full(len(t), k))
         hit = self.checker.batch(np.ascontiguousarray(np.concatenate(chunks)))
         if not hit.any():
             return -1
