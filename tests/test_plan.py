@@ -355,7 +355,7 @@ def test_certified_edges_agree_with_the_dense_oracle(kr16: Robot, window: Oracle
 def test_object_radii_bound_every_object_and_pair(kr16: Robot) -> None:
     """No corner of an object's box moves more than sum_i R[g, i] |dq_i|; in the frame of another
     object, no more than the pair's weights allow (pinocchio's placements, random small steps)."""
-    from kr16kin.collision import checker
+    from kr16kin.cell.collision import checker
     from kr16kin.plan.certify import object_radii, pair_weights
 
     R = object_radii(kr16)

@@ -12,13 +12,13 @@ shrinks, per unit of ``t``, by at most
   other, for a self pair: seen from either object the other moves through those joints only.
 
 These are the pair's ``rates`` (:func:`pair_weights` ``@ |dq|``). With ``d`` a lower bound on the pair's
-distance at ``t`` and ``floor`` = clearance + :data:`kr16kin.broadphase.EPS`, the pair stays
+distance at ``t`` and ``floor`` = clearance + :data:`kr16kin.cell.broadphase.EPS`, the pair stays
 further than the clearance for the next ``(d - floor) / rate`` of ``t``: an interval certified
 free for that pair, and for the configuration when taken over every pair.
 
 :class:`CertifiedEdges` marches along an edge by these intervals: ``d`` from the sphere tables
 of the prefilter (:mod:`kr16kin.plan.certify_kernel`, compiled), and where those cannot
-certify a pair, from coal's distance on the real shapes (:meth:`kr16kin.collision.Checker.pair_distances`).
+certify a pair, from coal's distance on the real shapes (:meth:`kr16kin.cell.collision.Checker.pair_distances`).
 A step is never shorter than the fixed resolution (``resolution`` [m] of point motion, as in
 :mod:`kr16kin.plan.validity`), so every stretch between two checked configurations is either
 certified free or short enough for the fixed-resolution guarantee; a configuration whose pair
@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from ..collision import Checker
+    from ..cell.collision import Checker
     from ..robot import Robot
 
 __all__ = ["object_radii", "pair_weights", "CertifiedEdges"]
@@ -62,12 +62,12 @@ def object_radii(robot: Robot) -> NDArray[np.float64]:
     """``(n_objects, dof)`` [m]: a bound on the distance of robot collision object ``g`` to joint ``i``'s axis.
 
     Valid at every configuration (module docstring); 0 where joint ``i`` does not carry ``g``
-    (and for the fixed base's objects). Objects in :func:`kr16kin.selfcollision.robot_geometry`'s order.
+    (and for the fixed base's objects). Objects in :func:`kr16kin.cell.selfcollision.robot_geometry`'s order.
 
     Raises:
         CollisionGeometryError: the robot has no collision geometry.
     """
-    from ..selfcollision import robot_geometry
+    from ..cell.selfcollision import robot_geometry
 
     rg = robot_geometry(robot)
     m = robot.model
@@ -101,7 +101,7 @@ def object_radii(robot: Robot) -> NDArray[np.float64]:
 
 def _carried(robot: Robot) -> NDArray[np.bool_]:
     """``(n_objects, dof)``: whether joint ``i`` carries robot collision object ``g``."""
-    from ..selfcollision import robot_geometry
+    from ..cell.selfcollision import robot_geometry
 
     parents = list(robot.model.parents)
     objs = list(robot_geometry(robot).model.geometryObjects)

@@ -2,7 +2,7 @@
 
 At a configuration ``q`` of the edge ``qa + t dq`` (``t`` in [0, 1]), every checked pair ``k``
 gets an exact lower bound ``lb_k`` on its distance from the sphere tables of
-:class:`kr16kin.broadphase.Prefilter` (the outer spheres contain the shapes; a box, cylinder or
+:class:`kr16kin.cell.broadphase.Prefilter` (the outer spheres contain the shapes; a box, cylinder or
 sphere obstacle by its exact signed distance, a mesh obstacle by its outer spheres; bounding
 spheres first). Along the edge the pair's distance shrinks by at most ``rates[k]`` per unit of
 ``t`` (:func:`kr16kin.plan.certify.pair_weights`), so the pair stays further than ``floor``
@@ -12,7 +12,7 @@ spheres first). Along the edge the pair's distance shrinks by at most ``rates[k]
 ``res_t``, the fixed-resolution step) until the edge's end, and stops at the first configuration
 where some pair's bound is not above ``floor`` (``lb`` then holds every pair's bound, ``X`` the robot
 objects' world poses, for coal to decide those pairs). The joint frames, sphere placement and
-signed distances are :mod:`kr16kin.broadphase_kernel`'s.
+signed distances are :mod:`kr16kin.cell.broadphase_kernel`'s.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from ..broadphase_kernel import _at, _frames, _place, _sdf
+from ..cell.broadphase_kernel import _at, _frames, _place, _sdf
 from ..jit import njit
 
 __all__ = ["march"]

@@ -8,7 +8,7 @@ lie on either side of ``a`` passes through ``A1 = a``: no collision-free path ex
 
 :func:`first_joint_blocks` finds such values on a grid of :data:`STEP` over the joint's range (the
 prefilter's certain verdicts, coal's signed distance on the undecided pairs; a pair counts only when
-closer than the clearance minus :data:`kr16kin.broadphase.EPS`), once per checker.
+closer than the clearance minus :data:`kr16kin.cell.broadphase.EPS`), once per checker.
 :func:`blocked_between` names the first one between two A1 values. The test is sound, not complete:
 a problem it passes may still be infeasible.
 """
@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from ..collision import Checker
+    from ..cell.collision import Checker
     from ..robot import Robot
 
 __all__ = ["STEP", "first_joint_blocks", "blocked_between"]
@@ -41,7 +41,7 @@ def first_joint_blocks(robot: Robot, checker: Checker) -> tuple[NDArray[np.float
     hit = _CACHE.get(checker)
     if hit is not None:
         return hit
-    from ..selfcollision import robot_geometry
+    from ..cell.selfcollision import robot_geometry
     from .certify import _carried
 
     carried = _carried(robot)
