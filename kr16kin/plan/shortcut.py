@@ -29,7 +29,9 @@ def _split(P: NDArray[np.float64], step: float) -> NDArray[np.float64]:
     out = [P[:1]]
     for a, b in zip(P[:-1], P[1:]):
         n = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
-        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+        piece = a + (b - a) * (np.arange(1, n + 1)[:, None] / n)
+        piece[-1] = b  # the waypoint itself, not a + (b - a) rounded (a goal stays the exact goal)
+        out.append(piece)
     return np.concatenate(out)
 
 
