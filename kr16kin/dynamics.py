@@ -39,7 +39,7 @@ from .joints import check_q
 
 if TYPE_CHECKING:
     from .motion.interpolation import JointTrajectory
-    from .robot import Robot
+    from .chain.model import Arm
 
 __all__ = ["Payload", "RATED_PAYLOAD", "model_with_payload", "joint_torques", "torque_stats", "TorqueStats",
            "simulate", "Simulation"]
@@ -124,17 +124,17 @@ class _Caches:
 
 
 #: robot -> its caches; weak on the robot, so that a dropped robot frees them.
-_CACHES: weakref.WeakKeyDictionary[Robot, _Caches] = weakref.WeakKeyDictionary()
+_CACHES: weakref.WeakKeyDictionary[Arm, _Caches] = weakref.WeakKeyDictionary()
 
 
-def _caches(robot: Robot) -> _Caches:
+def _caches(robot: Arm) -> _Caches:
     c = _CACHES.get(robot)
     if c is None:
         c = _CACHES.setdefault(robot, _Caches())
     return c
 
 
-def model_with_payload(robot: Robot, payload: Payload | None) -> pin.Model:
+def model_with_payload(robot: Arm, payload: Payload | None) -> pin.Model:
     """The robot's Pinocchio model, or a copy with ``payload`` appended at the tip frame.
 
     The copy is cached per robot and payload value.
@@ -157,7 +157,7 @@ def model_with_payload(robot: Robot, payload: Payload | None) -> pin.Model:
     return cache[key]
 
 
-def _thread_cache(robot: Robot, name: str) -> dict[int, tuple[pin.Model, Any]]:
+def _thread_cache(robot: Arm, name: str) -> dict[int, tuple[pin.Model, Any]]:
     local = _caches(robot).local
     cache = getattr(local, name, None)
     if cache is None:
@@ -166,7 +166,7 @@ def _thread_cache(robot: Robot, name: str) -> dict[int, tuple[pin.Model, Any]]:
     return cache
 
 
-def _data(model: pin.Model, robot: Robot) -> pin.Data:
+def _data(model: pin.Model, robot: Arm) -> pin.Data:
     """The calling thread's Pinocchio data for ``model``."""
     cache = _thread_cache(robot, "data")
     if id(model) not in cache:
@@ -174,7 +174,7 @@ def _data(model: pin.Model, robot: Robot) -> pin.Data:
     return cache[id(model)][1]
 
 
-def _pool(model: pin.Model, robot: Robot) -> pin.ModelPool:
+def _pool(model: pin.Model, robot: Arm) -> pin.ModelPool:
     """The calling thread's Pinocchio model pool for ``model`` (``rneaInParallel``)."""
     cache = _thread_cache(robot, "pool")
     if id(model) not in cache:
@@ -182,7 +182,7 @@ def _pool(model: pin.Model, robot: Robot) -> pin.ModelPool:
     return cache[id(model)][1]
 
 
-def joint_torques(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike,
+def joint_torques(robot: Arm, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike,
                   payload: Payload | None = None, *, threads: int = 1) -> NDArray[np.float64]:
     """Inverse dynamics ``tau = M(q) qdd + C(q, qd) qd + g(q)`` [N m] by Pinocchio RNEA.
 
@@ -251,7 +251,7 @@ class Simulation:
     saturated: bool
 
 
-def simulate(robot: Robot, trajectory: JointTrajectory, *, payload: Payload | None = None,
+def simulate(robot: Arm, trajectory: JointTrajectory, *, payload: Payload | None = None,
              controller_payload: Any = "same", dt: float = 1e-3, kp: float = 400.0, kd: float = 40.0,
              q0: ArrayLike | None = None, saturate: bool = True) -> Simulation:
     """Forward-simulate the arm tracking ``trajectory`` under computed-torque control.

@@ -1,586 +1,53 @@
-"""The robot: the 6R chain of a URDF as a Pinocchio model, with FK, Jacobians and limits.
+"""The robot a user holds: the arm model with one-line hand-offs to IK, the cell and the planner.
 
-:class:`Robot` loads a URDF through :func:`kr16kin.chain.load_chain` (the serial chain between
-a base link and a tip link, every joint off that chain locked, load-time checks) and offers
-forward kinematics (single and batched), Jacobians, limits, the Pinocchio ``model`` and
-read-only accessors for what other modules need (joint table, frames, geometry models).
-
-Frames: poses are of the *tool centre point* (``tcp``: the tip link composed with the
-optional ``tool`` transform) expressed in the *base* link's frame. For the bundled
-KR 16-2 the base is ``base`` (= ``base_link``, KUKA's ``$ROBROOT``) and the tip is
-``tool0`` (KUKA's ``$FLANGE``). Pinocchio's ``world`` is the URDF's root link:
-``T_world_base`` places the base in it.
-
-Threads: one :class:`Robot` may be shared between threads. Every call that needs Pinocchio
-scratch space uses a ``pin.Data`` of the calling thread (:attr:`Robot.data` is that thread's).
-
-IK: :meth:`Robot.ik` and :meth:`Robot.ik_batch` hand over to :func:`kr16kin.ik.solve` and
-:func:`kr16kin.ik.solve_batch` (imported on first use: the solvers build on the robot, not
-the reverse).
-
-Continuous joints in a URDF are loaded as revolute joints limited to [-pi, pi]: one turn,
-so solvers return one representative per branch for them (documented in the README).
+:class:`Robot` is :class:`kr16kin.chain.model.Arm` (the URDF's chain as a Pinocchio model: FK,
+Jacobians, limits, tool, geometry; constructors :meth:`~Arm.kr16`, :meth:`~Arm.from_urdf`,
+:meth:`~Arm.from_dh`, :meth:`~Arm.from_opw`, :meth:`~Arm.with_tool`) plus the methods that hand
+over to the layers built on it: :meth:`ik`, :meth:`ik_batch`, :meth:`default_solver`,
+:attr:`family` (:mod:`kr16kin.ik.registry`), :meth:`ik_kuka` (:mod:`kr16kin.ik.kuka`),
+:meth:`in_collision`, :meth:`collisions`, :meth:`distance` (:mod:`kr16kin.cell.collision`) and
+:meth:`plan` (:mod:`kr16kin.plan`). It computes nothing itself; everything below it takes an
+:class:`~kr16kin.chain.model.Arm`, and whatever builds a new arm from one keeps its class, so a
+user's copies are :class:`Robot` too.
 """
 
 from __future__ import annotations
 
-import logging
-import sys
-import threading
-from functools import cached_property
-from importlib import resources
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Literal, cast
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .chain import Chain, ChainJoint, JointTable, load_chain
-from .errors import InputError, URDFError
+from .cell import collision
+from .cell.collision import Clearance
+from .cell.scene import Scene
+from .chain.model import Arm, bundled_urdf, register_user_class
+from .chain.table import ChainJoint
+from .ik import kuka, registry
 from .joints import check_q
-from .parallel import run_rows
-from .poses import as_pose
+from .plan import plan
 
 if TYPE_CHECKING:
+    from .ik.closed_form.family import Family
+    from .ik.closed_form.solver import BatchIKResult
     from .ik.result import IKResult
-    from .plan.result import PlanResult
+    from .plan import PlanResult
 
 __all__ = ["Robot", "ChainJoint", "check_q", "bundled_urdf"]
 
-log = logging.getLogger(__name__)
 
-JacobianFrame = Literal["base", "tool"]
-
-
-def _inverse_pose(T: NDArray[np.float64]) -> NDArray[np.float64]:
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
-
-
-def bundled_urdf() -> Any:
-    """The bundled KR 16-2 URDF (an ``importlib.resources`` traversable).
-
-    An installed wheel holds it as package data ``kr16kin.urdf``; a source checkout keeps it in
-    the repository's top-level ``urdf/`` (which the wheel maps to ``kr16kin/urdf``). When the
-    checkout's ``kr16kin/`` is imported ahead of the installed package (``python -m pytest``
-    from the repository puts the current directory first on ``sys.path``), the top-level file
-    is the one used: the same file the wheel ships.
-    """
-    try:
-        return resources.files("kr16kin.urdf") / "kr16_2.urdf"
-    except ModuleNotFoundError:
-        src = Path(__file__).resolve().parent.parent / "urdf" / "kr16_2.urdf"
-        if src.is_file():
-            return src
-        raise URDFError(str(src), "the bundled KR 16-2 URDF is missing (package kr16kin.urdf not installed)") from None
-
-
-
-def _mesh_reason(exc: BaseException) -> str:
-    """The reason in a Pinocchio/coal mesh error, without its C++ file/function/line preamble."""
-    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    keep = [ln.removeprefix("message: ") for ln in lines
-            if not ln.startswith(("From file:", "in function:", "at line:", "Hint:"))]
-    return "; ".join(keep) or type(exc).__name__
-
-class Robot:
-    """A 6R arm: Pinocchio model of one URDF chain, with FK, Jacobians and limits.
-
-    Build one with :meth:`kr16` (the bundled KUKA KR 16-2) or :meth:`from_urdf`.
-
-    Attributes:
-        model: the Pinocchio model of the chain (other joints locked at zero); ``nq = 6``.
-        urdf_path: the file it was loaded from (``None`` for XML text).
-        base_link, tip_link: the chain's ends; ``chain``: its 6 independent joints as the URDF
-            declares them; ``mimic_joints``: the chain's mimic joints (usually none).
-        continuous: ``(6,)`` bool, joints that are continuous in the URDF.
-        tool: ``(4, 4)`` the TCP in the tip link's frame.
-        solver_instances: the IK solvers built for this robot, by name (kept by the registry);
-            ``collision_checkers`` likewise for :mod:`kr16kin.cell.collision`.
-    """
-
-    def __init__(
-        self,
-        urdf_text: str | bytes,
-        *,
-        path: str | Path | None = None,
-        base: str | None = None,
-        tip: str | None = None,
-        tool: Any = None,
-        package_dirs: list[str] | None = None,
-        collision_meshes: Literal["hull", "exact"] = "hull",
-    ) -> None:
-        if collision_meshes not in ("hull", "exact"):
-            raise InputError(f"collision_meshes must be 'hull' or 'exact', got {collision_meshes!r}")
-        #: How collision meshes are checked: ``"hull"`` their convex hull (default, never optimistic),
-        #: ``"exact"`` the triangle surface (a BVH; an obstacle wholly inside is not a contact).
-        self.collision_meshes = collision_meshes
-        where = str(path) if path is not None else "<string>"
-        c: Chain = load_chain(urdf_text, where=where, base=base, tip=tip)
-        self._chain = c
-        self.name = c.name
-        self.base_link, self.tip_link = c.base_link, c.tip_link
-        self.chain: list[ChainJoint] = list(c.joints)
-        self.mimic_joints: list[ChainJoint] = list(c.mimics)
-        self.continuous = np.array([j.type == "continuous" for j in self.chain])
-        self.urdf_path = Path(path) if path is not None else None
-        self.package_dirs = list(package_dirs or ([str(Path(path).parent)] if path else []))
-        self.model = c.model
-        self._tls = threading.local()
-        self._default_solver: str | None = None
-        #: IK solver instances by name, built and kept by :func:`kr16kin.ik.registry.solver_for`
-        #: (a solver holds its robot, so the robot holds it: both go together).
-        self.solver_instances: dict[str, Any] = {}
-        #: Collision checkers by (scene, margin), built and kept by :mod:`kr16kin.cell.collision` (they hold
-        #: the robot, like solvers).
-        self.collision_checkers: dict[Any, Any] = {}
-        self._tip_frame = c.tip_frame
-        self._T_world_base = c.T_world_base
-        self._T_base_world: NDArray[np.float64] = np.linalg.inv(c.T_world_base).astype(np.float64, copy=False)
-        self._T_base_world.flags.writeable = False
-        self.tool = np.eye(4) if tool is None else np.array(as_pose(tool, "tool"))
-        self.tool.flags.writeable = False
-        self._tool_is_identity = bool(np.array_equal(self.tool, np.eye(4)))
-        self._base_is_identity = bool(np.array_equal(self._T_world_base, np.eye(4)))
-        self._W = np.ascontiguousarray(c.table.rodrigues)
-        self._has_mimic = c.table.has_mimic
-        self._F = self._chain.T_last_joint_tip @ self.tool  # tip-link transform and tool, after the last joint
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        # rebuilt from its URDF text: Pinocchio data and thread-local scratch are not pickled
-        return (_rebuild, (self._chain.xml, self.urdf_path, self.base_link, self.tip_link, np.array(self.tool),
-                           self.package_dirs, self.collision_meshes))
-
-    # ---------------------------------------------------------------- constructors
-
-    @classmethod
-    def kr16(cls, tool: Any = None) -> Robot:
-        """The bundled KUKA KR 16-2 (base ``base``, tip ``tool0``)."""
-        with resources.as_file(bundled_urdf()) as p:
-            return cls.from_urdf(p, base="base", tip="tool0", tool=tool)
-
-    @classmethod
-    def from_urdf(
-        cls,
-        path: str | Path,
-        base: str | None = None,
-        tip: str | None = None,
-        *,
-        tool: Any = None,
-        package_dirs: list[str] | None = None,
-        collision_meshes: Literal["hull", "exact"] = "hull",
-    ) -> Robot:
-        """Load the 6R chain of a URDF file.
-
-        Args:
-            path: the URDF file.
-            base, tip: link names of the chain's ends. ``None`` picks the root link and the
-                leaf with 6 revolute joints above it (``tool0``, ``flange``, ``ee_link`` preferred).
-            tool: optional 4x4 tool transform from the tip link to the tool centre point.
-            package_dirs: where ``package://`` meshes are looked for (``dir/pkg/...``, or ``dir/...``
-                when ``dir`` is the package; :func:`kr16kin.chain.meshes.resolve`); relative mesh paths
-                are taken from the URDF's folder, then these. Default: the URDF's folder.
-            collision_meshes: ``"hull"`` (default): each collision mesh is checked as its convex
-                hull, a solid (never optimistic); ``"exact"``: as its triangle surface (a BVH).
-
-        Raises:
-            URDFError: the file is missing or unusable (see :mod:`kr16kin.chain` for the checks).
-            InputError: ``tool`` is not a rigid transform.
-        """
-        p = Path(path)
-        try:
-            text = p.read_bytes()  # decoded by the XML parser, which honours a declared encoding
-        except OSError as exc:
-            raise URDFError(p, f"cannot read file ({exc.strerror or exc})") from None
-        return cls(text, path=p, base=base, tip=tip, tool=tool, package_dirs=package_dirs,
-                   collision_meshes=collision_meshes)
-
-    @classmethod
-    def from_dh(cls, a: ArrayLike, alpha: ArrayLike, d: ArrayLike, theta: ArrayLike | None = None, *,
-                convention: Literal["standard", "modified"] = "standard", lower: ArrayLike | None = None,
-                upper: ArrayLike | None = None, tool: Any = None, name: str = "dh_arm",
-                path: str | Path | None = None) -> Robot:
-        """The arm of a Denavit-Hartenberg table (six values each, metres and radians): ``fk(q)`` is
-        the DH product ``T_1(q_1) ... T_6(q_6)`` from DH frame 0 (``base_link``) to DH frame 6
-        (``tool0``), then ``tool``. Writes a URDF (``path``, or a file in the temporary directory;
-        :attr:`urdf_path`) and loads it; conventions in :mod:`kr16kin.dh`.
-
-        Raises:
-            InputError: a parameter is not six finite numbers, a limit pair is inverted or the
-                convention unknown.
-        """
-        from .dh import dh_urdf, write_urdf
-
-        text = dh_urdf(a, alpha, d, theta, convention=convention, lower=lower, upper=upper, name=name)
-        return cls.from_urdf(write_urdf(text, name, path), base="base_link", tip="tool0", tool=tool)
-
-    @classmethod
-    def from_opw(cls, a1: float, a2: float, b: float, c1: float, c2: float, c3: float, c4: float, *,
-                 offsets: ArrayLike | None = None, signs: ArrayLike | None = None, lower: ArrayLike | None = None,
-                 upper: ArrayLike | None = None, tool: Any = None, name: str = "opw_arm",
-                 path: str | Path | None = None) -> Robot:
-        """The arm of the seven OPW parameters [m] (Brandstötter et al. 2014; chain, ``offsets``
-        and ``signs`` in :mod:`kr16kin.dh`), ``base_link`` to ``tool0``; writes and loads a URDF
-        like :meth:`from_dh`.
-
-        Raises:
-            InputError: a parameter is not finite, a sign not +-1, or a limit pair inverted.
-        """
-        from .dh import opw_urdf, write_urdf
-
-        text = opw_urdf(a1, a2, b, c1, c2, c3, c4, offsets=offsets, signs=signs, lower=lower, upper=upper,
-                        name=name)
-        return cls.from_urdf(write_urdf(text, name, path), base="base_link", tip="tool0", tool=tool)
-
-    def with_tool(self, tool: Any) -> Robot:
-        """A copy of this robot whose TCP is ``tip @ tool``."""
-        return Robot(self._chain.xml, path=self.urdf_path, base=self.base_link, tip=self.tip_link,
-                     tool=tool, package_dirs=self.package_dirs, collision_meshes=self.collision_meshes)
-
-    # ---------------------------------------------------------------- properties
-
-    @property
-    def dof(self) -> int:
-        return self.model.nq
-
-    @property
-    def joint_names(self) -> list[str]:
-        """Names of the 6 independent joints, base to tip."""
-        return [j.name for j in self.chain]
-
-    @property
-    def lower(self) -> NDArray[np.float64]:
-        """Lower position limits [rad], ``(6,)``."""
-        return np.array(self.model.lowerPositionLimit, dtype=float)
-
-    @property
-    def upper(self) -> NDArray[np.float64]:
-        """Upper position limits [rad], ``(6,)``."""
-        return np.array(self.model.upperPositionLimit, dtype=float)
-
-    @property
-    def velocity_limits(self) -> NDArray[np.float64]:
-        """Joint speed limits [rad/s], ``(6,)``, from the URDF."""
-        return np.array(self.model.velocityLimit, dtype=float)
-
-    @property
-    def effort_limits(self) -> NDArray[np.float64]:
-        """Joint torque limits [N m], ``(6,)``, from the URDF."""
-        return np.array(self.model.effortLimit, dtype=float)
-
-    @property
-    def urdf_text(self) -> str:
-        """The URDF as loaded (continuous chain joints rewritten as revolute, see module doc)."""
-        return self._chain.xml
-
-    @property
-    def link_masses(self) -> dict[str, float]:
-        """Mass [kg] of each moving body of the chain, by joint name."""
-        return {n: float(self.model.inertias[i].mass) for i, n in enumerate(self.model.names) if i > 0}
-
-    def __repr__(self) -> str:
-        return f"Robot({self.name!r}, {self.base_link!r} -> {self.tip_link!r}, dof={self.dof})"
-
-    # ---------------------------------------------------------------- accessors (read-only)
-
-    @property
-    def data(self) -> pin.Data:
-        """A Pinocchio data for :attr:`model`, the calling thread's own (created on first use)."""
-        try:
-            return self._tls.data
-        except AttributeError:
-            d = self._tls.data = self.model.createData()
-            return d
-
-    @property
-    def joint_table(self) -> JointTable:
-        """Every movable chain joint (mimic joints included): axes, placements, Rodrigues tables."""
-        return self._chain.table
-
-    @property
-    def joint_ids(self) -> tuple[int, ...]:
-        """Pinocchio joint ids (in :attr:`model`) of the 6 independent joints, base to tip."""
-        return tuple(int(i) + 1 for i in self._chain.table.independent)
-
-    @property
-    def joint_axes(self) -> NDArray[np.float64]:
-        """``(6, 3)`` unit axis of each independent joint in its own frame."""
-        t = self._chain.table
-        return cast("NDArray[np.float64]", t.axes[t.independent])
-
-    @property
-    def tip_frame_id(self) -> int:
-        """Pinocchio frame id of the tip link in :attr:`model`."""
-        return self._tip_frame
-
-    @property
-    def base_frame_id(self) -> int:
-        """Pinocchio frame id of the base link in :attr:`model`."""
-        return self._chain.base_frame
-
-    @property
-    def T_world_base(self) -> NDArray[np.float64]:
-        """``(4, 4)`` the base link's frame in Pinocchio's world frame (read-only)."""
-        return self._T_world_base
-
-    @property
-    def T_base_world(self) -> NDArray[np.float64]:
-        """``(4, 4)`` Pinocchio's world frame in the base link's frame (read-only)."""
-        return self._T_base_world
-
-    @property
-    def T_last_joint_tip(self) -> NDArray[np.float64]:
-        """``(4, 4)`` the tip link's frame in the last chain joint's frame (read-only)."""
-        return self._chain.T_last_joint_tip
-
-    def visual_model(self) -> pin.GeometryModel:
-        """The URDF's visual geometry for :attr:`model` (reduced like it), built on each call.
-
-        Raises:
-            URDFError: a mesh is missing or is not a mesh (named, with the folders searched).
-        """
-        return self._geometry(pin.GeometryType.VISUAL)
-
-    def collision_model(self) -> pin.GeometryModel:
-        """The URDF's collision geometry for :attr:`model` (reduced like it), built on each call.
-
-        Primitives as the URDF gives them; each mesh (``package://``, ``file://``, absolute or
-        relative to the URDF, :func:`kr16kin.chain.meshes.resolve`) loaded and validated by
-        :func:`kr16kin.chain.meshes.load`, as its convex hull (a solid; :attr:`collision_meshes`
-        ``"hull"``, the default) or its exact triangle surface (``"exact"``, a BVH).
-
-        Raises:
-            URDFError: a mesh is missing, unreadable or invalid (the file named, with the
-                folders searched or the reason).
-        """
-        return self._geometry(pin.GeometryType.COLLISION)
-
-    def _resolved_xml(self, kind: pin.GeometryType) -> tuple[str, list[tuple[Path, NDArray[np.float64]]]]:
-        """The URDF text with every mesh of ``kind`` given by its resolved absolute path, and those meshes."""
-        import xml.etree.ElementTree as ET
-
-        from .chain.meshes import resolve
-
-        tag = "collision" if kind == pin.GeometryType.COLLISION else "visual"
-        where = str(self.urdf_path) if self.urdf_path else "<string>"
-        root = ET.fromstring(self._chain.xml)
-        base_dir = self.urdf_path.parent if self.urdf_path is not None else None
-        found: list[tuple[Path, NDArray[np.float64]]] = []
-        for el in root.iter(tag):
-            for mesh in el.iter("mesh"):
-                name = mesh.get("filename")
-                if not name:
-                    raise URDFError(where, f"a <{tag}> <mesh> has no filename")
-                p = resolve(name, base_dir=base_dir, package_dirs=self.package_dirs, where=where).resolve()
-                mesh.set("filename", str(p))
-                try:
-                    sc = np.array([float(x) for x in (mesh.get("scale") or "1 1 1").split()])
-                except ValueError:
-                    sc = np.zeros(0)
-                if sc.shape != (3,) or not np.all(np.isfinite(sc)) or np.any(sc == 0):
-                    raise URDFError(where, f"mesh {name!r} has scale {mesh.get('scale')!r}; expected 3 non-zero numbers")
-                found.append((p, sc))
-        return ET.tostring(root, encoding="unicode"), found
-
-    def _geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
-        from .errors import InputError as _InputError
-        from .chain.meshes import load
-
-        c = self._chain
-        where = str(self.urdf_path) if self.urdf_path else "<string>"
-        xml, found = self._resolved_xml(kind)
-        loaded = {}
-        if kind == pin.GeometryType.COLLISION:
-            for p, sc in found:  # validated before Pinocchio's loader sees them
-                try:
-                    loaded[str(p)] = load(p, tuple(float(x) for x in sc), what="collision mesh")
-                except _InputError as exc:
-                    raise URDFError(where, str(exc)) from None
-        try:
-            geom = pin.buildGeomFromUrdfString(c.full_model, xml, kind, package_dirs=self.package_dirs)
-        except (ValueError, RuntimeError) as exc:  # Pinocchio/coal: a mesh that is not a mesh
-            raise URDFError(where, f"its {str(kind).rsplit('.', 1)[-1].lower()} geometry cannot "
-                            f"be loaded: {_mesh_reason(exc)}") from None
-        if c.locked:
-            _, geom = pin.buildReducedModel(c.full_model, geom, list(c.locked), pin.neutral(c.full_model))
-        if kind == pin.GeometryType.COLLISION:
-            for o in geom.geometryObjects:
-                m = loaded.get(str(o.meshPath)) if o.meshPath else None
-                if m is not None:
-                    o.geometry = m.bvh if self.collision_meshes == "exact" else m.hull
-        return geom
-
-    # ---------------------------------------------------------------- limits
-
-    def within_limits(self, q: ArrayLike, tol: float = 0.0) -> bool | NDArray[np.bool_]:
-        """Whether ``q`` (``(6,)`` or ``(N, 6)``) lies within the position limits (+- ``tol`` rad)."""
-        a = check_q(q, self.dof)
-        if isinstance(tol, bool) or not isinstance(tol, (int, float, np.integer, np.floating)) or not tol >= 0:
-            raise InputError(f"tol must be a number >= 0 [rad], got {tol!r}")
-        ok = np.all((a >= self.lower - tol) & (a <= self.upper + tol), axis=-1)
-        return bool(ok) if a.ndim == 1 else ok
-
-    # ---------------------------------------------------------------- kinematics
-
-    def fk(self, q: ArrayLike, *, base_frame: Any = None) -> NDArray[np.float64]:
-        """Pose of the TCP in the base frame: ``(4, 4)`` for ``(6,)``, ``(N, 4, 4)`` for ``(N, 6)``.
-
-        A single configuration goes through Pinocchio; a batch through :meth:`fk_batch`.
-        ``base_frame``: a workpiece frame (4x4, its pose in the robot's base frame, as KUKA's
-        ``$BASE``); the TCP pose is then given in it, ``inv(base_frame) @ T``.
-
-        Raises:
-            InputError: ``q`` of the wrong shape or holding NaN/inf, a malformed ``base_frame``.
-        """
-        if base_frame is not None:
-            return _inverse_pose(as_pose(base_frame, "base_frame")) @ self.fk(q)
-        a = check_q(q, self.dof)
-        if a.ndim == 2:
-            return self.fk_batch(a)
-        try:
-            d = self._tls.data
-        except AttributeError:
-            d = self.data
-        pin.forwardKinematics(self.model, d, a)
-        T = pin.updateFramePlacement(self.model, d, self._tip_frame).homogeneous
-        if not self._base_is_identity:
-            T = self._T_base_world @ T
-        return T if self._tool_is_identity else T @ self.tool
-
-    def _fk_one(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
-        d = self.data
-        pin.forwardKinematics(self.model, d, a)
-        T = pin.updateFramePlacement(self.model, d, self._tip_frame).homogeneous
-        if not self._base_is_identity:
-            T = self._T_base_world @ T
-        return T if self._tool_is_identity else T @ self.tool
-
-    def fk_pinocchio(self, q: ArrayLike) -> NDArray[np.float64]:
-        """Like :meth:`fk` but always through Pinocchio, one configuration at a time."""
-        a = check_q(q, self.dof)
-        if a.ndim == 1:
-            return self._fk_one(a)
-        out = np.empty((len(a), 4, 4))
-        for k, x in enumerate(a):
-            out[k] = self._fk_one(x)
-        return out
-
-    def fk_batch(self, q: ArrayLike) -> NDArray[np.float64]:
-        """Vectorised FK for ``(N, 6)`` configurations -> ``(N, 4, 4)`` (no Python loop over N).
-
-        A compiled kernel (:func:`kr16kin.chain.kernel.fk_batch`) over the chain's Rodrigues
-        tables (:attr:`joint_table`), any batch size. Agrees with Pinocchio to about 1e-15
-        (tested to 1e-12). Used by the Bees Algorithm to evaluate whole swarms at once.
-        """
-        a = check_q(q, self.dof)
-        single = a.ndim == 1
-        a = np.atleast_2d(a)
-        if self._has_mimic:
-            a = self._chain.table.angles(a)
-        a = np.ascontiguousarray(a)
-        out = np.empty((a.shape[0], 4, 4))
-        run_rows(self._fk_kernel, len(a), (a, self._W, self._T_base_world, self._F, out), (0, 4))
-        return out[0] if single else out
-
-    @cached_property
-    def _fk_kernel(self) -> Callable[..., Any]:
-        # imported on first use, so that ``import kr16kin`` does not load numba
-        from kr16kin.chain.kernel import fk_batch
-
-        return fk_batch
-
-    def fk_position_batch(self, q: ArrayLike) -> NDArray[np.float64]:
-        """TCP positions [m] only, ``(N, 3)``: what the paper's position fitness needs."""
-        return self.fk_batch(np.atleast_2d(q))[:, :3, 3]
-
-    def joint_origins(self, q: ArrayLike) -> NDArray[np.float64]:
-        """Origins of the 6 independent joints' frames in the base frame, ``(6, 3)`` (or ``(N, 6, 3)``)."""
-        a = check_q(q, self.dof)
-        single = a.ndim == 1
-        a = np.atleast_2d(a)
-        out = np.empty((a.shape[0], self.dof, 3))
-        d, ids = self.data, self.joint_ids
-        for k, x in enumerate(a):
-            pin.forwardKinematics(self.model, d, x)
-            for i, jid in enumerate(ids):
-                out[k, i] = (self._T_base_world @ d.oMi[jid].homogeneous)[:3, 3]
-        return out[0] if single else out
-
-    def axis_lines(self, q: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The 6 independent joints' axes as lines in the base frame at ``q`` (default zero).
-
-        Returns:
-            ``(points, directions)``, both ``(6, 3)``: each joint frame's origin [m] and its unit
-            axis direction.
-        """
-        a = np.zeros(self.dof) if q is None else check_q(q, self.dof)
-        if a.ndim != 1:
-            raise InputError(f"axis_lines takes one configuration (6,), got {a.shape}")
-        d = self.data
-        pin.forwardKinematics(self.model, d, a)
-        M = [self._T_base_world @ d.oMi[i].homogeneous for i in self.joint_ids]
-        points = np.array([m[:3, 3] for m in M])
-        directions = np.array([m[:3, :3] @ h for m, h in zip(M, self.joint_axes)])
-        return points, directions
-
-    def jacobian(self, q: ArrayLike, frame: JacobianFrame = "base") -> NDArray[np.float64]:
-        """Geometric Jacobian of the TCP, ``(6, 6)``: rows ``[v; omega]``, columns the joints.
-
-        Args:
-            q: configuration ``(6,)``.
-            frame: ``"base"`` (default): linear velocity of the TCP origin and angular velocity,
-                both in base-frame axes (Pinocchio's LOCAL_WORLD_ALIGNED at the TCP);
-                ``"tool"``: both in the TCP frame's own axes (Pinocchio's LOCAL).
-
-        Raises:
-            InputError: bad ``q`` or an unknown ``frame``.
-        """
-        a = check_q(q, self.dof)
-        if a.ndim != 1:
-            raise InputError(f"jacobian takes one configuration (6,), got {a.shape}")
-        if frame not in ("base", "tool"):
-            raise InputError(f"frame must be 'base' or 'tool', got {frame!r}")
-        try:
-            d = self._tls.data
-        except AttributeError:
-            d = self.data
-        pin.computeJointJacobians(self.model, d, a)
-        pin.updateFramePlacements(self.model, d)
-        J_tip_local = pin.getFrameJacobian(self.model, d, self._tip_frame, pin.LOCAL)
-        # Move from the tip frame to the TCP (tip @ tool): spatial velocity transform.
-        X = pin.SE3(self.tool).inverse().action
-        J_local = X @ J_tip_local
-        if frame == "tool":
-            return J_local
-        R = (self._T_base_world @ d.oMf[self._tip_frame].homogeneous @ self.tool)[:3, :3]
-        out = np.empty_like(J_local)
-        out[:3] = R @ J_local[:3]
-        out[3:] = R @ J_local[3:]
-        return out
-
-    # ---------------------------------------------------------------- IK entry points
+class Robot(Arm):
+    """A 6R arm (:class:`~kr16kin.chain.model.Arm`: model, FK, Jacobians, limits) with IK, collision
+    queries and planning. Build one with :meth:`kr16` (the bundled KUKA KR 16-2) or :meth:`from_urdf`."""
 
     def default_solver(self) -> str:
-        """The solver ``robot.ik`` uses without ``solver=``: ``"analytic"`` (the arm's closed-form
-        family) when one fits, else ``"general"`` (every solution of any 6R arm)."""
-        name = self._default_solver
-        if name is None:
-            from .errors import KinematicsError
-
-            try:
-                (_IK.registry or _load_ik()).solver_for(self, "analytic")
-                name = "analytic"
-            except KinematicsError:
-                name = "general"
-            self._default_solver = name
-        return name
+        """The solver :meth:`ik` uses without ``solver=``: ``"analytic"`` (the arm's closed-form family)
+        when one fits, else ``"general"`` (every solution of any 6R arm); :func:`kr16kin.ik.registry.default_solver`."""
+        return registry.default_solver(self)
 
     def ik(self, target: Any, solver: str | None = None, *, q_seed: ArrayLike | None = None, base_frame: Any = None,
            **options: Any) -> IKResult:
-        """Inverse kinematics of the TCP pose ``target``: :func:`kr16kin.ik.solve` on this robot.
+        """Inverse kinematics of the TCP pose ``target``: :func:`kr16kin.ik.registry.solve` on this robot.
 
         Args:
             target: 4x4 pose, :class:`pinocchio.SE3` (KUKA XYZABC: use :func:`kr16kin.poses.from_kuka`).
@@ -592,8 +59,9 @@ class Robot:
                 the robot's base frame, as KUKA's ``$BASE``): the solved pose is ``base_frame @ target``.
             **options: passed to the solver, except ``scene`` (a :class:`kr16kin.cell.scene.Scene`:
                 every solution is checked against it and against self-collision,
-                :attr:`IKResult.collisions`) and ``collision_free`` (keep only the free
-                solutions; self-collision only without a scene), see :func:`kr16kin.cell.collision.flag_ik`.
+                :attr:`IKResult.collisions`), ``collision_free`` (keep only the free solutions;
+                self-collision only without a scene) and ``clearance`` [m], see
+                :func:`kr16kin.ik.registry.with_collisions`.
 
         Returns:
             An :class:`kr16kin.ik.IKResult`; an unreachable target gives an empty result with a message.
@@ -602,53 +70,22 @@ class Robot:
             UnknownSolverError: ``solver`` is not registered.
             InputError: a malformed target, seed or option.
         """
-        if solver is None and q_seed is None and base_frame is None and (not options or options.keys() == {"limits"}):
-            # the common calls, once the default solver (closed form or general, both take
-            # ``limits``) is built: straight to it on the validated target, no keyword plumbing
-            s = self.solver_instances.get(self._default_solver or "")
-            if s is not None:
-                return s.solve(as_pose(target, "target"), **options)
-        if base_frame is not None:
-            target = as_pose(base_frame, "base_frame") @ as_pose(target, "target")
-        if solver is None:
-            solver = self._default_solver or self.default_solver()
-        return (_IK.registry or _load_ik()).solve(self, target, solver, q_seed=q_seed, **options)
+        return registry.solve(self, target, solver, q_seed=q_seed, base_frame=base_frame, **options)
 
-    # ---------------------------------------------------------------- collisions (kr16kin.cell.collision)
-
-    def in_collision(self, q: ArrayLike, scene: Any = None, *, clearance: float = 0.0) -> bool | NDArray[np.bool_]:
-        """Whether ``q`` collides with itself or ``scene`` (closer than ``clearance`` [m] counts):
-        ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool. See :func:`kr16kin.cell.collision.in_collision`."""
-        return _collision().in_collision(self, q, scene, clearance=clearance)
-
-    def collisions(self, q: ArrayLike, scene: Any = None, *, clearance: float = 0.0) -> list[tuple[str, str]]:
-        """Every pair closer than ``clearance`` [m] at ``q`` by name, e.g. ``[("link_3", "table")]``
-        (:func:`kr16kin.cell.collision.collisions`)."""
-        return _collision().collisions(self, q, scene, clearance=clearance)
-
-    def distance(self, q: ArrayLike, scene: Any = None) -> Any:
-        """Smallest signed distance [m] at ``q`` (negative: penetration depth), its pair and nearest
-        points (:func:`kr16kin.cell.collision.distance`)."""
-        return _collision().distance(self, q, scene)
-
-    def plan(self, start: ArrayLike, goal: Any, **options: Any) -> PlanResult:
-        """A collision-free joint path from ``start`` to ``goal`` (joints, a pose: every IK branch, or a list),
-        as a :class:`kr16kin.plan.PlanResult`; :func:`kr16kin.plan.plan` (options ``scene``, ``time_limit``,
-        ``clearance``, ``seed``, ``planner``, ...)."""
-        from .plan import plan
-
-        return plan(self, start, goal, **options)
+    def ik_batch(self, targets: Any, **options: Any) -> BatchIKResult:
+        """IK of ``(N, 4, 4)`` targets, every solution in fixed slots: ``(N, 8, 6)`` branches by the
+        closed form when the arm has one, else ``(N, 16, 6)`` by the general solver (NaN: none);
+        :func:`kr16kin.ik.registry.solve_batch` on this robot."""
+        return registry.solve_batch(self, targets, **options)
 
     def ik_kuka(self, x: float, y: float, z: float, a: float, b: float, c: float, s: int | str, t: int | str, *,
                 base_frame: Any = None) -> IKResult:
         """The one solution a KUKA controller takes for ``E6POS {X x, Y y, Z z, A a, B b, C c, S s, T t}``
-        (mm, deg; S/T ints or ``'B010'`` strings), or an empty result saying why; see :func:`kr16kin.ik.kuka.ik_kuka`."""
-        from .ik.kuka import ik_kuka
-
-        return ik_kuka(self, x, y, z, a, b, c, s, t, base_frame=base_frame)
+        (mm, deg; S/T ints or ``'B010'`` strings), or an empty result saying why; :func:`kr16kin.ik.kuka.ik_kuka`."""
+        return kuka.ik_kuka(self, x, y, z, a, b, c, s, t, base_frame=base_frame)
 
     @property
-    def family(self) -> Any:
+    def family(self) -> Family:
         """The closed-form IK family of this arm (:class:`kr16kin.ik.closed_form.family.Family`):
         its kind, parameters, and whether it is exact or was snapped (``refined``, ``snap``: how
         far the snapped model is from this one), proven by FK when the solver was built.
@@ -656,42 +93,29 @@ class Robot:
         Raises:
             KinematicsError: no closed-form family fits (the message says why each was refused).
         """
-        return (_IK.registry or _load_ik()).solver_for(self, "analytic").family
+        return registry.family(self)
 
-    def ik_batch(self, targets: Any, **options: Any) -> Any:
-        """IK of ``(N, 4, 4)`` targets, every solution in fixed slots: ``(N, 8, 6)`` branches by the
-        closed form when the arm has one, else ``(N, 16, 6)`` by the general solver (NaN: none).
+    def in_collision(self, q: ArrayLike, scene: Scene | None = None, *,
+                     clearance: float = 0.0) -> bool | NDArray[np.bool_]:
+        """Whether ``q`` collides with itself or ``scene`` (closer than ``clearance`` [m] counts):
+        ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool; :func:`kr16kin.cell.collision.in_collision`."""
+        return collision.in_collision(self, q, scene, clearance=clearance)
 
-        :func:`kr16kin.ik.solve_batch` on this robot; see
-        :meth:`kr16kin.ik.closed_form.solver.AnalyticSolver.solve_batch` and
-        :meth:`kr16kin.ik.general.GeneralSolver.solve_batch`.
-        """
-        return (_IK.registry or _load_ik()).solve_batch(self, targets, **options)
+    def collisions(self, q: ArrayLike, scene: Scene | None = None, *, clearance: float = 0.0) -> list[tuple[str, str]]:
+        """Every pair closer than ``clearance`` [m] at ``q`` by name, e.g. ``[("link_3", "table")]``;
+        :func:`kr16kin.cell.collision.collisions`."""
+        return collision.collisions(self, q, scene, clearance=clearance)
 
+    def distance(self, q: ArrayLike, scene: Scene | None = None) -> Clearance:
+        """Smallest signed distance [m] at ``q`` (negative: penetration depth), its pair and nearest
+        points; :func:`kr16kin.cell.collision.distance`."""
+        return collision.distance(self, q, scene)
 
-class _IK:
-    """The IK hand-off, bound on first use (``kr16kin.ik`` imports the robot, not the reverse)."""
-
-    registry: Any = None
-
-
-def _load_ik() -> Any:
-    from .ik import registry
-
-    _IK.registry = registry
-    return registry
-
-
-def _collision() -> Any:
-    """:mod:`kr16kin.cell.collision`, imported on first use (it imports this module); a ``from`` import
-    inside each query would cost more than a batch of the prefilter's work."""
-    mod = sys.modules.get(f"{__package__}.collision")
-    if mod is None:
-        from .cell import collision as mod
-    return mod
+    def plan(self, start: ArrayLike, goal: Any, **options: Any) -> PlanResult:
+        """A collision-free joint path from ``start`` to ``goal`` (joints, a pose: every IK branch, or a list),
+        as a :class:`kr16kin.plan.PlanResult`; :func:`kr16kin.plan.plan` (options ``scene``, ``time_limit``,
+        ``clearance``, ``seed``, ``planner``, ...)."""
+        return plan(self, start, goal, **options)
 
 
-def _rebuild(xml: str, path: Path | None, base: str, tip: str, tool: NDArray[np.float64],
-             package_dirs: list[str], collision_meshes: Literal["hull", "exact"] = "hull") -> Robot:
-    return Robot(xml, path=path, base=base, tip=tip, tool=tool, package_dirs=package_dirs,
-                 collision_meshes=collision_meshes)
+register_user_class(Robot)

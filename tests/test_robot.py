@@ -269,3 +269,48 @@ def test_continuous_joint_gets_one_turn(kr16, tmp_path):
     q = random_q(kr16, 1, seed=9)[0]
     q[5] = 1.0
     np.testing.assert_allclose(r.fk(q), kr16.fk(q), atol=1e-15)
+
+
+class _MyRobot(Robot):
+    """A user's subclass: copies made below the facade must come back as this class."""
+
+
+def _ik_round_trip(robot, q):
+    """IK of fk_by_hand(q) on ``robot`` (its ``.ik``): every solution reproduces the hand-computed pose."""
+    T = fk_by_hand(q) @ robot.tool
+    res = robot.ik(T)
+    assert res.success and len(res) >= 1
+    assert np.abs(np.array([fk_by_hand(s) for s in res.solutions]) @ robot.tool - T).max() < 1e-9
+    assert np.min(np.abs(res.solutions - q).max(axis=1)) < 1e-9  # the generating configuration is among them
+
+
+def test_copies_keep_the_callers_class(tmp_path):
+    import pickle
+
+    from kr16kin.accuracy.calibration import calibrate
+    from kr16kin.accuracy.errormodel import load_model
+    from kr16kin.accuracy.kinparams import ParametricChain, perturbed_robot
+    from kr16kin.accuracy.simulate import SimulatedArm
+    from kr16kin.chain.model import Arm
+
+    q = np.array([0.3, -1.2, 1.4, 0.5, 0.7, -0.4])
+    tool = tf((0.0, 0.0, 0.1))
+    mine = _MyRobot.kr16()
+    copies = {
+        "with_tool": mine.with_tool(tool),
+        "pickle": pickle.loads(pickle.dumps(mine)),
+        "perturbed_robot": perturbed_robot(ParametricChain(mine), None),
+    }
+    for how, r in copies.items():
+        assert type(r) is _MyRobot, how
+        _ik_round_trip(r, q)
+    arm = SimulatedArm.create(mine, seed=0)
+    cal = calibrate(arm.nominal, *(lambda c: (c.q, c.positions))(arm.campaign(120, seed=1)))
+    assert type(arm.nominal) is _MyRobot and type(arm.truth) is _MyRobot and type(cal.robot) is _MyRobot
+    # defaults below the facade (no arm given to copy) are the user's Robot, with .ik
+    assert type(SimulatedArm.create(seed=0).nominal) is Robot
+    assert type(load_model(cal.model.save(tmp_path / "m.json")).robot) is Robot
+    # the model alone has no hand-offs; Robot adds them and nothing else
+    plain = Arm.kr16()
+    assert not hasattr(plain, "ik") and type(plain.with_tool(tool)) is Arm
+    np.testing.assert_allclose(plain.fk(q), fk_by_hand(q), atol=1e-12)

@@ -43,7 +43,7 @@ from .errormodel import ErrorModel, NullErrorModel, Score, check_campaign, error
 from ..errors import InputError
 from .jointerrors import JointFourierErrorModel
 from .kinparams import ParametricChain, perturbed_robot
-from ..robot import Robot
+from ..chain.model import Arm
 
 __all__ = ["calibrate", "identifiable_parameters", "CalibrationResult", "Identifiability", "write_urdf"]
 
@@ -125,8 +125,8 @@ class CalibrationResult:
             :class:`~kr16kin.accuracy.errormodel.NullErrorModel`; ``model.predict_positions(q)`` predicts the arm.
     """
 
-    robot: Robot
-    nominal: Robot
+    robot: Arm
+    nominal: Arm
     parameters: dict[str, float]
     std_errors: dict[str, float]
     identifiability: Identifiability
@@ -155,14 +155,14 @@ class CalibrationResult:
         return "\n".join(lines)
 
 
-def write_urdf(robot: Robot, path: str | Path) -> Path:
+def write_urdf(robot: Arm, path: str | Path) -> Path:
     """Write ``robot.urdf_text`` to ``path`` (load it back with :meth:`Robot.from_urdf`)."""
     p = Path(path)
     p.write_text('<?xml version="1.0"?>\n' + robot.urdf_text + "\n")
     return p
 
 
-def calibrate(robot: Robot, q: ArrayLike, measured: ArrayLike, *, harmonics: int = 0, tol: float = 1e-6,
+def calibrate(robot: Arm, q: ArrayLike, measured: ArrayLike, *, harmonics: int = 0, tol: float = 1e-6,
               fix: tuple[str, ...] = ()) -> CalibrationResult:
     """Identify the arm's geometric parameters from a campaign and return a calibrated robot.
 

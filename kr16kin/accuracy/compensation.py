@@ -34,10 +34,11 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ..errors import InputError, KinematicsError
+from ..ik.registry import solve
 from ..ik.result import ORIENTATION_TOL, POSITION_TOL, IKResult, make_result
 from ..joints import unique_indices
 from ..poses import as_pose
-from ..robot import Robot
+from ..chain.model import Arm
 from .errormodel import ErrorModel
 
 __all__ = ["compensated_ik"]
@@ -45,12 +46,12 @@ __all__ = ["compensated_ik"]
 _SAME = 1e-7  # [rad] refined solutions closer than this (max over joints) are one
 
 
-def _same_robot(a: Robot, b: Robot) -> bool:
+def _same_robot(a: Arm, b: Arm) -> bool:
     return a is b or (a.urdf_text == b.urdf_text and np.array_equal(a.tool, b.tool))
 
 
-def compensated_ik(robot: Robot, target: Any, model: ErrorModel | None = None, *, solver: str = "analytic",
-                   nominal: Robot | None = None, tol: float = 1e-12, max_iterations: int = 30,
+def compensated_ik(robot: Arm, target: Any, model: ErrorModel | None = None, *, solver: str = "analytic",
+                   nominal: Arm | None = None, tol: float = 1e-12, max_iterations: int = 30,
                    position_tol: float = POSITION_TOL, orientation_tol: float = ORIENTATION_TOL,
                    **options: Any) -> IKResult:
     """IK of ``target`` for the arm predicted by ``robot`` (+ ``model``), every branch.
@@ -83,7 +84,7 @@ def compensated_ik(robot: Robot, target: Any, model: ErrorModel | None = None, *
         raise InputError(f"max_iterations must be >= 1, got {max_iterations}")
     seeder = nominal or robot
     try:
-        seeds = seeder.ik(T, solver=solver, **options)
+        seeds = solve(seeder, T, solver, **options)
     except KinematicsError as exc:
         raise InputError(f"compensated_ik: solver {solver!r} cannot solve this robot ({exc}); pass the nominal "
                          "robot as nominal= to seed every branch from its closed form") from None

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..joints import check_q
-from ..robot import Robot
+from ..chain.model import Arm, user_class
 
 __all__ = ["ErrorModel", "FourierErrorModel", "PolynomialErrorModel", "NullErrorModel", "Score",
            "UnderdeterminedFitWarning", "error_stats", "cross_validate", "load_model", "check_campaign",
@@ -165,7 +165,7 @@ class ErrorModel:
     #: files that lack it (:data:`REQUIRED`: the file must have it).
     saved: ClassVar[dict[str, Any]] = {}
 
-    def __init__(self, robot: Robot, *, ridge: float = 0.0) -> None:
+    def __init__(self, robot: Arm, *, ridge: float = 0.0) -> None:
         if not ridge >= 0:
             raise InputError(f"ridge must be >= 0, got {ridge}")
         self.robot = robot
@@ -221,7 +221,7 @@ class ErrorModel:
         Q = np.atleast_2d(check_q(q, 6))
         return self.robot.fk_position_batch(Q) + self.predict(Q)
 
-    def score(self, q: ArrayLike, measured: ArrayLike, before: Robot | None = None) -> Score:
+    def score(self, q: ArrayLike, measured: ArrayLike, before: Arm | None = None) -> Score:
         """RMS and max position error [m] before (``before`` FK, default this model's robot) and after."""
         Q, P = check_campaign(q, measured)
         rb, mb = error_stats(P - (before or self.robot).fk_position_batch(Q))
@@ -254,7 +254,7 @@ class ErrorModel:
         return p
 
     @classmethod
-    def from_saved(cls, robot: Robot, d: dict[str, Any]) -> ErrorModel:
+    def from_saved(cls, robot: Arm, d: dict[str, Any]) -> ErrorModel:
         """An unfitted model of this kind with the parameters of a saved dict (:meth:`to_dict`).
 
         Raises:
@@ -271,10 +271,10 @@ class NullErrorModel(ErrorModel):
     kind = "none"
 
     @classmethod
-    def from_saved(cls, robot: Robot, d: dict[str, Any]) -> NullErrorModel:
+    def from_saved(cls, robot: Arm, d: dict[str, Any]) -> NullErrorModel:
         return cls(robot)
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         super().__init__(robot)
         self.coefficients = np.zeros((0, 3))
 
@@ -296,7 +296,7 @@ class FourierErrorModel(ErrorModel):
     kind = "fourier"
     saved = {"harmonics": REQUIRED}
 
-    def __init__(self, robot: Robot, harmonics: int = 3, *, ridge: float = 0.0) -> None:
+    def __init__(self, robot: Arm, harmonics: int = 3, *, ridge: float = 0.0) -> None:
         if not (isinstance(harmonics, (int, np.integer)) and harmonics >= 0):
             raise InputError(f"harmonics must be an integer >= 0, got {harmonics!r}")
         super().__init__(robot, ridge=ridge)
@@ -323,7 +323,7 @@ class PolynomialErrorModel(ErrorModel):
     kind = "polynomial"
     saved = {"degree": REQUIRED}
 
-    def __init__(self, robot: Robot, degree: int = 3, *, ridge: float = 0.0) -> None:
+    def __init__(self, robot: Arm, degree: int = 3, *, ridge: float = 0.0) -> None:
         if not (isinstance(degree, (int, np.integer)) and degree >= 0):
             raise InputError(f"degree must be an integer >= 0, got {degree!r}")
         super().__init__(robot, ridge=ridge)
@@ -355,7 +355,7 @@ def load_model(path: str | Path) -> ErrorModel:
     if not isinstance(d, dict) or d.get("format") != "kr16kin.accuracy.errormodel/1" or d.get("kind") not in _KINDS:
         raise InputError(f"{p}: not a kr16kin error model (format kr16kin.accuracy.errormodel/1, kind in {sorted(_KINDS)})")
     rd = d["robot"]
-    robot = Robot(rd["urdf"], base=rd["base"], tip=rd["tip"], tool=np.array(rd["tool"]))
+    robot = user_class()(rd["urdf"], base=rd["base"], tip=rd["tip"], tool=np.array(rd["tool"]))
     kind = d["kind"]
     try:
         m = _KINDS[kind].from_saved(robot, d)
@@ -383,7 +383,7 @@ class CVResult:
     model: ErrorModel
 
 
-def cross_validate(robot: Robot, q: ArrayLike, measured: ArrayLike, *, kind: str = "fourier",
+def cross_validate(robot: Arm, q: ArrayLike, measured: ArrayLike, *, kind: str = "fourier",
                    orders: Sequence[int] = (1, 2, 3, 4, 5), folds: int = 5, ridge: float = 0.0,
                    seed: int = 0) -> CVResult:
     """Choose r (Fourier, joint Fourier) or k (polynomial) by ``folds``-fold cross-validation, then refit on all data.

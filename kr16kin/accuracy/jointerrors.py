@@ -27,7 +27,7 @@ from .errormodel import REQUIRED, ErrorModel, check_campaign, fit_least_squares,
 from ..errors import InputError
 from .kinparams import ParametricChain
 from ..joints import check_q
-from ..robot import Robot
+from ..chain.model import Arm
 
 __all__ = ["JointFourierErrorModel"]
 
@@ -53,7 +53,7 @@ class JointFourierErrorModel(ErrorModel):
     kind = "joint_fourier"
     saved = {"harmonics": REQUIRED, "joints": REQUIRED, "constant": True}
 
-    def __init__(self, robot: Robot, harmonics: int = 3, *, joints: Sequence[int] | None = None,
+    def __init__(self, robot: Arm, harmonics: int = 3, *, joints: Sequence[int] | None = None,
                  constant: bool = True, ridge: float = 0.0) -> None:
         if not (isinstance(harmonics, (int, np.integer)) and harmonics >= 0):
             raise InputError(f"harmonics must be an integer >= 0, got {harmonics!r}")

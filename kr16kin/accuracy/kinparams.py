@@ -37,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..joints import check_q
 from ..poses import axis_angle_matrices
-from ..robot import Robot
+from ..chain.model import Arm
 
 __all__ = ["Parameter", "ParametricChain", "perturbed_urdf", "perturbed_robot"]
 
@@ -96,7 +96,7 @@ class ParametricChain:
         names: their names, ``"joint_a2.zero"`` etc.
     """
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         self.robot = robot
         root = ET.fromstring(robot.urdf_text)
         joints = {j.get("name"): j for j in root.findall("joint")}
@@ -262,8 +262,8 @@ def perturbed_urdf(chain: ParametricChain, x: ArrayLike | dict | None) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def perturbed_robot(chain: ParametricChain, x: ArrayLike | dict | None) -> Robot:
-    """A :class:`Robot` (same base, tip and tool) whose origins are perturbed by ``x``."""
+def perturbed_robot(chain: ParametricChain, x: ArrayLike | dict | None) -> Arm:
+    """An arm of ``chain.robot``'s class (same base, tip and tool) whose origins are perturbed by ``x``."""
     r = chain.robot
-    return Robot(perturbed_urdf(chain, x), base=r.base_link, tip=r.tip_link, tool=r.tool,
-                 package_dirs=r.package_dirs)
+    return type(r)(perturbed_urdf(chain, x), base=r.base_link, tip=r.tip_link, tool=r.tool,
+                   package_dirs=r.package_dirs)

@@ -30,14 +30,14 @@ from .campaign import Campaign
 from ..errors import InputError
 from .kinparams import ParametricChain, perturbed_robot
 from ..joints import check_q
-from ..robot import Robot
+from ..chain.model import Arm, user_class
 
 __all__ = ["SimulatedArm", "sample_configurations"]
 
 ARCSEC = np.pi / (180 * 3600)  # [rad]
 
 
-def sample_configurations(robot: Robot, n: int, seed: int, *, fraction: float = 0.9,
+def sample_configurations(robot: Arm, n: int, seed: int, *, fraction: float = 0.9,
                           min_height: float = 0.3) -> NDArray[np.float64]:
     """``n`` configurations uniform in the central ``fraction`` of each joint range, TCP z >= ``min_height``.
 
@@ -72,8 +72,8 @@ class SimulatedArm:
         noise: measurement noise standard deviation per axis [m].
     """
 
-    nominal: Robot
-    truth: Robot
+    nominal: Arm
+    truth: Arm
     chain: ParametricChain
     parameters: NDArray[np.float64]
     transmission: NDArray[np.float64]
@@ -82,7 +82,7 @@ class SimulatedArm:
     settings: dict = field(default_factory=dict)
 
     @classmethod
-    def create(cls, robot: Robot | None = None, *, seed: int = 0, length_mm: float = 0.3, zero_deg: float = 0.02,
+    def create(cls, robot: Arm | None = None, *, seed: int = 0, length_mm: float = 0.3, zero_deg: float = 0.02,
                tilt_deg: float = 0.005, transmission_arcsec: tuple[float, ...] = (6.0, 3.0, 1.5),
                noise_um: float = 10.0) -> SimulatedArm:
         """Draw a simulated arm (default: a KR 16-2 with the issue's error magnitudes).
@@ -105,7 +105,7 @@ class SimulatedArm:
                 raise InputError(f"{k} must be >= 0, got {v}")
         if any(not a >= 0 for a in transmission_arcsec):
             raise InputError(f"transmission_arcsec must be >= 0, got {transmission_arcsec}")
-        robot = robot or Robot.kr16()
+        robot = robot or user_class().kr16()
         chain = ParametricChain(robot)
         rng = np.random.default_rng(seed)
         sd = np.array([length_mm * 1e-3 if not p.rotation else

@@ -1,5 +1,8 @@
 """TOML cell files for :class:`kr16kin.cell.scene.Scene`: units declared, poses as xyz + rpy or KUKA abc.
 
+The file format only: :func:`load` and :func:`loads` return a cell's parts (:class:`Cell`: obstacles,
+mount, name), which :meth:`kr16kin.cell.scene.Scene.load` makes a scene of; :func:`dumps` writes them.
+
 Units: SI (metres, radians) in Python. A TOML cell file declares its own, ``[units]
 length = "mm" | "m"`` and ``angle = "deg" | "rad"`` (both required), and gives each pose as
 ``xyz`` plus either ``rpy`` (URDF roll-pitch-yaw, ``R = Rz Ry Rx``) or ``abc`` (KUKA A, B,
@@ -32,7 +35,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,20 +43,28 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import InputError, SceneError, short_repr
 from ..files import read_input_text
-from .scene import Box, Cylinder, Mesh, Obstacle, Scene, Sphere
+from .shapes import Box, Cylinder, Mesh, Obstacle, Sphere
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["load", "loads", "dumps"]
+__all__ = ["Cell", "load", "loads", "dumps"]
 
 _LENGTH = {"m": 1.0, "mm": 1e-3}
 _ANGLE = {"rad": 1.0, "deg": math.pi / 180.0}
 
 
-def load(path: str | Path) -> Scene:
+class Cell(NamedTuple):
+    """A cell file's content, in the order of :class:`kr16kin.cell.scene.Scene`'s fields."""
+
+    objects: tuple[Obstacle, ...]
+    mount: NDArray[np.float64]  # (4, 4) the robot's base frame in the cell frame
+    name: str
+
+
+def load(path: str | Path) -> Cell:
     """Read a TOML cell file (a BOM and CRLF line ends are fine), through :mod:`kr16kin.files`:
     a regular file of at most ``MAX_INPUT_BYTES["cell"]`` (16 MiB).
 
@@ -70,7 +81,7 @@ def load(path: str | Path) -> Scene:
     return loads(text, base_dir=p.parent, source=str(p))
 
 
-def loads(text: str, *, base_dir: str | Path = ".", source: str = "<string>") -> Scene:
+def loads(text: str, *, base_dir: str | Path = ".", source: str = "<string>") -> Cell:
     """Parse TOML text; mesh paths are relative to ``base_dir``. See :func:`load`."""
     if not isinstance(text, str):
         raise SceneError(source, f"a cell is TOML text (str), got {type(text).__name__}")
@@ -86,8 +97,9 @@ def loads(text: str, *, base_dir: str | Path = ".", source: str = "<string>") ->
         raise SceneError(source, str(exc)) from None
 
 
-def dumps(scene: Scene, *, length: str = "mm", angle: str = "deg") -> str:
-    """The scene as a TOML cell file in the given units (meshes keep their paths, made absolute)."""
+def dumps(objects: tuple[Obstacle, ...], mount: NDArray[np.float64], name: str, *, length: str = "mm",
+          angle: str = "deg") -> str:
+    """A cell (obstacles, mount, name) as a TOML cell file in the given units (meshes keep their paths, made absolute)."""
     if length not in _LENGTH or angle not in _ANGLE:
         raise InputError(f"units must be length in {sorted(_LENGTH)} and angle in {sorted(_ANGLE)}, "
                          f"got {length!r}, {angle!r}")
@@ -103,9 +115,9 @@ def dumps(scene: Scene, *, length: str = "mm", angle: str = "deg") -> str:
         rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
         return f"xyz = {vec(T[:3, 3] / L)}\nrpy = {vec(rpy / A)}\n"
 
-    out = [f"name = {_quote(scene.name)}", "[units]", f'length = "{length}"', f'angle = "{angle}"', "[robot]",
-           "[robot.mount]", pose_fields(scene.mount)]
-    for o in scene.objects:
+    out = [f"name = {_quote(name)}", "[units]", f'length = "{length}"', f'angle = "{angle}"', "[robot]",
+           "[robot.mount]", pose_fields(mount)]
+    for o in objects:
         out.append(f"[[obstacle]]\nname = {_quote(o.name)}\ntype = \"{o.kind}\"")
         if isinstance(o, Box):
             out.append(f"size = {vec(np.asarray(o.size) / L)}")
@@ -139,7 +151,7 @@ def _only(table: dict[str, Any], keys: set[str], what: str) -> None:
         raise InputError(f"{what}: unknown key(s) {', '.join(map(repr, unknown))}; expected {', '.join(sorted(keys))}")
 
 
-def _from_dict(doc: dict[str, Any], base: Path, source: str) -> Scene:
+def _from_dict(doc: dict[str, Any], base: Path, source: str) -> Cell:
     units = doc.get("units")
     if not isinstance(units, dict) or "length" not in units or "angle" not in units:
         raise InputError('declare the units: [units] length = "mm" or "m", angle = "deg" or "rad"')
@@ -164,7 +176,7 @@ def _from_dict(doc: dict[str, Any], base: Path, source: str) -> Scene:
     name = doc.get("name", Path(source).stem if source != "<string>" else "cell")
     if not isinstance(name, str):
         raise InputError(f"name must be a string, got {short_repr(name)}")
-    return Scene(tuple(objs), mount, name)
+    return Cell(tuple(objs), mount, name)
 
 
 _FIELDS = {"box": {"size"}, "sphere": {"radius"}, "cylinder": {"radius", "length"},

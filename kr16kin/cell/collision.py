@@ -36,25 +36,23 @@ answers are equal. Every call builds its own coal requests and transforms (per t
 from __future__ import annotations
 
 import threading
-from collections import Counter
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .broadphase import Prefilter, shape_spheres
-from ..errors import InputError, check_flag
+from ..errors import InputError
 from ..joints import check_q
 from .scene import Scene
 from .selfcollision import RobotGeometry, robot_geometry
 
 if TYPE_CHECKING:
-    from ..ik.result import IKResult
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["Checker", "Clearance", "checker", "in_collision", "collisions", "first_collision", "distance",
-           "flag_ik", "collision_objective", "first_collision_along", "TrajectoryCollision", "pair_label",
+           "collision_objective", "first_collision_along", "TrajectoryCollision", "pair_label",
            "COLLISION_PENALTY"]
 
 Pair = tuple[str, str]
@@ -150,7 +148,7 @@ class Checker:
         clearance: [m].
     """
 
-    def __init__(self, robot: Robot, scene: Scene | None = None, clearance: float = 0.0) -> None:
+    def __init__(self, robot: Arm, scene: Scene | None = None, clearance: float = 0.0) -> None:
         import coal
 
         rg: RobotGeometry = robot_geometry(robot)
@@ -371,7 +369,7 @@ class Checker:
         return Clearance(best, self.pairs[best_k], P)
 
 
-def checker(robot: Robot, scene: Scene | None = None, clearance: float = 0.0) -> Checker:
+def checker(robot: Arm, scene: Scene | None = None, clearance: float = 0.0) -> Checker:
     """The :class:`Checker` of ``robot`` in ``scene`` (None: self-collision only), cached on the robot.
 
     Raises:
@@ -393,14 +391,14 @@ def checker(robot: Robot, scene: Scene | None = None, clearance: float = 0.0) ->
     cache[key] = (scene, c)
     return c
 
-def _q(robot: Robot, q: ArrayLike, single: bool = False) -> NDArray[np.float64]:
+def _q(robot: Arm, q: ArrayLike, single: bool = False) -> NDArray[np.float64]:
     a = check_q(q, robot.dof)
     if single and a.ndim != 1:
         raise InputError(f"q must have shape ({robot.dof},) here, got {a.shape}")
     return a
 
 
-def in_collision(robot: Robot, q: ArrayLike, scene: Scene | None = None, *,
+def in_collision(robot: Arm, q: ArrayLike, scene: Scene | None = None, *,
                  clearance: float = 0.0) -> bool | NDArray[np.bool_]:
     """Whether ``q`` collides: ``(6,)`` -> bool, ``(N, 6)`` -> ``(N,)`` bool. Self-collision always counts.
 
@@ -415,18 +413,18 @@ def in_collision(robot: Robot, q: ArrayLike, scene: Scene | None = None, *,
     return c.any(a) if a.ndim == 1 else c.batch(np.ascontiguousarray(a))
 
 
-def collisions(robot: Robot, q: ArrayLike, scene: Scene | None = None, *, clearance: float = 0.0) -> list[Pair]:
+def collisions(robot: Arm, q: ArrayLike, scene: Scene | None = None, *, clearance: float = 0.0) -> list[Pair]:
     """Every pair at ``q`` ``(6,)`` closer than ``clearance`` [m], by name (robot link first); ``[]`` when free."""
     return checker(robot, scene, clearance).all(_q(robot, q, True))
 
 
-def first_collision(robot: Robot, q: ArrayLike, scene: Scene | None = None, *,
+def first_collision(robot: Arm, q: ArrayLike, scene: Scene | None = None, *,
                     clearance: float = 0.0) -> Pair | None:
     """The first pair at ``q`` ``(6,)`` closer than ``clearance`` (an obstacle pair when there is one), or None."""
     return checker(robot, scene, clearance).first(_q(robot, q, True))
 
 
-def distance(robot: Robot, q: ArrayLike, scene: Scene | None = None) -> Clearance:
+def distance(robot: Arm, q: ArrayLike, scene: Scene | None = None) -> Clearance:
     """The smallest signed distance at ``q`` ``(6,)`` over the checked pairs, its pair and nearest points.
 
     Negative when penetrating (coal's EPA depth on the convex shapes); never more than the
@@ -438,43 +436,12 @@ def distance(robot: Robot, q: ArrayLike, scene: Scene | None = None) -> Clearanc
     return checker(robot, scene).distance(_q(robot, q, True))
 
 
-def flag_ik(robot: Robot, result: IKResult, scene: Scene | None = None, collision_free: bool = False, *,
-            clearance: float = 0.0) -> IKResult:
-    """``result`` with :attr:`IKResult.collisions` filled in (the first colliding pair per solution).
-
-    The one place where every solver's answer is checked (:meth:`kr16kin.Robot.ik` calls it
-    when given ``scene=`` or ``collision_free=``). With ``collision_free=True`` the colliding
-    solutions are dropped and ``message`` says how many and on which pairs; ``success`` then
-    also needs a solution left.
-
-    Raises:
-        InputError: ``collision_free`` not a bool, a bad scene or clearance.
-    """
-    check_flag(collision_free, "collision_free")
-    c = checker(robot, scene, clearance)
-    cols = tuple(c.first(q) for q in result.solutions)
-    out = replace(result, collisions=cols)
-    if not collision_free:
-        return out
-    keep = [i for i, p in enumerate(cols) if p is None]
-    dropped = len(cols) - len(keep)
-    if not dropped:
-        return out
-    counts = Counter(pair_label(p) for p in cols if p is not None)
-    why = ", ".join(f"{k}: {n}" for k, n in counts.most_common())
-    note = (f"all {dropped} solutions collide ({why})" if not keep
-            else f"{dropped} of {len(cols)} solutions dropped as colliding ({why})")
-    kept = out.select(np.array(keep, dtype=int))
-    return replace(kept, success=bool(kept.success and keep),
-                   message=f"{note}; {result.message}" if result.message else note)
-
-
 #: Added to an optimiser's fitness for a colliding configuration (:func:`collision_objective`); the
 #: Bees Algorithm's fitness is in m^2 (1 m^2: worse than any free configuration within a metre).
 COLLISION_PENALTY = 1.0
 
 
-def collision_objective(robot: Robot, fitness: Any, scene: Scene | None = None, clearance: float = 0.0,
+def collision_objective(robot: Arm, fitness: Any, scene: Scene | None = None, clearance: float = 0.0,
                         penalty: float = COLLISION_PENALTY) -> tuple[Any, Any]:
     """A vectorised fitness that also counts collision, and a free-configuration test.
 
@@ -510,7 +477,7 @@ class TrajectoryCollision:
         return f"collision at t = {self.time:.3f} s: {pair_label(self.pair)} ({self.count} colliding samples)"
 
 
-def first_collision_along(robot: Robot, t: ArrayLike, Q: ArrayLike, scene: Scene | None = None, *,
+def first_collision_along(robot: Arm, t: ArrayLike, Q: ArrayLike, scene: Scene | None = None, *,
                           clearance: float = 0.0) -> TrajectoryCollision | None:
     """The first of the ``(M, 6)`` samples ``Q`` (at times ``t`` ``(M,)``) that collides, or None.
 

@@ -38,7 +38,7 @@ from ..errors import CollisionGeometryError, InputError, URDFError
 from .selfpairs import MARGIN, link_shapes, pair_clearances
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["DisabledPair", "RobotGeometry", "robot_geometry", "use_srdf", "disabled_pairs", "srdf_text",
            "read_srdf", "DEFAULT_SAMPLES", "MARGIN"]
@@ -92,7 +92,7 @@ class RobotGeometry:
         source: where ``disabled`` came from (an SRDF path or ``"sampled (N, seed S)"``).
     """
 
-    def __init__(self, robot: Robot, disabled: list[DisabledPair] | None = None, source: str = "") -> None:
+    def __init__(self, robot: Arm, disabled: list[DisabledPair] | None = None, source: str = "") -> None:
         self.robot_name = robot.name
         where = str(robot.urdf_path) if robot.urdf_path else "<string>"
         try:
@@ -144,10 +144,10 @@ class RobotGeometry:
 
 
 #: robot -> its RobotGeometry (which does not hold the robot); weak on the robot.
-_GEOMETRIES: weakref.WeakKeyDictionary[Robot, RobotGeometry] = weakref.WeakKeyDictionary()
+_GEOMETRIES: weakref.WeakKeyDictionary[Arm, RobotGeometry] = weakref.WeakKeyDictionary()
 
 
-def robot_geometry(robot: Robot) -> RobotGeometry:
+def robot_geometry(robot: Arm) -> RobotGeometry:
     """The robot's :class:`RobotGeometry`, built once (SRDF beside the URDF, else sampled).
 
     Raises:
@@ -166,7 +166,7 @@ def robot_geometry(robot: Robot) -> RobotGeometry:
     return _install(robot, g)
 
 
-def use_srdf(robot: Robot, srdf: str | Path) -> RobotGeometry:
+def use_srdf(robot: Arm, srdf: str | Path) -> RobotGeometry:
     """Use the ``<disable_collisions>`` pairs of ``srdf`` (file path or XML text) for ``robot`` from now on.
 
     Raises:
@@ -185,13 +185,13 @@ def use_srdf(robot: Robot, srdf: str | Path) -> RobotGeometry:
     return _install(robot, g)
 
 
-def _install(robot: Robot, g: RobotGeometry) -> RobotGeometry:
+def _install(robot: Arm, g: RobotGeometry) -> RobotGeometry:
     _GEOMETRIES[robot] = g
     robot.collision_checkers.clear()  # built on the previous matrix
     return g
 
 
-def disabled_pairs(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 0, margin: float = MARGIN,
+def disabled_pairs(robot: Arm, *, samples: int = DEFAULT_SAMPLES, seed: int = 0, margin: float = MARGIN,
                    geometry: RobotGeometry | None = None) -> list[DisabledPair]:
     """The self-collision pairs to skip: adjacent, or never closer than ``margin`` [m] (module docstring).
 
@@ -210,7 +210,7 @@ def disabled_pairs(robot: Robot, *, samples: int = DEFAULT_SAMPLES, seed: int = 
                   for p in found if p.exempt)
 
 
-def srdf_text(robot: Robot | str, pairs: list[DisabledPair], comment: str = "") -> str:
+def srdf_text(robot: Arm | str, pairs: list[DisabledPair], comment: str = "") -> str:
     """An SRDF document holding ``pairs`` as ``<disable_collisions>`` elements.
 
     ``comment`` (lines) goes in an XML comment at the top; a pair with a known ``min_distance``

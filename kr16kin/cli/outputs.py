@@ -12,9 +12,9 @@ it computes anything. Each declaration is checked at once:
 * with ``--no-clobber`` an existing output (a non-empty output folder) is refused.
 
 The command then writes into the temporary files (:attr:`PlannedFile.tmp`) and calls
-:meth:`OutputPlan.commit`, which renames each into place (``os.replace``: atomic on one
-file system) and returns ``wrote X`` / ``replaced X`` lines: an existing file is replaced,
-and said so. If anything fails before the commit, the temporary files (and a folder the
+:meth:`OutputPlan.commit`, which renames them into place all or none (``os.replace``: atomic
+on one file system; the old files set aside first and restored if any rename fails) and returns
+``wrote X`` / ``replaced X`` lines: an existing file is replaced, and said so. If anything fails before the commit, the temporary files (and a folder the
 plan created) are removed: an error leaves no partial output. A folder output
 (:meth:`OutputPlan.folder`) is written into a staging folder inside it and its files are
 renamed into place at the commit.
@@ -37,7 +37,7 @@ from typing import Any
 from ..errors import OutputError
 from .interrupts import critical
 
-__all__ = ["OutputPlan", "PlannedFile", "PlannedFolder", "commit_all_or_none", "swap_folder"]
+__all__ = ["OutputPlan", "PlannedFile", "PlannedFolder", "swap_folder"]
 
 _AT_FDCWD = -100
 _RENAME_EXCHANGE = 2
@@ -215,47 +215,77 @@ class OutputPlan:
     # ------------------------------------------------------------------ ending
 
     def commit(self) -> list[str]:
-        """Rename every written temporary file into place; ``["wrote X", "replaced Y", ...]``.
+        """Put every written output in place; ``["wrote X", "replaced Y", ...]``.
+
+        The files are committed as one unit (a KRL ``.src`` and its ``.dat``, a CSV and its JSON):
+        existing targets are first renamed aside (beside them), then every temporary file is
+        renamed into place; if a rename fails (or a signal arrives) the files already moved are
+        taken back and the old ones restored, and the asides are removed at the end. Then each
+        folder's staged files are renamed into it.
 
         Raises:
-            OutputError: a file declared was not written, or a rename failed.
+            OutputError: a file declared was not written, or a rename failed (no file changed).
         """
-        with critical():  # a Ctrl-C now is raised once every file is in place
-            return self._commit()
+        with critical():  # a signal takes effect once every file is in place (or restored)
+            lines = self._commit_files()
+            lines += [self._commit_folder(fo) for fo in self.folders]
+            self._done = True
+            return lines
 
-    def _commit(self) -> list[str]:
-        lines: list[str] = []
-        mode = _umask_mode()
+    def _commit_files(self) -> list[str]:
         for pf in self.files:
             if not pf.tmp.exists():
                 raise OutputError(pf.target, "was not written")
-            try:
+        mode = _umask_mode()
+        aside: list[tuple[PlannedFile, Path]] = []
+        placed: list[PlannedFile] = []
+        try:
+            for pf in self.files:
                 os.chmod(pf.tmp, stat.S_IMODE(pf.path.stat().st_mode) if pf.path.exists() else mode)
-                existed = pf.path.exists()
+                if pf.path.exists():
+                    fd, old = tempfile.mkstemp(dir=pf.path.parent, prefix=f".{pf.path.stem}.kr16kin-old-",
+                                               suffix=pf.path.suffix)
+                    os.close(fd)
+                    os.replace(pf.path, old)
+                    aside.append((pf, Path(old)))
+            for pf in self.files:
                 os.replace(pf.tmp, pf.path)
-            except OSError as exc:
-                raise OutputError(pf.target, f"cannot be written ({exc.strerror or exc})") from None
-            lines.append(f"{'replaced' if existed else 'wrote'} {pf.target}")
-        for fo in self.folders:
-            names = sorted(p.name for p in fo.staging.iterdir())
-            replaced = 0
-            try:
-                for name in names:
-                    dest = fo.path / name
-                    if dest.resolve() in self.inputs:
-                        raise OutputError(str(dest), "is also an input; refusing to overwrite it")
-                    if dest.is_dir() and not (fo.staging / name).is_dir():
-                        raise OutputError(str(dest), "is a folder; cannot put a file there")
-                    replaced += dest.exists()
-                    os.chmod(fo.staging / name, mode)
-                    os.replace(fo.staging / name, dest)
-                fo.staging.rmdir()
-            except OSError as exc:
-                raise OutputError(fo.target, f"cannot be written ({exc.strerror or exc})") from None
-            lines.append(f"wrote {len(names)} files in {fo.target}"
-                         + (f" ({replaced} replaced files of an earlier run)" if replaced else ""))
-        self._done = True
-        return lines
+                placed.append(pf)
+        except BaseException as exc:
+            for pf in placed:
+                with contextlib.suppress(OSError):
+                    os.replace(pf.path, pf.tmp)
+            for pf, old in aside:
+                with contextlib.suppress(OSError):
+                    os.replace(old, pf.path)
+            if isinstance(exc, OSError):
+                raise OutputError(self.files[len(placed)].target if len(placed) < len(self.files) else "",
+                                  f"cannot be written ({exc.strerror or exc}); nothing written") from None
+            raise
+        for _, old in aside:
+            old.unlink(missing_ok=True)
+        replaced = {id(pf) for pf, _ in aside}
+        return [f"{'replaced' if id(pf) in replaced else 'wrote'} {pf.target}" for pf in self.files]
+
+    def _commit_folder(self, fo: PlannedFolder) -> str:
+        mode = _umask_mode()
+        names = sorted(p.name for p in fo.staging.iterdir())
+        replaced = 0
+        try:
+            for name in names:
+                dest = fo.path / name
+                if dest.resolve() in self.inputs:
+                    raise OutputError(str(dest), "is also an input; refusing to overwrite it")
+                if dest.is_dir() and not (fo.staging / name).is_dir():
+                    raise OutputError(str(dest), "is a folder; cannot put a file there")
+                replaced += dest.exists()
+                os.chmod(fo.staging / name, mode)
+                os.replace(fo.staging / name, dest)
+            fo.staging.rmdir()
+        except OSError as exc:
+            raise OutputError(fo.target, f"cannot be written ({exc.strerror or exc})") from None
+        return (f"wrote {len(names)} files in {fo.target}"
+                + (f" ({replaced} replaced files of an earlier run)" if replaced else ""))
 
     def abort(self) -> None:
         """Remove every temporary file and staging folder, and the folders this plan created."""
@@ -280,53 +310,3 @@ class OutputPlan:
     def __exit__(self, exc_type: Any, *rest: object) -> None:
         if not self._done or exc_type is not None:
             self.abort()
-
-
-def commit_all_or_none(plan: OutputPlan) -> list[str]:
-    """Commit ``plan``'s files as one unit (a KRL ``.src`` and its ``.dat``): all are replaced or none is.
-
-    Existing targets are first renamed aside (beside them), then every temporary file is renamed
-    into place; if a rename fails (or a signal arrives) the files already moved are taken back and
-    the old ones restored. The asides are removed at the end. Folders are not handled here.
-
-    Raises:
-        OutputError: a file was not written, or a rename failed (nothing changed).
-    """
-    with critical():  # a signal takes effect once the pair is in place (or restored), as in OutputPlan.commit
-        return _commit_all_or_none(plan)
-
-
-def _commit_all_or_none(plan: OutputPlan) -> list[str]:
-    for pf in plan.files:
-        if not pf.tmp.exists():
-            raise OutputError(pf.target, "was not written")
-    mode = _umask_mode()
-    aside: list[tuple[PlannedFile, Path]] = []
-    placed: list[PlannedFile] = []
-    try:
-        for pf in plan.files:
-            os.chmod(pf.tmp, stat.S_IMODE(pf.path.stat().st_mode) if pf.path.exists() else mode)
-            if pf.path.exists():
-                fd, old = tempfile.mkstemp(dir=pf.path.parent, prefix=f".{pf.path.stem}.kr16kin-old-",
-                                           suffix=pf.path.suffix)
-                os.close(fd)
-                os.replace(pf.path, old)
-                aside.append((pf, Path(old)))
-        for pf in plan.files:
-            os.replace(pf.tmp, pf.path)
-            placed.append(pf)
-    except BaseException as exc:
-        for pf in placed:
-            with contextlib.suppress(OSError):
-                os.replace(pf.path, pf.tmp)
-        for pf, old in aside:
-            with contextlib.suppress(OSError):
-                os.replace(old, pf.path)
-        if isinstance(exc, OSError):
-            raise OutputError(plan.files[len(placed)].target if len(placed) < len(plan.files) else "",
-                              f"cannot be written ({exc.strerror or exc}); nothing written") from None
-        raise
-    for _, old in aside:
-        old.unlink(missing_ok=True)
-    plan._done = True
-    return [f"{'replaced' if pf.existed else 'wrote'} {pf.target}" for pf in plan.files]

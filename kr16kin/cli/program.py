@@ -43,7 +43,7 @@ from ..files import read_input_text
 from ..poses import from_kuka
 from .common import add_base_frame_arg, add_output_args, add_robot_args, base_frame, load_robot, tool_pose
 from .exits import NoResult, reading
-from .outputs import OutputPlan, commit_all_or_none
+from .outputs import OutputPlan
 
 __all__ = ["print_demo_timing", "read_path_file", "register", "write_demo_outputs"]
 
@@ -277,7 +277,7 @@ def program(args: argparse.Namespace) -> int:
         s_bytes, d_bytes = prog.encoded()
         src_pf.tmp.write_bytes(s_bytes)
         dat_pf.tmp.write_bytes(d_bytes)
-        lines = commit_all_or_none(plan)
+        lines = plan.commit()
     first = prog.points[next(iter(k for k in prog.points if "S" in prog.points[k]))]
     print(f"branch {b.index} {b.name}: {len(b.q)} points, PTP to the first (E6AXIS) then {motion.upper()}, "
           f"S {first['S']} T {first['T']} at the second")

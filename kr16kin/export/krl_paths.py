@@ -29,12 +29,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import InputError
+from ..ik.kuka import ik_kuka
+from ..ik.registry import solve
 from ..poses import as_pose, from_kuka
 from .krl_read import AXIS_KEYS, POS_KEYS, KrlData, KrlMotion, read_krl
 from .krl_syntax import KrlSyntaxError, parse_int
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["KrlPath", "krl_joint_paths", "read_frames"]
 
@@ -143,7 +145,7 @@ def _dat_motions(d: KrlData) -> list[KrlMotion]:
     return out
 
 
-def krl_joint_paths(robot: Robot, path: str | Path, *, config: str | Path | None = None,
+def krl_joint_paths(robot: Arm, path: str | Path, *, config: str | Path | None = None,
                     frames: dict[str, Any] | None = None, default_tool: Any = None, default_base: Any = None,
                     strict: bool = False) -> list[KrlPath]:
     """The joint paths of a KRL program (see the module docstring).
@@ -183,7 +185,7 @@ def krl_joint_paths(robot: Robot, path: str | Path, *, config: str | Path | None
         if not motions:
             raise InputError(f"{p}: no E6POS, POS, E6AXIS or AXIS point")
     paths: list[KrlPath] = []
-    tools: dict[Any, Robot] = {}
+    tools: dict[Any, Arm] = {}
     for m in motions:
         where = f"{main.path}:{m.line}: {m.kind} {m.target}"
         for name, kind in ([(m.aux, "CIRC aux")] if m.aux else []) + [(m.target, m.kind)]:
@@ -212,16 +214,16 @@ def krl_joint_paths(robot: Robot, path: str | Path, *, config: str | Path | None
     return paths
 
 
-def _joints(robot: Robot, pt: dict[str, Any], base: NDArray[np.float64],
+def _joints(robot: Arm, pt: dict[str, Any], base: NDArray[np.float64],
             prev: NDArray[np.float64] | None) -> tuple[NDArray[np.float64], str | None]:
     nan = np.full(6, np.nan)
     if "A1" in pt:
         return np.radians([pt[k] for k in AXIS_KEYS]), None
     x = [pt[c] for c in POS_KEYS]
     if pt.get("S") is not None and pt.get("T") is not None:
-        r = robot.ik_kuka(x[0], x[1], x[2], x[3], x[4], x[5], pt["S"], pt["T"], base_frame=base)
+        r = ik_kuka(robot, x[0], x[1], x[2], x[3], x[4], x[5], pt["S"], pt["T"], base_frame=base)
         return (r.solutions[0], None) if len(r) else (nan, r.message)
-    r = robot.ik(from_kuka(*x), base_frame=base)
+    r = solve(robot, from_kuka(*x), base_frame=base)
     if len(r) == 0:
         return nan, r.message or "out of reach"
     if prev is None:

@@ -58,10 +58,10 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..ik.result import label_branches
 from ..poses import as_pose, to_kuka
-from ..robot import check_q
+from ..joints import check_q
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["KrlProgram", "MachineLimits", "Motion", "build_program", "e6pos", "read_machine_limits", "real",
            "write_program"]
@@ -133,7 +133,7 @@ def read_machine_limits(path: str | Path) -> MachineLimits:
                          get(acc, "CP", "$ACC_MA"), source=f"$VEL_MA/$ACC_MA of {path}")
 
 
-def e6pos(robot: Robot, q: ArrayLike, base_frame: Any = None) -> list[dict[str, Any]]:
+def e6pos(robot: Arm, q: ArrayLike, base_frame: Any = None) -> list[dict[str, Any]]:
     """``{X, Y, Z, A, B, C, S, T}`` (mm, deg, ints) of the TCP at configurations ``q`` ``(N, 6)`` in ``base_frame``."""
     from ..ik.kuka import kuka_axes
 
@@ -222,7 +222,7 @@ class _Names:
             k += 1
 
 
-def _check(robot: Robot, Q: NDArray, name: str, motion: str, vel_cp: float, acc_cp: float, c_dis: float,
+def _check(robot: Arm, Q: NDArray, name: str, motion: str, vel_cp: float, acc_cp: float, c_dis: float,
            ptp_percent: float, limits: MachineLimits, vel_ori: tuple[float | None, float | None]) -> None:
     if Q.ndim != 2 or len(Q) < 2:
         raise InputError(f"q must have shape (P >= 2, {robot.dof}), got {Q.shape}")
@@ -253,7 +253,7 @@ def _number(no: int | None, what: str) -> int | None:
     return int(no)
 
 
-def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: str = "kr16kin_path",
+def build_program(robot: Arm, q: ArrayLike, *, motion: Motion = "lin", name: str = "kr16kin_path",
                   base_frame: Any = None, vel_cp: float = 0.25, acc_cp: float = DEF_ACC_CP, c_dis: float = 5.0,
                   ptp_percent: int = 100, comments: tuple[str, ...] = (), style: Style = "inline",
                   tool_no: int | None = None, base_no: int | None = None, load_no: int | None = None,
@@ -415,7 +415,7 @@ def build_program(robot: Robot, q: ArrayLike, *, motion: Motion = "lin", name: s
     return KrlProgram(name, "\n".join(src), "\n".join(dat + ["ENDDAT", ""]), points)
 
 
-def write_program(robot: Robot, q: ArrayLike, path: str | Path, **options: Any) -> KrlProgram:
+def write_program(robot: Arm, q: ArrayLike, path: str | Path, **options: Any) -> KrlProgram:
     """:func:`build_program` named after ``path`` (``prog.src`` -> module ``prog``), written next to it."""
     p = Path(path)
     prog = build_program(robot, q, name=p.stem, **options)

@@ -69,7 +69,7 @@ from .registry import SCENE
 from .result import IKResult, elbow_angle, make_result
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["BeesSolver", "ik_fitness", "ORIENTATION_WEIGHT"]
 
@@ -121,7 +121,7 @@ class _Stats:
                 "stop_reason": self.stop_reason, "fitness": self.fitness}
 
 
-def ik_fitness(robot: Robot, target: NDArray[np.float64], objective: Objective = "pose",
+def ik_fitness(robot: Arm, target: NDArray[np.float64], objective: Objective = "pose",
                orientation_weight: float = ORIENTATION_WEIGHT):
     """The vectorised IK fitness ``f((P, 6)) -> (P,)`` of the 4x4 base-frame ``target``.
 
@@ -184,7 +184,7 @@ class BeesSolver:
     name = "bees"
     capabilities = frozenset({SCENE})  # solve(T, scene=...): the collision-free search (avoid_collisions)
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         self.robot = robot
         self._lm = None
 

@@ -34,7 +34,7 @@ from .layout import Layout
 from ..tolerances import TOL
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm as Robot
 
 __all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "fk_rows", "chain_frames",
            "label_code", "labels"]

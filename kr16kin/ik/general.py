@@ -75,7 +75,7 @@ from .result import ORIENTATION_TOL, POSITION_TOL, Branch, IKResult, label_branc
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm as Robot
 
 __all__ = ["GeneralSolver", "GeneralBranch", "MAX_SOLUTIONS", "REFINE_TOL", "SELF_TEST_POSES", "CROSS_CHECKS"]
 

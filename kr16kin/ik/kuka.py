@@ -42,10 +42,11 @@ import numpy as np
 
 from ..errors import InputError
 from ..poses import as_pose, from_kuka
+from .registry import solve
 from .result import BRANCH_TABLE, IKResult, label_branches, wrap_angle
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["SIGN_ZERO", "ZERO_TOL", "ik_kuka", "kuka_axes", "parse_status_turn"]
 
@@ -97,10 +98,10 @@ def parse_status_turn(value: int | str, what: str, bits: int) -> int:
     return v
 
 
-def _why_not(robot: Robot, T: np.ndarray, status: int, turn: int) -> str:
+def _why_not(robot: Arm, T: np.ndarray, status: int, turn: int) -> str:
     """Why no in-limit solution has this status and turn."""
     try:
-        raw = robot.ik(T, limits=False)
+        raw = solve(robot, T, limits=False)
     except Exception:  # noqa: BLE001 - a solver without raw branches: no detail to give
         return f"no in-limit solution with S={status} (B{status:03b}) and T={turn} (B{turn:06b})"
     if len(raw) == 0 or not raw.success:
@@ -133,7 +134,7 @@ def _why_not(robot: Robot, T: np.ndarray, status: int, turn: int) -> str:
     return "; ".join(reasons) or f"no in-limit solution with S={status} and T={turn}"
 
 
-def ik_kuka(robot: Robot, x: float, y: float, z: float, a: float, b: float, c: float, s: int | str,
+def ik_kuka(robot: Arm, x: float, y: float, z: float, a: float, b: float, c: float, s: int | str,
             t: int | str, *, base_frame: Any = None) -> IKResult:
     """The joint solution a KUKA controller takes for an E6POS (see the module docstring).
 
@@ -159,7 +160,7 @@ def ik_kuka(robot: Robot, x: float, y: float, z: float, a: float, b: float, c: f
     T = from_kuka(x, y, z, a, b, c)
     if base_frame is not None:
         T = as_pose(base_frame, "base_frame") @ T
-    res = robot.ik(T)
+    res = solve(robot, T)
     Q = kuka_axes(res.solutions)  # KUKA's sign of an axis at 0
     labels = label_branches(robot, Q) if len(Q) else []
     keep = [i for i, br in enumerate(labels) if br.status == status and br.turn == turn]

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__: list[str] = []
 
@@ -25,7 +25,7 @@ __all__: list[str] = []
 class _BranchGeometry:
     """Constants of :func:`kr16kin.ik.result.label_branches` for one robot, computed once from its model."""
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         import pinocchio as pin
 
         m = robot.model
@@ -66,10 +66,10 @@ def _perp(a: NDArray) -> NDArray:
 
 
 #: robot -> its labelling constants; weak on the robot.
-_GEOMETRY: weakref.WeakKeyDictionary[Robot, _BranchGeometry] = weakref.WeakKeyDictionary()
+_GEOMETRY: weakref.WeakKeyDictionary[Arm, _BranchGeometry] = weakref.WeakKeyDictionary()
 
 
-def _geometry(robot: Robot) -> _BranchGeometry:
+def _geometry(robot: Arm) -> _BranchGeometry:
     g = _GEOMETRY.get(robot)
     if g is None:
         g = _GEOMETRY.setdefault(robot, _BranchGeometry(robot))

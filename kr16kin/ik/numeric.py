@@ -40,7 +40,7 @@ from ..errors import InputError
 from .result import ORIENTATION_TOL, POSITION_TOL, IKResult, make_result
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["NumericSolver", "LevenbergMarquardt"]
 
@@ -59,7 +59,7 @@ def _positive(name: str, v: float, integer: bool = False, allow_none: bool = Fal
 class LevenbergMarquardt:
     """The local solver on one robot's Pinocchio model (scratch ``data`` per thread: safe to share)."""
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         self.robot = robot
         self.model = robot.model
         self._tls = threading.local()
@@ -162,7 +162,7 @@ class NumericSolver:
 
     name = "numeric"
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         self.robot = robot
         self.lm = LevenbergMarquardt(robot)
 

@@ -38,7 +38,7 @@ from .chain_kernels import chain_constants, chain_frames
 from ..tolerances import TOL
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm as Robot
 
 __all__ = ["Refinement", "refine", "newton_row"]
 

@@ -14,32 +14,41 @@ signature. Known names: :data:`RAW_BRANCHES` (``solve(T, limits=False)`` returns
 branches without applying the joint limits, flagged ``within_limits`` instead of dropped) and
 :data:`SCENE` (``solve(T, scene=...)`` uses the scene of a collision query in its search).
 
-:func:`solve` is what :meth:`kr16kin.Robot.ik` hands over to: validate the target and seed,
-find the robot's instance of the solver (built once per robot and kept with it, in
-``robot.solver_instances``), check the options against the solver's signature and
-solve. :func:`solve_batch` is the same for :meth:`kr16kin.Robot.ik_batch` (closed form).
+:func:`solve` is the one dispatch path of IK (:meth:`kr16kin.Robot.ik` and every module that
+solves hand over to it): validate the target and seed, find the robot's instance of the solver
+(built once per robot and kept with it, in ``robot.solver_instances``), check the options
+against the solver's signature, solve, and flag the result's collisions when asked
+(:func:`with_collisions`, which asks the cell's checker and wraps the result). :func:`solve_batch`
+is the same for :meth:`kr16kin.Robot.ik_batch` (fixed slots); :func:`default_solver` and
+:func:`family` answer :meth:`kr16kin.Robot.default_solver` and :attr:`kr16kin.Robot.family`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
+from collections import Counter
 from functools import lru_cache
 from importlib.metadata import EntryPoint, entry_points
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InputError, UnknownSolverError
+from ..cell.collision import checker, pair_label
+from ..errors import InputError, KinematicsError, UnknownSolverError, check_flag
 from ..joints import check_q
 from ..poses import as_pose, as_poses
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..cell.scene import Scene
+    from ..chain.model import Arm
+    from .closed_form.family import Family
     from .closed_form.solver import BatchIKResult
     from .result import IKResult, IKSolver
 
-__all__ = ["GROUP", "RAW_BRANCHES", "SCENE", "available", "capabilities", "check_options", "get", "solver_for", "solve",
-           "solve_batch"]
+__all__ = ["GROUP", "RAW_BRANCHES", "SCENE", "available", "capabilities", "check_options", "default_solver", "family",
+           "get", "solver_for", "solve", "solve_batch", "with_collisions"]
 
 GROUP = "kr16kin.ik_solvers"
 
@@ -77,7 +86,7 @@ def get(name: str) -> type[IKSolver]:
     return eps[name].load()
 
 
-def solver_for(robot: Robot, name: str) -> IKSolver:
+def solver_for(robot: Arm, name: str) -> IKSolver:
     """The instance of solver ``name`` for ``robot``, built on first use and kept for the robot's life.
 
     Instances live in ``robot.solver_instances`` (a solver holds its robot, so only the robot
@@ -99,26 +108,54 @@ def solver_for(robot: Robot, name: str) -> IKSolver:
     return solver
 
 
-def solve(robot: Robot, target: Any, solver: str | None = None, *, q_seed: ArrayLike | None = None,
-          **options: Any) -> IKResult:
+def default_solver(robot: Arm) -> str:
+    """The solver :func:`solve` uses without a name: ``"analytic"`` (the arm's closed-form family)
+    when one fits, else ``"general"`` (every solution of any 6R arm); found once per robot and kept
+    in ``robot.default_solver_name``."""
+    name = robot.default_solver_name
+    if name is None:
+        try:
+            solver_for(robot, "analytic")
+            name = "analytic"
+        except KinematicsError:
+            name = "general"
+        robot.default_solver_name = name
+    return name
+
+
+def family(robot: Arm) -> Family:
+    """The closed-form IK family of ``robot`` (:class:`kr16kin.ik.closed_form.family.Family`).
+
+    Raises:
+        KinematicsError: no closed-form family fits (the message says why each was refused).
+    """
+    return solver_for(robot, "analytic").family  # type: ignore[attr-defined]
+
+
+def solve(robot: Arm, target: Any, solver: str | None = None, *, q_seed: ArrayLike | None = None,
+          base_frame: Any = None, **options: Any) -> IKResult:
     """Inverse kinematics of the TCP pose ``target`` (base frame) with the registered ``solver``.
 
     Args:
         robot: the arm.
         target: 4x4 pose or :class:`pinocchio.SE3`.
-        solver: a name from :func:`available`; None: :meth:`kr16kin.Robot.default_solver`.
+        solver: a name from :func:`available`; None: :func:`default_solver`.
         q_seed: if given, ``(6,)``; solutions are sorted by joint-space distance to it.
+        base_frame: if given, ``target`` is in this workpiece frame (its pose in the base frame):
+            the solved pose is ``base_frame @ target``.
         **options: passed to the solver (checked against its ``solve`` signature), except
             ``scene``, ``collision_free`` and ``clearance`` [m]: the result is flagged by
-            :func:`kr16kin.cell.collision.flag_ik` (closer than ``clearance`` counts as colliding).
+            :func:`with_collisions` (closer than ``clearance`` counts as colliding).
 
     Raises:
         UnknownSolverError: ``solver`` is not registered.
-        InputError: a malformed target or seed, or an option the solver does not take.
+        InputError: a malformed target, frame or seed, or an option the solver does not take.
     """
     T = as_pose(target, "target")
+    if base_frame is not None:
+        T = as_pose(base_frame, "base_frame") @ T
     if solver is None:
-        solver = robot.default_solver()
+        solver = robot.default_solver_name or default_solver(robot)
     s = solver_for(robot, solver)
     if q_seed is None and not options:  # the common call, without the keyword plumbing
         return s.solve(T)
@@ -136,14 +173,44 @@ def solve(robot: Robot, target: Any, solver: str | None = None, *, q_seed: Array
     result = s.solve(T, q_seed=seed, **options)
     result = result.sorted_by(seed) if seed is not None else result
     if scene is not None or collision_free is not False:
-        from ..cell.collision import flag_ik
-
-        result = flag_ik(robot, result, scene, collision_free, clearance=clearance)
+        result = with_collisions(robot, result, scene, collision_free, clearance=clearance)
     return result
 
 
-def solve_batch(robot: Robot, targets: Any, **options: Any) -> BatchIKResult:
-    """IK of ``(N, 4, 4)`` targets in fixed slots by :meth:`kr16kin.Robot.default_solver`: ``(N, 8, 6)``
+def with_collisions(robot: Arm, result: IKResult, scene: Scene | None = None, collision_free: bool = False, *,
+                    clearance: float = 0.0) -> IKResult:
+    """A new ``result`` with :attr:`IKResult.collisions` filled in (the first colliding pair per solution,
+    from the cell's :func:`kr16kin.cell.collision.checker`); ``result`` itself is not changed.
+
+    The one place where every solver's answer is checked (:func:`solve` calls it when given
+    ``scene=`` or ``collision_free=``). With ``collision_free=True`` the colliding solutions are
+    dropped and ``message`` says how many and on which pairs; ``success`` then also needs a
+    solution left.
+
+    Raises:
+        InputError: ``collision_free`` not a bool, a bad scene or clearance.
+    """
+    check_flag(collision_free, "collision_free")
+    c = checker(robot, scene, clearance)
+    cols = tuple(c.first(q) for q in result.solutions)
+    out = dataclasses.replace(result, collisions=cols)
+    if not collision_free:
+        return out
+    keep = [i for i, p in enumerate(cols) if p is None]
+    dropped = len(cols) - len(keep)
+    if not dropped:
+        return out
+    counts = Counter(pair_label(p) for p in cols if p is not None)
+    why = ", ".join(f"{k}: {n}" for k, n in counts.most_common())
+    note = (f"all {dropped} solutions collide ({why})" if not keep
+            else f"{dropped} of {len(cols)} solutions dropped as colliding ({why})")
+    kept = out.select(np.array(keep, dtype=int))
+    return dataclasses.replace(kept, success=bool(kept.success and keep),
+                               message=f"{note}; {result.message}" if result.message else note)
+
+
+def solve_batch(robot: Arm, targets: Any, **options: Any) -> BatchIKResult:
+    """IK of ``(N, 4, 4)`` targets in fixed slots by :func:`default_solver`: ``(N, 8, 6)``
     closed-form branches, or ``(N, 16, 6)`` from the general solver.
 
     See :meth:`kr16kin.ik.closed_form.solver.AnalyticSolver.solve_batch`.
@@ -152,7 +219,7 @@ def solve_batch(robot: Robot, targets: Any, **options: Any) -> BatchIKResult:
         InputError: malformed targets or an unknown option.
         KinematicsError: the arm fits no closed-form family.
     """
-    name = robot.default_solver()
+    name = default_solver(robot)
     s: Any = solver_for(robot, name)  # AnalyticSolver or GeneralSolver: both have solve_batch
     if options:
         check_options(name, s, options, "solve_batch")

@@ -42,7 +42,7 @@ from .label_geometry import _geometry
 from ..tolerances import ORIENTATION_TOL, POSITION_TOL
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = [
     "Branch",
@@ -87,7 +87,7 @@ class Branch:
         return f"{self.name} S={self.status} (B{self.status:03b}) T={self.turn} (B{self.turn:06b})"
 
 
-def elbow_angle(robot: Robot) -> float:
+def elbow_angle(robot: Arm) -> float:
     """The A3 angle [rad] at which the arm is stretched: the wrist point (where axis 5 passes
     nearest axis 4), seen along the A3 axis, lies on the line from joint 2 through joint 3. It separates elbow
     ``up`` from ``down`` in :func:`label_branches`; at this angle + pi the arm is folded.
@@ -111,7 +111,7 @@ def _branch(status: int, turn: int) -> Branch:
 BRANCH_TABLE: tuple[Branch, ...] = tuple(_branch(c >> 6, c & 63) for c in range(512))
 
 
-def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
+def wrist_points(robot: Arm, Q: ArrayLike) -> NDArray[np.float64]:
     """The wrist point (where axis 5 passes nearest axis 4) in joint-1 coordinates, ``(K, 3)``,
     vectorised over the robot's joint table (mimic joints included)."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
@@ -125,7 +125,7 @@ def wrist_points(robot: Robot, Q: ArrayLike) -> NDArray[np.float64]:
     return v
 
 
-def _label_codes(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.int64]:
+def _label_codes(robot: Arm, Q: NDArray[np.float64]) -> NDArray[np.int64]:
     """:func:`kr16kin.ik.chain_kernels.label_code` in numpy (chains with mimic joints, which the
     compiled chain does not hold): the same comparisons on the same quantities."""
     from ..tolerances import TOL
@@ -139,7 +139,7 @@ def _label_codes(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.int64]:
     return 64 * status + (Q < 0) @ (1 << np.arange(6))
 
 
-def label_branches(robot: Robot, Q: ArrayLike) -> list[Branch]:
+def label_branches(robot: Arm, Q: ArrayLike) -> list[Branch]:
     """The :class:`Branch` of every configuration in ``Q`` (``(K, 6)``), same rule for every solver
     (the module docstring; compiled, the function the closed-form kernels use)."""
     from .chain_kernels import chain_constants, labels
@@ -287,14 +287,14 @@ class IKSolver(Protocol):
 
     name: ClassVar[str]
 
-    def __init__(self, robot: Robot) -> None: ...
+    def __init__(self, robot: Arm) -> None: ...
 
     def solve(self, target: NDArray[np.float64], *, q_seed: NDArray[np.float64] | None = None,
               **options: Any) -> IKResult: ...
 
 
 def make_result(
-    robot: Robot,
+    robot: Arm,
     target: NDArray[np.float64],
     solutions: ArrayLike,
     *,
@@ -347,6 +347,6 @@ def make_result(
 _SMALL_BATCH = 64
 
 
-def _fk_small(robot: Robot, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+def _fk_small(robot: Arm, Q: NDArray[np.float64]) -> NDArray[np.float64]:
     """TCP poses of a few configurations through Pinocchio (same frames as ``robot.fk``)."""
     return robot.fk_pinocchio(Q)

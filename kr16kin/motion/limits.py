@@ -42,7 +42,7 @@ from ..dynamics import Payload, joint_torques
 from ..errors import InfeasibleTimingError, InputError, short_repr
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = [
     "DEFAULT_RAMP_TIME",
@@ -117,7 +117,7 @@ def limit_vector(x: Any, dof: int, what: str, unit: str) -> NDArray[np.float64]:
     return a
 
 
-def joint_limits(robot: Robot, velocity_limits: ArrayLike | None = None, acceleration_limits: ArrayLike | None = None,
+def joint_limits(robot: Arm, velocity_limits: ArrayLike | None = None, acceleration_limits: ArrayLike | None = None,
                  torque_limits: bool | ArrayLike = True) -> Limits:
     """The limits :func:`kr16kin.motion.timing.time_optimal` works with (see the module docstring).
 
@@ -194,7 +194,7 @@ class LimitRatios:
                 "binding": self.binding()}
 
 
-def limit_ratios(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, limits: Limits,
+def limit_ratios(robot: Arm, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, limits: Limits,
                  payload: Payload | None = None) -> LimitRatios:
     """Peak ratios of samples ``(M, 6)`` to ``limits`` (torques by RNEA with ``payload``)."""
     Q, V, A = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd))
@@ -206,7 +206,7 @@ def limit_ratios(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, limi
     return LimitRatios(rv, ra, np.abs(tau).max(axis=0) / limits.effort, tau)
 
 
-def check_gravity(robot: Robot, q: ArrayLike, limits: Limits, payload: Payload | None = None) -> NDArray[np.float64]:
+def check_gravity(robot: Arm, q: ArrayLike, limits: Limits, payload: Payload | None = None) -> NDArray[np.float64]:
     """The gravity torques ``g(q)`` ``(M, 6)`` [N m] of configurations ``q``, checked against the effort limits.
 
     Raises:
@@ -224,7 +224,7 @@ def check_gravity(robot: Robot, q: ArrayLike, limits: Limits, payload: Payload |
     return g
 
 
-def fit_to_limits(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, limits: Limits,
+def fit_to_limits(robot: Arm, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, limits: Limits,
                   payload: Payload | None = None) -> tuple[float, LimitRatios]:
     """The smallest ``k >= 1`` such that the samples slowed down by ``t -> k t`` are within ``limits``,
     and the peak ratios of the slowed-down samples (computed from the same RNEA calls, exactly).
@@ -250,7 +250,7 @@ def fit_to_limits(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, lim
     return float(np.sqrt(k2)), LimitRatios(rv / np.sqrt(k2), ra / k2, np.abs(tau).max(axis=0) / limits.effort, tau)
 
 
-def stretch_factor(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, limits: Limits,
+def stretch_factor(robot: Arm, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, limits: Limits,
                    payload: Payload | None = None) -> float:
     """The smallest ``k >= 1`` such that the samples slowed down by ``t -> k t`` are within ``limits``
     (:func:`fit_to_limits` without the ratios).

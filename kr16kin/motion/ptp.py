@@ -28,12 +28,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..dynamics import Payload
 from ..errors import InputError
-from ..robot import check_q
+from ..joints import check_q
 from .interpolation import SampledTrajectory
 from .limits import MAX_SAMPLES, LimitRatios, Limits, check_count, fit_to_limits, joint_limits, limit_vector
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["DEFAULT_JERK_TIME", "PointToPointTrajectory", "point_to_point"]
 
@@ -119,7 +119,7 @@ class PointToPointTrajectory:
                 "limits": self.limits.to_dict()}
 
 
-def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike, *, payload: Payload | None = None,
+def point_to_point(robot: Arm, q_start: ArrayLike, q_goal: ArrayLike, *, payload: Payload | None = None,
                    velocity_limits: ArrayLike | None = None, acceleration_limits: ArrayLike | None = None,
                    jerk_limits: ArrayLike | None = None, torque_limits: bool | ArrayLike = True
                    ) -> PointToPointTrajectory:

@@ -56,7 +56,7 @@ from .interpolation import JointTrajectory, Method, SampledTrajectory
 from .limits import MAX_GRIDPOINTS, MAX_SAMPLES, LimitRatios, Limits, check_count, check_gravity, fit_to_limits, joint_limits, limit_ratios, stretch_factor
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["DEFAULT_GRIDPOINTS", "TimeOptimalTrajectory", "VelocityScaled", "time_optimal", "velocity_scaled"]
 
@@ -213,7 +213,7 @@ def _toppra() -> Any:
     return toppra
 
 
-def time_optimal(robot: Robot, q_knots: ArrayLike, *, payload: Payload | None = None,
+def time_optimal(robot: Arm, q_knots: ArrayLike, *, payload: Payload | None = None,
                  velocity_limits: ArrayLike | None = None, acceleration_limits: ArrayLike | None = None,
                  torque_limits: bool | ArrayLike = True, u_knots: ArrayLike | None = None,
                  method: Method = "quintic", gridpoints: int = DEFAULT_GRIDPOINTS) -> TimeOptimalTrajectory:
@@ -293,7 +293,7 @@ class VelocityScaled:
                 "stretch": self.stretch, "feasible_duration_s": self.trajectory.duration}
 
 
-def velocity_scaled(robot: Robot, q_knots: ArrayLike, *, payload: Payload | None = None,
+def velocity_scaled(robot: Arm, q_knots: ArrayLike, *, payload: Payload | None = None,
                     velocity_limits: ArrayLike | None = None, acceleration_limits: ArrayLike | None = None,
                     torque_limits: bool | ArrayLike = True, u_knots: ArrayLike | None = None,
                     method: Method = "quintic", samples: int = 4001) -> VelocityScaled:

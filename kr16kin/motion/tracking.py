@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
-from ..ik.registry import RAW_BRANCHES, capabilities, solver_for
+from ..ik.registry import RAW_BRANCHES, capabilities, solve, solver_for
 from ..ik.result import IKResult, label_branches
 from ..joints import TWO_PI as _TWO_PI
 from ..joints import check_q, nearest_winding, turns
@@ -44,7 +44,7 @@ from ..poses import as_poses
 from .paths import CartesianPath
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
     from ..cell.scene import Scene
 
 __all__ = ["BranchTrack", "Tracking", "ReferenceTrack", "Infeasible", "track_path", "reference_track", "unwind",
@@ -187,7 +187,7 @@ class _Candidates:
     by_branch: dict[int, list[int]]  # solution indices per branch index
 
 
-def _candidates(robot: Robot, res: IKResult, position_tol: float, orientation_tol: float) -> _Candidates | None:
+def _candidates(robot: Arm, res: IKResult, position_tol: float, orientation_tol: float) -> _Candidates | None:
     """The :class:`_Candidates` of one point's result (None when there is no solution)."""
     if len(res) == 0:
         return None
@@ -201,7 +201,7 @@ def _candidates(robot: Robot, res: IKResult, position_tol: float, orientation_to
                        by_branch)
 
 
-def _pick(robot: Robot, res: IKResult, cand: _Candidates | None, b: int, ref: NDArray[np.float64],
+def _pick(robot: Arm, res: IKResult, cand: _Candidates | None, b: int, ref: NDArray[np.float64],
           skip_singular: bool) -> tuple[NDArray[np.float64] | None, Infeasible | None, str, str]:
     """Best solution of branch ``b`` for reference ``ref``: ``(q or None, cause, detail, branch name)``.
 
@@ -237,7 +237,7 @@ def _pick(robot: Robot, res: IKResult, cand: _Candidates | None, b: int, ref: ND
     return Qw[int(np.argmin(np.linalg.norm(Qw - ref, axis=1)))] if len(ok) > 1 else Qw[0], None, "", name
 
 
-def track_path(robot: Robot, path: CartesianPath | ArrayLike, n: int = 21, *, solver: str = "analytic",
+def track_path(robot: Arm, path: CartesianPath | ArrayLike, n: int = 21, *, solver: str = "analytic",
                q_start: ArrayLike | None = None, step_bound: float = DEFAULT_STEP_BOUND,
                position_tol: float = 1e-6, orientation_tol: float = 1e-6, skip_singular: bool = True,
                on_point: Callable[[int, int], None] | None = None, scene: Scene | None = None,
@@ -281,7 +281,7 @@ def track_path(robot: Robot, path: CartesianPath | ArrayLike, n: int = 21, *, so
         options["clearance"] = clearance
     res_list = []
     for k, Tk in enumerate(T):
-        res_list.append(robot.ik(Tk, solver=solver, **options))
+        res_list.append(solve(robot, Tk, solver, **options))
         if on_point is not None:
             on_point(k, len(T))
     results = tuple(res_list)
@@ -340,7 +340,7 @@ class ReferenceTrack:
     time_s: float
 
 
-def reference_track(robot: Robot, path: CartesianPath, q_start: ArrayLike, n: int = 21, *, step: float = 0.005,
+def reference_track(robot: Arm, path: CartesianPath, q_start: ArrayLike, n: int = 21, *, step: float = 0.005,
                     solver: str = "numeric", step_bound: float = DEFAULT_STEP_BOUND, position_tol: float = 1e-6,
                     orientation_tol: float = 1e-6, **options: Any) -> ReferenceTrack:
     """Continuation of one branch along ``path`` from ``q_start`` in Cartesian steps of ``step`` [m].
@@ -365,7 +365,7 @@ def reference_track(robot: Robot, path: CartesianPath, q_start: ArrayLike, n: in
     Qd = np.full((len(s_dense), robot.dof), np.nan)
     ref, lost, msg = q.copy(), None, ""
     for k, Tk in enumerate(T):
-        res = robot.ik(Tk, solver=solver, q_seed=ref, **options)
+        res = solve(robot, Tk, solver, q_seed=ref, **options)
         ok = [i for i in range(len(res))
               if res.position_residuals[i] <= position_tol and res.orientation_residuals[i] <= orientation_tol]
         cands = [c for c in (unwind(res.solutions[i], ref, robot.lower, robot.upper) for i in ok) if c is not None]

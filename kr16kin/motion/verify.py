@@ -32,7 +32,7 @@ from ..joints import check_q
 
 if TYPE_CHECKING:
     from .paths import CartesianPath
-    from ..robot import Robot
+    from ..chain.model import Arm
     from ..cell.scene import Scene
 
 __all__ = ["Deviation", "path_deviation", "verify_trajectory"]
@@ -83,7 +83,7 @@ class Deviation:
                    else {})}
 
 
-def path_deviation(robot: Robot, path: CartesianPath, q: ArrayLike) -> Deviation:
+def path_deviation(robot: Arm, path: CartesianPath, q: ArrayLike) -> Deviation:
     """Deviation from ``path`` of the TCP at configurations ``q`` ``(M, 6)``.
 
     Raises:
@@ -96,7 +96,7 @@ def path_deviation(robot: Robot, path: CartesianPath, q: ArrayLike) -> Deviation
     return Deviation(T[:, :3, 3].copy(), s, dist, ori, np.zeros(0))
 
 
-def verify_trajectory(robot: Robot, path: CartesianPath, trajectory: JointTrajectory, samples: int = 1000,
+def verify_trajectory(robot: Arm, path: CartesianPath, trajectory: JointTrajectory, samples: int = 1000,
                       knot_targets: ArrayLike | None = None, scene: Scene | None = None) -> Deviation:
     """Dense FK of ``trajectory`` (``samples`` equally spaced times) against ``path``.
 

@@ -18,11 +18,12 @@ from numpy.typing import NDArray
 
 from ..cell.collision import pair_label
 from ..errors import InputError
+from ..ik.registry import solve
 from ..ik.result import Branch, label_branches
 from ..joints import check_q
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
     from .validity import EdgeChecker
 
 __all__ = ["GoalSet", "goal_states", "check_in_limits"]
@@ -44,7 +45,7 @@ class GoalSet:
     reason: str = ""
 
 
-def check_in_limits(robot: Robot, q: NDArray[np.float64], what: str) -> NDArray[np.float64]:
+def check_in_limits(robot: Arm, q: NDArray[np.float64], what: str) -> NDArray[np.float64]:
     """``q`` clipped onto the limits when within :data:`_LIMIT_SLACK` of them.
 
     Raises:
@@ -68,14 +69,14 @@ def _items(goal: Any) -> list[Any]:
     return [goal]
 
 
-def _branch_of(robot: Robot, q: NDArray[np.float64]) -> Branch | None:
+def _branch_of(robot: Arm, q: NDArray[np.float64]) -> Branch | None:
     try:
         return label_branches(robot, q[None])[0]
     except Exception:  # noqa: BLE001 - an arm without the branch geometry: no label, not an error
         return None
 
 
-def goal_states(robot: Robot, goal: Any, edges: EdgeChecker) -> GoalSet:
+def goal_states(robot: Arm, goal: Any, edges: EdgeChecker) -> GoalSet:
     """Every free goal state of ``goal`` (see the module docstring).
 
     Raises:
@@ -103,7 +104,7 @@ def goal_states(robot: Robot, goal: Any, edges: EdgeChecker) -> GoalSet:
             else:
                 unreachable.append(f"{what} in collision ({pair_label(pair)})")
         elif a.shape == (4, 4):
-            res = robot.ik(a)
+            res = solve(robot, a)
             sols = res.solutions[np.asarray(res.within_limits, dtype=bool)] if len(res.solutions) else res.solutions
             bs = [b for b, w in zip(res.branches, res.within_limits) if w]
             if len(sols) == 0:

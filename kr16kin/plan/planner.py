@@ -43,7 +43,7 @@ from .shortcut import shortcut
 from .validity import DEFAULT_RESOLUTION, EdgeChecker
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
     from ..cell.scene import Scene
 
 __all__ = ["plan", "Planner", "PLANNERS"]
@@ -81,7 +81,7 @@ def _fail(t0: float, reason: str, goals: NDArray[np.float64] | None = None, plan
                       goals=goals if goals is not None else np.zeros((0, 6)), planner=planner, info=info)
 
 
-def plan(robot: Robot, start: Any, goal: Any, *, scene: Scene | None = None, time_limit: float = 1.0,
+def plan(robot: Arm, start: Any, goal: Any, *, scene: Scene | None = None, time_limit: float = 1.0,
          clearance: float = 0.0, seed: int | None = 0, planner: Planner = "rrtconnect",
          resolution: float = DEFAULT_RESOLUTION, simplify: bool = True, verbose: bool = False) -> PlanResult:
     """A collision-free joint path from ``start`` to ``goal`` (see the module docstring).
@@ -166,7 +166,7 @@ def _done(t0: float, P: NDArray[np.float64], k: int, gs: Any, edges: EdgeChecker
                       {**info, **_counts(edges)})
 
 
-def _ompl_plan(ob: Any, og: Any, ou: Any, robot: Robot, edges: EdgeChecker, q0: NDArray[np.float64],
+def _ompl_plan(ob: Any, og: Any, ou: Any, robot: Arm, edges: EdgeChecker, q0: NDArray[np.float64],
                G: NDArray[np.float64], left: float, seed: int | None, planner: str, simplify: bool,
                deadline: float) -> tuple[int, NDArray[np.float64]] | None:
     """OMPL's part: the path ``(raw waypoint count, (N, 6))``, or None when none was found in time."""

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 if TYPE_CHECKING:
     from ..cell.collision import Checker
-    from ..robot import Robot
+    from ..chain.model import Arm
     from ..cell.scene import Scene
 
 __all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"]
@@ -44,14 +44,14 @@ DEFAULT_RESOLUTION = 0.005
 _STRIDES = (64, 16, 4)  # the coarse passes over an edge, before the rest
 
 
-def project_checker(robot: Robot, scene: Scene | None, clearance: float) -> Checker:
+def project_checker(robot: Arm, scene: Scene | None, clearance: float) -> Checker:
     """The project's collision checker for ``robot`` in ``scene`` with ``clearance`` [m]."""
     from ..cell.collision import checker
 
     return checker(robot, scene, clearance)
 
 
-def reach_radii(robot: Robot) -> NDArray[np.float64]:
+def reach_radii(robot: Arm) -> NDArray[np.float64]:
     """``(dof,)`` [m] per joint, a bound on the distance of any collision geometry beyond it to its axis.
 
     Valid at every configuration (see the module docstring); geometry fixed to the base does not count.
@@ -116,7 +116,7 @@ class EdgeChecker:
             count in ``n_edge_states``).
     """
 
-    def __init__(self, robot: Robot, scene: Scene | None, clearance: float = 0.0,
+    def __init__(self, robot: Arm, scene: Scene | None, clearance: float = 0.0,
                  resolution: float = DEFAULT_RESOLUTION) -> None:
         self.checker = project_checker(robot, scene, clearance)
         self.radii = reach_radii(robot)

@@ -34,7 +34,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..cell.scene import Scene
 from ..errors import InputError, KinematicsError, check_flag, short_repr
+from ..ik.registry import default_solver, solve_batch
 from ..parallel import map_unordered
 from ..poses import as_pose
 from . import orientations as _orient
@@ -43,7 +45,7 @@ from .grid import make_grid
 from .store import create_store, open_map, quiet_marker, to_dataset, write_block
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["capability_map", "summary", "DEFAULT_CHUNK"]
 
@@ -70,17 +72,11 @@ def _rotations(orientations: int | ArrayLike) -> tuple[NDArray[np.float64], str]
 
 
 def _scene_check(scene: Any) -> None:
-    from ..cell.scene import Scene
-
     if scene is not None and not isinstance(scene, Scene):
         raise InputError(f"scene must be a kr16kin.cell.scene.Scene or None, got {type(scene).__name__}")
-    if scene is not None:
-        # imported here, before the chunk threads: Robot.in_collision finds the module in
-        # sys.modules, where a thread importing it concurrently leaves it half initialised
-        from ..cell import collision  # noqa: F401
 
 
-def _attrs(robot: Robot, spec: MapSpec, sampling: str) -> dict[str, Any]:
+def _attrs(robot: Arm, spec: MapSpec, sampling: str) -> dict[str, Any]:
     from .. import __version__
 
     b = spec.grid.bound
@@ -107,7 +103,7 @@ def _attrs(robot: Robot, spec: MapSpec, sampling: str) -> dict[str, Any]:
     }
 
 
-def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int | ArrayLike = 64,
+def capability_map(robot: Arm, *, resolution: float = 0.05, orientations: int | ArrayLike = 64,
                    tool: ArrayLike | None = None, branches: bool = True, scene: Any = None, clearance: float = 0.0,
                    client: Any = None,
                    store: str | os.PathLike | None = None, chunk: int = DEFAULT_CHUNK,
@@ -147,10 +143,10 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
     R, sampling = _rotations(orientations)
     if len(R) >= 2**20:
         raise InputError(f"at most 2^20 orientations per map, got {len(R)}")
-    if robot.default_solver() != "analytic":
+    if default_solver(robot) != "analytic":
         raise KinematicsError(f"capability maps need a closed-form IK family (OPW or UR); {robot.name} has none "
-                              f"(robot.default_solver() is {robot.default_solver()!r})")
-    robot.ik_batch(robot.fk(np.zeros(robot.dof))[None])  # compiled or loaded now, not in the first chunk
+                              f"(robot.default_solver() is {default_solver(robot)!r})")
+    solve_batch(robot, robot.fk(np.zeros(robot.dof))[None])  # compiled or loaded now, not in the first chunk
     from ..cell.collision import _clearance
 
     spec = MapSpec(make_grid(robot, resolution, chunk), np.ascontiguousarray(R), True, scene,
@@ -175,7 +171,7 @@ def capability_map(robot: Robot, *, resolution: float = 0.05, orientations: int 
     return to_dataset(spec, results, branches=branches, attrs=attrs)
 
 
-def _run_in_process(robot: Robot, spec: MapSpec, blocks: list, store: str | os.PathLike | None, branches: bool,
+def _run_in_process(robot: Arm, spec: MapSpec, blocks: list, store: str | os.PathLike | None, branches: bool,
                     progress: Progress | None) -> list[BlockResult]:
     # A chunk is written under ``lock``; when the caller stops early (Ctrl-C, an error) no chunk is
     # written after this returns, so that the caller can delete the store: the chunks still

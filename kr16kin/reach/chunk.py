@@ -22,11 +22,13 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cell.collision import in_collision
 from ..errors import KinematicsError
+from ..ik.registry import solve_batch
 from .grid import Block, Grid
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["MapSpec", "BlockResult", "compute_block", "jacobian_tables", "JacobianTables", "targets_for", "BRANCH_NAMES", "POSES_PER_CALL"]
 
@@ -77,7 +79,7 @@ class JacobianTables(NamedTuple):
     det_s: float
 
 
-def jacobian_tables(robot: Robot) -> JacobianTables:
+def jacobian_tables(robot: Arm) -> JacobianTables:
     """The chain's Rodrigues table ``W`` ``(6, 3, 10)``, the joint axes in their parent frames ``b``,
     and the constant lines of joints 1 and 2 at ``q1 = 0`` reduced to ``(G, |det S|)``.
 
@@ -145,28 +147,28 @@ def _head(res: Any, n: int) -> Any:
     return type(res)(*(getattr(res, f.name)[:n] for f in fields(res)))
 
 
-def _own_copy(robot: Robot) -> Robot:
+def _own_copy(robot: Arm) -> Arm:
     """This thread's copy of ``robot`` (a collision checker keeps Pinocchio/coal scratch data: one per thread)."""
-    copies: dict[int, tuple[Robot, Robot]] = _local.__dict__.setdefault("copies", {})
+    copies: dict[int, tuple[Arm, Arm]] = _local.__dict__.setdefault("copies", {})
     hit = copies.get(id(robot))
     if hit is None or hit[0] is not robot:
         hit = copies[id(robot)] = (robot, robot.with_tool(robot.tool))
     return hit[1]
 
 
-def _collision_free(robot: Robot, scene: Any, Q: NDArray[np.float64], ok: NDArray[np.bool_],
+def _collision_free(robot: Arm, scene: Any, Q: NDArray[np.float64], ok: NDArray[np.bool_],
                     clearance: float = 0.0) -> NDArray[np.bool_]:
     """``ok`` with the solutions in collision with ``scene`` (or with the arm itself) removed."""
     idx = np.flatnonzero(ok.ravel())
     if len(idx) == 0:
         return ok
-    hit = np.asarray(_own_copy(robot).in_collision(Q.reshape(-1, 6)[idx], scene, clearance=clearance), dtype=bool)
+    hit = np.asarray(in_collision(_own_copy(robot), Q.reshape(-1, 6)[idx], scene, clearance=clearance), dtype=bool)
     out = ok.copy().ravel()
     out[idx[hit]] = False
     return out.reshape(ok.shape)
 
 
-def compute_block(robot: Robot, spec: MapSpec, block: Block) -> BlockResult:
+def compute_block(robot: Arm, spec: MapSpec, block: Block) -> BlockResult:
     """The map's values on one chunk (module doc); voxels the reach bound rules out get 0 and NaN."""
     from . import kernels
 
@@ -190,7 +192,7 @@ def compute_block(robot: Robot, spec: MapSpec, block: Block) -> BlockResult:
             b = min(a + step, len(cand))
             n = (b - a) * M
             T = targets_for(points[cand[a:b]], spec.rotations, T_buf[:n])
-            res = robot.ik_batch(T, out=_head(res_buf, n))
+            res = solve_batch(robot, T, out=_head(res_buf, n))
             ok = np.logical_and(res.within_limits, res.valid, out=ok_buf[:n])
             if spec.scene is not None:
                 ok = _collision_free(robot, spec.scene, res.solutions, ok, spec.clearance)

@@ -33,7 +33,7 @@ from .chunk import BlockResult, MapSpec, compute_block
 from .store import write_block
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["run_blocks", "ReachWorker", "local_client"]
 
@@ -57,7 +57,7 @@ def _plugin_class() -> type:
         name = "kr16kin-reach"
         idempotent = True  # registered once per cluster: the kernels serve every later map and robot
 
-        def __init__(self, robot: Robot) -> None:
+        def __init__(self, robot: Arm) -> None:
             self.robot = robot
 
         def setup(self, worker: Any) -> None:
@@ -70,12 +70,12 @@ def _plugin_class() -> type:
     return _ReachWorker
 
 
-def ReachWorker(robot: Robot) -> Any:
+def ReachWorker(robot: Arm) -> Any:
     """The worker plugin of the module doc, for ``robot`` (a factory: its class needs dask, imported late)."""
     return _plugin_class()(robot)
 
 
-def _task(robot: Robot, spec: MapSpec, block: tuple[int, int, int], store: str | None,
+def _task(robot: Arm, spec: MapSpec, block: tuple[int, int, int], store: str | None,
           branches: bool) -> BlockResult:
     r = compute_block(robot, spec, block)
     if store is not None:
@@ -84,7 +84,7 @@ def _task(robot: Robot, spec: MapSpec, block: tuple[int, int, int], store: str |
     return r
 
 
-def run_blocks(client: Any, robot: Robot, spec: MapSpec, blocks: list, *, store: str | os.PathLike | None,
+def run_blocks(client: Any, robot: Arm, spec: MapSpec, blocks: list, *, store: str | os.PathLike | None,
                branches: bool, progress: Callable[[int, int], None] | None = None) -> list[BlockResult]:
     """Every chunk of ``blocks`` as a task on ``client``'s cluster (module doc); results as they finish."""
     distributed = _distributed()

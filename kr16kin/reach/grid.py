@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from ..errors import InputError
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["ReachBound", "Grid", "reach_bound", "make_grid"]
 
@@ -61,7 +61,7 @@ class ReachBound:
         return self.centre - half, self.centre + half
 
 
-def reach_bound(robot: Robot) -> ReachBound:
+def reach_bound(robot: Arm) -> ReachBound:
     """The :class:`ReachBound` of ``robot``'s TCP (tool included), from FK at q = 0."""
     q0 = np.zeros(robot.dof)
     o = robot.joint_origins(q0)  # (6, 3) base frame
@@ -118,7 +118,7 @@ def _axis_centres(lo: float, hi: float, resolution: float) -> NDArray[np.float64
     return np.arange(k0, k1 + 1, dtype=np.float64) * resolution
 
 
-def make_grid(robot: Robot, resolution: float, chunk: int) -> Grid:
+def make_grid(robot: Arm, resolution: float, chunk: int) -> Grid:
     """The grid of voxel centres over ``robot``'s reach (module doc).
 
     Raises:

@@ -15,14 +15,15 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm as Robot
 
 __all__ = ["warmup"]
 
 
 def warmup(robot: Robot | None = None) -> dict[str, float]:
     """Load or compile the batch kernels for ``robot``; returns the seconds each step took."""
-    from ..robot import Robot
+    from ..chain.model import Arm as Robot
+    from ..ik.registry import solve_batch
     from . import kernels
     from .chunk import jacobian_tables
 
@@ -33,7 +34,7 @@ def warmup(robot: Robot | None = None) -> dict[str, float]:
     T = r.fk_batch(q)
     times["fk_batch"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    res = r.ik_batch(T)
+    res = solve_batch(r, T)
     times["ik_batch"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     jt = jacobian_tables(r)

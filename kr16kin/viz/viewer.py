@@ -319,9 +319,9 @@ class Viewer:
         singular = np.asarray(getattr(ik_result, "singular", np.zeros(len(Q), bool)), dtype=bool)
         collisions = getattr(ik_result, "collisions", None)
         if collisions is None and self.scene is not None:
-            from ..cell.collision import flag_ik
+            from ..ik.registry import with_collisions
 
-            collisions = flag_ik(self.robot, ik_result, self.scene).collisions
+            collisions = with_collisions(self.robot, ik_result, self.scene).collisions
         collisions = collisions if collisions is not None else (None,) * len(Q)
         groups = [[i] for i in range(len(Q))] if all_windings else _windings(Q, within)
         n = len(groups)

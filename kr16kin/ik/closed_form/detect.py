@@ -34,7 +34,7 @@ from . import opw, ur
 from .family import Family, FamilyType, Snap, ZeroGeometry
 
 if TYPE_CHECKING:
-    from ...robot import Robot
+    from ...chain.model import Arm
 
 __all__ = ["FAMILIES", "detect", "zero_geometry", "fk_difference"]
 
@@ -42,7 +42,7 @@ __all__ = ["FAMILIES", "detect", "zero_geometry", "fk_difference"]
 FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY)
 
 
-def zero_geometry(robot: Robot) -> ZeroGeometry:
+def zero_geometry(robot: Arm) -> ZeroGeometry:
     """Joint points and unit axes ``(6, 3)`` in the base frame at q = 0 (:meth:`Robot.axis_lines`),
     and the tip link's pose."""
     if robot.dof != 6:
@@ -51,7 +51,7 @@ def zero_geometry(robot: Robot) -> ZeroGeometry:
     return ZeroGeometry(origins, axes, robot.fk(np.zeros(robot.dof)) @ np.linalg.inv(robot.tool))
 
 
-def _sample(robot: Robot) -> NDArray[np.float64]:
+def _sample(robot: Arm) -> NDArray[np.float64]:
     """The check's configurations: seeded, across every joint's full turn, and q = 0."""
     Q = np.random.default_rng(0).uniform(-np.pi, np.pi, (16, robot.dof))
     Q[0] = 0.0
@@ -67,7 +67,7 @@ def fk_difference(A: NDArray[np.float64], B: NDArray[np.float64]) -> Snap:
     return Snap(pos, float(ang.max()))
 
 
-def _branch_order(robot: Robot, fam: Family) -> NDArray[np.int_]:
+def _branch_order(robot: Arm, fam: Family) -> NDArray[np.int_]:
     """Permutation putting raw branch ``order[i]`` in slot ``i`` = its :class:`Branch` index at a generic pose."""
     from ..result import label_branches
 
@@ -84,7 +84,7 @@ def _branch_order(robot: Robot, fam: Family) -> NDArray[np.int_]:
     return order
 
 
-def _try(robot: Robot, ftype: FamilyType, geometry: ZeroGeometry, Q: NDArray, T_ref: NDArray,
+def _try(robot: Arm, ftype: FamilyType, geometry: ZeroGeometry, Q: NDArray, T_ref: NDArray,
          tol: Tolerances) -> Family:
     params, B, E = ftype.derive(geometry, tol.geometry_loose)
     fam = Family(ftype, params, B, E)
@@ -98,7 +98,7 @@ def _try(robot: Robot, ftype: FamilyType, geometry: ZeroGeometry, Q: NDArray, T_
     return Family(ftype, params, B, E, _branch_order(robot, fam), snap, fam.refined)
 
 
-def detect(robot: Robot, tol: Tolerances = TOL) -> Family:
+def detect(robot: Arm, tol: Tolerances = TOL) -> Family:
     """The closed-form family of ``robot`` (module docstring).
 
     Raises:

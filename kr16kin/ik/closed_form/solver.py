@@ -55,7 +55,7 @@ from .family import Family
 from .kernels import SINGLE_HEAD
 
 if TYPE_CHECKING:
-    from ...robot import Robot
+    from ...chain.model import Arm
 
 __all__ = ["AnalyticSolver", "BatchIKResult", "batch_arrays", "LIMIT_TOL", "DUPLICATE_TOL"]
 
@@ -147,7 +147,7 @@ class AnalyticSolver:
     name: ClassVar[str] = "analytic"
     capabilities: ClassVar[frozenset[str]] = frozenset({RAW_BRANCHES})  # solve(T, limits=False)
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         self.robot = robot
         self.family: Family = detect(robot)
         layout, self._single, self._batch = self.family.type.kernels()
