@@ -23,6 +23,7 @@ import ast
 import functools
 import hashlib
 import sys
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any, Callable
 
@@ -145,8 +146,6 @@ def make_njit(package_root: str | Path, package: str, version: str = "") -> Call
 
 def _version() -> str:
     try:
-        from importlib.metadata import version
-
         return version("kr16kin")
     except Exception:  # noqa: BLE001 - a source checkout without metadata: the sources still key the cache
         return "unknown"

@@ -310,3 +310,24 @@ def test_first_collision_along_samples(kr16):
     assert first_collision_along(kr16, t[:10], Q[:10], s) is None or o.hits(Q[hit.index])
     with pytest.raises(InputError, match="times"):
         first_collision_along(kr16, t[:5], Q, s)
+
+
+def test_ik_collision_flags_wrap_the_result_and_agree_with_coal(kr16):
+    """registry.with_collisions (the one place IK results get their flags) returns a new result and leaves the
+    solver's untouched; each flag agrees with coal queried directly on the hulls (the Oracle above)."""
+    from kr16kin.ik.registry import with_collisions
+
+    scene = Scene((Box((0.3, 0.3, 0.3), pose=pose((0.6, 0.0, 1.45))),))
+    T = kr16.fk(np.array([0.0, -1.2, 1.0, 0.0, 0.8, 0.0]))
+    raw = kr16.ik(T)
+    before = raw.solutions.copy()
+    flagged = with_collisions(kr16, raw, scene)
+    free = with_collisions(kr16, raw, scene, collision_free=True)
+    assert raw.collisions is None and np.array_equal(raw.solutions, before)  # not rewritten
+    oracle = Oracle(kr16, scene)
+    hits = [oracle.hits(q) for q in raw.solutions]
+    assert 0 < sum(bool(h) for h in hits) < len(hits)  # the case tests both verdicts
+    for h, c in zip(hits, flagged.collisions):
+        assert (c is None) == (not h) and (c is None or c in h)
+    assert len(free) == sum(not h for h in hits) and all(c is None for c in free.collisions)
+    assert kr16.ik(T, scene=scene).collisions == flagged.collisions  # robot.ik goes the same way

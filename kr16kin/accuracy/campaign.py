@@ -22,6 +22,7 @@ header has no comma), optionally quoted. The rows are parsed by numpy's compiled
 
 from __future__ import annotations
 
+import codecs
 import csv
 import io
 import math
@@ -155,8 +156,6 @@ def _not_utf8(source: str | Path | None) -> str:
     """The message for a file that is not UTF-8, naming the first bad byte and its line."""
     where = ""
     if source is not None:
-        import codecs
-
         dec = codecs.getincrementaldecoder("utf-8")()
         offset, lines = 0, 1
         with open(source, "rb") as b:

@@ -32,12 +32,23 @@ Joint frames come from the same Rodrigues tables as :meth:`kr16kin.Robot.fk_batc
 
 from __future__ import annotations
 
+import heapq
 from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError
+
+from ..parallel import run_rows
 
 __all__ = ["SphereSet", "shape_spheres", "Prefilter", "EPS"]
+
+
+def _kernel() -> Any:
+    """:mod:`kr16kin.cell.broadphase_kernel`, imported on first use: importing it loads or compiles its kernels."""
+    from . import broadphase_kernel
+
+    return broadphase_kernel
 
 #: Safety band [m] of both verdicts, beyond coal's GJK tolerance.
 EPS = 1e-5
@@ -77,8 +88,6 @@ def _primitive(kind: str, dims: tuple[float, ...]) -> SphereSet:
 
 def _polytope(V: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Vertices and edges of the convex hull of ``V``."""
-    from scipy.spatial import ConvexHull
-
     h = ConvexHull(V)
     P = V[h.vertices]
     remap = np.full(len(V), -1, dtype=np.int64)
@@ -115,10 +124,6 @@ def _hull_spheres(V: NDArray[np.float64], solid: bool, leaves: int = _MAX_LEAVES
     the pieces contain the hull. Inner spheres: at each piece's vertex centroid (inside the
     hull), of radius its distance to the nearest facet plane of the hull.
     """
-    import heapq
-
-    from scipy.spatial import ConvexHull, QhullError
-
     eq = ConvexHull(V).equations  # n . x + d <= 0 inside, unit n
     P, E = _polytope(V)
     c, r = _ball(P)
@@ -251,19 +256,14 @@ class Prefilter:
 
     def classify(self, Q: NDArray[np.float64]) -> NDArray[np.int8]:
         """``(N,)`` codes of ``(N, dof)`` joint angles (every chain joint, Pinocchio's order): 1 colliding, 0 free, 2 undecided."""
-        from .broadphase_kernel import classify
-        from ..parallel import run_rows
-
         codes = np.empty(len(Q), dtype=np.int8)
         args = (np.ascontiguousarray(Q, dtype=float), *self._args(), codes)
-        run_rows(classify, len(Q), args, (0, len(args) - 1))  # threads: kr16kin.parallel (rows independent)
+        run_rows(_kernel().classify, len(Q), args, (0, len(args) - 1))  # threads: kr16kin.parallel (rows independent)
         return codes
 
     def pair_codes(self, q: NDArray[np.float64]) -> tuple[int, NDArray[np.int8], NDArray[np.float64]]:
         """One configuration: overall code, per-pair codes ``(K,)`` and the robot objects' world poses ``(n, 4, 4)``."""
-        from .broadphase_kernel import pair_codes
-
         codes = np.empty(len(self.pairs), dtype=np.int8)
         X = np.empty((len(self.joint), 4, 4))
-        code = pair_codes(np.ascontiguousarray(q, dtype=float), *self._args(), self.P, codes, X)
+        code = _kernel().pair_codes(np.ascontiguousarray(q, dtype=float), *self._args(), self.P, codes, X)
         return int(code), codes, X

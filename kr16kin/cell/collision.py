@@ -36,15 +36,18 @@ answers are equal. Every call builds its own coal requests and transforms (per t
 from __future__ import annotations
 
 import threading
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import coal
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from .broadphase import Prefilter, shape_spheres
 from ..errors import InputError
 from ..joints import check_q
+from .broadphase import Prefilter, shape_spheres
 from .scene import Scene
 from .selfcollision import RobotGeometry, robot_geometry
 
@@ -149,8 +152,6 @@ class Checker:
     """
 
     def __init__(self, robot: Arm, scene: Scene | None = None, clearance: float = 0.0) -> None:
-        import coal
-
         rg: RobotGeometry = robot_geometry(robot)
         self.robot = robot
         self.scene = scene if scene is not None else Scene()
@@ -214,8 +215,6 @@ class Checker:
         ``_model``/``_data``/``_gdata``; not thread-safe: new code calls :meth:`distance`)."""
         gm = self.__dict__.get("_geometry")
         if gm is None:
-            import pinocchio as pin
-
             gm = self.robot.collision_model()
             for o, T in zip(self.scene.objects, self._obs_poses):
                 gm.addGeometryObject(pin.GeometryObject(o.name, 0, 0, pin.SE3(T), o.geometry()))
@@ -240,8 +239,6 @@ class Checker:
         try:
             return t.state
         except AttributeError:
-            import coal
-
             req = coal.CollisionRequest()
             req.security_margin = self.clearance
             req.num_max_contacts = 1
@@ -249,8 +246,6 @@ class Checker:
             req0.num_max_contacts = 1
             dreq = coal.DistanceRequest()
             dreq.enable_signed_distance = True
-            import warnings
-
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", DeprecationWarning)
                 for r in (req, req0, dreq):
@@ -263,8 +258,6 @@ class Checker:
             return self._obs_tf[j - self._n]
         tf = cache.get(j)
         if tf is None:
-            import coal
-
             tf = cache[j] = coal.Transform3s(np.ascontiguousarray(X[j, :3, :3]), np.ascontiguousarray(X[j, :3, 3]))
         return tf
 

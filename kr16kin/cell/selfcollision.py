@@ -24,6 +24,7 @@ on first use with :data:`DEFAULT_SAMPLES` per pair (seed 0; seconds), the same w
 from __future__ import annotations
 
 import logging
+import warnings
 import weakref
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
@@ -74,8 +75,6 @@ def _no_cached_guess(gdata: pin.GeometryData) -> None:
     colliding ones (cylinder against cylinder, up to 11 mm deep) as free, depending on the
     configurations queried before (``tools/repro_gjk_cached_guess.py``). A fresh guess is exact.
     """
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         for req in gdata.collisionRequests:

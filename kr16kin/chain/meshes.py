@@ -25,8 +25,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
+import coal
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError
 
 from ..errors import InputError, URDFError
 from ..files import check_input_file
@@ -157,9 +159,6 @@ def load(path: str | Path, scale: Sequence[float] | float = 1.0, *, what: str = 
 
 
 def _load(p: Path, scale: NDArray[np.float64], what: str) -> LoadedMesh:
-    import coal
-    from scipy.spatial import ConvexHull, QhullError
-
     name = f"{what} {str(p)!r}"
     n = _count_triangles(p)
     if n > MAX_TRIANGLES:

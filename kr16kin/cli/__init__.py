@@ -22,6 +22,7 @@ import traceback
 import typing
 from pathlib import Path
 
+from .. import __version__
 from . import interrupts
 
 _SCRIPT = Path(sys.argv[0]).name == "kr16kin" or sys.argv[0].endswith("kr16kin/__main__.py")
@@ -48,8 +49,6 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .. import __version__
-
     parser = _Parser(prog="kr16kin", description="Kinematics and dynamics of 6R arms (KUKA KR 16-2).",
                                      epilog=EXIT_CODES_HELP, formatter_class=_Formatter)
     parser.add_argument("--version", action="version", version=f"kr16kin {__version__}")

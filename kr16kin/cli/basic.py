@@ -7,19 +7,9 @@ import argparse
 import numpy as np
 import pinocchio as pin
 
-from .common import (
-    add_base_frame_arg,
-    add_robot_args,
-    base_frame,
-    joint_values,
-    json_document,
-    kuka_dict,
-    load_robot,
-    matrix_str,
-    prepare,
-    print_json,
-    tool_dict,
-)
+from ..errors import KinematicsError
+from .common import (add_base_frame_arg, add_robot_args, base_frame, joint_values, json_document, kuka_dict,
+                     load_robot, matrix_str, prepare, print_json, tool_dict)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,7 +53,6 @@ def info_dict(robot) -> dict:
 def family_dict(robot) -> dict:
     """The closed-form family :func:`kr16kin.ik.closed_form.detect.detect` finds and its derived parameters,
     or why none fits (``kind`` None)."""
-    from ..errors import KinematicsError
     from ..ik.closed_form.detect import detect
 
     try:

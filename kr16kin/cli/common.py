@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Sequence
+from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -18,7 +19,9 @@ import numpy as np
 from ..errors import InputError
 from ..poses import from_kuka, to_kuka
 from ..robot import Robot
+from ..study.warmup import steps_for, warm_up
 from .exits import reading
+from .limits import input_file
 
 #: Version of every JSON document the command line writes (``"format_version"``).
 FORMAT_VERSION = 1
@@ -89,8 +92,6 @@ def add_base_frame_arg(p: argparse.ArgumentParser) -> None:
 
 def base_frame(args: argparse.Namespace) -> Any:
     """The ``--base-frame`` as a 4x4 pose [m], or None."""
-    from ..poses import from_kuka
-
     v = getattr(args, "base_frame", None)
     return from_kuka(checked_kuka(v, "--base-frame")) if v else None
 
@@ -101,8 +102,6 @@ def load_robot(args: argparse.Namespace) -> Robot:
     Raises:
         InputFileError: the URDF cannot be read or used (exit code 3).
     """
-    from .limits import input_file
-
     tool = tool_pose(args)
     if args.urdf:
         input_file(args.urdf, what="URDF")
@@ -114,8 +113,6 @@ def load_robot(args: argparse.Namespace) -> Robot:
 
 
 def _bundled() -> str:
-    from importlib import resources
-
     return str(resources.files("kr16kin.urdf") / "kr16_2.urdf")
 
 
@@ -190,6 +187,4 @@ def print_json(obj: Any) -> None:
 
 def prepare(robot: Robot | None, solvers: Sequence[str] = ("analytic",), scene: Any = None) -> None:
     """Compile (or load) the kernels a command needs before its timed work, with the first-use notice."""
-    from ..study.warmup import steps_for, warm_up
-
     warm_up(steps_for(robot, solvers, scene=scene))

@@ -19,15 +19,16 @@ import time
 
 from ..dynamics import RATED_PAYLOAD, Payload
 from ..motion.interpolation import METHODS
+from ..robot import Robot
 from ..study.convergence import COUNTS
 from ..study.demo import DEFAULT_SPEED, run_demo
 from ..study.files import write_outputs
 from ..study.summary import print_summary
 from ..viz.demo_figures import pages, path_figures
 from . import interrupts
-from .limits import count, number
 from .common import add_output_args, add_tool_arg, tool_pose
 from .exits import Exit, reading
+from .limits import count, number
 from .outputs import OutputPlan
 from .program import print_demo_timing, write_demo_outputs
 from .scene_option import DEMO_CLEARANCE_MM, add_scene_arg, load_scene
@@ -85,8 +86,6 @@ def _payload(mass: float) -> Payload:
 
 
 def demo(args: argparse.Namespace) -> int:
-    from ..robot import Robot
-
     t0 = time.perf_counter()
 
     def progress(msg: str) -> None:

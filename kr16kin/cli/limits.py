@@ -21,6 +21,7 @@ import re
 import resource
 from collections.abc import Callable
 
+from ..errors import InputError
 from ..files import check_input_file
 from .exits import InputFileError
 
@@ -99,8 +100,6 @@ def check_memory(what: str, estimate: float, budget: int, hint: str) -> None:
     Raises:
         InputError: the estimate is over the budget (the message names both and ``hint``).
     """
-    from ..errors import InputError
-
     if estimate > budget:
         raise InputError(f"{what} needs about {human_bytes(estimate)} of memory, over the limit of "
                          f"{human_bytes(budget)} (--max-memory; default half the machine's memory): {hint}")
@@ -112,8 +111,6 @@ def input_file(path: str, *, kind: str = "default", what: str = "input file", ma
     Raises:
         InputFileError: missing, a folder, a FIFO, a device, unreadable or too large (exit 3).
     """
-    from ..errors import InputError
-
     try:
         check_input_file(path, kind=kind, what=what, max_bytes=max_bytes)
     except InputError as exc:

@@ -25,7 +25,12 @@ from typing import Any
 
 import numpy as np
 
+from ..cell.scene import Scene
+from ..dynamics import RATED_PAYLOAD, Payload
 from ..errors import InfeasibleTimingError, InputError
+from ..export.krl import build_program
+from ..motion.timing import time_optimal
+from ..poses import from_kuka
 from .common import add_output_args, add_robot_args, joint_values, load_robot
 from .exits import NoResult
 from .outputs import OutputPlan
@@ -59,8 +64,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _goal(robot: Any, args: argparse.Namespace) -> Any:
-    from ..poses import from_kuka
-
     if args.goal is not None:
         if args.s is not None or args.t is not None:
             raise InputError("--s and --t go with --goal-pose, not with --goal")
@@ -85,9 +88,6 @@ def _goal(robot: Any, args: argparse.Namespace) -> Any:
 
 def _timing(robot: Any, P: np.ndarray, payload_kg: float) -> tuple[np.ndarray | None, str]:
     """Arrival time [s] at each waypoint, each segment timed from rest to rest, and a summary line."""
-    from ..dynamics import RATED_PAYLOAD, Payload
-    from ..motion.timing import time_optimal
-
     k = payload_kg / RATED_PAYLOAD.mass
     payload = Payload(payload_kg, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * max(k, 0.0))
     t = [0.0]
@@ -101,8 +101,6 @@ def _timing(robot: Any, P: np.ndarray, payload_kg: float) -> tuple[np.ndarray | 
 
 
 def plan_command(args: argparse.Namespace) -> int:
-    from ..cell.scene import Scene
-
     robot = load_robot(args)
     scene = Scene.load(args.cell)
     start = joint_values(robot, args.start, deg=True, option="--start", check_limits=True)
@@ -124,8 +122,6 @@ def plan_command(args: argparse.Namespace) -> int:
             for i, q in enumerate(res.path):
                 w.writerow([i] + [f"{x:.12g}" for x in np.degrees(q)] + [f"{t[i]:.6g}" if t is not None else ""])
         if krl is not None:
-            from ..export.krl import build_program
-
             prog = build_program(robot, res.path, motion="ptp", name=krl[2],
                                  comments=(f" kr16kin plan: {len(res.path)} waypoints in cell {scene.name or args.cell}",
                                            " " + timing))

@@ -23,18 +23,21 @@ import shutil
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import InputError, OutputError
+from ..parallel import get_num_threads, set_num_threads
+from . import interrupts
 from .common import FORMAT_VERSION, add_output_args, add_robot_args, load_robot, print_json
 from .exits import reading
-from . import interrupts
 from .interrupts import critical
 from .limits import check_memory, count, human_bytes, memory_budget, memory_size, number
 from .outputs import OutputPlan, swap_folder
 from .scene_option import add_scene_arg, clearance_m, load_scene
-
 
 #: Bounds of the count options (the estimate then bounds their product).
 MAX_ORIENTATIONS = 2**20 - 1
@@ -57,6 +60,18 @@ BYTES_PER_CHUNK_VOXEL = 100
 #: on 2 threads measured with ``capability_map`` (0.1 m x 16 and 0.05 m x 4 orientations) on the shared
 #: 2-core machine at load 8-9, 2026-12-24; an idle machine is faster, a ``--scene`` slower.
 SECONDS_PER_POSE = 14e-6
+
+
+def _maps() -> Any:
+    """:mod:`kr16kin.reach` (with its modules) and :mod:`kr16kin.viz.reach` as ``views``, imported when the
+    command runs: every command module is imported to build the parser, and these load xarray, zarr,
+    the map's kernels and the viewer."""
+    from .. import reach
+    from ..reach import capability, distributed, grid, store
+    from ..viz import reach as views
+
+    return types.SimpleNamespace(**vars(reach), capability=capability, distributed=distributed, grid=grid,
+                                 store=store, views=views)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -134,9 +149,7 @@ def _client(args: argparse.Namespace) -> Any:
         except (OSError, TimeoutError, ValueError) as exc:
             first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
             raise OSError(f"--scheduler {args.scheduler}: no Dask scheduler answers there ({first})") from None
-    from ..reach.distributed import local_client
-
-    return local_client(args.workers)
+    return _maps().distributed.local_client(args.workers)
 
 
 #: Seconds to wait for a ``--scheduler`` to answer.
@@ -181,8 +194,7 @@ class _Store:
     """
 
     def __init__(self, target: str | None, plan: OutputPlan, no_clobber: bool) -> None:
-        from ..reach.store import is_map_store
-
+        is_map_store = _maps().store.is_map_store
         self.target, self.path, self.tmp = target, None, None
         if target is None:
             return
@@ -222,8 +234,7 @@ class _Store:
         Raises:
             OutputError: the folder changed meanwhile (files that are not a map), or a rename failed.
         """
-        from ..reach.store import is_map_store
-
+        is_map_store = _maps().store.is_map_store
         if self.tmp is None or self.path is None:
             return None
         with critical():
@@ -248,9 +259,7 @@ class _Store:
 
 def _n_voxels(robot: Any, resolution: float) -> int:
     """The grid's voxel count (:func:`kr16kin.reach.grid.make_grid`) without building it."""
-    from ..reach.grid import reach_bound
-
-    lo, hi = reach_bound(robot).box()
+    lo, hi = _maps().grid.reach_bound(robot).box()
     return math.prod(math.ceil(b / resolution) - math.floor(a / resolution) + 1 for a, b in zip(lo, hi))
 
 
@@ -261,10 +270,8 @@ def estimate(robot: Any, args: argparse.Namespace, n_orientations: int) -> dict[
     volume of the torus around joint 2's circle (Pappus, plus the end caps: an upper bound),
     times the orientations.
     """
-    from ..parallel import get_num_threads
-    from ..reach.capability import DEFAULT_CHUNK
-    from ..reach.grid import reach_bound
-
+    m = _maps()
+    DEFAULT_CHUNK, reach_bound = m.capability.DEFAULT_CHUNK, m.grid.reach_bound
     r = float(args.resolution)
     voxels = _n_voxels(robot, r)
     if voxels > 2**31:
@@ -296,11 +303,7 @@ def _duration(seconds: float) -> str:
 
 
 def reach(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from ..parallel import set_num_threads
-    from ..reach import cone
-
+    cone = _maps().cone
     if args.scheduler:
         _check_address(args.scheduler)
         if not args.output:
@@ -333,13 +336,9 @@ def reach(args: argparse.Namespace) -> int:
         try:
             s, ds, elapsed = _run(robot, scene, orientations, args, store.where, note)
             if html is not None:
-                from ..viz.reach import save_map_html
-
-                save_map_html(robot, ds, html)
+                _maps().views.save_map_html(robot, ds, html)
             if figure is not None:
-                from ..viz.reach import fig_map_slices
-
-                fig_map_slices(ds, figure)
+                _maps().views.fig_map_slices(ds, figure)
             lines = [line for line in [store.commit()] if line] + plan.commit()
         finally:
             store.abort()
@@ -366,11 +365,8 @@ def _run(robot: Any, scene: Any, orientations: Any, args: argparse.Namespace, st
          ) -> tuple[dict[str, Any], Any, float]:
     """The map, its summary and the time it took (the kernels loaded first, outside the timing);
     ``note`` (the estimate) is printed once the cluster, if any, answers."""
-    import numpy as np
-
-    from ..parallel import get_num_threads
-    from ..reach import capability_map, summary, warmup
-
+    m = _maps()
+    capability_map, summary, warmup = m.capability_map, m.summary, m.warmup
     client = _client(args)
     print(note, file=sys.stderr)
     where = (f"in-process on {get_num_threads()} threads" if client is None

@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ..cell.scene import Scene
+from .limits import input_file
+
 __all__ = ["add_scene_arg", "load_scene", "collision_text", "clearance_m"]
 
 
@@ -53,13 +56,9 @@ def load_scene(args: argparse.Namespace) -> Any:
     Raises:
         SceneError: the file cannot be read or is not a valid cell.
     """
-    from ..cell.scene import Scene
-
     if getattr(args, "no_scene", False):
         return None
     if args.scene:
-        from .limits import input_file
-
         return Scene.load(input_file(args.scene, kind="cell", what="cell file"))
     return "demo" if hasattr(args, "no_scene") else None
 

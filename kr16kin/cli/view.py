@@ -27,9 +27,15 @@ import sys
 
 import numpy as np
 
+from .. import viz  # viz.Viewer (meshcat) is loaded when a view is drawn, not at startup
 from ..errors import InputError
-from .common import add_output_args, add_pose_args, add_robot_args, load_robot, prepare, target_pose
+from ..motion.interpolation import JointTrajectory
+from ..motion.pathfile import read_path_file
+from ..motion.tracking import track_path
+from ..study.demo import DEFAULT_SPEED, HOME, demo_paths
+from ..viz.browser import screenshot
 from . import interrupts
+from .common import add_output_args, add_pose_args, add_robot_args, load_robot, prepare, target_pose
 from .exits import Exit, InputFileError, NoResult, reading
 from .limits import count, input_file, number
 from .outputs import OutputPlan, PlannedFile
@@ -47,8 +53,6 @@ MAX_PATH_LENGTH_M = 100.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from ..study.demo import DEFAULT_SPEED
-
     p = sub.add_parser("view", help="browser views (meshcat, one self-contained HTML file): IK branches, trajectories")
     vsub = p.add_subparsers(dest="view", metavar="VIEW")
     p.set_defaults(func=lambda args: (p.print_help(), Exit.USAGE)[1])
@@ -110,18 +114,14 @@ def _scene(args: argparse.Namespace):
 
 
 def _viewer(robot, args: argparse.Namespace, scene):
-    from ..viz import Viewer
-
     with reading(args.urdf, "URDF") if args.urdf else contextlib.nullcontext():
-        return Viewer(robot, server=args.serve, scene=scene)
+        return viz.Viewer(robot, server=args.serve, scene=scene)
 
 
 def _finish(viewer, args: argparse.Namespace, plan: OutputPlan, html: PlannedFile, png: PlannedFile | None,
             t_png: float | None = None) -> None:
     viewer.save_html(html.tmp)
     if png is not None:
-        from ..viz.browser import screenshot
-
         screenshot(html.tmp, png.tmp, t=t_png)
     for line in plan.commit():
         print(line + ("  (open it in a browser; works from file://, no server needed)"
@@ -152,9 +152,6 @@ def view_ik(args: argparse.Namespace) -> int:
 
 def _path(args: argparse.Namespace, robot):
     """The demo path named by ``--path``, or the path of the file it names."""
-    from ..motion.pathfile import read_path_file
-    from ..study.demo import demo_paths
-
     if args.path in DEMO_PATHS:
         return args.path, demo_paths(robot)[args.path]
     input_file(args.path, kind="path", what="path file")
@@ -168,10 +165,6 @@ def _path(args: argparse.Namespace, robot):
 
 
 def view_track(args: argparse.Namespace) -> int:
-    from ..motion.interpolation import JointTrajectory
-    from ..motion.tracking import track_path
-    from ..study.demo import HOME
-
     if not args.speed > 0:
         raise InputError(f"--speed must be > 0 m/s, got {args.speed}")
     if args.samples < 2:

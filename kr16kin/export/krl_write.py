@@ -56,9 +56,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
+from ..ik.kuka import kuka_axes
 from ..ik.result import label_branches
-from ..poses import as_pose, to_kuka
 from ..joints import check_q
+from ..poses import as_pose, to_kuka
+from .krl_read import read_krl
+from .krl_syntax import KrlSyntaxError, parse_real
 
 if TYPE_CHECKING:
     from ..chain.model import Arm
@@ -113,9 +116,6 @@ def read_machine_limits(path: str | Path) -> MachineLimits:
     Raises:
         InputError: the file cannot be read, or holds neither ``$VEL_MA`` nor ``$ACC_MA`` with numbers.
     """
-    from .krl_read import read_krl
-    from .krl_syntax import KrlSyntaxError, parse_real
-
     d = read_krl(path)
     vel, acc = d.lookup("$VEL_MA", "data"), d.lookup("$ACC_MA", "data")
     if vel is None and acc is None:
@@ -135,8 +135,6 @@ def read_machine_limits(path: str | Path) -> MachineLimits:
 
 def e6pos(robot: Arm, q: ArrayLike, base_frame: Any = None) -> list[dict[str, Any]]:
     """``{X, Y, Z, A, B, C, S, T}`` (mm, deg, ints) of the TCP at configurations ``q`` ``(N, 6)`` in ``base_frame``."""
-    from ..ik.kuka import kuka_axes
-
     Q = np.atleast_2d(check_q(q, robot.dof))
     T = np.atleast_3d(robot.fk(Q, base_frame=base_frame)).reshape(-1, 4, 4)
     out = []

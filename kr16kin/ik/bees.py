@@ -61,12 +61,13 @@ from typing import TYPE_CHECKING, Any, Callable, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cell.collision import collision_objective
 from ..errors import InputError, check_flag
 from ..joints import fold, unique, windings, wrapped_difference
 from ..optim.bees import BeesParameters, minimize
 from ..poses import rotation_angle
-from .registry import SCENE
-from .result import IKResult, elbow_angle, make_result
+from .numeric import LevenbergMarquardt
+from .result import SCENE, IKResult, elbow_angle, make_result
 
 if TYPE_CHECKING:
     from ..chain.model import Arm
@@ -191,8 +192,6 @@ class BeesSolver:
     @property
     def lm(self):
         if self._lm is None:
-            from .numeric import LevenbergMarquardt
-
             self._lm = LevenbergMarquardt(self.robot)
         return self._lm
 
@@ -268,8 +267,6 @@ class BeesSolver:
         f = ik_fitness(self.robot, T, objective, orientation_weight)
         free = None
         if avoid_collisions:
-            from ..cell.collision import collision_objective
-
             f, free = collision_objective(self.robot, f, scene, clearance)
         f_done = ptol ** 2 if objective == "position" else min(ptol, orientation_weight * otol) ** 2
         run = _Run(T=T, f=f, objective=objective, params=params, f_done=f_done, polish=polish,

@@ -14,6 +14,7 @@ import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 if TYPE_CHECKING:
@@ -26,8 +27,6 @@ class _BranchGeometry:
     """Constants of :func:`kr16kin.ik.result.label_branches` for one robot, computed once from its model."""
 
     def __init__(self, robot: Arm) -> None:
-        import pinocchio as pin
-
         m = robot.model
         d = m.createData()
         q0 = np.zeros(robot.dof)

@@ -39,6 +39,7 @@ from ..cell.collision import checker, pair_label
 from ..errors import InputError, KinematicsError, UnknownSolverError, check_flag
 from ..joints import check_q
 from ..poses import as_pose, as_poses
+from .result import RAW_BRANCHES, SCENE
 
 if TYPE_CHECKING:
     from ..cell.scene import Scene
@@ -52,10 +53,6 @@ __all__ = ["GROUP", "RAW_BRANCHES", "SCENE", "available", "capabilities", "check
 
 GROUP = "kr16kin.ik_solvers"
 
-#: Capability: ``solve(T, limits=False)`` returns the raw geometric branches (see the module docstring).
-RAW_BRANCHES = "raw_branches"
-#: Capability: ``solve(T, scene=...)`` takes the scene of a collision query (:func:`solve` passes it on).
-SCENE = "scene"
 
 
 def capabilities(solver: Any) -> frozenset[str]:

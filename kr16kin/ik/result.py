@@ -37,9 +37,9 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import InputError
 from ..joints import wrap
 from ..poses import rotation_angle
+from ..tolerances import ORIENTATION_TOL, POSITION_TOL, TOL
 from .label_geometry import _GEOMETRY as _GEOMETRY  # re-exported: the labelling constants, weak on the robot
 from .label_geometry import _geometry
-from ..tolerances import ORIENTATION_TOL, POSITION_TOL
 
 if TYPE_CHECKING:
     from ..chain.model import Arm
@@ -128,8 +128,6 @@ def wrist_points(robot: Arm, Q: ArrayLike) -> NDArray[np.float64]:
 def _label_codes(robot: Arm, Q: NDArray[np.float64]) -> NDArray[np.int64]:
     """:func:`kr16kin.ik.chain_kernels.label_code` in numpy (chains with mimic joints, which the
     compiled chain does not hold): the same comparisons on the same quantities."""
-    from ..tolerances import TOL
-
     g, tie = _geometry(robot), TOL.label_tie
     back = wrist_points(robot, Q) @ g.forward < -tie
     d = wrap(Q[:, 2] - g.phi)
@@ -189,7 +187,7 @@ class IKResult:
         info: solver-specific facts (iterations, evaluations, ``polished``, ...).
         collisions: ``None`` when collisions were not checked (no ``scene=``); else one entry per
             solution, ``None`` (free) or the first colliding pair's names, e.g. ``("link_3", "table")``
-            (:func:`kr16kin.cell.collision.flag_ik`).
+            (:func:`kr16kin.ik.registry.with_collisions`).
     """
 
     solutions: NDArray[np.float64]
@@ -274,6 +272,14 @@ class IKResult:
             ],
             "info": {k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool, type(None)))},
         }
+
+
+#: Solver capability (:func:`kr16kin.ik.registry.capabilities`): ``solve(T, limits=False)`` returns the raw
+#: geometric branches, flagged ``within_limits`` instead of dropped.
+RAW_BRANCHES = "raw_branches"
+#: Solver capability: ``solve(T, scene=...)`` takes the scene of a collision query (:func:`kr16kin.ik.registry.solve`
+#: passes it on).
+SCENE = "scene"
 
 
 @runtime_checkable

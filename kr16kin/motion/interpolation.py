@@ -61,6 +61,19 @@ class SampledTrajectory:
 TimeLaw = Literal["rest", "uniform"]
 
 
+def check_times(t: ArrayLike, duration: float) -> NDArray[np.float64]:
+    """``t`` as a ``(M,)`` array of times in ``[0, duration]`` [s] (up to rounding).
+
+    Raises:
+        InputError: ``t`` outside [0, duration] or not finite.
+    """
+    a = np.atleast_1d(np.asarray(t, dtype=float))
+    T = duration
+    if a.ndim != 1 or not np.all(np.isfinite(a)) or np.any((a < -1e-9 * T) | (a > T * (1 + 1e-9))):
+        raise InputError(f"times must be finite and in [0, {T:.6g}] s")
+    return a
+
+
 def _law(tau: NDArray[np.float64], law: str) -> tuple[NDArray, NDArray, NDArray]:
     """``sigma, dsigma/dtau, d2sigma/dtau2`` of a time law."""
     if law == "uniform":
@@ -191,10 +204,8 @@ class JointTrajectory:
         Raises:
             InputError: ``t`` outside [0, duration] or not finite.
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
+        t = check_times(t, self.duration)
         T = self.duration
-        if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any((t < -1e-9 * T) | (t > T * (1 + 1e-9))):
-            raise InputError(f"times must be finite and in [0, {T:.6g}] s")
         sg, s1, s2 = _law(np.clip(t / T, 0, 1), self.timing)
         f1 = self._eval(sg, 1)
         q = self._eval(sg, 0)

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..dynamics import Payload
 from ..errors import InputError
 from ..joints import check_q
-from .interpolation import SampledTrajectory
+from .interpolation import SampledTrajectory, check_times
 from .limits import MAX_SAMPLES, LimitRatios, Limits, check_count, fit_to_limits, joint_limits, limit_vector
 
 if TYPE_CHECKING:
@@ -95,10 +95,7 @@ class PointToPointTrajectory:
         Raises:
             InputError: ``t`` outside [0, duration] or not finite.
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        T = self.duration
-        if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any((t < -1e-9 * T) | (t > T * (1 + 1e-9))):
-            raise InputError(f"times must be finite and in [0, {T:.6g}] s")
+        t = check_times(t, self.duration)
         k = self.stretch
         out = np.array([self._traj.at_time(float(x)) for x in np.clip(t / k, 0.0, self._traj.duration)])
         return out[:, 0], out[:, 1] / k, out[:, 2] / (k * k)

@@ -43,17 +43,20 @@ Jerk-limited point-to-point moves: :mod:`kr16kin.motion.ptp` (ruckig).
 
 from __future__ import annotations
 
+import logging
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ..dynamics import Payload, model_with_payload
 from ..errors import InfeasibleTimingError, InputError
-from .interpolation import JointTrajectory, Method, SampledTrajectory
-from .limits import MAX_GRIDPOINTS, MAX_SAMPLES, LimitRatios, Limits, check_count, check_gravity, fit_to_limits, joint_limits, limit_ratios, stretch_factor
+from .interpolation import JointTrajectory, Method, SampledTrajectory, check_times
+from .limits import (MAX_GRIDPOINTS, MAX_SAMPLES, LimitRatios, Limits, check_count, check_gravity, fit_to_limits,
+                     joint_limits, limit_ratios, stretch_factor)
 
 if TYPE_CHECKING:
     from ..chain.model import Arm
@@ -120,10 +123,7 @@ class TimeOptimalTrajectory:
         Raises:
             InputError: ``t`` outside [0, duration] or not finite.
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        T = self.duration
-        if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any((t < -1e-9 * T) | (t > T * (1 + 1e-9))):
-            raise InputError(f"times must be finite and in [0, {T:.6g}] s")
+        t = check_times(t, self.duration)
         tau = np.clip(t / self.stretch, 0.0, self._t[-1])
         idx = np.clip(np.searchsorted(self._t, tau, side="right") - 1, 0, len(self._dt) - 1)
         return self._at(idx, tau - self._t[idx])
@@ -202,13 +202,9 @@ class _Path:
 
 def _toppra() -> Any:
     try:
-        import toppra
-        import toppra.algorithm
-        import toppra.constraint
+        import toppra  # toppra's own __init__ imports its algorithm and constraint subpackages
     except ImportError as exc:  # a declared dependency, but say what to do if it is missing
         raise ImportError(f"time_optimal needs toppra ({exc}): pip install toppra") from None
-    import logging
-
     logging.getLogger("toppra").setLevel(logging.WARNING)  # it logs every solve at INFO
     return toppra
 
@@ -244,8 +240,6 @@ def time_optimal(robot: Arm, q_knots: ArrayLike, *, payload: Payload | None = No
             ta.constraint.JointAccelerationConstraint(np.column_stack([-limits.acceleration, limits.acceleration]))]
     if limits.effort is not None:
         check_gravity(robot, path(grid), limits, payload)
-        import pinocchio as pin
-
         model = model_with_payload(robot, payload)
         data = model.createData()
 

@@ -256,7 +256,7 @@ def track_path(robot: Arm, path: CartesianPath | ArrayLike, n: int = 21, *, solv
         on_point: called as ``on_point(k, P)`` after the IK of point ``k`` of ``P`` (progress display).
         scene: a :class:`kr16kin.cell.scene.Scene`: a branch colliding with it or with itself at a point
             is infeasible there, reason ``"collision: link_4 vs pillar"`` (robot.ik flags, see
-            :func:`kr16kin.cell.collision.flag_ik`).
+            :func:`kr16kin.ik.registry.with_collisions`).
         clearance: [m] with ``scene``: closer than this to an obstacle or to itself counts as colliding.
 
     Returns:

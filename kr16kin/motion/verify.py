@@ -26,14 +26,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .interpolation import JointTrajectory
-from ..poses import orientation_distance
+from ..cell.collision import first_collision_along
 from ..joints import check_q
+from ..poses import orientation_distance
+from .interpolation import JointTrajectory
 
 if TYPE_CHECKING:
-    from .paths import CartesianPath
-    from ..chain.model import Arm
     from ..cell.scene import Scene
+    from ..chain.model import Arm
+    from .paths import CartesianPath
 
 __all__ = ["Deviation", "path_deviation", "verify_trajectory"]
 
@@ -116,7 +117,5 @@ def verify_trajectory(robot: Arm, path: CartesianPath, trajectory: JointTrajecto
     knot = np.linalg.norm(robot.fk_batch(q_knots)[:, :3, 3] - targets[:, :3, 3], axis=1)
     hit = None
     if scene is not None:
-        from ..cell.collision import first_collision_along
-
         hit = first_collision_along(robot, sm.t, sm.q, scene)
     return Deviation(dev.tcp, dev.s, dev.position, dev.orientation, knot, hit, scene is not None)

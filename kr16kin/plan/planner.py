@@ -56,9 +56,7 @@ OPTIMAL_SHARE = 0.8
 
 def _ompl() -> tuple[Any, Any, Any]:
     try:
-        from ompl import base as ob
-        from ompl import geometric as og
-        from ompl import util as ou
+        from ompl import base as ob, geometric as og, util as ou
     except ImportError:  # pragma: no cover - the plan extra is not installed
         raise ImportError("motion planning needs OMPL: pip install 'kr16kin[plan]' (or pip install 'ompl>=2,<3')") \
             from None

@@ -32,10 +32,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cell.collision import checker
+from ..cell.selfcollision import robot_geometry
+
 if TYPE_CHECKING:
     from ..cell.collision import Checker
-    from ..chain.model import Arm
     from ..cell.scene import Scene
+    from ..chain.model import Arm
 
 __all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"]
 
@@ -46,8 +49,6 @@ _STRIDES = (64, 16, 4)  # the coarse passes over an edge, before the rest
 
 def project_checker(robot: Arm, scene: Scene | None, clearance: float) -> Checker:
     """The project's collision checker for ``robot`` in ``scene`` with ``clearance`` [m]."""
-    from ..cell.collision import checker
-
     return checker(robot, scene, clearance)
 
 
@@ -59,8 +60,6 @@ def reach_radii(robot: Arm) -> NDArray[np.float64]:
     Raises:
         CollisionGeometryError: the robot has no collision geometry.
     """
-    from ..cell.selfcollision import robot_geometry
-
     rg = robot_geometry(robot)
     m = robot.model
     parents = list(m.parents)

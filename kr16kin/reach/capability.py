@@ -34,6 +34,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .. import __version__
+from ..cell.collision import _clearance
 from ..cell.scene import Scene
 from ..errors import InputError, KinematicsError, check_flag, short_repr
 from ..ik.registry import default_solver, solve_batch
@@ -41,8 +43,9 @@ from ..parallel import map_unordered
 from ..poses import as_pose
 from . import orientations as _orient
 from .chunk import BlockResult, MapSpec, compute_block
+from .distributed import run_blocks
 from .grid import make_grid
-from .store import create_store, open_map, quiet_marker, to_dataset, write_block
+from .store import create_store, open_map, to_dataset, update_attrs, write_block
 
 if TYPE_CHECKING:
     from ..chain.model import Arm
@@ -77,8 +80,6 @@ def _scene_check(scene: Any) -> None:
 
 
 def _attrs(robot: Arm, spec: MapSpec, sampling: str) -> dict[str, Any]:
-    from .. import __version__
-
     b = spec.grid.bound
     return {
         "title": f"capability map of {robot.name}",
@@ -147,8 +148,6 @@ def capability_map(robot: Arm, *, resolution: float = 0.05, orientations: int | 
         raise KinematicsError(f"capability maps need a closed-form IK family (OPW or UR); {robot.name} has none "
                               f"(robot.default_solver() is {default_solver(robot)!r})")
     solve_batch(robot, robot.fk(np.zeros(robot.dof))[None])  # compiled or loaded now, not in the first chunk
-    from ..cell.collision import _clearance
-
     spec = MapSpec(make_grid(robot, resolution, chunk), np.ascontiguousarray(R), True, scene,
                    _clearance(clearance) if scene is not None else 0.0)
     attrs = _attrs(robot, spec, sampling)
@@ -156,17 +155,12 @@ def capability_map(robot: Arm, *, resolution: float = 0.05, orientations: int | 
     if store is not None:
         create_store(store, spec, branches=branches, attrs=attrs)
     if client is not None:
-        from .distributed import run_blocks
-
         results = run_blocks(client, robot, spec, blocks, store=store, branches=branches, progress=progress)
     else:
         results = _run_in_process(robot, spec, blocks, store, branches, progress)
     attrs["poses_solved"] = int(sum(r.n_targets for r in results))
     if store is not None:
-        import zarr
-
-        with quiet_marker():
-            zarr.open_group(store, mode="r+").attrs.update({"poses_solved": attrs["poses_solved"]})
+        update_attrs(store, {"poses_solved": attrs["poses_solved"]})
         return open_map(store)
     return to_dataset(spec, results, branches=branches, attrs=attrs)
 

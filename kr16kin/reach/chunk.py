@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from ..cell.collision import in_collision
 from ..errors import KinematicsError
+from ..ik.closed_form.solver import BatchIKResult, batch_arrays
 from ..ik.registry import solve_batch
 from .grid import Block, Grid
 
@@ -133,8 +134,6 @@ def _scratch(n: int) -> tuple[NDArray[np.float64], Any, NDArray[np.bool_]]:
     more than :data:`POSES_PER_CALL` orientations solves one voxel per group, in arrays of its own."""
     s = getattr(_local, "scratch", None)
     if s is None or len(s[0]) < n:
-        from ..ik.closed_form.solver import BatchIKResult, batch_arrays
-
         T = np.empty((n, 4, 4))
         s = (T, BatchIKResult(*batch_arrays(None, n, 8, T)), np.empty((n, 8), np.bool_))
         if n <= POSES_PER_CALL:
@@ -170,7 +169,7 @@ def _collision_free(robot: Arm, scene: Any, Q: NDArray[np.float64], ok: NDArray[
 
 def compute_block(robot: Arm, spec: MapSpec, block: Block) -> BlockResult:
     """The map's values on one chunk (module doc); voxels the reach bound rules out get 0 and NaN."""
-    from . import kernels
+    from . import kernels  # imported on first use: loads or compiles the map's kernels
 
     grid = spec.grid
     sx, sy, sz = grid.slices(block)

@@ -29,8 +29,10 @@ import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from ..parallel import set_num_threads
 from .chunk import BlockResult, MapSpec, compute_block
 from .store import write_block
+from .warmup import warmup
 
 if TYPE_CHECKING:
     from ..chain.model import Arm
@@ -48,10 +50,9 @@ def _distributed() -> Any:
 
 
 def _plugin_class() -> type:
-    _distributed()
-    from distributed import WorkerPlugin
+    WorkerPlugin = _distributed().WorkerPlugin
 
-    class _ReachWorker(WorkerPlugin):
+    class _ReachWorker(WorkerPlugin):  # type: ignore[misc, valid-type]
         """On each worker: kernels on one thread, compiled or loaded from the disk cache now."""
 
         name = "kr16kin-reach"
@@ -61,9 +62,6 @@ def _plugin_class() -> type:
             self.robot = robot
 
         def setup(self, worker: Any) -> None:
-            from ..parallel import set_num_threads
-            from .warmup import warmup
-
             set_num_threads(1)
             warmup(self.robot)
 

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
 from .chunk import BRANCH_NAMES, BlockResult, MapSpec
 
 __all__ = ["to_dataset", "create_store", "write_block", "open_map", "is_map_store", "VARIABLES", "MARKER"]
@@ -115,10 +116,16 @@ def to_dataset(spec: MapSpec, results: Iterable[BlockResult], *, branches: bool,
     return ds
 
 
-def create_store(store: str | os.PathLike, spec: MapSpec, *, branches: bool, attrs: dict[str, Any]) -> None:
-    """Create (overwrite) the zarr store: coordinates, rotations, attributes, and the empty large arrays."""
+def _zarr() -> Any:
+    """zarr, imported on first use (a store is written only when asked)."""
     import zarr
 
+    return zarr
+
+
+def create_store(store: str | os.PathLike, spec: MapSpec, *, branches: bool, attrs: dict[str, Any]) -> None:
+    """Create (overwrite) the zarr store: coordinates, rotations, attributes, and the empty large arrays."""
+    zarr = _zarr()
     _skeleton(spec, branches, attrs).to_zarr(store, mode="w", consolidated=False)
     group = zarr.open_group(store, mode="a")
     for name in _names(branches):
@@ -133,8 +140,7 @@ def create_store(store: str | os.PathLike, spec: MapSpec, *, branches: bool, att
 
 def write_block(store: str | os.PathLike, spec: MapSpec, r: BlockResult, *, branches: bool) -> None:
     """Write one chunk's values into the store's arrays (the region of exactly one zarr chunk)."""
-    import zarr
-
+    zarr = _zarr()
     sl = spec.grid.slices(r.block)
     arrays = _block_arrays(spec, r)
     for name in _names(branches):
@@ -172,14 +178,18 @@ def is_map_store(path: str | os.PathLike) -> bool:
     return True
 
 
+def update_attrs(store: str | os.PathLike, attrs: dict[str, Any]) -> None:
+    """Add ``attrs`` to the store's attributes."""
+    with quiet_marker():
+        _zarr().open_group(store, mode="r+").attrs.update(attrs)
+
+
 def open_map(store: str | os.PathLike) -> Any:
     """Reopen a stored map lazily (dask-backed if dask is installed, else xarray's lazy arrays).
 
     Raises:
         InputError: the store holds no capability map.
     """
-    from ..errors import InputError
-
     xr = _xr()
     try:
         import dask  # noqa: F401

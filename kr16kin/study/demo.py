@@ -46,16 +46,20 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from ..cell.scene import Scene
 from ..dynamics import RATED_PAYLOAD, Payload, Simulation, TorqueStats, joint_torques, simulate, torque_stats
+from ..errors import InputError
+from ..ik import registry
 from ..ik.result import wrap_angle
 from ..motion.interpolation import METHODS, JointTrajectory, SampledTrajectory
-from ..motion.paths import Arc, Line, CartesianPath
-from ..robot import Robot
-from ..cell.scene import Scene
-from .cell import DEMO_CLEARANCE, CellVerdicts, cell_verdicts, demo_cell
+from ..motion.paths import Arc, CartesianPath, Line
 from ..motion.tracking import BranchTrack, ReferenceTrack, Tracking, reference_track, track_path
 from ..motion.verify import Deviation, path_deviation, verify_trajectory
+from ..robot import Robot
+from .cell import DEMO_CLEARANCE, CellVerdicts, cell_verdicts, demo_cell
 from .convergence import COUNTS, convergence
+from .timing import time_path
+from .warmup import steps_for, warm_up
 
 __all__ = ["DEFAULT_SPEED", "demo_paths", "run_demo", "run_path", "bees_status", "DemoRun", "PathRun", "BranchRun",
            "HOME"]
@@ -142,8 +146,6 @@ class DemoRun:
 
 def bees_status(robot: Robot, solver: str = "bees") -> tuple[bool, str]:
     """Whether the BA solver is registered, importable and accepts ``robot``: ``(ok, reason if not)``."""
-    from ..ik import registry
-
     if solver not in registry.available():
         return False, (f"IK solver {solver!r} is not registered (entry-point group {registry.GROUP}; "
                        f"available: {', '.join(registry.available())})")
@@ -253,8 +255,6 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
         timings["cell_check_s"] = time.perf_counter() - t
     pr = PathRun(name, path, an, ba, ref, rb, ref_err, runs, duration, timings=timings, cell=cell)
     if timing:
-        from .timing import time_path
-
         pr.timing = time_path(robot, name, path, an, payload=payload, samples=samples, progress=progress,
                               scene=scene, blocked=cell.blocked() if cell is not None else None)
         timings["timing_programs_s"] = pr.timing.time_s
@@ -292,8 +292,6 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         InputError: ``points < 2``, ``samples < 2``, an unknown ``method``, a non-positive ``speed``, a
             negative ``clearance``.
     """
-    from ..errors import InputError
-
     if not (isinstance(clearance, (int, float)) and np.isfinite(clearance) and clearance >= 0):
         raise InputError(f"clearance must be a finite distance >= 0 [m], got {clearance!r}")
 
@@ -303,8 +301,6 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         raise InputError(f"speed must be > 0 m/s, got {speed!r}")
     if int(samples) < 2:
         raise InputError(f"samples must be >= 2, got {samples!r}")
-    from .warmup import steps_for, warm_up
-
     if scene == "demo":
         scene = demo_cell() if robot is None or robot.name == "kuka_kr16_2" else None  # laid out for the KR 16-2
     elif scene is not None and not isinstance(scene, Scene):

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 from numpy.typing import ArrayLike
 
+from . import style
+
 if TYPE_CHECKING:
     from ..robot import Robot
     from .viewer import Viewer
@@ -28,12 +30,17 @@ if TYPE_CHECKING:
 __all__ = ["Viewer", "save_branches_html", "save_track_html", "branch_hex", "branch_rgb"]
 
 
+def _viewer() -> Any:
+    """:class:`kr16kin.viz.viewer.Viewer`, imported on first use (it loads meshcat and Pinocchio's visualiser)."""
+    from .viewer import Viewer
+
+    return Viewer
+
+
 def save_branches_html(robot: Robot, ik_result: Any, path: str | os.PathLike, scene: Any = None) -> Path:
     """Write the view of every solution of ``ik_result`` (:meth:`Viewer.show_branches`) to ``path``
     (``scene``: drawn, colliding links coloured)."""
-    from .viewer import Viewer
-
-    with Viewer(robot, scene=scene) as v:
+    with _viewer()(robot, scene=scene) as v:
         v.show_branches(ik_result)
         return v.save_html(path)
 
@@ -42,20 +49,14 @@ def save_track_html(robot: Robot, trajectory: Any, path: str | os.PathLike, desi
                     points: ArrayLike | None = None, scene: Any = None, **options: Any) -> Path:
     """Write the animation of ``trajectory`` (:meth:`Viewer.play`; ``options`` go there) to ``path``
     (``scene``: drawn, the first colliding sample shown)."""
-    from .viewer import Viewer
-
-    with Viewer(robot, scene=scene) as v:
+    with _viewer()(robot, scene=scene) as v:
         v.play(trajectory, desired_path=desired_path, points=points, **options)
         return v.save_html(path)
 
 
 def __getattr__(name: str) -> Any:
     if name == "Viewer":
-        from .viewer import Viewer
-
-        return Viewer
+        return _viewer()
     if name in ("branch_hex", "branch_rgb"):
-        from . import style
-
         return getattr(style, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,9 +16,11 @@ the screenshot is done. A process killed meanwhile (SIGKILL) cannot remove it, s
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 from ..errors import BrowserError
@@ -63,9 +65,6 @@ def clean_stale_profiles(tmp: str | os.PathLike | None = None, *, min_age_s: flo
     and unnamed ones (``kr16kin-chromium-*`` without a pid, from kr16kin 0.1.0) older than
     ``min_age_s``. Symlinks are never followed.
     """
-    import re
-    import time
-
     base = Path(tmp or tempfile.gettempdir())
     removed = []
     try:

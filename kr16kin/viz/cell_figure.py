@@ -16,6 +16,7 @@ base plane) is left out of the top view. Agg backend, figure closed after writin
 
 from __future__ import annotations
 
+import json
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -24,6 +25,7 @@ from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
 from ..cell.scene import Box, Cylinder, Mesh, Scene, Sphere
+from .figures import _plt, _save
 from .style import branch_hex
 
 __all__ = ["fig_cell", "outline_points"]
@@ -74,12 +76,7 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, verd
         verdicts: its :class:`kr16kin.study.cell.CellVerdicts` (styles and labels).
         desired: ``(K, 3)`` the path [m, base frame] (default: the tracking's accuracy points).
     """
-    import json
-
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    plt = _plt()
 
     k = len(tracking.s) // 2 if point is None else int(point)
     fig, axes = plt.subplots(1, 2, figsize=(13, 5.6))
@@ -121,10 +118,8 @@ def fig_cell(path: str | FilePath, robot: Any, scene: Scene, tracking: Any, verd
     fig.suptitle(title or f"{scene.name}: every in-limit branch at accuracy point {k} "
                           f"(dashed: closer than {verdicts.clearance * 1e3:g} mm somewhere on the path)")
     fig.tight_layout(rect=(0, 0.26, 1, 0.95))
-    legend = [{"label": t, "linestyle": h.get_linestyle(), "color": matplotlib.colors.to_hex(h.get_color())}
+    legend = [{"label": t, "linestyle": h.get_linestyle(), "color": plt.matplotlib.colors.to_hex(h.get_color())}
               for h, t in zip(handles, labels)]
-    from .figures import _save
-
     p = FilePath(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     files = _save(fig, p)

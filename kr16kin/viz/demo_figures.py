@@ -17,6 +17,8 @@ import numpy as np
 
 from ..study.demo import DemoRun, PathRun
 from ..study.files import branch_label, fig7_data, point_times, time_shift
+from . import save_branches_html, save_track_html
+from .cell_figure import fig_cell
 from .figures import fig_deviation, fig_flange_xyz, fig_joint_angles, fig_torques
 
 __all__ = ["pages", "path_figures"]
@@ -66,8 +68,6 @@ def path_figures(run: DemoRun, pr: PathRun, out: Path, *, figures: bool = True) 
                          title=f"{pr.name}: joint torques by branch (payload "
                                f"{run.payload.mass if run.payload else 0:g} kg)")
     if run.scene is not None and pr.cell is not None:
-        from .cell_figure import fig_cell
-
         files += fig_cell(out / f"{pr.name}_cell.png", run.robot, run.scene, pr.analytic, pr.cell,
                           desired=pr.path.positions(np.linspace(0, 1, 200)),
                           title=f"{pr.name} in {run.scene.name}: every in-limit branch at the middle accuracy point "
@@ -78,8 +78,6 @@ def path_figures(run: DemoRun, pr: PathRun, out: Path, *, figures: bool = True) 
 def pages(run: DemoRun, out: Path) -> list[Path]:
     """``branches.html`` (the branches at the middle point of the first path) and ``track.html`` (its
     reference branch moving along it)."""
-    from . import save_branches_html, save_track_html
-
     pr = next(iter(run.paths.values()))
     mid = len(pr.analytic.results) // 2
     files = [Path(save_branches_html(run.robot, pr.analytic.results[mid], out / "branches.html", scene=run.scene))]

@@ -17,6 +17,7 @@ import meshcat.transformations as tf
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..cell.collision import Checker
 from ..cell.scene import Box, Cylinder, Mesh, Scene, Sphere
 
 __all__ = ["draw_scene", "colliding_links", "near_obstacles", "COLLISION_RGB", "OBSTACLE_HEX", "NEAR"]
@@ -75,8 +76,6 @@ NEAR = 0.15
 
 def near_obstacles(robot: Any, Q: ArrayLike, scene: Scene, within: float = NEAR) -> list[Scene]:
     """For each configuration of ``Q``, the sub-scene of obstacles closer than ``within`` [m] to the robot."""
-    from ..cell.collision import Checker
-
     singles = [Checker(robot, Scene((o,), scene.mount, o.name)) for o in scene]
     out = []
     for q in np.atleast_2d(np.asarray(Q, dtype=float)):

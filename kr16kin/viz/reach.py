@@ -21,6 +21,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..robot import check_q
+from .figures import _plt
+from .style import legend_html
+
 if TYPE_CHECKING:
     from ..robot import Robot
 
@@ -53,16 +57,13 @@ def save_map_html(robot: Robot, ds: Any, path: str | os.PathLike, *, q: ArrayLik
         cut: draw only the half ``y <= 0`` of the map (base frame), seen from ``+y``, so that
             the arm stands in front of it; ``False``: the whole cloud.
     """
-    import matplotlib
     import meshcat.geometry as mg
 
-    from ..robot import check_q
-    from .style import legend_html
     from .viewer import Viewer
 
     sub = ds.sel(y=ds.y[ds.y <= 1e-9]) if cut else ds
     P, val, n = map_points(sub, min_value=min_index, max_points=max_points)
-    colours = matplotlib.colormaps["viridis"](val)[:, :3]
+    colours = _plt().matplotlib.colormaps["viridis"](val)[:, :3]
     res = float(ds.attrs.get("resolution_m", 0.05))
     qv = check_q(np.zeros(robot.dof) if q is None else q, robot.dof)
     with Viewer(robot) as v:
@@ -82,8 +83,6 @@ def save_map_html(robot: Robot, ds: Any, path: str | os.PathLike, *, q: ArrayLik
 
 def fig_map_slices(ds: Any, path: str | os.PathLike, *, z: float | None = None, y: float = 0.0) -> Path:
     """Horizontal and vertical slices of the index (module doc) as a PNG at ``path``."""
-    from .figures import _plt
-
     plt = _plt()
     if z is None:
         z = _a2_height(ds)

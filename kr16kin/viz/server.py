@@ -29,6 +29,7 @@ import selectors
 import subprocess
 import sys
 import time
+import webbrowser
 from typing import Any
 from urllib.parse import urlparse
 
@@ -182,8 +183,6 @@ class MeshcatServer:
                                     f"{self.timeout_s:g} s") from None
 
     def open(self) -> None:
-        import webbrowser
-
         if self.web_url:
             webbrowser.open(self.web_url, new=2)
 

@@ -43,11 +43,13 @@ import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
 import pinocchio as pin
-from pinocchio.visualize import MeshcatVisualizer
 from numpy.typing import ArrayLike, NDArray
+from pinocchio.visualize import MeshcatVisualizer
 
-from ..errors import InputError
-from ..joints import wrap
+from ..cell.collision import first_collision_along
+from ..errors import CollisionGeometryError, InputError, URDFError, check_flag
+from ..ik.registry import with_collisions
+from ..joints import check_q, wrap
 from ..poses import to_kuka
 from ..robot import Robot
 from .obstacles import COLLISION_RGB, NEAR, colliding_links, draw_scene, near_obstacles
@@ -92,8 +94,6 @@ def _collision_hulls(robot: Robot, *, required: bool) -> pin.GeometryModel | Non
         URDFError: ``required`` and a collision mesh cannot be loaded.
         CollisionGeometryError: ``required`` and the URDF has no ``<collision>`` elements.
     """
-    from ..errors import CollisionGeometryError, URDFError
-
     try:
         geom = robot.collision_model()
     except URDFError:
@@ -135,8 +135,6 @@ class Viewer:
 
     def __init__(self, robot: Robot, *, server: bool = False, look_at: ArrayLike | None = None,
                  camera: ArrayLike | None = None, scene: Any = None, show_collision: bool = False) -> None:
-        from ..errors import check_flag
-
         self.robot = robot
         self.show_collision = check_flag(show_collision, "show_collision")
         self._hulls = _collision_hulls(robot, required=self.show_collision)
@@ -266,8 +264,6 @@ class Viewer:
         Raises:
             InputError: ``q`` of the wrong shape or not finite.
         """
-        from ..joints import check_q
-
         qv = check_q(q, self.robot.dof)
         if qv.ndim != 1:
             raise InputError(f"q must have shape ({self.robot.dof},), got {qv.shape}")
@@ -319,8 +315,6 @@ class Viewer:
         singular = np.asarray(getattr(ik_result, "singular", np.zeros(len(Q), bool)), dtype=bool)
         collisions = getattr(ik_result, "collisions", None)
         if collisions is None and self.scene is not None:
-            from ..ik.registry import with_collisions
-
             collisions = with_collisions(self.robot, ik_result, self.scene).collisions
         collisions = collisions if collisions is not None else (None,) * len(Q)
         groups = [[i] for i in range(len(Q))] if all_windings else _windings(Q, within)
@@ -401,8 +395,6 @@ class Viewer:
         self._draw_scene()
         hit = None
         if self.scene is not None:  # the first colliding sample, as a red-linked ghost
-            from ..cell.collision import first_collision_along
-
             hit = first_collision_along(self.robot, t, Q, self.scene)
             if hit is not None:
                 self._robot("first_collision", (0.85, 0.85, 0.85, 0.5), highlight=colliding_links(

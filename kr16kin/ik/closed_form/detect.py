@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from ...errors import KinematicsError
 from ...tolerances import TOL, Tolerances
+from ..result import label_branches
 from . import opw, ur
 from .family import Family, FamilyType, Snap, ZeroGeometry
 
@@ -69,8 +70,6 @@ def fk_difference(A: NDArray[np.float64], B: NDArray[np.float64]) -> Snap:
 
 def _branch_order(robot: Arm, fam: Family) -> NDArray[np.int_]:
     """Permutation putting raw branch ``order[i]`` in slot ``i`` = its :class:`Branch` index at a generic pose."""
-    from ..result import label_branches
-
     lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
     q = lo + (hi - lo) * np.array([0.61, 0.37, 0.71, 0.43, 0.83, 0.29])
     Q, _ = fam.inverse((robot.fk(q) @ np.linalg.inv(robot.tool))[None])

@@ -44,13 +44,12 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import InputError, check_flag
+from ...errors import InputError, KinematicsError, check_flag
 from ...parallel import run_rows
-from ..chain_kernels import chain_fields
-from ..registry import RAW_BRANCHES
-from ..result import BRANCH_TABLE, IKResult
 from ...tolerances import TOL
-from .detect import detect
+from ..chain_kernels import chain_fields
+from ..result import BRANCH_TABLE, RAW_BRANCHES, IKResult
+from .detect import _sample, detect
 from .family import Family
 from .kernels import SINGLE_HEAD
 
@@ -171,9 +170,6 @@ class AnalyticSolver:
         Raises:
             KinematicsError: a configuration is not found (the message gives how far the nearest is).
         """
-        from ...errors import KinematicsError
-        from .detect import _sample
-
         Q = _sample(self.robot)[1:]  # not q = 0: singular on many arms (a continuum of solutions there)
         b = self.solve_batch(self.robot.fk_batch(Q), limits=False)
         d = np.abs(np.pi - np.mod(np.pi - (b.solutions - Q[:, None]), _TWO_PI)).max(-1)
