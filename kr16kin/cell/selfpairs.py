@@ -282,7 +282,7 @@ def _search(pair: _Pair, path: _Path, lo: NDArray[np.float64], hi: NDArray[np.fl
                 return d, batch[i].copy(), d
         left -= len(batch)
         batch = _draw(rng, lo, hi, min(_CHUNK, left)) if left > 0 else np.empty((0, k))
-    from scipy.optimize import minimize
+    from scipy.optimize import minimize  # about 0.5 s to import, and only deriving new pairs needs it
 
     top = max(heap, key=lambda h: (h[0], -h[1]))  # the closest sample (first drawn among equals)
     best_d, best_x = -top[0], top[2]

@@ -53,7 +53,7 @@ def info_dict(robot) -> dict:
 def family_dict(robot) -> dict:
     """The closed-form family :func:`kr16kin.ik.closed_form.detect.detect` finds and its derived parameters,
     or why none fits (``kind`` None)."""
-    from ..ik.closed_form.detect import detect
+    from ..ik.closed_form.detect import detect  # the closed forms load here, not at every command's startup
 
     try:
         fam = detect(robot)

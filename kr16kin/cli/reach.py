@@ -70,7 +70,8 @@ def _maps() -> Any:
     from ..reach import capability, distributed, grid, store
     from ..viz import reach as views
 
-    return types.SimpleNamespace(**vars(reach), capability=capability, distributed=distributed, grid=grid,
+    return types.SimpleNamespace(capability_map=reach.capability_map, summary=reach.summary, warmup=reach.warmup,
+                                 cone=reach.cone, capability=capability, distributed=distributed, grid=grid,
                                  store=store, views=views)
 
 

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..ik.registry import solve_batch
+
 if TYPE_CHECKING:
     from ..chain.model import Arm as Robot
 
@@ -23,7 +25,6 @@ __all__ = ["warmup"]
 def warmup(robot: Robot | None = None) -> dict[str, float]:
     """Load or compile the batch kernels for ``robot``; returns the seconds each step took."""
     from ..chain.model import Arm as Robot
-    from ..ik.registry import solve_batch
     from . import kernels
     from .chunk import jacobian_tables
 
