@@ -66,13 +66,11 @@ def _maps() -> Any:
     """:mod:`kr16kin.reach` (with its modules) and :mod:`kr16kin.viz.reach` as ``views``, imported when the
     command runs: every command module is imported to build the parser, and these load xarray, zarr,
     the map's kernels and the viewer."""
-    from .. import reach
-    from ..reach import capability, distributed, grid, store
+    from ..reach import capability, capability_map, cone, distributed, grid, store, summary, warmup
     from ..viz import reach as views
 
-    return types.SimpleNamespace(capability_map=reach.capability_map, summary=reach.summary, warmup=reach.warmup,
-                                 cone=reach.cone, capability=capability, distributed=distributed, grid=grid,
-                                 store=store, views=views)
+    return types.SimpleNamespace(capability_map=capability_map, summary=summary, warmup=warmup, cone=cone,
+                                 capability=capability, distributed=distributed, grid=grid, store=store, views=views)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

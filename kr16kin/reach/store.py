@@ -28,6 +28,7 @@ that a folder of the user's files is never taken for an old map.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import warnings
 from collections.abc import Iterable, Iterator
@@ -191,12 +192,7 @@ def open_map(store: str | os.PathLike) -> Any:
         InputError: the store holds no capability map.
     """
     xr = _xr()
-    try:
-        import dask  # noqa: F401
-
-        chunks: Any = {}
-    except ImportError:
-        chunks = None
+    chunks: Any = {} if importlib.util.find_spec("dask") is not None else None  # lazy chunks need Dask
     try:
         with quiet_marker():
             ds = xr.open_zarr(store, consolidated=False, chunks=chunks)

@@ -34,6 +34,7 @@ from typing import Any
 from urllib.parse import urlparse
 
 import umsgpack
+import zmq
 
 from ..errors import ViewerServerError
 
@@ -152,8 +153,6 @@ class MeshcatServer:
         return urls
 
     def _connect(self) -> None:
-        import zmq
-
         ctx = zmq.Context.instance()
         sock = ctx.socket(zmq.REQ)
         sock.setsockopt(zmq.LINGER, 0)
@@ -172,8 +171,6 @@ class MeshcatServer:
         """
         if self._socket is None:
             raise ViewerServerError("meshcat server is not running (call start() first)")
-        import zmq
-
         data = command.lower()
         try:
             self._socket.send_multipart([data["type"].encode(), data["path"].encode(), umsgpack.packb(data)])
