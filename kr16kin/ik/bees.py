@@ -61,15 +61,16 @@ from typing import TYPE_CHECKING, Any, Callable, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cell.collision import collision_objective
 from ..errors import InputError, check_flag
 from ..joints import fold, unique, windings, wrapped_difference
 from ..optim.bees import BeesParameters, minimize
 from ..poses import rotation_angle
-from .registry import SCENE
-from .result import IKResult, elbow_angle, make_result
+from .numeric import LevenbergMarquardt
+from .result import SCENE, IKResult, elbow_angle, make_result
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["BeesSolver", "ik_fitness", "ORIENTATION_WEIGHT"]
 
@@ -121,7 +122,7 @@ class _Stats:
                 "stop_reason": self.stop_reason, "fitness": self.fitness}
 
 
-def ik_fitness(robot: Robot, target: NDArray[np.float64], objective: Objective = "pose",
+def ik_fitness(robot: Arm, target: NDArray[np.float64], objective: Objective = "pose",
                orientation_weight: float = ORIENTATION_WEIGHT):
     """The vectorised IK fitness ``f((P, 6)) -> (P,)`` of the 4x4 base-frame ``target``.
 
@@ -184,15 +185,13 @@ class BeesSolver:
     name = "bees"
     capabilities = frozenset({SCENE})  # solve(T, scene=...): the collision-free search (avoid_collisions)
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Arm) -> None:
         self.robot = robot
         self._lm = None
 
     @property
     def lm(self):
         if self._lm is None:
-            from .numeric import LevenbergMarquardt
-
             self._lm = LevenbergMarquardt(self.robot)
         return self._lm
 
@@ -268,8 +267,6 @@ class BeesSolver:
         f = ik_fitness(self.robot, T, objective, orientation_weight)
         free = None
         if avoid_collisions:
-            from ..cell.collision import collision_objective
-
             f, free = collision_objective(self.robot, f, scene, clearance)
         f_done = ptol ** 2 if objective == "position" else min(ptol, orientation_weight * otol) ** 2
         run = _Run(T=T, f=f, objective=objective, params=params, f_done=f_done, polish=polish,

@@ -28,12 +28,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..dynamics import Payload
 from ..errors import InputError
-from ..robot import check_q
-from .interpolation import SampledTrajectory
+from ..joints import check_q
+from .interpolation import SampledTrajectory, check_times
 from .limits import MAX_SAMPLES, LimitRatios, Limits, check_count, fit_to_limits, joint_limits, limit_vector
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["DEFAULT_JERK_TIME", "PointToPointTrajectory", "point_to_point"]
 
@@ -95,10 +95,7 @@ class PointToPointTrajectory:
         Raises:
             InputError: ``t`` outside [0, duration] or not finite.
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        T = self.duration
-        if t.ndim != 1 or not np.all(np.isfinite(t)) or np.any((t < -1e-9 * T) | (t > T * (1 + 1e-9))):
-            raise InputError(f"times must be finite and in [0, {T:.6g}] s")
+        t = check_times(t, self.duration)
         k = self.stretch
         out = np.array([self._traj.at_time(float(x)) for x in np.clip(t / k, 0.0, self._traj.duration)])
         return out[:, 0], out[:, 1] / k, out[:, 2] / (k * k)
@@ -119,7 +116,7 @@ class PointToPointTrajectory:
                 "limits": self.limits.to_dict()}
 
 
-def point_to_point(robot: Robot, q_start: ArrayLike, q_goal: ArrayLike, *, payload: Payload | None = None,
+def point_to_point(robot: Arm, q_start: ArrayLike, q_goal: ArrayLike, *, payload: Payload | None = None,
                    velocity_limits: ArrayLike | None = None, acceleration_limits: ArrayLike | None = None,
                    jerk_limits: ArrayLike | None = None, torque_limits: bool | ArrayLike = True
                    ) -> PointToPointTrajectory:

@@ -26,7 +26,7 @@ from .limits import MAX_SAMPLES, check_count
 from .timing import TimeOptimalTrajectory, time_optimal
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["SegmentedTrajectory", "time_segments"]
 
@@ -94,7 +94,7 @@ class SegmentedTrajectory:
                 "segments": [s.to_dict() for s in self.segments]}
 
 
-def time_segments(robot: Robot, waypoints: ArrayLike, *, payload: Payload | None = None,
+def time_segments(robot: Arm, waypoints: ArrayLike, *, payload: Payload | None = None,
                   **options: Any) -> SegmentedTrajectory:
     """Time the polyline through ``waypoints`` ``(N >= 2, 6)`` [rad], segment by segment (module docstring).
 

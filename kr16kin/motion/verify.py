@@ -26,14 +26,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .interpolation import JointTrajectory
-from ..poses import orientation_distance
+from ..cell.collision import first_collision_along
 from ..joints import check_q
+from ..poses import orientation_distance
+from .interpolation import JointTrajectory
 
 if TYPE_CHECKING:
-    from .paths import CartesianPath
-    from ..robot import Robot
     from ..cell.scene import Scene
+    from ..chain.model import Arm
+    from .paths import CartesianPath
 
 __all__ = ["Deviation", "path_deviation", "verify_trajectory"]
 
@@ -83,7 +84,7 @@ class Deviation:
                    else {})}
 
 
-def path_deviation(robot: Robot, path: CartesianPath, q: ArrayLike) -> Deviation:
+def path_deviation(robot: Arm, path: CartesianPath, q: ArrayLike) -> Deviation:
     """Deviation from ``path`` of the TCP at configurations ``q`` ``(M, 6)``.
 
     Raises:
@@ -96,7 +97,7 @@ def path_deviation(robot: Robot, path: CartesianPath, q: ArrayLike) -> Deviation
     return Deviation(T[:, :3, 3].copy(), s, dist, ori, np.zeros(0))
 
 
-def verify_trajectory(robot: Robot, path: CartesianPath, trajectory: JointTrajectory, samples: int = 1000,
+def verify_trajectory(robot: Arm, path: CartesianPath, trajectory: JointTrajectory, samples: int = 1000,
                       knot_targets: ArrayLike | None = None, scene: Scene | None = None) -> Deviation:
     """Dense FK of ``trajectory`` (``samples`` equally spaced times) against ``path``.
 
@@ -116,7 +117,5 @@ def verify_trajectory(robot: Robot, path: CartesianPath, trajectory: JointTrajec
     knot = np.linalg.norm(robot.fk_batch(q_knots)[:, :3, 3] - targets[:, :3, 3], axis=1)
     hit = None
     if scene is not None:
-        from ..cell.collision import first_collision_along
-
         hit = first_collision_along(robot, sm.t, sm.q, scene)
     return Deviation(dev.tcp, dev.s, dev.position, dev.orientation, knot, hit, scene is not None)

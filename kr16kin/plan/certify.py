@@ -36,9 +36,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cell.selfcollision import robot_geometry
+
 if TYPE_CHECKING:
     from ..cell.collision import Checker
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["object_radii", "pair_weights", "CertifiedEdges"]
 
@@ -58,7 +60,7 @@ def _corners(obj: object) -> NDArray[np.float64]:
     return c @ np.asarray(P.rotation).T + np.asarray(P.translation)
 
 
-def object_radii(robot: Robot) -> NDArray[np.float64]:
+def object_radii(robot: Arm) -> NDArray[np.float64]:
     """``(n_objects, dof)`` [m]: a bound on the distance of robot collision object ``g`` to joint ``i``'s axis.
 
     Valid at every configuration (module docstring); 0 where joint ``i`` does not carry ``g``
@@ -67,7 +69,6 @@ def object_radii(robot: Robot) -> NDArray[np.float64]:
     Raises:
         CollisionGeometryError: the robot has no collision geometry.
     """
-    from ..cell.selfcollision import robot_geometry
 
     rg = robot_geometry(robot)
     m = robot.model
@@ -99,9 +100,8 @@ def object_radii(robot: Robot) -> NDArray[np.float64]:
     return out * _SAFETY
 
 
-def _carried(robot: Robot) -> NDArray[np.bool_]:
+def _carried(robot: Arm) -> NDArray[np.bool_]:
     """``(n_objects, dof)``: whether joint ``i`` carries robot collision object ``g``."""
-    from ..cell.selfcollision import robot_geometry
 
     parents = list(robot.model.parents)
     objs = list(robot_geometry(robot).model.geometryObjects)
@@ -115,7 +115,7 @@ def _carried(robot: Robot) -> NDArray[np.bool_]:
     return out
 
 
-def pair_weights(robot: Robot, checker: Checker) -> NDArray[np.float64]:
+def pair_weights(robot: Arm, checker: Checker) -> NDArray[np.float64]:
     """``(K, dof)`` [m/rad] per pair of ``checker.prefilter.pairs``: ``rate = weights @ |dq|`` (module docstring)."""
     R = object_radii(robot)
     pairs = checker.prefilter.pairs

@@ -22,9 +22,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cell.selfcollision import robot_geometry
+from .certify import _carried
+
 if TYPE_CHECKING:
     from ..cell.collision import Checker
-    from ..robot import Robot
+    from ..chain.model import Arm
 
 __all__ = ["STEP", "first_joint_blocks", "blocked_between"]
 
@@ -33,7 +36,7 @@ STEP = math.radians(1.0)
 _CACHE: weakref.WeakKeyDictionary[Checker, tuple[NDArray[np.float64], tuple[str, ...]]] = weakref.WeakKeyDictionary()
 
 
-def first_joint_blocks(robot: Robot, checker: Checker) -> tuple[NDArray[np.float64], tuple[str, ...]]:
+def first_joint_blocks(robot: Arm, checker: Checker) -> tuple[NDArray[np.float64], tuple[str, ...]]:
     """The grid values [rad] of the first joint at which every configuration collides, and the pair hit at each.
 
     Pairs are named ``"link_1 vs pillar"``. Empty when no object moves with the first joint alone.
@@ -41,8 +44,6 @@ def first_joint_blocks(robot: Robot, checker: Checker) -> tuple[NDArray[np.float
     hit = _CACHE.get(checker)
     if hit is not None:
         return hit
-    from ..cell.selfcollision import robot_geometry
-    from .certify import _carried
 
     carried = _carried(robot)
     pf = checker.prefilter
@@ -76,7 +77,7 @@ def first_joint_blocks(robot: Robot, checker: Checker) -> tuple[NDArray[np.float
     return out
 
 
-def blocked_between(robot: Robot, checker: Checker, a: float, b: float) -> str:
+def blocked_between(robot: Arm, checker: Checker, a: float, b: float) -> str:
     """Why no path joins first-joint values ``a`` and ``b`` [rad] (one line), or ``""`` when this test finds none."""
     values, names = first_joint_blocks(robot, checker)
     lo, hi = min(a, b), max(a, b)

@@ -37,12 +37,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..cell.collision import checker
+from ..cell.selfcollision import robot_geometry
 from .certify import CertifiedEdges, pair_weights
 
 if TYPE_CHECKING:
     from ..cell.collision import Checker
-    from ..robot import Robot
     from ..cell.scene import Scene
+    from ..chain.model import Arm
 
 __all__ = ["DEFAULT_RESOLUTION", "EdgeChecker", "project_checker", "reach_radii"]
 
@@ -54,14 +56,12 @@ _DERIVED: weakref.WeakKeyDictionary[Checker, tuple[NDArray[np.float64], NDArray[
     weakref.WeakKeyDictionary()
 
 
-def project_checker(robot: Robot, scene: Scene | None, clearance: float) -> Checker:
+def project_checker(robot: Arm, scene: Scene | None, clearance: float) -> Checker:
     """The project's collision checker for ``robot`` in ``scene`` with ``clearance`` [m]."""
-    from ..cell.collision import checker
-
     return checker(robot, scene, clearance)
 
 
-def reach_radii(robot: Robot) -> NDArray[np.float64]:
+def reach_radii(robot: Arm) -> NDArray[np.float64]:
     """``(dof,)`` [m] per joint, a bound on the distance of any collision geometry beyond it to its axis.
 
     Valid at every configuration (see the module docstring); geometry fixed to the base does not count.
@@ -69,8 +69,6 @@ def reach_radii(robot: Robot) -> NDArray[np.float64]:
     Raises:
         CollisionGeometryError: the robot has no collision geometry.
     """
-    from ..cell.selfcollision import robot_geometry
-
     rg = robot_geometry(robot)
     m = robot.model
     parents = list(m.parents)
@@ -126,7 +124,7 @@ class EdgeChecker:
             count in ``n_edge_states``).
     """
 
-    def __init__(self, robot: Robot, scene: Scene | None, clearance: float = 0.0,
+    def __init__(self, robot: Arm, scene: Scene | None, clearance: float = 0.0,
                  resolution: float = DEFAULT_RESOLUTION) -> None:
         self.checker = c = project_checker(robot, scene, clearance)
         hit = _DERIVED.get(c)

@@ -16,7 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from ..study.demo import DemoRun, PathRun
+from ..motion.interpolation import SampledTrajectory
 from ..study.files import branch_label, fig7_data, point_times, time_shift
+from ..study.moves import cycle
+from . import _viewer, save_branches_html, save_track_html
+from .cell_figure import fig_cell
 from .figures import fig_deviation, fig_flange_xyz, fig_joint_angles, fig_torques
 
 __all__ = ["pages", "path_figures"]
@@ -67,8 +71,6 @@ def path_figures(run: DemoRun, pr: PathRun, out: Path, *, figures: bool = True) 
                                f"{run.payload.mass if run.payload else 0:g} kg)")
     files += _moves_figure(run, pr, out)
     if run.scene is not None and pr.cell is not None:
-        from .cell_figure import fig_cell
-
         moves = {f"{m.name} (planned, branch {pr.moves.branch}): tool path": run.robot.fk_batch(m.samples.q)[:, :3, 3]
                  for m in (pr.moves.moves if pr.moves is not None else []) if m.samples is not None}
         files += fig_cell(out / f"{pr.name}_cell.png", run.robot, run.scene, pr.analytic, pr.cell,
@@ -80,8 +82,6 @@ def path_figures(run: DemoRun, pr: PathRun, out: Path, *, figures: bool = True) 
 
 def _moves_figure(run: DemoRun, pr: PathRun, out: Path) -> list[Path]:
     """``<path>_moves``: the joint angles of approach, the path and retreat against the cycle's time."""
-    from ..study.moves import cycle
-
     cyc = cycle(pr)
     if cyc is None:
         return []
@@ -98,8 +98,6 @@ def pages(run: DemoRun, out: Path) -> list[Path]:
     """``branches.html`` (the branches at the middle point of the first path), ``track.html`` (its
     reference branch moving along it) and ``cycle.html`` (home -> each path -> home: the planned moves and
     the paths, animated in the cell, the tool's path drawn)."""
-    from . import save_branches_html, save_track_html
-
     pr = next(iter(run.paths.values()))
     mid = len(pr.analytic.results) // 2
     files = [Path(save_branches_html(run.robot, pr.analytic.results[mid], out / "branches.html", scene=run.scene))]
@@ -113,10 +111,6 @@ def pages(run: DemoRun, out: Path) -> list[Path]:
 
 
 def _cycle_page(run: DemoRun, out: Path) -> list[Path]:
-    from ..motion.interpolation import SampledTrajectory
-    from ..study.moves import cycle
-    from .viewer import Viewer
-
     parts = [c for c in (cycle(pr) for pr in run.paths.values()) if c is not None]
     if not parts:
         return []
@@ -129,7 +123,7 @@ def _cycle_page(run: DemoRun, out: Path) -> list[Path]:
         names.append(spans[1][0])
     zeros = np.zeros((sum(len(x) for x in t), run.robot.dof))
     whole = SampledTrajectory(np.concatenate(t), np.vstack(q), zeros, zeros)
-    with Viewer(run.robot, scene=run.scene) as v:
+    with _viewer()(run.robot, scene=run.scene) as v:
         v.show_plan(whole, label=f"home -> {' -> home -> '.join(names)} -> home: planned moves (PTP) and paths, "
                                  f"{t0:.2f} s")
         return [v.save_html(out / "cycle.html")]

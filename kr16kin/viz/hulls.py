@@ -9,6 +9,7 @@ from __future__ import annotations
 import coal
 import pinocchio as pin
 
+from ..errors import CollisionGeometryError, URDFError
 from ..robot import Robot
 
 __all__ = ["HULL_RGBA", "collision_hulls"]
@@ -25,8 +26,6 @@ def collision_hulls(robot: Robot, *, required: bool) -> pin.GeometryModel | None
         URDFError: ``required`` and a collision mesh cannot be loaded.
         CollisionGeometryError: ``required`` and the URDF has no ``<collision>`` elements.
     """
-    from ..errors import CollisionGeometryError, URDFError
-
     try:
         geom = robot.collision_model()
     except URDFError:

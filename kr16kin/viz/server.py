@@ -29,10 +29,12 @@ import selectors
 import subprocess
 import sys
 import time
+import webbrowser
 from typing import Any
 from urllib.parse import urlparse
 
 import umsgpack
+import zmq
 
 from ..errors import ViewerServerError
 
@@ -151,8 +153,6 @@ class MeshcatServer:
         return urls
 
     def _connect(self) -> None:
-        import zmq
-
         ctx = zmq.Context.instance()
         sock = ctx.socket(zmq.REQ)
         sock.setsockopt(zmq.LINGER, 0)
@@ -171,8 +171,6 @@ class MeshcatServer:
         """
         if self._socket is None:
             raise ViewerServerError("meshcat server is not running (call start() first)")
-        import zmq
-
         data = command.lower()
         try:
             self._socket.send_multipart([data["type"].encode(), data["path"].encode(), umsgpack.packb(data)])
@@ -182,8 +180,6 @@ class MeshcatServer:
                                     f"{self.timeout_s:g} s") from None
 
     def open(self) -> None:
-        import webbrowser
-
         if self.web_url:
             webbrowser.open(self.web_url, new=2)
 

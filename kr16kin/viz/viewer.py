@@ -44,10 +44,13 @@ import meshcat
 import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
-from pinocchio.visualize import MeshcatVisualizer
 from numpy.typing import ArrayLike, NDArray
+from pinocchio.visualize import MeshcatVisualizer
 
-from ..errors import InputError
+from ..cell.collision import first_collision_along
+from ..errors import InputError, check_flag
+from ..ik.registry import with_collisions
+from ..joints import check_q
 from ..poses import to_kuka
 from ..robot import Robot
 from .obstacles import COLLISION_RGB, NEAR, colliding_links, draw_scene, near_obstacles
@@ -55,7 +58,7 @@ from .scene import SceneRecorder
 from .server import MeshcatServer
 from .style import (BACKGROUND_BOTTOM, BACKGROUND_TOP, GRID_VIEW, TARGET_VIEW, TRACK_VIEW, branch_hex, branch_rgb,
                     camera_for, fit_camera, grid_offsets, legend_html, posture_groups)
-from .animation import animate, polyline
+from .animation import animate, plan_motion, polyline
 from .hulls import HULL_RGBA, collision_hulls
 from .trajectory import as_path_points, as_trajectory, sample_frames
 
@@ -94,8 +97,6 @@ class Viewer:
 
     def __init__(self, robot: Robot, *, server: bool = False, look_at: ArrayLike | None = None,
                  camera: ArrayLike | None = None, scene: Any = None, show_collision: bool = False) -> None:
-        from ..errors import check_flag
-
         self.robot = robot
         self.show_collision = check_flag(show_collision, "show_collision")
         self._hulls = collision_hulls(robot, required=self.show_collision)
@@ -225,8 +226,6 @@ class Viewer:
         Raises:
             InputError: ``q`` of the wrong shape or not finite.
         """
-        from ..joints import check_q
-
         qv = check_q(q, self.robot.dof)
         if qv.ndim != 1:
             raise InputError(f"q must have shape ({self.robot.dof},), got {qv.shape}")
@@ -278,9 +277,7 @@ class Viewer:
         singular = np.asarray(getattr(ik_result, "singular", np.zeros(len(Q), bool)), dtype=bool)
         collisions = getattr(ik_result, "collisions", None)
         if collisions is None and self.scene is not None:
-            from ..cell.collision import flag_ik
-
-            collisions = flag_ik(self.robot, ik_result, self.scene).collisions
+            collisions = with_collisions(self.robot, ik_result, self.scene).collisions
         collisions = collisions if collisions is not None else (None,) * len(Q)
         groups = [[i] for i in range(len(Q))] if all_windings else posture_groups(Q, within)
         n = len(groups)
@@ -393,8 +390,6 @@ class Viewer:
             InputError: a plan that is not ok (with its reason), malformed waypoints or times,
                 ``initial_time`` out of range.
         """
-        from .animation import plan_motion
-
         m = plan_motion(self.robot, plan, times, max_frames)
         if initial_time is not None and not 0.0 <= float(initial_time) <= m.t[-1]:
             raise InputError(f"initial_time = {initial_time} s is outside the plan [0, {m.t[-1]:g}] s")
@@ -446,8 +441,6 @@ class Viewer:
         self._draw_scene()
         hit = None
         if self.scene is not None:
-            from ..cell.collision import first_collision_along
-
             hit = first_collision_along(self.robot, t, Q, self.scene)
             if hit is not None:
                 self._robot("first_collision", (0.85, 0.85, 0.85, 0.5), highlight=colliding_links(
