@@ -154,10 +154,13 @@ class CertifiedEdges:
         self.kept: dict[tuple[bytes, bytes], NDArray[np.float64]] = {}
         self.samples = self.coal_pairs = self.exact = self.probed = 0
         if not _WARM:  # compile (or load) the march now, not inside a caller's time limit
+            from .certify_kernel import march
+
+            # called directly: through edge_free a probe that certainly collides would return before it
             q = np.zeros(len(radii))
-            self.edge_free(q, q + 1e-9)
-            self.kept.clear()
-            self.samples = self.coal_pairs = self.exact = self.probed = 0
+            n_pairs = len(pf.pairs)
+            march(q, q + 1e-9, 0.0, 1.0, np.ones(n_pairs), self.floor, np.full(n_pairs, -1.0), *self._tables,
+                  self._lb, self._X, np.empty((4, 2)), 0)
             _WARM.append(True)
 
     def edge_free(self, qa: NDArray[np.float64], qb: NDArray[np.float64]) -> bool:
