@@ -90,6 +90,11 @@ def test_non_opw_arm_is_refused_naming_the_check(tmp_path, old, new, check):
         np.testing.assert_allclose(fam.T_base_family @ opw.forward(fam.params, Q) @ fam.T_family_tip,
                                    robot.fk_batch(Q), atol=1e-12)
         return
+    if check == "A3 parallel to A2":  # axes 4-6 still meet: OPW refuses, the spherical-wrist family takes it
+        with pytest.raises(KinematicsError, match=check):
+            opw.derive(zero_geometry(robot), TOL.geometry_loose)
+        assert detect(robot).kind == "spherical"
+        return
     with pytest.raises(KinematicsError) as exc:
         detect(robot)
     msg = str(exc.value)

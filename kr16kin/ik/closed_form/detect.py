@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from ...errors import KinematicsError
 from ...tolerances import TOL, Tolerances
-from . import opw, ur
+from . import opw, spherical, ur
 from .family import Family, FamilyType, Snap, ZeroGeometry
 
 if TYPE_CHECKING:
@@ -38,8 +38,8 @@ if TYPE_CHECKING:
 
 __all__ = ["FAMILIES", "detect", "zero_geometry", "fk_difference"]
 
-#: The families tried, in order.
-FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY)
+#: The families tried, in order (the most special first: an OPW arm is a spherical-wrist arm too).
+FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY, spherical.FAMILY)
 
 
 def zero_geometry(robot: Robot) -> ZeroGeometry:

@@ -1,0 +1,210 @@
+"""Closed-form IK of 6R arms with a spherical wrist at the end, by Paden-Kahan subproblems.
+
+Applies to 6R arms whose axes 4, 5 and 6 meet in one point (the wrist centre ``W0``), with
+axes 4, 5 and 5, 6 not parallel, and the first three axes of one of three kinds (Elias and
+Wen, "IK-Geo: unified robot inverse kinematics using subproblem decomposition", 2022; their
+``IK_spherical``, ``IK_spherical_2_parallel``, ``IK_spherical_2_intersecting``):
+
+* mode ``0`` general (axes 1, 2 and 2, 3 not parallel): ``(q1, q2, q3)`` by subproblem 5 (a
+  quartic, up to 4 solutions);
+* mode ``1`` axes 2 and 3 parallel: ``q1`` by subproblem 4 (the wrist centre's height along
+  axis 2 is fixed), ``q3`` by subproblem 3 (its distance from axis 2), ``q2`` by subproblem 1;
+* mode ``2`` axes 1 and 2 intersecting: ``q3`` by subproblem 3 (the wrist centre's distance
+  from the intersection), ``(q1, q2)`` by subproblem 2;
+
+then the wrist: ``q5`` by subproblem 4 (``h4 . R36 h6 = h4 . R5 h6``), ``q4`` and ``q6`` by
+subproblem 1. OPW arms are spherical-wrist arms too, but :mod:`.detect` tries OPW first.
+
+Model (:func:`derive`, product of exponentials in the robot's base frame at q = 0): axis
+directions ``h_i`` and points ``o_i`` (the joint origins; ``o4 = o5 = o6 = W0`` after the snap,
+``o1 = o2`` = the intersection in mode 2), the tip pose ``M``. IK-Geo's offsets follow:
+``p01 = o1``, ``p12 = o2 - o1``, ``p23 = o3 - o2``, ``p34 = W0 - o3``, ``p6T = M_t - W0``, and the
+rotation to solve is ``R06 = R_T M_R^T``. Wrist centre of a tip pose: ``p_T - R06 p6T``.
+
+Branch ``k`` of the ``(N, 8, 6)`` output is ``2 * position + wrist``: ``position`` indexes the
+up to 4 solutions of ``(q1, q2, q3)`` (mode 1: ``2 * shoulder + elbow``; mode 2: ``2 * elbow +
+shoulder``; mode 0: the quartic's real roots in the order found, so slots are not labels).
+NaN marks a branch that does not exist. Mode 0 branches are Newton-refined on the exact
+chain in the kernel (the quartic's roots carry its conditioning).
+
+Singularities: at a wrist singularity (axis 6 along axis 4: ``q4 + q6`` alone is fixed), ``q4``
+keeps the caller's seed (``qw_free``) and ``q6`` closes the rotation; the wrist centre on axis 1
+(mode 1, 2: ``q1`` or ``(q1, q2)`` free) gives no solution and the reach message says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ...errors import KinematicsError
+from ...poses import axis_angle_matrices
+from .family import FamilyType, ZeroGeometry, closest_points
+
+__all__ = ["SphericalParameters", "derive", "forward", "inverse", "FAMILY", "MODES"]
+
+#: What each mode's first three axes are.
+MODES = ("general (subproblem 5)", "axes 2, 3 parallel", "axes 1, 2 intersecting")
+
+
+@dataclass(frozen=True, eq=False)
+class SphericalParameters:
+    """A spherical-wrist arm in its base frame at q = 0 (derived by :func:`derive`).
+
+    Attributes:
+        mode: 0, 1 or 2 (:data:`MODES`).
+        axes: ``(6, 3)`` unit joint axes (snapped: axis 3 = +-axis 2 in mode 1).
+        points: ``(6, 3)`` a point of each axis (``W0`` for axes 4-6).
+        tip_zero: ``(4, 4)`` tip-link pose ``M`` at q = 0.
+        wrist_point: ``(3,)`` ``W0``.
+    """
+
+    mode: int
+    axes: NDArray[np.float64]
+    points: NDArray[np.float64]
+    tip_zero: NDArray[np.float64]
+    wrist_point: NDArray[np.float64]
+
+    def as_dict(self) -> dict[str, Any]:
+        """Mode, axes and points, for printing (``kr16kin info``)."""
+        return {"mode": MODES[self.mode], "axes": self.axes.tolist(), "points": self.points.tolist(),
+                "wrist_point": self.wrist_point.tolist()}
+
+
+def _angle(u: NDArray, v: NDArray) -> float:
+    a = float(np.arctan2(np.linalg.norm(np.cross(u, v)), u @ v))
+    return min(a, np.pi - a)
+
+
+def _meet(p: NDArray, h: NDArray) -> tuple[NDArray, float]:
+    """The point nearest the lines ``p_i + t h_i`` (least squares) and its largest distance to one."""
+    A = sum(np.eye(3) - np.outer(hi, hi) for hi in h)
+    b = sum((np.eye(3) - np.outer(hi, hi)) @ pi for pi, hi in zip(p, h))
+    W = np.linalg.solve(A, b)
+    d = max(float(np.linalg.norm((np.eye(3) - np.outer(hi, hi)) @ (W - pi))) for pi, hi in zip(p, h))
+    return W, d
+
+
+def derive(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, NDArray]:
+    """The exact spherical-wrist model nearest ``g`` (module docstring), identity family frames.
+
+    Raises:
+        KinematicsError: a structural check fails beyond ``tol`` [rad, m]; the message names it
+            and its measured value.
+    """
+    h = g.axes / np.linalg.norm(g.axes, axis=1, keepdims=True)
+    p = np.array(g.points, dtype=float)
+
+    def fail(what: str, value: float, unit: str) -> None:
+        shown = f"{np.degrees(value):.6g} deg" if unit == "deg" else f"{value:.6g} m"
+        raise KinematicsError(f"not a spherical-wrist arm: {what} (measured {shown}, tolerance {tol:g})")
+
+    for i, j in ((3, 4), (4, 5)):
+        a = _angle(h[i], h[j])
+        if not a > 1e-3:
+            fail(f"axes {i + 1} and {j + 1} are parallel: angle", a, "deg")
+    W0, gap = _meet(p[3:], h[3:])
+    if not gap <= tol:
+        fail("axes 4, 5, 6 do not meet in one point: largest distance to their nearest point", gap, "m")
+    h = h.copy()
+    p[3:] = W0
+    if _angle(h[1], h[2]) <= tol:
+        mode = 1
+        h[2] = np.sign(h[2] @ h[1]) * h[1]
+    else:
+        a12, b12, d12 = closest_points(p[0], h[0], p[1], h[1])
+        if _angle(h[0], h[1]) > 1e-3 and d12 <= tol:
+            mode = 2
+            p[0] = p[1] = 0.5 * (a12 + b12)
+        else:
+            mode = 0
+            for i, j in ((0, 1), (1, 2)):
+                a = _angle(h[i], h[j])
+                if not a > 1e-3:
+                    fail(f"axes {i + 1} and {j + 1} are parallel (and axes 2, 3 are not): angle", a, "deg")
+    return SphericalParameters(mode, h, p, np.array(g.tip, dtype=float), W0), np.eye(4), np.eye(4)
+
+
+def forward(params: SphericalParameters, q: ArrayLike) -> NDArray[np.float64]:
+    """Tip pose(s) of the (snapped) model by the product of exponentials: ``(6,)`` -> ``(4, 4)``,
+    ``(N, 6)`` -> ``(N, 4, 4)``. Independent of Pinocchio."""
+    a = np.asarray(q, dtype=float)
+    Q = np.atleast_2d(a)
+    R = np.broadcast_to(np.eye(3), (len(Q), 3, 3))
+    t = np.zeros((len(Q), 3))
+    for i in range(6):
+        Ri = axis_angle_matrices(params.axes[i], Q[:, i])
+        o = params.points[i]
+        t = t + R @ o - np.einsum("nij,nj->ni", R, Ri @ o)
+        R = R @ Ri
+    M = params.tip_zero
+    out = np.zeros((len(Q), 4, 4))
+    out[:, :3, :3] = R @ M[:3, :3]
+    out[:, :3, 3] = R @ M[:3, 3] + t
+    out[:, 3, 3] = 1.0
+    return out[0] if a.ndim == 1 else out
+
+
+def kernel_fields(params: SphericalParameters) -> dict[str, Any]:
+    """The kernel's constants (:data:`kr16kin.ik.closed_form.spherical_kernel.LAYOUT`, names as in
+    the module docstring)."""
+    h, o, M, W0 = params.axes, params.points, params.tip_zero, params.wrist_point
+    p12, p23, p34 = o[1] - o[0], o[2] - o[1], W0 - o[2]
+    return {"mode": float(params.mode), "H": h, "p01": o[0], "p12": p12, "p23": p23, "p34": p34,
+            "p6T": M[:3, 3] - W0, "RM": M[:3, :3], "d2": float(h[1] @ (p12 + p23 + p34))}
+
+
+def inverse(params: SphericalParameters, T: ArrayLike, *, q1_free: ArrayLike | float = 0.0,
+            qw_free: ArrayLike | float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``, base frame): the
+    compiled :func:`~kr16kin.ik.closed_form.spherical_kernel.raw` pose by pose (no separate numpy
+    copy; the tests check it against IK-Geo's published cases and against EAIK).
+
+    Args:
+        params: the arm's parameters (:func:`derive`).
+        T: tip-link poses in the base frame (no tool).
+        q1_free: unused (A1 is never free on a reachable pose of this family).
+        qw_free: A4 value [rad] kept at a wrist singularity (scalar or ``(N,)``).
+
+    Returns:
+        ``(Q, singular)``: ``(N, 8, 6)`` [rad] wrapped to (-pi, pi], NaN rows for missing branches;
+        ``(N, 8)`` within ``TOL.singular`` of a singularity.
+    """
+    from . import spherical_kernel as sk
+
+    T = np.ascontiguousarray(np.asarray(T, dtype=float).reshape(-1, 4, 4))
+    c = sk.constants(kernel_fields(params))
+    qw = np.broadcast_to(np.asarray(qw_free, dtype=float), (len(T),))
+    Q = np.full((len(T), 8, 6), np.nan)
+    sing = np.zeros((len(T), 8), bool)
+    v = np.empty(8, bool)
+    for n in range(len(T)):
+        sk.raw(c, T[n], 0.0, float(qw[n]), Q[n], v, sing[n])
+    return Q, sing
+
+
+def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
+    """Why the tip pose ``T`` has no solution: the wrist centre's position decides."""
+    R06 = T[:3, :3] @ params.tip_zero[:3, :3].T
+    w = T[:3, 3] - R06 @ (params.tip_zero[:3, 3] - params.wrist_point)
+    h1, o1 = params.axes[0], params.points[0]
+    off = np.linalg.norm(np.cross(h1, w - o1))
+    if params.mode != 0 and off < 1e-9:
+        return ("the wrist centre lies on axis 1: A1 (and with it the rest of the arm) has a continuum of "
+                "solutions, none is returned")
+    return (f"out of reach: no arm configuration places the wrist centre at {np.round(w, 4).tolist()} m "
+            f"(distance {np.linalg.norm(w - o1):.4g} m from axis 1's point)")
+
+
+def _kernels() -> tuple[Any, Any, Any]:
+    from . import spherical_kernel
+
+    return spherical_kernel.LAYOUT, spherical_kernel.single, spherical_kernel.batch
+
+
+#: The spherical-wrist family (the interface of :mod:`.family`).
+FAMILY = FamilyType("spherical", "spherical wrist (axes 4-6 meet), subproblem decomposition", 3, derive, forward,
+                    inverse, reach_message, kernel_fields, _kernels)

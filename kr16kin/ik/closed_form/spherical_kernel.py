@@ -1,0 +1,184 @@
+"""Compiled kernels of the spherical-wrist family (:mod:`.spherical`): the subproblem chain pose
+by pose in scalar code (:mod:`.subproblems`), and its single-pose and batched entries.
+
+* :func:`raw`: the 8 raw branches of one tip-link pose (base frame);
+* :func:`single`: one TCP target -> :func:`.kernels.post_single` (windings, limits, residuals
+  by the robot's chain, labels);
+* :func:`batch`: ``(N, 4, 4)`` TCP targets -> 8 slots each, ``valid`` = exists and reproduces the
+  target by the robot's chain (:func:`.kernels.chain_residuals`).
+
+Refinement: mode 0 (subproblem 5) and snapped models refine every raw branch on the exact
+chain (:func:`.kernels.refine_raw`, the project's one Newton refiner) before the residual check.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...jit import njit
+from ...tolerances import TOL
+from . import kernels as K
+from .subproblems import cross, dot, rot, sp1, sp2, sp3, sp4, sp5, sub
+
+__all__ = ["LAYOUT", "constants", "raw", "single", "batch"]
+
+LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=())
+_L = LAYOUT.at
+
+
+def constants(fields: dict) -> np.ndarray:
+    """A constants vector for :func:`raw` alone from the family's ``fields``
+    (:func:`.spherical.kernel_fields`) and the tolerances; the robot-chain fields of
+    :data:`.kernels.COMMON` left zero: the numpy-side inverse's."""
+    c = np.zeros(LAYOUT.size)
+    values = {**fields, **TOL.fields()}
+    for name, where in LAYOUT.at._asdict().items():
+        if name in values:
+            c[where] = np.asarray(values[name], dtype=float).ravel() if not isinstance(where, int) else values[name]
+    return c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _v(c, where):
+    a = c[where]
+    return (a[0], a[1], a[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _mat(R, x):
+    return (R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2], R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
+            R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _matT(R, x):
+    return (R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2], R[0, 1] * x[0] + R[1, 1] * x[1] + R[2, 1] * x[2],
+            R[0, 2] * x[0] + R[1, 2] * x[1] + R[2, 2] * x[2])
+
+
+@njit(cache=True, error_model="numpy")
+def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
+    """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6)."""
+    Hm = c[_L.H].reshape(6, 3)
+    h1, h2, h3 = (Hm[0, 0], Hm[0, 1], Hm[0, 2]), (Hm[1, 0], Hm[1, 1], Hm[1, 2]), (Hm[2, 0], Hm[2, 1], Hm[2, 2])
+    h4, h5, h6 = (Hm[3, 0], Hm[3, 1], Hm[3, 2]), (Hm[4, 0], Hm[4, 1], Hm[4, 2]), (Hm[5, 0], Hm[5, 1], Hm[5, 2])
+    m1, m2, m3 = (-h1[0], -h1[1], -h1[2]), (-h2[0], -h2[1], -h2[2]), (-h3[0], -h3[1], -h3[2])
+    p01, p12, p23, p34, p6T = _v(c, _L.p01), _v(c, _L.p12), _v(c, _L.p23), _v(c, _L.p34), _v(c, _L.p6T)
+    RM = c[_L.RM].reshape(3, 3)
+    reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
+    mode = int(c[_L.mode])
+    R06 = np.empty((3, 3))  # R_T RM^T
+    for r in range(3):
+        for k in range(3):
+            R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
+    w = _mat(R06, p6T)
+    p16 = (T[0, 3] - w[0] - p01[0], T[1, 3] - w[1] - p01[1], T[2, 3] - w[2] - p01[2])
+    pos = np.empty((4, 3))
+    psine = np.ones(4)
+    have = np.zeros(4, np.bool_)
+    for i in range(8):
+        valid[i] = False
+        sing[i] = False
+        for j in range(6):
+            Q[i, j] = np.nan
+    if mode == 0:
+        tmp = np.empty((4, 3))
+        n = sp5((-p12[0], -p12[1], -p12[2]), p16, p23, p34, m1, h2, h3, tmp)
+        for k in range(n):
+            pos[k] = tmp[k]
+            have[k] = True
+    elif mode == 1:
+        n1, ta, tb, s1 = sp4(h2, p16, m1, c[_L.d2], reach)
+        for a in range(n1):
+            q1 = ta if a == 0 else tb
+            x = sub(rot(m1, q1, p16), p12)
+            n3, ua, ub, s3 = sp3((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach)
+            for b in range(n3):
+                q3 = ua if b == 0 else ub
+                y = rot(h3, q3, p34)
+                k = 2 * a + b
+                pos[k, 0], pos[k, 1], pos[k, 2] = q1, sp1((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), x, h2), q3
+                psine[k] = min(s1, s3)
+                have[k] = True
+    else:
+        n3, ua, ub, s3 = sp3(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach)
+        t12 = np.empty((2, 2))
+        for b in range(n3):
+            q3 = ua if b == 0 else ub
+            y = rot(h3, q3, p34)
+            n12, s12 = sp2(p16, (p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), m1, h2, reach, t12)
+            for a in range(n12):
+                k = 2 * b + a
+                pos[k, 0], pos[k, 1], pos[k, 2] = t12[a, 0], t12[a, 1], q3
+                psine[k] = min(s3, s12)
+                have[k] = True
+    # the wrist: R36 = R3^T R2^T R1^T R06
+    m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
+    for k in range(4):
+        if not have[k]:
+            continue
+        q1, q2, q3 = pos[k, 0], pos[k, 1], pos[k, 2]
+        z6 = rot(m3, q3, rot(m2, q2, rot(m1, q1, _mat(R06, h6))))  # R36 h6
+        z4 = _matT(R06, rot(h1, q1, rot(h2, q2, rot(h3, q3, h4))))  # R36^T h4
+        n5, ta, tb, s5 = sp4(h4, h6, h5, dot(h4, z6), reach)
+        for e in range(n5):
+            q5 = ta if e == 0 else tb
+            r56 = rot(h5, q5, h6)
+            kx = cross(h4, r56)
+            if math.sqrt(dot(kx, kx)) < exact * 10.0:  # wrist singular: q4 + q6 alone is fixed
+                q4 = q4_free
+                x = cross(h6, h4 if abs(dot(h6, h4)) < 0.9 else h5)
+                y = rot(m3, q3, rot(m2, q2, rot(m1, q1, _mat(R06, x))))  # R36 x
+                q6 = sp1(x, rot(m5, q5, rot(m4, q4, y)), h6)
+                wsing = True
+            else:
+                q4 = sp1(r56, z6, h4)
+                q6 = sp1(rot(m5, q5, h4), z4, m6)
+                wsing = False
+            i = 2 * k + e
+            valid[i] = True
+            sing[i] = wsing or min(psine[k], s5 if n5 == 2 else 0.0) < singular
+            Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(q2), K.wrap(q3)
+            Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(q4), K.wrap(q5), K.wrap(q6)
+
+
+@njit(cache=True, error_model="numpy")
+def single(c, target, q1_free, q4_free, limits):
+    """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
+    w = np.empty(80)
+    T = w[0:16].reshape(4, 4)
+    tmp = w[16:32].reshape(4, 4)
+    R = w[32:80].reshape(8, 6)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    K.family_frame(c, target, T, tmp)
+    raw(c, T, q1_free, q4_free, R, v, sg)
+    if c[_L.refined] != 0.0 or c[_L.mode] == 0.0:
+        n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
+    else:
+        n_bad, bad_pos, bad_ori = 0, 0.0, 0.0
+    return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
+    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
+    w = np.empty(112)
+    T = w[0:16].reshape(4, 4)
+    tmp = w[16:32].reshape(4, 4)
+    R = w[32:80].reshape(8, 6)
+    res = w[80:96].reshape(8, 2)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    clipped = np.empty(8, np.bool_)
+    refine = c[_L.refined] != 0.0 or c[_L.mode] == 0.0
+    for n in range(targets.shape[0]):
+        K.family_frame(c, targets[n], T, tmp)
+        raw(c, T, 0.0, 0.0, R, v, sg)
+        if refine:
+            K.refine_raw(c, targets[n], R, v)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
+        K.chain_residuals(c, targets[n], Q[n], res)
+        K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

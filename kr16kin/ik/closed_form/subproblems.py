@@ -1,0 +1,294 @@
+"""Paden-Kahan subproblems 1-5, compiled scalar code over 3-tuples (Elias and Wen, IK-Geo, 2022).
+
+The closed forms of :mod:`.spherical` are chains of these; every vector is a tuple
+``(x, y, z)``, every axis ``k`` a unit vector, ``R(k, t)`` the rotation by ``t`` about ``k``:
+
+* :func:`sp1` ``R(k, t) p1 = p2``: ``t = atan2(k x p1 . p2, -(k x (k x p1)) . p2)`` (one solution;
+  the least-squares one when ``|p1| != |p2|``);
+* :func:`sp4` ``h . R(k, t) p = d``: ``a_s sin t + a_c cos t = b``, ``t = atan2(a_s, a_c) +- acos(b / |a|)``
+  (0, 1 (double root) or 2 solutions);
+* :func:`sp3` ``|R(k, t) p1 - p2| = d``: :func:`sp4` with ``h = p2``, ``d' = (|p1|^2 + |p2|^2 - d^2) / 2``;
+* :func:`sp2` ``R(k1, t1) p1 = R(k2, t2) p2``: ``t1`` by :func:`sp4` (``k2 . R(k1, t1) p1 = k2 . p2``),
+  then ``t2`` by :func:`sp1`;
+* :func:`sp5` ``p0 + R(k1, t1) p1 = R(k2, t2) (p2 + R(k3, t3) p3)``: the two cones' heights along
+  ``k2`` must agree, a quartic in that height ``H`` (IK-Geo's derivation); each real root gives
+  ``t1``, ``t3`` by the circle points of that height and ``t2`` by :func:`sp1`; up to 4.
+
+Reachability: a ratio ``|b / |a||`` up to ``1 + reach`` counts as a double root (``reach`` is
+``TOL.reach``, passed in); beyond, no solution. Degenerate data (``|a| = 0``: the subproblem
+has a continuum of solutions or none) returns no solution, never NaN arithmetic.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+
+from ...jit import njit
+
+__all__ = ["dot", "cross", "sub", "add", "scale", "rot", "sp1", "sp2", "sp3", "sp4", "sp5", "quartic_roots"]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def dot(a, b):
+    """``a . b``."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def cross(a, b):
+    """``a x b``."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sub(a, b):
+    """``a - b``."""
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def add(a, b):
+    """``a + b``."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def scale(s, a):
+    """``s a``."""
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rot(k, t, x):
+    """``R(k, t) x`` (Rodrigues)."""
+    c, s = math.cos(t), math.sin(t)
+    kx = cross(k, x)
+    d = dot(k, x) * (1.0 - c)
+    return (x[0] * c + kx[0] * s + k[0] * d, x[1] * c + kx[1] * s + k[1] * d, x[2] * c + kx[2] * s + k[2] * d)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp1(p1, p2, k):
+    """``t`` with ``R(k, t) p1 = p2`` (least squares when the two are not on one circle)."""
+    kp = cross(k, p1)
+    return math.atan2(dot(kp, p2), -dot(cross(k, kp), p2))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp4(h, p, k, d, reach):
+    """``t`` with ``h . R(k, t) p = d``: ``(n, t_a, t_b, sine)``, ``n`` solutions (0, 1 double, 2)
+    and ``sine`` the sine of the half-angle between the two (0 at a double root)."""
+    kp = cross(k, p)
+    a_s = dot(h, kp)
+    a_c = -dot(h, cross(k, kp))
+    b = d - dot(h, k) * dot(k, p)
+    na = math.sqrt(a_s * a_s + a_c * a_c)
+    if not na > 1e-14:
+        return 0, 0.0, 0.0, 0.0
+    r = b / na
+    if not abs(r) <= 1.0 + reach:
+        return 0, 0.0, 0.0, 0.0
+    phi = math.atan2(a_s, a_c)
+    if abs(r) >= 1.0:
+        return 1, phi if r > 0 else phi + math.pi, 0.0, 0.0
+    ac = math.acos(r)
+    return 2, phi + ac, phi - ac, math.sqrt((1.0 - r) * (1.0 + r))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp3(p1, p2, k, d, reach):
+    """``t`` with ``|R(k, t) p1 - p2| = d``: the returns of :func:`sp4`."""
+    return sp4(p2, p1, k, 0.5 * (dot(p1, p1) + dot(p2, p2) - d * d), reach)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp2(p1, p2, k1, k2, reach, out):
+    """``(t1, t2)`` with ``R(k1, t1) p1 = R(k2, t2) p2`` into ``out`` (2, 2); returns
+    ``(n, sine)`` (``sine`` as in :func:`sp4`)."""
+    n, ta, tb, sine = sp4(k2, p1, k1, dot(k2, p2), reach)
+    for i in range(n):
+        t1 = ta if i == 0 else tb
+        out[i, 0] = t1
+        out[i, 1] = sp1(p2, rot(k1, t1, p1), k2)
+    return n, sine
+
+
+@njit(cache=True, error_model="numpy")
+def _cbrt(z):
+    return 0j if z == 0 else cmath.exp(cmath.log(z) / 3.0)
+
+
+@njit(cache=True, error_model="numpy")
+def quartic_roots(a4, a3, a2, a1, a0, out):
+    """The real roots of ``a4 x^4 + ... + a0`` into ``out`` (4,) (Ferrari in complex arithmetic;
+    a cubic by Cardano when ``a4`` vanishes relative to the others (1e-14), a quadratic below
+    that), each real root polished by Newton steps that reduce ``|f|``; returns their number."""
+    scl = max(abs(a4), abs(a3), abs(a2), abs(a1), abs(a0))
+    if not scl > 0.0:
+        return 0
+    ys = np.empty(4, np.complex128)
+    m_roots = 4
+    shift = 0.0
+    if abs(a4) < 1e-14 * scl:
+        m_roots = _cubic(a3, a2, a1, a0, scl, ys)
+    else:
+        shift = _ferrari(a4, a3, a2, a1, a0, ys)
+    n = 0
+    for i in range(m_roots):
+        x = ys[i].real - shift
+        if not abs(ys[i].imag) <= 1e-6 * (1.0 + abs(x)) or not abs(x) < 1e8:
+            continue
+        f = (((a4 * x + a3) * x + a2) * x + a1) * x + a0
+        for _ in range(4):  # Newton polish, kept only while it reduces |f|
+            df = ((4.0 * a4 * x + 3.0 * a3) * x + 2.0 * a2) * x + a1
+            if df == 0.0:
+                break
+            xn = x - f / df
+            fn = (((a4 * xn + a3) * xn + a2) * xn + a1) * xn + a0
+            if not abs(fn) < abs(f):
+                break
+            x, f = xn, fn
+        out[n] = x
+        n += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def _cubic(a3, a2, a1, a0, scl, ys):
+    """Roots of ``a3 x^3 + a2 x^2 + a1 x + a0`` into ``ys`` (complex); returns how many."""
+    if abs(a3) < 1e-14 * scl:
+        if abs(a2) < 1e-14 * scl:
+            if abs(a1) < 1e-14 * scl:
+                return 0
+            ys[0] = complex(-a0 / a1)
+            return 1
+        sq = cmath.sqrt(complex(a1 * a1 - 4.0 * a2 * a0))
+        ys[0], ys[1] = (-a1 + sq) / (2.0 * a2), (-a1 - sq) / (2.0 * a2)
+        return 2
+    A, B, C = a2 / a3, a1 / a3, a0 / a3
+    P = B - A * A / 3.0
+    Q = 2.0 * A ** 3 / 27.0 - A * B / 3.0 + C
+    sq = cmath.sqrt(complex(Q * Q / 4.0 + P ** 3 / 27.0))
+    u = _cbrt(-Q / 2.0 + sq)
+    if abs(u) < 1e-300:
+        u = _cbrt(-Q / 2.0 - sq)
+    w = complex(-0.5, math.sqrt(3.0) / 2.0)
+    for kk in range(3):
+        uk = u * w ** kk
+        ys[kk] = (uk - P / (3.0 * uk) if abs(uk) > 1e-300 else 0j) - A / 3.0
+    return 3
+
+
+@njit(cache=True, error_model="numpy")
+def _ferrari(a4, a3, a2, a1, a0, ys):
+    """The 4 complex roots of the depressed quartic of ``a4 x^4 + ... + a0`` into ``ys``; returns
+    the shift (``x = y - shift``)."""
+    b, c, d, e = a3 / a4, a2 / a4, a1 / a4, a0 / a4
+    p = c - 3.0 * b * b / 8.0
+    q = d - b * c / 2.0 + b * b * b / 8.0
+    r = e - b * d / 4.0 + b * b * c / 16.0 - 3.0 * b ** 4 / 256.0
+    # resolvent m^3 + p m^2 + (p^2/4 - r) m - q^2/8 = 0: the root of largest modulus
+    A, B, C = p, p * p / 4.0 - r, -q * q / 8.0
+    P = B - A * A / 3.0
+    Q = 2.0 * A ** 3 / 27.0 - A * B / 3.0 + C
+    sq = cmath.sqrt(complex(Q * Q / 4.0 + P ** 3 / 27.0))
+    u = _cbrt(-Q / 2.0 + sq)
+    if abs(u) < 1e-300:
+        u = _cbrt(-Q / 2.0 - sq)
+    w = complex(-0.5, math.sqrt(3.0) / 2.0)
+    m = 0j
+    for kk in range(3):
+        uk = u * w ** kk
+        mk = (uk - P / (3.0 * uk) if abs(uk) > 1e-300 else 0j) - A / 3.0
+        if abs(mk) > abs(m):
+            m = mk
+    if abs(m) < 1e-300:  # p = q = r = 0
+        for i in range(4):
+            ys[i] = 0j
+    else:
+        s = cmath.sqrt(2.0 * m)
+        for i in range(4):
+            sg1 = 1.0 if i < 2 else -1.0
+            sg2 = 1.0 if i % 2 == 0 else -1.0
+            ys[i] = (sg1 * s + sg2 * cmath.sqrt(-2.0 * p - 2.0 * m - sg1 * 2.0 * q / s)) / 2.0
+    return b / 4.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _cone(p0, k, p, ps, k2):
+    """IK-Geo's cone polynomials of one side of :func:`sp5`: ``|A x + p_s - H k2|^2 = -H^2 + P(H) +- sqrt(R(H))``,
+    ``P = P1 H + P0``, ``R = R2 H^2 + R1 H + R0``."""
+    kk2 = cross(k, k2)
+    kkk2 = cross(k, kk2)
+    nk2 = dot(kk2, kk2)
+    kp = cross(k, p)
+    nkp = dot(kp, kp)
+    delta = dot(k2, ps)
+    alpha = dot(p0, kkk2) / nk2
+    beta = dot(p0, kk2) / nk2
+    P1, P0 = -2.0 * alpha, nkp + dot(ps, ps) + 2.0 * alpha * delta
+    f = (2.0 * beta) ** 2
+    return P1, P0, -f, f * 2.0 * delta, f * (nkp * nk2 - delta * delta)
+
+
+@njit(cache=True, error_model="numpy")
+def sp5(p0, p1, p2, p3, k1, k2, k3, out):
+    """``(t1, t2, t3)`` with ``p0 + R(k1, t1) p1 = R(k2, t2) (p2 + R(k3, t3) p3)`` into ``out``
+    (4, 3); returns their number (at most 4). Needs ``k1``, ``k3`` not parallel to ``k2``."""
+    p1s = add(p0, scale(dot(k1, p1), k1))
+    p3s = add(p2, scale(dot(k3, p3), k3))
+    d1, d3 = dot(k2, p1s), dot(k2, p3s)
+    P11, P10, R12, R11, R10 = _cone(p0, k1, p1, p1s, k2)
+    P31, P30, R32, R31, R30 = _cone(p2, k3, p3, p3s, k2)
+    # P13 = P1 - P3 (linear), RHS = R3 - R1 - P13^2 (quadratic), EQN = RHS^2 - 4 P13^2 R1 (quartic)
+    e1, e0 = P11 - P31, P10 - P30
+    s2, s1, s0 = e1 * e1, 2.0 * e1 * e0, e0 * e0  # P13^2
+    h2, h1, h0 = R32 - R12 - s2, R31 - R11 - s1, R30 - R10 - s0
+    a4 = h2 * h2 - 4.0 * s2 * R12
+    a3 = 2.0 * h2 * h1 - 4.0 * (s2 * R11 + s1 * R12)
+    a2 = h1 * h1 + 2.0 * h2 * h0 - 4.0 * (s2 * R10 + s1 * R11 + s0 * R12)
+    a1 = 2.0 * h1 * h0 - 4.0 * (s1 * R10 + s0 * R11)
+    a0 = h0 * h0 - 4.0 * s0 * R10
+    roots = np.empty(4)
+    nr = quartic_roots(a4, a3, a2, a1, a0, roots)
+    kp1 = cross(k1, p1)
+    kkp1 = cross(k1, kp1)
+    kp3 = cross(k3, p3)
+    kkp3 = cross(k3, kp3)
+    a1x, a1y = dot(kp1, k2), -dot(kkp1, k2)  # A_1^T k2
+    a3x, a3y = dot(kp3, k2), -dot(kkp3, k2)
+    n1, n3 = a1x * a1x + a1y * a1y, a3x * a3x + a3y * a3y
+    if not (n1 > 1e-24 and n3 > 1e-24):  # a circle's plane normal to k2: t1 or t3 free
+        return 0
+    n = 0
+    for i in range(nr):
+        H = roots[i]
+        r1, r3 = n1 - (H - d1) ** 2, n3 - (H - d3) ** 2
+        q1, q3 = math.sqrt(max(r1, 0.0)), math.sqrt(max(r3, 0.0))
+        best, bs1, bs3 = 1e-6, 0.0, 0.0
+        found = False
+        for sg in range(4):
+            g1 = 1.0 if sg < 2 else -1.0
+            g3 = 1.0 if sg % 2 == 0 else -1.0
+            c1 = ((H - d1) * a1x + g1 * q1 * a1y) / n1, ((H - d1) * a1y - g1 * q1 * a1x) / n1
+            c3 = ((H - d3) * a3x + g3 * q3 * a3y) / n3, ((H - d3) * a3y - g3 * q3 * a3x) / n3
+            v1 = add(add(scale(c1[0], kp1), scale(-c1[1], kkp1)), p1s)
+            v3 = add(add(scale(c3[0], kp3), scale(-c3[1], kkp3)), p3s)
+            x1, x3 = sub(v1, scale(H, k2)), sub(v3, scale(H, k2))
+            err = abs(math.sqrt(dot(x1, x1)) - math.sqrt(dot(x3, x3)))
+            if err < best:
+                best, bs1, bs3, found = err, g1, g3, True
+        if not found or n >= 4:
+            continue
+        c1 = ((H - d1) * a1x + bs1 * q1 * a1y) / n1, ((H - d1) * a1y - bs1 * q1 * a1x) / n1
+        c3 = ((H - d3) * a3x + bs3 * q3 * a3y) / n3, ((H - d3) * a3y - bs3 * q3 * a3x) / n3
+        v1 = add(add(scale(c1[0], kp1), scale(-c1[1], kkp1)), p1s)
+        v3 = add(add(scale(c3[0], kp3), scale(-c3[1], kkp3)), p3s)
+        out[n, 0] = math.atan2(c1[0], c1[1])
+        out[n, 1] = sp1(v3, v1, k2)
+        out[n, 2] = math.atan2(c3[0], c3[1])
+        n += 1
+    return n

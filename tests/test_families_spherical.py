@@ -1,0 +1,141 @@
+"""The spherical-wrist family (kr16kin.ik.closed_form.spherical): IK-Geo's published test cases
+converted here from their own H and P, EAIK (IK-Geo in C++) as a peer on seeded random arms of
+each mode, the detector on arms inside and outside the family, single against batched."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hp_arms import hp_robot, random_hp
+
+from kr16kin import Robot
+from kr16kin.errors import KinematicsError
+from kr16kin.ik.closed_form.detect import detect
+
+DATA = Path(__file__).parent / "data" / "ik_geo"
+EXACT = 1e-9
+KINDS = {"spherical": 0, "spherical_2_parallel": 1, "spherical_2_intersecting": 2}
+
+
+def wrapped(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``(len(A), len(B))`` largest joint difference mod 2 pi."""
+    return np.abs(np.angle(np.exp(1j * (A[:, None, :] - B[None, :, :])))).max(-1)
+
+
+def fk_error(robot: Robot, Q: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Largest entry of ``FK(q) - T`` by Pinocchio (through robot.fk_batch) for each row of ``Q``."""
+    return np.abs(robot.fk_batch(Q) - T).max((1, 2)) if len(Q) else np.zeros(0)
+
+
+def test_ik_geo_published_spherical_cases(tmp_path):
+    # IK-Geo test_cases/IK_spherical.csv: per row a random arm (H column-major 3x6, P 3x7), a pose
+    # (R column-major, T) and the configuration it was made from.
+    rows = np.genfromtxt(DATA / "IK_spherical.csv", delimiter=",", skip_header=1)
+    assert rows.shape == (10, 57)
+    for i, a in enumerate(rows):
+        H, P = a[0:18].reshape(6, 3), a[18:39].reshape(7, 3)
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = a[39:48].reshape(3, 3).T, a[48:51]
+        q = a[51:57]
+        robot = hp_robot(H, P, tmp_path, f"ikgeo{i}")
+        assert np.abs(robot.fk(q) - T).max() < 1e-12  # the conversion is right
+        fam = detect(robot)
+        assert (fam.kind, fam.params.mode) == ("spherical", 0)
+        r = robot.ik(T, limits=False)
+        assert r.success and wrapped(q[None], r.solutions).min() < 1e-9
+        assert (fk_error(robot, r.solutions, T) < EXACT).all()
+
+
+def _eaik_exact(H: np.ndarray, P: np.ndarray, robot: Robot, T: np.ndarray) -> np.ndarray:
+    """EAIK's solutions of ``T`` that reproduce it to EXACT by Pinocchio (its LS flag is not used:
+    on these arms it flags exact solutions too)."""
+    from eaik.IK_HP import HPRobot
+
+    sol = HPRobot(H, P).IK(T)
+    Q = np.array(sol.Q, float).reshape(-1, 6)
+    return Q[fk_error(robot, Q, T) < EXACT]
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_every_eaik_solution_found_and_vice_versa(kind, tmp_path):
+    rng = np.random.default_rng(list(KINDS).index(kind) + 40)
+    for k in range(4):
+        H, P = random_hp(kind, rng)
+        robot = hp_robot(H, P, tmp_path, f"{kind}{k}")
+        fam = detect(robot)
+        assert (fam.kind, fam.params.mode) == ("spherical", KINDS[kind])
+        for _ in range(5):
+            q = rng.uniform(-np.pi, np.pi, 6)
+            T = robot.fk(q)
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                r = robot.ik(T, limits=False)
+            ref = _eaik_exact(H, P, robot, T)
+            assert len(ref) >= 1 and r.success
+            assert (fk_error(robot, r.solutions, T) < EXACT).all()
+            assert wrapped(q[None], r.solutions).min() < 1e-8  # the generating configuration
+            D = wrapped(ref, r.solutions)
+            assert (D.min(1) < 1e-7).all(), "an EAIK solution is missing"
+            assert (D.min(0) < 1e-7).all(), "a solution EAIK does not have"
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_batch_equals_single(kind, tmp_path):
+    rng = np.random.default_rng(7)
+    H, P = random_hp(kind, rng)
+    robot = hp_robot(H, P, tmp_path, kind)
+    T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (20, 6)))
+    b = robot.ik_batch(T, limits=False)
+    for n in range(len(T)):
+        single = robot.ik(T[n], limits=False).solutions
+        got = b.solutions[n][b.valid[n]]
+        assert len(got) == len(single)
+        assert (wrapped(got, single).min(1) < 1e-9).all()
+
+
+def test_detector_keeps_other_families_and_refuses_general_arms(kr16, tmp_path):
+    assert detect(kr16).kind == "opw"  # an OPW arm is a spherical-wrist arm too: OPW comes first
+    rng = np.random.default_rng(5)
+    for k in range(3):
+        H, P = random_hp("general", rng)
+        robot = hp_robot(H, P, tmp_path, f"general{k}")
+        with pytest.raises(KinematicsError, match="not a spherical-wrist arm: axes 4, 5, 6 do not meet"):
+            detect(robot)
+    H, P = random_hp("spherical", rng)
+    H[1] = H[0]  # axes 1, 2 parallel, 2, 3 not: no mode
+    with pytest.raises(KinematicsError, match="axes 1 and 2 are parallel"):
+        detect(hp_robot(H, P, tmp_path, "parallel12"))
+
+
+def test_wrist_singularity_keeps_the_seed_and_is_flagged(tmp_path):
+    rng = np.random.default_rng(9)
+    H, P = random_hp("spherical_2_parallel", rng)
+    t = 0.7
+    c, s = np.cos(-t), np.sin(-t)
+    h4, h5 = H[3], H[4]
+    H[5] = h4 * c + np.cross(h5, h4) * s + h5 * (h5 @ h4) * (1 - c)  # axis 6 along axis 4 at q5 = t
+    robot = hp_robot(H, P, tmp_path, "wrist_singular")
+    q = np.array([0.3, -0.4, 0.9, 1.1, t, -0.6])
+    T = robot.fk(q)
+    r = robot.ik(T, limits=False, q_seed=q)
+    assert wrapped(q[None], r.solutions).min() < 1e-9
+    assert (fk_error(robot, r.solutions, T) < EXACT).all()
+    assert r.singular[wrapped(q[None], r.solutions)[0] < 1e-9].all()
+
+
+def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
+    rng = np.random.default_rng(3)
+    for kind in KINDS:
+        H, P = random_hp(kind, rng)
+        robot = hp_robot(H, P, tmp_path, kind)
+        T = np.eye(4)
+        T[:3, 3] = (30.0, 0.0, 0.0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            r = robot.ik(T)
+            b = robot.ik_batch(T[None])
+        assert not r.success and "out of reach" in r.message
+        assert not b.valid.any()
