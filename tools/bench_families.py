@@ -1,0 +1,123 @@
+"""Subproblem families: this package's closed forms side by side with EAIK and ik-geo, one run.
+
+Per family, seeded random arms in IK-Geo's form (``tests/hp_arms.py``: axes ``H``, offsets ``P``,
+limits +-pi) and poses from random configurations. Contenders on the same poses:
+
+* ``robot.ik(T, limits=False)`` single call (the family closed form, every branch, residuals by
+  the robot's chain) and ``robot.ik_batch(T, limits=False)`` over all poses;
+* ``eaik`` ``HPRobot(H, P).IK(T)`` single and ``IK_batched(T, num_worker_threads=2)``;
+* ``ik_geo`` (the Rust IK-Geo) ``Robot.<family>(H, P).get_ik(R, t)`` single (the rotation passed
+  transposed: the binding reads it in column order).
+
+Times: median over poses of the per-call wall time (interleaved: each pose by every contender
+in turn), batched as the whole batch's time over its size (median of ``--repeats`` runs).
+Solutions: per pose, how many reproduce the pose to 1e-9 by Pinocchio (mean over poses).
+
+    python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import tempfile
+import time
+from importlib.metadata import version
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+
+from hp_arms import hp_robot, random_hp  # noqa: E402
+
+#: family (tests/hp_arms.py kind) -> ik_geo's constructor.
+FAMILIES = {"spherical": "spherical", "spherical_2_parallel": "spherical_two_parallel",
+            "spherical_2_intersecting": "spherical_two_intersecting"}
+EXACT = 1e-9
+
+
+def _exact(robot, Q: np.ndarray, T: np.ndarray) -> int:
+    Q = np.asarray(Q, float).reshape(-1, 6)
+    return int((np.abs(robot.fk_batch(Q) - T).max((1, 2)) < EXACT).sum()) if len(Q) else 0
+
+
+def bench_family(kind: str, arms: int, poses: int, repeats: int, seed: int, tmp: Path) -> dict:
+    import ik_geo
+    from eaik.IK_HP import HPRobot
+
+    rng = np.random.default_rng(seed)
+    t = {k: [] for k in ("ours", "eaik", "ik_geo")}
+    tb = {k: [] for k in ("ours", "eaik")}
+    n = {k: [] for k in ("ours", "eaik", "ik_geo")}
+    for a in range(arms):
+        H, P = random_hp(kind, rng)
+        robot = hp_robot(H, P, tmp, f"{kind}{a}")
+        e = HPRobot(H, P)
+        g = getattr(ik_geo.Robot, FAMILIES[kind])(H.tolist(), P.tolist())
+        T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (poses, 6)))
+        robot.ik(T[0], limits=False)
+        robot.ik_batch(T[:2], limits=False)
+        for k in range(poses):
+            t0 = time.perf_counter()
+            r = robot.ik(T[k], limits=False)
+            t1 = time.perf_counter()
+            s = e.IK(T[k])
+            t2 = time.perf_counter()
+            sg = g.get_ik(T[k][:3, :3].T.tolist(), T[k][:3, 3].tolist())
+            t3 = time.perf_counter()
+            t["ours"].append(t1 - t0)
+            t["eaik"].append(t2 - t1)
+            t["ik_geo"].append(t3 - t2)
+            if k < 50:
+                n["ours"].append(_exact(robot, r.solutions, T[k]))
+                n["eaik"].append(_exact(robot, np.array(s.Q), T[k]))
+                n["ik_geo"].append(_exact(robot, np.array([q for q, _ in sg]), T[k]))
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            robot.ik_batch(T, limits=False)
+            t1 = time.perf_counter()
+            e.IK_batched(T, num_worker_threads=2)
+            t2 = time.perf_counter()
+            tb["ours"].append((t1 - t0) / poses)
+            tb["eaik"].append((t2 - t1) / poses)
+    return {"single": {k: float(np.median(v)) for k, v in t.items()},
+            "batch": {k: float(np.median(v)) for k, v in tb.items()},
+            "solutions": {k: float(np.mean(v)) for k, v in n.items()}}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--arms", type=int, default=3)
+    ap.add_argument("--poses", type=int, default=200)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_families.md")
+    args = ap.parse_args()
+    us = 1e6
+    lines = ["# Subproblem families: single and batched IK, kr16kin vs EAIK and ik-geo", "",
+             f"`python tools/bench_families.py --arms {args.arms} --poses {args.poses} --repeats {args.repeats}` "
+             f"on {platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared with other work: "
+             f"ratios are the robust part). kr16kin {version('kr16kin')}, eaik {version('eaik')}, "
+             f"ik_geo {version('ik_geo')}, numpy {version('numpy')}. Median per pose [us]; solutions: mean "
+             f"per pose of those exact to {EXACT:g} by Pinocchio FK (first 50 poses of each arm).", "",
+             "| family | ours single | EAIK single | ik-geo single | ours / EAIK | ours batched | EAIK batched "
+             "| ours / EAIK batched | solutions ours / EAIK / ik-geo |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, kind in enumerate(FAMILIES):
+            r = bench_family(kind, args.arms, args.poses, args.repeats, args.seed + i, Path(tmp))
+            s, b, n = r["single"], r["batch"], r["solutions"]
+            lines.append(f"| {kind} | {s['ours'] * us:.1f} | {s['eaik'] * us:.1f} | {s['ik_geo'] * us:.1f} | "
+                         f"{s['ours'] / s['eaik']:.2f} | {b['ours'] * us:.2f} | {b['eaik'] * us:.2f} | "
+                         f"{b['ours'] / b['eaik']:.2f} | {n['ours']:.2f} / {n['eaik']:.2f} / {n['ik_geo']:.2f} |")
+            print(lines[-1], flush=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
