@@ -47,9 +47,18 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random arm of family ``kind``: ``"spherical"`` (axes 4-6 meet, the rest general),
     ``"spherical_2_parallel"`` (and axes 2, 3 parallel), ``"spherical_2_intersecting"`` (and
-    axes 1, 2 meet), ``"general"`` (nothing special)."""
+    axes 1, 2 meet), ``"general"`` (nothing special); ``"reversed"``, ``"reversed_2_parallel"``,
+    ``"reversed_2_intersecting"``: the same with the chain reversed (axes 1-3 meet; axes 4, 5
+    parallel; axes 5, 6 meet)."""
     H = _unit(rng.normal(size=(6, 3)))
     P = rng.uniform(-0.5, 0.5, (7, 3))
+    if kind.startswith("reversed"):
+        P[1] = P[2] = 0.0
+        if kind == "reversed_2_parallel":
+            H[4] = H[3]
+        if kind == "reversed_2_intersecting":
+            P[5] = 0.0
+        return H, P
     if kind != "general":
         P[4] = P[5] = 0.0
     if kind == "spherical_2_parallel":

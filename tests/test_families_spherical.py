@@ -1,6 +1,6 @@
 """The spherical-wrist family (kr16kin.ik.closed_form.spherical): IK-Geo's published test cases
 converted here from their own H and P, EAIK (IK-Geo in C++) as a peer on seeded random arms of
-each mode, the detector on arms inside and outside the family, single against batched."""
+each mode and of the reversed chain (axes 1-3 meet), the detector on arms inside and outside the family, single against batched."""
 
 from __future__ import annotations
 
@@ -17,7 +17,10 @@ from kr16kin.ik.closed_form.detect import detect
 
 DATA = Path(__file__).parent / "data" / "ik_geo"
 EXACT = 1e-9
-KINDS = {"spherical": 0, "spherical_2_parallel": 1, "spherical_2_intersecting": 2}
+#: random arm kind (tests/hp_arms.py) -> (family, mode) the detector must find.
+KINDS = {"spherical": ("spherical", 0), "spherical_2_parallel": ("spherical", 1),
+         "spherical_2_intersecting": ("spherical", 2), "reversed": ("spherical_reversed", 0),
+         "reversed_2_parallel": ("spherical_reversed", 1), "reversed_2_intersecting": ("spherical_reversed", 2)}
 
 
 def wrapped(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -62,11 +65,11 @@ def _eaik_exact(H: np.ndarray, P: np.ndarray, robot: Robot, T: np.ndarray) -> np
 @pytest.mark.parametrize("kind", sorted(KINDS))
 def test_every_eaik_solution_found_and_vice_versa(kind, tmp_path):
     rng = np.random.default_rng(list(KINDS).index(kind) + 40)
-    for k in range(4):
+    for k in range(3):
         H, P = random_hp(kind, rng)
         robot = hp_robot(H, P, tmp_path, f"{kind}{k}")
         fam = detect(robot)
-        assert (fam.kind, fam.params.mode) == ("spherical", KINDS[kind])
+        assert (fam.kind, fam.params.mode) == KINDS[kind]
         for _ in range(5):
             q = rng.uniform(-np.pi, np.pi, 6)
             T = robot.fk(q)

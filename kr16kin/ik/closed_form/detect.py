@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 __all__ = ["FAMILIES", "detect", "zero_geometry", "fk_difference"]
 
 #: The families tried, in order (the most special first: an OPW arm is a spherical-wrist arm too).
-FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY, spherical.FAMILY)
+FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY, spherical.FAMILY, spherical.FAMILY_REVERSED)
 
 
 def zero_geometry(robot: Robot) -> ZeroGeometry:

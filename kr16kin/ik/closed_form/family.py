@@ -102,7 +102,7 @@ class Family:
 
     @property
     def kind(self) -> str:
-        """``"opw"`` or ``"ur"``."""
+        """``"opw"``, ``"ur"``, ``"spherical"`` or ``"spherical_reversed"``."""
         return self.type.kind
 
     def to_family(self, T_tip: NDArray[np.float64]) -> NDArray[np.float64]:

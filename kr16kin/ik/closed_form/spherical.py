@@ -14,6 +14,8 @@ Wen, "IK-Geo: unified robot inverse kinematics using subproblem decomposition", 
 
 then the wrist: ``q5`` by subproblem 4 (``h4 . R36 h6 = h4 . R5 h6``), ``q4`` and ``q6`` by
 subproblem 1. OPW arms are spherical-wrist arms too, but :mod:`.detect` tries OPW first.
+Arms whose axes 1, 2, 3 meet instead (the reversed form) are solved on the reversed chain
+(:func:`reversed_geometry`: the pose inverted, the joint vector reversed; :data:`FAMILY_REVERSED`).
 
 Model (:func:`derive`, product of exponentials in the robot's base frame at q = 0): axis
 directions ``h_i`` and points ``o_i`` (the joint origins; ``o4 = o5 = o6 = W0`` after the snap,
@@ -44,7 +46,8 @@ from ...errors import KinematicsError
 from ...poses import axis_angle_matrices
 from .family import FamilyType, ZeroGeometry, closest_points
 
-__all__ = ["SphericalParameters", "derive", "forward", "inverse", "FAMILY", "MODES"]
+__all__ = ["SphericalParameters", "derive", "derive_reversed", "reversed_geometry", "forward", "inverse", "FAMILY",
+           "FAMILY_REVERSED", "MODES"]
 
 #: What each mode's first three axes are.
 MODES = ("general (subproblem 5)", "axes 2, 3 parallel", "axes 1, 2 intersecting")
@@ -60,6 +63,8 @@ class SphericalParameters:
         points: ``(6, 3)`` a point of each axis (``W0`` for axes 4-6).
         tip_zero: ``(4, 4)`` tip-link pose ``M`` at q = 0.
         wrist_point: ``(3,)`` ``W0``.
+        reversed: the model is the robot's reversed chain (axes 1-3 meet: :func:`derive_reversed`);
+            ``axes``, ``points``, ``tip_zero`` are then the reversed arm's.
     """
 
     mode: int
@@ -67,10 +72,11 @@ class SphericalParameters:
     points: NDArray[np.float64]
     tip_zero: NDArray[np.float64]
     wrist_point: NDArray[np.float64]
+    reversed: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """Mode, axes and points, for printing (``kr16kin info``)."""
-        return {"mode": MODES[self.mode], "axes": self.axes.tolist(), "points": self.points.tolist(),
+        return {"mode": MODES[self.mode], "reversed": self.reversed, "axes": self.axes.tolist(), "points": self.points.tolist(),
                 "wrist_point": self.wrist_point.tolist()}
 
 
@@ -128,11 +134,43 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, N
     return SphericalParameters(mode, h, p, np.array(g.tip, dtype=float), W0), np.eye(4), np.eye(4)
 
 
+def reversed_geometry(g: ZeroGeometry) -> ZeroGeometry:
+    """The reversed chain of ``g``: with ``N = M^-1``, ``T^-1 = [N E6(q6)^-1 N^-1] ... [N E1(q1)^-1 N^-1] N``,
+    so joint ``j`` of the reversed arm is joint ``7 - j`` with its line moved by ``N`` and its axis
+    negated (same joint value), and the reversed arm's tip at q = 0 is ``N``: its FK at the
+    reversed joint vector is the inverse of the robot's."""
+    N = np.linalg.inv(g.tip)
+    axes = -(N[:3, :3] @ g.axes[::-1].T).T
+    points = (N[:3, :3] @ g.points[::-1].T).T + N[:3, 3]
+    return ZeroGeometry(points, axes, N)
+
+
+def derive_reversed(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, NDArray]:
+    """The spherical-wrist model of the reversed chain (axes 1, 2, 3 of the robot meet): see
+    :func:`reversed_geometry`; identity family frames.
+
+    Raises:
+        KinematicsError: the reversed chain is not of the family beyond ``tol``.
+    """
+    try:
+        params = derive(reversed_geometry(g), tol)[0]
+    except KinematicsError as exc:
+        raise KinematicsError(str(exc).replace("not a spherical-wrist arm: axes 4, 5, 6",
+                                               "axes 1, 2, 3 do not form a spherical base: axes 3, 2, 1")
+                              .replace("not a spherical-wrist arm", "reversed chain")) from None
+    return (SphericalParameters(params.mode, params.axes, params.points, params.tip_zero, params.wrist_point, True),
+            np.eye(4), np.eye(4))
+
+
 def forward(params: SphericalParameters, q: ArrayLike) -> NDArray[np.float64]:
     """Tip pose(s) of the (snapped) model by the product of exponentials: ``(6,)`` -> ``(4, 4)``,
     ``(N, 6)`` -> ``(N, 4, 4)``. Independent of Pinocchio."""
     a = np.asarray(q, dtype=float)
     Q = np.atleast_2d(a)
+    if params.reversed:
+        out = np.linalg.inv(forward(SphericalParameters(params.mode, params.axes, params.points, params.tip_zero,
+                                                        params.wrist_point), Q[:, ::-1]))
+        return out[0] if a.ndim == 1 else out
     R = np.broadcast_to(np.eye(3), (len(Q), 3, 3))
     t = np.zeros((len(Q), 3))
     for i in range(6):
@@ -154,7 +192,8 @@ def kernel_fields(params: SphericalParameters) -> dict[str, Any]:
     h, o, M, W0 = params.axes, params.points, params.tip_zero, params.wrist_point
     p12, p23, p34 = o[1] - o[0], o[2] - o[1], W0 - o[2]
     return {"mode": float(params.mode), "H": h, "p01": o[0], "p12": p12, "p23": p23, "p34": p34,
-            "p6T": M[:3, 3] - W0, "RM": M[:3, :3], "d2": float(h[1] @ (p12 + p23 + p34))}
+            "p6T": M[:3, 3] - W0, "RM": M[:3, :3], "d2": float(h[1] @ (p12 + p23 + p34)),
+            "reversed": float(params.reversed)}
 
 
 def inverse(params: SphericalParameters, T: ArrayLike, *, q1_free: ArrayLike | float = 0.0,
@@ -188,6 +227,10 @@ def inverse(params: SphericalParameters, T: ArrayLike, *, q1_free: ArrayLike | f
 
 def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
     """Why the tip pose ``T`` has no solution: the wrist centre's position decides."""
+    if params.reversed:
+        return reach_message(SphericalParameters(params.mode, params.axes, params.points, params.tip_zero,
+                                                 params.wrist_point), np.linalg.inv(T)).replace(
+            "wrist centre", "base centre (where axes 1-3 meet, seen from the tip)")
     R06 = T[:3, :3] @ params.tip_zero[:3, :3].T
     w = T[:3, 3] - R06 @ (params.tip_zero[:3, 3] - params.wrist_point)
     h1, o1 = params.axes[0], params.points[0]
@@ -208,3 +251,7 @@ def _kernels() -> tuple[Any, Any, Any]:
 #: The spherical-wrist family (the interface of :mod:`.family`).
 FAMILY = FamilyType("spherical", "spherical wrist (axes 4-6 meet), subproblem decomposition", 3, derive, forward,
                     inverse, reach_message, kernel_fields, _kernels)
+
+#: Axes 1-3 meet: the same closed form on the reversed chain (A3 is the joint a singularity leaves free).
+FAMILY_REVERSED = FamilyType("spherical_reversed", "spherical base (axes 1-3 meet), subproblems on the reversed chain",
+                             2, derive_reversed, forward, inverse, reach_message, kernel_fields, _kernels)

@@ -24,7 +24,7 @@ from .subproblems import cross, dot, rot, sp1, sp2, sp3, sp4, sp5, sub
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch"]
 
-LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=())
+LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=(), reversed=())
 _L = LAYOUT.at
 
 
@@ -59,8 +59,29 @@ def _matT(R, x):
 
 
 @njit(cache=True, error_model="numpy")
-def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
-    """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6)."""
+def raw(c, T, q1_free, q4_free, Q, valid, sing):
+    """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6); on a
+    reversed model the pose is inverted first and each branch's joints reversed after."""
+    if c[_L.reversed] == 0.0:
+        _raw(c, T, q1_free, q4_free, Q, valid, sing)
+        return
+    Ti = np.empty((4, 4))
+    for r in range(3):
+        for k in range(3):
+            Ti[r, k] = T[k, r]
+    for r in range(3):
+        Ti[r, 3] = -(T[0, r] * T[0, 3] + T[1, r] * T[1, 3] + T[2, r] * T[2, 3])
+    Ti[3, 0] = Ti[3, 1] = Ti[3, 2] = 0.0
+    Ti[3, 3] = 1.0
+    _raw(c, Ti, q1_free, q4_free, Q, valid, sing)
+    for i in range(8):
+        for j in range(3):
+            Q[i, j], Q[i, 5 - j] = Q[i, 5 - j], Q[i, j]
+
+
+@njit(cache=True, error_model="numpy")
+def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
+    """:func:`raw` of a (forward) spherical-wrist model."""
     Hm = c[_L.H].reshape(6, 3)
     h1, h2, h3 = (Hm[0, 0], Hm[0, 1], Hm[0, 2]), (Hm[1, 0], Hm[1, 1], Hm[1, 2]), (Hm[2, 0], Hm[2, 1], Hm[2, 2])
     h4, h5, h6 = (Hm[3, 0], Hm[3, 1], Hm[3, 2]), (Hm[4, 0], Hm[4, 1], Hm[4, 2]), (Hm[5, 0], Hm[5, 1], Hm[5, 2])
