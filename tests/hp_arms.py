@@ -49,9 +49,15 @@ def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
     ``"spherical_2_parallel"`` (and axes 2, 3 parallel), ``"spherical_2_intersecting"`` (and
     axes 1, 2 meet), ``"general"`` (nothing special); ``"reversed"``, ``"reversed_2_parallel"``,
     ``"reversed_2_intersecting"``: the same with the chain reversed (axes 1-3 meet; axes 4, 5
-    parallel; axes 5, 6 meet)."""
+    parallel; axes 5, 6 meet); ``"parallel3"`` (axes 2-4 parallel), ``"parallel3_reversed"`` (axes 3-5)."""
     H = _unit(rng.normal(size=(6, 3)))
     P = rng.uniform(-0.5, 0.5, (7, 3))
+    if kind == "parallel3":
+        H[2] = H[3] = H[1]
+        return H, P
+    if kind == "parallel3_reversed":
+        H[3] = H[4] = H[2]
+        return H, P
     if kind.startswith("reversed"):
         P[1] = P[2] = 0.0
         if kind == "reversed_2_parallel":

@@ -99,3 +99,21 @@ def test_quartic_real_roots_equal_numpys(coeffs):
     ref = np.sort(ref[np.abs(ref.imag) < 1e-9].real)
     got = np.unique(np.round(out[:n], 9))
     np.testing.assert_allclose(got, np.unique(np.round(ref, 9)), atol=1e-8)
+
+
+def test_sp6():
+    rng = np.random.default_rng(14)
+    out = np.empty((4, 2))
+    for _ in range(N):
+        h = np.array([unit(rng) for _ in range(4)])
+        k = np.array([unit(rng), unit(rng)])
+        p = rng.normal(size=(4, 3))
+        t1, t2 = rng.uniform(-np.pi, np.pi, 2)
+        d1 = h[0] @ R(k[0], t1) @ p[0] + h[1] @ R(k[1], t2) @ p[1]
+        d2 = h[2] @ R(k[0], t1) @ p[2] + h[3] @ R(k[1], t2) @ p[3]
+        n = sp.sp6(h, k, p, d1, d2, out)
+        assert any(angle_in(t1, [out[i, 0]], 1e-6) and angle_in(t2, [out[i, 1]], 1e-6) for i in range(n))
+        for i in range(n):
+            s1, s2 = out[i]
+            assert abs(h[0] @ R(k[0], s1) @ p[0] + h[1] @ R(k[1], s2) @ p[1] - d1) < 1e-6
+            assert abs(h[2] @ R(k[0], s1) @ p[2] + h[3] @ R(k[1], s2) @ p[3] - d2) < 1e-6

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 from ...errors import KinematicsError
 from ...tolerances import TOL, Tolerances
-from . import opw, spherical, ur
+from . import opw, parallel3, spherical, ur
 from .family import Family, FamilyType, Snap, ZeroGeometry
 
 if TYPE_CHECKING:
@@ -39,7 +39,8 @@ if TYPE_CHECKING:
 __all__ = ["FAMILIES", "detect", "zero_geometry", "fk_difference"]
 
 #: The families tried, in order (the most special first: an OPW arm is a spherical-wrist arm too).
-FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY, spherical.FAMILY, spherical.FAMILY_REVERSED)
+FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY, spherical.FAMILY, spherical.FAMILY_REVERSED,
+                                    parallel3.FAMILY, parallel3.FAMILY_REVERSED)
 
 
 def zero_geometry(robot: Robot) -> ZeroGeometry:

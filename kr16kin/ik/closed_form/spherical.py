@@ -46,7 +46,7 @@ from ...errors import KinematicsError
 from ...poses import axis_angle_matrices
 from .family import FamilyType, ZeroGeometry, closest_points
 
-__all__ = ["SphericalParameters", "derive", "derive_reversed", "reversed_geometry", "forward", "inverse", "FAMILY",
+__all__ = ["SphericalParameters", "derive", "derive_reversed", "reversed_geometry", "forward", "poe_forward", "inverse", "FAMILY",
            "FAMILY_REVERSED", "MODES"]
 
 #: What each mode's first three axes are.
@@ -164,25 +164,31 @@ def derive_reversed(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, N
 
 def forward(params: SphericalParameters, q: ArrayLike) -> NDArray[np.float64]:
     """Tip pose(s) of the (snapped) model by the product of exponentials: ``(6,)`` -> ``(4, 4)``,
-    ``(N, 6)`` -> ``(N, 4, 4)``. Independent of Pinocchio."""
+    ``(N, 6)`` -> ``(N, 4, 4)``; a reversed model's pose is inverted back. Independent of Pinocchio."""
+    return poe_forward(params.axes, params.points, params.tip_zero, q, params.reversed)
+
+
+def poe_forward(axes: NDArray, points: NDArray, tip_zero: NDArray, q: ArrayLike, reversed_chain: bool = False,
+                ) -> NDArray[np.float64]:
+    """Product of exponentials of lines ``(axes, points)`` (base frame at q = 0) ending at
+    ``tip_zero``; with ``reversed_chain`` the inverse pose at the reversed joint vector."""
     a = np.asarray(q, dtype=float)
     Q = np.atleast_2d(a)
-    if params.reversed:
-        out = np.linalg.inv(forward(SphericalParameters(params.mode, params.axes, params.points, params.tip_zero,
-                                                        params.wrist_point), Q[:, ::-1]))
-        return out[0] if a.ndim == 1 else out
+    if reversed_chain:
+        Q = Q[:, ::-1]
     R = np.broadcast_to(np.eye(3), (len(Q), 3, 3))
     t = np.zeros((len(Q), 3))
     for i in range(6):
-        Ri = axis_angle_matrices(params.axes[i], Q[:, i])
-        o = params.points[i]
+        Ri = axis_angle_matrices(axes[i], Q[:, i])
+        o = points[i]
         t = t + R @ o - np.einsum("nij,nj->ni", R, Ri @ o)
         R = R @ Ri
-    M = params.tip_zero
     out = np.zeros((len(Q), 4, 4))
-    out[:, :3, :3] = R @ M[:3, :3]
-    out[:, :3, 3] = R @ M[:3, 3] + t
+    out[:, :3, :3] = R @ tip_zero[:3, :3]
+    out[:, :3, 3] = R @ tip_zero[:3, 3] + t
     out[:, 3, 3] = 1.0
+    if reversed_chain:
+        out = np.linalg.inv(out)
     return out[0] if a.ndim == 1 else out
 
 

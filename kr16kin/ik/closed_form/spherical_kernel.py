@@ -22,19 +22,19 @@ from ...tolerances import TOL
 from . import kernels as K
 from .subproblems import cross, dot, rot, sp1, sp2, sp3, sp4, sp5, sub
 
-__all__ = ["LAYOUT", "constants", "raw", "single", "batch"]
+__all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "reverse_joints"]
 
 LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=(), reversed=())
 _L = LAYOUT.at
 
 
-def constants(fields: dict) -> np.ndarray:
+def constants(fields: dict, layout=LAYOUT) -> np.ndarray:
     """A constants vector for :func:`raw` alone from the family's ``fields``
     (:func:`.spherical.kernel_fields`) and the tolerances; the robot-chain fields of
     :data:`.kernels.COMMON` left zero: the numpy-side inverse's."""
-    c = np.zeros(LAYOUT.size)
+    c = np.zeros(layout.size)
     values = {**fields, **TOL.fields()}
-    for name, where in LAYOUT.at._asdict().items():
+    for name, where in layout.at._asdict().items():
         if name in values:
             c[where] = np.asarray(values[name], dtype=float).ravel() if not isinstance(where, int) else values[name]
     return c
@@ -66,15 +66,27 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
         _raw(c, T, q1_free, q4_free, Q, valid, sing)
         return
     Ti = np.empty((4, 4))
+    invert_rigid(T, Ti)
+    _raw(c, Ti, q1_free, q4_free, Q, valid, sing)
+    reverse_joints(Q)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def invert_rigid(T, out):
+    """``out`` := ``T^-1`` for a rigid transform ``T`` (4x4)."""
     for r in range(3):
         for k in range(3):
-            Ti[r, k] = T[k, r]
+            out[r, k] = T[k, r]
     for r in range(3):
-        Ti[r, 3] = -(T[0, r] * T[0, 3] + T[1, r] * T[1, 3] + T[2, r] * T[2, 3])
-    Ti[3, 0] = Ti[3, 1] = Ti[3, 2] = 0.0
-    Ti[3, 3] = 1.0
-    _raw(c, Ti, q1_free, q4_free, Q, valid, sing)
-    for i in range(8):
+        out[r, 3] = -(T[0, r] * T[0, 3] + T[1, r] * T[1, 3] + T[2, r] * T[2, 3])
+    out[3, 0] = out[3, 1] = out[3, 2] = 0.0
+    out[3, 3] = 1.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def reverse_joints(Q):
+    """Each row of ``Q`` (8, 6) in reverse joint order, in place (a reversed chain's solution)."""
+    for i in range(Q.shape[0]):
         for j in range(3):
             Q[i, j], Q[i, 5 - j] = Q[i, 5 - j], Q[i, j]
 

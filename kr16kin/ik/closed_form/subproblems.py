@@ -1,4 +1,4 @@
-"""Paden-Kahan subproblems 1-5, compiled scalar code over 3-tuples (Elias and Wen, IK-Geo, 2022).
+"""Paden-Kahan subproblems 1-6, compiled scalar code over 3-tuples (Elias and Wen, IK-Geo, 2022).
 
 The closed forms of :mod:`.spherical` are chains of these; every vector is a tuple
 ``(x, y, z)``, every axis ``k`` a unit vector, ``R(k, t)`` the rotation by ``t`` about ``k``:
@@ -12,7 +12,9 @@ The closed forms of :mod:`.spherical` are chains of these; every vector is a tup
   then ``t2`` by :func:`sp1`;
 * :func:`sp5` ``p0 + R(k1, t1) p1 = R(k2, t2) (p2 + R(k3, t3) p3)``: the two cones' heights along
   ``k2`` must agree, a quartic in that height ``H`` (IK-Geo's derivation); each real root gives
-  ``t1``, ``t3`` by the circle points of that height and ``t2`` by :func:`sp1`; up to 4.
+  ``t1``, ``t3`` by the circle points of that height and ``t2`` by :func:`sp1`; up to 4;
+* :func:`sp6` two equations ``h . R(k1, t1) p + h' . R(k2, t2) p' = d`` in the same two angles:
+  linear in their sines and cosines, two conics over the null space, a quartic; up to 4.
 
 Reachability: a ratio ``|b / |a||`` up to ``1 + reach`` counts as a double root (``reach`` is
 ``TOL.reach``, passed in); beyond, no solution. Degenerate data (``|a| = 0``: the subproblem
@@ -28,7 +30,7 @@ import numpy as np
 
 from ...jit import njit
 
-__all__ = ["dot", "cross", "sub", "add", "scale", "rot", "sp1", "sp2", "sp3", "sp4", "sp5", "quartic_roots"]
+__all__ = ["dot", "cross", "sub", "add", "scale", "rot", "sp1", "sp2", "sp3", "sp4", "sp5", "sp6", "quartic_roots"]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -290,5 +292,110 @@ def sp5(p0, p1, p2, p3, k1, k2, k3, out):
         out[n, 0] = math.atan2(c1[0], c1[1])
         out[n, 1] = sp1(v3, v1, k2)
         out[n, 2] = math.atan2(c3[0], c3[1])
+        n += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def _quad_in_y(A, B, C, D, E, F, x):
+    """Coefficients ``(a, b, c)`` of the conic ``A x^2 + B x y + C y^2 + D x + E y + F`` as a
+    quadratic ``a y^2 + b y + c`` at a given ``x``."""
+    return C, B * x + E, (A * x + D) * x + F
+
+
+@njit(cache=True, error_model="numpy")
+def _conic(a0, a1, b00, b01, b10, b11):
+    """``|a + B xi|^2 - 1`` as ``A x^2 + B x y + C y^2 + D x + E y + F`` (``xi = (x, y)``)."""
+    return (b00 * b00 + b10 * b10, 2.0 * (b00 * b01 + b10 * b11), b01 * b01 + b11 * b11,
+            2.0 * (a0 * b00 + a1 * b10), 2.0 * (a0 * b01 + a1 * b11), a0 * a0 + a1 * a1 - 1.0)
+
+
+@njit(cache=True, error_model="numpy")
+def _pmul(p, q, out):
+    """``out`` := coefficients (lowest first) of the product of polynomials ``p`` and ``q``."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    for i in range(p.shape[0]):
+        for j in range(q.shape[0]):
+            if i + j < out.shape[0]:
+                out[i + j] += p[i] * q[j]
+
+
+@njit(cache=True, error_model="numpy")
+def sp6(h, k, p, d1, d2, out):
+    """``(t1, t2)`` with ``h0 . R(k0, t1) p0 + h1 . R(k1, t2) p1 = d1`` and
+    ``h2 . R(k0, t1) p2 + h3 . R(k1, t2) p3 = d2`` (``h``, ``p`` (4, 3), ``k`` (2, 3) arrays) into
+    ``out`` (4, 2); returns their number. Linear in ``x = (sin t1, cos t1, sin t2, cos t2)``:
+    ``x = x_min + N xi`` over the 2-D null space, and the two unit circles are two conics in
+    ``xi`` whose resultant is a quartic (IK-Geo's two-ellipse intersection)."""
+    A = np.zeros((2, 4))
+    b = np.empty(2)
+    for r in range(2):
+        b[r] = d1 if r == 0 else d2
+        for s in range(2):
+            i = 2 * r + s
+            kk = (k[s, 0], k[s, 1], k[s, 2])
+            pp = (p[i, 0], p[i, 1], p[i, 2])
+            hh = (h[i, 0], h[i, 1], h[i, 2])
+            kp = cross(kk, pp)
+            A[r, 2 * s] = dot(hh, kp)
+            A[r, 2 * s + 1] = -dot(hh, cross(kk, kp))
+            b[r] -= dot(hh, kk) * dot(kk, pp)
+    G = A @ A.T
+    det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+    if not abs(det) > 1e-20:
+        return 0
+    Gi = np.array([[G[1, 1], -G[0, 1]], [-G[1, 0], G[0, 0]]]) / det
+    xm = A.T @ (Gi @ b)
+    Pr = np.eye(4) - A.T @ Gi @ A  # projector onto the null space
+    Nn = np.zeros((4, 2))
+    norms = np.array([Pr[j] @ Pr[j] for j in range(4)])  # Pr is symmetric: rows are columns
+    j0 = int(np.argmax(norms))
+    v = Pr[j0] / math.sqrt(norms[j0])
+    Nn[:, 0] = v
+    best, w = -1.0, np.zeros(4)
+    for j in range(4):
+        u = Pr[j] - (Pr[j] @ v) * v
+        nu = u @ u
+        if nu > best:
+            best, w = nu, u
+    Nn[:, 1] = w / math.sqrt(best)
+    A1, B1, C1, D1, E1, F1 = _conic(xm[0], xm[1], Nn[0, 0], Nn[0, 1], Nn[1, 0], Nn[1, 1])
+    A2, B2, C2, D2, E2, F2 = _conic(xm[2], xm[3], Nn[2, 0], Nn[2, 1], Nn[3, 0], Nn[3, 1])
+    # quadratics in y with coefficients polynomial in x: a (const), b (linear), c (quadratic)
+    a1, a2 = C1, C2
+    b1, b2 = np.array([E1, B1]), np.array([E2, B2])
+    c1, c2 = np.array([F1, D1, A1]), np.array([F2, D2, A2])
+    ac = a1 * c2 - a2 * c1  # (a1 c2 - a2 c1), quadratic
+    ab = a1 * b2 - a2 * b1  # linear
+    bc4 = np.zeros(4)  # b1 c2 - b2 c1, cubic
+    t4 = np.zeros(4)
+    _pmul(b1, c2, bc4)
+    _pmul(b2, c1, t4)
+    bc4 -= t4
+    R = np.zeros(5)
+    t5 = np.zeros(5)
+    _pmul(ac, ac, R)
+    _pmul(ab, bc4, t5)
+    R -= t5  # resultant: (a1 c2 - a2 c1)^2 - (a1 b2 - a2 b1)(b1 c2 - b2 c1)
+    roots = np.empty(4)
+    nr = quartic_roots(R[4], R[3], R[2], R[1], R[0], roots)
+    n = 0
+    for i in range(nr):
+        x = roots[i]
+        qa, qb, qc = _quad_in_y(A1, B1, C1, D1, E1, F1, x)
+        ra, rb, rc = _quad_in_y(A2, B2, C2, D2, E2, F2, x)
+        den = ra * qb - qa * rb
+        if abs(den) > 1e-12 * (abs(ra * qb) + abs(qa * rb) + 1e-300):
+            y = (qa * rc - ra * qc) / den
+        else:  # a common double root: the first quadratic's root that best fits the second
+            disc = math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))
+            y1, y2 = (-qb + disc) / (2.0 * qa), (-qb - disc) / (2.0 * qa)
+            y = y1 if abs((ra * y1 + rb) * y1 + rc) < abs((ra * y2 + rb) * y2 + rc) else y2
+        xs = xm + Nn[:, 0] * x + Nn[:, 1] * y
+        if not (abs(xs[0] ** 2 + xs[1] ** 2 - 1.0) < 1e-6 and abs(xs[2] ** 2 + xs[3] ** 2 - 1.0) < 1e-6):
+            continue
+        out[n, 0] = math.atan2(xs[0], xs[1])
+        out[n, 1] = math.atan2(xs[2], xs[3])
         n += 1
     return n

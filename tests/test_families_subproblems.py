@@ -1,6 +1,6 @@
-"""The spherical-wrist family (kr16kin.ik.closed_form.spherical): IK-Geo's published test cases
+"""The subproblem families (kr16kin.ik.closed_form.spherical, .parallel3): IK-Geo's published test cases
 converted here from their own H and P, EAIK (IK-Geo in C++) as a peer on seeded random arms of
-each mode and of the reversed chain (axes 1-3 meet), the detector on arms inside and outside the family, single against batched."""
+each mode, of the reversed chains and of three parallel axes, the detector on arms inside and outside the family, single against batched."""
 
 from __future__ import annotations
 
@@ -20,7 +20,13 @@ EXACT = 1e-9
 #: random arm kind (tests/hp_arms.py) -> (family, mode) the detector must find.
 KINDS = {"spherical": ("spherical", 0), "spherical_2_parallel": ("spherical", 1),
          "spherical_2_intersecting": ("spherical", 2), "reversed": ("spherical_reversed", 0),
-         "reversed_2_parallel": ("spherical_reversed", 1), "reversed_2_intersecting": ("spherical_reversed", 2)}
+         "reversed_2_parallel": ("spherical_reversed", 1), "reversed_2_intersecting": ("spherical_reversed", 2),
+         "parallel3": ("parallel3", None), "parallel3_reversed": ("parallel3_reversed", None)}
+
+
+def family_of(robot: Robot) -> tuple[str, int | None]:
+    fam = detect(robot)
+    return fam.kind, getattr(fam.params, "mode", None)
 
 
 def wrapped(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -33,10 +39,11 @@ def fk_error(robot: Robot, Q: np.ndarray, T: np.ndarray) -> np.ndarray:
     return np.abs(robot.fk_batch(Q) - T).max((1, 2)) if len(Q) else np.zeros(0)
 
 
-def test_ik_geo_published_spherical_cases(tmp_path):
-    # IK-Geo test_cases/IK_spherical.csv: per row a random arm (H column-major 3x6, P 3x7), a pose
+@pytest.mark.parametrize("name, family", [("IK_spherical", ("spherical", 0)), ("IK_3_parallel", ("parallel3", None))])
+def test_ik_geo_published_cases(name, family, tmp_path):
+    # IK-Geo test_cases/<name>.csv: per row a random arm (H column-major 3x6, P 3x7), a pose
     # (R column-major, T) and the configuration it was made from.
-    rows = np.genfromtxt(DATA / "IK_spherical.csv", delimiter=",", skip_header=1)
+    rows = np.genfromtxt(DATA / f"{name}.csv", delimiter=",", skip_header=1)
     assert rows.shape == (10, 57)
     for i, a in enumerate(rows):
         H, P = a[0:18].reshape(6, 3), a[18:39].reshape(7, 3)
@@ -45,8 +52,7 @@ def test_ik_geo_published_spherical_cases(tmp_path):
         q = a[51:57]
         robot = hp_robot(H, P, tmp_path, f"ikgeo{i}")
         assert np.abs(robot.fk(q) - T).max() < 1e-12  # the conversion is right
-        fam = detect(robot)
-        assert (fam.kind, fam.params.mode) == ("spherical", 0)
+        assert family_of(robot) == family
         r = robot.ik(T, limits=False)
         assert r.success and wrapped(q[None], r.solutions).min() < 1e-9
         assert (fk_error(robot, r.solutions, T) < EXACT).all()
@@ -68,8 +74,7 @@ def test_every_eaik_solution_found_and_vice_versa(kind, tmp_path):
     for k in range(3):
         H, P = random_hp(kind, rng)
         robot = hp_robot(H, P, tmp_path, f"{kind}{k}")
-        fam = detect(robot)
-        assert (fam.kind, fam.params.mode) == KINDS[kind]
+        assert family_of(robot) == KINDS[kind]
         for _ in range(5):
             q = rng.uniform(-np.pi, np.pi, 6)
             T = robot.fk(q)
@@ -82,7 +87,8 @@ def test_every_eaik_solution_found_and_vice_versa(kind, tmp_path):
             assert wrapped(q[None], r.solutions).min() < 1e-8  # the generating configuration
             D = wrapped(ref, r.solutions)
             assert (D.min(1) < 1e-7).all(), "an EAIK solution is missing"
-            assert (D.min(0) < 1e-7).all(), "a solution EAIK does not have"
+            if not kind.startswith("parallel3"):  # EAIK's subproblem 6 misses real roots at times
+                assert (D.min(0) < 1e-7).all(), "a solution EAIK does not have"
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))

@@ -1,0 +1,142 @@
+"""Compiled kernels of the three-parallel-axes family (:mod:`.parallel3`): the subproblem chain
+pose by pose in scalar code, and its single-pose and batched entries (as :mod:`.spherical_kernel`:
+:func:`.kernels.post_single` / :func:`.kernels.store_batch` finish them). The quartic of
+subproblem 6 carries its conditioning, so every raw branch is Newton-refined on the exact chain
+(:func:`.kernels.refine_raw`) before the residual check."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...jit import njit
+from . import kernels as K
+from .spherical_kernel import invert_rigid, reverse_joints
+from .subproblems import cross, dot, rot, sp1, sp3, sp6, sub
+
+__all__ = ["LAYOUT", "raw", "single", "batch"]
+
+LAYOUT = K.COMMON.extend("parallel3", H=(6, 3), P=(7, 3), RM=(3, 3), d1=(), s3=(), s4=(), reversed=())
+_L = LAYOUT.at
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _mat(R, x):
+    return (R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2], R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
+            R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2])
+
+
+@njit(cache=True, error_model="numpy")
+def raw(c, T, q1_free, q6_free, Q, valid, sing):
+    """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6); on a
+    reversed model the pose is inverted first and each branch's joints reversed after."""
+    if c[_L.reversed] == 0.0:
+        _raw(c, T, q6_free, Q, valid, sing)
+        return
+    Ti = np.empty((4, 4))
+    invert_rigid(T, Ti)
+    _raw(c, Ti, q6_free, Q, valid, sing)
+    reverse_joints(Q)
+
+
+@njit(cache=True, error_model="numpy")
+def _raw(c, T, q6_free, Q, valid, sing):
+    Hm = c[_L.H].reshape(6, 3)
+    Pm = c[_L.P].reshape(7, 3)
+    h1, n = (Hm[0, 0], Hm[0, 1], Hm[0, 2]), (Hm[1, 0], Hm[1, 1], Hm[1, 2])
+    h5, h6 = (Hm[4, 0], Hm[4, 1], Hm[4, 2]), (Hm[5, 0], Hm[5, 1], Hm[5, 2])
+    m1, mn, m5, m6 = (-h1[0], -h1[1], -h1[2]), (-n[0], -n[1], -n[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
+    p01, p12, p23 = (Pm[0, 0], Pm[0, 1], Pm[0, 2]), (Pm[1, 0], Pm[1, 1], Pm[1, 2]), (Pm[2, 0], Pm[2, 1], Pm[2, 2])
+    p34, p45, p56 = (Pm[3, 0], Pm[3, 1], Pm[3, 2]), (Pm[4, 0], Pm[4, 1], Pm[4, 2]), (Pm[5, 0], Pm[5, 1], Pm[5, 2])
+    p6T = (Pm[6, 0], Pm[6, 1], Pm[6, 2])
+    RM = c[_L.RM].reshape(3, 3)
+    reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
+    s3, s4 = c[_L.s3], c[_L.s4]
+    R06 = np.empty((3, 3))
+    for r in range(3):
+        for k in range(3):
+            R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
+    w = _mat(R06, p6T)
+    p16 = (T[0, 3] - w[0] - p01[0], T[1, 3] - w[1] - p01[1], T[2, 3] - w[2] - p01[2])
+    g6 = _mat(R06, (h6[0], h6[1], h6[2]))  # R06 h6
+    g5 = _mat(R06, (h5[0], h5[1], h5[2]))  # R06 h5
+    for i in range(8):
+        valid[i] = False
+        sing[i] = False
+        for j in range(6):
+            Q[i, j] = np.nan
+    Hs = np.empty((4, 3))
+    Ks = np.empty((2, 3))
+    Ps = np.empty((4, 3))
+    for i in range(4):
+        for j in range(3):
+            Hs[i, j] = n[j]
+    for j in range(3):
+        Ks[0, j], Ks[1, j] = m1[j], h5[j]
+        Ps[0, j], Ps[1, j], Ps[2, j], Ps[3, j] = p16[j], -p56[j], g6[j], -h6[j]
+    t15 = np.empty((4, 2))
+    n15 = sp6(Hs, Ks, Ps, c[_L.d1], 0.0, t15)
+    for k in range(n15):
+        q1, q5 = t15[k, 0], t15[k, 1]
+        a = rot(h5, q5, h6)
+        ax = cross(n, a)
+        wsine = math.sqrt(dot(ax, ax))
+        b1 = rot(m1, q1, g6)  # R1^T R06 h6
+        if wsine < exact * 10.0:  # axis 6 along n: q6 keeps the seed, theta14 closes the rotation
+            q6 = q6_free
+            x = cross(n, h1 if abs(dot(n, h1)) < 0.9 else h5)
+            y = rot(m1, q1, _mat(R06, rot(m6, q6, rot(m5, q5, x))))  # R14 x
+            t14 = sp1(x, y, n)
+        else:
+            t14 = sp1(a, b1, n)
+            q6 = 0.0
+        d_in = sub(sub(sub(rot(m1, q1, p16), p12), rot(n, t14, rot(h5, q5, p56))), rot(n, t14, p45))
+        n3, ua, ub, s3n = sp3((-p34[0], -p34[1], -p34[2]), p23, n, math.sqrt(dot(d_in, d_in)), reach)
+        if not wsine < exact * 10.0:
+            q6 = sp1(h5, rot(m5, q5, rot(mn, t14, rot(m1, q1, g5))), h6)
+        for e in range(n3):
+            t3 = ua if e == 0 else ub
+            y = rot(n, t3, p34)
+            t2 = sp1((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), d_in, n)
+            t4 = t14 - t2 - t3
+            i = 2 * k + e
+            valid[i] = True
+            sing[i] = wsine < singular or (s3n if n3 == 2 else 0.0) < singular
+            Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(t2), K.wrap(s3 * t3)
+            Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(s4 * t4), K.wrap(q5), K.wrap(q6)
+
+
+@njit(cache=True, error_model="numpy")
+def single(c, target, q1_free, qw_free, limits):
+    """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
+    w = np.empty(80)
+    T = w[0:16].reshape(4, 4)
+    tmp = w[16:32].reshape(4, 4)
+    R = w[32:80].reshape(8, 6)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    K.family_frame(c, target, T, tmp)
+    raw(c, T, q1_free, qw_free, R, v, sg)
+    n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
+    return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
+    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
+    w = np.empty(112)
+    T = w[0:16].reshape(4, 4)
+    tmp = w[16:32].reshape(4, 4)
+    R = w[32:80].reshape(8, 6)
+    res = w[80:96].reshape(8, 2)
+    v = np.empty(8, np.bool_)
+    sg = np.empty(8, np.bool_)
+    clipped = np.empty(8, np.bool_)
+    for n in range(targets.shape[0]):
+        K.family_frame(c, targets[n], T, tmp)
+        raw(c, T, 0.0, 0.0, R, v, sg)
+        K.refine_raw(c, targets[n], R, v)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
+        K.chain_residuals(c, targets[n], Q[n], res)
+        K.finish_batch(c, n, res, Q, valid, inl, pos, ori)
