@@ -7,7 +7,8 @@ limits +-pi) and poses from random configurations. Contenders on the same poses:
   the robot's chain) and ``robot.ik_batch(T, limits=False)`` over all poses;
 * ``eaik`` ``HPRobot(H, P).IK(T)`` single and ``IK_batched(T, num_worker_threads=2)``;
 * ``ik_geo`` (the Rust IK-Geo) ``Robot.<family>(H, P).get_ik(R, t)`` single (the rotation passed
-  transposed: the binding reads it in column order).
+  transposed: the binding reads it in column order), where it has the family (it has no
+  reversed forms: "n/a").
 
 Times: median over poses of the per-call wall time (interleaved: each pose by every contender
 in turn), batched as the whole batch's time over its size (median of ``--repeats`` runs).
@@ -36,7 +37,8 @@ from hp_arms import hp_robot, random_hp  # noqa: E402
 
 #: family (tests/hp_arms.py kind) -> ik_geo's constructor.
 FAMILIES = {"spherical": "spherical", "spherical_2_parallel": "spherical_two_parallel",
-            "spherical_2_intersecting": "spherical_two_intersecting"}
+            "spherical_2_intersecting": "spherical_two_intersecting", "reversed": None, "reversed_2_parallel": None,
+            "reversed_2_intersecting": None, "parallel3": "three_parallel", "parallel3_reversed": None}
 EXACT = 1e-9
 
 
@@ -57,7 +59,7 @@ def bench_family(kind: str, arms: int, poses: int, repeats: int, seed: int, tmp:
         H, P = random_hp(kind, rng)
         robot = hp_robot(H, P, tmp, f"{kind}{a}")
         e = HPRobot(H, P)
-        g = getattr(ik_geo.Robot, FAMILIES[kind])(H.tolist(), P.tolist())
+        g = getattr(ik_geo.Robot, FAMILIES[kind])(H.tolist(), P.tolist()) if FAMILIES[kind] else None
         T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (poses, 6)))
         robot.ik(T[0], limits=False)
         robot.ik_batch(T[:2], limits=False)
@@ -67,15 +69,15 @@ def bench_family(kind: str, arms: int, poses: int, repeats: int, seed: int, tmp:
             t1 = time.perf_counter()
             s = e.IK(T[k])
             t2 = time.perf_counter()
-            sg = g.get_ik(T[k][:3, :3].T.tolist(), T[k][:3, 3].tolist())
-            t3 = time.perf_counter()
+            sg = g.get_ik(T[k][:3, :3].T.tolist(), T[k][:3, 3].tolist()) if g is not None else []
+            t3 = time.perf_counter() if g is not None else float("nan")
             t["ours"].append(t1 - t0)
             t["eaik"].append(t2 - t1)
             t["ik_geo"].append(t3 - t2)
             if k < 50:
                 n["ours"].append(_exact(robot, r.solutions, T[k]))
                 n["eaik"].append(_exact(robot, np.array(s.Q), T[k]))
-                n["ik_geo"].append(_exact(robot, np.array([q for q, _ in sg]), T[k]))
+                n["ik_geo"].append(_exact(robot, np.array([q for q, _ in sg]), T[k]) if g is not None else np.nan)
         for _ in range(repeats):
             t0 = time.perf_counter()
             robot.ik_batch(T, limits=False)
@@ -111,9 +113,10 @@ def main() -> None:
         for i, kind in enumerate(FAMILIES):
             r = bench_family(kind, args.arms, args.poses, args.repeats, args.seed + i, Path(tmp))
             s, b, n = r["single"], r["batch"], r["solutions"]
-            lines.append(f"| {kind} | {s['ours'] * us:.1f} | {s['eaik'] * us:.1f} | {s['ik_geo'] * us:.1f} | "
+            geo = "n/a" if np.isnan(s["ik_geo"]) else f"{s['ik_geo'] * us:.1f}"
+            lines.append(f"| {kind} | {s['ours'] * us:.1f} | {s['eaik'] * us:.1f} | {geo} | "
                          f"{s['ours'] / s['eaik']:.2f} | {b['ours'] * us:.2f} | {b['eaik'] * us:.2f} | "
-                         f"{b['ours'] / b['eaik']:.2f} | {n['ours']:.2f} / {n['eaik']:.2f} / {n['ik_geo']:.2f} |")
+                         f"{b['ours'] / b['eaik']:.2f} | {n['ours']:.2f} / {n['eaik']:.2f} / {n['ik_geo']:.2f} |".replace("nan", "n/a"))
             print(lines[-1], flush=True)
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")

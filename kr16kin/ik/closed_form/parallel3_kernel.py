@@ -1,8 +1,9 @@
 """Compiled kernels of the three-parallel-axes family (:mod:`.parallel3`): the subproblem chain
 pose by pose in scalar code, and its single-pose and batched entries (as :mod:`.spherical_kernel`:
 :func:`.kernels.post_single` / :func:`.kernels.store_batch` finish them). The quartic of
-subproblem 6 carries its conditioning, so every raw branch is Newton-refined on the exact chain
-(:func:`.kernels.refine_raw`) before the residual check."""
+subproblem 6 carries its conditioning, so every raw branch whose chain residual exceeds
+``TOL.refine`` is Newton-refined on the exact chain (:func:`.spherical_kernel.refine_needed`,
+through :func:`.kernels.refine_raw`) before the residual check."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 
 from ...jit import njit
 from . import kernels as K
-from .spherical_kernel import invert_rigid, reverse_joints
+from .spherical_kernel import invert_rigid, refine_needed, reverse_joints
 from .subproblems import cross, dot, rot, sp1, sp3, sp6, sub
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
@@ -118,7 +119,10 @@ def single(c, target, q1_free, qw_free, limits):
     sg = np.empty(8, np.bool_)
     K.family_frame(c, target, T, tmp)
     raw(c, T, q1_free, qw_free, R, v, sg)
-    n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
+    if c[_L.refined] != 0.0:
+        n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
+    else:
+        n_bad, bad_pos, bad_ori = refine_needed(c, target, R, v)
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
@@ -133,10 +137,14 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     v = np.empty(8, np.bool_)
     sg = np.empty(8, np.bool_)
     clipped = np.empty(8, np.bool_)
+    refined = c[_L.refined] != 0.0
     for n in range(targets.shape[0]):
         K.family_frame(c, targets[n], T, tmp)
         raw(c, T, 0.0, 0.0, R, v, sg)
-        K.refine_raw(c, targets[n], R, v)
+        if refined:
+            K.refine_raw(c, targets[n], R, v)
+        else:
+            refine_needed(c, targets[n], R, v)
         K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
         K.chain_residuals(c, targets[n], Q[n], res)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

@@ -7,8 +7,9 @@ by pose in scalar code (:mod:`.subproblems`), and its single-pose and batched en
 * :func:`batch`: ``(N, 4, 4)`` TCP targets -> 8 slots each, ``valid`` = exists and reproduces the
   target by the robot's chain (:func:`.kernels.chain_residuals`).
 
-Refinement: mode 0 (subproblem 5) and snapped models refine every raw branch on the exact
-chain (:func:`.kernels.refine_raw`, the project's one Newton refiner) before the residual check.
+Refinement: snapped models refine every raw branch on the exact chain (:func:`.kernels.refine_raw`,
+the project's one Newton refiner) before the residual check; mode 0 (subproblem 5, a quartic)
+refines those whose chain residual exceeds ``TOL.refine`` (:func:`refine_needed`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from ...tolerances import TOL
 from . import kernels as K
 from .subproblems import cross, dot, rot, sp1, sp2, sp3, sp4, sp5, sub
 
-__all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "reverse_joints"]
+__all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "refine_needed", "reverse_joints"]
 
 LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=(), reversed=())
 _L = LAYOUT.at
@@ -69,6 +70,30 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
     invert_rigid(T, Ti)
     _raw(c, Ti, q1_free, q4_free, Q, valid, sing)
     reverse_joints(Q)
+
+
+@njit(cache=True, error_model="numpy")
+def refine_needed(c, target, R, v):
+    """Newton-refine (:func:`.kernels.refine_raw`, the one call) only the existing raw branches
+    whose residuals by the robot's chain exceed ``TOL.refine``; a branch that does not converge
+    is dropped (``v[i]`` False). Returns :func:`.kernels.refine_raw`'s ``(n, pos, ori)``."""
+    res = np.empty((8, 2))
+    K.chain_residuals(c, target, R, res)
+    need = np.empty(8, np.bool_)
+    tol = c[_L.tol_refine]
+    any_need = False
+    for i in range(8):
+        need[i] = v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol)
+        any_need = any_need or need[i]
+    if not any_need:
+        return 0, 0.0, 0.0
+    out = K.refine_raw(c, target, R, need)
+    for i in range(8):
+        if v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol) and not need[i]:
+            v[i] = False
+            for j in range(6):
+                R[i, j] = np.nan
+    return out
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -188,8 +213,10 @@ def single(c, target, q1_free, q4_free, limits):
     sg = np.empty(8, np.bool_)
     K.family_frame(c, target, T, tmp)
     raw(c, T, q1_free, q4_free, R, v, sg)
-    if c[_L.refined] != 0.0 or c[_L.mode] == 0.0:
+    if c[_L.refined] != 0.0:
         n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
+    elif c[_L.mode] == 0.0:
+        n_bad, bad_pos, bad_ori = refine_needed(c, target, R, v)
     else:
         n_bad, bad_pos, bad_ori = 0, 0.0, 0.0
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
@@ -206,12 +233,14 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     v = np.empty(8, np.bool_)
     sg = np.empty(8, np.bool_)
     clipped = np.empty(8, np.bool_)
-    refine = c[_L.refined] != 0.0 or c[_L.mode] == 0.0
+    refined, sp5 = c[_L.refined] != 0.0, c[_L.mode] == 0.0
     for n in range(targets.shape[0]):
         K.family_frame(c, targets[n], T, tmp)
         raw(c, T, 0.0, 0.0, R, v, sg)
-        if refine:
+        if refined:
             K.refine_raw(c, targets[n], R, v)
+        elif sp5:
+            refine_needed(c, targets[n], R, v)
         K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
         K.chain_residuals(c, targets[n], Q[n], res)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

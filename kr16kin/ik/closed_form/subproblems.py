@@ -341,25 +341,45 @@ def sp6(h, k, p, d1, d2, out):
             A[r, 2 * s] = dot(hh, kp)
             A[r, 2 * s + 1] = -dot(hh, cross(kk, kp))
             b[r] -= dot(hh, kk) * dot(kk, pp)
-    G = A @ A.T
-    det = G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]
+    g00, g01, g11 = 0.0, 0.0, 0.0  # G = A A^T (2x2), scalar code: numba's @ on tiny arrays calls BLAS
+    for j in range(4):
+        g00 += A[0, j] * A[0, j]
+        g01 += A[0, j] * A[1, j]
+        g11 += A[1, j] * A[1, j]
+    det = g00 * g11 - g01 * g01
     if not abs(det) > 1e-20:
         return 0
-    Gi = np.array([[G[1, 1], -G[0, 1]], [-G[1, 0], G[0, 0]]]) / det
-    xm = A.T @ (Gi @ b)
-    Pr = np.eye(4) - A.T @ Gi @ A  # projector onto the null space
-    Nn = np.zeros((4, 2))
-    norms = np.array([Pr[j] @ Pr[j] for j in range(4)])  # Pr is symmetric: rows are columns
-    j0 = int(np.argmax(norms))
-    v = Pr[j0] / math.sqrt(norms[j0])
-    Nn[:, 0] = v
-    best, w = -1.0, np.zeros(4)
+    i00, i01, i11 = g11 / det, -g01 / det, g00 / det
+    y0, y1 = i00 * b[0] + i01 * b[1], i01 * b[0] + i11 * b[1]
+    xm = np.empty(4)
+    Pr = np.empty((4, 4))  # the projector onto the null space, I - A^T G^-1 A
     for j in range(4):
-        u = Pr[j] - (Pr[j] @ v) * v
-        nu = u @ u
+        xm[j] = A[0, j] * y0 + A[1, j] * y1
+        u0, u1 = i00 * A[0, j] + i01 * A[1, j], i01 * A[0, j] + i11 * A[1, j]
+        for m in range(4):
+            Pr[m, j] = (1.0 if m == j else 0.0) - (A[0, m] * u0 + A[1, m] * u1)
+    Nn = np.empty((4, 2))
+    j0, best = 0, -1.0
+    for j in range(4):
+        nj = Pr[j, 0] ** 2 + Pr[j, 1] ** 2 + Pr[j, 2] ** 2 + Pr[j, 3] ** 2
+        if nj > best:
+            j0, best = j, nj
+    for m in range(4):
+        Nn[m, 0] = Pr[j0, m] / math.sqrt(best)
+    best = -1.0
+    w = np.zeros(4)
+    u = np.empty(4)
+    for j in range(4):
+        d = Pr[j, 0] * Nn[0, 0] + Pr[j, 1] * Nn[1, 0] + Pr[j, 2] * Nn[2, 0] + Pr[j, 3] * Nn[3, 0]
+        for m in range(4):
+            u[m] = Pr[j, m] - d * Nn[m, 0]
+        nu = u[0] ** 2 + u[1] ** 2 + u[2] ** 2 + u[3] ** 2
         if nu > best:
-            best, w = nu, u
-    Nn[:, 1] = w / math.sqrt(best)
+            best = nu
+            for m in range(4):
+                w[m] = u[m]
+    for m in range(4):
+        Nn[m, 1] = w[m] / math.sqrt(best)
     A1, B1, C1, D1, E1, F1 = _conic(xm[0], xm[1], Nn[0, 0], Nn[0, 1], Nn[1, 0], Nn[1, 1])
     A2, B2, C2, D2, E2, F2 = _conic(xm[2], xm[3], Nn[2, 0], Nn[2, 1], Nn[3, 0], Nn[3, 1])
     # quadratics in y with coefficients polynomial in x: a (const), b (linear), c (quadratic)
@@ -392,7 +412,8 @@ def sp6(h, k, p, d1, d2, out):
             disc = math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))
             y1, y2 = (-qb + disc) / (2.0 * qa), (-qb - disc) / (2.0 * qa)
             y = y1 if abs((ra * y1 + rb) * y1 + rc) < abs((ra * y2 + rb) * y2 + rc) else y2
-        xs = xm + Nn[:, 0] * x + Nn[:, 1] * y
+        xs = (xm[0] + Nn[0, 0] * x + Nn[0, 1] * y, xm[1] + Nn[1, 0] * x + Nn[1, 1] * y,
+              xm[2] + Nn[2, 0] * x + Nn[2, 1] * y, xm[3] + Nn[3, 0] * x + Nn[3, 1] * y)
         if not (abs(xs[0] ** 2 + xs[1] ** 2 - 1.0) < 1e-6 and abs(xs[2] ** 2 + xs[3] ** 2 - 1.0) < 1e-6):
             continue
         out[n, 0] = math.atan2(xs[0], xs[1])
