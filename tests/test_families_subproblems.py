@@ -148,3 +148,15 @@ def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
             b = robot.ik_batch(T[None])
         assert not r.success and "out of reach" in r.message
         assert not b.valid.any()
+
+
+def test_dependent_axes_are_not_a_family(tmp_path):
+    # axes 1-3 meet but axes 1 and 3 are one line (a continuum of solutions at every pose): no
+    # subproblem family may take the arm (the spherical base's wrist would be degenerate)
+    rng = np.random.default_rng(21)
+    H, P = random_hp("reversed", rng)
+    H[2] = H[0]
+    robot = hp_robot(H, P, tmp_path, "dependent")
+    with pytest.raises(KinematicsError, match="reversed chain: axes 4 and 6 are parallel"):
+        detect(robot)
+    assert robot.default_solver() == "general"

@@ -108,7 +108,7 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, N
         shown = f"{np.degrees(value):.6g} deg" if unit == "deg" else f"{value:.6g} m"
         raise KinematicsError(f"not a spherical-wrist arm: {what} (measured {shown}, tolerance {tol:g})")
 
-    for i, j in ((3, 4), (4, 5)):
+    for i, j in ((3, 4), (4, 5), (3, 5)):  # axes 4, 6 parallel and meeting: one line, a continuum
         a = _angle(h[i], h[j])
         if not a > 1e-3:
             fail(f"axes {i + 1} and {j + 1} are parallel: angle", a, "deg")
@@ -118,6 +118,9 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, N
     h = h.copy()
     p[3:] = W0
     if _angle(h[1], h[2]) <= tol:
+        a = _angle(h[0], h[1])
+        if not a > 1e-3:
+            fail("axes 1, 2 and 3 are all parallel: angle between axes 1 and 2", a, "deg")
         mode = 1
         h[2] = np.sign(h[2] @ h[1]) * h[1]
     else:
