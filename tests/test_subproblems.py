@@ -117,3 +117,17 @@ def test_sp6():
             s1, s2 = out[i]
             assert abs(h[0] @ R(k[0], s1) @ p[0] + h[1] @ R(k[1], s2) @ p[1] - d1) < 1e-6
             assert abs(h[2] @ R(k[0], s1) @ p[2] + h[3] @ R(k[1], s2) @ p[3] - d2) < 1e-6
+
+
+def test_quartic_random_polynomials_equal_numpys():
+    # products of two random quadratics (0, 2 or 4 real roots); numpy's companion-matrix roots as reference
+    rng = np.random.default_rng(15)
+    out = np.empty(4)
+    for _ in range(500):
+        p = np.polymul(rng.normal(size=3), rng.normal(size=3))
+        ref = np.roots(p)
+        ref = np.sort(ref[np.abs(ref.imag) < 1e-7].real)
+        n = sp.quartic_roots(*map(float, p), out)
+        got = np.sort(out[:n])
+        assert n == len(ref)
+        np.testing.assert_allclose(got, ref, rtol=1e-7, atol=1e-8)
