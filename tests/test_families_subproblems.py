@@ -150,13 +150,14 @@ def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
         assert not b.valid.any()
 
 
-def test_dependent_axes_are_not_a_family(tmp_path):
-    # axes 1-3 meet but axes 1 and 3 are one line (a continuum of solutions at every pose): no
-    # subproblem family may take the arm (the spherical base's wrist would be degenerate)
+
+def test_axes_1_to_3_all_parallel_are_not_a_family(tmp_path):
+    # axes 4-6 meet but axes 1, 2, 3 are parallel: q1 leaves the wrist centre's height along them
+    # unchanged (subproblem 4 degenerates), no subproblem family takes the arm
     rng = np.random.default_rng(21)
-    H, P = random_hp("reversed", rng)
-    H[2] = H[0]
-    robot = hp_robot(H, P, tmp_path, "dependent")
-    with pytest.raises(KinematicsError, match="reversed chain: axes 4 and 6 are parallel"):
+    H, P = random_hp("spherical_2_parallel", rng)
+    H[0] = H[1]
+    robot = hp_robot(H, P, tmp_path, "parallel123")
+    with pytest.raises(KinematicsError, match="axes 1, 2 and 3 are all parallel"):
         detect(robot)
     assert robot.default_solver() == "general"

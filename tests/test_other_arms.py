@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yourdfpy
 from arms import ARMS, FAMILY, OPW_ARMS, UR_DH, chain_urdf, erd_file, load_arm, opw_forward, opw_urdf
+from hp_arms import hp_urdf, random_hp
 
 from kr16kin import Robot
 from kr16kin.errors import KinematicsError, URDFError
@@ -209,15 +210,16 @@ def test_gripper_and_extra_branches_are_fine(tmp_path):
 
 
 def test_arm_of_neither_family_is_refused_but_numeric_works(tmp_path):
-    path = tmp_path / "chain6.urdf"
-    path.write_text(chain_urdf(6))
+    path = tmp_path / "general6.urdf"  # a random 6R arm (chain_urdf(6) has a spherical base: a family now)
+    path.write_text(hp_urdf(*random_hp("general", np.random.default_rng(0))))
     robot = Robot.from_urdf(path)
     q = np.full(6, 0.3)
     T = robot.fk(q)
     with pytest.raises(KinematicsError) as exc:
         robot.ik(T, solver="analytic")
     msg = str(exc.value)
-    assert "OPW check failed: A3 parallel to A2" in msg and "UR: not a UR-type arm: axes 2, 3, 4 are not parallel" in msg
+    assert "OPW: OPW check failed" in msg and "UR: not a UR-type arm: axes 2, 3, 4 are not parallel" in msg
+    assert "SPHERICAL: not a spherical-wrist arm: axes 4, 5, 6 do not meet" in msg
     assert 'solver="numeric"' in msg and 'solver="bees"' in msg
     res = robot.ik(T, solver="numeric")
     assert res.success and _pose_error(robot, np.asarray(res.solutions), T).max() < 1e-9
@@ -238,8 +240,8 @@ def test_cli_info_prints_the_family(capsys, arm_dir):
     assert main(["info", "--urdf", str(path)]) == 0
     out = capsys.readouterr().out
     assert "IK family  opw" in out and re.search(r"\bb\s+0\.035\s+\[m\]", out)
-    path = arm_dir / "chain6_cli.urdf"
-    path.write_text(chain_urdf(6))
+    path = arm_dir / "general6_cli.urdf"  # a random 6R arm: no closed-form family (chain_urdf(6) has a spherical base)
+    path.write_text(hp_urdf(*random_hp("general", np.random.default_rng(0))))
     assert main(["info", "--urdf", str(path), "--json"]) == 0
     import json
 

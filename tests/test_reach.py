@@ -328,12 +328,12 @@ def test_bad_input(kr16):
         capability_map(kr16, chunk=0)
     with pytest.raises(InputError, match="half_angle"):
         cone(4, half_angle=4.0)
-    from arms import chain_urdf
+    from hp_arms import hp_urdf, random_hp
 
     from kr16kin.errors import KinematicsError
 
-    with pytest.raises(KinematicsError, match="closed-form"):
-        capability_map(Robot(chain_urdf(6)), resolution=0.5)
+    with pytest.raises(KinematicsError, match="closed-form"):  # a random 6R arm: no closed-form family
+        capability_map(Robot(hp_urdf(*random_hp("general", np.random.default_rng(0)))), resolution=0.5)
     with pytest.raises(InputError, match="scene"):
         capability_map(kr16, scene="cell.toml")
     with pytest.raises(InputError):

@@ -108,7 +108,7 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, N
         shown = f"{np.degrees(value):.6g} deg" if unit == "deg" else f"{value:.6g} m"
         raise KinematicsError(f"not a spherical-wrist arm: {what} (measured {shown}, tolerance {tol:g})")
 
-    for i, j in ((3, 4), (4, 5), (3, 5)):  # axes 4, 6 parallel and meeting: one line, a continuum
+    for i, j in ((3, 4), (4, 5)):
         a = _angle(h[i], h[j])
         if not a > 1e-3:
             fail(f"axes {i + 1} and {j + 1} are parallel: angle", a, "deg")
