@@ -161,3 +161,15 @@ def test_axes_1_to_3_all_parallel_are_not_a_family(tmp_path):
     with pytest.raises(KinematicsError, match="axes 1, 2 and 3 are all parallel"):
         detect(robot)
     assert robot.default_solver() == "general"
+
+
+@pytest.mark.parametrize("kind", ["spherical", "reversed_2_parallel", "parallel3_reversed"])
+def test_cli_info_prints_the_family(kind, tmp_path, capsys):
+    from hp_arms import hp_urdf
+
+    from kr16kin.cli import main
+
+    path = tmp_path / f"{kind}.urdf"
+    path.write_text(hp_urdf(*random_hp(kind, np.random.default_rng(2))))
+    assert main(["info", "--urdf", str(path)]) == 0
+    assert f"IK family  {KINDS[kind][0]}, parameters derived from the model" in capsys.readouterr().out

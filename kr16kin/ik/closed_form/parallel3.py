@@ -56,9 +56,10 @@ class Parallel3Parameters:
     reversed: bool = False
 
     def as_dict(self) -> dict[str, Any]:
-        """Axes, points and signs, for printing (``kr16kin info``)."""
-        return {"reversed": self.reversed, "axes": self.axes.tolist(), "points": self.points.tolist(),
-                "signs": list(self.signs)}
+        """Reversed (0/1), axes and points (row-major), signs: flat lists of floats, as
+        ``kr16kin info`` prints them."""
+        return {"reversed": [float(self.reversed)], "axes": self.axes.ravel().tolist(),
+                "points": self.points.ravel().tolist(), "signs": list(self.signs)}
 
 
 def derive(g: ZeroGeometry, tol: float) -> tuple[Parallel3Parameters, NDArray, NDArray]:

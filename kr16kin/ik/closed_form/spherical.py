@@ -75,9 +75,10 @@ class SphericalParameters:
     reversed: bool = False
 
     def as_dict(self) -> dict[str, Any]:
-        """Mode, axes and points, for printing (``kr16kin info``)."""
-        return {"mode": MODES[self.mode], "reversed": self.reversed, "axes": self.axes.tolist(), "points": self.points.tolist(),
-                "wrist_point": self.wrist_point.tolist()}
+        """Mode (:data:`MODES` index), reversed (0/1), axes and points (row-major), the wrist point:
+        flat lists of floats, as ``kr16kin info`` prints them."""
+        return {"mode": [float(self.mode)], "reversed": [float(self.reversed)], "axes": self.axes.ravel().tolist(),
+                "points": self.points.ravel().tolist(), "wrist_point": self.wrist_point.tolist()}
 
 
 def _angle(u: NDArray, v: NDArray) -> float:
