@@ -15,6 +15,18 @@ first-use compile time, a minute or two, is paid once per change, not once per p
 
 The cache files live where numba puts them (the module's ``__pycache__``, or
 ``NUMBA_CACHE_DIR`` when set, or the user cache directory when neither is writable).
+
+Cache policy (the one rule of the package for anything computed once and kept):
+
+* compiled kernels: :func:`njit` with ``cache=True`` (on disk, keyed by :func:`source_stamp`);
+* what is derived from one robot (constants vectors of the kernels, label geometry, solver
+  instances): :func:`per_robot`, a memo held weakly by the robot, so that it lives exactly as
+  long as the robot and is never shared between two robots (even equal ones);
+* pure functions of small hashable arguments (file stamps, parsed sources): ``functools.lru_cache``;
+* compiling before timing: :func:`warm_up` over :class:`Step` s (one group of kernels each, with
+  the call that compiles it), which says so once when some are not in the disk cache yet
+  (:func:`cold_steps`); the steps of the package are :data:`kr16kin.study.warmup.STEPS`
+  (``kr16kin warmup`` runs them all).
 """
 
 from __future__ import annotations
@@ -22,15 +34,21 @@ from __future__ import annotations
 import ast
 import functools
 import hashlib
+import importlib
 import sys
+import time
+import weakref
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, TypeVar
 
 import numba
 import numpy as np
 from numba.core import caching, config
 
-__all__ = ["njit", "make_njit", "source_stamp"]
+__all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "dispatcher",
+           "NOTICE"]
 
 
 def _module_file(package_root: Path, package: str, module: str) -> Path | None:
@@ -154,3 +172,84 @@ def _version() -> str:
 
 #: ``numba.njit`` for kr16kin's kernels: ``cache=True`` keyed by the sources (module docstring).
 njit = make_njit(Path(__file__).parent, "kr16kin", _version())
+
+
+_K = TypeVar("_K")
+_V = TypeVar("_V")
+
+
+def per_robot(fn: Callable[[_K], _V]) -> Callable[[_K], _V]:
+    """``fn(robot)`` computed once per robot and kept as long as the robot lives (weakly keyed).
+
+    The memo is ``wrapper.cache`` (a :class:`weakref.WeakKeyDictionary`).
+    """
+    cache: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    @functools.wraps(fn)
+    def wrapper(robot: _K) -> _V:
+        v = cache.get(robot)
+        if v is None:
+            v = cache.setdefault(robot, fn(robot))
+        return v
+
+    wrapper.cache = cache  # type: ignore[attr-defined]
+    return wrapper
+
+
+@dataclass(frozen=True)
+class Step:
+    """One group of kernels: the dispatchers it compiles (``"module:function"``, checked against numba's
+    cache index), about how long that takes cold [s], and the call that compiles it."""
+
+    name: str
+    kernels: tuple[str, ...]
+    cold_s: float
+    run: Callable[[], Any]
+
+
+#: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
+NOTICE = "kr16kin: compiling kernels on first use (about {s:.0f} s on an idle 2-core machine, longer on a busy one; cached afterwards)"
+
+_done: set[str] = set()
+
+
+def dispatcher(spec: str) -> Any:
+    """The compiled function ``"module:function"``."""
+    module, name = spec.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def _cached(spec: str) -> bool:
+    """Whether numba's disk cache holds a compiled version of ``spec`` for its current source."""
+    d = dispatcher(spec)
+    if d.signatures:  # already compiled or loaded in this process
+        return True
+    try:
+        return bool(d._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba internals moved: assume not cached (at worst one extra notice)
+        return False
+
+
+def cold_steps(steps: Iterable[Step]) -> list[Step]:
+    """The steps whose kernels are neither compiled in this process nor in the disk cache."""
+    return [s for s in steps if s.name not in _done and not all(_cached(k) for k in s.kernels)]
+
+
+def warm_up(steps: Sequence[Step], *, notify: Callable[[str], None] | None = None,
+            again: bool = False) -> dict[str, float]:
+    """Run ``steps`` (those not yet run in this process, unless ``again``); ``{name: seconds}``.
+
+    ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any of them is cold.
+    """
+    steps = [s for s in steps if again or s.name not in _done]
+    cold = cold_steps(steps)
+    if cold:
+        say = notify or (lambda msg: print(msg, file=sys.stderr, flush=True))
+        say(NOTICE.format(s=sum(s.cold_s for s in cold)))
+    times = {}
+    for s in steps:
+        t = time.perf_counter()
+        s.run()
+        times[s.name] = time.perf_counter() - t
+        _done.add(s.name)
+    return times

@@ -54,6 +54,13 @@ class Tolerances:
             branches are one solution).
         ur_wrist_exact: [-] UR wrist sine under which A6 is free.
         ur_wrist_near: [-] UR wrist sine under which A6 may be nudged back into the elbow's reach.
+        general_imag: [-] the general 6R elimination keeps a root whose angle's imaginary part is
+            under this: near-double real roots of near-degenerate arms split into complex pairs of
+            about sqrt(rounding) (1.5e-3 at 1e-6 off).
+        general_rank: [-] singular values of an elimination matrix under this times the largest
+            are zero (its rank).
+        general_cluster: [rad] roots of the elimination closer than this share one null-space
+            computation (two vectors, separated by the shift structure).
     """
 
     position: float = 1e-9
@@ -76,6 +83,9 @@ class Tolerances:
     label_tie: float = 1e-7
     ur_wrist_exact: float = 1e-13
     ur_wrist_near: float = 1e-6
+    general_imag: float = 0.02
+    general_rank: float = 1e-9
+    general_cluster: float = 2e-3
 
     def fields(self) -> dict[str, float]:
         """The values by name, prefixed ``tol_`` (the fields of a kernel's constants layout)."""

@@ -262,10 +262,10 @@ def test_prefilter_frames_are_pinocchio_frames(kr16):
     c = checker(kr16)
     from kr16kin.cell.broadphase_kernel import _frames
 
-    R, p, Ri = np.empty((7, 3, 3)), np.empty((7, 3)), np.empty((3, 3))
+    R, p = np.empty((7, 3, 3)), np.empty((7, 3))
     d = kr16.model.createData()
     for q in random_q(kr16, 20, seed=5):
-        _frames(c.prefilter.W, q, R, p, Ri)
+        _frames(c.prefilter.W, q, R, p)
         pin.forwardKinematics(kr16.model, d, q)
         for j in range(1, 7):
             np.testing.assert_allclose(R[j], d.oMi[j].rotation, atol=1e-14)

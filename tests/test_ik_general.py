@@ -19,7 +19,7 @@ from dh_arms import DH_ARMS, OFFSET_WRIST, random_dh
 from multistart import multistart, wrapped_distance
 
 from kr16kin import Robot
-from kr16kin.ik import elimination
+from kr16kin.ik.general import elimination
 from kr16kin.ik.result import POSITION_TOL
 from kr16kin.ik.general import MAX_SOLUTIONS, GeneralBranch, GeneralSolver
 from kr16kin.ik.registry import solver_for

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from numba.core.registry import CPUDispatcher
 
+from kr16kin import jit
 from kr16kin.cli import main
 from kr16kin.study import warmup as W
 
@@ -18,7 +19,7 @@ from kr16kin.study import warmup as W
 def test_every_step_names_compiled_kernels():
     for step in W.STEPS:
         for spec in step.kernels:
-            assert isinstance(W._dispatcher(spec), CPUDispatcher), spec
+            assert isinstance(jit.dispatcher(spec), CPUDispatcher), spec
 
 
 @pytest.fixture()
@@ -37,7 +38,7 @@ def fresh_kernel(tmp_path, monkeypatch):
     m = importlib.import_module("k16_fresh_kernel")
     step = W.Step("test kernel", ("k16_fresh_kernel:plus_one",), 0.1, lambda: m.plus_one(1.0))
     yield tmp_path, step
-    W._done.discard(step.name)
+    jit._done.discard(step.name)
     sys.modules.pop("k16_fresh_kernel", None)
 
 
@@ -72,10 +73,10 @@ def test_each_step_compiles_or_loads_the_kernels_it_names():
     """In a new process, each step leaves its kernels compiled (or loaded from the cache): a step
     whose call misses its kernel would leave it out of the cache and bring the notice back on
     every run (the collision step once called the prefilter with a batch below its minimum)."""
-    code = ("from kr16kin.study import warmup as W\n"
+    code = ("from kr16kin import jit\nfrom kr16kin.study import warmup as W\n"
             "for s in W.STEPS:\n"
             "    W.warm_up([s.name], notify=lambda m: None)\n"
-            "    missing = [k for k in s.kernels if not W._dispatcher(k).signatures]\n"
+            "    missing = [k for k in s.kernels if not jit.dispatcher(k).signatures]\n"
             "    print(s.name, missing)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     lines = out.strip().splitlines()

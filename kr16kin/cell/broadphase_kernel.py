@@ -1,7 +1,7 @@
 """Compiled (numba) kernels of :class:`kr16kin.cell.broadphase.Prefilter`.
 
 One configuration at a time in scalar code: the joint frames from the Rodrigues tables
-``W`` (as :mod:`kr16kin.chain.kernel`, in Pinocchio's world frame), then the checked pairs in
+``W`` (walked by the chain kernel :mod:`kr16kin.chain.kernel`, in Pinocchio's world frame), then the checked pairs in
 order: bounding spheres first (the broad phase), then outer spheres, then inner spheres,
 each placed in the world on first need. :func:`classify` leaves a configuration at its
 first certain contact; :func:`pair_codes` gives every pair's code. Compiled on first use and
@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..chain import kernel as ck
 from ..jit import njit
 
 __all__ = ["classify", "pair_codes"]
@@ -47,23 +49,36 @@ def _at(R, p, j, c, k):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def _frames(W, q, R, p, Ri):  # pragma: no cover - compiled
-    """World rotation ``R[j]`` and origin ``p[j]`` of the universe (j = 0) and every joint."""
-    dof = q.shape[0]
+def _frames(W, q, R, p):  # pragma: no cover - compiled
+    """World rotation ``R[j]`` and origin ``p[j]`` of the universe (j = 0) and every joint (the chain
+    walked by :mod:`kr16kin.chain.kernel` from the world frame)."""
+    f = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
     for r in range(3):
         for j in range(3):
-            R[0, r, j] = 1.0 if r == j else 0.0
+            R[0, r, j] = f[3 * r + j]
         p[0, r] = 0.0
-    for i in range(dof):
-        s, co = math.sin(q[i]), math.cos(q[i])
+    for i in range(q.shape[0]):
+        f = ck.joint(W, i, math.sin(q[i]), math.cos(q[i]), f)
         for r in range(3):
             for j in range(3):
-                Ri[r, j] = W[i, r, j] + s * W[i, r, 3 + j] + co * W[i, r, 6 + j]
-        for r in range(3):
-            r0, r1, r2 = R[i, r, 0], R[i, r, 1], R[i, r, 2]
-            p[i + 1, r] = p[i, r] + r0 * W[i, 0, 9] + r1 * W[i, 1, 9] + r2 * W[i, 2, 9]
-            for j in range(3):
-                R[i + 1, r, j] = r0 * Ri[0, j] + r1 * Ri[1, j] + r2 * Ri[2, j]
+                R[i + 1, r, j] = f[3 * r + j]
+            p[i + 1, r] = f[9 + r]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _near(A, ra, a0, a1, bx, by, bz, br, B, rb, b0, b1, hi):  # pragma: no cover - compiled
+    """Some sphere of ``A[a0:a1]`` (radii ``ra``) within ``hi`` of some sphere of ``B[b0:b1]`` (radii
+    ``rb``); a sphere of ``A`` further than ``hi`` from the bounding sphere ``(bx, by, bz), br`` of
+    ``B``'s spheres is skipped without looking at them."""
+    for i in range(a0, a1):
+        dx, dy, dz = A[i, 0] - bx, A[i, 1] - by, A[i, 2] - bz
+        if math.sqrt(dx * dx + dy * dy + dz * dz) - ra[i] - br > hi:
+            continue
+        for j in range(b0, b1):
+            dx, dy, dz = A[i, 0] - B[j, 0], A[i, 1] - B[j, 1], A[i, 2] - B[j, 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - ra[i] - rb[j] <= hi:
+                return True
+    return False
 
 
 @njit(cache=True, error_model="numpy")
@@ -96,23 +111,18 @@ def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bo
             _place(joint, out_off, out_c, wo, R, p, a)
             placed_o[a] = True
         kind = obs_kind[m]
-        free = True
-        for i in range(out_off[a], out_off[a + 1]):
-            dx, dy, dz = wo[i, 0] - ob_bc[m, 0], wo[i, 1] - ob_bc[m, 1], wo[i, 2] - ob_bc[m, 2]
-            if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_br[m] > hi:
-                continue
-            if kind < 3:
-                if _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i] > hi:
+        if kind == 3:  # an obstacle of spheres
+            free = not _near(wo, out_r, out_off[a], out_off[a + 1], ob_bc[m, 0], ob_bc[m, 1], ob_bc[m, 2], ob_br[m],
+                             ob_c, ob_r, ob_off[m], ob_off[m + 1], hi)
+        else:
+            free = True
+            for i in range(out_off[a], out_off[a + 1]):
+                dx, dy, dz = wo[i, 0] - ob_bc[m, 0], wo[i, 1] - ob_bc[m, 1], wo[i, 2] - ob_bc[m, 2]
+                if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_br[m] > hi:
                     continue
-                free = False
-                break
-            for j in range(ob_off[m], ob_off[m + 1]):
-                dx, dy, dz = wo[i, 0] - ob_c[j, 0], wo[i, 1] - ob_c[j, 1], wo[i, 2] - ob_c[j, 2]
-                if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - ob_r[j] <= hi:
+                if _sdf(kind, obs_dims, obs_T, m, wo[i, 0], wo[i, 1], wo[i, 2]) - out_r[i] <= hi:
                     free = False
                     break
-            if not free:
-                break
         if free:
             return FREE
         if kind == 3 or in_off[a + 1] == in_off[a]:
@@ -132,19 +142,7 @@ def _pair(k, R, p, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bo
         if not placed_o[g]:
             _place(joint, out_off, out_c, wo, R, p, g)
             placed_o[g] = True
-    free = True
-    for i in range(out_off[a], out_off[a + 1]):
-        dx, dy, dz = wo[i, 0] - bx, wo[i, 1] - by, wo[i, 2] - bz
-        if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - bound_r[b] > hi:
-            continue
-        for j in range(out_off[b], out_off[b + 1]):
-            dx, dy, dz = wo[i, 0] - wo[j, 0], wo[i, 1] - wo[j, 1], wo[i, 2] - wo[j, 2]
-            if math.sqrt(dx * dx + dy * dy + dz * dz) - out_r[i] - out_r[j] <= hi:
-                free = False
-                break
-        if not free:
-            break
-    if free:
+    if not _near(wo, out_r, out_off[a], out_off[a + 1], bx, by, bz, bound_r[b], wo, out_r, out_off[b], out_off[b + 1], hi):
         return FREE
     if in_off[a + 1] == in_off[a] or in_off[b + 1] == in_off[b]:
         return UNSURE
@@ -168,13 +166,12 @@ def classify(Q, W, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, bo
     dof = Q.shape[1]
     R = np.empty((dof + 1, 3, 3))
     p = np.empty((dof + 1, 3))
-    Ri = np.empty((3, 3))
     wo = np.empty((out_c.shape[0], 3))
     wi = np.empty((in_c.shape[0], 3))
     placed_o = np.zeros(n_geo, dtype=np.bool_)
     placed_i = np.zeros(n_geo, dtype=np.bool_)
     for n in range(Q.shape[0]):
-        _frames(W, Q[n], R, p, Ri)
+        _frames(W, Q[n], R, p)
         placed_o[:] = False
         placed_i[:] = False
         code = FREE
@@ -198,12 +195,11 @@ def pair_codes(q, W, joint, out_off, out_c, out_r, in_off, in_c, in_r, bound_c, 
     dof = q.shape[0]
     R = np.empty((dof + 1, 3, 3))
     p = np.empty((dof + 1, 3))
-    Ri = np.empty((3, 3))
     wo = np.empty((out_c.shape[0], 3))
     wi = np.empty((in_c.shape[0], 3))
     placed_o = np.zeros(n_geo, dtype=np.bool_)
     placed_i = np.zeros(n_geo, dtype=np.bool_)
-    _frames(W, q, R, p, Ri)
+    _frames(W, q, R, p)
     for g in range(n_geo):
         j = joint[g]
         for r in range(3):

@@ -23,20 +23,20 @@ polynomials: within 2.3e-16 of libm on |x| <= 10, three times faster) and :func:
 from __future__ import annotations
 
 import math
-import weakref
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ..jit import njit
+from ..chain import kernel as ck
+from ..jit import njit, per_robot
 from .layout import Layout
 from ..tolerances import TOL
 
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "fk_rows", "chain_frames",
+__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "fk_rows",
            "label_code", "labels"]
 
 _TWO_PI = 2.0 * math.pi
@@ -44,9 +44,6 @@ _TWO_PI = 2.0 * math.pi
 CHAIN = Layout("chain", W=(6, 3, 10), axes=(6, 3), Tb=(4, 4), F=(4, 4))
 LABELS = CHAIN.extend("labels", wrist=3, forward=3, phi=(), tol_label_tie=())
 _C = LABELS.at
-
-_CONSTANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
 
 def chain_fields(robot: Robot) -> dict[str, NDArray[np.float64] | float]:
     """The :data:`LABELS` fields of ``robot`` (TCP with its tool frame; a chain of its 6
@@ -62,12 +59,10 @@ def chain_fields(robot: Robot) -> dict[str, NDArray[np.float64] | float]:
             "tol_label_tie": TOL.label_tie}
 
 
+@per_robot
 def chain_constants(robot: Robot) -> NDArray[np.float64]:
-    """The :data:`LABELS` vector of ``robot`` (computed once per robot)."""
-    c = _CONSTANTS.get(robot)
-    if c is None:
-        c = _CONSTANTS[robot] = LABELS.pack(**chain_fields(robot))
-    return c
+    """The :data:`LABELS` vector of ``robot`` (computed once per robot, :func:`kr16kin.jit.per_robot`)."""
+    return LABELS.pack(**chain_fields(robot))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -185,110 +180,42 @@ def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
 
 @njit(cache=True, error_model="numpy")
 def fk_rows(c, Q, n, out, w1):
-    """TCP poses of ``Q[:n]`` by the robot's chain (:data:`COMMON`'s ``W``, ``Tb``, ``F``) into
-    ``out[:n]`` (4x4, last row not written), and the wrist points (``wrist``: where axis 5 passes
-    nearest axis 4, fixed in link 4) in joint-1 coordinates into ``w1[:n]`` (3,). Consecutive
-    rows sharing A1-A3 (the two wrist
-    branches of one arm posture) share the chain up to joint 3, computed once."""
+    """TCP poses of ``Q[:n]`` by the robot's chain (:data:`CHAIN`'s ``W``, ``Tb``, ``F``, walked by
+    :mod:`kr16kin.chain.kernel`) into ``out[:n]`` (4x4), and the wrist points (``wrist``: where axis 5
+    passes nearest axis 4, fixed in link 4) in joint-1 coordinates into ``w1[:n]`` (3,). Consecutive
+    rows sharing A1-A3 (the two wrist branches of one arm posture) share the chain up to joint 3,
+    computed once."""
     W = c[_C.W].reshape(6, 3, 10)
     Tb = c[_C.Tb].reshape(4, 4)
     F = c[_C.F].reshape(4, 4)
     wr = c[_C.wrist]
-    k00 = k01 = k02 = k10 = k11 = k12 = k20 = k21 = k22 = kx = ky = kz = 0.0  # frame after joint 3
-    a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = ax = ay = az = 0.0  # frame of joint 1
+    base = ck.frame(Tb)
+    k3 = base  # frame after joint 3
+    a1 = base  # frame of joint 1
     pq0 = pq1 = pq2 = math.nan
     for m in range(n):
         q = Q[m]
         if q[0] == pq0 and q[1] == pq1 and q[2] == pq2:
             i0 = 3
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = k00, k01, k02, k10, k11, k12, k20, k21, k22
-            px, py, pz = kx, ky, kz
+            f = k3
         else:
             i0 = 0
-            r00, r01, r02 = Tb[0, 0], Tb[0, 1], Tb[0, 2]
-            r10, r11, r12 = Tb[1, 0], Tb[1, 1], Tb[1, 2]
-            r20, r21, r22 = Tb[2, 0], Tb[2, 1], Tb[2, 2]
-            px, py, pz = Tb[0, 3], Tb[1, 3], Tb[2, 3]
+            f = base
             pq0, pq1, pq2 = q[0], q[1], q[2]
         for i in range(i0, 6):
-            tx, ty, tz = W[i, 0, 9], W[i, 1, 9], W[i, 2, 9]
-            px += r00 * tx + r01 * ty + r02 * tz
-            py += r10 * tx + r11 * ty + r12 * tz
-            pz += r20 * tx + r21 * ty + r22 * tz
             s, co = sincos(q[i])
-            m00 = W[i, 0, 0] + s * W[i, 0, 3] + co * W[i, 0, 6]
-            m01 = W[i, 0, 1] + s * W[i, 0, 4] + co * W[i, 0, 7]
-            m02 = W[i, 0, 2] + s * W[i, 0, 5] + co * W[i, 0, 8]
-            m10 = W[i, 1, 0] + s * W[i, 1, 3] + co * W[i, 1, 6]
-            m11 = W[i, 1, 1] + s * W[i, 1, 4] + co * W[i, 1, 7]
-            m12 = W[i, 1, 2] + s * W[i, 1, 5] + co * W[i, 1, 8]
-            m20 = W[i, 2, 0] + s * W[i, 2, 3] + co * W[i, 2, 6]
-            m21 = W[i, 2, 1] + s * W[i, 2, 4] + co * W[i, 2, 7]
-            m22 = W[i, 2, 2] + s * W[i, 2, 5] + co * W[i, 2, 8]
-            r00, r01, r02 = (r00 * m00 + r01 * m10 + r02 * m20, r00 * m01 + r01 * m11 + r02 * m21,
-                             r00 * m02 + r01 * m12 + r02 * m22)
-            r10, r11, r12 = (r10 * m00 + r11 * m10 + r12 * m20, r10 * m01 + r11 * m11 + r12 * m21,
-                             r10 * m02 + r11 * m12 + r12 * m22)
-            r20, r21, r22 = (r20 * m00 + r21 * m10 + r22 * m20, r20 * m01 + r21 * m11 + r22 * m21,
-                             r20 * m02 + r21 * m12 + r22 * m22)
+            f = ck.joint(W, i, s, co, f)
             if i == 3:  # the wrist point (fixed in link 4), in joint-1 coordinates
-                dx = px + r00 * wr[0] + r01 * wr[1] + r02 * wr[2] - ax
-                dy = py + r10 * wr[0] + r11 * wr[1] + r12 * wr[2] - ay
-                dz = pz + r20 * wr[0] + r21 * wr[1] + r22 * wr[2] - az
-                w1[m, 0] = a00 * dx + a10 * dy + a20 * dz
-                w1[m, 1] = a01 * dx + a11 * dy + a21 * dz
-                w1[m, 2] = a02 * dx + a12 * dy + a22 * dz
+                x, y, z = ck.direction(f, wr[0], wr[1], wr[2])
+                dx, dy, dz = f[9] + x - a1[9], f[10] + y - a1[10], f[11] + z - a1[11]
+                w1[m, 0] = a1[0] * dx + a1[3] * dy + a1[6] * dz
+                w1[m, 1] = a1[1] * dx + a1[4] * dy + a1[7] * dz
+                w1[m, 2] = a1[2] * dx + a1[5] * dy + a1[8] * dz
             elif i == 0:
-                ax, ay, az = px, py, pz
-                a00, a01, a02, a10, a11, a12, a20, a21, a22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
+                a1 = f
             elif i == 2:
-                kx, ky, kz = px, py, pz
-                k00, k01, k02, k10, k11, k12, k20, k21, k22 = r00, r01, r02, r10, r11, r12, r20, r21, r22
-        for k in range(4):
-            out[m, 0, k] = r00 * F[0, k] + r01 * F[1, k] + r02 * F[2, k]
-            out[m, 1, k] = r10 * F[0, k] + r11 * F[1, k] + r12 * F[2, k]
-            out[m, 2, k] = r20 * F[0, k] + r21 * F[1, k] + r22 * F[2, k]
-        out[m, 0, 3] += px
-        out[m, 1, 3] += py
-        out[m, 2, 3] += pz
-
-
-@njit(cache=True, error_model="numpy")
-def chain_frames(c, q, z, o, T):
-    """TCP pose ``T`` (4x4), joint axes ``z`` (6, 3) and joint origins ``o`` (6, 3), base frame."""
-    W = c[_C.W].reshape(6, 3, 10)
-    ax = c[_C.axes].reshape(6, 3)
-    Tb = c[_C.Tb].reshape(4, 4)
-    F = c[_C.F].reshape(4, 4)
-    R = np.empty((3, 3))
-    M = np.empty((3, 3))
-    S = np.empty((3, 3))
-    p = np.empty(3)
-    for r in range(3):
-        p[r] = Tb[r, 3]
-        for k in range(3):
-            R[r, k] = Tb[r, k]
-    for i in range(6):
-        for r in range(3):
-            p[r] += R[r, 0] * W[i, 0, 9] + R[r, 1] * W[i, 1, 9] + R[r, 2] * W[i, 2, 9]
-            o[i, r] = p[r]
-        s, co = math.sin(q[i]), math.cos(q[i])
-        for r in range(3):
-            for k in range(3):
-                M[r, k] = W[i, r, k] + s * W[i, r, 3 + k] + co * W[i, r, 6 + k]
-        for r in range(3):
-            for k in range(3):
-                S[r, k] = R[r, 0] * M[0, k] + R[r, 1] * M[1, k] + R[r, 2] * M[2, k]
-        for r in range(3):
-            for k in range(3):
-                R[r, k] = S[r, k]
-            z[i, r] = R[r, 0] * ax[i, 0] + R[r, 1] * ax[i, 1] + R[r, 2] * ax[i, 2]
-    for r in range(3):
-        for k in range(4):
-            T[r, k] = R[r, 0] * F[0, k] + R[r, 1] * F[1, k] + R[r, 2] * F[2, k]
-        T[r, 3] += p[r]
-    T[3, 0] = T[3, 1] = T[3, 2] = 0.0
-    T[3, 3] = 1.0
+                k3 = f
+        ck.put_pose(f, F, out[m])
 
 
 @njit(cache=True, error_model="numpy")

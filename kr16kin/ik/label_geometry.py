@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from ..jit import per_robot
+
 if TYPE_CHECKING:
     from ..robot import Robot
 
@@ -66,11 +68,10 @@ def _perp(a: NDArray) -> NDArray:
 
 
 #: robot -> its labelling constants; weak on the robot.
-_GEOMETRY: weakref.WeakKeyDictionary[Robot, _BranchGeometry] = weakref.WeakKeyDictionary()
-
-
+@per_robot
 def _geometry(robot: Robot) -> _BranchGeometry:
-    g = _GEOMETRY.get(robot)
-    if g is None:
-        g = _GEOMETRY.setdefault(robot, _BranchGeometry(robot))
-    return g
+    return _BranchGeometry(robot)
+
+
+#: The memo of :func:`_geometry` (weakly keyed by the robot).
+_GEOMETRY: weakref.WeakKeyDictionary[Robot, _BranchGeometry] = _geometry.cache  # type: ignore[attr-defined]

@@ -3,8 +3,9 @@
 Closed forms on a snapped copy of a model (:mod:`kr16kin.ik.closed_form.detect`), the
 general 6R solver's roots and compensated IK on a calibrated arm all end the same way: a
 configuration close to a solution of the exact model, to be polished to rounding level.
-:func:`refine` does that for many configurations at once; :func:`newton_row` is the same
-step compiled, for the closed-form kernels to call in-line.
+:func:`newton` is the one refiner, compiled: :func:`refine` runs it on many configurations at
+once, :func:`newton_row` is it on a constants vector for the closed-form kernels, and the
+general solver (:mod:`kr16kin.ik.general.kernels`) runs it guarded on its candidates.
 
 Method (Gauss-Newton on SE(3), base frame): with ``F(q)`` the TCP pose by the robot's own
 joint chain (the per-joint tables of :meth:`kr16kin.Robot.fk_batch`: placement, axis,
@@ -17,7 +18,12 @@ Rodrigues terms),
 3. ``J dq = e`` with the geometric Jacobian ``J`` (columns ``[z_i x (p - o_i); z_i]``, joint
    axes ``z_i`` through origins ``o_i``), solved by Gaussian elimination with partial pivoting,
    or by least squares where ``J`` is singular (a wrist or elbow singularity: the step then
-   corrects what the joints can correct); ``q += dq``.
+   corrects what the joints can correct); ``q += dq``. Guarded (the general solver's candidates,
+   some of them spurious roots far from any solution): the step is halved up to 8 times until
+   ``|e_p| + |e_R|`` decreases, the refinement stops when it no longer does, and gives up after 6
+   steps still 1e-2 off.
+
+FK and the Jacobian are the chain kernel's (:func:`kr16kin.chain.kernel.jacobian`).
 
 From a start within ~1e-3 of a solution the error squares at each step (1e-3, 1e-6, 1e-12):
 three or four steps.
@@ -34,37 +40,65 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import InputError
 from ..jit import njit
-from .chain_kernels import chain_constants, chain_frames
+from ..chain import kernel as ck
+from .chain_kernels import CHAIN, chain_constants
 from ..tolerances import TOL
 
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["Refinement", "refine", "newton_row"]
+__all__ = ["Refinement", "refine", "newton", "newton_row", "pose_error", "solve6"]
+
+_C = CHAIN.at
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _rotation_error(T, target, e):
-    """``e[3:6]`` := ``log(R_target R^T)`` (rotation vector, base frame); returns its angle [rad]."""
-    m = np.empty((3, 3))
+def pose_error(T, target, e):  # pragma: no cover - compiled
+    """``e`` (6,) := ``[p_target - p, log(R_target R^T)]`` (base frame); returns (``|e_p|`` [m], angle [rad])."""
     for r in range(3):
-        for k in range(3):
-            m[r, k] = target[r, 0] * T[k, 0] + target[r, 1] * T[k, 1] + target[r, 2] * T[k, 2]
-    vx, vy, vz = m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]
+        e[r] = target[r, 3] - T[r, 3]
+    m00 = target[0, 0] * T[0, 0] + target[0, 1] * T[0, 1] + target[0, 2] * T[0, 2]  # R_d R^T
+    m11 = target[1, 0] * T[1, 0] + target[1, 1] * T[1, 1] + target[1, 2] * T[1, 2]
+    m22 = target[2, 0] * T[2, 0] + target[2, 1] * T[2, 1] + target[2, 2] * T[2, 2]
+    m01 = target[0, 0] * T[1, 0] + target[0, 1] * T[1, 1] + target[0, 2] * T[1, 2]
+    m10 = target[1, 0] * T[0, 0] + target[1, 1] * T[0, 1] + target[1, 2] * T[0, 2]
+    m02 = target[0, 0] * T[2, 0] + target[0, 1] * T[2, 1] + target[0, 2] * T[2, 2]
+    m20 = target[2, 0] * T[0, 0] + target[2, 1] * T[0, 1] + target[2, 2] * T[0, 2]
+    m12 = target[1, 0] * T[2, 0] + target[1, 1] * T[2, 1] + target[1, 2] * T[2, 2]
+    m21 = target[2, 0] * T[1, 0] + target[2, 1] * T[1, 1] + target[2, 2] * T[1, 2]
+    vx, vy, vz = m21 - m12, m02 - m20, m10 - m01
     s2 = math.sqrt(vx * vx + vy * vy + vz * vz)  # 2 sin(angle)
-    angle = math.atan2(0.5 * s2, 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0))
-    f = 0.5 if s2 < 1e-12 else angle / s2  # angle / (2 sin angle), -> 1/2 at 0
-    e[3], e[4], e[5] = f * vx, f * vy, f * vz
-    return angle
+    ang = math.atan2(0.5 * s2, 0.5 * (m00 + m11 + m22 - 1.0))
+    pos = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    if ang < math.pi - 1e-6:
+        f = 0.5 if ang < 1e-8 else ang / s2  # angle / (2 sin angle), -> 1/2 at 0
+        e[3], e[4], e[5] = f * vx, f * vy, f * vz
+        return pos, ang
+    # near pi: the axis from the symmetric part
+    ax, ay, az = math.sqrt(max(0.0, (m00 + 1.0) / 2.0)), math.sqrt(max(0.0, (m11 + 1.0) / 2.0)), \
+        math.sqrt(max(0.0, (m22 + 1.0) / 2.0))
+    if ax >= ay and ax >= az:
+        ay, az = math.copysign(ay, m01 + m10), math.copysign(az, m02 + m20)
+    elif ay >= az:
+        ax, az = math.copysign(ax, m01 + m10), math.copysign(az, m12 + m21)
+    else:
+        ax, ay = math.copysign(ax, m02 + m20), math.copysign(ay, m12 + m21)
+    n = math.sqrt(ax * ax + ay * ay + az * az)
+    e[3], e[4], e[5] = ang * ax / n, ang * ay / n, ang * az / n
+    return pos, ang
 
 
 @njit(cache=True, error_model="numpy")
-def _solve6(A, b, x):
-    """``x`` := ``A^-1 b`` by Gaussian elimination with partial pivoting (``A``, ``b`` overwritten);
-    False when a pivot is below ``1e-13`` of the largest entry (singular)."""
+def solve6(M, b, x, A):  # pragma: no cover - compiled
+    """``x`` := ``M^-1 b`` (6x6) by Gaussian elimination with partial pivoting in the scratch ``A`` (6, 7);
+    False (``x`` unset) when a pivot falls under 1e-13 of the largest entry (numerically singular)."""
     scale = 0.0
     for r in range(6):
-        for k in range(6):
-            scale = max(scale, abs(A[r, k]))
+        for c in range(6):
+            A[r, c] = M[r, c]
+            scale = max(scale, abs(M[r, c]))
+        A[r, 6] = b[r]
+    if scale == 0.0:
+        return False
     for k in range(6):
         p = k
         for r in range(k + 1, 6):
@@ -73,64 +107,90 @@ def _solve6(A, b, x):
         if abs(A[p, k]) <= 1e-13 * scale:
             return False
         if p != k:
-            for j in range(6):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-            b[k], b[p] = b[p], b[k]
+            for c in range(k, 7):
+                A[k, c], A[p, c] = A[p, c], A[k, c]
         for r in range(k + 1, 6):
             f = A[r, k] / A[k, k]
-            for j in range(k, 6):
-                A[r, j] -= f * A[k, j]
-            b[r] -= f * b[k]
+            for c in range(k, 7):
+                A[r, c] -= f * A[k, c]
     for k in range(5, -1, -1):
-        s = b[k]
-        for j in range(k + 1, 6):
-            s -= A[k, j] * x[j]
-        x[k] = s / A[k, k]
+        acc = A[k, 6]
+        for c in range(k + 1, 6):
+            acc -= A[k, c] * x[c]
+        x[k] = acc / A[k, k]
     return True
 
 
 @njit(cache=True, error_model="numpy")
-def newton_row(c, target, q, tol, max_iterations, res):
-    """Refine ``q`` (6,) in place towards the TCP pose ``target`` (4x4) on the chain ``c``
-    (a vector starting with :data:`kr16kin.ik.chain_kernels.CHAIN`).
+def newton(W, axes, Tb, F, target, q, tol, max_iterations, guarded, T, J, res):  # pragma: no cover - compiled
+    """Refine ``q`` (6,) in place towards the TCP pose ``target`` (4x4) on the chain ``W, axes, Tb, F``
+    (:mod:`kr16kin.chain.kernel`): the one Newton refiner (module docstring).
 
-    ``res`` (3,) := position residual [m], orientation residual [rad], steps taken. Returns True
-    when both residuals are under ``tol``.
+    ``guarded`` (the general solver's candidates, which may be spurious roots far from any
+    solution): each step is halved up to 8 times until the error ``|e_p| + |e_R|`` decreases, the
+    refinement stops when it no longer does, or after 6 steps still 1e-2 off. Unguarded (starts
+    near a solution): plain steps.
+
+    On return ``T`` (4x4) and ``J`` (6x6) hold the pose and Jacobian at ``q``; ``res`` (3,) :=
+    position residual [m], orientation residual [rad], steps taken. Returns True when both
+    residuals are under ``tol``.
     """
-    z = np.empty((6, 3))
-    o = np.empty((6, 3))
-    T = np.empty((4, 4))
-    J = np.empty((6, 6))
     e = np.empty(6)
     dq = np.empty(6)
+    qt = np.empty(6)
+    A = np.empty((6, 7))
+    ck.jacobian(W, axes, Tb, F, q, T, J)
+    pos, ori = pose_error(T, target, e)
     it = 0
     ok = False
     while True:
-        chain_frames(c, q, z, o, T)
-        for r in range(3):
-            e[r] = target[r, 3] - T[r, 3]
-        pos = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-        ori = _rotation_error(T, target, e)
         if pos <= tol and ori <= tol:
             ok = True
             break
         if it >= max_iterations or not (pos < 1e3 and ori < 1e3):  # NaN or diverged: give up
             break
+        if guarded and it >= 6 and pos + ori > 1e-2:  # a spurious candidate: give up early
+            break
         it += 1
-        for i in range(6):
-            dx, dy, dz = T[0, 3] - o[i, 0], T[1, 3] - o[i, 1], T[2, 3] - o[i, 2]
-            J[0, i] = z[i, 1] * dz - z[i, 2] * dy
-            J[1, i] = z[i, 2] * dx - z[i, 0] * dz
-            J[2, i] = z[i, 0] * dy - z[i, 1] * dx
-            J[3, i], J[4, i], J[5, i] = z[i, 0], z[i, 1], z[i, 2]
-        Jc = J.copy()
-        ec = e.copy()
-        if not _solve6(Jc, ec, dq):  # singular: the least-squares step
+        if not solve6(J, e, dq, A):  # singular (a wrist or elbow singularity): the least-squares step
             dq[:] = np.linalg.lstsq(J, e, rcond=1e-12)[0]
+        if not guarded:
+            for i in range(6):
+                q[i] += dq[i]
+            ck.jacobian(W, axes, Tb, F, q, T, J)
+            pos, ori = pose_error(T, target, e)
+            continue
+        err = pos + ori
+        step = 1.0
+        improved = False
+        for _h in range(9):
+            for i in range(6):
+                qt[i] = q[i] + step * dq[i]
+            ck.jacobian(W, axes, Tb, F, qt, T, J)
+            pos, ori = pose_error(T, target, e)
+            if pos + ori < err:
+                improved = True
+                break
+            step *= 0.5
+        if not improved:
+            ck.jacobian(W, axes, Tb, F, q, T, J)
+            pos, ori = pose_error(T, target, e)
+            break
         for i in range(6):
-            q[i] += dq[i]
+            q[i] = qt[i]
     res[0], res[1], res[2] = pos, ori, it
     return ok
+
+
+@njit(cache=True, error_model="numpy")
+def newton_row(c, target, q, tol, max_iterations, res):  # pragma: no cover - compiled
+    """:func:`newton` (unguarded) on the chain ``c`` (a vector starting with
+    :data:`kr16kin.ik.chain_kernels.CHAIN`), for the closed-form kernels."""
+    W = c[_C.W].reshape(6, 3, 10)
+    axes = c[_C.axes].reshape(6, 3)
+    Tb = c[_C.Tb].reshape(4, 4)
+    F = c[_C.F].reshape(4, 4)
+    return newton(W, axes, Tb, F, target, q, tol, max_iterations, False, np.empty((4, 4)), np.empty((6, 6)), res)
 
 
 @njit(cache=True, error_model="numpy")

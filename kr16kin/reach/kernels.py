@@ -20,7 +20,7 @@ factorisation ``[c1 c2] = U [S; 0]`` of those two columns (computed once,
 :func:`kr16kin.reach.chunk.jacobian_tables`), ``|det J| = |det S| |det(G [c3 .. c6])|``
 with ``G`` the last four rows of ``U^T``: one 4x4 determinant per solution. The lines of
 joints 3-6 are walked from the chain's Rodrigues table ``W`` ``(6, 3, 10)`` (``R_i(q) = A0 +
-sin q A1 + cos q A2``, translation ``P_i``; the layout of :func:`kr16kin.chain.kernel.fk_batch`)
+sin q A1 + cos q A2``, translation ``P_i``; walked by the chain kernel :mod:`kr16kin.chain.kernel`)
 and each joint's axis in its parent's frame ``b`` ``(6, 3)``, from ``R1`` (the frame after
 joint 1 at ``q1 = 0``) and ``p2`` (joint 2's origin). tests/test_reach.py checks the value
 against ``numpy.linalg.det`` of Pinocchio's Jacobian.
@@ -33,6 +33,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from ..chain import kernel as ck
 from ..jit import njit
 
 __all__ = ["reduce_chunk", "det_jacobian"]
@@ -58,37 +60,13 @@ def _det4(A):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _abs_det_jacobian(q, W, b, R1, p2, G, det_s, Y):  # pragma: no cover - compiled
-    """``|det J(q)|`` (module doc); ``Y`` (4, 4) is scratch. Rotations and points in scalars."""
-    s = math.sin(q[1])
-    c = math.cos(q[1])
-    a00 = W[1, 0, 0] + s * W[1, 0, 3] + c * W[1, 0, 6]
-    a01 = W[1, 0, 1] + s * W[1, 0, 4] + c * W[1, 0, 7]
-    a02 = W[1, 0, 2] + s * W[1, 0, 5] + c * W[1, 0, 8]
-    a10 = W[1, 1, 0] + s * W[1, 1, 3] + c * W[1, 1, 6]
-    a11 = W[1, 1, 1] + s * W[1, 1, 4] + c * W[1, 1, 7]
-    a12 = W[1, 1, 2] + s * W[1, 1, 5] + c * W[1, 1, 8]
-    a20 = W[1, 2, 0] + s * W[1, 2, 3] + c * W[1, 2, 6]
-    a21 = W[1, 2, 1] + s * W[1, 2, 4] + c * W[1, 2, 7]
-    a22 = W[1, 2, 2] + s * W[1, 2, 5] + c * W[1, 2, 8]
-    r00 = R1[0, 0] * a00 + R1[0, 1] * a10 + R1[0, 2] * a20
-    r01 = R1[0, 0] * a01 + R1[0, 1] * a11 + R1[0, 2] * a21
-    r02 = R1[0, 0] * a02 + R1[0, 1] * a12 + R1[0, 2] * a22
-    r10 = R1[1, 0] * a00 + R1[1, 1] * a10 + R1[1, 2] * a20
-    r11 = R1[1, 0] * a01 + R1[1, 1] * a11 + R1[1, 2] * a21
-    r12 = R1[1, 0] * a02 + R1[1, 1] * a12 + R1[1, 2] * a22
-    r20 = R1[2, 0] * a00 + R1[2, 1] * a10 + R1[2, 2] * a20
-    r21 = R1[2, 0] * a01 + R1[2, 1] * a11 + R1[2, 2] * a21
-    r22 = R1[2, 0] * a02 + R1[2, 1] * a12 + R1[2, 2] * a22
-    p0, p1, p2_ = p2[0], p2[1], p2[2]
+    """``|det J(q)|`` (module doc); ``Y`` (4, 4) is scratch. The chain walked by :mod:`kr16kin.chain.kernel`."""
+    f = (R1[0, 0], R1[0, 1], R1[0, 2], R1[1, 0], R1[1, 1], R1[1, 2], R1[2, 0], R1[2, 1], R1[2, 2], p2[0], p2[1], p2[2])
+    f = ck.rotate(W, 1, math.sin(q[1]), math.cos(q[1]), f)
     for i in range(2, 6):
-        t0, t1, t2 = W[i, 0, 9], W[i, 1, 9], W[i, 2, 9]
-        p0 += r00 * t0 + r01 * t1 + r02 * t2  # origin of joint i
-        p1 += r10 * t0 + r11 * t1 + r12 * t2
-        p2_ += r20 * t0 + r21 * t1 + r22 * t2
-        b0, b1, b2 = b[i, 0], b[i, 1], b[i, 2]
-        z0 = r00 * b0 + r01 * b1 + r02 * b2
-        z1 = r10 * b0 + r11 * b1 + r12 * b2
-        z2 = r20 * b0 + r21 * b1 + r22 * b2
+        f = ck.translate(W, i, f)  # at joint i's origin
+        p0, p1, p2_ = f[9], f[10], f[11]
+        z0, z1, z2 = ck.direction(f, b[i, 0], b[i, 1], b[i, 2])
         m0 = p1 * z2 - p2_ * z1
         m1 = p2_ * z0 - p0 * z2
         m2 = p0 * z1 - p1 * z0
@@ -96,23 +74,7 @@ def _abs_det_jacobian(q, W, b, R1, p2, G, det_s, Y):  # pragma: no cover - compi
             Y[r, i - 2] = G[r, 0] * m0 + G[r, 1] * m1 + G[r, 2] * m2 + G[r, 3] * z0 + G[r, 4] * z1 + G[r, 5] * z2
         if i == 5:
             break
-        s = math.sin(q[i])
-        c = math.cos(q[i])
-        a00 = W[i, 0, 0] + s * W[i, 0, 3] + c * W[i, 0, 6]
-        a01 = W[i, 0, 1] + s * W[i, 0, 4] + c * W[i, 0, 7]
-        a02 = W[i, 0, 2] + s * W[i, 0, 5] + c * W[i, 0, 8]
-        a10 = W[i, 1, 0] + s * W[i, 1, 3] + c * W[i, 1, 6]
-        a11 = W[i, 1, 1] + s * W[i, 1, 4] + c * W[i, 1, 7]
-        a12 = W[i, 1, 2] + s * W[i, 1, 5] + c * W[i, 1, 8]
-        a20 = W[i, 2, 0] + s * W[i, 2, 3] + c * W[i, 2, 6]
-        a21 = W[i, 2, 1] + s * W[i, 2, 4] + c * W[i, 2, 7]
-        a22 = W[i, 2, 2] + s * W[i, 2, 5] + c * W[i, 2, 8]
-        r00, r01, r02 = (r00 * a00 + r01 * a10 + r02 * a20, r00 * a01 + r01 * a11 + r02 * a21,
-                         r00 * a02 + r01 * a12 + r02 * a22)
-        r10, r11, r12 = (r10 * a00 + r11 * a10 + r12 * a20, r10 * a01 + r11 * a11 + r12 * a21,
-                         r10 * a02 + r11 * a12 + r12 * a22)
-        r20, r21, r22 = (r20 * a00 + r21 * a10 + r22 * a20, r20 * a01 + r21 * a11 + r22 * a21,
-                         r20 * a02 + r21 * a12 + r22 * a22)
+        f = ck.rotate(W, i, math.sin(q[i]), math.cos(q[i]), f)
     return abs(det_s * _det4(Y))
 
 

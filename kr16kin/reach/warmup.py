@@ -9,36 +9,40 @@ machine code.
 
 from __future__ import annotations
 
-import time
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..jit import Step, warm_up
+
 if TYPE_CHECKING:
     from ..robot import Robot
 
-__all__ = ["warmup"]
+__all__ = ["warmup", "reach_kernels"]
 
 
-def warmup(robot: Robot | None = None) -> dict[str, float]:
-    """Load or compile the batch kernels for ``robot``; returns the seconds each step took."""
-    from ..robot import Robot
+def reach_kernels(robot: Robot) -> None:
+    """Compile (or load) the capability map's reduction and Jacobian kernels: one call each on a tiny input."""
     from . import kernels
     from .chunk import jacobian_tables
 
-    r = Robot.kr16() if robot is None else robot
-    times: dict[str, float] = {}
-    t0 = time.perf_counter()
-    q = np.zeros((1, r.dof))
-    T = r.fk_batch(q)
-    times["fk_batch"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    res = r.ik_batch(T)
-    times["ik_batch"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    jt = jacobian_tables(r)
+    q = np.zeros((1, robot.dof))
+    res = robot.ik_batch(robot.fk_batch(q))
+    jt = jacobian_tables(robot)
     kernels.reduce_chunk(np.ascontiguousarray(res.solutions), np.ascontiguousarray(res.within_limits), 1, *jt, True,
                          np.empty((1, 8), np.int32), np.empty(1, np.int32), np.empty(1))
     kernels.det_jacobian(q, *jt, np.empty(1))
-    times["reach_kernels"] = time.perf_counter() - t0
-    return times
+
+
+def warmup(robot: Robot | None = None) -> dict[str, float]:
+    """Load or compile the batch kernels for ``robot``; returns the seconds each step took
+    (:func:`kr16kin.jit.warm_up`, run again for every robot: a robot of another family needs its own)."""
+    from ..robot import Robot
+
+    r = Robot.kr16() if robot is None else robot
+    q = np.zeros((1, r.dof))
+    steps = [Step("fk_batch", ("kr16kin.chain.kernel:fk_batch",), 2.0, lambda: r.fk_batch(q)),
+             Step("ik_batch", (), 45.0, lambda: r.ik_batch(r.fk_batch(q))),
+             Step("reach_kernels", ("kr16kin.reach.kernels:reduce_chunk", "kr16kin.reach.kernels:det_jacobian"), 3.0,
+                  lambda: reach_kernels(r))]
+    return warm_up(steps, notify=lambda msg: None, again=True)

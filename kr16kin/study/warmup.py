@@ -16,31 +16,14 @@ A new group of kernels is one entry in :data:`STEPS`: a name, the dispatchers it
 
 from __future__ import annotations
 
-import importlib
-import sys
-import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["NOTICE", "STEPS", "Step", "cold_steps", "steps_for", "warm_up"]
+from .. import jit
+from ..jit import Step
 
-
-@dataclass(frozen=True)
-class Step:
-    """One group of kernels: what compiles it, and about how long that takes cold.
-
-    ``cold_s``: the compile times of ``kr16kin warmup`` in a fresh cache (``NUMBA_CACHE_DIR``
-    empty) on an idle 2-core machine (two runs on 2026-12-23: 2.0, 59-65, 16-16.5, 34-38, 2.0-2.3
-    and 2.6 s, 115-124 s in all; the OPW kernels 40.6 s, 91 s in all, once their angles were read
-    by one SIMD ``atan2`` loop); a loaded machine takes several times longer.
-    """
-
-    name: str
-    kernels: tuple[str, ...]
-    cold_s: float
-    run: Callable[[], None]
+__all__ = ["NOTICE", "STEPS", "Step", "cold_steps", "steps_for", "warm_up"]  # Step: kr16kin.jit.Step
 
 
 def _kr16():
@@ -115,45 +98,38 @@ def _bees() -> None:
     robot.ik(T, solver="bees", seed=0, max_evaluations=2000)
 
 
-#: Every group of kernels, in the order :func:`warm_up` runs them.
+def _reach() -> None:
+    from ..reach.warmup import reach_kernels
+
+    reach_kernels(_kr16())
+
+
+#: Every group of kernels, in the order :func:`warm_up` runs them (``cold_s``: the compile times of
+#: ``kr16kin warmup`` in a fresh cache (``NUMBA_CACHE_DIR`` empty) on an idle 2-core machine, two runs
+#: on 2026-12-23: 2.0, 59-65, 16-16.5, 34-38, 2.0-2.3 and 2.6 s, 115-124 s in all; the OPW kernels
+#: 40.6 s, 91 s in all, once their angles were read by one SIMD ``atan2`` loop; the capability map's
+#: an estimate); a loaded machine takes several times longer.
 STEPS: tuple[Step, ...] = (
     Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
     Step("closed-form IK (OPW family)",
          ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 45.0, _opw),
     Step("closed-form IK (UR family)",
          ("kr16kin.ik.closed_form.ur_kernel:single", "kr16kin.ik.closed_form.ur_kernel:batch"), 16.0, _ur),
-    Step("general 6R IK", ("kr16kin.ik.general_kernels:solutions", "kr16kin.ik.general_kernels:refine"), 38.0,
+    Step("general 6R IK", ("kr16kin.ik.general.kernels:solutions", "kr16kin.ik.general.kernels:refine"), 38.0,
          _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees),
     Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify",), 3.0, _collisions),
+    Step("capability map", ("kr16kin.reach.kernels:reduce_chunk", "kr16kin.reach.kernels:det_jacobian"), 3.0,
+         _reach),
 )
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
-NOTICE = "kr16kin: compiling kernels on first use (about {s:.0f} s on an idle 2-core machine, longer on a busy one; cached afterwards)"
-
-_done: set[str] = set()
-
-
-def _dispatcher(spec: str):
-    module, name = spec.split(":")
-    return getattr(importlib.import_module(module), name)
-
-
-def _cached(spec: str) -> bool:
-    """Whether numba's disk cache holds a compiled version of ``spec`` for its current source."""
-    d = _dispatcher(spec)
-    if d.signatures:  # already compiled or loaded in this process
-        return True
-    try:
-        return bool(d._cache._cache_file._load_index())
-    except Exception:  # noqa: BLE001 - numba internals moved: assume not cached (at worst one extra notice)
-        return False
+NOTICE = jit.NOTICE
 
 
 def cold_steps(steps: Iterable[Step] | None = None) -> list[Step]:
-    """The steps whose kernels are neither compiled in this process nor in the disk cache."""
-    return [s for s in (STEPS if steps is None else steps)
-            if s.name not in _done and not all(_cached(k) for k in s.kernels)]
+    """The steps (default :data:`STEPS`) whose kernels are neither compiled in this process nor in the disk cache."""
+    return jit.cold_steps(STEPS if steps is None else steps)
 
 
 def _select(names: Sequence[str] | None) -> list[Step]:
@@ -165,22 +141,10 @@ def _select(names: Sequence[str] | None) -> list[Step]:
 
 def warm_up(names: Sequence[str] | None = None, *,
             notify: Callable[[str], None] | None = None) -> dict[str, float]:
-    """Run the steps ``names`` (default every one) not yet run in this process; ``{name: seconds}``.
-
-    ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any of them is cold.
+    """Run the steps ``names`` (default every one) not yet run in this process (:func:`kr16kin.jit.warm_up`);
+    ``{name: seconds}``. ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any is cold.
     """
-    steps = [s for s in _select(names) if s.name not in _done]
-    cold = cold_steps(steps)
-    if cold:
-        say = notify or (lambda msg: print(msg, file=sys.stderr, flush=True))
-        say(NOTICE.format(s=sum(s.cold_s for s in cold)))
-    times = {}
-    for s in steps:
-        t = time.perf_counter()
-        s.run()
-        times[s.name] = time.perf_counter() - t
-        _done.add(s.name)
-    return times
+    return jit.warm_up(_select(names), notify=notify)
 
 
 def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None) -> list[str]:

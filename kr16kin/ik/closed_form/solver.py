@@ -36,7 +36,6 @@ loop, keeping the fixed 8 slots (one in-limit representative per slot).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from operator import itemgetter
 from struct import unpack as _unpack
 from typing import TYPE_CHECKING, ClassVar
@@ -44,11 +43,11 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ...errors import InputError, check_flag
+from ...errors import check_flag
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
 from ..registry import RAW_BRANCHES
-from ..result import BRANCH_TABLE, IKResult
+from ..result import BRANCH_TABLE, BatchIKResult, IKResult, batch_arrays
 from ...tolerances import TOL
 from .detect import detect
 from .family import Family
@@ -67,74 +66,6 @@ _H = SINGLE_HEAD
 
 #: (branches, slots) by the bytes of the kernel's slots and label codes (the same few sequences recur).
 _LABELS: dict[bytes, tuple[tuple, tuple]] = {}
-
-
-@dataclass(frozen=True)
-class BatchIKResult:
-    """Closed-form IK of ``N`` targets, all 8 geometric branches in a fixed order.
-
-    Attributes:
-        solutions: ``(N, 8, 6)`` [rad]; NaN where a branch does not exist or does not reproduce
-            its target; each branch moved to an in-limit representative (``q + 2 pi k``) where
-            one exists (with ``limits=True``).
-        valid: ``(N, 8)`` the branch exists and reproduces its target within ``TOL.position``
-            and ``TOL.orientation`` (measured in the compiled kernel).
-        within_limits: ``(N, 8)`` valid and inside the joint limits.
-        singular: ``(N, 8)`` within ``TOL.singular`` of a wrist, shoulder or elbow singularity.
-        position_residuals: ``(N, 8)`` [m] TCP position error of each existing branch (NaN: none).
-        orientation_residuals: ``(N, 8)`` [rad] TCP rotation error of each existing branch.
-    """
-
-    solutions: NDArray[np.float64]
-    valid: NDArray[np.bool_]
-    within_limits: NDArray[np.bool_]
-    singular: NDArray[np.bool_]
-    position_residuals: NDArray[np.float64]
-    orientation_residuals: NDArray[np.float64]
-
-    def __len__(self) -> int:
-        return len(self.solutions)
-
-    @property
-    def counts(self) -> NDArray[np.int_]:
-        """``(N,)`` number of valid in-limit branches per target."""
-        return self.within_limits.sum(1)
-
-
-def batch_arrays(out: object, n: int, slots: int, targets: NDArray[np.float64]) -> tuple[NDArray, ...]:
-    """The six arrays a batch solve of ``n`` targets in ``slots`` slots writes, in
-    :class:`BatchIKResult`'s order: fresh ones when ``out`` is None, else those of ``out``,
-    checked: a :class:`BatchIKResult` with arrays of exactly these shapes and dtypes,
-    C-contiguous, writeable, sharing memory neither with ``targets`` nor with each other.
-
-    Raises:
-        InputError: naming what does not fit and what was expected.
-    """
-    if out is None:
-        return (np.empty((n, slots, 6)), np.empty((n, slots), bool), np.empty((n, slots), bool),
-                np.empty((n, slots), bool), np.empty((n, slots)), np.empty((n, slots)))
-    if not isinstance(out, BatchIKResult):
-        raise InputError(f"out is a {type(out).__name__}; expected a BatchIKResult "
-                         f"(the result of a batch solve of {n} targets by the same solver)")
-    want = (("solutions", (n, slots, 6), np.float64), ("valid", (n, slots), np.bool_),
-            ("within_limits", (n, slots), np.bool_), ("singular", (n, slots), np.bool_),
-            ("position_residuals", (n, slots), np.float64), ("orientation_residuals", (n, slots), np.float64))
-    arrays = []
-    for name, shape, dtype in want:
-        a = getattr(out, name)
-        if not isinstance(a, np.ndarray) or a.shape != shape or a.dtype != dtype:
-            got = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
-            raise InputError(f"out.{name} is {got}; expected {np.dtype(dtype)} {shape} "
-                             f"(the result of a batch solve of {n} targets by the same solver)")
-        if not (a.flags.c_contiguous and a.flags.writeable):
-            raise InputError(f"out.{name} must be a C-contiguous, writeable array")
-        if np.may_share_memory(a, targets):
-            raise InputError(f"out.{name} shares memory with the targets")
-        for other, b in zip(want, arrays):
-            if np.may_share_memory(a, b):
-                raise InputError(f"out.{name} shares memory with out.{other[0]}")
-        arrays.append(a)
-    return tuple(arrays)
 
 
 class AnalyticSolver:

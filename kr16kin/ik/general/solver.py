@@ -19,8 +19,8 @@ Why this method. The candidates are the literature's routes to *every* root:
   two orders of magnitude slower per pose.
 
 So: the elimination, built numerically from the robot's own joint table
-(:mod:`kr16kin.ik.elimination`, which states the construction), with every candidate refined
-by Newton steps on the exact model (:mod:`kr16kin.ik.general_kernels`).
+(:mod:`kr16kin.ik.general.elimination`, which states the construction), with every candidate refined
+by Newton steps on the exact model (:mod:`kr16kin.ik.general.kernels`, :func:`kr16kin.ik.refine.newton`).
 
 Steps of :meth:`GeneralSolver.solve`:
 
@@ -69,20 +69,20 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import KinematicsError, check_flag
-from .closed_form.solver import DUPLICATE_TOL, LIMIT_TOL, BatchIKResult, batch_arrays
-from .result import ORIENTATION_TOL, POSITION_TOL, Branch, IKResult, label_branches, make_result, wrap_angle
+from ...errors import KinematicsError, check_flag
+from ...tolerances import TOL
+from ..result import BatchIKResult, Branch, IKResult, batch_arrays, label_branches, make_result, wrap_angle
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from ...robot import Robot
 
 __all__ = ["GeneralSolver", "GeneralBranch", "MAX_SOLUTIONS", "REFINE_TOL", "SELF_TEST_POSES", "CROSS_CHECKS"]
 
 #: A 6R arm has at most 16 solutions (mod 2 pi); ``solve_batch`` keeps this many slots.
 MAX_SOLUTIONS = 16
 #: Newton stops at or under this residual [m and rad].
-REFINE_TOL = 1e-12
+REFINE_TOL = TOL.refine
 #: Poses of the construction-time self-test that orders the formulations.
 SELF_TEST_POSES = 6
 #: Further formulations run on a pose where two candidates of one converged to the same solution.
@@ -90,7 +90,8 @@ CROSS_CHECKS = 2
 #: Formulations always run (and merged) on arms that have a closed-form family (OPW, UR), whose
 #: parallel and intersecting axes make single eliminations degenerate at some poses.
 FAMILY_FORMULATIONS = 3
-_SINGULAR_TOL = 1e-6
+_SINGULAR_TOL = TOL.singular
+POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL, LIMIT_TOL = TOL.position, TOL.orientation, TOL.duplicate, TOL.limit
 _TURN_BITS = 1 << np.arange(6)
 _TWO_PI = 2.0 * np.pi
 #: Shared GeneralBranch labels by (index, turn).
@@ -147,17 +148,14 @@ class GeneralSolver:
             names = ", ".join(j.name for j in robot.mimic_joints)
             raise KinematicsError(f"{robot.name}: the general 6R solver takes 6 chain joints, this chain has mimic "
                                   f'joints ({names}); use solver="numeric" or solver="bees" instead.')
-        from . import general_kernels as gk
+        from . import kernels as gk
 
         self.robot = robot
         self._gk = gk
         self._loop = _loop(robot)
-        self._W = np.ascontiguousarray(robot.joint_table.rodrigues)
-        self._axes = np.ascontiguousarray(np.array(self._loop.axes))
-        self._Tb = np.ascontiguousarray(robot.T_base_world)
-        self._F = np.ascontiguousarray(robot.T_last_joint_tip @ robot.tool)
+        self._c = gk.general_constants(robot)
         self._lower, self._upper = robot.lower, robot.upper
-        self._lo_flag, self._hi_flag = self._lower - 1e-12, self._upper + 1e-12  # within_limits flags
+        self._lo_flag, self._hi_flag = self._lower - TOL.limit_flag, self._upper + TOL.limit_flag  # within_limits
         self._family = self._has_family(robot)
         forms = [Formulation(self._loop, d, e) for d, e in FORMULATIONS]
         self.formulations, self.self_test = self._rank(forms)
@@ -166,7 +164,7 @@ class GeneralSolver:
 
     @staticmethod
     def _has_family(robot: Robot) -> bool:
-        from .closed_form.detect import detect
+        from ..closed_form.detect import detect
 
         try:
             detect(robot)
@@ -180,8 +178,7 @@ class GeneralSolver:
         n = len(Q)
         out, res, smin = np.empty((n, 6)), np.empty((n, 2)), np.empty(n)
         if n:
-            self._gk.refine(self._W, self._axes, self._Tb, self._F, np.ascontiguousarray(T),
-                            np.ascontiguousarray(Q, dtype=float), 15, REFINE_TOL, out, res, smin)
+            self._gk.refine(self._c, np.ascontiguousarray(T), np.ascontiguousarray(Q, dtype=float), out, res, smin)
         return out, res, smin
 
     def _formulation(self, F: Formulation, T: NDArray, info: dict) -> tuple[NDArray, NDArray, NDArray, int]:
@@ -190,11 +187,7 @@ class GeneralSolver:
         gk = self._gk
         n = gk.MAX_CANDIDATES  # scratch and outputs per call (a solver may be shared by threads)
         Q, res, smin = np.empty((n, 6)), np.empty((n, 2)), np.empty(n)
-        args = F.compiled_args()
-        n_c, status, n_conv, k = gk.solutions(self._W, self._axes, self._Tb, self._F, args[0], args[1], args[2], T,
-                                              *args[3:], 15, REFINE_TOL, POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL,
-                                              np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)), np.empty(n),
-                                              Q, res, smin)
+        n_c, status, n_conv, k = gk.solutions(self._c, F.compiled_args(), T, Q, res, smin)
         info["formulations"].append((F.direction, F.e))
         if status == gk.OK:
             info["candidates"] += n_c

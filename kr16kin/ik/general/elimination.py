@@ -49,7 +49,7 @@ Steps of :func:`candidates`:
 
 The candidates are approximations (typically 1e-12, worse near degenerate geometry) and may
 include spurious ones: the solver refines each by Newton steps on the exact model and keeps only
-those that converge (:mod:`kr16kin.ik.general`).
+those that converge (:mod:`kr16kin.ik.general.solver`).
 """
 
 from __future__ import annotations
@@ -61,6 +61,8 @@ import numpy as np
 import scipy.linalg as sla
 from numpy.typing import NDArray
 
+from ...tolerances import TOL
+
 __all__ = ["Loop", "Formulation", "line_rep", "line_vector", "candidates", "FORMULATIONS"]
 
 #: Every ``(direction, e)``.
@@ -70,12 +72,8 @@ FORMULATIONS: tuple[tuple[int, int], ...] = tuple((d, e) for d in (1, -1) for e 
 #: the monomial coefficients of basis function a.
 _H = np.array([[1.0, 0.0, 1.0], [0.0, 2.0, 0.0], [1.0, 0.0, -1.0]])
 _HH = np.kron(_H, _H)
-#: Eigenvalues whose angle has an imaginary part above this are complex roots, not candidates.
-IMAG_TOL = 0.02
-#: Relative singular value under which a matrix direction counts as null.
-RANK_TOL = 1e-9
-#: Eigenvalues (as angles) closer than this are treated as one cluster.
-CLUSTER_TOL = 2e-3
+#: Thresholds of the elimination (:class:`kr16kin.tolerances.Tolerances`): complex roots, rank, clusters.
+IMAG_TOL, RANK_TOL, CLUSTER_TOL = TOL.general_imag, TOL.general_rank, TOL.general_cluster
 
 
 def _basis() -> NDArray[np.complex128]:
@@ -192,7 +190,7 @@ class Formulation:
         self._compiled: tuple | None = None
 
     def compiled_args(self) -> tuple:
-        """The constant arguments of :func:`kr16kin.ik.general_kernels.candidates` (built once)."""
+        """The constant arguments of :func:`kr16kin.ik.general.kernels.candidates` (built once)."""
         if self._compiled is None:
             form = np.array([self.direction, self.e, self.phi_b, self.phi_c, self.phi_e[0], *self.joints], float)
             self._compiled = (np.ascontiguousarray(np.array(self.loop.P)), np.ascontiguousarray(self.loop.F),
