@@ -148,3 +148,82 @@ def test_view_track_default_speed_is_the_demos():
     args = build_parser().parse_args(["view", "track"])
     demo = build_parser().parse_args(["demo"])
     assert args.speed == DEFAULT_SPEED == demo.speed
+
+
+def _kuka_by_scipy(rows_mm_deg):
+    """Poses [m] of rows X Y Z [mm] A B C [deg] by scipy (R = Rz(A) Ry(B) Rx(C)), not by kr16kin."""
+    rows = np.asarray(rows_mm_deg, dtype=float)
+    T = np.tile(np.eye(4), (len(rows), 1, 1))
+    T[:, :3, :3] = Rotation.from_euler("ZYX", rows[:, 3:], degrees=True).as_matrix()
+    T[:, :3, 3] = rows[:, :3] / 1000.0
+    return T
+
+
+# what a spreadsheet, a script and kr16kin program's users write: Excel "CSV UTF-8" (BOM, CRLF,
+# semicolons in a German locale), a plain csv.writer file with the program's header and extra
+# columns, tabs, metres and radians
+_WRITTEN = {
+    "excel_semicolons.csv": ("\ufeffx_mm;y_mm;z_mm;a_deg;b_deg;c_deg\r\n" + "".join(
+        ";".join(map(str, r)) + "\r\n" for r in ROWS)).encode("utf-8"),
+    "program_header.csv": ("name,x_mm,y_mm,z_mm,a_deg,b_deg,c_deg,note\r\n" + "".join(
+        f'"P{k}",' + ",".join(map(str, r)) + ',"weld; seam"\r\n' for k, r in enumerate(ROWS))).encode("utf-8"),
+    "tabs.tsv": ("".join("\t".join(map(str, r)) + "\n" for r in ROWS)).encode("ascii"),
+    "metres_radians.csv": ("X_M,Y_M,Z_M,A_RAD,B_RAD,C_RAD\n" + "".join(
+        ",".join(repr(v / 1000.0) for v in r[:3]) + "," + ",".join(repr(float(np.radians(v))) for v in r[3:]) + "\n"
+        for r in ROWS)).encode("ascii"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(_WRITTEN))
+def test_pose_rows_of_files_as_others_write_them(tmp_path, name):
+    from kr16kin.cli.program import read_path_file as program_reader
+    from kr16kin.motion.pathfile import read_pose_rows
+
+    f = tmp_path / name
+    f.write_bytes(_WRITTEN[name])
+    want = _kuka_by_scipy(ROWS)
+    assert np.abs(read_pose_rows(f) - want).max() < 1e-12
+    assert np.abs(program_reader(f) - want).max() < 1e-12  # kr16kin program reads the same file the same way
+    assert np.abs(read_path_file(f).poses([0.0, 1.0]) - want[[0, -1]]).max() < 1e-12
+
+
+def test_pose_rows_keep_points_that_only_turn_the_tool(tmp_path):
+    from kr16kin.motion.pathfile import read_pose_rows
+
+    rows = [ROWS[0], ROWS[0][:3] + [30, -140, 0], ROWS[1]]  # accuracy points: the same position, turned
+    f = tmp_path / "turn.csv"
+    f.write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n" + "".join(",".join(map(str, r)) + "\n" for r in rows))
+    assert np.abs(read_pose_rows(f) - _kuka_by_scipy(rows)).max() < 1e-12
+    with pytest.raises(InputError, match="same position"):  # not a path of the TCP
+        read_path_file(f)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("x_mm;y_mm;z_mm;a_deg;b_deg;c_deg\r\n450,5;50;950;0;-140;0\r\n600;0;1100;0;-140;0\r\n",
+     r"line 2: '450,5' has a decimal comma"),
+    ("x_mm,x_m,y_mm,z_mm,a_deg,b_deg,c_deg\n1,0.001,2,3,4,5,6\n7,0.007,8,9,0,1,1\n", "X is named twice"),
+    ("x_mm,y_mm,z_mm,a_deg,b_deg\n1,2,3,4,5\n6,7,8,9,0\n", "does not name the unit of C"),
+    ('x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1,2,3,4,5,6\n"' + "9" * 140_000 + '",2,3,4,5,6\n',
+     "line 3: cannot be read as CSV .field larger than field limit"),
+])
+def test_pose_rows_refused_with_one_line(tmp_path, text, message):
+    from kr16kin.motion.pathfile import read_pose_rows
+
+    f = tmp_path / "bad.csv"
+    f.write_text(text)
+    with pytest.raises(InputError, match=message) as exc:
+        read_pose_rows(f)
+    assert len(str(exc.value).splitlines()) == 1
+
+
+def test_write_csv_reads_back_with_the_csv_module(tmp_path):
+    import csv
+
+    from kr16kin.motion.pathfile import write_csv
+
+    f = write_csv(tmp_path / "t.csv", ["k", "t_s", "name"], [[0, 0.1, "front/up"], [1, 1 / 3, "back"]])
+    raw = f.read_bytes()
+    assert raw.count(b"\r\n") == 3  # the csv module's (and Excel's) line ends
+    with f.open(newline="") as fh:
+        got = list(csv.reader(fh))
+    assert got == [["k", "t_s", "name"], ["0", "0.1", "front/up"], ["1", "0.333333333333", "back"]]

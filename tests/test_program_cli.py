@@ -84,7 +84,7 @@ def test_program_errors(tmp_path, capsys):
     bad = tmp_path / "bad.csv"
     bad.write_text("x_mm,y_mm,z_mm,a_deg,b_deg\n1,2,3,4,5\n")
     assert main(["program", str(bad), "--branch", "0", "-o", str(tmp_path / "x.src")]) == 3  # input file
-    assert "lacks a c_deg or c_rad column" in capsys.readouterr().err
+    assert "does not name the unit of C" in capsys.readouterr().err
     assert main(["program", "line", "--branch", "0", "-o", str(tmp_path / "9lives.src")]) == 2  # usage
     assert "KRL identifier" in capsys.readouterr().err
 
@@ -162,7 +162,7 @@ def test_csv_field_over_128_kib_is_one_line(tmp_path, capsys):
     assert "field larger than field limit" in err and len(err.strip().splitlines()) == 1
     f.write_text("x_mm,y_mm,z_mm,a_deg,b_deg,c_deg\n1,2,3,4,5,6\n4_65.0,2,3,4,5,6\n")
     assert main(["program", str(f), "--branch", "0", "-o", str(tmp_path / "p.src")]) == 3
-    assert "row 3: '4_65.0' is not a number" in capsys.readouterr().err
+    assert "line 3: expected numbers X Y Z A B C (ASCII digits), got '4_65.0'" in capsys.readouterr().err
 
 
 def test_program_from_a_src_in_several_bases(tmp_path, capsys):

@@ -7,9 +7,10 @@
 
 * ``line``/``arc``: the demo's paths (:func:`kr16kin.study.demo.demo_paths`, robot base frame),
   ``--points`` accuracy points (default 21);
-* ``PATH_FILE``: the accuracy points themselves: a CSV of TCP poses in the ``--base-frame``, with a
-  header naming the units (``x_mm,y_mm,z_mm,a_deg,b_deg,c_deg``, or ``x_m``/``a_rad`` columns; ``#``
-  comments, BOM and CRLF accepted), or a KRL ``.src`` (its motions, :func:`kr16kin.export.krl.krl_joint_paths`)
+* ``PATH_FILE``: the accuracy points themselves: a CSV of TCP poses in the ``--base-frame`` as
+  :mod:`kr16kin.motion.pathfile` reads it (rows X Y Z [mm] A B C [deg], or a header naming the units:
+  ``x_mm,y_mm,z_mm,a_deg,b_deg,c_deg``, ``x_m``/``a_rad`` columns; commas, semicolons, tabs or
+  spaces; ``#`` comments, BOM and CRLF accepted), or a KRL ``.src`` (its motions, :func:`kr16kin.export.krl.krl_joint_paths`)
   or ``.dat`` (its points in file order), every point in its own tool and base: ``TOOL_DATA[n]`` and
   ``BASE_DATA[n]`` from the ``--config`` file (or ``--tool``/``--base-frame`` with ``--tool-no``/``--base-no``
   n); a program with points in several tools or bases is several paths, one chosen with ``--segment``;
@@ -29,8 +30,6 @@ velocity scaling. Also here: the demo's timing/program section (:func:`write_dem
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import stat
 import sys
 from pathlib import Path as FilePath
@@ -39,8 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InfeasibleTimingError, InputError, OutputError
-from ..files import read_input_text
-from ..poses import from_kuka
+from ..motion.pathfile import read_pose_rows, write_csv
 from .common import add_base_frame_arg, add_output_args, add_robot_args, base_frame, load_robot, tool_pose
 from .exits import NoResult, reading
 from .outputs import OutputPlan, commit_all_or_none
@@ -77,17 +75,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=program)
 
 
-def _csv_number(text: str, where: str) -> float:
-    from ..export.krl_syntax import KrlSyntaxError, parse_real
-
-    try:
-        return parse_real(text)
-    except KrlSyntaxError:
-        raise InputError(f"{where}: {text.strip()[:40]!r} is not a number (ASCII digits, sign, point, exponent)") from None
-
-
 def read_path_file(path: str | FilePath, robot: Any = None, base_frame: Any = None) -> np.ndarray:
-    """TCP poses ``(P, 4, 4)`` [m] in ``base_frame`` from a CSV (units in the header) or a KRL file.
+    """TCP poses ``(P, 4, 4)`` [m] in ``base_frame`` from a path file (CSV rows X Y Z A B C, units in an
+    optional header: :func:`kr16kin.motion.pathfile.read_pose_rows`) or a KRL file.
 
     A KRL file's E6POS/POS are taken in declaration order; its E6AXIS/AXIS (the start of a program
     this command wrote) by ``robot``'s FK, expressed in ``base_frame``. (The CLI reads KRL files with
@@ -107,33 +97,8 @@ def read_path_file(path: str | FilePath, robot: Any = None, base_frame: Any = No
                 poses.append(pose_of(v))
             elif robot is not None:
                 poses.append(robot.fk(np.radians([v[f"A{i}"] for i in range(1, 7)]), base_frame=base_frame))
-    else:
-        text = read_input_text(p, kind="path", what="path file")
-        lines = [line for line in text.splitlines() if line.strip() and not line.startswith("#")]
-        reader = csv.reader(io.StringIO("\n".join(lines)))
-        try:
-            rows = list(reader)
-        except csv.Error as exc:
-            raise InputError(f"{p}: CSV row {reader.line_num} cannot be read: {exc}") from None
-        if not rows:
-            raise InputError(f"{p}: empty file (expected a header x_mm,y_mm,z_mm,a_deg,b_deg,c_deg)")
-        head = [h.strip().lower() for h in rows[0]]
-        idx, scale = [], []
-        for key in "xyzabc":
-            units = ("mm", "m") if key in "xyz" else ("deg", "rad")
-            found = [(head.index(f"{key}_{u}"), u) for u in units if f"{key}_{u}" in head]
-            if not found:
-                raise InputError(f"{p}: header {','.join(rows[0])[:200]!r} lacks a {key}_{units[0]} or "
-                                 f"{key}_{units[1]} column")
-            i, u = found[0]
-            idx.append(i)
-            scale.append({"mm": 1.0, "m": 1000.0, "deg": 1.0, "rad": 180.0 / np.pi}[u])
-        poses = []
-        for no, r in enumerate(rows[1:], start=2):
-            if len(r) <= max(idx):
-                raise InputError(f"{p}: row {no} has {len(r)} fields, not the header's columns")
-            v = [_csv_number(r[i], f"{p}: row {no}") * s for i, s in zip(idx, scale)]
-            poses.append(from_kuka(*v))
+    else:  # CSV (or a JSON path of poses): the one path-file reader
+        return read_pose_rows(p)
     if len(poses) < 2:
         raise InputError(f"{p}: need at least 2 poses, found {len(poses)}")
     return np.stack(poses)
@@ -314,11 +279,11 @@ def write_demo_outputs(run: Any, pr: Any, out: FilePath, *, figures: bool = True
         s = b.samples
         cols = (["t_s"] + [f"q_a{j}_rad" for j in J] + [f"qd_a{j}_rad_s" for j in J] + [f"qdd_a{j}_rad_s2" for j in J]
                 + [f"tau_a{j}_Nm" for j in J] + ["dev_position_m"])
-        files.append(_csv(out / f"{pr.name}_timeopt_b{b.index}.csv", cols,
+        files.append(write_csv(out / f"{pr.name}_timeopt_b{b.index}.csv", cols,
                           np.column_stack([s.t, s.q, s.qd, s.qdd, b.torques, b.deviation.position]).tolist()))
         if b.program is not None:
             files += list(b.program.write(out / f"{b.program.name}.src"))
-    files.insert(0, _csv(out / f"{pr.name}_timing.csv",
+    files.insert(0, write_csv(out / f"{pr.name}_timing.csv",
                          ["branch", "name", "velocity_scaled_s", "velocity_scaled_within_limits", "feasible_scaled_s",
                           "time_optimal_s", "gain", "peak_ratio", "binding", "max_deviation_m", "compute_s",
                           "reason", "cell_collision"], rows))
@@ -332,15 +297,6 @@ def write_demo_outputs(run: Any, pr: Any, out: FilePath, *, figures: bool = True
                                  title=f"{pr.name}: time-optimal joint torques against their limits (payload "
                                        f"{pt.payload.mass if pt.payload else 0:g} kg)"))  # PNG, SVG, PDF
     return files
-
-
-def _csv(path: FilePath, header: list[str], rows: Any) -> FilePath:
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for r in rows:
-            w.writerow([f"{x:.12g}" if isinstance(x, (float, np.floating)) else x for x in r])
-    return path
 
 
 def print_demo_timing(pr: Any, file: Any = None) -> None:

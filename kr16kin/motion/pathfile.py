@@ -52,6 +52,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import InputError, short_repr
 from ..files import read_input_text
@@ -59,7 +60,7 @@ from ..poses import from_kuka, to_kuka
 from .paths import Arc, CartesianPath, Line, Polyline, PosePolyline
 
 __all__ = ["FORMAT", "MAX_ROWS", "MAX_COORDINATE_M", "parse_number", "path_from_dict", "path_to_dict",
-           "read_path_file"]
+           "read_path_file", "read_pose_rows", "write_csv"]
 
 #: The ``format`` tag of a JSON path object.
 FORMAT = "kr16kin.path"
@@ -101,9 +102,52 @@ def read_path_file(path: str | Path) -> CartesianPath:
     """
     p = Path(path)
     text = _text(p)
-    if p.suffix.lower() == ".json" or text.lstrip().startswith("{"):
+    if _is_json(p, text):
         return path_from_dict(_json(text, f"path file {p}"), where=f"path file {p}")
-    return _from_rows(text, f"path file {p}")
+    where = f"path file {p}"
+    rows = _rows_mm_deg(text, where)
+    try:
+        return PosePolyline(from_kuka(np.array(rows)))
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def read_pose_rows(path: str | Path) -> NDArray[np.float64]:
+    """The TCP poses ``(P, 4, 4)`` [m] of a path file's rows, as written (two rows may share a position:
+    accuracy points that only turn the tool), for ``kr16kin program``: CSV rows as
+    :func:`read_path_file` reads them, or a JSON path of ``type`` ``poses``.
+
+    Raises:
+        InputError: as :func:`read_path_file`; a JSON path of another type (it has no rows).
+    """
+    p = Path(path)
+    text = _text(p)
+    where = f"path file {p}"
+    if _is_json(p, text):
+        obj = _json(text, where)
+        kind = obj.get("type") if isinstance(obj, dict) else None
+        if kind != "poses":
+            raise InputError(f"{where}: a JSON path of type {short_repr(kind)} has no rows of poses; "
+                             "expected 'type': 'poses' (xyzabc_mm_deg) or CSV rows X Y Z A B C")
+        path = path_from_dict(obj, where=where)
+        return path.poses(path._cum)
+    return from_kuka(np.array(_rows_mm_deg(text, where)))
+
+
+def write_csv(path: Path, header: list[str], rows: Any) -> Path:
+    """Write a CSV file: the ``header`` row, then ``rows`` (floats with 12 significant digits, other
+    values as they print); comma-separated, CRLF line ends (the :mod:`csv` module's, as Excel
+    writes), UTF-8. Returns ``path``."""
+    with Path(path).open("w", newline="", encoding="utf-8") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for r in rows:
+            w.writerow([f"{x:.12g}" if isinstance(x, (float, np.floating)) else x for x in r])
+    return Path(path)
+
+
+def _is_json(p: Path, text: str) -> bool:
+    return p.suffix.lower() == ".json" or text.lstrip().startswith("{")
 
 
 def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
@@ -141,6 +185,8 @@ def _json(text: str, where: str) -> Any:
 
 
 _HEADER = re.compile(r"^\s*([xyzabc])\s*(?:_|\[|\(|\s)\s*(mm|m|deg|rad)\s*[\])]?\s*$", re.I | re.A)
+_QUOTED = re.compile(r'"[^"]*"')
+_DECIMAL_COMMA = re.compile(r"[+-]?[0-9]+,[0-9]+(?:[eE][+-]?[0-9]+)?")
 _SCALE = {"mm": 1.0, "m": 1000.0, "deg": 1.0, "rad": 180.0 / math.pi}  # to mm and deg
 
 
@@ -165,15 +211,24 @@ def _header(fields: list[str], where: str, lineno: int) -> tuple[list[int], list
     return [found[k][0] for k in "xyzabc"], [found[k][1] for k in "xyzabc"]
 
 
-def _from_rows(text: str, where: str) -> PosePolyline:
+def _rows_mm_deg(text: str, where: str) -> list[list[float]]:
+    """The CSV rows X Y Z [mm] A B C [deg] of a path file's text (at least 2)."""
     rows: list[list[float]] = []
     header: tuple[list[int], list[float]] | None = None
     for lineno, line in enumerate(io.StringIO(text, newline=None), start=1):
         s = line.strip()
         if not s or s.startswith("#"):
             continue
-        delim = ";" if ";" in s else ("," if "," in s else None)
-        fields = next(csv.reader([s], delimiter=delim)) if delim else s.split()
+        bare = _QUOTED.sub("", s)  # a separator inside a quoted field does not count
+        delim = ";" if ";" in bare else ("," if "," in bare else None)
+        try:
+            fields = next(csv.reader([s], delimiter=delim)) if delim else s.split()
+        except csv.Error as exc:
+            raise InputError(f"{where}: line {lineno}: cannot be read as CSV ({exc})") from None
+        if delim == ";" and any(_DECIMAL_COMMA.fullmatch(f.strip()) for f in fields):
+            bad = next(f.strip() for f in fields if _DECIMAL_COMMA.fullmatch(f.strip()))
+            raise InputError(f"{where}: line {lineno}: {short_repr(bad, 40)} has a decimal comma; "
+                             "expected a decimal point (save the CSV with '.' as the decimal separator)")
         fields = [f.strip() for f in fields]
         if header is not None:
             cols, scale = header
@@ -202,10 +257,7 @@ def _from_rows(text: str, where: str) -> PosePolyline:
         rows.append(picked)
     if len(rows) < 2:
         raise InputError(f"{where}: a path needs at least 2 rows X Y Z A B C, found {len(rows)}")
-    try:
-        return PosePolyline(from_kuka(np.array(rows)))
-    except InputError as exc:
-        raise InputError(f"{where}: {exc}") from None
+    return rows
 
 
 def _abc(R: np.ndarray) -> list[float]:

@@ -30,17 +30,16 @@ Units: SI and radians except the columns and keys whose names say ``_deg``.
 
 from __future__ import annotations
 
-import csv
 import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..ik.result import label_branches
 from ..motion.pathfile import path_to_dict
+from ..motion.pathfile import write_csv as _csv
 from ..poses import to_kuka
 from .demo import BranchRun, DemoRun, PathRun
 from .summary import json_default, summary_dict
@@ -48,15 +47,6 @@ from .summary import json_default, summary_dict
 __all__ = ["branch_label", "fig7_data", "point_times", "time_shift", "write_outputs"]
 
 J = [f"a{i}" for i in range(1, 7)]
-
-
-def _csv(path: Path, header: list[str], rows: Any) -> Path:
-    with path.open("w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(header)
-        for r in rows:
-            w.writerow([f"{x:.12g}" if isinstance(x, (float, np.floating)) else x for x in r])
-    return path
 
 
 def point_times(pr: PathRun, br: BranchRun, method: str) -> NDArray[np.float64]:
