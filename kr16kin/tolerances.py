@@ -29,7 +29,10 @@ class Tolerances:
             refined by Newton steps on the exact model.
         snap_fk: [m, -] the most a snapped family model may differ from the model's FK.
         refine: [m, rad] Newton refinement stops when both residuals are under this.
-        refine_iterations: Newton steps per branch at most (a branch not converged is dropped).
+        refine_iterations: Newton steps per branch at most (a branch not converged is dropped);
+            the general solver too (it had 15: on 10 arms x 10 poses, the xArm 6, 8 random DH arms
+            and the KR 16-2, 12 and 15 steps found the same 396 solutions and every generating
+            configuration, 2026-12-24).
         exact: below this the free angle of a singularity is set from the caller's seed
             (wrist centre on A1 [m], sin A5 [-]), and an elbow cosine within it of +-1 [-] is
             the stretched or folded arm exactly.
