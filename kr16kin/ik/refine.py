@@ -21,7 +21,9 @@ Rodrigues terms),
    corrects what the joints can correct); ``q += dq``. Guarded (the general solver's candidates,
    some of them spurious roots far from any solution): the step is halved up to 8 times until
    ``|e_p| + |e_R|`` decreases, the refinement stops when it no longer does, and gives up after 6
-   steps still 1e-2 off.
+   steps still 1e-2 off; where ``J`` is singular the step is damped least squares
+   (``(J^T J + 1e-12 I) dq = J^T e``, far cheaper than the SVD of ``lstsq`` on the many spurious
+   candidates of special arms).
 
 FK and the Jacobian are the chain kernel's (:func:`kr16kin.chain.kernel.jacobian`).
 
@@ -139,6 +141,8 @@ def newton(W, axes, Tb, F, target, q, tol, max_iterations, guarded, T, J, res): 
     dq = np.empty(6)
     qt = np.empty(6)
     A = np.empty((6, 7))
+    N = np.empty((6, 6))
+    g = np.empty(6)
     ck.jacobian(W, axes, Tb, F, q, T, J)
     pos, ori = pose_error(T, target, e)
     it = 0
@@ -153,7 +157,19 @@ def newton(W, axes, Tb, F, target, q, tol, max_iterations, guarded, T, J, res): 
             break
         it += 1
         if not solve6(J, e, dq, A):  # singular (a wrist or elbow singularity): the least-squares step
-            dq[:] = np.linalg.lstsq(J, e, rcond=1e-12)[0]
+            if guarded:
+                for r in range(6):
+                    g[r] = 0.0
+                    for k in range(6):
+                        acc = 0.0
+                        for m in range(6):
+                            acc += J[m, r] * J[m, k]
+                        N[r, k] = acc + (1e-12 if r == k else 0.0)
+                        g[r] += J[k, r] * e[k]
+                if not solve6(N, g, dq, A):
+                    break
+            else:
+                dq[:] = np.linalg.lstsq(J, e, rcond=1e-12)[0]
         if not guarded:
             for i in range(6):
                 q[i] += dq[i]
