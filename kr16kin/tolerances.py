@@ -29,7 +29,10 @@ class Tolerances:
             refined by Newton steps on the exact model.
         snap_fk: [m, -] the most a snapped family model may differ from the model's FK.
         refine: [m, rad] Newton refinement stops when both residuals are under this.
-        refine_iterations: Newton steps per branch at most (a branch not converged is dropped).
+        refine_iterations: Newton steps per branch at most (a branch not converged is dropped);
+            the general solver too (it had 15: on 10 arms x 10 poses, the xArm 6, 8 random DH arms
+            and the KR 16-2, 12 and 15 steps found the same 396 solutions and every generating
+            configuration, 2026-12-24).
         exact: below this the free angle of a singularity is set from the caller's seed
             (wrist centre on A1 [m], sin A5 [-]), and an elbow cosine within it of +-1 [-] is
             the stretched or folded arm exactly.
@@ -54,6 +57,13 @@ class Tolerances:
             branches are one solution).
         ur_wrist_exact: [-] UR wrist sine under which A6 is free.
         ur_wrist_near: [-] UR wrist sine under which A6 may be nudged back into the elbow's reach.
+        general_imag: [-] the general 6R elimination keeps a root whose angle's imaginary part is
+            under this: near-double real roots of near-degenerate arms split into complex pairs of
+            about sqrt(rounding) (1.5e-3 at 1e-6 off).
+        general_rank: [-] singular values of an elimination matrix under this times the largest
+            are zero (its rank).
+        general_cluster: [rad] roots of the elimination closer than this share one null-space
+            computation (two vectors, separated by the shift structure).
     """
 
     position: float = 1e-9
@@ -76,6 +86,9 @@ class Tolerances:
     label_tie: float = 1e-7
     ur_wrist_exact: float = 1e-13
     ur_wrist_near: float = 1e-6
+    general_imag: float = 0.02
+    general_rank: float = 1e-9
+    general_cluster: float = 2e-3
 
     def fields(self) -> dict[str, float]:
         """The values by name, prefixed ``tol_`` (the fields of a kernel's constants layout)."""

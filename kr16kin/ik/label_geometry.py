@@ -17,6 +17,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ..jit import per_robot
+
 if TYPE_CHECKING:
     from ..chain.model import Arm
 
@@ -65,11 +67,10 @@ def _perp(a: NDArray) -> NDArray:
 
 
 #: robot -> its labelling constants; weak on the robot.
-_GEOMETRY: weakref.WeakKeyDictionary[Arm, _BranchGeometry] = weakref.WeakKeyDictionary()
-
-
+@per_robot
 def _geometry(robot: Arm) -> _BranchGeometry:
-    g = _GEOMETRY.get(robot)
-    if g is None:
-        g = _GEOMETRY.setdefault(robot, _BranchGeometry(robot))
-    return g
+    return _BranchGeometry(robot)
+
+
+#: The memo of :func:`_geometry` (weakly keyed by the robot).
+_GEOMETRY: weakref.WeakKeyDictionary[Arm, _BranchGeometry] = _geometry.cache  # type: ignore[attr-defined]
