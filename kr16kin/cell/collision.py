@@ -3,32 +3,28 @@
 What is checked, for a robot (its :class:`kr16kin.cell.selfcollision.RobotGeometry`: the URDF's
 ``<collision>`` primitives and meshes, a mesh as its convex hull by default) and a scene:
 
-* self-collision: the link pairs the self-collision matrix keeps (adjacent, never and
-  always colliding pairs skipped, :mod:`kr16kin.cell.selfcollision`);
-* the scene: every robot geometry against every obstacle, the fixed base (``base_link``)
-  included: an obstacle inside or touching the base is reported, e.g. ``("base_link",
-  "pillar")``. One exception, the robot's support: an obstacle lying wholly at or below the
-  lowest point of a fixed geometry, along the base frame's z axis (a floor or pedestal top
-  at z <= 0 under the KR 16-2's base), is not checked against that fixed geometry (it is
-  still checked against every moving link).
+* self-collision: the link pairs the self-collision matrix keeps (adjacent, never and always colliding pairs
+  skipped, :mod:`kr16kin.cell.selfcollision`);
+* the scene: every robot geometry against every obstacle, the fixed base (``base_link``) included: an
+  obstacle inside or touching the base is reported, e.g. ``("base_link", "pillar")``. One exception, the
+  robot's support: an obstacle lying wholly at or below the lowest point of a fixed geometry, along the base
+  frame's z axis (a floor or pedestal top at z <= 0 under the KR 16-2's base), is not checked against that
+  fixed geometry (it is still checked against every moving link).
 
-Frames: obstacles are given in the cell frame; the scene's ``mount`` places the robot's
-base in it, and the queries place each obstacle at ``T_world_base @ inv(mount) @ pose``
-in Pinocchio's world (the URDF root). Distances and witness points are reported in the
-robot's base frame [m].
+Frames: obstacles are given in the cell frame; the scene's ``mount`` places the robot's base in it, and the
+queries place each obstacle at ``T_world_base @ inv(mount) @ pose`` in Pinocchio's world (the URDF root).
+Distances and witness points are reported in the robot's base frame [m].
 
-Pairs are named at link level, ``("link_4", "pillar")`` or ``("link_2", "link_4")``, the
-robot link first. Scene pairs are checked before self pairs, so the first reported pair
-names an obstacle whenever one is hit.
+Pairs are named at link level, ``("link_4", "pillar")`` or ``("link_2", "link_4")``, the robot link first.
+Scene pairs are checked before self pairs, so the first reported pair names an obstacle whenever one is hit.
 
-How: an exact sphere prefilter and broad phase (:mod:`kr16kin.cell.broadphase`, compiled) settles
-every pair that is surely free (bounding spheres, then outer spheres, apart by more than the
-clearance) or surely colliding (an inner sphere within the clearance); coal's narrow phase
-(``coal.collide`` with ``security_margin = clearance``, GJK/EPA or the analytic routines,
-from a fresh initial guess) decides the rest, pair by pair, stopping at the first contact
-when only a verdict is asked. A batch is the single query over its rows, so batch and single
-answers are equal. Every call builds its own coal requests and transforms (per thread), so a
-:class:`kr16kin.Robot` may be shared by threads with bit-identical answers.
+How: an exact sphere prefilter and broad phase (:mod:`kr16kin.cell.broadphase`, compiled) settles every pair
+that is surely free (bounding spheres, then outer spheres, apart by more than the clearance) or surely
+colliding (an inner sphere within the clearance); coal's narrow phase (``coal.collide`` with
+``security_margin = clearance``, GJK/EPA or the analytic routines, from a fresh initial guess) decides the
+rest, pair by pair, stopping at the first contact when only a verdict is asked. A batch is the single query
+over its rows, so batch and single answers are equal. Every call builds its own coal requests and transforms
+(per thread), so a :class:`kr16kin.Robot` may be shared by threads with bit-identical answers.
 
 ``clearance`` [m]: a pair closer than ``clearance`` counts as colliding.
 """
@@ -325,13 +321,9 @@ class Checker:
         the robot objects at world poses ``X`` ``(n, 4, 4)`` (as :meth:`Prefilter.pair_codes` gives them)."""
         coal, _, _, dreq = self._coal()
         cache: dict[int, Any] = {}
-        g = self._geoms
-        out = np.empty(len(ks))
-        for i, k in enumerate(ks):
-            a, b = self._pair_idx[self._dyn[k]]
-            out[i] = coal.distance(g[a], self._tf(X, cache, a), g[b], self._tf(X, cache, b), dreq,
-                                   coal.DistanceResult())
-        return out
+        g, tf = self._geoms, self._tf
+        return np.array([coal.distance(g[a], tf(X, cache, a), g[b], tf(X, cache, b), dreq, coal.DistanceResult())
+                         for a, b in (self._pair_idx[self._dyn[k]] for k in ks)], dtype=float)
 
     def distance(self, q: NDArray[np.float64], *, scene_only: bool = False) -> Clearance:
         """The smallest signed distance over the checked pairs at ``q`` (clearance not applied);

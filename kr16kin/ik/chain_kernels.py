@@ -29,9 +29,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..chain import kernel as ck
+from ..errors import KinematicsError
 from ..jit import njit, per_robot
-from .layout import Layout
 from ..tolerances import TOL
+from .label_geometry import _geometry
+from .layout import Layout
 
 if TYPE_CHECKING:
     from ..chain.model import Arm as Robot
@@ -48,9 +50,6 @@ _C = LABELS.at
 def chain_fields(robot: Robot) -> dict[str, NDArray[np.float64] | float]:
     """The :data:`LABELS` fields of ``robot`` (TCP with its tool frame; a chain of its 6
     independent joints: with mimic joints, :class:`~kr16kin.errors.KinematicsError`)."""
-    from ..errors import KinematicsError
-    from .label_geometry import _geometry
-
     if robot.joint_table.has_mimic:
         raise KinematicsError(f"{robot.name}: the compiled chain holds 6 joints; this chain has mimic joints")
     g = _geometry(robot)

@@ -326,7 +326,7 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         if not bees:
             progress(f"Bees Algorithm NOT RUN: {why}; continuing with the analytic solver only")
     t_warm = time.perf_counter()
-    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene))  # outside every timing
+    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene, plan=moves))  # outside every timing
     warmup_s = time.perf_counter() - t_warm
     t0 = time.perf_counter()
     out = {name: run_path(robot, name, p, points=points, bees=bees, samples=samples, method=method,

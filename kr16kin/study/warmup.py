@@ -21,20 +21,23 @@ from collections.abc import Callable, Iterable, Sequence
 import numpy as np
 
 from .. import jit
+from ..errors import KinematicsError
+from ..ik.closed_form.detect import detect
 from ..jit import Step
+from ..plan.validity import EdgeChecker
+from ..poses import as_pose
+from ..reach.warmup import reach_kernels
+from ..robot import Robot
+from .cell import demo_cell
 
 __all__ = ["NOTICE", "STEPS", "Step", "cold_steps", "steps_for", "warm_up"]  # Step: kr16kin.jit.Step
 
 
 def _kr16():
-    from ..robot import Robot
-
     return Robot.kr16()
 
 
 def _fk() -> None:
-    from ..poses import as_pose
-
     robot = _kr16()
     as_pose(robot.fk(np.zeros(6)))
     robot.fk_batch(np.zeros((2, 6)))
@@ -62,8 +65,6 @@ _UR5 = """<robot name="ur5_dh"><link name="base"/>{links}
 
 
 def _ur() -> None:
-    from ..robot import Robot
-
     link = ('<link name="l{i}"><inertial><mass value="1"/>'
             '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>')
     lim = '<axis xyz="0 0 1"/><limit lower="-6.283" upper="6.283" effort="100" velocity="3"/>'
@@ -74,15 +75,11 @@ def _ur() -> None:
 
 
 def _collisions() -> None:
-    from .cell import demo_cell
-
     # a batch large enough to go through the prefilter (smaller ones skip it, and its kernel)
     _kr16().in_collision(np.zeros((64, 6)), demo_cell())
 
 
 def _general() -> None:
-    from ..robot import Robot
-
     p2 = np.pi / 2  # an offset wrist (UFactory xArm 6, standard DH): no closed-form family
     arm = Robot.from_dh(a=[0, 0.28948866, 0.0775, 0, 0.076, 0], alpha=[-p2, 0, -p2, p2, -p2, 0],
                         d=[0.267, 0, 0, 0.3425, 0, 0.097], theta=[0, -1.3849179, 1.3849179, 0, 0, 0],
@@ -98,9 +95,12 @@ def _bees() -> None:
     robot.ik(T, solver="bees", seed=0, max_evaluations=2000)
 
 
-def _reach() -> None:
-    from ..reach.warmup import reach_kernels
+def _planner() -> None:
+    # an edge checker builds its certified edges, which compile (or load) the march before any time limit
+    EdgeChecker(_kr16(), demo_cell(), 0.0)
 
+
+def _reach() -> None:
     reach_kernels(_kr16())
 
 
@@ -119,6 +119,7 @@ STEPS: tuple[Step, ...] = (
          _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees),
     Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify",), 3.0, _collisions),
+    Step("motion planner", ("kr16kin.plan.certify_kernel:march",), 10.0, _planner),
     Step("capability map", ("kr16kin.reach.kernels:reduce_chunk", "kr16kin.reach.kernels:det_jacobian"), 3.0,
          _reach),
 )
@@ -147,10 +148,10 @@ def warm_up(names: Sequence[str] | None = None, *,
     return jit.warm_up(_select(names), notify=notify)
 
 
-def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None) -> list[str]:
+def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None, plan: bool = False) -> list[str]:
     """The steps a command on ``robot`` with ``solvers`` (and a collision ``scene``) needs: FK, the arm's
-    closed form or the general solver, the BA, the collision prefilter. ``None`` in ``solvers`` is the
-    robot's default (:meth:`kr16kin.robot.Robot.default_solver`)."""
+    closed form or the general solver, the BA, the collision prefilter, the planner's edge march (``plan``,
+    with a scene). ``None`` in ``solvers`` is the robot's default (:meth:`kr16kin.robot.Robot.default_solver`)."""
     names = ["forward kinematics"]
     solvers = set(solvers)
     if None in solvers:
@@ -159,9 +160,6 @@ def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None) -
     if solvers & {"analytic", "bees", "general"}:  # the BA's labels and polish use the closed form too
         kind = "opw"
         if robot is not None:
-            from ..errors import KinematicsError
-            from ..ik.closed_form.detect import detect
-
             try:
                 kind = detect(robot).kind
             except KinematicsError:
@@ -174,4 +172,6 @@ def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None) -
         names.append("Bees Algorithm")
     if scene is not None:
         names.append("collision prefilter")
+        if plan:
+            names.append("motion planner")
     return names

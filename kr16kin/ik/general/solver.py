@@ -71,6 +71,7 @@ from numpy.typing import NDArray
 
 from ...errors import KinematicsError, check_flag
 from ...tolerances import TOL
+from ..closed_form.detect import detect
 from ..result import BatchIKResult, Branch, IKResult, batch_arrays, label_branches, make_result, wrap_angle
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
 
@@ -164,8 +165,6 @@ class GeneralSolver:
 
     @staticmethod
     def _has_family(robot: Robot) -> bool:
-        from ..closed_form.detect import detect
-
         try:
             detect(robot)
         except KinematicsError:
