@@ -142,7 +142,6 @@ def march(qa, dq, t, res_t, rates, floor, until, W, joint, out_off, out_c, out_r
     n_geo = joint.shape[0]
     R = np.empty((dof + 1, 3, 3))
     p = np.empty((dof + 1, 3))
-    Ri = np.empty((3, 3))
     wo = np.empty((out_c.shape[0], 3))
     placed = np.zeros(n_geo, dtype=np.bool_)
     cand = np.empty(pairs.shape[0])
@@ -152,7 +151,7 @@ def march(qa, dq, t, res_t, rates, floor, until, W, joint, out_off, out_c, out_r
     while True:
         for i in range(dof):
             q[i] = qa[i] + t * dq[i]
-        _frames(W, q, R, p, Ri)
+        _frames(W, q, R, p)
         samples += 1
         n_unsure = _certify(t, res_t, R, p, joint, out_off, out_c, out_r, bound_c, bound_r, obs_kind, obs_dims,
                             obs_T, ob_off, ob_c, ob_r, ob_bc, ob_br, pairs, rates, floor, until, lb, wo, placed,
