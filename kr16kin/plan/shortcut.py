@@ -22,7 +22,7 @@ if TYPE_CHECKING:
 __all__ = ["shortcut", "SPLIT"]
 
 #: Longest piece [rad] of the second round's subdivided path.
-SPLIT = 0.5
+SPLIT = 1.0
 
 
 def _split(P: NDArray[np.float64], step: float) -> NDArray[np.float64]:
