@@ -306,3 +306,26 @@ def test_ik_on_an_arm_without_closed_form_uses_the_general_solver(capsys, tmp_pa
     assert code == 0 and d["solver"] == "general"  # as robot.ik would
     Q = np.array([s["q_rad"] for s in d["solutions"]])
     assert np.abs(Q - q).max(axis=1).min() < 1e-9 and np.abs(xarm.fk_batch(Q) - T).max() < 1e-9
+
+
+def test_each_command_module_adds_the_commands_listed_for_it():
+    """COMMANDS names, per module, the commands its register() adds (a run imports only its command's module)."""
+    import argparse
+    import importlib
+
+    from kr16kin.cli import COMMANDS
+
+    for name, commands in COMMANDS.items():
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(f"kr16kin.cli.{name}").register(sub)
+        assert tuple(sub.choices) == commands, name
+
+
+def test_a_command_parses_alike_with_its_module_only():
+    argv = ["fk", "0", "0", "0", "0", "0", "0"]
+    full, one = build_parser().parse_args(argv), build_parser(argv).parse_args(argv)
+    assert vars(full).keys() == vars(one).keys()
+    assert {k: v for k, v in vars(full).items() if k != "func"} == {k: v for k, v in vars(one).items() if k != "func"}
+    assert full.func is one.func
+    assert set(build_parser(["--help"])._subparsers._group_actions[0].choices) == set(
+        build_parser()._subparsers._group_actions[0].choices)

@@ -33,8 +33,12 @@ from .exits import EXIT_CODES_HELP, Exit, exit_code, message  # noqa: E402
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
-#: The command modules, in help order (``kr16kin.cli.<name>``).
-COMMANDS = ["basic", "ik", "demo", "errormodel", "view", "program", "plan", "reach", "warmup"]
+#: The command modules, in help order (``kr16kin.cli.<name>``), each with the commands it adds. A run
+#: imports only the module of its command (a command module loads what that command needs; all of them
+#: together cost about a second at every start); ``--help``, no command or an unknown one import all.
+COMMANDS: dict[str, tuple[str, ...]] = {
+    "basic": ("info", "fk"), "ik": ("ik",), "demo": ("demo",), "errormodel": ("errormodel",), "view": ("view",),
+    "program": ("program",), "plan": ("plan",), "reach": ("reach",), "warmup": ("warmup",)}
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):
@@ -48,13 +52,26 @@ class _Parser(argparse.ArgumentParser):
         self.exit(Exit.USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _command_of(argv: typing.Sequence[str]) -> str | None:
+    """The command ``argv`` runs (its first word; the top level has no option that takes a value), when it
+    names one and no top-level help or version is asked before it; else None (every module is needed)."""
+    for word in argv:
+        if word.startswith("-"):
+            return None
+        return word if any(word in cmds for cmds in COMMANDS.values()) else None
+    return None
+
+
+def build_parser(argv: typing.Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or with ``argv`` (the arguments to parse) of only the command it runs."""
+    only = None if argv is None else _command_of(argv)
     parser = _Parser(prog="kr16kin", description="Kinematics and dynamics of 6R arms (KUKA KR 16-2).",
                                      epilog=EXIT_CODES_HELP, formatter_class=_Formatter)
     parser.add_argument("--version", action="version", version=f"kr16kin {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{name}").register(sub)
+    for name, commands in COMMANDS.items():
+        if only is None or only in commands:
+            importlib.import_module(f"{__name__}.{name}").register(sub)
     for p in _parsers(parser):
         if p is not parser and not p.epilog:
             p.epilog = EXIT_CODES_HELP
@@ -93,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     name = "kr16kin"
     try:
-        parser = build_parser()
+        parser = build_parser(sys.argv[1:] if argv is None else argv)
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
             parser.print_help()
