@@ -6,7 +6,7 @@ edges), :mod:`~kr16kin.plan.certify` (distance-certified edges, compiled in
 :mod:`~kr16kin.plan.certify_kernel`), :mod:`~kr16kin.plan.sweep` (problems the first joint makes
 infeasible), :mod:`~kr16kin.plan.shortcut`, :mod:`~kr16kin.plan.planner` (the OMPL front end),
 :mod:`~kr16kin.plan.result`.
-Needs the ``plan`` extra (``pip install 'kr16kin[plan]'``: OMPL's Python bindings).
+Runs on OMPL's Python bindings (``ompl`` from PyPI, a dependency of kr16kin).
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ def _ompl() -> tuple[Any, Any, Any]:
     try:
         from ompl import base as ob, geometric as og, util as ou
     except ImportError:  # pragma: no cover - the plan extra is not installed
-        raise ImportError("motion planning needs OMPL: pip install 'kr16kin[plan]' (or pip install 'ompl>=2,<3')") \
+        raise ImportError("motion planning needs OMPL, a dependency of kr16kin that is not installed here: pip install 'ompl>=2,<3'") \
             from None
     return ob, og, ou
 
