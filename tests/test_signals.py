@@ -144,3 +144,39 @@ def test_sigkill_during_reach_keeps_a_whole_map(tmp_path):
             assert zarr.open_array(tmp_path / "m.zarr", path="index", mode="r").shape != old_shape
             assert (tmp_path / "m.zarr" / ".kr16kin-map").is_file()
             old = now
+
+
+def test_an_interrupt_lost_in_a_gc_callback_is_delivered_again_without_a_traceback(capsys):
+    """Python prints, and drops, an exception raised in a garbage-collector callback (Dask's workers
+    install one): the first signal's KeyboardInterrupt must still stop the command, with no traceback."""
+    import gc
+    import signal
+
+    from kr16kin.cli import interrupts
+
+    interrupts.install()
+    interrupts.reset()
+    fired = []
+
+    def callback(phase, info):
+        if phase == "start" and interrupts.requested() and not fired:
+            fired.append(True)
+            raise KeyboardInterrupt  # what the handler raises when the signal lands here
+
+    caught = False
+    interrupts._state["signal"] = signal.SIGINT  # as after the first Ctrl-C
+    gc.callbacks.append(callback)
+    try:
+        gc.collect()
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 5:
+            pass
+    except KeyboardInterrupt:
+        caught = True
+    finally:
+        gc.callbacks.remove(callback)
+        interrupts.reset()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    assert fired and caught
+    assert "Traceback" not in capsys.readouterr().err

@@ -22,6 +22,7 @@ SIGKILL cannot be handled: a run killed by it may leave its hidden temporary fil
 
 from __future__ import annotations
 
+import _thread
 import os
 import signal
 import sys
@@ -29,14 +30,18 @@ import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import Any
 
 __all__ = ["install", "reset", "requested", "exit_status", "check", "critical"]
 
-_state: dict[str, int] = {"signal": 0, "depth": 0, "deferred": 0, "early": 1}
+_state: dict[str, int] = {"signal": 0, "depth": 0, "deferred": 0, "early": 1, "redeliver": 0}
 _NAMES = {signal.SIGINT: "interrupted (Ctrl-C)", signal.SIGTERM: "terminated (SIGTERM)"}
 
 
 def _on_signal(signum: int, frame: FrameType | None) -> None:
+    if _state["redeliver"]:  # the first signal again, its KeyboardInterrupt lost in a callback (below)
+        _state["redeliver"] = 0
+        raise KeyboardInterrupt
     if _state["signal"] or _state["early"]:  # a second signal, or during the imports: stop now
         try:
             again = "; stopped at once" if _state["signal"] else ""
@@ -50,10 +55,25 @@ def _on_signal(signum: int, frame: FrameType | None) -> None:
     raise KeyboardInterrupt
 
 
+def _unraisable(u: Any) -> None:
+    """The signal's ``KeyboardInterrupt``, raised where Python cannot propagate it (a garbage collector
+    callback, a ``__del__``: Dask's workers run such callbacks), is not printed as a traceback: the
+    signal is delivered again, so that the command still stops, once, with its one line."""
+    if isinstance(u.exc_value, KeyboardInterrupt) and _state["signal"]:
+        _state["redeliver"] = 1  # from another thread: raised here, inside the hook, it would be lost again
+        threading.Timer(0.01, _thread.interrupt_main, (_state["signal"],)).start()
+        return
+    _previous_hook(u)
+
+
+_previous_hook = sys.unraisablehook
+
+
 def install() -> None:
     """Handle SIGINT and SIGTERM as the module doc says (main thread only; idempotent)."""
     if threading.current_thread() is not threading.main_thread():
         return
+    sys.unraisablehook = _unraisable
     for sig in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(sig) is not signal.SIG_IGN:  # nohup and friends keep their choice
             signal.signal(sig, _on_signal)

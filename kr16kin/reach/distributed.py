@@ -23,6 +23,7 @@ map is identical to the in-process one.
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import threading
@@ -117,8 +118,10 @@ def local_client(n_workers: int, threads_per_worker: int = 1) -> Any:
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main_thread else None
     try:
+        # silence_logs: the workers' own log lines (a task cancelled when the map stops, say) are not the
+        # user's news; a task's failure reaches the caller as its future's exception
         return distributed.Client(n_workers=n_workers, threads_per_worker=threads_per_worker, processes=True,
-                                  dashboard_address=None)
+                                  dashboard_address=None, silence_logs=logging.CRITICAL)
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, previous)
