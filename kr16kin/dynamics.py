@@ -35,7 +35,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, short_repr
-from .joints import check_q
+from .joints import SampledTrajectory, check_q
 
 if TYPE_CHECKING:
     from .motion.interpolation import JointTrajectory
@@ -238,14 +238,11 @@ def torque_stats(tau: ArrayLike, effort_limits: ArrayLike) -> TorqueStats:
 
 
 @dataclass(frozen=True)
-class Simulation:
-    """Result of :func:`simulate`: ``t``, ``q``, ``qd``, ``qdd`` ``(M, 6)`` of the plant, ``tau`` applied,
-    ``tracking_error`` ``(M,)`` = |q - q_d| [rad], ``saturated`` (bool: a torque hit its limit)."""
+class Simulation(SampledTrajectory):
+    """Result of :func:`simulate`: the plant's motion (``t``, ``q``, ``qd``, ``qdd`` ``(M, 6)``, a
+    :class:`kr16kin.joints.SampledTrajectory`), ``tau`` applied, ``tracking_error`` ``(M,)`` =
+    |q - q_d| [rad], ``saturated`` (bool: a torque hit its limit)."""
 
-    t: NDArray[np.float64]
-    q: NDArray[np.float64]
-    qd: NDArray[np.float64]
-    qdd: NDArray[np.float64]
     tau: NDArray[np.float64]
     tracking_error: NDArray[np.float64]
     saturated: bool

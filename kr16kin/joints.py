@@ -11,6 +11,8 @@ Conventions (radians throughout):
   range of ``k`` that keeps a joint inside ``[lower - tol, upper + tol]``; :func:`windings` lists
   every in-limit winding of a set of configurations and :func:`nearest_winding` picks the one
   nearest a reference (path tracking, so that A4/A6 never jump by a turn);
+* a joint trajectory sampled in time is a :class:`SampledTrajectory` (the interpolators' and
+  the simulator's common result);
 * two configurations are *the same solution* when they differ by at most ``tol`` on every
   joint (max norm): :func:`unique`; :func:`wrapped_difference` is the per-joint distance
   modulo one turn, for joints whose range exceeds it.
@@ -19,6 +21,7 @@ Conventions (radians throughout):
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -26,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InputError, short_repr
 
 __all__ = ["TWO_PI", "check_q", "wrap", "fold", "wrapped_difference", "turns", "nearest_winding", "windings",
-           "unique", "unique_indices"]
+           "unique", "unique_indices", "SampledTrajectory"]
 
 TWO_PI = 2.0 * np.pi
 
@@ -123,3 +126,16 @@ def unique(Q: ArrayLike, tol: float) -> NDArray[np.float64]:
     of an earlier kept row is dropped; the first of each group is kept, in order."""
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     return Q[unique_indices(Q, tol)].reshape(-1, Q.shape[-1])
+
+
+@dataclass(frozen=True)
+class SampledTrajectory:
+    """A joint trajectory sampled in time: ``t (M,)`` [s], ``q``, ``qd``, ``qdd`` ``(M, 6)``."""
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+
+    def __len__(self) -> int:
+        return len(self.t)

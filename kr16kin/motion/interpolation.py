@@ -27,7 +27,6 @@ dense grid, times ``margin`` >= 1); a longer requested duration is kept.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -35,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline, make_interp_spline
 
 from ..errors import InputError
+from ..joints import SampledTrajectory
 
 __all__ = ["Method", "TimeLaw", "METHODS", "JointTrajectory", "SampledTrajectory", "interpolate"]
 
@@ -43,19 +43,6 @@ METHODS: tuple[str, ...] = ("poly6", "cubic", "quintic")
 
 #: Grid on which the peak joint speed is measured for the time scaling.
 _SPEED_GRID = 2001
-
-
-@dataclass(frozen=True)
-class SampledTrajectory:
-    """A joint trajectory sampled in time: ``t (M,)`` [s], ``q``, ``qd``, ``qdd`` ``(M, 6)``."""
-
-    t: NDArray[np.float64]
-    q: NDArray[np.float64]
-    qd: NDArray[np.float64]
-    qdd: NDArray[np.float64]
-
-    def __len__(self) -> int:
-        return len(self.t)
 
 
 TimeLaw = Literal["rest", "uniform"]

@@ -40,22 +40,21 @@ from ..jit import njit
 __all__ = ["reduce_chunk", "det_jacobian"]
 
 
+#: The column pairs ``(i, j)``, ``i < j``, of a 4x4 matrix; pair ``5 - k`` is the complement of pair ``k``.
+_PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _det4(A):  # pragma: no cover - compiled
-    """Determinant of the 4x4 ``A`` by 2x2 minors (Laplace along the first two rows)."""
-    s0 = A[0, 0] * A[1, 1] - A[1, 0] * A[0, 1]
-    s1 = A[0, 0] * A[1, 2] - A[1, 0] * A[0, 2]
-    s2 = A[0, 0] * A[1, 3] - A[1, 0] * A[0, 3]
-    s3 = A[0, 1] * A[1, 2] - A[1, 1] * A[0, 2]
-    s4 = A[0, 1] * A[1, 3] - A[1, 1] * A[0, 3]
-    s5 = A[0, 2] * A[1, 3] - A[1, 2] * A[0, 3]
-    c5 = A[2, 2] * A[3, 3] - A[3, 2] * A[2, 3]
-    c4 = A[2, 1] * A[3, 3] - A[3, 1] * A[2, 3]
-    c3 = A[2, 1] * A[3, 2] - A[3, 1] * A[2, 2]
-    c2 = A[2, 0] * A[3, 3] - A[3, 0] * A[2, 3]
-    c1 = A[2, 0] * A[3, 2] - A[3, 0] * A[2, 2]
-    c0 = A[2, 0] * A[3, 1] - A[3, 0] * A[2, 1]
-    return s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
+    """Determinant of the 4x4 ``A`` by 2x2 minors (Laplace along the first two rows): the sum over
+    the column pairs of the sign times the minor of rows 0-1 times the complementary minor of rows 2-3."""
+    d = 0.0
+    for k in range(6):
+        i, j = _PAIRS[k]
+        m, n = _PAIRS[5 - k]
+        top = A[0, i] * A[1, j] - A[1, i] * A[0, j]
+        d += (-1.0 if k == 1 or k == 4 else 1.0) * top * (A[2, m] * A[3, n] - A[3, m] * A[2, n])
+    return d
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")

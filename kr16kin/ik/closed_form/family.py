@@ -12,8 +12,9 @@ of functions, so that :mod:`.detect` and :mod:`.solver` never branch on which fa
   reference of the inverse, robot joint convention, NaN for a missing branch;
 * ``reach_message(params, T) -> str``: why a family-frame pose has no solution;
 * ``kernel_fields(params) -> dict``: the family's constants (its kernel layout's fields);
-* ``kernels() -> (layout, single, batch)``: the compiled entries and their constants' layout
-  (:mod:`.kernels` documents their arguments), imported on first use;
+* ``kernel_module``: the name of the sibling module holding the compiled entries ``single``,
+  ``batch`` and their constants' ``LAYOUT`` (:mod:`.kernels` documents their arguments);
+  :meth:`FamilyType.kernels` imports it on first use;
 * ``free_wrist``: the joint a wrist singularity leaves free (A4 on OPW arms, A6 on UR arms).
 
 Frames: ``T_tip = T_base_family @ forward(params, q) @ T_family_tip`` is the tip link's pose
@@ -22,6 +23,7 @@ in the robot's base frame (tool excluded).
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Callable
@@ -59,7 +61,12 @@ class FamilyType:
     inverse: Callable[..., tuple[NDArray[np.float64], NDArray[np.bool_]]]
     reach_message: Callable[[Any, NDArray[np.float64]], str]
     kernel_fields: Callable[[Any], dict[str, Any]]
-    kernels: Callable[[], tuple[Any, Any, Any]]
+    kernel_module: str
+
+    def kernels(self) -> tuple[Any, Any, Any]:
+        """``(LAYOUT, single, batch)`` of :attr:`kernel_module` (imported here: compiling is paid on first use)."""
+        module = importlib.import_module(f"{__package__}.{self.kernel_module}")
+        return module.LAYOUT, module.single, module.batch
 
 
 @dataclass(frozen=True)

@@ -358,12 +358,7 @@ def kernel_fields(p: OPWParameters) -> dict[str, Any]:
             "elbow": elbow}
 
 
-def _kernels() -> tuple[Any, Any, Any]:
-    from . import opw_kernel
-
-    return opw_kernel.LAYOUT, opw_kernel.single, opw_kernel.batch
-
 
 #: The OPW family (the interface of :mod:`.family`).
 FAMILY = FamilyType("opw", "opw (ortho-parallel base, spherical wrist)", 3, derive, forward, inverse, reach_message,
-                    kernel_fields, _kernels)
+                    kernel_fields, "opw_kernel")

@@ -138,16 +138,11 @@ def reach_message(params: Parallel3Parameters, T: NDArray[np.float64]) -> str:
     return "out of reach: no geometric solution exists for this pose (subproblem 6 or 3 has no real root)"
 
 
-def _kernels() -> tuple[Any, Any, Any]:
-    from . import parallel3_kernel
-
-    return parallel3_kernel.LAYOUT, parallel3_kernel.single, parallel3_kernel.batch
-
 
 #: Axes 2-4 parallel (the interface of :mod:`.family`); a wrist singularity leaves A6 free.
 FAMILY = FamilyType("parallel3", "three parallel axes (2-4), subproblem decomposition", 5, derive, forward,
-                    inverse, reach_message, kernel_fields, _kernels)
+                    inverse, reach_message, kernel_fields, "parallel3_kernel")
 
 #: Axes 3-5 parallel: the same on the reversed chain (A1 is then the free joint).
 FAMILY_REVERSED = FamilyType("parallel3_reversed", "three parallel axes (3-5), subproblems on the reversed chain",
-                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, _kernels)
+                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel3_kernel")

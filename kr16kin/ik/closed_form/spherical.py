@@ -267,16 +267,11 @@ def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
             f"(distance {math.sqrt(vx * vx + vy * vy + vz * vz):.4g} m from axis 1's point)")
 
 
-def _kernels() -> tuple[Any, Any, Any]:
-    from . import spherical_kernel
-
-    return spherical_kernel.LAYOUT, spherical_kernel.single, spherical_kernel.batch
-
 
 #: The spherical-wrist family (the interface of :mod:`.family`).
 FAMILY = FamilyType("spherical", "spherical wrist (axes 4-6 meet), subproblem decomposition", 3, derive, forward,
-                    inverse, reach_message, kernel_fields, _kernels)
+                    inverse, reach_message, kernel_fields, "spherical_kernel")
 
 #: Axes 1-3 meet: the same closed form on the reversed chain (A3 is the joint a singularity leaves free).
 FAMILY_REVERSED = FamilyType("spherical_reversed", "spherical base (axes 1-3 meet), subproblems on the reversed chain",
-                             2, derive_reversed, forward, inverse, reach_message, kernel_fields, _kernels)
+                             2, derive_reversed, forward, inverse, reach_message, kernel_fields, "spherical_kernel")

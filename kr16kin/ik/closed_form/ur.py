@@ -403,12 +403,7 @@ def kernel_fields(params: URParameters) -> dict[str, Any]:
             "g_a": L1 * np.array([np.cos(al_a), np.sin(al_a)])}
 
 
-def _kernels() -> tuple[Any, Any, Any]:
-    from . import ur_kernel
-
-    return ur_kernel.LAYOUT, ur_kernel.single, ur_kernel.batch
-
 
 #: The UR family (the interface of :mod:`.family`).
 FAMILY = FamilyType("ur", "ur (axes 2-4 parallel, offset wrist)", 5, derive, forward, inverse, reach_message,
-                    kernel_fields, _kernels)
+                    kernel_fields, "ur_kernel")
