@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from ...errors import KinematicsError
 from ...tolerances import TOL, Tolerances
 from ..result import label_branches
-from . import opw, parallel3, spherical, ur
+from . import opw, parallel3, parallel123, spherical, ur
 from .family import Family, FamilyType, Snap, ZeroGeometry
 
 if TYPE_CHECKING:
@@ -41,7 +41,8 @@ __all__ = ["FAMILIES", "detect", "kind_key", "zero_geometry", "fk_difference"]
 
 #: The families tried, in order (the most special first: an OPW arm is a spherical-wrist arm too).
 FAMILIES: tuple[FamilyType, ...] = (opw.FAMILY, ur.FAMILY, spherical.FAMILY, spherical.FAMILY_REVERSED,
-                                    parallel3.FAMILY, parallel3.FAMILY_REVERSED)
+                                    parallel3.FAMILY, parallel3.FAMILY_REVERSED, parallel123.FAMILY,
+                                    parallel123.FAMILY_REVERSED)
 
 
 def zero_geometry(robot: Arm) -> ZeroGeometry:
