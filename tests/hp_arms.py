@@ -49,7 +49,9 @@ def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
     ``"spherical_2_parallel"`` (and axes 2, 3 parallel), ``"spherical_2_intersecting"`` (and
     axes 1, 2 meet), ``"general"`` (nothing special); ``"reversed"``, ``"reversed_2_parallel"``,
     ``"reversed_2_intersecting"``: the same with the chain reversed (axes 1-3 meet; axes 4, 5
-    parallel; axes 5, 6 meet); ``"parallel3"`` (axes 2-4 parallel), ``"parallel3_reversed"`` (axes 3-5)."""
+    parallel; axes 5, 6 meet); ``"parallel3"`` (axes 2-4 parallel), ``"parallel3_reversed"`` (axes 3-5);
+    ``"parallel123"`` (axes 1-3 parallel, axes 5, 6 meet), ``"parallel123_reversed"`` (axes 4-6 parallel,
+    axes 1, 2 meet)."""
     H = _unit(rng.normal(size=(6, 3)))
     P = rng.uniform(-0.5, 0.5, (7, 3))
     if kind == "parallel3":
@@ -57,6 +59,14 @@ def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
         return H, P
     if kind == "parallel3_reversed":
         H[3] = H[4] = H[2]
+        return H, P
+    if kind == "parallel123":  # axes 2, 3 along +-axis 1; axis 6 through a point of axis 5
+        H[1:3] = H[0] * rng.choice([-1.0, 1.0], 2)[:, None]
+        P[5] = rng.uniform(-0.5, 0.5) * H[4]
+        return H, P
+    if kind == "parallel123_reversed":  # axes 5, 6 along +-axis 4; axis 2 through a point of axis 1
+        H[4:6] = H[3] * rng.choice([-1.0, 1.0], 2)[:, None]
+        P[1] = rng.uniform(-0.5, 0.5) * H[0]
         return H, P
     if kind.startswith("reversed"):
         P[1] = P[2] = 0.0

@@ -27,21 +27,6 @@ EAIK_ROBOTS = {
 }
 
 
-def random_arm(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """A random arm of the class: axes 1-3 parallel and axis 6 through a point of axis 5 (``"parallel123"``),
-    or axes 4-6 parallel and axis 2 through a point of axis 1 (``"parallel123_reversed"``), in IK-Geo's H, P."""
-    H = rng.normal(size=(6, 3))
-    H /= np.linalg.norm(H, axis=1, keepdims=True)
-    P = rng.uniform(-0.5, 0.5, (7, 3))
-    if kind == "parallel123":
-        H[1:3] = H[0] * rng.choice([-1.0, 1.0], 2)[:, None]
-        P[5] = rng.uniform(-0.5, 0.5) * H[4]
-    else:
-        H[4:6] = H[3] * rng.choice([-1.0, 1.0], 2)[:, None]
-        P[1] = rng.uniform(-0.5, 0.5) * H[0]
-    return H, P
-
-
 def wrapped(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``(len(A), len(B))`` largest joint difference mod 2 pi."""
     return np.abs(np.angle(np.exp(1j * (A[:, None, :] - B[None, :, :])))).max(-1)
@@ -66,7 +51,7 @@ def _arms(tmp_path, kind: str, seed: int) -> list[tuple[str, np.ndarray, np.ndar
     rng = np.random.default_rng(seed)
     out = [(name, H, P, hp_robot(H, P, tmp_path, name)) for name, (H, P, k) in EAIK_ROBOTS.items() if k == kind]
     for k in range(3):
-        H, P = random_arm(kind, rng)
+        H, P = random_hp(kind, rng)
         out.append((f"{kind}{k}", H, P, hp_robot(H, P, tmp_path, f"{kind}{k}")))
     return out
 
@@ -99,7 +84,7 @@ def test_every_eaik_solution_found_and_every_solution_exact(kind, tmp_path):
 @pytest.mark.parametrize("kind", ["parallel123", "parallel123_reversed"])
 def test_batch_equals_single(kind, tmp_path):
     rng = np.random.default_rng(8)
-    H, P = random_arm(kind, rng)
+    H, P = random_hp(kind, rng)
     robot = hp_robot(H, P, tmp_path, kind)
     T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (20, 6)))
     b = robot.ik_batch(T, limits=False)
@@ -165,7 +150,7 @@ def test_axis_5_along_axes_1_to_3_sets_a5_to_zero(tmp_path):
 
 def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
     for kind in ("parallel123", "parallel123_reversed"):
-        H, P = random_arm(kind, np.random.default_rng(3))
+        H, P = random_hp(kind, np.random.default_rng(3))
         robot = hp_robot(H, P, tmp_path, kind)
         T = np.eye(4)
         T[:3, 3] = (30.0, 0.0, 0.0)
@@ -179,7 +164,7 @@ def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
 
 def test_snapped_model_is_refined_to_the_exact_chain(tmp_path):
     rng = np.random.default_rng(6)
-    H, P = random_arm("parallel123", rng)
+    H, P = random_hp("parallel123", rng)
     H[2] = H[2] + 2e-5 * np.cross(H[2], H[3])  # axis 3 off parallel by 2e-5 rad (a rounded vendor file)
     H[2] /= np.linalg.norm(H[2])
     robot = hp_robot(H, P, tmp_path, "snapped")
@@ -195,7 +180,7 @@ def test_snapped_model_is_refined_to_the_exact_chain(tmp_path):
 
 def test_detector_refuses_arms_outside_the_class_and_keeps_the_other_families(kr16, tmp_path):
     rng = np.random.default_rng(17)
-    H, P = random_arm("parallel123", rng)
+    H, P = random_hp("parallel123", rng)
     P[5] = P[5] + 1e-2 * np.cross(H[4], H[5]) / np.linalg.norm(np.cross(H[4], H[5]))  # axes 5, 6 miss by 1 cm
     with pytest.raises(KinematicsError, match=r"PARALLEL123: .*axes 5 and 6 do not meet: distance \(measured 0.01 m"):
         detect(hp_robot(H, P, tmp_path, "miss56"))
