@@ -103,7 +103,8 @@ class Family:
 
     @property
     def kind(self) -> str:
-        """``"opw"``, ``"ur"``, ``"spherical"`` or ``"spherical_reversed"``."""
+        """``"opw"``, ``"ur"``, ``"spherical"``, ``"parallel3"``, ``"parallel123"`` (each of the last three
+        also ``..._reversed``)."""
         return self.type.kind
 
     @cached_property
