@@ -21,7 +21,8 @@ EXACT = 1e-9
 KINDS = {"spherical": ("spherical", 0), "spherical_2_parallel": ("spherical", 1),
          "spherical_2_intersecting": ("spherical", 2), "reversed": ("spherical_reversed", 0),
          "reversed_2_parallel": ("spherical_reversed", 1), "reversed_2_intersecting": ("spherical_reversed", 2),
-         "parallel3": ("parallel3", None), "parallel3_reversed": ("parallel3_reversed", None)}
+         "parallel3": ("parallel3", None), "parallel3_reversed": ("parallel3_reversed", None),
+         "spherical_12_parallel": ("spherical", 3), "reversed_56_parallel": ("spherical_reversed", 3)}
 
 
 def family_of(robot: Robot) -> tuple[str, int | None]:
@@ -114,9 +115,11 @@ def test_detector_keeps_other_families_and_refuses_general_arms(kr16, tmp_path):
         with pytest.raises(KinematicsError, match="not a spherical-wrist arm: axes 4, 5, 6 do not meet"):
             detect(robot)
     H, P = random_hp("spherical", rng)
-    H[1] = H[0]  # axes 1, 2 parallel, 2, 3 not: no mode
-    with pytest.raises(KinematicsError, match="axes 1 and 2 are parallel"):
-        detect(hp_robot(H, P, tmp_path, "parallel12"))
+    H[1] = H[0]  # axes 1, 2 parallel, 2, 3 not: mode 3
+    assert family_of(hp_robot(H, P, tmp_path, "parallel12")) == ("spherical", 3)
+    P[1] = 0.3 * H[0]  # and on one line: q1, q2 not separately fixed
+    with pytest.raises(KinematicsError, match="axes 1 and 2 are parallel and one line"):
+        detect(hp_robot(H, P, tmp_path, "coincident12"))
 
 
 def test_wrist_singularity_keeps_the_seed_and_is_flagged(tmp_path):

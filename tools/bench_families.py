@@ -8,7 +8,8 @@ limits +-pi) and poses from random configurations. Contenders on the same poses:
 * ``eaik`` ``HPRobot(H, P).IK(T)`` single and ``IK_batched(T, num_worker_threads=2)``;
 * ``ik_geo`` (the Rust IK-Geo) ``Robot.<family>(H, P).get_ik(R, t)`` single (the rotation passed
   transposed: the binding reads it in column order), where it has the family (it has no
-  reversed forms, and no mode that solves axes 1-3 parallel with axes 5, 6 meeting: "n/a").
+  reversed forms, and no mode that solves axes 1-3 parallel with axes 5, 6 meeting or a
+  spherical wrist with axes 1, 2 parallel: "n/a").
 
 Times: median over poses of the per-call wall time (interleaved: each pose by every contender
 in turn), batched as the whole batch's time over its size (median of ``--repeats`` runs).
@@ -39,7 +40,8 @@ from hp_arms import hp_robot, random_hp  # noqa: E402
 FAMILIES = {"spherical": "spherical", "spherical_2_parallel": "spherical_two_parallel",
             "spherical_2_intersecting": "spherical_two_intersecting", "reversed": None, "reversed_2_parallel": None,
             "reversed_2_intersecting": None, "parallel3": "three_parallel", "parallel3_reversed": None,
-            "parallel123": None, "parallel123_reversed": None}
+            "parallel123": None, "parallel123_reversed": None, "spherical_12_parallel": None,
+            "reversed_56_parallel": None}
 EXACT = 1e-9
 
 

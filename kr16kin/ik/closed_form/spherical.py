@@ -11,6 +11,9 @@ Wen, "IK-Geo: unified robot inverse kinematics using subproblem decomposition", 
   axis 2 is fixed), ``q3`` by subproblem 3 (its distance from axis 2), ``q2`` by subproblem 1;
 * mode ``2`` axes 1 and 2 intersecting: ``q3`` by subproblem 3 (the wrist centre's distance
   from the intersection), ``(q1, q2)`` by subproblem 2;
+* mode ``3`` axes 1 and 2 parallel (EAIK's ``SPHERICAL_FIRST_TWO_PARALLEL``): ``q3`` by subproblem 4
+  (joints 1, 2 keep the wrist centre's height along axis 1), ``q2`` by subproblem 3 (its distance
+  from axis 1), ``q1`` by subproblem 1;
 
 then the wrist: ``q5`` by subproblem 4 (``h4 . R36 h6 = h4 . R5 h6``), ``q4`` and ``q6`` by
 subproblem 1. OPW arms are spherical-wrist arms too, but :mod:`.detect` tries OPW first.
@@ -25,7 +28,8 @@ rotation to solve is ``R06 = R_T M_R^T``. Wrist centre of a tip pose: ``p_T - R0
 
 Branch ``k`` of the ``(N, 8, 6)`` output is ``2 * position + wrist``: ``position`` indexes the
 up to 4 solutions of ``(q1, q2, q3)`` (mode 1: ``2 * shoulder + elbow``; mode 2: ``2 * elbow +
-shoulder``; mode 0: the quartic's real roots in the order found, so slots are not labels).
+shoulder``; mode 3: ``2 * q3 root + q2 root``; mode 0: the quartic's real roots in the order
+found, so slots are not labels).
 NaN marks a branch that does not exist. Mode 0 branches are Newton-refined on the exact
 chain in the kernel (the quartic's roots carry its conditioning).
 
@@ -51,8 +55,11 @@ from .family import FamilyType, ZeroGeometry, closest_points
 __all__ = ["SphericalParameters", "derive", "derive_reversed", "reversed_geometry", "forward", "poe_forward", "inverse", "FAMILY",
            "FAMILY_REVERSED", "MODES"]
 
+#: [m] mode 3: closer than this, axes 1, 2 are one line or the wrist centre is on axis 3 (degenerate).
+MIN_OFFSET = 1e-4
+
 #: What each mode's first three axes are.
-MODES = ("general (subproblem 5)", "axes 2, 3 parallel", "axes 1, 2 intersecting")
+MODES = ("general (subproblem 5)", "axes 2, 3 parallel", "axes 1, 2 intersecting", "axes 1, 2 parallel")
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,8 +67,8 @@ class SphericalParameters:
     """A spherical-wrist arm in its base frame at q = 0 (derived by :func:`derive`).
 
     Attributes:
-        mode: 0, 1 or 2 (:data:`MODES`).
-        axes: ``(6, 3)`` unit joint axes (snapped: axis 3 = +-axis 2 in mode 1).
+        mode: 0, 1, 2 or 3 (:data:`MODES`).
+        axes: ``(6, 3)`` unit joint axes (snapped: axis 3 = +-axis 2 in mode 1, axis 2 = +-axis 1 in mode 3).
         points: ``(6, 3)`` a point of each axis (``W0`` for axes 4-6).
         tip_zero: ``(4, 4)`` tip-link pose ``M`` at q = 0.
         wrist_point: ``(3,)`` ``W0``.
@@ -131,6 +138,15 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, N
         if _angle(h[0], h[1]) > 1e-3 and d12 <= tol:
             mode = 2
             p[0] = p[1] = 0.5 * (a12 + b12)
+        elif _angle(h[0], h[1]) <= tol:
+            mode = 3
+            h[1] = np.sign(h[1] @ h[0]) * h[0]
+            d = float(np.linalg.norm(np.cross(p[1] - p[0], h[0])))
+            if not d > MIN_OFFSET:
+                fail("axes 1 and 2 are parallel and one line: distance", d, "m")
+            d = float(np.linalg.norm(np.cross(W0 - p[2], h[2])))
+            if not d > MIN_OFFSET:  # its height along axis 1 would not depend on q3
+                fail("axes 1 and 2 are parallel and the wrist centre is on axis 3: distance", d, "m")
         else:
             mode = 0
             for i, j in ((0, 1), (1, 2)):

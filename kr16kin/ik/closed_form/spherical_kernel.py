@@ -21,7 +21,7 @@ import numpy as np
 from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
-from .subproblems import cross, dot, rot, sp1, sp2, sp3, sp4, sp5, sub
+from .subproblems import add, cross, dot, rot, sp1, sp2, sp3, sp4, sp5, sub
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints"]
 
@@ -144,6 +144,19 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-l
                 k = 2 * a + b
                 pos[k, 0], pos[k, 1], pos[k, 2] = q1, sp1((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), x, h2), q3
                 psine[k] = min(s1, s3)
+                have[k] = True
+    elif mode == 3:  # axes 1, 2 parallel: the wrist centre's height along them fixes q3
+        n3, ua, ub, s3 = sp4(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach)
+        m12 = (-p12[0], -p12[1], -p12[2])
+        for a in range(n3):
+            q3 = ua if a == 0 else ub
+            y = add(p23, rot(h3, q3, p34))
+            n2, va, vb, s2 = sp3(y, m12, h2, math.sqrt(dot(p16, p16)), reach)
+            for b in range(n2):
+                q2 = va if b == 0 else vb
+                k = 2 * a + b
+                pos[k, 0], pos[k, 1], pos[k, 2] = sp1(add(p12, rot(h2, q2, y)), p16, h1), q2, q3
+                psine[k] = min(s3 if n3 == 2 else 0.0, s2 if n2 == 2 else 0.0)
                 have[k] = True
     else:
         n3, ua, ub, s3 = sp3(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach)
