@@ -201,3 +201,40 @@ def test_detector_refuses_arms_outside_the_class_and_keeps_the_other_families(kr
     for kind, family in kinds.items():
         H, P = random_hp(kind, rng)
         assert detect(hp_robot(H, P, tmp_path, f"keep_{kind}")).kind == family
+
+
+#: EAIK's 6R system-test robots (IK_system_tests_6R.cpp, H and P as written there): its class, our family.
+EAIK_6R = {
+    "puma": ([ez, -ey, -ey, ez, -ey, ez], [0.54864 * ez, -0.14224 * ey + 0.07493 * ez, 0.4318 * ex - 0.0254 * ey,
+                                          0.0381 * ey + 0.3517 * ez, 0.080299 * ez, 0.05334 * ez, zv],
+             "SPHERICAL_SECOND_TWO_PARALLEL", "opw"),
+    "IRB6640": ([ez, ey, ey, ex, ey, ex], [0.32 * ex + 0.78 * ez, 1.075 * ez, 1.1425 * ex + 0.2 * ez, zv, zv, 0.2 * ex, zv],
+                "SPHERICAL_SECOND_TWO_PARALLEL", "opw"),
+    "spherical": ([ey, ez, ey, ex, ey, ex], [zv, ex + ez, ex + ez, ex + ez, zv, ex, zv],
+                  "SPHERICAL_NO_PARALLEL_NO_INTERSECTING", "spherical"),
+    "puma_reversed": ([ez, -ey, ez, -ey, -ey, ez], [zv, 0.05334 * ez, 0.080299 * ez, 0.0381 * ey + 0.3517 * ez,
+                                                  0.4318 * ex - 0.0254 * ey, -0.14224 * ey + 0.07493 * ez, 0.54864 * ez],
+                      "SPHERICAL_SECOND_TWO_PARALLEL", "spherical_reversed"),
+    "spherical_reversed": ([ex, ey, ex, ey, ez, ey], [zv, ex, zv, ex + ez, ex + ez, ex + ez, zv],
+                           "SPHERICAL_NO_PARALLEL_NO_INTERSECTING", "spherical_reversed"),
+    "IRB6640_reversed": ([ex, ey, ex, ey, ey, ez], [zv, 0.2 * ex, zv, zv, 1.1425 * ex + 0.2 * ez, 1.075 * ez,
+                                                    0.32 * ex + 0.78 * ez], "SPHERICAL_SECOND_TWO_PARALLEL", "spherical_reversed"),
+    "UR5": ([ez, ey, ey, ey, -ez, ey], [0.089159 * ez, 0.13585 * ey, 0.425 * ex - 0.1197 * ey, 0.39225 * ex,
+                                        0.093 * ey, -0.09465 * ez, zv], "THREE_INNER_PARALLEL", "ur"),
+    "two_Sphericals": ([ey, -ez, -ey, -ey, -ez, ey], [0.0528192 * ex, zv, zv, 0.140253 * ex, zv, zv, zv],
+                       "SPHERICAL_FIRST_TWO_INTERSECTING", "spherical"),
+    "345_Parallel": ([ex, ez, ex, ex, ex, ez], [ex, ex + ey, ey, ey, ey, ey, ez], "THREE_INNER_PARALLEL", "parallel3_reversed"),
+    "234_Parallel": ([ez, ex, ex, ex, ez, ex], [ez, ey, ey, ey, ey, ey + ex, ex], "THREE_INNER_PARALLEL", "parallel3"),
+    **{k: (H, P, "THREE_PARALLEL_TWO_INTERSECTING", f) for k, (H, P, f) in EAIK_ROBOTS.items()},
+}
+
+
+@pytest.mark.parametrize("name", sorted(EAIK_6R))
+def test_every_eaik_6r_test_robot_gets_a_closed_form(name, tmp_path):
+    # each 6R robot of EAIK's system tests: EAIK's class as it reports it, and the family our detector finds
+    from eaik.IK_HP import HPRobot
+
+    H, P, eaik_class, family = EAIK_6R[name]
+    H, P = np.array(H, float), np.array(P, float)
+    assert HPRobot(H, P).getKinematicFamily() == "6R-" + eaik_class
+    assert detect(hp_robot(H, P, tmp_path, name)).kind == family
