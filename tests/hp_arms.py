@@ -47,9 +47,10 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random arm of family ``kind``: ``"spherical"`` (axes 4-6 meet, the rest general),
     ``"spherical_2_parallel"`` (and axes 2, 3 parallel), ``"spherical_2_intersecting"`` (and
-    axes 1, 2 meet), ``"spherical_12_parallel"`` (and axes 1, 2 parallel), ``"general"`` (nothing special); ``"reversed"``,
-    ``"reversed_2_parallel"``, ``"reversed_2_intersecting"``, ``"reversed_56_parallel"``: the same with the
-    chain reversed (axes 1-3 meet; axes 4, 5 parallel; axes 5, 6 meet; axes 5, 6 parallel); ``"parallel3"`` (axes 2-4 parallel), ``"parallel3_reversed"`` (axes 3-5);
+    axes 1, 2 meet), ``"spherical_12_parallel"`` (and axes 1, 2 parallel), ``"spherical_23_intersecting"`` (and axes 2, 3
+    meet), ``"general"`` (nothing special); ``"reversed"``,
+    ``"reversed_2_parallel"``, ``"reversed_2_intersecting"``, ``"reversed_56_parallel"``, ``"reversed_45_intersecting"``: the same with
+    the chain reversed (axes 1-3 meet; axes 4, 5 parallel; axes 5, 6 meet; axes 5, 6 parallel; axes 4, 5 meet); ``"parallel3"`` (axes 2-4 parallel), ``"parallel3_reversed"`` (axes 3-5);
     ``"parallel123"`` (axes 1-3 parallel, axes 5, 6 meet), ``"parallel123_reversed"`` (axes 4-6 parallel,
     axes 1, 2 meet)."""
     H = _unit(rng.normal(size=(6, 3)))
@@ -76,6 +77,8 @@ def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
             P[5] = 0.0
         if kind == "reversed_56_parallel":
             H[5] = H[4]
+        if kind == "reversed_45_intersecting":
+            P[4] = 0.0
         return H, P
     if kind != "general":
         P[4] = P[5] = 0.0
@@ -85,4 +88,6 @@ def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
         P[1] = 0.0
     if kind == "spherical_12_parallel":
         H[1] = H[0]
+    if kind == "spherical_23_intersecting":
+        P[2] = 0.0
     return H, P

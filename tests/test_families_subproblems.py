@@ -22,7 +22,8 @@ KINDS = {"spherical": ("spherical", 0), "spherical_2_parallel": ("spherical", 1)
          "spherical_2_intersecting": ("spherical", 2), "reversed": ("spherical_reversed", 0),
          "reversed_2_parallel": ("spherical_reversed", 1), "reversed_2_intersecting": ("spherical_reversed", 2),
          "parallel3": ("parallel3", None), "parallel3_reversed": ("parallel3_reversed", None),
-         "spherical_12_parallel": ("spherical", 3), "reversed_56_parallel": ("spherical_reversed", 3)}
+         "spherical_12_parallel": ("spherical", 3), "reversed_56_parallel": ("spherical_reversed", 3),
+         "spherical_23_intersecting": ("spherical", 0), "reversed_45_intersecting": ("spherical_reversed", 0)}
 
 
 def family_of(robot: Robot) -> tuple[str, int | None]:
