@@ -47,9 +47,12 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """A random arm of family ``kind``: ``"spherical"`` (axes 4-6 meet, the rest general),
     ``"spherical_2_parallel"`` (and axes 2, 3 parallel), ``"spherical_2_intersecting"`` (and
-    axes 1, 2 meet), ``"general"`` (nothing special); ``"reversed"``, ``"reversed_2_parallel"``,
-    ``"reversed_2_intersecting"``: the same with the chain reversed (axes 1-3 meet; axes 4, 5
-    parallel; axes 5, 6 meet); ``"parallel3"`` (axes 2-4 parallel), ``"parallel3_reversed"`` (axes 3-5)."""
+    axes 1, 2 meet), ``"spherical_12_parallel"`` (and axes 1, 2 parallel), ``"spherical_23_intersecting"`` (and axes 2, 3
+    meet), ``"general"`` (nothing special); ``"reversed"``,
+    ``"reversed_2_parallel"``, ``"reversed_2_intersecting"``, ``"reversed_56_parallel"``, ``"reversed_45_intersecting"``: the same with
+    the chain reversed (axes 1-3 meet; axes 4, 5 parallel; axes 5, 6 meet; axes 5, 6 parallel; axes 4, 5 meet); ``"parallel3"`` (axes 2-4 parallel), ``"parallel3_reversed"`` (axes 3-5);
+    ``"parallel123"`` (axes 1-3 parallel, axes 5, 6 meet), ``"parallel123_reversed"`` (axes 4-6 parallel,
+    axes 1, 2 meet)."""
     H = _unit(rng.normal(size=(6, 3)))
     P = rng.uniform(-0.5, 0.5, (7, 3))
     if kind == "parallel3":
@@ -58,12 +61,24 @@ def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
     if kind == "parallel3_reversed":
         H[3] = H[4] = H[2]
         return H, P
+    if kind == "parallel123":  # axes 2, 3 along +-axis 1; axis 6 through a point of axis 5
+        H[1:3] = H[0] * rng.choice([-1.0, 1.0], 2)[:, None]
+        P[5] = rng.uniform(-0.5, 0.5) * H[4]
+        return H, P
+    if kind == "parallel123_reversed":  # axes 5, 6 along +-axis 4; axis 2 through a point of axis 1
+        H[4:6] = H[3] * rng.choice([-1.0, 1.0], 2)[:, None]
+        P[1] = rng.uniform(-0.5, 0.5) * H[0]
+        return H, P
     if kind.startswith("reversed"):
         P[1] = P[2] = 0.0
         if kind == "reversed_2_parallel":
             H[4] = H[3]
         if kind == "reversed_2_intersecting":
             P[5] = 0.0
+        if kind == "reversed_56_parallel":
+            H[5] = H[4]
+        if kind == "reversed_45_intersecting":
+            P[4] = 0.0
         return H, P
     if kind != "general":
         P[4] = P[5] = 0.0
@@ -71,4 +86,8 @@ def random_hp(kind: str, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarr
         H[2] = H[1]
     if kind == "spherical_2_intersecting":
         P[1] = 0.0
+    if kind == "spherical_12_parallel":
+        H[1] = H[0]
+    if kind == "spherical_23_intersecting":
+        P[2] = 0.0
     return H, P
