@@ -180,17 +180,12 @@ def reach_message(params: Parallel123Parameters, T: NDArray[np.float64]) -> str:
             "subproblem 3 for the planar arm of axes 1-3, has no real root)")
 
 
-def _kernels() -> tuple[Any, Any, Any]:
-    from . import parallel123_kernel
-
-    return parallel123_kernel.LAYOUT, parallel123_kernel.single, parallel123_kernel.batch
-
 
 #: Axes 1-3 parallel, axes 5, 6 meeting (the interface of :mod:`.family`); A6 free when axis 6 is along axes 1-3.
 FAMILY = FamilyType("parallel123", "three parallel axes (1-3) and axes 5, 6 meeting, subproblem decomposition", 5,
-                    derive, forward, inverse, reach_message, kernel_fields, _kernels)
+                    derive, forward, inverse, reach_message, kernel_fields, "parallel123_kernel")
 
 #: Axes 4-6 parallel, axes 1, 2 meeting: the same on the reversed chain (A1 is then the free joint).
 FAMILY_REVERSED = FamilyType("parallel123_reversed",
                              "three parallel axes (4-6) and axes 1, 2 meeting, subproblems on the reversed chain",
-                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, _kernels)
+                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel123_kernel")
