@@ -37,11 +37,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from ...errors import KinematicsError
 from .family import FamilyType, ZeroGeometry, closest_points
-from .spherical import _angle, poe_forward, raw_branches, reversed_geometry
+from .spherical import _angle, compiled_inverse, forward, on_reversed_chain
 
 __all__ = ["Parallel123Parameters", "derive", "derive_reversed", "forward", "inverse", "FAMILY", "FAMILY_REVERSED"]
 
@@ -127,22 +127,7 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[Parallel123Parameters, NDArray,
     return (Parallel123Parameters(h, p, np.array(g.tip, dtype=float), w, (s2, s3)), np.eye(4), np.eye(4))
 
 
-def derive_reversed(g: ZeroGeometry, tol: float) -> tuple[Parallel123Parameters, NDArray, NDArray]:
-    """:func:`derive` on the reversed chain (axes 4, 5, 6 of the robot parallel, axes 1, 2 meeting).
-
-    Raises:
-        KinematicsError: the reversed chain does not fit beyond ``tol``.
-    """
-    try:
-        p = derive(reversed_geometry(g), tol)[0]
-    except KinematicsError as exc:
-        raise KinematicsError(f"reversed chain (axes 6, 5, 4 as 1, 2, 3; 2, 1 as 5, 6): {exc}") from None
-    return Parallel123Parameters(p.axes, p.points, p.tip_zero, p.wrist_point, p.signs, True), np.eye(4), np.eye(4)
-
-
-def forward(params: Parallel123Parameters, q: ArrayLike) -> NDArray[np.float64]:
-    """Tip pose(s) of the model by the product of exponentials (independent of Pinocchio)."""
-    return poe_forward(params.axes, params.points, params.tip_zero, q, params.reversed)
+derive_reversed = on_reversed_chain(derive, "axes 6, 5, 4 as 1, 2, 3; 2, 1 as 5, 6")
 
 
 def kernel_fields(params: Parallel123Parameters) -> dict[str, Any]:
@@ -153,33 +138,14 @@ def kernel_fields(params: Parallel123Parameters) -> dict[str, Any]:
             "s2": params.signs[0], "s3": params.signs[1], "reversed": float(params.reversed)}
 
 
-def inverse(params: Parallel123Parameters, T: ArrayLike, *, q1_free: ArrayLike | float = 0.0,
-            qw_free: ArrayLike | float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Every geometric branch for tip poses ``T`` (base frame): the compiled
-    :func:`~kr16kin.ik.closed_form.parallel123_kernel.raw` pose by pose.
-
-    Args:
-        params: the arm's parameters.
-        T: ``(N, 4, 4)`` or ``(4, 4)`` tip-link poses.
-        q1_free: unused.
-        qw_free: the seed of A6 (A1 reversed), free when axis 6 of the target is along axes 1-3
-            (scalar or ``(N,)``).
-
-    Returns:
-        ``(Q (N, 8, 6), singular (N, 8))`` as :func:`.spherical.inverse`.
-    """
-    from . import parallel123_kernel as pk
-    from .spherical_kernel import constants
-
-    return raw_branches(pk.raw, constants(kernel_fields(params), pk.LAYOUT), T, qw_free)
-
-
 def reach_message(params: Parallel123Parameters, T: NDArray[np.float64]) -> str:
     """Why the tip pose ``T`` has no solution."""
     return ("out of reach: no geometric solution exists for this pose (subproblem 4 for A4 or A6, or "
             "subproblem 3 for the planar arm of axes 1-3, has no real root)")
 
 
+
+inverse = compiled_inverse("parallel123_kernel", kernel_fields, "A6 (A1 reversed)")
 
 #: Axes 1-3 parallel, axes 5, 6 meeting (the interface of :mod:`.family`); A6 free when axis 6 is along axes 1-3.
 FAMILY = FamilyType("parallel123", "three parallel axes (1-3) and axes 5, 6 meeting, subproblem decomposition", 5,

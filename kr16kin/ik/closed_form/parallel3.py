@@ -28,11 +28,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from ...errors import KinematicsError
 from .family import FamilyType, ZeroGeometry
-from .spherical import _angle, poe_forward, raw_branches, reversed_geometry
+from .spherical import _angle, compiled_inverse, forward, on_reversed_chain
 
 __all__ = ["Parallel3Parameters", "derive", "derive_reversed", "forward", "inverse", "FAMILY", "FAMILY_REVERSED"]
 
@@ -87,22 +87,7 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[Parallel3Parameters, NDArray, N
             np.eye(4), np.eye(4))
 
 
-def derive_reversed(g: ZeroGeometry, tol: float) -> tuple[Parallel3Parameters, NDArray, NDArray]:
-    """:func:`derive` on the reversed chain (axes 3, 4, 5 of the robot parallel).
-
-    Raises:
-        KinematicsError: the reversed chain does not fit beyond ``tol``.
-    """
-    try:
-        p = derive(reversed_geometry(g), tol)[0]
-    except KinematicsError as exc:
-        raise KinematicsError(f"reversed chain (axes 5, 4, 3 as 2, 3, 4): {exc}") from None
-    return Parallel3Parameters(p.axes, p.points, p.tip_zero, p.signs, True), np.eye(4), np.eye(4)
-
-
-def forward(params: Parallel3Parameters, q: ArrayLike) -> NDArray[np.float64]:
-    """Tip pose(s) of the model by the product of exponentials (independent of Pinocchio)."""
-    return poe_forward(params.axes, params.points, params.tip_zero, q, params.reversed)
+derive_reversed = on_reversed_chain(derive, "axes 5, 4, 3 as 2, 3, 4")
 
 
 def kernel_fields(params: Parallel3Parameters) -> dict[str, Any]:
@@ -113,31 +98,13 @@ def kernel_fields(params: Parallel3Parameters) -> dict[str, Any]:
             "s3": params.signs[0], "s4": params.signs[1], "reversed": float(params.reversed)}
 
 
-def inverse(params: Parallel3Parameters, T: ArrayLike, *, q1_free: ArrayLike | float = 0.0,
-            qw_free: ArrayLike | float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Every geometric branch for tip poses ``T`` (base frame): the compiled
-    :func:`~kr16kin.ik.closed_form.parallel3_kernel.raw` pose by pose.
-
-    Args:
-        params: the arm's parameters.
-        T: ``(N, 4, 4)`` or ``(4, 4)`` tip-link poses.
-        q1_free: unused.
-        qw_free: the seed of the joint a wrist singularity leaves free (scalar or ``(N,)``).
-
-    Returns:
-        ``(Q (N, 8, 6), singular (N, 8))`` as :func:`.spherical.inverse`.
-    """
-    from . import parallel3_kernel as pk
-    from .spherical_kernel import constants
-
-    return raw_branches(pk.raw, constants(kernel_fields(params), pk.LAYOUT), T, qw_free)
-
-
 def reach_message(params: Parallel3Parameters, T: NDArray[np.float64]) -> str:
     """Why the tip pose ``T`` has no solution."""
     return "out of reach: no geometric solution exists for this pose (subproblem 6 or 3 has no real root)"
 
 
+
+inverse = compiled_inverse("parallel3_kernel", kernel_fields, "A6 (A1 reversed)")
 
 #: Axes 2-4 parallel (the interface of :mod:`.family`); a wrist singularity leaves A6 free.
 FAMILY = FamilyType("parallel3", "three parallel axes (2-4), subproblem decomposition", 5, derive, forward,

@@ -40,10 +40,12 @@ keeps the caller's seed (``qw_free``) and ``q6`` closes the rotation; the wrist 
 
 from __future__ import annotations
 
+import importlib
 import math
 
+import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -184,10 +186,32 @@ def derive_reversed(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, N
             np.eye(4), np.eye(4))
 
 
-def forward(params: SphericalParameters, q: ArrayLike) -> NDArray[np.float64]:
+def forward(params: Any, q: ArrayLike) -> NDArray[np.float64]:
     """Tip pose(s) of the (snapped) model by the product of exponentials: ``(6,)`` -> ``(4, 4)``,
-    ``(N, 6)`` -> ``(N, 4, 4)``; a reversed model's pose is inverted back. Independent of Pinocchio."""
+    ``(N, 6)`` -> ``(N, 4, 4)``; a reversed model's pose is inverted back. Independent of Pinocchio.
+    The ``forward`` of every subproblem family (``params``: ``axes``, ``points``, ``tip_zero``, ``reversed``)."""
     return poe_forward(params.axes, params.points, params.tip_zero, q, params.reversed)
+
+
+def on_reversed_chain(derive: Callable[[ZeroGeometry, float], tuple[Any, NDArray, NDArray]],
+                      renaming: str) -> Callable[[ZeroGeometry, float], tuple[Any, NDArray, NDArray]]:
+    """A family's ``derive_reversed``: ``derive`` on the reversed chain (:func:`reversed_geometry`), the
+    parameters marked ``reversed``, identity family frames; a refusal names the chain's joints as
+    ``renaming`` says (e.g. ``"axes 5, 4, 3 as 2, 3, 4"``)."""
+
+    def derive_reversed(g: ZeroGeometry, tol: float) -> tuple[Any, NDArray, NDArray]:
+        try:
+            params = derive(reversed_geometry(g), tol)[0]
+        except KinematicsError as exc:
+            raise KinematicsError(f"reversed chain ({renaming}): {exc}") from None
+        return dataclasses.replace(params, reversed=True), np.eye(4), np.eye(4)
+
+    derive_reversed.__doc__ = f"""The family's ``derive`` on the reversed chain ({renaming}).
+
+        Raises:
+            KinematicsError: the reversed chain does not fit beyond ``tol``.
+        """
+    return derive_reversed
 
 
 def poe_forward(axes: NDArray, points: NDArray, tip_zero: NDArray, q: ArrayLike, reversed_chain: bool = False,
@@ -224,40 +248,39 @@ def kernel_fields(params: SphericalParameters) -> dict[str, Any]:
             "reversed": float(params.reversed)}
 
 
-def inverse(params: SphericalParameters, T: ArrayLike, *, q1_free: ArrayLike | float = 0.0,
-            qw_free: ArrayLike | float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``, base frame): the
-    compiled :func:`~kr16kin.ik.closed_form.spherical_kernel.raw` pose by pose (no separate numpy
-    copy; the tests check it against IK-Geo's published cases and against EAIK).
+def compiled_inverse(kernel_module: str, kernel_fields: Callable[[Any], dict[str, Any]],
+                     free: str) -> Callable[..., tuple[NDArray[np.float64], NDArray[np.bool_]]]:
+    """The interface's ``inverse`` of a subproblem family: the compiled ``raw`` of the sibling module
+    ``kernel_module`` pose by pose (no separate numpy copy; the tests check it against IK-Geo's
+    published cases and against EAIK), with the constants ``kernel_fields(params)``; ``free`` names
+    the joint ``qw_free`` seeds."""
 
-    Args:
-        params: the arm's parameters (:func:`derive`).
-        T: tip-link poses in the base frame (no tool).
-        q1_free: unused (A1 is never free on a reachable pose of this family).
-        qw_free: A4 value [rad] kept at a wrist singularity (scalar or ``(N,)``).
+    def inverse(params: Any, T: ArrayLike, *, q1_free: ArrayLike | float = 0.0,
+                qw_free: ArrayLike | float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        kernel = importlib.import_module(f"{__package__}.{kernel_module}")
+        c = importlib.import_module(f"{__package__}.spherical_kernel").constants(kernel_fields(params), kernel.LAYOUT)
+        T = np.ascontiguousarray(np.asarray(T, dtype=float).reshape(-1, 4, 4))
+        qw = np.broadcast_to(np.asarray(qw_free, dtype=float), (len(T),))
+        Q = np.full((len(T), 8, 6), np.nan)
+        sing = np.zeros((len(T), 8), bool)
+        v = np.empty(8, bool)
+        for n in range(len(T)):
+            kernel.raw(c, T[n], 0.0, float(qw[n]), Q[n], v, sing[n])
+        return Q, sing
 
-    Returns:
-        ``(Q, singular)``: ``(N, 8, 6)`` [rad] wrapped to (-pi, pi], NaN rows for missing branches;
-        ``(N, 8)`` within ``TOL.singular`` of a singularity.
-    """
-    from . import spherical_kernel as sk
+    inverse.__doc__ = f"""Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``, base frame,
+        no tool): the compiled :func:`kr16kin.ik.closed_form.{kernel_module}.raw` pose by pose.
 
-    return raw_branches(sk.raw, sk.constants(kernel_fields(params)), T, qw_free)
+        Args:
+            params: the arm's parameters (the family's ``derive``).
+            q1_free: unused.
+            qw_free: the value [rad] {free} keeps at a singularity (scalar or ``(N,)``).
 
-
-def raw_branches(raw: Any, c: NDArray[np.float64], T: ArrayLike,
-                 qw_free: ArrayLike | float) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """A family's compiled ``raw(c, T, 0.0, qw, Q, valid, sing)`` (constants ``c``) pose by pose over
-    the tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``), ``qw_free`` the free joint's seed (scalar or
-    ``(N,)``): ``(Q (N, 8, 6), singular (N, 8))`` as :func:`inverse`."""
-    T = np.ascontiguousarray(np.asarray(T, dtype=float).reshape(-1, 4, 4))
-    qw = np.broadcast_to(np.asarray(qw_free, dtype=float), (len(T),))
-    Q = np.full((len(T), 8, 6), np.nan)
-    sing = np.zeros((len(T), 8), bool)
-    v = np.empty(8, bool)
-    for n in range(len(T)):
-        raw(c, T[n], 0.0, float(qw[n]), Q[n], v, sing[n])
-    return Q, sing
+        Returns:
+            ``(Q, singular)``: ``(N, 8, 6)`` [rad] wrapped to (-pi, pi], NaN rows for missing branches;
+            ``(N, 8)`` within ``TOL.singular`` of a singularity.
+        """
+    return inverse
 
 
 def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
@@ -283,6 +306,8 @@ def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
             f"(distance {math.sqrt(vx * vx + vy * vy + vz * vz):.4g} m from axis 1's point)")
 
 
+
+inverse = compiled_inverse("spherical_kernel", kernel_fields, "A4 (A3 reversed)")
 
 #: The spherical-wrist family (the interface of :mod:`.family`).
 FAMILY = FamilyType("spherical", "spherical wrist (axes 4-6 meet), subproblem decomposition", 3, derive, forward,
