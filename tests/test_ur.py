@@ -299,3 +299,71 @@ def test_single_pose_kernel_equals_the_family_inverse_path(arm):
             if seed is not None and k < 20:
                 n_kept += int(np.isclose(r.solutions[:, 5], seed[5], atol=1e-9).any())
     assert n_kept >= 5  # the seed's A6 is used at the wrist singularity
+
+
+def test_batch_residuals_are_pinocchio_residuals(arm):
+    """``ik_batch`` on an exact UR arm measures each slot by the UR model's FK in the kernel (check
+    8 proved it equal to the robot's): the residuals it reports are those of Pinocchio FK of the
+    returned q, with a tool frame, at wrist-singular, shoulder-singular and near-stretched
+    configurations and off the generating configurations; every pose keeps its generating one."""
+    _, robot, _ = arm
+    tool = np.eye(4)
+    tool[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    tool[:3, 3] = (0.02, -0.01, 0.25)
+    tooled = robot.with_tool(tool)
+    rng = np.random.default_rng(12)
+    q = rng.uniform(robot.lower, robot.upper, (800, 6))
+    q[:100, 4] = rng.choice([0.0, np.pi], 100)  # wrist singular
+    q[100:200, 2] = rng.choice([0.0, np.pi], 100) + rng.normal(0, 1e-6, 100)  # elbow near stretched / folded
+    T = tooled.fk_batch(q)
+    T[200:300, :3, 3] += rng.normal(0, 1e-3, (100, 3))  # off the generating configurations
+    b = tooled.ik_batch(T)
+    found = b.valid.any(axis=1)
+    assert not tooled.family.refined and found[:200].all() and found[300:].all()
+    assert found[200:300].mean() > 0.9  # moved 1 mm off: a few near-folded poses leave the workspace
+    F = tooled.fk_batch(b.solutions[b.valid])
+    Tv = np.repeat(T[:, None], 8, 1)[b.valid]
+    pos = np.linalg.norm(F[:, :3, 3] - Tv[:, :3, 3], axis=1)
+    M = np.swapaxes(F[:, :3, :3], 1, 2) @ Tv[:, :3, :3]
+    v = np.stack([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]], 1)
+    ang = np.arctan2(0.5 * np.linalg.norm(v, axis=1), 0.5 * (np.trace(M, axis1=1, axis2=2) - 1.0))
+    np.testing.assert_allclose(b.position_residuals[b.valid], pos, rtol=0, atol=3e-15)
+    np.testing.assert_allclose(b.orientation_residuals[b.valid], ang, rtol=0, atol=3e-15)
+    assert (b.position_residuals[b.valid] <= TOL.position).all()
+    d = np.abs(wrap_angle(b.solutions[100:200] - q[100:200, None])).max(-1)  # (wrist singular: A2-A4, A6 free)
+    assert (np.nanmin(d, axis=1) < 1e-5).all()  # a double root within 1e-6: rounding amplified to ~1e-6
+    d = np.abs(wrap_angle(b.solutions[300:] - q[300:, None])).max(-1)
+    assert (np.nanmin(d, axis=1) < 1e-9).all()
+
+
+def test_batch_residual_of_a_slot_clipped_onto_a_limit_is_measured_afresh(tmp_path):
+    """A UR5 with A2 limited to [-3, 1] and A4 to [-1, 3] rad (ranges under one turn): a branch
+    that leaves such a limit by less than ``TOL.limit`` is clipped onto it, and its reported
+    residual must be Pinocchio FK's of the clipped configuration (about 1e-11 m), not the
+    derived one's (rounding)."""
+    text = erd_file("ur5_robot.urdf").read_text()
+    for joint, lim in (("shoulder_lift_joint", 'lower="-3.0" upper="1.0"'), ("wrist_1_joint", 'lower="-1.0" upper="3.0"')):
+        head, rest = text.split(f'<joint name="{joint}" type="revolute">', 1)
+        old = 'lower="-6.28318530718" upper="6.28318530718"'
+        assert old in rest.split("</joint>", 1)[0]
+        text = head + f'<joint name="{joint}" type="revolute">' + rest.replace(old, lim, 1)
+    path = tmp_path / "ur5_narrow.urdf"
+    path.write_text(text)
+    robot = Robot.from_urdf(path)
+    assert robot.upper[1] == 1.0 and robot.lower[3] == -1.0
+    rng = np.random.default_rng(13)
+    q = rng.uniform(robot.lower, robot.upper, (40, 6))
+    over = 0.5 * TOL.limit
+    q[:20, 1] = robot.upper[1] + over
+    q[20:, 3] = robot.lower[3] - over
+    T = robot.fk_batch(q)
+    b = robot.ik_batch(T)
+    ok = b.valid & b.within_limits
+    F = robot.fk_batch(b.solutions[ok])
+    pos = np.linalg.norm(F[:, :3, 3] - np.repeat(T[:, None], 8, 1)[ok][:, :3, 3], axis=1)
+    np.testing.assert_allclose(b.position_residuals[ok], pos, rtol=0, atol=3e-15)
+    hit = np.abs(wrap_angle(b.solutions - q[:, None])).max(axis=2) < 1e-9  # the generating configuration
+    assert hit.sum(axis=1).min() >= 1
+    rows, at_limit = np.nonzero(hit)[0], b.solutions[hit]
+    assert (at_limit[rows < 20, 1] == robot.upper[1]).all() and (at_limit[rows >= 20, 3] == robot.lower[3]).all()
+    assert (b.position_residuals[hit] > 1e-13).all() and (b.position_residuals[hit] <= TOL.position).all()

@@ -4,7 +4,12 @@ pose by pose in scalar code, and its single-pose and batched entries.
 * :func:`raw`: the 8 raw branches of one tip-link pose (base frame), the steps of :mod:`.ur`;
 * :func:`single`: one TCP target -> :func:`kernels.post_single <.kernels.post_single>`;
 * :func:`batch`: ``(N, 4, 4)`` TCP targets -> 8 slots each; ``valid`` = exists and reproduces
-  the target, residuals by the robot's chain (:func:`.kernels.chain_residuals`).
+  the target: each slot's residuals measured by :func:`residuals`, the UR model's own forward
+  kinematics at the slot's joint values, which check 8 of :mod:`.detect` proved equal to the
+  robot's FK to ``TOL.family_fk`` at load (as the OPW kernel does): A1, ``psi`` (A2 + A3 + A4),
+  A5 and A6 by the cosines and sines the derivation found for them, A2 and A3 by fresh ones of
+  the stored values; a slot clipped onto a limit is evaluated afresh. A snapped family is
+  refined and measured on the robot's chain (:func:`.kernels.chain_residuals`).
 
 Constants: one vector of layout :data:`LAYOUT`, :data:`.kernels.COMMON` plus what
 :func:`kr16kin.ik.closed_form.ur.kernel_fields` derives from the parameters before the pose
@@ -24,7 +29,8 @@ __all__ = ["LAYOUT", "raw", "single", "batch"]
 
 LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3, h6_tip=3, RM=(3, 3), delta=(),
                          C=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=(),
-                         phi5=(), sqR=(), ru=(), aux=(), LL=(), fold=(), g_a=2)
+                         phi5=(), sqR=(), ru=(), aux=(), LL=(), fold=(), g_a=2,
+                         e2=3, d12=3, d23=3, d34=3, d4w=3, tip_w=3)
 _L = LAYOUT.at
 
 
@@ -49,8 +55,16 @@ def _wrap_m(x):
 
 
 @njit(cache=True, error_model="numpy")
-def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
+def raw(c, T, q1_free, q6_free, Q, valid, sing):
     """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6)."""
+    _raw(c, T, q1_free, q6_free, Q, valid, sing, Q, False)  # no trig: its array unused
+
+
+@njit(cache=True, error_model="numpy")
+def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901 - one straight-line derivation
+    """:func:`raw`; with ``want_trig``, also ``trig[:, 2 s + w]`` (``(TRIG, 4)``) := the cosines and
+    sines the derivation of shoulder ``s``, wrist ``w`` took of its angles: ``c1, s1`` (A1),
+    ``cp, sp`` (``psi = q2 + sigma3 q3 + sigma4 q4``), ``c5, s5``, ``c6, s6`` (:func:`residuals`)."""
     h10, h11, h12 = c[_L.h1][0], c[_L.h1][1], c[_L.h1][2]
     n0, n1, n2 = c[_L.n][0], c[_L.n][1], c[_L.n][2]
     h50, h51, h52 = c[_L.h5][0], c[_L.h5][1], c[_L.h5][2]
@@ -137,6 +151,7 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
             k = 0.0
             tx = 0.0
             ty = 0.0
+            sp = cp = sq6 = cq6 = 0.0
             for rep in range(2):
                 if rep == 1:
                     near = not wrist_sing
@@ -174,6 +189,10 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 tx = cx + cp * ux - sp * uy
                 ty = cy + sp * ux + cp * uy
                 k = (tx * tx + ty * ty - LL) / (2.0 * L1 * L2)
+            if want_trig:
+                b = 2 * s + w
+                trig[0, b], trig[1, b], trig[2, b], trig[3, b] = c1, s1, cp, sp
+                trig[4, b], trig[5, b], trig[6, b], trig[7, b] = cq5, sq5, cq6, sq6
             ok = ok1 and abs(k) <= 1.0 + (reach if k > 0 else reach * fold)
             k3 = min(dmax, max(-dmax, k))
             if (1.0 - k3) * (1.0 + k3) < c[_L.tol_double_root] ** 2:  # stretched or folded: one solution
@@ -207,7 +226,156 @@ def single(c, target, q1_free, q6_free, limits):
     return K.single_pose(raw, False, c, target, q1_free, q6_free, limits)
 
 
+#: Rows of :func:`_raw`'s ``trig`` (one column per shoulder and wrist branch ``2 s + w``).
+TRIG = 8
+#: Rows of :func:`residuals`' per-branch scratch: the rotation residual, then ``base``, ``R1 e2``
+#: and ``R1 n`` (:func:`_branch_pose`).
+ARM = 10
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6):
+    """What the UR model's forward kinematics at A1 ``(c1, s1)``, ``psi`` ``(cp, sp)``, A5, A6 (cosines
+    and sines) shares between both elbows: the rotation residual [rad] against the target (``g`` =
+    ``F R_M^T``, 9 entries, ``F`` the target's end-frame rotation), and ``base, R1 e2, R1 n`` (3 each)
+    with which the TCP of joint values ``th2``, ``th23 = th2 + sigma3 q3`` is
+    ``base + x h1 + y R1 e2 + z R1 n``, ``(x, y, z)`` = ``Rn(th2) d23 + Rn(th23) d34`` in ``(e1, e2, n)``.
+
+    The model: ``R = R1 Rn(psi) R5 R6`` (rotations about the joint axes), the wrist point
+    ``W = p1 + R1 (d12 + Rn(th2) d23 + Rn(th23) d34 + Rn(psi) d4w)`` (axes 5 and 6 meet at it), the TCP
+    ``W + R wt`` (``wt``: the TCP from ``W0`` at q = 0); the rotation residual is the angle of
+    ``R^T F R_M^T``, similar to ``(R R_M)^T F``."""
+    h10, h11, h12 = c[_L.h1][0], c[_L.h1][1], c[_L.h1][2]
+    n0, n1, n2 = c[_L.n][0], c[_L.n][1], c[_L.n][2]
+    h50, h51, h52 = c[_L.h5][0], c[_L.h5][1], c[_L.h5][2]
+    h60, h61, h62 = c[_L.h6][0], c[_L.h6][1], c[_L.h6][2]
+    # rotation: X = R6^T R5^T Rn^T R1^T G, column by column
+    tr = 0.0
+    x0 = x1 = x2 = 0.0
+    for j in range(3):
+        a0, a1, a2 = _rot3(h10, h11, h12, c1, -s1, g[j], g[3 + j], g[6 + j])
+        a0, a1, a2 = _rot3(n0, n1, n2, cp, -sp, a0, a1, a2)
+        a0, a1, a2 = _rot3(h50, h51, h52, c5, -s5, a0, a1, a2)
+        a0, a1, a2 = _rot3(h60, h61, h62, c6, -s6, a0, a1, a2)
+        if j == 0:  # column 0: X00, X10, X20
+            tr += a0
+            x1 -= a2  # X02 - X20
+            x2 += a1  # X10 - X01
+        elif j == 1:
+            tr += a1
+            x0 += a2  # X21 - X12
+            x2 -= a0
+        else:
+            tr += a2
+            x0 -= a1
+            x1 += a0
+    ang = K.atan2(0.5 * math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), 0.5 * (tr - 1.0))
+    # position: base = p1 + R1 (d12 + Rn(psi) (d4w + R5 R6 wt))
+    a0, a1, a2 = _rot3(h60, h61, h62, c6, s6, wt[0], wt[1], wt[2])
+    a0, a1, a2 = _rot3(h50, h51, h52, c5, s5, a0, a1, a2)
+    d4w, d12 = c[_L.d4w], c[_L.d12]
+    a0, a1, a2 = _rot3(n0, n1, n2, cp, sp, a0 + d4w[0], a1 + d4w[1], a2 + d4w[2])
+    a0, a1, a2 = _rot3(h10, h11, h12, c1, s1, a0 + d12[0], a1 + d12[1], a2 + d12[2])
+    p1, e2 = c[_L.p1], c[_L.e2]
+    r0, r1, r2 = _rot3(h10, h11, h12, c1, s1, e2[0], e2[1], e2[2])
+    m0, m1, m2 = _rot3(h10, h11, h12, c1, s1, n0, n1, n2)
+    return ang, p1[0] + a0, p1[1] + a1, p1[2] + a2, r0, r1, r2, m0, m1, m2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _slot_position(c, arm, b, Tt, th2, th23):
+    """Position residual [m] of joint values ``th2``, ``th23`` on branch ``arm[:, b]`` (:func:`_branch_pose`)
+    against the target's TCP ``Tt[:3, 3]``, from fresh sines and cosines of both."""
+    s2, c2 = K.sincos(th2)
+    s23, c23 = K.sincos(th23)
+    d23, d34 = c[_L.d23], c[_L.d34]
+    x = d23[0] * c2 - d23[1] * s2 + d34[0] * c23 - d34[1] * s23
+    y = d23[0] * s2 + d23[1] * c2 + d34[0] * s23 + d34[1] * c23
+    z = d23[2] + d34[2]
+    h1 = c[_L.h1]
+    dx = arm[1, b] + x * h1[0] + y * arm[4, b] + z * arm[7, b] - Tt[0, 3]
+    dy = arm[2, b] + x * h1[1] + y * arm[5, b] + z * arm[8, b] - Tt[1, 3]
+    dz = arm[3, b] + x * h1[2] + y * arm[6, b] + z * arm[9, b] - Tt[2, 3]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _store_arm(arm, b, r):
+    for k in range(ARM):
+        arm[k, b] = r[k]
+
+
+@njit(cache=True, error_model="numpy")
+def _fresh_residual(c, g, wt, Tt, Qn, i, arm):
+    """Both residuals of slot ``i`` of ``Qn`` from fresh sines and cosines of every joint value (a slot
+    clipped onto a limit); ``arm[:, 4]``: scratch."""
+    q = Qn[i]
+    sg3, sg4 = c[_L.sg3], c[_L.sg4]
+    s1, c1 = K.sincos(q[0])
+    sp, cp = K.sincos(q[1] + sg3 * q[2] + sg4 * q[3])
+    s5, c5 = K.sincos(q[4])
+    s6, c6 = K.sincos(q[5])
+    _store_arm(arm, 4, _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6))
+    return _slot_position(c, arm, 4, Tt, q[1], q[1] + sg3 * q[2]), arm[0, 4]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm, g, wt):
+    """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6) by the
+    UR model's forward kinematics (:func:`_branch_pose`) at its joint values; ``Tt`` = ``pre @ target``,
+    ``Tf`` its end frame, ``wt`` the TCP from the wrist point at q = 0; NaN rows give NaN. ``arm``
+    (:data:`ARM`, 5) and ``g`` (9): scratch.
+
+    A slot that :func:`.kernels.store_batch` did not clip holds its branch's derived angles up to
+    whole turns: A1, ``psi``, A5 and A6 enter by the cosines and sines the derivation took of them
+    (``trig``, :func:`_raw`; both elbows of a shoulder and wrist branch share them), A2 and A3 by
+    fresh ones of the stored values. A clipped slot is measured from fresh sines and cosines of all
+    its stored values (:func:`_fresh_residual`)."""
+    RM = c[_L.RM]
+    for r in range(3):
+        for j in range(3):
+            g[3 * r + j] = Tf[r, 0] * RM[3 * j] + Tf[r, 1] * RM[3 * j + 1] + Tf[r, 2] * RM[3 * j + 2]
+    for b in range(4):
+        _store_arm(arm, b, _branch_pose(c, g, wt, trig[0, b], trig[1, b], trig[2, b], trig[3, b], trig[4, b],
+                                        trig[5, b], trig[6, b], trig[7, b]))
+    sg3 = c[_L.sg3]
+    for i in range(8):
+        if Qn[i, 0] != Qn[i, 0]:
+            res[i, 0] = res[i, 1] = np.nan
+        elif clipped[i]:  # rare: a call (not inlined into the pose loop)
+            res[i, 0], res[i, 1] = _fresh_residual(c, g, wt, Tt, Qn, i, arm)
+        else:
+            o = int(c[_L.order][i])
+            b = 2 * (o >> 2) + (o & 1)
+            res[i, 0] = _slot_position(c, arm, b, Tt, Qn[i, 1], Qn[i, 1] + sg3 * Qn[i, 2])
+            res[i, 1] = arm[0, b]
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
-    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
-    K.batch_poses(raw, False, c, targets, limits, Q, valid, inl, sing, pos, ori)
+    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8):
+    an exact model is measured by its own forward kinematics (:func:`residuals`; check 8 proved it
+    equal to the robot's FK to ``TOL.family_fk`` at load), a snapped one is refined and measured
+    on the robot's chain (:func:`.kernels.chain_residuals`)."""
+    Tf, Tt, R, res, v, sg, clipped = K.batch_scratch()
+    refined = c[_L.refined] != 0.0
+    pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
+    trig = np.empty((TRIG, 4))
+    arm = np.empty((ARM, 5))
+    g = np.empty(9)
+    RM, tw, te = c[_L.RM], c[_L.tip_w], c[_L.tcp_end]
+    wt = np.empty(3)
+    for r in range(3):
+        wt[r] = tw[r] + RM[3 * r] * te[0] + RM[3 * r + 1] * te[1] + RM[3 * r + 2] * te[2]
+    for n in range(targets.shape[0]):
+        K.mat4(pre, targets[n], Tt)
+        K.mat4(Tt, post, Tf)
+        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, not refined)
+        if refined:
+            K.refine_raw(c, targets[n], R, v)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
+        if refined:
+            K.chain_residuals(c, targets[n], Q[n], res)
+        else:
+            residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm, g, wt)
+        K.finish_batch(c, n, res, Q, valid, inl, pos, ori)
