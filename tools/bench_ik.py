@@ -77,11 +77,14 @@ def ur5() -> Robot:
     return Robot.from_urdf(next(dist.locate_file(f) for f in dist.files or () if f.name == "ur5_robot.urdf"))
 
 
-#: (label, robot factory, eaik factory); the robot factory returns the arm without tool.
-ARMS: list[tuple[str, Callable[[], Robot], Callable[[Robot], Any]]] = [
-    ("KUKA KR 16-2", Robot.kr16, eaik_from_robot),
-    ("Universal Robots UR5 (example-robot-data; UR family, joints +-360 deg)", ur5, eaik_from_robot),
+#: (key for ``--arm``, label, robot factory, eaik factory); the robot factory returns the arm without tool.
+ARMS: list[tuple[str, str, Callable[[], Robot], Callable[[Robot], Any]]] = [
+    ("kr16", "KUKA KR 16-2", Robot.kr16, eaik_from_robot),
+    ("ur5", "Universal Robots UR5 (example-robot-data; UR family, joints +-360 deg)", ur5, eaik_from_robot),
 ]
+
+#: eaik's default number of worker threads (``eaik.IK_Robot.Robot.IK_batched(pose_batch, num_worker_threads=4)``).
+EAIK_DEFAULT_WORKERS = 4
 
 
 def _median_us(samples: list[float], count: int) -> float:
@@ -154,7 +157,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
 
     s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_fresh", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
                                                  "ik_far", "ik_far_msg", "eaik_far",
-                                                 "batch", "batch2", "solve_batch", "eaik_b1", "eaik_b2")}
+                                                 "batch", "batch2", "solve_batch", "eaik_b1", "eaik_b2", "eaik_bd")}
     runs: list[tuple[str, Callable[[], float]]] = [
         ("ik", lambda: loop(tooled.ik, Ts)),
         ("ik_fresh", ik_fresh),
@@ -171,6 +174,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         ("solve_batch", on_threads(1, lambda: timed(lambda: solver.solve_batch(T)))),
         ("eaik_b1", lambda: timed(lambda: er.calculate_IK_batched(T_list, 1))),
         ("eaik_b2", lambda: timed(lambda: er.calculate_IK_batched(T_list, 2))),
+        ("eaik_bd", lambda: timed(lambda: er.calculate_IK_batched(T_list, EAIK_DEFAULT_WORKERS))),
     ]
     if sk is not None:
         runs.append(("ssik", lambda: loop(sk.solve, T_flange)))
@@ -200,6 +204,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         "check_ms": robot.family.check_time_s * 1e3, "family": robot.family.describe(),
         "solve_batch_us": _median_us(s["solve_batch"], n),
         "eaik_b1_us": _median_us(s["eaik_b1"], n), "eaik_b2_us": _median_us(s["eaik_b2"], n),
+        "eaik_bd_us": _median_us(s["eaik_bd"], n),
         "sols_ik": float(ours), "sols_batch_valid": float(b.valid.sum(1).mean()),
         "sols_batch_in_limits": float(b.within_limits.sum(1).mean()), "sols_eaik": float(eaik_n),
     }
@@ -209,27 +214,33 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     return out
 
 
-def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
+def machine_line() -> str:
+    """The machine, its load at the end of the run, and the versions measured."""
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    return (f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
+            f"load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (shared machine) at the end of the run "
+            f"({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}). kr16kin {version('kr16kin')}, numpy "
+            f"{np.__version__}, numba {version('numba')}, eaik {version('eaik')}, ssik {version('ssik')}.")
+
+
+def report(rows: list[tuple[str, str, dict[str, Any]]]) -> str:
     lines = [
         "# bench_ik: closed-form IK, kr16kin vs eaik and ssik",
         "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
-        f"load average {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} (shared machine) at the end of the run. "
-        f"kr16kin {version('kr16kin')}, numpy {np.__version__}, numba {version('numba')}, eaik {version('eaik')}, "
-        f"ssik {version('ssik')}.",
-        "",
         "Medians over interleaved repeats, microseconds per pose; targets with a tool frame on the flange; "
-        "`python tools/bench_ik.py` reproduces this file.",
+        "`python tools/bench_ik.py` reproduces this file (`--arm ur5` one section).",
         "",
     ]
-    for n_arm, (label, r) in enumerate(rows):
+    for key, label, r in rows:
+        first = key == "kr16"
         ssik_us = f"{r['ssik_us']:.1f}" if "ssik_us" in r else "n/a"
         ssik_sols = f"{r['sols_ssik']:.2f}" if "sols_ssik" in r else "n/a"
         ratio_b = r["batch_us"] / r["eaik_b1_us"]
         ratio_s = r["ik_us"] / r["eaik_us"]
         lines += [
             f"## {label}",
+            "",
+            r["machine"],
             "",
             f"Family: {r['family']}.",
             "",
@@ -261,19 +272,22 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             f"{r['solve_batch_us']:.2f} | |",
             f"| eaik `calculate_IK_batched`, 1 thread | {r['eaik_b1_us']:.2f} | |",
             f"| eaik `calculate_IK_batched`, 2 threads | {r['eaik_b2_us']:.2f} | |",
+            f"| eaik `calculate_IK_batched`, its default {EAIK_DEFAULT_WORKERS} worker threads | {r['eaik_bd_us']:.2f} | |",
             "",
-            "| target (issue 3) | measured | met |" if n_arm == 0 else
+            "| target (issue 3) | measured | met |" if first else
             "| issue 3's targets (set for the KR 16-2), applied to this arm | measured | met |",
             "| --- | ---: | :---: |",
             f"| load-time family checks (derivation, check 8, check 9) < 50 ms | {r['check_ms']:.1f} ms | "
             f"{'yes' if r['check_ms'] < 50 else 'no'} |",
             *([f"| `ik_batch` (1 thread, residual in the kernel) <= 1.3 us per pose (issue 12) | {r['batch_us']:.2f} | "
-               f"{'yes' if r['batch_us'] <= 1.3 else 'no'} |"] if n_arm == 0 else []),
+               f"{'yes' if r['batch_us'] <= 1.3 else 'no'} |"] if first else []),
             f"| batched <= 1/3 of eaik batched (1 thread) per pose | {ratio_b:.2f} of eaik "
             f"({r['eaik_b1_us'] / r['batch_us']:.1f}x faster) | {'yes' if ratio_b <= 1 / 3 else 'no'} |",
             f"| batched solver call (validated targets) vs eaik batched, 1 thread | "
             f"{r['solve_batch_us'] / r['eaik_b1_us']:.2f} of eaik | |",
             f"| batched vs eaik batched, both on 2 threads | {r['batch2_us'] / r['eaik_b2_us']:.2f} of eaik | |",
+            f"| batched (1 thread) <= 0.35 of eaik batched with its default {EAIK_DEFAULT_WORKERS} workers (issue 31) | "
+            f"{r['batch_us'] / r['eaik_bd_us']:.2f} of eaik | {'yes' if r['batch_us'] / r['eaik_bd_us'] <= 0.35 else 'no'} |",
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
             f"| single `robot.ik` (limits and windings) <= 1.5x eaik single (issue 31) | {ratio_s:.2f}x eaik | "
             f"{'yes' if ratio_s <= 1.5 else 'no'} |",
@@ -303,6 +317,17 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+def _sections(text: str) -> dict[str, str]:
+    """``text`` (a report) cut into its head, one section per arm (by label) and the notes."""
+    head, _, rest = text.partition("\n## ")
+    body, _, notes = rest.rpartition("\nNotes: ")
+    out = {"head": head + "\n", "notes": "Notes: " + notes}
+    for part in body.split("\n## "):
+        label = part.split("\n", 1)[0]
+        out[label] = "## " + part + "\n"
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100_000, help="poses of the batched timing")
@@ -310,13 +335,22 @@ def main() -> None:
     ap.add_argument("--ssik", type=int, default=200, help="poses of the ssik timing (it is slower)")
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_ik.md")
+    ap.add_argument("--arm", choices=[a[0] for a in ARMS], action="append",
+                    help="measure only this arm (repeatable); the other arms' sections of --out are kept")
     args = ap.parse_args()
     rows = []
-    for label, factory, eaik_factory in ARMS:
+    for key, label, factory, eaik_factory in ARMS:
+        if args.arm and key not in args.arm:
+            continue
         r = bench_arm(factory(), eaik_factory, args.n, n_single=args.single, n_ssik=args.ssik, repeats=args.repeats)
-        rows.append((label, r))
+        r["machine"] = machine_line()
+        rows.append((key, label, r))
         print(label, {k: round(v, 3) if isinstance(v, float) else v for k, v in r.items()}, flush=True)
     text = report(rows)
+    if args.arm and args.out.exists():  # keep the sections of the arms not measured now
+        new = _sections(text)
+        old = _sections(args.out.read_text())
+        text = new["head"] + "".join(new.get(label, old.get(label, "")) for _, label, _, _ in ARMS) + new["notes"]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
     print(text)

@@ -403,7 +403,7 @@ def kernel_fields(params: URParameters) -> dict[str, Any]:
             "g_a": L1 * np.array([np.cos(al_a), np.sin(al_a)]),
             # the model's forward kinematics (the batch residual): W0 = p1 + d12 + d23 + d34 + d4w at q = 0,
             # d23 and d34 turned by joints 2 and 2-3 (coordinates along e1, e2, n), the tip origin W0 + tip_w
-            "e2": e2, "d12": pts[1] - pts[0], "d23": np.array([a @ e1, a @ e2, a @ n]),
+            "cs5": np.array([A, B]) / np.hypot(A, B), "e2": e2, "d12": pts[1] - pts[0], "d23": np.array([a @ e1, a @ e2, a @ n]),
             "d34": np.array([b @ e1, b @ e2, b @ n]), "d4w": W0 - V0, "tip_w": tM - W0}
 
 

@@ -30,7 +30,7 @@ __all__ = ["LAYOUT", "raw", "single", "batch"]
 LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3, h6_tip=3, RM=(3, 3), delta=(),
                          C=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=(),
                          phi5=(), sqR=(), ru=(), aux=(), LL=(), fold=(), g_a=2,
-                         e2=3, d12=3, d23=3, d34=3, d4w=3, tip_w=3)
+                         cs5=2, e2=3, d12=3, d23=3, d34=3, d4w=3, tip_w=3)
 _L = LAYOUT.at
 
 
@@ -82,6 +82,8 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
     dmax = 1.0 - c[_L.tol_snap_seed] * c[_L.refined]  # a snapped model: double roots kept apart
     phi5, sqR, ru, aux, LL, fold = c[_L.phi5], c[_L.sqR], c[_L.ru], c[_L.aux], c[_L.LL], c[_L.fold]
     ga0, ga1 = c[_L.g_a][0], c[_L.g_a][1]  # L1 (cos, sin)(al_a)
+    ca, sa = ga0 / L1, ga1 / L1
+    cf5, sf5 = c[_L.cs5][0], c[_L.cs5][1]  # (cos, sin)(phi5)
     R00, R01, R02 = T[0, 0], T[0, 1], T[0, 2]
     R10, R11, R12 = T[1, 0], T[1, 1], T[1, 2]
     R20, R21, R22 = T[2, 0], T[2, 1], T[2, 2]
@@ -92,7 +94,7 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
     v0, v1, v2 = W0_ - p00, W1_ - p01, W2_ - p02
     vx = v0 * n0 + v1 * n1 + v2 * n2
     vy = v0 * y0_ + v1 * y1_ + v2 * y2_
-    r = math.hypot(vx, vy)
+    r = math.sqrt(vx * vx + vy * vy)
     on_axis = r < exact
     ratio = 0.0 if on_axis else delta / r
     ok1 = abs(ratio) <= 1.0 + reach
@@ -102,13 +104,21 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
     ac1 = math.acos(r1)
     phi = q1_free if on_axis else K.atan2(vy, vx)
     sin1 = 0.0 if on_axis else math.sqrt((1.0 - r1) * (1.0 + r1))  # sin(acos r1)
+    # the cosines and sines of the angles below by their arguments (no new trigonometry)
+    if on_axis:  # q1 = phi = q1_free: cos, sin(phi +- ac1) below with ac1 = 0
+        sphi, cphi = K.sincos(q1_free)
+        cr1 = 1.0
+    else:
+        cphi, sphi = vx / r, vy / r
+        cr1 = r1
     # axis 6 of the target in the base frame
     t60 = R00 * m60 + R01 * m61 + R02 * m62
     t61 = R10 * m60 + R11 * m61 + R12 * m62
     t62 = R20 * m60 + R21 * m61 + R22 * m62
     for s in range(2):
         q1 = phi if on_axis else (phi + ac1 if s == 0 else phi - ac1)
-        s1, c1 = K.sincos(q1)
+        sg = 1.0 if s == 0 else -1.0
+        c1, s1 = cphi * cr1 - sg * sphi * sin1, sphi * cr1 + sg * cphi * sin1  # cos, sin(phi +- ac1)
         r0, r1, r2 = c1 * n0 + s1 * y0_, c1 * n1 + s1 * y1_, c1 * n2 + s1 * y2_  # R1 n
         # 2. wrist
         c5 = r0 * t60 + r1 * t61 + r2 * t62
@@ -117,7 +127,9 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
         x5 = (c5 - C) / sqR
         sn5 = math.sqrt(max(sin2, 0.0))
         ac5 = K.atan2(sn5, c5 - C)
-        sin5 = sn5 / math.hypot(sn5, c5 - C) if sn5 > 0.0 else 0.0  # sin(ac5)
+        h5n = math.sqrt(sn5 * sn5 + (c5 - C) * (c5 - C))
+        sin5 = sn5 / h5n if sn5 > 0.0 else 0.0  # sin(ac5)
+        cos5 = (c5 - C) / h5n if h5n > 0.0 else 1.0  # cos(ac5)
         # y = RM^T-free form of step 3: y = R_M (R_T^T R1n)
         a0 = R00 * r0 + R10 * r1 + R20 * r2
         a1 = R01 * r0 + R11 * r1 + R21 * r2
@@ -135,7 +147,8 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
         cy = -(wb0 * y0_ + wb1 * y1_ + wb2 * y2_)
         for w in range(2):
             q5 = phi5 + ac5 if w == 0 else phi5 - ac5
-            sq5, cq5 = K.sincos(q5)
+            sg = 1.0 if w == 0 else -1.0
+            cq5, sq5 = cf5 * cos5 - sg * sf5 * sin5, sf5 * cos5 + sg * cf5 * sin5  # cos, sin(phi5 +- ac5)
             u0, u1, u2 = _rot3(h50, h51, h52, cq5, -sq5, n0, n1, n2)  # R5^T n
             du = u0 * h60 + u1 * h61 + u2 * h62
             up0, up1, up2 = u0 - du * h60, u1 - du * h61, u2 - du * h62
@@ -146,12 +159,17 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
             wsine = min(nyp, nup)
             wrist_sing = wsine < w_exact
             q6 = q6_free if wrist_sing else K.atan2(sn, cs)
+            if wrist_sing:
+                sq6, cq6 = K.sincos(q6)
+            else:
+                h6n = math.sqrt(sn * sn + cs * cs)  # > 0: yp, up both nonzero, perpendicular to axis 6
+                cq6, sq6 = cs / h6n, sn / h6n
             g0, g1, g2 = _rot3(h50, h51, h52, cq5, -sq5, h10, h11, h12)  # R5^T h1
             psi = 0.0
             k = 0.0
             tx = 0.0
             ty = 0.0
-            sp = cp = sq6 = cq6 = 0.0
+            sp = cp = 0.0
             for rep in range(2):
                 if rep == 1:
                     near = not wrist_sing
@@ -174,7 +192,7 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
                     if near and abs(dq6) * wsine >= 1e-12:
                         break
                     q6 = q6 + dq6
-                sq6, cq6 = K.sincos(q6)
+                    sq6, cq6 = K.sincos(q6)
                 z0, z1, z2 = _rot3(h60, h61, h62, cq6, -sq6, g0, g1, g2)
                 # R_M^T z, then R_T, then R1^T
                 d0 = RM[0, 0] * z0 + RM[1, 0] * z1 + RM[2, 0] * z2
@@ -184,8 +202,13 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
                 f1 = R10 * d0 + R11 * d1 + R12 * d2
                 f2 = R20 * d0 + R21 * d1 + R22 * d2
                 e0, e1_, e2_ = _rot3(h10, h11, h12, c1, -s1, f0, f1, f2)
-                psi = K.atan2(-(e0 * y0_ + e1_ * y1_ + e2_ * y2_), e0 * h10 + e1_ * h11 + e2_ * h12)
-                sp, cp = K.sincos(psi)
+                ey_, ex_ = -(e0 * y0_ + e1_ * y1_ + e2_ * y2_), e0 * h10 + e1_ * h11 + e2_ * h12
+                psi = K.atan2(ey_, ex_)
+                hp = math.sqrt(ex_ * ex_ + ey_ * ey_)
+                if hp > 0.0:
+                    cp, sp = ex_ / hp, ey_ / hp
+                else:
+                    sp, cp = K.sincos(psi)
                 tx = cx + cp * ux - sp * uy
                 ty = cy + sp * ux + cp * uy
                 k = (tx * tx + ty * ty - LL) / (2.0 * L1 * L2)
@@ -198,7 +221,8 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
             if (1.0 - k3) * (1.0 + k3) < c[_L.tol_double_root] ** 2:  # stretched or folded: one solution
                 k3 = 1.0 if k3 > 0.0 else -1.0
             ac3 = math.acos(k3)
-            sine = min(sin1, math.sqrt((1.0 - k3) * (1.0 + k3)), sin5)  # sin(ac3) = sqrt(1 - k3^2)
+            sin3 = math.sqrt((1.0 - k3) * (1.0 + k3))  # sin(ac3)
+            sine = min(sin1, sin3, sin5)
             at = K.atan2(ty, tx)
             for e in range(2):
                 j = 4 * s + 2 * e + w
@@ -209,7 +233,8 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
                         Q[j, m] = np.nan
                     continue
                 th3 = al_a - al_b + (ac3 if e == 0 else -ac3)
-                sb3, cb3 = K.sincos(al_b + th3)
+                sg = 1.0 if e == 0 else -1.0
+                cb3, sb3 = ca * k3 - sg * sa * sin3, sa * k3 + sg * ca * sin3  # cos, sin(al_b + th3 = al_a +- ac3)
                 th2 = at - K.atan2(ga1 + L2 * sb3, ga0 + L2 * cb3)
                 th4 = psi - th2 - th3
                 Q[j, 0] = K.wrap(q1)
