@@ -8,9 +8,10 @@ For every arm of :data:`ARMS` (add one with a line there), with a tool frame on 
   ``ssik.Manipulator.solve(T)`` (limits and windings); and out of reach (the empty result, with and
   without reading its message, which is worded on first read), beside eaik on the same poses;
 * batched, ``N`` poses: microseconds per pose of ``robot.ik_batch(T)`` (validation, tool frame,
-  the 8 branches, in-limit representatives, masks and the residual of every branch) on 1 and 2
-  threads (:func:`kr16kin.set_num_threads`) and of eaik's ``calculate_IK_batched`` with 1 and 2
-  worker threads (ssik has no batched call);
+  the 8 branches, in-limit representatives, masks and the residual of every branch) on 1, 2 and
+  the default threads (:func:`kr16kin.set_num_threads`) and of eaik's ``calculate_IK_batched``
+  with 1, 2 and its default 4 worker threads (``eaik.IK_Robot.Robot.IK_batched``; ssik has no
+  batched call);
 * the load-time checks of the family (``robot.family.check_time_s``: derivation, check 8, check 9);
 * mean solutions per pose of each.
 
@@ -19,9 +20,10 @@ contender once, in turn, so that machine load hits all of them alike). Ratios ar
 the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (both on 1
 thread), single pose within 3x of eaik's single call; of issue 12: ``ik_batch`` within
 1.3 us per pose on the KR 16-2 with the residual in the kernel, load-time checks under 50 ms; and
-of issue 31: single-pose ``robot.ik`` (limits and windings) at most 1.5x eaik's single call.
+of issue 31: single-pose ``robot.ik`` (limits and windings) at most 1.5x eaik's single call, UR5
+``ik_batch`` at most 0.35x eaik's batched call with its default workers.
 
-    python tools/bench_ik.py [--n 100000] [--single 2000] [--repeats 9] [--out tools/results/bench_ik.md]
+    python tools/bench_ik.py [--arm kr16|ur5] [--n 100000] [--single 2000] [--repeats 9] [--out tools/results/bench_ik.md]
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ import numpy as np
 from kr16kin import Robot
 from kr16kin.ik.closed_form.solver import _LABELS
 from kr16kin.ik.registry import solver_for
-from kr16kin.parallel import set_num_threads
+from kr16kin.parallel import get_num_threads, set_num_threads
 from kr16kin.poses import as_pose
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -133,7 +135,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         f()
         return time.perf_counter() - t0
 
-    def on_threads(k: int, f: Callable[[], float]) -> Callable[[], float]:
+    def on_threads(k: int | None, f: Callable[[], float]) -> Callable[[], float]:
         def run() -> float:
             set_num_threads(k)
             try:
@@ -157,7 +159,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
 
     s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_fresh", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
                                                  "ik_far", "ik_far_msg", "eaik_far",
-                                                 "batch", "batch2", "solve_batch", "eaik_b1", "eaik_b2", "eaik_bd")}
+                                                 "batch", "batch2", "solve_batch", "eaik_b1", "eaik_b2", "eaik_bd", "batchd")}
     runs: list[tuple[str, Callable[[], float]]] = [
         ("ik", lambda: loop(tooled.ik, Ts)),
         ("ik_fresh", ik_fresh),
@@ -171,6 +173,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         ("eaik_far", lambda: loop(er.calculate_IK, T_far)),
         ("batch", on_threads(1, lambda: timed(lambda: tooled.ik_batch(T)))),
         ("batch2", on_threads(2, lambda: timed(lambda: tooled.ik_batch(T)))),
+        ("batchd", on_threads(None, lambda: timed(lambda: tooled.ik_batch(T)))),
         ("solve_batch", on_threads(1, lambda: timed(lambda: solver.solve_batch(T)))),
         ("eaik_b1", lambda: timed(lambda: er.calculate_IK_batched(T_list, 1))),
         ("eaik_b2", lambda: timed(lambda: er.calculate_IK_batched(T_list, 2))),
@@ -204,7 +207,8 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
         "check_ms": robot.family.check_time_s * 1e3, "family": robot.family.describe(),
         "solve_batch_us": _median_us(s["solve_batch"], n),
         "eaik_b1_us": _median_us(s["eaik_b1"], n), "eaik_b2_us": _median_us(s["eaik_b2"], n),
-        "eaik_bd_us": _median_us(s["eaik_bd"], n),
+        "eaik_bd_us": _median_us(s["eaik_bd"], n), "batchd_us": _median_us(s["batchd"], n),
+        "threads_default": get_num_threads(),
         "sols_ik": float(ours), "sols_batch_valid": float(b.valid.sum(1).mean()),
         "sols_batch_in_limits": float(b.within_limits.sum(1).mean()), "sols_eaik": float(eaik_n),
     }
@@ -268,6 +272,7 @@ def report(rows: list[tuple[str, str, dict[str, Any]]]) -> str:
             f"| `robot.ik_batch(T)`: validation, tool frame, 8 branches, in-limit representatives, masks | "
             f"{r['batch_us']:.2f} | {r['sols_batch_valid']:.2f} branches, {r['sols_batch_in_limits']:.2f} in limits |",
             f"| the same on 2 threads (`kr16kin.set_num_threads(2)`) | {r['batch2_us']:.2f} | |",
+            f"| the same with the default threads ({r['threads_default']} here) | {r['batchd_us']:.2f} | |",
             f"| of which the solver on validated targets (`AnalyticSolver.solve_batch`), 1 thread | "
             f"{r['solve_batch_us']:.2f} | |",
             f"| eaik `calculate_IK_batched`, 1 thread | {r['eaik_b1_us']:.2f} | |",
@@ -288,6 +293,8 @@ def report(rows: list[tuple[str, str, dict[str, Any]]]) -> str:
             f"| batched vs eaik batched, both on 2 threads | {r['batch2_us'] / r['eaik_b2_us']:.2f} of eaik | |",
             f"| batched (1 thread) <= 0.35 of eaik batched with its default {EAIK_DEFAULT_WORKERS} workers (issue 31) | "
             f"{r['batch_us'] / r['eaik_bd_us']:.2f} of eaik | {'yes' if r['batch_us'] / r['eaik_bd_us'] <= 0.35 else 'no'} |",
+            f"| the same, both with their default threads ({r['threads_default']} and {EAIK_DEFAULT_WORKERS} workers) | "
+            f"{r['batchd_us'] / r['eaik_bd_us']:.2f} of eaik | {'yes' if r['batchd_us'] / r['eaik_bd_us'] <= 0.35 else 'no'} |",
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
             f"| single `robot.ik` (limits and windings) <= 1.5x eaik single (issue 31) | {ratio_s:.2f}x eaik | "
             f"{'yes' if ratio_s <= 1.5 else 'no'} |",

@@ -393,6 +393,7 @@ def kernel_fields(params: URParameters) -> dict[str, Any]:
     a, b = pts[2] - pts[1], V0 - pts[2]
     al_a = float(np.arctan2(a @ e2, a @ e1))
     L1, L2 = params.a2, params.a3
+    Bf = np.stack([e1, e2, n])
     return {"h1": h1, "n": n, "h5": h5, "h6": h6, "ey": ey, "p1": pts[0], "p2": pts[1],
             "w_tip": RM.T @ (W0 - tM), "h6_tip": RM.T @ h6, "RM": RM, "delta": float(n @ (W0 - pts[0])), "C": C,
             "R2": A**2 + B**2, "ux": ux, "uy": uy, "al_a": al_a, "al_b": float(np.arctan2(b @ e2, b @ e1)),
@@ -401,10 +402,11 @@ def kernel_fields(params: URParameters) -> dict[str, Any]:
             "phi5": float(np.arctan2(B, A)), "sqR": float(np.hypot(A, B)), "ru": float(np.hypot(ux, uy)),
             "aux": float(np.arctan2(uy, ux)), "LL": L1**2 + L2**2, "fold": abs(L1 - L2) / (L1 + L2),
             "g_a": L1 * np.array([np.cos(al_a), np.sin(al_a)]),
-            # the model's forward kinematics (the batch residual): W0 = p1 + d12 + d23 + d34 + d4w at q = 0,
-            # d23 and d34 turned by joints 2 and 2-3 (coordinates along e1, e2, n), the tip origin W0 + tip_w
-            "cs5": np.array([A, B]) / np.hypot(A, B), "e2": e2, "d12": pts[1] - pts[0], "d23": np.array([a @ e1, a @ e2, a @ n]),
-            "d34": np.array([b @ e1, b @ e2, b @ n]), "d4w": W0 - V0, "tip_w": tM - W0}
+            "cs5": np.array([A, B]) / np.hypot(A, B),
+            # the model's forward kinematics (the batch residual), in the frame Bf = (e1, e2, n) of the
+            # parallel axes: W0 = p1 + d12 + d23 + d34 + d4w at q = 0, the tip origin W0 + tip_w
+            "B": Bf, "BRM": Bf @ RM, "h5_b": Bf @ h5, "h6_b": Bf @ h6, "d12_b": Bf @ (pts[1] - pts[0]),
+            "d23": Bf @ a, "d34": Bf @ b, "d4w_b": Bf @ (W0 - V0), "tip_w_b": Bf @ (tM - W0)}
 
 
 def _kernels() -> tuple[Any, Any, Any]:

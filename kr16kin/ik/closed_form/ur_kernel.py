@@ -30,7 +30,8 @@ __all__ = ["LAYOUT", "raw", "single", "batch"]
 LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3, h6_tip=3, RM=(3, 3), delta=(),
                          C=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=(),
                          phi5=(), sqR=(), ru=(), aux=(), LL=(), fold=(), g_a=2,
-                         cs5=2, e2=3, d12=3, d23=3, d34=3, d4w=3, tip_w=3)
+                         cs5=2, B=(3, 3), BRM=(3, 3), h5_b=3, h6_b=3, d12_b=3, d23=3, d34=3, d4w_b=3,
+                         tip_w_b=3)
 _L = LAYOUT.at
 
 
@@ -253,33 +254,34 @@ def single(c, target, q1_free, q6_free, limits):
 
 #: Rows of :func:`_raw`'s ``trig`` (one column per shoulder and wrist branch ``2 s + w``).
 TRIG = 8
-#: Rows of :func:`residuals`' per-branch scratch: the rotation residual, then ``base``, ``R1 e2``
-#: and ``R1 n`` (:func:`_branch_pose`).
-ARM = 10
+#: Rows of :func:`residuals`' per-branch scratch: the rotation residual, ``base`` (3), ``c1, s1``
+#: (:func:`_branch_pose`).
+ARM = 6
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6):
     """What the UR model's forward kinematics at A1 ``(c1, s1)``, ``psi`` ``(cp, sp)``, A5, A6 (cosines
-    and sines) shares between both elbows: the rotation residual [rad] against the target (``g`` =
-    ``F R_M^T``, 9 entries, ``F`` the target's end-frame rotation), and ``base, R1 e2, R1 n`` (3 each)
-    with which the TCP of joint values ``th2``, ``th23 = th2 + sigma3 q3`` is
-    ``base + x h1 + y R1 e2 + z R1 n``, ``(x, y, z)`` = ``Rn(th2) d23 + Rn(th23) d34`` in ``(e1, e2, n)``.
+    and sines) shares between both elbows, in the frame ``B = (e1, e2, n)`` of the parallel axes
+    (``e1 = h1``: A1 and ``psi`` turn about its x and z axes): the rotation residual [rad] against the
+    target (``g`` = ``B F R_M^T B^T``, 9 entries, ``F`` the target's end-frame rotation), ``base``
+    (3) and ``c1, s1``, with which the TCP of joint values ``th2``, ``th23 = th2 + sigma3 q3`` is
+    ``p1 + B^T (base + R1 (x, y, z))``, ``(x, y, z)`` = ``Rn(th2) d23 + Rn(th23) d34``.
 
     The model: ``R = R1 Rn(psi) R5 R6`` (rotations about the joint axes), the wrist point
     ``W = p1 + R1 (d12 + Rn(th2) d23 + Rn(th23) d34 + Rn(psi) d4w)`` (axes 5 and 6 meet at it), the TCP
-    ``W + R wt`` (``wt``: the TCP from ``W0`` at q = 0); the rotation residual is the angle of
-    ``R^T F R_M^T``, similar to ``(R R_M)^T F``."""
-    h10, h11, h12 = c[_L.h1][0], c[_L.h1][1], c[_L.h1][2]
-    n0, n1, n2 = c[_L.n][0], c[_L.n][1], c[_L.n][2]
-    h50, h51, h52 = c[_L.h5][0], c[_L.h5][1], c[_L.h5][2]
-    h60, h61, h62 = c[_L.h6][0], c[_L.h6][1], c[_L.h6][2]
+    ``W + R wt`` (``wt``: the TCP from ``W0`` at q = 0, in ``B``); the rotation residual is the angle
+    of ``R^T F R_M^T``, similar to ``(R R_M)^T F``."""
+    b5, b6 = c[_L.h5_b], c[_L.h6_b]
+    h50, h51, h52 = b5[0], b5[1], b5[2]
+    h60, h61, h62 = b6[0], b6[1], b6[2]
     # rotation: X = R6^T R5^T Rn^T R1^T G, column by column
     tr = 0.0
     x0 = x1 = x2 = 0.0
     for j in range(3):
-        a0, a1, a2 = _rot3(h10, h11, h12, c1, -s1, g[j], g[3 + j], g[6 + j])
-        a0, a1, a2 = _rot3(n0, n1, n2, cp, -sp, a0, a1, a2)
+        a0, a1, a2 = g[j], g[3 + j], g[6 + j]
+        a1, a2 = c1 * a1 + s1 * a2, c1 * a2 - s1 * a1  # R1^T: about x
+        a0, a1 = cp * a0 + sp * a1, cp * a1 - sp * a0  # Rn^T: about z
         a0, a1, a2 = _rot3(h50, h51, h52, c5, -s5, a0, a1, a2)
         a0, a1, a2 = _rot3(h60, h61, h62, c6, -s6, a0, a1, a2)
         if j == 0:  # column 0: X00, X10, X20
@@ -295,43 +297,41 @@ def _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6):
             x0 -= a1
             x1 += a0
     ang = K.atan2(0.5 * math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), 0.5 * (tr - 1.0))
-    # position: base = p1 + R1 (d12 + Rn(psi) (d4w + R5 R6 wt))
+    # position: base = R1 (d12 + Rn(psi) (d4w + R5 R6 wt))
     a0, a1, a2 = _rot3(h60, h61, h62, c6, s6, wt[0], wt[1], wt[2])
     a0, a1, a2 = _rot3(h50, h51, h52, c5, s5, a0, a1, a2)
-    d4w, d12 = c[_L.d4w], c[_L.d12]
-    a0, a1, a2 = _rot3(n0, n1, n2, cp, sp, a0 + d4w[0], a1 + d4w[1], a2 + d4w[2])
-    a0, a1, a2 = _rot3(h10, h11, h12, c1, s1, a0 + d12[0], a1 + d12[1], a2 + d12[2])
-    p1, e2 = c[_L.p1], c[_L.e2]
-    r0, r1, r2 = _rot3(h10, h11, h12, c1, s1, e2[0], e2[1], e2[2])
-    m0, m1, m2 = _rot3(h10, h11, h12, c1, s1, n0, n1, n2)
-    return ang, p1[0] + a0, p1[1] + a1, p1[2] + a2, r0, r1, r2, m0, m1, m2
+    d4w, d12 = c[_L.d4w_b], c[_L.d12_b]
+    a0, a1, a2 = a0 + d4w[0], a1 + d4w[1], a2 + d4w[2]
+    a0, a1 = cp * a0 - sp * a1 + d12[0], sp * a0 + cp * a1 + d12[1]
+    a2 = a2 + d12[2]
+    return ang, a0, c1 * a1 - s1 * a2, s1 * a1 + c1 * a2, c1, s1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _slot_position(c, arm, b, Tt, th2, th23):
+def _slot_position(c, arm, b, P, th2, th23):
     """Position residual [m] of joint values ``th2``, ``th23`` on branch ``arm[:, b]`` (:func:`_branch_pose`)
-    against the target's TCP ``Tt[:3, 3]``, from fresh sines and cosines of both."""
+    against the target's TCP ``P`` (in ``B``, from ``p1``), from fresh sines and cosines of both."""
     s2, c2 = K.sincos(th2)
     s23, c23 = K.sincos(th23)
     d23, d34 = c[_L.d23], c[_L.d34]
     x = d23[0] * c2 - d23[1] * s2 + d34[0] * c23 - d34[1] * s23
     y = d23[0] * s2 + d23[1] * c2 + d34[0] * s23 + d34[1] * c23
     z = d23[2] + d34[2]
-    h1 = c[_L.h1]
-    dx = arm[1, b] + x * h1[0] + y * arm[4, b] + z * arm[7, b] - Tt[0, 3]
-    dy = arm[2, b] + x * h1[1] + y * arm[5, b] + z * arm[8, b] - Tt[1, 3]
-    dz = arm[3, b] + x * h1[2] + y * arm[6, b] + z * arm[9, b] - Tt[2, 3]
+    c1, s1 = arm[4, b], arm[5, b]
+    dx = arm[1, b] + x - P[0]
+    dy = arm[2, b] + c1 * y - s1 * z - P[1]
+    dz = arm[3, b] + s1 * y + c1 * z - P[2]
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _store_arm(arm, b, r):
-    for k in range(ARM):
-        arm[k, b] = r[k]
+    """``arm[:, b]`` := the returns ``r`` of :func:`_branch_pose` (constant indices: no switch over ``k``)."""
+    arm[0, b], arm[1, b], arm[2, b], arm[3, b], arm[4, b], arm[5, b] = r[0], r[1], r[2], r[3], r[4], r[5]
 
 
 @njit(cache=True, error_model="numpy")
-def _fresh_residual(c, g, wt, Tt, Qn, i, arm):
+def _fresh_residual(c, g, wt, P, Qn, i, arm):
     """Both residuals of slot ``i`` of ``Qn`` from fresh sines and cosines of every joint value (a slot
     clipped onto a limit); ``arm[:, 4]``: scratch."""
     q = Qn[i]
@@ -341,39 +341,49 @@ def _fresh_residual(c, g, wt, Tt, Qn, i, arm):
     s5, c5 = K.sincos(q[4])
     s6, c6 = K.sincos(q[5])
     _store_arm(arm, 4, _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6))
-    return _slot_position(c, arm, 4, Tt, q[1], q[1] + sg3 * q[2]), arm[0, 4]
+    return _slot_position(c, arm, 4, P, q[1], q[1] + sg3 * q[2]), arm[0, 4]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm, g, wt):
+def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm, g, wt, branch, P):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6) by the
     UR model's forward kinematics (:func:`_branch_pose`) at its joint values; ``Tt`` = ``pre @ target``,
     ``Tf`` its end frame, ``wt`` the TCP from the wrist point at q = 0; NaN rows give NaN. ``arm``
-    (:data:`ARM`, 5) and ``g`` (9): scratch.
+    (:data:`ARM`, 5), ``g`` (9) and ``P`` (3): scratch; ``wt`` and the model's vectors in the frame
+    ``B`` of :func:`_branch_pose`; ``branch[i]``: the shoulder and wrist branch ``2 s + w``
+    of slot ``i``.
 
     A slot that :func:`.kernels.store_batch` did not clip holds its branch's derived angles up to
     whole turns: A1, ``psi``, A5 and A6 enter by the cosines and sines the derivation took of them
     (``trig``, :func:`_raw`; both elbows of a shoulder and wrist branch share them), A2 and A3 by
     fresh ones of the stored values. A clipped slot is measured from fresh sines and cosines of all
-    its stored values (:func:`_fresh_residual`)."""
-    RM = c[_L.RM]
-    for r in range(3):
+    its stored values (:func:`_fresh_residual`). The loops over branches and slots have run-time
+    trip counts and no branches (a loop of a known 4 trips is unrolled before it can be vectorised):
+    the compiler turns them into SIMD code."""
+    B, BRM, p1 = c[_L.B], c[_L.BRM], c[_L.p1]
+    for r in range(3):  # P = B (TCP - p1); g = (B F) (B R_M)^T
+        P[r] = B[3 * r] * (Tt[0, 3] - p1[0]) + B[3 * r + 1] * (Tt[1, 3] - p1[1]) + B[3 * r + 2] * (Tt[2, 3] - p1[2])
+        f0 = B[3 * r] * Tf[0, 0] + B[3 * r + 1] * Tf[1, 0] + B[3 * r + 2] * Tf[2, 0]
+        f1 = B[3 * r] * Tf[0, 1] + B[3 * r + 1] * Tf[1, 1] + B[3 * r + 2] * Tf[2, 1]
+        f2 = B[3 * r] * Tf[0, 2] + B[3 * r + 1] * Tf[1, 2] + B[3 * r + 2] * Tf[2, 2]
         for j in range(3):
-            g[3 * r + j] = Tf[r, 0] * RM[3 * j] + Tf[r, 1] * RM[3 * j + 1] + Tf[r, 2] * RM[3 * j + 2]
-    for b in range(4):
+            g[3 * r + j] = f0 * BRM[3 * j] + f1 * BRM[3 * j + 1] + f2 * BRM[3 * j + 2]
+    for b in range(Qn.shape[0] // 2):  # the 4 shoulder and wrist branches
         _store_arm(arm, b, _branch_pose(c, g, wt, trig[0, b], trig[1, b], trig[2, b], trig[3, b], trig[4, b],
                                         trig[5, b], trig[6, b], trig[7, b]))
     sg3 = c[_L.sg3]
+    for i in range(Qn.shape[0]):  # every slot; a missing one (NaN) measured at 0, set below
+        q2, q3 = Qn[i, 1], Qn[i, 2]
+        th2 = q2 if q2 == q2 else 0.0
+        th23 = th2 + sg3 * (q3 if q3 == q3 else 0.0)
+        b = branch[i]
+        res[i, 0] = _slot_position(c, arm, b, P, th2, th23)
+        res[i, 1] = arm[0, b]
     for i in range(8):
         if Qn[i, 0] != Qn[i, 0]:
             res[i, 0] = res[i, 1] = np.nan
         elif clipped[i]:  # rare: a call (not inlined into the pose loop)
-            res[i, 0], res[i, 1] = _fresh_residual(c, g, wt, Tt, Qn, i, arm)
-        else:
-            o = int(c[_L.order][i])
-            b = 2 * (o >> 2) + (o & 1)
-            res[i, 0] = _slot_position(c, arm, b, Tt, Qn[i, 1], Qn[i, 1] + sg3 * Qn[i, 2])
-            res[i, 1] = arm[0, b]
+            res[i, 0], res[i, 1] = _fresh_residual(c, g, wt, P, Qn, i, arm)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -388,10 +398,15 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     trig = np.empty((TRIG, 4))
     arm = np.empty((ARM, 5))
     g = np.empty(9)
-    RM, tw, te = c[_L.RM], c[_L.tip_w], c[_L.tcp_end]
-    wt = np.empty(3)
+    BRM, tw, te = c[_L.BRM], c[_L.tip_w_b], c[_L.tcp_end]
+    wt = np.empty(3)  # the TCP from the wrist point at q = 0, in B
+    P = np.empty(3)
+    branch = np.empty(8, np.int64)
+    for i in range(8):
+        o = int(c[_L.order][i])
+        branch[i] = 2 * (o >> 2) + (o & 1)
     for r in range(3):
-        wt[r] = tw[r] + RM[3 * r] * te[0] + RM[3 * r + 1] * te[1] + RM[3 * r + 2] * te[2]
+        wt[r] = tw[r] + BRM[3 * r] * te[0] + BRM[3 * r + 1] * te[1] + BRM[3 * r + 2] * te[2]
     for n in range(targets.shape[0]):
         K.mat4(pre, targets[n], Tt)
         K.mat4(Tt, post, Tf)
@@ -402,5 +417,5 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
         if refined:
             K.chain_residuals(c, targets[n], Q[n], res)
         else:
-            residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm, g, wt)
+            residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm, g, wt, branch, P)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)
