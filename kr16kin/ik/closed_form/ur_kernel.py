@@ -102,7 +102,7 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
     r1 = min(dmax, max(-dmax, ratio))
     if (1.0 - r1) * (1.0 + r1) < c[_L.tol_double_root] ** 2:  # a double root: one solution
         r1 = 1.0 if r1 > 0.0 else -1.0
-    ac1 = math.acos(r1)
+    ac1 = K.atan2(math.sqrt((1.0 - r1) * (1.0 + r1)), r1)  # acos r1
     phi = q1_free if on_axis else K.atan2(vy, vx)
     sin1 = 0.0 if on_axis else math.sqrt((1.0 - r1) * (1.0 + r1))  # sin(acos r1)
     # the cosines and sines of the angles below by their arguments (no new trigonometry)
@@ -221,10 +221,9 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
             k3 = min(dmax, max(-dmax, k))
             if (1.0 - k3) * (1.0 + k3) < c[_L.tol_double_root] ** 2:  # stretched or folded: one solution
                 k3 = 1.0 if k3 > 0.0 else -1.0
-            ac3 = math.acos(k3)
             sin3 = math.sqrt((1.0 - k3) * (1.0 + k3))  # sin(ac3)
+            ac3 = K.atan2(sin3, k3)  # acos k3
             sine = min(sin1, sin3, sin5)
-            at = K.atan2(ty, tx)
             for e in range(2):
                 j = 4 * s + 2 * e + w
                 sing[j] = ok and sine < singular
@@ -236,7 +235,8 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
                 th3 = al_a - al_b + (ac3 if e == 0 else -ac3)
                 sg = 1.0 if e == 0 else -1.0
                 cb3, sb3 = ca * k3 - sg * sa * sin3, sa * k3 + sg * ca * sin3  # cos, sin(al_b + th3 = al_a +- ac3)
-                th2 = at - K.atan2(ga1 + L2 * sb3, ga0 + L2 * cb3)
+                gx, gy = ga0 + L2 * cb3, ga1 + L2 * sb3
+                th2 = K.atan2(gx * ty - gy * tx, gx * tx + gy * ty)  # the angle from g to t: atan2(t) - atan2(g)
                 th4 = psi - th2 - th3
                 Q[j, 0] = K.wrap(q1)
                 Q[j, 1] = K.wrap(th2)
