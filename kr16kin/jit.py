@@ -48,7 +48,7 @@ import numba
 import numpy as np
 from numba.core import caching, config
 
-__all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "dispatcher",
+__all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "dispatcher", "entry_point",
            "NOTICE"]
 
 
@@ -216,6 +216,19 @@ def dispatcher(spec: str) -> Any:
     """The compiled function ``"module:function"``."""
     module, name = spec.split(":")
     return getattr(importlib.import_module(module), name)
+
+
+def entry_point(kernel: Any, args: tuple[Any, ...]) -> Any:
+    """The compiled entry of ``kernel`` for the types of ``args``, compiled (or loaded) by calling it
+    with them: calling the entry skips numba's type dispatch, half a microsecond a call with five
+    arguments (a single-pose IK call's hot path). The entry trusts its arguments to be of exactly
+    those types (an array of another dtype, layout or dimension is read wrongly): only for callers
+    that guarantee them. ``kernel`` itself when numba keeps its entries elsewhere."""
+    kernel(*args)
+    try:
+        return kernel.overloads[tuple(map(numba.typeof, args))].entry_point
+    except (AttributeError, KeyError, TypeError):  # numba internals moved: the dispatcher, correct and slower
+        return kernel
 
 
 def _cached(spec: str) -> bool:

@@ -16,14 +16,14 @@ Conventions (see also the README):
 from __future__ import annotations
 
 import math
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError, short_repr
-from .jit import njit
+from .jit import entry_point, njit
 from .parallel import run_rows
 
 __all__ = [
@@ -236,11 +236,22 @@ def as_pose(target: Any, what: str = "pose") -> NDArray[np.float64]:
         T = _numbers(target, what, order="C")
         if T.shape != (4, 4):
             raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3, got shape {T.shape}")
-    if not _pose_ok(T):
+    if not _POSE_OK[0](T, True):
         _finite(T, what)
         _check_rotations(T, what)
         project_rotations(T)
     return T
+
+
+def _first_pose_ok(T: NDArray[np.float64], project: bool) -> bool:
+    """:func:`_pose_ok` of a C-contiguous float64 4x4 ``T``, which loads (or compiles) it and puts its
+    compiled entry (:func:`kr16kin.jit.entry_point`: no type dispatch) in :data:`_POSE_OK` for the next calls."""
+    _POSE_OK[0] = entry_point(_pose_ok, (np.eye(4), True))
+    return _POSE_OK[0](T, project)
+
+
+#: :func:`_pose_ok` as :func:`as_pose` calls it: on a C-contiguous float64 4x4 array (what as_pose makes), and a bool.
+_POSE_OK: list[Callable[[NDArray[np.float64], bool], bool]] = [_first_pose_ok]
 
 
 def as_poses(targets: Any, what: str = "poses", *, copy: bool = True) -> NDArray[np.float64]:

@@ -70,8 +70,8 @@ class Robot(Arm):
             UnknownSolverError: ``solver`` is not registered.
             InputError: a malformed target, seed or option.
         """
-        if q_seed is None and base_frame is None and not options:
-            return registry.solve_pose(self, target, solver)
+        if q_seed is None and base_frame is None:
+            return registry.solve_pose(self, target, solver, options)
         return registry.solve(self, target, solver, q_seed=q_seed, base_frame=base_frame, **options)
 
     def ik_batch(self, targets: Any, **options: Any) -> BatchIKResult:

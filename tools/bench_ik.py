@@ -139,9 +139,18 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
                 set_num_threads(None)
         return run
 
-    def ik_cold(t: Any) -> Any:  # as if every pose had a label sequence never seen before
+    def ik_cold(t: Any) -> Any:  # as if every pose had a label sequence never seen before (labels read)
         _LABELS.clear()
-        return tooled.ik(t)
+        return tooled.ik(t).branches
+
+    def ik_read(t: Any) -> Any:  # every field made and read (robot.ik makes them on first read)
+        r = tooled.ik(t)
+        return (r.solutions, r.branches, r.position_residuals, r.orientation_residuals, r.within_limits, r.singular,
+                r.info)
+
+    def eaik_read(t: Any) -> Any:  # eaik's solutions read (pybind11 converts them on access)
+        r = er.calculate_IK(t)
+        return r.Q, r.is_LS
 
     # a stream of poses never solved before: each repeat its own n_single poses, the cache emptied at the start
     fresh = iter(tooled.fk_batch(rng.uniform(robot.lower, robot.upper, (repeats * n_single, robot.dof)))
@@ -150,13 +159,17 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     def ik_fresh() -> float:
         poses = next(fresh)
         _LABELS.clear()
-        return loop(tooled.ik, poses)
+        return loop(lambda t: tooled.ik(t).branches, poses)
 
-    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_fresh", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
+    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_read", "eaik_read", "ik_sol", "ik_fresh", "ik_cold", "ik_raw",
+                                                 "solve", "as_pose", "eaik", "ssik",
                                                  "ik_far", "ik_far_msg", "eaik_far",
                                                  "batch", "batch2", "solve_batch", "eaik_b1", "eaik_b2")}
     runs: list[tuple[str, Callable[[], float]]] = [
         ("ik", lambda: loop(tooled.ik, Ts)),
+        ("ik_sol", lambda: loop(lambda t: tooled.ik(t).solutions, Ts)),
+        ("ik_read", lambda: loop(ik_read, Ts)),
+        ("eaik_read", lambda: loop(eaik_read, Ts)),
         ("ik_fresh", ik_fresh),
         ("ik_cold", lambda: loop(ik_cold, Ts)),
         ("ik_raw", lambda: loop(lambda t: tooled.ik(t, limits=False), Ts)),
@@ -181,7 +194,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     # distinct label sequences among the single-pose targets (the label cache's size after one pass)
     _LABELS.clear()
     for t in Ts:
-        tooled.ik(t)
+        tooled.ik(t).branches
     n_label_seqs = len(_LABELS)
     # solutions per pose (outside the timings)
     ours = np.mean([len(tooled.ik(t)) for t in Ts])
@@ -189,7 +202,9 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     eaik_n = np.mean([int(np.sum(~np.asarray(e.is_LS, bool))) for e in er.calculate_IK_batched(T_list[:n_single], 1)])
     out = {
         "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats, "label_seqs": n_label_seqs,
-        "ik_us": _median_us(s["ik"], n_single), "ik_cold_us": _median_us(s["ik_cold"], n_single),
+        "ik_us": _median_us(s["ik"], n_single), "ik_sol_us": _median_us(s["ik_sol"], n_single),
+        "ik_read_us": _median_us(s["ik_read"], n_single), "eaik_read_us": _median_us(s["eaik_read"], n_single),
+        "ik_cold_us": _median_us(s["ik_cold"], n_single),
         "ik_fresh_us": _median_us(s["ik_fresh"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
         "sols_ik_raw": float(np.mean([len(tooled.ik(t, limits=False)) for t in Ts])), "solve_us": _median_us(s["solve"], n_single),
         "as_pose_us": _median_us(s["as_pose"], n_single), "eaik_us": _median_us(s["eaik"], n_single),
@@ -238,17 +253,21 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             "",
             "| call | us per pose | solutions per pose |",
             "| --- | ---: | ---: |",
-            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult | {r['ik_us']:.1f} | "
-            f"{r['sols_ik']:.2f} |",
-            f"| `robot.ik(T)` on a stream of poses never solved before (label cache empty at its start; the "
+            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult (fields made on first read) | "
+            f"{r['ik_us']:.1f} | {r['sols_ik']:.2f} |",
+            f"| `robot.ik(T).solutions` | {r['ik_sol_us']:.1f} | |",
+            f"| `robot.ik(T)`, every field read (solutions, branches, residuals, limit and singular flags, info) | "
+            f"{r['ik_read_us']:.1f} | |",
+            f"| `robot.ik(T).branches` on a stream of poses never solved before (label cache empty at its start; the "
             f"{r['n_single']} poses give {r['label_seqs']} distinct label sequences) | {r['ik_fresh_us']:.1f} | |",
-            f"| `robot.ik(T)` with the label cache cleared before each call (worst case: no label sequence "
+            f"| `robot.ik(T).branches` with the label cache cleared before each call (worst case: no label sequence "
             f"seen before) | {r['ik_cold_us']:.1f} | |",
             f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
             f"| of which the target validation (`kr16kin.poses.as_pose`) | {r['as_pose_us']:.1f} | |",
             f"| `robot.ik(T, limits=False)`: the geometric branches only, as eaik | {r['ik_raw_us']:.1f} | "
             f"{r['sols_ik_raw']:.2f} |",
             f"| eaik `calculate_IK(T)` (C++, pybind11; raw branches) | {r['eaik_us']:.1f} | {r['sols_eaik']:.2f} |",
+            f"| eaik `calculate_IK(T)`, its `Q` and `is_LS` read | {r['eaik_read_us']:.1f} | |",
             f"| `robot.ik(T)` out of reach (positions x 3 + 1 m; {100 * r['far_empty']:.0f}% empty): the empty "
             f"result, its message not read | {r['ik_far_us']:.1f} | |",
             f"| the same, the message read (worded on first read) | {r['ik_far_msg_us']:.1f} | |",
@@ -277,6 +296,8 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
             f"| single `robot.ik` (limits and windings) <= 1.5x eaik single (issue 31) | {ratio_s:.2f}x eaik | "
             f"{'yes' if ratio_s <= 1.5 else 'no'} |",
+            f"| the same, every field read, vs eaik with its solutions read | "
+            f"{r['ik_read_us'] / r['eaik_read_us']:.2f}x eaik | |",
             f"| single `robot.ik` out of reach, message read, vs eaik on the same poses | "
             f"{r['ik_far_msg_us'] / r['eaik_far_us']:.2f}x eaik | |",
             f"| the same on a stream of poses never solved before | {r['ik_fresh_us'] / r['eaik_us']:.2f}x eaik | "

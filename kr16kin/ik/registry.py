@@ -175,18 +175,25 @@ def solve(robot: Arm, target: Any, solver: str | None = None, *, q_seed: ArrayLi
     return result
 
 
-def solve_pose(robot: Arm, target: Any, solver: str | None = None) -> IKResult:
-    """:func:`solve` without seed, frame or options (the common call, without the keyword plumbing:
-    a tenth of a closed-form single-pose solve).
+def solve_pose(robot: Arm, target: Any, solver: str | None = None, options: dict[str, Any] | None = None) -> IKResult:
+    """:func:`solve` without seed or frame (the common call, without the keyword plumbing: a tenth of a
+    closed-form single-pose solve). ``options`` (a dict: :meth:`kr16kin.Robot.ik` hands over its own)
+    go to :func:`solve`, except ``limits`` alone to a solver that takes it (:data:`RAW_BRANCHES`).
 
     Raises:
         UnknownSolverError: ``solver`` is not registered.
-        InputError: a malformed target.
+        InputError: a malformed target or option.
     """
     T = as_pose(target, "target")
     name = solver if solver is not None else robot.default_solver_name or default_solver(robot)
     s = robot.solver_instances.get(name) if type(name) is str else None
-    return (s if s is not None else solver_for(robot, name)).solve(T)
+    if s is None:
+        s = solver_for(robot, name)  # raises UnknownSolverError for a bad name
+    if not options:
+        return s.solve(T)
+    if len(options) == 1 and "limits" in options and RAW_BRANCHES in capabilities(s):
+        return s.solve(T, limits=options["limits"])
+    return solve(robot, T, solver, **options)
 
 
 def with_collisions(robot: Arm, result: IKResult, scene: Scene | None = None, collision_free: bool = False, *,

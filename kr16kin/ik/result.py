@@ -58,6 +58,8 @@ __all__ = [
     "ORIENTATION_TOL",
     "BatchIKResult",
     "batch_arrays",
+    "Deferred",
+    "Pending",
 ]
 
 _new, _setattr = object.__new__, object.__setattr__  # for IKResult._unchecked
@@ -209,10 +211,12 @@ class IKResult:
     @classmethod
     def _unchecked(cls, solutions: Any, branches: Any, position_residuals: Any, orientation_residuals: Any,
                    within_limits: Any, singular: Any, success: bool, message: str | Deferred, solver: str, time_s: float,
-                   target: Any, info: dict[str, Any]) -> IKResult:
+                   target: Any, info: Any) -> IKResult:
         """Build from the field values in order, bypassing the frozen dataclass ``__init__``
         (one ``object.__setattr__`` per field: ~1 us, a tenth of a closed-form solve). ``message``
-        may be a :class:`Deferred`: computed on first read (an unreachable pose's reason)."""
+        may be a :class:`Deferred` (computed on first read: an unreachable pose's reason), and any
+        of ``solutions`` .. ``singular``, ``message`` and ``info`` a :class:`Pending` (made on first
+        read: a compiled solver's packed output)."""
         obj = _new(cls)
         _setattr(obj, "__dict__", {
             "solutions": solutions, "branches": branches, "position_residuals": position_residuals,
@@ -220,6 +224,10 @@ class IKResult:
             "success": success, "message": message, "solver": solver, "time_s": time_s, "target": target,
             "info": info, "collisions": None})
         return obj
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Every field made (pickling and copying see values, never a :class:`Pending`)."""
+        return {k: getattr(self, k) for k in self.__dict__}
 
     def __len__(self) -> int:
         return len(self.solutions)
@@ -242,7 +250,10 @@ class IKResult:
                           None if self.collisions is None else self.collisions[i])
 
     def __iter__(self) -> Iterator[IKSolution]:
-        return (self[i] for i in range(len(self)))
+        Q, br, pos, ori = self.solutions, self.branches, self.position_residuals, self.orientation_residuals
+        lim, sing, col = self.within_limits, self.singular, self.collisions
+        return (IKSolution(Q[i].copy(), br[i], float(pos[i]), float(ori[i]), bool(lim[i]), bool(sing[i]),
+                           None if col is None else col[i]) for i in range(len(Q)))
 
     def select(self, mask: ArrayLike) -> IKResult:
         """A result keeping the solutions where ``mask`` is True (or at the given indices)."""
@@ -289,7 +300,23 @@ class IKResult:
         }
 
 
-class Deferred:
+class Pending:
+    """A placeholder for field values of an :class:`IKResult` made on first read: a solver whose
+    compiled call returns every field packed in one array stores a ``Pending`` under each field it
+    defers, and :meth:`fill` makes a field (a view of the packed array, the labels, the info dict)
+    when it is first read; the field is a plain stored value after that (the same object on every
+    read). Pickling, copying, ``repr``, equality and ``dataclasses.replace`` read the fields, so they
+    never see a placeholder."""
+
+    __slots__ = ()
+
+    def fill(self, fields: dict[str, Any], name: str) -> Any:
+        """Make the field ``name`` into ``fields`` (the result's ``__dict__``; any other field made on
+        the way may be stored too, never one already made) and return its value."""
+        raise NotImplementedError
+
+
+class Deferred(Pending):
     """A message made on first read by ``make()`` (a solver's reason for an empty result, which costs
     more to word than the solve); it pickles and deep-copies as the string."""
 
@@ -298,27 +325,40 @@ class Deferred:
     def __init__(self, make: Callable[[], str]) -> None:
         self.make = make
 
+    def fill(self, fields: dict[str, Any], name: str) -> str:
+        m = fields[name] = self.make()
+        return m
+
     def __reduce__(self) -> tuple[Any, ...]:
         return (str, (self.make(),))
 
 
-class _Message:
-    """:attr:`IKResult.message`: the stored string, or a :class:`Deferred` one made (and kept) on first
-    read; ``__init__``, ``dataclasses.replace``, equality, repr and pickling all read or set it here."""
+class _Deferrable:
+    """A field of :class:`IKResult` that may hold a :class:`Pending`: the stored value, or the one
+    the placeholder makes (and stores) on first read; ``__init__``, ``dataclasses.replace``, equality,
+    repr and pickling all read or set it here."""
+
+    __slots__ = ("name",)
+
+    def __init__(self, name: str) -> None:
+        self.name = name
 
     def __get__(self, obj: Any, cls: Any = None) -> Any:
         if obj is None:
             return self
-        m = obj.__dict__["message"]
-        if type(m) is Deferred:
-            m = obj.__dict__["message"] = m.make()
-        return m
+        d = obj.__dict__
+        v = d[self.name]
+        return v.fill(d, self.name) if isinstance(v, Pending) else v
 
-    def __set__(self, obj: Any, value: str) -> None:  # the frozen dataclass's __init__ (object.__setattr__)
-        obj.__dict__["message"] = value
+    def __set__(self, obj: Any, value: Any) -> None:  # the frozen dataclass's __init__ (object.__setattr__)
+        obj.__dict__[self.name] = value
 
 
-IKResult.message = _Message()  # type: ignore[assignment]  # after @dataclass: the field keeps no default
+#: The fields a solver may defer (after @dataclass: these fields have no default to keep).
+DEFERRABLE = ("solutions", "branches", "position_residuals", "orientation_residuals", "within_limits", "singular",
+              "message", "info")
+for _name in DEFERRABLE:
+    setattr(IKResult, _name, _Deferrable(_name))
 
 
 #: Solver capability (:func:`kr16kin.ik.registry.capabilities`): ``solve(T, limits=False)`` returns the raw

@@ -110,12 +110,14 @@ def refine_raw(c, target, R, v):
 def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
     """Every solution of one TCP ``target`` from raw branches ``R`` (8, 6) (``v`` exists,
     ``sg`` singular; ``n_bad`` branches already dropped by refinement, with their worst
-    residuals): see the module docstring. Returns ``(f, b)`` for ``K`` solutions::
+    residuals): see the module docstring. Returns one array ``f`` for ``K`` solutions (one array:
+    each returned array costs the single-pose call half a microsecond to hand to Python)::
 
-        f = [n_geo, n_bad, bad_pos, bad_ori, Q (K*6), pos (K), ori (K), slot (K), code (K)]
-        b = [within_limits (K), singular (K)]
+        f = [n_geo, n_bad, bad_pos, bad_ori, Q (K*6), pos (K), ori (K), slot (K), code (K), flags (ceil(K/4))]
 
-    ``slot`` and ``code`` (``64 * status + turn``) are int64 (``f.view(np.int64)``).
+    ``slot`` and ``code`` (``64 * status + turn``) are int64 (``f.view(np.int64)``); ``flags`` holds
+    ``2 K`` bools (``f.view(np.bool_)`` from byte ``8 (4 + 10 K)``): within_limits (K), singular (K), so
+    that ``len(f) = 4 + 10 K + ceil(K / 4)``: ``K = 4 (len(f) - 4) // 41``.
     """
     lo, hi = c[_C.lo], c[_C.hi]
     lim_tol, flag_tol, dup_tol = c[_C.tol_limit], c[_C.tol_limit_flag], c[_C.tol_duplicate]
@@ -212,9 +214,9 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
                     break
                 idx[j] = 0
     h = SINGLE_HEAD
-    f = np.empty(h + 10 * K)
+    f = np.empty(h + 10 * K + (K + 3) // 4)
     fi = f.view(np.int64)
-    b = np.empty(2 * K, np.bool_)
+    b = f.view(np.bool_)[8 * (h + 10 * K):8 * (h + 10 * K) + 2 * K]
     fw = c[_C.forward]
     phi, tie = c[_C.phi], c[_C.tol_label_tie]
     for kk in range(K):
@@ -233,7 +235,7 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
         b[kk] = inside
         b[K + kk] = sg[int(c[_C.order][i])]
     f[0], f[1], f[2], f[3] = n_geo, n_bad, bad_pos, bad_ori
-    return f, b
+    return f
 
 
 @njit(cache=True, inline="always", error_model="numpy")

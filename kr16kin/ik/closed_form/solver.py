@@ -45,9 +45,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError, check_flag
+from ...jit import entry_point
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
-from ..result import BRANCH_TABLE, RAW_BRANCHES, BatchIKResult, Deferred, IKResult, batch_arrays
+from ..result import BRANCH_TABLE, RAW_BRANCHES, BatchIKResult, Deferred, IKResult, Pending, batch_arrays
 from ...tolerances import TOL
 from .detect import KIND_CACHE, _sample, detect, kind_key
 from .family import Family
@@ -64,6 +65,8 @@ LIMIT_TOL, DUPLICATE_TOL = TOL.limit, TOL.duplicate
 _TWO_PI = 2 * np.pi
 _H = SINGLE_HEAD
 _clock = time.perf_counter
+_new, _setattr = object.__new__, object.__setattr__
+_ndarray, _F64, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), (4, 4), (32, 8)  # what the single entry takes
 
 #: (robot kind (:func:`~.detect.kind_key`), family type) whose compiled inverse passed check 9.
 _CHECKED: set[tuple[bytes, Any]] = set()
@@ -84,6 +87,74 @@ def _why_none(reach_message: Callable[[Any, NDArray[np.float64]], str], params: 
                 f"{bad_ori:.3g} rad, tolerance {TOL.position:g} m / {TOL.orientation:g} rad)"
                 + ("; the others lie outside the joint limits" if n_bad < n_geo else ""))
     return f"all {n_geo:.0f} geometric solutions lie outside the joint limits (limits=False gives the raw branches)"
+
+
+def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
+    """(branches, slots) of the ``K`` solutions in the single kernel's output ``f``, by the bytes of
+    its slots and label codes (the same few sequences recur: kept in :data:`_LABELS`)."""
+    key = f[_H + 8 * K:_H + 10 * K].tobytes()
+    labels = _LABELS.get(key)
+    if labels is None:
+        if len(_LABELS) > 4096:
+            _LABELS.clear()
+        codes = _unpack(f"{2 * K}q", key)  # slots, then 64 * status + turn (int64)
+        branches = itemgetter(*codes[K:])(BRANCH_TABLE) if K > 1 else tuple(BRANCH_TABLE[c] for c in codes[K:])
+        labels = _LABELS[key] = (branches, codes[:K])
+    return labels
+
+
+class _Packed(tuple, Pending):
+    """The fields of one pose's :class:`~kr16kin.ik.result.IKResult` as the single kernel returned
+    them, ``(f, K, kind, refined)`` (``f``: :func:`~.kernels.post_single`; a tuple: made in C, the
+    cheapest object), made on first read: views of ``f``, the labels (:func:`_labels`) and the info
+    dict. It is held by the result's ``info`` field; the other deferred fields hold :data:`_IN_INFO`,
+    which asks it (so reading ``info`` first makes them all)."""
+
+    __slots__ = ()
+
+    def fill(self, fields: dict[str, Any], name: str) -> Any:
+        f, K, kind, refined = self
+        if name == "solutions":
+            v = fields[name] = f[_H:_H + 6 * K].reshape(K, 6)
+        elif name == "position_residuals" or name == "orientation_residuals":
+            r = f[_H + 6 * K:_H + 8 * K]
+            if fields["position_residuals"] is _IN_INFO:
+                fields["position_residuals"] = r[:K]
+            if fields["orientation_residuals"] is _IN_INFO:
+                fields["orientation_residuals"] = r[K:]
+            v = fields[name]
+        elif name == "within_limits" or name == "singular":
+            b = f[_H + 10 * K:].view(np.bool_)
+            if fields["within_limits"] is _IN_INFO:
+                fields["within_limits"] = b[:K]
+            if fields["singular"] is _IN_INFO:
+                fields["singular"] = b[K:2 * K]
+            v = fields[name]
+        elif name == "branches":
+            v = fields[name] = _labels(f, K)[0] if K else ()
+        elif name == "info":
+            for other in _DEFERRED:  # they all ask this object, kept here only: made first
+                if fields[other] is _IN_INFO:
+                    self.fill(fields, other)
+            v = fields[name] = {"geometric_branches": int(f.item(0)), "branch_slots": _labels(f, K)[1] if K else (),
+                                "family": kind, "refined": refined, "dropped": int(f.item(1))}
+        else:
+            raise KeyError(name)
+        return v
+
+
+class _InInfo(Pending):
+    """:data:`_IN_INFO`: a field made by the :class:`_Packed` in the result's ``info`` field."""
+
+    __slots__ = ()
+
+    def fill(self, fields: dict[str, Any], name: str) -> Any:
+        return fields["info"].fill(fields, name)
+
+
+_IN_INFO = _InInfo()
+_packed = tuple.__new__
+_DEFERRED = ("solutions", "branches", "position_residuals", "orientation_residuals", "within_limits", "singular")
 
 
 class AnalyticSolver:
@@ -110,7 +181,9 @@ class AnalyticSolver:
         self._post = self._tool_inv @ np.linalg.inv(self.family.T_family_tip)
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
-        self._single(self._c, T0, 0.0, 0.0, True)
+        self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True))
+        #: the ``__dict__`` of a solved pose's IKResult (IKResult._unchecked's, in order): copied per pose
+        self._template = IKResult._unchecked(*(_IN_INFO,) * 6, True, "", self.name, 0.0, None, None).__dict__
         key = (kind_key(robot), self.family.type)
         if key not in _CHECKED:  # check 9 once per robot kind (the family is detect's, per kind too)
             if len(_CHECKED) >= KIND_CACHE:
@@ -168,37 +241,30 @@ class AnalyticSolver:
         t0 = _clock()
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
-        if q_seed is None:
-            f, b = self._single(self._c, target, 0.0, 0.0, limits)
+        if type(target) is _ndarray and target.shape == _SHAPE and target.strides == _STRIDES and target.dtype is _F64:
+            single = self._entry  # the kernel's types exactly: its compiled entry, without numba's dispatch
         else:
-            f, b = self._single(self._c, target, float(q_seed[0]), float(q_seed[self._free_wrist]), limits)
-        K = len(b) >> 1
+            single = self._single
+        if q_seed is None:
+            f = single(self._c, target, 0.0, 0.0, limits)
+        else:
+            f = single(self._c, target, float(q_seed[0]), float(q_seed[self._free_wrist]), limits)
+        K = 4 * (len(f) - _H) // 41  # len(f) = 4 + 10 K + ceil(K / 4) (kernels.post_single)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
-            return self._empty(f, b, target, t0)
-        key = f[_H + 8 * K:].tobytes()
-        labels = _LABELS.get(key)
-        if labels is None:
-            if len(_LABELS) > 4096:
-                _LABELS.clear()
-            codes = _unpack(f"{2 * K}q", key)  # slots, then 64 * status + turn (int64)
-            branches = itemgetter(*codes[K:])(BRANCH_TABLE) if K > 1 else tuple(BRANCH_TABLE[c] for c in codes[K:])
-            labels = _LABELS[key] = (branches, codes[:K])
-        return IKResult._unchecked(f[_H:_H + 6 * K].reshape(K, 6), labels[0], f[_H + 6 * K:_H + 7 * K],
-                                   f[_H + 7 * K:_H + 8 * K], b[:K], b[K:], True, "", self.name,
-                                   _clock() - t0, target,
-                                   {"geometric_branches": int(f.item(0)), "branch_slots": labels[1],
-                                    "family": self._kind, "refined": self._refined, "dropped": int(f.item(1))})
+            return self._empty(f, target, t0)
+        d = self._template.copy()  # the fields of every solved pose, each deferred field _IN_INFO
+        d["time_s"], d["target"], d["info"] = _clock() - t0, target, _packed(_Packed, (f, K, self._kind, self._refined))
+        r = _new(IKResult)
+        _setattr(r, "__dict__", d)
+        return r
 
-    def _empty(self, f: NDArray[np.float64], b: NDArray[np.bool_], target: NDArray[np.float64],
-               t0: float) -> IKResult:
+    def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
         """The result of a pose with no solution left, its message deferred (:class:`~kr16kin.ik.result.Deferred`)."""
-        n_geo, n_bad, bad_pos, bad_ori = f[:_H].tolist()
+        n_geo, n_bad, bad_pos, bad_ori = f.tolist()
         why = Deferred(partial(_why_none, self._reach_message, self.family.params, self._pre, target.copy(), self._post,
                                self._refined, n_geo, n_bad, bad_pos, bad_ori))  # a copy: the message of this pose
-        e = f[_H:_H]
-        return IKResult._unchecked(e.reshape(0, 6), (), e, e, b, b, False, why, self.name, _clock() - t0, target,
-                                   {"geometric_branches": int(n_geo), "branch_slots": (), "family": self._kind,
-                                    "refined": self._refined, "dropped": int(n_bad)})
+        return IKResult._unchecked(_IN_INFO, (), _IN_INFO, _IN_INFO, _IN_INFO, _IN_INFO, False, why, self.name,
+                                   _clock() - t0, target, _packed(_Packed, (f, 0, self._kind, self._refined)))
 
     # ------------------------------------------------------------------ batch
 
