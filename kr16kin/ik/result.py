@@ -59,6 +59,7 @@ __all__ = [
     "BatchIKResult",
     "batch_arrays",
     "Deferred",
+    "IN_INFO",
     "Pending",
 ]
 
@@ -333,6 +334,18 @@ class Deferred(Pending):
         return (str, (self.make(),))
 
 
+class _InInfo(Pending):
+    """:data:`IN_INFO`'s class."""
+
+    __slots__ = ()
+
+
+#: A deferred field made by the :class:`Pending` stored under ``info`` (one placeholder object per
+#: result, whatever the number of fields it defers). That placeholder, when ``info`` itself is
+#: read, stores itself under the fields still holding ``IN_INFO``.
+IN_INFO = _InInfo()
+
+
 class _Deferrable:
     """A field of :class:`IKResult` that may hold a :class:`Pending`: the stored value, or the one
     the placeholder makes (and stores) on first read; ``__init__``, ``dataclasses.replace``, equality,
@@ -348,7 +361,15 @@ class _Deferrable:
             return self
         d = obj.__dict__
         v = d[self.name]
-        return v.fill(d, self.name) if isinstance(v, Pending) else v
+        if isinstance(v, Pending):
+            if v is IN_INFO:
+                v = d["info"]
+                if not isinstance(v, Pending):  # info made meanwhile (another thread), which re-pointed this field first
+                    v = d[self.name]
+                    if not isinstance(v, Pending):
+                        return v
+            return v.fill(d, self.name)
+        return v
 
     def __set__(self, obj: Any, value: Any) -> None:  # the frozen dataclass's __init__ (object.__setattr__)
         obj.__dict__[self.name] = value

@@ -48,7 +48,7 @@ from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
-from ..result import BRANCH_TABLE, RAW_BRANCHES, BatchIKResult, Deferred, IKResult, Pending, batch_arrays
+from ..result import BRANCH_TABLE, IN_INFO, RAW_BRANCHES, BatchIKResult, Deferred, IKResult, Pending, batch_arrays
 from ...tolerances import TOL
 from .detect import KIND_CACHE, _sample, detect, kind_key
 from .family import Family
@@ -107,8 +107,8 @@ class _Packed(tuple, Pending):
     """The fields of one pose's :class:`~kr16kin.ik.result.IKResult` as the single kernel returned
     them, ``(f, K, kind, refined)`` (``f``: :func:`~.kernels.post_single`; a tuple: made in C, the
     cheapest object), made on first read: views of ``f``, the labels (:func:`_labels`) and the info
-    dict. It is held by the result's ``info`` field; the other deferred fields hold :data:`_IN_INFO`,
-    which asks it (so reading ``info`` first makes them all)."""
+    dict. It is held by the result's ``info`` field, the other deferred fields holding
+    :data:`~kr16kin.ik.result.IN_INFO`."""
 
     __slots__ = ()
 
@@ -116,26 +116,26 @@ class _Packed(tuple, Pending):
         f, K, kind, refined = self
         if name == "solutions":
             v = fields[name] = f[_H:_H + 6 * K].reshape(K, 6)
+        elif name == "branches":
+            v = fields[name] = _labels(f, K)[0] if K else ()
         elif name == "position_residuals" or name == "orientation_residuals":
             r = f[_H + 6 * K:_H + 8 * K]
-            if fields["position_residuals"] is _IN_INFO:
+            if isinstance(fields["position_residuals"], Pending):
                 fields["position_residuals"] = r[:K]
-            if fields["orientation_residuals"] is _IN_INFO:
+            if isinstance(fields["orientation_residuals"], Pending):
                 fields["orientation_residuals"] = r[K:]
             v = fields[name]
         elif name == "within_limits" or name == "singular":
             b = f[_H + 10 * K:].view(np.bool_)
-            if fields["within_limits"] is _IN_INFO:
+            if isinstance(fields["within_limits"], Pending):
                 fields["within_limits"] = b[:K]
-            if fields["singular"] is _IN_INFO:
+            if isinstance(fields["singular"], Pending):
                 fields["singular"] = b[K:2 * K]
             v = fields[name]
-        elif name == "branches":
-            v = fields[name] = _labels(f, K)[0] if K else ()
         elif name == "info":
-            for other in _DEFERRED:  # they all ask this object, kept here only: made first
-                if fields[other] is _IN_INFO:
-                    self.fill(fields, other)
+            for other in _DEFERRED:  # the fields still to make ask this object directly from now on
+                if fields[other] is IN_INFO:
+                    fields[other] = self
             v = fields[name] = {"geometric_branches": int(f.item(0)), "branch_slots": _labels(f, K)[1] if K else (),
                                 "family": kind, "refined": refined, "dropped": int(f.item(1))}
         else:
@@ -143,18 +143,8 @@ class _Packed(tuple, Pending):
         return v
 
 
-class _InInfo(Pending):
-    """:data:`_IN_INFO`: a field made by the :class:`_Packed` in the result's ``info`` field."""
-
-    __slots__ = ()
-
-    def fill(self, fields: dict[str, Any], name: str) -> Any:
-        return fields["info"].fill(fields, name)
-
-
-_IN_INFO = _InInfo()
-_packed = tuple.__new__
 _DEFERRED = ("solutions", "branches", "position_residuals", "orientation_residuals", "within_limits", "singular")
+_packed = tuple.__new__
 
 
 class AnalyticSolver:
@@ -183,7 +173,7 @@ class AnalyticSolver:
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
         self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True))
         #: the ``__dict__`` of a solved pose's IKResult (IKResult._unchecked's, in order): copied per pose
-        self._template = IKResult._unchecked(*(_IN_INFO,) * 6, True, "", self.name, 0.0, None, None).__dict__
+        self._template = IKResult._unchecked(*(IN_INFO,) * 6, True, "", self.name, 0.0, None, None).__dict__
         key = (kind_key(robot), self.family.type)
         if key not in _CHECKED:  # check 9 once per robot kind (the family is detect's, per kind too)
             if len(_CHECKED) >= KIND_CACHE:
@@ -252,7 +242,7 @@ class AnalyticSolver:
         K = 4 * (len(f) - _H) // 41  # len(f) = 4 + 10 K + ceil(K / 4) (kernels.post_single)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
             return self._empty(f, target, t0)
-        d = self._template.copy()  # the fields of every solved pose, each deferred field _IN_INFO
+        d = self._template.copy()  # the fields of every solved pose, each deferred field IN_INFO
         d["time_s"], d["target"], d["info"] = _clock() - t0, target, _packed(_Packed, (f, K, self._kind, self._refined))
         r = _new(IKResult)
         _setattr(r, "__dict__", d)
@@ -263,7 +253,7 @@ class AnalyticSolver:
         n_geo, n_bad, bad_pos, bad_ori = f.tolist()
         why = Deferred(partial(_why_none, self._reach_message, self.family.params, self._pre, target.copy(), self._post,
                                self._refined, n_geo, n_bad, bad_pos, bad_ori))  # a copy: the message of this pose
-        return IKResult._unchecked(_IN_INFO, (), _IN_INFO, _IN_INFO, _IN_INFO, _IN_INFO, False, why, self.name,
+        return IKResult._unchecked(IN_INFO, (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False, why, self.name,
                                    _clock() - t0, target, _packed(_Packed, (f, 0, self._kind, self._refined)))
 
     # ------------------------------------------------------------------ batch
