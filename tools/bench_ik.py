@@ -21,7 +21,7 @@ thread), single pose within 3x of eaik's single call; of issue 12: ``ik_batch`` 
 1.3 us per pose on the KR 16-2 with the residual in the kernel, load-time checks under 50 ms; and
 of issue 31: single-pose ``robot.ik`` (limits and windings) at most 1.5x eaik's single call.
 
-    python tools/bench_ik.py [--n 100000] [--single 2000] [--repeats 9] [--out tools/results/bench_ik.md]
+    python tools/bench_ik.py [--n 100000] [--single 2000] [--repeats 9] [--cpu] [--arms 2] [--out tools/results/bench_ik.md]
 """
 
 from __future__ import annotations
@@ -90,8 +90,9 @@ def _median_us(samples: list[float], count: int) -> float:
 
 def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, *, n_single: int = 2000,
               n_ssik: int = 200, repeats: int = 5, seed: int = 0,
-              ssik_factory: Callable[[Robot], Any] | None = ssik_from_robot) -> dict[str, Any]:
-    """Time one arm (``robot`` without tool; the tool frame :data:`TOOL` is added here).
+              ssik_factory: Callable[[Robot], Any] | None = ssik_from_robot, cpu: bool = False) -> dict[str, Any]:
+    """Time one arm (``robot`` without tool; the tool frame :data:`TOOL` is added here); with ``cpu``
+    the single-pose loops by the thread's CPU time (the batched calls, on threads, by wall time).
 
     Returns a dict of medians [us per pose] and mean solutions per pose.
     """
@@ -119,11 +120,13 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     if sk is not None:
         sk.solve(T_flange[0])
 
+    clock = time.thread_time if cpu else time.perf_counter
+
     def loop(f: Callable[[Any], Any], poses: Any) -> float:
-        t0 = time.perf_counter()
+        t0 = clock()
         for t in poses:
             f(t)
-        return time.perf_counter() - t0
+        return clock() - t0
 
     def timed(f: Callable[[], Any]) -> float:
         t0 = time.perf_counter()
@@ -224,7 +227,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     return out
 
 
-def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
+def report(rows: list[tuple[str, dict[str, Any]]], cpu: bool = False) -> str:
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     lines = [
         "# bench_ik: closed-form IK, kr16kin vs eaik and ssik",
@@ -235,7 +238,9 @@ def report(rows: list[tuple[str, dict[str, Any]]]) -> str:
         f"ssik {version('ssik')}.",
         "",
         "Medians over interleaved repeats, microseconds per pose; targets with a tool frame on the flange; "
-        "`python tools/bench_ik.py` reproduces this file.",
+        + ("single-pose calls timed by the thread's CPU time (`--cpu`: the shared machine's other work not counted), "
+           "batched calls by wall time; " if cpu else "wall time; ")
+        + f"`python tools/bench_ik.py{' --cpu' if cpu else ''}` reproduces this file.",
         "",
     ]
     for n_arm, (label, r) in enumerate(rows):
@@ -331,13 +336,16 @@ def main() -> None:
     ap.add_argument("--ssik", type=int, default=200, help="poses of the ssik timing (it is slower)")
     ap.add_argument("--repeats", type=int, default=9)
     ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_ik.md")
+    ap.add_argument("--cpu", action="store_true", help="time single-pose loops by the thread's CPU time")
+    ap.add_argument("--arms", type=int, default=len(ARMS), help="benchmark the first this many arms of ARMS")
     args = ap.parse_args()
     rows = []
-    for label, factory, eaik_factory in ARMS:
-        r = bench_arm(factory(), eaik_factory, args.n, n_single=args.single, n_ssik=args.ssik, repeats=args.repeats)
+    for label, factory, eaik_factory in ARMS[:args.arms]:
+        r = bench_arm(factory(), eaik_factory, args.n, n_single=args.single, n_ssik=args.ssik, repeats=args.repeats,
+                      cpu=args.cpu)
         rows.append((label, r))
         print(label, {k: round(v, 3) if isinstance(v, float) else v for k, v in r.items()}, flush=True)
-    text = report(rows)
+    text = report(rows, args.cpu)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text)
     print(text)

@@ -341,8 +341,8 @@ class _InInfo(Pending):
 
 
 #: A deferred field made by the :class:`Pending` stored under ``info`` (one placeholder object per
-#: result, whatever the number of fields it defers). That placeholder, when ``info`` itself is
-#: read, stores itself under the fields still holding ``IN_INFO``.
+#: result, whatever the number of fields it defers), which makes every field still deferred before
+#: it replaces itself by the info dict.
 IN_INFO = _InInfo()
 
 
@@ -364,7 +364,7 @@ class _Deferrable:
         if isinstance(v, Pending):
             if v is IN_INFO:
                 v = d["info"]
-                if not isinstance(v, Pending):  # info made meanwhile (another thread), which re-pointed this field first
+                if not isinstance(v, Pending):  # info made meanwhile (another thread), which made this field first
                     v = d[self.name]
                     if not isinstance(v, Pending):
                         return v

@@ -106,44 +106,34 @@ def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
 class _Packed(tuple, Pending):
     """The fields of one pose's :class:`~kr16kin.ik.result.IKResult` as the single kernel returned
     them, ``(f, K, kind, refined)`` (``f``: :func:`~.kernels.post_single`; a tuple: made in C, the
-    cheapest object), made on first read: views of ``f``, the labels (:func:`_labels`) and the info
-    dict. It is held by the result's ``info`` field, the other deferred fields holding
-    :data:`~kr16kin.ik.result.IN_INFO`."""
+    cheapest object), made on first read: the five arrays together (views of ``f``), ``branches``
+    (:func:`_labels`), and ``info`` last (reading it makes every field still deferred). It is held by
+    the result's ``info`` field, the other deferred fields holding :data:`~kr16kin.ik.result.IN_INFO`."""
 
     __slots__ = ()
 
     def fill(self, fields: dict[str, Any], name: str) -> Any:
         f, K, kind, refined = self
-        if name == "solutions":
-            v = fields[name] = f[_H:_H + 6 * K].reshape(K, 6)
-        elif name == "branches":
-            v = fields[name] = _labels(f, K)[0] if K else ()
-        elif name == "position_residuals" or name == "orientation_residuals":
-            r = f[_H + 6 * K:_H + 8 * K]
-            if isinstance(fields["position_residuals"], Pending):
-                fields["position_residuals"] = r[:K]
-            if isinstance(fields["orientation_residuals"], Pending):
-                fields["orientation_residuals"] = r[K:]
-            v = fields[name]
-        elif name == "within_limits" or name == "singular":
-            b = f[_H + 10 * K:].view(np.bool_)
-            if isinstance(fields["within_limits"], Pending):
-                fields["within_limits"] = b[:K]
-            if isinstance(fields["singular"], Pending):
-                fields["singular"] = b[K:2 * K]
-            v = fields[name]
-        elif name == "info":
-            for other in _DEFERRED:  # the fields still to make ask this object directly from now on
-                if fields[other] is IN_INFO:
-                    fields[other] = self
-            v = fields[name] = {"geometric_branches": int(f.item(0)), "branch_slots": _labels(f, K)[1] if K else (),
-                                "family": kind, "refined": refined, "dropped": int(f.item(1))}
-        else:
-            raise KeyError(name)
-        return v
+        if name == "branches" or name == "info":
+            if isinstance(fields["branches"], Pending):
+                fields["branches"] = _labels(f, K)[0] if K else ()
+            if name == "branches":
+                return fields["branches"]
+        if isinstance(fields["solutions"], Pending):  # the arrays, on the first read of any of them (or of info)
+            b = f.view(np.bool_)
+            o = 8 * (_H + 10 * K)
+            fields["solutions"] = f[_H:_H + 6 * K].reshape(K, 6)
+            fields["position_residuals"] = f[_H + 6 * K:_H + 7 * K]
+            fields["orientation_residuals"] = f[_H + 7 * K:_H + 8 * K]
+            fields["within_limits"] = b[o:o + K]
+            fields["singular"] = b[o + K:o + 2 * K]
+        if name == "info":
+            v = fields["info"] = {"geometric_branches": int(f.item(0)), "branch_slots": _labels(f, K)[1] if K else (),
+                                  "family": kind, "refined": refined, "dropped": int(f.item(1))}
+            return v
+        return fields[name]
 
 
-_DEFERRED = ("solutions", "branches", "position_residuals", "orientation_residuals", "within_limits", "singular")
 _packed = tuple.__new__
 
 
