@@ -191,7 +191,7 @@ def solve_pose(robot: Arm, target: Any, solver: str | None = None, options: dict
         s = solver_for(robot, name)  # raises UnknownSolverError for a bad name
     if not options:
         return s.solve(T)
-    if len(options) == 1 and "limits" in options and RAW_BRANCHES in capabilities(s):
+    if len(options) == 1 and "limits" in options and RAW_BRANCHES in getattr(s, "capabilities", ()):
         return s.solve(T, limits=options["limits"])
     return solve(robot, T, solver, **options)
 
