@@ -115,12 +115,13 @@ class _Packed(tuple, Pending):
     def fill(self, fields: dict[str, Any], name: str) -> Any:
         f, K, kind, refined = self
         if name == "branches" or name == "info":
+            labels = _labels(f, K) if K else ((), ())
             if isinstance(fields["branches"], Pending):
-                fields["branches"] = _labels(f, K)[0] if K else ()
+                fields["branches"] = labels[0]
             if name == "branches":
                 return fields["branches"]
         if isinstance(fields["solutions"], Pending):  # the arrays, on the first read of any of them (or of info)
-            b = f.view(np.bool_)
+            b = f.view(_BOOL)
             o = 8 * (_H + 10 * K)
             fields["solutions"] = f[_H:_H + 6 * K].reshape(K, 6)
             fields["position_residuals"] = f[_H + 6 * K:_H + 7 * K]
@@ -128,13 +129,14 @@ class _Packed(tuple, Pending):
             fields["within_limits"] = b[o:o + K]
             fields["singular"] = b[o + K:o + 2 * K]
         if name == "info":
-            v = fields["info"] = {"geometric_branches": int(f.item(0)), "branch_slots": _labels(f, K)[1] if K else (),
+            v = fields["info"] = {"geometric_branches": int(f.item(0)), "branch_slots": labels[1],
                                   "family": kind, "refined": refined, "dropped": int(f.item(1))}
             return v
         return fields[name]
 
 
 _packed = tuple.__new__
+_BOOL = np.dtype(np.bool_)
 
 
 class AnalyticSolver:
