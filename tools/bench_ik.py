@@ -3,7 +3,9 @@
 For every arm of :data:`ARMS` (add one with a line there), with a tool frame on the flange:
 
 * single pose: microseconds per call of ``robot.ik(T)`` (validation, every in-limit winding,
-  residuals, labels, the :class:`~kr16kin.ik.IKResult` object), of the solver behind it on an
+  residuals, labels, the :class:`~kr16kin.ik.IKResult` object, whose fields are made on first read),
+  the same with ``solutions`` read and with every field read (beside eaik with its ``Q`` read), of the
+  solver behind it on an
   already validated target, of ``eaik.Robot.calculate_IK(T)`` (C++ via pybind11) and of
   ``ssik.Manipulator.solve(T)`` (limits and windings); and out of reach (the empty result, with and
   without reading its message, which is worded on first read), beside eaik on the same poses;
@@ -15,7 +17,8 @@ For every arm of :data:`ARMS` (add one with a line there), with a tool frame on 
 * mean solutions per pose of each.
 
 Every timing is the median over ``--repeats`` interleaved repeats (each repeat runs every
-contender once, in turn, so that machine load hits all of them alike). Ratios are against
+contender once, in turn, so that machine load hits all of them alike); with ``--cpu`` the
+single-pose loops are timed by the thread's CPU time (other work on a shared machine not counted). Ratios are against
 the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (both on 1
 thread), single pose within 3x of eaik's single call; of issue 12: ``ik_batch`` within
 1.3 us per pose on the KR 16-2 with the residual in the kernel, load-time checks under 50 ms; and
