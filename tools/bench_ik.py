@@ -3,7 +3,9 @@
 For every arm of :data:`ARMS` (add one with a line there), with a tool frame on the flange:
 
 * single pose: microseconds per call of ``robot.ik(T)`` (validation, every in-limit winding,
-  residuals, labels, the :class:`~kr16kin.ik.IKResult` object), of the solver behind it on an
+  residuals, labels, the :class:`~kr16kin.ik.IKResult` object, whose fields are made on first read),
+  the same with ``solutions`` read and with every field read (beside eaik with its ``Q`` read), of the
+  solver behind it on an
   already validated target, of ``eaik.Robot.calculate_IK(T)`` (C++ via pybind11) and of
   ``ssik.Manipulator.solve(T)`` (limits and windings); and out of reach (the empty result, with and
   without reading its message, which is worded on first read), beside eaik on the same poses;
@@ -16,14 +18,15 @@ For every arm of :data:`ARMS` (add one with a line there), with a tool frame on 
 * mean solutions per pose of each.
 
 Every timing is the median over ``--repeats`` interleaved repeats (each repeat runs every
-contender once, in turn, so that machine load hits all of them alike). Ratios are against
+contender once, in turn, so that machine load hits all of them alike); with ``--cpu`` the
+single-pose loops are timed by the thread's CPU time (other work on a shared machine not counted). Ratios are against
 the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (both on 1
 thread), single pose within 3x of eaik's single call; of issue 12: ``ik_batch`` within
 1.3 us per pose on the KR 16-2 with the residual in the kernel, load-time checks under 50 ms; and
 of issue 31: single-pose ``robot.ik`` (limits and windings) at most 1.5x eaik's single call, UR5
 ``ik_batch`` at most 0.35x eaik's batched call with its default workers.
 
-    python tools/bench_ik.py [--arm kr16|ur5] [--n 100000] [--single 2000] [--repeats 9] [--out tools/results/bench_ik.md]
+    python tools/bench_ik.py [--arm kr16|ur5] [--n 100000] [--single 2000] [--repeats 9] [--cpu] [--out tools/results/bench_ik.md]
 """
 
 from __future__ import annotations
@@ -95,8 +98,9 @@ def _median_us(samples: list[float], count: int) -> float:
 
 def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, *, n_single: int = 2000,
               n_ssik: int = 200, repeats: int = 5, seed: int = 0,
-              ssik_factory: Callable[[Robot], Any] | None = ssik_from_robot) -> dict[str, Any]:
-    """Time one arm (``robot`` without tool; the tool frame :data:`TOOL` is added here).
+              ssik_factory: Callable[[Robot], Any] | None = ssik_from_robot, cpu: bool = False) -> dict[str, Any]:
+    """Time one arm (``robot`` without tool; the tool frame :data:`TOOL` is added here); with ``cpu``
+    the single-pose loops by the thread's CPU time (the batched calls, on threads, by wall time).
 
     Returns a dict of medians [us per pose] and mean solutions per pose.
     """
@@ -124,11 +128,13 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     if sk is not None:
         sk.solve(T_flange[0])
 
+    clock = time.thread_time if cpu else time.perf_counter
+
     def loop(f: Callable[[Any], Any], poses: Any) -> float:
-        t0 = time.perf_counter()
+        t0 = clock()
         for t in poses:
             f(t)
-        return time.perf_counter() - t0
+        return clock() - t0
 
     def timed(f: Callable[[], Any]) -> float:
         t0 = time.perf_counter()
@@ -144,9 +150,18 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
                 set_num_threads(None)
         return run
 
-    def ik_cold(t: Any) -> Any:  # as if every pose had a label sequence never seen before
+    def ik_cold(t: Any) -> Any:  # as if every pose had a label sequence never seen before (labels read)
         _LABELS.clear()
-        return tooled.ik(t)
+        return tooled.ik(t).branches
+
+    def ik_read(t: Any) -> Any:  # every field made and read (robot.ik makes them on first read)
+        r = tooled.ik(t)
+        return (r.solutions, r.branches, r.position_residuals, r.orientation_residuals, r.within_limits, r.singular,
+                r.info)
+
+    def eaik_read(t: Any) -> Any:  # eaik's solutions read (pybind11 converts them on access)
+        r = er.calculate_IK(t)
+        return r.Q, r.is_LS
 
     # a stream of poses never solved before: each repeat its own n_single poses, the cache emptied at the start
     fresh = iter(tooled.fk_batch(rng.uniform(robot.lower, robot.upper, (repeats * n_single, robot.dof)))
@@ -155,13 +170,17 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     def ik_fresh() -> float:
         poses = next(fresh)
         _LABELS.clear()
-        return loop(tooled.ik, poses)
+        return loop(lambda t: tooled.ik(t).branches, poses)
 
-    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_fresh", "ik_cold", "ik_raw", "solve", "as_pose", "eaik", "ssik",
+    s: dict[str, list[float]] = {k: [] for k in ("ik", "ik_read", "eaik_read", "ik_sol", "ik_fresh", "ik_cold", "ik_raw",
+                                                 "solve", "as_pose", "eaik", "ssik",
                                                  "ik_far", "ik_far_msg", "eaik_far",
                                                  "batch", "batch2", "solve_batch", "eaik_b1", "eaik_b2", "eaik_bd", "batchd")}
     runs: list[tuple[str, Callable[[], float]]] = [
         ("ik", lambda: loop(tooled.ik, Ts)),
+        ("ik_sol", lambda: loop(lambda t: tooled.ik(t).solutions, Ts)),
+        ("ik_read", lambda: loop(ik_read, Ts)),
+        ("eaik_read", lambda: loop(eaik_read, Ts)),
         ("ik_fresh", ik_fresh),
         ("ik_cold", lambda: loop(ik_cold, Ts)),
         ("ik_raw", lambda: loop(lambda t: tooled.ik(t, limits=False), Ts)),
@@ -188,7 +207,7 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     # distinct label sequences among the single-pose targets (the label cache's size after one pass)
     _LABELS.clear()
     for t in Ts:
-        tooled.ik(t)
+        tooled.ik(t).branches
     n_label_seqs = len(_LABELS)
     # solutions per pose (outside the timings)
     ours = np.mean([len(tooled.ik(t)) for t in Ts])
@@ -196,7 +215,9 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     eaik_n = np.mean([int(np.sum(~np.asarray(e.is_LS, bool))) for e in er.calculate_IK_batched(T_list[:n_single], 1)])
     out = {
         "n": n, "n_single": n_single, "n_ssik": n_ssik, "repeats": repeats, "label_seqs": n_label_seqs,
-        "ik_us": _median_us(s["ik"], n_single), "ik_cold_us": _median_us(s["ik_cold"], n_single),
+        "ik_us": _median_us(s["ik"], n_single), "ik_sol_us": _median_us(s["ik_sol"], n_single),
+        "ik_read_us": _median_us(s["ik_read"], n_single), "eaik_read_us": _median_us(s["eaik_read"], n_single),
+        "ik_cold_us": _median_us(s["ik_cold"], n_single),
         "ik_fresh_us": _median_us(s["ik_fresh"], n_single), "ik_raw_us": _median_us(s["ik_raw"], n_single),
         "sols_ik_raw": float(np.mean([len(tooled.ik(t, limits=False)) for t in Ts])), "solve_us": _median_us(s["solve"], n_single),
         "as_pose_us": _median_us(s["as_pose"], n_single), "eaik_us": _median_us(s["eaik"], n_single),
@@ -227,12 +248,14 @@ def machine_line() -> str:
             f"{np.__version__}, numba {version('numba')}, eaik {version('eaik')}, ssik {version('ssik')}.")
 
 
-def report(rows: list[tuple[str, str, dict[str, Any]]]) -> str:
+def report(rows: list[tuple[str, str, dict[str, Any]]], cpu: bool = False) -> str:
     lines = [
         "# bench_ik: closed-form IK, kr16kin vs eaik and ssik",
         "",
         "Medians over interleaved repeats, microseconds per pose; targets with a tool frame on the flange; "
-        "`python tools/bench_ik.py` reproduces this file (`--arm ur5` one section).",
+        + ("single-pose calls timed by the thread's CPU time (`--cpu`: the shared machine's other work not counted), "
+           "batched calls by wall time; " if cpu else "wall time; ")
+        + f"`python tools/bench_ik.py{' --cpu' if cpu else ''}` reproduces this file (`--arm ur5` one section).",
         "",
     ]
     for key, label, r in rows:
@@ -253,17 +276,21 @@ def report(rows: list[tuple[str, str, dict[str, Any]]]) -> str:
             "",
             "| call | us per pose | solutions per pose |",
             "| --- | ---: | ---: |",
-            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult | {r['ik_us']:.1f} | "
-            f"{r['sols_ik']:.2f} |",
-            f"| `robot.ik(T)` on a stream of poses never solved before (label cache empty at its start; the "
+            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult (fields made on first read) | "
+            f"{r['ik_us']:.1f} | {r['sols_ik']:.2f} |",
+            f"| `robot.ik(T).solutions` | {r['ik_sol_us']:.1f} | |",
+            f"| `robot.ik(T)`, every field read (solutions, branches, residuals, limit and singular flags, info) | "
+            f"{r['ik_read_us']:.1f} | |",
+            f"| `robot.ik(T).branches` on a stream of poses never solved before (label cache empty at its start; the "
             f"{r['n_single']} poses give {r['label_seqs']} distinct label sequences) | {r['ik_fresh_us']:.1f} | |",
-            f"| `robot.ik(T)` with the label cache cleared before each call (worst case: no label sequence "
+            f"| `robot.ik(T).branches` with the label cache cleared before each call (worst case: no label sequence "
             f"seen before) | {r['ik_cold_us']:.1f} | |",
             f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
             f"| of which the target validation (`kr16kin.poses.as_pose`) | {r['as_pose_us']:.1f} | |",
             f"| `robot.ik(T, limits=False)`: the geometric branches only, as eaik | {r['ik_raw_us']:.1f} | "
             f"{r['sols_ik_raw']:.2f} |",
             f"| eaik `calculate_IK(T)` (C++, pybind11; raw branches) | {r['eaik_us']:.1f} | {r['sols_eaik']:.2f} |",
+            f"| eaik `calculate_IK(T)`, its `Q` and `is_LS` read | {r['eaik_read_us']:.1f} | |",
             f"| `robot.ik(T)` out of reach (positions x 3 + 1 m; {100 * r['far_empty']:.0f}% empty): the empty "
             f"result, its message not read | {r['ik_far_us']:.1f} | |",
             f"| the same, the message read (worded on first read) | {r['ik_far_msg_us']:.1f} | |",
@@ -298,6 +325,8 @@ def report(rows: list[tuple[str, str, dict[str, Any]]]) -> str:
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
             f"| single `robot.ik` (limits and windings) <= 1.5x eaik single (issue 31) | {ratio_s:.2f}x eaik | "
             f"{'yes' if ratio_s <= 1.5 else 'no'} |",
+            f"| the same, every field read, vs eaik with its solutions read | "
+            f"{r['ik_read_us'] / r['eaik_read_us']:.2f}x eaik | |",
             f"| single `robot.ik` out of reach, message read, vs eaik on the same poses | "
             f"{r['ik_far_msg_us'] / r['eaik_far_us']:.2f}x eaik | |",
             f"| the same on a stream of poses never solved before | {r['ik_fresh_us'] / r['eaik_us']:.2f}x eaik | "
@@ -344,16 +373,18 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_ik.md")
     ap.add_argument("--arm", choices=[a[0] for a in ARMS], action="append",
                     help="measure only this arm (repeatable); the other arms' sections of --out are kept")
+    ap.add_argument("--cpu", action="store_true", help="time single-pose loops by the thread's CPU time")
     args = ap.parse_args()
     rows = []
     for key, label, factory, eaik_factory in ARMS:
         if args.arm and key not in args.arm:
             continue
-        r = bench_arm(factory(), eaik_factory, args.n, n_single=args.single, n_ssik=args.ssik, repeats=args.repeats)
+        r = bench_arm(factory(), eaik_factory, args.n, n_single=args.single, n_ssik=args.ssik, repeats=args.repeats,
+                      cpu=args.cpu)
         r["machine"] = machine_line()
         rows.append((key, label, r))
         print(label, {k: round(v, 3) if isinstance(v, float) else v for k, v in r.items()}, flush=True)
-    text = report(rows)
+    text = report(rows, args.cpu)
     if args.arm and args.out.exists():  # keep the sections of the arms not measured now
         new = _sections(text)
         old = _sections(args.out.read_text())
