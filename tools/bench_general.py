@@ -19,7 +19,8 @@ least squares on Pinocchio FK). Contenders, each on the same poses:
 * ``eaik`` (IK-Geo in C++): whether it accepts the arm.
 
 Recall: reference solutions found (within 1e-6 rad, angles mod 2 pi) over reference solutions.
-Times: median over poses of the per-pose wall time (single thread). ``--random-arms N`` adds the
+Times: median over poses of the per-pose CPU time (``time.process_time``, the fastest of 3 calls;
+single thread): ``general`` is the solver alone (``limits=False``), ``robot.ik(T)`` the user's call. ``--random-arms N`` adds the
 general solver on N random DH arms x ``--random-poses`` poses against the same reference
 (generating configuration found, recall, largest residual).
 
@@ -72,9 +73,15 @@ def _recall(found: np.ndarray, ref: np.ndarray) -> int:
 
 
 def _timed(f):
-    t = time.perf_counter()
+    """``(f(), CPU time of the call [s])`` (``time.process_time``: the machine is shared, wall time is not ours)."""
+    t = time.process_time()
     out = f()
-    return out, time.perf_counter() - t
+    return out, time.process_time() - t
+
+
+def _best(f, reps: int = 3):
+    """The fastest of ``reps`` :func:`_timed` calls of ``f``."""
+    return min((_timed(f) for _ in range(reps)), key=lambda x: x[1])
 
 
 def _numeric200(robot: Robot, T: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -138,12 +145,16 @@ def bench_arm(name: str, robot: Robot, poses: int, slow_poses: int, starts: int,
 
     for T in Ts[:3]:  # warm caches
         gen.solve(T, limits=False)
+        robot.ik(T)
     for k, (T, ref) in enumerate(zip(Ts, refs)):
-        out, dt = min((_timed(lambda: gen.solve(T, limits=False)) for _ in range(3)), key=lambda x: x[1])
+        out, dt = _best(lambda: gen.solve(T, limits=False))
         add("general", out.solutions, ref, dt)
         if robot.default_solver() == "analytic":
-            out, dt = min((_timed(lambda: robot.ik(T, limits=False)) for _ in range(3)), key=lambda x: x[1])
+            out, dt = _best(lambda: robot.ik(T, limits=False))
             add("closed form (analytic)", np.unique(np.round(out.solutions, 10), axis=0), ref, dt)
+        else:  # the user's call: the general solver, every in-limit winding, labels, the result
+            out, dt = _best(lambda: robot.ik(T))
+            add("robot.ik(T) (general, limits)", np.unique(np.round(out.solutions, 10), axis=0), ref, dt)
         modes = ["gen_six_dof"] + (["two_parallel"] if abs(abs(H[1] @ H[2]) - 1) < 1e-9 else []) \
             + (["spherical_two_parallel"] if robot.default_solver() == "analytic" else [])
         for mode in modes:
@@ -192,7 +203,7 @@ def eaik_accepts(robot: Robot) -> str:
 def bench_random(n_arms: int, n_poses: int, starts: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     out = {"arms": n_arms, "poses": 0, "ref": 0, "found": 0, "generating_missed": 0, "max_residual": 0.0,
-           "times": [], "solutions": 0, "beyond_reference": 0}
+           "times": [], "ik_times": [], "solutions": 0, "beyond_reference": 0}
     for i in range(n_arms):
         t = random_dh(rng)
         robot = Robot.from_dh(**{k: t[k] for k in ("a", "alpha", "d", "theta")}, name=f"random{i}")
@@ -200,7 +211,9 @@ def bench_random(n_arms: int, n_poses: int, starts: int, seed: int) -> dict:
         for k in range(n_poses):
             q0 = rng.uniform(-np.pi, np.pi, 6)
             T = robot.fk(q0)
-            res, dt = _timed(lambda: gen.solve(T, limits=False))
+            gen.solve(T, limits=False)  # one untimed call first
+            res, dt = _best(lambda: gen.solve(T, limits=False))
+            out["ik_times"].append(_best(lambda: robot.ik(T))[1])
             ref = multistart(robot, T, n_starts=starts, seed=k)
             Q = res.solutions
             out["poses"] += 1
@@ -215,7 +228,25 @@ def bench_random(n_arms: int, n_poses: int, starts: int, seed: int) -> dict:
             out["times"].append(dt)
         print(f"  random arm {i + 1}/{n_arms}: recall {out['found']}/{out['ref']}", flush=True)
     out["median_us"] = 1e6 * float(np.median(out["times"]))
+    out["ik_median_us"] = 1e6 * float(np.median(out["ik_times"]))
     return out
+
+
+def first_calls(n: int, seed: int) -> dict:
+    """The first ``robot.ik(T)`` on ``n`` new robot kinds (random DH arms, the kernels already loaded):
+    the solver's set-up (family detection, reach bound, continuum test, the self-test of the
+    eliminations) and the solve; wall and CPU time [s] of each."""
+    rng = np.random.default_rng(seed)
+    wall, cpu = [], []
+    for i in range(n):
+        t = random_dh(rng)
+        robot = Robot.from_dh(**{k: t[k] for k in ("a", "alpha", "d", "theta")}, name=f"first{i}")
+        T = robot.fk(rng.uniform(-np.pi, np.pi, 6))
+        w, c = time.perf_counter(), time.process_time()
+        robot.ik(T)
+        cpu.append(time.process_time() - c)
+        wall.append(time.perf_counter() - w)
+    return {"n": n, "wall": wall, "cpu": cpu}
 
 
 def main() -> None:
@@ -226,6 +257,7 @@ def main() -> None:
     ap.add_argument("--random-arms", type=int, default=0)
     ap.add_argument("--random-poses", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--first-calls", type=int, default=5, help="new robot kinds for the first-call time")
     ap.add_argument("--arms", default="xarm6,jaco,gofa5,kr16", help="comma-separated subset of the arms")
     ap.add_argument("--out", default=str(ROOT / "tools" / "results" / "bench_general.md"))
     a = ap.parse_args()
@@ -238,11 +270,12 @@ def main() -> None:
         accepts[name] = eaik_accepts(robot)
         rows += bench_arm(name, robot, a.poses, a.slow_poses, a.starts, a.seed)
     rnd = bench_random(a.random_arms, a.random_poses, a.starts, a.seed + 1) if a.random_arms else None
+    first = first_calls(a.first_calls, a.seed + 2) if a.first_calls else None
     lines = ["# General 6R IK benchmark (`tools/bench_general.py`)", "",
              f"Machine: {platform.machine()}, {os.cpu_count()} CPUs (shared), Python {platform.python_version()}, "
              f"numpy {version('numpy')}, ik_geo {version('ik_geo')}, eaik {version('eaik')}. "
              f"{a.poses} poses per arm ({a.slow_poses} for the Bees Algorithm and the 200-start search), "
-             f"reference: {a.starts}-start search (tests/multistart.py). Times: median over poses, one thread.", "",
+             f"reference: {a.starts}-start search (tests/multistart.py). Times: CPU time (process_time), the fastest of 3 calls per pose, median over poses, one thread.", "",
              "| arm | contender | recall | solutions returned / poses | median time per pose | vs general | "
              "ik_geo: median best FK error |",
              "|---|---|---:|---:|---:|---:|---:|"]
@@ -266,7 +299,12 @@ def main() -> None:
                       f"{100 * rnd['found'] / max(rnd['ref'], 1):.2f}% ({rnd['found']}/{rnd['ref']}), generating "
                       f"configuration missed {rnd['generating_missed']} times, {rnd['solutions']} solutions returned "
                       f"({rnd['beyond_reference']} beyond the reference), largest residual {rnd['max_residual']:.2g}, "
-                      f"median {rnd['median_us']:.0f} us per pose."]
+                      f"median {rnd['median_us']:.0f} us per pose (`robot.ik(T)`, limits, labels and result: "
+                      f"{rnd['ik_median_us']:.0f} us)."]
+    if first:
+        lines += ["", f"First `robot.ik(T)` on a new robot kind ({first['n']} random DH arms, kernels loaded): median "
+                      f"{1e3 * np.median(first['wall']):.1f} ms wall, {1e3 * np.median(first['cpu']):.1f} ms CPU "
+                      f"(each: {', '.join(f'{1e3 * x:.1f}' for x in first['wall'])} ms wall)."]
     text = "\n".join(lines) + "\n"
     Path(a.out).write_text(text)
     print(text)

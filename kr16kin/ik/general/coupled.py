@@ -43,8 +43,8 @@ from numpy.typing import NDArray
 from ...errors import KinematicsError
 from ...tolerances import TOL
 from ..result import wrap_angle
-from .elimination import (_H, Formulation, Loop, _read_bc, _rot, _rot_basis, root_groups,
-                          _shift, _split_cluster, line_rep)
+from .elimination import (_H, Formulation, Loop, _null_left, _read_bc, _rot, _rot_basis, _shift, _split_cluster,
+                          conditioned_pencil, line_rep, root_groups)
 
 if TYPE_CHECKING:
     from ...chain.model import Arm as Robot
@@ -158,9 +158,7 @@ def _pencil(P: NDArray, Q: NDArray, F: CoupledFormulation, phi_e: float) -> tupl
     Pc = P.copy()
     Pc[0][:, 0] -= Q[:, 0]
     Q8 = Q[:, 1:]
-    U, S, _ = np.linalg.svd(Q8)
-    r = int(np.sum(S > TOL.general_rank * S[0])) if S[0] > 0 else 0
-    N = U[:, r:].T
+    N = _null_left(Q8)
     E = len(N)
     Se = _shift(phi_e)
     SS = np.kron(Se, Se)
@@ -179,16 +177,7 @@ def _pencil(P: NDArray, Q: NDArray, F: CoupledFormulation, phi_e: float) -> tupl
 def coupled_candidates(F: CoupledFormulation, T: NDArray) -> NDArray[np.float64]:
     """Candidate configurations ``(K, 6)`` (radians, ``q`` order) for the TCP target ``T`` by ``F``."""
     P, Q = F.matrices(T)
-    best = None
-    for phi_e in F.phi_e:
-        M, Q8, Pc = _pencil(P, Q, F, phi_e)
-        rc = 1.0 / np.linalg.cond(M[4])
-        if best is None or rc > best[0]:
-            best = (rc, phi_e, M, Q8, Pc)
-        if rc > 1e-8:
-            break
-    assert best is not None
-    rc, phi_e, M, Q8, Pc = best
+    rc, phi_e, M, Q8, Pc = conditioned_pencil(P, Q, F, _pencil)
     n, deg = 12, 4
     L0 = np.zeros((deg * n, deg * n))
     for k in range(deg - 1):

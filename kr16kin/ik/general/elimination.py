@@ -55,7 +55,9 @@ those that converge (:mod:`kr16kin.ik.general.solver`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property, lru_cache
 
 import numpy as np
 import scipy.linalg as sla
@@ -63,7 +65,8 @@ from numpy.typing import NDArray
 
 from ...tolerances import TOL
 
-__all__ = ["Loop", "Formulation", "line_rep", "line_vector", "candidates", "FORMULATIONS"]
+__all__ = ["Loop", "Formulation", "line_rep", "line_vector", "rotation_bases", "conditioned_pencil", "candidates",
+           "FORMULATIONS"]
 
 #: Every ``(direction, e)``.
 FORMULATIONS: tuple[tuple[int, int], ...] = tuple((d, e) for d in (1, -1) for e in range(6))
@@ -124,16 +127,24 @@ def line_rep(T: NDArray) -> NDArray[np.float64]:
     return M
 
 
+def rotation_bases(axes: NDArray) -> NDArray[np.float64]:
+    """``(n, 3, 15, 15)``: :func:`_rot_basis` of each unit axis (the rows of ``axes``, (n, 3)), at once."""
+    a = np.asarray(axes, float).reshape(-1, 3)
+    K = np.zeros((len(a), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -a[:, 2], a[:, 1], -a[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = a[:, 2], -a[:, 1], a[:, 0]
+    KK = K @ K
+    parts = np.stack([np.eye(3) + KK, K, -KK], axis=1)  # (n, 3, 3, 3)
+    out = np.zeros((len(a), 3, 15, 15))
+    for s in (slice(0, 3), slice(3, 6), slice(8, 11), slice(11, 14)):
+        out[:, :, s, s] = parts
+    out[:, 0, 6, 6] = out[:, 0, 7, 7] = out[:, 0, 14, 14] = 1.0
+    return out
+
+
 def _rot_basis(a: NDArray) -> NDArray[np.float64]:
     """``(3, 15, 15)``: ``line_rep(Rot(a, q)) = K[0] + sin q K[1] + cos q K[2]`` (Rodrigues, unit ``a``)."""
-    K = _skew(a)
-    parts = (np.eye(3) + K @ K, K, -K @ K)
-    out = np.zeros((3, 15, 15))
-    for n, Rb in enumerate(parts):
-        for s in (slice(0, 3), slice(3, 6), slice(8, 11), slice(11, 14)):
-            out[n, s, s] = Rb
-    out[0, 6, 6] = out[0, 7, 7] = out[0, 14, 14] = 1.0
-    return out
+    return rotation_bases(a)[0]
 
 
 def _rot(a: NDArray, q: float) -> NDArray:
@@ -161,6 +172,32 @@ class Loop:
         Tw = self.T_world_base @ T
         return [*self.P[1:], self.F @ np.linalg.inv(Tw) @ self.P[0]]
 
+    @cached_property
+    def bases(self) -> dict[int, tuple[NDArray, NDArray]]:
+        """By loop direction: the rotation bases ``(K, Kinv)`` (6, 3, 15, 15) of the axes in loop order
+        (:func:`rotation_bases` of ``a_k`` and of ``-a_k``: the same but for the sign of the sine part)."""
+        Kp = rotation_bases(np.array(self.axes))
+        Km = Kp.copy()
+        Km[:, 1] *= -1.0
+        return {1: (Kp, Km), -1: (np.ascontiguousarray(Km[::-1]), np.ascontiguousarray(Kp[::-1]))}
+
+    @cached_property
+    def placements(self) -> NDArray[np.float64]:
+        """``P`` as one (6, 4, 4) array."""
+        return np.ascontiguousarray(np.array(self.P))
+
+
+@lru_cache(maxsize=None)
+def _offsets(direction: int, e: int, seed: int) -> tuple[float, float, tuple[float, ...], NDArray]:
+    """A formulation's random offsets ``phi_b, phi_c``, the eigen joint's ``phi_e`` tried in turn, and its
+    ``bc_map``: the same for every robot (seeded by the formulation), computed once per process."""
+    rng = np.random.default_rng(seed + 17 * (e + 6 * (direction < 0)))
+    phi_b, phi_c = rng.uniform(-np.pi, np.pi, 2)
+    phi_e = tuple(float(x) for x in rng.uniform(-np.pi, np.pi, 3))
+    bc_map = np.kron(_shift(phi_b), _shift(phi_c)) @ _HH  # trig (b, c) products -> monomials x_b^i x_c^j
+    bc_map.flags.writeable = False
+    return float(phi_b), float(phi_c), phi_e, bc_map
+
 
 class Formulation:
     """One ``(direction, e)`` elimination for one robot: constant parts computed once.
@@ -178,24 +215,21 @@ class Formulation:
             self.joints = [5 - k for k in range(6)]
             self.axes = [-np.asarray(loop.axes[5 - k], float) for k in range(6)]
         self.pos = [(e + i) % 6 for i in range(6)]  # loop positions e .. e+5
-        rng = np.random.default_rng(seed + 17 * (e + 6 * (direction < 0)))
-        self.phi_b, self.phi_c = rng.uniform(-np.pi, np.pi, 2)  # offsets of the power-product joints
-        self.phi_e = tuple(rng.uniform(-np.pi, np.pi, 3))  # eigen joint offsets tried in turn
+        self.phi_b, self.phi_c, self.phi_e, self.bc_map = _offsets(direction, e, seed)
         self.W = None  # row combination when more than 6 equations survive (set per pose)
-        self.K = [_rot_basis(self.axes[k]) for k in range(6)]
-        self.Kinv = [_rot_basis(-self.axes[k]) for k in range(6)]
-        self.f_line = line_vector(np.zeros(3), self.axes[self.pos[3]])
-        Sb, Sc = _shift(self.phi_b), _shift(self.phi_c)
-        self.bc_map = np.kron(Sb, Sc) @ _HH  # trig (b, c) products -> monomials x_b^i x_c^j
+        self._K, self._Kinv = loop.bases[direction]  # shared by the loop's formulations of this direction
+        self.K, self.Kinv = list(self._K), list(self._Kinv)  # a subclass may replace a position's basis
+        self.f_line = np.zeros(15)  # line_vector(0, axis) of the joint at e+3
+        self.f_line[3:6] = self.axes[self.pos[3]]
+        self.f_line[14] = 1.0
         self._compiled: tuple | None = None
 
     def compiled_args(self) -> tuple:
         """The constant arguments of :func:`kr16kin.ik.general.kernels.candidates` (built once)."""
         if self._compiled is None:
             form = np.array([self.direction, self.e, self.phi_b, self.phi_c, self.phi_e[0], *self.joints], float)
-            self._compiled = (np.ascontiguousarray(np.array(self.loop.P)), np.ascontiguousarray(self.loop.F),
-                              np.ascontiguousarray(self.loop.T_world_base), form,
-                              np.ascontiguousarray(np.array(self.K)), np.ascontiguousarray(np.array(self.Kinv)),
+            self._compiled = (self.loop.placements, np.ascontiguousarray(self.loop.F),
+                              np.ascontiguousarray(self.loop.T_world_base), form, self._K, self._Kinv,
                               np.ascontiguousarray(self.bc_map), _BASIS)
         return self._compiled
 
@@ -336,19 +370,29 @@ def _pencil(P: NDArray, Q: NDArray, F: Formulation, phi_e: float) -> tuple[list[
     return [M[0], M[1], M[2]], Q8, Pc
 
 
+def conditioned_pencil(P: NDArray, Q: NDArray, F: Formulation, pencil: Callable[..., tuple[list[NDArray], NDArray, NDArray]],
+                       ) -> tuple[float, float, list[NDArray], NDArray, NDArray]:
+    """``(rc, phi_e, M, Q8, Pc)``: the pencil ``pencil(P, Q, F, phi_e)`` (coefficients ``M`` in ascending
+    powers of ``x_e``, then ``Q8`` and ``Pc``) of the first offset of ``F.phi_e`` whose leading matrix
+    ``M[-1]`` has reciprocal condition number ``rc`` above 1e-8, else of the best one (the eigen joint
+    reparametrised until the leading matrix is well conditioned; the 6R and the coupled eliminations)."""
+    best = None
+    for phi_e in F.phi_e:
+        M, Q8, Pc = pencil(P, Q, F, phi_e)
+        rc = 1.0 / np.linalg.cond(M[-1])
+        if best is None or rc > best[0]:
+            best = (float(rc), phi_e, M, Q8, Pc)
+        if rc > 1e-8:
+            break
+    assert best is not None
+    return best
+
+
 def candidates(F: Formulation, T: NDArray) -> tuple[NDArray, dict[str, float]]:
     """Candidate joint vectors ``(K, 6)`` (robot joint order, radians) for the TCP target ``T`` by
     formulation ``F``, and diagnostics (``cond_A``, ``q8_rank_gap``)."""
     P, Q = F.matrices(T)
-    best = None
-    for phi_e in F.phi_e:  # reparametrise the eigen joint until the leading matrix is well conditioned
-        M, Q8, Pc = _pencil(P, Q, F, phi_e)
-        rc = 1.0 / np.linalg.cond(M[2])
-        if best is None or rc > best[0]:
-            best = (rc, phi_e, M, Q8, Pc)
-        if rc > 1e-8:
-            break
-    rc, phi_e, (C0, C1, C2), Q8, Pc = best
+    rc, phi_e, (C0, C1, C2), Q8, Pc = conditioned_pencil(P, Q, F, _pencil)
     n = 12
     if rc > 1e-10:
         Ai = np.linalg.solve(C2, np.hstack([C0, C1]))

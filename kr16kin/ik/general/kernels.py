@@ -26,12 +26,13 @@ from ...jit import njit
 from ...tolerances import TOL
 from ..chain_kernels import CHAIN
 from ..refine import newton
-from .linalg import balance, distinct, hqr, inv_rigid, line_rep, loop_links, lu, mv, null_vectors, rot3, smallest_singular_value, split2
+from .linalg import (balance, det, distinct, hqr, inv_rigid, line_apply, loop_links, mv_rot, null_vectors, rot3,
+                     smallest_singular_value, split2)
 
 if TYPE_CHECKING:
     from ...chain.model import Arm as Robot
 
-__all__ = ["GENERAL", "general_constants", "distinct", "refine", "candidates", "solutions", "MAX_CANDIDATES"]
+__all__ = ["GENERAL", "general_constants", "distinct", "refine", "candidates", "solutions", "windings", "MAX_CANDIDATES"]
 
 #: The general solver's constants: the chain (:data:`kr16kin.ik.chain_kernels.CHAIN`), then every tolerance.
 GENERAL = CHAIN.extend("general", **{k: () for k in TOL.fields()})
@@ -136,61 +137,54 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
     for i in range(6):
         pos[i] = (e + i) % 6
     e0, e1, e2, e3, e4, e5 = pos[0], pos[1], pos[2], pos[3], pos[4], pos[5]
-    L = np.empty((15, 15))
     Xi = np.empty((4, 4))
     f = np.zeros(15)
     # the line of the joint at e+3: through the origin of its frame, along its (loop) axis
     ax3 = K[e3, 1]  # K[.,1] is the skew matrix of the axis in the p x l block; read the axis from it
     f[3], f[4], f[5] = ax3[5, 4], ax3[3, 5], ax3[4, 3]
     f[14] = 1.0
-    # left side
+    # left side (line_apply: line_rep(X) @ v; mv_rot: a rotation part's product, both sparse)
     w0 = np.empty(15)
-    line_rep(X[e2], L)
-    mv(L, f, w0)
+    line_apply(X[e2], f, w0)
     w1 = np.empty((3, 15))
     for c in range(3):
-        mv(K[e2, c], w0, w1[c])
-    line_rep(X[e1], L)
+        mv_rot(K[e2, c], w0, w1[c])
     w2 = np.empty((3, 15))
     for c in range(3):
-        mv(L, w1[c], w2[c])
+        line_apply(X[e1], w1[c], w2[c])
     w3 = np.empty((3, 3, 15))
     for b in range(3):
         for c in range(3):
-            mv(K[e1, b], w2[c], w3[b, c])
-    line_rep(X[e0], L)
+            mv_rot(K[e1, b], w2[c], w3[b, c])
     w4 = np.empty((3, 3, 15))
     for b in range(3):
         for c in range(3):
-            mv(L, w3[b, c], w4[b, c])
+            line_apply(X[e0], w3[b, c], w4[b, c])
     Pm = np.empty((3, 14, 9))
     tmp = np.empty(15)
     for a in range(3):
         for b in range(3):
             for c in range(3):
-                mv(K[e0, a], w4[b, c], tmp)
+                mv_rot(K[e0, a], w4[b, c], tmp)
                 for r in range(14):
                     Pm[a, r, 3 * b + c] = tmp[r]
     # right side
     inv_rigid(X[e3], Xi)
-    line_rep(Xi, L)
     g0 = np.empty(15)
-    mv(L, f, g0)
+    line_apply(Xi, f, g0)
     g1 = np.empty((3, 15))
     for b in range(3):
-        mv(Kinv[e4, b], g0, g1[b])
+        mv_rot(Kinv[e4, b], g0, g1[b])
     inv_rigid(X[e4], Xi)
-    line_rep(Xi, L)
     g2 = np.empty((3, 15))
     for b in range(3):
-        mv(L, g1[b], g2[b])
+        line_apply(Xi, g1[b], g2[b])
     inv_rigid(X[e5], Xi)
-    line_rep(Xi, L)
     Qm = np.empty((14, 9))
     for a in range(3):
         for b in range(3):
-            mv(Kinv[e5, a], g2[b], tmp)
-            mv(L, tmp, w0)
+            mv_rot(Kinv[e5, a], g2[b], tmp)
+            line_apply(Xi, tmp, w0)
             for r in range(14):
                 Qm[r, 3 * a + b] = w0[r]
     for r in range(14):
@@ -260,23 +254,25 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
                     acc += NP[i, m] * bc_map[m, j]
                 M[b, i, j] = acc
                 M[b, 6 + i, 3 + j] = acc
-    # det(M0 + sin t M1 + cos t M2) at N_SAMPLES angles
+    # det(M0 + sin t M1 + cos t M2) at N_SAMPLES angles; hs: Hadamard's bound on |det| at every t, by
+    # |M0_r + sin t M1_r + cos t M2_r| <= |M0_r| + sqrt(|M1_r|^2 + |M2_r|^2) for each row r
     n = N_SAMPLES
     g = np.empty(n)
-    hs = 0.0
+    hs = 1.0
+    for r in range(12):
+        n0 = n1 = n2 = 0.0
+        for c in range(12):
+            n0 += M[0, r, c] ** 2
+            n1 += M[1, r, c] ** 2
+            n2 += M[2, r, c] ** 2
+        hs *= math.sqrt(n0) + math.sqrt(n1 + n2)
     S = np.empty((12, 12))
-    piv = np.empty(12, np.int64)
     for j in range(n):
         st, ct = _SIN[j], _COS[j]
-        had = 1.0
         for r in range(12):
-            rn = 0.0
             for c in range(12):
                 S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
-                rn += S[r, c] ** 2
-            had *= math.sqrt(rn)
-        hs = max(hs, had)
-        g[j] = lu(S, piv)
+        g[j] = det(S)
     gmax = 0.0
     jmax = 0
     for j in range(n):
@@ -300,7 +296,7 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
     for r in range(12):
         for c in range(12):
             S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
-    gx = lu(S, piv)
+    gx = det(S)
     pred = cr[0]
     for k in range(1, 9):
         pred += 2.0 * (cr[k] * math.cos(k * t) - ci[k] * math.sin(k * t))
@@ -476,3 +472,63 @@ def solutions(c, args, T, Qd, Rd, Sd):
             Qd[a, j] = out[i, j]
         Rd[a, 0], Rd[a, 1], Sd[a] = res[i, 0], res[i, 1], smin[i]
     return n_c, OK, m, k
+
+
+@njit(cache=True, error_model="numpy")
+def windings(Q, res, smin, lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, Qw, src, pos, ori, inside, singular,
+             turn):
+    """The result arrays of the distinct solutions ``Q`` (K, 6) in (-pi, pi] with their residuals
+    ``res`` (K, 2) and smallest singular values ``smin`` (K,), as
+    :meth:`kr16kin.ik.general.solver.GeneralSolver._windings` and ``solve`` make them, when each joint
+    has at most one in-limit winding (the common case; the caller expands the others).
+
+    With ``limits`` each row goes to its in-limit representative ``lo + ((q - lo + tol) mod 2 pi) - tol``,
+    clipped onto ``[lo, hi]``; a row with a joint that has none is dropped. Into ``Qw[:k]``: the rows;
+    ``src[:k]`` the row of ``Q`` each came from; ``pos``, ``ori``: its residuals; ``inside``: within
+    ``[flag_lo, flag_hi]``; ``singular``: ``smin < singular_tol``; ``turn``: bit i set when joint i < 0.
+
+    Returns ``(k, clipped)``: ``k = -1`` when some joint has two in-limit windings or more (nothing
+    written), ``clipped`` when a value was moved onto a limit.
+    """
+    two_pi = 2.0 * math.pi
+    n = Q.shape[0]
+    if limits:
+        for i in range(n):
+            for j in range(6):
+                first = lo[j] + ((Q[i, j] - lo[j] + tol) % two_pi) - tol
+                if first <= hi[j] + tol and 1.0 + math.floor((hi[j] + tol - first) / two_pi) > 1.0:
+                    return -1, False
+    k = 0
+    clipped = False
+    for i in range(n):
+        keep = True
+        moved = False
+        for j in range(6):
+            x = Q[i, j]
+            if limits:
+                first = lo[j] + ((x - lo[j] + tol) % two_pi) - tol
+                if first > hi[j] + tol:
+                    keep = False
+                    break
+                x = min(max(first, lo[j]), hi[j])
+                if x != first:
+                    moved = True
+            Qw[k, j] = x
+        if not keep:
+            continue
+        clipped = clipped or moved
+        src[k] = i
+        pos[k], ori[k] = res[i, 0], res[i, 1]
+        singular[k] = smin[i] < singular_tol
+        t = 0
+        ok = True
+        for j in range(6):
+            x = Qw[k, j]
+            if x < 0.0:
+                t += 1 << j
+            if not (x >= flag_lo[j] and x <= flag_hi[j]):
+                ok = False
+        turn[k] = t
+        inside[k] = ok
+        k += 1
+    return k, clipped

@@ -6,7 +6,7 @@ eigenvalues of a real Hessenberg matrix (Numerical Recipes' ``balanc``/``hqr``: 
 Francis double-shift QR) for the companion matrix of the elimination's polynomial; near-null
 vectors by inverse iteration and their separation by the monomials' shift structure; the
 smallest singular value of a 6x6 Jacobian (power iteration on ``(J^T J)^-1``, with
-:func:`kr16kin.ik.refine.solve6`). Compiled on first use and cached on disk (``cache=True``).
+:func:`kr16kin.ik.refine.solve6`'s pivot test, one LU). Compiled on first use and cached on disk (``cache=True``).
 """
 
 from __future__ import annotations
@@ -16,9 +16,8 @@ import math
 import numpy as np
 
 from ...jit import njit
-from ..refine import solve6
 
-__all__ = ["distinct", "line_rep", "loop_links", "rot3", "inv_rigid", "mv", "lu", "lu_solve", "balance", "hqr", "null_vectors", "split2", "smallest_singular_value"]
+__all__ = ["distinct", "line_rep", "loop_links", "rot3", "inv_rigid", "mv", "lu", "det", "lu_solve", "balance", "hqr", "null_vectors", "split2", "smallest_singular_value", "mv_rot", "line_apply"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -85,6 +84,32 @@ def lu(A, piv):
             for c in range(k + 1, n):
                 A[r, c] -= f * A[k, c]
     return det
+
+
+@njit(cache=True, error_model="numpy")
+def det(A):
+    """The determinant of ``A`` (n x n, destroyed) by Gaussian elimination with partial pivoting; 0 at an
+    exactly zero pivot."""
+    n = A.shape[0]
+    d = 1.0
+    for k in range(n):
+        p = k
+        for r in range(k + 1, n):
+            if abs(A[r, k]) > abs(A[p, k]):
+                p = r
+        if p != k:
+            d = -d
+            for c in range(k, n):
+                A[k, c], A[p, c] = A[p, c], A[k, c]
+        a = A[k, k]
+        if a == 0.0:
+            return 0.0
+        d *= a
+        for r in range(k + 1, n):
+            f = A[r, k] / a
+            for c in range(k + 1, n):
+                A[r, c] -= f * A[k, c]
+    return d
 
 
 @njit(cache=True, error_model="numpy")
@@ -357,14 +382,50 @@ def split2(V, out):
 @njit(cache=True, error_model="numpy")
 def smallest_singular_value(J, A, G, x, y):
     """Smallest singular value of ``J`` (6x6): ``1 / sqrt(largest eigenvalue of (J^T J)^-1)`` by 12
-    steps of power iteration with :func:`_solve6`; 0 when ``J^T J`` is numerically singular."""
+    steps of power iteration on one LU factorisation of ``J^T J`` (partial pivoting, in the scratch
+    ``A`` (6, 7), pivots in its last column); 0 when ``J^T J`` is numerically singular (a pivot
+    under 1e-13 of its largest entry, :func:`kr16kin.ik.refine.solve6`'s test)."""
     _matmul(J.T, J, G)
+    scale = 0.0
+    for r in range(6):
+        for c in range(6):
+            A[r, c] = G[r, c]
+            scale = max(scale, abs(G[r, c]))
+    if scale == 0.0:
+        return 0.0
+    for k in range(6):
+        p = k
+        for r in range(k + 1, 6):
+            if abs(A[r, k]) > abs(A[p, k]):
+                p = r
+        if abs(A[p, k]) <= 1e-13 * scale:
+            return 0.0
+        A[k, 6] = p
+        if p != k:
+            for c in range(6):
+                A[k, c], A[p, c] = A[p, c], A[k, c]
+        for r in range(k + 1, 6):
+            f = A[r, k] / A[k, k]
+            A[r, k] = f
+            for c in range(k + 1, 6):
+                A[r, c] -= f * A[k, c]
     for r in range(6):
         x[r] = 1.0 + 0.1 * r
     lam = 0.0
     for _ in range(12):
-        if not solve6(G, x, y, A):
-            return 0.0
+        for r in range(6):
+            y[r] = x[r]
+        for k in range(6):
+            p = int(A[k, 6])
+            if p != k:
+                y[k], y[p] = y[p], y[k]
+        for r in range(6):
+            for c in range(r):
+                y[r] -= A[r, c] * y[c]
+        for r in range(5, -1, -1):
+            for c in range(r + 1, 6):
+                y[r] -= A[r, c] * y[c]
+            y[r] /= A[r, r]
         nrm = 0.0
         for r in range(6):
             nrm += y[r] * y[r]
@@ -435,6 +496,46 @@ def line_rep(T, M):
             M[11 + r, 3 + c] = tt * T[r, c] - 2.0 * t[r] * tr
     M[6, 6] = M[7, 7] = M[14, 14] = 1.0
     M[6, 14] = tt
+
+
+@njit(cache=True, error_model="numpy")
+def mv_rot(K, v, out):
+    """``out`` := ``K @ v`` for one part of a rotation's line representation (15 x 15,
+    :func:`kr16kin.ik.general.elimination._rot_basis`): four equal 3 x 3 diagonal blocks at rows
+    0, 3, 8, 11 and the scalars at 6, 7, 14; every other entry is 0 (39 products instead of 225)."""
+    for s in (0, 3, 8, 11):
+        v0, v1, v2 = v[s], v[s + 1], v[s + 2]
+        for r in range(3):
+            out[s + r] = K[s + r, s] * v0 + K[s + r, s + 1] * v1 + K[s + r, s + 2] * v2
+    out[6] = K[6, 6] * v[6]
+    out[7] = K[7, 7] * v[7]
+    out[14] = K[14, 14] * v[14]
+
+
+@njit(cache=True, error_model="numpy")
+def line_apply(T, v, out):
+    """``out`` := ``line_rep(T) @ v`` without forming the 15 x 15 matrix (``v``, ``out``: (15,), distinct)."""
+    t0, t1, t2 = T[0, 3], T[1, 3], T[2, 3]
+    tt = t0 * t0 + t1 * t1 + t2 * t2
+    for s in (0, 3, 8, 11):
+        v0, v1, v2 = v[s], v[s + 1], v[s + 2]
+        for r in range(3):
+            out[s + r] = T[r, 0] * v0 + T[r, 1] * v1 + T[r, 2] * v2  # R applied to each block
+    p0, p1, p2 = out[0], out[1], out[2]
+    l0, l1, l2 = out[3], out[4], out[5]
+    m0, m1, m2 = out[8], out[9], out[10]
+    tp = t0 * p0 + t1 * p1 + t2 * p2
+    tl = t0 * l0 + t1 * l1 + t2 * l2
+    v7, v14 = v[7], v[14]
+    out[0], out[1], out[2] = p0 + t0 * v14, p1 + t1 * v14, p2 + t2 * v14
+    out[6] = 2.0 * tp + v[6] + tt * v14
+    out[7] = tl + v7
+    out[8], out[9], out[10] = m0 + (t1 * l2 - t2 * l1), m1 + (t2 * l0 - t0 * l2), m2 + (t0 * l1 - t1 * l0)
+    w0, w1, w2 = t1 * m2 - t2 * m1, t2 * m0 - t0 * m2, t0 * m1 - t1 * m0
+    out[11] += tt * l0 - 2.0 * t0 * (tl + v7) - 2.0 * w0
+    out[12] += tt * l1 - 2.0 * t1 * (tl + v7) - 2.0 * w1
+    out[13] += tt * l2 - 2.0 * t2 * (tl + v7) - 2.0 * w2
+    out[14] = v14
 
 
 @njit(cache=True, error_model="numpy")

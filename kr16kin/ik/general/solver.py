@@ -47,9 +47,12 @@ Choosing the formulation. The elimination can be set up in 12 ways (which joint 
 eigenvalue, which two are eliminated, loop direction). On a general arm all work; on special
 geometry (parallel or intersecting axes: OPW and UR arms) some eliminations degenerate (the
 eliminated 14x8 matrix loses rank, or equal roots of the eigen joint mix eigenvectors). At
-construction the solver runs each formulation on ``SELF_TEST_POSES`` poses generated from random
-configurations, scores it by the solutions it misses against the union of all formulations and
-by whether it recovers the generating configuration, and keeps them in that order. On each
+construction the solver runs the first ``QUICK_FORMULATIONS`` (3) on ``SELF_TEST_POSES`` poses
+generated from random configurations; when each of them finds every solution of the three together
+and the generating configuration of every pose (any arm without special geometry), the order stays
+and one formulation runs per pose. Otherwise (and on arms with a closed-form family) it runs all 12,
+scores each by the solutions it misses against the union of all formulations and by whether it
+recovers the generating configuration, and keeps them in that order. On each
 pose the next formulation runs too when two candidates of one converged to the same solution
 (distinct roots should give distinct solutions), and on arms with a closed-form family (where
 ``robot.ik`` uses the closed form; this solver is then a cross-check) the best three always run
@@ -104,6 +107,9 @@ CROSS_CHECKS = 2
 #: Formulations always run (and merged) on arms that have a closed-form family (OPW, UR), whose
 #: parallel and intersecting axes make single eliminations degenerate at some poses.
 FAMILY_FORMULATIONS = 3
+#: Formulations of the quick self-test (:meth:`GeneralSolver._quick_rank`): when these agree, the rest
+#: are not tested.
+QUICK_FORMULATIONS = 3
 _SINGULAR_TOL = TOL.singular
 POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL, LIMIT_TOL = TOL.position, TOL.orientation, TOL.duplicate, TOL.limit
 _TURN_BITS = 1 << np.arange(6)
@@ -165,7 +171,10 @@ class GeneralSolver:
     def __init__(self, robot: Robot) -> None:
         if robot.dof != 6:
             raise KinematicsError(f"{robot.name}: the general 6R solver needs 6 joints, the chain has {robot.dof}")
+        from . import kernels as gk
+
         self.robot = robot
+        self._gk = gk
         self._coupled: list[CoupledFormulation] | None = None
         if robot.mimic_joints:  # one coupled joint: its own elimination (kr16kin.ik.general.coupled)
             chain = CoupledChain(robot)
@@ -179,9 +188,6 @@ class GeneralSolver:
             self.continuum, self._aux, self.continuum_note = None, None, ""
             self.self_test = self._coupled_self_test()
             return
-        from . import kernels as gk
-
-        self._gk = gk
         self._loop = _loop(robot)
         self._c = gk.general_constants(robot)
         self._lower, self._upper = robot.lower, robot.upper
@@ -321,14 +327,36 @@ class GeneralSolver:
 
     # ------------------------------------------------------------------ formulation choice
 
+    def _quick_rank(self, forms: list[Formulation], Qs: NDArray, Ts: NDArray) -> tuple[list[Formulation], list[dict]] | None:
+        """The first ``QUICK_FORMULATIONS`` formulations on the self-test poses: when each finds every
+        solution of the three together and the generating configuration at every pose (any arm without
+        special geometry), the order stays and one formulation runs; None otherwise (the full test)."""
+        stats = []
+        found = [[self._solutions(T, [F], adaptive=False)[0] for T in Ts] for F in forms[:QUICK_FORMULATIONS]]
+        for f, F in enumerate(forms[:QUICK_FORMULATIONS]):
+            for k, q0 in enumerate(Qs):
+                union, mine = np.concatenate([found[g][k] for g in range(len(found))]), found[f][k]
+                if not len(mine) or _wrapped_distance(mine[None], wrap_angle(q0)[None, None]).min() >= 1e-6:
+                    return None
+                if _wrapped_distance(mine[None], union[:, None]).min(axis=1).max() >= DUPLICATE_TOL:
+                    return None
+            stats.append({"formulation": (F.direction, F.e), "missed": 0, "generating_found": SELF_TEST_POSES})
+        self._n_forms = 1
+        return list(forms), stats
+
     def _rank(self, forms: list[Formulation]) -> tuple[list[Formulation], list[dict]]:
         """Order the formulations by the self-test of the module docstring."""
         rng = np.random.default_rng(12345)
         lo, hi = np.maximum(self._lower, -np.pi), np.minimum(self._upper, np.pi)
         Qs = rng.uniform(lo, hi, (SELF_TEST_POSES, 6))
+        Ts = [np.ascontiguousarray(self.robot.fk(q0)) for q0 in Qs]
+        if not self._family:
+            quick = self._quick_rank(forms, Qs, Ts)
+            if quick is not None:
+                return quick
         found = [[None] * SELF_TEST_POSES for _ in forms]
         for k, q0 in enumerate(Qs):
-            T = self.robot.fk(q0)
+            T = Ts[k]
             for f, F in enumerate(forms):
                 try:
                     found[f][k] = self._solutions(T, [F], adaptive=False)[0]
@@ -375,16 +403,18 @@ class GeneralSolver:
         clipped = np.clip(out, lo, hi)
         return clipped, np.array(src, dtype=int), bool(np.any(clipped != out))
 
-    def _labels(self, Q: NDArray, src: NDArray) -> tuple[Branch, ...]:
+    def _labels(self, Q: NDArray, src: NDArray, turn: NDArray | None = None) -> tuple[Branch, ...]:
+        """The branch labels of the rows ``Q`` (from the solutions ``src``; ``turn``: their Turn bits, else computed)."""
         if self._family:
             return tuple(label_branches(self.robot, Q))
-        turn = ((Q < 0) @ _TURN_BITS).tolist()
+        if turn is None:
+            turn = (Q < 0) @ _TURN_BITS
         cache = _GENERAL_BRANCHES
         out = []
-        for t, n in zip(turn, src.tolist()):
-            b = cache.get((n, t))
+        for key in zip(src.tolist(), turn.tolist()):
+            b = cache.get(key)
             if b is None:
-                b = cache[(n, t)] = GeneralBranch(None, None, None, None, t, n)  # type: ignore[arg-type]
+                b = cache[key] = GeneralBranch(None, None, None, None, key[1], key[0])  # type: ignore[arg-type]
             out.append(b)
         return tuple(out)
 
@@ -409,23 +439,31 @@ class GeneralSolver:
             return solve_continuum(self, target, q_seed, limits, t0)
         Q, res, smin, info = self._solutions(target, self._forms_for(formulations))
         n_geo = len(Q)
-        Qw, src, clipped = self._windings(Q, limits)
+        Qw, src, pos, ori = np.empty((n_geo, 6)), np.empty(n_geo, np.int64), np.empty(n_geo), np.empty(n_geo)
+        inside, sing, turn = np.empty(n_geo, np.bool_), np.empty(n_geo, np.bool_), np.empty(n_geo, np.int64)
+        k, clipped = self._gk.windings(Q, res, smin, self._lower, self._upper, limits, LIMIT_TOL, self._lo_flag,
+                                       self._hi_flag, _SINGULAR_TOL, Qw, src, pos, ori, inside, sing, turn)
+        if k < 0:  # a joint with several in-limit windings: every combination
+            Qw, src, clipped = self._windings(Q, limits)
+            pos, ori, sing = res[src, 0], res[src, 1], smin[src] < _SINGULAR_TOL
+            inside = ((Qw >= self._lo_flag) & (Qw <= self._hi_flag)).all(1)
+            turn = (Qw < 0) @ _TURN_BITS
+        elif k < n_geo:
+            Qw, src, pos, ori, inside, sing, turn = Qw[:k], src[:k], pos[:k], ori[:k], inside[:k], sing[:k], turn[:k]
         message = ""
         if n_geo == 0:
             message = "no solution: the pose is out of reach (no real root of the elimination converged)"
         elif len(Qw) == 0:
             message = f"all {n_geo} solutions lie outside the joint limits (limits=False gives them)"
-        info.update(geometric_solutions=n_geo, family=None)
+        info["geometric_solutions"], info["family"] = n_geo, None
         if self.continuum_note:
             info["continuum_note"] = self.continuum_note
-        branches = self._labels(Qw, src)
+        branches = self._labels(Qw, src, turn)
         if clipped:  # values moved onto a limit (by up to LIMIT_TOL): residuals measured again by FK
             return make_result(self.robot, target, Qw, solver=self.name, t_start=t0, message=message,
-                               singular=smin[src] < _SINGULAR_TOL, info=info, branches=list(branches))
-        inside = ((Qw >= self._lo_flag) & (Qw <= self._hi_flag)).all(1)
-        return IKResult._unchecked(Qw, branches, res[src, 0], res[src, 1], inside, smin[src] < _SINGULAR_TOL,
-                                   n_geo > 0 and len(Qw) > 0, message, self.name, time.perf_counter() - t0,
-                                   target, info)
+                               singular=sing, info=info, branches=list(branches))
+        return IKResult._unchecked(Qw, branches, pos, ori, inside, sing, n_geo > 0 and len(Qw) > 0, message, self.name,
+                                   time.perf_counter() - t0, target, info)
 
     def rejected(self, target: NDArray[np.float64], t0: float) -> IKResult:
         """The empty result of a target beyond :attr:`shell`, its message saying by how much."""
