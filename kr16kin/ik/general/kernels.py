@@ -32,7 +32,7 @@ from .linalg import (balance, det, distinct, hqr, inv_rigid, line_apply, loop_li
 if TYPE_CHECKING:
     from ...chain.model import Arm as Robot
 
-__all__ = ["GENERAL", "general_constants", "distinct", "refine", "candidates", "solutions", "windings", "MAX_CANDIDATES"]
+__all__ = ["GENERAL", "general_constants", "distinct", "refine", "candidates", "solutions", "windings", "pose", "MAX_CANDIDATES"]
 
 #: The general solver's constants: the chain (:data:`kr16kin.ik.chain_kernels.CHAIN`), then every tolerance.
 GENERAL = CHAIN.extend("general", **{k: () for k in TOL.fields()})
@@ -442,6 +442,10 @@ def solutions(c, args, T, Qd, Rd, Sd):
     smin = np.empty(MAX_CANDIDATES)
     refine(c, T, cand[:n_c], out, res, smin)
     pos_tol, ori_tol, dup_tol = c[_G.tol_position], c[_G.tol_orientation], c[_G.tol_duplicate]
+    tol = c[_G.tol_refine]
+    for i in range(n_c):  # within the solution tolerances, not polished (the step limit): once more from there
+        if res[i, 0] <= pos_tol and res[i, 1] <= ori_tol and (res[i, 0] > tol or res[i, 1] > tol):
+            refine(c, T, out[i:i + 1], out[i:i + 1], res[i:i + 1], smin[i:i + 1])
     two_pi = 2.0 * math.pi
     m = 0
     for i in range(n_c):
@@ -532,3 +536,18 @@ def windings(Q, res, smin, lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, 
         inside[k] = ok
         k += 1
     return k, clipped
+
+
+@njit(cache=True, error_model="numpy")
+def pose(c, args, T, lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, Qd, Rd, Sd, Qw, src, pos, ori, inside, singular,
+         turn):
+    """:func:`solutions` of formulation ``args``, then :func:`windings` of its ``k`` solutions, in one call
+    (the single-pose solve of the common case). Returns ``(n_candidates, status, n_converged, k, kw,
+    clipped)``: ``kw`` rows in ``Qw`` and the other result arrays (-1: not done, see :func:`windings`;
+    also when ``status`` is not OK)."""
+    n_c, status, m, k = solutions(c, args, T, Qd, Rd, Sd)
+    if status != OK:
+        return n_c, status, m, k, -1, False
+    kw, clipped = windings(Qd[:k], Rd[:k], Sd[:k], lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, Qw, src, pos,
+                           ori, inside, singular, turn)
+    return n_c, status, m, k, kw, clipped

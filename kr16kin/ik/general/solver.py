@@ -293,7 +293,7 @@ class GeneralSolver:
             Q, res, smin = Q[order], res[order], smin[order]
         return Q, res, smin
 
-    def _solutions(self, T: NDArray, forms: list[Formulation], adaptive: bool = True,
+    def _solutions(self, T: NDArray, forms: list[Formulation], adaptive: bool = True, first: tuple | None = None,
                    ) -> tuple[NDArray, NDArray, NDArray, dict]:
         """Distinct converged solutions (K, 6) in (-pi, pi] sorted by their angles, their residuals
         (K, 2) [m, rad], the Jacobian's smallest singular value (K,), and facts for ``info``.
@@ -301,7 +301,8 @@ class GeneralSolver:
         Runs every formulation of ``forms``; with ``adaptive`` and a single one, the next ones of
         :attr:`formulations` run too (up to ``CROSS_CHECKS`` more) while two candidates of the last
         converged to the same solution: distinct roots should give distinct solutions, so a
-        formulation that degenerates at this pose shows itself that way.
+        formulation that degenerates at this pose shows itself that way. ``first``: the first
+        formulation's ``(Q, res, smin, n_converged, n_candidates)`` when already computed.
         """
         if self._coupled is not None:
             return coupled_solutions(self.robot, forms, np.ascontiguousarray(T))  # type: ignore[arg-type]
@@ -310,8 +311,13 @@ class GeneralSolver:
         Qs, Rs, Ss = [], [], []
         use_adaptive = adaptive and len(forms) == 1
         chain = self.formulations[: 1 + CROSS_CHECKS] if use_adaptive else forms
-        for F in chain:
-            Q, res, smin, n_conv = self._formulation(F, T, info)
+        for i, F in enumerate(chain):
+            if i == 0 and first is not None:
+                Q, res, smin, n_conv, n_c = first
+                info["formulations"].append((F.direction, F.e))
+                info["candidates"] += n_c
+            else:
+                Q, res, smin, n_conv = self._formulation(F, T, info)
             Qs.append(Q)
             Rs.append(res)
             Ss.append(smin)
@@ -437,18 +443,45 @@ class GeneralSolver:
             return self.rejected(target, t0)
         if self.continuum is not None:
             return solve_continuum(self, target, q_seed, limits, t0)
-        Q, res, smin, info = self._solutions(target, self._forms_for(formulations))
+        forms = self._forms_for(formulations)
+        gk, k, windings_done = self._gk, -1, False
+        if self._coupled is None and len(forms) == 1:  # one compiled call: formulation, refinement, windings
+            n = gk.MAX_CANDIDATES
+            T = np.ascontiguousarray(target)
+            Q, res, smin, Qw = np.empty((n, 6)), np.empty((n, 2)), np.empty(n), np.empty((n, 6))
+            src, pos, ori, turn = np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty(n, np.int64)
+            inside, sing = np.empty(n, np.bool_), np.empty(n, np.bool_)
+            F = self.formulations[0]
+            n_c, status, n_conv, n_geo, k, clipped = gk.pose(
+                self._c, F.compiled_args(), T, self._lower, self._upper, limits, LIMIT_TOL, self._lo_flag,
+                self._hi_flag, _SINGULAR_TOL, Q, res, smin, Qw, src, pos, ori, inside, sing, turn)
+            first = None if status != gk.OK else (Q[:n_geo], res[:n_geo], smin[:n_geo], n_conv, n_c)
+            if first is not None and (n_conv < 2 or n_geo == n_conv):  # no cross-check needed
+                info = {"candidates": n_c, "formulations": [(F.direction, F.e)]}
+                Q, res, smin = first[:3]
+                windings_done = True  # k: the rows in Qw, or -1 (several windings: below)
+            else:
+                Q, res, smin, info = self._solutions(T, forms, first=first)
+        else:
+            Q, res, smin, info = self._solutions(target, forms)
         n_geo = len(Q)
-        Qw, src, pos, ori = np.empty((n_geo, 6)), np.empty(n_geo, np.int64), np.empty(n_geo), np.empty(n_geo)
-        inside, sing, turn = np.empty(n_geo, np.bool_), np.empty(n_geo, np.bool_), np.empty(n_geo, np.int64)
-        k, clipped = self._gk.windings(Q, res, smin, self._lower, self._upper, limits, LIMIT_TOL, self._lo_flag,
-                                       self._hi_flag, _SINGULAR_TOL, Qw, src, pos, ori, inside, sing, turn)
+        if windings_done:
+            pass
+        elif n_geo:
+            Qw, src, pos, ori = np.empty((n_geo, 6)), np.empty(n_geo, np.int64), np.empty(n_geo), np.empty(n_geo)
+            inside, sing, turn = np.empty(n_geo, np.bool_), np.empty(n_geo, np.bool_), np.empty(n_geo, np.int64)
+            k, clipped = gk.windings(Q, res, smin, self._lower, self._upper, limits, LIMIT_TOL, self._lo_flag,
+                                     self._hi_flag, _SINGULAR_TOL, Qw, src, pos, ori, inside, sing, turn)
+        else:
+            k, clipped = 0, False
+            Qw, src, pos, ori = np.zeros((0, 6)), np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+            inside, sing, turn = np.zeros(0, np.bool_), np.zeros(0, np.bool_), np.zeros(0, np.int64)
         if k < 0:  # a joint with several in-limit windings: every combination
             Qw, src, clipped = self._windings(Q, limits)
             pos, ori, sing = res[src, 0], res[src, 1], smin[src] < _SINGULAR_TOL
             inside = ((Qw >= self._lo_flag) & (Qw <= self._hi_flag)).all(1)
             turn = (Qw < 0) @ _TURN_BITS
-        elif k < n_geo:
+        elif k < len(Qw):
             Qw, src, pos, ori, inside, sing, turn = Qw[:k], src[:k], pos[:k], ori[:k], inside[:k], sing[:k], turn[:k]
         message = ""
         if n_geo == 0:
