@@ -5,8 +5,9 @@
 one Newton refiner (:func:`kr16kin.ik.refine.newton`, guarded: step halving, spurious roots
 given up early) on the robot's own chain (:mod:`kr16kin.chain.kernel`), and returns the
 smallest singular value of ``J`` at the result (the singularity flag of the results);
-:func:`solutions` does both and merges the duplicates. The small dense linear algebra is
-:mod:`kr16kin.ik.general.linalg`.
+:func:`solutions` does both and merges the duplicates; :func:`windings` makes the result arrays
+(in-limit windings, flags, Turn bits) and :func:`pose` is the two in one call (the common single-pose
+solve). The small dense linear algebra is :mod:`kr16kin.ik.general.linalg`.
 
 Constants: the robot's chain and the tolerances in one float vector of layout :data:`GENERAL`
 (:func:`general_constants`); a formulation's constant arrays as one tuple
