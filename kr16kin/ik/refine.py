@@ -49,7 +49,7 @@ from ..tolerances import TOL
 if TYPE_CHECKING:
     from ..chain.model import Arm as Robot
 
-__all__ = ["Refinement", "refine", "newton", "newton_row", "pose_error", "solve6"]
+__all__ = ["Refinement", "refine", "newton", "newton_row", "pose_error", "solve6", "lu6", "lu6_solve"]
 
 _C = CHAIN.at
 
@@ -82,15 +82,15 @@ def pose_error(T, target, e):  # pragma: no cover - compiled
 
 
 @njit(cache=True, error_model="numpy")
-def solve6(M, b, x, A):  # pragma: no cover - compiled
-    """``x`` := ``M^-1 b`` (6x6) by Gaussian elimination with partial pivoting in the scratch ``A`` (6, 7);
-    False (``x`` unset) when a pivot falls under 1e-13 of the largest entry (numerically singular)."""
+def lu6(M, A):  # pragma: no cover - compiled
+    """LU factorisation with partial pivoting of ``M`` (6x6) into the scratch ``A`` (6, 7): ``U`` on and
+    above the diagonal, ``L``'s multipliers below, the pivot row of step ``k`` in ``A[k, 6]``. False
+    when a pivot falls under 1e-13 of the largest entry (numerically singular)."""
     scale = 0.0
     for r in range(6):
         for c in range(6):
             A[r, c] = M[r, c]
             scale = max(scale, abs(M[r, c]))
-        A[r, 6] = b[r]
     if scale == 0.0:
         return False
     for k in range(6):
@@ -100,18 +100,43 @@ def solve6(M, b, x, A):  # pragma: no cover - compiled
                 p = r
         if abs(A[p, k]) <= 1e-13 * scale:
             return False
+        A[k, 6] = p
         if p != k:
-            for c in range(k, 7):
+            for c in range(6):
                 A[k, c], A[p, c] = A[p, c], A[k, c]
         for r in range(k + 1, 6):
             f = A[r, k] / A[k, k]
-            for c in range(k, 7):
+            A[r, k] = f
+            for c in range(k + 1, 6):
                 A[r, c] -= f * A[k, c]
-    for k in range(5, -1, -1):
-        acc = A[k, 6]
-        for c in range(k + 1, 6):
-            acc -= A[k, c] * x[c]
-        x[k] = acc / A[k, k]
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def lu6_solve(A, b, x):  # pragma: no cover - compiled
+    """``x`` := ``M^-1 b`` from :func:`lu6`'s factorisation ``A`` of ``M`` (``x`` may be ``b``)."""
+    for r in range(6):
+        x[r] = b[r]
+    for k in range(6):
+        p = int(A[k, 6])
+        if p != k:
+            x[k], x[p] = x[p], x[k]
+    for r in range(6):
+        for c in range(r):
+            x[r] -= A[r, c] * x[c]
+    for r in range(5, -1, -1):
+        for c in range(r + 1, 6):
+            x[r] -= A[r, c] * x[c]
+        x[r] /= A[r, r]
+
+
+@njit(cache=True, error_model="numpy")
+def solve6(M, b, x, A):  # pragma: no cover - compiled
+    """``x`` := ``M^-1 b`` (6x6) by :func:`lu6` in the scratch ``A`` (6, 7) and :func:`lu6_solve`;
+    False (``x`` unset) when a pivot falls under 1e-13 of the largest entry (numerically singular)."""
+    if not lu6(M, A):
+        return False
+    lu6_solve(A, b, x)
     return True
 
 

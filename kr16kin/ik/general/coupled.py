@@ -43,8 +43,8 @@ from numpy.typing import NDArray
 from ...errors import KinematicsError
 from ...tolerances import TOL
 from ..result import wrap_angle
-from .elimination import (_H, Formulation, Loop, _null_left, _read_bc, _rot, _rot_basis, _shift, _split_cluster,
-                          conditioned_pencil, line_rep, root_groups)
+from .elimination import (_H, Formulation, Loop, _read_bc, _rot, _rot_basis, _shift, _split_cluster,
+                          conditioned_pencil, line_rep, pencil, root_groups)
 
 if TYPE_CHECKING:
     from ...chain.model import Arm as Robot
@@ -155,23 +155,8 @@ class CoupledFormulation(Formulation):
 
 def _pencil(P: NDArray, Q: NDArray, F: CoupledFormulation, phi_e: float) -> tuple[list[NDArray], NDArray, NDArray]:
     """The five 12 x 12 coefficients of ``x_e^0 .. x_e^4``, ``Q8`` and the trig-form ``Pc`` (9, 14, 9)."""
-    Pc = P.copy()
-    Pc[0][:, 0] -= Q[:, 0]
-    Q8 = Q[:, 1:]
-    N = _null_left(Q8)
-    E = len(N)
     Se = _shift(phi_e)
-    SS = np.kron(Se, Se)
-    Pt = np.einsum("ab,aij->bij", SS, Pc)
-    C = np.einsum("bk,bij->kij", _H2, Pt)  # (5, 14, 9)
-    C = np.einsum("rs,ksj->krj", N, C) @ F.bc_map  # (5, E, 9)
-    M = np.zeros((5, 2 * E, 12))
-    M[:, :E, :9] = C
-    M[:, E:, 3:] = C
-    if E > 6:  # more equations than needed: a fixed random combination keeps every root
-        W = np.random.default_rng(F.e + 7).standard_normal((12, 2 * E))
-        M = np.einsum("rs,ksj->krj", W, M)
-    return list(M), Q8, Pc
+    return pencil(P, Q, F, np.kron(Se, Se), _H2)
 
 
 def coupled_candidates(F: CoupledFormulation, T: NDArray) -> NDArray[np.float64]:

@@ -348,26 +348,32 @@ def _split_cluster(N: NDArray) -> list[NDArray]:
     return [N @ C[:, i] for i in range(k)]
 
 
-def _pencil(P: NDArray, Q: NDArray, F: Formulation, phi_e: float) -> tuple[list[NDArray], NDArray, NDArray]:
-    """The 12 x 12 ``(C, B, A)`` (coefficients of ``x_e^0, x_e^1, x_e^2``), ``Q8`` and the trig-form ``Pc``."""
+def pencil(P: NDArray, Q: NDArray, F: Formulation, shift: NDArray, H: NDArray) -> tuple[list[NDArray], NDArray, NDArray]:
+    """The pencil of ``F`` at the target's ``(P, Q)``: its ``H.shape[1]`` coefficient matrices (12 x 12,
+    ascending powers of ``x_e``), ``Q8`` and the trig-form ``Pc``. ``shift`` maps the eigen joint's trig
+    monomials at ``q_e`` to those of ``t`` with ``q_e = phi_e + t``; ``H`` maps those to monomials of ``x_e``."""
     Pc = P.copy()
     Pc[0][:, 0] -= Q[:, 0]
     Q8 = Q[:, 1:]
     N = _null_left(Q8)
     E = len(N)
-    Se = _shift(phi_e)
-    # sum_a m_a(q_e) Pc[a] with q_e = phi_e + t: coefficients of (1, sin t, cos t), then monomials of x_e
-    Pt = np.einsum("ab,aij->bij", Se, Pc)
-    C = np.einsum("bk,bij->kij", _H, Pt)  # (k, 14, 9)
+    Pt = np.einsum("ab,aij->bij", shift, Pc)
+    C = np.einsum("bk,bij->kij", H, Pt)  # (k, 14, 9)
     C = np.einsum("rs,ksj->krj", N, C) @ F.bc_map  # (k, E, 9)
-    M = np.zeros((3, 2 * E, 12))
+    M = np.zeros((H.shape[1], 2 * E, 12))
     M[:, :E, :9] = C
     M[:, E:, 3:] = C
     if E > 6:  # more equations than needed: a fixed random combination keeps every root
         if F.W is None or F.W.shape[1] != 2 * E:
             F.W = np.random.default_rng(F.e + 7).standard_normal((12, 2 * E))
         M = np.einsum("rs,ksj->krj", F.W, M)
-    return [M[0], M[1], M[2]], Q8, Pc
+    return list(M), Q8, Pc
+
+
+def _pencil(P: NDArray, Q: NDArray, F: Formulation, phi_e: float) -> tuple[list[NDArray], NDArray, NDArray]:
+    """The 12 x 12 ``(C, B, A)`` (coefficients of ``x_e^0, x_e^1, x_e^2``), ``Q8`` and the trig-form ``Pc``:
+    ``sum_a m_a(q_e) Pc[a]`` with ``q_e = phi_e + t`` in ``(1, sin t, cos t)``, then in monomials of ``x_e``."""
+    return pencil(P, Q, F, _shift(phi_e), _H)
 
 
 def conditioned_pencil(P: NDArray, Q: NDArray, F: Formulation, pencil: Callable[..., tuple[list[NDArray], NDArray, NDArray]],

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from ...jit import njit
+from ..refine import lu6, lu6_solve
 
 __all__ = ["distinct", "line_rep", "loop_links", "rot3", "inv_rigid", "mv", "lu", "det", "lu_solve", "balance", "hqr", "null_vectors", "split2", "smallest_singular_value", "mv_rot", "line_apply"]
 
@@ -382,50 +383,16 @@ def split2(V, out):
 @njit(cache=True, error_model="numpy")
 def smallest_singular_value(J, A, G, x, y):
     """Smallest singular value of ``J`` (6x6): ``1 / sqrt(largest eigenvalue of (J^T J)^-1)`` by 12
-    steps of power iteration on one LU factorisation of ``J^T J`` (partial pivoting, in the scratch
-    ``A`` (6, 7), pivots in its last column); 0 when ``J^T J`` is numerically singular (a pivot
-    under 1e-13 of its largest entry, :func:`kr16kin.ik.refine.solve6`'s test)."""
+    steps of power iteration on one LU factorisation of ``J^T J`` (:func:`kr16kin.ik.refine.lu6`, in the scratch
+    ``A`` (6, 7)); 0 when ``J^T J`` is numerically singular (a pivot under 1e-13 of its largest entry)."""
     _matmul(J.T, J, G)
-    scale = 0.0
-    for r in range(6):
-        for c in range(6):
-            A[r, c] = G[r, c]
-            scale = max(scale, abs(G[r, c]))
-    if scale == 0.0:
+    if not lu6(G, A):
         return 0.0
-    for k in range(6):
-        p = k
-        for r in range(k + 1, 6):
-            if abs(A[r, k]) > abs(A[p, k]):
-                p = r
-        if abs(A[p, k]) <= 1e-13 * scale:
-            return 0.0
-        A[k, 6] = p
-        if p != k:
-            for c in range(6):
-                A[k, c], A[p, c] = A[p, c], A[k, c]
-        for r in range(k + 1, 6):
-            f = A[r, k] / A[k, k]
-            A[r, k] = f
-            for c in range(k + 1, 6):
-                A[r, c] -= f * A[k, c]
     for r in range(6):
         x[r] = 1.0 + 0.1 * r
     lam = 0.0
     for _ in range(12):
-        for r in range(6):
-            y[r] = x[r]
-        for k in range(6):
-            p = int(A[k, 6])
-            if p != k:
-                y[k], y[p] = y[p], y[k]
-        for r in range(6):
-            for c in range(r):
-                y[r] -= A[r, c] * y[c]
-        for r in range(5, -1, -1):
-            for c in range(r + 1, 6):
-                y[r] -= A[r, c] * y[c]
-            y[r] /= A[r, r]
+        lu6_solve(A, x, y)
         nrm = 0.0
         for r in range(6):
             nrm += y[r] * y[r]
