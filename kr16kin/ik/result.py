@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Callable, ClassVar, Iterator, Literal, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,6 +38,7 @@ from ..errors import InputError
 from ..joints import wrap
 from ..poses import rotation_angle
 from ..tolerances import ORIENTATION_TOL, POSITION_TOL, TOL
+from .deferred import IN_INFO, Deferrable, Deferred, Pending
 from .label_geometry import _GEOMETRY as _GEOMETRY  # re-exported: the labelling constants, weak on the robot
 from .label_geometry import _geometry
 
@@ -301,85 +302,11 @@ class IKResult:
         }
 
 
-class Pending:
-    """A placeholder for field values of an :class:`IKResult` made on first read: a solver whose
-    compiled call returns every field packed in one array stores a ``Pending`` under each field it
-    defers, and :meth:`fill` makes a field (a view of the packed array, the labels, the info dict)
-    when it is first read; the field is a plain stored value after that (the same object on every
-    read). Pickling, copying, ``repr``, equality and ``dataclasses.replace`` read the fields, so they
-    never see a placeholder."""
-
-    __slots__ = ()
-
-    def fill(self, fields: dict[str, Any], name: str) -> Any:
-        """Make the field ``name`` into ``fields`` (the result's ``__dict__``; any other field made on
-        the way may be stored too, never one already made) and return its value."""
-        raise NotImplementedError
-
-
-class Deferred(Pending):
-    """A message made on first read by ``make()`` (a solver's reason for an empty result, which costs
-    more to word than the solve); it pickles and deep-copies as the string."""
-
-    __slots__ = ("make",)
-
-    def __init__(self, make: Callable[[], str]) -> None:
-        self.make = make
-
-    def fill(self, fields: dict[str, Any], name: str) -> str:
-        m = fields[name] = self.make()
-        return m
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        return (str, (self.make(),))
-
-
-class _InInfo(Pending):
-    """:data:`IN_INFO`'s class."""
-
-    __slots__ = ()
-
-
-#: A deferred field made by the :class:`Pending` stored under ``info`` (one placeholder object per
-#: result, whatever the number of fields it defers), which makes every field still deferred before
-#: it replaces itself by the info dict.
-IN_INFO = _InInfo()
-
-
-class _Deferrable:
-    """A field of :class:`IKResult` that may hold a :class:`Pending`: the stored value, or the one
-    the placeholder makes (and stores) on first read; ``__init__``, ``dataclasses.replace``, equality,
-    repr and pickling all read or set it here."""
-
-    __slots__ = ("name",)
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-
-    def __get__(self, obj: Any, cls: Any = None) -> Any:
-        if obj is None:
-            return self
-        d = obj.__dict__
-        v = d[self.name]
-        if isinstance(v, Pending):
-            if v is IN_INFO:
-                v = d["info"]
-                if not isinstance(v, Pending):  # info made meanwhile (another thread), which made this field first
-                    v = d[self.name]
-                    if not isinstance(v, Pending):
-                        return v
-            return v.fill(d, self.name)
-        return v
-
-    def __set__(self, obj: Any, value: Any) -> None:  # the frozen dataclass's __init__ (object.__setattr__)
-        obj.__dict__[self.name] = value
-
-
 #: The fields a solver may defer (after @dataclass: these fields have no default to keep).
 DEFERRABLE = ("solutions", "branches", "position_residuals", "orientation_residuals", "within_limits", "singular",
               "message", "info")
 for _name in DEFERRABLE:
-    setattr(IKResult, _name, _Deferrable(_name))
+    setattr(IKResult, _name, Deferrable(_name))
 
 
 #: Solver capability (:func:`kr16kin.ik.registry.capabilities`): ``solve(T, limits=False)`` returns the raw

@@ -27,7 +27,7 @@ Supported: one coupled independent joint with one follower next to it on the cha
 joint between), multiplier +-1, any offset. Anything else is refused with
 :class:`~kr16kin.errors.KinematicsError` at construction (``solver="numeric"`` or ``"bees"`` take
 any mimic chain), and so is a geometry on which both formulations degenerate (the solver's
-construction-time self-test, :meth:`kr16kin.ik.general.solver.GeneralSolver._coupled_self_test`).
+construction-time self-test, :func:`kr16kin.ik.general.selftest.coupled_self_test`).
 """
 
 from __future__ import annotations

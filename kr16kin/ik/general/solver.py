@@ -87,6 +87,7 @@ from .coupled import CoupledChain, CoupledFormulation
 from .coupled import solutions as coupled_solutions
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
 from .sampled import solve_continuum, solve_continuum_batch
+from .selftest import SELF_TEST_POSES, coupled_self_test, rank_formulations
 
 if TYPE_CHECKING:
     from ...chain.model import Arm as Robot
@@ -100,16 +101,11 @@ MAX_SOLUTIONS = 16
 MAX_COUPLED_SOLUTIONS = 48
 #: Newton stops at or under this residual [m and rad].
 REFINE_TOL = TOL.refine
-#: Poses of the construction-time self-test that orders the formulations.
-SELF_TEST_POSES = 6
 #: Further formulations run on a pose where two candidates of one converged to the same solution.
 CROSS_CHECKS = 2
 #: Formulations always run (and merged) on arms that have a closed-form family (OPW, UR), whose
 #: parallel and intersecting axes make single eliminations degenerate at some poses.
 FAMILY_FORMULATIONS = 3
-#: Formulations of the quick self-test (:meth:`GeneralSolver._quick_rank`): when these agree, the rest
-#: are not tested.
-QUICK_FORMULATIONS = 3
 _SINGULAR_TOL = TOL.singular
 POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL, LIMIT_TOL = TOL.position, TOL.orientation, TOL.duplicate, TOL.limit
 _TURN_BITS = 1 << np.arange(6)
@@ -150,11 +146,6 @@ def _loop(robot: Robot) -> Loop:
                 robot.T_world_base.copy())
 
 
-def _wrapped_distance(A: NDArray, b: NDArray) -> NDArray:
-    d = np.abs(A - b) % _TWO_PI
-    return np.minimum(d, _TWO_PI - d).max(axis=-1)
-
-
 class GeneralSolver:
     """Every solution of any 6R chain (see the module docstring).
 
@@ -186,7 +177,7 @@ class GeneralSolver:
             # detection (the Jacobian of 6 columns over 7 joints): both are for uncoupled chains
             self.shell = Shell(np.zeros(3), math.inf, np.zeros(3), math.inf)
             self.continuum, self._aux, self.continuum_note = None, None, ""
-            self.self_test = self._coupled_self_test()
+            self.self_test = coupled_self_test(self._solutions, robot, self.formulations)
             return
         self._loop = _loop(robot)
         self._c = gk.general_constants(robot)
@@ -211,32 +202,10 @@ class GeneralSolver:
             if len(_RANKED) >= KIND_CACHE:
                 _RANKED.clear()
             forms = [Formulation(self._loop, d, e) for d, e in FORMULATIONS]
-            hit = _RANKED[key] = (*self._rank(forms), self._n_forms)
+            hit = _RANKED[key] = rank_formulations(self._solutions, robot, forms, self._family)
         self.formulations, self.self_test, self._n_forms = hit
         if self._family:  # special geometry throughout (OPW, UR): the union of the best three
             self._n_forms = max(self._n_forms, FAMILY_FORMULATIONS)
-
-    def _coupled_self_test(self) -> list[dict]:
-        """Each of ``SELF_TEST_POSES`` poses from random configurations must give back its
-        configuration: some special geometries (a coupling on the elbow of a spherical-wrist arm)
-        defeat both coupled formulations, and are refused rather than answered wrongly.
-
-        Raises:
-            KinematicsError: a self-test pose's configuration was not found.
-        """
-        rng = np.random.default_rng(12345)
-        Qs = rng.uniform(np.maximum(self._lower, -np.pi), np.minimum(self._upper, np.pi), (SELF_TEST_POSES, 6))
-        stats = []
-        for q0 in Qs:
-            S = self._solutions(self.robot.fk(q0), self.formulations)[0]
-            stats.append({"solutions": len(S), "generating_found": bool(len(S) and
-                                                                      _wrapped_distance(S, wrap_angle(q0)).min() < 1e-6)})
-        missed = sum(not x["generating_found"] for x in stats)
-        if missed:
-            raise KinematicsError(f"{self.robot.name}: the general solver's coupled elimination degenerates on this "
-                                  f"chain's geometry (it missed the configuration of {missed} of {SELF_TEST_POSES} "
-                                  'self-test poses); use solver="numeric" or solver="bees" instead.')
-        return stats
 
     @staticmethod
     def _has_family(robot: Robot) -> bool:
@@ -330,59 +299,6 @@ class GeneralSolver:
 
     def _forms_for(self, n: int | None) -> list[Formulation]:
         return self.formulations[: (self._n_forms if n is None else max(1, int(n)))]
-
-    # ------------------------------------------------------------------ formulation choice
-
-    def _quick_rank(self, forms: list[Formulation], Qs: NDArray, Ts: NDArray) -> tuple[list[Formulation], list[dict]] | None:
-        """The first ``QUICK_FORMULATIONS`` formulations on the self-test poses: when each finds every
-        solution of the three together and the generating configuration at every pose (any arm without
-        special geometry), the order stays and one formulation runs; None otherwise (the full test)."""
-        stats = []
-        found = [[self._solutions(T, [F], adaptive=False)[0] for T in Ts] for F in forms[:QUICK_FORMULATIONS]]
-        for f, F in enumerate(forms[:QUICK_FORMULATIONS]):
-            for k, q0 in enumerate(Qs):
-                union, mine = np.concatenate([found[g][k] for g in range(len(found))]), found[f][k]
-                if not len(mine) or _wrapped_distance(mine[None], wrap_angle(q0)[None, None]).min() >= 1e-6:
-                    return None
-                if _wrapped_distance(mine[None], union[:, None]).min(axis=1).max() >= DUPLICATE_TOL:
-                    return None
-            stats.append({"formulation": (F.direction, F.e), "missed": 0, "generating_found": SELF_TEST_POSES})
-        self._n_forms = 1
-        return list(forms), stats
-
-    def _rank(self, forms: list[Formulation]) -> tuple[list[Formulation], list[dict]]:
-        """Order the formulations by the self-test of the module docstring."""
-        rng = np.random.default_rng(12345)
-        lo, hi = np.maximum(self._lower, -np.pi), np.minimum(self._upper, np.pi)
-        Qs = rng.uniform(lo, hi, (SELF_TEST_POSES, 6))
-        Ts = [np.ascontiguousarray(self.robot.fk(q0)) for q0 in Qs]
-        if not self._family:
-            quick = self._quick_rank(forms, Qs, Ts)
-            if quick is not None:
-                return quick
-        found = [[None] * SELF_TEST_POSES for _ in forms]
-        for k, q0 in enumerate(Qs):
-            T = Ts[k]
-            for f, F in enumerate(forms):
-                try:
-                    found[f][k] = self._solutions(T, [F], adaptive=False)[0]
-                except np.linalg.LinAlgError:
-                    found[f][k] = np.zeros((0, 6))
-        stats = []
-        for f, F in enumerate(forms):
-            missed = hit = 0
-            for k, q0 in enumerate(Qs):
-                union = np.concatenate([found[g][k] for g in range(len(forms))])
-                mine = found[f][k]
-                for q in union:
-                    if len(mine) == 0 or _wrapped_distance(mine, q).min() >= DUPLICATE_TOL:
-                        missed += 1
-                hit += int(len(mine) > 0 and _wrapped_distance(mine, wrap_angle(q0)).min() < 1e-6)
-            stats.append({"formulation": (F.direction, F.e), "missed": missed, "generating_found": hit})
-        order = sorted(range(len(forms)), key=lambda f: (stats[f]["missed"], -stats[f]["generating_found"], f))
-        perfect = sum(1 for f in order if stats[f]["missed"] == 0 and stats[f]["generating_found"] == SELF_TEST_POSES)
-        self._n_forms = 1 if perfect >= 1 else 3
-        return [forms[f] for f in order], [stats[f] for f in order]
 
     # ------------------------------------------------------------------ windings and labels
 

@@ -1,0 +1,268 @@
+"""The eigenproblem of the general 6R solver's elimination, compiled (numba): what its kernels call in-line.
+
+The eigenvalues of a real Hessenberg matrix (Numerical Recipes' ``balanc``/``hqr``: balancing, then
+Francis double-shift QR) for the companion matrix of the elimination's polynomial; near-null
+vectors by inverse iteration (:func:`.linalg.lu`) and their separation by the monomials' shift
+structure. Compiled on first use and cached on disk (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...jit import njit
+from .linalg import lu, lu_solve
+
+__all__ = ["balance", "hqr", "null_vectors", "split2"]
+
+
+@njit(cache=True, error_model="numpy")
+def balance(a, n):
+    """Numerical Recipes ``balanc`` on ``a[1:n+1, 1:n+1]`` (radix 2)."""
+    done = False
+    while not done:
+        done = True
+        for i in range(1, n + 1):
+            r = c = 0.0
+            for j in range(1, n + 1):
+                if j != i:
+                    c += abs(a[j, i])
+                    r += abs(a[i, j])
+            if c != 0.0 and r != 0.0:
+                g = r / 2.0
+                f = 1.0
+                s = c + r
+                while c < g:
+                    f *= 2.0
+                    c *= 4.0
+                g = r * 2.0
+                while c > g:
+                    f /= 2.0
+                    c /= 4.0
+                if (c + r) / f < 0.95 * s:
+                    done = False
+                    g = 1.0 / f
+                    for j in range(1, n + 1):
+                        a[i, j] *= g
+                    for j in range(1, n + 1):
+                        a[j, i] *= f
+
+
+@njit(cache=True, error_model="numpy")
+def hqr(a, n, wr, wi):  # noqa: C901 - the classic routine, kept in its published shape
+    """Eigenvalues of the upper Hessenberg ``a[1:n+1, 1:n+1]`` (destroyed) into ``wr, wi`` (1-based),
+    Numerical Recipes ``hqr`` (Francis double shift, exceptional shifts at 10 and 20); False when
+    an eigenvalue takes more than 60 iterations."""
+    anorm = 0.0
+    for i in range(1, n + 1):
+        for j in range(max(i - 1, 1), n + 1):
+            anorm += abs(a[i, j])
+    nn = n
+    t = 0.0
+    p = q = r = x = y = z = w = 0.0
+    while nn >= 1:
+        its = 0
+        while True:
+            l = 1
+            for ll in range(nn, 1, -1):
+                s = abs(a[ll - 1, ll - 1]) + abs(a[ll, ll])
+                if s == 0.0:
+                    s = anorm
+                if abs(a[ll, ll - 1]) + s == s:
+                    a[ll, ll - 1] = 0.0
+                    l = ll
+                    break
+            x = a[nn, nn]
+            if l == nn:
+                wr[nn] = x + t
+                wi[nn] = 0.0
+                nn -= 1
+            else:
+                y = a[nn - 1, nn - 1]
+                w = a[nn, nn - 1] * a[nn - 1, nn]
+                if l == nn - 1:
+                    p = 0.5 * (y - x)
+                    q = p * p + w
+                    z = math.sqrt(abs(q))
+                    x += t
+                    if q >= 0.0:
+                        z = p + (z if p >= 0 else -z)
+                        wr[nn - 1] = wr[nn] = x + z
+                        if z != 0.0:
+                            wr[nn] = x - w / z
+                        wi[nn - 1] = wi[nn] = 0.0
+                    else:
+                        wr[nn - 1] = wr[nn] = x + p
+                        wi[nn - 1] = -z
+                        wi[nn] = z
+                    nn -= 2
+                else:
+                    if its == 60:
+                        return False
+                    if its == 10 or its == 20 or its == 40:
+                        t += x
+                        for i in range(1, nn + 1):
+                            a[i, i] -= x
+                        s = abs(a[nn, nn - 1]) + abs(a[nn - 1, nn - 2])
+                        y = x = 0.75 * s
+                        w = -0.4375 * s * s
+                    its += 1
+                    m = nn - 2
+                    while m >= l:
+                        z = a[m, m]
+                        r = x - z
+                        s = y - z
+                        p = (r * s - w) / a[m + 1, m] + a[m, m + 1]
+                        q = a[m + 1, m + 1] - z - r - s
+                        r = a[m + 2, m + 1]
+                        s = abs(p) + abs(q) + abs(r)
+                        p /= s
+                        q /= s
+                        r /= s
+                        if m == l:
+                            break
+                        u = abs(a[m, m - 1]) * (abs(q) + abs(r))
+                        v = abs(p) * (abs(a[m - 1, m - 1]) + abs(z) + abs(a[m + 1, m + 1]))
+                        if u + v == v:
+                            break
+                        m -= 1
+                    for i in range(m + 2, nn + 1):
+                        a[i, i - 2] = 0.0
+                        if i != m + 2:
+                            a[i, i - 3] = 0.0
+                    for k in range(m, nn):
+                        if k != m:
+                            p = a[k, k - 1]
+                            q = a[k + 1, k - 1]
+                            r = 0.0
+                            if k != nn - 1:
+                                r = a[k + 2, k - 1]
+                            x = abs(p) + abs(q) + abs(r)
+                            if x != 0.0:
+                                p /= x
+                                q /= x
+                                r /= x
+                        s = math.sqrt(p * p + q * q + r * r)
+                        if p < 0:
+                            s = -s
+                        if s != 0.0:
+                            if k == m:
+                                if l != m:
+                                    a[k, k - 1] = -a[k, k - 1]
+                            else:
+                                a[k, k - 1] = -s * x
+                            p += s
+                            x = p / s
+                            y = q / s
+                            z = r / s
+                            q /= p
+                            r /= p
+                            for j in range(k, nn + 1):
+                                p = a[k, j] + q * a[k + 1, j]
+                                if k != nn - 1:
+                                    p += r * a[k + 2, j]
+                                    a[k + 2, j] -= p * z
+                                a[k + 1, j] -= p * y
+                                a[k, j] -= p * x
+                            mmin = nn if nn < k + 3 else k + 3
+                            for i in range(l, mmin + 1):
+                                p = x * a[i, k] + y * a[i, k + 1]
+                                if k != nn - 1:
+                                    p += z * a[i, k + 2]
+                                    a[i, k + 2] -= p * r
+                                a[i, k + 1] -= p * q
+                                a[i, k] -= p
+            if not (l < nn - 1):
+                break
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def null_vectors(S, k, Vout):
+    """``k`` (<= 2) orthonormal vectors spanning the near-null space of ``S`` (12 x 12), by inverse
+    iteration (2 sweeps) into ``Vout[:, :k]``."""
+    A = S.copy()
+    piv = np.empty(12, np.int64)
+    lu(A, piv)
+    for i in range(k):
+        for r in range(12):
+            Vout[r, i] = math.sin(1.7 * r + 2.3 * i + 0.5)  # fixed start vectors
+    b = np.empty(12)
+    for _ in range(2):
+        for i in range(k):
+            for r in range(12):
+                b[r] = Vout[r, i]
+            lu_solve(A, piv, b)
+            for j in range(i):  # Gram-Schmidt against the earlier ones
+                d = 0.0
+                for r in range(12):
+                    d += b[r] * Vout[r, j]
+                for r in range(12):
+                    b[r] -= d * Vout[r, j]
+            nrm = 0.0
+            for r in range(12):
+                nrm += b[r] * b[r]
+            nrm = math.sqrt(nrm)
+            if not (nrm > 0.0) or not (nrm < 1e300):
+                nrm = 1.0
+            for r in range(12):
+                Vout[r, i] = b[r] / nrm
+
+
+@njit(cache=True, error_model="numpy")
+def split2(V, out):
+    """Two monomial vectors in the span of ``V[:, :2]`` (shift structure, 2 x 2 eigenproblem of
+    ``M_b + 0.618 M_c``); False when its eigenvalues are complex (leave ``V``'s own columns)."""
+    # least squares M = (lo^T lo)^-1 lo^T hi for the x_b shift (rows i <= 2 -> i + 1) and x_c (j <= 1 -> j + 1)
+    G = np.zeros((2, 2))
+    H = np.zeros((2, 2))
+    for i in range(3):
+        for j in range(3):
+            lo, hi = 3 * i + j, 3 * i + 3 + j
+            for a in range(2):
+                for b in range(2):
+                    G[a, b] += V[lo, a] * V[lo, b]
+                    H[a, b] += V[lo, a] * V[hi, b]
+    Gc = np.zeros((2, 2))
+    Hc = np.zeros((2, 2))
+    for i in range(4):
+        for j in range(2):
+            lo, hi = 3 * i + j, 3 * i + j + 1
+            for a in range(2):
+                for b in range(2):
+                    Gc[a, b] += V[lo, a] * V[lo, b]
+                    Hc[a, b] += V[lo, a] * V[hi, b]
+    M = np.empty((2, 2))
+    for (GG, HH, f) in ((G, H, 1.0), (Gc, Hc, 0.6180339887)):
+        det = GG[0, 0] * GG[1, 1] - GG[0, 1] * GG[1, 0]
+        if det == 0.0:
+            return False
+        i00, i01, i10, i11 = GG[1, 1] / det, -GG[0, 1] / det, -GG[1, 0] / det, GG[0, 0] / det
+        for b in range(2):
+            m0 = i00 * HH[0, b] + i01 * HH[1, b]
+            m1 = i10 * HH[0, b] + i11 * HH[1, b]
+            if f == 1.0:
+                M[0, b], M[1, b] = m0, m1
+            else:
+                M[0, b] += f * m0
+                M[1, b] += f * m1
+    tr = M[0, 0] + M[1, 1]
+    dt = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+    disc = 0.25 * tr * tr - dt
+    if disc < 0.0:
+        return False
+    sq = math.sqrt(disc)
+    for n in range(2):
+        lam = 0.5 * tr + (sq if n == 0 else -sq)
+        # (M - lam I) c = 0
+        a, b = M[0, 0] - lam, M[0, 1]
+        c, d = M[1, 0], M[1, 1] - lam
+        if abs(a) + abs(b) >= abs(c) + abs(d):
+            c0, c1 = -b, a
+        else:
+            c0, c1 = -d, c
+        for r in range(12):
+            out[r, n] = V[r, 0] * c0 + V[r, 1] * c1
+    return True
