@@ -19,6 +19,21 @@ settings.register_profile("dev", deadline=None, max_examples=60, suppress_health
 settings.load_profile("ci" if os.environ.get("CI") else os.environ.get("HYPOTHESIS_PROFILE", "dev"))
 
 
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """The whole suite under xdist (``python -m pytest``, as CI runs it), in the controller: compile the
+    cold kernels once before the workers start (tests/warm_kernels.py), instead of in each worker and
+    subprocess that reaches them first. A run of named files compiles only what its tests reach."""
+    config = session.config
+    workers = getattr(config.option, "numprocesses", None)
+    if (hasattr(config, "workerinput") or getattr(config.option, "dist", "no") == "no" or not workers
+            or config.args_source is not pytest.Config.ArgsSource.TESTPATHS):
+        return
+    import warm_kernels
+
+    reporter = config.pluginmanager.get_plugin("terminalreporter")
+    warm_kernels.prewarm(int(workers), reporter.write_line if reporter else print)
+
+
 @pytest.fixture(scope="session")
 def kr16() -> Robot:
     """The bundled KR 16-2 (session-wide: do not mutate it)."""

@@ -255,7 +255,8 @@ def refine(robot: Robot, target: ArrayLike, Q: ArrayLike, *, tol: float = TOL.re
     if not np.isfinite(q).all():
         raise InputError("Q holds NaN or inf")
     T = np.asarray(target, dtype=float)
-    T = np.ascontiguousarray(np.broadcast_to(T, (len(q), 4, 4)) if T.shape == (4, 4) else T)
+    # a writeable C copy always: a read-only view (broadcast_to of one pose) is another numba signature
+    T = np.array(np.broadcast_to(T, (len(q), 4, 4)) if T.shape == (4, 4) else T, order="C")
     if T.shape != (len(q), 4, 4):
         raise InputError(f"target must be (4, 4) or (K, 4, 4) with K = {len(q)}, got {np.shape(target)}")
     if int(max_iterations) < 1:
