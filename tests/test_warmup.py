@@ -22,6 +22,22 @@ def test_every_step_names_compiled_kernels():
             assert isinstance(jit.dispatcher(spec), CPUDispatcher), spec
 
 
+def test_suite_prewarm_names_compiled_kernels_and_splits_by_time():
+    """tests/warm_kernels.py (the suite's compile before the workers): every group names real kernels,
+    and the split gives each process about the same expected compile time, each group once."""
+    import warm_kernels
+
+    groups = warm_kernels.groups()
+    assert {s.name for s in W.STEPS} <= {s.name for s in groups}
+    for step in groups:
+        for spec in step.kernels:
+            assert isinstance(jit.dispatcher(spec), CPUDispatcher), spec
+    parts = warm_kernels.split(groups, 2)
+    assert sorted(s.name for p in parts for s in p) == sorted(s.name for s in groups)
+    loads = [sum(s.cold_s for s in p) for p in parts]
+    assert max(loads) - min(loads) <= max(s.cold_s for s in groups)  # greedy longest-first bound
+
+
 @pytest.fixture()
 def fresh_kernel(tmp_path, monkeypatch):
     mod = tmp_path / "k16_fresh_kernel.py"
