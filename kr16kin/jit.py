@@ -38,7 +38,7 @@ import importlib
 import sys
 import time
 import weakref
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
@@ -64,8 +64,26 @@ def _module_file(package_root: Path, package: str, module: str) -> Path | None:
     return None
 
 
-def _imports(path: Path, package_root: Path, package: str) -> set[Path]:
+def _statements(tree: ast.Module) -> Iterator[ast.AST]:
+    """Every statement of ``tree``, nested ones included, and no expression (an import is a statement;
+    the expressions are most of a tree's nodes, which ``ast.walk`` would visit too)."""
+    todo: list[ast.AST] = list(tree.body)
+    while todo:
+        node = todo.pop()
+        yield node
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            todo.extend(getattr(node, field, ()))
+
+
+def _imports(path: Path, package_root: Path, package: str) -> frozenset[Path]:
     """Files of ``package`` that the module at ``path`` imports (anywhere in the file)."""
+    st = path.stat()
+    return _parsed_imports(path, st.st_mtime_ns, st.st_size, package_root, package)
+
+
+@functools.lru_cache(maxsize=None)
+def _parsed_imports(path: Path, mtime_ns: int, size: int, package_root: Path, package: str) -> frozenset[Path]:
+    """:func:`_imports`, each file parsed once per process ((mtime, size) in the key: an edit is re-read)."""
     rel = path.relative_to(package_root).with_suffix("")
     mod_parts = [package, *rel.parts]
     if mod_parts[-1] == "__init__":
@@ -74,7 +92,7 @@ def _imports(path: Path, package_root: Path, package: str) -> set[Path]:
     else:
         pkg_parts = mod_parts[:-1]
     out: set[Path] = set()
-    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
+    for node in _statements(ast.parse(path.read_bytes(), str(path))):
         names: list[str] = []
         if isinstance(node, ast.Import):
             names = [a.name for a in node.names]
@@ -89,7 +107,7 @@ def _imports(path: Path, package_root: Path, package: str) -> set[Path]:
             f = _module_file(package_root, package, name)
             if f is not None:
                 out.add(f)
-    return out
+    return frozenset(out)
 
 
 @functools.lru_cache(maxsize=None)

@@ -24,11 +24,8 @@ from .. import jit
 from ..errors import KinematicsError
 from ..ik.closed_form.detect import detect
 from ..jit import Step
-from ..plan.validity import EdgeChecker
 from ..poses import as_pose
-from ..reach.warmup import reach_kernels
 from ..robot import Robot
-from .cell import demo_cell
 
 __all__ = ["NOTICE", "STEPS", "Step", "cold_steps", "steps_for", "warm_up"]  # Step: kr16kin.jit.Step
 
@@ -75,6 +72,8 @@ def _ur() -> None:
 
 
 def _collisions() -> None:
+    from .cell import demo_cell  # here, not at the top: `kr16kin ik` imports this module, and needs no cell
+
     # a batch large enough to go through the prefilter (smaller ones skip it, and its kernel)
     _kr16().in_collision(np.zeros((64, 6)), demo_cell())
 
@@ -97,10 +96,15 @@ def _bees() -> None:
 
 def _planner() -> None:
     # an edge checker builds its certified edges, which compile (or load) the march before any time limit
+    from ..plan.validity import EdgeChecker
+    from .cell import demo_cell
+
     EdgeChecker(_kr16(), demo_cell(), 0.0)
 
 
 def _reach() -> None:
+    from ..reach.warmup import reach_kernels
+
     reach_kernels(_kr16())
 
 
