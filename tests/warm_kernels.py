@@ -59,6 +59,9 @@ def _extra_steps() -> list:
         Step("closed-form IK (three-parallel family)",
              ("kr16kin.ik.closed_form.parallel3_kernel:raw", "kr16kin.ik.closed_form.parallel3_kernel:single",
               "kr16kin.ik.closed_form.parallel3_kernel:batch"), 30.0, lambda: _family("parallel3")),
+        Step("closed-form IK (three parallel, two meeting)",
+             ("kr16kin.ik.closed_form.parallel123_kernel:raw", "kr16kin.ik.closed_form.parallel123_kernel:single",
+              "kr16kin.ik.closed_form.parallel123_kernel:batch"), 30.0, lambda: _family("parallel123")),
         Step("Newton refinement", ("kr16kin.ik.refine:_refine_rows",), 6.0, _refine),
     ]
 
