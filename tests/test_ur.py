@@ -96,12 +96,21 @@ def test_inverse_round_trip_on_1000_configurations(arm):
     assert np.nanmin(d) > 1e-6
 
 
-def test_branch_set_equals_eaik(ur5):
+def test_branch_set_equals_eaik(ur5, tmp_path):
     """Same number of solutions and the same set mod 2 pi as eaik (IK-Geo), an independent solver."""
+    import xml.etree.ElementTree as ET
+
     from eaik.IK_URDF import UrdfRobot
 
     robot, p = ur5
-    e = UrdfRobot(str(erd_file("ur5_robot.urdf")))
+    # eaik's URDF reader (urchin >= 0.0.31) resolves every package:// mesh and fails without a ROS
+    # package path; it needs the kinematics only, so it reads the file without its shapes
+    tree = ET.parse(erd_file("ur5_robot.urdf"))
+    for link in tree.getroot().iter("link"):
+        for shape in link.findall("visual") + link.findall("collision"):
+            link.remove(shape)
+    tree.write(tmp_path / "ur5_kinematics.urdf")
+    e = UrdfRobot(str(tmp_path / "ur5_kinematics.urdf"))
     E = np.linalg.inv(e.fwdKin(np.zeros(6))) @ robot.fk(np.zeros(6))  # eaik end frame -> tool0
     q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (60, 6))
     T = robot.fk(q)

@@ -26,12 +26,23 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Callable
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ZeroGeometry", "FamilyType", "Family", "Snap"]
+__all__ = ["ZeroGeometry", "FamilyType", "Family", "Snap", "FlatParameters"]
+
+
+class FlatParameters:
+    """Base of a family's parameters printed as flat lists of floats (``kr16kin info``): the fields
+    named by ``PRINTED``, in that order, booleans as 0/1 and arrays row-major."""
+
+    PRINTED: ClassVar[tuple[str, ...]] = ()
+
+    def as_dict(self) -> dict[str, list[float]]:
+        """The ``PRINTED`` fields by name, each a flat list of floats."""
+        return {n: np.ravel(np.asarray(getattr(self, n), dtype=float)).tolist() for n in self.PRINTED}
 
 
 @dataclass(frozen=True)

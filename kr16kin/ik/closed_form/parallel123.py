@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError
-from .family import FamilyType, ZeroGeometry, closest_points
+from .family import FamilyType, FlatParameters, ZeroGeometry, closest_points
 from .spherical import _angle, compiled_inverse, forward, on_reversed_chain
 
 __all__ = ["Parallel123Parameters", "derive", "derive_reversed", "forward", "inverse", "FAMILY", "FAMILY_REVERSED"]
@@ -51,7 +51,7 @@ MIN_OFFSET = 1e-4
 
 
 @dataclass(frozen=True, eq=False)
-class Parallel123Parameters:
+class Parallel123Parameters(FlatParameters):
     """An arm with axes 1-3 parallel and axes 5, 6 meeting (or, ``reversed``, its reversed chain
     has), base frame at q = 0.
 
@@ -71,12 +71,7 @@ class Parallel123Parameters:
     signs: tuple[float, float]
     reversed: bool = False
 
-    def as_dict(self) -> dict[str, Any]:
-        """Reversed (0/1), axes and points (row-major), the wrist point, signs: flat lists of
-        floats, as ``kr16kin info`` prints them."""
-        return {"reversed": [float(self.reversed)], "axes": self.axes.ravel().tolist(),
-                "points": self.points.ravel().tolist(), "wrist_point": self.wrist_point.tolist(),
-                "signs": list(self.signs)}
+    PRINTED = ("reversed", "axes", "points", "wrist_point", "signs")
 
 
 def _off_line(x: NDArray, p: NDArray, h: NDArray) -> float:

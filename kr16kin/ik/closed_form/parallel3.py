@@ -31,14 +31,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError
-from .family import FamilyType, ZeroGeometry
+from .family import FamilyType, FlatParameters, ZeroGeometry
 from .spherical import _angle, compiled_inverse, forward, on_reversed_chain
 
 __all__ = ["Parallel3Parameters", "derive", "derive_reversed", "forward", "inverse", "FAMILY", "FAMILY_REVERSED"]
 
 
 @dataclass(frozen=True, eq=False)
-class Parallel3Parameters:
+class Parallel3Parameters(FlatParameters):
     """An arm with axes 2-4 parallel (or, ``reversed``, its reversed chain has), base frame at q = 0.
 
     Attributes:
@@ -55,11 +55,7 @@ class Parallel3Parameters:
     signs: tuple[float, float]
     reversed: bool = False
 
-    def as_dict(self) -> dict[str, Any]:
-        """Reversed (0/1), axes and points (row-major), signs: flat lists of floats, as
-        ``kr16kin info`` prints them."""
-        return {"reversed": [float(self.reversed)], "axes": self.axes.ravel().tolist(),
-                "points": self.points.ravel().tolist(), "signs": list(self.signs)}
+    PRINTED = ("reversed", "axes", "points", "signs")
 
 
 def derive(g: ZeroGeometry, tol: float) -> tuple[Parallel3Parameters, NDArray, NDArray]:

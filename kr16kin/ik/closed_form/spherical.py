@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ...errors import KinematicsError
 from ...poses import axis_angle_matrices
-from .family import FamilyType, ZeroGeometry, closest_points
+from .family import FamilyType, FlatParameters, ZeroGeometry, closest_points
 
 __all__ = ["SphericalParameters", "derive", "derive_reversed", "reversed_geometry", "forward", "poe_forward", "inverse", "FAMILY",
            "FAMILY_REVERSED", "MODES"]
@@ -65,7 +65,7 @@ MODES = ("general (subproblem 5)", "axes 2, 3 parallel", "axes 1, 2 intersecting
 
 
 @dataclass(frozen=True, eq=False)
-class SphericalParameters:
+class SphericalParameters(FlatParameters):
     """A spherical-wrist arm in its base frame at q = 0 (derived by :func:`derive`).
 
     Attributes:
@@ -85,11 +85,7 @@ class SphericalParameters:
     wrist_point: NDArray[np.float64]
     reversed: bool = False
 
-    def as_dict(self) -> dict[str, Any]:
-        """Mode (:data:`MODES` index), reversed (0/1), axes and points (row-major), the wrist point:
-        flat lists of floats, as ``kr16kin info`` prints them."""
-        return {"mode": [float(self.mode)], "reversed": [float(self.reversed)], "axes": self.axes.ravel().tolist(),
-                "points": self.points.ravel().tolist(), "wrist_point": self.wrist_point.tolist()}
+    PRINTED = ("mode", "reversed", "axes", "points", "wrist_point")
 
 
 def _angle(u: NDArray, v: NDArray) -> float:
