@@ -20,12 +20,14 @@ settings.load_profile("ci" if os.environ.get("CI") else os.environ.get("HYPOTHES
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
-    """The whole suite under xdist (``python -m pytest``, as CI runs it), in the controller: compile the
-    cold kernels once before the workers start (tests/warm_kernels.py), instead of in each worker and
+    """With ``KR16KIN_PREWARM=1``, the whole suite under xdist (``python -m pytest``), in the controller:
+    compile the cold kernels once before the workers start (tests/warm_kernels.py), instead of in each worker and
     subprocess that reaches them first. A run of named files compiles only what its tests reach."""
     config = session.config
     workers = getattr(config.option, "numprocesses", None)
-    if (hasattr(config, "workerinput") or getattr(config.option, "dist", "no") == "no" or not workers
+    # Opt-in: on a quiet 2-core machine the suite on an empty cache took 628 s without it and
+    # 210 s + 464 s with it (2026-12-25); on a loaded one it saved time (1798 -> 1320 s).
+    if (os.environ.get("KR16KIN_PREWARM") != "1" or hasattr(config, "workerinput") or getattr(config.option, "dist", "no") == "no" or not workers
             or config.args_source is not pytest.Config.ArgsSource.TESTPATHS):
         return
     import warm_kernels
