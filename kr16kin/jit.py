@@ -35,6 +35,7 @@ import ast
 import functools
 import hashlib
 import importlib
+import subprocess
 import sys
 import time
 import weakref
@@ -46,7 +47,7 @@ from typing import Any, TypeVar
 
 import numba
 import numpy as np
-from numba.core import caching, config
+from numba.core import caching, config, types
 
 __all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "dispatcher", "entry_point",
            "NOTICE"]
@@ -142,6 +143,16 @@ def source_stamp(path: str | Path, package_root: str | Path, package: str, versi
     return h.hexdigest()
 
 
+def _call_template(disp: Any, args: tuple[Any, ...], kws: dict[str, Any]) -> Any:
+    """``disp.get_call_template`` (how a compiled caller's call of ``disp`` is typed) on the
+    arguments' non-literal types: one signature for every call site. numba's own compiles the
+    callee for the types the call site has at that moment, a literal among them (``f(x, 20)``,
+    ``f(False)``, or a counter ``n = 0`` the caller's type inference has not yet widened to
+    ``int64``), then again for the widened type: a kernel compiled twice."""
+    return type(disp).get_call_template(disp, tuple(types.unliteral(a) for a in args),
+                                        {k: types.unliteral(v) for k, v in kws.items()})
+
+
 def make_njit(package_root: str | Path, package: str, version: str = "") -> Callable[..., Any]:
     """An ``njit`` whose ``cache=True`` uses :func:`source_stamp` over ``package`` as the freshness stamp."""
     root = Path(package_root).resolve()
@@ -167,8 +178,10 @@ def make_njit(package_root: str | Path, package: str, version: str = "") -> Call
 
         def decorate(func: Callable[..., Any]) -> Any:
             disp = numba.njit(**kwargs)(func)
-            if cache and not config.DISABLE_JIT:
-                disp._cache = _Cache(func)  # what Dispatcher.enable_caching does, with our cache class
+            if not config.DISABLE_JIT:
+                if cache:
+                    disp._cache = _Cache(func)  # what Dispatcher.enable_caching does, with our cache class
+                disp.get_call_template = functools.partial(_call_template, disp)
             return disp
 
         if args and callable(args[0]) and len(args) == 1:
@@ -265,21 +278,74 @@ def cold_steps(steps: Iterable[Step]) -> list[Step]:
     return [s for s in steps if s.name not in _done and not all(_cached(k) for k in s.kernels)]
 
 
+def _importable(fn: Callable[[], Any]) -> str | None:
+    """``"module:name"`` of a module-level function (what a new process can import and call), else None."""
+    module, name = getattr(fn, "__module__", None), getattr(fn, "__qualname__", "")
+    if not module or not name.isidentifier() or getattr(sys.modules.get(module), name, None) is not fn:
+        return None
+    return f"{module}:{name}"
+
+
+#: A helper process's program: call each ``module:function`` of its arguments (they compile kernels
+#: into numba's disk cache, which the calling process then loads).
+_HELPER = ("import importlib, sys\n"
+           "for spec in sys.argv[1:]:\n"
+           "    module, name = spec.split(':')\n"
+           "    getattr(importlib.import_module(module), name)()\n")
+
+
+def _start_helpers(cold: Sequence[Step], workers: int) -> tuple[list[subprocess.Popen], set[str]]:
+    """Compile the ``cold`` steps over ``workers`` processes: this one keeps the largest share
+    (greedy on ``cold_s``), each other share goes to a new process. Returns those processes and
+    the names of the steps they compile."""
+    shares: list[list[Step]] = [[] for _ in range(workers)]
+    for s in sorted(cold, key=lambda s: -s.cold_s):
+        min(shares, key=lambda sh: sum(x.cold_s for x in sh)).append(s)
+    procs: list[subprocess.Popen] = []
+    names: set[str] = set()
+    for share in shares[1:]:
+        specs = [_importable(s.run) for s in share]
+        if share and all(specs):
+            procs.append(subprocess.Popen([sys.executable, "-c", _HELPER, *specs],  # type: ignore[list-item]
+                                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL))
+            names.update(s.name for s in share)
+    return procs, names
+
+
 def warm_up(steps: Sequence[Step], *, notify: Callable[[str], None] | None = None,
-            again: bool = False) -> dict[str, float]:
+            again: bool = False, workers: int = 1) -> dict[str, float]:
     """Run ``steps`` (those not yet run in this process, unless ``again``); ``{name: seconds}``.
 
     ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any of them is cold.
+    ``workers`` > 1: the cold steps are compiled in up to that many processes at once (this one
+    and helpers filling numba's disk cache; a step's call must then be a module-level function),
+    and the helpers' steps run here after them (loading what they compiled: their seconds are
+    the load's). A helper that fails costs only time: its steps are then compiled here.
     """
     steps = [s for s in steps if again or s.name not in _done]
     cold = cold_steps(steps)
+    procs: list[subprocess.Popen] = []
+    theirs: set[str] = set()
     if cold:
         say = notify or (lambda msg: print(msg, file=sys.stderr, flush=True))
         say(NOTICE.format(s=sum(s.cold_s for s in cold)))
+        if workers > 1 and len(cold) > 1:
+            procs, theirs = _start_helpers(cold, min(workers, len(cold)))
     times = {}
-    for s in steps:
-        t = time.perf_counter()
-        s.run()
-        times[s.name] = time.perf_counter() - t
-        _done.add(s.name)
+    try:
+        for s in [s for s in steps if s.name not in theirs] + [None] + [s for s in steps if s.name in theirs]:
+            if s is None:  # this process's share done: the helpers' next
+                for p in procs:
+                    p.wait()
+                continue
+            t = time.perf_counter()
+            s.run()
+            times[s.name] = time.perf_counter() - t
+            _done.add(s.name)
+    finally:
+        for p in procs:  # interrupted: no helper outlives this process
+            if p.poll() is None:
+                p.kill()
+                p.wait()
     return times

@@ -20,7 +20,6 @@ from typing import Any, Callable, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from .errors import InputError, short_repr
 from .jit import entry_point, njit
@@ -56,6 +55,25 @@ def _numbers(x: Any, what: str, order: Literal["C", "K"] = "K") -> NDArray[np.fl
         return np.array(x, dtype=float, order=order)
     except (TypeError, ValueError):
         raise InputError(f"{what} must be a 4x4 matrix or pinocchio.SE3 of numbers, got {short_repr(x)}") from None
+
+
+def _zyx_matrices(z: ArrayLike, y: ArrayLike, x: ArrayLike) -> NDArray[np.float64]:
+    """``Rz(z) @ Ry(y) @ Rx(x)`` [rad], ``(..., 3, 3)`` over the broadcast angle arrays (URDF's rpy
+    ``(x, y, z)``, KUKA's ``A, B, C = z, y, x``)."""
+    sz, cz = np.sin(z), np.cos(z)
+    sy, cy = np.sin(y), np.cos(y)
+    sx, cx = np.sin(x), np.cos(x)
+    return np.stack([np.stack([cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx], -1),
+                     np.stack([sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx], -1),
+                     np.stack([-sy, cy * sx, cy * cx], -1)], -2)
+
+
+def _quat_matrix(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The rotation of the unit quaternion ``q`` ``(x, y, z, w)``."""
+    x, y, z, w = q
+    return np.array([[1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
+                     [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
+                     [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)]])
 
 
 def _finite(a: NDArray, what: str) -> NDArray:
@@ -96,7 +114,7 @@ def pose(
         a = _finite(np.asarray(rpy, dtype=float), "rpy")
         if a.shape != (3,):
             raise InputError(f"rpy must have shape (3,), got {a.shape}")
-        T[:3, :3] = Rotation.from_euler("xyz", a).as_matrix()  # extrinsic x-y-z = Rz Ry Rx
+        T[:3, :3] = _zyx_matrices(a[2], a[1], a[0])  # extrinsic x-y-z = Rz Ry Rx
     elif quat is not None:
         qv = _finite(np.asarray(quat, dtype=float), "quat")
         if qv.shape != (4,):
@@ -104,7 +122,7 @@ def pose(
         n = np.linalg.norm(qv)
         if n < 1e-12:
             raise InputError(f"quat {qv} has zero norm")
-        T[:3, :3] = Rotation.from_quat(qv / n).as_matrix()
+        T[:3, :3] = _quat_matrix(qv / n)
     return T
 
 
@@ -326,7 +344,8 @@ def from_kuka(
     T = np.broadcast_to(np.eye(4), (len(V), 4, 4)).copy()
     T[:, :3, 3] = V[:, :3] / 1000.0
     if len(V):
-        T[:, :3, :3] = Rotation.from_euler("ZYX", V[:, 3:], degrees=True).as_matrix()
+        A = np.radians(V[:, 3:])
+        T[:, :3, :3] = _zyx_matrices(A[:, 0], A[:, 1], A[:, 2])
     return T[0] if v.ndim == 1 else T
 
 

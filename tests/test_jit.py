@@ -102,3 +102,88 @@ def test_every_compiled_kernel_of_the_package_goes_through_kr16kin_jit():
         if "from numba import njit" in text or "numba.njit" in text or "@numba.jit" in text:
             offenders.append(str(p.relative_to(ROOT)))
     assert not offenders
+
+
+def test_one_signature_per_callee_whatever_literals_its_callers_pass():
+    """A compiled callee is compiled once for its arguments' types, not once more per literal a call
+    site passes (a constant, or a counter the caller's type inference first sees as the literal 0):
+    numba's own ``njit`` (the control) compiles ``g`` four times for these three callers."""
+    import numba
+
+    from kr16kin.jit import njit
+
+    def make(decorate):
+        g = decorate(lambda x, n: x * n)
+
+        @decorate
+        def const(x):
+            return g(x, 3)
+
+        @decorate
+        def counter(x, m):
+            k = 0
+            for _ in range(m):
+                k += 1
+            return g(x, k)
+
+        @decorate
+        def flag(x):
+            return g(x, True)
+
+        return g, (const(2.0), counter(2.0, 4), flag(2.0))
+
+    g, values = make(njit)
+    g_numba, values_numba = make(numba.njit)
+    assert values == values_numba == (6.0, 8.0, 2.0)
+    assert len(g_numba.signatures) == 4  # numba's own: the literals 3, 0 (the counter), True, and int64
+    assert [tuple(map(str, s)) for s in g.signatures] in ([("float64", "int64"), ("float64", "bool")],
+                                                           [("float64", "bool"), ("float64", "int64")])
+
+
+HELPED = '''
+from numba import njit
+
+
+@njit(cache=True)
+def kernel_a(x):
+    return x + 1.0
+
+
+@njit(cache=True)
+def kernel_b(x):
+    return x + 2.0
+
+
+def step_a():
+    kernel_a(1.0)
+
+
+def step_b():
+    kernel_b(1.0)
+'''
+
+
+def test_warm_up_compiles_cold_steps_in_helper_processes(tmp_path, monkeypatch):
+    """``workers=2``: one of two cold steps is compiled by a helper process into numba's disk
+    cache, and this process then loads it (a cache hit, no compile) and compiles the other."""
+    import importlib
+
+    from kr16kin import jit
+
+    (tmp_path / "k16_helped.py").write_text(HELPED)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), str(ROOT)]))  # for the helper
+    m = importlib.import_module("k16_helped")
+    steps = [jit.Step("k16 a", ("k16_helped:kernel_a",), 2.0, m.step_a),
+             jit.Step("k16 b", ("k16_helped:kernel_b",), 1.0, m.step_b)]
+    try:
+        said: list[str] = []
+        times = jit.warm_up(steps, notify=said.append, workers=2)
+        assert len(said) == 1 and set(times) == {"k16 a", "k16 b"}
+        assert sum(m.kernel_a.stats.cache_misses.values()) == 1  # the largest share: compiled here
+        assert sum(m.kernel_b.stats.cache_hits.values()) == 1  # the helper's: loaded
+        assert sum(m.kernel_b.stats.cache_misses.values()) == 0
+    finally:
+        for s in steps:
+            jit._done.discard(s.name)
+        sys.modules.pop("k16_helped", None)

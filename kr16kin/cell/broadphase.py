@@ -37,7 +37,6 @@ from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import ConvexHull, QhullError
 
 from ..parallel import run_rows
 
@@ -88,6 +87,8 @@ def _primitive(kind: str, dims: tuple[float, ...]) -> SphereSet:
 
 def _polytope(V: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Vertices and edges of the convex hull of ``V``."""
+    from scipy.spatial import ConvexHull  # here: scipy.spatial takes 0.3 s to import, and a robot needs it only with a scene
+
     h = ConvexHull(V)
     P = V[h.vertices]
     remap = np.full(len(V), -1, dtype=np.int64)
@@ -124,6 +125,8 @@ def _hull_spheres(V: NDArray[np.float64], solid: bool, leaves: int = _MAX_LEAVES
     the pieces contain the hull. Inner spheres: at each piece's vertex centroid (inside the
     hull), of radius its distance to the nearest facet plane of the hull.
     """
+    from scipy.spatial import ConvexHull, QhullError  # here: as in _polytope
+
     eq = ConvexHull(V).equations  # n . x + d <= 0 inside, unit n
     P, E = _polytope(V)
     c, r = _ball(P)

@@ -39,7 +39,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation
 
 from ..errors import InputError, SceneError, short_repr
 from ..files import read_input_text
@@ -112,6 +111,8 @@ def dumps(objects: tuple[Obstacle, ...], mount: NDArray[np.float64], name: str, 
         return "[" + ", ".join(num(x) for x in v) + "]"
 
     def pose_fields(T: NDArray) -> str:
+        from scipy.spatial.transform import Rotation  # here, as in _pose
+
         rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
         return f"xyz = {vec(T[:3, 3] / L)}\nrpy = {vec(rpy / A)}\n"
 
@@ -251,6 +252,8 @@ def _vector(e: dict[str, Any], key: str, what: str) -> NDArray[np.float64] | Non
 
 
 def _pose(e: Any, L: float, A: float, what: str, strict: bool = False) -> NDArray[np.float64]:
+    from scipy.spatial.transform import Rotation  # here: scipy.spatial takes 0.3 s to import (`kr16kin ik` reads no cell)
+
     if not isinstance(e, dict):
         raise InputError(f"{what} must be a table with xyz and rpy or abc, got {short_repr(e)}")
     if strict:

@@ -100,7 +100,7 @@ def put_pose(f, F, T):  # pragma: no cover - compiled
     T[3, 3] = 1.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def pose(W, Tb, F, q, T):  # pragma: no cover - compiled
     """``T`` (4x4) := the TCP pose at ``q`` (``(dof,)``, any number of joints)."""
     f = frame(Tb)
@@ -109,7 +109,7 @@ def pose(W, Tb, F, q, T):  # pragma: no cover - compiled
     put_pose(f, F, T)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def frames(W, axes, Tb, F, q, z, o, T):  # pragma: no cover - compiled
     """TCP pose ``T`` (4x4), joint axes ``z`` ``(dof, 3)`` and joint origins ``o`` ``(dof, 3)`` at ``q``
     (base frame)."""
@@ -121,7 +121,7 @@ def frames(W, axes, Tb, F, q, z, o, T):  # pragma: no cover - compiled
     put_pose(f, F, T)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def jacobian(W, axes, Tb, F, q, T, J):  # pragma: no cover - compiled
     """TCP pose ``T`` (4x4) and the geometric Jacobian ``J`` (6 x dof, rows ``[v; w]``: columns
     ``[z_i x (p - o_i); z_i]``, base frame) at ``q``."""

@@ -28,7 +28,6 @@ from typing import Any, Sequence
 import coal
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import ConvexHull, QhullError
 
 from ..errors import InputError, URDFError
 from ..files import check_input_file
@@ -159,6 +158,8 @@ def load(path: str | Path, scale: Sequence[float] | float = 1.0, *, what: str = 
 
 
 def _load(p: Path, scale: NDArray[np.float64], what: str) -> LoadedMesh:
+    from scipy.spatial import ConvexHull, QhullError  # here: scipy.spatial takes 0.3 s to import (`kr16kin ik` loads no mesh)
+
     name = f"{what} {str(p)!r}"
     n = _count_triangles(p)
     if n > MAX_TRIANGLES:

@@ -64,7 +64,7 @@ def chain_constants(robot: Robot) -> NDArray[np.float64]:
     return LABELS.pack(**chain_fields(robot))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sincos(x):
     """``(sin x, cos x)``: Cody-Waite reduction by pi/2 and fdlibm's kernel polynomials."""
     k = math.floor(x * 0.63661977236758134308 + 0.5)
@@ -86,7 +86,7 @@ def sincos(x):
     return -c, s
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def atan2(y, x):
     """``atan2(y, x)`` of finite ``y, x`` [rad, in [-pi, pi]], within 3 ulp of libm (NaN in, NaN out).
 
@@ -121,7 +121,7 @@ def atan2(y, x):
     return math.copysign(a, y)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def atan2_lanes(Y, X, out, n):
     """``out[i]`` := :func:`atan2` ``(Y[i], X[i])`` for ``i < n``: one loop without branches, which
     the compiler turns into SIMD code (four angles per instruction with AVX2)."""
@@ -129,7 +129,7 @@ def atan2_lanes(Y, X, out, n):
         out[i] = atan2(Y[i], X[i])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def wrap(a):
     """``a`` wrapped to (-pi, pi], exactly (an angle already inside is returned as is)."""
     while a > math.pi:
@@ -139,7 +139,7 @@ def wrap(a):
     return a
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def rotation_gap(T, target):
     """The entries ``(m00, m11, m22, m01, m10, m02, m20, m12, m21)`` of ``M = R_target R^T``, the
     rotation from pose ``T`` to pose ``target`` (base frame): its angle is
@@ -157,7 +157,7 @@ def rotation_gap(T, target):
     return m00, m11, m22, m01, m10, m02, m20, m12, m21
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def residual(T, target):
     """Position distance [m] and rotation angle [rad] between the poses ``T`` and ``target``."""
     dx, dy, dz = T[0, 3] - target[0, 3], T[1, 3] - target[1, 3], T[2, 3] - target[2, 3]
@@ -166,7 +166,7 @@ def residual(T, target):
     return math.sqrt(dx * dx + dy * dy + dz * dz), math.atan2(0.5 * ax, 0.5 * (m00 + m11 + m22 - 1.0))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
     """``64 * status + turn`` of configuration ``q`` (6,) whose wrist point (joint-1 coordinates)
     is ``w``: the one labelling rule of :mod:`kr16kin.ik.result`.

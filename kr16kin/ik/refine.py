@@ -53,7 +53,7 @@ __all__ = ["Refinement", "refine", "newton", "newton_row", "pose_error", "solve6
 
 _C = CHAIN.at
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def pose_error(T, target, e):  # pragma: no cover - compiled
     """``e`` (6,) := ``[p_target - p, log(R_target R^T)]`` (base frame); returns (``|e_p|`` [m], angle [rad])."""
     for r in range(3):

@@ -41,6 +41,7 @@ the figures, CSV/JSON and pages, :mod:`kr16kin.study.summary` the summary.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
@@ -326,7 +327,8 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         if not bees:
             progress(f"Bees Algorithm NOT RUN: {why}; continuing with the analytic solver only")
     t_warm = time.perf_counter()
-    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene, plan=moves))  # outside every timing
+    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene, plan=moves, batch=True),
+            workers=os.cpu_count() or 1)  # outside every timing; a cold cache compiled on every core
     warmup_s = time.perf_counter() - t_warm
     t0 = time.perf_counter()
     out = {name: run_path(robot, name, p, points=points, bees=bees, samples=samples, method=method,

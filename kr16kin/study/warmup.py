@@ -42,9 +42,12 @@ def _fk() -> None:
 
 def _opw() -> None:
     robot = _kr16()
-    T = robot.fk(np.radians([10, -80, 95, 30, 40, -60]))
-    robot.ik(T)
-    robot.ik_batch(T[None])
+    robot.ik(robot.fk(np.radians([10, -80, 95, 30, 40, -60])))
+
+
+def _opw_batch() -> None:
+    robot = _kr16()
+    robot.ik_batch(robot.fk(np.radians([10, -80, 95, 30, 40, -60]))[None])
 
 
 #: A UR5 by its published DH table (d1, a2, a3, d4, d5, d6), only to compile the UR kernels.
@@ -61,14 +64,21 @@ _UR5 = """<robot name="ur5_dh"><link name="base"/>{links}
 </robot>"""
 
 
-def _ur() -> None:
+def _ur5() -> Robot:
     link = ('<link name="l{i}"><inertial><mass value="1"/>'
             '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>')
     lim = '<axis xyz="0 0 1"/><limit lower="-6.283" upper="6.283" effort="100" velocity="3"/>'
-    robot = Robot(_UR5.format(links="".join(link.format(i=i) for i in range(1, 7)), lim=lim))
-    T = robot.fk(np.array([0.3, -1.2, 1.1, -0.4, 0.9, 0.2]))
-    robot.ik(T)
-    robot.ik_batch(T[None])
+    return Robot(_UR5.format(links="".join(link.format(i=i) for i in range(1, 7)), lim=lim))
+
+
+def _ur() -> None:
+    robot = _ur5()
+    robot.ik(robot.fk(np.array([0.3, -1.2, 1.1, -0.4, 0.9, 0.2])))
+
+
+def _ur_batch() -> None:
+    robot = _ur5()
+    robot.ik_batch(robot.fk(np.array([0.3, -1.2, 1.1, -0.4, 0.9, 0.2]))[None])
 
 
 def _collisions() -> None:
@@ -115,10 +125,10 @@ def _reach() -> None:
 #: an estimate); a loaded machine takes several times longer.
 STEPS: tuple[Step, ...] = (
     Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
-    Step("closed-form IK (OPW family)",
-         ("kr16kin.ik.closed_form.opw_kernel:single", "kr16kin.ik.closed_form.opw_kernel:batch"), 45.0, _opw),
-    Step("closed-form IK (UR family)",
-         ("kr16kin.ik.closed_form.ur_kernel:single", "kr16kin.ik.closed_form.ur_kernel:batch"), 16.0, _ur),
+    Step("closed-form IK (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:single",), 30.0, _opw),
+    Step("closed-form IK batches (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:batch",), 15.0, _opw_batch),
+    Step("closed-form IK (UR family)", ("kr16kin.ik.closed_form.ur_kernel:single",), 10.0, _ur),
+    Step("closed-form IK batches (UR family)", ("kr16kin.ik.closed_form.ur_kernel:batch",), 6.0, _ur_batch),
     Step("general 6R IK", ("kr16kin.ik.general.kernels:solutions", "kr16kin.ik.general.kernels:refine"), 38.0,
          _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees),
@@ -145,17 +155,20 @@ def _select(names: Sequence[str] | None) -> list[Step]:
 
 
 def warm_up(names: Sequence[str] | None = None, *,
-            notify: Callable[[str], None] | None = None) -> dict[str, float]:
+            notify: Callable[[str], None] | None = None, workers: int = 1) -> dict[str, float]:
     """Run the steps ``names`` (default every one) not yet run in this process (:func:`kr16kin.jit.warm_up`);
-    ``{name: seconds}``. ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any is cold.
+    ``{name: seconds}``. ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any is cold;
+    ``workers`` > 1 compiles the cold ones in that many processes at once.
     """
-    return jit.warm_up(_select(names), notify=notify)
+    return jit.warm_up(_select(names), notify=notify, workers=workers)
 
 
-def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None, plan: bool = False) -> list[str]:
+def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None, plan: bool = False,
+              batch: bool = False) -> list[str]:
     """The steps a command on ``robot`` with ``solvers`` (and a collision ``scene``) needs: FK, the arm's
-    closed form or the general solver, the BA, the collision prefilter, the planner's edge march (``plan``,
-    with a scene). ``None`` in ``solvers`` is the robot's default (:meth:`kr16kin.robot.Robot.default_solver`)."""
+    closed form (its batched kernel too with ``batch``: a command of single poses compiles none) or the general
+    solver, the BA, the collision prefilter, the planner's edge march (``plan``, with a scene). ``None`` in
+    ``solvers`` is the robot's default (:meth:`kr16kin.robot.Robot.default_solver`)."""
     names = ["forward kinematics"]
     solvers = set(solvers)
     if None in solvers:
@@ -170,6 +183,8 @@ def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None, p
                 kind = None
         if kind in ("opw", "ur") and solvers & {"analytic", "bees"}:
             names.append(f"closed-form IK ({kind.upper()} family)")
+            if batch:
+                names.append(f"closed-form IK batches ({kind.upper()} family)")
         if "general" in solvers or (kind is None and "bees" in solvers):
             names.append("general 6R IK")
     if "bees" in solvers:

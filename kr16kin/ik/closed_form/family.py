@@ -74,9 +74,14 @@ class FamilyType:
     kernel_fields: Callable[[Any], dict[str, Any]]
     kernel_module: str
 
-    def kernels(self) -> tuple[Any, Any, Any]:
-        """``(LAYOUT, single, batch)`` of :attr:`kernel_module` (imported here: compiling is paid on first use)."""
+    def kernels(self, refined: bool = False) -> tuple[Any, Any, Any]:
+        """``(LAYOUT, single, batch)`` of :attr:`kernel_module` (imported here: compiling is paid on first
+        use); for a ``refined`` family its ``single_snapped`` and ``batch_snapped`` where it has them (an
+        exact family's kernels then compile no Newton refinement)."""
         module = importlib.import_module(f"{__package__}.{self.kernel_module}")
+        if refined:
+            return (module.LAYOUT, getattr(module, "single_snapped", module.single),
+                    getattr(module, "batch_snapped", module.batch))
         return module.LAYOUT, module.single, module.batch
 
 

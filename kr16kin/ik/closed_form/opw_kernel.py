@@ -1,7 +1,7 @@
 """Compiled kernels of the OPW family: the inverse of :func:`kr16kin.ik.closed_form.opw.inverse`
 pose by pose in scalar code, and its single-pose and batched entries.
 
-* :func:`_raw` (inlined into both entries): the 8 raw branches of one family-frame pose (the
+* :func:`_raw` (called by every entry): the 8 raw branches of one family-frame pose (the
   numpy reference's formulas, with the sines and cosines of A1 and of the elbow angle taken
   algebraically), every angle of them read by one SIMD ``atan2`` over :data:`LANES` lanes;
 * :func:`single`: one TCP target -> :func:`kernels.post_single <.kernels.post_single>`'s
@@ -14,8 +14,10 @@ pose by pose in scalar code, and its single-pose and batched entries.
   whole turns (every slot not clipped onto a limit), the model is evaluated with the cosines
   and sines the derivation found for them (no new trigonometry, and one SIMD loop over the 4
   arm branches: what keeps the residual within the batch's time); a slot clipped onto a limit
-  is evaluated afresh. A snapped family
-  is refined and measured on the robot's chain.
+  is evaluated afresh;
+* :func:`single_snapped`, :func:`batch_snapped`: the same for a snapped family, every branch
+  refined and measured on the robot's chain (kernels of their own: an exact family's compile no
+  Newton refinement).
 
 Constants: one vector of layout :data:`LAYOUT` (:data:`.kernels.COMMON` plus the OPW lengths
 ``a1, a2, b, c1, c2, c3, c4``, the joint offsets, the sign corrections, and ``elbow``:
@@ -31,7 +33,7 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 
-__all__ = ["LAYOUT", "LANES", "single", "batch", "residuals"]
+__all__ = ["LAYOUT", "LANES", "single", "single_snapped", "batch", "batch_snapped", "residuals"]
 
 LAYOUT = K.COMMON.extend("opw", opw=7, offsets=6, signs=6, elbow=5)
 _L = LAYOUT.at
@@ -42,7 +44,7 @@ _L = LAYOUT.at
 TRIG = 12
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _store_trig(trig, a, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, wsing):
     """``trig[:, a]`` of :func:`_raw`: arm branch ``a``'s cosines and sines, the wrist's from the
     rotation ``M`` they were read from (atan2's arguments, normalised by the identities of a
@@ -73,7 +75,7 @@ def _store_trig(trig, a, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00
 LANES = 20
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
     """The 8 raw branches of one end-frame pose ``T`` (4x4, family frame) into ``Q`` (8, 6), robot
     convention (``valid``: exists, ``sing``: flagged singular); with ``want_trig``, also
@@ -197,8 +199,8 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing, trig, want_trig, lanes, wsing):
 
 
 @njit(cache=True, error_model="numpy")
-def single(c, target, q1_free, q4_free, limits):
-    """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
+def _branches(c, target, q1_free, q4_free):
+    """:func:`_raw` of one TCP ``target`` (4x4): ``R`` (8, 6), exists (8,), singular (8,)."""
     w = np.empty(80 + 3 * LANES)
     Tf = w[0:16].reshape(4, 4)
     tmp = w[16:32].reshape(4, 4)
@@ -207,11 +209,26 @@ def single(c, target, q1_free, q4_free, limits):
     v, sg, wsing = b[0:8], b[8:16], b[16:20]
     K.family_frame(c, target, Tf, tmp)
     _raw(c, Tf, q1_free, q4_free, R, v, sg, tmp, False, w[80:].reshape(3, LANES), wsing)  # no trig: tmp unused
-    n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v) if c[_L.refined] != 0.0 else (0, 0.0, 0.0)
+    return R, v, sg
+
+
+@njit(cache=True, error_model="numpy")
+def single(c, target, q1_free, q4_free, limits):
+    """Every solution of one TCP ``target`` (4x4) of an exact model: the returns of :func:`.kernels.post_single`."""
+    R, v, sg = _branches(c, target, q1_free, q4_free)
+    return K.post_single(c, target, R, v, sg, limits, 0, 0.0, 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def single_snapped(c, target, q1_free, q4_free, limits):
+    """:func:`single` of a snapped model: every branch refined on the robot's chain first
+    (:func:`.kernels.refine_raw`; a kernel of its own, so that an exact model compiles no Newton step)."""
+    R, v, sg = _branches(c, target, q1_free, q4_free)
+    n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _frame(p, te, k, cpsi, spsi, Tt, Tf):
     """The scalars :func:`_model_residual` reads, as one tuple: ``a1, b, c1, c2, c4`` and ``k,
     cos psi3, sin psi3`` (the elbow's ``hypot(a2, c3)`` and the cosine and sine of ``atan2(a2,
@@ -221,7 +238,7 @@ def _frame(p, te, k, cpsi, spsi, Tt, Tf):
             Tf[0, 0], Tf[0, 1], Tf[0, 2], Tf[1, 0], Tf[1, 1], Tf[1, 2], Tf[2, 0], Tf[2, 1], Tf[2, 2])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _model_residual(g, cs1, s1, cs2, s2, cp, sp, c4_, s4, c5, s5, c6, s6):
     """TCP position [m] and rotation [rad] residuals of the OPW model's forward kinematics at the
     paper angles of cosines and sines ``(cs1, s1)`` (t1), ``(cs2, s2)`` (t2), ``(cp, sp)``
@@ -273,7 +290,7 @@ def _forward_residual(off, sg, g, Qn, i):
     return _model_residual(g, cs1, s1, cs2, s2, cp, sp, c4, s4, c5, s5, c6, s6)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _trig_residuals(g, trig, out, n):
     """``out[:, a]`` := :func:`_model_residual` of arm branch ``a < n`` from the cosines and sines
     it was derived with (``trig[:, a]``, :func:`_raw`), no new trigonometry: one loop over the
@@ -285,7 +302,7 @@ def _trig_residuals(g, trig, out, n):
                                                trig[10, a], trig[11, a])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6)
     by the OPW model's forward kinematics at its joint values; ``Tt`` = ``pre @ target`` (the
@@ -315,10 +332,9 @@ def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
-    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6) and the masks and
-    residuals (N, 8): see the module docstring."""
+    """All 8 slots of each of ``targets`` (N, 4, 4) of an exact model into ``Q`` (N, 8, 6) and the
+    masks and residuals (N, 8): see the module docstring."""
     Tf, Tt, R, res, v, sg, clipped = K.batch_scratch()
-    refined = c[_L.refined] != 0.0
     pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
     trig = np.empty((TRIG, 4))
     arm = np.empty((2, 4))
@@ -327,12 +343,25 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     for n in range(targets.shape[0]):
         K.mat4(pre, targets[n], Tt)
         K.mat4(Tt, post, Tf)
-        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, not refined, lanes, wsing)
-        if refined:
-            K.refine_raw(c, targets[n], R, v)
+        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, True, lanes, wsing)
         K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
-        if refined:
-            K.chain_residuals(c, targets[n], Q[n], res)
-        else:
-            residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm)
+        residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm)
+        K.finish_batch(c, n, res, Q, valid, inl, pos, ori)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def batch_snapped(c, targets, limits, Q, valid, inl, sing, pos, ori):
+    """:func:`batch` of a snapped model: each branch refined and measured on the robot's chain."""
+    Tf, Tt, R, res, v, sg, clipped = K.batch_scratch()
+    pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
+    trig = np.empty((TRIG, 4))
+    lanes = np.empty((3, LANES))
+    wsing = np.empty(4, np.bool_)
+    for n in range(targets.shape[0]):
+        K.mat4(pre, targets[n], Tt)
+        K.mat4(Tt, post, Tf)
+        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, False, lanes, wsing)
+        K.refine_raw(c, targets[n], R, v)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
+        K.chain_residuals(c, targets[n], Q[n], res)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

@@ -152,7 +152,7 @@ class AnalyticSolver:
     def __init__(self, robot: Arm) -> None:
         self.robot = robot
         self.family: Family = detect(robot)
-        layout, self._single, self._batch = self.family.type.kernels()
+        layout, self._single, self._batch = self.family.type.kernels(self.family.refined)
         self._c = self._constants(layout)
         self._tool_inv = np.linalg.inv(robot.tool)
         self._free_wrist = self.family.type.free_wrist
@@ -184,9 +184,13 @@ class AnalyticSolver:
             KinematicsError: a configuration is not found (the message gives how far the nearest is).
         """
         Q = _sample(self.robot)[1:]  # not q = 0: singular on many arms (a continuum of solutions there)
-        b = self.solve_batch(self.robot.fk_batch(Q), limits=False)
-        d = np.abs(np.pi - np.mod(np.pi - (b.solutions - Q[:, None]), _TWO_PI)).max(-1)
-        d = np.where(b.valid, d, np.inf).min(1)
+        d = np.full(len(Q), np.inf)
+        for k, T in enumerate(self.robot.fk_batch(Q)):  # the single-pose kernel: a command of one pose
+            f = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False)  # compiles no batch kernel
+            K = 4 * (len(f) - _H) // 41  # the raw branches that reproduce T (kernels.post_single)
+            if K:
+                S = f[_H:_H + 6 * K].reshape(K, 6)
+                d[k] = np.abs(np.pi - np.mod(np.pi - (S - Q[k]), _TWO_PI)).max(-1).min()
         if not (d <= 1e-6).all():
             k = int(np.argmax(d))
             raise KinematicsError(

@@ -8,8 +8,10 @@ pose by pose in scalar code, and its single-pose and batched entries.
   kinematics at the slot's joint values, which check 8 of :mod:`.detect` proved equal to the
   robot's FK to ``TOL.family_fk`` at load (as the OPW kernel does): A1, ``psi`` (A2 + A3 + A4),
   A5 and A6 by the cosines and sines the derivation found for them, A2 and A3 by fresh ones of
-  the stored values; a slot clipped onto a limit is evaluated afresh. A snapped family is
-  refined and measured on the robot's chain (:func:`.kernels.chain_residuals`).
+  the stored values; a slot clipped onto a limit is evaluated afresh;
+* :func:`single_snapped`, :func:`batch_snapped`: the same for a snapped family, every branch
+  refined and measured on the robot's chain (kernels of their own: an exact family's compile no
+  Newton refinement).
 
 Constants: one vector of layout :data:`LAYOUT`, :data:`.kernels.COMMON` plus what
 :func:`kr16kin.ik.closed_form.ur.kernel_fields` derives from the parameters before the pose
@@ -25,7 +27,7 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 
-__all__ = ["LAYOUT", "raw", "single", "batch"]
+__all__ = ["LAYOUT", "raw", "single", "single_snapped", "batch", "batch_snapped"]
 
 LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3, h6_tip=3, RM=(3, 3), delta=(),
                          C=(), R2=(), ux=(), uy=(), al_a=(), al_b=(), L1=(), L2=(), sg3=(), sg4=(),
@@ -35,12 +37,12 @@ LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3,
 _L = LAYOUT.at
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rot3(h0, h1, h2, c, s, x0, x1, x2):
     """Rotate ``x`` about the unit axis ``h`` by the angle of cosine ``c``, sine ``s`` (Rodrigues)."""
     k0, k1, k2 = _cross(h0, h1, h2, x0, x1, x2)
@@ -48,7 +50,7 @@ def _rot3(h0, h1, h2, c, s, x0, x1, x2):
     return x0 * c + k0 * s + h0 * d, x1 * c + k1 * s + h1 * d, x2 * c + k2 * s + h2 * d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _wrap_m(x):
     """``x`` wrapped to [-pi, pi), as ``mod(x + pi, 2 pi) - pi``."""
     t = x + math.pi
@@ -247,9 +249,33 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing, trig, want_trig):  # noqa: C901
 
 
 @njit(cache=True, error_model="numpy")
+def _branches(c, target, q1_free, q6_free):
+    """:func:`raw` of one TCP ``target`` (4x4): ``R`` (8, 6), exists (8,), singular (8,)."""
+    w = np.empty(80)
+    T = w[0:16].reshape(4, 4)
+    tmp = w[16:32].reshape(4, 4)
+    R = w[32:80].reshape(8, 6)
+    b = np.empty(16, np.bool_)
+    v, sg = b[0:8], b[8:16]
+    K.family_frame(c, target, T, tmp)
+    _raw(c, T, q1_free, q6_free, R, v, sg, R, False)  # no trig: its array unused
+    return R, v, sg
+
+
+@njit(cache=True, error_model="numpy")
 def single(c, target, q1_free, q6_free, limits):
-    """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
-    return K.single_pose(raw, False, c, target, q1_free, q6_free, limits)
+    """Every solution of one TCP ``target`` (4x4) of an exact model: the returns of :func:`.kernels.post_single`."""
+    R, v, sg = _branches(c, target, q1_free, q6_free)
+    return K.post_single(c, target, R, v, sg, limits, 0, 0.0, 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def single_snapped(c, target, q1_free, q6_free, limits):
+    """:func:`single` of a snapped model: every branch refined on the robot's chain first
+    (:func:`.kernels.refine_raw`; a kernel of its own, so that an exact model compiles no Newton step)."""
+    R, v, sg = _branches(c, target, q1_free, q6_free)
+    n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
+    return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
 #: Rows of :func:`_raw`'s ``trig`` (one column per shoulder and wrist branch ``2 s + w``).
@@ -259,7 +285,7 @@ TRIG = 8
 ARM = 6
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6):
     """What the UR model's forward kinematics at A1 ``(c1, s1)``, ``psi`` ``(cp, sp)``, A5, A6 (cosines
     and sines) shares between both elbows, in the frame ``B = (e1, e2, n)`` of the parallel axes
@@ -307,7 +333,7 @@ def _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6):
     return ang, a0, c1 * a1 - s1 * a2, s1 * a1 + c1 * a2, c1, s1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _slot_position(c, arm, b, P, th2, th23):
     """Position residual [m] of joint values ``th2``, ``th23`` on branch ``arm[:, b]`` (:func:`_branch_pose`)
     against the target's TCP ``P`` (in ``B``, from ``p1``), from fresh sines and cosines of both."""
@@ -324,7 +350,7 @@ def _slot_position(c, arm, b, P, th2, th23):
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _store_arm(arm, b, r):
     """``arm[:, b]`` := the returns ``r`` of :func:`_branch_pose` (constant indices: no switch over ``k``)."""
     arm[0, b], arm[1, b], arm[2, b], arm[3, b], arm[4, b], arm[5, b] = r[0], r[1], r[2], r[3], r[4], r[5]
@@ -344,7 +370,7 @@ def _fresh_residual(c, g, wt, P, Qn, i, arm):
     return _slot_position(c, arm, 4, P, q[1], q[1] + sg3 * q[2]), arm[0, 4]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm, g, wt, branch, P):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6) by the
     UR model's forward kinematics (:func:`_branch_pose`) at its joint values; ``Tt`` = ``pre @ target``,
@@ -388,12 +414,10 @@ def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm, g, wt, branch, P):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
-    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8):
-    an exact model is measured by its own forward kinematics (:func:`residuals`; check 8 proved it
-    equal to the robot's FK to ``TOL.family_fk`` at load), a snapped one is refined and measured
-    on the robot's chain (:func:`.kernels.chain_residuals`)."""
+    """All 8 slots of each of ``targets`` (N, 4, 4) of an exact model into ``Q`` (N, 8, 6), the masks and
+    residuals (N, 8), measured by the model's own forward kinematics (:func:`residuals`; check 8 proved it
+    equal to the robot's FK to ``TOL.family_fk`` at load)."""
     Tf, Tt, R, res, v, sg, clipped = K.batch_scratch()
-    refined = c[_L.refined] != 0.0
     pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
     trig = np.empty((TRIG, 4))
     arm = np.empty((ARM, 5))
@@ -410,12 +434,23 @@ def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
     for n in range(targets.shape[0]):
         K.mat4(pre, targets[n], Tt)
         K.mat4(Tt, post, Tf)
-        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, not refined)
-        if refined:
-            K.refine_raw(c, targets[n], R, v)
+        _raw(c, Tf, 0.0, 0.0, R, v, sg, trig, True)
         K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
-        if refined:
-            K.chain_residuals(c, targets[n], Q[n], res)
-        else:
-            residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm, g, wt, branch, P)
+        residuals(c, Tt, Tf, Q[n], trig, clipped, res, arm, g, wt, branch, P)
+        K.finish_batch(c, n, res, Q, valid, inl, pos, ori)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def batch_snapped(c, targets, limits, Q, valid, inl, sing, pos, ori):
+    """:func:`batch` of a snapped model: each branch refined and measured on the robot's chain
+    (:func:`.kernels.chain_residuals`)."""
+    Tf, Tt, R, res, v, sg, clipped = K.batch_scratch()
+    pre, post = c[_L.pre].reshape(4, 4), c[_L.post].reshape(4, 4)
+    for n in range(targets.shape[0]):
+        K.mat4(pre, targets[n], Tt)
+        K.mat4(Tt, post, Tf)
+        _raw(c, Tf, 0.0, 0.0, R, v, sg, R, False)  # no trig: its array unused
+        K.refine_raw(c, targets[n], R, v)
+        K.store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
+        K.chain_residuals(c, targets[n], Q[n], res)
         K.finish_batch(c, n, res, Q, valid, inl, pos, ori)

@@ -1,0 +1,103 @@
+"""Compile CPU per kernel: which compiled kernels a workload compiles, and the CPU seconds of each.
+
+Runs one workload in this process with ``NUMBA_CACHE_DIR`` a fresh empty folder (set before numba is
+imported), listening to numba's ``numba:compile`` events: each compile of a dispatcher (one
+signature) is timed with ``time.process_time`` at its start and end. Reported per kernel: the
+signatures compiled, the inclusive CPU seconds (callees compiled meanwhile included) and the
+exclusive ones (without them); the workload's own CPU and wall seconds.
+
+Workloads (``--what``): ``ik`` (``Robot.kr16()``, one ``robot.ik``), ``batch`` (one
+``robot.ik_batch`` of 64 poses), ``ur`` (a UR5's ``ik`` and ``ik_batch``), or a ``kr16kin``
+command line after ``--`` (``-- demo -q -o /tmp/x``), run in process.
+
+    python tools/compile_profile.py --what ik [--top 20]
+    python tools/compile_profile.py -- ik 1200 0 1400 0 90 0 --kuka
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from collections import defaultdict
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--what", default="ik", choices=["ik", "batch", "ur"])
+    ap.add_argument("--top", type=int, default=25, help="kernels listed (by exclusive CPU)")
+    ap.add_argument("cli", nargs="*", help="a kr16kin command line (after --) instead of --what")
+    args = ap.parse_args(argv)
+
+    cache = tempfile.mkdtemp(prefix="kr16kin_ctk_")
+    os.environ["NUMBA_CACHE_DIR"] = cache
+
+    import numpy as np
+    from numba.core import event
+
+    stack: list[list] = []
+    incl: dict[str, float] = defaultdict(float)
+    excl: dict[str, float] = defaultdict(float)
+    sigs: dict[str, int] = defaultdict(int)
+
+    class Listener(event.Listener):
+        def on_start(self, ev):  # noqa: D102
+            d = ev.data["dispatcher"]
+            stack.append([f"{d.py_func.__module__.rsplit('.', 1)[-1]}:{d.py_func.__name__}", time.process_time(), 0.0])
+
+        def on_end(self, ev):  # noqa: D102
+            name, t0, child = stack.pop()
+            if os.environ.get("CTK_SIGS"):
+                print("compiled", name, ev.data["args"], file=sys.stderr)
+            dt = time.process_time() - t0
+            incl[name] += dt
+            excl[name] += dt - child
+            sigs[name] += 1
+            if stack:
+                stack[-1][2] += dt
+
+    event.register("numba:compile", Listener())
+    if os.environ.get("CTK_NOINLINE"):  # experiment: numba-level inlining dropped everywhere
+        import numba
+        orig = numba.njit
+
+        def njit_noinline(*a, **k):
+            k.pop("inline", None)
+            return orig(*a, **k)
+        numba.njit = njit_noinline
+    t_cpu, t_wall = time.process_time(), time.perf_counter()
+    if args.cli:
+        from kr16kin.cli import main as cli_main
+        rc = cli_main(args.cli)
+        if rc:
+            print(f"kr16kin {' '.join(args.cli)} exited {rc}", file=sys.stderr)
+    else:
+        import kr16kin
+        if args.what == "ur":
+            from importlib.metadata import distribution
+            dist = distribution("example-robot-data")
+            robot = kr16kin.Robot.from_urdf(next(dist.locate_file(f) for f in dist.files or ()
+                                                 if f.name == "ur5_robot.urdf"))
+        else:
+            robot = kr16kin.Robot.kr16()
+        rng = np.random.default_rng(0)
+        qs = rng.uniform(-1.5, 1.5, (64, 6))
+        Ts = robot.fk_batch(qs)
+        if args.what in ("ik", "ur"):
+            robot.ik(Ts[0])
+        if args.what in ("batch", "ur"):
+            robot.ik_batch(Ts)
+    cpu, wall = time.process_time() - t_cpu, time.perf_counter() - t_wall
+    comp = sum(excl.values())
+    print(f"workload: {' '.join(args.cli) or args.what}; CPU {cpu:.1f} s, wall {wall:.1f} s; "
+          f"compiling {comp:.1f} s of CPU in {sum(sigs.values())} signatures of {len(sigs)} kernels")
+    print(f"{'kernel':45s} {'sigs':>4s} {'incl [s]':>9s} {'excl [s]':>9s}")
+    for name in sorted(excl, key=excl.get, reverse=True)[:args.top]:
+        print(f"{name:45s} {sigs[name]:4d} {incl[name]:9.1f} {excl[name]:9.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
