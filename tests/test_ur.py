@@ -293,16 +293,18 @@ def test_single_pose_kernel_equals_the_family_inverse_path(arm):
             r = s.solve(T, q_seed=seed, limits=limits)
             Q, sing = s.family.inverse((T @ np.linalg.inv(tool))[None], seed)
             R = np.ascontiguousarray(Q[0])
-            f = kernels.post_single(c, T, R, ~np.isnan(R[:, 0]), np.ascontiguousarray(sing[0]), limits, 0, 0.0, 0.0)
-            K = 4 * (len(f) - H) // 41  # len(f) = 4 + 10 K + ceil(K / 4): the flags packed after the labels
-            b = f[H + 10 * K:].view(np.bool_)[:2 * K]
-            assert len(r) == K > 0
-            np.testing.assert_allclose(r.solutions, f[H:H + 6 * K].reshape(K, 6), rtol=0, atol=1e-9)
+            F = kernels.post_single(c, T, R, ~np.isnan(R[:, 0]), np.ascontiguousarray(sing[0]), limits, 0, 0.0, 0.0)
+            K = len(F) // 2  # F: (2 K + 1, 6), the solutions its first K rows
+            f = F.ravel()  # then the head, pos, ori, slot, code (K each) and the flags packed after the labels
+            h = 6 * K + H
+            b = f[h + 4 * K:].view(np.bool_)[:2 * K]
+            assert F.shape == (2 * K + 1, 6) and len(r) == K > 0
+            np.testing.assert_allclose(r.solutions, F[:K], rtol=0, atol=1e-9)
             assert np.array_equal(r.within_limits, b[:K]) and np.array_equal(r.singular, b[K:])
             # labels: equal, except that rounding may flip the sign of A5 = 0 at a wrist singularity
             codes = np.array([64 * x.status + x.turn for x in r.branches])
-            assert np.array_equal(codes[~r.singular], f[H + 9 * K:H + 10 * K].view(np.int64)[~r.singular])
-            assert list(r.info["branch_slots"]) == f[H + 8 * K:H + 9 * K].view(np.int64).tolist()
+            assert np.array_equal(codes[~r.singular], f[h + 3 * K:h + 4 * K].view(np.int64)[~r.singular])
+            assert list(r.info["branch_slots"]) == f[h + 2 * K:h + 3 * K].view(np.int64).tolist()
             assert r.success and r.position_residuals.max() < 1e-10
             if limits and k >= 20:  # generic: the generating configuration is among the solutions
                 assert np.abs(r.solutions - qk).max(1).min() < 1e-6

@@ -11,8 +11,10 @@ after which ``robot.ik(T, solver="mysolver")`` finds it.
 A solver class may declare what it can do beyond the protocol in a class attribute
 ``capabilities`` (a frozenset of names; none if absent), so that callers need not inspect its
 signature. Known names: :data:`RAW_BRANCHES` (``solve(T, limits=False)`` returns the geometric
-branches without applying the joint limits, flagged ``within_limits`` instead of dropped) and
-:data:`SCENE` (``solve(T, scene=...)`` uses the scene of a collision query in its search).
+branches without applying the joint limits, flagged ``within_limits`` instead of dropped),
+:data:`SCENE` (``solve(T, scene=...)`` uses the scene of a collision query in its search) and
+:data:`VALIDATES_TARGET` (``solve_target(target, limits)`` validates the caller's target itself, as
+:func:`kr16kin.poses.as_pose`: :func:`solve_pose` hands it over unchecked).
 
 :func:`solve` is the one dispatch path of IK (:meth:`kr16kin.Robot.ik` and every module that
 solves hand over to it): validate the target and seed, find the robot's instance of the solver
@@ -39,7 +41,7 @@ from ..cell.collision import checker, pair_label
 from ..errors import InputError, KinematicsError, UnknownSolverError, check_flag
 from ..joints import check_q
 from ..poses import as_pose, as_poses
-from .result import RAW_BRANCHES, SCENE
+from .result import RAW_BRANCHES, SCENE, VALIDATES_TARGET
 
 if TYPE_CHECKING:
     from ..cell.scene import Scene
@@ -48,7 +50,7 @@ if TYPE_CHECKING:
     from .closed_form.solver import BatchIKResult
     from .result import IKResult, IKSolver
 
-__all__ = ["GROUP", "RAW_BRANCHES", "SCENE", "available", "capabilities", "check_options", "default_solver", "family",
+__all__ = ["GROUP", "RAW_BRANCHES", "SCENE", "VALIDATES_TARGET", "available", "capabilities", "check_options", "default_solver", "family",
            "get", "solver_for", "solve", "solve_batch", "solve_pose", "with_collisions"]
 
 GROUP = "kr16kin.ik_solvers"
@@ -184,16 +186,19 @@ def solve_pose(robot: Arm, target: Any, solver: str | None = None, options: dict
         UnknownSolverError: ``solver`` is not registered.
         InputError: a malformed target or option.
     """
-    T = as_pose(target, "target")
-    name = solver if solver is not None else robot.default_solver_name or default_solver(robot)
-    s = robot.solver_instances.get(name) if type(name) is str else None
-    if s is None:
-        s = solver_for(robot, name)  # raises UnknownSolverError for a bad name
+    name = solver if solver is not None else robot.default_solver_name
+    s: Any = robot.solver_instances.get(name) if type(name) is str else None
+    if s is None:  # the first call (or a bad name): a malformed target is refused before a solver is found or built
+        as_pose(target, "target")
+        s = solver_for(robot, solver if solver is not None else default_solver(robot))  # UnknownSolverError: a bad name
+    caps = getattr(s, "capabilities", ())
     if not options:
-        return s.solve(T)
-    if len(options) == 1 and "limits" in options and RAW_BRANCHES in getattr(s, "capabilities", ()):
-        return s.solve(T, limits=options["limits"])
-    return solve(robot, T, solver, **options)
+        return s.solve_target(target) if VALIDATES_TARGET in caps else s.solve(as_pose(target, "target"))
+    if len(options) == 1 and "limits" in options and RAW_BRANCHES in caps:
+        if VALIDATES_TARGET in caps:
+            return s.solve_target(target, options["limits"])
+        return s.solve(as_pose(target, "target"), limits=options["limits"])
+    return solve(robot, as_pose(target, "target"), solver, **options)
 
 
 def with_collisions(robot: Arm, result: IKResult, scene: Scene | None = None, collision_free: bool = False, *,

@@ -59,6 +59,9 @@ __all__ = [
     "ORIENTATION_TOL",
     "BatchIKResult",
     "batch_arrays",
+    "RAW_BRANCHES",
+    "SCENE",
+    "VALIDATES_TARGET",
     "Deferred",
     "IN_INFO",
     "Pending",
@@ -217,8 +220,8 @@ class IKResult:
         """Build from the field values in order, bypassing the frozen dataclass ``__init__``
         (one ``object.__setattr__`` per field: ~1 us, a tenth of a closed-form solve). ``message``
         may be a :class:`Deferred` (computed on first read: an unreachable pose's reason), and any
-        of ``solutions`` .. ``singular``, ``message`` and ``info`` a :class:`Pending` (made on first
-        read: a compiled solver's packed output)."""
+        of ``branches`` .. ``singular``, ``message`` and ``info`` a :class:`Pending` (made on first
+        read: a compiled solver's packed output); ``solutions`` is always the array."""
         obj = _new(cls)
         _setattr(obj, "__dict__", {
             "solutions": solutions, "branches": branches, "position_residuals": position_residuals,
@@ -302,8 +305,9 @@ class IKResult:
         }
 
 
-#: The fields a solver may defer (after @dataclass: these fields have no default to keep).
-DEFERRABLE = ("solutions", "branches", "position_residuals", "orientation_residuals", "within_limits", "singular",
+#: The fields a solver may defer (after @dataclass: these fields have no default to keep). ``solutions``
+#: is not one: it is read on almost every result, and a plain field reads in a tenth of the time.
+DEFERRABLE = ("branches", "position_residuals", "orientation_residuals", "within_limits", "singular",
               "message", "info")
 for _name in DEFERRABLE:
     setattr(IKResult, _name, Deferrable(_name))
@@ -315,6 +319,10 @@ RAW_BRANCHES = "raw_branches"
 #: Solver capability: ``solve(T, scene=...)`` takes the scene of a collision query (:func:`kr16kin.ik.registry.solve`
 #: passes it on).
 SCENE = "scene"
+#: Solver capability: ``solve_target(target, limits)`` takes the target as the caller gave it and validates it
+#: itself, exactly as :func:`kr16kin.poses.as_pose` (the same errors, the same projection), then solves as
+#: ``solve(T, limits=limits)`` (:func:`kr16kin.ik.registry.solve_pose` calls it: one Python frame less per call).
+VALIDATES_TARGET = "validates_target"
 
 
 @runtime_checkable

@@ -50,8 +50,8 @@ COMMON = LABELS.extend("closed_form", pre=(4, 4), post=(4, 4), tcp_end=3, lo=6, 
                        refined=(), **{k: () for k in TOL.fields() if k != "tol_label_tie"})
 _C = COMMON.at
 
-#: Head of :func:`post_single`'s float output: geometric branches found, branches dropped
-#: (not converged or not reproducing the target), the worst residuals [m, rad] among those.
+#: Length of the head of :func:`post_single`'s float output (after the solutions): geometric branches
+#: found, branches dropped (not converged or not reproducing the target), the worst residuals [m, rad] among those.
 SINGLE_HEAD = 4
 
 
@@ -110,14 +110,15 @@ def refine_raw(c, target, R, v):
 def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
     """Every solution of one TCP ``target`` from raw branches ``R`` (8, 6) (``v`` exists,
     ``sg`` singular; ``n_bad`` branches already dropped by refinement, with their worst
-    residuals): see the module docstring. Returns one array ``f`` for ``K`` solutions (one array:
-    each returned array costs the single-pose call half a microsecond to hand to Python)::
+    residuals): see the module docstring. Returns one array ``F`` of shape ``(2 K + 1, 6)`` for ``K``
+    solutions (one array: each returned array costs the single-pose call half a microsecond to hand
+    to Python), so that ``K = len(F) // 2`` and the solutions are its first ``K`` rows (``F[:K]``, a
+    view); flat (``f = F.ravel()``, ``12 K + 6`` floats)::
 
-        f = [n_geo, n_bad, bad_pos, bad_ori, Q (K*6), pos (K), ori (K), slot (K), code (K), flags (ceil(K/4))]
+        f = [Q (K*6), n_geo, n_bad, bad_pos, bad_ori, pos (K), ori (K), slot (K), code (K), flags (ceil(K/4)), unused]
 
     ``slot`` and ``code`` (``64 * status + turn``) are int64 (``f.view(np.int64)``); ``flags`` holds
-    ``2 K`` bools (``f.view(np.bool_)`` from byte ``8 (4 + 10 K)``): within_limits (K), singular (K), so
-    that ``len(f) = 4 + 10 K + ceil(K / 4)``: ``K = 4 (len(f) - 4) // 41``.
+    ``2 K`` bools (``f.view(np.bool_)`` from byte ``8 (10 K + 4)``): within_limits (K), singular (K).
     """
     lo, hi = c[_C.lo], c[_C.hi]
     lim_tol, flag_tol, dup_tol = c[_C.tol_limit], c[_C.tol_limit_flag], c[_C.tol_duplicate]
@@ -213,10 +214,11 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
                 if idx[j] < nrep[j]:
                     break
                 idx[j] = 0
-    h = SINGLE_HEAD
-    f = np.empty(h + 10 * K + (K + 3) // 4)
+    F = np.empty((2 * K + 1, 6))
+    f = F.reshape(12 * K + 6)
     fi = f.view(np.int64)
-    b = f.view(np.bool_)[8 * (h + 10 * K):8 * (h + 10 * K) + 2 * K]
+    h = 6 * K + SINGLE_HEAD  # the per-solution fields after Q and the head
+    b = f.view(np.bool_)[8 * (h + 4 * K):8 * (h + 4 * K) + 2 * K]
     fw = c[_C.forward]
     phi, tie = c[_C.phi], c[_C.tol_label_tie]
     for kk in range(K):
@@ -225,17 +227,17 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
         q = Q[kk]
         inside = True
         for j in range(6):
-            f[h + 6 * kk + j] = q[j]
+            F[kk, j] = q[j]
             if q[j] < lo[j] - flag_tol or q[j] > hi[j] + flag_tol:
                 inside = False
-        f[h + 6 * K + kk] = res[r, 0]
-        f[h + 7 * K + kk] = res[r, 1]
-        fi[h + 8 * K + kk] = i
-        fi[h + 9 * K + kk] = label_code(q, w1[r, 0], w1[r, 1], w1[r, 2], fw[0], fw[1], fw[2], phi, tie)
+        f[h + kk] = res[r, 0]
+        f[h + K + kk] = res[r, 1]
+        fi[h + 2 * K + kk] = i
+        fi[h + 3 * K + kk] = label_code(q, w1[r, 0], w1[r, 1], w1[r, 2], fw[0], fw[1], fw[2], phi, tie)
         b[kk] = inside
         b[K + kk] = sg[int(c[_C.order][i])]
-    f[0], f[1], f[2], f[3] = n_geo, n_bad, bad_pos, bad_ori
-    return f
+    f[6 * K], f[6 * K + 1], f[6 * K + 2], f[6 * K + 3] = n_geo, n_bad, bad_pos, bad_ori
+    return F
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -48,7 +48,9 @@ from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
-from ..result import BRANCH_TABLE, IN_INFO, RAW_BRANCHES, BatchIKResult, Deferred, IKResult, Pending, batch_arrays
+from ...poses import as_pose
+from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, BatchIKResult, Deferred, IKResult,
+                      Pending, batch_arrays)
 from ...tolerances import TOL
 from .detect import KIND_CACHE, _sample, detect, kind_key
 from .family import Family
@@ -65,6 +67,7 @@ LIMIT_TOL, DUPLICATE_TOL = TOL.limit, TOL.duplicate
 _TWO_PI = 2 * np.pi
 _H = SINGLE_HEAD
 _clock = time.perf_counter
+_as_pose = as_pose
 _new, _setattr = object.__new__, object.__setattr__
 _ndarray, _F64, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), (4, 4), (32, 8)  # what the single entry takes
 
@@ -89,10 +92,11 @@ def _why_none(reach_message: Callable[[Any, NDArray[np.float64]], str], params: 
     return f"all {n_geo:.0f} geometric solutions lie outside the joint limits (limits=False gives the raw branches)"
 
 
-def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
-    """(branches, slots) of the ``K`` solutions in the single kernel's output ``f``, by the bytes of
+def _labels(F: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
+    """(branches, slots) of the ``K`` solutions in the single kernel's output ``F``, by the bytes of
     its slots and label codes (the same few sequences recur: kept in :data:`_LABELS`)."""
-    key = f[_H + 8 * K:_H + 10 * K].tobytes()
+    o = 8 * (8 * K + _H)  # after Q (6 K), the head, pos and ori (K each)
+    key = F.tobytes()[o:o + 16 * K]
     labels = _LABELS.get(key)
     if labels is None:
         if len(_LABELS) > 4096:
@@ -103,39 +107,45 @@ def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
     return labels
 
 
-class _Packed(tuple, Pending):
-    """The fields of one pose's :class:`~kr16kin.ik.result.IKResult` as the single kernel returned
-    them, ``(f, K, kind, refined)`` (``f``: :func:`~.kernels.post_single`; a tuple: made in C, the
-    cheapest object), made on first read: the five arrays together (views of ``f``), ``branches``
-    (:func:`_labels`), and ``info`` last (reading it makes every field still deferred). It is held by
-    the result's ``info`` field, the other deferred fields holding :data:`~kr16kin.ik.result.IN_INFO`."""
+class _Packed(Pending):
+    """The deferred fields of the :class:`~kr16kin.ik.result.IKResult` s of one solver: each result holds
+    its solutions as the first ``K`` rows of the single kernel's output ``F`` (:func:`~.kernels.post_single`;
+    ``solutions.base`` is ``F``), and the rest is made from ``F`` on first read: the residual and
+    flag arrays together (views of ``F``), ``branches`` (:func:`_labels`), and ``info`` last (reading
+    it makes every field still deferred). One object per solver (``kind``, ``refined``: its family's),
+    held by each result's ``info`` field, the other deferred fields holding
+    :data:`~kr16kin.ik.result.IN_INFO`: a result costs no placeholder object of its own."""
 
-    __slots__ = ()
+    __slots__ = ("kind", "refined")
+
+    def __init__(self, kind: str, refined: bool) -> None:
+        self.kind, self.refined = kind, refined
 
     def fill(self, fields: dict[str, Any], name: str) -> Any:
-        f, K, kind, refined = self
+        Q = fields["solutions"]
+        F, K = Q.base, len(Q)
         if name == "branches" or name == "info":
-            labels = _labels(f, K) if K else ((), ())
+            labels = _labels(F, K) if K else ((), ())
             if isinstance(fields["branches"], Pending):
                 fields["branches"] = labels[0]
             if name == "branches":
                 return fields["branches"]
-        if isinstance(fields["solutions"], Pending):  # the arrays, on the first read of any of them (or of info)
+        f = F.ravel()  # a view (F is C-contiguous)
+        if isinstance(fields["position_residuals"], Pending):  # the arrays, on the first read of any (or of info)
+            h = 6 * K + _H
+            o = 8 * (h + 4 * K)
             b = f.view(_BOOL)
-            o = 8 * (_H + 10 * K)
-            fields["solutions"] = f[_H:_H + 6 * K].reshape(K, 6)
-            fields["position_residuals"] = f[_H + 6 * K:_H + 7 * K]
-            fields["orientation_residuals"] = f[_H + 7 * K:_H + 8 * K]
+            fields["position_residuals"] = f[h:h + K]
+            fields["orientation_residuals"] = f[h + K:h + 2 * K]
             fields["within_limits"] = b[o:o + K]
             fields["singular"] = b[o + K:o + 2 * K]
         if name == "info":
-            v = fields["info"] = {"geometric_branches": int(f.item(0)), "branch_slots": labels[1],
-                                  "family": kind, "refined": refined, "dropped": int(f.item(1))}
+            v = fields["info"] = {"geometric_branches": int(f.item(6 * K)), "branch_slots": labels[1],
+                                  "family": self.kind, "refined": self.refined, "dropped": int(f.item(6 * K + 1))}
             return v
         return fields[name]
 
 
-_packed = tuple.__new__
 _BOOL = np.dtype(np.bool_)
 
 
@@ -147,7 +157,8 @@ class AnalyticSolver:
     """
 
     name: ClassVar[str] = "analytic"
-    capabilities: ClassVar[frozenset[str]] = frozenset({RAW_BRANCHES})  # solve(T, limits=False)
+    #: solve(T, limits=False); solve_target (robot.ik's common call)
+    capabilities: ClassVar[frozenset[str]] = frozenset({RAW_BRANCHES, VALIDATES_TARGET})
 
     def __init__(self, robot: Arm) -> None:
         self.robot = robot
@@ -165,7 +176,8 @@ class AnalyticSolver:
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
         self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True))
         #: the ``__dict__`` of a solved pose's IKResult (IKResult._unchecked's, in order): copied per pose
-        self._template = IKResult._unchecked(*(IN_INFO,) * 6, True, "", self.name, 0.0, None, None).__dict__
+        self._template = IKResult._unchecked(None, *(IN_INFO,) * 5, True, "", self.name, 0.0, None,
+                                             _Packed(self._kind, self._refined)).__dict__
         key = (kind_key(robot), self.family.type)
         if key not in _CHECKED:  # check 9 once per robot kind (the family is detect's, per kind too)
             if len(_CHECKED) >= KIND_CACHE:
@@ -231,22 +243,44 @@ class AnalyticSolver:
             f = single(self._c, target, 0.0, 0.0, limits)
         else:
             f = single(self._c, target, float(q_seed[0]), float(q_seed[self._free_wrist]), limits)
-        K = 4 * (len(f) - _H) // 41  # len(f) = 4 + 10 K + ceil(K / 4) (kernels.post_single)
+        K = len(f) >> 1  # f: (2 K + 1, 6), the solutions its first K rows (kernels.post_single)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
             return self._empty(f, target, t0)
         d = self._template.copy()  # the fields of every solved pose, each deferred field IN_INFO
-        d["time_s"], d["target"], d["info"] = _clock() - t0, target, _packed(_Packed, (f, K, self._kind, self._refined))
+        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
+        r = _new(IKResult)
+        _setattr(r, "__dict__", d)
+        return r
+
+    def solve_target(self, target: Any, limits: bool = True) -> IKResult:
+        """:meth:`solve` without a seed of a target as the caller gave it (``robot.ik(T)``,
+        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated by :func:`kr16kin.poses.as_pose`, whose
+        array (a C-contiguous float64 4x4 copy) goes to the kernel's compiled entry unchecked.
+
+        Raises:
+            InputError: a malformed target (:func:`kr16kin.poses.as_pose`) or ``limits`` not a bool.
+        """
+        target = _as_pose(target, "target")
+        t0 = _clock()
+        if limits is not True and limits is not False:
+            limits = check_flag(limits, "limits")
+        f = self._entry(self._c, target, 0.0, 0.0, limits)
+        K = len(f) >> 1  # as in solve
+        if not K:
+            return self._empty(f, target, t0)
+        d = self._template.copy()
+        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         r = _new(IKResult)
         _setattr(r, "__dict__", d)
         return r
 
     def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
         """The result of a pose with no solution left, its message deferred (:class:`~kr16kin.ik.result.Deferred`)."""
-        n_geo, n_bad, bad_pos, bad_ori = f.tolist()
+        n_geo, n_bad, bad_pos, bad_ori = f.tolist()[0][:4]
         why = Deferred(partial(_why_none, self._reach_message, self.family.params, self._pre, target.copy(), self._post,
                                self._refined, n_geo, n_bad, bad_pos, bad_ori))  # a copy: the message of this pose
-        return IKResult._unchecked(IN_INFO, (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False, why, self.name,
-                                   _clock() - t0, target, _packed(_Packed, (f, 0, self._kind, self._refined)))
+        return IKResult._unchecked(f[:0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False, why, self.name,
+                                   _clock() - t0, target, self._template["info"])
 
     # ------------------------------------------------------------------ batch
 
