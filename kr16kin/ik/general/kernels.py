@@ -7,7 +7,8 @@ given up early) on the robot's own chain (:mod:`kr16kin.chain.kernel`), and retu
 smallest singular value of ``J`` at the result (the singularity flag of the results);
 :func:`solutions` does both and merges the duplicates; :func:`windings` makes the result arrays
 (in-limit windings, flags, Turn bits) and :func:`pose` is the two in one call (the common single-pose
-solve). The small dense linear algebra is :mod:`kr16kin.ik.general.linalg`, the eigenproblem :mod:`kr16kin.ik.general.eigen`.
+solve); :func:`single` is the whole single-pose solve of the common case in one compiled call (the reach
+bound first, one packed output array). The small dense linear algebra is :mod:`kr16kin.ik.general.linalg`, the eigenproblem :mod:`kr16kin.ik.general.eigen`.
 
 Constants: the robot's chain and the tolerances in one float vector of layout :data:`GENERAL`
 (:func:`general_constants`); a formulation's constant arrays as one tuple
@@ -26,9 +27,13 @@ from ..refine import newton
 from .elimination_kernel import GENERAL, MAX_CANDIDATES, OK, candidates, general_constants
 from .linalg import distinct, smallest_singular_value
 
-__all__ = ["GENERAL", "general_constants", "distinct", "refine", "candidates", "solutions", "windings", "pose", "MAX_CANDIDATES"]
+__all__ = ["GENERAL", "general_constants", "distinct", "refine", "candidates", "solutions", "windings", "pose", "single",
+           "single_bounds", "MAX_CANDIDATES", "SINGLE_HEAD", "DONE", "BEYOND", "IN_PYTHON"]
 
 _G = GENERAL.at
+#: Header length of :func:`single`'s output and its codes: solved, beyond the reach bound, the rest in Python.
+SINGLE_HEAD = 8
+DONE, BEYOND, IN_PYTHON = 0, 1, 2
 
 
 @njit(cache=True, error_model="numpy")
@@ -124,7 +129,7 @@ def windings(Q, res, smin, lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, 
              turn):
     """The result arrays of the distinct solutions ``Q`` (K, 6) in (-pi, pi] with their residuals
     ``res`` (K, 2) and smallest singular values ``smin`` (K,), as
-    :meth:`kr16kin.ik.general.solver.GeneralSolver._windings` and ``solve`` make them, when each joint
+    :func:`kr16kin.ik.general.branches.windings` and ``solve`` make them, when each joint
     has at most one in-limit winding (the common case; the caller expands the others).
 
     With ``limits`` each row goes to its in-limit representative ``lo + ((q - lo + tol) mod 2 pi) - tol``,
@@ -192,3 +197,75 @@ def pose(c, args, T, lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, Qd, Rd
     kw, clipped = windings(Qd[:k], Rd[:k], Sd[:k], lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, Qw, src, pos,
                            ori, inside, singular, turn)
     return n_c, status, m, k, kw, clipped
+
+
+def single_bounds(shell, lo, hi, lo_flag, hi_flag):
+    """The ``bounds`` vector of :func:`single` (32,): the reach bound of ``shell`` (:class:`kr16kin.ik.shell.Shell`:
+    origin, TCP reach, wrist offset, wrist reach) and the limits ``lo``, ``hi`` with their flag bounds."""
+    return np.concatenate([shell.origin, [shell.tcp_reach], shell.wrist_tcp, [shell.wrist_reach], lo, hi, lo_flag,
+                           hi_flag]).astype(np.float64)
+
+
+@njit(cache=True, error_model="numpy")
+def single(c, args, bounds, T, limits):
+    """The single-pose solve of the common case in one call: the reach bound
+    (:meth:`kr16kin.ik.shell.Shell.beyond`, from ``bounds`` of :func:`single_bounds`), then :func:`pose`.
+
+    Returns one array ``f`` (each returned array costs a call about half a microsecond)::
+
+        f = [code, n_candidates, status, n_converged, k, kw, clipped, 0, Q (k*6), res (k*2), smin (k),
+             Qw (kw*6), pos (kw), ori (kw), src (kw), turn (kw), flags (ceil(kw / 4))]
+
+    ``code``: DONE (the result arrays are final), BEYOND (the target is beyond the reach bound; nothing
+    else written), IN_PYTHON (a status other than OK, two candidates converged to one solution, or a
+    joint with several windings: ``Q``, ``res``, ``smin`` of the formulation's ``k`` solutions only, the
+    caller goes on). ``src`` and ``turn`` are int64 (``f.view(np.int64)``), ``flags`` ``2 kw`` bools from
+    byte ``8 (SINGLE_HEAD + 9 k + 10 kw)`` (``f.view(np.bool_)``): within_limits (kw), singular (kw).
+    """
+    x, y, z = T[0, 3] - bounds[0], T[1, 3] - bounds[1], T[2, 3] - bounds[2]
+    beyond = math.sqrt(x * x + y * y + z * z) - bounds[3] > 0.0
+    if not beyond:
+        x += T[0, 0] * bounds[4] + T[0, 1] * bounds[5] + T[0, 2] * bounds[6]
+        y += T[1, 0] * bounds[4] + T[1, 1] * bounds[5] + T[1, 2] * bounds[6]
+        z += T[2, 0] * bounds[4] + T[2, 1] * bounds[5] + T[2, 2] * bounds[6]
+        beyond = math.sqrt(x * x + y * y + z * z) - bounds[7] > 0.0
+    h = SINGLE_HEAD
+    if beyond:
+        f = np.zeros(h)
+        f[0] = BEYOND
+        return f
+    n = MAX_CANDIDATES
+    w = np.empty(n * 23)
+    wi = np.empty(2 * n, np.int64)
+    wb = np.empty(2 * n, np.bool_)
+    Q, R, S = w[0:6 * n].reshape(n, 6), w[6 * n:8 * n].reshape(n, 2), w[8 * n:9 * n]
+    Qw, pos, ori = w[9 * n:15 * n].reshape(n, 6), w[15 * n:16 * n], w[16 * n:17 * n]
+    src, turn, inside, sing = wi[0:n], wi[n:2 * n], wb[0:n], wb[n:2 * n]
+    lo, hi, lo_flag, hi_flag = bounds[8:14], bounds[14:20], bounds[20:26], bounds[26:32]
+    n_c, status, m, k, kw, clipped = pose(c, args, T, lo, hi, limits, c[_G.tol_limit], lo_flag, hi_flag,
+                                          c[_G.tol_singular], Q, R, S, Qw, src, pos, ori, inside, sing, turn)
+    code = DONE
+    if status != OK or kw < 0 or not (m < 2 or k == m):
+        code, kw = IN_PYTHON, 0
+    f = np.empty(h + 9 * k + 10 * kw + (kw + 3) // 4)
+    f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7] = code, n_c, status, m, k, kw, clipped, 0.0
+    o = h
+    for i in range(k):
+        for j in range(6):
+            f[o + 6 * i + j] = Q[i, j]
+        f[o + 6 * k + 2 * i], f[o + 6 * k + 2 * i + 1] = R[i, 0], R[i, 1]
+        f[o + 8 * k + i] = S[i]
+    o += 9 * k
+    fi = f.view(np.int64)
+    for i in range(kw):
+        for j in range(6):
+            f[o + 6 * i + j] = Qw[i, j]
+        f[o + 6 * kw + i], f[o + 7 * kw + i] = pos[i], ori[i]
+        fi[o + 8 * kw + i], fi[o + 9 * kw + i] = src[i], turn[i]
+    b = f.view(np.bool_)
+    ob = 8 * (o + 10 * kw)
+    for i in range((kw + 3) // 4):
+        f[o + 10 * kw + i] = 0.0
+    for i in range(kw):
+        b[ob + i], b[ob + kw + i] = inside[i], sing[i]
+    return f

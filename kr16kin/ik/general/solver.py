@@ -68,21 +68,22 @@ combination that keeps every root.
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
-from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError, check_flag
+from ...jit import entry_point
 from ...tolerances import TOL
 from ..closed_form.detect import KIND_CACHE, detect, kind_key
-from ..result import BatchIKResult, Branch, IKResult, batch_arrays, label_branches, make_result, with_found, wrap_angle
+from ..result import BatchIKResult, Branch, Deferred, IKResult, batch_arrays, label_branches, make_result, with_found, wrap_angle
 from ..continuum import continuum_for
 from ..shell import Shell, shell
+from .branches import GeneralBranch, windings
 from .coupled import CoupledChain, CoupledFormulation
 from .coupled import solutions as coupled_solutions
 from .elimination import FORMULATIONS, Formulation, Loop, candidates
@@ -109,34 +110,18 @@ FAMILY_FORMULATIONS = 3
 _SINGULAR_TOL = TOL.singular
 POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL, LIMIT_TOL = TOL.position, TOL.orientation, TOL.duplicate, TOL.limit
 _TURN_BITS = 1 << np.arange(6)
+_SH = 8  # kernels.SINGLE_HEAD
+_DONE, _BEYOND = 0, 1  # kernels.DONE, kernels.BEYOND
 _TWO_PI = 2.0 * np.pi
 #: The self-test's ranking by robot kind (:func:`kr16kin.ik.closed_form.detect.kind_key`): formulations,
 #: their statistics, how many to run.
 _RANKED: dict[bytes, tuple[list, list, int]] = {}
 #: Shared GeneralBranch labels by (index, turn).
 _GENERAL_BRANCHES: dict[tuple[int, int], GeneralBranch] = {}
-
-
-@dataclass(frozen=True)
-class GeneralBranch(Branch):
-    """The label of a solution of an arm with no shoulder/elbow/wrist branches: an index and the Turn.
-
-    ``shoulder``, ``elbow``, ``wrist`` and ``status`` are None; ``number`` is the index of the raw
-    solution (sorted by its angles in (-pi, pi]); ``turn`` bit i-1 is set when joint i < 0.
-    """
-
-    number: int = 0
-
-    @property
-    def index(self) -> int:
-        return self.number
-
-    @property
-    def name(self) -> str:
-        return f"solution {self.number}"
-
-    def __str__(self) -> str:
-        return f"#{self.number} T={self.turn} (B{self.turn:06b})"
+#: The labels of a packed solve (:func:`.kernels.single`) by the bytes of its ``src`` and ``turn`` (int64).
+_PACKED_LABELS: dict[bytes, tuple] = {}
+_clock = time.perf_counter
+_ndarray, _F64, _BOOL, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), np.dtype(np.bool_), (4, 4), (32, 8)
 
 
 def _loop(robot: Robot) -> Loop:
@@ -167,6 +152,7 @@ class GeneralSolver:
         self.robot = robot
         self._gk = gk
         self._coupled: list[CoupledFormulation] | None = None
+        self._entry = None  # :func:`.kernels.single`'s compiled entry where it applies (below)
         if robot.mimic_joints:  # one coupled joint: its own elimination (kr16kin.ik.general.coupled)
             chain = CoupledChain(robot)
             self._coupled = [CoupledFormulation(chain, d) for d in (1, -1)]
@@ -206,6 +192,12 @@ class GeneralSolver:
         self.formulations, self.self_test, self._n_forms = hit
         if self._family:  # special geometry throughout (OPW, UR): the union of the best three
             self._n_forms = max(self._n_forms, FAMILY_FORMULATIONS)
+        # the single-pose solve of one formulation in one compiled call, its entry without numba's dispatch
+        F = self.formulations[0]
+        self._args, self._first_form = F.compiled_args(), (F.direction, F.e)
+        self._bounds = gk.single_bounds(self.shell, self._lower, self._upper, self._lo_flag, self._hi_flag)
+        T0 = np.ascontiguousarray(robot.fk(np.zeros(6)), dtype=np.float64)
+        self._entry = entry_point(gk.single, (self._c, self._args, self._bounds, T0, True))
 
     @staticmethod
     def _has_family(robot: Robot) -> bool:
@@ -303,27 +295,8 @@ class GeneralSolver:
     # ------------------------------------------------------------------ windings and labels
 
     def _windings(self, Q: NDArray, limits: bool) -> tuple[NDArray, NDArray, bool]:
-        """Every in-limit ``q + 2 pi k`` of each row (clipped within LIMIT_TOL), the row each came
-        from, and whether any value was clipped."""
-        if not limits or len(Q) == 0:
-            return Q, np.arange(len(Q)), False
-        lo, hi = self._lower, self._upper
-        first = lo + np.mod(Q - lo + LIMIT_TOL, _TWO_PI) - LIMIT_TOL  # lowest representative >= lo - tol
-        count = np.where(first <= hi + LIMIT_TOL, 1 + np.floor((hi + LIMIT_TOL - first) / _TWO_PI), 0).astype(int)
-        if np.all(count == 1):
-            out = np.clip(first, lo, hi)
-            return out, np.arange(len(Q)), bool(np.any(out != first))
-        rows, src = [], []
-        for n in range(len(Q)):
-            if np.any(count[n] == 0):
-                continue
-            opts = [first[n, j] + _TWO_PI * np.arange(count[n, j]) for j in range(6)]
-            for c in itertools.product(*opts):
-                rows.append(c)
-                src.append(n)
-        out = np.array(rows, dtype=float).reshape(-1, 6)
-        clipped = np.clip(out, lo, hi)
-        return clipped, np.array(src, dtype=int), bool(np.any(clipped != out))
+        """:func:`.branches.windings` of ``Q`` within this arm's limits."""
+        return windings(Q, self._lower, self._upper, limits)
 
     def _labels(self, Q: NDArray, src: NDArray, turn: NDArray | None = None) -> tuple[Branch, ...]:
         """The branch labels of the rows ``Q`` (from the solutions ``src``; ``turn``: their Turn bits, else computed)."""
@@ -353,37 +326,73 @@ class GeneralSolver:
             formulations: how many eliminations to run and merge (default: 1 when the
                 self-test found one that misses nothing, else 3).
         """
-        t0 = time.perf_counter()
-        limits = check_flag(limits, "limits")
-        if self.shell.beyond(target)[0]:
-            return self.rejected(target, t0)
-        if self.continuum is not None:
-            return solve_continuum(self, target, q_seed, limits, t0)
-        forms = self._forms_for(formulations)
-        gk, k, windings_done = self._gk, -1, False
-        if self._coupled is None and len(forms) == 1:  # one compiled call: formulation, refinement, windings
-            n = gk.MAX_CANDIDATES
-            T = np.ascontiguousarray(target)
-            Q, res, smin, Qw = np.empty((n, 6)), np.empty((n, 2)), np.empty(n), np.empty((n, 6))
-            src, pos, ori, turn = np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty(n, np.int64)
-            inside, sing = np.empty(n, np.bool_), np.empty(n, np.bool_)
-            F = self.formulations[0]
-            n_c, status, n_conv, n_geo, k, clipped = gk.pose(
-                self._c, F.compiled_args(), T, self._lower, self._upper, limits, LIMIT_TOL, self._lo_flag,
-                self._hi_flag, _SINGULAR_TOL, Q, res, smin, Qw, src, pos, ori, inside, sing, turn)
-            first = None if status != gk.OK else (Q[:n_geo], res[:n_geo], smin[:n_geo], n_conv, n_c)
-            if first is not None and (n_conv < 2 or n_geo == n_conv):  # no cross-check needed
-                info = {"candidates": n_c, "formulations": [(F.direction, F.e)]}
-                Q, res, smin = first[:3]
-                windings_done = True  # k: the rows in Qw, or -1 (several windings: below)
-            else:
-                Q, res, smin, info = self._solutions(T, forms, first=first)
+        t0 = _clock()
+        if limits is not True and limits is not False:
+            limits = check_flag(limits, "limits")
+        entry = self._entry
+        if entry is not None and (self._n_forms if formulations is None else max(1, int(formulations))) == 1:
+            if not (type(target) is _ndarray and target.shape == _SHAPE and target.strides == _STRIDES
+                    and target.dtype is _F64):  # the entry takes exactly these types
+                target = np.ascontiguousarray(target, dtype=np.float64)
+            f = entry(self._c, self._args, self._bounds, target, limits)
+            code, n_c, status, n_conv, n_geo, kw, clipped, _ = f[:_SH].tolist()
+            if code == _BEYOND:
+                return self.rejected(target, t0)
+            n_c, n_geo, kw = int(n_c), int(n_geo), int(kw)
+            if code == _DONE:
+                return self._packed_result(target, f, n_c, n_geo, kw, bool(clipped), t0)
+            o = _SH
+            first = None if status != self._gk.OK else (
+                f[o:o + 6 * n_geo].reshape(n_geo, 6), f[o + 6 * n_geo:o + 8 * n_geo].reshape(n_geo, 2),
+                f[o + 8 * n_geo:o + 9 * n_geo], int(n_conv), n_c)
+            Q, res, smin, info = self._solutions(target, self.formulations[:1], first=first)
         else:
-            Q, res, smin, info = self._solutions(target, forms)
+            if self.shell.beyond(target)[0]:
+                return self.rejected(target, t0)
+            if self.continuum is not None:
+                return solve_continuum(self, target, q_seed, limits, t0)
+            Q, res, smin, info = self._solutions(target, self._forms_for(formulations))
+        return self._result(target, Q, res, smin, info, limits, t0)
+
+    def _packed_result(self, target: NDArray, f: NDArray, n_c: int, n_geo: int, kw: int, clipped: bool,
+                       t0: float) -> IKResult:
+        """The result of a pose :func:`~.kernels.single` solved to the end (code DONE): views of ``f``."""
+        o = _SH + 9 * n_geo
+        Qw = f[o:o + 6 * kw].reshape(kw, 6)
+        pos, ori = f[o + 6 * kw:o + 7 * kw], f[o + 7 * kw:o + 8 * kw]
+        key = f[o + 8 * kw:o + 10 * kw].tobytes()  # src, then turn (int64)
+        branches = None if self._family else _PACKED_LABELS.get(key)
+        if branches is None:
+            if len(_PACKED_LABELS) > 4096:
+                _PACKED_LABELS.clear()
+            fi = f[o + 8 * kw:o + 10 * kw].view(np.int64)
+            branches = self._labels(Qw, fi[:kw], fi[kw:])
+            if not self._family:
+                _PACKED_LABELS[key] = branches
+        b = f.view(_BOOL)
+        ob = 8 * (o + 10 * kw)
+        inside, sing = b[ob:ob + kw], b[ob + kw:ob + 2 * kw]
+        info = {"candidates": n_c, "formulations": [self._first_form], "geometric_solutions": n_geo, "family": None}
+        if self.continuum_note:
+            info["continuum_note"] = self.continuum_note
+        message = ""
+        if n_geo == 0:
+            message = "no solution: the pose is out of reach (no real root of the elimination converged)"
+        elif kw == 0:
+            message = f"all {n_geo} solutions lie outside the joint limits (limits=False gives them)"
+        if clipped:  # values moved onto a limit (by up to LIMIT_TOL): residuals measured again by FK
+            return make_result(self.robot, target, Qw, solver=self.name, t_start=t0, message=message,
+                               singular=sing, info=info, branches=list(branches))
+        return IKResult._unchecked(Qw, branches, pos, ori, inside, sing, kw > 0, message, self.name, _clock() - t0,
+                                   target, info)
+
+    def _result(self, target: NDArray, Q: NDArray, res: NDArray, smin: NDArray, info: dict, limits: bool,
+                t0: float) -> IKResult:
+        """The result of the distinct solutions ``Q`` (residuals ``res``, smallest singular values ``smin``):
+        windings, flags, labels."""
+        gk = self._gk
         n_geo = len(Q)
-        if windings_done:
-            pass
-        elif n_geo:
+        if n_geo:
             Qw, src, pos, ori = np.empty((n_geo, 6)), np.empty(n_geo, np.int64), np.empty(n_geo), np.empty(n_geo)
             inside, sing, turn = np.empty(n_geo, np.bool_), np.empty(n_geo, np.bool_), np.empty(n_geo, np.int64)
             k, clipped = gk.windings(Q, res, smin, self._lower, self._upper, limits, LIMIT_TOL, self._lo_flag,
@@ -412,13 +421,13 @@ class GeneralSolver:
             return make_result(self.robot, target, Qw, solver=self.name, t_start=t0, message=message,
                                singular=sing, info=info, branches=list(branches))
         return IKResult._unchecked(Qw, branches, pos, ori, inside, sing, n_geo > 0 and len(Qw) > 0, message, self.name,
-                                   time.perf_counter() - t0, target, info)
+                                   _clock() - t0, target, info)
 
     def rejected(self, target: NDArray[np.float64], t0: float) -> IKResult:
         """The empty result of a target beyond :attr:`shell`, its message saying by how much."""
         e = np.zeros(0)
         return IKResult._unchecked(np.zeros((0, 6)), (), e, e, e.astype(bool), e.astype(bool), False,
-                                   self.shell.message(target), self.name, time.perf_counter() - t0, target,
+                                   Deferred(partial(self.shell.message, target.copy())), self.name, _clock() - t0, target,
                                    {"geometric_solutions": 0, "family": None, "shell": True})
 
     def solve_batch(self, targets: NDArray[np.float64], *, limits: bool = True,
