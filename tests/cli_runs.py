@@ -1,11 +1,14 @@
-"""Running ``kr16kin`` commands as separate processes under a time and a memory cap, files checksummed.
+"""Running ``kr16kin`` commands and Python examples as separate processes under a time and a memory cap, files checksummed.
 
 :func:`run_many` starts one driver process that imports the command line and loads the
 kernels once, then forks one child per command: each child is its own process (its own exit
 status, stdout and stderr files, ``RLIMIT_AS`` cap, ``alarm`` time cap) running
 ``kr16kin.cli.main(argv)`` as the console script does, so that dozens of commands cost one
-start-up instead of one each. :func:`script` runs the real console script (start-up
-included) for the signal tests.
+start-up instead of one each. :func:`run_code` does the same for Python sources, each child
+running its source as ``python -c`` would (a fresh ``__main__`` namespace, ``sys.argv ==
+["-c"]``, exit status 1 and the traceback on stderr for an uncaught exception) in a folder of
+its own: the children share nothing but what the driver imported before the forks. :func:`script`
+runs the real console script (start-up included) for the signal tests.
 """
 
 from __future__ import annotations
@@ -39,13 +42,25 @@ for case in cases:
             os.chdir(case["cwd"])
             for fd, name in ((1, case["stdout"]), (2, case["stderr"])):
                 os.dup2(os.open(name, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd)
-            soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-            resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+            if cap:
+                soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+                resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
             signal.alarm(case["timeout"])  # SIGALRM's default action ends the child
-            try:
-                code = main(case["argv"])
-            except SystemExit as exc:
-                code = exc.code if isinstance(exc.code, int) else 2
+            if "code" in case:  # as `python -c code`: a fresh __main__, exit 1 with the traceback
+                sys.argv = ["-c"]
+                try:
+                    exec(compile(case["code"], case["name"], "exec"), {"__name__": "__main__", "__builtins__": __builtins__})
+                    code = 0
+                except SystemExit as exc:
+                    code = 0 if exc.code is None else exc.code if isinstance(exc.code, int) else 1
+                except BaseException:
+                    code = 1
+                    traceback.print_exc()
+            else:
+                try:
+                    code = main(case["argv"])
+                except SystemExit as exc:
+                    code = exc.code if isinstance(exc.code, int) else 2
         except BaseException:
             traceback.print_exc()
         finally:
@@ -80,19 +95,39 @@ def run_many(cases: list[list[str]], cwd: Path, *, timeout: int = 60, memory: in
     work.mkdir()
     spec = [{"argv": argv, "cwd": str(cwd), "stdout": str(work / f"{i}.out"), "stderr": str(work / f"{i}.err"),
              "timeout": timeout} for i, argv in enumerate(cases)]
-    (work / "cases.json").write_text(json.dumps(spec))
-    subprocess.run([sys.executable, "-c", _DRIVER, str(work / "cases.json"), str(work / "results.json"),
-                    str(memory)], check=True, timeout=60 + timeout * len(cases))
-    results = json.loads((work / "results.json").read_text())
-    runs = []
-    for s, r in zip(spec, results):
-        st = r["status"]
-        code = os.waitstatus_to_exitcode(st)
-        runs.append(Run(s["argv"], code, Path(s["stdout"]).read_text(errors="replace"),
-                        Path(s["stderr"]).read_text(errors="replace"), r["seconds"]))
+    runs = _drive(spec, work, timeout * len(cases), memory)
     for p in work.iterdir():
         p.unlink()
     work.rmdir()
+    return runs
+
+
+def run_code(sources: dict[str, str], folder: Path, *, timeout: int = 600, memory: int = 0) -> dict[str, Run]:
+    """Each ``{name: source}`` of ``sources`` as a forked Python process (module doc), in its own empty
+    folder under ``folder`` (made here); ``memory`` 0: no address-space cap. ``Run.argv`` is ``["-c", name]``."""
+    spec = []
+    for i, (name, code) in enumerate(sources.items()):
+        cwd = folder / f"example{i}"
+        cwd.mkdir(parents=True)
+        spec.append({"name": name, "code": code, "argv": ["-c", name], "cwd": str(cwd),
+                     "stdout": str(folder / f"example{i}.out"), "stderr": str(folder / f"example{i}.err"),
+                     "timeout": timeout})
+    work = folder / ".runs"
+    work.mkdir()
+    return dict(zip(sources, _drive(spec, work, timeout * len(spec), memory)))
+
+
+def _drive(spec: list[dict], work: Path, timeout: int, memory: int) -> list[Run]:
+    """Run the cases of ``spec`` through :data:`_DRIVER` (one process, one fork per case)."""
+    (work / "cases.json").write_text(json.dumps(spec))
+    subprocess.run([sys.executable, "-c", _DRIVER, str(work / "cases.json"), str(work / "results.json"),
+                    str(memory)], check=True, timeout=60 + timeout)
+    results = json.loads((work / "results.json").read_text())
+    runs = []
+    for s, r in zip(spec, results):
+        code = os.waitstatus_to_exitcode(r["status"])
+        runs.append(Run(s["argv"], code, Path(s["stdout"]).read_text(errors="replace"),
+                        Path(s["stderr"]).read_text(errors="replace"), r["seconds"]))
     return runs
 
 

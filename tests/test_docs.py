@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import re
 import shlex
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_runs import Run, run_code
 
 ROOT = Path(__file__).parent.parent
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -42,11 +41,44 @@ def _python_blocks() -> list[tuple[str, str]]:
     return out
 
 
+@pytest.fixture(scope="module")
+def example_runs(tmp_path_factory) -> dict[str, Run]:
+    """Every Python example run once, each in a process of its own forked from one that imported kr16kin
+    and loaded its kernels (tests/cli_runs.py: one interpreter start-up for all of them), each in an
+    empty scratch directory, as ``python -c`` would run it."""
+    return run_code({**dict(_python_blocks()), **_RUNNER_CHECKS}, tmp_path_factory.mktemp("examples"))
+
+
+#: Sources run beside the examples (same driver) to show that a broken example fails and that one
+#: example's state does not reach the next: the first sets a module attribute, an environment variable
+#: and a file in its folder, the second must see none of them.
+_RUNNER_CHECKS = {
+    "runner:raises": "import kr16kin\nraise RuntimeError('broken example')\n",
+    "runner:exits": "import sys\nsys.exit(3)\n",
+    "runner:writes": ("import os, json, kr16kin\nkr16kin.leaked = 1\nos.environ['KR16KIN_LEAK'] = '1'\n"
+                      "open('leak.txt', 'w').write('x')\n"),
+    "runner:reads": ("import os, sys, kr16kin\nassert __name__ == '__main__' and sys.argv == ['-c']\n"
+                     "assert not hasattr(kr16kin, 'leaked') and 'KR16KIN_LEAK' not in os.environ\n"
+                     "assert os.listdir('.') == [] and 'json' not in dir()\n"),
+}
+
+
+def test_example_runner_fails_broken_examples_and_isolates_them(example_runs):
+    """The runner behind test_python_examples_run: an uncaught exception is exit 1 with its traceback,
+    ``sys.exit(3)`` is 3, and an example after another sees neither its module state, its environment
+    nor its files."""
+    raises = example_runs["runner:raises"]
+    assert raises.code == 1 and "RuntimeError: broken example" in raises.stderr
+    assert example_runs["runner:exits"].code == 3
+    assert example_runs["runner:writes"].code == 0, example_runs["runner:writes"].stderr
+    assert example_runs["runner:reads"].code == 0, example_runs["runner:reads"].stderr
+
+
 @pytest.mark.parametrize(("name", "code"), _python_blocks(), ids=[n for n, _ in _python_blocks()])
-def test_python_examples_run(name, code, tmp_path):
+def test_python_examples_run(name, code, example_runs):
     """Every Python example of the README and of the docs pages runs as written (in a scratch directory)."""
-    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, f"example {name} failed:\n{code}\n{r.stderr[-2000:]}"
+    r = example_runs[name]
+    assert r.code == 0, f"example {name} failed (exit {r.code}):\n{code}\n{r.stderr[-2000:]}"
 
 
 def _command_blocks() -> list[tuple[str, list[str]]]:
