@@ -198,10 +198,10 @@ class AnalyticSolver:
         Q = _sample(self.robot)[1:]  # not q = 0: singular on many arms (a continuum of solutions there)
         d = np.full(len(Q), np.inf)
         for k, T in enumerate(self.robot.fk_batch(Q)):  # the single-pose kernel: a command of one pose
-            f = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False)  # compiles no batch kernel
-            K = 4 * (len(f) - _H) // 41  # the raw branches that reproduce T (kernels.post_single)
+            F = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False)  # compiles no batch kernel
+            K = len(F) // 2  # the raw branches that reproduce T: the first K rows (kernels.post_single)
             if K:
-                S = f[_H:_H + 6 * K].reshape(K, 6)
+                S = F[:K]
                 d[k] = np.abs(np.pi - np.mod(np.pi - (S - Q[k]), _TWO_PI)).max(-1).min()
         if not (d <= 1e-6).all():
             k = int(np.argmax(d))
