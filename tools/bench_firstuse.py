@@ -9,6 +9,10 @@ script, or ``python -m kr16kin`` without one):
 * ``kr16kin ik`` of one pose, a new process with the filled cache (a shell user's single query
   after the first compile), ``--ik-repeats`` times.
 
+The runs write and then use Python's bytecode (``PYTHONDONTWRITEBYTECODE`` is removed from their
+environment: an installed package has it, and without it every new process compiles the package's
+sources again, a few tenths of a second of each ``kr16kin ik``).
+
 Reported: the median wall time of each, the CPU time of the demo processes (user + system, from
 ``getrusage`` of the children), the cold/warm ratio against issue 31's goal (at most 1.6x) and the
 ``kr16kin ik`` median against its goal (at most 1.5 s), with the load average before and after
@@ -50,6 +54,7 @@ def command() -> list[str]:
 def timed(argv: list[str], cache: Path, cwd: Path) -> tuple[float, float]:
     """Wall and CPU seconds of one run of ``argv`` with ``NUMBA_CACHE_DIR=cache``; raises if it fails."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # a user's install has its bytecode (pip writes it): so do these runs
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     r = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True)
@@ -69,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
 
     cmd = command()
     load0 = os.getloadavg()
-    cold, warm, cold_cpu, warm_cpu, ik = [], [], [], [], []
+    cold, warm, cold_cpu, warm_cpu, ik, ik_cpu = [], [], [], [], [], []
     with tempfile.TemporaryDirectory(prefix="kr16kin_firstuse_") as tmp:
         for i in range(args.repeats):
             cache, work = Path(tmp) / f"cache{i}", Path(tmp) / f"work{i}"
@@ -81,7 +86,9 @@ def main(argv: list[str] | None = None) -> int:
                 cpus.append(c)
                 print(f"demo {label}: {w:.1f} s wall, {c:.1f} s CPU", flush=True)
             for _ in range(args.ik_repeats):
-                ik.append(timed([*cmd, *IK_ARGS], cache, work)[0])
+                w, c = timed([*cmd, *IK_ARGS], cache, work)
+                ik.append(w)
+                ik_cpu.append(c)
             print(f"kr16kin ik: {' '.join(f'{t:.2f}' for t in ik[-args.ik_repeats:])} s", flush=True)
     load1 = os.getloadavg()
 
@@ -103,10 +110,12 @@ def main(argv: list[str] | None = None) -> int:
         f"| demo, warm cache | {med(warm):.1f} | {med(warm_cpu):.1f} | |",
         f"| cold / warm | {ratio:.2f}x | {med(cold_cpu) / med(warm_cpu):.2f}x | at most 1.6x: "
         f"{'met' if ratio <= 1.6 else 'not met'} |",
-        f"| `kr16kin ik`, a new process | {med(ik):.2f} | | at most 1.5 s: {'met' if med(ik) <= 1.5 else 'not met'} |",
+        f"| `kr16kin ik`, a new process | {med(ik):.2f} | {med(ik_cpu):.2f} | at most 1.5 s: "
+        f"{'met' if med(ik) <= 1.5 else 'not met'} |",
         "",
         "Every value: " + "; ".join(f"{n} {' '.join(f'{v:.2f}' for v in vals)}"
-                                    for n, vals in (("cold", cold), ("warm", warm), ("ik", ik))) + ".",
+                                    for n, vals in (("cold", cold), ("warm", warm), ("ik", ik),
+                                                   ("ik CPU", ik_cpu))) + ".",
         "",
     ]
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -7,8 +7,10 @@ signatures compiled, the inclusive CPU seconds (callees compiled meanwhile inclu
 exclusive ones (without them); the workload's own CPU and wall seconds.
 
 Workloads (``--what``): ``ik`` (``Robot.kr16()``, one ``robot.ik``), ``batch`` (one
-``robot.ik_batch`` of 64 poses), ``ur`` (a UR5's ``ik`` and ``ik_batch``), or a ``kr16kin``
-command line after ``--`` (``-- demo -q -o /tmp/x``), run in process.
+``robot.ik_batch`` of 64 poses), ``ur`` (a UR5's ``ik`` and ``ik_batch``), ``families`` (the same on
+seeded random arms of the spherical-wrist, three-parallel and 1-2-3-parallel subproblem families of
+``tests/hp_arms.py``), or a ``kr16kin`` command line after ``--`` (``-- demo -q -o /tmp/x``), run in
+process.
 
     python tools/compile_profile.py --what ik [--top 20]
     python tools/compile_profile.py -- ik 1200 0 1400 0 90 0 --kuka
@@ -26,7 +28,7 @@ from collections import defaultdict
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--what", default="ik", choices=["ik", "batch", "ur"])
+    ap.add_argument("--what", default="ik", choices=["ik", "batch", "ur", "families"])
     ap.add_argument("--top", type=int, default=25, help="kernels listed (by exclusive CPU)")
     ap.add_argument("cli", nargs="*", help="a kr16kin command line (after --) instead of --what")
     args = ap.parse_args(argv)
@@ -75,20 +77,32 @@ def main(argv: list[str] | None = None) -> int:
             print(f"kr16kin {' '.join(args.cli)} exited {rc}", file=sys.stderr)
     else:
         import kr16kin
-        if args.what == "ur":
+        if args.what == "families":
+            from pathlib import Path
+
+            sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+            from hp_arms import hp_robot, random_hp
+
+            rng = np.random.default_rng(0)
+            folder = Path(tempfile.mkdtemp(prefix="kr16kin_ctk_arms_"))
+            for kind in ("spherical", "parallel3", "parallel123"):
+                arm = hp_robot(*random_hp(kind, rng), folder, kind)
+                T = arm.fk_batch(rng.uniform(-1.5, 1.5, (8, 6)))
+                arm.ik(T[0])
+                arm.ik_batch(T)
+        elif args.what == "ur":
             from importlib.metadata import distribution
             dist = distribution("example-robot-data")
             robot = kr16kin.Robot.from_urdf(next(dist.locate_file(f) for f in dist.files or ()
                                                  if f.name == "ur5_robot.urdf"))
         else:
             robot = kr16kin.Robot.kr16()
-        rng = np.random.default_rng(0)
-        qs = rng.uniform(-1.5, 1.5, (64, 6))
-        Ts = robot.fk_batch(qs)
-        if args.what in ("ik", "ur"):
-            robot.ik(Ts[0])
-        if args.what in ("batch", "ur"):
-            robot.ik_batch(Ts)
+        if args.what != "families":
+            Ts = robot.fk_batch(np.random.default_rng(0).uniform(-1.5, 1.5, (64, 6)))
+            if args.what in ("ik", "ur"):
+                robot.ik(Ts[0])
+            if args.what in ("batch", "ur"):
+                robot.ik_batch(Ts)
     cpu, wall = time.process_time() - t_cpu, time.perf_counter() - t_wall
     comp = sum(excl.values())
     print(f"workload: {' '.join(args.cli) or args.what}; CPU {cpu:.1f} s, wall {wall:.1f} s; "

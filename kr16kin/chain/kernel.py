@@ -4,8 +4,11 @@ Every compiled caller walks the chain with the functions here: :meth:`kr16kin.Ro
 (:func:`fk_batch`), the IK kernels (:mod:`kr16kin.ik.chain_kernels`, the Newton refiner of
 :mod:`kr16kin.ik.refine`, the general solver), the capability map's Jacobian determinant
 (:mod:`kr16kin.reach.kernels`) and the broad phase (:mod:`kr16kin.cell.broadphase_kernel`).
-They are in-line functions (``inline="always"``): numba compiles each into its caller, so a
-caller pays no call and keeps its own choice of trigonometry (``s, c`` are arguments).
+The frame helpers (:func:`frame` to :func:`put_pose`, scalar code on 12-tuples) are in-line
+functions (``inline="always"``): numba compiles each into its caller, so a caller pays no call
+and keeps its own choice of trigonometry (``s, c`` are arguments); :func:`pose`, :func:`frames`
+and :func:`jacobian` are compiled once each and called (LLVM inlines them where it pays: typed
+into every call site instead, they made the Newton refiner's compile several times longer).
 
 The chain: the robot's per-joint table ``W`` of shape ``(dof, 3, 10)``
 (:attr:`kr16kin.chain.JointTable.rodrigues`): joint ``i`` first moves by its placement's
