@@ -238,7 +238,7 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
     return f
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped):
     """Slot ``i`` of pose ``n`` := raw branch ``order[i]`` of ``R`` (8, 6), with ``limits`` its lowest
     in-limit representative where one exists (clipped onto a limit it is within ``TOL.limit``
@@ -272,7 +272,7 @@ def store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped):
                     clipped[i] = True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def finish_batch(c, n, res, Q, valid, inl, pos, ori):
     """``valid[n, i]`` := slot ``i`` exists and its residuals ``res[i]`` (m, rad) are within
     tolerance; a slot that exists but is not valid is set to NaN (never returned as a solution)."""
@@ -328,7 +328,7 @@ def single_pose(raw, check, c, target, free_a, free_b, limits):
     return post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def batch_scratch():
     """Work arrays of a batched entry's pose loop: two 4x4 frames, the raw branches ``R`` (8, 6),
     the residuals (8, 2), and the (8,) masks exists, singular and clipped."""

@@ -44,7 +44,7 @@ _L = LAYOUT.at
 TRIG = 12
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _store_trig(trig, a, th4, ct1, st1, ca2, sa2, cp, sp, s5, M22, M02, M12, M00, M01, M10, M11, wsing):
     """``trig[:, a]`` of :func:`_raw`: arm branch ``a``'s cosines and sines, the wrist's from the
     rotation ``M`` they were read from (atan2's arguments, normalised by the identities of a
@@ -228,7 +228,7 @@ def single_snapped(c, target, q1_free, q4_free, limits):
     return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _frame(p, te, k, cpsi, spsi, Tt, Tf):
     """The scalars :func:`_model_residual` reads, as one tuple: ``a1, b, c1, c2, c4`` and ``k,
     cos psi3, sin psi3`` (the elbow's ``hypot(a2, c3)`` and the cosine and sine of ``atan2(a2,
@@ -238,7 +238,7 @@ def _frame(p, te, k, cpsi, spsi, Tt, Tf):
             Tf[0, 0], Tf[0, 1], Tf[0, 2], Tf[1, 0], Tf[1, 1], Tf[1, 2], Tf[2, 0], Tf[2, 1], Tf[2, 2])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _model_residual(g, cs1, s1, cs2, s2, cp, sp, c4_, s4, c5, s5, c6, s6):
     """TCP position [m] and rotation [rad] residuals of the OPW model's forward kinematics at the
     paper angles of cosines and sines ``(cs1, s1)`` (t1), ``(cs2, s2)`` (t2), ``(cp, sp)``
@@ -290,7 +290,7 @@ def _forward_residual(off, sg, g, Qn, i):
     return _model_residual(g, cs1, s1, cs2, s2, cp, sp, c4, s4, c5, s5, c6, s6)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _trig_residuals(g, trig, out, n):
     """``out[:, a]`` := :func:`_model_residual` of arm branch ``a < n`` from the cosines and sines
     it was derived with (``trig[:, a]``, :func:`_raw`), no new trigonometry: one loop over the
@@ -302,7 +302,7 @@ def _trig_residuals(g, trig, out, n):
                                                trig[10, a], trig[11, a])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6)
     by the OPW model's forward kinematics at its joint values; ``Tt`` = ``pre @ target`` (the

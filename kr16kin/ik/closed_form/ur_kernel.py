@@ -37,12 +37,12 @@ LAYOUT = K.COMMON.extend("ur", h1=3, n=3, h5=3, h6=3, ey=3, p1=3, p2=3, w_tip=3,
 _L = LAYOUT.at
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rot3(h0, h1, h2, c, s, x0, x1, x2):
     """Rotate ``x`` about the unit axis ``h`` by the angle of cosine ``c``, sine ``s`` (Rodrigues)."""
     k0, k1, k2 = _cross(h0, h1, h2, x0, x1, x2)
@@ -50,7 +50,7 @@ def _rot3(h0, h1, h2, c, s, x0, x1, x2):
     return x0 * c + k0 * s + h0 * d, x1 * c + k1 * s + h1 * d, x2 * c + k2 * s + h2 * d
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _wrap_m(x):
     """``x`` wrapped to [-pi, pi), as ``mod(x + pi, 2 pi) - pi``."""
     t = x + math.pi
@@ -285,7 +285,7 @@ TRIG = 8
 ARM = 6
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6):
     """What the UR model's forward kinematics at A1 ``(c1, s1)``, ``psi`` ``(cp, sp)``, A5, A6 (cosines
     and sines) shares between both elbows, in the frame ``B = (e1, e2, n)`` of the parallel axes
@@ -333,7 +333,7 @@ def _branch_pose(c, g, wt, c1, s1, cp, sp, c5, s5, c6, s6):
     return ang, a0, c1 * a1 - s1 * a2, s1 * a1 + c1 * a2, c1, s1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _slot_position(c, arm, b, P, th2, th23):
     """Position residual [m] of joint values ``th2``, ``th23`` on branch ``arm[:, b]`` (:func:`_branch_pose`)
     against the target's TCP ``P`` (in ``B``, from ``p1``), from fresh sines and cosines of both."""
@@ -350,7 +350,7 @@ def _slot_position(c, arm, b, P, th2, th23):
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _store_arm(arm, b, r):
     """``arm[:, b]`` := the returns ``r`` of :func:`_branch_pose` (constant indices: no switch over ``k``)."""
     arm[0, b], arm[1, b], arm[2, b], arm[3, b], arm[4, b], arm[5, b] = r[0], r[1], r[2], r[3], r[4], r[5]
@@ -370,7 +370,7 @@ def _fresh_residual(c, g, wt, P, Qn, i, arm):
     return _slot_position(c, arm, 4, P, q[1], q[1] + sg3 * q[2]), arm[0, 4]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def residuals(c, Tt, Tf, Qn, trig, clipped, res, arm, g, wt, branch, P):
     """``res[i]`` := TCP position [m] and rotation [rad] residuals of slot ``i`` of ``Qn`` (8, 6) by the
     UR model's forward kinematics (:func:`_branch_pose`) at its joint values; ``Tt`` = ``pre @ target``,
