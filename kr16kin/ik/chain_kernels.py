@@ -64,7 +64,7 @@ def chain_constants(robot: Robot) -> NDArray[np.float64]:
     return LABELS.pack(**chain_fields(robot))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def sincos(x):
     """``(sin x, cos x)``: Cody-Waite reduction by pi/2 and fdlibm's kernel polynomials."""
     k = math.floor(x * 0.63661977236758134308 + 0.5)
@@ -86,7 +86,7 @@ def sincos(x):
     return -c, s
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def atan2(y, x):
     """``atan2(y, x)`` of finite ``y, x`` [rad, in [-pi, pi]], within 3 ulp of libm (NaN in, NaN out).
 
@@ -129,7 +129,7 @@ def atan2_lanes(Y, X, out, n):
         out[i] = atan2(Y[i], X[i])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def wrap(a):
     """``a`` wrapped to (-pi, pi], exactly (an angle already inside is returned as is)."""
     while a > math.pi:

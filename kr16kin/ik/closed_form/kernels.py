@@ -55,7 +55,7 @@ _C = COMMON.at
 SINGLE_HEAD = 4
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _lowest(x, floor):
     """The representative ``x + 2 pi k`` nearest above ``floor``."""
     if x < floor:
@@ -67,7 +67,7 @@ def _lowest(x, floor):
     return x
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def mat4(A, B, out):
     """``out`` := ``A @ B`` for rigid transforms (4x4, last rows ``[0, 0, 0, 1]``): the top three
     rows multiplied out, the last row set."""
