@@ -24,7 +24,7 @@ from .cell.scene import Scene
 from .chain.model import Arm, bundled_urdf, register_user_class
 from .chain.table import ChainJoint
 from .ik import kuka, registry
-from .ik.result import VALIDATES_TARGET
+from .ik.result import RAW_BRANCHES, VALIDATES_TARGET
 from .joints import check_q
 from .plan import plan
 
@@ -72,10 +72,14 @@ class Robot(Arm):
             InputError: a malformed target, seed or option.
         """
         if q_seed is None and base_frame is None:
-            if solver is None and not options:  # the common call: straight to the default solver once it is built
+            if solver is None:  # the common calls: straight to the default solver once it is built
                 s = self.solver_instances.get(self.default_solver_name)  # type: ignore[arg-type]
-                if s is not None and VALIDATES_TARGET in getattr(s, "capabilities", ()):
-                    return s.solve_target(target)  # validates the target as registry.solve_pose would
+                caps = getattr(s, "capabilities", ())
+                if VALIDATES_TARGET in caps:  # it validates the target as registry.solve_pose would
+                    if not options:
+                        return s.solve_target(target)
+                    if len(options) == 1 and "limits" in options and RAW_BRANCHES in caps:
+                        return s.solve_target(target, options["limits"])
             return registry.solve_pose(self, target, solver, options)
         return registry.solve(self, target, solver, q_seed=q_seed, base_frame=base_frame, **options)
 

@@ -3,7 +3,8 @@
 For every arm of :data:`ARMS` (add one with a line there), with a tool frame on the flange:
 
 * single pose: microseconds per call of ``robot.ik(T)`` (validation, every in-limit winding,
-  residuals, labels, the :class:`~kr16kin.ik.IKResult` object, whose fields are made on first read),
+  residuals, labels, the :class:`~kr16kin.ik.IKResult` object: its solutions a view of the compiled
+  call's array, its other fields made on first read),
   the same with ``solutions`` read and with every field read (beside eaik with its ``Q`` read), of the
   solver behind it on an
   already validated target, of ``eaik.Robot.calculate_IK(T)`` (C++ via pybind11) and of
@@ -23,7 +24,7 @@ single-pose loops are timed by the thread's CPU time (other work on a shared mac
 the targets of issue 3: batched at most 1/3 of eaik's batched time per pose (both on 1
 thread), single pose within 3x of eaik's single call; of issue 12: ``ik_batch`` within
 1.3 us per pose on the KR 16-2 with the residual in the kernel, load-time checks under 50 ms; and
-of issue 31: single-pose ``robot.ik`` (limits and windings) at most 1.5x eaik's single call, UR5
+of issue 31: single-pose ``robot.ik`` (limits and windings), its solutions read, at most 1.5x eaik's single call, UR5
 ``ik_batch`` at most 0.35x eaik's batched call with its default workers.
 
     python tools/bench_ik.py [--arm kr16|ur5] [--n 100000] [--single 2000] [--repeats 9] [--cpu] [--out tools/results/bench_ik.md]
@@ -276,7 +277,8 @@ def report(rows: list[tuple[str, str, dict[str, Any]]], cpu: bool = False) -> st
             "",
             "| call | us per pose | solutions per pose |",
             "| --- | ---: | ---: |",
-            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult (fields made on first read) | "
+            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult (solutions a view of the compiled "
+            f"call's array, the other fields made on first read) | "
             f"{r['ik_us']:.1f} | {r['sols_ik']:.2f} |",
             f"| `robot.ik(T).solutions` | {r['ik_sol_us']:.1f} | |",
             f"| `robot.ik(T)`, every field read (solutions, branches, residuals, limit and singular flags, info) | "
@@ -325,6 +327,8 @@ def report(rows: list[tuple[str, str, dict[str, Any]]], cpu: bool = False) -> st
             f"| single `robot.ik` within 3x of eaik single | {ratio_s:.2f}x eaik | {'yes' if ratio_s <= 3 else 'no'} |",
             f"| single `robot.ik` (limits and windings) <= 1.5x eaik single (issue 31) | {ratio_s:.2f}x eaik | "
             f"{'yes' if ratio_s <= 1.5 else 'no'} |",
+            f"| the same with its solutions read (`robot.ik(T).solutions`) <= 1.5x eaik single (issue 31, the solutions "
+            f"used) | {r['ik_sol_us'] / r['eaik_us']:.2f}x eaik | {'yes' if r['ik_sol_us'] / r['eaik_us'] <= 1.5 else 'no'} |",
             f"| the same, every field read, vs eaik with its solutions read | "
             f"{r['ik_read_us'] / r['eaik_read_us']:.2f}x eaik | |",
             f"| single `robot.ik` out of reach, message read, vs eaik on the same poses | "

@@ -48,7 +48,7 @@ from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
-from ...poses import as_pose
+from ...poses import _POSE_OK, as_pose
 from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, BatchIKResult, Deferred, IKResult,
                       Pending, batch_arrays)
 from ...tolerances import TOL
@@ -68,7 +68,7 @@ _TWO_PI = 2 * np.pi
 _H = SINGLE_HEAD
 _clock = time.perf_counter
 _as_pose = as_pose
-_new, _setattr = object.__new__, object.__setattr__
+_new = object.__new__
 _ndarray, _F64, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), (4, 4), (32, 8)  # what the single entry takes
 
 #: (robot kind (:func:`~.detect.kind_key`), family type) whose compiled inverse passed check 9.
@@ -246,21 +246,26 @@ class AnalyticSolver:
         K = len(f) >> 1  # f: (2 K + 1, 6), the solutions its first K rows (kernels.post_single)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
             return self._empty(f, target, t0)
-        d = self._template.copy()  # the fields of every solved pose, each deferred field IN_INFO
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         r = _new(IKResult)
-        _setattr(r, "__dict__", d)
+        d = r.__dict__
+        d.update(self._template)  # the fields of every solved pose, each deferred field IN_INFO
+        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         return r
 
     def solve_target(self, target: Any, limits: bool = True) -> IKResult:
         """:meth:`solve` without a seed of a target as the caller gave it (``robot.ik(T)``,
-        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated by :func:`kr16kin.poses.as_pose`, whose
-        array (a C-contiguous float64 4x4 copy) goes to the kernel's compiled entry unchecked.
+        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated by :func:`kr16kin.poses.as_pose` (its
+        fast path, a float64 4x4 copied and checked by the compiled check, written out here: one Python
+        frame less), whose array (a C-contiguous float64 4x4 copy) goes to the kernel's compiled entry unchecked.
 
         Raises:
             InputError: a malformed target (:func:`kr16kin.poses.as_pose`) or ``limits`` not a bool.
         """
-        target = _as_pose(target, "target")
+        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:  # as_pose's fast path, inline
+            T = target.copy()
+            target = T if _POSE_OK[0](T, True) else _as_pose(target, "target")
+        else:
+            target = _as_pose(target, "target")
         t0 = _clock()
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
@@ -268,10 +273,10 @@ class AnalyticSolver:
         K = len(f) >> 1  # as in solve
         if not K:
             return self._empty(f, target, t0)
-        d = self._template.copy()
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         r = _new(IKResult)
-        _setattr(r, "__dict__", d)
+        d = r.__dict__
+        d.update(self._template)
+        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         return r
 
     def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
