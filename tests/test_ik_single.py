@@ -151,3 +151,31 @@ def test_limits_option_is_checked_and_other_options_still_refused(kr16):
     # the raw branches, one per geometric solution (wrapped to (-pi, pi]); with limits every in-limit winding
     assert len(raw) == raw.info["geometric_branches"] and (np.abs(raw.solutions) <= np.pi + 1e-12).all()
     assert len(every) > len(raw) and every.within_limits.all()
+
+
+def test_robot_ik_validates_a_target_of_any_layout_and_keeps_its_own_copy(kr16):
+    # robot.ik checks the target itself (AnalyticSolver.solve_target): any layout or type gives the
+    # solutions of the C-contiguous pose, each reproducing it by Pinocchio FK (not the kernel's chain);
+    # the result holds a copy of the target, and no two results share memory
+    for q in random_q(kr16, 8, seed=35):
+        T = kr16.fk(q)
+        wide = np.zeros((4, 8))
+        wide[:, ::2] = T
+        ro = T.copy()
+        ro.flags.writeable = False
+        want = kr16.ik(T)
+        assert len(want) >= 1 and want.solutions.flags.c_contiguous
+        fk = kr16.fk_pinocchio(want.solutions)
+        assert np.abs(fk[:, :3, 3] - T[:3, 3]).max() < 1e-9 and np.abs(fk[:, :3, :3] - T[:3, :3]).max() < 1e-9
+        for t in (np.asfortranarray(T), wide[:, ::2], ro, T.tolist()):
+            r = kr16.ik(t)
+            np.testing.assert_array_equal(r.solutions, want.solutions)
+            assert r.target is not t and r.target.flags.c_contiguous and r.target.flags.writeable
+        mine = T.copy()
+        r, other = kr16.ik(mine), kr16.ik(mine)
+        mine[:3, 3] += 1.0
+        assert np.array_equal(r.target, T) and not np.may_share_memory(r.target, other.target)
+        assert not np.may_share_memory(r.solutions, other.solutions)
+        r.solutions[:] = 0.0
+        np.testing.assert_array_equal(other.solutions, want.solutions)
+        np.testing.assert_array_equal(other.position_residuals, want.position_residuals)
