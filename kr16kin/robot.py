@@ -37,6 +37,18 @@ if TYPE_CHECKING:
 __all__ = ["Robot", "ChainJoint", "check_q", "bundled_urdf"]
 
 
+class _SolverDefault:
+    """:meth:`Robot.ik`'s ``limits`` when not given: the solver's own default (not passed on)."""
+
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return "<the solver's default>"
+
+
+_SOLVER_DEFAULT: Any = _SolverDefault()
+
+
 class Robot(Arm):
     """A 6R arm (:class:`~kr16kin.chain.model.Arm`: model, FK, Jacobians, limits) with IK, collision
     queries and planning. Build one with :meth:`kr16` (the bundled KUKA KR 16-2) or :meth:`from_urdf`."""
@@ -47,7 +59,7 @@ class Robot(Arm):
         return registry.default_solver(self)
 
     def ik(self, target: Any, solver: str | None = None, *, q_seed: ArrayLike | None = None, base_frame: Any = None,
-           **options: Any) -> IKResult:
+           limits: bool = _SOLVER_DEFAULT, **options: Any) -> IKResult:
         """Inverse kinematics of the TCP pose ``target``: :func:`kr16kin.ik.registry.solve` on this robot.
 
         Args:
@@ -58,6 +70,10 @@ class Robot(Arm):
             q_seed: if given, solutions are sorted by joint-space distance to it.
             base_frame: if given, ``target`` is expressed in this workpiece frame (4x4, its pose in
                 the robot's base frame, as KUKA's ``$BASE``): the solved pose is ``base_frame @ target``.
+            limits: passed to the solver when given (the closed form and the general solver take it:
+                True, their default, every in-limit solution; False the raw geometric branches, flagged
+                ``within_limits``; anything else is refused); a solver without it refuses it like any
+                other option.
             **options: passed to the solver, except ``scene`` (a :class:`kr16kin.cell.scene.Scene`:
                 every solution is checked against it and against self-collision,
                 :attr:`IKResult.collisions`), ``collision_free`` (keep only the free solutions;
@@ -71,15 +87,19 @@ class Robot(Arm):
             UnknownSolverError: ``solver`` is not registered.
             InputError: a malformed target, seed or option.
         """
+        if solver is None and q_seed is None and base_frame is None and not options:
+            # the common calls: straight to the default solver once it is built (it validates the target
+            # as registry.solve_pose would: VALIDATES_TARGET)
+            s: Any = self.solver_instances.get(self.default_solver_name)  # type: ignore[arg-type]
+            caps = getattr(s, "capabilities", ())
+            if VALIDATES_TARGET in caps:
+                if limits is _SOLVER_DEFAULT:
+                    return s.solve_target(target)
+                if RAW_BRANCHES in caps:
+                    return s.solve_target(target, limits)
+        if limits is not _SOLVER_DEFAULT:
+            options["limits"] = limits
         if q_seed is None and base_frame is None:
-            if solver is None:  # the common calls: straight to the default solver once it is built
-                s = self.solver_instances.get(self.default_solver_name)  # type: ignore[arg-type]
-                caps = getattr(s, "capabilities", ())
-                if VALIDATES_TARGET in caps:  # it validates the target as registry.solve_pose would
-                    if not options:
-                        return s.solve_target(target)
-                    if len(options) == 1 and "limits" in options and RAW_BRANCHES in caps:
-                        return s.solve_target(target, options["limits"])
             return registry.solve_pose(self, target, solver, options)
         return registry.solve(self, target, solver, q_seed=q_seed, base_frame=base_frame, **options)
 

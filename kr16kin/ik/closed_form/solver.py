@@ -77,11 +77,13 @@ _CHECKED: set[tuple[bytes, Any]] = set()
 _LABELS: dict[bytes, tuple[tuple, tuple]] = {}
 
 
-def _why_none(reach_message: Callable[[Any, NDArray[np.float64]], str], params: Any, pre: NDArray[np.float64],
-              target: NDArray[np.float64], post: NDArray[np.float64], refined: bool, n_geo: float, n_bad: float,
-              bad_pos: float, bad_ori: float) -> str:
+def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDArray[np.float64], NDArray[np.float64],
+                             bool], target: NDArray[np.float64], f: NDArray[np.float64]) -> str:
     """Why a pose has no solution left: out of reach (``pre @ target @ post``: the pose in the family frame),
-    branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits."""
+    branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits.
+    ``family``: ``(reach_message, params, pre, post, refined)``; ``f``: the single kernel's output (its head)."""
+    reach_message, params, pre, post, refined = family
+    n_geo, n_bad, bad_pos, bad_ori = f.tolist()[0][:4]
     if n_geo == 0:  # every far pose comes here
         return reach_message(params, pre @ target @ post)
     if n_bad:
@@ -172,6 +174,7 @@ class AnalyticSolver:
         self._reach_message = self.family.type.reach_message
         self._pre = np.linalg.inv(self.family.T_base_family)
         self._post = self._tool_inv @ np.linalg.inv(self.family.T_family_tip)
+        self._why = (self._reach_message, self.family.params, self._pre, self._post, self._refined)  # for _why_none
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
         self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True))
@@ -281,9 +284,7 @@ class AnalyticSolver:
 
     def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
         """The result of a pose with no solution left, its message deferred (:class:`~kr16kin.ik.result.Deferred`)."""
-        n_geo, n_bad, bad_pos, bad_ori = f.tolist()[0][:4]
-        why = Deferred(partial(_why_none, self._reach_message, self.family.params, self._pre, target.copy(), self._post,
-                               self._refined, n_geo, n_bad, bad_pos, bad_ori))  # a copy: the message of this pose
+        why = Deferred(partial(_why_none, self._why, target.copy(), f))  # a copy: the message of this pose
         return IKResult._unchecked(f[:0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False, why, self.name,
                                    _clock() - t0, target, self._template["info"])
 
