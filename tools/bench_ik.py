@@ -118,18 +118,18 @@ def bench_arm(robot: Robot, eaik_robot_factory: Callable[[Robot], Any], n: int, 
     T_far[:, :3, 3] = T_far[:, :3, 3] * 3.0 + 1.0  # out of reach: the empty result and its message
     solver = solver_for(tooled, "analytic")
     tooled.ik(T[0]), tooled.ik_batch(T[:10]), er.calculate_IK(T[0])  # warm-up (compiled kernels load)
-    # Keep the run to minutes: an arm whose single call takes over 0.5 ms gets 1/10 of the poses.
-    t0 = time.perf_counter()
+    clock = time.thread_time if cpu else time.perf_counter
+    # Keep the run to minutes: an arm whose single call takes over 0.5 ms gets 1/10 of the poses (timed by
+    # the same clock as the loops: on a loaded machine the wall time of 20 calls says little).
+    t0 = clock()
     for t in T[:20]:
         tooled.ik(t)
-    if (time.perf_counter() - t0) / 20 > 5e-4:
+    if (clock() - t0) / 20 > 5e-4:
         n_single = max(20, n_single // 10)
         Ts = T[:n_single]
         T_far = T_far[:n_single]
     if sk is not None:
         sk.solve(T_flange[0])
-
-    clock = time.thread_time if cpu else time.perf_counter
 
     def loop(f: Callable[[Any], Any], poses: Any) -> float:
         t0 = clock()
