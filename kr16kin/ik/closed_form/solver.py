@@ -48,7 +48,7 @@ from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
-from ...poses import as_pose
+from ...poses import _POSE_OK, as_pose
 from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, BatchIKResult, Deferred, IKResult,
                       Pending, batch_arrays)
 from ...tolerances import TOL
@@ -68,7 +68,7 @@ _TWO_PI = 2 * np.pi
 _H = SINGLE_HEAD
 _clock = time.perf_counter
 _as_pose = as_pose
-_new, _setattr = object.__new__, object.__setattr__
+_new = object.__new__
 _ndarray, _F64, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), (4, 4), (32, 8)  # what the single entry takes
 
 #: (robot kind (:func:`~.detect.kind_key`), family type) whose compiled inverse passed check 9.
@@ -77,11 +77,13 @@ _CHECKED: set[tuple[bytes, Any]] = set()
 _LABELS: dict[bytes, tuple[tuple, tuple]] = {}
 
 
-def _why_none(reach_message: Callable[[Any, NDArray[np.float64]], str], params: Any, pre: NDArray[np.float64],
-              target: NDArray[np.float64], post: NDArray[np.float64], refined: bool, n_geo: float, n_bad: float,
-              bad_pos: float, bad_ori: float) -> str:
+def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDArray[np.float64], NDArray[np.float64],
+                             bool], target: NDArray[np.float64], f: NDArray[np.float64]) -> str:
     """Why a pose has no solution left: out of reach (``pre @ target @ post``: the pose in the family frame),
-    branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits."""
+    branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits.
+    ``family``: ``(reach_message, params, pre, post, refined)``; ``f``: the single kernel's output (its head)."""
+    reach_message, params, pre, post, refined = family
+    n_geo, n_bad, bad_pos, bad_ori = f.tolist()[0][:4]
     if n_geo == 0:  # every far pose comes here
         return reach_message(params, pre @ target @ post)
     if n_bad:
@@ -172,6 +174,7 @@ class AnalyticSolver:
         self._reach_message = self.family.type.reach_message
         self._pre = np.linalg.inv(self.family.T_base_family)
         self._post = self._tool_inv @ np.linalg.inv(self.family.T_family_tip)
+        self._why = (self._reach_message, self.family.params, self._pre, self._post, self._refined)  # for _why_none
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
         self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True))
@@ -250,21 +253,26 @@ class AnalyticSolver:
         K = len(f) >> 1  # f: (2 K + 1, 6), the solutions its first K rows (kernels.post_single)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
             return self._empty(f, target, t0)
-        d = self._template.copy()  # the fields of every solved pose, each deferred field IN_INFO
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         r = _new(IKResult)
-        _setattr(r, "__dict__", d)
+        d = r.__dict__
+        d.update(self._template)  # the fields of every solved pose, each deferred field IN_INFO
+        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         return r
 
     def solve_target(self, target: Any, limits: bool = True) -> IKResult:
         """:meth:`solve` without a seed of a target as the caller gave it (``robot.ik(T)``,
-        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated by :func:`kr16kin.poses.as_pose`, whose
-        array (a C-contiguous float64 4x4 copy) goes to the kernel's compiled entry unchecked.
+        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated by :func:`kr16kin.poses.as_pose` (its
+        fast path, a float64 4x4 copied and checked by the compiled check, written out here: one Python
+        frame less), whose array (a C-contiguous float64 4x4 copy) goes to the kernel's compiled entry unchecked.
 
         Raises:
             InputError: a malformed target (:func:`kr16kin.poses.as_pose`) or ``limits`` not a bool.
         """
-        target = _as_pose(target, "target")
+        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:  # as_pose's fast path, inline
+            T = target.copy()
+            target = T if _POSE_OK[0](T, True) else _as_pose(target, "target")
+        else:
+            target = _as_pose(target, "target")
         t0 = _clock()
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
@@ -272,17 +280,15 @@ class AnalyticSolver:
         K = len(f) >> 1  # as in solve
         if not K:
             return self._empty(f, target, t0)
-        d = self._template.copy()
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         r = _new(IKResult)
-        _setattr(r, "__dict__", d)
+        d = r.__dict__
+        d.update(self._template)
+        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
         return r
 
     def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
         """The result of a pose with no solution left, its message deferred (:class:`~kr16kin.ik.result.Deferred`)."""
-        n_geo, n_bad, bad_pos, bad_ori = f.tolist()[0][:4]
-        why = Deferred(partial(_why_none, self._reach_message, self.family.params, self._pre, target.copy(), self._post,
-                               self._refined, n_geo, n_bad, bad_pos, bad_ori))  # a copy: the message of this pose
+        why = Deferred(partial(_why_none, self._why, target.copy(), f))  # a copy: the message of this pose
         return IKResult._unchecked(f[:0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False, why, self.name,
                                    _clock() - t0, target, self._template["info"])
 
