@@ -1,7 +1,8 @@
 """The general 6R solver's compiled pieces against independent references: the line-vector identity of
 Raghavan and Roth (a rigid motion moves a line's point and direction; its 14 quantities follow),
-Rodrigues' formula by scipy, numpy's SVD and determinant, a brute-force enumeration of windings, and
-the solver's quick self-test against the union of all 12 eliminations.
+Rodrigues' formula by scipy, numpy's SVD and determinant, polynomials built from chosen roots, a
+brute-force enumeration of windings, the solver's quick self-test against the union of all 12
+eliminations, and the packed single-pose call against the general path.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from scipy.spatial.transform import Rotation
 
 from kr16kin import Robot
 from kr16kin.ik.general import kernels as gk
-from kr16kin.ik.general import linalg
+from kr16kin.ik.general import eigen, linalg
 from kr16kin.ik.general.elimination import line_vector, rotation_bases
 from kr16kin.ik.registry import solver_for
 
@@ -85,6 +86,74 @@ def test_smallest_singular_value_and_det() -> None:
     J[:, 3] = J[:, 1]  # rank 5: numerically singular J^T J
     assert linalg.smallest_singular_value(J, A, G, x, y) == 0.0
     assert linalg.det(np.zeros((12, 12))) == 0.0
+
+
+def _matched(roots: np.ndarray, wr: np.ndarray, wi: np.ndarray) -> float:
+    """Largest distance (relative to 1 + |root|) from each chosen root to the nearest computed one, and back."""
+    got = wr[1:] + 1j * wi[1:]
+    d = np.abs(roots[:, None] - got[None, :]) / (1.0 + np.abs(roots[:, None]))
+    return float(max(d.min(1).max(), d.min(0).max()))
+
+
+def test_poly_roots_against_chosen_roots() -> None:
+    """Laguerre with deflation and polishing finds the 16 roots of polynomials built from chosen roots
+    (real, complex pairs, near-double, magnitudes 1e-2 to 1e2) to within 1e-6 (relative), or within 100
+    times the companion's eigenvalues' (hqr) error where the roots are that ill-conditioned: none
+    missed, none twice, conjugate pairs exact; on random coefficients, numpy's roots to 1e-8."""
+    rng = np.random.default_rng(11)
+    wr, wi, hr, hi = np.zeros(17), np.zeros(17), np.zeros(17), np.zeros(17)
+    for trial in range(300):
+        n_real = 2 * int(rng.integers(0, 9))
+        real = rng.choice([-1, 1], n_real) * 10 ** rng.uniform(-2, 2, n_real)
+        if trial % 3 == 0 and n_real >= 2:  # a near-double real root
+            real[1] = real[0] * (1 + 1e-6)
+        m = (16 - n_real) // 2
+        pairs = rng.normal(size=m) * 3 + 1j * np.abs(rng.normal(size=m)) * 10 ** rng.uniform(-3, 0.5, m)
+        roots = np.concatenate([real, pairs, pairs.conj()])
+        poly = np.poly(roots).real[::-1] * 10 ** rng.uniform(-6, 6)  # poly[k]: the coefficient of x^k
+        assert eigen.poly_roots(poly, 16, wr, wi)
+        eigen.polish_roots(poly, 16, wr, wi)
+        H = np.zeros((17, 17))
+        H[1, 1:] = -poly[15::-1] / poly[16]
+        H[np.arange(2, 17), np.arange(1, 16)] = 1.0
+        eigen.balance(H, 16)
+        assert eigen.hqr(H, 16, hr, hi)
+        err, ref = _matched(roots, wr, wi), _matched(roots, hr, hi)
+        assert err <= max(100 * ref, 1e-6), (trial, err, ref)
+        x = wr[1:] + 1j * wi[1:]
+        np.testing.assert_allclose(np.sort_complex(x), np.sort_complex(x.conj()), rtol=0, atol=1e-12)  # pairs
+    for _ in range(50):  # random coefficients: numpy's roots (LAPACK's eigenvalues of the companion) as reference
+        poly = rng.normal(size=17)
+        assert eigen.poly_roots(poly, 16, wr, wi)
+        eigen.polish_roots(poly, 16, wr, wi)
+        assert _matched(np.roots(poly[::-1]), wr, wi) < 1e-8
+
+
+def test_single_call_equals_the_general_path() -> None:
+    """The packed single-pose call (``kernels.single``, one compiled entry) returns what the general path
+    (``formulations=2``: the formulations, windings and labels in Python) returns, on random DH arms:
+    the same solutions with labels, flags and residuals; beyond the reach bound, the same rejection."""
+    rng = np.random.default_rng(5)
+    for i in range(6):
+        t = random_dh(rng)
+        robot = Robot.from_dh(**{k: t[k] for k in ("a", "alpha", "d", "theta")}, name=f"single{i}")
+        s = solver_for(robot, "general")
+        for _ in range(3):
+            T = robot.fk(rng.uniform(-np.pi, np.pi, 6))
+            for limits in (True, False):
+                a, b = s.solve(T, limits=limits), s.solve(T, limits=limits, formulations=2)
+                assert len(a) > 0 and a.success and b.success
+                for q in b.solutions:  # the second formulation adds nothing the first lacks
+                    assert wrapped_distance(a.solutions, q).min() < 1e-6
+                for q in a.solutions:
+                    assert wrapped_distance(b.solutions, q).min() < 1e-6
+                for q, r in zip(a.solutions, a):
+                    assert np.abs(robot.fk(q) - T).max() < 1e-9 and r.within_limits and not r.singular
+                assert [br.turn for br in a.branches] == [int(((q < 0) * (1 << np.arange(6))).sum()) for q in a.solutions]
+        far = T.copy()
+        far[:3, 3] *= 1e3
+        r = s.solve(far)
+        assert not r.success and len(r) == 0 and "out of reach" in r.message
 
 
 def test_windings_kernel_against_enumeration() -> None:

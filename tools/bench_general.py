@@ -20,9 +20,10 @@ least squares on Pinocchio FK). Contenders, each on the same poses:
 
 Recall: reference solutions found (within 1e-6 rad, angles mod 2 pi) over reference solutions.
 Times: median over poses of the per-pose CPU time (``time.process_time``, the fastest of 3 calls;
-single thread): ``general`` is the solver alone (``limits=False``), ``robot.ik(T)`` the user's call. ``--random-arms N`` adds the
+single thread; each call timed with its result's solutions, labels and residuals read): ``general`` is the solver
+alone (``limits=False``), ``robot.ik(T)`` the user's call. ``--random-arms N`` adds the
 general solver on N random DH arms x ``--random-poses`` poses against the same reference
-(generating configuration found, recall, largest residual).
+(generating configuration found, recall, largest residual, the spread of the per-arm medians).
 
     python tools/bench_general.py [--poses 20] [--slow-poses 5] [--starts 2000] [--random-arms 200]
 """
@@ -82,6 +83,12 @@ def _timed(f):
 def _best(f, reps: int = 3):
     """The fastest of ``reps`` :func:`_timed` calls of ``f``."""
     return min((_timed(f) for _ in range(reps)), key=lambda x: x[1])
+
+
+def _read(r):
+    """A result with the fields a caller reads (solutions, labels, residuals) made: a solver that defers
+    them is timed with them."""
+    return r, r.solutions, r.branches, r.position_residuals
 
 
 def _numeric200(robot: Robot, T: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -147,13 +154,14 @@ def bench_arm(name: str, robot: Robot, poses: int, slow_poses: int, starts: int,
         gen.solve(T, limits=False)
         robot.ik(T)
     for k, (T, ref) in enumerate(zip(Ts, refs)):
-        out, dt = _best(lambda: gen.solve(T, limits=False))
-        add("general", out.solutions, ref, dt)
+        out, dt = _best(lambda: _read(gen.solve(T, limits=False)))
+        add("general", out[0].solutions, ref, dt)
         if robot.default_solver() == "analytic":
             out, dt = _best(lambda: robot.ik(T, limits=False))
             add("closed form (analytic)", np.unique(np.round(out.solutions, 10), axis=0), ref, dt)
         else:  # the user's call: the general solver, every in-limit winding, labels, the result
-            out, dt = _best(lambda: robot.ik(T))
+            out, dt = _best(lambda: _read(robot.ik(T)))
+            out = out[0]
             add("robot.ik(T) (general, limits)", np.unique(np.round(out.solutions, 10), axis=0), ref, dt)
         modes = ["gen_six_dof"] + (["two_parallel"] if abs(abs(H[1] @ H[2]) - 1) < 1e-9 else []) \
             + (["spherical_two_parallel"] if robot.default_solver() == "analytic" else [])
@@ -203,7 +211,7 @@ def eaik_accepts(robot: Robot) -> str:
 def bench_random(n_arms: int, n_poses: int, starts: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     out = {"arms": n_arms, "poses": 0, "ref": 0, "found": 0, "generating_missed": 0, "max_residual": 0.0,
-           "times": [], "ik_times": [], "solutions": 0, "beyond_reference": 0}
+           "times": [], "ik_times": [], "solutions": 0, "beyond_reference": 0, "arm_medians": [], "arm_ik_medians": []}
     for i in range(n_arms):
         t = random_dh(rng)
         robot = Robot.from_dh(**{k: t[k] for k in ("a", "alpha", "d", "theta")}, name=f"random{i}")
@@ -212,8 +220,9 @@ def bench_random(n_arms: int, n_poses: int, starts: int, seed: int) -> dict:
             q0 = rng.uniform(-np.pi, np.pi, 6)
             T = robot.fk(q0)
             gen.solve(T, limits=False)  # one untimed call first
-            res, dt = _best(lambda: gen.solve(T, limits=False))
-            out["ik_times"].append(_best(lambda: robot.ik(T))[1])
+            res, dt = _best(lambda: _read(gen.solve(T, limits=False)))
+            res = res[0]
+            out["ik_times"].append(_best(lambda: _read(robot.ik(T)))[1])
             ref = multistart(robot, T, n_starts=starts, seed=k)
             Q = res.solutions
             out["poses"] += 1
@@ -226,6 +235,8 @@ def bench_random(n_arms: int, n_poses: int, starts: int, seed: int) -> dict:
                 out["max_residual"] = max(out["max_residual"], float(res.position_residuals.max()),
                                           float(res.orientation_residuals.max()))
             out["times"].append(dt)
+        out["arm_medians"].append(float(np.median(out["times"][-n_poses:])))
+        out["arm_ik_medians"].append(float(np.median(out["ik_times"][-n_poses:])))
         print(f"  random arm {i + 1}/{n_arms}: recall {out['found']}/{out['ref']}", flush=True)
     out["median_us"] = 1e6 * float(np.median(out["times"]))
     out["ik_median_us"] = 1e6 * float(np.median(out["ik_times"]))
@@ -300,7 +311,12 @@ def main() -> None:
                       f"configuration missed {rnd['generating_missed']} times, {rnd['solutions']} solutions returned "
                       f"({rnd['beyond_reference']} beyond the reference), largest residual {rnd['max_residual']:.2g}, "
                       f"median {rnd['median_us']:.0f} us per pose (`robot.ik(T)`, limits, labels and result: "
-                      f"{rnd['ik_median_us']:.0f} us)."]
+                      f"{rnd['ik_median_us']:.0f} us). Per arm (median over its poses), `robot.ik(T)`: median over the "
+                      f"arms {1e6 * np.median(rnd['arm_ik_medians']):.0f} us, quartiles "
+                      f"{1e6 * np.quantile(rnd['arm_ik_medians'], 0.25):.0f}-{1e6 * np.quantile(rnd['arm_ik_medians'], 0.75):.0f}"
+                      f" us, range {1e6 * min(rnd['arm_ik_medians']):.0f}-{1e6 * max(rnd['arm_ik_medians']):.0f} us; the solver "
+                      f"alone {1e6 * np.median(rnd['arm_medians']):.0f} us (range {1e6 * min(rnd['arm_medians']):.0f}-"
+                      f"{1e6 * max(rnd['arm_medians']):.0f} us)."]
     if first:
         lines += ["", f"First `robot.ik(T)` on a new robot kind ({first['n']} random DH arms, kernels loaded): median "
                       f"{1e3 * np.median(first['wall']):.1f} ms wall, {1e3 * np.median(first['cpu']):.1f} ms CPU "

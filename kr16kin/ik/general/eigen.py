@@ -1,7 +1,9 @@
 """The eigenproblem of the general 6R solver's elimination, compiled (numba): what its kernels call in-line.
 
-The eigenvalues of a real Hessenberg matrix (Numerical Recipes' ``balanc``/``hqr``: balancing, then
-Francis double-shift QR) for the companion matrix of the elimination's polynomial; near-null
+The roots of the elimination's polynomial (degree 16): by Laguerre's method with deflation
+(:func:`poly_roots`, about half the time of the companion matrix's eigenvalues), and, when a root
+does not converge there, as the eigenvalues of the companion matrix (Numerical Recipes'
+``balanc``/``hqr``: balancing, then Francis double-shift QR); near-null
 vectors by inverse iteration (:func:`.linalg.lu`) and their separation by the monomials' shift
 structure. Compiled on first use and cached on disk (``cache=True``).
 """
@@ -15,7 +17,133 @@ import numpy as np
 from ...jit import njit
 from .linalg import lu, lu_solve
 
-__all__ = ["balance", "hqr", "null_vectors", "split2"]
+__all__ = ["balance", "hqr", "laguerre", "poly_roots", "polish_roots", "null_vectors", "split2"]
+
+#: Numerical Recipes' fractional steps (every 10th Laguerre step) that break a limit cycle.
+_FRAC = np.array([0.5, 0.25, 0.75, 0.13, 0.38, 0.62, 0.88, 1.0])
+
+
+@njit(cache=True, error_model="numpy")
+def laguerre(a, m):
+    """A root of the real polynomial ``a[0..m]`` (``a[m]`` its leading coefficient) by Laguerre's method
+    from 0 (Numerical Recipes' ``laguer``: at most 80 steps, a fractional step every 10th); returns
+    ``(root, converged)``: converged when the value is within its rounding bound, or the step
+    within 1e-15 of the root."""
+    x = 0j
+    for it in range(1, 81):
+        b = complex(a[m], 0.0)
+        err = abs(b)
+        d = 0j
+        f = 0j
+        abx = abs(x)
+        for j in range(m - 1, -1, -1):  # p, p' and p''/2 by Horner, with the bound on p's rounding
+            f = x * f + d
+            d = x * d + b
+            b = x * b + a[j]
+            err = abs(b) + abx * err
+        if abs(b) <= 1.1e-16 * err:
+            return x, True
+        g = d / b
+        g2 = g * g
+        h = g2 - 2.0 * f / b
+        sq = np.sqrt((m - 1) * (m * h - g2))
+        gp, gm = g + sq, g - sq
+        abp, abm = abs(gp), abs(gm)
+        if abp < abm:
+            gp = gm
+        if max(abp, abm) > 0.0:
+            dx = m / gp
+        else:
+            dx = (1.0 + abx) * complex(math.cos(it), math.sin(it))
+        x1 = x - dx
+        if x == x1 or abs(dx) <= 1e-15 * abs(x):
+            return x1, True
+        x = x1 if it % 10 else x - _FRAC[(it // 10) % 8] * dx
+    return x, False
+
+
+@njit(cache=True, error_model="numpy")
+def poly_roots(poly, n, wr, wi):
+    """The ``n`` roots of the real polynomial ``poly[0..n]`` (``poly[k]``: the coefficient of ``x^k``,
+    ``poly[n] != 0``) into ``wr[1..n]``, ``wi[1..n]`` (1-based, as :func:`hqr`): Laguerre's method
+    (:func:`laguerre`) from 0, each root deflated (a real root by ``x - r``, a complex one with its
+    conjugate by the real quadratic), smallest first (stable forward deflation); the last two by
+    the quadratic formula. False when a root did not converge (the caller then takes :func:`hqr`)."""
+    a = np.empty(n + 1)
+    for k in range(n + 1):
+        a[k] = poly[k] / poly[n]
+    j, cnt = n, 0
+    while j >= 1:
+        if j == 1:
+            wr[cnt + 1], wi[cnt + 1] = -a[0] / a[1], 0.0
+            return True
+        if j == 2:
+            p, q = a[1], a[0]
+            disc = 0.25 * p * p - q
+            if disc >= 0.0:
+                s = -0.5 * p - math.copysign(math.sqrt(disc), p)
+                wr[cnt + 1], wr[cnt + 2] = s, (q / s if s != 0.0 else 0.0)
+                wi[cnt + 1] = wi[cnt + 2] = 0.0
+            else:
+                wr[cnt + 1] = wr[cnt + 2] = -0.5 * p
+                wi[cnt + 1], wi[cnt + 2] = -math.sqrt(-disc), math.sqrt(-disc)
+            return True
+        x, ok = laguerre(a, j)
+        if not ok:
+            return False
+        if abs(x.imag) <= 1e-10 * abs(x.real) + 1e-300:  # real (a pair this close is a double root): divide by (x - r)
+            r, b = x.real, a[j]
+            for k in range(j - 1, -1, -1):
+                c = a[k]
+                a[k] = b
+                b = r * b + c
+            wr[cnt + 1], wi[cnt + 1] = r, 0.0
+            cnt += 1
+            j -= 1
+        else:  # with its conjugate: divide by x^2 + s x + t (a[j] stays 1, the quotient shifts down)
+            s, t = -2.0 * x.real, x.real * x.real + x.imag * x.imag
+            q1 = q2 = 0.0  # the quotient's q[k + 1], q[k + 2] while q[k] is formed, q[k] kept in a[k + 2]
+            for k in range(j - 2, -1, -1):
+                q0 = a[k + 2] - s * q1 - t * q2
+                a[k + 2] = q0
+                q1, q2 = q0, q1
+            for k in range(j - 1):
+                a[k] = a[k + 2]
+            wr[cnt + 1], wi[cnt + 1] = x.real, -abs(x.imag)
+            wr[cnt + 2], wi[cnt + 2] = x.real, abs(x.imag)
+            cnt += 2
+            j -= 2
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def polish_roots(poly, n, wr, wi):
+    """Two Newton steps on the polynomial itself for each root of :func:`poly_roots` (the deflated
+    polynomials lose accuracy on roots of wide-ranging size), a step kept only when it moves the root
+    by less than 0.3 times its distance to the nearest other root (never onto a neighbour); the
+    lower root of a complex pair is the conjugate of the upper one."""
+    for i in range(1, n + 1):
+        if wi[i] < 0.0:
+            continue
+        x0 = complex(wr[i], wi[i])
+        sep = 1e300
+        for k in range(1, n + 1):
+            if k != i:
+                sep = min(sep, abs(x0 - complex(wr[k], wi[k])))
+        x = x0
+        for _ in range(2):
+            b = complex(poly[n], 0.0)
+            d = 0j
+            for j in range(n - 1, -1, -1):
+                d = x * d + b
+                b = x * b + poly[j]
+            if d == 0j:
+                break
+            x = x - b / d
+        if abs(x - x0) < 0.3 * sep:
+            wr[i], wi[i] = x.real, x.imag if wi[i] != 0.0 else 0.0
+            if wi[i] != 0.0 and i > 1 and wi[i - 1] < 0.0:
+                wr[i - 1], wi[i - 1] = x.real, -x.imag
 
 
 @njit(cache=True, error_model="numpy")

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from ...jit import njit
 from ...tolerances import TOL
 from ..chain_kernels import CHAIN
-from .eigen import balance, hqr, null_vectors, split2
+from .eigen import balance, hqr, null_vectors, polish_roots, poly_roots, split2
 from .linalg import det, inv_rigid, line_apply, loop_links, mv_rot, rot3
 
 if TYPE_CHECKING:
@@ -43,8 +43,9 @@ def general_constants(robot: Robot) -> NDArray[np.float64]:
 # polynomial in tan(t/2) less its factor (1 + x^2)^4). It is sampled at 17 angles (LU), its
 # harmonics read by a DFT (checked at an 18th angle: a harmonic above 8 would alias), turned into
 # a degree-16 polynomial in x = tan(u/2) (u = t shifted so that u = pi is the sample where |det|
-# is largest: no root at infinity), and its roots found as eigenvalues of the balanced companion
-# matrix (Francis double-shift QR, Numerical Recipes' balanc/hqr). Each real root's null vector
+# is largest: no root at infinity), and its roots found by Laguerre's method with deflation
+# (eigen.poly_roots, then two Newton steps each on the polynomial itself), or, when a root does not converge there, as eigenvalues of the balanced
+# companion matrix (Francis double-shift QR, Numerical Recipes' balanc/hqr). Each real root's null vector
 # (inverse iteration) gives the power-product joints, as in the eigenvector route.
 
 N_SAMPLES = 17
@@ -272,16 +273,19 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
         f2 = 1.0 if k == 0 else 2.0
         for m in range(17):
             poly[m] += f2 * (zr * basis[k, m].real - zi * basis[k, m].imag)
-    H = np.zeros((17, 17))
-    for j in range(1, 17):
-        H[1, j] = -poly[16 - j] / poly[16]
-    for i in range(2, 17):
-        H[i, i - 1] = 1.0
     wr = np.zeros(17)
     wi = np.zeros(17)
-    balance(H, 16)
-    if not hqr(H, 16, wr, wi):
-        return 0, QR_FAILED
+    if poly_roots(poly, 16, wr, wi):
+        polish_roots(poly, 16, wr, wi)
+    else:  # a root Laguerre did not converge to: the companion's eigenvalues
+        H = np.zeros((17, 17))
+        for j in range(1, 17):
+            H[1, j] = -poly[16 - j] / poly[16]
+        for i in range(2, 17):
+            H[i, i - 1] = 1.0
+        balance(H, 16)
+        if not hqr(H, 16, wr, wi):
+            return 0, QR_FAILED
     # real roots -> angles t of the eigen joint (relative to phi_e), sorted, clustered
     ang = np.empty(16)
     nr = 0
