@@ -286,7 +286,8 @@ def main() -> None:
              f"Machine: {platform.machine()}, {os.cpu_count()} CPUs (shared), Python {platform.python_version()}, "
              f"numpy {version('numpy')}, ik_geo {version('ik_geo')}, eaik {version('eaik')}. "
              f"{a.poses} poses per arm ({a.slow_poses} for the Bees Algorithm and the 200-start search), "
-             f"reference: {a.starts}-start search (tests/multistart.py). Times: CPU time (process_time), the fastest of 3 calls per pose, median over poses, one thread.", "",
+             f"reference: {a.starts}-start search (tests/multistart.py). Times: CPU time (process_time), the fastest of 3 calls per pose "
+             f"(each with its result's solutions, labels and residuals read), median over poses, one thread.", "",
              "| arm | contender | recall | solutions returned / poses | median time per pose | vs general | "
              "ik_geo: median best FK error |",
              "|---|---|---:|---:|---:|---:|---:|"]
