@@ -2,10 +2,13 @@
 
 Poses made by FK from ``SELF_TEST_POSES`` seeded random configurations must give back their
 configurations. On an uncoupled chain the test also orders the 12 formulations (eigen joint and
-loop direction, :mod:`.elimination`) by how many of the union's solutions each misses; the
+loop direction, :mod:`.elimination`) by how many of the union's solutions each misses (then by
+whether it gives back the generating configurations, then by how few candidates it has beyond its
+solutions: clustered roots where solutions share its eigen joint's angle); the
 first ``QUICK_FORMULATIONS`` are tried alone first, and when each finds every solution of the
-three and the generating configuration at every pose (any arm without special geometry), the
-order stays and one formulation runs per pose. On a coupled chain (:mod:`.coupled`) a missed
+three and the generating configuration at every pose (any arm without special geometry), one
+formulation runs per pose: of the three, the one with the fewest candidates beyond its solutions
+(clustered roots where solutions share its eigen joint's angle) first. On a coupled chain (:mod:`.coupled`) a missed
 configuration refuses the chain rather than answer it wrongly. ``solutions(T, forms, adaptive=)``
 is the solver's (:meth:`kr16kin.ik.general.solver.GeneralSolver._solutions`).
 """
@@ -75,7 +78,8 @@ def _quick(solutions: Solutions, forms: list[Formulation], Qs: NDArray,
     """The first ``QUICK_FORMULATIONS`` formulations alone: the order kept and one formulation to run
     when each finds every solution of the three and the generating configuration everywhere; else None."""
     stats = []
-    found = [[solutions(T, [F], adaptive=False)[0] for T in Ts] for F in forms[:QUICK_FORMULATIONS]]
+    runs = [[solutions(T, [F], adaptive=False) for T in Ts] for F in forms[:QUICK_FORMULATIONS]]
+    found = [[r[0] for r in rs] for rs in runs]
     for f, F in enumerate(forms[:QUICK_FORMULATIONS]):
         for k, q0 in enumerate(Qs):
             union, mine = np.concatenate([found[g][k] for g in range(len(found))]), found[f][k]
@@ -83,8 +87,13 @@ def _quick(solutions: Solutions, forms: list[Formulation], Qs: NDArray,
                 return None
             if wrapped_distance(mine[None], union[:, None]).min(axis=1).max() >= TOL.duplicate:
                 return None
-        stats.append({"formulation": (F.direction, F.e), "missed": 0, "generating_found": SELF_TEST_POSES})
-    return list(forms), stats, 1
+        extra = sum(r[3]["candidates"] - len(r[0]) for r in runs[f])
+        stats.append({"formulation": (F.direction, F.e), "missed": 0, "generating_found": SELF_TEST_POSES,
+                      "extra_candidates": extra})
+    # the one whose candidates meet least first (solutions sharing its eigen joint's angle give clustered
+    # roots, two candidates per solution, and a cross-check formulation at such poses); stable otherwise
+    order = sorted(range(len(stats)), key=lambda f: stats[f]["extra_candidates"])
+    return [forms[f] for f in order] + list(forms[len(stats):]), [stats[f] for f in order], 1
 
 
 def rank_formulations(solutions: Solutions, robot: Robot, forms: list[Formulation],
@@ -97,10 +106,13 @@ def rank_formulations(solutions: Solutions, robot: Robot, forms: list[Formulatio
         if quick is not None:
             return quick
     found: list[list[Any]] = [[None] * SELF_TEST_POSES for _ in forms]
+    extra = [0] * len(forms)  # candidates beyond the solutions (clustered roots), summed over the poses
     for k in range(len(Qs)):
         for f, F in enumerate(forms):
             try:
-                found[f][k] = solutions(Ts[k], [F], adaptive=False)[0]
+                S, _, _, info = solutions(Ts[k], [F], adaptive=False)
+                found[f][k] = S
+                extra[f] += info["candidates"] - len(S)
             except np.linalg.LinAlgError:
                 found[f][k] = np.zeros((0, 6))
     stats = []
@@ -113,7 +125,9 @@ def rank_formulations(solutions: Solutions, robot: Robot, forms: list[Formulatio
                 if len(mine) == 0 or wrapped_distance(mine, q).min() >= TOL.duplicate:
                     missed += 1
             hit += int(len(mine) > 0 and wrapped_distance(mine, wrap_angle(q0)).min() < 1e-6)
-        stats.append({"formulation": (F.direction, F.e), "missed": missed, "generating_found": hit})
-    order = sorted(range(len(forms)), key=lambda f: (stats[f]["missed"], -stats[f]["generating_found"], f))
+        stats.append({"formulation": (F.direction, F.e), "missed": missed, "generating_found": hit,
+                      "extra_candidates": extra[f]})
+    order = sorted(range(len(forms)), key=lambda f: (stats[f]["missed"], -stats[f]["generating_found"],
+                                                     stats[f]["extra_candidates"], f))
     perfect = sum(1 for f in order if stats[f]["missed"] == 0 and stats[f]["generating_found"] == SELF_TEST_POSES)
     return [forms[f] for f in order], [stats[f] for f in order], 1 if perfect >= 1 else 3
