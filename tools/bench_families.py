@@ -13,7 +13,9 @@ limits +-pi) and poses from random configurations. Contenders on the same poses:
 
 Times: median over poses of the per-call wall time (interleaved: each pose by every contender
 in turn), batched as the whole batch's time over its size (median of ``--repeats`` runs).
-Solutions: per pose, how many reproduce the pose to 1e-9 by Pinocchio (mean over poses).
+Solutions: per pose, how many reproduce the pose to 1e-9 by Pinocchio (mean over poses). The
+1-minute load average at the start and end is written with the table: EAIK's batched call runs
+on 2 worker threads and slows down far more than kr16kin's one-thread batch on a loaded machine.
 
     python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5]
 """
@@ -112,6 +114,7 @@ def main() -> None:
              "| family | ours single | EAIK single | ik-geo single | ours / EAIK | ours batched | EAIK batched "
              "| ours / EAIK batched | solutions ours / EAIK / ik-geo |",
              "|---|---|---|---|---|---|---|---|---|"]
+    load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         for i, kind in enumerate(FAMILIES):
             r = bench_family(kind, args.arms, args.poses, args.repeats, args.seed + i, Path(tmp))
@@ -121,6 +124,8 @@ def main() -> None:
                          f"{s['ours'] / s['eaik']:.2f} | {b['ours'] * us:.2f} | {b['eaik'] * us:.2f} | "
                          f"{b['ours'] / b['eaik']:.2f} | {n['ours']:.2f} / {n['eaik']:.2f} / {n['ik_geo']:.2f} |".replace("nan", "n/a"))
             print(lines[-1], flush=True)
+    load = f"{load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end"
+    lines[2] = lines[2].replace("(shared with other work: ", f"(load average {load}; shared with other work: ")
     args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 

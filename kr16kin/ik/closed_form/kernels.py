@@ -35,7 +35,7 @@ from ..chain_kernels import LABELS, atan2, atan2_lanes, fk_rows, label_code, res
 from ..refine import newton_row
 from ...tolerances import TOL
 
-__all__ = ["COMMON", "SINGLE_HEAD", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "family_frame", "finish_batch",
+__all__ = ["COMMON", "SINGLE_HEAD", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "chain_residuals_into", "CHAIN_WORK", "family_frame", "finish_batch",
            "fk_rows", "label_code", "mat4", "post_single", "refine_branches", "refine_needed", "refine_raw", "residual", "sincos", "single_pose", "store_batch",
            "wrap"]
 
@@ -289,9 +289,19 @@ def finish_batch(c, n, res, Q, valid, inl, pos, ori):
 @njit(cache=True, error_model="numpy")
 def chain_residuals(c, target, Qn, res):
     """``res[i]`` := residuals of slot ``i`` of ``Qn`` (8, 6) by the robot's chain (NaN rows: NaN)."""
-    out = np.empty((8, 4, 4))
-    w1 = np.empty((8, 3))
-    rows = np.empty((8, 6))
+    chain_residuals_into(c, target, Qn, res, np.empty(CHAIN_WORK))
+
+
+#: Size of :func:`chain_residuals_into`'s work array.
+CHAIN_WORK = 8 * (16 + 3 + 6)
+
+
+@njit(cache=True, error_model="numpy")
+def chain_residuals_into(c, target, Qn, res, work):
+    """:func:`chain_residuals` in the work array ``work`` (:data:`CHAIN_WORK`,): a pose loop allocates it once."""
+    out = work[0:128].reshape(8, 4, 4)
+    w1 = work[128:152].reshape(8, 3)
+    rows = work[152:200].reshape(8, 6)
     k = 0
     for i in range(8):
         if Qn[i, 0] == Qn[i, 0]:
@@ -316,7 +326,7 @@ def single_pose(raw, check, c, target, free_a, free_b, limits):
     (:func:`refine_branches`). Inlined into the family's compiled entry, whose own disk cache
     then covers it (a compiled function taking a function argument is never served from numba's
     disk cache: its key holds the function's per-process identity)."""
-    w = np.empty(80)
+    w = np.empty(96)
     T = w[0:16].reshape(4, 4)
     tmp = w[16:32].reshape(4, 4)
     R = w[32:80].reshape(8, 6)
@@ -324,7 +334,7 @@ def single_pose(raw, check, c, target, free_a, free_b, limits):
     sg = np.empty(8, np.bool_)
     family_frame(c, target, T, tmp)
     raw(c, T, free_a, free_b, R, v, sg)
-    n_bad, bad_pos, bad_ori = refine_branches(c, target, R, v, check)
+    n_bad, bad_pos, bad_ori = refine_branches(c, target, R, v, check, w[80:96].reshape(8, 2))
     return post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
 
 
@@ -341,49 +351,67 @@ def batch_scratch():
 def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
     """A family's batched entry: all 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6),
     the masks and residuals (N, 8) (:func:`store_batch`, :func:`chain_residuals`,
-    :func:`finish_batch`); ``raw`` and ``check`` as for :func:`single_pose`."""
+    :func:`finish_batch`); ``raw`` and ``check`` as for :func:`single_pose`. Where ``check``
+    measured every raw branch by the robot's chain (:func:`refine_needed`) and no slot was
+    clipped onto a limit, each slot takes its branch's residuals: its joint values are the
+    measured ones up to whole turns (the chain's sines and cosines of ``q`` and ``q + 2 pi k``
+    agree to rounding), so one chain FK a pose serves both the refinement and the check."""
     T, tmp, R, res, v, sg, clipped = batch_scratch()
+    raw_res = np.empty((8, 2))
+    work = np.empty(CHAIN_WORK)
+    measured = check and c[_C.refined] == 0.0  # refine_needed measures every raw branch
     for n in range(targets.shape[0]):
         family_frame(c, targets[n], T, tmp)
         raw(c, T, 0.0, 0.0, R, v, sg)
-        refine_branches(c, targets[n], R, v, check)
+        refine_branches(c, targets[n], R, v, check, raw_res)
         store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
-        chain_residuals(c, targets[n], Q[n], res)
+        if measured and not clipped.any():  # the stored slots are the measured branches up to whole turns
+            for i in range(8):
+                o = int(c[_C.order][i])
+                res[i, 0], res[i, 1] = raw_res[o, 0], raw_res[o, 1]
+        else:
+            chain_residuals_into(c, targets[n], Q[n], res, work)
         finish_batch(c, n, res, Q, valid, inl, pos, ori)
 
 
 @njit(cache=True, error_model="numpy")
-def refine_needed(c, target, R, v):
-    """Newton-refine (:func:`refine_raw`, the one call) only the existing raw branches
-    whose residuals by the robot's chain exceed ``TOL.refine``; a branch that does not converge
-    is dropped (``v[i]`` False). Returns :func:`refine_raw`'s ``(n, pos, ori)``."""
-    res = np.empty((8, 2))
+def refine_needed(c, target, R, v, res):
+    """Newton-refine (:func:`kr16kin.ik.refine.newton_row`) only the existing raw branches
+    whose residuals by the robot's chain exceed ``TOL.refine``, wrapped to (-pi, pi]; a branch
+    that does not converge is dropped (``v[i]`` False, NaN). ``res`` (8, 2) := the chain
+    residuals of the branches as returned (NaN: missing; refined branches measured again after
+    their refinement). Returns the number dropped and the worst residuals of those ``(n, pos, ori)``."""
     chain_residuals(c, target, R, res)
-    need = np.empty(8, np.bool_)
     tol = c[_C.tol_refine]
-    any_need = False
+    r = np.empty(3)
+    n_bad, bad_pos, bad_ori, n_ref = 0, 0.0, 0.0, 0
     for i in range(8):
-        need[i] = v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol)
-        any_need = any_need or need[i]
-    if not any_need:
-        return 0, 0.0, 0.0
-    out = refine_raw(c, target, R, need)
-    for i in range(8):
-        if v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol) and not need[i]:
+        if not v[i] or (res[i, 0] <= tol and res[i, 1] <= tol):
+            continue
+        n_ref += 1
+        if newton_row(c, target, R[i], tol, int(c[_C.tol_refine_iterations]), r):
+            for j in range(6):
+                R[i, j] = wrap(R[i, j])
+        else:
             v[i] = False
+            n_bad += 1
+            bad_pos, bad_ori = max(bad_pos, r[0]), max(bad_ori, r[1])
             for j in range(6):
                 R[i, j] = np.nan
-    return out
+    if n_ref:  # rare (an ill-conditioned root): the refined branches measured by the chain too
+        chain_residuals(c, target, R, res)
+    return n_bad, bad_pos, bad_ori
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def refine_branches(c, target, R, v, check):
+def refine_branches(c, target, R, v, check, res):
     """A family's refinement of its raw branches ``R`` (8, 6): every existing one on a snapped
     model (:func:`refine_raw`); otherwise, where the family's closed form can lose accuracy
     (``check``: a quartic), those whose chain residual exceeds ``TOL.refine``
-    (:func:`refine_needed`); else none. Returns :func:`refine_raw`'s ``(n, pos, ori)``."""
+    (:func:`refine_needed`, which leaves every branch's chain residuals in ``res`` (8, 2)); else
+    none. Returns :func:`refine_raw`'s ``(n, pos, ori)``."""
     if c[_C.refined] != 0.0:
         return refine_raw(c, target, R, v)
     if check:
-        return refine_needed(c, target, R, v)
+        return refine_needed(c, target, R, v, res)
     return 0, 0.0, 0.0

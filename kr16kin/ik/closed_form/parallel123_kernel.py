@@ -13,7 +13,7 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 from .spherical_kernel import mat_vec, on_chain
-from .subproblems import add, cross, dot, rot, sp1, sp3, sp4, sub
+from .subproblems import add, cross, dot, rot, rot_cs, sp1, sp3, sp4, sub
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 
@@ -69,19 +69,21 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing):  # q1_free unused: A1 is never
     n4, ta, tb, sn4 = sp4(n, w4o, h4, dot(n, sub(wt, o4)), reach)
     for a in range(n4):
         q4 = ta if a == 0 else tb
-        u = rot(m4, q4, n)  # R4^T n
+        sn4, cs4 = math.sin(q4), math.cos(q4)  # its cosine and sine once (R(-h, q) = R(h, -q))
+        u = rot_cs(m4, cs4, sn4, n)  # R4^T n
         uh5 = cross(u, h5)
         free5 = math.sqrt(dot(uh5, uh5)) < exact * 10.0  # axis 5 along n: q5 and theta not separately fixed
         if free6:
             n6, t6a, t6b, sn6 = (1, q6_free, 0.0, 0.0) if abs(dot(h5, v) - dot(h5, u)) <= reach else (0, 0.0, 0.0, 0.0)
         else:
             n6, t6a, t6b, sn6 = sp4(h5, v, h6, dot(h5, u), reach)
-        w4 = add(o4, rot(h4, q4, w4o))
+        w4 = add(o4, rot_cs(h4, cs4, sn4, w4o))
         for b in range(n6):
             q6 = t6a if b == 0 else t6b
-            y = rot(h6, q6, v)  # R6 v
+            sn6, cs6 = math.sin(q6), math.cos(q6)
+            y = rot_cs(h6, cs6, sn6, v)  # R6 v
             q5 = 0.0 if free5 else sp1(y, u, h5)
-            z = mat_vec(R06, rot(m6, q6, rot(m5, q5, rot(m4, q4, x))))  # R06 (R4 R5 R6)^T x
+            z = mat_vec(R06, rot_cs(m6, cs6, sn6, rot(m5, q5, rot_cs(m4, cs4, sn4, x))))  # R06 (R4 R5 R6)^T x
             theta = sp1(x, z, n)
             d = sub(sub(wt, o1), rot(n, theta, sub(w4, o3)))
             n2, ua, ub, sn2 = sp3(p23, m12, n, math.sqrt(dot(d, d)), reach)

@@ -2,8 +2,8 @@
 pose by pose in scalar code, and its single-pose and batched entries (as :mod:`.spherical_kernel`:
 :func:`.kernels.post_single` / :func:`.kernels.store_batch` finish them). The quartic of
 subproblem 6 carries its conditioning, so every raw branch whose chain residual exceeds
-``TOL.refine`` is Newton-refined on the exact chain (:func:`.kernels.refine_needed`,
-through :func:`.kernels.refine_raw`) before the residual check."""
+``TOL.refine`` is Newton-refined on the exact chain (:func:`.kernels.refine_needed`) before the
+residual check, whose chain residuals the batch reuses."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 from .spherical_kernel import mat_vec, on_chain
-from .subproblems import cross, dot, rot, sp1, sp3, sp6, sub
+from .subproblems import cross, dot, rot, rot_cs, sp1, sp3, sp6, sub
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 
@@ -42,7 +42,8 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing):  # q1_free unused: A1 is never
     RM = c[_L.RM].reshape(3, 3)
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
     s3, s4 = c[_L.s3], c[_L.s4]
-    R06 = np.empty((3, 3))
+    wk = np.empty(47)  # one allocation: R06, subproblem 6's data (Hs, Ks, Ps) and roots
+    R06 = wk[0:9].reshape(3, 3)
     for r in range(3):
         for k in range(3):
             R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
@@ -55,35 +56,39 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing):  # q1_free unused: A1 is never
         sing[i] = False
         for j in range(6):
             Q[i, j] = np.nan
-    Hs = np.empty((4, 3))
-    Ks = np.empty((2, 3))
-    Ps = np.empty((4, 3))
+    Hs = wk[9:21].reshape(4, 3)
+    Ks = wk[21:27].reshape(2, 3)
+    Ps = wk[27:39].reshape(4, 3)
     for i in range(4):
         for j in range(3):
             Hs[i, j] = n[j]
     for j in range(3):
         Ks[0, j], Ks[1, j] = m1[j], h5[j]
         Ps[0, j], Ps[1, j], Ps[2, j], Ps[3, j] = p16[j], -p56[j], g6[j], -h6[j]
-    t15 = np.empty((4, 2))
+    t15 = wk[39:47].reshape(4, 2)
     n15 = sp6(Hs, Ks, Ps, c[_L.d1], 0.0, t15)
     for k in range(n15):
         q1, q5 = t15[k, 0], t15[k, 1]
-        a = rot(h5, q5, h6)
+        sn1, cs1 = math.sin(q1), math.cos(q1)  # each angle's cosine and sine once (R(-h, q) = R(h, -q))
+        sn5, cs5 = math.sin(q5), math.cos(q5)
+        a = rot_cs(h5, cs5, sn5, h6)
         ax = cross(n, a)
         wsine = math.sqrt(dot(ax, ax))
-        b1 = rot(m1, q1, g6)  # R1^T R06 h6
+        b1 = rot_cs(m1, cs1, sn1, g6)  # R1^T R06 h6
         if wsine < exact * 10.0:  # axis 6 along n: q6 keeps the seed, theta14 closes the rotation
             q6 = q6_free
             x = cross(n, h1 if abs(dot(n, h1)) < 0.9 else h5)
-            y = rot(m1, q1, mat_vec(R06, rot(m6, q6, rot(m5, q5, x))))  # R14 x
+            y = rot_cs(m1, cs1, sn1, mat_vec(R06, rot(m6, q6, rot_cs(m5, cs5, sn5, x))))  # R14 x
             t14 = sp1(x, y, n)
         else:
             t14 = sp1(a, b1, n)
             q6 = 0.0
-        d_in = sub(sub(sub(rot(m1, q1, p16), p12), rot(n, t14, rot(h5, q5, p56))), rot(n, t14, p45))
+        sn14, cs14 = math.sin(t14), math.cos(t14)
+        d_in = sub(sub(sub(rot_cs(m1, cs1, sn1, p16), p12), rot_cs(n, cs14, sn14, rot_cs(h5, cs5, sn5, p56))),
+                   rot_cs(n, cs14, sn14, p45))
         n3, ua, ub, s3n = sp3((-p34[0], -p34[1], -p34[2]), p23, n, math.sqrt(dot(d_in, d_in)), reach)
         if not wsine < exact * 10.0:
-            q6 = sp1(h5, rot(m5, q5, rot(mn, t14, rot(m1, q1, g5))), h6)
+            q6 = sp1(h5, rot_cs(m5, cs5, sn5, rot_cs(mn, cs14, sn14, rot_cs(m1, cs1, sn1, g5))), h6)
         for e in range(n3):
             t3 = ua if e == 0 else ub
             y = rot(n, t3, p34)

@@ -21,7 +21,7 @@ import numpy as np
 from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
-from .subproblems import add, cross, dot, rot, sp1, sp2, sp3, sp4, sp5, sub
+from .subproblems import add, cross, dot, rot, rot_cs, sp1, sp2, sp3, sp4, sp5, sub
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints"]
 
@@ -112,26 +112,29 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-l
     RM = c[_L.RM].reshape(3, 3)
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
     mode = int(c[_L.mode])
-    R06 = np.empty((3, 3))  # R_T RM^T
+    wk = np.empty(45)  # one allocation: R06, the positions (q1, q2, q3), their sines, found, two scratch
+    R06 = wk[0:9].reshape(3, 3)  # R_T RM^T
     for r in range(3):
         for k in range(3):
             R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
     w = mat_vec(R06, p6T)
     p16 = (T[0, 3] - w[0] - p01[0], T[1, 3] - w[1] - p01[1], T[2, 3] - w[2] - p01[2])
-    pos = np.empty((4, 3))
-    psine = np.ones(4)
-    have = np.zeros(4, np.bool_)
+    pos = wk[9:21].reshape(4, 3)
+    psine = wk[21:25]
+    have = wk[25:29]  # 1.0: position k found
+    for k in range(4):
+        psine[k], have[k] = 1.0, 0.0
     for i in range(8):
         valid[i] = False
         sing[i] = False
         for j in range(6):
             Q[i, j] = np.nan
     if mode == 0:
-        tmp = np.empty((4, 3))
+        tmp = wk[29:41].reshape(4, 3)
         n = sp5((-p12[0], -p12[1], -p12[2]), p16, p23, p34, m1, h2, h3, tmp)
         for k in range(n):
             pos[k] = tmp[k]
-            have[k] = True
+            have[k] = 1.0
     elif mode == 1:
         n1, ta, tb, s1 = sp4(h2, p16, m1, c[_L.d2], reach)
         for a in range(n1):
@@ -144,7 +147,7 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-l
                 k = 2 * a + b
                 pos[k, 0], pos[k, 1], pos[k, 2] = q1, sp1((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), x, h2), q3
                 psine[k] = min(s1, s3)
-                have[k] = True
+                have[k] = 1.0
     elif mode == 3:  # axes 1, 2 parallel: the wrist centre's height along them fixes q3
         n3, ua, ub, s3 = sp4(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach)
         m12 = (-p12[0], -p12[1], -p12[2])
@@ -157,10 +160,10 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-l
                 k = 2 * a + b
                 pos[k, 0], pos[k, 1], pos[k, 2] = sp1(add(p12, rot(h2, q2, y)), p16, h1), q2, q3
                 psine[k] = min(s3 if n3 == 2 else 0.0, s2 if n2 == 2 else 0.0)
-                have[k] = True
+                have[k] = 1.0
     else:
         n3, ua, ub, s3 = sp3(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach)
-        t12 = np.empty((2, 2))
+        t12 = wk[41:45].reshape(2, 2)
         for b in range(n3):
             q3 = ua if b == 0 else ub
             y = rot(h3, q3, p34)
@@ -169,29 +172,33 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-l
                 k = 2 * b + a
                 pos[k, 0], pos[k, 1], pos[k, 2] = t12[a, 0], t12[a, 1], q3
                 psine[k] = min(s3, s12)
-                have[k] = True
+                have[k] = 1.0
     # the wrist: R36 = R3^T R2^T R1^T R06
     m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
     for k in range(4):
-        if not have[k]:
+        if have[k] == 0.0:
             continue
         q1, q2, q3 = pos[k, 0], pos[k, 1], pos[k, 2]
-        z6 = rot(m3, q3, rot(m2, q2, rot(m1, q1, mat_vec(R06, h6))))  # R36 h6
-        z4 = _matT(R06, rot(h1, q1, rot(h2, q2, rot(h3, q3, h4))))  # R36^T h4
+        s1, c1 = math.sin(q1), math.cos(q1)  # each joint's cosine and sine once (R(-h, q) = R(h, -q))
+        s2, c2 = math.sin(q2), math.cos(q2)
+        s3, c3 = math.sin(q3), math.cos(q3)
+        z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, mat_vec(R06, h6))))  # R36 h6
+        z4 = _matT(R06, rot_cs(h1, c1, s1, rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))))  # R36^T h4
         n5, ta, tb, s5 = sp4(h4, h6, h5, dot(h4, z6), reach)
         for e in range(n5):
             q5 = ta if e == 0 else tb
-            r56 = rot(h5, q5, h6)
+            sn5, cs5 = math.sin(q5), math.cos(q5)
+            r56 = rot_cs(h5, cs5, sn5, h6)
             kx = cross(h4, r56)
             if math.sqrt(dot(kx, kx)) < exact * 10.0:  # wrist singular: q4 + q6 alone is fixed
                 q4 = q4_free
                 x = cross(h6, h4 if abs(dot(h6, h4)) < 0.9 else h5)
-                y = rot(m3, q3, rot(m2, q2, rot(m1, q1, mat_vec(R06, x))))  # R36 x
-                q6 = sp1(x, rot(m5, q5, rot(m4, q4, y)), h6)
+                y = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, mat_vec(R06, x))))  # R36 x
+                q6 = sp1(x, rot_cs(m5, cs5, sn5, rot(m4, q4, y)), h6)
                 wsing = True
             else:
                 q4 = sp1(r56, z6, h4)
-                q6 = sp1(rot(m5, q5, h4), z4, m6)
+                q6 = sp1(rot_cs(m5, cs5, sn5, h4), z4, m6)
                 wsing = False
             i = 2 * k + e
             valid[i] = True

@@ -16,6 +16,9 @@ The closed forms of :mod:`.spherical` are chains of these; every vector is a tup
 * :func:`sp6` two equations ``h . R(k1, t1) p + h' . R(k2, t2) p' = d`` in the same two angles:
   linear in their sines and cosines, two conics over the null space, a quartic; up to 4.
 
+:func:`rot_cs` rotates by an angle whose cosine and sine are known, so that a chain rotating
+several vectors by one joint angle evaluates them once.
+
 Reachability: a ratio ``|b / |a||`` up to ``1 + reach`` counts as a double root (``reach`` is
 ``TOL.reach``, passed in); beyond, no solution. Degenerate data (``|a| = 0``: the subproblem
 has a continuum of solutions or none) returns no solution, never NaN arithmetic.
@@ -30,7 +33,7 @@ import numpy as np
 
 from ...jit import njit
 
-__all__ = ["dot", "cross", "sub", "add", "scale", "rot", "sp1", "sp2", "sp3", "sp4", "sp5", "sp6", "quartic_roots"]
+__all__ = ["dot", "cross", "sub", "add", "scale", "rot", "rot_cs", "sp1", "sp2", "sp3", "sp4", "sp5", "sp6", "quartic_roots"]
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -66,7 +69,12 @@ def scale(s, a):
 @njit(cache=True, inline="always", error_model="numpy")
 def rot(k, t, x):
     """``R(k, t) x`` (Rodrigues)."""
-    c, s = math.cos(t), math.sin(t)
+    return rot_cs(k, math.cos(t), math.sin(t), x)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rot_cs(k, c, s, x):
+    """``R(k, t) x`` (Rodrigues) for ``c, s = cos t, sin t`` (``R(-k, t) = R(k, -t)``)."""
     kx = cross(k, x)
     d = dot(k, x) * (1.0 - c)
     return (x[0] * c + kx[0] * s + k[0] * d, x[1] * c + kx[1] * s + k[1] * d, x[2] * c + kx[2] * s + k[2] * d)
@@ -338,25 +346,15 @@ def _conic(a0, a1, b00, b01, b10, b11):
 
 
 @njit(cache=True, error_model="numpy")
-def _pmul(p, q, out):
-    """``out`` := coefficients (lowest first) of the product of polynomials ``p`` and ``q``."""
-    for i in range(out.shape[0]):
-        out[i] = 0.0
-    for i in range(p.shape[0]):
-        for j in range(q.shape[0]):
-            if i + j < out.shape[0]:
-                out[i + j] += p[i] * q[j]
-
-
-@njit(cache=True, error_model="numpy")
 def sp6(h, k, p, d1, d2, out):
     """``(t1, t2)`` with ``h0 . R(k0, t1) p0 + h1 . R(k1, t2) p1 = d1`` and
     ``h2 . R(k0, t1) p2 + h3 . R(k1, t2) p3 = d2`` (``h``, ``p`` (4, 3), ``k`` (2, 3) arrays) into
     ``out`` (4, 2); returns their number. Linear in ``x = (sin t1, cos t1, sin t2, cos t2)``:
     ``x = x_min + N xi`` over the 2-D null space, and the two unit circles are two conics in
     ``xi`` whose resultant is a quartic (IK-Geo's two-ellipse intersection)."""
-    A = np.zeros((2, 4))
-    b = np.empty(2)
+    wk = np.empty(46)  # one allocation: A (2, 4), b, xm, the projector, the null space, two 4-vectors
+    A = wk[0:8].reshape(2, 4)
+    b = wk[8:10]
     for r in range(2):
         b[r] = d1 if r == 0 else d2
         for s in range(2):
@@ -378,14 +376,14 @@ def sp6(h, k, p, d1, d2, out):
         return 0
     i00, i01, i11 = g11 / det, -g01 / det, g00 / det
     y0, y1 = i00 * b[0] + i01 * b[1], i01 * b[0] + i11 * b[1]
-    xm = np.empty(4)
-    Pr = np.empty((4, 4))  # the projector onto the null space, I - A^T G^-1 A
+    xm = wk[10:14]
+    Pr = wk[14:30].reshape(4, 4)  # the projector onto the null space, I - A^T G^-1 A
     for j in range(4):
         xm[j] = A[0, j] * y0 + A[1, j] * y1
         u0, u1 = i00 * A[0, j] + i01 * A[1, j], i01 * A[0, j] + i11 * A[1, j]
         for m in range(4):
             Pr[m, j] = (1.0 if m == j else 0.0) - (A[0, m] * u0 + A[1, m] * u1)
-    Nn = np.empty((4, 2))
+    Nn = wk[30:38].reshape(4, 2)
     j0, best = 0, -1.0
     for j in range(4):
         nj = Pr[j, 0] ** 2 + Pr[j, 1] ** 2 + Pr[j, 2] ** 2 + Pr[j, 3] ** 2
@@ -394,8 +392,8 @@ def sp6(h, k, p, d1, d2, out):
     for m in range(4):
         Nn[m, 0] = Pr[j0, m] / math.sqrt(best)
     best = -1.0
-    w = np.zeros(4)
-    u = np.empty(4)
+    w = wk[38:42]  # set at j = 0 (best starts below any norm)
+    u = wk[42:46]
     for j in range(4):
         d = Pr[j, 0] * Nn[0, 0] + Pr[j, 1] * Nn[1, 0] + Pr[j, 2] * Nn[2, 0] + Pr[j, 3] * Nn[3, 0]
         for m in range(4):
@@ -409,24 +407,21 @@ def sp6(h, k, p, d1, d2, out):
         Nn[m, 1] = w[m] / math.sqrt(best)
     A1, B1, C1, D1, E1, F1 = _conic(xm[0], xm[1], Nn[0, 0], Nn[0, 1], Nn[1, 0], Nn[1, 1])
     A2, B2, C2, D2, E2, F2 = _conic(xm[2], xm[3], Nn[2, 0], Nn[2, 1], Nn[3, 0], Nn[3, 1])
-    # quadratics in y with coefficients polynomial in x: a (const), b (linear), c (quadratic)
-    a1, a2 = C1, C2
-    b1, b2 = np.array([E1, B1]), np.array([E2, B2])
-    c1, c2 = np.array([F1, D1, A1]), np.array([F2, D2, A2])
-    ac = a1 * c2 - a2 * c1  # (a1 c2 - a2 c1), quadratic
-    ab = a1 * b2 - a2 * b1  # linear
-    bc4 = np.zeros(4)  # b1 c2 - b2 c1, cubic
-    t4 = np.zeros(4)
-    _pmul(b1, c2, bc4)
-    _pmul(b2, c1, t4)
-    bc4 -= t4
-    R = np.zeros(5)
-    t5 = np.zeros(5)
-    _pmul(ac, ac, R)
-    _pmul(ab, bc4, t5)
-    R -= t5  # resultant: (a1 c2 - a2 c1)^2 - (a1 b2 - a2 b1)(b1 c2 - b2 c1)
+    # quadratics in y with coefficients polynomial in x: a = C (const), b = E + B x, c = F + D x + A x^2;
+    # the resultant (a1 c2 - a2 c1)^2 - (a1 b2 - a2 b1)(b1 c2 - b2 c1), coefficients lowest first
+    ac0, ac1, ac2 = C1 * F2 - C2 * F1, C1 * D2 - C2 * D1, C1 * A2 - C2 * A1
+    ab0, ab1 = C1 * E2 - C2 * E1, C1 * B2 - C2 * B1
+    k0 = E1 * F2 - E2 * F1
+    k1 = E1 * D2 + B1 * F2 - (E2 * D1 + B2 * F1)
+    k2 = E1 * A2 + B1 * D2 - (E2 * A1 + B2 * D1)
+    k3 = B1 * A2 - B2 * A1
+    R0 = ac0 * ac0 - ab0 * k0
+    R1 = 2.0 * ac0 * ac1 - (ab0 * k1 + ab1 * k0)
+    R2 = ac1 * ac1 + 2.0 * ac0 * ac2 - (ab0 * k2 + ab1 * k1)
+    R3 = 2.0 * ac1 * ac2 - (ab0 * k3 + ab1 * k2)
+    R4 = ac2 * ac2 - ab1 * k3
     roots = np.empty(4)
-    nr = quartic_roots(R[4], R[3], R[2], R[1], R[0], roots)
+    nr = quartic_roots(R4, R3, R2, R1, R0, roots)
     n = 0
     for i in range(nr):
         x = roots[i]
