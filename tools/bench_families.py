@@ -18,6 +18,13 @@ Solutions: per pose, how many reproduce the pose to 1e-9 by Pinocchio (mean over
 on 2 worker threads and slows down far more than kr16kin's one-thread batch on a loaded machine.
 
     python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5]
+
+``--kernels`` instead prints, per family (one seeded arm, 500 poses), the CPU time per pose of the
+compiled entries alone: the batched entry, the single-pose entry called in a compiled loop, and
+the subproblem chain (``raw``) alone, each the minimum of 15 repeats (robust on a shared machine:
+run it on two versions in turn to compare them).
+
+    python tools/bench_families.py --kernels
 """
 
 from __future__ import annotations
@@ -96,6 +103,45 @@ def bench_family(kind: str, arms: int, poses: int, repeats: int, seed: int, tmp:
             "solutions": {k: float(np.mean(v)) for k, v in n.items()}}
 
 
+def kernel_times(kind: str, seed: int, tmp: Path, poses: int = 500, repeats: int = 15) -> dict:
+    """CPU time per pose [us] of ``kind``'s compiled batched entry, single entry and raw branches (``--kernels``)."""
+    from kr16kin.ik.closed_form import kernels as K
+    from kr16kin.ik.registry import solver_for
+    from kr16kin.jit import njit
+
+    @njit
+    def raw_loop(raw, c, targets):
+        T, tmp4, R, _, v, sg, _ = K.batch_scratch()
+        for n in range(targets.shape[0]):
+            K.family_frame(c, targets[n], T, tmp4)
+            raw(c, T, 0.0, 0.0, R, v, sg)
+
+    @njit
+    def single_loop(single, c, targets):
+        for n in range(targets.shape[0]):
+            single(c, targets[n], 0.0, 0.0, False)
+
+    rng = np.random.default_rng(seed)
+    robot = hp_robot(*random_hp(kind, rng), tmp, kind)
+    s = solver_for(robot, "analytic")
+    mod = sys.modules[s._batch.__module__]
+    T = np.ascontiguousarray(robot.fk_batch(rng.uniform(-np.pi, np.pi, (poses, 6))))
+    out = (np.empty((poses, 8, 6)), *(np.empty((poses, 8), np.bool_) for _ in range(3)), np.empty((poses, 8)),
+           np.empty((poses, 8)))
+    calls = {"batch": lambda: s._batch(s._c, T, False, *out), "single": lambda: single_loop(mod.single, s._c, T),
+             "raw": lambda: raw_loop(mod.raw, s._c, T)}
+    res = {}
+    for name, f in calls.items():
+        f()
+        ts = []
+        for _ in range(repeats):
+            t0 = time.process_time()
+            f()
+            ts.append(time.process_time() - t0)
+        res[name] = min(ts) / poses * 1e6
+    return res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arms", type=int, default=3)
@@ -103,7 +149,15 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_families.md")
+    ap.add_argument("--kernels", action="store_true", help="CPU time of the compiled entries alone (module docstring)")
     args = ap.parse_args()
+    if args.kernels:
+        print("| family | batch | compiled single | raw |\n|---|---|---|---|")
+        with tempfile.TemporaryDirectory() as tmp:
+            for kind in FAMILIES:
+                r = kernel_times(kind, 3, Path(tmp))
+                print(f"| {kind} | {r['batch']:.2f} | {r['single']:.2f} | {r['raw']:.2f} |", flush=True)
+        return
     us = 1e6
     lines = ["# Subproblem families: single and batched IK, kr16kin vs EAIK and ik-geo", "",
              f"`python tools/bench_families.py --arms {args.arms} --poses {args.poses} --repeats {args.repeats}` "
