@@ -107,6 +107,30 @@ def test_batch_equals_single(kind, tmp_path):
         assert (wrapped(got, single).min(1) < 1e-9).all()
 
 
+@pytest.mark.parametrize("kind", ["spherical", "reversed", "parallel3", "parallel3_reversed"])
+def test_batch_residuals_are_those_of_the_returned_joints(kind, tmp_path):
+    # the quartic families' batch reuses the refinement check's chain residuals: each valid slot's
+    # residuals must be those of the joint values it returns (Pinocchio FK), also with limits
+    # that move branches to other windings or clip them onto a limit
+    rng = np.random.default_rng(11)
+    H, P = random_hp(kind, rng)
+    robot = hp_robot(H, P, tmp_path, kind, limit=2.5)
+    T = robot.fk_batch(rng.uniform(-2.5, 2.5, (30, 6)))
+    for limits in (False, True):
+        b = robot.ik_batch(T, limits=limits)
+        assert b.valid.sum() >= len(T)
+        n, i = np.nonzero(b.valid)
+        F = robot.fk_batch(b.solutions[n, i])
+        pos = np.linalg.norm(F[:, :3, 3] - T[n, :3, 3], axis=1)
+        R = np.einsum("kji,kjl->kil", F[:, :3, :3], T[n, :3, :3])
+        ori = np.arccos(np.clip((np.trace(R, axis1=1, axis2=2) - 1) / 2, -1, 1))
+        assert (pos < EXACT).all() and (np.abs(b.position_residuals[n, i] - pos) < 1e-12).all()
+        assert (np.abs(b.orientation_residuals[n, i] - ori) < 1e-7).all()  # arccos near 0: 1e-8 for a 1e-16 trace
+        inside = b.within_limits if limits else b.valid
+        for k in range(len(T)):  # the single call returns every in-limit winding: at least the batch's slots
+            assert len(robot.ik(T[k], limits=limits).solutions) >= inside[k].sum()
+
+
 def test_detector_keeps_other_families_and_refuses_general_arms(kr16, tmp_path):
     assert detect(kr16).kind == "opw"  # an OPW arm is a spherical-wrist arm too: OPW comes first
     rng = np.random.default_rng(5)
