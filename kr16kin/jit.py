@@ -229,12 +229,14 @@ def per_robot(fn: Callable[[_K], _V]) -> Callable[[_K], _V]:
 @dataclass(frozen=True)
 class Step:
     """One group of kernels: the dispatchers it compiles (``"module:function"``, checked against numba's
-    cache index), about how long that takes cold [s], and the call that compiles it."""
+    cache index), about how long that takes cold [s], and the call that compiles it; ``with_step``: a
+    step whose kernels its call compiles too (:func:`warm_up` keeps the two in one process)."""
 
     name: str
     kernels: tuple[str, ...]
     cold_s: float
     run: Callable[[], Any]
+    with_step: str = ""
 
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
@@ -298,9 +300,12 @@ def _start_helpers(cold: Sequence[Step], workers: int) -> tuple[list[subprocess.
     """Compile the ``cold`` steps over ``workers`` processes: this one keeps the largest share
     (greedy on ``cold_s``), each other share goes to a new process. Returns those processes and
     the names of the steps they compile."""
+    units: dict[str, list[Step]] = {}  # a step with the step it compiles too: one unit, one process
+    for s in cold:
+        units.setdefault(s.with_step if any(c.name == s.with_step for c in cold) else s.name, []).append(s)
     shares: list[list[Step]] = [[] for _ in range(workers)]
-    for s in sorted(cold, key=lambda s: -s.cold_s):
-        min(shares, key=lambda sh: sum(x.cold_s for x in sh)).append(s)
+    for unit in sorted(units.values(), key=lambda u: -sum(s.cold_s for s in u)):
+        min(shares, key=lambda sh: sum(x.cold_s for x in sh)).extend(unit)
     procs: list[subprocess.Popen] = []
     names: set[str] = set()
     for share in shares[1:]:

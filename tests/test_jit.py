@@ -187,3 +187,23 @@ def test_warm_up_compiles_cold_steps_in_helper_processes(tmp_path, monkeypatch):
         for s in steps:
             jit._done.discard(s.name)
         sys.modules.pop("k16_helped", None)
+
+
+def test_warm_up_keeps_a_step_with_the_step_it_compiles_too(monkeypatch):
+    """A step naming ``with_step`` goes to the process of that step (its call compiles that step's
+    kernels too: in another process they would be compiled twice). No process is started here."""
+    import subprocess as sp
+
+    from kr16kin import jit
+
+    big = jit.Step("big", (), 10.0, os.getpid)
+    small = jit.Step("small", (), 6.0, os.getpid)
+    rides = jit.Step("rides", (), 5.0, os.getpid, "big")
+    started: list[list[str]] = []
+    monkeypatch.setattr(sp, "Popen", lambda argv, **kwargs: started.append(argv[3:]))
+    procs, theirs = jit._start_helpers([big, small, rides], 2)
+    assert theirs == {"small"}  # greedy alone would have sent "rides" (5 s) to join "small" (6 s)
+    assert started == [["posix:getpid"]]
+    rides_alone = jit.Step("rides", (), 5.0, os.getpid)
+    started.clear()
+    assert jit._start_helpers([big, small, rides_alone], 2)[1] == {"small", "rides"}  # the control

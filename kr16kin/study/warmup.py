@@ -126,12 +126,15 @@ def _reach() -> None:
 STEPS: tuple[Step, ...] = (
     Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
     Step("closed-form IK (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:single",), 30.0, _opw),
-    Step("closed-form IK batches (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:batch",), 15.0, _opw_batch),
+    Step("closed-form IK batches (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:batch",), 15.0, _opw_batch,
+         "closed-form IK (OPW family)"),  # a robot's closed form loads its single-pose kernel
     Step("closed-form IK (UR family)", ("kr16kin.ik.closed_form.ur_kernel:single",), 10.0, _ur),
-    Step("closed-form IK batches (UR family)", ("kr16kin.ik.closed_form.ur_kernel:batch",), 6.0, _ur_batch),
+    Step("closed-form IK batches (UR family)", ("kr16kin.ik.closed_form.ur_kernel:batch",), 6.0, _ur_batch,
+         "closed-form IK (UR family)"),
     Step("general 6R IK", ("kr16kin.ik.general.kernels:solutions", "kr16kin.ik.general.kernels:refine"), 38.0,
          _general),
-    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees),
+    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees,
+         "closed-form IK (OPW family)"),  # on the KR 16-2: its labels and polish by the closed form
     Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify",), 3.0, _collisions),
     Step("motion planner", ("kr16kin.plan.certify_kernel:march",), 10.0, _planner),
     Step("capability map", ("kr16kin.reach.kernels:reduce_chunk", "kr16kin.reach.kernels:det_jacobian"), 3.0,
