@@ -46,6 +46,8 @@ for case in cases:
                 soft, hard = resource.getrlimit(resource.RLIMIT_AS)
                 resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
             signal.alarm(case["timeout"])  # SIGALRM's default action ends the child
+            if case.get("cpu"):  # a cap on CPU seconds too (SIGXCPU ends the child): the same on a loaded machine
+                resource.setrlimit(resource.RLIMIT_CPU, (case["cpu"], resource.getrlimit(resource.RLIMIT_CPU)[1]))
             if "code" in case:  # as `python -c code`: a fresh __main__, exit 1 with the traceback
                 sys.argv = ["-c"]
                 try:
@@ -102,16 +104,19 @@ def run_many(cases: list[list[str]], cwd: Path, *, timeout: int = 60, memory: in
     return runs
 
 
-def run_code(sources: dict[str, str], folder: Path, *, timeout: int = 600, memory: int = 0) -> dict[str, Run]:
+def run_code(sources: dict[str, str], folder: Path, *, cpu: int = 600, timeout: int = 3600,
+             memory: int = 0) -> dict[str, Run]:
     """Each ``{name: source}`` of ``sources`` as a forked Python process (module doc), in its own empty
-    folder under ``folder`` (made here); ``memory`` 0: no address-space cap. ``Run.argv`` is ``["-c", name]``."""
+    folder under ``folder`` (made here), capped at ``cpu`` CPU seconds and ``timeout`` wall seconds (a cold
+    example compiling kernels on a machine shared with a dozen processes took over 600 s of wall time for
+    far less CPU); ``memory`` 0: no address-space cap. ``Run.argv`` is ``["-c", name]``."""
     spec = []
     for i, (name, code) in enumerate(sources.items()):
         cwd = folder / f"example{i}"
         cwd.mkdir(parents=True)
         spec.append({"name": name, "code": code, "argv": ["-c", name], "cwd": str(cwd),
                      "stdout": str(folder / f"example{i}.out"), "stderr": str(folder / f"example{i}.err"),
-                     "timeout": timeout})
+                     "timeout": timeout, "cpu": cpu})
     work = folder / ".runs"
     work.mkdir()
     return dict(zip(sources, _drive(spec, work, timeout * len(spec), memory)))
