@@ -131,8 +131,8 @@ STEPS: tuple[Step, ...] = (
     Step("closed-form IK (UR family)", ("kr16kin.ik.closed_form.ur_kernel:single",), 10.0, _ur),
     Step("closed-form IK batches (UR family)", ("kr16kin.ik.closed_form.ur_kernel:batch",), 6.0, _ur_batch,
          "closed-form IK (UR family)"),
-    Step("general 6R IK", ("kr16kin.ik.general.kernels:solutions", "kr16kin.ik.general.kernels:refine"), 38.0,
-         _general),
+    Step("general 6R IK", ("kr16kin.ik.general.kernels:single", "kr16kin.ik.general.kernels:solutions",
+                           "kr16kin.ik.general.kernels:refine"), 38.0, _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees,
          "closed-form IK (OPW family)"),  # on the KR 16-2: its labels and polish by the closed form
     Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify",), 3.0, _collisions),
