@@ -385,24 +385,21 @@ def refine_needed(c, target, R, v, res):
     their refinement). Returns the number dropped and the worst residuals of those ``(n, pos, ori)``."""
     chain_residuals(c, target, R, res)
     tol = c[_C.tol_refine]
-    r = np.empty(3)
-    n_bad, bad_pos, bad_ori, n_ref = 0, 0.0, 0.0, 0
+    need = np.empty(8, np.bool_)
+    n_ref = 0
     for i in range(8):
-        if not v[i] or (res[i, 0] <= tol and res[i, 1] <= tol):
-            continue
-        n_ref += 1
-        if newton_row(c, target, R[i], tol, int(c[_C.tol_refine_iterations]), r):
-            for j in range(6):
-                R[i, j] = wrap(R[i, j])
-        else:
+        need[i] = v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol)
+        n_ref += need[i]
+    if n_ref == 0:
+        return 0, 0.0, 0.0
+    out = refine_raw(c, target, R, need)  # rare (an ill-conditioned root)
+    for i in range(8):
+        if v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol) and not need[i]:  # did not converge
             v[i] = False
-            n_bad += 1
-            bad_pos, bad_ori = max(bad_pos, r[0]), max(bad_ori, r[1])
             for j in range(6):
                 R[i, j] = np.nan
-    if n_ref:  # rare (an ill-conditioned root): the refined branches measured by the chain too
-        chain_residuals(c, target, R, res)
-    return n_bad, bad_pos, bad_ori
+    chain_residuals(c, target, R, res)  # the refined branches measured by the chain too
+    return out
 
 
 @njit(cache=True, error_model="numpy")
