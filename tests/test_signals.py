@@ -21,8 +21,13 @@ import time
 from pathlib import Path
 
 import pytest
+from kr16kin.jit import NOTICE
 
 from cli_runs import checksums, run_many, script
+
+
+#: The start of the line a command prints before it compiles kernels that are not in the cache.
+_NOTICE = NOTICE.split(" (")[0]
 
 
 def _catches_sigterm(pid: int) -> bool:
@@ -71,8 +76,8 @@ def test_ctrl_c_in_a_compiled_kernel_and_in_the_demo(tmp_path):
     assert "s " in first
     time.sleep(3)
     assert sim.poll() is None and demo.poll() is None
-    for p in (sim, demo):
-        assert len(_interrupted(p).splitlines()) == 1
+    for p in (sim, demo):  # one line, after the first-use compile notice when the kernels were not cached
+        assert len([line for line in _interrupted(p).splitlines() if not line.startswith(_NOTICE)]) == 1
     assert list(tmp_path.iterdir()) == []  # no c.csv, no d/, no .c.kr16kin-* temporary
 
 
