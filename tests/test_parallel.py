@@ -104,21 +104,30 @@ def test_run_rows_splits_every_row_once_on_several_threads(threads):
 
 def test_run_rows_hands_the_ranges_of_a_slow_thread_to_the_others():
     """A thread held up on its first range (as by another process on its core) leaves the other
-    ranges to the free thread: the batch does not wait for a fixed share of the slow one."""
+    ranges to the free thread: the batch does not wait for a fixed share of the slow one.
+
+    The slow thread is whichever takes the first range: on a loaded machine the pool's thread may
+    start before the calling one does."""
     n_rows = 2 * RANGES_PER_THREAD * MIN_ROWS_PER_THREAD
     taken: dict[str, int] = {}
+    slow: list[str] = []
+    lock = threading.Lock()
     out = np.zeros(n_rows, int)
 
     def kernel(rows, out):
         name = threading.current_thread().name
-        taken[name] = taken.get(name, 0) + 1
+        with lock:
+            taken[name] = taken.get(name, 0) + 1
+            first = not slow
+            if first:
+                slow.append(name)
         out[:] += 1
-        if name == "MainThread" and taken[name] == 1:
+        if first:
             time.sleep(1.0)
 
     run_rows(kernel, n_rows, (np.arange(n_rows), out), (0, 1), threads=2)
     assert (out == 1).all()
-    assert taken["MainThread"] == 1 and sum(taken.values()) == 2 * RANGES_PER_THREAD
+    assert len(taken) == 2 and taken[slow[0]] == 1 and sum(taken.values()) == 2 * RANGES_PER_THREAD
 
 
 def test_no_nested_parallelism_and_unordered_map(threads):
