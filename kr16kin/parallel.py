@@ -116,7 +116,7 @@ def _split(n_rows: int, parts: int) -> list[tuple[int, int]]:
 
 
 def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows: Sequence[int], *,
-             threads: int | None = None) -> None:
+             threads: int | None = None, min_rows: int = MIN_ROWS_PER_THREAD) -> None:
     """Call ``kernel(*args)`` over ``range(n_rows)`` split in contiguous row ranges, on several threads.
 
     ``args[i]`` for ``i`` in ``rows`` are arrays whose first axis has ``n_rows`` entries; each
@@ -124,10 +124,11 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     in place) and the other arguments unchanged. The kernel must treat rows independently
     and release the GIL (``nogil=True``), or the threads only take turns.
 
-    A large batch is cut into up to :data:`RANGES_PER_THREAD` ranges per thread, which the
-    threads take in turn as they finish one: a thread slowed down (another process on its
-    core) takes fewer, so the batch ends when the work does, not when the slowest fixed share
-    does.
+    A large batch is cut into up to :data:`RANGES_PER_THREAD` ranges per thread (each at least
+    ``min_rows / RANGES_PER_THREAD`` rows), which the threads take in turn as they finish one: a
+    thread slowed down (another process on its core) takes fewer, so the batch ends when the work
+    does, not when the slowest fixed share does; a helper thread that has not started when the
+    calling thread has done every range (no core was free) is cancelled, not waited for.
 
     Args:
         kernel: the compiled function.
@@ -135,9 +136,11 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
         args: its arguments.
         rows: positions in ``args`` of the row-indexed arrays.
         threads: override :func:`get_num_threads` for this call.
+        min_rows: fewest rows per thread worth a thread hand-off: a kernel taking
+            microseconds a row passes fewer than the default :data:`MIN_ROWS_PER_THREAD`.
     """
     n = get_num_threads() if threads is None else threads
-    n = max(1, min(n, n_rows // MIN_ROWS_PER_THREAD))
+    n = max(1, min(n, n_rows // max(1, min_rows)))
     if n == 1:
         kernel(*args)
         return
@@ -147,7 +150,8 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
         a, b = bounds
         kernel(*(x[a:b] if i in sliced else x for i, x in enumerate(args)))
 
-    k = max(1, min(RANGES_PER_THREAD, n_rows // (n * MIN_ROWS_PER_THREAD)))
+    per_range = max(1, min_rows // RANGES_PER_THREAD)  # ranges of at least a quarter of a thread's minimum
+    k = max(1, min(RANGES_PER_THREAD, n_rows // (n * per_range)))
     todo = iter(_split(n_rows, n * k))
     take = threading.Lock()
 
@@ -162,7 +166,8 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     futures = [_executor(n - 1).submit(work) for _ in range(n - 1)]
     work()  # the calling thread works too
     for f in futures:
-        f.result()
+        if not f.cancel():  # a helper not started yet (no core free: a loaded machine) took no range: not waited for
+            f.result()
 
 
 def map_unordered(func: Callable[[T], R], items: Iterable[T], *, threads: int | None = None) -> Iterator[tuple[T, R]]:

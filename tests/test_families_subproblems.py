@@ -107,6 +107,34 @@ def test_batch_equals_single(kind, tmp_path):
         assert (wrapped(got, single).min(1) < 1e-9).all()
 
 
+@pytest.mark.parametrize("kind", ["spherical_2_parallel", "parallel3_reversed", "parallel123"])
+def test_batch_split_over_threads_is_exact_and_equals_one_thread(kind, tmp_path, monkeypatch):
+    # a subproblem family splits a batch of a few hundred poses over threads (64 poses a thread at least):
+    # every valid slot reproduces its pose by Pinocchio, and the split batch is the one-thread batch bit for bit
+    from kr16kin import parallel
+
+    rng = np.random.default_rng(5)
+    robot = hp_robot(*random_hp(kind, rng), tmp_path, kind)
+    T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (300, 6)))
+    calls = []
+    run = parallel.run_rows
+    monkeypatch.setattr("kr16kin.ik.closed_form.solver.run_rows",
+                        lambda *a, **k: calls.append(k.get("min_rows")) or run(*a, **k))
+    got = {}
+    for n in (1, 2):
+        parallel.set_num_threads(n)
+        try:
+            got[n] = robot.ik_batch(T, limits=False)
+        finally:
+            parallel.set_num_threads(None)
+    assert calls and all(m is not None and 2 * m <= len(T) for m in calls)
+    b = got[2]
+    k, i = np.nonzero(b.valid)
+    assert len(k) >= len(T) and (fk_error(robot, b.solutions[k, i], T[k]) < EXACT).all()
+    for f in ("solutions", "valid", "singular", "position_residuals", "orientation_residuals"):
+        assert np.array_equal(getattr(b, f), getattr(got[1], f), equal_nan=f != "valid" and f != "singular")
+
+
 @pytest.mark.parametrize("kind", ["spherical", "reversed", "parallel3", "parallel3_reversed"])
 def test_batch_residuals_are_those_of_the_returned_joints(kind, tmp_path):
     # the quartic families' batch reuses the refinement check's chain residuals: each valid slot's

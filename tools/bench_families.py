@@ -14,10 +14,14 @@ limits +-pi) and poses from random configurations. Contenders on the same poses:
 Times: median over poses of the per-call wall time (interleaved: each pose by every contender
 in turn), batched as the whole batch's time over its size (median of ``--repeats`` runs).
 Solutions: per pose, how many reproduce the pose to 1e-9 by Pinocchio (mean over poses). The
-1-minute load average at the start and end is written with the table: EAIK's batched call runs
-on 2 worker threads and slows down far more than kr16kin's one-thread batch on a loaded machine.
+1-minute load average at the start and end is written with the table, and both batches' threads:
+EAIK's batched call runs on 2 worker threads, kr16kin's on :func:`kr16kin.parallel.get_num_threads`
+(the cores this process may use; a batch of at least 64 poses a thread is split); on a loaded machine
+a second thread waits for a core, and both batches slow down.
 
-    python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5]
+    python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5] [--append]
+
+``--append`` adds the table as a new section at the end of ``--out`` instead of overwriting it.
 
 ``--kernels`` instead prints, per family (one seeded arm, 500 poses), the CPU time per pose of the
 compiled entries alone: the batched entry, the single-pose entry called in a compiled loop, and
@@ -150,7 +154,10 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_families.md")
     ap.add_argument("--kernels", action="store_true", help="CPU time of the compiled entries alone (module docstring)")
+    ap.add_argument("--append", action="store_true", help="append the table to --out as a new section")
     args = ap.parse_args()
+    from kr16kin.parallel import get_num_threads
+
     if args.kernels:
         print("| family | batch | compiled single | raw |\n|---|---|---|---|")
         with tempfile.TemporaryDirectory() as tmp:
@@ -161,7 +168,8 @@ def main() -> None:
     us = 1e6
     lines = ["# Subproblem families: single and batched IK, kr16kin vs EAIK and ik-geo", "",
              f"`python tools/bench_families.py --arms {args.arms} --poses {args.poses} --repeats {args.repeats}` "
-             f"on {platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared with other work: "
+             f"on {platform.processor() or platform.machine()}, {os.cpu_count()} cores, kr16kin batch threads "
+             f"{get_num_threads()}, EAIK's 2 (shared with other work: "
              f"ratios are the robust part). kr16kin {version('kr16kin')}, eaik {version('eaik')}, "
              f"ik_geo {version('ik_geo')}, numpy {version('numpy')}. Median per pose [us]; solutions: mean "
              f"per pose of those exact to {EXACT:g} by Pinocchio FK (first 50 poses of each arm).", "",
@@ -180,7 +188,11 @@ def main() -> None:
             print(lines[-1], flush=True)
     load = f"{load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end"
     lines[2] = lines[2].replace("(shared with other work: ", f"(load average {load}; shared with other work: ")
-    args.out.write_text("\n".join(lines) + "\n")
+    if args.append and args.out.exists():
+        lines[0] = f"## {lines[0][2:]} ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})"
+        args.out.write_text(args.out.read_text().rstrip("\n") + "\n\n" + "\n".join(lines) + "\n")
+    else:
+        args.out.write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out}")
 
 

@@ -15,7 +15,10 @@ of functions, so that :mod:`.detect` and :mod:`.solver` never branch on which fa
 * ``kernel_module``: the name of the sibling module holding the compiled entries ``single``,
   ``batch`` and their constants' ``LAYOUT`` (:mod:`.kernels` documents their arguments);
   :meth:`FamilyType.kernels` imports it on first use;
-* ``free_wrist``: the joint a wrist singularity leaves free (A4 on OPW arms, A6 on UR arms).
+* ``free_wrist``: the joint a wrist singularity leaves free (A4 on OPW arms, A6 on UR arms);
+* ``min_rows_per_thread``: the fewest poses per thread for which ``ik_batch`` splits a batch over
+  threads (:func:`kr16kin.parallel.run_rows`): the subproblem families' kernels take microseconds a
+  pose, so a thread hand-off (tens of microseconds) pays from a few dozen poses on.
 
 Frames: ``T_tip = T_base_family @ forward(params, q) @ T_family_tip`` is the tip link's pose
 in the robot's base frame (tool excluded).
@@ -31,7 +34,13 @@ from typing import Any, Callable, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ZeroGeometry", "FamilyType", "Family", "Snap", "FlatParameters"]
+from ...parallel import MIN_ROWS_PER_THREAD
+
+__all__ = ["ZeroGeometry", "FamilyType", "Family", "Snap", "FlatParameters", "SUBPROBLEM_ROWS_PER_THREAD"]
+
+#: ``min_rows_per_thread`` of the subproblem families (3-6 us of CPU a pose; a thread hand-off measured
+#: 36 us median on the shared 2-core machine): a 200-pose batch runs on 2 threads of 100 poses.
+SUBPROBLEM_ROWS_PER_THREAD = 64
 
 
 class FlatParameters:
@@ -73,6 +82,7 @@ class FamilyType:
     reach_message: Callable[[Any, NDArray[np.float64]], str]
     kernel_fields: Callable[[Any], dict[str, Any]]
     kernel_module: str
+    min_rows_per_thread: int = MIN_ROWS_PER_THREAD
 
     def kernels(self, refined: bool = False) -> tuple[Any, Any, Any]:
         """``(LAYOUT, single, batch)`` of :attr:`kernel_module` (imported here: compiling is paid on first

@@ -40,7 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError
-from .family import FamilyType, FlatParameters, ZeroGeometry, closest_points
+from .family import SUBPROBLEM_ROWS_PER_THREAD, FamilyType, FlatParameters, ZeroGeometry, closest_points
 from .spherical import _angle, compiled_inverse, forward, on_reversed_chain
 
 __all__ = ["Parallel123Parameters", "derive", "derive_reversed", "forward", "inverse", "FAMILY", "FAMILY_REVERSED"]
@@ -144,9 +144,11 @@ inverse = compiled_inverse("parallel123_kernel", kernel_fields, "A6 (A1 reversed
 
 #: Axes 1-3 parallel, axes 5, 6 meeting (the interface of :mod:`.family`); A6 free when axis 6 is along axes 1-3.
 FAMILY = FamilyType("parallel123", "three parallel axes (1-3) and axes 5, 6 meeting, subproblem decomposition", 5,
-                    derive, forward, inverse, reach_message, kernel_fields, "parallel123_kernel")
+                    derive, forward, inverse, reach_message, kernel_fields, "parallel123_kernel",
+                    min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)
 
 #: Axes 4-6 parallel, axes 1, 2 meeting: the same on the reversed chain (A1 is then the free joint).
 FAMILY_REVERSED = FamilyType("parallel123_reversed",
                              "three parallel axes (4-6) and axes 1, 2 meeting, subproblems on the reversed chain",
-                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel123_kernel")
+                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel123_kernel",
+                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import KinematicsError
-from .family import FamilyType, FlatParameters, ZeroGeometry
+from .family import SUBPROBLEM_ROWS_PER_THREAD, FamilyType, FlatParameters, ZeroGeometry
 from .spherical import _angle, compiled_inverse, forward, on_reversed_chain
 
 __all__ = ["Parallel3Parameters", "derive", "derive_reversed", "forward", "inverse", "FAMILY", "FAMILY_REVERSED"]
@@ -104,8 +104,10 @@ inverse = compiled_inverse("parallel3_kernel", kernel_fields, "A6 (A1 reversed)"
 
 #: Axes 2-4 parallel (the interface of :mod:`.family`); a wrist singularity leaves A6 free.
 FAMILY = FamilyType("parallel3", "three parallel axes (2-4), subproblem decomposition", 5, derive, forward,
-                    inverse, reach_message, kernel_fields, "parallel3_kernel")
+                    inverse, reach_message, kernel_fields, "parallel3_kernel",
+                    min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)
 
 #: Axes 3-5 parallel: the same on the reversed chain (A1 is then the free joint).
 FAMILY_REVERSED = FamilyType("parallel3_reversed", "three parallel axes (3-5), subproblems on the reversed chain",
-                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel3_kernel")
+                             0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel3_kernel",
+                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)

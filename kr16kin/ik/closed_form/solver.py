@@ -314,5 +314,6 @@ class AnalyticSolver:
         targets = np.ascontiguousarray(targets)
         Q, valid, inl, sing, pos, ori = arrays = batch_arrays(out, N, 8, targets)
         # large batches split over threads (nogil kernels; rows independent: bit-identical to serial)
-        run_rows(self._batch, N, (self._c, targets, limits, Q, valid, inl, sing, pos, ori), (1, 3, 4, 5, 6, 7, 8))
+        run_rows(self._batch, N, (self._c, targets, limits, Q, valid, inl, sing, pos, ori), (1, 3, 4, 5, 6, 7, 8),
+                 min_rows=self.family.type.min_rows_per_thread)
         return BatchIKResult(*arrays) if out is None else out

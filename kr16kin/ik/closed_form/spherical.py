@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ...errors import KinematicsError
 from ...poses import axis_angle_matrices
-from .family import FamilyType, FlatParameters, ZeroGeometry, closest_points
+from .family import SUBPROBLEM_ROWS_PER_THREAD, FamilyType, FlatParameters, ZeroGeometry, closest_points
 
 __all__ = ["SphericalParameters", "derive", "derive_reversed", "reversed_geometry", "forward", "poe_forward", "inverse", "FAMILY",
            "FAMILY_REVERSED", "MODES"]
@@ -307,8 +307,10 @@ inverse = compiled_inverse("spherical_kernel", kernel_fields, "A4 (A3 reversed)"
 
 #: The spherical-wrist family (the interface of :mod:`.family`).
 FAMILY = FamilyType("spherical", "spherical wrist (axes 4-6 meet), subproblem decomposition", 3, derive, forward,
-                    inverse, reach_message, kernel_fields, "spherical_kernel")
+                    inverse, reach_message, kernel_fields, "spherical_kernel",
+                    min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)
 
 #: Axes 1-3 meet: the same closed form on the reversed chain (A3 is the joint a singularity leaves free).
 FAMILY_REVERSED = FamilyType("spherical_reversed", "spherical base (axes 1-3 meet), subproblems on the reversed chain",
-                             2, derive_reversed, forward, inverse, reach_message, kernel_fields, "spherical_kernel")
+                             2, derive_reversed, forward, inverse, reach_message, kernel_fields, "spherical_kernel",
+                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)
