@@ -28,7 +28,7 @@ def raw(c, T, q1_free, q6_free, Q, valid, sing):
     on_chain(_raw, c[_L.reversed] != 0.0, c, T, q1_free, q6_free, Q, valid, sing)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _row(M, i):
     return (M[i, 0], M[i, 1], M[i, 2])
 

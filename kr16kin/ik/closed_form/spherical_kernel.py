@@ -41,20 +41,20 @@ def constants(fields: dict, layout=LAYOUT) -> np.ndarray:
     return c
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _v(c, where):
     a = c[where]
     return (a[0], a[1], a[2])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def mat_vec(R, x):
     """``R @ x`` for a 3x3 ``R`` and a 3-tuple ``x`` (a 3-tuple)."""
     return (R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2], R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
             R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _matT(R, x):
     return (R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2], R[0, 1] * x[0] + R[1, 1] * x[1] + R[2, 1] * x[2],
             R[0, 2] * x[0] + R[1, 2] * x[1] + R[2, 2] * x[2])
@@ -81,7 +81,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):
     on_chain(_raw, c[_L.reversed] != 0.0, c, T, q1_free, q4_free, Q, valid, sing)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def invert_rigid(T, out):
     """``out`` := ``T^-1`` for a rigid transform ``T`` (4x4)."""
     for r in range(3):
@@ -93,7 +93,7 @@ def invert_rigid(T, out):
     out[3, 3] = 1.0
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def reverse_joints(Q):
     """Each row of ``Q`` (8, 6) in reverse joint order, in place (a reversed chain's solution)."""
     for i in range(Q.shape[0]):

@@ -36,43 +36,43 @@ from ...jit import njit
 __all__ = ["dot", "cross", "sub", "add", "scale", "rot", "rot_cs", "sp1", "sp2", "sp3", "sp4", "sp5", "sp6", "quartic_roots"]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def dot(a, b):
     """``a . b``."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def cross(a, b):
     """``a x b``."""
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sub(a, b):
     """``a - b``."""
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def add(a, b):
     """``a + b``."""
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def scale(s, a):
     """``s a``."""
     return (s * a[0], s * a[1], s * a[2])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def rot(k, t, x):
     """``R(k, t) x`` (Rodrigues)."""
     return rot_cs(k, math.cos(t), math.sin(t), x)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def rot_cs(k, c, s, x):
     """``R(k, t) x`` (Rodrigues) for ``c, s = cos t, sin t`` (``R(-k, t) = R(k, -t)``)."""
     kx = cross(k, x)
@@ -80,14 +80,14 @@ def rot_cs(k, c, s, x):
     return (x[0] * c + kx[0] * s + k[0] * d, x[1] * c + kx[1] * s + k[1] * d, x[2] * c + kx[2] * s + k[2] * d)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sp1(p1, p2, k):
     """``t`` with ``R(k, t) p1 = p2`` (least squares when the two are not on one circle)."""
     kp = cross(k, p1)
     return math.atan2(dot(kp, p2), -dot(cross(k, kp), p2))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sp4(h, p, k, d, reach):
     """``t`` with ``h . R(k, t) p = d``: ``(n, t_a, t_b, sine)``, ``n`` solutions (0, 1 double, 2)
     and ``sine`` the sine of the half-angle between the two (0 at a double root)."""
@@ -108,13 +108,13 @@ def sp4(h, p, k, d, reach):
     return 2, phi + ac, phi - ac, math.sqrt((1.0 - r) * (1.0 + r))
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sp3(p1, p2, k, d, reach):
     """``t`` with ``|R(k, t) p1 - p2| = d``: the returns of :func:`sp4`."""
     return sp4(p2, p1, k, 0.5 * (dot(p1, p1) + dot(p2, p2) - d * d), reach)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def sp2(p1, p2, k1, k2, reach, out):
     """``(t1, t2)`` with ``R(k1, t1) p1 = R(k2, t2) p2`` into ``out`` (2, 2); returns
     ``(n, sine)`` (``sine`` as in :func:`sp4`)."""
@@ -254,7 +254,7 @@ def _ferrari(a4, a3, a2, a1, a0, out):
     return n
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _cone(p0, k, p, ps, k2):
     """IK-Geo's cone polynomials of one side of :func:`sp5`: ``|A x + p_s - H k2|^2 = -H^2 + P(H) +- sqrt(R(H))``,
     ``P = P1 H + P0``, ``R = R2 H^2 + R1 H + R0``."""
