@@ -62,6 +62,10 @@ def _default_threads() -> int:
         if n < 1:
             raise InputError(f"KR16KIN_NUM_THREADS must be a positive integer, got {env!r}")
         return n
+    return _default_cores()
+
+
+def _default_cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -104,6 +108,22 @@ def _executor(n: int) -> ThreadPoolExecutor:
         return _pool
 
 
+#: A small batch (under :data:`MIN_ROWS_PER_THREAD` rows a thread) is split only while the 1-minute load
+#: average leaves this much more than one core per helper thread free: on the shared 2-core machine at load
+#: 9, a 200-pose subproblem-family batch took 1.2-5x longer on 2 threads than on 1 (the helper waits for a
+#: core, or is preempted holding a range).
+FREE_CORE_MARGIN = 0.5
+
+
+def _cores_free(helpers: int) -> bool:
+    """Whether the machine's 1-minute load average leaves ``helpers`` cores free (True where unknown)."""
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # not on this platform
+        return True
+    return load + helpers + FREE_CORE_MARGIN <= _default_cores()
+
+
 def _split(n_rows: int, parts: int) -> list[tuple[int, int]]:
     """``parts`` contiguous ``(start, stop)`` ranges covering ``range(n_rows)``, sizes differing by at most 1."""
     q, r = divmod(n_rows, parts)
@@ -128,7 +148,9 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     ``min_rows / RANGES_PER_THREAD`` rows), which the threads take in turn as they finish one: a
     thread slowed down (another process on its core) takes fewer, so the batch ends when the work
     does, not when the slowest fixed share does; a helper thread that has not started when the
-    calling thread has done every range (no core was free) is cancelled, not waited for.
+    calling thread has done every range (no core was free) is cancelled, not waited for. A batch of
+    fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread (a ``min_rows`` below the default) is
+    split only while the load average leaves the helpers' cores free (:data:`FREE_CORE_MARGIN`).
 
     Args:
         kernel: the compiled function.
@@ -141,6 +163,8 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     """
     n = get_num_threads() if threads is None else threads
     n = max(1, min(n, n_rows // max(1, min_rows)))
+    if 1 < n and n_rows < n * MIN_ROWS_PER_THREAD and not _cores_free(n - 1):
+        n = 1  # a small batch: a helper waiting for a busy core costs more than the split saves
     if n == 1:
         kernel(*args)
         return

@@ -109,30 +109,48 @@ def test_batch_equals_single(kind, tmp_path):
 
 @pytest.mark.parametrize("kind", ["spherical_2_parallel", "parallel3_reversed", "parallel123"])
 def test_batch_split_over_threads_is_exact_and_equals_one_thread(kind, tmp_path, monkeypatch):
-    # a subproblem family splits a batch of a few hundred poses over threads (64 poses a thread at least):
-    # every valid slot reproduces its pose by Pinocchio, and the split batch is the one-thread batch bit for bit
+    # a subproblem family splits a batch of a few hundred poses over threads (64 poses a thread at least)
+    # while the load average leaves a core free: every valid slot reproduces its pose by Pinocchio, and the
+    # split batch is the one-thread batch bit for bit; on a busy machine the batch stays on one thread
+    import threading
+
     from kr16kin import parallel
 
     rng = np.random.default_rng(5)
     robot = hp_robot(*random_hp(kind, rng), tmp_path, kind)
     T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (300, 6)))
-    calls = []
+    names: set[str] = set()
+    helper = threading.Event()  # the calling thread waits for a helper to take a range (however busy the machine)
     run = parallel.run_rows
-    monkeypatch.setattr("kr16kin.ik.closed_form.solver.run_rows",
-                        lambda *a, **k: calls.append(k.get("min_rows")) or run(*a, **k))
+
+    def spy(kernel, *a, **k):
+        def call(*args):
+            names.add(threading.current_thread().name)
+            if threading.current_thread() is threading.main_thread():
+                assert not wait or helper.wait(60)
+            else:
+                helper.set()
+            kernel(*args)
+        run(call, *a, **k)
+
+    monkeypatch.setattr("kr16kin.ik.closed_form.solver.run_rows", spy)
     got = {}
-    for n in (1, 2):
+    for n, load in ((1, 0.0), (2, 0.0), (3, 50.0)):
+        monkeypatch.setattr(parallel.os, "getloadavg", lambda: (load, load, load))
+        names.clear()
+        wait = n == 2
         parallel.set_num_threads(n)
         try:
             got[n] = robot.ik_batch(T, limits=False)
         finally:
             parallel.set_num_threads(None)
-    assert calls and all(m is not None and 2 * m <= len(T) for m in calls)
+        assert len(names) == (2 if n == 2 else 1), (n, names)
     b = got[2]
     k, i = np.nonzero(b.valid)
     assert len(k) >= len(T) and (fk_error(robot, b.solutions[k, i], T[k]) < EXACT).all()
     for f in ("solutions", "valid", "singular", "position_residuals", "orientation_residuals"):
-        assert np.array_equal(getattr(b, f), getattr(got[1], f), equal_nan=f != "valid" and f != "singular")
+        for m in (1, 3):
+            assert np.array_equal(getattr(b, f), getattr(got[m], f), equal_nan=b.solutions.dtype == getattr(b, f).dtype)
 
 
 @pytest.mark.parametrize("kind", ["spherical", "reversed", "parallel3", "parallel3_reversed"])
