@@ -62,6 +62,10 @@ def _default_threads() -> int:
         if n < 1:
             raise InputError(f"KR16KIN_NUM_THREADS must be a positive integer, got {env!r}")
         return n
+    return _default_cores()
+
+
+def _default_cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -104,6 +108,22 @@ def _executor(n: int) -> ThreadPoolExecutor:
         return _pool
 
 
+#: A small batch (under :data:`MIN_ROWS_PER_THREAD` rows a thread) is split only while the 1-minute load
+#: average leaves this much more than one core per helper thread free: on the shared 2-core machine at load
+#: 9, a 200-pose subproblem-family batch took 1.2-5x longer on 2 threads than on 1 (the helper waits for a
+#: core, or is preempted holding a range).
+FREE_CORE_MARGIN = 0.5
+
+
+def _cores_free(helpers: int) -> bool:
+    """Whether the machine's 1-minute load average leaves ``helpers`` cores free (True where unknown)."""
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # not on this platform
+        return True
+    return load + helpers + FREE_CORE_MARGIN <= _default_cores()
+
+
 def _split(n_rows: int, parts: int) -> list[tuple[int, int]]:
     """``parts`` contiguous ``(start, stop)`` ranges covering ``range(n_rows)``, sizes differing by at most 1."""
     q, r = divmod(n_rows, parts)
@@ -116,7 +136,7 @@ def _split(n_rows: int, parts: int) -> list[tuple[int, int]]:
 
 
 def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows: Sequence[int], *,
-             threads: int | None = None) -> None:
+             threads: int | None = None, min_rows: int = MIN_ROWS_PER_THREAD) -> None:
     """Call ``kernel(*args)`` over ``range(n_rows)`` split in contiguous row ranges, on several threads.
 
     ``args[i]`` for ``i`` in ``rows`` are arrays whose first axis has ``n_rows`` entries; each
@@ -124,10 +144,13 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     in place) and the other arguments unchanged. The kernel must treat rows independently
     and release the GIL (``nogil=True``), or the threads only take turns.
 
-    A large batch is cut into up to :data:`RANGES_PER_THREAD` ranges per thread, which the
-    threads take in turn as they finish one: a thread slowed down (another process on its
-    core) takes fewer, so the batch ends when the work does, not when the slowest fixed share
-    does.
+    A large batch is cut into up to :data:`RANGES_PER_THREAD` ranges per thread (each at least
+    ``min_rows / RANGES_PER_THREAD`` rows), which the threads take in turn as they finish one: a
+    thread slowed down (another process on its core) takes fewer, so the batch ends when the work
+    does, not when the slowest fixed share does; a helper thread that has not started when the
+    calling thread has done every range (no core was free) is cancelled, not waited for. A batch of
+    fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread (a ``min_rows`` below the default) is
+    split only while the load average leaves the helpers' cores free (:data:`FREE_CORE_MARGIN`).
 
     Args:
         kernel: the compiled function.
@@ -135,9 +158,13 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
         args: its arguments.
         rows: positions in ``args`` of the row-indexed arrays.
         threads: override :func:`get_num_threads` for this call.
+        min_rows: fewest rows per thread worth a thread hand-off: a kernel taking
+            microseconds a row passes fewer than the default :data:`MIN_ROWS_PER_THREAD`.
     """
     n = get_num_threads() if threads is None else threads
-    n = max(1, min(n, n_rows // MIN_ROWS_PER_THREAD))
+    n = max(1, min(n, n_rows // max(1, min_rows)))
+    if 1 < n and n_rows < n * MIN_ROWS_PER_THREAD and not _cores_free(n - 1):
+        n = 1  # a small batch: a helper waiting for a busy core costs more than the split saves
     if n == 1:
         kernel(*args)
         return
@@ -147,7 +174,8 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
         a, b = bounds
         kernel(*(x[a:b] if i in sliced else x for i, x in enumerate(args)))
 
-    k = max(1, min(RANGES_PER_THREAD, n_rows // (n * MIN_ROWS_PER_THREAD)))
+    per_range = max(1, min_rows // RANGES_PER_THREAD)  # ranges of at least a quarter of a thread's minimum
+    k = max(1, min(RANGES_PER_THREAD, n_rows // (n * per_range)))
     todo = iter(_split(n_rows, n * k))
     take = threading.Lock()
 
@@ -162,7 +190,8 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     futures = [_executor(n - 1).submit(work) for _ in range(n - 1)]
     work()  # the calling thread works too
     for f in futures:
-        f.result()
+        if not f.cancel():  # a helper not started yet (no core free: a loaded machine) took no range: not waited for
+            f.result()
 
 
 def map_unordered(func: Callable[[T], R], items: Iterable[T], *, threads: int | None = None) -> Iterator[tuple[T, R]]:
