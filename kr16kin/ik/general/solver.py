@@ -120,8 +120,17 @@ _RANKED: dict[bytes, tuple[list, list, int]] = {}
 _GENERAL_BRANCHES: dict[tuple[int, int], GeneralBranch] = {}
 #: The labels of a packed solve (:func:`.kernels.single`) by the bytes of its ``src`` and ``turn`` (int64).
 _PACKED_LABELS: dict[bytes, tuple] = {}
+#: :func:`.kernels.single`'s compiled entry by the layout of its array arguments (:func:`_layout`): numba's
+#: types of them, the same for every robot kind, so the entry is typed once per process, not per kind.
+_SINGLE_ENTRIES: dict[tuple, object] = {}
 _clock = time.perf_counter
 _ndarray, _F64, _BOOL, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), np.dtype(np.bool_), (4, 4), (32, 8)
+
+
+def _layout(arrays: tuple) -> tuple:
+    """What numba's type of each array of ``arrays`` depends on: dtype, dimensions, layout, flags."""
+    return tuple((a.dtype.str, a.ndim, a.flags.c_contiguous, a.flags.f_contiguous, a.flags.writeable,
+                  a.flags.aligned) for a in arrays)
 
 
 def _loop(robot: Robot) -> Loop:
@@ -196,8 +205,11 @@ class GeneralSolver:
         F = self.formulations[0]
         self._args, self._first_form = F.compiled_args(), (F.direction, F.e)
         self._bounds = gk.single_bounds(self.shell, self._lower, self._upper, self._lo_flag, self._hi_flag)
-        T0 = np.ascontiguousarray(robot.fk(np.zeros(6)), dtype=np.float64)
-        self._entry = entry_point(gk.single, (self._c, self._args, self._bounds, T0, True))
+        key = _layout((self._c, *self._args, self._bounds))
+        self._entry = _SINGLE_ENTRIES.get(key)
+        if self._entry is None:  # typed (and loaded, or compiled) once per process, not inside the first solve
+            T0 = np.ascontiguousarray(robot.fk(np.zeros(6)), dtype=np.float64)
+            self._entry = _SINGLE_ENTRIES[key] = entry_point(gk.single, (self._c, self._args, self._bounds, T0, True))
 
     @staticmethod
     def _has_family(robot: Robot) -> bool:
