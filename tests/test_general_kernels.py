@@ -212,3 +212,33 @@ def test_quick_self_test_keeps_every_solution() -> None:
             every = s.solve(T, limits=False, formulations=12).solutions
             assert len(one) == len(every) and wrapped_distance(one, q0).min() < 1e-6
             assert all(wrapped_distance(one, q).min() < 1e-7 for q in every)
+
+
+def test_explained_duplicates_need_no_cross_check() -> None:
+    """Where two candidates of the first formulation converge to one solution but every root group they
+    came from has as many distinct solutions as roots (two real roots closer than the cluster tolerance,
+    each taking two null vectors), no second formulation runs: on such poses of the GoFa and the xArm 6
+    every solution of a 1000-start search (tests/multistart.py, independent of the elimination) is returned,
+    and every returned one reproduces the pose."""
+    from dh_arms import DH_ARMS
+    from multistart import multistart
+
+    seen = 0
+    for name in ("gofa5", "xarm6"):
+        t = DH_ARMS[name]
+        robot = Robot.from_dh(**{k: t[k] for k in ("a", "alpha", "d", "theta")}, convention=t["convention"], name=name)
+        s = solver_for(robot, "general")
+        rng = np.random.default_rng(0)
+        lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+        for k, q0 in enumerate(rng.uniform(lo, hi, (20, 6))):
+            T = robot.fk(q0)
+            r = s.solve(T, limits=False)
+            if len(r.info["formulations"]) != 1 or r.info["converged"] <= r.info["geometric_solutions"]:
+                continue
+            seen += 1
+            if seen > 4:
+                break
+            ref = multistart(robot, T, n_starts=1000, seed=k)
+            assert len(ref) and all(wrapped_distance(r.solutions, q).min() < 1e-6 for q in ref), (name, k)
+            assert np.abs(robot.fk(r.solutions) - T).max() < 1e-9
+    assert seen >= 2  # the case is exercised

@@ -77,10 +77,15 @@ def _read_bc(v, phi_b, phi_c):
 
 
 @njit(cache=True, error_model="numpy")
-def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
+def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight derivation
     """Candidate joint vectors for the TCP target ``T`` into ``Qout`` (MAX_CANDIDATES, 6); returns
-    ``(count, status)`` (status: OK or why the compiled route declined; the caller falls back to
+    ``(count, status, n_groups)`` (status: OK or why the compiled route declined; the caller falls back to
     :func:`kr16kin.ik.general.elimination.candidates`).
+
+    Root groups: the near-real roots (a complex pair as two) sorted by their angle ``t`` (the eigen
+    joint's less its offset ``phi_e``), in runs whose neighbours are closer than ``TOL.general_cluster``
+    (the roots that take two null vectors). ``groups[g] = (first t, last t, roots)`` for the
+    ``n_groups`` runs; ``cgroup[i]``: the run of candidate ``i``'s root.
 
     ``c``: the :data:`GENERAL` constants (the elimination's tolerances ``TOL.general_*``);
     ``args`` = ``(P, F, Twb, form, K, Kinv, bc_map, basis)``: the loop's placements ``P`` (6, 4, 4), its
@@ -192,7 +197,7 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
         rmax = max(rmax, abs(A[k, k]))
         rmin = min(rmin, abs(A[k, k]))
     if not (rmin > rank_tol * rmax):
-        return 0, RANK_DEFICIENT
+        return 0, RANK_DEFICIENT, 0
     # eliminated equations, trig form in the eigen joint: Et[b] (6 x 9), then the 12 x 12 M[b]
     ce, se = math.cos(phi_e), math.sin(phi_e)
     Sh = ((1.0, 0.0, 0.0), (0.0, ce, se), (0.0, -se, ce))
@@ -241,7 +246,7 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
         if abs(g[j]) > gmax:
             gmax, jmax = abs(g[j]), j
     if not (gmax > 1e-13 * hs):
-        return 0, SINGULAR_PENCIL
+        return 0, SINGULAR_PENCIL, 0
     cr = np.zeros(9)
     ci = np.zeros(9)
     for k in range(9):
@@ -263,7 +268,7 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
     for k in range(1, 9):
         pred += 2.0 * (cr[k] * math.cos(k * t) - ci[k] * math.sin(k * t))
     if abs(gx - pred) > 1e-7 * gmax:
-        return 0, ALIASED
+        return 0, ALIASED, 0
     # u = t - (t_jmax - pi): c'_k = c_k e^{i k (t_jmax - pi)}; p(x) = Re(c'_0 B_0 + 2 sum c'_k B_k)
     sh = 2.0 * math.pi * jmax / n - math.pi
     poly = np.zeros(17)
@@ -285,7 +290,7 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
             H[i, i - 1] = 1.0
         balance(H, 16)
         if not hqr(H, 16, wr, wi):
-            return 0, QR_FAILED
+            return 0, QR_FAILED, 0
     # real roots -> angles t of the eigen joint (relative to phi_e), sorted, clustered
     ang = np.empty(16)
     nr = 0
@@ -296,6 +301,15 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
             ang[nr] = math.atan2(2.0 * x, 1.0 - x * x - y * y) + sh
             nr += 1
     ang[:nr] = np.sort(ang[:nr])
+    root_group = np.empty(16, np.int64)
+    ng = 0
+    for i in range(nr):
+        if i == 0 or not (ang[i] - ang[i - 1] < cluster_tol):
+            groups[ng, 0], groups[ng, 2] = ang[i], 0.0
+            ng += 1
+        groups[ng - 1, 1] = ang[i]
+        groups[ng - 1, 2] += 1.0
+        root_group[i] = ng - 1
     count = 0
     V = np.empty((12, 2))
     V2 = np.empty((12, 2))
@@ -380,5 +394,6 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
             th[e3] = math.atan2(s, 0.5 * (tr - aRa))
             for m in range(6):
                 Qout[count, int(form[5 + m])] = th[m]
+            cgroup[count] = root_group[i]
             count += 1
-    return count, OK
+    return count, OK, ng

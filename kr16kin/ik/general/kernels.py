@@ -76,13 +76,17 @@ def solutions(c, args, T, Qd, Rd, Sd):
 
     The ``k`` distinct solutions go to ``Qd[:k]`` (MAX_CANDIDATES, 6), their residuals to ``Rd[:k]``
     (MAX_CANDIDATES, 2), the Jacobian's smallest singular value to ``Sd[:k]``. Returns
-    ``(n_candidates, status, n_converged, k)``; with a status other than OK nothing else was done
-    (the caller falls back to the eigenvector route).
+    ``(n_candidates, status, n_converged, k, explained)``: ``explained`` when no two candidates converged
+    to one solution, or when every root group such candidates came from is complete
+    (:func:`_groups_complete`); with a status other than OK nothing else was done (the caller falls back
+    to the eigenvector route).
     """
     cand = np.empty((MAX_CANDIDATES, 6))
-    n_c, status = candidates(c, args, T, cand)
+    cgroup = np.empty(MAX_CANDIDATES, np.int64)
+    groups = np.empty((16, 3))
+    n_c, status, n_groups = candidates(c, args, T, cand, cgroup, groups)
     if status != OK:
-        return n_c, status, 0, 0
+        return n_c, status, 0, 0, False
     out = np.empty((MAX_CANDIDATES, 6))
     res = np.empty((MAX_CANDIDATES, 2))
     smin = np.empty(MAX_CANDIDATES)
@@ -99,10 +103,12 @@ def solutions(c, args, T, Qd, Rd, Sd):
             for j in range(6):
                 out[m, j] = math.pi - ((math.pi - out[i, j]) % two_pi)
             res[m, 0], res[m, 1], smin[m] = res[i, 0], res[i, 1], smin[i]
+            cgroup[m] = cgroup[i]
             m += 1
     order = np.argsort(res[:m, 0] + res[:m, 1], kind="mergesort")
     keep = np.empty(m, np.int64)
     k = distinct(out[:m], order, dup_tol, keep)
+    explained = m == k or _groups_complete(c, args, out, m, keep, k, cgroup, groups, n_groups)
     for a in range(1, k):  # insertion sort of the kept rows, lexicographic
         x = keep[a]
         b = a - 1
@@ -121,7 +127,57 @@ def solutions(c, args, T, Qd, Rd, Sd):
         for j in range(6):
             Qd[a, j] = out[i, j]
         Rd[a, 0], Rd[a, 1], Sd[a] = res[i, 0], res[i, 1], smin[i]
-    return n_c, OK, m, k
+    return n_c, OK, m, k, explained
+
+
+@njit(cache=True, error_model="numpy")
+def _groups_complete(c, args, Q, m, keep, k, cgroup, groups, n_groups):
+    """Whether the duplicates among the ``m`` converged candidates ``Q[:m]`` (``k`` distinct: the rows
+    ``keep[:k]``) are explained: every root group (:func:`.elimination_kernel.candidates`) with a
+    candidate that converged to a solution another candidate reached has as many distinct solutions
+    as it has roots, a solution counted for a group when its eigen joint's angle (less ``phi_e``) is
+    within half ``TOL.general_cluster`` of the group's span. Each solution's angle is a root of the
+    elimination's polynomial, so such a group holds no solution that was not found; a group with
+    fewer (a complex pair near the real axis, a formulation degenerating at this pose) is not
+    explained, and the caller runs the next formulation."""
+    two_pi = 2.0 * math.pi
+    dup_tol, margin = c[_G.tol_duplicate], 0.5 * c[_G.tol_general_cluster]
+    form = args[3]
+    joint_e, phi_e = int(form[5 + int(form[1])]), form[4]
+    rep = np.empty(m, np.int64)
+    hits = np.zeros(k, np.int64)
+    for r in range(m):  # the kept solution each converged candidate reached (distinct's test)
+        rep[r] = -1
+        for b in range(k):
+            j = keep[b]
+            near = True
+            for jj in range(6):
+                d = abs(Q[r, jj] - Q[j, jj]) % two_pi
+                if min(d, two_pi - d) >= dup_tol:
+                    near = False
+                    break
+            if near:
+                rep[r] = b
+                hits[b] += 1
+                break
+        if rep[r] < 0:
+            return False
+    count = np.zeros(n_groups, np.int64)
+    for b in range(k):  # the solutions within reach of each group's span
+        t = Q[keep[b], joint_e] - phi_e
+        for g in range(n_groups):
+            lo, span = groups[g, 0], groups[g, 1] - groups[g, 0]
+            x = (t - lo) % two_pi
+            d = 0.0 if x <= span else min(x - span, two_pi - x)
+            if d <= margin:
+                count[g] += 1
+                break
+    for r in range(m):
+        if hits[rep[r]] > 1:  # a duplicate: its group, and the group of each candidate that reached the same solution
+            g = cgroup[r]
+            if count[g] < groups[g, 2]:
+                return False
+    return True
 
 
 @njit(cache=True, error_model="numpy")
@@ -188,15 +244,15 @@ def windings(Q, res, smin, lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, 
 def pose(c, args, T, lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, Qd, Rd, Sd, Qw, src, pos, ori, inside, singular,
          turn):
     """:func:`solutions` of formulation ``args``, then :func:`windings` of its ``k`` solutions, in one call
-    (the single-pose solve of the common case). Returns ``(n_candidates, status, n_converged, k, kw,
-    clipped)``: ``kw`` rows in ``Qw`` and the other result arrays (-1: not done, see :func:`windings`;
+    (the single-pose solve of the common case). Returns ``(n_candidates, status, n_converged, k, explained,
+    kw, clipped)``: ``kw`` rows in ``Qw`` and the other result arrays (-1: not done, see :func:`windings`;
     also when ``status`` is not OK)."""
-    n_c, status, m, k = solutions(c, args, T, Qd, Rd, Sd)
+    n_c, status, m, k, explained = solutions(c, args, T, Qd, Rd, Sd)
     if status != OK:
-        return n_c, status, m, k, -1, False
+        return n_c, status, m, k, False, -1, False
     kw, clipped = windings(Qd[:k], Rd[:k], Sd[:k], lo, hi, limits, tol, flag_lo, flag_hi, singular_tol, Qw, src, pos,
                            ori, inside, singular, turn)
-    return n_c, status, m, k, kw, clipped
+    return n_c, status, m, k, explained, kw, clipped
 
 
 def single_bounds(shell, lo, hi, lo_flag, hi_flag):
@@ -213,12 +269,12 @@ def single(c, args, bounds, T, limits):
 
     Returns one array ``f`` (each returned array costs a call about half a microsecond)::
 
-        f = [code, n_candidates, status, n_converged, k, kw, clipped, 0, Q (k*6), res (k*2), smin (k),
+        f = [code, n_candidates, status, n_converged, k, kw, clipped, explained, Q (k*6), res (k*2), smin (k),
              Qw (kw*6), pos (kw), ori (kw), src (kw), turn (kw), flags (ceil(kw / 4))]
 
     ``code``: DONE (the result arrays are final), BEYOND (the target is beyond the reach bound; nothing
-    else written), IN_PYTHON (a status other than OK, two candidates converged to one solution, or a
-    joint with several windings: ``Q``, ``res``, ``smin`` of the formulation's ``k`` solutions only, the
+    else written), IN_PYTHON (a status other than OK, two candidates converged to one solution and not
+    ``explained`` (:func:`solutions`), or a joint with several windings: ``Q``, ``res``, ``smin`` of the formulation's ``k`` solutions only, the
     caller goes on). ``src`` and ``turn`` are int64 (``f.view(np.int64)``), ``flags`` ``2 kw`` bools from
     byte ``8 (SINGLE_HEAD + 9 k + 10 kw)`` (``f.view(np.bool_)``): within_limits (kw), singular (kw).
     """
@@ -242,13 +298,13 @@ def single(c, args, bounds, T, limits):
     Qw, pos, ori = w[9 * n:15 * n].reshape(n, 6), w[15 * n:16 * n], w[16 * n:17 * n]
     src, turn, inside, sing = wi[0:n], wi[n:2 * n], wb[0:n], wb[n:2 * n]
     lo, hi, lo_flag, hi_flag = bounds[8:14], bounds[14:20], bounds[20:26], bounds[26:32]
-    n_c, status, m, k, kw, clipped = pose(c, args, T, lo, hi, limits, c[_G.tol_limit], lo_flag, hi_flag,
-                                          c[_G.tol_singular], Q, R, S, Qw, src, pos, ori, inside, sing, turn)
+    n_c, status, m, k, explained, kw, clipped = pose(c, args, T, lo, hi, limits, c[_G.tol_limit], lo_flag, hi_flag,
+                                                     c[_G.tol_singular], Q, R, S, Qw, src, pos, ori, inside, sing, turn)
     code = DONE
-    if status != OK or kw < 0 or not (m < 2 or k == m):
+    if status != OK or kw < 0 or not (m < 2 or explained):
         code, kw = IN_PYTHON, 0
     f = np.empty(h + 9 * k + 10 * kw + (kw + 3) // 4)
-    f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7] = code, n_c, status, m, k, kw, clipped, 0.0
+    f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7] = code, n_c, status, m, k, kw, clipped, explained
     o = h
     for i in range(k):
         for j in range(6):

@@ -228,17 +228,18 @@ class GeneralSolver:
             self._gk.refine(self._c, np.ascontiguousarray(T), np.ascontiguousarray(Q, dtype=float), out, res, smin)
         return out, res, smin
 
-    def _formulation(self, F: Formulation, T: NDArray, info: dict) -> tuple[NDArray, NDArray, NDArray, int]:
-        """The distinct converged solutions of one formulation, sorted (:meth:`_solutions`), and
-        how many converged before duplicates were merged."""
+    def _formulation(self, F: Formulation, T: NDArray, info: dict) -> tuple[NDArray, NDArray, NDArray, int, bool]:
+        """The distinct converged solutions of one formulation, sorted (:meth:`_solutions`), how many
+        converged before duplicates were merged, and whether those duplicates are explained (none, or
+        every root group they came from complete: :func:`.kernels.solutions`)."""
         gk = self._gk
         n = gk.MAX_CANDIDATES  # scratch and outputs per call (a solver may be shared by threads)
         Q, res, smin = np.empty((n, 6)), np.empty((n, 2)), np.empty(n)
-        n_c, status, n_conv, k = gk.solutions(self._c, F.compiled_args(), T, Q, res, smin)
+        n_c, status, n_conv, k, explained = gk.solutions(self._c, F.compiled_args(), T, Q, res, smin)
         info["formulations"].append((F.direction, F.e))
         if status == gk.OK:
             info["candidates"] += n_c
-            return Q[:k], res[:k], smin[:k], n_conv
+            return Q[:k], res[:k], smin[:k], n_conv, explained
         info.setdefault("fallback", []).append(int(status))  # degenerate elimination: eigenvectors, QZ
         try:
             with np.errstate(all="ignore"):  # degenerate eliminations: non-finite candidates are refused below
@@ -249,7 +250,8 @@ class GeneralSolver:
         Q, res, smin = self._refine(T, C)
         ok = (res[:, 0] <= POSITION_TOL) & (res[:, 1] <= ORIENTATION_TOL)
         Q, res, smin = wrap_angle(Q[ok]), res[ok], smin[ok]
-        return (*self._merge(Q, res, smin), len(Q))
+        Q, res, smin = self._merge(Q, res, smin)
+        return Q, res, smin, int(ok.sum()), len(Q) == int(ok.sum())
 
     def _distinct(self, Q: NDArray, res: NDArray) -> NDArray:
         """Indices of the distinct rows of ``Q`` (DUPLICATE_TOL, mod 2 pi), the most accurate of each group."""
@@ -273,9 +275,10 @@ class GeneralSolver:
 
         Runs every formulation of ``forms``; with ``adaptive`` and a single one, the next ones of
         :attr:`formulations` run too (up to ``CROSS_CHECKS`` more) while two candidates of the last
-        converged to the same solution: distinct roots should give distinct solutions, so a
+        converged to the same solution and a root group they came from has fewer distinct solutions
+        than roots (:func:`.kernels.solutions`): distinct roots should give distinct solutions, so a
         formulation that degenerates at this pose shows itself that way. ``first``: the first
-        formulation's ``(Q, res, smin, n_converged, n_candidates)`` when already computed.
+        formulation's ``(Q, res, smin, n_converged, explained, n_candidates)`` when already computed.
         """
         if self._coupled is not None:
             return coupled_solutions(self.robot, forms, np.ascontiguousarray(T))  # type: ignore[arg-type]
@@ -286,15 +289,15 @@ class GeneralSolver:
         chain = self.formulations[: 1 + CROSS_CHECKS] if use_adaptive else forms
         for i, F in enumerate(chain):
             if i == 0 and first is not None:
-                Q, res, smin, n_conv, n_c = first
+                Q, res, smin, n_conv, explained, n_c = first
                 info["formulations"].append((F.direction, F.e))
                 info["candidates"] += n_c
             else:
-                Q, res, smin, n_conv = self._formulation(F, T, info)
+                Q, res, smin, n_conv, explained = self._formulation(F, T, info)
             Qs.append(Q)
             Rs.append(res)
             Ss.append(smin)
-            if use_adaptive and (n_conv < 2 or len(Q) == n_conv):
+            if use_adaptive and (n_conv < 2 or explained):
                 break
         if len(Qs) == 1:  # already distinct and sorted
             return Qs[0], Rs[0], Ss[0], info
@@ -347,16 +350,16 @@ class GeneralSolver:
                     and target.dtype is _F64):  # the entry takes exactly these types
                 target = np.ascontiguousarray(target, dtype=np.float64)
             f = entry(self._c, self._args, self._bounds, target, limits)
-            code, n_c, status, n_conv, n_geo, kw, clipped, _ = f[:_SH].tolist()
+            code, n_c, status, n_conv, n_geo, kw, clipped, explained = f[:_SH].tolist()
             if code == _BEYOND:
                 return self.rejected(target, t0)
             n_c, n_geo, kw = int(n_c), int(n_geo), int(kw)
             if code == _DONE:
-                return self._packed_result(target, f, n_c, n_geo, kw, bool(clipped), t0)
+                return self._packed_result(target, f, n_c, int(n_conv), n_geo, kw, bool(clipped), t0)
             o = _SH
             first = None if status != self._gk.OK else (
                 f[o:o + 6 * n_geo].reshape(n_geo, 6), f[o + 6 * n_geo:o + 8 * n_geo].reshape(n_geo, 2),
-                f[o + 8 * n_geo:o + 9 * n_geo], int(n_conv), n_c)
+                f[o + 8 * n_geo:o + 9 * n_geo], int(n_conv), bool(explained), n_c)
             Q, res, smin, info = self._solutions(target, self.formulations[:1], first=first)
         else:
             if self.shell.beyond(target)[0]:
@@ -366,7 +369,7 @@ class GeneralSolver:
             Q, res, smin, info = self._solutions(target, self._forms_for(formulations))
         return self._result(target, Q, res, smin, info, limits, t0)
 
-    def _packed_result(self, target: NDArray, f: NDArray, n_c: int, n_geo: int, kw: int, clipped: bool,
+    def _packed_result(self, target: NDArray, f: NDArray, n_c: int, n_conv: int, n_geo: int, kw: int, clipped: bool,
                        t0: float) -> IKResult:
         """The result of a pose :func:`~.kernels.single` solved to the end (code DONE): views of ``f``."""
         o = _SH + 9 * n_geo
@@ -384,7 +387,8 @@ class GeneralSolver:
         b = f.view(_BOOL)
         ob = 8 * (o + 10 * kw)
         inside, sing = b[ob:ob + kw], b[ob + kw:ob + 2 * kw]
-        info = {"candidates": n_c, "formulations": [self._first_form], "geometric_solutions": n_geo, "family": None}
+        info = {"candidates": n_c, "converged": n_conv, "formulations": [self._first_form], "geometric_solutions": n_geo,
+                "family": None}
         if self.continuum_note:
             info["continuum_note"] = self.continuum_note
         message = ""
