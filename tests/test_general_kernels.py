@@ -215,11 +215,12 @@ def test_quick_self_test_keeps_every_solution() -> None:
 
 
 def test_explained_duplicates_need_no_cross_check() -> None:
-    """Where two candidates of the first formulation converge to one solution but every root group they
-    came from has as many distinct solutions as roots (two real roots closer than the cluster tolerance,
-    each taking two null vectors), no second formulation runs: on such poses of the GoFa and the xArm 6
-    every solution of a 1000-start search (tests/multistart.py, independent of the elimination) is returned,
-    and every returned one reproduces the pose."""
+    """Where the first formulation has more candidates than solutions (two real roots closer than the cluster
+    tolerance, each taking two null vectors) but every root group has as many distinct solutions as roots
+    (so the second candidates are not refined, or their duplicates are explained), no second formulation
+    runs: on such poses of the GoFa and the xArm 6 every solution of a 1000-start search
+    (tests/multistart.py, independent of the elimination) is returned, and every returned one reproduces
+    the pose."""
     from dh_arms import DH_ARMS
     from multistart import multistart
 
@@ -233,7 +234,7 @@ def test_explained_duplicates_need_no_cross_check() -> None:
         for k, q0 in enumerate(rng.uniform(lo, hi, (20, 6))):
             T = robot.fk(q0)
             r = s.solve(T, limits=False)
-            if len(r.info["formulations"]) != 1 or r.info["converged"] <= r.info["geometric_solutions"]:
+            if len(r.info["formulations"]) != 1 or r.info["candidates"] <= r.info["geometric_solutions"]:
                 continue
             seen += 1
             if seen > 4:

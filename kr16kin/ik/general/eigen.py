@@ -27,12 +27,13 @@ _FRAC = np.array([0.5, 0.25, 0.75, 0.13, 0.38, 0.62, 0.88, 1.0])
 def laguerre(a, m):
     """A root of the real polynomial ``a[0..m]`` (``a[m]`` its leading coefficient) by Laguerre's method
     from 0 (Numerical Recipes' ``laguer``: at most 80 steps, a fractional step every 10th); returns
-    ``(root, converged)``: converged when the value is within its rounding bound, or the step
-    within 1e-15 of the root."""
+    ``(root, converged)``: converged when the value is within its rounding bound (``sum |a_j| |x|^j``
+    times the unit roundoff: the a priori bound of Horner's rule, in real arithmetic, where
+    ``laguer`` takes the moduli of the partial sums), or the step within 1e-15 of the root."""
     x = 0j
     for it in range(1, 81):
         b = complex(a[m], 0.0)
-        err = abs(b)
+        err = abs(a[m])
         d = 0j
         f = 0j
         abx = abs(x)
@@ -40,7 +41,7 @@ def laguerre(a, m):
             f = x * f + d
             d = x * d + b
             b = x * b + a[j]
-            err = abs(b) + abx * err
+            err = abs(a[j]) + abx * err
         if abs(b) <= 1.1e-16 * err:
             return x, True
         g = d / b

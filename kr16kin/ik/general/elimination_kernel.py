@@ -77,6 +77,20 @@ def _read_bc(v, phi_b, phi_c):
 
 
 @njit(cache=True, error_model="numpy")
+def _pencil_at(M, st, ct, S):
+    """``S = M0 + st M1 + ct M2`` (12 x 12) from the 6 x 9 block that ``M`` holds twice (rows 0-5 at columns
+    0-8, rows 6-11 at columns 3-11: the equations and their products with ``x_b``), zeros elsewhere."""
+    for i in range(6):
+        for j in range(9):
+            v = M[0, i, j] + st * M[1, i, j] + ct * M[2, i, j]
+            S[i, j] = v
+            S[6 + i, 3 + j] = v
+        for j in range(3):
+            S[i, 9 + j] = 0.0
+            S[6 + i, j] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight derivation
     """Candidate joint vectors for the TCP target ``T`` into ``Qout`` (MAX_CANDIDATES, 6); returns
     ``(count, status, n_groups)`` (status: OK or why the compiled route declined; the caller falls back to
@@ -85,7 +99,9 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
     Root groups: the near-real roots (a complex pair as two) sorted by their angle ``t`` (the eigen
     joint's less its offset ``phi_e``), in runs whose neighbours are closer than ``TOL.general_cluster``
     (the roots that take two null vectors). ``groups[g] = (first t, last t, roots)`` for the
-    ``n_groups`` runs; ``cgroup[i]``: the run of candidate ``i``'s root.
+    ``n_groups`` runs; ``cgroup[i] = (the run of candidate i's root, 0 or 1)``: 1 for the second
+    candidate of a root that takes two (the one whose vector is farther from the null space of the
+    pencil at the root).
 
     ``c``: the :data:`GENERAL` constants (the elimination's tolerances ``TOL.general_*``);
     ``args`` = ``(P, F, Twb, form, K, Kinv, bc_map, basis)``: the loop's placements ``P`` (6, 4, 4), its
@@ -235,10 +251,7 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
         hs *= math.sqrt(n0) + math.sqrt(n1 + n2)
     S = np.empty((12, 12))
     for j in range(n):
-        st, ct = _SIN[j], _COS[j]
-        for r in range(12):
-            for c in range(12):
-                S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
+        _pencil_at(M, _SIN[j], _COS[j], S)
         g[j] = det(S)
     gmax = 0.0
     jmax = 0
@@ -259,10 +272,7 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
     # the degree bound (8) checked at one more angle, halfway between two samples: a harmonic above 8
     # would alias onto the ones read
     t = math.pi / n
-    st, ct = math.sin(t), math.cos(t)
-    for r in range(12):
-        for c in range(12):
-            S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
+    _pencil_at(M, math.sin(t), math.cos(t), S)
     gx = det(S)
     pred = cr[0]
     for k in range(1, 9):
@@ -316,7 +326,8 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
     th = np.empty(6)
     mb = np.empty(3)
     mc = np.empty(3)
-    me = np.empty(3)
+    Pe = np.empty((14, 9))
+    mbc = np.empty(9)
     rhs = np.empty(14)
     y = np.empty(14)
     Ra = np.empty((3, 3))
@@ -333,28 +344,46 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
         t = ang[i]
         if i > 0 and t - ang[i - 1] < 1e-12:  # the conjugate of a complex pair: same real part, done
             continue
-        st, ct = math.sin(t), math.cos(t)
-        for r in range(12):
-            for c in range(12):
-                S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
+        _pencil_at(M, math.sin(t), math.cos(t), S)
         null_vectors(S, kk, V)
         use = V
         if kk == 2 and split2(V, V2):
             use = V2
         te = t + phi_e
-        me[0], me[1], me[2] = 1.0, math.sin(te), math.cos(te)
-        for n_v in range(kk):
+        se, ce = math.sin(te), math.cos(te)
+        for r in range(14):  # sum_a m_a(q_e) Pm[a]: the left side's 14 x 9 at this root
+            for j in range(9):
+                Pe[r, j] = Pm[0, r, j] + se * Pm[1, r, j] + ce * Pm[2, r, j]
+        first = 0
+        if kk == 2:  # the vector nearer the null space of M(t) first (the root's own solution, where roots are distinct)
+            r0 = r1 = 0.0
+            for r in range(12):
+                a0 = a1 = 0.0
+                for c in range(12):
+                    a0 += S[r, c] * use[c, 0]
+                    a1 += S[r, c] * use[c, 1]
+                r0 += a0 * a0
+                r1 += a1 * a1
+            n0 = n1 = 0.0
+            for c in range(12):
+                n0 += use[c, 0] ** 2
+                n1 += use[c, 1] ** 2
+            if r1 * n0 < r0 * n1:
+                first = 1
+        for i_v in range(kk):
             if count >= Qout.shape[0]:
                 break
+            n_v = first if i_v == 0 else 1 - first
             tb, tc = _read_bc(use[:, n_v], phi_b, phi_c)
             mb[0], mb[1], mb[2] = 1.0, math.sin(tb), math.cos(tb)
             mc[0], mc[1], mc[2] = 1.0, math.sin(tc), math.cos(tc)
+            for b in range(3):
+                for c in range(3):
+                    mbc[3 * b + c] = mb[b] * mc[c]
             for r in range(14):
                 acc = 0.0
-                for a in range(3):
-                    for b in range(3):
-                        for c in range(3):
-                            acc += me[a] * Pm[a, r, 3 * b + c] * mb[b] * mc[c]
+                for j in range(9):
+                    acc += Pe[r, j] * mbc[j]
                 rhs[r] = acc
             # least squares Q8 m = rhs: R m = (Qf^T rhs)[:8]
             for r in range(8):
@@ -394,6 +423,6 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
             th[e3] = math.atan2(s, 0.5 * (tr - aRa))
             for m in range(6):
                 Qout[count, int(form[5 + m])] = th[m]
-            cgroup[count] = root_group[i]
+            cgroup[count, 0], cgroup[count, 1] = root_group[i], i_v
             count += 1
     return count, OK, ng

@@ -76,39 +76,54 @@ def solutions(c, args, T, Qd, Rd, Sd):
 
     The ``k`` distinct solutions go to ``Qd[:k]`` (MAX_CANDIDATES, 6), their residuals to ``Rd[:k]``
     (MAX_CANDIDATES, 2), the Jacobian's smallest singular value to ``Sd[:k]``. Returns
-    ``(n_candidates, status, n_converged, k, explained)``: ``explained`` when no two candidates converged
-    to one solution, or when every root group such candidates came from is complete
-    (:func:`_groups_complete`); with a status other than OK nothing else was done (the caller falls back
-    to the eigenvector route).
+    ``(n_candidates, status, n_converged, k, explained)``. The first candidate of every root is refined
+    first; when then every root group has as many distinct solutions as roots (:func:`_group_counts`),
+    every solution is found and the second candidates of roots that take two are not refined (nor
+    counted in ``n_converged``). ``explained``: every group complete, or no two candidates converged to
+    one solution, or every root group such candidates came from complete (:func:`_duplicates_complete`).
+    With a status other than OK nothing else was done (the caller falls back to the eigenvector route).
     """
     cand = np.empty((MAX_CANDIDATES, 6))
-    cgroup = np.empty(MAX_CANDIDATES, np.int64)
+    cgroup = np.empty((MAX_CANDIDATES, 2), np.int64)
     groups = np.empty((16, 3))
     n_c, status, n_groups = candidates(c, args, T, cand, cgroup, groups)
     if status != OK:
         return n_c, status, 0, 0, False
-    out = np.empty((MAX_CANDIDATES, 6))
-    res = np.empty((MAX_CANDIDATES, 2))
-    smin = np.empty(MAX_CANDIDATES)
-    refine(c, T, cand[:n_c], out, res, smin)
-    pos_tol, ori_tol, dup_tol = c[_G.tol_position], c[_G.tol_orientation], c[_G.tol_duplicate]
-    tol = c[_G.tol_refine]
-    for i in range(n_c):  # within the solution tolerances, not polished (the step limit): once more from there
-        if res[i, 0] <= pos_tol and res[i, 1] <= ori_tol and (res[i, 0] > tol or res[i, 1] > tol):
-            refine(c, T, out[i:i + 1], out[i:i + 1], res[i:i + 1], smin[i:i + 1])
-    two_pi = 2.0 * math.pi
-    m = 0
-    for i in range(n_c):
-        if res[i, 0] <= pos_tol and res[i, 1] <= ori_tol:
-            for j in range(6):
-                out[m, j] = math.pi - ((math.pi - out[i, j]) % two_pi)
-            res[m, 0], res[m, 1], smin[m] = res[i, 0], res[i, 1], smin[i]
-            cgroup[m] = cgroup[i]
-            m += 1
-    order = np.argsort(res[:m, 0] + res[:m, 1], kind="mergesort")
-    keep = np.empty(m, np.int64)
-    k = distinct(out[:m], order, dup_tol, keep)
-    explained = m == k or _groups_complete(c, args, out, m, keep, k, cgroup, groups, n_groups)
+    # the first candidate of every root first, then the second ones of roots that take two
+    cp = np.empty((n_c, 6))
+    cg = np.empty(n_c, np.int64)
+    n1 = n_first = 0
+    for second in range(2):
+        for i in range(n_c):
+            if cgroup[i, 1] == second:
+                for j in range(6):
+                    cp[n1, j] = cand[i, j]
+                cg[n1] = cgroup[i, 0]
+                n1 += 1
+        if second == 0:
+            n_first = n1
+    out = np.empty((n_c, 6))
+    res = np.empty((n_c, 2))
+    smin = np.empty(n_c)
+    out_c = np.empty((n_c, 6))
+    res_c = np.empty((n_c, 2))
+    smin_c = np.empty(n_c)
+    g_c = np.empty(n_c, np.int64)
+    keep = np.empty(n_c, np.int64)
+    count = np.empty(n_groups, np.int64)
+    form = args[3]
+    joint_e, phi_e = int(form[5 + int(form[1])]), form[4]
+    _refine_polished(c, T, cp, 0, n_first, out, res, smin)
+    m, k = _distinct_converged(c, out, res, smin, cg, n_first, out_c, res_c, smin_c, g_c, keep)
+    # every group with as many solutions as roots: every solution is found (each one's eigen-joint
+    # angle is a root), the second candidates are not refined
+    complete = _group_counts(c, out_c, keep, k, groups, n_groups, joint_e, phi_e, count)
+    if not complete and n_first < n_c:
+        _refine_polished(c, T, cp, n_first, n_c, out, res, smin)
+        m, k = _distinct_converged(c, out, res, smin, cg, n_c, out_c, res_c, smin_c, g_c, keep)
+        complete = _group_counts(c, out_c, keep, k, groups, n_groups, joint_e, phi_e, count)
+    explained = m == k or complete or _duplicates_complete(c, out_c, m, keep, k, g_c, groups, count)
+    out, res, smin = out_c, res_c, smin_c
     for a in range(1, k):  # insertion sort of the kept rows, lexicographic
         x = keep[a]
         b = a - 1
@@ -131,19 +146,68 @@ def solutions(c, args, T, Qd, Rd, Sd):
 
 
 @njit(cache=True, error_model="numpy")
-def _groups_complete(c, args, Q, m, keep, k, cgroup, groups, n_groups):
-    """Whether the duplicates among the ``m`` converged candidates ``Q[:m]`` (``k`` distinct: the rows
-    ``keep[:k]``) are explained: every root group (:func:`.elimination_kernel.candidates`) with a
-    candidate that converged to a solution another candidate reached has as many distinct solutions
-    as it has roots, a solution counted for a group when its eigen joint's angle (less ``phi_e``) is
-    within half ``TOL.general_cluster`` of the group's span. Each solution's angle is a root of the
-    elimination's polynomial, so such a group holds no solution that was not found; a group with
-    fewer (a complex pair near the real axis, a formulation degenerating at this pose) is not
-    explained, and the caller runs the next formulation."""
+def _refine_polished(c, T, Q, a, b, out, res, smin):
+    """:func:`refine` of the rows ``a:b`` of ``Q`` into the same rows of ``out``, ``res``, ``smin``; a row within
+    the solution tolerances but not polished to ``TOL.refine`` (the step limit) once more from there."""
+    refine(c, T, Q[a:b], out[a:b], res[a:b], smin[a:b])
+    pos_tol, ori_tol, tol = c[_G.tol_position], c[_G.tol_orientation], c[_G.tol_refine]
+    for i in range(a, b):
+        if res[i, 0] <= pos_tol and res[i, 1] <= ori_tol and (res[i, 0] > tol or res[i, 1] > tol):
+            refine(c, T, out[i:i + 1], out[i:i + 1], res[i:i + 1], smin[i:i + 1])
+
+
+@njit(cache=True, error_model="numpy")
+def _distinct_converged(c, out, res, smin, cg, n, out_c, res_c, smin_c, g_c, keep):
+    """The rows of ``out[:n]`` within ``TOL.position``/``TOL.orientation``, wrapped to (-pi, pi], into
+    ``out_c[:m]`` (with ``res_c``, ``smin_c`` and their root groups ``g_c``), and their distinct ones
+    (:func:`distinct`, most accurate first) into ``keep[:k]``; returns ``(m, k)``."""
     two_pi = 2.0 * math.pi
-    dup_tol, margin = c[_G.tol_duplicate], 0.5 * c[_G.tol_general_cluster]
-    form = args[3]
-    joint_e, phi_e = int(form[5 + int(form[1])]), form[4]
+    pos_tol, ori_tol = c[_G.tol_position], c[_G.tol_orientation]
+    m = 0
+    for i in range(n):
+        if res[i, 0] <= pos_tol and res[i, 1] <= ori_tol:
+            for j in range(6):
+                out_c[m, j] = math.pi - ((math.pi - out[i, j]) % two_pi)
+            res_c[m, 0], res_c[m, 1], smin_c[m], g_c[m] = res[i, 0], res[i, 1], smin[i], cg[i]
+            m += 1
+    order = np.argsort(res_c[:m, 0] + res_c[:m, 1], kind="mergesort")
+    return m, distinct(out_c[:m], order, c[_G.tol_duplicate], keep)
+
+
+@njit(cache=True, error_model="numpy")
+def _group_counts(c, Q, keep, k, groups, n_groups, joint_e, phi_e, count):
+    """``count[g]``: the distinct solutions ``Q[keep[:k]]`` whose eigen-joint angle less ``phi_e`` lies
+    within half ``TOL.general_cluster`` of root group ``g``'s span (:func:`.elimination_kernel.candidates`);
+    returns whether every group has as many as it has roots. Each solution's angle is a root of the
+    elimination's polynomial, so such a group holds no solution that was not found."""
+    two_pi = 2.0 * math.pi
+    margin = 0.5 * c[_G.tol_general_cluster]
+    for g in range(n_groups):
+        count[g] = 0
+    for b in range(k):
+        t = Q[keep[b], joint_e] - phi_e
+        for g in range(n_groups):
+            lo, span = groups[g, 0], groups[g, 1] - groups[g, 0]
+            x = (t - lo) % two_pi
+            d = 0.0 if x <= span else min(x - span, two_pi - x)
+            if d <= margin:
+                count[g] += 1
+                break
+    for g in range(n_groups):
+        if count[g] < groups[g, 2]:
+            return False
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def _duplicates_complete(c, Q, m, keep, k, g_c, groups, count):
+    """Whether the duplicates among the ``m`` converged candidates ``Q[:m]`` (``k`` distinct: the rows
+    ``keep[:k]``; ``g_c``: their root groups) are explained: every root group with a candidate that
+    converged to a solution another candidate reached has as many distinct solutions as roots
+    (``count``, :func:`_group_counts`). A group with fewer (a complex pair near the real axis, a
+    formulation degenerating at this pose) is not explained, and the caller runs the next formulation."""
+    two_pi = 2.0 * math.pi
+    dup_tol = c[_G.tol_duplicate]
     rep = np.empty(m, np.int64)
     hits = np.zeros(k, np.int64)
     for r in range(m):  # the kept solution each converged candidate reached (distinct's test)
@@ -162,21 +226,9 @@ def _groups_complete(c, args, Q, m, keep, k, cgroup, groups, n_groups):
                 break
         if rep[r] < 0:
             return False
-    count = np.zeros(n_groups, np.int64)
-    for b in range(k):  # the solutions within reach of each group's span
-        t = Q[keep[b], joint_e] - phi_e
-        for g in range(n_groups):
-            lo, span = groups[g, 0], groups[g, 1] - groups[g, 0]
-            x = (t - lo) % two_pi
-            d = 0.0 if x <= span else min(x - span, two_pi - x)
-            if d <= margin:
-                count[g] += 1
-                break
     for r in range(m):
-        if hits[rep[r]] > 1:  # a duplicate: its group, and the group of each candidate that reached the same solution
-            g = cgroup[r]
-            if count[g] < groups[g, 2]:
-                return False
+        if hits[rep[r]] > 1 and count[g_c[r]] < groups[g_c[r], 2]:
+            return False
     return True
 
 
