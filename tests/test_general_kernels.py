@@ -243,3 +243,24 @@ def test_explained_duplicates_need_no_cross_check() -> None:
             assert len(ref) and all(wrapped_distance(r.solutions, q).min() < 1e-6 for q in ref), (name, k)
             assert np.abs(robot.fk(r.solutions) - T).max() < 1e-9
     assert seen >= 2  # the case is exercised
+
+
+def test_pencil_determinant_by_blocks_against_numpy() -> None:
+    """The elimination's 12 x 12 determinant samples by the pencil's block structure (the 6 x 9 block held
+    twice, shifted by three columns) equal numpy's determinant of the assembled matrix, sign included."""
+    from kr16kin.ik.general.elimination_kernel import _pencil_at, _pencil_det
+
+    rng = np.random.default_rng(11)
+    S, Wt, Wb, Z = np.empty((12, 12)), np.empty((6, 9)), np.empty((6, 9)), np.empty((6, 6))
+    for _ in range(100):
+        C = rng.normal(size=(3, 6, 9))
+        M = np.zeros((3, 12, 12))
+        M[:, :6, :9], M[:, 6:, 3:] = C, C
+        t = rng.uniform(-np.pi, np.pi)
+        _pencil_at(M, np.sin(t), np.cos(t), S)
+        np.testing.assert_allclose(S[:6, :9], C[0] + np.sin(t) * C[1] + np.cos(t) * C[2], rtol=0, atol=1e-14)
+        ref = np.linalg.det(S)
+        assert abs(_pencil_det(M, np.sin(t), np.cos(t), Wt, Wb, Z) - ref) <= 1e-10 * abs(ref)
+    C[:, :, 0] = C[:, :, 1]  # two equal columns of the top-only panel: exactly singular
+    M[:, :6, :9], M[:, 6:, 3:] = C, C
+    assert abs(_pencil_det(M, 0.3, np.sqrt(1 - 0.09), Wt, Wb, Z)) <= 1e-12

@@ -91,6 +91,61 @@ def _pencil_at(M, st, ct, S):
 
 
 @njit(cache=True, error_model="numpy")
+def _panel(W):
+    """Gaussian elimination with partial pivoting of the first 3 columns of ``W`` (6 x 9, destroyed): the
+    product of the pivots with the sign of the row swaps (0 at an exactly zero pivot); rows 3-5, columns
+    3-8 are then the rows of the Schur complement."""
+    d = 1.0
+    for k in range(3):
+        p = k
+        for r in range(k + 1, 6):
+            if abs(W[r, k]) > abs(W[p, k]):
+                p = r
+        if p != k:
+            d = -d
+            for c in range(k, 9):
+                W[k, c], W[p, c] = W[p, c], W[k, c]
+        a = W[k, k]
+        if a == 0.0:
+            return 0.0
+        d *= a
+        for r in range(k + 1, 6):
+            f = W[r, k] / a
+            for c in range(k + 1, 9):
+                W[r, c] -= f * W[k, c]
+    return d
+
+
+@njit(cache=True, error_model="numpy")
+def _pencil_det(M, st, ct, Wt, Wb, Z):
+    """``det(M0 + st M1 + ct M2)`` (the 12 x 12 of :func:`_pencil_at`) by its block structure: columns 0-2
+    are non-zero in rows 0-5 only, columns 9-11 in rows 6-11 only, so each half eliminates its own three
+    (:func:`_panel`, scratch ``Wt``, ``Wb`` (6 x 9)) and the 6 x 6 Schur complement of columns 3-8 (``Z``)
+    remains: the dense elimination with the columns in the order 0-2, 9-11, 3-8 (an even permutation),
+    less its multiplications by zero. The rows taken in the order (pivot rows of the top half, of the
+    bottom half, the other rows of each) are an odd permutation: hence the sign."""
+    for i in range(6):
+        for j in range(9):
+            v = M[0, i, j] + st * M[1, i, j] + ct * M[2, i, j]
+            Wt[i, j] = v  # row i: columns 0-2, then 3-8
+            if j < 6:
+                Wb[i, 3 + j] = v  # row 6 + i: columns 3-8 ...
+            else:
+                Wb[i, j - 6] = v  # ... and 9-11 first
+    d = _panel(Wt)
+    if d == 0.0:
+        return 0.0
+    d *= _panel(Wb)
+    if d == 0.0:
+        return 0.0
+    for i in range(3):
+        for j in range(6):
+            Z[i, j] = Wt[3 + i, 3 + j]
+            Z[3 + i, j] = Wb[3 + i, 3 + j]
+    return -d * det(Z)
+
+
+@njit(cache=True, error_model="numpy")
 def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight derivation
     """Candidate joint vectors for the TCP target ``T`` into ``Qout`` (MAX_CANDIDATES, 6); returns
     ``(count, status, n_groups)`` (status: OK or why the compiled route declined; the caller falls back to
@@ -250,9 +305,11 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
             n2 += M[2, r, c] ** 2
         hs *= math.sqrt(n0) + math.sqrt(n1 + n2)
     S = np.empty((12, 12))
+    Wt = np.empty((6, 9))
+    Wb = np.empty((6, 9))
+    Z = np.empty((6, 6))
     for j in range(n):
-        _pencil_at(M, _SIN[j], _COS[j], S)
-        g[j] = det(S)
+        g[j] = _pencil_det(M, _SIN[j], _COS[j], Wt, Wb, Z)
     gmax = 0.0
     jmax = 0
     for j in range(n):
@@ -272,8 +329,7 @@ def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight d
     # the degree bound (8) checked at one more angle, halfway between two samples: a harmonic above 8
     # would alias onto the ones read
     t = math.pi / n
-    _pencil_at(M, math.sin(t), math.cos(t), S)
-    gx = det(S)
+    gx = _pencil_det(M, math.sin(t), math.cos(t), Wt, Wb, Z)
     pred = cr[0]
     for k in range(1, 9):
         pred += 2.0 * (cr[k] * math.cos(k * t) - ci[k] * math.sin(k * t))
