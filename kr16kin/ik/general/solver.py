@@ -54,7 +54,8 @@ and one formulation runs per pose. Otherwise (and on arms with a closed-form fam
 scores each by the solutions it misses against the union of all formulations and by whether it
 recovers the generating configuration, and keeps them in that order. On each
 pose the next formulation runs too when two candidates of one converged to the same solution
-(distinct roots should give distinct solutions), and on arms with a closed-form family (where
+(distinct roots should give distinct solutions) and a root group they came from has fewer distinct
+solutions than roots (:func:`.kernels.solutions`: a complete group holds no other solution), and on arms with a closed-form family (where
 ``robot.ik`` uses the closed form; this solver is then a cross-check) the best three always run
 and are merged: a single one missed 2 of 128 solutions on 20 KR 16-2 poses.
 
