@@ -212,3 +212,55 @@ def test_quick_self_test_keeps_every_solution() -> None:
             every = s.solve(T, limits=False, formulations=12).solutions
             assert len(one) == len(every) and wrapped_distance(one, q0).min() < 1e-6
             assert all(wrapped_distance(one, q).min() < 1e-7 for q in every)
+
+
+def test_explained_duplicates_need_no_cross_check() -> None:
+    """Where the first formulation has more candidates than solutions (two real roots closer than the cluster
+    tolerance, each taking two null vectors) but every root group has as many distinct solutions as roots
+    (so the second candidates are not refined, or their duplicates are explained), no second formulation
+    runs: on such poses of the GoFa and the xArm 6 every solution of a 1000-start search
+    (tests/multistart.py, independent of the elimination) is returned, and every returned one reproduces
+    the pose."""
+    from dh_arms import DH_ARMS
+    from multistart import multistart
+
+    seen = 0
+    for name in ("gofa5", "xarm6"):
+        t = DH_ARMS[name]
+        robot = Robot.from_dh(**{k: t[k] for k in ("a", "alpha", "d", "theta")}, convention=t["convention"], name=name)
+        s = solver_for(robot, "general")
+        rng = np.random.default_rng(0)
+        lo, hi = np.maximum(robot.lower, -np.pi), np.minimum(robot.upper, np.pi)
+        for k, q0 in enumerate(rng.uniform(lo, hi, (20, 6))):
+            T = robot.fk(q0)
+            r = s.solve(T, limits=False)
+            if len(r.info["formulations"]) != 1 or r.info["candidates"] <= r.info["geometric_solutions"]:
+                continue
+            seen += 1
+            if seen > 4:
+                break
+            ref = multistart(robot, T, n_starts=1000, seed=k)
+            assert len(ref) and all(wrapped_distance(r.solutions, q).min() < 1e-6 for q in ref), (name, k)
+            assert np.abs(robot.fk(r.solutions) - T).max() < 1e-9
+    assert seen >= 2  # the case is exercised
+
+
+def test_pencil_determinant_by_blocks_against_numpy() -> None:
+    """The elimination's 12 x 12 determinant samples by the pencil's block structure (the 6 x 9 block held
+    twice, shifted by three columns) equal numpy's determinant of the assembled matrix, sign included."""
+    from kr16kin.ik.general.elimination_kernel import _pencil_at, _pencil_det
+
+    rng = np.random.default_rng(11)
+    S, Wt, Wb, Z = np.empty((12, 12)), np.empty((6, 9)), np.empty((6, 9)), np.empty((6, 6))
+    for _ in range(100):
+        C = rng.normal(size=(3, 6, 9))
+        M = np.zeros((3, 12, 12))
+        M[:, :6, :9], M[:, 6:, 3:] = C, C
+        t = rng.uniform(-np.pi, np.pi)
+        _pencil_at(M, np.sin(t), np.cos(t), S)
+        np.testing.assert_allclose(S[:6, :9], C[0] + np.sin(t) * C[1] + np.cos(t) * C[2], rtol=0, atol=1e-14)
+        ref = np.linalg.det(S)
+        assert abs(_pencil_det(M, np.sin(t), np.cos(t), Wt, Wb, Z) - ref) <= 1e-10 * abs(ref)
+    C[:, :, 0] = C[:, :, 1]  # two equal columns of the top-only panel: exactly singular
+    M[:, :6, :9], M[:, 6:, 3:] = C, C
+    assert abs(_pencil_det(M, 0.3, np.sqrt(1 - 0.09), Wt, Wb, Z)) <= 1e-12

@@ -77,10 +77,86 @@ def _read_bc(v, phi_b, phi_c):
 
 
 @njit(cache=True, error_model="numpy")
-def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
+def _pencil_at(M, st, ct, S):
+    """``S = M0 + st M1 + ct M2`` (12 x 12) from the 6 x 9 block that ``M`` holds twice (rows 0-5 at columns
+    0-8, rows 6-11 at columns 3-11: the equations and their products with ``x_b``), zeros elsewhere."""
+    for i in range(6):
+        for j in range(9):
+            v = M[0, i, j] + st * M[1, i, j] + ct * M[2, i, j]
+            S[i, j] = v
+            S[6 + i, 3 + j] = v
+        for j in range(3):
+            S[i, 9 + j] = 0.0
+            S[6 + i, j] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _panel(W):
+    """Gaussian elimination with partial pivoting of the first 3 columns of ``W`` (6 x 9, destroyed): the
+    product of the pivots with the sign of the row swaps (0 at an exactly zero pivot); rows 3-5, columns
+    3-8 are then the rows of the Schur complement."""
+    d = 1.0
+    for k in range(3):
+        p = k
+        for r in range(k + 1, 6):
+            if abs(W[r, k]) > abs(W[p, k]):
+                p = r
+        if p != k:
+            d = -d
+            for c in range(k, 9):
+                W[k, c], W[p, c] = W[p, c], W[k, c]
+        a = W[k, k]
+        if a == 0.0:
+            return 0.0
+        d *= a
+        for r in range(k + 1, 6):
+            f = W[r, k] / a
+            for c in range(k + 1, 9):
+                W[r, c] -= f * W[k, c]
+    return d
+
+
+@njit(cache=True, error_model="numpy")
+def _pencil_det(M, st, ct, Wt, Wb, Z):
+    """``det(M0 + st M1 + ct M2)`` (the 12 x 12 of :func:`_pencil_at`) by its block structure: columns 0-2
+    are non-zero in rows 0-5 only, columns 9-11 in rows 6-11 only, so each half eliminates its own three
+    (:func:`_panel`, scratch ``Wt``, ``Wb`` (6 x 9)) and the 6 x 6 Schur complement of columns 3-8 (``Z``)
+    remains: the dense elimination with the columns in the order 0-2, 9-11, 3-8 (an even permutation),
+    less its multiplications by zero. The rows taken in the order (pivot rows of the top half, of the
+    bottom half, the other rows of each) are an odd permutation: hence the sign."""
+    for i in range(6):
+        for j in range(9):
+            v = M[0, i, j] + st * M[1, i, j] + ct * M[2, i, j]
+            Wt[i, j] = v  # row i: columns 0-2, then 3-8
+            if j < 6:
+                Wb[i, 3 + j] = v  # row 6 + i: columns 3-8 ...
+            else:
+                Wb[i, j - 6] = v  # ... and 9-11 first
+    d = _panel(Wt)
+    if d == 0.0:
+        return 0.0
+    d *= _panel(Wb)
+    if d == 0.0:
+        return 0.0
+    for i in range(3):
+        for j in range(6):
+            Z[i, j] = Wt[3 + i, 3 + j]
+            Z[3 + i, j] = Wb[3 + i, 3 + j]
+    return -d * det(Z)
+
+
+@njit(cache=True, error_model="numpy")
+def candidates(c, args, T, Qout, cgroup, groups):  # noqa: C901 - one straight derivation
     """Candidate joint vectors for the TCP target ``T`` into ``Qout`` (MAX_CANDIDATES, 6); returns
-    ``(count, status)`` (status: OK or why the compiled route declined; the caller falls back to
+    ``(count, status, n_groups)`` (status: OK or why the compiled route declined; the caller falls back to
     :func:`kr16kin.ik.general.elimination.candidates`).
+
+    Root groups: the near-real roots (a complex pair as two) sorted by their angle ``t`` (the eigen
+    joint's less its offset ``phi_e``), in runs whose neighbours are closer than ``TOL.general_cluster``
+    (the roots that take two null vectors). ``groups[g] = (first t, last t, roots)`` for the
+    ``n_groups`` runs; ``cgroup[i] = (the run of candidate i's root, 0 or 1)``: 1 for the second
+    candidate of a root that takes two (the one whose vector is farther from the null space of the
+    pencil at the root).
 
     ``c``: the :data:`GENERAL` constants (the elimination's tolerances ``TOL.general_*``);
     ``args`` = ``(P, F, Twb, form, K, Kinv, bc_map, basis)``: the loop's placements ``P`` (6, 4, 4), its
@@ -192,7 +268,7 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
         rmax = max(rmax, abs(A[k, k]))
         rmin = min(rmin, abs(A[k, k]))
     if not (rmin > rank_tol * rmax):
-        return 0, RANK_DEFICIENT
+        return 0, RANK_DEFICIENT, 0
     # eliminated equations, trig form in the eigen joint: Et[b] (6 x 9), then the 12 x 12 M[b]
     ce, se = math.cos(phi_e), math.sin(phi_e)
     Sh = ((1.0, 0.0, 0.0), (0.0, ce, se), (0.0, -se, ce))
@@ -229,19 +305,18 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
             n2 += M[2, r, c] ** 2
         hs *= math.sqrt(n0) + math.sqrt(n1 + n2)
     S = np.empty((12, 12))
+    Wt = np.empty((6, 9))
+    Wb = np.empty((6, 9))
+    Z = np.empty((6, 6))
     for j in range(n):
-        st, ct = _SIN[j], _COS[j]
-        for r in range(12):
-            for c in range(12):
-                S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
-        g[j] = det(S)
+        g[j] = _pencil_det(M, _SIN[j], _COS[j], Wt, Wb, Z)
     gmax = 0.0
     jmax = 0
     for j in range(n):
         if abs(g[j]) > gmax:
             gmax, jmax = abs(g[j]), j
     if not (gmax > 1e-13 * hs):
-        return 0, SINGULAR_PENCIL
+        return 0, SINGULAR_PENCIL, 0
     cr = np.zeros(9)
     ci = np.zeros(9)
     for k in range(9):
@@ -254,16 +329,12 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
     # the degree bound (8) checked at one more angle, halfway between two samples: a harmonic above 8
     # would alias onto the ones read
     t = math.pi / n
-    st, ct = math.sin(t), math.cos(t)
-    for r in range(12):
-        for c in range(12):
-            S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
-    gx = det(S)
+    gx = _pencil_det(M, math.sin(t), math.cos(t), Wt, Wb, Z)
     pred = cr[0]
     for k in range(1, 9):
         pred += 2.0 * (cr[k] * math.cos(k * t) - ci[k] * math.sin(k * t))
     if abs(gx - pred) > 1e-7 * gmax:
-        return 0, ALIASED
+        return 0, ALIASED, 0
     # u = t - (t_jmax - pi): c'_k = c_k e^{i k (t_jmax - pi)}; p(x) = Re(c'_0 B_0 + 2 sum c'_k B_k)
     sh = 2.0 * math.pi * jmax / n - math.pi
     poly = np.zeros(17)
@@ -285,7 +356,7 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
             H[i, i - 1] = 1.0
         balance(H, 16)
         if not hqr(H, 16, wr, wi):
-            return 0, QR_FAILED
+            return 0, QR_FAILED, 0
     # real roots -> angles t of the eigen joint (relative to phi_e), sorted, clustered
     ang = np.empty(16)
     nr = 0
@@ -296,13 +367,23 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
             ang[nr] = math.atan2(2.0 * x, 1.0 - x * x - y * y) + sh
             nr += 1
     ang[:nr] = np.sort(ang[:nr])
+    root_group = np.empty(16, np.int64)
+    ng = 0
+    for i in range(nr):
+        if i == 0 or not (ang[i] - ang[i - 1] < cluster_tol):
+            groups[ng, 0], groups[ng, 2] = ang[i], 0.0
+            ng += 1
+        groups[ng - 1, 1] = ang[i]
+        groups[ng - 1, 2] += 1.0
+        root_group[i] = ng - 1
     count = 0
     V = np.empty((12, 2))
     V2 = np.empty((12, 2))
     th = np.empty(6)
     mb = np.empty(3)
     mc = np.empty(3)
-    me = np.empty(3)
+    Pe = np.empty((14, 9))
+    mbc = np.empty(9)
     rhs = np.empty(14)
     y = np.empty(14)
     Ra = np.empty((3, 3))
@@ -319,28 +400,46 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
         t = ang[i]
         if i > 0 and t - ang[i - 1] < 1e-12:  # the conjugate of a complex pair: same real part, done
             continue
-        st, ct = math.sin(t), math.cos(t)
-        for r in range(12):
-            for c in range(12):
-                S[r, c] = M[0, r, c] + st * M[1, r, c] + ct * M[2, r, c]
+        _pencil_at(M, math.sin(t), math.cos(t), S)
         null_vectors(S, kk, V)
         use = V
         if kk == 2 and split2(V, V2):
             use = V2
         te = t + phi_e
-        me[0], me[1], me[2] = 1.0, math.sin(te), math.cos(te)
-        for n_v in range(kk):
+        se, ce = math.sin(te), math.cos(te)
+        for r in range(14):  # sum_a m_a(q_e) Pm[a]: the left side's 14 x 9 at this root
+            for j in range(9):
+                Pe[r, j] = Pm[0, r, j] + se * Pm[1, r, j] + ce * Pm[2, r, j]
+        first = 0
+        if kk == 2:  # the vector nearer the null space of M(t) first (the root's own solution, where roots are distinct)
+            r0 = r1 = 0.0
+            for r in range(12):
+                a0 = a1 = 0.0
+                for c in range(12):
+                    a0 += S[r, c] * use[c, 0]
+                    a1 += S[r, c] * use[c, 1]
+                r0 += a0 * a0
+                r1 += a1 * a1
+            n0 = n1 = 0.0
+            for c in range(12):
+                n0 += use[c, 0] ** 2
+                n1 += use[c, 1] ** 2
+            if r1 * n0 < r0 * n1:
+                first = 1
+        for i_v in range(kk):
             if count >= Qout.shape[0]:
                 break
+            n_v = first if i_v == 0 else 1 - first
             tb, tc = _read_bc(use[:, n_v], phi_b, phi_c)
             mb[0], mb[1], mb[2] = 1.0, math.sin(tb), math.cos(tb)
             mc[0], mc[1], mc[2] = 1.0, math.sin(tc), math.cos(tc)
+            for b in range(3):
+                for c in range(3):
+                    mbc[3 * b + c] = mb[b] * mc[c]
             for r in range(14):
                 acc = 0.0
-                for a in range(3):
-                    for b in range(3):
-                        for c in range(3):
-                            acc += me[a] * Pm[a, r, 3 * b + c] * mb[b] * mc[c]
+                for j in range(9):
+                    acc += Pe[r, j] * mbc[j]
                 rhs[r] = acc
             # least squares Q8 m = rhs: R m = (Qf^T rhs)[:8]
             for r in range(8):
@@ -380,5 +479,6 @@ def candidates(c, args, T, Qout):  # noqa: C901 - one straight derivation
             th[e3] = math.atan2(s, 0.5 * (tr - aRa))
             for m in range(6):
                 Qout[count, int(form[5 + m])] = th[m]
+            cgroup[count, 0], cgroup[count, 1] = root_group[i], i_v
             count += 1
-    return count, OK
+    return count, OK, ng
