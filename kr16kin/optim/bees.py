@@ -319,7 +319,17 @@ def _update(X, F, nr, sites, site_f, patch, step, stale, counts, pending, patch0
     allf = np.empty(m + ns)
     allf[:m] = site_f
     allf[m:] = F[nr:]
-    keep = np.argsort(allf, kind="mergesort")[:m]
+    # the first m of a stable sort, by selection (m is a handful): each the earliest of the smallest not
+    # yet taken; the values hold no NaN (the objective's are +inf); numba's argsort costs seconds to compile
+    keep = np.empty(m, np.int64)
+    taken = np.zeros(m + ns, np.bool_)
+    for t in range(m):
+        o = -1
+        for r in range(m + ns):
+            if not taken[r] and (o < 0 or allf[r] < allf[o]):
+                o = r
+        keep[t] = o
+        taken[o] = True
     new_sites = np.empty((m, d))
     new_f = np.empty(m)
     new_patch = np.empty((m, d))
