@@ -32,6 +32,7 @@ Cache policy (the one rule of the package for anything computed once and kept):
 from __future__ import annotations
 
 import ast
+import atexit
 import functools
 import hashlib
 import importlib
@@ -39,7 +40,7 @@ import subprocess
 import sys
 import time
 import weakref
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
@@ -49,8 +50,8 @@ import numba
 import numpy as np
 from numba.core import caching, config, types
 
-__all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "dispatcher", "entry_point",
-           "NOTICE"]
+__all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "pending", "dispatcher",
+           "entry_point", "NOTICE"]
 
 
 def _module_file(package_root: Path, package: str, module: str) -> Path | None:
@@ -289,37 +290,88 @@ def _importable(fn: Callable[[], Any]) -> str | None:
 
 
 #: A helper process's program: call each ``module:function`` of its arguments (they compile kernels
-#: into numba's disk cache, which the calling process then loads).
+#: into numba's disk cache, which the calling process then loads), printing each one's spec when done.
 _HELPER = ("import importlib, sys\n"
            "for spec in sys.argv[1:]:\n"
            "    module, name = spec.split(':')\n"
-           "    getattr(importlib.import_module(module), name)()\n")
+           "    getattr(importlib.import_module(module), name)()\n"
+           "    print(spec, flush=True)\n")
 
 
-def _start_helpers(cold: Sequence[Step], workers: int) -> tuple[list[subprocess.Popen], set[str]]:
+def _start_helpers(cold: Sequence[Step], workers: int,
+                   later: Collection[str] = ()) -> tuple[list[subprocess.Popen], set[str]]:
     """Compile the ``cold`` steps over ``workers`` processes: this one keeps the largest share
-    (greedy on ``cold_s``), each other share goes to a new process. Returns those processes and
-    the names of the steps they compile."""
+    (greedy on ``cold_s``), each other share goes to a new process; with ``later`` (names of steps
+    needed only after the others), this one keeps every other step and the helpers share those
+    (each helper's in the order of ``cold``). Returns those processes and the names of the steps
+    they compile."""
     units: dict[str, list[Step]] = {}  # a step with the step it compiles too: one unit, one process
     for s in cold:
         units.setdefault(s.with_step if any(c.name == s.with_step for c in cold) else s.name, []).append(s)
     shares: list[list[Step]] = [[] for _ in range(workers)]
-    for unit in sorted(units.values(), key=lambda u: -sum(s.cold_s for s in u)):
-        min(shares, key=lambda sh: sum(x.cold_s for x in sh)).extend(unit)
+    late = [u for u in units.values() if all(s.name in later for s in u)]
+    if late and workers > 1:
+        shares[0] = [s for u in units.values() if u not in late for s in u]
+    for unit in sorted(late or units.values(), key=lambda u: -sum(s.cold_s for s in u)):
+        min(shares[1:] if late else shares, key=lambda sh: sum(x.cold_s for x in sh)).extend(unit)
+    order = {s.name: i for i, s in enumerate(cold)}
     procs: list[subprocess.Popen] = []
     names: set[str] = set()
     for share in shares[1:]:
+        share.sort(key=lambda s: order[s.name])
         specs = [_importable(s.run) for s in share]
         if share and all(specs):
             procs.append(subprocess.Popen([sys.executable, "-c", _HELPER, *specs],  # type: ignore[list-item]
-                                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                          stderr=subprocess.DEVNULL))
+                                          stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL, text=True))
             names.update(s.name for s in share)
     return procs, names
 
 
+class _Helper:
+    """A helper process and the specs of its steps it has not yet reported done."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.proc = proc
+        self.left = set(proc.args[3:]) if isinstance(proc.args, list) else set()
+
+    def wait(self, spec: str | None = None) -> None:
+        """Until the helper has reported ``spec`` done, or has ended (``None``: until it ends)."""
+        out = self.proc.stdout
+        while out is not None and (spec is None or spec in self.left):
+            line = out.readline()
+            if not line:  # ended (done, or failed: its steps not reported are then compiled here)
+                break
+            self.left.discard(line.strip())
+        if spec is None or out is None or spec in self.left:
+            self.proc.wait()
+            self.left.clear()
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+#: Steps a helper process compiles after :func:`warm_up` returned (its ``later``): name -> (helper, spec).
+_pending: dict[str, tuple[_Helper, str]] = {}
+
+
+@atexit.register
+def _kill_pending() -> None:
+    """No helper outlives this process (one still compiling a step nobody asked for is stopped)."""
+    for helper, _ in list(_pending.values()):
+        helper.kill()
+    _pending.clear()
+
+
+def pending(name: str) -> bool:
+    """Whether the step ``name`` is being compiled in the background (a helper of :func:`warm_up`'s ``later``)."""
+    return name in _pending
+
+
 def warm_up(steps: Sequence[Step], *, notify: Callable[[str], None] | None = None,
-            again: bool = False, workers: int = 1) -> dict[str, float]:
+            again: bool = False, workers: int = 1, later: Collection[str] = ()) -> dict[str, float]:
     """Run ``steps`` (those not yet run in this process, unless ``again``); ``{name: seconds}``.
 
     ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any of them is cold.
@@ -327,30 +379,51 @@ def warm_up(steps: Sequence[Step], *, notify: Callable[[str], None] | None = Non
     and helpers filling numba's disk cache; a step's call must then be a module-level function),
     and the helpers' steps run here after them (loading what they compiled: their seconds are
     the load's). A helper that fails costs only time: its steps are then compiled here.
+    ``later``: names of steps needed only after the others: with helpers, those are theirs and
+    this returns once its own are done, without them (not in the result); the helpers go on
+    compiling in the background, and a later call of :func:`warm_up` with such a step waits for
+    its helper to report it done, then runs it here (a load). A step already compiling in the
+    background is never compiled here as well.
     """
     steps = [s for s in steps if again or s.name not in _done]
-    cold = cold_steps(steps)
+    cold = cold_steps([s for s in steps if s.name not in _pending])
     procs: list[subprocess.Popen] = []
     theirs: set[str] = set()
     if cold:
         say = notify or (lambda msg: print(msg, file=sys.stderr, flush=True))
         say(NOTICE.format(s=sum(s.cold_s for s in cold)))
         if workers > 1 and len(cold) > 1:
-            procs, theirs = _start_helpers(cold, min(workers, len(cold)))
+            procs, theirs = _start_helpers(cold, min(workers, len(cold)), later)
+    helpers = {}
+    for p in procs:
+        h = _Helper(p)
+        for spec in h.left:
+            helpers[spec] = h
+    background = {s.name for s in steps if s.name in theirs and s.name in later}
+    for s in steps:
+        if s.name in background:
+            _pending[s.name] = (helpers[_importable(s.run)], _importable(s.run))  # type: ignore[index]
     times = {}
     try:
-        for s in [s for s in steps if s.name not in theirs] + [None] + [s for s in steps if s.name in theirs]:
-            if s is None:  # this process's share done: the helpers' next
-                for p in procs:
-                    p.wait()
-                continue
+        for s in ([s for s in steps if s.name not in theirs and s.name not in _pending]
+                  + [s for s in steps if s.name not in background and (s.name in theirs or s.name in _pending)]):
+            if s.name in theirs:  # this process's share done: the helper's next
+                helpers[_importable(s.run)].wait(_importable(s.run))  # type: ignore[index]
+            elif s.name in _pending:  # compiling in the background since an earlier call
+                helper, spec = _pending.pop(s.name)
+                helper.wait(spec)
+                if not any(helper is other for other, _ in _pending.values()):
+                    helper.wait()  # its last step: it has ended or is ending
             t = time.perf_counter()
             s.run()
             times[s.name] = time.perf_counter() - t
             _done.add(s.name)
-    finally:
-        for p in procs:  # interrupted: no helper outlives this process
-            if p.poll() is None:
-                p.kill()
-                p.wait()
+        for h in set(helpers.values()):
+            if not any(h is other for other, _ in _pending.values()):
+                h.wait()  # every step of it run here: it has ended or is ending
+    except BaseException:  # interrupted: no helper outlives this process
+        for h in set(helpers.values()):
+            h.kill()
+        _kill_pending()
+        raise
     return times

@@ -218,7 +218,7 @@ def _poses_ok(T: NDArray[np.float64], ok: NDArray[np.bool_]) -> None:  # pragma:
     """:func:`_pose_ok` of each pose of ``T`` ``(N, 4, 4)`` into ``ok`` ``(N,)``: the same check (and
     projection, in place) as a single pose gets, row by row (run over threads by :func:`as_poses`)."""
     for n in range(T.shape[0]):
-        ok[n] = _pose_ok(T[n])
+        ok[n] = _pose_ok(T[n], True)  # the flag given: an omitted default would be a second signature
 
 
 @njit(cache=True, nogil=True)

@@ -207,3 +207,49 @@ def test_warm_up_keeps_a_step_with_the_step_it_compiles_too(monkeypatch):
     rides_alone = jit.Step("rides", (), 5.0, os.getpid)
     started.clear()
     assert jit._start_helpers([big, small, rides_alone], 2)[1] == {"small", "rides"}  # the control
+
+
+def test_warm_up_leaves_later_steps_compiling_in_the_background(tmp_path, monkeypatch):
+    """``later``: the helper's step is not waited for (warm_up returns with this process's step done and
+    the other pending); a later warm_up of it waits for the helper's report, then loads what the helper
+    compiled (a cache hit, no compile here)."""
+    import importlib
+
+    from kr16kin import jit
+
+    (tmp_path / "k16_later.py").write_text(HELPED)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path), str(ROOT)]))  # for the helper
+    m = importlib.import_module("k16_later")
+    a = jit.Step("k16 later a", ("k16_later:kernel_a",), 1.0, m.step_a)
+    b = jit.Step("k16 later b", ("k16_later:kernel_b",), 5.0, m.step_b)  # the larger: a helper's all the same
+    try:
+        times = jit.warm_up([a, b], notify=lambda msg: None, workers=2, later={"k16 later b"})
+        assert set(times) == {"k16 later a"} and jit.pending("k16 later b") and not jit.pending("k16 later a")
+        assert sum(m.kernel_a.stats.cache_misses.values()) == 1 and not m.kernel_b.signatures  # not touched here
+        said: list[str] = []
+        assert set(jit.warm_up([a, b], notify=said.append, workers=2)) == {"k16 later b"}
+        assert not said and not jit.pending("k16 later b")  # waited for, not announced or compiled again
+        assert sum(m.kernel_b.stats.cache_hits.values()) == 1 and sum(m.kernel_b.stats.cache_misses.values()) == 0
+    finally:
+        jit._kill_pending()
+        for s in (a, b):
+            jit._done.discard(s.name)
+        sys.modules.pop("k16_later", None)
+
+
+def test_later_steps_go_to_the_helpers_and_the_others_stay(monkeypatch):
+    """With ``later``, this process keeps every step not named (whatever their sizes) and the helpers get
+    the named ones, each helper's in the given order; no process is started here."""
+    import subprocess as sp
+
+    from kr16kin import jit
+
+    now = jit.Step("now", (), 1.0, os.getpid)
+    first = jit.Step("first", (), 2.0, os.getcwd)
+    second = jit.Step("second", (), 9.0, os.getppid)
+    started: list[list[str]] = []
+    monkeypatch.setattr(sp, "Popen", lambda argv, **kwargs: started.append(argv[3:]))
+    procs, theirs = jit._start_helpers([now, first, second], 2, {"first", "second"})
+    assert theirs == {"first", "second"}
+    assert started == [["posix:getcwd", "posix:getppid"]]

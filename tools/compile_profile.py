@@ -10,7 +10,8 @@ Workloads (``--what``): ``ik`` (``Robot.kr16()``, one ``robot.ik``), ``batch`` (
 ``robot.ik_batch`` of 64 poses), ``ur`` (a UR5's ``ik`` and ``ik_batch``), ``families`` (the same on
 seeded random arms of the spherical-wrist, three-parallel and 1-2-3-parallel subproblem families of
 ``tests/hp_arms.py``), or a ``kr16kin`` command line after ``--`` (``-- demo -q -o /tmp/x``), run in
-process.
+process (its warm-up steps too, which the command would compile in helper processes: each step's CPU
+is listed).
 
     python tools/compile_profile.py --what ik [--top 20]
     python tools/compile_profile.py -- ik 1200 0 1400 0 90 0 --kuka
@@ -43,11 +44,16 @@ def main(argv: list[str] | None = None) -> int:
     incl: dict[str, float] = defaultdict(float)
     excl: dict[str, float] = defaultdict(float)
     sigs: dict[str, int] = defaultdict(int)
+    late: set[str] = set()  # compiled after the warm-up (a command line's), not by one of its steps
+    warmed: list[bool] = []
 
     class Listener(event.Listener):
         def on_start(self, ev):  # noqa: D102
             d = ev.data["dispatcher"]
-            stack.append([f"{d.py_func.__module__.rsplit('.', 1)[-1]}:{d.py_func.__name__}", time.process_time(), 0.0])
+            name = f"{d.py_func.__module__.rsplit('.', 1)[-1]}:{d.py_func.__name__}"
+            if warmed and not stack:
+                late.add(name)
+            stack.append([name, time.process_time(), 0.0])
 
         def on_end(self, ev):  # noqa: D102
             name, t0, child = stack.pop()
@@ -61,6 +67,30 @@ def main(argv: list[str] | None = None) -> int:
                 stack[-1][2] += dt
 
     event.register("numba:compile", Listener())
+    step_cpu: dict[str, float] = {}
+    if args.cli:  # kr16kin.jit.warm_up compiles cold steps in helper processes, which this listener does not
+        # hear: all of them here instead (one process, as a machine with one core), timed per step
+        from kr16kin import jit
+
+        jit._start_helpers = lambda cold, workers: ([], set())  # type: ignore[assignment]
+        orig_warm_up = jit.warm_up
+
+        def timed_warm_up(steps, **kw):
+            for s in steps:
+                run = s.run
+
+                def timed_run(run=run, name=s.name):
+                    t = time.process_time()
+                    try:
+                        return run()
+                    finally:
+                        step_cpu[name] = step_cpu.get(name, 0.0) + time.process_time() - t
+                object.__setattr__(s, "run", timed_run)
+            try:
+                return orig_warm_up(steps, **kw)
+            finally:
+                warmed.append(True)
+        jit.warm_up = timed_warm_up  # type: ignore[assignment]
     if os.environ.get("CTK_NOINLINE"):  # experiment: numba-level inlining dropped everywhere
         import numba
         orig = numba.njit
@@ -107,9 +137,12 @@ def main(argv: list[str] | None = None) -> int:
     comp = sum(excl.values())
     print(f"workload: {' '.join(args.cli) or args.what}; CPU {cpu:.1f} s, wall {wall:.1f} s; "
           f"compiling {comp:.1f} s of CPU in {sum(sigs.values())} signatures of {len(sigs)} kernels")
+    for name, t in step_cpu.items():
+        print(f"warm-up step {name!r}: {t:.1f} s CPU")
     print(f"{'kernel':45s} {'sigs':>4s} {'incl [s]':>9s} {'excl [s]':>9s}")
     for name in sorted(excl, key=excl.get, reverse=True)[:args.top]:
-        print(f"{name:45s} {sigs[name]:4d} {incl[name]:9.1f} {excl[name]:9.1f}")
+        print(f"{name:45s} {sigs[name]:4d} {incl[name]:9.1f} {excl[name]:9.1f}"
+              f"{'  after the warm-up' if name in late else ''}")
     return 0
 
 

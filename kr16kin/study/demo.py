@@ -63,7 +63,7 @@ from ..robot import Robot
 from .cell import DEMO_CLEARANCE, CellVerdicts, cell_verdicts, demo_cell
 from .convergence import COUNTS, convergence
 from .timing import time_path
-from .warmup import steps_for, warm_up
+from .warmup import LATER, ready, steps_for, warm_up
 
 __all__ = ["DEFAULT_SPEED", "demo_paths", "run_demo", "run_path", "bees_status", "DemoRun", "PathRun", "BranchRun",
            "HOME"]
@@ -127,6 +127,7 @@ class PathRun:
     timing: Any = None  # kr16kin.study.timing.PathTiming: cycle times, time-optimal torques, KRL programs
     cell: CellVerdicts | None = None  # what every branch meets in the scene (None: no scene)
     moves: Any = None  # kr16kin.study.moves.PathMoves: planned moves home -> path start, path end -> home
+    warmup_s: float = 0.0  # waiting for kernels the demo's warm-up left compiling in the background, outside every timing
 
 
 @dataclass
@@ -198,12 +199,14 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
              moves: bool = True) -> PathRun:
     """Steps 1-9 of the module docstring for one path (checked against ``scene`` with ``clearance`` [m] if given)."""
     timings: dict[str, float] = {}
+    waited = 0.0  # for kernels still compiling in the background (kr16kin.study.warmup.ready), before each timing
     t = time.perf_counter()
     progress(f"[{name}] {points} accuracy points, {path.length * 1000:.0f} mm; analytic IK, all branches")
     an = track_path(robot, path, points, solver="analytic", q_start=HOME)
     timings["analytic_tracking_s"] = time.perf_counter() - t
     ba = None
     if bees:
+        waited += ready("Bees Algorithm")
         t = time.perf_counter()
         progress(f"[{name}] Bees Algorithm IK, all branches, {points} points (polished)")
         opts = {"all_branches": True, "polish": True, **(bees_options or {})}
@@ -236,6 +239,8 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
             if both.any():  # the same solution up to a winding (each track picks its own near its past)
                 br.bees_q_error = float(np.abs(wrap_angle(bb.q[both] - bt.q[both])).max())
         runs.append(br)
+    if scene is not None:
+        waited += ready("collision prefilter")  # the FK verification checks the cell
     t = time.perf_counter()
     progress(f"[{name}] interpolation ({', '.join(METHODS)}), {samples}-sample FK verification, torques")
     # common duration: velocity-limited minimum over branches of the main method, or length / speed
@@ -267,6 +272,7 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
     if moves:
         from .moves import plan_moves
 
+        waited += ready("motion planner")
         pr.moves = plan_moves(robot, pr, HOME, scene=scene, clearance=clearance, payload=payload, samples=samples,
                               progress=progress)
         timings["planned_moves_s"] = pr.moves.time_s
@@ -286,6 +292,7 @@ def run_path(robot: Robot, name: str, path: CartesianPath, *, points: int = 21, 
         progress(f"[{name}] accuracy points {', '.join(map(str, counts))} x {len(METHODS)} methods")
         pr.convergence = convergence(robot, path, rb, counts=counts, samples=samples, q_start=HOME)
         timings["convergence_s"] = time.perf_counter() - t
+    pr.warmup_s = waited
     return pr
 
 
@@ -327,8 +334,11 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
         if not bees:
             progress(f"Bees Algorithm NOT RUN: {why}; continuing with the analytic solver only")
     t_warm = time.perf_counter()
-    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene, plan=moves, batch=True),
-            workers=os.cpu_count() or 1)  # outside every timing; a cold cache compiled on every core
+    # outside every timing; a cold cache compiled on every core, the kernels needed after the IK (BA, cell,
+    # planner) in a helper process while this one compiles the closed form and goes on (run_path waits for
+    # them); the demo solves one pose at a time (robot.ik): no batch kernel
+    warm_up(steps_for(robot, ("analytic", "bees") if bees else ("analytic",), scene=scene, plan=moves),
+            workers=os.cpu_count() or 1, later=LATER)
     warmup_s = time.perf_counter() - t_warm
     t0 = time.perf_counter()
     out = {name: run_path(robot, name, p, points=points, bees=bees, samples=samples, method=method,
@@ -336,6 +346,7 @@ def run_demo(robot: Robot | None = None, *, points: int = 21, bees: bool = True,
                           bees_options=bees_options, progress=progress, timing=timing, scene=scene,
                           clearance=clearance, moves=moves)
            for name, p in paths.items()}
-    return DemoRun(robot, out, method, points, samples, payload, speed, time.perf_counter() - t0,
-                   bees_run=bool(bees), bees_message=bees_msg, scene=scene, warmup_s=warmup_s,
+    waited = sum(pr.warmup_s for pr in out.values())  # in the paths, for kernels compiling in the background
+    return DemoRun(robot, out, method, points, samples, payload, speed, time.perf_counter() - t0 - waited,
+                   bees_run=bool(bees), bees_message=bees_msg, scene=scene, warmup_s=warmup_s + waited,
                    clearance=float(clearance))

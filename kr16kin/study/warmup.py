@@ -16,6 +16,7 @@ A new group of kernels is one entry in :data:`STEPS`: a name, the dispatchers it
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
@@ -24,10 +25,10 @@ from .. import jit
 from ..errors import KinematicsError
 from ..ik.closed_form.detect import detect
 from ..jit import Step
-from ..poses import as_pose
+from ..poses import as_pose, as_poses
 from ..robot import Robot
 
-__all__ = ["NOTICE", "STEPS", "Step", "cold_steps", "steps_for", "warm_up"]  # Step: kr16kin.jit.Step
+__all__ = ["LATER", "NOTICE", "STEPS", "Step", "cold_steps", "ready", "steps_for", "warm_up"]  # Step: kr16kin.jit.Step
 
 
 def _kr16():
@@ -37,7 +38,7 @@ def _kr16():
 def _fk() -> None:
     robot = _kr16()
     as_pose(robot.fk(np.zeros(6)))
-    robot.fk_batch(np.zeros((2, 6)))
+    as_poses(robot.fk_batch(np.zeros((2, 6))))
 
 
 def _opw() -> None:
@@ -84,8 +85,11 @@ def _ur_batch() -> None:
 def _collisions() -> None:
     from .cell import demo_cell  # here, not at the top: `kr16kin ik` imports this module, and needs no cell
 
-    # a batch large enough to go through the prefilter (smaller ones skip it, and its kernel)
-    _kr16().in_collision(np.zeros((64, 6)), demo_cell())
+    # a batch large enough to go through the prefilter (smaller ones skip it, and its kernel); one
+    # configuration's pairs (what a verdict's names and the cell report use)
+    robot, cell = _kr16(), demo_cell()
+    robot.in_collision(np.zeros((64, 6)), cell)
+    robot.collisions(np.zeros(6), cell)
 
 
 def _general() -> None:
@@ -99,9 +103,11 @@ def _general() -> None:
 
 
 def _bees() -> None:
-    robot = _kr16()
-    T = robot.fk(np.radians([10, -80, 95, 30, 40, -60]))
-    robot.ik(T, solver="bees", seed=0, max_evaluations=2000)
+    # the optimiser alone (its kernels take the same types whatever the objective): no robot, so no
+    # closed form compiled with it, and a helper process can compile it while this one does the closed form
+    from ..optim.bees import minimize
+
+    minimize(lambda X: (X * X).sum(1), -np.ones(6), np.ones(6), parameters="niching", seed=0, max_iterations=30)
 
 
 def _planner() -> None:
@@ -118,28 +124,31 @@ def _reach() -> None:
     reach_kernels(_kr16())
 
 
-#: Every group of kernels, in the order :func:`warm_up` runs them (``cold_s``: the compile times of
-#: ``kr16kin warmup`` in a fresh cache (``NUMBA_CACHE_DIR`` empty) on an idle 2-core machine, two runs
-#: on 2026-12-23: 2.0, 59-65, 16-16.5, 34-38, 2.0-2.3 and 2.6 s, 115-124 s in all; the OPW kernels
-#: 40.6 s, 91 s in all, once their angles were read by one SIMD ``atan2`` loop; the capability map's
-#: an estimate); a loaded machine takes several times longer.
+#: Every group of kernels, in the order :func:`warm_up` runs them (``cold_s``: the CPU seconds of each
+#: step in one process on an empty cache, ``tools/compile_profile.py -- demo -q`` on 2026-12-25 at load 5,
+#: a busy 2-core machine (FK, the general solver and the capability map: earlier estimates); the demo
+#: compiles the last three in a helper process while it goes on (:func:`kr16kin.study.demo.run_demo`)).
 STEPS: tuple[Step, ...] = (
-    Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok"), 2.0, _fk),
-    Step("closed-form IK (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:single",), 30.0, _opw),
-    Step("closed-form IK batches (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:batch",), 15.0, _opw_batch,
+    Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok", "kr16kin.poses:_poses_ok"),
+         2.0, _fk),
+    Step("closed-form IK (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:single",), 16.0, _opw),
+    Step("closed-form IK batches (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:batch",), 8.0, _opw_batch,
          "closed-form IK (OPW family)"),  # a robot's closed form loads its single-pose kernel
     Step("closed-form IK (UR family)", ("kr16kin.ik.closed_form.ur_kernel:single",), 10.0, _ur),
     Step("closed-form IK batches (UR family)", ("kr16kin.ik.closed_form.ur_kernel:batch",), 6.0, _ur_batch,
          "closed-form IK (UR family)"),
     Step("general 6R IK", ("kr16kin.ik.general.kernels:single", "kr16kin.ik.general.kernels:solutions",
                            "kr16kin.ik.general.kernels:refine"), 38.0, _general),
-    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 2.0, _bees,
-         "closed-form IK (OPW family)"),  # on the KR 16-2: its labels and polish by the closed form
-    Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify",), 3.0, _collisions),
-    Step("motion planner", ("kr16kin.plan.certify_kernel:march",), 10.0, _planner),
+    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 5.0, _bees),
+    Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify", "kr16kin.cell.broadphase_kernel:pair_codes"),
+         7.0, _collisions),
+    Step("motion planner", ("kr16kin.plan.certify_kernel:march",), 5.5, _planner),
     Step("capability map", ("kr16kin.reach.kernels:reduce_chunk", "kr16kin.reach.kernels:det_jacobian"), 3.0,
          _reach),
 )
+
+#: The steps a command needs only after its IK (the demo compiles them in a helper process meanwhile).
+LATER = frozenset({"Bees Algorithm", "collision prefilter", "motion planner"})
 
 #: Printed once on stderr before kernels are compiled (``{s}``: the expected seconds).
 NOTICE = jit.NOTICE
@@ -158,12 +167,24 @@ def _select(names: Sequence[str] | None) -> list[Step]:
 
 
 def warm_up(names: Sequence[str] | None = None, *,
-            notify: Callable[[str], None] | None = None, workers: int = 1) -> dict[str, float]:
+            notify: Callable[[str], None] | None = None, workers: int = 1,
+            later: Iterable[str] = ()) -> dict[str, float]:
     """Run the steps ``names`` (default every one) not yet run in this process (:func:`kr16kin.jit.warm_up`);
     ``{name: seconds}``. ``notify`` (default: a line on stderr) gets :data:`NOTICE` once if any is cold;
-    ``workers`` > 1 compiles the cold ones in that many processes at once.
+    ``workers`` > 1 compiles the cold ones in that many processes at once; ``later`` (e.g. :data:`LATER`):
+    steps left compiling in a helper in the background (:func:`ready` waits for one).
     """
-    return jit.warm_up(_select(names), notify=notify, workers=workers)
+    return jit.warm_up(_select(names), notify=notify, workers=workers, later=frozenset(later))
+
+
+def ready(name: str) -> float:
+    """Wait for the step ``name`` if a warm-up left it compiling in the background, then load it;
+    the seconds that took (0.0 when it was not left so)."""
+    if not jit.pending(name):
+        return 0.0
+    t = time.perf_counter()
+    warm_up([name])
+    return time.perf_counter() - t
 
 
 def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None, plan: bool = False,
