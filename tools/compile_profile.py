@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         # hear: all of them here instead (one process, as a machine with one core), timed per step
         from kr16kin import jit
 
-        jit._start_helpers = lambda cold, workers: ([], set())  # type: ignore[assignment]
+        jit._start_helpers = lambda cold, workers, later=(): ([], set())  # type: ignore[assignment]
         orig_warm_up = jit.warm_up
 
         def timed_warm_up(steps, **kw):
