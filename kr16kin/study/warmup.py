@@ -103,11 +103,13 @@ def _general() -> None:
 
 
 def _bees() -> None:
-    # the optimiser alone (its kernels take the same types whatever the objective): no robot, so no
-    # closed form compiled with it, and a helper process can compile it while this one does the closed form
+    # the optimiser alone (its kernels take the same types whatever the objective) and the branch labels: no
+    # closed form compiled with it, so a helper process can compile it while this one does the closed form
+    from ..ik.result import label_branches
     from ..optim.bees import minimize
 
     minimize(lambda X: (X * X).sum(1), -np.ones(6), np.ones(6), parameters="niching", seed=0, max_iterations=30)
+    label_branches(_kr16(), np.zeros((1, 6)))  # the BA's labels (the closed form's are compiled into its kernel)
 
 
 def _planner() -> None:
@@ -139,7 +141,8 @@ STEPS: tuple[Step, ...] = (
          "closed-form IK (UR family)"),
     Step("general 6R IK", ("kr16kin.ik.general.kernels:single", "kr16kin.ik.general.kernels:solutions",
                            "kr16kin.ik.general.kernels:refine"), 38.0, _general),
-    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update"), 5.0, _bees),
+    Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update",
+                            "kr16kin.ik.chain_kernels:labels"), 5.0, _bees),
     Step("collision prefilter", ("kr16kin.cell.broadphase_kernel:classify", "kr16kin.cell.broadphase_kernel:pair_codes"),
          7.0, _collisions),
     Step("motion planner", ("kr16kin.plan.certify_kernel:march",), 5.5, _planner),
