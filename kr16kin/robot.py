@@ -53,6 +53,11 @@ class Robot(Arm):
     """A 6R arm (:class:`~kr16kin.chain.model.Arm`: model, FK, Jacobians, limits) with IK, collision
     queries and planning. Build one with :meth:`kr16` (the bundled KUKA KR 16-2) or :meth:`from_urdf`."""
 
+    #: The default solver's ``solve_target`` (bound), set by the first :meth:`ik` call that built a default
+    #: solver taking the target as given and ``limits`` (:data:`~kr16kin.ik.result.VALIDATES_TARGET`,
+    #: :data:`~kr16kin.ik.result.RAW_BRANCHES`): the common call's one look-up. None until then.
+    _solve_target: Any = None
+
     def default_solver(self) -> str:
         """The solver :meth:`ik` uses without ``solver=``: ``"analytic"`` (the arm's closed-form family)
         when one fits, else ``"general"`` (every solution of any 6R arm); :func:`kr16kin.ik.registry.default_solver`."""
@@ -88,19 +93,21 @@ class Robot(Arm):
             InputError: a malformed target, seed or option.
         """
         if solver is None and q_seed is None and base_frame is None and not options:
-            # the common calls: straight to the default solver once it is built (it validates the target
-            # as registry.solve_pose would: VALIDATES_TARGET)
-            s: Any = self.solver_instances.get(self.default_solver_name)  # type: ignore[arg-type]
-            caps = getattr(s, "capabilities", ())
-            if VALIDATES_TARGET in caps:
-                if limits is _SOLVER_DEFAULT:
-                    return s.solve_target(target)
-                if RAW_BRANCHES in caps:
-                    return s.solve_target(target, limits)
+            # the common calls: straight to the default solver's solve_target once it is built (it validates
+            # the target as registry.solve_pose would: VALIDATES_TARGET; it takes limits: RAW_BRANCHES)
+            fast = self._solve_target
+            if fast is not None:
+                return fast(target) if limits is _SOLVER_DEFAULT else fast(target, limits)
         if limits is not _SOLVER_DEFAULT:
             options["limits"] = limits
         if q_seed is None and base_frame is None:
-            return registry.solve_pose(self, target, solver, options)
+            result = registry.solve_pose(self, target, solver, options)
+            if solver is None and self._solve_target is None:
+                s: Any = self.solver_instances.get(self.default_solver_name)  # type: ignore[arg-type]
+                caps = getattr(s, "capabilities", ())
+                if VALIDATES_TARGET in caps and RAW_BRANCHES in caps:
+                    self._solve_target = s.solve_target  # a bound method: the solver and its robot live together
+            return result
         return registry.solve(self, target, solver, q_seed=q_seed, base_frame=base_frame, **options)
 
     def ik_batch(self, targets: Any, **options: Any) -> BatchIKResult:

@@ -33,9 +33,10 @@ import numpy as np
 from ...jit import njit
 from ..chain_kernels import LABELS, atan2, atan2_lanes, fk_rows, label_code, residual, sincos, wrap
 from ..refine import newton_row
+from ...poses import _pose_ok as pose_ok  # the single-pose entries' target check
 from ...tolerances import TOL
 
-__all__ = ["COMMON", "SINGLE_HEAD", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "chain_residuals_into", "CHAIN_WORK", "family_frame", "finish_batch",
+__all__ = ["COMMON", "INVALID_TARGET", "SINGLE_HEAD", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "chain_residuals_into", "CHAIN_WORK", "family_frame", "finish_batch",
            "fk_rows", "label_code", "mat4", "post_single", "refine_branches", "refine_needed", "refine_raw", "residual", "sincos", "single_pose", "store_batch",
            "wrap"]
 
@@ -53,6 +54,11 @@ _C = COMMON.at
 #: Length of the head of :func:`post_single`'s float output (after the solutions): geometric branches
 #: found, branches dropped (not converged or not reproducing the target), the worst residuals [m, rad] among those.
 SINGLE_HEAD = 4
+
+#: What a single-pose entry returns when asked to ``validate`` a target that fails the compiled pose
+#: check (:func:`kr16kin.poses._pose_ok`, which projected a nearly orthonormal rotation in place): the
+#: caller validates it by :func:`kr16kin.poses.as_pose` (which raises, or accepts it) and calls again.
+INVALID_TARGET = -1
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -107,13 +113,14 @@ def refine_raw(c, target, R, v):
 
 
 @njit(cache=True, error_model="numpy")
-def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
+def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
     """Every solution of one TCP ``target`` from raw branches ``R`` (8, 6) (``v`` exists,
     ``sg`` singular; ``n_bad`` branches already dropped by refinement, with their worst
-    residuals): see the module docstring. Returns one array ``F`` of shape ``(2 K + 1, 6)`` for ``K``
-    solutions (one array: each returned array costs the single-pose call half a microsecond to hand
-    to Python), so that ``K = len(F) // 2`` and the solutions are its first ``K`` rows (``F[:K]``, a
-    view); flat (``f = F.ravel()``, ``12 K + 6`` floats)::
+    residuals): see the module docstring. Writes the ``K`` solutions and their fields into the first
+    ``2 K + 1`` rows ``F`` of ``out`` (``(rows, 6)``, C-contiguous: the caller's array, so that no array
+    is handed back to Python, which costs the call half a microsecond) and returns ``K``, or
+    ``-(2 K + 1)`` (nothing written) when ``out`` has fewer rows. The solutions are the first ``K``
+    rows (``out[:K]``, a view); flat (``f = F.ravel()``, ``12 K + 6`` floats)::
 
         f = [Q (K*6), n_geo, n_bad, bad_pos, bad_ori, pos (K), ori (K), slot (K), code (K), flags (ceil(K/4)), unused]
 
@@ -214,7 +221,9 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
                 if idx[j] < nrep[j]:
                     break
                 idx[j] = 0
-    F = np.empty((2 * K + 1, 6))
+    if 2 * K + 1 > out.shape[0]:
+        return -(2 * K + 1)
+    F = out[:2 * K + 1]
     f = F.reshape(12 * K + 6)
     fi = f.view(np.int64)
     h = 6 * K + SINGLE_HEAD  # the per-solution fields after Q and the head
@@ -237,7 +246,7 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori):
         b[kk] = inside
         b[K + kk] = sg[int(c[_C.order][i])]
     f[6 * K], f[6 * K + 1], f[6 * K + 2], f[6 * K + 3] = n_geo, n_bad, bad_pos, bad_ori
-    return F
+    return K
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -320,14 +329,17 @@ def chain_residuals_into(c, target, Qn, res, work):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def single_pose(raw, check, c, target, free_a, free_b, limits):
-    """A family's single-pose entry: every solution of one TCP ``target`` (4x4), the returns of
-    :func:`post_single`. ``raw(c, T, free_a, free_b, R, v, sg)``: the family's 8 raw branches of
+def single_pose(raw, check, c, target, free_a, free_b, limits, validate, out):
+    """A family's single-pose entry: every solution of one TCP ``target`` (4x4) into ``out``, the returns
+    of :func:`post_single`; with ``validate``, :data:`INVALID_TARGET` when ``target`` fails the compiled
+    pose check (:func:`kr16kin.poses._pose_ok`, run first: ``pose_ok`` here). ``raw(c, T, free_a, free_b, R, v, sg)``: the family's 8 raw branches of
     the family end-frame pose ``T`` (``free_a``, ``free_b``: its free joint values on a
     singularity); ``check``: whether its closed form checks the branches' chain residuals
     (:func:`refine_branches`). Inlined into the family's compiled entry, whose own disk cache
     then covers it (a compiled function taking a function argument is never served from numba's
     disk cache: its key holds the function's per-process identity)."""
+    if validate and not pose_ok(target, True):
+        return INVALID_TARGET
     w = np.empty(96)
     T = w[0:16].reshape(4, 4)
     tmp = w[16:32].reshape(4, 4)
@@ -337,7 +349,7 @@ def single_pose(raw, check, c, target, free_a, free_b, limits):
     family_frame(c, target, T, tmp)
     raw(c, T, free_a, free_b, R, v, sg)
     n_bad, bad_pos, bad_ori = refine_branches(c, target, R, v, check, w[80:96].reshape(8, 2))
-    return post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori)
+    return post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

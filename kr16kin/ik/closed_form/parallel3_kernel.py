@@ -102,9 +102,9 @@ def _raw(c, T, q1_free, q6_free, Q, valid, sing):  # q1_free unused: A1 is never
 
 
 @njit(cache=True, error_model="numpy")
-def single(c, target, q1_free, qw_free, limits):
-    """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
-    return K.single_pose(raw, True, c, target, q1_free, qw_free, limits)
+def single(c, target, q1_free, qw_free, limits, validate, out):
+    """Every solution of one TCP ``target`` (4x4) into ``out``: the returns of :func:`.kernels.single_pose`."""
+    return K.single_pose(raw, True, c, target, q1_free, qw_free, limits, validate, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

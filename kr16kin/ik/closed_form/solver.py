@@ -48,13 +48,13 @@ from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
-from ...poses import _POSE_OK, as_pose
+from ...poses import as_pose
 from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, BatchIKResult, Deferred, IKResult,
                       Pending, batch_arrays)
 from ...tolerances import TOL
 from .detect import KIND_CACHE, _sample, detect, kind_key
 from .family import Family
-from .kernels import SINGLE_HEAD
+from .kernels import INVALID_TARGET, SINGLE_HEAD
 
 if TYPE_CHECKING:
     from ...chain.model import Arm
@@ -69,7 +69,13 @@ _H = SINGLE_HEAD
 _clock = time.perf_counter
 _as_pose = as_pose
 _new = object.__new__
+_alloc = np.empty
 _ndarray, _F64, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), (4, 4), (32, 8)  # what the single entry takes
+#: Most solutions the single-pose call's output buffer first holds with ``limits=True`` (with ``limits=False``
+#: the 8 branches): a pose with more is solved again into a buffer of the rows asked for, and the solver's
+#: buffer grows to hold a quarter more (2% of KR 16-2 poses have more than 32, at most 48; a UR arm's joints
+#: turn +-2 pi: hundreds of windings).
+_BUFFER_SOLUTIONS = 32
 
 #: (robot kind (:func:`~.detect.kind_key`), family type) whose compiled inverse passed check 9.
 _CHECKED: set[tuple[bytes, Any]] = set()
@@ -83,7 +89,7 @@ def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDAr
     branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits.
     ``family``: ``(reach_message, params, pre, post, refined)``; ``f``: the single kernel's output (its head)."""
     reach_message, params, pre, post, refined = family
-    n_geo, n_bad, bad_pos, bad_ori = f.tolist()[0][:4]
+    n_geo, n_bad, bad_pos, bad_ori = f[0, :4].tolist()
     if n_geo == 0:  # every far pose comes here
         return reach_message(params, pre @ target @ post)
     if n_bad:
@@ -94,11 +100,11 @@ def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDAr
     return f"all {n_geo:.0f} geometric solutions lie outside the joint limits (limits=False gives the raw branches)"
 
 
-def _labels(F: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
-    """(branches, slots) of the ``K`` solutions in the single kernel's output ``F``, by the bytes of
+def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
+    """(branches, slots) of the ``K`` solutions in the single kernel's flat output ``f``, by the bytes of
     its slots and label codes (the same few sequences recur: kept in :data:`_LABELS`)."""
-    o = 8 * (8 * K + _H)  # after Q (6 K), the head, pos and ori (K each)
-    key = F.tobytes()[o:o + 16 * K]
+    o = 8 * K + _H  # after Q (6 K), the head, pos and ori (K each)
+    key = f[o:o + 2 * K].tobytes()
     labels = _LABELS.get(key)
     if labels is None:
         if len(_LABELS) > 4096:
@@ -111,7 +117,7 @@ def _labels(F: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
 
 class _Packed(Pending):
     """The deferred fields of the :class:`~kr16kin.ik.result.IKResult` s of one solver: each result holds
-    its solutions as the first ``K`` rows of the single kernel's output ``F`` (:func:`~.kernels.post_single`;
+    its solutions as the first ``K`` rows of the single kernel's output buffer ``F`` (:func:`~.kernels.post_single`;
     ``solutions.base`` is ``F``), and the rest is made from ``F`` on first read: the residual and
     flag arrays together (views of ``F``), ``branches`` (:func:`_labels`), and ``info`` last (reading
     it makes every field still deferred). One object per solver (``kind``, ``refined``: its family's),
@@ -125,14 +131,13 @@ class _Packed(Pending):
 
     def fill(self, fields: dict[str, Any], name: str) -> Any:
         Q = fields["solutions"]
-        F, K = Q.base, len(Q)
+        f, K = Q.base.ravel(), len(Q)  # a view (the buffer is C-contiguous)
         if name == "branches" or name == "info":
-            labels = _labels(F, K) if K else ((), ())
+            labels = _labels(f, K) if K else ((), ())
             if isinstance(fields["branches"], Pending):
                 fields["branches"] = labels[0]
             if name == "branches":
                 return fields["branches"]
-        f = F.ravel()  # a view (F is C-contiguous)
         if isinstance(fields["position_residuals"], Pending):  # the arrays, on the first read of any (or of info)
             h = 6 * K + _H
             o = 8 * (h + 4 * K)
@@ -177,7 +182,11 @@ class AnalyticSolver:
         self._why = (self._reach_message, self.family.params, self._pre, self._post, self._refined)  # for _why_none
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
-        self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True))
+        cap = 8 * int(np.prod(1 + np.floor((robot.upper - robot.lower + 2 * TOL.limit) / _TWO_PI)))
+        #: shapes of the single kernel's output buffer (``2 K + 1`` rows for K solutions) with limits False, True
+        self._buffer = [(17, 6), (2 * min(cap, _BUFFER_SOLUTIONS) + 1, 6)]
+        self._max_rows = 2 * cap + 1
+        self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True, False, _alloc(self._buffer[1])))
         #: the ``__dict__`` of a solved pose's IKResult (IKResult._unchecked's, in order): copied per pose
         self._template = IKResult._unchecked(None, *(IN_INFO,) * 5, True, "", self.name, 0.0, None,
                                              _Packed(self._kind, self._refined)).__dict__
@@ -200,10 +209,10 @@ class AnalyticSolver:
         """
         Q = _sample(self.robot)[1:]  # not q = 0: singular on many arms (a continuum of solutions there)
         d = np.full(len(Q), np.inf)
+        F = _alloc(self._buffer[False])  # the raw branches: 8 at most
         for k, T in enumerate(self.robot.fk_batch(Q)):  # the single-pose kernel: a command of one pose
-            F = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False)  # compiles no batch kernel
-            K = len(F) // 2  # the raw branches that reproduce T: the first K rows (kernels.post_single)
-            if K:
+            K = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False, False, F)  # compiles no batch kernel
+            if K:  # the raw branches that reproduce T: the first K rows (kernels.post_single)
                 S = F[:K]
                 d[k] = np.abs(np.pi - np.mod(np.pi - (S - Q[k]), _TWO_PI)).max(-1).min()
         if not (d <= 1e-6).all():
@@ -246,11 +255,12 @@ class AnalyticSolver:
             single = self._entry  # the kernel's types exactly: its compiled entry, without numba's dispatch
         else:
             single = self._single
-        if q_seed is None:
-            f = single(self._c, target, 0.0, 0.0, limits)
-        else:
-            f = single(self._c, target, float(q_seed[0]), float(q_seed[self._free_wrist]), limits)
-        K = len(f) >> 1  # f: (2 K + 1, 6), the solutions its first K rows (kernels.post_single)
+        q1, qw = (0.0, 0.0) if q_seed is None else (float(q_seed[0]), float(q_seed[self._free_wrist]))
+        f = _alloc(self._buffer[limits])
+        K = single(self._c, target, q1, qw, limits, False, f)  # K solutions: f's first K rows (kernels.post_single)
+        if K < 0:  # more than the buffer holds: -K rows asked for
+            f = self._grow(-K, limits)
+            K = single(self._c, target, q1, qw, limits, False, f)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
             return self._empty(f, target, t0)
         r = _new(IKResult)
@@ -261,30 +271,56 @@ class AnalyticSolver:
 
     def solve_target(self, target: Any, limits: bool = True) -> IKResult:
         """:meth:`solve` without a seed of a target as the caller gave it (``robot.ik(T)``,
-        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated by :func:`kr16kin.poses.as_pose` (its
-        fast path, a float64 4x4 copied and checked by the compiled check, written out here: one Python
-        frame less), whose array (a C-contiguous float64 4x4 copy) goes to the kernel's compiled entry unchecked.
+        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated exactly as by :func:`kr16kin.poses.as_pose`,
+        whose fast path (a float64 4x4 copied, checked and if need be projected by the compiled check)
+        runs in the kernel's call itself (``validate``: one call from Python, which fills a buffer made
+        here, instead of three and an array handed back); a target that fails that check, or of another
+        type or shape, goes through :func:`~kr16kin.poses.as_pose` (the same errors, the same projection).
 
         Raises:
             InputError: a malformed target (:func:`kr16kin.poses.as_pose`) or ``limits`` not a bool.
         """
-        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:  # as_pose's fast path, inline
-            T = target.copy()
-            target = T if _POSE_OK[0](T, True) else _as_pose(target, "target")
+        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:
+            T, check = target.copy(), True  # C-contiguous: the entry's types; checked by the kernel
         else:
-            target = _as_pose(target, "target")
+            T, check = _as_pose(target, "target"), False
         t0 = _clock()
         if limits is not True and limits is not False:
+            if check:
+                _as_pose(target, "target")  # a malformed target is refused first
             limits = check_flag(limits, "limits")
-        f = self._entry(self._c, target, 0.0, 0.0, limits)
-        K = len(f) >> 1  # as in solve
+        f = _alloc(self._buffer[limits])
+        K = self._entry(self._c, T, 0.0, 0.0, limits, check, f)  # as in solve
+        if K < 0:
+            T, f, K = self._again(target, T, K, limits)
         if not K:
-            return self._empty(f, target, t0)
+            return self._empty(f, T, t0)
         r = _new(IKResult)
         d = r.__dict__
         d.update(self._template)
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
+        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, T
         return r
+
+    def _again(self, target: Any, T: NDArray[np.float64], K: int, limits: bool,
+               ) -> tuple[NDArray[np.float64], NDArray[np.float64], int]:
+        """The single kernel's call again after it returned ``K < 0``: the target failed its check
+        (:data:`~.kernels.INVALID_TARGET`: validated by :func:`~kr16kin.poses.as_pose`, which raises or
+        returns the pose to solve) or the solutions need ``-K`` rows. Returns ``(T, buffer, K)``."""
+        if K == INVALID_TARGET:
+            T = _as_pose(target, "target")
+            f = _alloc(self._buffer[limits])
+            K = self._entry(self._c, T, 0.0, 0.0, limits, False, f)
+        if K < 0:
+            f = self._grow(-K, limits)
+            K = self._entry(self._c, T, 0.0, 0.0, limits, False, f)
+        return T, f, K
+
+    def _grow(self, rows: int, limits: bool) -> NDArray[np.float64]:
+        """A buffer of ``rows`` rows for a pose the solver's buffer was too small for, which grows to hold a
+        quarter more solutions (the next poses of the same arm have as many, give or take a few)."""
+        if rows > self._buffer[limits][0]:
+            self._buffer[limits] = (min(rows + rows // 4 | 1, self._max_rows), 6)
+        return _alloc((rows, 6))
 
     def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
         """The result of a pose with no solution left, its message deferred (:class:`~kr16kin.ik.result.Deferred`)."""

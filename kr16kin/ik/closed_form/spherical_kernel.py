@@ -208,9 +208,9 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-l
 
 
 @njit(cache=True, error_model="numpy")
-def single(c, target, q1_free, q4_free, limits):
-    """Every solution of one TCP ``target`` (4x4): the returns of :func:`.kernels.post_single`."""
-    return K.single_pose(raw, c[_L.mode] == 0.0, c, target, q1_free, q4_free, limits)
+def single(c, target, q1_free, q4_free, limits, validate, out):
+    """Every solution of one TCP ``target`` (4x4) into ``out``: the returns of :func:`.kernels.single_pose`."""
+    return K.single_pose(raw, c[_L.mode] == 0.0, c, target, q1_free, q4_free, limits, validate, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
