@@ -293,9 +293,10 @@ def test_single_pose_kernel_equals_the_family_inverse_path(arm):
             r = s.solve(T, q_seed=seed, limits=limits)
             Q, sing = s.family.inverse((T @ np.linalg.inv(tool))[None], seed)
             R = np.ascontiguousarray(Q[0])
-            F = np.empty((2 * 8 * int(np.prod(c[kernels.COMMON.at.maxrep])) + 1, 6))  # room for every winding
+            r0 = kernels.SINGLE_ROW0
+            F = np.empty((r0 + 2 * 8 * int(np.prod(c[kernels.COMMON.at.maxrep])) + 1, 6))  # room for every winding
             K = kernels.post_single(c, T, R, ~np.isnan(R[:, 0]), np.ascontiguousarray(sing[0]), limits, 0, 0.0, 0.0, F)
-            F = F[:2 * K + 1]  # the solutions its first K rows
+            F = F[r0:r0 + 2 * K + 1]  # the solutions its first K rows
             f = F.ravel()  # then the head, pos, ori, slot, code (K each) and the flags packed after the labels
             h = 6 * K + H
             b = f[h + 4 * K:].view(np.bool_)[:2 * K]

@@ -118,7 +118,7 @@ def kernel_times(kind: str, seed: int, tmp: Path, poses: int = 500, repeats: int
 
     @njit
     def single_loop(single, c, targets):
-        out = np.empty((17, 6))
+        out = np.empty((K.SINGLE_ROW0 + 17, 6))
         for n in range(targets.shape[0]):
             single(c, targets[n], 0.0, 0.0, False, False, out)
 

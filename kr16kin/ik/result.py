@@ -220,8 +220,8 @@ class IKResult:
         """Build from the field values in order, bypassing the frozen dataclass ``__init__``
         (one ``object.__setattr__`` per field: ~1 us, a tenth of a closed-form solve). ``message``
         may be a :class:`Deferred` (computed on first read: an unreachable pose's reason), and any
-        of ``branches`` .. ``singular``, ``message`` and ``info`` a :class:`Pending` (made on first
-        read: a compiled solver's packed output); ``solutions`` is always the array."""
+        of ``branches`` .. ``singular``, ``message``, ``target`` and ``info`` a :class:`Pending` (made on
+        first read: a compiled solver's packed output); ``solutions`` is always the array."""
         obj = _new(cls)
         _setattr(obj, "__dict__", {
             "solutions": solutions, "branches": branches, "position_residuals": position_residuals,
@@ -308,7 +308,7 @@ class IKResult:
 #: The fields a solver may defer (after @dataclass: these fields have no default to keep). ``solutions``
 #: is not one: it is read on almost every result, and a plain field reads in a tenth of the time.
 DEFERRABLE = ("branches", "position_residuals", "orientation_residuals", "within_limits", "singular",
-              "message", "info")
+              "message", "target", "info")
 for _name in DEFERRABLE:
     setattr(IKResult, _name, Deferrable(_name))
 

@@ -36,7 +36,7 @@ from ..refine import newton_row
 from ...poses import _pose_ok as pose_ok  # the single-pose entries' target check
 from ...tolerances import TOL
 
-__all__ = ["COMMON", "INVALID_TARGET", "SINGLE_HEAD", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "chain_residuals_into", "CHAIN_WORK", "family_frame", "finish_batch",
+__all__ = ["COMMON", "INVALID_TARGET", "SINGLE_HEAD", "SINGLE_ROW0", "take_target", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "chain_residuals_into", "CHAIN_WORK", "family_frame", "finish_batch",
            "fk_rows", "label_code", "mat4", "post_single", "refine_branches", "refine_needed", "refine_raw", "residual", "sincos", "single_pose", "store_batch",
            "wrap"]
 
@@ -59,6 +59,23 @@ SINGLE_HEAD = 4
 #: check (:func:`kr16kin.poses._pose_ok`, which projected a nearly orthonormal rotation in place): the
 #: caller validates it by :func:`kr16kin.poses.as_pose` (which raises, or accepts it) and calls again.
 INVALID_TARGET = -1
+
+#: Row of a single-pose entry's output buffer (``(rows, 6)``) where :func:`post_single`'s output starts:
+#: rows 0-2 hold the copy of the target it solved (its first 16 floats, :func:`take_target`).
+SINGLE_ROW0 = 3
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def take_target(target, out, validate):
+    """``(T, ok)``: ``T`` the copy of the 4x4 ``target`` in the first 16 floats of ``out`` (rows 0-2,
+    the pose a single-pose entry solves and the result holds); ``ok`` False when ``validate`` and ``T``
+    fails the compiled pose check (:func:`kr16kin.poses._pose_ok`, which projects a nearly orthonormal
+    rotation in place)."""
+    T = out[0:SINGLE_ROW0].reshape(6 * SINGLE_ROW0)[0:16].reshape(4, 4)
+    for r in range(4):
+        for k in range(4):
+            T[r, k] = target[r, k]
+    return T, not validate or pose_ok(T, True)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -116,11 +133,12 @@ def refine_raw(c, target, R, v):
 def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
     """Every solution of one TCP ``target`` from raw branches ``R`` (8, 6) (``v`` exists,
     ``sg`` singular; ``n_bad`` branches already dropped by refinement, with their worst
-    residuals): see the module docstring. Writes the ``K`` solutions and their fields into the first
-    ``2 K + 1`` rows ``F`` of ``out`` (``(rows, 6)``, C-contiguous: the caller's array, so that no array
-    is handed back to Python, which costs the call half a microsecond) and returns ``K``, or
-    ``-(2 K + 1)`` (nothing written) when ``out`` has fewer rows. The solutions are the first ``K``
-    rows (``out[:K]``, a view); flat (``f = F.ravel()``, ``12 K + 6`` floats)::
+    residuals): see the module docstring. Writes the ``K`` solutions and their fields into the
+    ``2 K + 1`` rows ``F`` of ``out`` from row :data:`SINGLE_ROW0` (``out``: ``(rows, 6)``, C-contiguous,
+    the caller's array, so that no array is handed back to Python, which costs the call half a
+    microsecond) and returns ``K``, or minus the rows needed (``-(SINGLE_ROW0 + 2 K + 1)``, nothing
+    written) when ``out`` has fewer. The solutions are the first ``K`` rows of ``F``
+    (``out[SINGLE_ROW0:SINGLE_ROW0 + K]``, a view); flat (``f = F.ravel()``, ``12 K + 6`` floats)::
 
         f = [Q (K*6), n_geo, n_bad, bad_pos, bad_ori, pos (K), ori (K), slot (K), code (K), flags (ceil(K/4)), unused]
 
@@ -221,9 +239,9 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
                 if idx[j] < nrep[j]:
                     break
                 idx[j] = 0
-    if 2 * K + 1 > out.shape[0]:
-        return -(2 * K + 1)
-    F = out[:2 * K + 1]
+    if SINGLE_ROW0 + 2 * K + 1 > out.shape[0]:
+        return -(SINGLE_ROW0 + 2 * K + 1)
+    F = out[SINGLE_ROW0:SINGLE_ROW0 + 2 * K + 1]
     f = F.reshape(12 * K + 6)
     fi = f.view(np.int64)
     h = 6 * K + SINGLE_HEAD  # the per-solution fields after Q and the head
@@ -330,26 +348,27 @@ def chain_residuals_into(c, target, Qn, res, work):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def single_pose(raw, check, c, target, free_a, free_b, limits, validate, out):
-    """A family's single-pose entry: every solution of one TCP ``target`` (4x4) into ``out``, the returns
-    of :func:`post_single`; with ``validate``, :data:`INVALID_TARGET` when ``target`` fails the compiled
-    pose check (:func:`kr16kin.poses._pose_ok`, run first: ``pose_ok`` here). ``raw(c, T, free_a, free_b, R, v, sg)``: the family's 8 raw branches of
+    """A family's single-pose entry: every solution of one TCP ``target`` (4x4, copied into ``out`` first:
+    :func:`take_target`) into ``out``, the returns of :func:`post_single`; with ``validate``,
+    :data:`INVALID_TARGET` when the copy fails the compiled pose check. ``raw(c, T, free_a, free_b, R, v, sg)``: the family's 8 raw branches of
     the family end-frame pose ``T`` (``free_a``, ``free_b``: its free joint values on a
     singularity); ``check``: whether its closed form checks the branches' chain residuals
     (:func:`refine_branches`). Inlined into the family's compiled entry, whose own disk cache
     then covers it (a compiled function taking a function argument is never served from numba's
     disk cache: its key holds the function's per-process identity)."""
-    if validate and not pose_ok(target, True):
+    T0, ok = take_target(target, out, validate)
+    if not ok:
         return INVALID_TARGET
     w = np.empty(96)
-    T = w[0:16].reshape(4, 4)
+    T = w[0:16].reshape(4, 4)  # the family end frame
     tmp = w[16:32].reshape(4, 4)
     R = w[32:80].reshape(8, 6)
     v = np.empty(8, np.bool_)
     sg = np.empty(8, np.bool_)
-    family_frame(c, target, T, tmp)
+    family_frame(c, T0, T, tmp)
     raw(c, T, free_a, free_b, R, v, sg)
-    n_bad, bad_pos, bad_ori = refine_branches(c, target, R, v, check, w[80:96].reshape(8, 2))
-    return post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out)
+    n_bad, bad_pos, bad_ori = refine_branches(c, T0, R, v, check, w[80:96].reshape(8, 2))
+    return post_single(c, T0, R, v, sg, limits, n_bad, bad_pos, bad_ori, out)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -215,22 +215,24 @@ def _branches(c, target, q1_free, q4_free):
 @njit(cache=True, error_model="numpy")
 def single(c, target, q1_free, q4_free, limits, validate, out):
     """Every solution of one TCP ``target`` (4x4) of an exact model into ``out``: the returns of
-    :func:`.kernels.post_single` (with ``validate``, the target checked first: :func:`.kernels.single_pose`)."""
-    if validate and not K.pose_ok(target, True):
+    :func:`.kernels.post_single` (the target copied into ``out`` and, with ``validate``, checked first: :func:`.kernels.take_target`)."""
+    T, ok = K.take_target(target, out, validate)
+    if not ok:
         return K.INVALID_TARGET
-    R, v, sg = _branches(c, target, q1_free, q4_free)
-    return K.post_single(c, target, R, v, sg, limits, 0, 0.0, 0.0, out)
+    R, v, sg = _branches(c, T, q1_free, q4_free)
+    return K.post_single(c, T, R, v, sg, limits, 0, 0.0, 0.0, out)
 
 
 @njit(cache=True, error_model="numpy")
 def single_snapped(c, target, q1_free, q4_free, limits, validate, out):
     """:func:`single` of a snapped model: every branch refined on the robot's chain first
     (:func:`.kernels.refine_raw`; a kernel of its own, so that an exact model compiles no Newton step)."""
-    if validate and not K.pose_ok(target, True):
+    T, ok = K.take_target(target, out, validate)
+    if not ok:
         return K.INVALID_TARGET
-    R, v, sg = _branches(c, target, q1_free, q4_free)
-    n_bad, bad_pos, bad_ori = K.refine_raw(c, target, R, v)
-    return K.post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out)
+    R, v, sg = _branches(c, T, q1_free, q4_free)
+    n_bad, bad_pos, bad_ori = K.refine_raw(c, T, R, v)
+    return K.post_single(c, T, R, v, sg, limits, n_bad, bad_pos, bad_ori, out)
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -54,7 +54,7 @@ from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, Bat
 from ...tolerances import TOL
 from .detect import KIND_CACHE, _sample, detect, kind_key
 from .family import Family
-from .kernels import INVALID_TARGET, SINGLE_HEAD
+from .kernels import INVALID_TARGET, SINGLE_HEAD, SINGLE_ROW0
 
 if TYPE_CHECKING:
     from ...chain.model import Arm
@@ -66,6 +66,8 @@ LIMIT_TOL, DUPLICATE_TOL = TOL.limit, TOL.duplicate
 
 _TWO_PI = 2 * np.pi
 _H = SINGLE_HEAD
+_R0 = SINGLE_ROW0  # the output's first row in the buffer (rows 0-2: the target's copy)
+_O = 6 * SINGLE_ROW0  # its first float
 _clock = time.perf_counter
 _as_pose = as_pose
 _new = object.__new__
@@ -84,14 +86,14 @@ _LABELS: dict[bytes, tuple[tuple, tuple]] = {}
 
 
 def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDArray[np.float64], NDArray[np.float64],
-                             bool], target: NDArray[np.float64], f: NDArray[np.float64]) -> str:
+                             bool], f: NDArray[np.float64]) -> str:
     """Why a pose has no solution left: out of reach (``pre @ target @ post``: the pose in the family frame),
     branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits.
-    ``family``: ``(reach_message, params, pre, post, refined)``; ``f``: the single kernel's output (its head)."""
+    ``family``: ``(reach_message, params, pre, post, refined)``; ``f``: the single kernel's buffer (its head)."""
     reach_message, params, pre, post, refined = family
-    n_geo, n_bad, bad_pos, bad_ori = f[0, :4].tolist()
+    n_geo, n_bad, bad_pos, bad_ori = f[_R0, :4].tolist()
     if n_geo == 0:  # every far pose comes here
-        return reach_message(params, pre @ target @ post)
+        return reach_message(params, pre @ f.reshape(-1)[:16].reshape(4, 4) @ post)  # the target the kernel solved
     if n_bad:
         how = "did not converge under Newton refinement on the exact model" if refined else "do not reproduce the target"
         return (f"{n_bad:.0f} of {n_geo:.0f} geometric solutions {how} (worst residual {bad_pos:.3g} m / "
@@ -101,9 +103,9 @@ def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDAr
 
 
 def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
-    """(branches, slots) of the ``K`` solutions in the single kernel's flat output ``f``, by the bytes of
+    """(branches, slots) of the ``K`` solutions in the single kernel's flat buffer ``f``, by the bytes of
     its slots and label codes (the same few sequences recur: kept in :data:`_LABELS`)."""
-    o = 8 * K + _H  # after Q (6 K), the head, pos and ori (K each)
+    o = _O + 8 * K + _H  # after Q (6 K), the head, pos and ori (K each)
     key = f[o:o + 2 * K].tobytes()
     labels = _LABELS.get(key)
     if labels is None:
@@ -117,8 +119,9 @@ def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
 
 class _Packed(Pending):
     """The deferred fields of the :class:`~kr16kin.ik.result.IKResult` s of one solver: each result holds
-    its solutions as the first ``K`` rows of the single kernel's output buffer ``F`` (:func:`~.kernels.post_single`;
-    ``solutions.base`` is ``F``), and the rest is made from ``F`` on first read: the residual and
+    its solutions as ``K`` rows of the single kernel's output buffer ``F`` (from row :data:`~.kernels.SINGLE_ROW0`:
+    :func:`~.kernels.post_single`; ``solutions.base`` is ``F``), and the rest is made from ``F`` on first read:
+    ``target`` (the copy the kernel solved, rows 0-2: :func:`~.kernels.take_target`), the residual and
     flag arrays together (views of ``F``), ``branches`` (:func:`_labels`), and ``info`` last (reading
     it makes every field still deferred). One object per solver (``kind``, ``refined``: its family's),
     held by each result's ``info`` field, the other deferred fields holding
@@ -132,6 +135,11 @@ class _Packed(Pending):
     def fill(self, fields: dict[str, Any], name: str) -> Any:
         Q = fields["solutions"]
         f, K = Q.base.ravel(), len(Q)  # a view (the buffer is C-contiguous)
+        if name == "target" or name == "info":
+            if isinstance(fields["target"], Pending):
+                fields["target"] = f[:16].reshape(4, 4)
+            if name == "target":
+                return fields["target"]
         if name == "branches" or name == "info":
             labels = _labels(f, K) if K else ((), ())
             if isinstance(fields["branches"], Pending):
@@ -139,7 +147,7 @@ class _Packed(Pending):
             if name == "branches":
                 return fields["branches"]
         if isinstance(fields["position_residuals"], Pending):  # the arrays, on the first read of any (or of info)
-            h = 6 * K + _H
+            h = _O + 6 * K + _H
             o = 8 * (h + 4 * K)
             b = f.view(_BOOL)
             fields["position_residuals"] = f[h:h + K]
@@ -147,8 +155,8 @@ class _Packed(Pending):
             fields["within_limits"] = b[o:o + K]
             fields["singular"] = b[o + K:o + 2 * K]
         if name == "info":
-            v = fields["info"] = {"geometric_branches": int(f.item(6 * K)), "branch_slots": labels[1],
-                                  "family": self.kind, "refined": self.refined, "dropped": int(f.item(6 * K + 1))}
+            v = fields["info"] = {"geometric_branches": int(f.item(_O + 6 * K)), "branch_slots": labels[1],
+                                  "family": self.kind, "refined": self.refined, "dropped": int(f.item(_O + 6 * K + 1))}
             return v
         return fields[name]
 
@@ -183,12 +191,13 @@ class AnalyticSolver:
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
         T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
         cap = 8 * int(np.prod(1 + np.floor((robot.upper - robot.lower + 2 * TOL.limit) / _TWO_PI)))
-        #: shapes of the single kernel's output buffer (``2 K + 1`` rows for K solutions) with limits False, True
-        self._buffer = [(17, 6), (2 * min(cap, _BUFFER_SOLUTIONS) + 1, 6)]
-        self._max_rows = 2 * cap + 1
+        #: shapes of the single kernel's buffer (the target, then ``2 K + 1`` rows for K solutions) with limits
+        #: False, True
+        self._buffer = [(_R0 + 17, 6), (_R0 + 2 * min(cap, _BUFFER_SOLUTIONS) + 1, 6)]
+        self._max_rows = _R0 + 2 * cap + 1
         self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True, False, _alloc(self._buffer[1])))
         #: the ``__dict__`` of a solved pose's IKResult (IKResult._unchecked's, in order): copied per pose
-        self._template = IKResult._unchecked(None, *(IN_INFO,) * 5, True, "", self.name, 0.0, None,
+        self._template = IKResult._unchecked(None, *(IN_INFO,) * 5, True, "", self.name, 0.0, IN_INFO,
                                              _Packed(self._kind, self._refined)).__dict__
         key = (kind_key(robot), self.family.type)
         if key not in _CHECKED:  # check 9 once per robot kind (the family is detect's, per kind too)
@@ -212,8 +221,8 @@ class AnalyticSolver:
         F = _alloc(self._buffer[False])  # the raw branches: 8 at most
         for k, T in enumerate(self.robot.fk_batch(Q)):  # the single-pose kernel: a command of one pose
             K = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False, False, F)  # compiles no batch kernel
-            if K:  # the raw branches that reproduce T: the first K rows (kernels.post_single)
-                S = F[:K]
+            if K:  # the raw branches that reproduce T: K rows (kernels.post_single)
+                S = F[_R0:_R0 + K]
                 d[k] = np.abs(np.pi - np.mod(np.pi - (S - Q[k]), _TWO_PI)).max(-1).min()
         if not (d <= 1e-6).all():
             k = int(np.argmax(d))
@@ -262,11 +271,11 @@ class AnalyticSolver:
             f = self._grow(-K, limits)
             K = single(self._c, target, q1, qw, limits, False, f)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
-            return self._empty(f, target, t0)
+            return self._empty(f, t0)
         r = _new(IKResult)
         d = r.__dict__
         d.update(self._template)  # the fields of every solved pose, each deferred field IN_INFO
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
+        d["solutions"], d["time_s"] = f[_R0:_R0 + K], _clock() - t0
         return r
 
     def solve_target(self, target: Any, limits: bool = True) -> IKResult:
@@ -274,14 +283,15 @@ class AnalyticSolver:
         :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated exactly as by :func:`kr16kin.poses.as_pose`,
         whose fast path (a float64 4x4 copied, checked and if need be projected by the compiled check)
         runs in the kernel's call itself (``validate``: one call from Python, which fills a buffer made
-        here, instead of three and an array handed back); a target that fails that check, or of another
-        type or shape, goes through :func:`~kr16kin.poses.as_pose` (the same errors, the same projection).
+        here, the copy included, instead of a copy, three calls and an array handed back); a target that
+        fails that check, or of another type, shape or layout, goes through :func:`~kr16kin.poses.as_pose`
+        (the same errors, the same projection).
 
         Raises:
             InputError: a malformed target (:func:`kr16kin.poses.as_pose`) or ``limits`` not a bool.
         """
-        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:
-            T, check = target.copy(), True  # C-contiguous: the entry's types; checked by the kernel
+        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE and target.strides == _STRIDES:
+            T, check = target, True  # the entry's types: copied (into the buffer) and checked by the kernel
         else:
             T, check = _as_pose(target, "target"), False
         t0 = _clock()
@@ -292,20 +302,19 @@ class AnalyticSolver:
         f = _alloc(self._buffer[limits])
         K = self._entry(self._c, T, 0.0, 0.0, limits, check, f)  # as in solve
         if K < 0:
-            T, f, K = self._again(target, T, K, limits)
+            f, K = self._again(target, T, K, limits)
         if not K:
-            return self._empty(f, T, t0)
+            return self._empty(f, t0)
         r = _new(IKResult)
         d = r.__dict__
         d.update(self._template)
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, T
+        d["solutions"], d["time_s"] = f[_R0:_R0 + K], _clock() - t0
         return r
 
-    def _again(self, target: Any, T: NDArray[np.float64], K: int, limits: bool,
-               ) -> tuple[NDArray[np.float64], NDArray[np.float64], int]:
-        """The single kernel's call again after it returned ``K < 0``: the target failed its check
+    def _again(self, target: Any, T: NDArray[np.float64], K: int, limits: bool) -> tuple[NDArray[np.float64], int]:
+        """The single kernel's call again after it returned ``K < 0`` on ``T``: the target failed its check
         (:data:`~.kernels.INVALID_TARGET`: validated by :func:`~kr16kin.poses.as_pose`, which raises or
-        returns the pose to solve) or the solutions need ``-K`` rows. Returns ``(T, buffer, K)``."""
+        returns the pose to solve) or the solutions need ``-K`` rows. Returns ``(buffer, K)``."""
         if K == INVALID_TARGET:
             T = _as_pose(target, "target")
             f = _alloc(self._buffer[limits])
@@ -313,7 +322,7 @@ class AnalyticSolver:
         if K < 0:
             f = self._grow(-K, limits)
             K = self._entry(self._c, T, 0.0, 0.0, limits, False, f)
-        return T, f, K
+        return f, K
 
     def _grow(self, rows: int, limits: bool) -> NDArray[np.float64]:
         """A buffer of ``rows`` rows for a pose the solver's buffer was too small for, which grows to hold a
@@ -322,11 +331,12 @@ class AnalyticSolver:
             self._buffer[limits] = (min(rows + rows // 4 | 1, self._max_rows), 6)
         return _alloc((rows, 6))
 
-    def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
-        """The result of a pose with no solution left, its message deferred (:class:`~kr16kin.ik.result.Deferred`)."""
-        why = Deferred(partial(_why_none, self._why, target.copy(), f))  # a copy: the message of this pose
-        return IKResult._unchecked(f[:0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False, why, self.name,
-                                   _clock() - t0, target, self._template["info"])
+    def _empty(self, f: NDArray[np.float64], t0: float) -> IKResult:
+        """The result of a pose with no solution left (``f``: the kernel's buffer), its message deferred
+        (:class:`~kr16kin.ik.result.Deferred`), its target made on first read like a solved pose's."""
+        return IKResult._unchecked(f[_R0:_R0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False,
+                                   Deferred(partial(_why_none, self._why, f)), self.name, _clock() - t0, IN_INFO,
+                                   self._template["info"])
 
     # ------------------------------------------------------------------ batch
 
