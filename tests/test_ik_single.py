@@ -179,3 +179,33 @@ def test_robot_ik_validates_a_target_of_any_layout_and_keeps_its_own_copy(kr16):
         r.solutions[:] = 0.0
         np.testing.assert_array_equal(other.solutions, want.solutions)
         np.testing.assert_array_equal(other.position_residuals, want.position_residuals)
+
+
+def test_poses_with_more_solutions_than_the_first_buffer_holds():
+    # The single call writes into a buffer with room for 32 solutions (limits=True); a KR 16-2 pose has up
+    # to 48 (A1 +-185 deg, A4 and A6 +-350 deg: two windings each), solved again into a larger buffer, which
+    # then grows. Every solution reproduces the target by Pinocchio FK, and their number is that of the
+    # in-limit windings of the raw branches (counted here in numpy), on a fresh robot (its first buffer),
+    # from a 6-decimal readback too (the target projected by the first call is the one solved again).
+    from math import prod
+
+    from kr16kin import Robot
+    from kr16kin.tolerances import TOL
+
+    robot = Robot.kr16()
+    lo, hi = robot.lower - TOL.limit, robot.upper + TOL.limit  # the tolerance a winding is in the limits within
+    rng = np.random.default_rng(41)
+    T = robot.fk_batch(rng.uniform(robot.lower, robot.upper, (300, 6)))
+    T[::2] = np.round(T[::2], 6)
+    most = 0
+    for t in T:
+        r, raw = robot.ik(t), robot.ik(t, limits=False)
+        if raw.singular.any():
+            continue  # coincident windings there are returned once: not a count of windings
+        k = np.arange(-3, 4) * 2 * np.pi
+        want = sum(prod(int(((q[j] + k >= lo[j]) & (q[j] + k <= hi[j])).sum()) for j in range(6)) for q in raw.solutions)
+        assert len(r) == want and r.success
+        assert np.abs(robot.fk_pinocchio(r.solutions) - r.target).max() < 1e-9
+        assert position_distance(r.target, t) < 1e-5 and np.array_equal(r.target, robot.ik(t.copy()).target)
+        most = max(most, len(r))
+    assert most > 32  # the second call was exercised

@@ -86,14 +86,15 @@ _LABELS: dict[bytes, tuple[tuple, tuple]] = {}
 
 
 def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDArray[np.float64], NDArray[np.float64],
-                             bool], f: NDArray[np.float64]) -> str:
+                             bool], target: NDArray[np.float64], f: NDArray[np.float64]) -> str:
     """Why a pose has no solution left: out of reach (``pre @ target @ post``: the pose in the family frame),
     branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits.
-    ``family``: ``(reach_message, params, pre, post, refined)``; ``f``: the single kernel's buffer (its head)."""
+    ``family``: ``(reach_message, params, pre, post, refined)``; ``target``: the buffer's rows 0-2 (the pose solved,
+    its first 16 floats); ``f``: the single kernel's buffer (its head)."""
     reach_message, params, pre, post, refined = family
     n_geo, n_bad, bad_pos, bad_ori = f[_R0, :4].tolist()
     if n_geo == 0:  # every far pose comes here
-        return reach_message(params, pre @ f.reshape(-1)[:16].reshape(4, 4) @ post)  # the target the kernel solved
+        return reach_message(params, pre @ target.reshape(-1)[:16].reshape(4, 4) @ post)
     if n_bad:
         how = "did not converge under Newton refinement on the exact model" if refined else "do not reproduce the target"
         return (f"{n_bad:.0f} of {n_geo:.0f} geometric solutions {how} (worst residual {bad_pos:.3g} m / "
@@ -302,7 +303,7 @@ class AnalyticSolver:
         f = _alloc(self._buffer[limits])
         K = self._entry(self._c, T, 0.0, 0.0, limits, check, f)  # as in solve
         if K < 0:
-            f, K = self._again(target, T, K, limits)
+            f, K = self._again(target, K, limits, f)
         if not K:
             return self._empty(f, t0)
         r = _new(IKResult)
@@ -311,15 +312,16 @@ class AnalyticSolver:
         d["solutions"], d["time_s"] = f[_R0:_R0 + K], _clock() - t0
         return r
 
-    def _again(self, target: Any, T: NDArray[np.float64], K: int, limits: bool) -> tuple[NDArray[np.float64], int]:
-        """The single kernel's call again after it returned ``K < 0`` on ``T``: the target failed its check
-        (:data:`~.kernels.INVALID_TARGET`: validated by :func:`~kr16kin.poses.as_pose`, which raises or
-        returns the pose to solve) or the solutions need ``-K`` rows. Returns ``(buffer, K)``."""
+    def _again(self, target: Any, K: int, limits: bool, f: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
+        """The single kernel's call again after it returned ``K < 0`` into the buffer ``f``: the target failed
+        its check (:data:`~.kernels.INVALID_TARGET`: validated by :func:`~kr16kin.poses.as_pose`, which raises
+        or returns the pose to solve) or the solutions need ``-K`` rows (the pose solved again is the one the
+        call checked, and projected, in ``f``). Returns ``(buffer, K)``."""
         if K == INVALID_TARGET:
-            T = _as_pose(target, "target")
             f = _alloc(self._buffer[limits])
-            K = self._entry(self._c, T, 0.0, 0.0, limits, False, f)
+            K = self._entry(self._c, _as_pose(target, "target"), 0.0, 0.0, limits, False, f)
         if K < 0:
+            T = f.reshape(-1)[:16].reshape(4, 4)
             f = self._grow(-K, limits)
             K = self._entry(self._c, T, 0.0, 0.0, limits, False, f)
         return f, K
@@ -333,9 +335,10 @@ class AnalyticSolver:
 
     def _empty(self, f: NDArray[np.float64], t0: float) -> IKResult:
         """The result of a pose with no solution left (``f``: the kernel's buffer), its message deferred
-        (:class:`~kr16kin.ik.result.Deferred`), its target made on first read like a solved pose's."""
+        (:class:`~kr16kin.ik.result.Deferred`: of a copy of the pose solved, which ``result.target`` may not
+        stay), its target made on first read like a solved pose's."""
         return IKResult._unchecked(f[_R0:_R0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False,
-                                   Deferred(partial(_why_none, self._why, f)), self.name, _clock() - t0, IN_INFO,
+                                   Deferred(partial(_why_none, self._why, f[:_R0].copy(), f)), self.name, _clock() - t0, IN_INFO,
                                    self._template["info"])
 
     # ------------------------------------------------------------------ batch
