@@ -3,8 +3,8 @@
 For every arm of :data:`ARMS` (add one with a line there), with a tool frame on the flange:
 
 * single pose: microseconds per call of ``robot.ik(T)`` (validation, every in-limit winding,
-  residuals, labels, the :class:`~kr16kin.ik.IKResult` object: its solutions a view of the compiled
-  call's array, its other fields made on first read),
+  residuals, labels, the :class:`~kr16kin.ik.IKResult` object: its solutions a view of the buffer the
+  compiled call filled, its other fields made on first read),
   the same with ``solutions`` read and with every field read (beside eaik with its ``Q`` read), of the
   solver behind it on an
   already validated target, of ``eaik.Robot.calculate_IK(T)`` (C++ via pybind11) and of
@@ -277,8 +277,8 @@ def report(rows: list[tuple[str, str, dict[str, Any]]], cpu: bool = False) -> st
             "",
             "| call | us per pose | solutions per pose |",
             "| --- | ---: | ---: |",
-            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult (solutions a view of the compiled "
-            f"call's array, the other fields made on first read) | "
+            f"| `robot.ik(T)`: validated target, every in-limit winding, IKResult (solutions a view of the buffer the "
+            f"compiled call filled, the other fields made on first read) | "
             f"{r['ik_us']:.1f} | {r['sols_ik']:.2f} |",
             f"| `robot.ik(T).solutions` | {r['ik_sol_us']:.1f} | |",
             f"| `robot.ik(T)`, every field read (solutions, branches, residuals, limit and singular flags, info) | "
@@ -287,8 +287,8 @@ def report(rows: list[tuple[str, str, dict[str, Any]]], cpu: bool = False) -> st
             f"{r['n_single']} poses give {r['label_seqs']} distinct label sequences) | {r['ik_fresh_us']:.1f} | |",
             f"| `robot.ik(T).branches` with the label cache cleared before each call (worst case: no label sequence "
             f"seen before) | {r['ik_cold_us']:.1f} | |",
-            f"| of which the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
-            f"| of which the target validation (`kr16kin.poses.as_pose`) | {r['as_pose_us']:.1f} | |",
+            f"| the solver on a validated target (`AnalyticSolver.solve`) | {r['solve_us']:.1f} | |",
+            f"| `kr16kin.poses.as_pose` alone (robot.ik checks the target in the compiled call) | {r['as_pose_us']:.1f} | |",
             f"| `robot.ik(T, limits=False)`: the geometric branches only, as eaik | {r['ik_raw_us']:.1f} | "
             f"{r['sols_ik_raw']:.2f} |",
             f"| eaik `calculate_IK(T)` (C++, pybind11; raw branches) | {r['eaik_us']:.1f} | {r['sols_eaik']:.2f} |",
