@@ -85,8 +85,9 @@ def test_unreachable_result_fields_before_any_read(kr16):
 
 
 def test_solver_takes_a_target_of_any_layout(kr16):
-    # the compiled entry reads a C-contiguous float64 4x4; any other layout goes through numba's
-    # dispatch: the same solutions, each reproducing the target by Pinocchio FK
+    # the compiled entry reads a float64 4x4 of any layout (numba's "A": the kernel copies it first);
+    # Fortran order, strided and read-only targets give the same solutions, each reproducing the target by
+    # Pinocchio FK
     s = solver_for(kr16, "analytic")
     for q in random_q(kr16, 10, seed=32):
         T = kr16.fk(q)

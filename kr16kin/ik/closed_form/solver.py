@@ -72,7 +72,7 @@ _clock = time.perf_counter
 _as_pose = as_pose
 _new = object.__new__
 _alloc = np.empty
-_ndarray, _F64, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), (4, 4), (32, 8)  # what the single entry takes
+_ndarray, _F64, _SHAPE = np.ndarray, np.dtype(np.float64), (4, 4)  # what the single entry takes (any strides)
 #: Most solutions the single-pose call's output buffer first holds with ``limits=True`` (with ``limits=False``
 #: the 8 branches): a pose with more is solved again into a buffer of the rows asked for, and the solver's
 #: buffer grows to hold a quarter more (2% of KR 16-2 poses have more than 32, at most 48; a UR arm's joints
@@ -190,7 +190,8 @@ class AnalyticSolver:
         self._post = self._tool_inv @ np.linalg.inv(self.family.T_family_tip)
         self._why = (self._reach_message, self.family.params, self._pre, self._post, self._refined)  # for _why_none
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
-        T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
+        T0 = np.zeros((4, 8))[:, ::2]  # a strided 4x4: the entry takes a target of any layout (numba's "A")
+        T0[:] = robot.fk(np.zeros(robot.dof))
         cap = 8 * int(np.prod(1 + np.floor((robot.upper - robot.lower + 2 * TOL.limit) / _TWO_PI)))
         #: shapes of the single kernel's buffer (the target, then ``2 K + 1`` rows for K solutions) with limits
         #: False, True
@@ -261,8 +262,8 @@ class AnalyticSolver:
         t0 = _clock()
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
-        if type(target) is _ndarray and target.shape == _SHAPE and target.strides == _STRIDES and target.dtype is _F64:
-            single = self._entry  # the kernel's types exactly: its compiled entry, without numba's dispatch
+        if type(target) is _ndarray and target.shape == _SHAPE and target.dtype is _F64:
+            single = self._entry  # the kernel's types: its compiled entry, without numba's dispatch
         else:
             single = self._single
         q1, qw = (0.0, 0.0) if q_seed is None else (float(q_seed[0]), float(q_seed[self._free_wrist]))
@@ -285,14 +286,14 @@ class AnalyticSolver:
         whose fast path (a float64 4x4 copied, checked and if need be projected by the compiled check)
         runs in the kernel's call itself (``validate``: one call from Python, which fills a buffer made
         here, the copy included, instead of a copy, three calls and an array handed back); a target that
-        fails that check, or of another type, shape or layout, goes through :func:`~kr16kin.poses.as_pose`
+        fails that check, or of another type or shape, goes through :func:`~kr16kin.poses.as_pose`
         (the same errors, the same projection).
 
         Raises:
             InputError: a malformed target (:func:`kr16kin.poses.as_pose`) or ``limits`` not a bool.
         """
-        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE and target.strides == _STRIDES:
-            T, check = target, True  # the entry's types: copied (into the buffer) and checked by the kernel
+        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:
+            T, check = target, True  # the entry's types (any layout): copied into the buffer and checked by the kernel
         else:
             T, check = _as_pose(target, "target"), False
         t0 = _clock()
