@@ -48,13 +48,13 @@ from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
 from ...parallel import run_rows
 from ..chain_kernels import chain_fields
-from ...poses import _POSE_OK, as_pose
+from ...poses import as_pose
 from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, BatchIKResult, Deferred, IKResult,
                       Pending, batch_arrays)
 from ...tolerances import TOL
 from .detect import KIND_CACHE, _sample, detect, kind_key
 from .family import Family
-from .kernels import SINGLE_HEAD
+from .kernels import INVALID_TARGET, SINGLE_HEAD, SINGLE_ROW0
 
 if TYPE_CHECKING:
     from ...chain.model import Arm
@@ -66,10 +66,18 @@ LIMIT_TOL, DUPLICATE_TOL = TOL.limit, TOL.duplicate
 
 _TWO_PI = 2 * np.pi
 _H = SINGLE_HEAD
+_R0 = SINGLE_ROW0  # the output's first row in the buffer (rows 0-2: the target's copy)
+_O = 6 * SINGLE_ROW0  # its first float
 _clock = time.perf_counter
 _as_pose = as_pose
 _new = object.__new__
-_ndarray, _F64, _SHAPE, _STRIDES = np.ndarray, np.dtype(np.float64), (4, 4), (32, 8)  # what the single entry takes
+_alloc = np.empty
+_ndarray, _F64, _SHAPE = np.ndarray, np.dtype(np.float64), (4, 4)  # what the single entry takes (any strides)
+#: Most solutions the single-pose call's output buffer first holds with ``limits=True`` (with ``limits=False``
+#: the 8 branches): a pose with more is solved again into a buffer of the rows asked for, and the solver's
+#: buffer grows to hold a quarter more (2% of KR 16-2 poses have more than 32, at most 48; a UR arm's joints
+#: turn +-2 pi: hundreds of windings).
+_BUFFER_SOLUTIONS = 32
 
 #: (robot kind (:func:`~.detect.kind_key`), family type) whose compiled inverse passed check 9.
 _CHECKED: set[tuple[bytes, Any]] = set()
@@ -81,11 +89,12 @@ def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDAr
                              bool], target: NDArray[np.float64], f: NDArray[np.float64]) -> str:
     """Why a pose has no solution left: out of reach (``pre @ target @ post``: the pose in the family frame),
     branches not reproducing the target (or, on a snapped family, not converging), or all outside the limits.
-    ``family``: ``(reach_message, params, pre, post, refined)``; ``f``: the single kernel's output (its head)."""
+    ``family``: ``(reach_message, params, pre, post, refined)``; ``target``: the buffer's rows 0-2 (the pose solved,
+    its first 16 floats); ``f``: the single kernel's buffer (its head)."""
     reach_message, params, pre, post, refined = family
-    n_geo, n_bad, bad_pos, bad_ori = f.tolist()[0][:4]
+    n_geo, n_bad, bad_pos, bad_ori = f[_R0, :4].tolist()
     if n_geo == 0:  # every far pose comes here
-        return reach_message(params, pre @ target @ post)
+        return reach_message(params, pre @ target.reshape(-1)[:16].reshape(4, 4) @ post)
     if n_bad:
         how = "did not converge under Newton refinement on the exact model" if refined else "do not reproduce the target"
         return (f"{n_bad:.0f} of {n_geo:.0f} geometric solutions {how} (worst residual {bad_pos:.3g} m / "
@@ -94,11 +103,11 @@ def _why_none(family: tuple[Callable[[Any, NDArray[np.float64]], str], Any, NDAr
     return f"all {n_geo:.0f} geometric solutions lie outside the joint limits (limits=False gives the raw branches)"
 
 
-def _labels(F: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
-    """(branches, slots) of the ``K`` solutions in the single kernel's output ``F``, by the bytes of
+def _labels(f: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
+    """(branches, slots) of the ``K`` solutions in the single kernel's flat buffer ``f``, by the bytes of
     its slots and label codes (the same few sequences recur: kept in :data:`_LABELS`)."""
-    o = 8 * (8 * K + _H)  # after Q (6 K), the head, pos and ori (K each)
-    key = F.tobytes()[o:o + 16 * K]
+    o = _O + 8 * K + _H  # after Q (6 K), the head, pos and ori (K each)
+    key = f[o:o + 2 * K].tobytes()
     labels = _LABELS.get(key)
     if labels is None:
         if len(_LABELS) > 4096:
@@ -111,8 +120,9 @@ def _labels(F: NDArray[np.float64], K: int) -> tuple[tuple, tuple]:
 
 class _Packed(Pending):
     """The deferred fields of the :class:`~kr16kin.ik.result.IKResult` s of one solver: each result holds
-    its solutions as the first ``K`` rows of the single kernel's output ``F`` (:func:`~.kernels.post_single`;
-    ``solutions.base`` is ``F``), and the rest is made from ``F`` on first read: the residual and
+    its solutions as ``K`` rows of the single kernel's output buffer ``F`` (from row :data:`~.kernels.SINGLE_ROW0`:
+    :func:`~.kernels.post_single`; ``solutions.base`` is ``F``), and the rest is made from ``F`` on first read:
+    ``target`` (the copy the kernel solved, rows 0-2: :func:`~.kernels.take_target`), the residual and
     flag arrays together (views of ``F``), ``branches`` (:func:`_labels`), and ``info`` last (reading
     it makes every field still deferred). One object per solver (``kind``, ``refined``: its family's),
     held by each result's ``info`` field, the other deferred fields holding
@@ -125,16 +135,20 @@ class _Packed(Pending):
 
     def fill(self, fields: dict[str, Any], name: str) -> Any:
         Q = fields["solutions"]
-        F, K = Q.base, len(Q)
+        f, K = Q.base.ravel(), len(Q)  # a view (the buffer is C-contiguous)
+        if name == "target" or name == "info":
+            if isinstance(fields["target"], Pending):
+                fields["target"] = f[:16].reshape(4, 4)
+            if name == "target":
+                return fields["target"]
         if name == "branches" or name == "info":
-            labels = _labels(F, K) if K else ((), ())
+            labels = _labels(f, K) if K else ((), ())
             if isinstance(fields["branches"], Pending):
                 fields["branches"] = labels[0]
             if name == "branches":
                 return fields["branches"]
-        f = F.ravel()  # a view (F is C-contiguous)
         if isinstance(fields["position_residuals"], Pending):  # the arrays, on the first read of any (or of info)
-            h = 6 * K + _H
+            h = _O + 6 * K + _H
             o = 8 * (h + 4 * K)
             b = f.view(_BOOL)
             fields["position_residuals"] = f[h:h + K]
@@ -142,8 +156,8 @@ class _Packed(Pending):
             fields["within_limits"] = b[o:o + K]
             fields["singular"] = b[o + K:o + 2 * K]
         if name == "info":
-            v = fields["info"] = {"geometric_branches": int(f.item(6 * K)), "branch_slots": labels[1],
-                                  "family": self.kind, "refined": self.refined, "dropped": int(f.item(6 * K + 1))}
+            v = fields["info"] = {"geometric_branches": int(f.item(_O + 6 * K)), "branch_slots": labels[1],
+                                  "family": self.kind, "refined": self.refined, "dropped": int(f.item(_O + 6 * K + 1))}
             return v
         return fields[name]
 
@@ -176,10 +190,16 @@ class AnalyticSolver:
         self._post = self._tool_inv @ np.linalg.inv(self.family.T_family_tip)
         self._why = (self._reach_message, self.family.params, self._pre, self._post, self._refined)  # for _why_none
         # Load (or, the first time on a machine, compile) the kernels now, not inside the first solve.
-        T0 = np.ascontiguousarray(robot.fk(np.zeros(robot.dof)))
-        self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True))
+        T0 = np.zeros((4, 8))[:, ::2]  # a strided 4x4: the entry takes a target of any layout (numba's "A")
+        T0[:] = robot.fk(np.zeros(robot.dof))
+        cap = 8 * int(np.prod(1 + np.floor((robot.upper - robot.lower + 2 * TOL.limit) / _TWO_PI)))
+        #: shapes of the single kernel's buffer (the target, then ``2 K + 1`` rows for K solutions) with limits
+        #: False, True
+        self._buffer = [(_R0 + 17, 6), (_R0 + 2 * min(cap, _BUFFER_SOLUTIONS) + 1, 6)]
+        self._max_rows = _R0 + 2 * cap + 1
+        self._entry = entry_point(self._single, (self._c, T0, 0.0, 0.0, True, False, _alloc(self._buffer[1])))
         #: the ``__dict__`` of a solved pose's IKResult (IKResult._unchecked's, in order): copied per pose
-        self._template = IKResult._unchecked(None, *(IN_INFO,) * 5, True, "", self.name, 0.0, None,
+        self._template = IKResult._unchecked(None, *(IN_INFO,) * 5, True, "", self.name, 0.0, IN_INFO,
                                              _Packed(self._kind, self._refined)).__dict__
         key = (kind_key(robot), self.family.type)
         if key not in _CHECKED:  # check 9 once per robot kind (the family is detect's, per kind too)
@@ -200,11 +220,11 @@ class AnalyticSolver:
         """
         Q = _sample(self.robot)[1:]  # not q = 0: singular on many arms (a continuum of solutions there)
         d = np.full(len(Q), np.inf)
+        F = _alloc(self._buffer[False])  # the raw branches: 8 at most
         for k, T in enumerate(self.robot.fk_batch(Q)):  # the single-pose kernel: a command of one pose
-            F = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False)  # compiles no batch kernel
-            K = len(F) // 2  # the raw branches that reproduce T: the first K rows (kernels.post_single)
-            if K:
-                S = F[:K]
+            K = self._entry(self._c, np.ascontiguousarray(T), 0.0, 0.0, False, False, F)  # compiles no batch kernel
+            if K:  # the raw branches that reproduce T: K rows (kernels.post_single)
+                S = F[_R0:_R0 + K]
                 d[k] = np.abs(np.pi - np.mod(np.pi - (S - Q[k]), _TWO_PI)).max(-1).min()
         if not (d <= 1e-6).all():
             k = int(np.argmax(d))
@@ -242,55 +262,85 @@ class AnalyticSolver:
         t0 = _clock()
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
-        if type(target) is _ndarray and target.shape == _SHAPE and target.strides == _STRIDES and target.dtype is _F64:
-            single = self._entry  # the kernel's types exactly: its compiled entry, without numba's dispatch
+        if type(target) is _ndarray and target.shape == _SHAPE and target.dtype is _F64:
+            single = self._entry  # the kernel's types: its compiled entry, without numba's dispatch
         else:
             single = self._single
-        if q_seed is None:
-            f = single(self._c, target, 0.0, 0.0, limits)
-        else:
-            f = single(self._c, target, float(q_seed[0]), float(q_seed[self._free_wrist]), limits)
-        K = len(f) >> 1  # f: (2 K + 1, 6), the solutions its first K rows (kernels.post_single)
+        q1, qw = (0.0, 0.0) if q_seed is None else (float(q_seed[0]), float(q_seed[self._free_wrist]))
+        f = _alloc(self._buffer[limits])
+        K = single(self._c, target, q1, qw, limits, False, f)  # K solutions: f's first K rows (kernels.post_single)
+        if K < 0:  # more than the buffer holds: -K rows asked for
+            f = self._grow(-K, limits)
+            K = single(self._c, target, q1, qw, limits, False, f)
         if not K:  # the reason is worded on first read of the message (most of an unreachable solve)
-            return self._empty(f, target, t0)
+            return self._empty(f, t0)
         r = _new(IKResult)
         d = r.__dict__
         d.update(self._template)  # the fields of every solved pose, each deferred field IN_INFO
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
+        d["solutions"], d["time_s"] = f[_R0:_R0 + K], _clock() - t0
         return r
 
     def solve_target(self, target: Any, limits: bool = True) -> IKResult:
         """:meth:`solve` without a seed of a target as the caller gave it (``robot.ik(T)``,
-        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated by :func:`kr16kin.poses.as_pose` (its
-        fast path, a float64 4x4 copied and checked by the compiled check, written out here: one Python
-        frame less), whose array (a C-contiguous float64 4x4 copy) goes to the kernel's compiled entry unchecked.
+        :data:`~kr16kin.ik.result.VALIDATES_TARGET`): validated exactly as by :func:`kr16kin.poses.as_pose`,
+        whose fast path (a float64 4x4 copied, checked and if need be projected by the compiled check)
+        runs in the kernel's call itself (``validate``: one call from Python, which fills a buffer made
+        here, the copy included, instead of a copy, three calls and an array handed back); a target that
+        fails that check, or of another type or shape, goes through :func:`~kr16kin.poses.as_pose`
+        (the same errors, the same projection).
 
         Raises:
             InputError: a malformed target (:func:`kr16kin.poses.as_pose`) or ``limits`` not a bool.
         """
-        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:  # as_pose's fast path, inline
-            T = target.copy()
-            target = T if _POSE_OK[0](T, True) else _as_pose(target, "target")
+        if type(target) is _ndarray and target.dtype is _F64 and target.shape == _SHAPE:
+            T, check = target, True  # the entry's types (any layout): copied into the buffer and checked by the kernel
         else:
-            target = _as_pose(target, "target")
+            T, check = _as_pose(target, "target"), False
         t0 = _clock()
         if limits is not True and limits is not False:
+            if check:
+                _as_pose(target, "target")  # a malformed target is refused first
             limits = check_flag(limits, "limits")
-        f = self._entry(self._c, target, 0.0, 0.0, limits)
-        K = len(f) >> 1  # as in solve
+        f = _alloc(self._buffer[limits])
+        K = self._entry(self._c, T, 0.0, 0.0, limits, check, f)  # as in solve
+        if K < 0:
+            f, K = self._again(target, K, limits, f)
         if not K:
-            return self._empty(f, target, t0)
+            return self._empty(f, t0)
         r = _new(IKResult)
         d = r.__dict__
         d.update(self._template)
-        d["solutions"], d["time_s"], d["target"] = f[:K], _clock() - t0, target
+        d["solutions"], d["time_s"] = f[_R0:_R0 + K], _clock() - t0
         return r
 
-    def _empty(self, f: NDArray[np.float64], target: NDArray[np.float64], t0: float) -> IKResult:
-        """The result of a pose with no solution left, its message deferred (:class:`~kr16kin.ik.result.Deferred`)."""
-        why = Deferred(partial(_why_none, self._why, target.copy(), f))  # a copy: the message of this pose
-        return IKResult._unchecked(f[:0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False, why, self.name,
-                                   _clock() - t0, target, self._template["info"])
+    def _again(self, target: Any, K: int, limits: bool, f: NDArray[np.float64]) -> tuple[NDArray[np.float64], int]:
+        """The single kernel's call again after it returned ``K < 0`` into the buffer ``f``: the target failed
+        its check (:data:`~.kernels.INVALID_TARGET`: validated by :func:`~kr16kin.poses.as_pose`, which raises
+        or returns the pose to solve) or the solutions need ``-K`` rows (the pose solved again is the one the
+        call checked, and projected, in ``f``). Returns ``(buffer, K)``."""
+        if K == INVALID_TARGET:
+            f = _alloc(self._buffer[limits])
+            K = self._entry(self._c, _as_pose(target, "target"), 0.0, 0.0, limits, False, f)
+        if K < 0:
+            T = f.reshape(-1)[:16].reshape(4, 4)
+            f = self._grow(-K, limits)
+            K = self._entry(self._c, T, 0.0, 0.0, limits, False, f)
+        return f, K
+
+    def _grow(self, rows: int, limits: bool) -> NDArray[np.float64]:
+        """A buffer of ``rows`` rows for a pose the solver's buffer was too small for, which grows to hold a
+        quarter more solutions (the next poses of the same arm have as many, give or take a few)."""
+        if rows > self._buffer[limits][0]:
+            self._buffer[limits] = (min(rows + rows // 4 | 1, self._max_rows), 6)
+        return _alloc((rows, 6))
+
+    def _empty(self, f: NDArray[np.float64], t0: float) -> IKResult:
+        """The result of a pose with no solution left (``f``: the kernel's buffer), its message deferred
+        (:class:`~kr16kin.ik.result.Deferred`: of a copy of the pose solved, which ``result.target`` may not
+        stay), its target made on first read like a solved pose's."""
+        return IKResult._unchecked(f[_R0:_R0], (), IN_INFO, IN_INFO, IN_INFO, IN_INFO, False,
+                                   Deferred(partial(_why_none, self._why, f[:_R0].copy(), f)), self.name, _clock() - t0, IN_INFO,
+                                   self._template["info"])
 
     # ------------------------------------------------------------------ batch
 
