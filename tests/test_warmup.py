@@ -24,8 +24,7 @@ def test_every_step_names_compiled_kernels():
 
 def test_suite_prewarm_names_compiled_kernels_and_splits_by_time():
     """tests/warm_kernels.py (the suite's compile before the workers): every group names real kernels,
-    and the split gives each process about the same expected compile time, each group once, the groups
-    sharing kernels in one process."""
+    and the split gives each process about the same expected compile time, each group once."""
     import warm_kernels
 
     groups = warm_kernels.groups()
@@ -35,14 +34,8 @@ def test_suite_prewarm_names_compiled_kernels_and_splits_by_time():
             assert isinstance(jit.dispatcher(spec), CPUDispatcher), spec
     parts = warm_kernels.split(groups, 2)
     assert sorted(s.name for p in parts for s in p) == sorted(s.name for s in groups)
-    part_of = {s.name: i for i, p in enumerate(parts) for s in p}
-    units: dict[str, float] = {}
-    for s in groups:  # a step that compiles another step's kernels too runs in that step's process
-        if s.with_step:
-            assert part_of[s.name] == part_of[s.with_step], s.name
-        units[s.with_step or s.name] = units.get(s.with_step or s.name, 0.0) + warm_kernels.cost(s)
-    loads = [sum(map(warm_kernels.cost, p)) for p in parts]
-    assert max(loads) - min(loads) <= max(units.values())  # greedy longest-first bound
+    loads = [sum(s.cold_s for s in p) for p in parts]
+    assert max(loads) - min(loads) <= max(s.cold_s for s in groups)  # greedy longest-first bound
 
 
 @pytest.fixture()

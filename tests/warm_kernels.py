@@ -49,22 +49,19 @@ def _refine() -> None:
     refine(robot, robot.fk(q), q + 1e-3)
 
 
-_SPHERICAL = "closed-form IK (spherical-wrist family)"
-
-
 def _extra_steps() -> list:
     from kr16kin.jit import Step
 
     return [
-        Step(_SPHERICAL,
+        Step("closed-form IK (spherical-wrist family)",
              ("kr16kin.ik.closed_form.spherical_kernel:raw", "kr16kin.ik.closed_form.spherical_kernel:single",
               "kr16kin.ik.closed_form.spherical_kernel:batch"), 45.0, lambda: _family("spherical")),
         Step("closed-form IK (three-parallel family)",
              ("kr16kin.ik.closed_form.parallel3_kernel:raw", "kr16kin.ik.closed_form.parallel3_kernel:single",
-              "kr16kin.ik.closed_form.parallel3_kernel:batch"), 30.0, lambda: _family("parallel3"), _SPHERICAL),
+              "kr16kin.ik.closed_form.parallel3_kernel:batch"), 30.0, lambda: _family("parallel3")),
         Step("closed-form IK (three parallel, two meeting)",
              ("kr16kin.ik.closed_form.parallel123_kernel:raw", "kr16kin.ik.closed_form.parallel123_kernel:single",
-              "kr16kin.ik.closed_form.parallel123_kernel:batch"), 30.0, lambda: _family("parallel123"), _SPHERICAL),
+              "kr16kin.ik.closed_form.parallel123_kernel:batch"), 30.0, lambda: _family("parallel123")),
         Step("Newton refinement", ("kr16kin.ik.refine:_refine_rows",), 6.0, _refine),
     ]
 
@@ -76,39 +73,14 @@ def groups() -> list:
     return [*STEPS, *_extra_steps()]
 
 
-#: Compile CPU seconds of each group as the suite's workers measured them in one cold run (2026-12-25,
-#: NUMBA_CACHE_DIR empty, shared machine at load 5-10: numba's ``numba:compile`` events timed with
-#: ``time.process_time``); a group missing here is split by its ``cold_s``. The families' shared kernels
-#: (subproblems, residuals, the refinement of a non-exact branch) are counted in the spherical-wrist step.
-COMPILE_S = {
-    "forward kinematics": 9.0, "closed-form IK (OPW family)": 15.0, "closed-form IK batches (OPW family)": 11.0,
-    "closed-form IK (UR family)": 18.0, "closed-form IK batches (UR family)": 13.0, "Bees Algorithm": 9.4,
-    "collision prefilter": 6.6, "motion planner": 7.4, "closed-form IK (spherical-wrist family)": 50.0,
-    "closed-form IK (three-parallel family)": 22.0, "closed-form IK (three parallel, two meeting)": 18.5,
-    "Newton refinement": 1.0,
-}
-
-
-def cost(step) -> float:
-    """The expected compile seconds of ``step`` (:data:`COMPILE_S`, else its ``cold_s``)."""
-    return COMPILE_S.get(step.name, step.cold_s)
-
-
 def split(steps: list, n: int) -> list[list]:
-    """``steps`` in ``n`` lists of about equal expected compile time (:func:`cost`; longest unit first to the lightest
-    list). A unit is a step with the steps whose ``with_step`` names it: they compile kernels in common
-    (a batch step the single-pose kernel, the families the subproblems and the residuals), so one process
-    compiles them once; apart, two processes compiled the shared kernels at the same time."""
-    names = {s.name for s in steps}
-    units: dict[str, list] = {}
-    for s in steps:
-        units.setdefault(s.with_step if s.with_step in names else s.name, []).append(s)
+    """``steps`` in ``n`` lists of about equal expected compile time (longest first to the lightest list)."""
     bins: list[list] = [[] for _ in range(n)]
     load = [0.0] * n
-    for unit in sorted(units.values(), key=lambda u: -sum(map(cost, u))):
+    for s in sorted(steps, key=lambda s: -s.cold_s):
         i = load.index(min(load))
-        bins[i].extend(unit)
-        load[i] += sum(map(cost, unit))
+        bins[i].append(s)
+        load[i] += s.cold_s
     return [b for b in bins if b]
 
 
