@@ -120,16 +120,21 @@ def test_batch_split_over_threads_is_exact_and_equals_one_thread(kind, tmp_path,
     robot = hp_robot(*random_hp(kind, rng), tmp_path, kind)
     T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (300, 6)))
     names: set[str] = set()
-    helper = threading.Event()  # the calling thread waits for a helper to take a range (however busy the machine)
+    # on two threads each waits until the other has taken a range, however busy the machine: else the
+    # helper can take every range before the calling thread starts (or the other way round)
+    took = {"caller": threading.Event(), "helper": threading.Event()}
     run = parallel.run_rows
 
     def spy(kernel, *a, **k):
+        caller = threading.current_thread()
+
         def call(*args):
-            names.add(threading.current_thread().name)
-            if threading.current_thread() is threading.main_thread():
-                assert not wait or helper.wait(60)
-            else:
-                helper.set()
+            me = threading.current_thread()
+            names.add(me.name)
+            if wait:
+                mine, other = ("caller", "helper") if me is caller else ("helper", "caller")
+                took[mine].set()
+                assert took[other].wait(60)
             kernel(*args)
         run(call, *a, **k)
 
