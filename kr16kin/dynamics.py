@@ -41,7 +41,7 @@ if TYPE_CHECKING:
     from .motion.interpolation import JointTrajectory
     from .chain.model import Arm
 
-__all__ = ["Payload", "RATED_PAYLOAD", "model_with_payload", "joint_torques", "torque_stats", "TorqueStats",
+__all__ = ["Payload", "RATED_PAYLOAD", "rated_payload", "model_with_payload", "joint_torques", "torque_stats", "TorqueStats",
            "simulate", "Simulation"]
 
 
@@ -113,6 +113,16 @@ def _cylinder(m: float, r: float, h: float) -> NDArray[np.float64]:
 #: The KR 16-2's rated payload: 16 kg, COM 0.10 m along the flange z axis (assumed), inertia of a
 #: solid cylinder r = 0.08 m, h = 0.20 m about its axis along flange z (assumed).
 RATED_PAYLOAD = Payload(16.0, np.array([0.0, 0.0, 0.10]), _cylinder(16.0, 0.08, 0.20))
+
+
+def rated_payload(mass: float) -> Payload:
+    """:data:`RATED_PAYLOAD` of another ``mass`` [kg]: the same COM, the inertia scaled by ``mass / 16 kg``.
+
+    Raises:
+        InputError: a negative or non-finite mass (:class:`Payload`'s check).
+    """
+    m = float(Payload(mass).mass)  # the mass checked first
+    return Payload(m, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * (m / RATED_PAYLOAD.mass))
 
 
 class _Caches:

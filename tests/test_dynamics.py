@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from kr16kin.dynamics import RATED_PAYLOAD, Payload, joint_torques, model_with_payload, simulate, torque_stats
+from kr16kin.dynamics import RATED_PAYLOAD, Payload, joint_torques, rated_payload, model_with_payload, simulate, torque_stats
 from kr16kin.errors import InputError
 from kr16kin.motion.interpolation import interpolate
 from kr16kin.motion.paths import Polyline
@@ -107,3 +107,30 @@ def test_batch_equals_single_calls_and_threads_validated(kr16, rng):
     assert joint_torques(kr16, Q[:0], V[:0], A[:0]).shape == (0, 6)
     with pytest.raises(InputError, match="threads must be an integer >= 1, got 0"):
         joint_torques(kr16, Q, V, A, threads=0)
+
+
+@pytest.mark.parametrize("mass", [0.0, 4.0, 16.0, 23.5])
+def test_rated_payload_of_another_mass_is_the_same_solid_cylinder(mass):
+    # the rated payload is a solid cylinder r = 0.08 m, h = 0.20 m about flange z, COM 0.10 m along it:
+    # at fixed geometry its inertia about the COM is the textbook one for the new mass
+    r, h = 0.08, 0.20
+    p = rated_payload(mass)
+    side = mass * (3 * r * r + h * h) / 12
+    assert p.mass == mass and np.allclose(p.com, [0, 0, 0.10])
+    assert np.allclose(p.inertia, np.diag([side, side, mass * r * r / 2]), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("mass", [-2.0, float("nan"), float("inf"), "16", None])
+def test_rated_payload_refuses_a_mass_that_is_not_a_finite_number_at_least_zero(mass):
+    with pytest.raises(InputError, match="payload mass must be a finite number >= 0 kg"):
+        rated_payload(mass)
+
+
+def test_cli_plan_refuses_a_negative_payload_before_planning(capsys):
+    from kr16kin.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["plan", "--cell", "x.json", "--start", *"0 -90 90 0 90 0".split(), "--goal", *"0 -90 90 0 90 0".split(),
+              "--payload-kg", "-2"])
+    assert exc.value.code == 2
+    assert "--payload-kg: expected a finite number in [0, 1000], got -2" in capsys.readouterr().err

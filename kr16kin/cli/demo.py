@@ -17,7 +17,7 @@ import argparse
 import sys
 import time
 
-from ..dynamics import RATED_PAYLOAD, Payload
+from ..dynamics import RATED_PAYLOAD, rated_payload
 from ..motion.interpolation import METHODS
 from ..robot import Robot
 from ..study.convergence import COUNTS
@@ -80,11 +80,6 @@ def _counts(text: str) -> tuple[int, ...]:
     return out
 
 
-def _payload(mass: float) -> Payload:
-    k = mass / RATED_PAYLOAD.mass
-    return Payload(mass, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * max(k, 0.0))
-
-
 def demo(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
 
@@ -93,7 +88,7 @@ def demo(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"{time.perf_counter() - t0:6.1f} s  {msg}", flush=True)
 
-    payload = _payload(args.payload_kg)
+    payload = rated_payload(args.payload_kg)
     robot = Robot.kr16(tool=tool_pose(args))
     if args.scene:
         with reading(args.scene, "cell file"):

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..cell.scene import Scene
-from ..dynamics import RATED_PAYLOAD, Payload
+from ..dynamics import rated_payload
 from ..errors import InfeasibleTimingError, InputError
 from ..export.krl import build_program
 from ..motion.segments import time_segments
@@ -39,6 +39,7 @@ from ..plan import approximate
 from ..poses import from_kuka
 from .common import add_output_args, add_robot_args, joint_values, load_robot
 from .exits import NoResult
+from .limits import number
 from .outputs import OutputPlan
 from .scene_option import millimetres
 
@@ -85,7 +86,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--planner", choices=("rrtconnect", "rrtstar", "bitstar"), default="rrtconnect",
                    help="OMPL planner (default rrtconnect; rrtstar and bitstar use the whole time limit)")
-    p.add_argument("--payload-kg", type=float, default=16.0, help="payload for the timing (default 16)")
+    p.add_argument("--payload-kg", type=number(0.0, 1000.0), default=16.0,
+                   help="payload mass [kg] for the timing (default the rated 16 kg; COM/inertia scaled from the rated payload)")
     p.add_argument("--verbose", action="store_true", help="OMPL's console log")
     add_robot_args(p)
     add_output_args(p)
@@ -117,10 +119,8 @@ def _goal(robot: Any, args: argparse.Namespace) -> Any:
 
 def _timing(robot: Any, P: np.ndarray, payload_kg: float) -> tuple[Any, str]:
     """The path timed segment by segment from rest to rest (None if it cannot be), and a summary line."""
-    k = payload_kg / RATED_PAYLOAD.mass
-    payload = Payload(payload_kg, RATED_PAYLOAD.com, RATED_PAYLOAD.inertia * max(k, 0.0))
     try:
-        timed = time_segments(robot, P, payload=payload)
+        timed = time_segments(robot, P, payload=rated_payload(payload_kg))
     except InfeasibleTimingError as exc:
         return None, f"no timing within the torque limits: {exc}"
     return timed, timed.summary()
