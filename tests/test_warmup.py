@@ -109,6 +109,24 @@ def test_steps_for_a_command():
     assert W.steps_for(kr16, ("bees",))[-1] == "Bees Algorithm"
 
 
+@pytest.mark.parametrize("kind, step", [("spherical_2_parallel", "spherical-wrist families"),
+                                        ("reversed", "spherical-wrist families"),
+                                        ("parallel3_reversed", "three parallel axes"),
+                                        ("parallel123", "axes 1-3 parallel")])
+def test_steps_for_a_subproblem_family(kind, step, tmp_path):
+    """An arm of a subproblem family (IK-Geo's form, tests/hp_arms.py, detected by the family detector) names
+    the entries of the kernel module its closed form runs (a reversed chain the same: one module solves both)."""
+    from hp_arms import hp_robot, random_hp
+
+    H, P = random_hp(kind, np.random.default_rng(3))
+    robot = hp_robot(H, P, tmp_path, kind)
+    names = W.steps_for(robot, batch=True)
+    assert names == ["forward kinematics", f"closed-form IK ({step})", f"closed-form IK batches ({step})"]
+    module = f"kr16kin.ik.closed_form.{robot.family.type.kernel_module}"
+    named = {k for s in W.STEPS if s.name in names for k in s.kernels}
+    assert {f"{module}:single", f"{module}:batch"} <= named
+
+
 def test_steps_for_an_arm_without_closed_form():
     from kr16kin import Robot
 

@@ -8,9 +8,8 @@ one process per worker, split by their expected compile times, so that every lat
 loads them from numba's disk cache. Nothing is asserted here: a kernel that fails to compile
 fails the tests that use it.
 
-:data:`GROUPS` is :data:`kr16kin.study.warmup.STEPS` plus the groups the package's warm-up does
-not name (the spherical-wrist and three-parallel closed forms of the IK-Geo families, the
-Newton refiner); ``cold_s`` are their compile times in one cold run of the suite (2026-12-25,
+:data:`GROUPS` is :data:`kr16kin.study.warmup.STEPS` plus the one group the package's warm-up does
+not name (the Newton refiner); ``cold_s`` is its compile time in one cold run of the suite (2026-12-25,
 CPU seconds on a busy shared machine).
 """
 
@@ -19,7 +18,6 @@ from __future__ import annotations
 import resource
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -27,17 +25,6 @@ from pathlib import Path
 import numpy as np
 
 TESTS = Path(__file__).parent
-
-
-def _family(kind: str) -> None:
-    from hp_arms import hp_robot, random_hp
-
-    H, P = random_hp(kind, np.random.default_rng(0))
-    with tempfile.TemporaryDirectory() as d:
-        robot = hp_robot(H, P, Path(d), f"warm_{kind}")
-        T = robot.fk(np.array([0.3, -0.4, 0.5, 0.2, -0.6, 0.1]))
-        robot.ik(T, limits=False)
-        robot.ik_batch(T[None])
 
 
 def _refine() -> None:
@@ -53,15 +40,6 @@ def _extra_steps() -> list:
     from kr16kin.jit import Step
 
     return [
-        Step("closed-form IK (spherical-wrist family)",
-             ("kr16kin.ik.closed_form.spherical_kernel:raw", "kr16kin.ik.closed_form.spherical_kernel:single",
-              "kr16kin.ik.closed_form.spherical_kernel:batch"), 45.0, lambda: _family("spherical")),
-        Step("closed-form IK (three-parallel family)",
-             ("kr16kin.ik.closed_form.parallel3_kernel:raw", "kr16kin.ik.closed_form.parallel3_kernel:single",
-              "kr16kin.ik.closed_form.parallel3_kernel:batch"), 30.0, lambda: _family("parallel3")),
-        Step("closed-form IK (three parallel, two meeting)",
-             ("kr16kin.ik.closed_form.parallel123_kernel:raw", "kr16kin.ik.closed_form.parallel123_kernel:single",
-              "kr16kin.ik.closed_form.parallel123_kernel:batch"), 30.0, lambda: _family("parallel123")),
         Step("Newton refinement", ("kr16kin.ik.refine:_refine_rows",), 6.0, _refine),
     ]
 

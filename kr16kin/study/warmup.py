@@ -82,6 +82,63 @@ def _ur_batch() -> None:
     robot.ik_batch(robot.fk(np.array([0.3, -1.2, 1.1, -0.4, 0.9, 0.2]))[None])
 
 
+#: Three arms of the subproblem families, only to compile their kernels: joint axes ``H`` and joint origins ``P``
+#: (from the previous joint; the tool's last), every link frame aligned with the base at q = 0 (IK-Geo's form):
+#: a spherical wrist on a non-OPW arm (axis 2 tilted), three parallel axes with a tilted axis 5 (not a UR arm),
+#: axes 1-3 parallel with axes 5 and 6 meeting off axis 4.
+_HP_ARMS = {
+    "spherical": (((0, 0, 1), (0, .6, .8), (0, 1, 0), (1, 0, 0), (0, 1, 0), (1, 0, 0)),
+                  ((0, 0, .4), (.1, .02, 0), (.03, .05, .5), (.4, .1, .02), (0, 0, 0), (0, 0, 0), (.1, 0, 0))),
+    "parallel3": (((0, 0, 1), (0, 1, 0), (0, 1, 0), (0, 1, 0), (.6, 0, .8), (0, 0, 1)),
+                  ((0, 0, .4), (.1, 0, 0), (0, 0, .5), (.4, 0, .05), (.1, .1, 0), (.1, 0, .1), (.1, 0, 0))),
+    "parallel123": (((0, 0, 1), (0, 0, 1), (0, 0, 1), (1, 0, 0), (0, 1, 0), (1, 0, 0)),
+                    ((0, 0, .4), (.3, 0, 0), (.3, .05, 0), (.1, 0, .2), (0, 0, .1), (0, 0, 0), (.1, 0, 0))),
+}
+
+
+def _hp_robot(kind: str) -> Robot:
+    H, P = _HP_ARMS[kind]
+    xyz = lambda v: " ".join(map(str, v))  # noqa: E731
+    link = ('<link name="l{}"><inertial><mass value="1"/>'
+            '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>')
+    joints = "".join(f'<joint name="j{i + 1}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+                     f'<origin xyz="{xyz(P[i])}"/><axis xyz="{xyz(H[i])}"/>'
+                     '<limit lower="-3.1416" upper="3.1416" effort="100" velocity="3"/></joint>' for i in range(6))
+    return Robot(f'<robot name="kr16kin_warmup_{kind}">{"".join(link.format(i) for i in range(7))}<link name="tool0"/>'
+                 f'{joints}<joint name="flange" type="fixed"><parent link="l6"/><child link="tool0"/>'
+                 f'<origin xyz="{xyz(P[6])}"/></joint></robot>')
+
+
+def _family(kind: str, batch: bool) -> None:
+    robot = _hp_robot(kind)
+    T = robot.fk(np.array([0.3, -0.5, 0.7, 0.2, 0.9, -0.4]))
+    robot.ik_batch(T[None]) if batch else robot.ik(T)
+
+
+def _spherical() -> None:
+    _family("spherical", False)
+
+
+def _spherical_batch() -> None:
+    _family("spherical", True)
+
+
+def _parallel3() -> None:
+    _family("parallel3", False)
+
+
+def _parallel3_batch() -> None:
+    _family("parallel3", True)
+
+
+def _parallel123() -> None:
+    _family("parallel123", False)
+
+
+def _parallel123_batch() -> None:
+    _family("parallel123", True)
+
+
 def _collisions() -> None:
     from .cell import demo_cell  # here, not at the top: `kr16kin ik` imports this module, and needs no cell
 
@@ -139,6 +196,13 @@ STEPS: tuple[Step, ...] = (
     Step("closed-form IK (UR family)", ("kr16kin.ik.closed_form.ur_kernel:single",), 10.0, _ur),
     Step("closed-form IK batches (UR family)", ("kr16kin.ik.closed_form.ur_kernel:batch",), 6.0, _ur_batch,
          "closed-form IK (UR family)"),
+    *(step for kind, label, cold in (("spherical", "spherical-wrist families", 14.0), ("parallel3", "three parallel axes", 10.0),
+                                     ("parallel123", "axes 1-3 parallel", 10.0))
+      for step in (Step(f"closed-form IK ({label})", (f"kr16kin.ik.closed_form.{kind}_kernel:raw",
+                                                      f"kr16kin.ik.closed_form.{kind}_kernel:single"), cold,
+                        globals()[f"_{kind}"]),
+                   Step(f"closed-form IK batches ({label})", (f"kr16kin.ik.closed_form.{kind}_kernel:batch",), 6.0,
+                        globals()[f"_{kind}_batch"], f"closed-form IK ({label})"))),
     Step("general 6R IK", ("kr16kin.ik.general.kernels:single", "kr16kin.ik.general.kernels:solutions",
                            "kr16kin.ik.general.kernels:refine"), 38.0, _general),
     Step("Bees Algorithm", ("kr16kin.optim.bees:_swarm", "kr16kin.optim.bees:_update",
@@ -149,6 +213,10 @@ STEPS: tuple[Step, ...] = (
     Step("capability map", ("kr16kin.reach.kernels:reduce_chunk", "kr16kin.reach.kernels:det_jacobian"), 3.0,
          _reach),
 )
+
+#: The closed-form family's kind (a reversed one's without ``_reversed``: the same kernels) -> its steps' label.
+_FAMILY_STEP = {"opw": "OPW family", "ur": "UR family", "spherical": "spherical-wrist families",
+                "parallel3": "three parallel axes", "parallel123": "axes 1-3 parallel"}
 
 #: The steps a command needs only after its IK (the demo compiles them in a helper process meanwhile).
 LATER = frozenset({"Bees Algorithm", "collision prefilter", "motion planner"})
@@ -208,10 +276,11 @@ def steps_for(robot=None, solvers: Iterable[str | None] = (None,), scene=None, p
                 kind = detect(robot).kind
             except KinematicsError:
                 kind = None
-        if kind in ("opw", "ur") and solvers & {"analytic", "bees"}:
-            names.append(f"closed-form IK ({kind.upper()} family)")
+        if kind is not None and solvers & {"analytic", "bees"}:
+            step = _FAMILY_STEP[kind.removesuffix("_reversed")]
+            names.append(f"closed-form IK ({step})")
             if batch:
-                names.append(f"closed-form IK batches ({kind.upper()} family)")
+                names.append(f"closed-form IK batches ({step})")
         if "general" in solvers or (kind is None and "bees" in solvers):
             names.append("general 6R IK")
     if "bees" in solvers:
