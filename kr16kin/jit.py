@@ -50,7 +50,7 @@ import numba
 import numpy as np
 from numba.core import caching, config, types
 
-__all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "pending", "dispatcher",
+__all__ = ["njit", "make_njit", "source_stamp", "per_robot", "Step", "cold_steps", "warm_up", "pending", "kill_helpers", "dispatcher",
            "entry_point", "NOTICE"]
 
 
@@ -363,6 +363,14 @@ def _kill_pending() -> None:
     for helper, _ in list(_pending.values()):
         helper.kill()
     _pending.clear()
+
+
+def kill_helpers() -> None:
+    """Kill every background helper process at once, without waiting for it (the process is about to end
+    by ``os._exit``, which runs no ``atexit`` handler: the CLI's second signal, :mod:`kr16kin.cli.interrupts`)."""
+    for helper, _ in list(_pending.values()):
+        if helper.proc.poll() is None:
+            helper.proc.kill()
 
 
 def pending(name: str) -> bool:

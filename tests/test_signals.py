@@ -185,3 +185,82 @@ def test_an_interrupt_lost_in_a_gc_callback_is_delivered_again_without_a_traceba
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
     assert fired and caught
     assert "Traceback" not in capsys.readouterr().err
+
+
+_SLOW_HELPER = '''
+import time
+
+from numba import njit
+
+
+@njit(cache=True)
+def kernel_a(x):
+    return x + 1.0
+
+
+@njit(cache=True)
+def kernel_b(x):
+    return x + 2.0
+
+
+def step_a():
+    kernel_a(1.0)
+
+
+def step_b():
+    time.sleep(300)
+    kernel_b(1.0)
+'''
+
+_SECOND_SIGNAL = '''
+import sys, time
+from kr16kin.cli import interrupts
+interrupts.install()
+interrupts.reset()
+from kr16kin import jit
+import k16_slow as m
+a = jit.Step("k16 slow a", ("k16_slow:kernel_a",), 1.0, m.step_a)
+b = jit.Step("k16 slow b", ("k16_slow:kernel_b",), 5.0, m.step_b)
+jit.warm_up([a, b], notify=lambda msg: None, workers=2, later={"k16 slow b"})
+print(jit._pending["k16 slow b"][0].proc.pid, flush=True)
+try:
+    time.sleep(300)
+except KeyboardInterrupt:
+    print("first", flush=True)
+    time.sleep(300)
+'''
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists and is not a zombie (``/proc/PID/status``)."""
+    try:
+        state = next(line for line in Path(f"/proc/{pid}/status").read_text().splitlines() if line.startswith("State:"))
+    except (OSError, StopIteration):
+        return False
+    return state.split()[1] != "Z"
+
+
+def test_second_signal_kills_the_background_compile_helpers(tmp_path):
+    """A second Ctrl-C ends the process by ``os._exit`` (no ``atexit``): the helper compiling a kernel in the
+    background (``warm_up``'s ``later``, here a step that would take 5 minutes) is killed with it, not left
+    running; the helper's state is read from ``/proc``."""
+    (tmp_path / "k16_slow.py").write_text(_SLOW_HELPER)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")]),
+           "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    p = subprocess.Popen([sys.executable, "-c", _SECOND_SIGNAL], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=env, cwd=tmp_path)
+    helper = 0
+    try:
+        helper = int(p.stdout.readline())
+        assert _alive(helper)
+        p.send_signal(signal.SIGINT)
+        assert p.stdout.readline().strip() == "first"
+        assert _alive(helper)  # the first signal is the command's to handle: nothing killed yet
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        assert p.returncode == 130 and err.strip().endswith("interrupted (Ctrl-C); stopped at once"), err
+        _wait_for(lambda: not _alive(helper), timeout=10)
+    finally:
+        p.kill()
+        if helper and _alive(helper):
+            os.kill(helper, signal.SIGKILL)

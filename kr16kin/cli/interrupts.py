@@ -14,7 +14,9 @@ that a signal at any moment is handled the same way:
   the signal, still ends the command with exit 130: :func:`requested` is what decides;
 * code that catches broad exceptions on purpose (the demo's optional outputs) calls
   :func:`check` between steps, so that it stops there instead of going on;
-* a second signal ends the process at once (``os._exit``), after the same one line.
+* a second signal ends the process at once (``os._exit``), after the same one line, and kills the helper
+  processes compiling kernels in the background (:func:`kr16kin.jit.kill_helpers`), which ``os._exit``
+  would leave running.
 
 SIGKILL cannot be handled: a run killed by it may leave its hidden temporary files
 (``.<name>.kr16kin-*``) behind, never a half-replaced output.
@@ -46,6 +48,9 @@ def _on_signal(signum: int, frame: FrameType | None) -> None:
         try:
             again = "; stopped at once" if _state["signal"] else ""
             os.write(2, f"kr16kin: {_NAMES.get(signum, 'signal')}{again}\n".encode())
+            jit = sys.modules.get("kr16kin.jit")  # loaded, it may have helpers compiling in the background
+            if jit is not None:
+                jit.kill_helpers()
         finally:
             os._exit(128 + signum)
     _state["signal"] = signum
