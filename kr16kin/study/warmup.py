@@ -196,12 +196,14 @@ STEPS: tuple[Step, ...] = (
     Step("closed-form IK (UR family)", ("kr16kin.ik.closed_form.ur_kernel:single",), 10.0, _ur),
     Step("closed-form IK batches (UR family)", ("kr16kin.ik.closed_form.ur_kernel:batch",), 6.0, _ur_batch,
          "closed-form IK (UR family)"),
-    *(step for kind, label, cold in (("spherical", "spherical-wrist families", 14.0), ("parallel3", "three parallel axes", 10.0),
-                                     ("parallel123", "axes 1-3 parallel", 10.0))
+    # CPU s on an empty cache, load 8, in this order: 36.5, 8.4, 4.5 s (batches 4.8, 4.0, 3.1): the first of them
+    # compiles the post-processing the three share (about 25 s), counted in each one's estimate here
+    *(step for kind, label, cold in (("spherical", "spherical-wrist families", 35.0), ("parallel3", "three parallel axes", 30.0),
+                                     ("parallel123", "axes 1-3 parallel", 28.0))
       for step in (Step(f"closed-form IK ({label})", (f"kr16kin.ik.closed_form.{kind}_kernel:raw",
                                                       f"kr16kin.ik.closed_form.{kind}_kernel:single"), cold,
                         globals()[f"_{kind}"]),
-                   Step(f"closed-form IK batches ({label})", (f"kr16kin.ik.closed_form.{kind}_kernel:batch",), 6.0,
+                   Step(f"closed-form IK batches ({label})", (f"kr16kin.ik.closed_form.{kind}_kernel:batch",), 5.0,
                         globals()[f"_{kind}_batch"], f"closed-form IK ({label})"))),
     Step("general 6R IK", ("kr16kin.ik.general.kernels:single", "kr16kin.ik.general.kernels:solutions",
                            "kr16kin.ik.general.kernels:refine"), 38.0, _general),
