@@ -238,3 +238,38 @@ def test_every_eaik_6r_test_robot_gets_a_closed_form(name, tmp_path):
     H, P = np.array(H, float), np.array(P, float)
     assert HPRobot(H, P).getKinematicFamily() == "6R-" + eaik_class
     assert detect(hp_robot(H, P, tmp_path, name)).kind == family
+
+
+def _smallest_singular_value(robot: Robot, q: np.ndarray, eps: float = 1e-6) -> float:
+    """The smallest singular value of the Jacobian at ``q``, by central differences of Pinocchio's FK
+    (the rotation part from the skew part of ``R(q + eps e_i) R(q - eps e_i)^T``)."""
+    J = np.empty((6, 6))
+    for i in range(6):
+        d = np.zeros(6)
+        d[i] = eps
+        Tp, Tm = robot.fk(q + d), robot.fk(q - d)
+        M = Tp[:3, :3] @ Tm[:3, :3].T
+        J[:3, i] = (Tp[:3, 3] - Tm[:3, 3]) / (2 * eps)
+        J[3:, i] = np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]]) / (4 * eps)
+    return float(np.linalg.svd(J, compute_uv=False)[-1])
+
+
+@pytest.mark.parametrize("kind", ["parallel123", "parallel123_reversed"])
+def test_only_singular_branches_are_flagged_singular(kind, tmp_path):
+    # random configurations of random arms: a solution whose Jacobian is well conditioned is no
+    # double root of subproblems 4 or 3 and has no free axis, so it must not be flagged singular
+    # (the flag once read the sine of q4 and q6 where the double roots' sines were meant)
+    rng = np.random.default_rng(21)
+    checked = 0
+    for k in range(2):
+        H, P = random_hp(kind, rng)
+        robot = hp_robot(H, P, tmp_path, f"{kind}{k}")
+        for q in rng.uniform(-np.pi, np.pi, (10, 6)):
+            r = robot.ik(robot.fk(q), limits=False)
+            for got, flagged in zip(r.solutions, r.singular):
+                if _smallest_singular_value(robot, got) > 1e-3:
+                    assert not flagged, f"{kind}: a well-conditioned solution flagged singular"
+                    checked += 1
+    assert checked >= 40
+    b = robot.ik_batch(robot.fk_batch(rng.uniform(-np.pi, np.pi, (20, 6))), limits=False)
+    assert b.valid.any() and not b.singular[b.valid].any()

@@ -1,9 +1,19 @@
 """Compiled kernels of the three-parallel-axes family (:mod:`.parallel3`): the subproblem chain
 pose by pose in scalar code, and its single-pose and batched entries (as :mod:`.spherical_kernel`:
-:func:`.kernels.post_single` / :func:`.kernels.store_batch` finish them). The quartic of
-subproblem 6 carries its conditioning, so every raw branch whose chain residual exceeds
-``TOL.refine`` is Newton-refined on the exact chain (:func:`.kernels.refine_needed`) before the
-residual check, whose chain residuals the batch reuses."""
+:func:`.kernels.post_single` / :func:`.kernels.store_batch` finish them).
+
+:func:`raw` derives each branch with sines and cosines only (:mod:`.subproblems_cs`): subproblem
+6 gives ``(q1, q5)`` as the unit vectors ``(sin, cos)`` of its linear system, subproblems 1 and 3
+give the atan2 arguments of ``theta14``, ``q6``, ``q3`` and ``q2`` (normalised where the next
+rotation needs them), and every angle is read at the end by one SIMD ``atan2`` over :data:`LANES`
+lanes (:func:`.kernels.atan2_lanes`): no ``sin``, ``cos`` or scalar ``atan2`` call (the seed of a
+free ``q6`` aside), one scratch allocation, no ``reshape`` view (each costs about 18 ns). A pair
+of subproblem-3 roots closer than ``TOL.double_root`` (sine of the half-angle) is one double root,
+as in the OPW and UR kernels (on exact models; a snapped model keeps them apart for the refinement).
+
+The quartic of subproblem 6 carries its conditioning, so every raw branch whose chain residual
+exceeds ``TOL.refine`` is Newton-refined on the exact chain (:func:`.kernels.refine_needed`) before
+the residual check, whose chain residuals the batch reuses."""
 
 from __future__ import annotations
 
@@ -13,8 +23,9 @@ import numpy as np
 
 from ...jit import njit
 from . import kernels as K
-from .spherical_kernel import mat_vec, on_chain
-from .subproblems import cross, dot, rot, rot_cs, sp1, sp3, sp6, sub
+from .spherical_kernel import reverse_joints
+from .subproblems import cross, dot, rot, rot_cs, sub
+from .subproblems_cs import SP6_WORK, neg, pose_inverse, pose_rows, rot_rows, sp1_args, sp1_cs, sp3_cs, sp6_cs, vec
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 
@@ -22,83 +33,96 @@ LAYOUT = K.COMMON.extend("parallel3", H=(6, 3), P=(7, 3), RM=(3, 3), d1=(), s3=(
 _L = LAYOUT.at
 
 
+#: Lanes of :func:`_raw`'s one :func:`~kr16kin.ik.chain_kernels.atan2_lanes` call: per
+#: subproblem-6 solution ``k``, ``8 k +`` 0 ``q1``, 1 ``q5``, 2 ``theta14``, 3 ``q6``, then per elbow
+#: ``e``, ``4 + 2 e`` ``q3`` (its paper angle) and ``5 + 2 e`` ``q2``.
+LANES = 32
+
+#: Floats of :func:`raw`'s one scratch array: subproblem 6's solutions (16) and scratch, the
+#: free-``q6`` marks (4) and the lanes (``Y``, ``X``, ``atan2``).
+_WORK = 16 + SP6_WORK + 4 + 3 * LANES
+
+
 @njit(cache=True, error_model="numpy")
 def raw(c, T, q1_free, q6_free, Q, valid, sing):
     """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6); on a
     reversed model the pose is inverted first and each branch's joints reversed after."""
-    on_chain(_raw, c[_L.reversed] != 0.0, c, T, q1_free, q6_free, Q, valid, sing)
+    wk = np.empty(_WORK)
+    if c[_L.reversed] != 0.0:
+        _raw(c, pose_inverse(T), q6_free, Q, valid, sing, wk)
+        reverse_joints(Q)
+    else:
+        _raw(c, pose_rows(T), q6_free, Q, valid, sing, wk)
 
 
 @njit(cache=True, error_model="numpy")
-def _raw(c, T, q1_free, q6_free, Q, valid, sing):  # q1_free unused: A1 is never free here
-    Hm = c[_L.H].reshape(6, 3)
-    Pm = c[_L.P].reshape(7, 3)
-    h1, n = (Hm[0, 0], Hm[0, 1], Hm[0, 2]), (Hm[1, 0], Hm[1, 1], Hm[1, 2])
-    h5, h6 = (Hm[4, 0], Hm[4, 1], Hm[4, 2]), (Hm[5, 0], Hm[5, 1], Hm[5, 2])
-    m1, mn, m5, m6 = (-h1[0], -h1[1], -h1[2]), (-n[0], -n[1], -n[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
-    p01, p12, p23 = (Pm[0, 0], Pm[0, 1], Pm[0, 2]), (Pm[1, 0], Pm[1, 1], Pm[1, 2]), (Pm[2, 0], Pm[2, 1], Pm[2, 2])
-    p34, p45, p56 = (Pm[3, 0], Pm[3, 1], Pm[3, 2]), (Pm[4, 0], Pm[4, 1], Pm[4, 2]), (Pm[5, 0], Pm[5, 1], Pm[5, 2])
-    p6T = (Pm[6, 0], Pm[6, 1], Pm[6, 2])
-    RM = c[_L.RM].reshape(3, 3)
+def _raw(c, pose, q6_free, Q, valid, sing, wk):
+    """:func:`raw` of a forward model: ``pose`` the rows of the tip pose (:func:`pose_rows`), ``wk``
+    (:data:`_WORK`,) scratch."""
+    H, P = c[_L.H], c[_L.P]
+    h1, n, h5, h6 = vec(H, 0), vec(H, 3), vec(H, 12), vec(H, 15)
+    m1, mn, m5, m6 = neg(h1), neg(n), neg(h5), neg(h6)
+    p01, p12, p23, p34, p45, p56, p6T = vec(P, 0), vec(P, 3), vec(P, 6), vec(P, 9), vec(P, 12), vec(P, 15), vec(P, 18)
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
+    double = c[_L.tol_double_root] * (1.0 - c[_L.refined])  # a snapped model: double roots kept apart
     s3, s4 = c[_L.s3], c[_L.s4]
-    wk = np.empty(47)  # one allocation: R06, subproblem 6's data (Hs, Ks, Ps) and roots
-    R06 = wk[0:9].reshape(3, 3)
-    for r in range(3):
-        for k in range(3):
-            R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
-    w = mat_vec(R06, p6T)
-    p16 = (T[0, 3] - w[0] - p01[0], T[1, 3] - w[1] - p01[1], T[2, 3] - w[2] - p01[2])
-    g6 = mat_vec(R06, (h6[0], h6[1], h6[2]))  # R06 h6
-    g5 = mat_vec(R06, (h5[0], h5[1], h5[2]))  # R06 h5
+    r0, r1, r2 = rot_rows(pose, c[_L.RM])  # the rows of R06 = R_T RM^T
+    w = (dot(r0, p6T), dot(r1, p6T), dot(r2, p6T))
+    p16 = (pose[3] - w[0] - p01[0], pose[7] - w[1] - p01[1], pose[11] - w[2] - p01[2])
+    g6 = (dot(r0, h6), dot(r1, h6), dot(r2, h6))  # R06 h6
+    g5 = (dot(r0, h5), dot(r1, h5), dot(r2, h5))  # R06 h5
     for i in range(8):
         valid[i] = False
         sing[i] = False
         for j in range(6):
             Q[i, j] = np.nan
-    Hs = wk[9:21].reshape(4, 3)
-    Ks = wk[21:27].reshape(2, 3)
-    Ps = wk[27:39].reshape(4, 3)
-    for i in range(4):
-        for j in range(3):
-            Hs[i, j] = n[j]
-    for j in range(3):
-        Ks[0, j], Ks[1, j] = m1[j], h5[j]
-        Ps[0, j], Ps[1, j], Ps[2, j], Ps[3, j] = p16[j], -p56[j], g6[j], -h6[j]
-    t15 = wk[39:47].reshape(4, 2)
-    n15 = sp6(Hs, Ks, Ps, c[_L.d1], 0.0, t15)
+    t15 = wk[0:16]  # (sin q1, cos q1, sin q5, cos q5) per solution
+    n15 = sp6_cs(n, n, n, n, m1, h5, p16, neg(p56), g6, m6, c[_L.d1], 0.0, t15, wk[16:16 + SP6_WORK])
+    free6 = wk[16 + SP6_WORK:20 + SP6_WORK]
+    o = 20 + SP6_WORK
+    Y, X, A = wk[o:o + LANES], wk[o + LANES:o + 2 * LANES], wk[o + 2 * LANES:o + 3 * LANES]
+    for j in range(8 * n15):
+        Y[j], X[j] = 0.0, 1.0
     for k in range(n15):
-        q1, q5 = t15[k, 0], t15[k, 1]
-        sn1, cs1 = math.sin(q1), math.cos(q1)  # each angle's cosine and sine once (R(-h, q) = R(h, -q))
-        sn5, cs5 = math.sin(q5), math.cos(q5)
+        sn1, cs1, sn5, cs5 = t15[4 * k], t15[4 * k + 1], t15[4 * k + 2], t15[4 * k + 3]
+        L = 8 * k
+        Y[L], X[L], Y[L + 1], X[L + 1] = sn1, cs1, sn5, cs5
         a = rot_cs(h5, cs5, sn5, h6)
         ax = cross(n, a)
         wsine = math.sqrt(dot(ax, ax))
-        b1 = rot_cs(m1, cs1, sn1, g6)  # R1^T R06 h6
-        if wsine < exact * 10.0:  # axis 6 along n: q6 keeps the seed, theta14 closes the rotation
-            q6 = q6_free
+        wfree = wsine < exact * 10.0  # axis 6 along n: q6 keeps the seed, theta14 closes the rotation
+        free6[k] = 1.0 if wfree else 0.0
+        if wfree:
             x = cross(n, h1 if abs(dot(n, h1)) < 0.9 else h5)
-            y = rot_cs(m1, cs1, sn1, mat_vec(R06, rot(m6, q6, rot_cs(m5, cs5, sn5, x))))  # R14 x
-            t14 = sp1(x, y, n)
+            z = rot(m6, q6_free, rot_cs(m5, cs5, sn5, x))
+            y = rot_cs(m1, cs1, sn1, (dot(r0, z), dot(r1, z), dot(r2, z)))  # R14 x
+            sn14, cs14 = sp1_cs(x, y, n)
         else:
-            t14 = sp1(a, b1, n)
-            q6 = 0.0
-        sn14, cs14 = math.sin(t14), math.cos(t14)
+            sn14, cs14 = sp1_cs(a, rot_cs(m1, cs1, sn1, g6), n)  # R1^T R06 h6
+            Y[L + 3], X[L + 3] = sp1_args(h5, rot_cs(m5, cs5, sn5, rot_cs(mn, cs14, sn14, rot_cs(m1, cs1, sn1, g5))), h6)
+        Y[L + 2], X[L + 2] = sn14, cs14
         d_in = sub(sub(sub(rot_cs(m1, cs1, sn1, p16), p12), rot_cs(n, cs14, sn14, rot_cs(h5, cs5, sn5, p56))),
                    rot_cs(n, cs14, sn14, p45))
-        n3, ua, ub, s3n = sp3((-p34[0], -p34[1], -p34[2]), p23, n, math.sqrt(dot(d_in, d_in)), reach)
-        if not wsine < exact * 10.0:
-            q6 = sp1(h5, rot_cs(m5, cs5, sn5, rot_cs(mn, cs14, sn14, rot_cs(m1, cs1, sn1, g5))), h6)
+        n3, sa, ca, sb, cb, s3n = sp3_cs(neg(p34), p23, n, math.sqrt(dot(d_in, d_in)), reach, double)
         for e in range(n3):
-            t3 = ua if e == 0 else ub
-            y = rot(n, t3, p34)
-            t2 = sp1((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), d_in, n)
-            t4 = t14 - t2 - t3
+            st3, ct3 = (sa, ca) if e == 0 else (sb, cb)
+            y = rot_cs(n, ct3, st3, p34)
+            Y[L + 4 + 2 * e], X[L + 4 + 2 * e] = st3, ct3
+            Y[L + 5 + 2 * e], X[L + 5 + 2 * e] = sp1_args((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), d_in, n)
             i = 2 * k + e
             valid[i] = True
             sing[i] = wsine < singular or (s3n if n3 == 2 else 0.0) < singular
-            Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(t2), K.wrap(s3 * t3)
-            Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(s4 * t4), K.wrap(q5), K.wrap(q6)
+    K.atan2_lanes(Y, X, A, 8 * n15)
+    for i in range(2 * n15):
+        if not valid[i]:
+            continue
+        k, e = i // 2, i % 2
+        L = 8 * k
+        q1, q5, t14 = A[L], A[L + 1], A[L + 2]
+        q6 = q6_free if free6[k] != 0.0 else A[L + 3]
+        t3, t2 = A[L + 4 + 2 * e], A[L + 5 + 2 * e]
+        Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(t2), K.wrap(s3 * t3)
+        Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(s4 * (t14 - t2 - t3)), K.wrap(q5), K.wrap(q6)
 
 
 @njit(cache=True, error_model="numpy")

@@ -1,0 +1,257 @@
+"""Paden-Kahan subproblems 1, 3, 4 and 6 returning the sines and cosines of their angles, not the
+angles (compiled scalar code over 3-tuples, as :mod:`.subproblems`).
+
+A kernel that chains subproblems needs each angle's cosine and sine for the next rotation, and
+the angle itself only at the end. :mod:`.subproblems` returns angles (an ``atan2`` in every
+call), which the next step turns back into a sine and a cosine (``sin``, ``cos``); the variants
+here return the unit vector ``(sin t, cos t)`` the angle would have been read from, so that a
+kernel reads all its angles at the end with one SIMD ``atan2`` over lanes
+(:func:`kr16kin.ik.chain_kernels.atan2_lanes`, as the OPW kernel does):
+
+* :func:`unit` ``(y, x) / |(y, x)|``: the sine and cosine of ``atan2(y, x)`` (``(0, 1)`` at the origin,
+  where ``atan2`` gives 0);
+* :func:`sp1_args`, :func:`sp1_cs`: subproblem 1's ``atan2`` arguments, and their :func:`unit`;
+* :func:`sp4_cs`, :func:`sp3_cs`: the two solutions of :func:`.subproblems.sp4` / :func:`.subproblems.sp3`
+  as ``(n, sin t_a, cos t_a, sin t_b, cos t_b, sine)`` by the angle-sum formulas of
+  ``t = atan2(a_s, a_c) +- acos(r)`` (same order and ``sine``; a pair closer than the
+  ``double`` argument is one double root, the rule of the OPW and UR kernels);
+* :func:`sp6_cs`: :func:`.subproblems.sp6` with ``(sin t1, cos t1, sin t2, cos t2)`` (each pair
+  normalised) per solution, and caller-provided scratch (no allocation), with
+  :func:`quartic_roots_into` (:func:`.subproblems.quartic_roots` into caller scratch).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ...jit import njit
+from .subproblems import _conic, _cubic, _ferrari, _quad_in_y, cross, dot
+
+__all__ = ["unit", "sp1_args", "sp1_cs", "sp3_cs", "sp4_cs", "sp6_cs", "quartic_roots_into", "SP6_WORK", "vec", "neg",
+           "pose_rows", "pose_inverse", "rot_rows"]
+
+#: Floats of :func:`sp6_cs`'s scratch ``wk``.
+SP6_WORK = 54
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def vec(a, i):
+    """``(a[i], a[i + 1], a[i + 2])`` of a flat array (a row of a constants field, without a ``reshape`` view)."""
+    return (a[i], a[i + 1], a[i + 2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def neg(a):
+    """``-a``."""
+    return (-a[0], -a[1], -a[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def pose_rows(T):
+    """The first three rows of a 4x4 pose as one 12-tuple (``[4 r + k]``: rotation ``k < 3``, translation ``k = 3``)."""
+    return (T[0, 0], T[0, 1], T[0, 2], T[0, 3], T[1, 0], T[1, 1], T[1, 2], T[1, 3], T[2, 0], T[2, 1], T[2, 2], T[2, 3])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def pose_inverse(T):
+    """:func:`pose_rows` of ``T^-1`` for a rigid 4x4 ``T``."""
+    t0 = -(T[0, 0] * T[0, 3] + T[1, 0] * T[1, 3] + T[2, 0] * T[2, 3])
+    t1 = -(T[0, 1] * T[0, 3] + T[1, 1] * T[1, 3] + T[2, 1] * T[2, 3])
+    t2 = -(T[0, 2] * T[0, 3] + T[1, 2] * T[1, 3] + T[2, 2] * T[2, 3])
+    return (T[0, 0], T[1, 0], T[2, 0], t0, T[0, 1], T[1, 1], T[2, 1], t1, T[0, 2], T[1, 2], T[2, 2], t2)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rot_rows(pose, M):
+    """The rows of ``R M^T`` for the rotation ``R`` of ``pose`` (:func:`pose_rows`) and ``M`` (9,), row-major."""
+    return ((pose[0] * M[0] + pose[1] * M[1] + pose[2] * M[2], pose[0] * M[3] + pose[1] * M[4] + pose[2] * M[5],
+             pose[0] * M[6] + pose[1] * M[7] + pose[2] * M[8]),
+            (pose[4] * M[0] + pose[5] * M[1] + pose[6] * M[2], pose[4] * M[3] + pose[5] * M[4] + pose[6] * M[5],
+             pose[4] * M[6] + pose[5] * M[7] + pose[6] * M[8]),
+            (pose[8] * M[0] + pose[9] * M[1] + pose[10] * M[2], pose[8] * M[3] + pose[9] * M[4] + pose[10] * M[5],
+             pose[8] * M[6] + pose[9] * M[7] + pose[10] * M[8]))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def unit(y, x):
+    """``(sin t, cos t)`` of ``t = atan2(y, x)``: ``(y, x) / hypot(y, x)``, ``(0, 1)`` at the origin."""
+    r2 = x * x + y * y
+    if not r2 > 0.0:
+        return 0.0, 1.0
+    ir = 1.0 / math.sqrt(r2)
+    return y * ir, x * ir
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp1_args(p1, p2, k):
+    """The ``atan2`` arguments ``(y, x)`` of :func:`.subproblems.sp1` (``R(k, t) p1 = p2``)."""
+    kp = cross(k, p1)
+    return dot(kp, p2), -dot(cross(k, kp), p2)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp1_cs(p1, p2, k):
+    """``(sin t, cos t)`` of :func:`.subproblems.sp1`'s ``t``."""
+    y, x = sp1_args(p1, p2, k)
+    return unit(y, x)
+
+
+@njit(cache=True, error_model="numpy")
+def sp4_cs(h, p, k, d, reach, double):
+    """:func:`.subproblems.sp4` (``h . R(k, t) p = d``) as sines and cosines:
+    ``(n, sin t_a, cos t_a, sin t_b, cos t_b, sine)``; unlike it, two roots whose half-angle sine is
+    under ``double`` (``TOL.double_root`` on an exact model, as the OPW and UR kernels; 0 on a
+    snapped one, whose refinement needs two distinct starts) are one double root (``n = 1``): the
+    split that rounding in a target makes (up to ~1e-8 rad), not two solutions."""
+    kp = cross(k, p)
+    a_s = dot(h, kp)
+    a_c = -dot(h, cross(k, kp))
+    b = d - dot(h, k) * dot(k, p)
+    na = math.sqrt(a_s * a_s + a_c * a_c)
+    if not na > 1e-14:
+        return 0, 0.0, 1.0, 0.0, 1.0, 0.0
+    r = b / na
+    if not abs(r) <= 1.0 + reach:
+        return 0, 0.0, 1.0, 0.0, 1.0, 0.0
+    sp, cp = a_s / na, a_c / na  # phi = atan2(a_s, a_c)
+    sa2 = (1.0 - r) * (1.0 + r)
+    if abs(r) >= 1.0 or sa2 < double * double:  # phi (r > 0) or phi + pi
+        return (1, sp, cp, 0.0, 1.0, 0.0) if r > 0 else (1, -sp, -cp, 0.0, 1.0, 0.0)
+    sa = math.sqrt(sa2)  # acos(r): cosine r, sine sa
+    return 2, sp * r + cp * sa, cp * r - sp * sa, sp * r - cp * sa, cp * r + sp * sa, sa
+
+
+@njit(cache=True, error_model="numpy")
+def sp3_cs(p1, p2, k, d, reach, double):
+    """:func:`.subproblems.sp3` (``|R(k, t) p1 - p2| = d``) as sines and cosines: the returns of :func:`sp4_cs`."""
+    return sp4_cs(p2, p1, k, 0.5 * (dot(p1, p1) + dot(p2, p2) - d * d), reach, double)
+
+
+@njit(cache=True, error_model="numpy")
+def quartic_roots_into(a4, a3, a2, a1, a0, cand, out):
+    """:func:`.subproblems.quartic_roots` with its candidate roots in the caller's ``cand`` (4,):
+    the real roots of ``a4 x^4 + ... + a0``, Newton-polished, into ``out`` (4,); returns their number."""
+    scl = max(abs(a4), abs(a3), abs(a2), abs(a1), abs(a0))
+    if not scl > 0.0:
+        return 0
+    if abs(a4) < 1e-14 * scl:
+        ys = np.empty(4, np.complex128)
+        m_roots = 0
+        for i in range(_cubic(a3, a2, a1, a0, scl, ys)):
+            if abs(ys[i].imag) <= 1e-6 * (1.0 + abs(ys[i].real)):
+                cand[m_roots] = ys[i].real
+                m_roots += 1
+    else:
+        m_roots = _ferrari(a4, a3, a2, a1, a0, cand)
+    n = 0
+    for i in range(m_roots):
+        x = cand[i]
+        if not abs(x) < 1e8:
+            continue
+        f = (((a4 * x + a3) * x + a2) * x + a1) * x + a0
+        for _ in range(4):  # Newton polish, kept only while it reduces |f|
+            df = ((4.0 * a4 * x + 3.0 * a3) * x + 2.0 * a2) * x + a1
+            if df == 0.0:
+                break
+            xn = x - f / df
+            fn = (((a4 * xn + a3) * xn + a2) * xn + a1) * xn + a0
+            if not abs(fn) < abs(f):
+                break
+            x, f = xn, fn
+        out[n] = x
+        n += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def sp6_cs(h0, h1, h2, h3, k0, k1, p0, p1, p2, p3, d1, d2, out, wk):
+    """:func:`.subproblems.sp6` (``h0 . R(k0, t1) p0 + h1 . R(k1, t2) p1 = d1``,
+    ``h2 . R(k0, t1) p2 + h3 . R(k1, t2) p3 = d2``, every vector a 3-tuple) with ``out[4 i: 4 i + 4]``
+    := ``(sin t1, cos t1, sin t2, cos t2)`` of solution ``i`` (``out`` (16,), each pair normalised:
+    :func:`unit`); ``wk`` (:data:`SP6_WORK`,) flat scratch, indexed without views (a ``reshape``
+    costs about 18 ns in compiled code). Returns the number of solutions, in :func:`.subproblems.sp6`'s order."""
+    # A (2, 4) at wk[0:8] (row r at 4 r), b at wk[8:10]
+    for i in range(4):
+        hh = h0 if i == 0 else (h1 if i == 1 else (h2 if i == 2 else h3))
+        pp = p0 if i == 0 else (p1 if i == 1 else (p2 if i == 2 else p3))
+        kk = k0 if i % 2 == 0 else k1
+        kp = cross(kk, pp)
+        wk[2 * i] = dot(hh, kp)
+        wk[2 * i + 1] = -dot(hh, cross(kk, kp))
+        wk[8 + i // 2] = (d1 if i == 0 else (d2 if i == 2 else wk[8 + i // 2])) - dot(hh, kk) * dot(kk, pp)
+    g00, g01, g11 = 0.0, 0.0, 0.0
+    for j in range(4):
+        g00 += wk[j] * wk[j]
+        g01 += wk[j] * wk[4 + j]
+        g11 += wk[4 + j] * wk[4 + j]
+    det = g00 * g11 - g01 * g01
+    if not abs(det) > 1e-20:
+        return 0
+    i00, i01, i11 = g11 / det, -g01 / det, g00 / det
+    y0, y1 = i00 * wk[8] + i01 * wk[9], i01 * wk[8] + i11 * wk[9]
+    # xm at wk[10:14]; the projector onto the null space, I - A^T G^-1 A, at wk[14:30] (row m at 14 + 4 m)
+    for j in range(4):
+        wk[10 + j] = wk[j] * y0 + wk[4 + j] * y1
+        u0, u1 = i00 * wk[j] + i01 * wk[4 + j], i01 * wk[j] + i11 * wk[4 + j]
+        for m in range(4):
+            wk[14 + 4 * m + j] = (1.0 if m == j else 0.0) - (wk[m] * u0 + wk[4 + m] * u1)
+    # the null space N (4, 2) at wk[30:38] (row m at 30 + 2 m)
+    j0, best = 0, -1.0
+    for j in range(4):
+        r = 14 + 4 * j
+        nj = wk[r] ** 2 + wk[r + 1] ** 2 + wk[r + 2] ** 2 + wk[r + 3] ** 2
+        if nj > best:
+            j0, best = j, nj
+    sb = math.sqrt(best)
+    for m in range(4):
+        wk[30 + 2 * m] = wk[14 + 4 * j0 + m] / sb
+    best = -1.0
+    w0 = w1 = w2 = w3 = 0.0  # set at j = 0 (best starts below any norm)
+    for j in range(4):
+        r = 14 + 4 * j
+        d = wk[r] * wk[30] + wk[r + 1] * wk[32] + wk[r + 2] * wk[34] + wk[r + 3] * wk[36]
+        u0, u1, u2, u3 = wk[r] - d * wk[30], wk[r + 1] - d * wk[32], wk[r + 2] - d * wk[34], wk[r + 3] - d * wk[36]
+        nu = u0 * u0 + u1 * u1 + u2 * u2 + u3 * u3
+        if nu > best:
+            best, w0, w1, w2, w3 = nu, u0, u1, u2, u3
+    sb = math.sqrt(best)
+    wk[31], wk[33], wk[35], wk[37] = w0 / sb, w1 / sb, w2 / sb, w3 / sb
+    xm0, xm1, xm2, xm3 = wk[10], wk[11], wk[12], wk[13]
+    n00, n01, n10, n11, n20, n21, n30, n31 = wk[30], wk[31], wk[32], wk[33], wk[34], wk[35], wk[36], wk[37]
+    A1, B1, C1, D1, E1, F1 = _conic(xm0, xm1, n00, n01, n10, n11)
+    A2, B2, C2, D2, E2, F2 = _conic(xm2, xm3, n20, n21, n30, n31)
+    ac0, ac1, ac2 = C1 * F2 - C2 * F1, C1 * D2 - C2 * D1, C1 * A2 - C2 * A1
+    ab0, ab1 = C1 * E2 - C2 * E1, C1 * B2 - C2 * B1
+    k0_ = E1 * F2 - E2 * F1
+    k1_ = E1 * D2 + B1 * F2 - (E2 * D1 + B2 * F1)
+    k2_ = E1 * A2 + B1 * D2 - (E2 * A1 + B2 * D1)
+    k3_ = B1 * A2 - B2 * A1
+    R0 = ac0 * ac0 - ab0 * k0_
+    R1 = 2.0 * ac0 * ac1 - (ab0 * k1_ + ab1 * k0_)
+    R2 = ac1 * ac1 + 2.0 * ac0 * ac2 - (ab0 * k2_ + ab1 * k1_)
+    R3 = 2.0 * ac1 * ac2 - (ab0 * k3_ + ab1 * k2_)
+    R4 = ac2 * ac2 - ab1 * k3_
+    roots = wk[46:50]
+    nr = quartic_roots_into(R4, R3, R2, R1, R0, wk[50:54], roots)
+    n = 0
+    for i in range(nr):
+        x = roots[i]
+        qa, qb, qc = _quad_in_y(A1, B1, C1, D1, E1, F1, x)
+        ra, rb, rc = _quad_in_y(A2, B2, C2, D2, E2, F2, x)
+        den = ra * qb - qa * rb
+        if abs(den) > 1e-12 * (abs(ra * qb) + abs(qa * rb) + 1e-300):
+            y = (qa * rc - ra * qc) / den
+        else:  # a common double root: the first quadratic's root that best fits the second
+            disc = math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))
+            y1, y2 = (-qb + disc) / (2.0 * qa), (-qb - disc) / (2.0 * qa)
+            y = y1 if abs((ra * y1 + rb) * y1 + rc) < abs((ra * y2 + rb) * y2 + rc) else y2
+        s1, c1 = xm0 + n00 * x + n01 * y, xm1 + n10 * x + n11 * y
+        s2, c2 = xm2 + n20 * x + n21 * y, xm3 + n30 * x + n31 * y
+        if not (abs(s1 * s1 + c1 * c1 - 1.0) < 1e-6 and abs(s2 * s2 + c2 * c2 - 1.0) < 1e-6):
+            continue
+        out[4 * n], out[4 * n + 1] = unit(s1, c1)
+        out[4 * n + 2], out[4 * n + 3] = unit(s2, c2)
+        n += 1
+    return n
