@@ -24,7 +24,8 @@ from ...jit import njit
 from . import kernels as K
 from .spherical_kernel import reverse_joints
 from .subproblems import add, cross, dot, rot_cs, sub
-from .subproblems_cs import neg, pose_inverse, pose_rows, rot_rows, sp1_args, sp1_cs, sp3_cs, sp4_cs, vec
+from .subproblems_cs import (neg, pose_inverse, pose_rows, rot_apply, rot_prep, rot_rows, sp1_args_prep, sp1_cs, sp1_prep, sp3_prep,
+                            sp3_solve, sp4_cs, vec)
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 
@@ -83,6 +84,7 @@ def _raw(c, pose, q6_free, Q, valid, sing, wk):
     free6 = math.sqrt(dot(vh6, vh6)) < exact * 10.0  # axis 6 of the target along n: q6 keeps the seed
     sf6, cf6 = (math.sin(q6_free), math.cos(q6_free)) if free6 else (0.0, 1.0)
     Y, X, A = wk[0:LANES], wk[LANES:2 * LANES], wk[2 * LANES:3 * LANES]
+    pre2, pre23 = sp3_prep(p23, m12, n), rot_prep(n, p23)  # subproblem 3 of q2, R(n, q2) p23: once per pose
     n4, s4a, c4a, s4b, c4b, dr4 = sp4_cs(n, w4o, h4, dot(n, sub(wt, o4)), reach, double)
     for j in range(16 * n4):
         Y[j], X[j] = 0.0, 1.0
@@ -97,6 +99,7 @@ def _raw(c, pose, q6_free, Q, valid, sing, wk):
         else:
             n6, s6a, c6a, s6b, c6b, dr6 = sp4_cs(h5, v, h6, dot(h5, u), reach, double)
         w4 = add(o4, rot_cs(h4, cs4, sn4, w4o))
+        x4 = rot_cs(m4, cs4, sn4, x)  # R4^T x
         for b in range(n6):
             sn6, cs6 = (s6a, c6a) if b == 0 else (s6b, c6b)
             L = 8 * (2 * a + b)
@@ -104,16 +107,17 @@ def _raw(c, pose, q6_free, Q, valid, sing, wk):
             y = rot_cs(h6, cs6, sn6, v)  # R6 v
             sn5, cs5 = (0.0, 1.0) if free5 else sp1_cs(y, u, h5)
             Y[L + 1], X[L + 1] = sn5, cs5
-            zr = rot_cs(m6, cs6, sn6, rot_cs(m5, cs5, sn5, rot_cs(m4, cs4, sn4, x)))
+            zr = rot_cs(m6, cs6, sn6, rot_cs(m5, cs5, sn5, x4))
             z = (dot(r0, zr), dot(r1, zr), dot(r2, zr))  # R06 (R4 R5 R6)^T x
             snt, cst = sp1_cs(x, z, n)  # theta
             Y[L + 2], X[L + 2] = snt, cst
             d = sub(sub(wt, o1), rot_cs(n, cst, snt, sub(w4, o3)))
-            n2, sa, ca, sb, cb, dr2 = sp3_cs(p23, m12, n, math.sqrt(dot(d, d)), reach, double)
+            n2, sa, ca, sb, cb, dr2 = sp3_solve(pre2, dot(d, d), reach, double)
+            pre1 = sp1_prep(d, n)
             for e in range(n2):
                 st2, ct2 = (sa, ca) if e == 0 else (sb, cb)
                 Y[L + 4 + 2 * e], X[L + 4 + 2 * e] = st2, ct2
-                Y[L + 5 + 2 * e], X[L + 5 + 2 * e] = sp1_args(add(p12, rot_cs(n, ct2, st2, p23)), d, n)
+                Y[L + 5 + 2 * e], X[L + 5 + 2 * e] = sp1_args_prep(add(p12, rot_apply(pre23, ct2, st2)), pre1, n)
                 i = 4 * a + 2 * b + e
                 valid[i] = True
                 sing[i] = (free5 or free6 or (dr4 if n4 == 2 else 0.0) < singular

@@ -24,8 +24,9 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 from .spherical_kernel import reverse_joints
-from .subproblems import cross, dot, rot, rot_cs, sub
-from .subproblems_cs import SP6_WORK, neg, pose_inverse, pose_rows, rot_rows, sp1_args, sp1_cs, sp3_cs, sp6_cs, vec
+from .subproblems import add, cross, dot, rot, rot_cs, sub
+from .subproblems_cs import (SP6_WORK, neg, pose_inverse, pose_rows, rot_apply, rot_prep, rot_rows, sp1_args, sp1_args_prep, sp1_cs,
+                            sp1_prep, sp3_prep, sp3_solve, sp6_cs, vec)
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 
@@ -83,6 +84,7 @@ def _raw(c, pose, q6_free, Q, valid, sing, wk):
     Y, X, A = wk[o:o + LANES], wk[o + LANES:o + 2 * LANES], wk[o + 2 * LANES:o + 3 * LANES]
     for j in range(8 * n15):
         Y[j], X[j] = 0.0, 1.0
+    pre3, pre34 = sp3_prep(neg(p34), p23, n), rot_prep(n, p34)  # subproblem 3 of q3, R(n, q3) p34: once per pose
     for k in range(n15):
         sn1, cs1, sn5, cs5 = t15[4 * k], t15[4 * k + 1], t15[4 * k + 2], t15[4 * k + 3]
         L = 8 * k
@@ -101,14 +103,14 @@ def _raw(c, pose, q6_free, Q, valid, sing, wk):
             sn14, cs14 = sp1_cs(a, rot_cs(m1, cs1, sn1, g6), n)  # R1^T R06 h6
             Y[L + 3], X[L + 3] = sp1_args(h5, rot_cs(m5, cs5, sn5, rot_cs(mn, cs14, sn14, rot_cs(m1, cs1, sn1, g5))), h6)
         Y[L + 2], X[L + 2] = sn14, cs14
-        d_in = sub(sub(sub(rot_cs(m1, cs1, sn1, p16), p12), rot_cs(n, cs14, sn14, rot_cs(h5, cs5, sn5, p56))),
-                   rot_cs(n, cs14, sn14, p45))
-        n3, sa, ca, sb, cb, s3n = sp3_cs(neg(p34), p23, n, math.sqrt(dot(d_in, d_in)), reach, double)
+        d_in = sub(sub(rot_cs(m1, cs1, sn1, p16), p12), rot_cs(n, cs14, sn14, add(rot_cs(h5, cs5, sn5, p56), p45)))
+        n3, sa, ca, sb, cb, s3n = sp3_solve(pre3, dot(d_in, d_in), reach, double)
+        pre1 = sp1_prep(d_in, n)
         for e in range(n3):
             st3, ct3 = (sa, ca) if e == 0 else (sb, cb)
-            y = rot_cs(n, ct3, st3, p34)
+            y = rot_apply(pre34, ct3, st3)  # R(n, q3) p34
             Y[L + 4 + 2 * e], X[L + 4 + 2 * e] = st3, ct3
-            Y[L + 5 + 2 * e], X[L + 5 + 2 * e] = sp1_args((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), d_in, n)
+            Y[L + 5 + 2 * e], X[L + 5 + 2 * e] = sp1_args_prep((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), pre1, n)
             i = 2 * k + e
             valid[i] = True
             sing[i] = wsine < singular or (s3n if n3 == 2 else 0.0) < singular

@@ -10,11 +10,14 @@ kernel reads all its angles at the end with one SIMD ``atan2`` over lanes
 
 * :func:`unit` ``(y, x) / |(y, x)|``: the sine and cosine of ``atan2(y, x)`` (``(0, 1)`` at the origin,
   where ``atan2`` gives 0);
-* :func:`sp1_args`, :func:`sp1_cs`: subproblem 1's ``atan2`` arguments, and their :func:`unit`;
+* :func:`sp1_args`, :func:`sp1_cs`: subproblem 1's ``atan2`` arguments, and their :func:`unit`
+  (:func:`sp1_prep` / :func:`sp1_args_prep`: for one ``p2`` and many ``p1``);
 * :func:`sp4_cs`, :func:`sp3_cs`: the two solutions of :func:`.subproblems.sp4` / :func:`.subproblems.sp3`
   as ``(n, sin t_a, cos t_a, sin t_b, cos t_b, sine)`` by the angle-sum formulas of
   ``t = atan2(a_s, a_c) +- acos(r)`` (same order and ``sine``; a pair closer than the
-  ``double`` argument is one double root, the rule of the OPW and UR kernels);
+  ``double`` argument is one double root, the rule of the OPW and UR kernels); :func:`sp4_prep` /
+  :func:`sp4_solve`, :func:`sp3_prep` / :func:`sp3_solve`, :func:`rot_prep` / :func:`rot_apply`: the
+  same split into what a kernel computes once per pose and what it computes per branch;
 * :func:`sp6_cs`: :func:`.subproblems.sp6` with ``(sin t1, cos t1, sin t2, cos t2)`` (each pair
   normalised) per solution, and caller-provided scratch (no allocation), with
   :func:`quartic_roots_into` (:func:`.subproblems.quartic_roots` into caller scratch).
@@ -29,7 +32,7 @@ import numpy as np
 from ...jit import njit
 from .subproblems import _conic, _cubic, _ferrari, _quad_in_y, cross, dot
 
-__all__ = ["unit", "sp1_args", "sp1_cs", "sp3_cs", "sp4_cs", "sp6_cs", "quartic_roots_into", "SP6_WORK", "vec", "neg",
+__all__ = ["unit", "sp1_args", "sp1_prep", "sp1_args_prep", "sp1_cs", "sp3_cs", "sp4_cs", "sp3_prep", "sp3_solve", "sp4_prep", "sp4_solve", "rot_prep", "rot_apply", "sp6_cs", "quartic_roots_into", "SP6_WORK", "vec", "neg",
            "pose_rows", "pose_inverse", "rot_rows"]
 
 #: Floats of :func:`sp6_cs`'s scratch ``wk``.
@@ -92,10 +95,52 @@ def sp1_args(p1, p2, k):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def sp1_prep(p2, k):
+    """The parts of :func:`sp1_args` that depend on ``p2`` and ``k`` alone: ``(k x p2, p2, k . p2)``."""
+    return cross(k, p2), p2, dot(k, p2)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp1_args_prep(p1, pre, k):
+    """:func:`sp1_args` from :func:`sp1_prep`'s ``pre``: ``y = (k x p1) . p2 = -p1 . (k x p2)``,
+    ``x = -(k x (k x p1)) . p2 = p1 . p2 - (k . p1)(k . p2)``."""
+    kp2, p2, kd = pre
+    return -dot(p1, kp2), dot(p1, p2) - dot(k, p1) * kd
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def sp1_cs(p1, p2, k):
     """``(sin t, cos t)`` of :func:`.subproblems.sp1`'s ``t``."""
     y, x = sp1_args(p1, p2, k)
     return unit(y, x)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp4_prep(h, p, k):
+    """The parts of :func:`sp4_cs` (``h . R(k, t) p = d``) that do not depend on ``d``: ``(|a|, sin phi,
+    cos phi, (h . k) (k . p))`` (``phi = atan2(a_s, a_c)``), for a kernel that solves it for many ``d``."""
+    kp = cross(k, p)
+    a_s = dot(h, kp)
+    a_c = -dot(h, cross(k, kp))
+    na = math.sqrt(a_s * a_s + a_c * a_c)
+    inv = 1.0 / na if na > 1e-14 else 0.0
+    return na, a_s * inv, a_c * inv, dot(h, k) * dot(k, p)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp4_solve(pre, d, reach, double):
+    """:func:`sp4_cs` from :func:`sp4_prep`'s ``pre``."""
+    na, sp, cp, hkkp = pre
+    if not na > 1e-14:
+        return 0, 0.0, 1.0, 0.0, 1.0, 0.0
+    r = (d - hkkp) / na
+    if not abs(r) <= 1.0 + reach:
+        return 0, 0.0, 1.0, 0.0, 1.0, 0.0
+    sa2 = (1.0 - r) * (1.0 + r)
+    if abs(r) >= 1.0 or sa2 < double * double:  # phi (r > 0) or phi + pi
+        return (1, sp, cp, 0.0, 1.0, 0.0) if r > 0 else (1, -sp, -cp, 0.0, 1.0, 0.0)
+    sa = math.sqrt(sa2)  # acos(r): cosine r, sine sa
+    return 2, sp * r + cp * sa, cp * r - sp * sa, sp * r - cp * sa, cp * r + sp * sa, sa
 
 
 @njit(cache=True, error_model="numpy")
@@ -105,28 +150,40 @@ def sp4_cs(h, p, k, d, reach, double):
     under ``double`` (``TOL.double_root`` on an exact model, as the OPW and UR kernels; 0 on a
     snapped one, whose refinement needs two distinct starts) are one double root (``n = 1``): the
     split that rounding in a target makes (up to ~1e-8 rad), not two solutions."""
-    kp = cross(k, p)
-    a_s = dot(h, kp)
-    a_c = -dot(h, cross(k, kp))
-    b = d - dot(h, k) * dot(k, p)
-    na = math.sqrt(a_s * a_s + a_c * a_c)
-    if not na > 1e-14:
-        return 0, 0.0, 1.0, 0.0, 1.0, 0.0
-    r = b / na
-    if not abs(r) <= 1.0 + reach:
-        return 0, 0.0, 1.0, 0.0, 1.0, 0.0
-    sp, cp = a_s / na, a_c / na  # phi = atan2(a_s, a_c)
-    sa2 = (1.0 - r) * (1.0 + r)
-    if abs(r) >= 1.0 or sa2 < double * double:  # phi (r > 0) or phi + pi
-        return (1, sp, cp, 0.0, 1.0, 0.0) if r > 0 else (1, -sp, -cp, 0.0, 1.0, 0.0)
-    sa = math.sqrt(sa2)  # acos(r): cosine r, sine sa
-    return 2, sp * r + cp * sa, cp * r - sp * sa, sp * r - cp * sa, cp * r + sp * sa, sa
+    return sp4_solve(sp4_prep(h, p, k), d, reach, double)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp3_prep(p1, p2, k):
+    """The parts of :func:`sp3_cs` (``|R(k, t) p1 - p2| = d``) that do not depend on ``d``:
+    :func:`sp4_prep` and ``(|p1|^2 + |p2|^2) / 2``."""
+    return sp4_prep(p2, p1, k), 0.5 * (dot(p1, p1) + dot(p2, p2))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp3_solve(pre, d2, reach, double):
+    """:func:`sp3_cs` from :func:`sp3_prep`'s ``pre`` and the squared distance ``d2 = d^2``."""
+    return sp4_solve(pre[0], pre[1] - 0.5 * d2, reach, double)
 
 
 @njit(cache=True, error_model="numpy")
 def sp3_cs(p1, p2, k, d, reach, double):
     """:func:`.subproblems.sp3` (``|R(k, t) p1 - p2| = d``) as sines and cosines: the returns of :func:`sp4_cs`."""
-    return sp4_cs(p2, p1, k, 0.5 * (dot(p1, p1) + dot(p2, p2) - d * d), reach, double)
+    return sp3_solve(sp3_prep(p1, p2, k), d * d, reach, double)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rot_prep(k, x):
+    """``(x, k x x, (k . x) k)``: what :func:`rot_apply` needs to rotate a fixed ``x`` about ``k`` by many angles."""
+    return x, cross(k, x), (dot(k, x) * k[0], dot(k, x) * k[1], dot(k, x) * k[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rot_apply(pre, c, s):
+    """``R(k, t) x`` (Rodrigues) from :func:`rot_prep`'s ``pre`` and ``c, s = cos t, sin t``."""
+    x, kx, kk = pre
+    e = 1.0 - c
+    return (x[0] * c + kx[0] * s + kk[0] * e, x[1] * c + kx[1] * s + kk[1] * e, x[2] * c + kx[2] * s + kk[2] * e)
 
 
 @njit(cache=True, error_model="numpy")
