@@ -28,7 +28,9 @@ Branch ``4 a + 2 b + e``: ``a`` the ``q4`` root, ``b`` the ``q6`` root, ``e`` th
 Singularities (flagged ``singular``): axis 6 of the target along ``n`` (``v`` along ``h6``:
 ``q6`` and ``theta`` not separately fixed): ``q6`` keeps the caller's seed (``qw_free``, A6; on
 the reversed chain A1); axis 5 along ``n`` (``u`` along ``h5``: ``q5`` and ``theta``): ``q5`` is
-set to 0 (A5; on the reversed chain A2); double roots of subproblems 4 and 3 (tangent circles).
+set to 0 (A5; on the reversed chain A2); double roots of subproblems 4 and 3 (tangent circles; on an
+exact model a pair of roots whose half-angle sine is under ``TOL.double_root`` is one root, as in
+:mod:`.opw`: the split that rounding in a target makes).
 """
 
 from __future__ import annotations

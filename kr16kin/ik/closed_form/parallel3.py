@@ -17,7 +17,9 @@ the common direction of axes 2-4, ``R06 = R_T M_R^T``, ``p16 = p_T - R06 p6T - p
 3. ``q3`` by subproblem 3 (the distance that joints 2, 3 must span), ``q2`` by subproblem 1,
    ``q4`` from ``theta14``; ``q6`` by subproblem 1 on ``h5``.
 
-Branch ``2 * k + e``: ``k`` the subproblem-6 solution in the order found, ``e`` the elbow. At a
+Branch ``2 * k + e``: ``k`` the subproblem-6 solution in the order found, ``e`` the elbow. An elbow
+double root (the half-angle sine of subproblem 3's pair under ``TOL.double_root``, on an exact
+model) is one branch, flagged singular, as in :mod:`.opw`. At a
 wrist singularity (axis 6 of the target along ``n``: ``theta14`` and ``q6`` not separately
 fixed) ``q6`` keeps the caller's seed (``qw_free``; on the reversed chain it is A1).
 """
