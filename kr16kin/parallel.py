@@ -20,26 +20,43 @@ map's chunks (:mod:`kr16kin.reach`). The thread count is process-wide:
 
 Code already running in one of this module's worker threads (a capability-map chunk)
 calls the kernels serially: parallelism is never nested.
+
+:func:`run_rows` keeps its helper threads for the process, each asleep on a plain lock until a batch
+is posted (no future, queue or condition per call; ``map_unordered`` has its own pool). A batch of
+fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread (a subproblem family's 200-pose ``ik_batch``:
+about 600 us of work) gains little from a helper that needs 40-60 us to wake (measured on the shared
+2-core machine) and loses much when no core is free: the woken helper then shares the calling
+thread's core, or is preempted holding a range the calling thread must wait for (at load 4-5 a
+split 200-pose batch took 0.84x the serial speed in median, its 90th percentile 4.0 ms against
+0.66 ms). So a small batch is split only while splits pay, judged by the splits themselves (what
+the calling process's own load cannot fool, where the 1-minute load average counts it): a split
+whose wall time is not below the calling thread's CPU time per row times the batch keeps the next
+1, 2, 4, ... :data:`MAX_SERIAL_RUN` small batches serial, and the next split that pays ends the
+back-off. At load 5, 500 such batches ran 13 splits and took the serial time in median (614 us
+against 611 us).
 """
 
 from __future__ import annotations
 
 import os
 import threading
+import time
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from typing import Any, TypeVar
 
 from .errors import InputError
 
-__all__ = ["set_num_threads", "get_num_threads", "run_rows", "map_unordered", "MIN_ROWS_PER_THREAD", "RANGES_PER_THREAD"]
+__all__ = ["set_num_threads", "get_num_threads", "run_rows", "map_unordered", "MIN_ROWS_PER_THREAD", "RANGE_FRACTION", "MAX_SERIAL_RUN"]
 
-#: Below this many rows per thread a batch runs on the calling thread alone (a thread hand-off
-#: costs tens of microseconds, about a thousand poses of IK).
+#: :func:`run_rows`' default fewest rows a thread (a thread hand-off costs tens of microseconds, about a
+#: thousand poses of OPW IK), and the size from which a batch is split whatever the last splits did.
 MIN_ROWS_PER_THREAD = 4096
 
-#: Most row ranges per thread in :func:`run_rows` (each at least :data:`MIN_ROWS_PER_THREAD` rows).
-RANGES_PER_THREAD = 4
+#: The smallest row range of :func:`run_rows` holds ``min_rows / RANGE_FRACTION`` rows (512 by default, 8 of a
+#: subproblem family's 64: 25 us of IK, against about 1.5 us of Python a range).
+RANGE_FRACTION = 8
 
 _lock = threading.Lock()
 _requested: int | None = None
@@ -47,6 +64,7 @@ _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
 _pool_pid = 0
 _local = threading.local()
+_clock, _cpu_clock = time.perf_counter, time.thread_time
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -65,11 +83,18 @@ def _default_threads() -> int:
     return _default_cores()
 
 
+_cores = (0, 0)  # (pid, cores): the affinity asked once per process (a system call and a set: 2 us)
+
+
 def _default_cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
+    global _cores
+    if _cores[0] != os.getpid():
+        try:
+            n = len(os.sched_getaffinity(0))
+        except AttributeError:  # not on Linux
+            n = os.cpu_count() or 1
+        _cores = (os.getpid(), n)
+    return _cores[1]
 
 
 def set_num_threads(n: int | None) -> None:
@@ -78,11 +103,12 @@ def set_num_threads(n: int | None) -> None:
     Raises:
         InputError: ``n`` is not a positive integer.
     """
-    global _requested
+    global _requested, _cores
     if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
         raise InputError(f"the number of threads must be a positive integer or None, got {n!r}")
     with _lock:
         _requested = n
+        _cores = (0, 0)  # the default is asked again (the process's affinity may have changed)
 
 
 def get_num_threads() -> int:
@@ -108,28 +134,109 @@ def _executor(n: int) -> ThreadPoolExecutor:
         return _pool
 
 
-#: A small batch (under :data:`MIN_ROWS_PER_THREAD` rows a thread) is split only while the 1-minute load
-#: average leaves this much more than one core per helper thread free: on the shared 2-core machine at load
-#: 9, a 200-pose subproblem-family batch took 1.2-5x longer on 2 threads than on 1 (the helper waits for a
-#: core, or is preempted holding a range).
-FREE_CORE_MARGIN = 0.5
+class _Job:
+    """One :func:`run_rows` call's row ranges, taken in turn by the calling thread and the helpers.
+
+    ``active`` counts the ranges a helper is running (under ``take``); the calling thread, out of
+    ranges, waits on ``done`` only while one is (the helper that ends the last releases it)."""
+
+    __slots__ = ("call", "todo", "take", "active", "waiting", "done", "error")
+
+    def __init__(self, call: Callable[[tuple[int, int]], None], ranges: list[tuple[int, int]]) -> None:
+        self.call, self.todo = call, iter(ranges)
+        self.take = threading.Lock()
+        self.active, self.waiting = 0, False
+        self.error: BaseException | None = None
+        self.done = threading.Lock()
+        self.done.acquire()
+
+    def help(self) -> None:
+        """Run ranges until none is left (in a helper thread); an exception stops the job and is kept for the caller."""
+        take = self.take
+        while True:
+            with take:
+                bounds = next(self.todo, None)
+                if bounds is None:
+                    return
+                self.active += 1
+            try:
+                self.call(bounds)
+            except BaseException as e:  # noqa: BLE001 - re-raised in the calling thread
+                self.error = e
+                self.todo = iter(())
+            finally:
+                with take:
+                    self.active -= 1
+                    if not self.active and self.waiting:
+                        self.done.release()
 
 
-def _cores_free(helpers: int) -> bool:
-    """Whether the machine's 1-minute load average leaves ``helpers`` cores free (True where unknown)."""
-    try:
-        load = os.getloadavg()[0]
-    except (AttributeError, OSError):  # not on this platform
-        return True
-    return load + helpers + FREE_CORE_MARGIN <= _default_cores()
+class _Helper:
+    """A daemon thread kept for the process, asleep on ``wake`` (a plain lock used as a binary semaphore) until
+    :func:`run_rows` posts a job: no future, no work queue, no condition variable per call."""
+
+    __slots__ = ("wake", "jobs")
+
+    def __init__(self, name: str) -> None:
+        self.wake = threading.Lock()
+        self.wake.acquire()
+        self.jobs: deque[_Job] = deque()
+        threading.Thread(target=self._loop, name=name, daemon=True).start()
+
+    def _loop(self) -> None:
+        _mark_worker()
+        while True:
+            self.wake.acquire()
+            while self.jobs:
+                self.jobs.popleft().help()
+
+    def post(self, job: _Job) -> None:
+        self.jobs.append(job)
+        try:
+            self.wake.release()
+        except RuntimeError:  # already released: the helper looks at its jobs before it sleeps again
+            pass
 
 
-def _split(n_rows: int, parts: int) -> list[tuple[int, int]]:
-    """``parts`` contiguous ``(start, stop)`` ranges covering ``range(n_rows)``, sizes differing by at most 1."""
-    q, r = divmod(n_rows, parts)
+_helpers: list[_Helper] = []
+_helpers_pid = 0
+
+
+def _helper_threads(n: int) -> list[_Helper]:
+    """At least ``n`` helper threads of this process (a forked child has none of its parent's)."""
+    global _helpers, _helpers_pid
+    if len(_helpers) < n or _helpers_pid != os.getpid():
+        with _lock:
+            if _helpers_pid != os.getpid():
+                _helpers, _helpers_pid = [], os.getpid()
+            while len(_helpers) < n:
+                _helpers.append(_Helper(f"kr16kin_rows_{len(_helpers)}"))
+    return _helpers
+
+
+#: Longest run of small batches kept on the calling thread after splits that did not pay (see :func:`run_rows`).
+MAX_SERIAL_RUN = 64
+_serial_left = 0  # small batches still to run serially
+_serial_run = 0  # the length of the last such run (0: the last split paid)
+
+
+def _judge(paid: bool) -> None:
+    """After a small batch's split: a split that paid clears the back-off, one that did not keeps the next
+    1, 2, 4, ... :data:`MAX_SERIAL_RUN` small batches on the calling thread (races between threads are harmless)."""
+    global _serial_left, _serial_run
+    if paid:
+        _serial_run = 0
+    else:
+        _serial_run = _serial_left = min(MAX_SERIAL_RUN, 2 * _serial_run or 1)
+
+
+def _ranges(n_rows: int, n: int, smallest: int) -> list[tuple[int, int]]:
+    """Contiguous ``(start, stop)`` ranges covering ``range(n_rows)`` for ``n`` threads, largest first: each
+    ``1 / (2 n)`` of the rows left, at least ``smallest`` (guided self-scheduling: few ranges, and a thread
+    that takes the last one leaves the others waiting at most that small range)."""
     bounds, start = [], 0
-    for i in range(parts):
-        stop = start + q + (1 if i < r else 0)
+    while start < n_rows:
+        stop = min(n_rows, start + max(smallest, -(-(n_rows - start) // (2 * n))))
         bounds.append((start, stop))
         start = stop
     return bounds
@@ -144,13 +251,15 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     in place) and the other arguments unchanged. The kernel must treat rows independently
     and release the GIL (``nogil=True``), or the threads only take turns.
 
-    A large batch is cut into up to :data:`RANGES_PER_THREAD` ranges per thread (each at least
-    ``min_rows / RANGES_PER_THREAD`` rows), which the threads take in turn as they finish one: a
-    thread slowed down (another process on its core) takes fewer, so the batch ends when the work
-    does, not when the slowest fixed share does; a helper thread that has not started when the
-    calling thread has done every range (no core was free) is cancelled, not waited for. A batch of
-    fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread (a ``min_rows`` below the default) is
-    split only while the load average leaves the helpers' cores free (:data:`FREE_CORE_MARGIN`).
+    Fewer than ``2 min_rows`` rows run in one call on the calling thread. Otherwise the rows are
+    cut into ranges, largest first (:func:`_ranges`: ``1 / (2 n)`` of the rows left each, at least
+    ``min_rows /`` :data:`RANGE_FRACTION`), which the calling thread and ``n - 1`` helper threads take
+    in turn as they finish one: a thread slowed down (another process on its core) takes fewer, and
+    a helper that has not woken when the calling thread has done every range takes none and is not
+    waited for. A small batch (fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread) is split only
+    while splits pay: after one whose wall time was not below the calling thread's own time per
+    row times the batch (what the serial call would have cost), the next 1, 2, 4, ...
+    :data:`MAX_SERIAL_RUN` small batches run serially, then one is split again to see.
 
     Args:
         kernel: the compiled function.
@@ -160,38 +269,57 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
         threads: override :func:`get_num_threads` for this call.
         min_rows: fewest rows per thread worth a thread hand-off: a kernel taking
             microseconds a row passes fewer than the default :data:`MIN_ROWS_PER_THREAD`.
+
+    Raises:
+        BaseException: whatever the kernel raised, in any thread (re-raised here once every range
+            running has ended).
     """
-    n = get_num_threads() if threads is None else threads
-    n = max(1, min(n, n_rows // max(1, min_rows)))
-    if 1 < n and n_rows < n * MIN_ROWS_PER_THREAD and not _cores_free(n - 1):
-        n = 1  # a small batch: a helper waiting for a busy core costs more than the split saves
-    if n == 1:
+    global _serial_left
+    min_rows = max(1, min_rows)
+    if n_rows < 2 * min_rows:
         kernel(*args)
         return
-    sliced = set(rows)
+    n = get_num_threads() if threads is None else threads
+    n = min(n, n_rows // min_rows)
+    small = n_rows < n * MIN_ROWS_PER_THREAD
+    if n > 1 and small and _serial_left > 0:
+        _serial_left -= 1
+        n = 1
+    if n <= 1:
+        kernel(*args)
+        return
+    sliced = frozenset(rows)
 
     def call(bounds: tuple[int, int]) -> None:
         a, b = bounds
-        kernel(*(x[a:b] if i in sliced else x for i, x in enumerate(args)))
+        kernel(*[x[a:b] if i in sliced else x for i, x in enumerate(args)])
 
-    per_range = max(1, min_rows // RANGES_PER_THREAD)  # ranges of at least a quarter of a thread's minimum
-    k = max(1, min(RANGES_PER_THREAD, n_rows // (n * per_range)))
-    todo = iter(_split(n_rows, n * k))
-    take = threading.Lock()
-
-    def work() -> None:
+    t0 = _clock()
+    job = _Job(call, _ranges(n_rows, n, max(1, min_rows // RANGE_FRACTION)))
+    for h in _helper_threads(n - 1)[:n - 1]:
+        h.post(job)
+    take, mine = job.take, 0  # the calling thread works too: the rows it ran, its CPU time for them
+    cpu = _cpu_clock() if small else 0.0
+    try:
         while True:
             with take:
-                bounds = next(todo, None)
+                bounds = next(job.todo, None)
             if bounds is None:
-                return
+                break
             call(bounds)
-
-    futures = [_executor(n - 1).submit(work) for _ in range(n - 1)]
-    work()  # the calling thread works too
-    for f in futures:
-        if not f.cancel():  # a helper not started yet (no core free: a loaded machine) took no range: not waited for
-            f.result()
+            mine += bounds[1] - bounds[0]
+    finally:
+        with take:
+            job.todo = iter(())  # after an exception: no more ranges for the helpers
+            job.waiting = job.active > 0
+        if job.waiting:  # a helper is running a range: wait for it (one that has not woken took none)
+            job.done.acquire()
+    if job.error is not None:
+        raise job.error
+    if small and mine:  # the serial call's cost: the calling thread's CPU time a row (not its wall time, which a
+        # helper sharing its core, or another process, stretches) times the batch
+        cpu = _cpu_clock() - cpu
+        _judge(_clock() - t0 < cpu * n_rows / mine)
 
 
 def map_unordered(func: Callable[[T], R], items: Iterable[T], *, threads: int | None = None) -> Iterator[tuple[T, R]]:

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InputError, short_repr
 from .jit import entry_point, njit
-from .parallel import run_rows
+from .parallel import MIN_ROWS_PER_THREAD, run_rows
 
 __all__ = [
     "pose",
@@ -228,6 +228,20 @@ def _poses_clean(T: NDArray[np.float64], ok: NDArray[np.bool_]) -> None:  # prag
         ok[n] = _pose_ok(T[n], False)
 
 
+@njit(cache=True, nogil=True)
+def _all_ok(T: NDArray[np.float64], project: bool) -> bool:  # pragma: no cover - compiled
+    """Whether every pose of ``T`` ``(N, 4, 4)`` passes :func:`_pose_ok` (each projected in place with ``project``;
+    without, ``T`` is only read and the first pose that fails ends the loop): a small batch's check in one call,
+    without the flag array and its ``all()`` that :func:`_poses_ok` over threads needs."""
+    ok = True
+    for n in range(T.shape[0]):
+        if not _pose_ok(T[n], project):
+            ok = False
+            if not project:
+                break
+    return ok
+
+
 _F64 = np.dtype(np.float64)
 
 
@@ -272,6 +286,19 @@ def _first_pose_ok(T: NDArray[np.float64], project: bool) -> bool:
 _POSE_OK: list[Callable[[NDArray[np.float64], bool], bool]] = [_first_pose_ok]
 
 
+def _first_all_ok(T: NDArray[np.float64], project: bool) -> bool:
+    """:func:`_all_ok` of an aligned C-contiguous float64 ``(N, 4, 4)`` ``T``, which puts its compiled entry in
+    :data:`_ALL_OK` (as :func:`_first_pose_ok` does)."""
+    _ALL_OK[0] = entry_point(_all_ok, (np.eye(4)[None], True))
+    return _ALL_OK[0](T, project)
+
+
+#: :func:`_all_ok` as :func:`as_poses` calls it on a batch of fewer than :data:`_SMALL` poses.
+_ALL_OK: list[Callable[[NDArray[np.float64], bool], bool]] = [_first_all_ok]
+#: Batches of fewer poses are checked on the calling thread in one call (:func:`run_rows` would not split them).
+_SMALL = 2 * MIN_ROWS_PER_THREAD
+
+
 def as_poses(targets: Any, what: str = "poses", *, copy: bool = True) -> NDArray[np.float64]:
     """Return ``targets`` as a validated ``(N, 4, 4)`` array (a single pose gives N = 1): each pose
     checked and projected exactly as :func:`as_pose` does.
@@ -288,10 +315,14 @@ def as_poses(targets: Any, what: str = "poses", *, copy: bool = True) -> NDArray
     """
     if (not copy and type(targets) is np.ndarray and targets.dtype is _F64 and targets.ndim == 3
             and targets.shape[1:] == (4, 4) and targets.flags.c_contiguous):
-        clean = np.empty(targets.shape[0], np.bool_)
-        run_rows(_poses_clean, targets.shape[0], (targets, clean), (0, 1))
-        if clean.all():
-            return targets
+        if targets.shape[0] < _SMALL and targets.flags.aligned:  # one compiled call: 0.5 us for 1 pose, 3 us for 200
+            if _ALL_OK[0](targets, False):
+                return targets
+        else:
+            clean = np.empty(targets.shape[0], np.bool_)
+            run_rows(_poses_clean, targets.shape[0], (targets, clean), (0, 1))
+            if clean.all():
+                return targets
     if isinstance(targets, (list, tuple)) and targets and hasattr(targets[0], "homogeneous"):
         targets = [t.homogeneous for t in targets]
     T = _numbers(targets, what, order="C")
@@ -299,11 +330,15 @@ def as_poses(targets: Any, what: str = "poses", *, copy: bool = True) -> NDArray
         T = T[None]
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise InputError(f"{what} must have shape (N, 4, 4), got {T.shape}")
-    ok = np.empty(T.shape[0], np.bool_)
     # the compiled check (and projection) of each pose, over threads for a large batch; any doubt:
     # numpy, with the full message
-    run_rows(_poses_ok, T.shape[0], (T, ok), (0, 1))
-    if not ok.all():
+    if T.shape[0] < _SMALL:
+        good = _ALL_OK[0](T, True)
+    else:
+        ok = np.empty(T.shape[0], np.bool_)
+        run_rows(_poses_ok, T.shape[0], (T, ok), (0, 1))
+        good = bool(ok.all())
+    if not good:
         _finite(T, what)
         _check_rotations(T, what)
         project_rotations(T)

@@ -110,8 +110,8 @@ def test_batch_equals_single(kind, tmp_path):
 @pytest.mark.parametrize("kind", ["spherical_2_parallel", "parallel3_reversed", "parallel123"])
 def test_batch_split_over_threads_is_exact_and_equals_one_thread(kind, tmp_path, monkeypatch):
     # a subproblem family splits a batch of a few hundred poses over threads (64 poses a thread at least)
-    # while the load average leaves a core free: every valid slot reproduces its pose by Pinocchio, and the
-    # split batch is the one-thread batch bit for bit; on a busy machine the batch stays on one thread
+    # while splits pay: every valid slot reproduces its pose by Pinocchio, and the split batch is the
+    # one-thread batch bit for bit; after a split that did not pay (a busy machine) the batch stays on one thread
     import threading
 
     from kr16kin import parallel
@@ -140,8 +140,8 @@ def test_batch_split_over_threads_is_exact_and_equals_one_thread(kind, tmp_path,
 
     monkeypatch.setattr("kr16kin.ik.closed_form.solver.run_rows", spy)
     got = {}
-    for n, load in ((1, 0.0), (2, 0.0), (3, 50.0)):
-        monkeypatch.setattr(parallel.os, "getloadavg", lambda: (load, load, load))
+    for n, backoff in ((1, 0), (2, 0), (3, 1)):
+        monkeypatch.setattr(parallel, "_serial_left", backoff)
         names.clear()
         wait = n == 2
         parallel.set_num_threads(n)

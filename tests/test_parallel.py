@@ -16,7 +16,8 @@ import pytest
 
 import kr16kin
 from kr16kin.errors import InputError
-from kr16kin.parallel import MIN_ROWS_PER_THREAD, RANGES_PER_THREAD, _split, get_num_threads, map_unordered, run_rows, set_num_threads
+from kr16kin.parallel import (MIN_ROWS_PER_THREAD, RANGE_FRACTION, _ranges, get_num_threads, map_unordered,
+                              run_rows, set_num_threads)
 
 N = 6 * MIN_ROWS_PER_THREAD + 123  # enough rows for 5 threads, not a multiple of any count used
 
@@ -79,25 +80,29 @@ def test_fk_batch_parallel_equals_serial_bit_for_bit(kr16, threads):
 
 def test_run_rows_splits_every_row_once_on_several_threads(threads):
     seen = np.zeros(N, int)
-    names = set()
-    together = threading.Barrier(4, timeout=30)  # passes only if the 4 row ranges run at the same time
+    names: set[str] = set()
+    together = threading.Barrier(4, timeout=30)  # passes only if the 4 threads each run a range at the same time
 
     def kernel(rows, out):
-        names.add(threading.current_thread().name)
+        me = threading.current_thread().name
         out[:] += 1
         seen[rows[0]:rows[-1] + 1] += 1
-        together.wait()
+        if me not in names:
+            names.add(me)
+            together.wait()
 
     out = np.zeros(N, int)
     run_rows(kernel, N, (np.arange(N), out), (0, 1), threads=4)
     assert (out == 1).all() and (seen == 1).all() and len(names) == 4
-    together = threading.Barrier(1)
-    for n_rows, parts in ((10, 3), (N, 5), (7, 7)):
-        b = _split(n_rows, parts)
+    for n_rows, n, smallest in ((10, 3, 1), (N, 5, 512), (7, 7, 2), (200, 2, 8)):
+        b = _ranges(n_rows, n, smallest)
         assert b[0][0] == 0 and b[-1][1] == n_rows and all(x[1] == y[0] for x, y in zip(b, b[1:]))
-        assert max(s - a for a, s in b) - min(s - a for a, s in b) <= 1
+        sizes = [s - a for a, s in b]
+        assert sizes == sorted(sizes, reverse=True) and min(sizes[:-1] or [smallest]) >= smallest
+        assert sizes[0] == max(smallest, -(-n_rows // (2 * n)))
     # small batches stay on the calling thread
     names.clear()
+    together = threading.Barrier(1)
     run_rows(kernel, 100, (np.arange(100), np.zeros(100, int)), (0, 1), threads=4)
     assert names == {threading.current_thread().name}
 
@@ -108,7 +113,7 @@ def test_run_rows_hands_the_ranges_of_a_slow_thread_to_the_others():
 
     The slow thread is whichever takes the first range: on a loaded machine the pool's thread may
     start before the calling one does."""
-    n_rows = 2 * RANGES_PER_THREAD * MIN_ROWS_PER_THREAD
+    n_rows = 8 * MIN_ROWS_PER_THREAD
     taken: dict[str, int] = {}
     slow: list[str] = []
     lock = threading.Lock()
@@ -127,7 +132,83 @@ def test_run_rows_hands_the_ranges_of_a_slow_thread_to_the_others():
 
     run_rows(kernel, n_rows, (np.arange(n_rows), out), (0, 1), threads=2)
     assert (out == 1).all()
-    assert len(taken) == 2 and taken[slow[0]] == 1 and sum(taken.values()) == 2 * RANGES_PER_THREAD
+    ranges = _ranges(n_rows, 2, MIN_ROWS_PER_THREAD // RANGE_FRACTION)
+    assert len(taken) == 2 and taken[slow[0]] == 1 and sum(taken.values()) == len(ranges) > 2
+
+
+_CPU: dict[int, float] = {}  # the CPU time of each thread as the kernels of _two_thread_kernel count it
+
+
+def _two_thread_kernel(per_row_s: float, helper_extra_s: float, names: set[str], wait: bool = True):
+    """A kernel of ``per_row_s`` seconds a row (a sleep, counted as the thread's CPU time in :data:`_CPU`: work
+    with a core of its own however busy the machine) that adds each thread's name to ``names``; with ``wait``,
+    its first call on each of two threads waits until the other thread has taken a range too (so the batch
+    really runs on both), the helper's first range ``helper_extra_s`` longer and not counted (a helper
+    preempted holding a range)."""
+    caller = threading.current_thread()
+    took = {True: threading.Event(), False: threading.Event()}
+
+    def kernel(rows, out):
+        me = threading.current_thread()
+        first = me.name not in names
+        names.add(me.name)
+        out[:] += 1
+        if first and wait:
+            took[me is caller].set()
+            assert took[me is not caller].wait(30)
+        _CPU[me.ident] = _CPU.get(me.ident, 0.0) + per_row_s * len(rows)
+        time.sleep(per_row_s * len(rows) + (helper_extra_s if first and me is not caller else 0.0))
+    return kernel
+
+
+def test_small_batches_stay_serial_after_a_split_that_did_not_pay(monkeypatch):
+    """The back-off of run_rows: a small batch whose split took longer than the calling thread's time per row
+    times the batch keeps the next 1, then 2 small batches on the calling thread; a split that pays ends it.
+    Work and delays are sleeps (0.25 ms a row counted as CPU time, a helper held up 0.3 s): decided by a factor
+    of 2 or more whatever the machine's load."""
+    from kr16kin import parallel
+
+    monkeypatch.setattr(parallel, "_cpu_clock", lambda: _CPU.get(threading.get_ident(), 0.0))
+    monkeypatch.setattr(parallel, "_serial_left", 0)
+    monkeypatch.setattr(parallel, "_serial_run", 0)
+    n_rows = 400  # 100 ms of work: 4 ranges or more on 2 threads of 64 rows at least
+    me = threading.current_thread().name
+
+    def batch(helper_extra_s: float) -> set[str]:
+        names: set[str] = set()
+        out = np.zeros(n_rows, int)
+        kernel = _two_thread_kernel(2.5e-4, helper_extra_s, names, wait=parallel._serial_left == 0)
+        run_rows(kernel, n_rows, (np.arange(n_rows), out), (0, 1), threads=2, min_rows=64)
+        assert (out == 1).all()
+        return names
+
+    assert len(batch(0.3)) == 2 and parallel._serial_left == 1  # split (both threads), did not pay
+    assert batch(0.3) == {me} and parallel._serial_left == 0  # serial (the calling thread alone)
+    assert len(batch(0.3)) == 2 and parallel._serial_left == 2  # split again, did not pay: twice as long
+    assert batch(0.3) == {me} and batch(0.3) == {me} and parallel._serial_left == 0
+    assert len(batch(0.0)) == 2 and parallel._serial_left == 0 and parallel._serial_run == 0  # paid: split on
+    assert len(batch(0.0)) == 2
+    # a large batch (4096 rows a thread) is split whatever the small ones did
+    monkeypatch.setattr(parallel, "_serial_left", 64)
+    names: set[str] = set()
+    out = np.zeros(2 * MIN_ROWS_PER_THREAD, int)
+    run_rows(_two_thread_kernel(0.0, 0.0, names), len(out), (np.arange(len(out)), out), (0, 1), threads=2)
+    assert len(names) == 2 and (out == 1).all() and parallel._serial_left == 64
+
+
+def test_an_error_in_a_helper_thread_reaches_the_caller():
+    names: set[str] = set()
+    inner = _two_thread_kernel(0.0, 0.0, names)
+
+    def kernel(rows, out):
+        inner(rows, out)
+        if threading.current_thread() is not threading.main_thread():
+            raise ValueError(f"bad row {rows[0]}")
+
+    with pytest.raises(ValueError, match="bad row"):
+        run_rows(kernel, 2 * MIN_ROWS_PER_THREAD, (np.arange(2 * MIN_ROWS_PER_THREAD), np.zeros(2 * MIN_ROWS_PER_THREAD)),
+                 (0, 1), threads=2)
+    assert len(names) == 2
 
 
 def test_no_nested_parallelism_and_unordered_map(threads):
