@@ -54,15 +54,14 @@ __all__ = ["set_num_threads", "get_num_threads", "run_rows", "map_unordered", "M
 #: thousand poses of OPW IK), and the size from which a batch is split whatever the last splits did.
 MIN_ROWS_PER_THREAD = 4096
 
-#: The smallest row range of :func:`run_rows` holds ``min_rows / RANGE_FRACTION`` rows (512 by default, 8 of a
-#: subproblem family's 64: 25 us of IK, against about 1.5 us of Python a range).
-RANGE_FRACTION = 8
+#: The smallest row range of :func:`run_rows` holds ``min_rows / RANGE_FRACTION`` rows (1024 by default, 16 of a
+#: subproblem family's 64: about 50 us of IK, against 5-6 us of Python a range, most of it slicing 7 arrays).
+RANGE_FRACTION = 4
 
 _lock = threading.Lock()
 _requested: int | None = None
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
-_pool_pid = 0
 _local = threading.local()
 _clock, _cpu_clock = time.perf_counter, time.thread_time
 
@@ -83,18 +82,17 @@ def _default_threads() -> int:
     return _default_cores()
 
 
-_cores = (0, 0)  # (pid, cores): the affinity asked once per process (a system call and a set: 2 us)
+_cores = 0  # the cores this process may run on, asked once per process (a system call and a set: 2 us)
 
 
 def _default_cores() -> int:
     global _cores
-    if _cores[0] != os.getpid():
+    if not _cores:
         try:
-            n = len(os.sched_getaffinity(0))
+            _cores = len(os.sched_getaffinity(0))
         except AttributeError:  # not on Linux
-            n = os.cpu_count() or 1
-        _cores = (os.getpid(), n)
-    return _cores[1]
+            _cores = os.cpu_count() or 1
+    return _cores
 
 
 def set_num_threads(n: int | None) -> None:
@@ -108,7 +106,7 @@ def set_num_threads(n: int | None) -> None:
         raise InputError(f"the number of threads must be a positive integer or None, got {n!r}")
     with _lock:
         _requested = n
-        _cores = (0, 0)  # the default is asked again (the process's affinity may have changed)
+        _cores = 0  # the default is asked again (the process's affinity may have changed)
 
 
 def get_num_threads() -> int:
@@ -124,13 +122,13 @@ def _mark_worker() -> None:
 
 def _executor(n: int) -> ThreadPoolExecutor:
     """A pool of at least ``n`` threads, kept for the process (threads idle between batches)."""
-    global _pool, _pool_size, _pool_pid
+    global _pool, _pool_size
     with _lock:
-        if _pool is None or _pool_size < n or _pool_pid != os.getpid():  # a forked child has none of its threads
+        if _pool is None or _pool_size < n:
             # a smaller pool is dropped, not shut down: a thread may still be submitting to it; its idle
             # threads end when the last reference to it goes
             _pool = ThreadPoolExecutor(max_workers=n, thread_name_prefix="kr16kin", initializer=_mark_worker)
-            _pool_size, _pool_pid = n, os.getpid()
+            _pool_size = n
         return _pool
 
 
@@ -199,19 +197,23 @@ class _Helper:
 
 
 _helpers: list[_Helper] = []
-_helpers_pid = 0
 
 
 def _helper_threads(n: int) -> list[_Helper]:
-    """At least ``n`` helper threads of this process (a forked child has none of its parent's)."""
-    global _helpers, _helpers_pid
-    if len(_helpers) < n or _helpers_pid != os.getpid():
+    """At least ``n`` helper threads of this process."""
+    if len(_helpers) < n:
         with _lock:
-            if _helpers_pid != os.getpid():
-                _helpers, _helpers_pid = [], os.getpid()
             while len(_helpers) < n:
                 _helpers.append(_Helper(f"kr16kin_rows_{len(_helpers)}"))
     return _helpers
+
+
+def _forked() -> None:
+    """In a forked child (which has none of its parent's threads): no helpers, no pool, the cores asked again."""
+    global _pool, _pool_size, _lock, _cores, _serial_left, _serial_run
+    _lock = threading.Lock()
+    _helpers.clear()
+    _pool, _pool_size, _cores, _serial_left, _serial_run = None, 0, 0, 0, 0
 
 
 #: Longest run of small batches kept on the calling thread after splits that did not pay (see :func:`run_rows`).
@@ -353,3 +355,7 @@ def map_unordered(func: Callable[[T], R], items: Iterable[T], *, threads: int | 
         item = pending.pop(done)
         submit_next()
         yield item, done.result()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forked)

@@ -363,7 +363,25 @@ class AnalyticSolver:
         N = len(targets)
         targets = np.ascontiguousarray(targets)
         Q, valid, inl, sing, pos, ori = arrays = batch_arrays(out, N, 8, targets)
+        args = (self._c, targets, limits, Q, valid, inl, sing, pos, ori)
+        flags = targets.flags
+        if out is None and flags.aligned and flags.writeable and targets.dtype is _F64:
+            kernel = self._batch_entry or self._load_batch_entry(args)  # the types of the entry: no dispatch
+        else:
+            kernel = self._batch
         # large batches split over threads (nogil kernels; rows independent: bit-identical to serial)
-        run_rows(self._batch, N, (self._c, targets, limits, Q, valid, inl, sing, pos, ori), (1, 3, 4, 5, 6, 7, 8),
-                 min_rows=self.family.type.min_rows_per_thread)
+        run_rows(kernel, N, args, _BATCH_ROWS, min_rows=self.family.type.min_rows_per_thread)
         return BatchIKResult(*arrays) if out is None else out
+
+    _batch_entry: Callable[..., None] | None = None
+
+    def _load_batch_entry(self, args: tuple[Any, ...]) -> Callable[..., None]:
+        """The batch kernel's compiled entry (:func:`~kr16kin.jit.entry_point`) for ``args``' types (fresh
+        output arrays, aligned writeable C-contiguous float64 targets): numba's type dispatch of its 9
+        arguments costs 1.3 us a call, and a split batch makes one call a row range."""
+        self._batch_entry = entry_point(self._batch, tuple(a[:0] if i in _BATCH_ROWS else a for i, a in enumerate(args)))
+        return self._batch_entry
+
+
+#: The row-indexed arguments of the batch kernel (targets and the six outputs).
+_BATCH_ROWS = (1, 3, 4, 5, 6, 7, 8)
