@@ -216,18 +216,21 @@ def _forked() -> None:
     _pool, _pool_size, _cores, _serial_left, _serial_run = None, 0, 0, 0, 0
 
 
-#: Longest run of small batches kept on the calling thread after splits that did not pay (see :func:`run_rows`).
-MAX_SERIAL_RUN = 64
+#: Longest run of small batches kept on the calling thread after splits that did not pay (see :func:`run_rows`):
+#: with two CPU hogs on the 2-core machine a split 200-pose batch took 11-13 ms in median (serial: 0.7 ms), so
+#: one split in 257 batches adds at most 7% to their mean.
+MAX_SERIAL_RUN = 256
 _serial_left = 0  # small batches still to run serially
-_serial_run = 0  # the length of the last such run (0: the last split paid)
+_serial_run = 0  # the length of the last such run (0: splits pay)
 
 
 def _judge(paid: bool) -> None:
-    """After a small batch's split: a split that paid clears the back-off, one that did not keeps the next
-    1, 2, 4, ... :data:`MAX_SERIAL_RUN` small batches on the calling thread (races between threads are harmless)."""
+    """After a small batch's split: one that did not pay keeps the next ``2 r`` small batches on the calling
+    thread (``r`` the last such run, 1 at first, at most :data:`MAX_SERIAL_RUN`), one that paid halves ``r``
+    (races between threads are harmless)."""
     global _serial_left, _serial_run
     if paid:
-        _serial_run = 0
+        _serial_run //= 2
     else:
         _serial_run = _serial_left = min(MAX_SERIAL_RUN, 2 * _serial_run or 1)
 
@@ -259,9 +262,10 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     in turn as they finish one: a thread slowed down (another process on its core) takes fewer, and
     a helper that has not woken when the calling thread has done every range takes none and is not
     waited for. A small batch (fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread) is split only
-    while splits pay: after one whose wall time was not below the calling thread's own time per
-    row times the batch (what the serial call would have cost), the next 1, 2, 4, ...
-    :data:`MAX_SERIAL_RUN` small batches run serially, then one is split again to see.
+    while splits pay: after one whose wall time was not below the calling thread's CPU time per
+    row times the batch (what the serial call would have cost), the next small batches run serially,
+    twice as many as after the last such split (1 at first, at most :data:`MAX_SERIAL_RUN`), then one
+    is split again to see; a split that pays halves that count (:func:`_judge`).
 
     Args:
         kernel: the compiled function.

@@ -163,7 +163,7 @@ def _two_thread_kernel(per_row_s: float, helper_extra_s: float, names: set[str],
 
 def test_small_batches_stay_serial_after_a_split_that_did_not_pay(monkeypatch):
     """The back-off of run_rows: a small batch whose split took longer than the calling thread's time per row
-    times the batch keeps the next 1, then 2 small batches on the calling thread; a split that pays ends it.
+    times the batch keeps the next 1, then 2 small batches on the calling thread; each split that pays halves it.
     Work and delays are sleeps (0.25 ms a row counted as CPU time, a helper held up 0.3 s): decided by a factor
     of 2 or more whatever the machine's load."""
     from kr16kin import parallel
@@ -186,7 +186,8 @@ def test_small_batches_stay_serial_after_a_split_that_did_not_pay(monkeypatch):
     assert batch(0.3) == {me} and parallel._serial_left == 0  # serial (the calling thread alone)
     assert len(batch(0.3)) == 2 and parallel._serial_left == 2  # split again, did not pay: twice as long
     assert batch(0.3) == {me} and batch(0.3) == {me} and parallel._serial_left == 0
-    assert len(batch(0.0)) == 2 and parallel._serial_left == 0 and parallel._serial_run == 0  # paid: split on
+    assert len(batch(0.0)) == 2 and parallel._serial_left == 0 and parallel._serial_run == 1  # paid: halved
+    assert len(batch(0.0)) == 2 and parallel._serial_left == 0 and parallel._serial_run == 0
     assert len(batch(0.0)) == 2
     # a large batch (4096 rows a thread) is split whatever the small ones did
     monkeypatch.setattr(parallel, "_serial_left", 64)
