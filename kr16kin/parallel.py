@@ -43,6 +43,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
+from functools import lru_cache
 from concurrent.futures import Future, ThreadPoolExecutor, as_completed
 from typing import Any, TypeVar
 
@@ -140,7 +141,7 @@ class _Job:
 
     __slots__ = ("call", "todo", "take", "active", "waiting", "done", "error")
 
-    def __init__(self, call: Callable[[tuple[int, int]], None], ranges: list[tuple[int, int]]) -> None:
+    def __init__(self, call: Callable[[tuple[int, int]], None], ranges: Sequence[tuple[int, int]]) -> None:
         self.call, self.todo = call, iter(ranges)
         self.take = threading.Lock()
         self.active, self.waiting = 0, False
@@ -235,7 +236,8 @@ def _judge(paid: bool) -> None:
         _serial_run = _serial_left = min(MAX_SERIAL_RUN, 2 * _serial_run or 1)
 
 
-def _ranges(n_rows: int, n: int, smallest: int) -> list[tuple[int, int]]:
+@lru_cache(maxsize=256)
+def _ranges(n_rows: int, n: int, smallest: int) -> tuple[tuple[int, int], ...]:
     """Contiguous ``(start, stop)`` ranges covering ``range(n_rows)`` for ``n`` threads, largest first: each
     ``1 / (2 n)`` of the rows left, at least ``smallest`` (guided self-scheduling: few ranges, and a thread
     that takes the last one leaves the others waiting at most that small range)."""
@@ -244,7 +246,7 @@ def _ranges(n_rows: int, n: int, smallest: int) -> list[tuple[int, int]]:
         stop = min(n_rows, start + max(smallest, -(-(n_rows - start) // (2 * n))))
         bounds.append((start, stop))
         start = stop
-    return bounds
+    return tuple(bounds)  # kept (lru_cache): the loop costs 6.5 us for 200 rows on 2 threads
 
 
 def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows: Sequence[int], *,
@@ -294,11 +296,10 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     if n <= 1:
         kernel(*args)
         return
-    sliced = frozenset(rows)
 
     def call(bounds: tuple[int, int]) -> None:
         a, b = bounds
-        kernel(*[x[a:b] if i in sliced else x for i, x in enumerate(args)])
+        kernel(*[x[a:b] if i in rows else x for i, x in enumerate(args)])
 
     t0 = _clock()
     job = _Job(call, _ranges(n_rows, n, max(1, min_rows // RANGE_FRACTION)))
