@@ -24,16 +24,20 @@ calls the kernels serially: parallelism is never nested.
 :func:`run_rows` keeps its helper threads for the process, each asleep on a plain lock until a batch
 is posted (no future, queue or condition per call; ``map_unordered`` has its own pool). A batch of
 fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread (a subproblem family's 200-pose ``ik_batch``:
-about 600 us of work) gains little from a helper that needs 40-60 us to wake (measured on the shared
-2-core machine) and loses much when no core is free: the woken helper then shares the calling
-thread's core, or is preempted holding a range the calling thread must wait for (at load 4-5 a
-split 200-pose batch took 0.84x the serial speed in median, its 90th percentile 4.0 ms against
-0.66 ms). So a small batch is split only while splits pay, judged by the splits themselves (what
-the calling process's own load cannot fool, where the 1-minute load average counts it): a split
-whose wall time is not below the calling thread's CPU time per row times the batch keeps the next
-1, 2, 4, ... :data:`MAX_SERIAL_RUN` small batches serial, and the next split that pays ends the
-back-off. At load 5, 500 such batches ran 13 splits and took the serial time in median (614 us
-against 611 us).
+about 600 us of work) gains what a split's fixed costs leave: on the shared 2-core machine, with its
+cores given to the benchmark (its autogroup at nice -20), the helper started 33 us after the call
+and the calling thread's first range 16 us after it (waking the helper is a system call), the last
+range's end to the return 16 us: 1.54x the serial speed on 2 threads (613 -> 399 us). When no core
+is free it loses much: the woken helper shares the calling thread's core, or is preempted holding a
+range the calling thread must wait for (at load 4-5 a forced split 200-pose batch ran at 0.84x the
+serial speed in median, its 90th percentile 4.0 ms against 0.66 ms; with two CPU hogs besides, 6-13 ms
+against 0.7 ms). The 1-minute load average cannot tell these apart on 2 cores, since it counts the
+calling process itself. So a small batch is split only while splits pay, judged by the splits: one
+whose wall time is not below the calling thread's CPU time a row times the batch (what the serial
+call costs) keeps the next small batches serial, twice as many as the last time (1 at first, at
+most :data:`MAX_SERIAL_RUN`), and one that pays halves that count. Interleaved with and without two
+CPU hogs (load 6), 200-pose ``ik_batch`` calls with this gate stayed within 3% of the serial median
+in every phase, 0-2 splits in 200 calls once the back-off had grown.
 """
 
 from __future__ import annotations
