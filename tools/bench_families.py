@@ -16,7 +16,8 @@ in turn), batched as the whole batch's time over its size (median of ``--repeats
 Solutions: per pose, how many reproduce the pose to 1e-9 by Pinocchio (mean over poses). The
 1-minute load average at the start and end is written with the table, and both batches' threads:
 EAIK's batched call runs on 2 worker threads, kr16kin's on :func:`kr16kin.parallel.get_num_threads`
-(the cores this process may use; a batch of at least 64 poses a thread is split); on a loaded machine
+(the cores this process may use; a batch of at least 64 poses a thread is split while splits pay:
+:func:`kr16kin.parallel.run_rows`); on a loaded machine
 a second thread waits for a core, and both batches slow down.
 
     python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5] [--append]
