@@ -22,7 +22,7 @@ Code already running in one of this module's worker threads (a capability-map ch
 calls the kernels serially: parallelism is never nested.
 
 :func:`run_rows` keeps its helper threads for the process, each asleep on a plain lock until a batch
-is posted (no future, queue or condition per call; ``map_unordered`` has its own pool). A batch of
+is posted (no future or condition per call; ``map_unordered`` has its own pool). A batch of
 fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread (a subproblem family's 200-pose ``ik_batch``:
 about 600 us of work) gains what a split's fixed costs leave: on the shared 2-core machine, with its
 cores given to the benchmark (its autogroup at nice -20), the helper started 33 us after the call
@@ -176,7 +176,8 @@ class _Job:
 
 class _Helper:
     """A daemon thread kept for the process, asleep on ``wake`` (a plain lock used as a binary semaphore) until
-    :func:`run_rows` posts a job: no future, no work queue, no condition variable per call."""
+    :func:`run_rows` appends a job to its ``jobs``: no future or condition variable per call (as a pool's submit
+    makes)."""
 
     __slots__ = ("wake", "jobs")
 
