@@ -214,6 +214,41 @@ def test_wrist_singularity_keeps_the_seed_and_is_flagged(tmp_path):
     assert r.singular[wrapped(q[None], r.solutions)[0] < 1e-9].all()
 
 
+def test_axes_1_2_parallel_wrist_centre_on_axis_1_frees_q1(tmp_path):
+    # mode 3 (axes 1, 2 parallel) with the wrist centre on axis 1: q1 turns the arm about a line through
+    # it, so q1 is free: every branch keeps the seed's q1, is flagged singular and reproduces the pose by
+    # Pinocchio. The arm is built (from IK-Geo's H, P: joint i at P[i] past joint i - 1, joints 4-6 meeting
+    # at P[3] past joint 3) so that its wrist centre lies on axis 1 at the generating configuration.
+    from scipy.spatial.transform import Rotation
+
+    def rot(k: np.ndarray, t: float) -> np.ndarray:
+        return Rotation.from_rotvec(k * t).as_matrix()
+
+    rng = np.random.default_rng(17)
+    H, P = random_hp("spherical_12_parallel", rng)
+    q = rng.uniform(-np.pi, np.pi, 6)
+    P[1] = -rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]) + 0.2 * H[0]
+    W = P[0] + rot(H[0], q[0]) @ (P[1] + rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]))
+    assert np.linalg.norm(np.cross(H[0], W - P[0])) < 1e-15  # the wrist centre on axis 1
+    robot = hp_robot(H, P, tmp_path, "centre_on_axis_1")
+    assert family_of(robot) == ("spherical", 3)
+    T = robot.fk(q)
+    for seed in (0.77, -1.0, -2.5):
+        r = robot.ik(T, limits=False, q_seed=np.array([seed, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        assert r.success and len(r.solutions) >= 1
+        assert (fk_error(robot, r.solutions, T) < EXACT).all() and r.singular.all()
+        # q2, q3 fix the wrist centre's height along axis 1 and its distance from it: the generating ones are there
+        assert (wrapped(q[None, 1:3], r.solutions[:, 1:3])[0] < 1e-9).any()
+        if seed != -2.5:  # the wrist (axes not orthogonal) reaches the orientation from these q1, not from -2.5
+            assert len(r.solutions) >= 2 and (np.abs(r.solutions[:, 0] - seed) < 1e-15).all()
+        else:  # then the q1 nearest the seed from which it does: q5 at its end of range, one wrist branch
+            assert len(np.unique(r.solutions[:, 0])) == 1
+    b = robot.ik_batch(T[None], limits=False)
+    got = b.solutions[0][b.valid[0]]
+    assert len(got) >= 2 and (fk_error(robot, got, T) < EXACT).all()
+    assert (got[:, 0] == 0.0).all() and b.singular[0][b.valid[0]].all()  # the batch's seed: 0
+
+
 def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
     rng = np.random.default_rng(3)
     for kind in KINDS:

@@ -51,6 +51,46 @@ def test_sp1_sp4_sp3():
             assert abs(np.linalg.norm(R(k, s) @ p1 - q) - dist) < 1e-11
 
 
+def test_cosine_sine_variants_solve_the_same_equations():
+    # sp1_cs, sp1_yx, sp4_cs, sp3_cs, sp2_cs: unit (cos, sin) pairs (atan2 arguments for sp1_yx) whose
+    # angles satisfy the defining equations (scipy's rotation), the known angle among them
+    rng = np.random.default_rng(16)
+    out = np.empty((2, 4))
+    for _ in range(N):
+        k, k2, h, p1 = unit(rng), unit(rng), unit(rng), rng.normal(size=3)
+        t, t2 = rng.uniform(-np.pi, np.pi, 2)
+        p2 = R(k, t) @ p1
+        c, s = sp.sp1_cs(T(p1), T(p2), T(k))
+        y, x = sp.sp1_yx(T(p1), T(p2), T(k))
+        assert abs(c * c + s * s - 1) < 1e-15 and angle_in(np.arctan2(s, c), [t], 1e-12)
+        assert angle_in(np.arctan2(y, x), [t], 1e-12)
+        d = float(h @ p2)
+        n, ca, sa, cb, sb, sine = sp.sp4_cs(T(h), T(p1), T(k), d, 1e-10)
+        assert n >= 1 and sine == sp.sp4(T(h), T(p1), T(k), d, 1e-10)[3]
+        got = [np.arctan2(sa, ca), np.arctan2(sb, cb)][:n]
+        assert angle_in(t, got)
+        for cc, ss in [(ca, sa), (cb, sb)][:n]:
+            assert abs(cc * cc + ss * ss - 1) < 1e-14
+            assert abs(h @ R(k, np.arctan2(ss, cc)) @ p1 - d) < 1e-12
+        q = rng.normal(size=3)
+        dist = float(np.linalg.norm(p2 - q))
+        n, ca, sa, cb, sb, _ = sp.sp3_cs(T(p1), T(q), T(k), dist, 1e-10)
+        got = [np.arctan2(sa, ca), np.arctan2(sb, cb)][:n]
+        assert n >= 1 and angle_in(t, got)
+        for a in got:
+            assert abs(np.linalg.norm(R(k, a) @ p1 - q) - dist) < 1e-11
+        p3 = R(k, -t) @ R(k2, t2) @ p1  # R(k, t) p3 = R(k2, t2) p1
+        n, _ = sp.sp2_cs(T(p3), T(p1), T(k), T(k2), 1e-10, out)
+        pairs = [(np.arctan2(out[i, 1], out[i, 0]), np.arctan2(out[i, 3], out[i, 2])) for i in range(n)]
+        assert any(angle_in(t, [a]) and angle_in(t2, [b]) for a, b in pairs)
+        for a, b in pairs:
+            np.testing.assert_allclose(R(k, a) @ p3, R(k2, b) @ p1, atol=1e-10)
+    n, ca, sa, _, _, sine = sp.sp4_cs((1.0, 0, 0), (1.0, 0, 0), (0, 0, 1.0), 1.0, 1e-10)  # a double root
+    assert n == 1 and sine == 0.0 and (ca, sa) == (1.0, 0.0)
+    assert sp.sp4_cs((1.0, 0, 0), (1.0, 0, 0), (0, 0, 1.0), 1.5, 1e-10)[0] == 0  # out of reach
+    assert sp.sp4_cs((0, 0, 1.0), (1.0, 0, 0), (0, 0, 1.0), 0.0, 1e-10)[0] == 0  # degenerate
+
+
 def test_sp4_out_of_reach_and_degenerate_give_no_solution():
     k, h, p = np.array([0.0, 0, 1]), np.array([1.0, 0, 0]), np.array([1.0, 0, 0])
     assert sp.sp4(T(h), T(p), T(k), 1.5, 1e-10)[0] == 0  # |h . R p| <= 1

@@ -33,9 +33,13 @@ found, so slots are not labels).
 NaN marks a branch that does not exist. Mode 0 branches are Newton-refined on the exact
 chain in the kernel (the quartic's roots carry its conditioning).
 
-Singularities: at a wrist singularity (axis 6 along axis 4: ``q4 + q6`` alone is fixed), ``q4``
-keeps the caller's seed (``qw_free``) and ``q6`` closes the rotation; the wrist centre on axis 1
-(mode 1, 2: ``q1`` or ``(q1, q2)`` free) gives no solution and the reach message says so.
+Singularities (the branches flagged singular): at a wrist singularity (axis 6 along axis 4:
+``q4 + q6`` alone is fixed), ``q4`` keeps the caller's seed (``qw_free``) and ``q6`` closes the
+rotation. The wrist centre on axis 1 (within ``TOL.exact``) in mode 3 leaves ``q1`` free: it keeps
+the caller's seed (``q1_free``; in a batch 0), or, where the wrist (axes not orthogonal) cannot
+reach the orientation from there, the nearest ``q1`` from which it can (``q5`` at an end of its
+range); in modes 1, 2 (``q1`` or ``(q1, q2)`` free) it gives no solution and the reach message
+says so.
 """
 
 from __future__ import annotations
@@ -257,11 +261,12 @@ def compiled_inverse(kernel_module: str, kernel_fields: Callable[[Any], dict[str
         c = importlib.import_module(f"{__package__}.spherical_kernel").constants(kernel_fields(params), kernel.LAYOUT)
         T = np.ascontiguousarray(np.asarray(T, dtype=float).reshape(-1, 4, 4))
         qw = np.broadcast_to(np.asarray(qw_free, dtype=float), (len(T),))
+        q1 = np.broadcast_to(np.asarray(q1_free, dtype=float), (len(T),))
         Q = np.full((len(T), 8, 6), np.nan)
         sing = np.zeros((len(T), 8), bool)
         v = np.empty(8, bool)
         for n in range(len(T)):
-            kernel.raw(c, T[n], 0.0, float(qw[n]), Q[n], v, sing[n])
+            kernel.raw(c, T[n], float(q1[n]), float(qw[n]), Q[n], v, sing[n])
         return Q, sing
 
     inverse.__doc__ = f"""Every geometric branch for tip poses ``T`` (``(N, 4, 4)`` or ``(4, 4)``, base frame,
@@ -269,7 +274,8 @@ def compiled_inverse(kernel_module: str, kernel_fields: Callable[[Any], dict[str
 
         Args:
             params: the arm's parameters (the family's ``derive``).
-            q1_free: unused.
+            q1_free: the value [rad] A1 keeps where it is free (spherical wrist, mode 3, the wrist centre
+                on axis 1; scalar or ``(N,)``); unused by the other families.
             qw_free: the value [rad] {free} keeps at a singularity (scalar or ``(N,)``).
 
         Returns:
@@ -295,7 +301,7 @@ def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
     vx, vy, vz = w[0] - ox, w[1] - oy, w[2] - oz
     off = math.sqrt((hy * vz - hz * vy) ** 2 + (hz * vx - hx * vz) ** 2 + (hx * vy - hy * vx) ** 2)
     centre = "base centre (where axes 1-3 meet, seen from the tip)" if params.reversed else "wrist centre"
-    if params.mode != 0 and off < 1e-9:
+    if params.mode in (1, 2) and off < 1e-9:  # mode 3 solves it (q1 the seed's)
         return (f"the {centre} lies on axis 1: A1 (and with it the rest of the arm) has a continuum of "
                 "solutions, none is returned")
     return (f"out of reach: no arm configuration places the {centre} at {[round(x, 4) for x in w]} m "

@@ -1,15 +1,28 @@
 """Compiled kernels of the spherical-wrist family (:mod:`.spherical`): the subproblem chain pose
 by pose in scalar code (:mod:`.subproblems`), and its single-pose and batched entries.
 
-* :func:`raw`: the 8 raw branches of one tip-link pose (base frame);
+* :func:`raw`: the 8 raw branches of one tip-link pose (base frame); on a reversed model of the
+  inverted pose (read transposed in place), each branch's joints stored in reverse order;
 * :func:`single`: one TCP target -> :func:`.kernels.post_single` (windings, limits, residuals
   by the robot's chain, labels);
 * :func:`batch`: ``(N, 4, 4)`` TCP targets -> 8 slots each, ``valid`` = exists and reproduces the
   target by the robot's chain (:func:`.kernels.chain_residuals`).
 
+:func:`raw` takes no trigonometric call on its way (as :mod:`.opw_kernel`): the subproblems' ``_cs``
+variants give each arm angle ``q1, q2, q3`` as its cosine and sine (from their ``atan2`` arguments,
+by angle addition where subproblem 4 adds ``acos``), the wrist rotation ``R36`` is composed from
+those by :func:`.subproblems.rot_cs`, ``q5`` comes as a cosine and sine too and ``q4, q6`` as
+``atan2`` arguments (:func:`.subproblems.sp1_yx`); every angle is then read by one SIMD
+``atan2`` over :data:`LANES` lanes (:func:`.kernels.atan2_lanes`). A free joint's cosine and sine
+(the seed's, at a singularity) are :func:`.kernels.sincos`'s, its stored value the seed itself.
+One work array a call (no other allocation outside mode 0's quartic).
+
 Refinement: snapped models refine every raw branch on the exact chain (:func:`.kernels.refine_raw`,
 the project's one Newton refiner) before the residual check; mode 0 (subproblem 5, a quartic)
 refines those whose chain residual exceeds ``TOL.refine`` (:func:`.kernels.refine_needed`).
+
+:func:`on_chain`, :func:`invert_rigid`, :func:`reverse_joints` and :func:`mat_vec` serve the other
+subproblem kernels (:mod:`.parallel3_kernel`, :mod:`.parallel123_kernel`).
 """
 
 from __future__ import annotations
@@ -21,7 +34,7 @@ import numpy as np
 from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
-from .subproblems import add, cross, dot, rot, rot_cs, sp1, sp2, sp3, sp4, sp5, sub
+from .subproblems import add, cross, dot, rot_cs, sp1_cs, sp1_yx, sp2_cs, sp3_cs, sp4_cs, sp5_cs, sub
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints"]
 
@@ -75,13 +88,6 @@ def on_chain(raw_forward, reversed_chain, c, T, free_a, free_b, Q, valid, sing):
 
 
 @njit(cache=True, error_model="numpy")
-def raw(c, T, q1_free, q4_free, Q, valid, sing):
-    """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6); on a
-    reversed model the pose is inverted first and each branch's joints reversed after."""
-    on_chain(_raw, c[_L.reversed] != 0.0, c, T, q1_free, q4_free, Q, valid, sing)
-
-
-@njit(cache=True, error_model="numpy")
 def invert_rigid(T, out):
     """``out`` := ``T^-1`` for a rigid transform ``T`` (4x4)."""
     for r in range(3):
@@ -101,9 +107,43 @@ def reverse_joints(Q):
             Q[i, j], Q[i, 5 - j] = Q[i, 5 - j], Q[i, j]
 
 
+#: Lanes of :func:`raw`'s one :func:`~kr16kin.ik.chain_kernels.atan2_lanes` call: per arm position
+#: ``k`` (4), ``q1, q2, q3`` in lanes ``3 k + j`` (their normalised sines and cosines, which the wrist
+#: reads too); per branch ``i = 2 k + e`` (8), ``q4, q5, q6`` in lanes ``12 + 3 i + j``.
+LANES = 36
+_WORK = 9 + 3 * LANES + 20 + 24 + 8  # R06, the lanes, 3 x 4 per-position and 8 per-branch marks, sp5's, sp2's out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _put(Y, X, k, c1, s1, c2, s2, c3, s3):
+    """Arm position ``k``'s cosines and sines of ``q1, q2, q3`` into its lanes."""
+    L = 3 * k
+    X[L], Y[L], X[L + 1], Y[L + 1], X[L + 2], Y[L + 2] = c1, s1, c2, s2, c3, s3
+
+
 @njit(cache=True, error_model="numpy")
-def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
-    """:func:`raw` of a (forward) spherical-wrist model."""
+def _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c0, s0, reach):
+    """Mode 3, wrist centre on axis 1 (``q1`` free, but the wrist reaches only the orientations with
+    ``h4 . R36 h6`` in ``h4 . R(h5, q5) h6``'s range): ``(cos, sin)`` of the ``q1`` nearest ``(c0, s0)``
+    (the seed's) at either end of that range (``u . R(-h1, q1) g6`` equal to it, :func:`sp4_cs`); the
+    seed itself when none exists."""
+    kp = cross(h5, h6)
+    mid = dot(h4, h5) * dot(h5, h6)
+    amp = math.sqrt(dot(h4, kp) ** 2 + dot(h4, cross(h5, kp)) ** 2)
+    best, bc, bs = -2.0, c0, s0
+    for end in range(2):
+        n, ca, sa, cb, sb, _ = sp4_cs(u, g6, m1, mid + amp if end == 0 else mid - amp, reach)
+        for j in range(n):
+            cj, sj = (ca, sa) if j == 0 else (cb, sb)
+            if cj * c0 + sj * s0 > best:  # cos(q1 - seed)
+                best, bc, bs = cj * c0 + sj * s0, cj, sj
+    return bc, bs
+
+
+@njit(cache=True, error_model="numpy")
+def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
+    """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6) (module
+    docstring); on a reversed model the pose is inverted first and each branch's joints reversed after."""
     Hm = c[_L.H].reshape(6, 3)
     h1, h2, h3 = (Hm[0, 0], Hm[0, 1], Hm[0, 2]), (Hm[1, 0], Hm[1, 1], Hm[1, 2]), (Hm[2, 0], Hm[2, 1], Hm[2, 2])
     h4, h5, h6 = (Hm[3, 0], Hm[3, 1], Hm[3, 2]), (Hm[4, 0], Hm[4, 1], Hm[4, 2]), (Hm[5, 0], Hm[5, 1], Hm[5, 2])
@@ -112,99 +152,128 @@ def _raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-l
     RM = c[_L.RM].reshape(3, 3)
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
     mode = int(c[_L.mode])
-    wk = np.empty(45)  # one allocation: R06, the positions (q1, q2, q3), their sines, found, two scratch
-    R06 = wk[0:9].reshape(3, 3)  # R_T RM^T
-    for r in range(3):
-        for k in range(3):
-            R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
+    rev = c[_L.reversed] != 0.0
+    wk = np.empty(_WORK)  # one allocation: R06, the lanes, the marks, subproblem scratch
+    R06 = wk[0:9].reshape(3, 3)  # R_T RM^T (the inverse pose's on a reversed model: R_T^T RM^T)
+    Y, X, A = wk[9:45], wk[45:81], wk[81:117]
+    psine, have, free1 = wk[117:121], wk[121:125], wk[125:129]  # per position: min sine, found, q1 free
+    wsing = wk[129:137]  # per branch: wrist singular (q4 free)
+    if rev:
+        for r in range(3):
+            for k in range(3):
+                R06[r, k] = T[0, r] * RM[k, 0] + T[1, r] * RM[k, 1] + T[2, r] * RM[k, 2]
+        pt = (-(T[0, 0] * T[0, 3] + T[1, 0] * T[1, 3] + T[2, 0] * T[2, 3]),
+              -(T[0, 1] * T[0, 3] + T[1, 1] * T[1, 3] + T[2, 1] * T[2, 3]),
+              -(T[0, 2] * T[0, 3] + T[1, 2] * T[1, 3] + T[2, 2] * T[2, 3]))
+    else:
+        for r in range(3):
+            for k in range(3):
+                R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
+        pt = (T[0, 3], T[1, 3], T[2, 3])
     w = mat_vec(R06, p6T)
-    p16 = (T[0, 3] - w[0] - p01[0], T[1, 3] - w[1] - p01[1], T[2, 3] - w[2] - p01[2])
-    pos = wk[9:21].reshape(4, 3)
-    psine = wk[21:25]
-    have = wk[25:29]  # 1.0: position k found
+    p16 = (pt[0] - w[0] - p01[0], pt[1] - w[1] - p01[1], pt[2] - w[2] - p01[2])
+    for L in range(LANES):  # lanes no branch fills hold atan2(0, 1)
+        Y[L], X[L] = 0.0, 1.0
     for k in range(4):
-        psine[k], have[k] = 1.0, 0.0
+        psine[k], have[k], free1[k] = 1.0, 0.0, 0.0
     for i in range(8):
         valid[i] = False
         sing[i] = False
         for j in range(6):
             Q[i, j] = np.nan
     if mode == 0:
-        tmp = wk[29:41].reshape(4, 3)
-        n = sp5((-p12[0], -p12[1], -p12[2]), p16, p23, p34, m1, h2, h3, tmp)
+        t5 = wk[137:161].reshape(4, 6)
+        n = sp5_cs((-p12[0], -p12[1], -p12[2]), p16, p23, p34, m1, h2, h3, t5)
         for k in range(n):
-            pos[k] = tmp[k]
+            _put(Y, X, k, t5[k, 0], t5[k, 1], t5[k, 2], t5[k, 3], t5[k, 4], t5[k, 5])
             have[k] = 1.0
-    elif mode == 1:
-        n1, ta, tb, s1 = sp4(h2, p16, m1, c[_L.d2], reach)
+    elif mode == 1:  # axes 2, 3 parallel: the wrist centre's height along axis 2 fixes q1
+        n1, ca, sa, cb, sb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach)
         for a in range(n1):
-            q1 = ta if a == 0 else tb
-            x = sub(rot(m1, q1, p16), p12)
-            n3, ua, ub, s3 = sp3((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach)
+            c1, s1 = (ca, sa) if a == 0 else (cb, sb)
+            x = sub(rot_cs(m1, c1, s1, p16), p12)
+            n3, ua, va, ub, vb, e3 = sp3_cs((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach)
             for b in range(n3):
-                q3 = ua if b == 0 else ub
-                y = rot(h3, q3, p34)
+                c3, s3 = (ua, va) if b == 0 else (ub, vb)
+                c2, s2 = sp1_cs(add(p23, rot_cs(h3, c3, s3, p34)), x, h2)
                 k = 2 * a + b
-                pos[k, 0], pos[k, 1], pos[k, 2] = q1, sp1((p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), x, h2), q3
-                psine[k] = min(s1, s3)
-                have[k] = 1.0
+                _put(Y, X, k, c1, s1, c2, s2, c3, s3)
+                psine[k], have[k] = min(e1, e3), 1.0
     elif mode == 3:  # axes 1, 2 parallel: the wrist centre's height along them fixes q3
-        n3, ua, ub, s3 = sp4(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach)
+        n3, ua, va, ub, vb, e3 = sp4_cs(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach)
         m12 = (-p12[0], -p12[1], -p12[2])
+        off2 = dot(cross(h1, p16), cross(h1, p16))  # the wrist centre's squared distance from axis 1
+        on_axis = off2 < exact * exact  # q1 free: the seed's
+        fs, fc = K.sincos(q1_free) if on_axis else (0.0, 1.0)
         for a in range(n3):
-            q3 = ua if a == 0 else ub
-            y = add(p23, rot(h3, q3, p34))
-            n2, va, vb, s2 = sp3(y, m12, h2, math.sqrt(dot(p16, p16)), reach)
+            c3, s3 = (ua, va) if a == 0 else (ub, vb)
+            y = add(p23, rot_cs(h3, c3, s3, p34))
+            n2, ga, ha, gb, hb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach)
             for b in range(n2):
-                q2 = va if b == 0 else vb
+                c2, s2 = (ga, ha) if b == 0 else (gb, hb)
+                c1, s1 = (fc, fs) if on_axis else sp1_cs(add(p12, rot_cs(h2, c2, s2, y)), p16, h1)
                 k = 2 * a + b
-                pos[k, 0], pos[k, 1], pos[k, 2] = sp1(add(p12, rot(h2, q2, y)), p16, h1), q2, q3
-                psine[k] = min(s3 if n3 == 2 else 0.0, s2 if n2 == 2 else 0.0)
-                have[k] = 1.0
-    else:
-        n3, ua, ub, s3 = sp3(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach)
-        t12 = wk[41:45].reshape(2, 2)
+                _put(Y, X, k, c1, s1, c2, s2, c3, s3)
+                psine[k], have[k] = 0.0 if off2 < singular * singular else min(e3, e2), 1.0
+                free1[k] = 1.0 if on_axis else 0.0
+    else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
+        n3, ua, va, ub, vb, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach)
+        t12 = wk[161:169].reshape(2, 4)
         for b in range(n3):
-            q3 = ua if b == 0 else ub
-            y = rot(h3, q3, p34)
-            n12, s12 = sp2(p16, (p23[0] + y[0], p23[1] + y[1], p23[2] + y[2]), m1, h2, reach, t12)
+            c3, s3 = (ua, va) if b == 0 else (ub, vb)
+            n12, e12 = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, t12)
             for a in range(n12):
                 k = 2 * b + a
-                pos[k, 0], pos[k, 1], pos[k, 2] = t12[a, 0], t12[a, 1], q3
-                psine[k] = min(s3, s12)
-                have[k] = 1.0
-    # the wrist: R36 = R3^T R2^T R1^T R06
+                _put(Y, X, k, t12[a, 0], t12[a, 1], t12[a, 2], t12[a, 3], c3, s3)
+                psine[k], have[k] = min(e3, e12), 1.0
+    # the wrist: R36 = R3^T R2^T R1^T R06 (R(-h, q) = R(h, -q)), from the positions' cosines and sines
     m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
+    g6 = mat_vec(R06, h6)
     for k in range(4):
         if have[k] == 0.0:
             continue
-        q1, q2, q3 = pos[k, 0], pos[k, 1], pos[k, 2]
-        s1, c1 = math.sin(q1), math.cos(q1)  # each joint's cosine and sine once (R(-h, q) = R(h, -q))
-        s2, c2 = math.sin(q2), math.cos(q2)
-        s3, c3 = math.sin(q3), math.cos(q3)
-        z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, mat_vec(R06, h6))))  # R36 h6
-        z4 = _matT(R06, rot_cs(h1, c1, s1, rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))))  # R36^T h4
-        n5, ta, tb, s5 = sp4(h4, h6, h5, dot(h4, z6), reach)
+        L = 3 * k
+        c1, s1, c2, s2, c3, s3 = X[L], Y[L], X[L + 1], Y[L + 1], X[L + 2], Y[L + 2]
+        u = rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))  # R2 R3 h4: h4 . R36 h6 = u . R1^T g6
+        n5, ca, sa, cb, sb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach)
+        if n5 == 0 and free1[k] != 0.0:  # the seed's q1 leaves the wrist no solution: the nearest q1 that does
+            c1, s1 = _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c1, s1, reach)
+            X[L], Y[L], free1[k] = c1, s1, 0.0
+            n5, ca, sa, cb, sb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach)
+        z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, g6)))  # R36 h6
+        z4 = _matT(R06, rot_cs(h1, c1, s1, u))  # R36^T h4
         for e in range(n5):
-            q5 = ta if e == 0 else tb
-            sn5, cs5 = math.sin(q5), math.cos(q5)
+            cs5, sn5 = (ca, sa) if e == 0 else (cb, sb)
+            i = 2 * k + e
+            W = 12 + 3 * i
+            Y[W + 1], X[W + 1] = sn5, cs5
             r56 = rot_cs(h5, cs5, sn5, h6)
             kx = cross(h4, r56)
-            if math.sqrt(dot(kx, kx)) < exact * 10.0:  # wrist singular: q4 + q6 alone is fixed
-                q4 = q4_free
+            if dot(kx, kx) < (exact * 10.0) ** 2:  # wrist singular: q4 + q6 alone is fixed, q4 the seed's
+                sn4, cs4 = K.sincos(q4_free)
                 x = cross(h6, h4 if abs(dot(h6, h4)) < 0.9 else h5)
                 y = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, mat_vec(R06, x))))  # R36 x
-                q6 = sp1(x, rot_cs(m5, cs5, sn5, rot(m4, q4, y)), h6)
-                wsing = True
+                Y[W + 2], X[W + 2] = sp1_yx(x, rot_cs(m5, cs5, sn5, rot_cs(m4, cs4, sn4, y)), h6)
+                wsing[i] = 1.0
             else:
-                q4 = sp1(r56, z6, h4)
-                q6 = sp1(rot_cs(m5, cs5, sn5, h4), z4, m6)
-                wsing = False
-            i = 2 * k + e
+                Y[W], X[W] = sp1_yx(r56, z6, h4)
+                Y[W + 2], X[W + 2] = sp1_yx(rot_cs(m5, cs5, sn5, h4), z4, m6)
+                wsing[i] = 0.0
             valid[i] = True
-            sing[i] = wsing or min(psine[k], s5 if n5 == 2 else 0.0) < singular
-            Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(q2), K.wrap(q3)
-            Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(q4), K.wrap(q5), K.wrap(q6)
+            sing[i] = wsing[i] != 0.0 or min(psine[k], e5) < singular
+    K.atan2_lanes(Y, X, A, LANES)
+    for i in range(8):
+        if not valid[i]:
+            continue
+        L, W = 3 * (i >> 1), 12 + 3 * i
+        q1 = q1_free if free1[i >> 1] != 0.0 else A[L]
+        q4 = q4_free if wsing[i] != 0.0 else A[W]
+        if rev:
+            Q[i, 5], Q[i, 4], Q[i, 3] = K.wrap(q1), K.wrap(A[L + 1]), K.wrap(A[L + 2])
+            Q[i, 2], Q[i, 1], Q[i, 0] = K.wrap(q4), K.wrap(A[W + 1]), K.wrap(A[W + 2])
+        else:
+            Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(A[L + 1]), K.wrap(A[L + 2])
+            Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(q4), K.wrap(A[W + 1]), K.wrap(A[W + 2])
 
 
 @njit(cache=True, error_model="numpy")

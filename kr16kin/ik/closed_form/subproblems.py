@@ -17,7 +17,12 @@ The closed forms of :mod:`.spherical` are chains of these; every vector is a tup
   linear in their sines and cosines, two conics over the null space, a quartic; up to 4.
 
 :func:`rot_cs` rotates by an angle whose cosine and sine are known, so that a chain rotating
-several vectors by one joint angle evaluates them once.
+several vectors by one joint angle evaluates them once. The ``_cs`` variants (:func:`sp1_cs`,
+:func:`sp2_cs`, :func:`sp3_cs`, :func:`sp4_cs`, :func:`sp5_cs`) return each angle as its cosine and
+sine, taken algebraically from the ``atan2`` arguments (no trigonometric call), and :func:`sp1_yx`
+the ``atan2`` arguments themselves: a kernel chains them through :func:`rot_cs` and reads its
+angles at the end with one SIMD ``atan2`` (:func:`kr16kin.ik.chain_kernels.atan2_lanes`). The
+quartic of subproblems 5 and 6 is :func:`.quartic.quartic_roots`.
 
 Reachability: a ratio ``|b / |a||`` up to ``1 + reach`` counts as a double root (``reach`` is
 ``TOL.reach``, passed in); beyond, no solution. Degenerate data (``|a| = 0``: the subproblem
@@ -26,14 +31,15 @@ has a continuum of solutions or none) returns no solution, never NaN arithmetic.
 
 from __future__ import annotations
 
-import cmath
 import math
 
 import numpy as np
 
 from ...jit import njit
+from .quartic import quartic_roots
 
-__all__ = ["dot", "cross", "sub", "add", "scale", "rot", "rot_cs", "sp1", "sp2", "sp3", "sp4", "sp5", "sp6", "quartic_roots"]
+__all__ = ["dot", "cross", "sub", "add", "scale", "rot", "rot_cs", "sp1", "sp1_yx", "sp1_cs", "unit_cs", "sp2", "sp2_cs", "sp3",
+           "sp3_cs", "sp4", "sp4_cs", "sp5", "sp5_cs", "sp6", "quartic_roots"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -88,6 +94,30 @@ def sp1(p1, p2, k):
 
 
 @njit(cache=True, error_model="numpy")
+def sp1_yx(p1, p2, k):
+    """:func:`sp1`'s ``atan2`` arguments ``(y, x)`` (not normalised): ``t = atan2(y, x)``."""
+    kp = cross(k, p1)
+    return dot(kp, p2), -dot(cross(k, kp), p2)
+
+
+@njit(cache=True, error_model="numpy")
+def unit_cs(y, x):
+    """``(cos t, sin t)`` of ``t = atan2(y, x)``: ``(x, y) / hypot(x, y)``; ``(1, 0)`` at the origin
+    (``atan2(0, 0) = 0``)."""
+    r = math.sqrt(x * x + y * y)
+    if not r > 0.0:
+        return 1.0, 0.0
+    return x / r, y / r
+
+
+@njit(cache=True, error_model="numpy")
+def sp1_cs(p1, p2, k):
+    """``(cos t, sin t)`` of :func:`sp1`'s ``t``, without trigonometry (:func:`unit_cs`)."""
+    y, x = sp1_yx(p1, p2, k)
+    return unit_cs(y, x)
+
+
+@njit(cache=True, error_model="numpy")
 def sp4(h, p, k, d, reach):
     """``t`` with ``h . R(k, t) p = d``: ``(n, t_a, t_b, sine)``, ``n`` solutions (0, 1 double, 2)
     and ``sine`` the sine of the half-angle between the two (0 at a double root)."""
@@ -109,9 +139,37 @@ def sp4(h, p, k, d, reach):
 
 
 @njit(cache=True, error_model="numpy")
+def sp4_cs(h, p, k, d, reach):
+    """:func:`sp4` as cosines and sines, without trigonometry: ``(n, c_a, s_a, c_b, s_b, sine)``
+    for its ``t_a``, ``t_b`` (``phi +- acos r`` by angle addition, ``cos phi, sin phi = a_c, a_s / |a|``,
+    ``sin(acos r) = sine``); a missing root is ``(1, 0)``."""
+    kp = cross(k, p)
+    a_s = dot(h, kp)
+    a_c = -dot(h, cross(k, kp))
+    b = d - dot(h, k) * dot(k, p)
+    na = math.sqrt(a_s * a_s + a_c * a_c)
+    if not na > 1e-14:
+        return 0, 1.0, 0.0, 1.0, 0.0, 0.0
+    r = b / na
+    if not abs(r) <= 1.0 + reach:
+        return 0, 1.0, 0.0, 1.0, 0.0, 0.0
+    cf, sf = a_c / na, a_s / na
+    if abs(r) >= 1.0:
+        return (1, cf, sf, 1.0, 0.0, 0.0) if r > 0 else (1, -cf, -sf, 1.0, 0.0, 0.0)
+    sr = math.sqrt((1.0 - r) * (1.0 + r))
+    return 2, cf * r - sf * sr, sf * r + cf * sr, cf * r + sf * sr, sf * r - cf * sr, sr
+
+
+@njit(cache=True, error_model="numpy")
 def sp3(p1, p2, k, d, reach):
     """``t`` with ``|R(k, t) p1 - p2| = d``: the returns of :func:`sp4`."""
     return sp4(p2, p1, k, 0.5 * (dot(p1, p1) + dot(p2, p2) - d * d), reach)
+
+
+@njit(cache=True, error_model="numpy")
+def sp3_cs(p1, p2, k, d, reach):
+    """:func:`sp3` as cosines and sines: the returns of :func:`sp4_cs`."""
+    return sp4_cs(p2, p1, k, 0.5 * (dot(p1, p1) + dot(p2, p2) - d * d), reach)
 
 
 @njit(cache=True, error_model="numpy")
@@ -127,131 +185,15 @@ def sp2(p1, p2, k1, k2, reach, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _cbrt(z):
-    return 0j if z == 0 else cmath.exp(cmath.log(z) / 3.0)
-
-
-@njit(cache=True, error_model="numpy")
-def quartic_roots(a4, a3, a2, a1, a0, out):
-    """The real roots of ``a4 x^4 + ... + a0`` into ``out`` (4,) (Ferrari in real arithmetic;
-    a cubic by Cardano when ``a4`` vanishes relative to the others (1e-14), a quadratic below
-    that), each real root polished by Newton steps that reduce ``|f|``; returns their number."""
-    scl = max(abs(a4), abs(a3), abs(a2), abs(a1), abs(a0))
-    if not scl > 0.0:
-        return 0
-    cand = np.empty(4)
-    if abs(a4) < 1e-14 * scl:
-        ys = np.empty(4, np.complex128)
-        m_roots = 0
-        for i in range(_cubic(a3, a2, a1, a0, scl, ys)):
-            if abs(ys[i].imag) <= 1e-6 * (1.0 + abs(ys[i].real)):
-                cand[m_roots] = ys[i].real
-                m_roots += 1
-    else:
-        m_roots = _ferrari(a4, a3, a2, a1, a0, cand)
-    n = 0
-    for i in range(m_roots):
-        x = cand[i]
-        if not abs(x) < 1e8:
-            continue
-        f = (((a4 * x + a3) * x + a2) * x + a1) * x + a0
-        for _ in range(4):  # Newton polish, kept only while it reduces |f|
-            df = ((4.0 * a4 * x + 3.0 * a3) * x + 2.0 * a2) * x + a1
-            if df == 0.0:
-                break
-            xn = x - f / df
-            fn = (((a4 * xn + a3) * xn + a2) * xn + a1) * xn + a0
-            if not abs(fn) < abs(f):
-                break
-            x, f = xn, fn
-        out[n] = x
-        n += 1
-    return n
-
-
-@njit(cache=True, error_model="numpy")
-def _cubic(a3, a2, a1, a0, scl, ys):
-    """Roots of ``a3 x^3 + a2 x^2 + a1 x + a0`` into ``ys`` (complex); returns how many."""
-    if abs(a3) < 1e-14 * scl:
-        if abs(a2) < 1e-14 * scl:
-            if abs(a1) < 1e-14 * scl:
-                return 0
-            ys[0] = complex(-a0 / a1)
-            return 1
-        sq = cmath.sqrt(complex(a1 * a1 - 4.0 * a2 * a0))
-        ys[0], ys[1] = (-a1 + sq) / (2.0 * a2), (-a1 - sq) / (2.0 * a2)
-        return 2
-    A, B, C = a2 / a3, a1 / a3, a0 / a3
-    P = B - A * A / 3.0
-    Q = 2.0 * A ** 3 / 27.0 - A * B / 3.0 + C
-    sq = cmath.sqrt(complex(Q * Q / 4.0 + P ** 3 / 27.0))
-    u = _cbrt(-Q / 2.0 + sq)
-    if abs(u) < 1e-300:
-        u = _cbrt(-Q / 2.0 - sq)
-    w = complex(-0.5, math.sqrt(3.0) / 2.0)
-    for kk in range(3):
-        uk = u * w ** kk
-        ys[kk] = (uk - P / (3.0 * uk) if abs(uk) > 1e-300 else 0j) - A / 3.0
-    return 3
-
-
-@njit(cache=True, error_model="numpy")
-def _ferrari(a4, a3, a2, a1, a0, out):
-    """Ferrari in real arithmetic: the real roots (and near-real ones, imaginary part under
-    1e-6 (1 + |x|), taken at their real part) of ``a4 x^4 + ... + a0`` into ``out``; returns how
-    many. The resolvent cubic's largest root ``m`` is positive when the depressed quartic has a
-    linear term, which splits it into two real quadratics."""
-    b, c, d, e = a3 / a4, a2 / a4, a1 / a4, a0 / a4
-    p = c - 3.0 * b * b / 8.0
-    q = d - b * c / 2.0 + b * b * b / 8.0
-    r = e - b * d / 4.0 + b * b * c / 16.0 - 3.0 * b ** 4 / 256.0
-    shift = b / 4.0
-    n = 0
-    # the resolvent m^3 + p m^2 + (p^2/4 - r) m - q^2/8 = 0: its largest real root
-    A, B, C = p, p * p / 4.0 - r, -q * q / 8.0
-    P = B - A * A / 3.0
-    Q = 2.0 * A ** 3 / 27.0 - A * B / 3.0 + C
-    D = Q * Q / 4.0 + P ** 3 / 27.0
-    if D > 0.0:
-        sd = math.sqrt(D)
-        u, v = -Q / 2.0 + sd, -Q / 2.0 - sd
-        t = math.copysign(abs(u) ** (1.0 / 3.0), u) + math.copysign(abs(v) ** (1.0 / 3.0), v)
-    elif P < 0.0:
-        arg = min(1.0, max(-1.0, (3.0 * Q / (2.0 * P)) * math.sqrt(-3.0 / P)))
-        t = 2.0 * math.sqrt(-P / 3.0) * math.cos(math.acos(arg) / 3.0)
-    else:
-        t = 0.0
-    m = t - A / 3.0
-    for _ in range(2):  # polish the resolvent's root
-        f = ((m + A) * m + B) * m + C
-        df = (3.0 * m + 2.0 * A) * m + B
-        if df == 0.0:
-            break
-        m -= f / df
-    if m > 1e-300 and abs(q) > 0.0:
-        s = math.sqrt(2.0 * m)
-        for k in range(2):
-            sg = 1.0 if k == 0 else -1.0
-            disc = -2.0 * p - 2.0 * m - sg * 2.0 * q / s
-            for j in range(2):
-                y = (sg * s + (1.0 if j == 0 else -1.0) * math.sqrt(max(disc, 0.0))) / 2.0
-                if disc >= 0.0 or math.sqrt(-disc) / 2.0 <= 1e-6 * (1.0 + abs(y - shift)):
-                    out[n] = y - shift
-                    n += 1
-                    if disc < 0.0:
-                        break  # a near-double root: once
-        return n
-    disc = p * p - 4.0 * r  # biquadratic: y^2 = z, z^2 + p z + r = 0
-    if disc < 0.0 and math.sqrt(-disc) / 2.0 > 1e-6 * (1.0 + abs(p)):
-        return 0
-    for k in range(2):
-        z = (-p + (1.0 if k == 0 else -1.0) * math.sqrt(max(disc, 0.0))) / 2.0
-        if z >= -1e-12 * (1.0 + abs(p)):
-            y = math.sqrt(max(z, 0.0))
-            out[n] = y - shift
-            out[n + 1] = -y - shift
-            n += 2
-    return n
+def sp2_cs(p1, p2, k1, k2, reach, out):
+    """:func:`sp2` as cosines and sines, without trigonometry: ``(cos t1, sin t1, cos t2, sin t2)``
+    of each solution into ``out`` (2, 4); returns ``(n, sine)``."""
+    n, ca, sa, cb, sb, sine = sp4_cs(k2, p1, k1, dot(k2, p2), reach)
+    for i in range(n):
+        c1, s1 = (ca, sa) if i == 0 else (cb, sb)
+        c2, s2 = sp1_cs(p2, rot_cs(k1, c1, s1, p1), k2)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = c1, s1, c2, s2
+    return n, sine
 
 
 @njit(cache=True, error_model="numpy")
@@ -274,7 +216,21 @@ def _cone(p0, k, p, ps, k2):
 @njit(cache=True, error_model="numpy")
 def sp5(p0, p1, p2, p3, k1, k2, k3, out):
     """``(t1, t2, t3)`` with ``p0 + R(k1, t1) p1 = R(k2, t2) (p2 + R(k3, t3) p3)`` into ``out``
-    (4, 3); returns their number (at most 4). Needs ``k1``, ``k3`` not parallel to ``k2``."""
+    (4, 3); returns their number (at most 4). Needs ``k1``, ``k3`` not parallel to ``k2``.
+    The angles of :func:`sp5_cs`'s cosines and sines."""
+    cs = np.empty((4, 6))
+    n = sp5_cs(p0, p1, p2, p3, k1, k2, k3, cs)
+    for i in range(n):
+        for j in range(3):
+            out[i, j] = math.atan2(cs[i, 2 * j + 1], cs[i, 2 * j])
+    return n
+
+
+@njit(cache=True, error_model="numpy")
+def sp5_cs(p0, p1, p2, p3, k1, k2, k3, out):
+    """:func:`sp5`'s solutions as ``(cos t1, sin t1, cos t2, sin t2, cos t3, sin t3)`` into ``out``
+    (4, 6), without trigonometry (``t1``, ``t3``: the circle points of the quartic's root, normalised;
+    ``t2``: :func:`sp1_cs`); returns their number."""
     p1s = add(p0, scale(dot(k1, p1), k1))
     p3s = add(p2, scale(dot(k3, p3), k3))
     d1, d3 = dot(k2, p1s), dot(k2, p3s)
@@ -324,9 +280,9 @@ def sp5(p0, p1, p2, p3, k1, k2, k3, out):
         c3 = ((H - d3) * a3x + bs3 * q3 * a3y) / n3, ((H - d3) * a3y - bs3 * q3 * a3x) / n3
         v1 = add(add(scale(c1[0], kp1), scale(-c1[1], kkp1)), p1s)
         v3 = add(add(scale(c3[0], kp3), scale(-c3[1], kkp3)), p3s)
-        out[n, 0] = math.atan2(c1[0], c1[1])
-        out[n, 1] = sp1(v3, v1, k2)
-        out[n, 2] = math.atan2(c3[0], c3[1])
+        out[n, 0], out[n, 1] = unit_cs(c1[0], c1[1])
+        out[n, 2], out[n, 3] = sp1_cs(v3, v1, k2)
+        out[n, 4], out[n, 5] = unit_cs(c3[0], c3[1])
         n += 1
     return n
 
