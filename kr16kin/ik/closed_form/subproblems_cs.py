@@ -30,7 +30,8 @@ import math
 import numpy as np
 
 from ...jit import njit
-from .subproblems import _conic, _cubic, _ferrari, _quad_in_y, cross, dot
+from .quartic import _cubic, _ferrari
+from .subproblems import _conic, _quad_in_y, cross, dot
 
 __all__ = ["unit", "sp1_args", "sp1_prep", "sp1_args_prep", "sp1_cs", "sp3_cs", "sp4_cs", "sp3_prep", "sp3_solve", "sp4_prep", "sp4_solve", "rot_prep", "rot_apply", "sp6_cs", "quartic_roots_into", "SP6_WORK", "vec", "neg",
            "pose_rows", "pose_inverse", "rot_rows"]
