@@ -249,6 +249,35 @@ def test_axes_1_2_parallel_wrist_centre_on_axis_1_frees_q1(tmp_path):
     assert (got[:, 0] == 0.0).all() and b.singular[0][b.valid[0]].all()  # the batch's seed: 0
 
 
+def test_axes_5_6_parallel_base_centre_on_axis_6_frees_a6(tmp_path):
+    # the reversed form of the test above: the same arm with its chain reversed (IK-Geo's form: H, P reversed,
+    # P negated; its FK at -q reversed is the inverse pose), solved on the reversed chain, whose free joint is
+    # the robot's A6: the seed's A6, not its A1, is kept
+    from scipy.spatial.transform import Rotation
+
+    def rot(k: np.ndarray, t: float) -> np.ndarray:
+        return Rotation.from_rotvec(k * t).as_matrix()
+
+    rng = np.random.default_rng(17)
+    H, P = random_hp("spherical_12_parallel", rng)
+    q = rng.uniform(-np.pi, np.pi, 6)
+    P[1] = -rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]) + 0.2 * H[0]
+    robot = hp_robot(H[::-1].copy(), -P[::-1].copy(), tmp_path, "centre_on_axis_6")
+    assert family_of(robot) == ("spherical_reversed", 3)
+    qr = -q[::-1]
+    T = robot.fk(qr)
+    forward = hp_robot(H, P, tmp_path, "forward")
+    assert np.abs(T - np.linalg.inv(forward.fk(q))).max() < 1e-12  # the reversal is right
+    kept = 0
+    for seed in (0.77, -1.0, -2.5, 1.9):
+        r = robot.ik(T, limits=False, q_seed=np.array([3.0, 0.0, 0.0, 0.0, 0.0, seed]))
+        assert r.success and (fk_error(robot, r.solutions, T) < EXACT).all() and r.singular.all()
+        assert (wrapped(qr[None, 3:5], r.solutions[:, 3:5])[0] < 1e-9).any()
+        kept += bool((np.abs(r.solutions[:, 5] - seed) < 1e-12).all())
+        assert not (np.abs(r.solutions[:, 5] - 3.0) < 1e-9).any()  # never the seed's A1
+    assert kept >= 2
+
+
 def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
     rng = np.random.default_rng(3)
     for kind in KINDS:

@@ -16,6 +16,8 @@ of functions, so that :mod:`.detect` and :mod:`.solver` never branch on which fa
   ``batch`` and their constants' ``LAYOUT`` (:mod:`.kernels` documents their arguments);
   :meth:`FamilyType.kernels` imports it on first use;
 * ``free_wrist``: the joint a wrist singularity leaves free (A4 on OPW arms, A6 on UR arms);
+* ``free_base``: the joint left free when the wrist centre is on the first axis of the family's chain (A1;
+  A6 on a family solved on the reversed chain, whose first axis is the robot's sixth);
 * ``min_rows_per_thread``: the fewest poses per thread for which ``ik_batch`` splits a batch over
   threads (:func:`kr16kin.parallel.run_rows`): the subproblem families' kernels take microseconds a
   pose, so a thread hand-off (tens of microseconds) pays from a few dozen poses on.
@@ -83,6 +85,7 @@ class FamilyType:
     kernel_fields: Callable[[Any], dict[str, Any]]
     kernel_module: str
     min_rows_per_thread: int = MIN_ROWS_PER_THREAD
+    free_base: int = 0
 
     def kernels(self, refined: bool = False) -> tuple[Any, Any, Any]:
         """``(LAYOUT, single, batch)`` of :attr:`kernel_module` (imported here: compiling is paid on first
@@ -164,7 +167,7 @@ class Family:
         seed = np.zeros(6) if q_seed is None else np.asarray(q_seed, dtype=float)
         with np.errstate(all="ignore"):  # a degenerate model (a zero link) divides by zero: NaN marks the branch
             Q, sing = self.type.inverse(self.params, self.to_family(np.asarray(T_tip, dtype=float).reshape(-1, 4, 4)),
-                                        q1_free=seed[0], qw_free=seed[self.type.free_wrist])
+                                        q1_free=seed[self.type.free_base], qw_free=seed[self.type.free_wrist])
         return Q[:, self.order], sing[:, self.order]
 
     def reach_message(self, T_tip: NDArray[np.float64]) -> str:

@@ -153,4 +153,4 @@ FAMILY = FamilyType("parallel123", "three parallel axes (1-3) and axes 5, 6 meet
 FAMILY_REVERSED = FamilyType("parallel123_reversed",
                              "three parallel axes (4-6) and axes 1, 2 meeting, subproblems on the reversed chain",
                              0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel123_kernel",
-                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)
+                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD, free_base=5)

@@ -112,4 +112,4 @@ FAMILY = FamilyType("parallel3", "three parallel axes (2-4), subproblem decompos
 #: Axes 3-5 parallel: the same on the reversed chain (A1 is then the free joint).
 FAMILY_REVERSED = FamilyType("parallel3_reversed", "three parallel axes (3-5), subproblems on the reversed chain",
                              0, derive_reversed, forward, inverse, reach_message, kernel_fields, "parallel3_kernel",
-                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)
+                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD, free_base=5)

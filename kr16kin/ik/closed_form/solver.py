@@ -183,6 +183,7 @@ class AnalyticSolver:
         self._c = self._constants(layout)
         self._tool_inv = np.linalg.inv(robot.tool)
         self._free_wrist = self.family.type.free_wrist
+        self._free_base = self.family.type.free_base
         self._kind = self.family.kind
         self._refined = self.family.refined
         self._reach_message = self.family.type.reach_message
@@ -266,7 +267,7 @@ class AnalyticSolver:
             single = self._entry  # the kernel's types: its compiled entry, without numba's dispatch
         else:
             single = self._single
-        q1, qw = (0.0, 0.0) if q_seed is None else (float(q_seed[0]), float(q_seed[self._free_wrist]))
+        q1, qw = (0.0, 0.0) if q_seed is None else (float(q_seed[self._free_base]), float(q_seed[self._free_wrist]))
         f = _alloc(self._buffer[limits])
         K = single(self._c, target, q1, qw, limits, False, f)  # K solutions: f's first K rows (kernels.post_single)
         if K < 0:  # more than the buffer holds: -K rows asked for

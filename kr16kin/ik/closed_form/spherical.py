@@ -319,4 +319,4 @@ FAMILY = FamilyType("spherical", "spherical wrist (axes 4-6 meet), subproblem de
 #: Axes 1-3 meet: the same closed form on the reversed chain (A3 is the joint a singularity leaves free).
 FAMILY_REVERSED = FamilyType("spherical_reversed", "spherical base (axes 1-3 meet), subproblems on the reversed chain",
                              2, derive_reversed, forward, inverse, reach_message, kernel_fields, "spherical_kernel",
-                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD)
+                             min_rows_per_thread=SUBPROBLEM_ROWS_PER_THREAD, free_base=5)
