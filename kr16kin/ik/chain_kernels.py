@@ -15,6 +15,10 @@ wrist point in link-4 coordinates, ``forward``, the front direction in joint-1 c
 and ``phi``, the stretched-arm A3 angle, of
 :class:`kr16kin.ik.label_geometry._BranchGeometry`) and the tie tolerance ``TOL.label_tie``.
 
+The closed forms measure their (up to 8) branches of a pose with :func:`residual_lanes`: the same
+chain arithmetic as :func:`fk_rows`, one SIMD lane per branch, walked from a target-rotated frame so
+that the end frame is the residual itself. :func:`fk_rows` serves :func:`labels` (any number of rows).
+
 Trigonometry is :func:`sincos` (Cody-Waite reduction by pi/2 and fdlibm's kernel
 polynomials: within 2.3e-16 of libm on |x| <= 10, three times faster) and :func:`atan2`
 (fdlibm's polynomial, within 3 ulp of libm; the closed-form kernels read every angle with it).
@@ -38,7 +42,7 @@ from .layout import Layout
 if TYPE_CHECKING:
     from ..chain.model import Arm as Robot
 
-__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "rotation_gap", "fk_rows",
+__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "rotation_gap", "fk_rows", "residual_lanes", "LANE_WORK",
            "label_code", "labels"]
 
 _TWO_PI = 2.0 * math.pi
@@ -66,7 +70,8 @@ def chain_constants(robot: Robot) -> NDArray[np.float64]:
 
 @njit(cache=True, inline="always", error_model="numpy")
 def sincos(x):
-    """``(sin x, cos x)``: Cody-Waite reduction by pi/2 and fdlibm's kernel polynomials."""
+    """``(sin x, cos x)``: Cody-Waite reduction by pi/2 and fdlibm's kernel polynomials, the quadrant by
+    selects (:func:`residual_lanes` calls it in loops the compiler turns into SIMD code)."""
     k = math.floor(x * 0.63661977236758134308 + 0.5)
     r = (x - k * 1.57079632673412561417) - k * 6.07710050650619224932e-11
     z = r * r
@@ -76,14 +81,11 @@ def sincos(x):
     c = 1.0 - 0.5 * z + z * z * (4.16666666666666019037e-02 + z * (-1.38888888888741095749e-03 + z * (
         2.48015872894767294178e-05 + z * (-2.75573143513906633035e-07 + z * (
             2.08757232129817482790e-09 - z * 1.13596475577881948265e-11)))))
-    q = int(k) & 3
-    if q == 0:
-        return s, c
-    if q == 1:
-        return c, -s
-    if q == 2:
-        return -s, -c
-    return -c, s
+    q = int(k) & 3  # the quadrant, chosen by selects (no branch: a loop of calls compiles to SIMD code)
+    odd = (q & 1) != 0
+    sn = c if odd else s
+    cn = s if odd else c
+    return (-sn if (q & 2) != 0 else sn), (-cn if ((q + 1) & 2) != 0 else cn)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -225,6 +227,150 @@ def fk_rows(c, Q, n, out, w1):
             elif i == 2:
                 k3 = f
         ck.put_pose(f, F, out[m])
+
+
+#: Offsets of :func:`residual_lanes`' work array (:data:`LANE_WORK` floats: rows of 8 lanes, lane ``m`` of
+#: row ``k`` at ``8 k + m``): arm joints (3 rows), arm frames (12), joint-1 frames (12), wrist joints (3),
+#: wrist frames (12), their joint-1 frames (12), each wrist lane's arm lane and row (1, 1), residuals (2).
+_QA, _FA, _A1, _QW, _FW, _A1W, _ARM, _ROW, _RES = 0, 3, 15, 27, 30, 42, 54, 55, 56
+LANE_WORK = 8 * 58
+_W0, _TB, _F = _C.W.start, _C.Tb.start, _C.F.start
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _joint_lanes(c, i, work, q, f, n):
+    """Lanes ``m < n`` of the frame rows ``f..f+11`` of ``work`` carried through joint ``i`` at the joint
+    values of row ``q`` (:func:`kr16kin.chain.kernel.joint`'s arithmetic, term for term): one loop without
+    branches over lanes of stride 8, which the compiler turns into SIMD code."""
+    w = _W0 + 30 * i
+    tx, ty, tz = c[w + 9], c[w + 19], c[w + 29]
+    a00, a01, a02, a10, a11, a12, a20, a21, a22 = (c[w], c[w + 1], c[w + 2], c[w + 10], c[w + 11], c[w + 12],
+                                                   c[w + 20], c[w + 21], c[w + 22])
+    b00, b01, b02, b10, b11, b12, b20, b21, b22 = (c[w + 3], c[w + 4], c[w + 5], c[w + 13], c[w + 14], c[w + 15],
+                                                   c[w + 23], c[w + 24], c[w + 25])
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = (c[w + 6], c[w + 7], c[w + 8], c[w + 16], c[w + 17], c[w + 18],
+                                                   c[w + 26], c[w + 27], c[w + 28])
+    o = 8 * f
+    for m in range(n):
+        s, co = sincos(work[8 * q + m])
+        r00, r01, r02 = work[o + m], work[o + 8 + m], work[o + 16 + m]
+        r10, r11, r12 = work[o + 24 + m], work[o + 32 + m], work[o + 40 + m]
+        r20, r21, r22 = work[o + 48 + m], work[o + 56 + m], work[o + 64 + m]
+        px = work[o + 72 + m] + r00 * tx + r01 * ty + r02 * tz
+        py = work[o + 80 + m] + r10 * tx + r11 * ty + r12 * tz
+        pz = work[o + 88 + m] + r20 * tx + r21 * ty + r22 * tz
+        m00, m01, m02 = a00 + s * b00 + co * c00, a01 + s * b01 + co * c01, a02 + s * b02 + co * c02
+        m10, m11, m12 = a10 + s * b10 + co * c10, a11 + s * b11 + co * c11, a12 + s * b12 + co * c12
+        m20, m21, m22 = a20 + s * b20 + co * c20, a21 + s * b21 + co * c21, a22 + s * b22 + co * c22
+        work[o + m] = r00 * m00 + r01 * m10 + r02 * m20
+        work[o + 8 + m] = r00 * m01 + r01 * m11 + r02 * m21
+        work[o + 16 + m] = r00 * m02 + r01 * m12 + r02 * m22
+        work[o + 24 + m] = r10 * m00 + r11 * m10 + r12 * m20
+        work[o + 32 + m] = r10 * m01 + r11 * m11 + r12 * m21
+        work[o + 40 + m] = r10 * m02 + r11 * m12 + r12 * m22
+        work[o + 48 + m] = r20 * m00 + r21 * m10 + r22 * m20
+        work[o + 56 + m] = r20 * m01 + r21 * m11 + r22 * m21
+        work[o + 64 + m] = r20 * m02 + r21 * m12 + r22 * m22
+        work[o + 72 + m], work[o + 80 + m], work[o + 88 + m] = px, py, pz
+
+
+@njit(cache=True, error_model="numpy")
+def residual_lanes(c, target, Q, n, res, w1, wrist, work):
+    """``res[m]`` := position distance [m] and rotation angle [rad] between ``target`` and the TCP pose of
+    ``Q[m]`` (``m < n <= 8``; NaN for a row whose first value is NaN) by the robot's chain (:data:`CHAIN`,
+    :func:`_joint_lanes`), and with ``wrist`` ``w1[m]`` := its wrist point (as :func:`fk_rows`; NaN rows left
+    as they are); ``work``: :data:`LANE_WORK` floats.
+
+    The chain is walked from the frame ``X Tb`` (``X = F_R R_target^T``, origin ``X (Tb_p - p_target)``), so
+    that its end frame ``(R', p')`` holds the residuals directly: ``|p' + R' F_t| = |p_TCP - p_target|`` and
+    the angle of ``R' = F_R R_target^T R_6`` is that of ``R_target^T R_TCP`` (conjugate by ``F_R``), read as
+    ``atan2(|v| / 2, (trace R' - 1) / 2)`` (``v`` its skew part; :func:`atan2`, within 3 ulp of libm). Rows
+    with equal joints 1-3 share the chain up to joint 3 (the arm lanes); each loop runs over lanes."""
+    na = nl = 0
+    for m in range(n):  # one lane per finite row; the distinct arm postures: the lanes of joints 1-3
+        if not Q[m, 0] == Q[m, 0]:
+            res[m, 0] = res[m, 1] = np.nan
+            continue
+        a = 0
+        while a < na and not (Q[m, 0] == work[8 * _QA + a] and Q[m, 1] == work[8 * _QA + 8 + a]
+                              and Q[m, 2] == work[8 * _QA + 16 + a]):
+            a += 1
+        if a == na:
+            for j in range(3):
+                work[8 * (_QA + j) + na] = Q[m, j]
+            na += 1
+        work[8 * _ARM + nl] = a
+        work[8 * _ROW + nl] = m
+        for j in range(3):
+            work[8 * (_QW + j) + nl] = Q[m, 3 + j]
+        nl += 1
+    # lanes padded to whole SIMD vectors of 4 (finite values, results unused): no scalar remainder loop
+    for m in range(na, (na + 3) & ~3):
+        for j in range(3):
+            work[8 * (_QA + j) + m] = 0.0
+    for m in range(nl, (nl + 3) & ~3):
+        work[8 * _ARM + m] = 0.0
+        for j in range(3):
+            work[8 * (_QW + j) + m] = 0.0
+    nw = (nl + 3) & ~3
+    na = (na + 3) & ~3
+    t = target
+    tb, f = c[_TB:_TB + 12], c[_F:_F + 12]
+    dx, dy, dz = tb[3] - t[0, 3], tb[7] - t[1, 3], tb[11] - t[2, 3]
+    for i in range(3):  # the start frame X Tb, X = F_R R_target^T: row i of X, then row i of the frame
+        x0 = f[4 * i] * t[0, 0] + f[4 * i + 1] * t[0, 1] + f[4 * i + 2] * t[0, 2]
+        x1 = f[4 * i] * t[1, 0] + f[4 * i + 1] * t[1, 1] + f[4 * i + 2] * t[1, 2]
+        x2 = f[4 * i] * t[2, 0] + f[4 * i + 1] * t[2, 1] + f[4 * i + 2] * t[2, 2]
+        for j in range(3):
+            v = x0 * tb[j] + x1 * tb[4 + j] + x2 * tb[8 + j]
+            for m in range(na):
+                work[8 * (_FA + 3 * i + j) + m] = v
+        v = x0 * dx + x1 * dy + x2 * dz
+        for m in range(na):
+            work[8 * (_FA + 9 + i) + m] = v
+    _joint_lanes(c, 0, work, _QA, _FA, na)
+    if wrist:
+        for k in range(12):
+            for m in range(na):
+                work[(_A1 + k) * 8 + m] = work[(_FA + k) * 8 + m]
+    _joint_lanes(c, 1, work, _QA + 1, _FA, na)
+    _joint_lanes(c, 2, work, _QA + 2, _FA, na)
+    for m in range(nw):  # each row from its arm lane
+        a = int(work[_ARM * 8 + m])
+        for k in range(12):
+            work[(_FW + k) * 8 + m] = work[(_FA + k) * 8 + a]
+        if wrist:
+            for k in range(12):
+                work[(_A1W + k) * 8 + m] = work[(_A1 + k) * 8 + a]
+    _joint_lanes(c, 3, work, _QW, _FW, nw)
+    if wrist:  # the wrist point (fixed in link 4), in joint-1 coordinates
+        wx, wy, wz = c[_C.wrist][0], c[_C.wrist][1], c[_C.wrist][2]
+        o, a1 = 8 * _FW, 8 * _A1W
+        for k in range(nl):
+            m = int(work[8 * _ROW + k])
+            ex = work[o + 72 + k] + (work[o + k] * wx + work[o + 8 + k] * wy + work[o + 16 + k] * wz) - work[a1 + 72 + k]
+            ey = work[o + 80 + k] + (work[o + 24 + k] * wx + work[o + 32 + k] * wy + work[o + 40 + k] * wz) - work[a1 + 80 + k]
+            ez = work[o + 88 + k] + (work[o + 48 + k] * wx + work[o + 56 + k] * wy + work[o + 64 + k] * wz) - work[a1 + 88 + k]
+            w1[m, 0] = work[a1 + k] * ex + work[a1 + 24 + k] * ey + work[a1 + 48 + k] * ez
+            w1[m, 1] = work[a1 + 8 + k] * ex + work[a1 + 32 + k] * ey + work[a1 + 56 + k] * ez
+            w1[m, 2] = work[a1 + 16 + k] * ex + work[a1 + 40 + k] * ey + work[a1 + 64 + k] * ez
+    _joint_lanes(c, 4, work, _QW + 1, _FW, nw)
+    _joint_lanes(c, 5, work, _QW + 2, _FW, nw)
+    ft0, ft1, ft2 = c[_F + 3], c[_F + 7], c[_F + 11]
+    o = 8 * _FW
+    for m in range(nw):
+        r00, r01, r02 = work[o + m], work[o + 8 + m], work[o + 16 + m]
+        r10, r11, r12 = work[o + 24 + m], work[o + 32 + m], work[o + 40 + m]
+        r20, r21, r22 = work[o + 48 + m], work[o + 56 + m], work[o + 64 + m]
+        ex = work[o + 72 + m] + r00 * ft0 + r01 * ft1 + r02 * ft2
+        ey = work[o + 80 + m] + r10 * ft0 + r11 * ft1 + r12 * ft2
+        ez = work[o + 88 + m] + r20 * ft0 + r21 * ft1 + r22 * ft2
+        ax = math.sqrt((r21 - r12) ** 2 + (r02 - r20) ** 2 + (r10 - r01) ** 2)
+        work[8 * _RES + m] = math.sqrt(ex * ex + ey * ey + ez * ez)
+        work[8 * _RES + 8 + m] = atan2(0.5 * ax, 0.5 * (r00 + r11 + r22 - 1.0))
+    for k in range(nl):
+        m = int(work[8 * _ROW + k])
+        res[m, 0], res[m, 1] = work[8 * _RES + k], work[8 * _RES + 8 + k]
 
 
 @njit(cache=True, error_model="numpy")

@@ -8,7 +8,8 @@ them for a family given its ``raw``, a compiled function argument, and its refin
   branch refined by Newton steps on the exact chain (:func:`kr16kin.ik.refine.newton_row`;
   a branch that does not converge is dropped and counted); the first in-limit
   representative of each branch; its residuals by the robot's own forward kinematics (the
-  chain of joint tables of :meth:`kr16kin.Robot.fk_batch`, not the family's parameters): a
+  chain of joint tables of :meth:`kr16kin.Robot.fk_batch`, not the family's parameters; all
+  branches at once in SIMD lanes, :func:`kr16kin.ik.chain_kernels.residual_lanes`): a
   branch that does not reproduce the target within ``TOL.position``/``TOL.orientation`` is
   dropped and counted; every in-limit winding of the others, coincident solutions once; the
   labels by :func:`label_code`, the one rule :func:`kr16kin.ik.result.label_branches` also
@@ -31,7 +32,7 @@ import math
 import numpy as np
 
 from ...jit import njit
-from ..chain_kernels import LABELS, atan2, atan2_lanes, fk_rows, label_code, residual, sincos, wrap
+from ..chain_kernels import LABELS, LANE_WORK, atan2, atan2_lanes, fk_rows, label_code, residual, residual_lanes, sincos, wrap
 from ..refine import newton_row
 from ...poses import _pose_ok as pose_ok  # the single-pose entries' target check
 from ...tolerances import TOL
@@ -50,6 +51,7 @@ _TWO_PI = 2.0 * math.pi
 COMMON = LABELS.extend("closed_form", pre=(4, 4), post=(4, 4), tcp_end=3, lo=6, hi=6, maxrep=6, order=8,
                        refined=(), **{k: () for k in TOL.fields() if k != "tol_label_tie"})
 _C = COMMON.at
+_ORDER = _C.order.start  # c[_ORDER + i]: slot i's raw branch (a scalar read, no array view in the loops)
 
 #: Length of the head of :func:`post_single`'s float output (after the solutions): geometric branches
 #: found, branches dropped (not converged or not reproducing the target), the worst residuals [m, rad] among those.
@@ -59,6 +61,9 @@ SINGLE_HEAD = 4
 #: check (:func:`kr16kin.poses._pose_ok`, which projected a nearly orthonormal rotation in place): the
 #: caller validates it by :func:`kr16kin.poses.as_pose` (which raises, or accepts it) and calls again.
 INVALID_TARGET = -1
+
+#: Solutions of :func:`post_single` whose branch slots its fixed int scratch holds (more: allocated).
+_SLOTS = 64
 
 #: Row of a single-pose entry's output buffer (``(rows, 6)``) where :func:`post_single`'s output starts:
 #: rows 0-2 hold the copy of the target it solved (its first 16 floats, :func:`take_target`).
@@ -149,28 +154,23 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
     lim_tol, flag_tol, dup_tol = c[_C.tol_limit], c[_C.tol_limit_flag], c[_C.tol_duplicate]
     pos_tol, ori_tol = c[_C.tol_position], c[_C.tol_orientation]
     dedup_all = c[_C.refined] != 0.0  # refined branches may meet without a singular flag
-    cap = 8
-    for j in range(6):
-        cap *= int(c[_C.maxrep][j])
-    wf = np.empty(12 + 48 + 128 + 24 + 16 + 6 * cap)
-    wi = np.empty(cap + 36, np.int64)
+    wf = np.empty(12 + 48 + LANE_WORK + 24 + 16)
+    wi = np.empty(36 + _SLOTS, np.int64)
     base = wf[0:6].reshape(1, 6)
     cand = wf[6:12]
     Qfk = wf[12:60].reshape(8, 6)  # first in-limit representative of each branch, for the residual FK
-    Tfk = wf[60:188].reshape(8, 4, 4)
-    w1 = wf[188:212].reshape(8, 3)
-    res = wf[212:228].reshape(8, 2)
-    Q = wf[228:228 + 6 * cap].reshape(cap, 6)
-    slot = wi[0:cap]
-    nrep = wi[cap:cap + 6]
-    idx = wi[cap + 6:cap + 12]
-    row = wi[cap + 12:cap + 20]  # FK row of each slot, -1: none
-    nreps = wi[cap + 20:cap + 36].reshape(8, 2)  # per FK row: its slot, its number of windings
+    lanes = wf[60:60 + LANE_WORK]
+    w1 = wf[60 + LANE_WORK:84 + LANE_WORK].reshape(8, 3)
+    res = wf[84 + LANE_WORK:100 + LANE_WORK].reshape(8, 2)
+    nrep = wi[0:6]
+    idx = wi[6:12]
+    row = wi[12:20]  # FK row of each slot, -1: none
+    nreps = wi[20:36].reshape(8, 2)  # per FK row: its slot, its number of windings
     n_geo = 0
     n_fk = 0
     for i in range(8):  # 1. the first in-limit representative of each existing branch
         row[i] = -1
-        o = int(c[_C.order][i])
+        o = int(c[_ORDER + i])
         if not v[o]:
             continue
         n_geo += 1
@@ -189,17 +189,24 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
             row[i] = n_fk
             nreps[n_fk, 0], nreps[n_fk, 1] = i, total
             n_fk += 1
-    fk_rows(c, Qfk, n_fk, Tfk, w1)  # 2. residuals by the robot's chain
+    cap = 0  # most solutions: every winding of every branch
+    for r in range(n_fk):
+        cap += nreps[r, 1]
+    if SINGLE_ROW0 + 2 * cap + 1 <= out.shape[0]:  # built in place: the solutions are out's rows from SINGLE_ROW0
+        Q = out[SINGLE_ROW0:SINGLE_ROW0 + cap]
+    else:
+        Q = np.empty((cap, 6))
+    slot = wi[36:36 + cap] if cap <= _SLOTS else np.empty(cap, np.int64)
+    residual_lanes(c, target, Qfk, n_fk, res, w1, True, lanes)  # 2. residuals by the robot's chain
     K = 0
     for r in range(n_fk):
-        res[r, 0], res[r, 1] = residual(Tfk[r], target)
         i = nreps[r, 0]
         if not (res[r, 0] <= pos_tol and res[r, 1] <= ori_tol):  # does not reproduce the target: dropped
             n_bad += 1
             bad_pos, bad_ori = max(bad_pos, res[r, 0]), max(bad_ori, res[r, 1])
             row[i] = -1
             continue
-        o = int(c[_C.order][i])
+        o = int(c[_ORDER + i])
         for j in range(6):  # 3. every winding (odometer over the joints), coincident solutions once
             base[0, j] = Qfk[r, j]
             idx[j] = 0
@@ -216,7 +223,7 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
             dup = False
             if sg[o] or dedup_all:
                 for kk in range(K):
-                    if slot[kk] == i or not (sg[int(c[_C.order][slot[kk]])] or dedup_all):
+                    if slot[kk] == i or not (sg[int(c[_ORDER + slot[kk]])] or dedup_all):
                         continue  # windings of one branch differ by 2 pi; only singular branches meet
                     dmax = 0.0
                     for j in range(6):
@@ -262,7 +269,7 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
         fi[h + 2 * K + kk] = i
         fi[h + 3 * K + kk] = label_code(q, w1[r, 0], w1[r, 1], w1[r, 2], fw[0], fw[1], fw[2], phi, tie)
         b[kk] = inside
-        b[K + kk] = sg[int(c[_C.order][i])]
+        b[K + kk] = sg[int(c[_ORDER + i])]
     f[6 * K], f[6 * K + 1], f[6 * K + 2], f[6 * K + 3] = n_geo, n_bad, bad_pos, bad_ori
     return K
 
@@ -276,7 +283,7 @@ def store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped):
     whole turns)."""
     lo, hi, lim_tol = c[_C.lo], c[_C.hi], c[_C.tol_limit]
     for i in range(8):
-        o = int(c[_C.order][i])
+        o = int(c[_ORDER + i])
         sing[n, i] = sg[o]
         clipped[i] = False
         if not v[o]:
@@ -322,28 +329,14 @@ def chain_residuals(c, target, Qn, res):
 
 
 #: Size of :func:`chain_residuals_into`'s work array.
-CHAIN_WORK = 8 * (16 + 3 + 6)
+CHAIN_WORK = LANE_WORK
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def chain_residuals_into(c, target, Qn, res, work):
-    """:func:`chain_residuals` in the work array ``work`` (:data:`CHAIN_WORK`,): a pose loop allocates it once."""
-    out = work[0:128].reshape(8, 4, 4)
-    w1 = work[128:152].reshape(8, 3)
-    rows = work[152:200].reshape(8, 6)
-    k = 0
-    for i in range(8):
-        if Qn[i, 0] == Qn[i, 0]:
-            rows[k] = Qn[i]
-            k += 1
-    fk_rows(c, rows, k, out, w1)
-    k = 0
-    for i in range(8):
-        if Qn[i, 0] == Qn[i, 0]:
-            res[i, 0], res[i, 1] = residual(out[k], target)
-            k += 1
-        else:
-            res[i, 0] = res[i, 1] = np.nan
+    """:func:`chain_residuals` in the work array ``work`` (:data:`CHAIN_WORK`,): a pose loop allocates it once
+    (:func:`kr16kin.ik.chain_kernels.residual_lanes`, the existing slots in SIMD lanes)."""
+    residual_lanes(c, target, Qn, 8, res, res, False, work)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -359,15 +352,15 @@ def single_pose(raw, check, c, target, free_a, free_b, limits, validate, out):
     T0, ok = take_target(target, out, validate)
     if not ok:
         return INVALID_TARGET
-    w = np.empty(96)
+    w = np.empty(96 + CHAIN_WORK)
     T = w[0:16].reshape(4, 4)  # the family end frame
     tmp = w[16:32].reshape(4, 4)
     R = w[32:80].reshape(8, 6)
-    v = np.empty(8, np.bool_)
-    sg = np.empty(8, np.bool_)
+    flags = np.empty(16, np.bool_)
+    v, sg = flags[0:8], flags[8:16]
     family_frame(c, T0, T, tmp)
     raw(c, T, free_a, free_b, R, v, sg)
-    n_bad, bad_pos, bad_ori = refine_branches(c, T0, R, v, check, w[80:96].reshape(8, 2))
+    n_bad, bad_pos, bad_ori = refine_branches(c, T0, R, v, check, w[80:96].reshape(8, 2), w[96:])
     return post_single(c, T0, R, v, sg, limits, n_bad, bad_pos, bad_ori, out)
 
 
@@ -396,11 +389,11 @@ def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
     for n in range(targets.shape[0]):
         family_frame(c, targets[n], T, tmp)
         raw(c, T, 0.0, 0.0, R, v, sg)
-        refine_branches(c, targets[n], R, v, check, raw_res)
+        refine_branches(c, targets[n], R, v, check, raw_res, work)
         store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
         if measured and not clipped.any():  # the stored slots are the measured branches up to whole turns
             for i in range(8):
-                o = int(c[_C.order][i])
+                o = int(c[_ORDER + i])
                 res[i, 0], res[i, 1] = raw_res[o, 0], raw_res[o, 1]
         else:
             chain_residuals_into(c, targets[n], Q[n], res, work)
@@ -408,40 +401,42 @@ def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
 
 
 @njit(cache=True, error_model="numpy")
-def refine_needed(c, target, R, v, res):
+def refine_needed(c, target, R, v, res, work):
     """Newton-refine (:func:`kr16kin.ik.refine.newton_row`) only the existing raw branches
     whose residuals by the robot's chain exceed ``TOL.refine``, wrapped to (-pi, pi]; a branch
     that does not converge is dropped (``v[i]`` False, NaN). ``res`` (8, 2) := the chain
     residuals of the branches as returned (NaN: missing; refined branches measured again after
-    their refinement). Returns the number dropped and the worst residuals of those ``(n, pos, ori)``."""
-    chain_residuals(c, target, R, res)
+    their refinement); ``work``: :data:`CHAIN_WORK` floats. Returns the number dropped and the worst
+    residuals of those ``(n, pos, ori)``."""
+    chain_residuals_into(c, target, R, res, work)
     tol = c[_C.tol_refine]
-    need = np.empty(8, np.bool_)
     n_ref = 0
     for i in range(8):
-        need[i] = v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol)
-        n_ref += need[i]
+        n_ref += v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol)
     if n_ref == 0:
         return 0, 0.0, 0.0
-    out = refine_raw(c, target, R, need)  # rare (an ill-conditioned root)
+    need = np.empty(8, np.bool_)  # rare (an ill-conditioned root)
+    for i in range(8):
+        need[i] = v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol)
+    out = refine_raw(c, target, R, need)
     for i in range(8):
         if v[i] and not (res[i, 0] <= tol and res[i, 1] <= tol) and not need[i]:  # did not converge
             v[i] = False
             for j in range(6):
                 R[i, j] = np.nan
-    chain_residuals(c, target, R, res)  # the refined branches measured by the chain too
+    chain_residuals_into(c, target, R, res, work)  # the refined branches measured by the chain too
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def refine_branches(c, target, R, v, check, res):
+def refine_branches(c, target, R, v, check, res, work):
     """A family's refinement of its raw branches ``R`` (8, 6): every existing one on a snapped
     model (:func:`refine_raw`); otherwise, where the family's closed form can lose accuracy
     (``check``: a quartic), those whose chain residual exceeds ``TOL.refine``
-    (:func:`refine_needed`, which leaves every branch's chain residuals in ``res`` (8, 2)); else
-    none. Returns :func:`refine_raw`'s ``(n, pos, ori)``."""
+    (:func:`refine_needed`, which leaves every branch's chain residuals in ``res`` (8, 2); ``work``:
+    :data:`CHAIN_WORK` floats); else none. Returns :func:`refine_raw`'s ``(n, pos, ori)``."""
     if c[_C.refined] != 0.0:
         return refine_raw(c, target, R, v)
     if check:
-        return refine_needed(c, target, R, v, res)
+        return refine_needed(c, target, R, v, res, work)
     return 0, 0.0, 0.0
