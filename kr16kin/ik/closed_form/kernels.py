@@ -38,7 +38,7 @@ from ...poses import _pose_ok as pose_ok  # the single-pose entries' target chec
 from ...tolerances import TOL
 
 __all__ = ["COMMON", "INVALID_TARGET", "SINGLE_HEAD", "SINGLE_ROW0", "take_target", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "chain_residuals_into", "CHAIN_WORK", "family_frame", "finish_batch",
-           "fk_rows", "label_code", "mat4", "post_single", "refine_branches", "refine_needed", "refine_raw", "residual", "sincos", "single_pose", "store_batch",
+           "fk_rows", "label_code", "mat4", "post_single", "post_into", "POST_WORK", "refine_branches", "refine_needed", "refine_raw", "residual", "sincos", "single_pose", "store_batch",
            "wrap"]
 
 _TWO_PI = 2.0 * math.pi
@@ -150,12 +150,22 @@ def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
     ``slot`` and ``code`` (``64 * status + turn``) are int64 (``f.view(np.int64)``); ``flags`` holds
     ``2 K`` bools (``f.view(np.bool_)`` from byte ``8 (10 K + 4)``): within_limits (K), singular (K).
     """
+    return post_into(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out, np.empty(POST_WORK))
+
+
+#: Size of :func:`post_into`'s work array (floats; its int scratch is a view of its tail).
+POST_WORK = 100 + LANE_WORK + 36 + _SLOTS
+
+
+@njit(cache=True, error_model="numpy")
+def post_into(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out, work):
+    """:func:`post_single` in the work array ``work`` (:data:`POST_WORK` floats, the caller's: no allocation)."""
     lo, hi = c[_C.lo], c[_C.hi]
     lim_tol, flag_tol, dup_tol = c[_C.tol_limit], c[_C.tol_limit_flag], c[_C.tol_duplicate]
     pos_tol, ori_tol = c[_C.tol_position], c[_C.tol_orientation]
     dedup_all = c[_C.refined] != 0.0  # refined branches may meet without a singular flag
-    wf = np.empty(12 + 48 + LANE_WORK + 24 + 16)
-    wi = np.empty(36 + _SLOTS, np.int64)
+    wf = work[0:100 + LANE_WORK]
+    wi = work[100 + LANE_WORK:POST_WORK].view(np.int64)
     base = wf[0:6].reshape(1, 6)
     cand = wf[6:12]
     Qfk = wf[12:60].reshape(8, 6)  # first in-limit representative of each branch, for the residual FK
@@ -352,16 +362,17 @@ def single_pose(raw, check, c, target, free_a, free_b, limits, validate, out):
     T0, ok = take_target(target, out, validate)
     if not ok:
         return INVALID_TARGET
-    w = np.empty(96 + CHAIN_WORK)
+    w = np.empty(98 + POST_WORK)  # one allocation: frames, branches, residuals, masks, post_into's work
     T = w[0:16].reshape(4, 4)  # the family end frame
     tmp = w[16:32].reshape(4, 4)
     R = w[32:80].reshape(8, 6)
-    flags = np.empty(16, np.bool_)
+    flags = w[80:82].view(np.bool_)
     v, sg = flags[0:8], flags[8:16]
+    post = w[98:98 + POST_WORK]  # also the refinement check's lanes (it is done before post_into starts)
     family_frame(c, T0, T, tmp)
     raw(c, T, free_a, free_b, R, v, sg)
-    n_bad, bad_pos, bad_ori = refine_branches(c, T0, R, v, check, w[80:96].reshape(8, 2), w[96:])
-    return post_single(c, T0, R, v, sg, limits, n_bad, bad_pos, bad_ori, out)
+    n_bad, bad_pos, bad_ori = refine_branches(c, T0, R, v, check, w[82:98].reshape(8, 2), post)
+    return post_into(c, T0, R, v, sg, limits, n_bad, bad_pos, bad_ori, out, post)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
