@@ -38,7 +38,10 @@ def _kr16():
 def _fk() -> None:
     robot = _kr16()
     as_pose(robot.fk(np.zeros(6)))
-    as_poses(robot.fk_batch(np.zeros((2, 6))))
+    as_poses(robot.fk_batch(np.zeros((2, 6))))  # a small batch: one compiled check
+    big = np.tile(np.eye(4), (8192, 1, 1))  # a large one: checked over threads, and not copied when clean
+    as_poses(big)
+    as_poses(big, copy=False)
 
 
 def _opw() -> None:
@@ -188,7 +191,8 @@ def _reach() -> None:
 #: a busy 2-core machine (FK, the general solver and the capability map: earlier estimates); the demo
 #: compiles the last three in a helper process while it goes on (:func:`kr16kin.study.demo.run_demo`)).
 STEPS: tuple[Step, ...] = (
-    Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok", "kr16kin.poses:_poses_ok"),
+    Step("forward kinematics", ("kr16kin.chain.kernel:fk_batch", "kr16kin.poses:_pose_ok", "kr16kin.poses:_all_ok",
+                                "kr16kin.poses:_poses_ok", "kr16kin.poses:_poses_clean"),
          2.0, _fk),
     Step("closed-form IK (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:single",), 16.0, _opw),
     Step("closed-form IK batches (OPW family)", ("kr16kin.ik.closed_form.opw_kernel:batch",), 8.0, _opw_batch,
