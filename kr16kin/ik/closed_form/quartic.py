@@ -1,5 +1,5 @@
 """Real roots of a quartic (and of a cubic or quadratic), compiled scalar code: the polynomial
-step of subproblems 5 and 6 (:mod:`.subproblems`)."""
+step of subproblems 5 and 6 (:mod:`.subproblems_cs`)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 
 from ...jit import njit
 
-__all__ = ["quartic_roots"]
+__all__ = ["quartic_roots", "quartic_roots_into"]
 
 
 @njit(cache=True, error_model="numpy")
@@ -19,14 +19,14 @@ def _cbrt(z):
 
 
 @njit(cache=True, error_model="numpy")
-def quartic_roots(a4, a3, a2, a1, a0, out):
+def quartic_roots_into(a4, a3, a2, a1, a0, cand, out):
     """The real roots of ``a4 x^4 + ... + a0`` into ``out`` (4,) (Ferrari in real arithmetic;
     a cubic by Cardano when ``a4`` vanishes relative to the others (1e-14), a quadratic below
-    that), each real root polished by Newton steps that reduce ``|f|``; returns their number."""
+    that), each real root polished by Newton steps that reduce ``|f|``; ``cand`` (4,) the caller's
+    scratch for the unpolished roots. Returns their number."""
     scl = max(abs(a4), abs(a3), abs(a2), abs(a1), abs(a0))
     if not scl > 0.0:
         return 0
-    cand = np.empty(4)
     if abs(a4) < 1e-14 * scl:
         ys = np.empty(4, np.complex128)
         m_roots = 0
@@ -54,6 +54,13 @@ def quartic_roots(a4, a3, a2, a1, a0, out):
         out[n] = x
         n += 1
     return n
+
+
+@njit(cache=True, error_model="numpy")
+def quartic_roots(a4, a3, a2, a1, a0, out):
+    """:func:`quartic_roots_into` with its own scratch: the real roots of ``a4 x^4 + ... + a0`` into
+    ``out`` (4,); returns their number."""
+    return quartic_roots_into(a4, a3, a2, a1, a0, np.empty(4), out)
 
 
 @njit(cache=True, error_model="numpy")
