@@ -1,6 +1,7 @@
-"""Paden-Kahan subproblems (kr16kin.ik.closed_form.subproblems) against their defining equations:
-seeded random data built from known angles; every known angle must be among the solutions and
-every solution must satisfy the equation (scipy's rotation, not ours, checks it)."""
+"""Paden-Kahan subproblems returning angles (kr16kin.ik.closed_form.subproblems) and the quartic solver
+against their defining equations: seeded random data built from known angles; every known angle must
+be among the solutions and every solution must satisfy the equation (scipy's rotation, not ours,
+checks it). The helpers here serve tests/test_subproblems_cs.py too (the sine-cosine variants)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from kr16kin.ik.closed_form import subproblems as sp
+from kr16kin.ik.closed_form.quartic import quartic_roots_into
 
 N = 200
 
@@ -49,46 +51,6 @@ def test_sp1_sp4_sp3():
         assert n >= 1 and angle_in(t, got)
         for s in got:
             assert abs(np.linalg.norm(R(k, s) @ p1 - q) - dist) < 1e-11
-
-
-def test_cosine_sine_variants_solve_the_same_equations():
-    # sp1_cs, sp1_yx, sp4_cs, sp3_cs, sp2_cs: unit (cos, sin) pairs (atan2 arguments for sp1_yx) whose
-    # angles satisfy the defining equations (scipy's rotation), the known angle among them
-    rng = np.random.default_rng(16)
-    out = np.empty((2, 4))
-    for _ in range(N):
-        k, k2, h, p1 = unit(rng), unit(rng), unit(rng), rng.normal(size=3)
-        t, t2 = rng.uniform(-np.pi, np.pi, 2)
-        p2 = R(k, t) @ p1
-        c, s = sp.sp1_cs(T(p1), T(p2), T(k))
-        y, x = sp.sp1_yx(T(p1), T(p2), T(k))
-        assert abs(c * c + s * s - 1) < 1e-15 and angle_in(np.arctan2(s, c), [t], 1e-12)
-        assert angle_in(np.arctan2(y, x), [t], 1e-12)
-        d = float(h @ p2)
-        n, ca, sa, cb, sb, sine = sp.sp4_cs(T(h), T(p1), T(k), d, 1e-10)
-        assert n >= 1 and sine == sp.sp4(T(h), T(p1), T(k), d, 1e-10)[3]
-        got = [np.arctan2(sa, ca), np.arctan2(sb, cb)][:n]
-        assert angle_in(t, got)
-        for cc, ss in [(ca, sa), (cb, sb)][:n]:
-            assert abs(cc * cc + ss * ss - 1) < 1e-14
-            assert abs(h @ R(k, np.arctan2(ss, cc)) @ p1 - d) < 1e-12
-        q = rng.normal(size=3)
-        dist = float(np.linalg.norm(p2 - q))
-        n, ca, sa, cb, sb, _ = sp.sp3_cs(T(p1), T(q), T(k), dist, 1e-10)
-        got = [np.arctan2(sa, ca), np.arctan2(sb, cb)][:n]
-        assert n >= 1 and angle_in(t, got)
-        for a in got:
-            assert abs(np.linalg.norm(R(k, a) @ p1 - q) - dist) < 1e-11
-        p3 = R(k, -t) @ R(k2, t2) @ p1  # R(k, t) p3 = R(k2, t2) p1
-        n, _ = sp.sp2_cs(T(p3), T(p1), T(k), T(k2), 1e-10, out)
-        pairs = [(np.arctan2(out[i, 1], out[i, 0]), np.arctan2(out[i, 3], out[i, 2])) for i in range(n)]
-        assert any(angle_in(t, [a]) and angle_in(t2, [b]) for a, b in pairs)
-        for a, b in pairs:
-            np.testing.assert_allclose(R(k, a) @ p3, R(k2, b) @ p1, atol=1e-10)
-    n, ca, sa, _, _, sine = sp.sp4_cs((1.0, 0, 0), (1.0, 0, 0), (0, 0, 1.0), 1.0, 1e-10)  # a double root
-    assert n == 1 and sine == 0.0 and (ca, sa) == (1.0, 0.0)
-    assert sp.sp4_cs((1.0, 0, 0), (1.0, 0, 0), (0, 0, 1.0), 1.5, 1e-10)[0] == 0  # out of reach
-    assert sp.sp4_cs((0, 0, 1.0), (1.0, 0, 0), (0, 0, 1.0), 0.0, 1e-10)[0] == 0  # degenerate
 
 
 def test_sp4_out_of_reach_and_degenerate_give_no_solution():
@@ -160,14 +122,16 @@ def test_sp6():
 
 
 def test_quartic_random_polynomials_equal_numpys():
-    # products of two random quadratics (0, 2 or 4 real roots); numpy's companion-matrix roots as reference
+    # products of two random quadratics (0, 2 or 4 real roots); numpy's companion-matrix roots as reference,
+    # for quartic_roots and for quartic_roots_into (caller scratch) alike
     rng = np.random.default_rng(15)
-    out = np.empty(4)
+    out, out2, cand = np.empty(4), np.empty(4), np.empty(4)
     for _ in range(500):
         p = np.polymul(rng.normal(size=3), rng.normal(size=3))
         ref = np.roots(p)
         ref = np.sort(ref[np.abs(ref.imag) < 1e-7].real)
         n = sp.quartic_roots(*map(float, p), out)
-        got = np.sort(out[:n])
-        assert n == len(ref)
-        np.testing.assert_allclose(got, ref, rtol=1e-7, atol=1e-8)
+        n2 = quartic_roots_into(*map(float, p), cand, out2)
+        assert n == n2 == len(ref)
+        np.testing.assert_allclose(np.sort(out[:n]), ref, rtol=1e-7, atol=1e-8)
+        np.testing.assert_allclose(np.sort(out2[:n2]), ref, rtol=1e-7, atol=1e-8)

@@ -23,9 +23,8 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 from .spherical_kernel import reverse_joints
-from .subproblems import add, cross, dot, rot_cs, sub
-from .subproblems_cs import (neg, pose_inverse, pose_rows, rot_apply, rot_prep, rot_rows, sp1_args_prep, sp1_cs, sp1_prep, sp3_prep,
-                            sp3_solve, sp4_cs, vec)
+from .subproblems_cs import (add, cross, dot, neg, pose_inverse, pose_rows, rot_apply, rot_cs, rot_prep, rot_rows, sp1_args_prep,
+                            sp1_cs, sp1_prep, sp3_prep, sp3_solve, sp4_cs, sub, vec)
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 

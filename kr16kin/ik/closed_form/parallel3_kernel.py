@@ -24,9 +24,9 @@ import numpy as np
 from ...jit import njit
 from . import kernels as K
 from .spherical_kernel import reverse_joints
-from .subproblems import add, cross, dot, rot, rot_cs, sub
-from .subproblems_cs import (SP6_WORK, neg, pose_inverse, pose_rows, rot_apply, rot_prep, rot_rows, sp1_args, sp1_args_prep, sp1_cs,
-                            sp1_prep, sp3_prep, sp3_solve, sp6_cs, vec)
+from .subproblems import rot
+from .subproblems_cs import (SP6_WORK, add, cross, dot, neg, pose_inverse, pose_rows, rot_apply, rot_cs, rot_prep, rot_rows, sp1_args,
+                            sp1_args_prep, sp1_cs, sp1_prep, sp3_prep, sp3_solve, sp6_cs, sub, vec)
 
 __all__ = ["LAYOUT", "raw", "single", "batch"]
 

@@ -1,5 +1,5 @@
 """Compiled kernels of the spherical-wrist family (:mod:`.spherical`): the subproblem chain pose
-by pose in scalar code (:mod:`.subproblems`), and its single-pose and batched entries.
+by pose in scalar code (:mod:`.subproblems_cs`), and its single-pose and batched entries.
 
 * :func:`raw`: the 8 raw branches of one tip-link pose (base frame); on a reversed model of the
   inverted pose (read transposed in place), each branch's joints stored in reverse order;
@@ -9,10 +9,11 @@ by pose in scalar code (:mod:`.subproblems`), and its single-pose and batched en
   target by the robot's chain (:func:`.kernels.chain_residuals`).
 
 :func:`raw` takes no trigonometric call on its way (as :mod:`.opw_kernel`): the subproblems' ``_cs``
-variants give each arm angle ``q1, q2, q3`` as its cosine and sine (from their ``atan2`` arguments,
+variants (:mod:`.subproblems_cs`: ``(sin, cos)`` pairs; ``double`` 0, no double-root rule here) give each
+arm angle ``q1, q2, q3`` as its cosine and sine (from their ``atan2`` arguments,
 by angle addition where subproblem 4 adds ``acos``), the wrist rotation ``R36`` is composed from
-those by :func:`.subproblems.rot_cs`, ``q5`` comes as a cosine and sine too and ``q4, q6`` as
-``atan2`` arguments (:func:`.subproblems.sp1_yx`); every angle is then read by one SIMD
+those by :func:`.subproblems_cs.rot_cs`, ``q5`` comes as a cosine and sine too and ``q4, q6`` as
+``atan2`` arguments (:func:`.subproblems_cs.sp1_args`); every angle is then read by one SIMD
 ``atan2`` over :data:`LANES` lanes (:func:`.kernels.atan2_lanes`). A free joint's cosine and sine
 (the seed's, at a singularity) are :func:`.kernels.sincos`'s, its stored value the seed itself.
 One work array a call (no other allocation outside mode 0's quartic).
@@ -34,7 +35,7 @@ import numpy as np
 from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
-from .subproblems import add, cross, dot, rot_cs, sp1_cs, sp1_yx, sp2_cs, sp3_cs, sp4_cs, sp5_cs, sub
+from .subproblems_cs import add, cross, dot, rot_cs, sp1_args, sp1_cs, sp2_cs, sp3_cs, sp4_cs, sp5_cs, sub
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints"]
 
@@ -132,7 +133,7 @@ def _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c0, s0, reach):
     amp = math.sqrt(dot(h4, kp) ** 2 + dot(h4, cross(h5, kp)) ** 2)
     best, bc, bs = -2.0, c0, s0
     for end in range(2):
-        n, ca, sa, cb, sb, _ = sp4_cs(u, g6, m1, mid + amp if end == 0 else mid - amp, reach)
+        n, sa, ca, sb, cb, _ = sp4_cs(u, g6, m1, mid + amp if end == 0 else mid - amp, reach, 0.0)
         for j in range(n):
             cj, sj = (ca, sa) if j == 0 else (cb, sb)
             if cj * c0 + sj * s0 > best:  # cos(q1 - seed)
@@ -185,22 +186,22 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
         t5 = wk[137:161].reshape(4, 6)
         n = sp5_cs((-p12[0], -p12[1], -p12[2]), p16, p23, p34, m1, h2, h3, t5)
         for k in range(n):
-            _put(Y, X, k, t5[k, 0], t5[k, 1], t5[k, 2], t5[k, 3], t5[k, 4], t5[k, 5])
+            _put(Y, X, k, t5[k, 1], t5[k, 0], t5[k, 3], t5[k, 2], t5[k, 5], t5[k, 4])
             have[k] = 1.0
     elif mode == 1:  # axes 2, 3 parallel: the wrist centre's height along axis 2 fixes q1
-        n1, ca, sa, cb, sb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach)
+        n1, sa, ca, sb, cb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach, 0.0)
         for a in range(n1):
             c1, s1 = (ca, sa) if a == 0 else (cb, sb)
             x = sub(rot_cs(m1, c1, s1, p16), p12)
-            n3, ua, va, ub, vb, e3 = sp3_cs((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach)
+            n3, va, ua, vb, ub, e3 = sp3_cs((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach, 0.0)
             for b in range(n3):
                 c3, s3 = (ua, va) if b == 0 else (ub, vb)
-                c2, s2 = sp1_cs(add(p23, rot_cs(h3, c3, s3, p34)), x, h2)
+                s2, c2 = sp1_cs(add(p23, rot_cs(h3, c3, s3, p34)), x, h2)
                 k = 2 * a + b
                 _put(Y, X, k, c1, s1, c2, s2, c3, s3)
                 psine[k], have[k] = min(e1, e3), 1.0
     elif mode == 3:  # axes 1, 2 parallel: the wrist centre's height along them fixes q3
-        n3, ua, va, ub, vb, e3 = sp4_cs(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach)
+        n3, va, ua, vb, ub, e3 = sp4_cs(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach, 0.0)
         m12 = (-p12[0], -p12[1], -p12[2])
         off2 = dot(cross(h1, p16), cross(h1, p16))  # the wrist centre's squared distance from axis 1
         on_axis = off2 < exact * exact  # q1 free: the seed's
@@ -208,23 +209,23 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
         for a in range(n3):
             c3, s3 = (ua, va) if a == 0 else (ub, vb)
             y = add(p23, rot_cs(h3, c3, s3, p34))
-            n2, ga, ha, gb, hb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach)
+            n2, ha, ga, hb, gb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach, 0.0)
             for b in range(n2):
                 c2, s2 = (ga, ha) if b == 0 else (gb, hb)
-                c1, s1 = (fc, fs) if on_axis else sp1_cs(add(p12, rot_cs(h2, c2, s2, y)), p16, h1)
+                s1, c1 = (fs, fc) if on_axis else sp1_cs(add(p12, rot_cs(h2, c2, s2, y)), p16, h1)
                 k = 2 * a + b
                 _put(Y, X, k, c1, s1, c2, s2, c3, s3)
                 psine[k], have[k] = 0.0 if off2 < singular * singular else min(e3, e2), 1.0
                 free1[k] = 1.0 if on_axis else 0.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
-        n3, ua, va, ub, vb, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach)
+        n3, va, ua, vb, ub, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach, 0.0)
         t12 = wk[161:169].reshape(2, 4)
         for b in range(n3):
             c3, s3 = (ua, va) if b == 0 else (ub, vb)
-            n12, e12 = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, t12)
+            n12, e12 = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, 0.0, t12)
             for a in range(n12):
                 k = 2 * b + a
-                _put(Y, X, k, t12[a, 0], t12[a, 1], t12[a, 2], t12[a, 3], c3, s3)
+                _put(Y, X, k, t12[a, 1], t12[a, 0], t12[a, 3], t12[a, 2], c3, s3)
                 psine[k], have[k] = min(e3, e12), 1.0
     # the wrist: R36 = R3^T R2^T R1^T R06 (R(-h, q) = R(h, -q)), from the positions' cosines and sines
     m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
@@ -235,11 +236,11 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
         L = 3 * k
         c1, s1, c2, s2, c3, s3 = X[L], Y[L], X[L + 1], Y[L + 1], X[L + 2], Y[L + 2]
         u = rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))  # R2 R3 h4: h4 . R36 h6 = u . R1^T g6
-        n5, ca, sa, cb, sb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach)
+        n5, sa, ca, sb, cb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach, 0.0)
         if n5 == 0 and free1[k] != 0.0:  # the seed's q1 leaves the wrist no solution: the nearest q1 that does
             c1, s1 = _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c1, s1, reach)
             X[L], Y[L], free1[k] = c1, s1, 0.0
-            n5, ca, sa, cb, sb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach)
+            n5, sa, ca, sb, cb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach, 0.0)
         z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, g6)))  # R36 h6
         z4 = _matT(R06, rot_cs(h1, c1, s1, u))  # R36^T h4
         for e in range(n5):
@@ -253,11 +254,11 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 sn4, cs4 = K.sincos(q4_free)
                 x = cross(h6, h4 if abs(dot(h6, h4)) < 0.9 else h5)
                 y = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, mat_vec(R06, x))))  # R36 x
-                Y[W + 2], X[W + 2] = sp1_yx(x, rot_cs(m5, cs5, sn5, rot_cs(m4, cs4, sn4, y)), h6)
+                Y[W + 2], X[W + 2] = sp1_args(x, rot_cs(m5, cs5, sn5, rot_cs(m4, cs4, sn4, y)), h6)
                 wsing[i] = 1.0
             else:
-                Y[W], X[W] = sp1_yx(r56, z6, h4)
-                Y[W + 2], X[W + 2] = sp1_yx(rot_cs(m5, cs5, sn5, h4), z4, m6)
+                Y[W], X[W] = sp1_args(r56, z6, h4)
+                Y[W + 2], X[W + 2] = sp1_args(rot_cs(m5, cs5, sn5, h4), z4, m6)
                 wsing[i] = 0.0
             valid[i] = True
             sing[i] = wsing[i] != 0.0 or min(psine[k], e5) < singular

@@ -1,26 +1,36 @@
-"""Paden-Kahan subproblems 1, 3, 4 and 6 returning the sines and cosines of their angles, not the
-angles (compiled scalar code over 3-tuples, as :mod:`.subproblems`).
+"""Paden-Kahan subproblems returning the sines and cosines of their angles, not the angles, and the
+3-vector helpers every subproblem kernel uses (compiled scalar code over 3-tuples ``(x, y, z)``).
 
 A kernel that chains subproblems needs each angle's cosine and sine for the next rotation, and
-the angle itself only at the end. :mod:`.subproblems` returns angles (an ``atan2`` in every
-call), which the next step turns back into a sine and a cosine (``sin``, ``cos``); the variants
-here return the unit vector ``(sin t, cos t)`` the angle would have been read from, so that a
-kernel reads all its angles at the end with one SIMD ``atan2`` over lanes
-(:func:`kr16kin.ik.chain_kernels.atan2_lanes`, as the OPW kernel does):
+the angle itself only at the end: the variants here return the unit vector ``(sin t, cos t)``
+(always in that order, that of ``atan2(y, x)``'s arguments) the angle would have been read from,
+taken algebraically from the ``atan2`` arguments (no trigonometric call), so that a kernel reads
+all its angles at the end with one SIMD ``atan2`` over lanes (:func:`kr16kin.ik.chain_kernels.atan2_lanes`).
+:mod:`.subproblems` gives the angles themselves (each an ``atan2`` of these).
 
+* :func:`dot`, :func:`cross`, :func:`sub`, :func:`add`, :func:`scale`, :func:`neg`, :func:`vec`;
+  :func:`rot_cs` ``R(k, t) x`` (Rodrigues) from ``cos t, sin t``; :func:`rot_prep` / :func:`rot_apply`
+  the same for a fixed ``x`` and many angles; :func:`pose_rows`, :func:`pose_inverse`, :func:`rot_rows`;
 * :func:`unit` ``(y, x) / |(y, x)|``: the sine and cosine of ``atan2(y, x)`` (``(0, 1)`` at the origin,
   where ``atan2`` gives 0);
-* :func:`sp1_args`, :func:`sp1_cs`: subproblem 1's ``atan2`` arguments, and their :func:`unit`
-  (:func:`sp1_prep` / :func:`sp1_args_prep`: for one ``p2`` and many ``p1``);
-* :func:`sp4_cs`, :func:`sp3_cs`: the two solutions of :func:`.subproblems.sp4` / :func:`.subproblems.sp3`
-  as ``(n, sin t_a, cos t_a, sin t_b, cos t_b, sine)`` by the angle-sum formulas of
-  ``t = atan2(a_s, a_c) +- acos(r)`` (same order and ``sine``; a pair closer than the
-  ``double`` argument is one double root, the rule of the OPW and UR kernels); :func:`sp4_prep` /
-  :func:`sp4_solve`, :func:`sp3_prep` / :func:`sp3_solve`, :func:`rot_prep` / :func:`rot_apply`: the
-  same split into what a kernel computes once per pose and what it computes per branch;
-* :func:`sp6_cs`: :func:`.subproblems.sp6` with ``(sin t1, cos t1, sin t2, cos t2)`` (each pair
-  normalised) per solution, and caller-provided scratch (no allocation), with
-  :func:`quartic_roots_into` (:func:`.subproblems.quartic_roots` into caller scratch).
+* :func:`sp1_args`, :func:`sp1_cs` (``R(k, t) p1 = p2``): subproblem 1's ``atan2`` arguments and their
+  :func:`unit` (:func:`sp1_prep` / :func:`sp1_args_prep`: for one ``p2`` and many ``p1``);
+* :func:`sp4_cs` (``h . R(k, t) p = d``), :func:`sp3_cs` (``|R(k, t) p1 - p2| = d``): the two solutions
+  ``t = atan2(a_s, a_c) +- acos(r)`` as ``(n, sin t_a, cos t_a, sin t_b, cos t_b, sine)`` by the
+  angle-sum formulas; a ratio ``|r|`` up to ``1 + reach`` is a double root, and so is a pair whose
+  half-angle sine is under the ``double`` argument (``TOL.double_root`` on the exact models of the
+  OPW, UR and parallel kernels; 0, no such rule, in the spherical kernel and on snapped models);
+  :func:`sp4_prep` / :func:`sp4_solve`, :func:`sp3_prep` / :func:`sp3_solve`: the same split into what
+  a kernel computes once per pose and what it computes per branch;
+* :func:`sp2_cs` (``R(k1, t1) p1 = R(k2, t2) p2``): subproblem 4 then 1, ``(sin t1, cos t1, sin t2, cos t2)``;
+* :func:`sp5_cs` (``p0 + R(k1, t1) p1 = R(k2, t2) (p2 + R(k3, t3) p3)``): IK-Geo's quartic in the
+  cones' common height, ``(sin t1, cos t1, sin t2, cos t2, sin t3, cos t3)``, up to 4;
+* :func:`sp6_cs` (two equations ``h . R(k1, t1) p + h' . R(k2, t2) p' = d``): linear in the sines and
+  cosines, two conics over the null space, a quartic; ``(sin t1, cos t1, sin t2, cos t2)``, up to 4,
+  caller-provided scratch (no allocation).
+
+The quartics are :func:`.quartic.quartic_roots_into`'s. Degenerate data (``|a| = 0``: a continuum of
+solutions or none) returns no solution, never NaN arithmetic.
 """
 
 from __future__ import annotations
@@ -30,14 +40,50 @@ import math
 import numpy as np
 
 from ...jit import njit
-from .quartic import _cubic, _ferrari
-from .subproblems import _conic, _quad_in_y, cross, dot
+from .quartic import quartic_roots, quartic_roots_into
 
-__all__ = ["unit", "sp1_args", "sp1_prep", "sp1_args_prep", "sp1_cs", "sp3_cs", "sp4_cs", "sp3_prep", "sp3_solve", "sp4_prep", "sp4_solve", "rot_prep", "rot_apply", "sp6_cs", "quartic_roots_into", "SP6_WORK", "vec", "neg",
-           "pose_rows", "pose_inverse", "rot_rows"]
+__all__ = ["dot", "cross", "sub", "add", "scale", "neg", "vec", "rot_cs", "rot_prep", "rot_apply", "pose_rows",
+           "pose_inverse", "rot_rows", "unit", "sp1_args", "sp1_prep", "sp1_args_prep", "sp1_cs", "sp4_prep", "sp4_solve",
+           "sp4_cs", "sp3_prep", "sp3_solve", "sp3_cs", "sp2_cs", "sp5_cs", "sp6_cs", "SP6_WORK"]
 
 #: Floats of :func:`sp6_cs`'s scratch ``wk``.
 SP6_WORK = 54
+
+
+@njit(cache=True, error_model="numpy")
+def dot(a, b):
+    """``a . b``."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, error_model="numpy")
+def cross(a, b):
+    """``a x b``."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, error_model="numpy")
+def sub(a, b):
+    """``a - b``."""
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True, error_model="numpy")
+def add(a, b):
+    """``a + b``."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True, error_model="numpy")
+def scale(s, a):
+    """``s a``."""
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def neg(a):
+    """``-a``."""
+    return (-a[0], -a[1], -a[2])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -46,10 +92,26 @@ def vec(a, i):
     return (a[i], a[i + 1], a[i + 2])
 
 
+@njit(cache=True, error_model="numpy")
+def rot_cs(k, c, s, x):
+    """``R(k, t) x`` (Rodrigues) for ``c, s = cos t, sin t`` (``R(-k, t) = R(k, -t)``)."""
+    kx = cross(k, x)
+    d = dot(k, x) * (1.0 - c)
+    return (x[0] * c + kx[0] * s + k[0] * d, x[1] * c + kx[1] * s + k[1] * d, x[2] * c + kx[2] * s + k[2] * d)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
-def neg(a):
-    """``-a``."""
-    return (-a[0], -a[1], -a[2])
+def rot_prep(k, x):
+    """``(x, k x x, (k . x) k)``: what :func:`rot_apply` needs to rotate a fixed ``x`` about ``k`` by many angles."""
+    return x, cross(k, x), (dot(k, x) * k[0], dot(k, x) * k[1], dot(k, x) * k[2])
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def rot_apply(pre, c, s):
+    """``R(k, t) x`` (Rodrigues) from :func:`rot_prep`'s ``pre`` and ``c, s = cos t, sin t``."""
+    x, kx, kk = pre
+    e = 1.0 - c
+    return (x[0] * c + kx[0] * s + kk[0] * e, x[1] * c + kx[1] * s + kk[1] * e, x[2] * c + kx[2] * s + kk[2] * e)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -90,7 +152,8 @@ def unit(y, x):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def sp1_args(p1, p2, k):
-    """The ``atan2`` arguments ``(y, x)`` of :func:`.subproblems.sp1` (``R(k, t) p1 = p2``)."""
+    """The ``atan2`` arguments ``(y, x)`` of ``t`` with ``R(k, t) p1 = p2``: ``t = atan2(k x p1 . p2,
+    -(k x (k x p1)) . p2)`` (not normalised; the least-squares ``t`` when ``|p1| != |p2|``)."""
     kp = cross(k, p1)
     return dot(kp, p2), -dot(cross(k, kp), p2)
 
@@ -111,7 +174,7 @@ def sp1_args_prep(p1, pre, k):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def sp1_cs(p1, p2, k):
-    """``(sin t, cos t)`` of :func:`.subproblems.sp1`'s ``t``."""
+    """``(sin t, cos t)`` of :func:`sp1_args`'s ``t``."""
     y, x = sp1_args(p1, p2, k)
     return unit(y, x)
 
@@ -149,7 +212,7 @@ def sp4_cs(h, p, k, d, reach, double):
     """:func:`.subproblems.sp4` (``h . R(k, t) p = d``) as sines and cosines:
     ``(n, sin t_a, cos t_a, sin t_b, cos t_b, sine)``; unlike it, two roots whose half-angle sine is
     under ``double`` (``TOL.double_root`` on an exact model, as the OPW and UR kernels; 0 on a
-    snapped one, whose refinement needs two distinct starts) are one double root (``n = 1``): the
+    snapped one, whose refinement needs two distinct starts, and in the spherical kernel) are one double root (``n = 1``): the
     split that rounding in a target makes (up to ~1e-8 rad), not two solutions."""
     return sp4_solve(sp4_prep(h, p, k), d, reach, double)
 
@@ -173,63 +236,122 @@ def sp3_cs(p1, p2, k, d, reach, double):
     return sp3_solve(sp3_prep(p1, p2, k), d * d, reach, double)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def rot_prep(k, x):
-    """``(x, k x x, (k . x) k)``: what :func:`rot_apply` needs to rotate a fixed ``x`` about ``k`` by many angles."""
-    return x, cross(k, x), (dot(k, x) * k[0], dot(k, x) * k[1], dot(k, x) * k[2])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def rot_apply(pre, c, s):
-    """``R(k, t) x`` (Rodrigues) from :func:`rot_prep`'s ``pre`` and ``c, s = cos t, sin t``."""
-    x, kx, kk = pre
-    e = 1.0 - c
-    return (x[0] * c + kx[0] * s + kk[0] * e, x[1] * c + kx[1] * s + kk[1] * e, x[2] * c + kx[2] * s + kk[2] * e)
+@njit(cache=True, error_model="numpy")
+def sp2_cs(p1, p2, k1, k2, reach, double, out):
+    """``(t1, t2)`` with ``R(k1, t1) p1 = R(k2, t2) p2`` as ``(sin t1, cos t1, sin t2, cos t2)`` of each
+    solution into ``out`` (2, 4): ``t1`` by :func:`sp4_cs` (``k2 . R(k1, t1) p1 = k2 . p2``), then ``t2``
+    by :func:`sp1_cs`; returns ``(n, sine)`` (``sine`` as in :func:`sp4_cs`)."""
+    n, sa, ca, sb, cb, sine = sp4_cs(k2, p1, k1, dot(k2, p2), reach, double)
+    for i in range(n):
+        s1, c1 = (sa, ca) if i == 0 else (sb, cb)
+        s2, c2 = sp1_cs(p2, rot_cs(k1, c1, s1, p1), k2)
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = s1, c1, s2, c2
+    return n, sine
 
 
 @njit(cache=True, error_model="numpy")
-def quartic_roots_into(a4, a3, a2, a1, a0, cand, out):
-    """:func:`.subproblems.quartic_roots` with its candidate roots in the caller's ``cand`` (4,):
-    the real roots of ``a4 x^4 + ... + a0``, Newton-polished, into ``out`` (4,); returns their number."""
-    scl = max(abs(a4), abs(a3), abs(a2), abs(a1), abs(a0))
-    if not scl > 0.0:
+def _cone(p0, k, p, ps, k2):
+    """IK-Geo's cone polynomials of one side of :func:`sp5_cs`: ``|A x + p_s - H k2|^2 = -H^2 + P(H) +- sqrt(R(H))``,
+    ``P = P1 H + P0``, ``R = R2 H^2 + R1 H + R0``."""
+    kk2 = cross(k, k2)
+    kkk2 = cross(k, kk2)
+    nk2 = dot(kk2, kk2)
+    kp = cross(k, p)
+    nkp = dot(kp, kp)
+    delta = dot(k2, ps)
+    alpha = dot(p0, kkk2) / nk2
+    beta = dot(p0, kk2) / nk2
+    P1, P0 = -2.0 * alpha, nkp + dot(ps, ps) + 2.0 * alpha * delta
+    f = (2.0 * beta) ** 2
+    return P1, P0, -f, f * 2.0 * delta, f * (nkp * nk2 - delta * delta)
+
+
+@njit(cache=True, error_model="numpy")
+def sp5_cs(p0, p1, p2, p3, k1, k2, k3, out):
+    """``(t1, t2, t3)`` with ``p0 + R(k1, t1) p1 = R(k2, t2) (p2 + R(k3, t3) p3)`` as
+    ``(sin t1, cos t1, sin t2, cos t2, sin t3, cos t3)`` into ``out`` (4, 6); returns their number (at
+    most 4). Needs ``k1``, ``k3`` not parallel to ``k2``. The two cones' heights along ``k2`` must agree,
+    a quartic in that height (IK-Geo's derivation); ``t1``, ``t3``: the circle points of each real
+    root's height (:func:`unit`), ``t2``: :func:`sp1_cs`."""
+    p1s = add(p0, scale(dot(k1, p1), k1))
+    p3s = add(p2, scale(dot(k3, p3), k3))
+    d1, d3 = dot(k2, p1s), dot(k2, p3s)
+    P11, P10, R12, R11, R10 = _cone(p0, k1, p1, p1s, k2)
+    P31, P30, R32, R31, R30 = _cone(p2, k3, p3, p3s, k2)
+    # P13 = P1 - P3 (linear), RHS = R3 - R1 - P13^2 (quadratic), EQN = RHS^2 - 4 P13^2 R1 (quartic)
+    e1, e0 = P11 - P31, P10 - P30
+    s2, s1, s0 = e1 * e1, 2.0 * e1 * e0, e0 * e0  # P13^2
+    h2, h1, h0 = R32 - R12 - s2, R31 - R11 - s1, R30 - R10 - s0
+    a4 = h2 * h2 - 4.0 * s2 * R12
+    a3 = 2.0 * h2 * h1 - 4.0 * (s2 * R11 + s1 * R12)
+    a2 = h1 * h1 + 2.0 * h2 * h0 - 4.0 * (s2 * R10 + s1 * R11 + s0 * R12)
+    a1 = 2.0 * h1 * h0 - 4.0 * (s1 * R10 + s0 * R11)
+    a0 = h0 * h0 - 4.0 * s0 * R10
+    roots = np.empty(4)
+    nr = quartic_roots(a4, a3, a2, a1, a0, roots)
+    kp1 = cross(k1, p1)
+    kkp1 = cross(k1, kp1)
+    kp3 = cross(k3, p3)
+    kkp3 = cross(k3, kp3)
+    a1x, a1y = dot(kp1, k2), -dot(kkp1, k2)  # A_1^T k2
+    a3x, a3y = dot(kp3, k2), -dot(kkp3, k2)
+    n1, n3 = a1x * a1x + a1y * a1y, a3x * a3x + a3y * a3y
+    if not (n1 > 1e-24 and n3 > 1e-24):  # a circle's plane normal to k2: t1 or t3 free
         return 0
-    if abs(a4) < 1e-14 * scl:
-        ys = np.empty(4, np.complex128)
-        m_roots = 0
-        for i in range(_cubic(a3, a2, a1, a0, scl, ys)):
-            if abs(ys[i].imag) <= 1e-6 * (1.0 + abs(ys[i].real)):
-                cand[m_roots] = ys[i].real
-                m_roots += 1
-    else:
-        m_roots = _ferrari(a4, a3, a2, a1, a0, cand)
     n = 0
-    for i in range(m_roots):
-        x = cand[i]
-        if not abs(x) < 1e8:
+    for i in range(nr):
+        H = roots[i]
+        r1, r3 = n1 - (H - d1) ** 2, n3 - (H - d3) ** 2
+        q1, q3 = math.sqrt(max(r1, 0.0)), math.sqrt(max(r3, 0.0))
+        best, bs1, bs3 = 1e-6, 0.0, 0.0
+        found = False
+        for sg in range(4):
+            g1 = 1.0 if sg < 2 else -1.0
+            g3 = 1.0 if sg % 2 == 0 else -1.0
+            c1 = ((H - d1) * a1x + g1 * q1 * a1y) / n1, ((H - d1) * a1y - g1 * q1 * a1x) / n1
+            c3 = ((H - d3) * a3x + g3 * q3 * a3y) / n3, ((H - d3) * a3y - g3 * q3 * a3x) / n3
+            v1 = add(add(scale(c1[0], kp1), scale(-c1[1], kkp1)), p1s)
+            v3 = add(add(scale(c3[0], kp3), scale(-c3[1], kkp3)), p3s)
+            x1, x3 = sub(v1, scale(H, k2)), sub(v3, scale(H, k2))
+            err = abs(math.sqrt(dot(x1, x1)) - math.sqrt(dot(x3, x3)))
+            if err < best:
+                best, bs1, bs3, found = err, g1, g3, True
+        if not found or n >= 4:
             continue
-        f = (((a4 * x + a3) * x + a2) * x + a1) * x + a0
-        for _ in range(4):  # Newton polish, kept only while it reduces |f|
-            df = ((4.0 * a4 * x + 3.0 * a3) * x + 2.0 * a2) * x + a1
-            if df == 0.0:
-                break
-            xn = x - f / df
-            fn = (((a4 * xn + a3) * xn + a2) * xn + a1) * xn + a0
-            if not abs(fn) < abs(f):
-                break
-            x, f = xn, fn
-        out[n] = x
+        c1 = ((H - d1) * a1x + bs1 * q1 * a1y) / n1, ((H - d1) * a1y - bs1 * q1 * a1x) / n1
+        c3 = ((H - d3) * a3x + bs3 * q3 * a3y) / n3, ((H - d3) * a3y - bs3 * q3 * a3x) / n3
+        v1 = add(add(scale(c1[0], kp1), scale(-c1[1], kkp1)), p1s)
+        v3 = add(add(scale(c3[0], kp3), scale(-c3[1], kkp3)), p3s)
+        out[n, 0], out[n, 1] = unit(c1[0], c1[1])
+        out[n, 2], out[n, 3] = sp1_cs(v3, v1, k2)
+        out[n, 4], out[n, 5] = unit(c3[0], c3[1])
         n += 1
     return n
 
 
 @njit(cache=True, error_model="numpy")
+def _quad_in_y(A, B, C, D, E, F, x):
+    """Coefficients ``(a, b, c)`` of the conic ``A x^2 + B x y + C y^2 + D x + E y + F`` as a
+    quadratic ``a y^2 + b y + c`` at a given ``x``."""
+    return C, B * x + E, (A * x + D) * x + F
+
+
+@njit(cache=True, error_model="numpy")
+def _conic(a0, a1, b00, b01, b10, b11):
+    """``|a + B xi|^2 - 1`` as ``A x^2 + B x y + C y^2 + D x + E y + F`` (``xi = (x, y)``)."""
+    return (b00 * b00 + b10 * b10, 2.0 * (b00 * b01 + b10 * b11), b01 * b01 + b11 * b11,
+            2.0 * (a0 * b00 + a1 * b10), 2.0 * (a0 * b01 + a1 * b11), a0 * a0 + a1 * a1 - 1.0)
+
+
+@njit(cache=True, error_model="numpy")
 def sp6_cs(h0, h1, h2, h3, k0, k1, p0, p1, p2, p3, d1, d2, out, wk):
-    """:func:`.subproblems.sp6` (``h0 . R(k0, t1) p0 + h1 . R(k1, t2) p1 = d1``,
+    """``(t1, t2)`` with ``h0 . R(k0, t1) p0 + h1 . R(k1, t2) p1 = d1``,
     ``h2 . R(k0, t1) p2 + h3 . R(k1, t2) p3 = d2``, every vector a 3-tuple) with ``out[4 i: 4 i + 4]``
     := ``(sin t1, cos t1, sin t2, cos t2)`` of solution ``i`` (``out`` (16,), each pair normalised:
     :func:`unit`); ``wk`` (:data:`SP6_WORK`,) flat scratch, indexed without views (a ``reshape``
-    costs about 18 ns in compiled code). Returns the number of solutions, in :func:`.subproblems.sp6`'s order."""
+    costs about 18 ns in compiled code). Returns the number of solutions. Linear in
+    ``x = (sin t1, cos t1, sin t2, cos t2)``: ``x = x_min + N xi`` over the 2-D null space, and the two
+    unit circles are two conics in ``xi`` whose resultant is a quartic (IK-Geo's two-ellipse intersection)."""
     # A (2, 4) at wk[0:8] (row r at 4 r), b at wk[8:10]
     for i in range(4):
         hh = h0 if i == 0 else (h1 if i == 1 else (h2 if i == 2 else h3))
