@@ -9,7 +9,8 @@ by pose in scalar code (:mod:`.subproblems_cs`), and its single-pose and batched
   target by the robot's chain (:func:`.kernels.chain_residuals`).
 
 :func:`raw` takes no trigonometric call on its way (as :mod:`.opw_kernel`): the subproblems' ``_cs``
-variants (:mod:`.subproblems_cs`: ``(sin, cos)`` pairs; ``double`` 0, no double-root rule here) give each
+variants (:mod:`.subproblems_cs`: ``(sin, cos)`` pairs; the arm's subproblems with the double-root rule of
+the OPW, UR and parallel kernels on an exact model: roots closer than ``TOL.double_root`` are one) give each
 arm angle ``q1, q2, q3`` as its cosine and sine (from their ``atan2`` arguments,
 by angle addition where subproblem 4 adds ``acos``), the wrist rotation ``R36`` is composed from
 those by :func:`.subproblems_cs.rot_cs`, ``q5`` comes as a cosine and sine too and ``q4, q6`` as
@@ -152,6 +153,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
     p01, p12, p23, p34, p6T = _v(c, _L.p01), _v(c, _L.p12), _v(c, _L.p23), _v(c, _L.p34), _v(c, _L.p6T)
     RM = c[_L.RM].reshape(3, 3)
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
+    double = c[_L.tol_double_root] * (1.0 - c[_L.refined])  # the arm's double roots (a snapped model: kept apart)
     mode = int(c[_L.mode])
     rev = c[_L.reversed] != 0.0
     wk = np.empty(_WORK)  # one allocation: R06, the lanes, the marks, subproblem scratch
@@ -189,11 +191,11 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             _put(Y, X, k, t5[k, 1], t5[k, 0], t5[k, 3], t5[k, 2], t5[k, 5], t5[k, 4])
             have[k] = 1.0
     elif mode == 1:  # axes 2, 3 parallel: the wrist centre's height along axis 2 fixes q1
-        n1, sa, ca, sb, cb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach, 0.0)
+        n1, sa, ca, sb, cb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach, double)
         for a in range(n1):
             c1, s1 = (ca, sa) if a == 0 else (cb, sb)
             x = sub(rot_cs(m1, c1, s1, p16), p12)
-            n3, va, ua, vb, ub, e3 = sp3_cs((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach, 0.0)
+            n3, va, ua, vb, ub, e3 = sp3_cs((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach, double)
             for b in range(n3):
                 c3, s3 = (ua, va) if b == 0 else (ub, vb)
                 s2, c2 = sp1_cs(add(p23, rot_cs(h3, c3, s3, p34)), x, h2)
@@ -201,7 +203,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 _put(Y, X, k, c1, s1, c2, s2, c3, s3)
                 psine[k], have[k] = min(e1, e3), 1.0
     elif mode == 3:  # axes 1, 2 parallel: the wrist centre's height along them fixes q3
-        n3, va, ua, vb, ub, e3 = sp4_cs(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach, 0.0)
+        n3, va, ua, vb, ub, e3 = sp4_cs(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach, double)
         m12 = (-p12[0], -p12[1], -p12[2])
         off2 = dot(cross(h1, p16), cross(h1, p16))  # the wrist centre's squared distance from axis 1
         on_axis = off2 < exact * exact  # q1 free: the seed's
@@ -209,7 +211,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
         for a in range(n3):
             c3, s3 = (ua, va) if a == 0 else (ub, vb)
             y = add(p23, rot_cs(h3, c3, s3, p34))
-            n2, ha, ga, hb, gb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach, 0.0)
+            n2, ha, ga, hb, gb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach, double)
             for b in range(n2):
                 c2, s2 = (ga, ha) if b == 0 else (gb, hb)
                 s1, c1 = (fs, fc) if on_axis else sp1_cs(add(p12, rot_cs(h2, c2, s2, y)), p16, h1)
@@ -218,11 +220,11 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 psine[k], have[k] = 0.0 if off2 < singular * singular else min(e3, e2), 1.0
                 free1[k] = 1.0 if on_axis else 0.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
-        n3, va, ua, vb, ub, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach, 0.0)
+        n3, va, ua, vb, ub, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach, double)
         t12 = wk[161:169].reshape(2, 4)
         for b in range(n3):
             c3, s3 = (ua, va) if b == 0 else (ub, vb)
-            n12, e12 = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, 0.0, t12)
+            n12, e12 = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, double, t12)
             for a in range(n12):
                 k = 2 * b + a
                 _put(Y, X, k, t12[a, 1], t12[a, 0], t12[a, 3], t12[a, 2], c3, s3)
