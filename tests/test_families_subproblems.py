@@ -23,7 +23,7 @@ KINDS = {"spherical": ("spherical", 0), "spherical_2_parallel": ("spherical", 1)
          "reversed_2_parallel": ("spherical_reversed", 1), "reversed_2_intersecting": ("spherical_reversed", 2),
          "parallel3": ("parallel3", None), "parallel3_reversed": ("parallel3_reversed", None),
          "spherical_12_parallel": ("spherical", 3), "reversed_56_parallel": ("spherical_reversed", 3),
-         "spherical_23_intersecting": ("spherical", 0), "reversed_45_intersecting": ("spherical_reversed", 0)}
+         "spherical_23_intersecting": ("spherical", 4), "reversed_45_intersecting": ("spherical_reversed", 4)}
 
 
 def family_of(robot: Robot) -> tuple[str, int | None]:
@@ -91,6 +91,34 @@ def test_every_eaik_solution_found_and_vice_versa(kind, tmp_path):
             assert (D.min(1) < 1e-7).all(), "an EAIK solution is missing"
             if not kind.startswith("parallel3"):  # EAIK's subproblem 6 misses real roots at times
                 assert (D.min(0) < 1e-7).all(), "a solution EAIK does not have"
+
+
+@pytest.mark.parametrize("kind", ["spherical_23_intersecting", "reversed_45_intersecting"])
+def test_axes_2_3_meeting_build_on_many_arms_and_match_eaik(kind, tmp_path):
+    # axes 2, 3 (reversed: 4, 5) meeting: subproblem 5 degenerates there (the wrist centre's distance from
+    # their point does not depend on q2, q3), and the load-time check 9 failed on most such arms (seeds
+    # 1171, 1172, 1188, 1189 among them) before mode 4 (subproblems 3, 2). Every arm must now build its
+    # closed form, and on each pose return the exact EAIK solutions and no other, all exact by Pinocchio FK
+    from kr16kin.ik.registry import solver_for
+
+    for s in [1171, 1172, 1188, 1189, *range(26)]:
+        rng = np.random.default_rng(s)
+        H, P = random_hp(kind, rng)
+        robot = hp_robot(H, P, tmp_path, f"{kind}{s}")
+        assert family_of(robot) == KINDS[kind]
+        solver_for(robot, "analytic")  # raises KinematicsError where a load-time check fails
+        assert robot.default_solver() == "analytic"
+        for _ in range(3):
+            q = rng.uniform(-np.pi, np.pi, 6)
+            T = robot.fk(q)
+            r = robot.ik(T, limits=False)
+            ref = _eaik_exact(H, P, robot, T)
+            assert len(ref) >= 1 and r.success
+            assert (fk_error(robot, r.solutions, T) < EXACT).all()
+            assert wrapped(q[None], r.solutions).min() < 1e-8
+            D = wrapped(ref, r.solutions)
+            assert (D.min(1) < 1e-7).all(), f"seed {s}: an EAIK solution is missing"
+            assert (D.min(0) < 1e-7).all(), f"seed {s}: a solution EAIK does not have"
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))

@@ -1,9 +1,10 @@
 """Closed-form IK of 6R arms with a spherical wrist at the end, by Paden-Kahan subproblems.
 
 Applies to 6R arms whose axes 4, 5 and 6 meet in one point (the wrist centre ``W0``), with
-axes 4, 5 and 5, 6 not parallel, and the first three axes of one of three kinds (Elias and
+axes 4, 5 and 5, 6 not parallel, and the first three axes of one of five kinds (Elias and
 Wen, "IK-Geo: unified robot inverse kinematics using subproblem decomposition", 2022; their
-``IK_spherical``, ``IK_spherical_2_parallel``, ``IK_spherical_2_intersecting``):
+``IK_spherical``, ``IK_spherical_2_parallel``, ``IK_spherical_2_intersecting``; modes 3, 4 are
+EAIK's first-two-parallel and second-two-intersecting classes):
 
 * mode ``0`` general (axes 1, 2 and 2, 3 not parallel): ``(q1, q2, q3)`` by subproblem 5 (a
   quartic, up to 4 solutions);
@@ -14,6 +15,10 @@ Wen, "IK-Geo: unified robot inverse kinematics using subproblem decomposition", 
 * mode ``3`` axes 1 and 2 parallel (EAIK's ``SPHERICAL_FIRST_TWO_PARALLEL``): ``q3`` by subproblem 4
   (joints 1, 2 keep the wrist centre's height along axis 1), ``q2`` by subproblem 3 (its distance
   from axis 1), ``q1`` by subproblem 1;
+* mode ``4`` axes 2 and 3 intersecting in ``O`` (and modes 1-3 do not apply; mode 0's subproblem 5
+  degenerates here: the wrist centre's distance from ``O`` does not depend on ``q2, q3``): ``q1``
+  by subproblem 3 (``|R(h1, q1) p_1O - p16| = |p_OW|``, ``p_1O`` joint 1's origin to ``O``, ``p_OW``
+  ``O`` to ``W0``), ``(q2, q3)`` by subproblem 2 (``R(h2, q2) R(h3, q3) p_OW = R(h1, q1)^T p16 - p_1O``);
 
 then the wrist: ``q5`` by subproblem 4 (``h4 . R36 h6 = h4 . R5 h6``), ``q4`` and ``q6`` by
 subproblem 1. OPW arms are spherical-wrist arms too, but :mod:`.detect` tries OPW first.
@@ -22,13 +27,13 @@ Arms whose axes 1, 2, 3 meet instead (the reversed form) are solved on the rever
 
 Model (:func:`derive`, product of exponentials in the robot's base frame at q = 0): axis
 directions ``h_i`` and points ``o_i`` (the joint origins; ``o4 = o5 = o6 = W0`` after the snap,
-``o1 = o2`` = the intersection in mode 2), the tip pose ``M``. IK-Geo's offsets follow:
+``o1 = o2`` = the intersection in mode 2, ``o2 = o3 = O`` in mode 4), the tip pose ``M``. IK-Geo's offsets follow:
 ``p01 = o1``, ``p12 = o2 - o1``, ``p23 = o3 - o2``, ``p34 = W0 - o3``, ``p6T = M_t - W0``, and the
 rotation to solve is ``R06 = R_T M_R^T``. Wrist centre of a tip pose: ``p_T - R06 p6T``.
 
 Branch ``k`` of the ``(N, 8, 6)`` output is ``2 * position + wrist``: ``position`` indexes the
 up to 4 solutions of ``(q1, q2, q3)`` (mode 1: ``2 * shoulder + elbow``; mode 2: ``2 * elbow +
-shoulder``; mode 3: ``2 * q3 root + q2 root``; mode 0: the quartic's real roots in the order
+shoulder``; mode 3: ``2 * q3 root + q2 root``; mode 4: ``2 * q1 root + (q2, q3) root``; mode 0: the quartic's real roots in the order
 found, so slots are not labels).
 NaN marks a branch that does not exist. Mode 0 branches are Newton-refined on the exact
 chain in the kernel (the quartic's roots carry its conditioning).
@@ -38,7 +43,7 @@ Singularities (the branches flagged singular): at a wrist singularity (axis 6 al
 rotation. The wrist centre on axis 1 (within ``TOL.exact``) in mode 3 leaves ``q1`` free: it keeps
 the caller's seed (``q1_free``; in a batch 0), or, where the wrist (axes not orthogonal) cannot
 reach the orientation from there, the nearest ``q1`` from which it can (``q5`` at an end of its
-range); in modes 1, 2 (``q1`` or ``(q1, q2)`` free) it gives no solution and the reach message
+range); in modes 1, 2, 4 (``q1`` or ``(q1, q2)`` free) it gives no solution and the reach message
 says so.
 """
 
@@ -61,11 +66,13 @@ from .family import SUBPROBLEM_ROWS_PER_THREAD, FamilyType, FlatParameters, Zero
 __all__ = ["SphericalParameters", "derive", "derive_reversed", "reversed_geometry", "forward", "poe_forward", "inverse", "FAMILY",
            "FAMILY_REVERSED", "MODES"]
 
-#: [m] mode 3: closer than this, axes 1, 2 are one line or the wrist centre is on axis 3 (degenerate).
+#: [m] modes 3, 4: closer than this, axes 1, 2 are one line or the wrist centre is on axis 3 (mode 3), or the
+#: point where axes 2, 3 meet is on axis 1 or the wrist centre on axis 3 (mode 4): degenerate.
 MIN_OFFSET = 1e-4
 
 #: What each mode's first three axes are.
-MODES = ("general (subproblem 5)", "axes 2, 3 parallel", "axes 1, 2 intersecting", "axes 1, 2 parallel")
+MODES = ("general (subproblem 5)", "axes 2, 3 parallel", "axes 1, 2 intersecting", "axes 1, 2 parallel",
+         "axes 2, 3 intersecting")
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,9 +80,10 @@ class SphericalParameters(FlatParameters):
     """A spherical-wrist arm in its base frame at q = 0 (derived by :func:`derive`).
 
     Attributes:
-        mode: 0, 1, 2 or 3 (:data:`MODES`).
+        mode: 0, 1, 2, 3 or 4 (:data:`MODES`).
         axes: ``(6, 3)`` unit joint axes (snapped: axis 3 = +-axis 2 in mode 1, axis 2 = +-axis 1 in mode 3).
-        points: ``(6, 3)`` a point of each axis (``W0`` for axes 4-6).
+        points: ``(6, 3)`` a point of each axis (``W0`` for axes 4-6; the intersection for axes 1, 2 in
+            mode 2, for axes 2, 3 in mode 4).
         tip_zero: ``(4, 4)`` tip-link pose ``M`` at q = 0.
         wrist_point: ``(3,)`` ``W0``.
         reversed: the model is the robot's reversed chain (axes 1-3 meet: :func:`derive_reversed`);
@@ -149,6 +157,16 @@ def derive(g: ZeroGeometry, tol: float) -> tuple[SphericalParameters, NDArray, N
             d = float(np.linalg.norm(np.cross(W0 - p[2], h[2])))
             if not d > MIN_OFFSET:  # its height along axis 1 would not depend on q3
                 fail("axes 1 and 2 are parallel and the wrist centre is on axis 3: distance", d, "m")
+        elif _angle(h[1], h[2]) > 1e-3 and closest_points(p[1], h[1], p[2], h[2])[2] <= tol:
+            mode = 4
+            a23, b23, _ = closest_points(p[1], h[1], p[2], h[2])
+            p[1] = p[2] = 0.5 * (a23 + b23)
+            d = float(np.linalg.norm(np.cross(p[1] - p[0], h[0])))
+            if not d > MIN_OFFSET:  # its distance from the wrist centre would not depend on q1
+                fail("axes 2 and 3 meet on axis 1: distance", d, "m")
+            d = float(np.linalg.norm(np.cross(W0 - p[2], h[2])))
+            if not d > MIN_OFFSET:  # q3 would not move the wrist centre
+                fail("axes 2 and 3 meet and the wrist centre is on axis 3: distance", d, "m")
         else:
             mode = 0
             for i, j in ((0, 1), (1, 2)):
@@ -301,7 +319,7 @@ def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
     vx, vy, vz = w[0] - ox, w[1] - oy, w[2] - oz
     off = math.sqrt((hy * vz - hz * vy) ** 2 + (hz * vx - hx * vz) ** 2 + (hx * vy - hy * vx) ** 2)
     centre = "base centre (where axes 1-3 meet, seen from the tip)" if params.reversed else "wrist centre"
-    if params.mode in (1, 2) and off < 1e-9:  # mode 3 solves it (q1 the seed's)
+    if params.mode in (1, 2, 4) and off < 1e-9:  # mode 3 solves it (q1 the seed's)
         return (f"the {centre} lies on axis 1: A1 (and with it the rest of the arm) has a continuum of "
                 "solutions, none is returned")
     return (f"out of reach: no arm configuration places the {centre} at {[round(x, 4) for x in w]} m "

@@ -11,7 +11,8 @@ by pose in scalar code (:mod:`.subproblems_cs`), and its single-pose and batched
 :func:`raw` takes no trigonometric call on its way (as :mod:`.opw_kernel`): the subproblems' ``_cs``
 variants (:mod:`.subproblems_cs`: ``(sin, cos)`` pairs; ``double`` 0, no double-root rule here) give each
 arm angle ``q1, q2, q3`` as its cosine and sine (from their ``atan2`` arguments,
-by angle addition where subproblem 4 adds ``acos``), the wrist rotation ``R36`` is composed from
+by angle addition where subproblem 4 adds ``acos``; mode 4, axes 2, 3 meeting: ``q1`` by subproblem 3, ``(q2, q3)``
+by subproblem 2), the wrist rotation ``R36`` is composed from
 those by :func:`.subproblems_cs.rot_cs`, ``q5`` comes as a cosine and sine too and ``q4, q6`` as
 ``atan2`` arguments (:func:`.subproblems_cs.sp1_args`); every angle is then read by one SIMD
 ``atan2`` over :data:`LANES` lanes (:func:`.kernels.atan2_lanes`). A free joint's cosine and sine
@@ -217,6 +218,17 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 _put(Y, X, k, c1, s1, c2, s2, c3, s3)
                 psine[k], have[k] = 0.0 if off2 < singular * singular else min(e3, e2), 1.0
                 free1[k] = 1.0 if on_axis else 0.0
+    elif mode == 4:  # axes 2, 3 meet in O (p23 = 0): the wrist centre's distance from O fixes q1
+        n1, sa, ca, sb, cb, e1 = sp3_cs(p12, p16, h1, math.sqrt(dot(p34, p34)), reach, 0.0)
+        t23 = wk[161:169].reshape(2, 4)
+        for a in range(n1):
+            c1, s1 = (ca, sa) if a == 0 else (cb, sb)
+            # R2 R3 p34 = R1^T p16 - p12, i.e. R(-h2, q2) x = R(h3, q3) p34
+            n23, e23 = sp2_cs(sub(rot_cs(m1, c1, s1, p16), p12), p34, m2, h3, reach, 0.0, t23)
+            for b in range(n23):
+                k = 2 * a + b
+                _put(Y, X, k, c1, s1, t23[b, 1], t23[b, 0], t23[b, 3], t23[b, 2])
+                psine[k], have[k] = min(e1, e23), 1.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
         n3, va, ua, vb, ub, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach, 0.0)
         t12 = wk[161:169].reshape(2, 4)
