@@ -210,7 +210,10 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
         for a in range(n3):
             c3, s3 = (ua, va) if a == 0 else (ub, vb)
             y = add(p23, rot_cs(h3, c3, s3, p34))
-            n2, ha, ga, hb, gb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach, 0.0)
+            # on axis 1 the wrist centre's distance from it is 0, its minimum: q2 a double root, which rounding
+            # splits by up to ~1e-8 rad (each half then misses the pose by ~1e-8 m); merged there
+            n2, ha, ga, hb, gb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach,
+                                            c[_L.tol_double_root] if on_axis else 0.0)
             for b in range(n2):
                 c2, s2 = (ga, ha) if b == 0 else (gb, hb)
                 s1, c1 = (fs, fc) if on_axis else sp1_cs(add(p12, rot_cs(h2, c2, s2, y)), p16, h1)
