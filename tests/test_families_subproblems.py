@@ -322,6 +322,29 @@ def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
 
 
 
+def test_axes_2_3_meeting_wrist_centre_on_axis_1_is_an_empty_result_saying_so(tmp_path):
+    # mode 4 with the wrist centre on axis 1 (the arm built so at the generating configuration, as in the
+    # mode-3 test): its distance from where axes 2, 3 meet is the same at every q1, a continuum of
+    # solutions; the pose is reachable (made by FK), and the result is empty with that reason, not "out of reach"
+    from scipy.spatial.transform import Rotation
+
+    def rot(k: np.ndarray, t: float) -> np.ndarray:
+        return Rotation.from_rotvec(k * t).as_matrix()
+
+    rng = np.random.default_rng(23)
+    H, P = random_hp("spherical_23_intersecting", rng)
+    q = rng.uniform(-np.pi, np.pi, 6)
+    P[1] = -rot(H[1], q[1]) @ rot(H[2], q[2]) @ P[3] + 0.2 * H[0]
+    W = P[0] + rot(H[0], q[0]) @ (P[1] + rot(H[1], q[1]) @ rot(H[2], q[2]) @ P[3])
+    assert np.linalg.norm(np.cross(H[0], W - P[0])) < 1e-15
+    robot = hp_robot(H, P, tmp_path, "centre_on_axis_1")
+    assert family_of(robot) == ("spherical", 4)
+    T = robot.fk(q)
+    r = robot.ik(T, limits=False)
+    assert not r.success and "lies on axis 1" in r.message and "continuum" in r.message
+    assert not robot.ik_batch(T[None], limits=False).valid.any()
+
+
 def test_axes_1_to_3_all_parallel_are_not_a_family(tmp_path):
     # axes 4-6 meet but axes 1, 2, 3 are parallel: q1 leaves the wrist centre's height along them
     # unchanged (subproblem 4 degenerates), no subproblem family takes the arm
