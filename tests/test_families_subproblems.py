@@ -242,11 +242,10 @@ def test_wrist_singularity_keeps_the_seed_and_is_flagged(tmp_path):
     assert r.singular[wrapped(q[None], r.solutions)[0] < 1e-9].all()
 
 
-def test_axes_1_2_parallel_wrist_centre_on_axis_1_frees_q1(tmp_path):
-    # mode 3 (axes 1, 2 parallel) with the wrist centre on axis 1: q1 turns the arm about a line through
-    # it, so q1 is free: every branch keeps the seed's q1, is flagged singular and reproduces the pose by
-    # Pinocchio. The arm is built (from IK-Geo's H, P: joint i at P[i] past joint i - 1, joints 4-6 meeting
-    # at P[3] past joint 3) so that its wrist centre lies on axis 1 at the generating configuration.
+def _centre_on_axis_1_arm() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(H, P, q)``: an arm with axes 1, 2 parallel (IK-Geo's H, P: joint i at P[i] past joint i - 1, joints 4-6
+    meeting at P[3] past joint 3) built so that at ``q`` its wrist centre lies on axis 1 (checked here by scipy's
+    rotations)."""
     from scipy.spatial.transform import Rotation
 
     def rot(k: np.ndarray, t: float) -> np.ndarray:
@@ -258,6 +257,15 @@ def test_axes_1_2_parallel_wrist_centre_on_axis_1_frees_q1(tmp_path):
     P[1] = -rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]) + 0.2 * H[0]
     W = P[0] + rot(H[0], q[0]) @ (P[1] + rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]))
     assert np.linalg.norm(np.cross(H[0], W - P[0])) < 1e-15  # the wrist centre on axis 1
+    return H, P, q
+
+
+def test_axes_1_2_parallel_wrist_centre_on_axis_1_frees_q1(tmp_path):
+    # mode 3 (axes 1, 2 parallel) with the wrist centre on axis 1: q1 turns the arm about a line through
+    # it, so q1 is free: every branch keeps the seed's q1, is flagged singular and reproduces the pose by
+    # Pinocchio. The arm is built (from IK-Geo's H, P: joint i at P[i] past joint i - 1, joints 4-6 meeting
+    # at P[3] past joint 3) so that its wrist centre lies on axis 1 at the generating configuration (_centre_on_axis_1_arm).
+    H, P, q = _centre_on_axis_1_arm()
     robot = hp_robot(H, P, tmp_path, "centre_on_axis_1")
     assert family_of(robot) == ("spherical", 3)
     T = robot.fk(q)
@@ -281,15 +289,7 @@ def test_axes_5_6_parallel_base_centre_on_axis_6_frees_a6(tmp_path):
     # the reversed form of the test above: the same arm with its chain reversed (IK-Geo's form: H, P reversed,
     # P negated; its FK at -q reversed is the inverse pose), solved on the reversed chain, whose free joint is
     # the robot's A6: the seed's A6, not its A1, is kept
-    from scipy.spatial.transform import Rotation
-
-    def rot(k: np.ndarray, t: float) -> np.ndarray:
-        return Rotation.from_rotvec(k * t).as_matrix()
-
-    rng = np.random.default_rng(17)
-    H, P = random_hp("spherical_12_parallel", rng)
-    q = rng.uniform(-np.pi, np.pi, 6)
-    P[1] = -rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]) + 0.2 * H[0]
+    H, P, q = _centre_on_axis_1_arm()
     robot = hp_robot(H[::-1].copy(), -P[::-1].copy(), tmp_path, "centre_on_axis_6")
     assert family_of(robot) == ("spherical_reversed", 3)
     qr = -q[::-1]

@@ -24,6 +24,7 @@ import pytest
 from kr16kin.jit import NOTICE
 
 from cli_runs import checksums, run_many, script
+from test_jit import HELPED
 
 
 #: The start of the line a command prints before it compiles kernels that are not in the cache.
@@ -187,31 +188,15 @@ def test_an_interrupt_lost_in_a_gc_callback_is_delivered_again_without_a_traceba
     assert "Traceback" not in capsys.readouterr().err
 
 
-_SLOW_HELPER = '''
-import time
-
-from numba import njit
-
-
-@njit(cache=True)
-def kernel_a(x):
-    return x + 1.0
-
-
-@njit(cache=True)
-def kernel_b(x):
-    return x + 2.0
-
-
-def step_a():
-    kernel_a(1.0)
-
+#: test_jit's module of two kernels with steps, its second step made slow (5 minutes before it compiles).
+_SLOW_HELPER = HELPED + """
 
 def step_b():
+    import time
+
     time.sleep(300)
     kernel_b(1.0)
-'''
-
+"""
 _SECOND_SIGNAL = '''
 import sys, time
 from kr16kin.cli import interrupts
@@ -222,8 +207,8 @@ import k16_slow as m
 a = jit.Step("k16 slow a", ("k16_slow:kernel_a",), 1.0, m.step_a)
 b = jit.Step("k16 slow b", ("k16_slow:kernel_b",), 5.0, m.step_b)
 jit.warm_up([a, b], notify=lambda msg: None, workers=2, later={"k16 slow b"})
-print(jit._pending["k16 slow b"][0].proc.pid, flush=True)
-try:
+try:  # entered before the pid is printed: the test's first signal may come at once
+    print(jit._pending["k16 slow b"][0].proc.pid, flush=True)
     time.sleep(300)
 except KeyboardInterrupt:
     print("first", flush=True)
@@ -254,7 +239,8 @@ def test_second_signal_kills_the_background_compile_helpers(tmp_path):
         helper = int(p.stdout.readline())
         assert _alive(helper)
         p.send_signal(signal.SIGINT)
-        assert p.stdout.readline().strip() == "first"
+        line = p.stdout.readline().strip()
+        assert line == "first", p.communicate(timeout=60)[1]
         assert _alive(helper)  # the first signal is the command's to handle: nothing killed yet
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
