@@ -238,7 +238,9 @@ LANE_WORK = 8 * 64
 _W0, _TB, _F = _C.W.start, _C.Tb.start, _C.F.start
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+# not inlined: six inlined copies in residual_lanes cost 14.7 s of compile CPU against 5.9 s (the cold demo 82 s
+# against 57.5 s), for about 0.1 of EAIK's batched time on the subproblem families (tools/results/bench_families.md)
+@njit(cache=True, error_model="numpy")
 def _joint_lanes(c, i, work, q, f, n, pre):
     """Lanes ``m < n`` of the frame rows ``f..f+11`` of ``work`` carried through joint ``i`` at the joint
     values of row ``q`` (:func:`kr16kin.chain.kernel.joint`'s arithmetic, term for term; with ``pre`` their
