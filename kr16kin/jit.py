@@ -347,30 +347,28 @@ class _Helper:
             self.proc.wait()
             self.left.clear()
 
-    def kill(self) -> None:
+    def kill(self, wait: bool = True) -> None:
         if self.proc.poll() is None:
             self.proc.kill()
-            self.proc.wait()
+            if wait:
+                self.proc.wait()
 
 
 #: Steps a helper process compiles after :func:`warm_up` returned (its ``later``): name -> (helper, spec).
 _pending: dict[str, tuple[_Helper, str]] = {}
 
 
-@atexit.register
-def _kill_pending() -> None:
-    """No helper outlives this process (one still compiling a step nobody asked for is stopped)."""
+def kill_helpers(*, wait: bool = False) -> None:
+    """Kill every background helper process (a helper of :func:`warm_up`'s ``later``, still compiling a step
+    nobody may ask for). ``wait``: until each has ended, as at this process's exit; without it (the default)
+    they are killed at once, for a process about to end by ``os._exit``, which runs no ``atexit`` handler
+    (the CLI's second signal, :mod:`kr16kin.cli.interrupts`)."""
     for helper, _ in list(_pending.values()):
-        helper.kill()
+        helper.kill(wait=wait)
     _pending.clear()
 
 
-def kill_helpers() -> None:
-    """Kill every background helper process at once, without waiting for it (the process is about to end
-    by ``os._exit``, which runs no ``atexit`` handler: the CLI's second signal, :mod:`kr16kin.cli.interrupts`)."""
-    for helper, _ in list(_pending.values()):
-        if helper.proc.poll() is None:
-            helper.proc.kill()
+atexit.register(kill_helpers, wait=True)  # no helper outlives this process
 
 
 def pending(name: str) -> bool:
@@ -432,6 +430,6 @@ def warm_up(steps: Sequence[Step], *, notify: Callable[[str], None] | None = Non
     except BaseException:  # interrupted: no helper outlives this process
         for h in set(helpers.values()):
             h.kill()
-        _kill_pending()
+        kill_helpers(wait=True)
         raise
     return times

@@ -232,7 +232,7 @@ def test_warm_up_leaves_later_steps_compiling_in_the_background(tmp_path, monkey
         assert not said and not jit.pending("k16 later b")  # waited for, not announced or compiled again
         assert sum(m.kernel_b.stats.cache_hits.values()) == 1 and sum(m.kernel_b.stats.cache_misses.values()) == 0
     finally:
-        jit._kill_pending()
+        jit.kill_helpers(wait=True)
         for s in (a, b):
             jit._done.discard(s.name)
         sys.modules.pop("k16_later", None)
