@@ -111,8 +111,8 @@ FAMILY_FORMULATIONS = 3
 _SINGULAR_TOL = TOL.singular
 POSITION_TOL, ORIENTATION_TOL, DUPLICATE_TOL, LIMIT_TOL = TOL.position, TOL.orientation, TOL.duplicate, TOL.limit
 _TURN_BITS = 1 << np.arange(6)
-_SH = 8  # kernels.SINGLE_HEAD
-_DONE, _BEYOND = 0, 1  # kernels.DONE, kernels.BEYOND
+#: Copies of :mod:`.kernels`' header constants (this module imports without numba), checked on each construction.
+_SH, _DONE, _BEYOND = 8, 0, 1  # kernels.SINGLE_HEAD, kernels.DONE, kernels.BEYOND
 _TWO_PI = 2.0 * np.pi
 #: The self-test's ranking by robot kind (:func:`kr16kin.ik.closed_form.detect.kind_key`): formulations,
 #: their statistics, how many to run.
@@ -159,6 +159,9 @@ class GeneralSolver:
             raise KinematicsError(f"{robot.name}: the general 6R solver needs 6 joints, the chain has {robot.dof}")
         from . import kernels as gk
 
+        if (_SH, _DONE, _BEYOND) != (gk.SINGLE_HEAD, gk.DONE, gk.BEYOND):  # this module's copies (no numba at import)
+            raise RuntimeError(f"general solver: header constants {(_SH, _DONE, _BEYOND)} differ from the kernel's "
+                               f"{(gk.SINGLE_HEAD, gk.DONE, gk.BEYOND)}")
         self.robot = robot
         self._gk = gk
         self._coupled: list[CoupledFormulation] | None = None
