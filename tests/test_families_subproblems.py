@@ -242,17 +242,17 @@ def test_wrist_singularity_keeps_the_seed_and_is_flagged(tmp_path):
     assert r.singular[wrapped(q[None], r.solutions)[0] < 1e-9].all()
 
 
-def _centre_on_axis_1_arm() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(H, P, q)``: an arm with axes 1, 2 parallel (IK-Geo's H, P: joint i at P[i] past joint i - 1, joints 4-6
-    meeting at P[3] past joint 3) built so that at ``q`` its wrist centre lies on axis 1 (checked here by scipy's
-    rotations)."""
+def _centre_on_axis_1_arm(kind: str = "spherical_12_parallel", seed: int = 17) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(H, P, q)``: a random arm of ``kind`` (IK-Geo's H, P: joint i at P[i] past joint i - 1, joints 4-6
+    meeting at P[3] past joint 3), its joint-2 offset ``P[1]`` chosen so that at ``q`` its wrist centre lies on
+    axis 1 (checked here by scipy's rotations); the offset leaves the kind's parallel or meeting axes as they are."""
     from scipy.spatial.transform import Rotation
 
     def rot(k: np.ndarray, t: float) -> np.ndarray:
         return Rotation.from_rotvec(k * t).as_matrix()
 
-    rng = np.random.default_rng(17)
-    H, P = random_hp("spherical_12_parallel", rng)
+    rng = np.random.default_rng(seed)
+    H, P = random_hp(kind, rng)
     q = rng.uniform(-np.pi, np.pi, 6)
     P[1] = -rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]) + 0.2 * H[0]
     W = P[0] + rot(H[0], q[0]) @ (P[1] + rot(H[1], q[1]) @ (P[2] + rot(H[2], q[2]) @ P[3]))
@@ -322,27 +322,36 @@ def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
 
 
 
-def test_axes_2_3_meeting_wrist_centre_on_axis_1_is_an_empty_result_saying_so(tmp_path):
-    # mode 4 with the wrist centre on axis 1 (the arm built so at the generating configuration, as in the
-    # mode-3 test): its distance from where axes 2, 3 meet is the same at every q1, a continuum of
-    # solutions; the pose is reachable (made by FK), and the result is empty with that reason, not "out of reach"
-    from scipy.spatial.transform import Rotation
-
-    def rot(k: np.ndarray, t: float) -> np.ndarray:
-        return Rotation.from_rotvec(k * t).as_matrix()
-
-    rng = np.random.default_rng(23)
-    H, P = random_hp("spherical_23_intersecting", rng)
-    q = rng.uniform(-np.pi, np.pi, 6)
-    P[1] = -rot(H[1], q[1]) @ rot(H[2], q[2]) @ P[3] + 0.2 * H[0]
-    W = P[0] + rot(H[0], q[0]) @ (P[1] + rot(H[1], q[1]) @ rot(H[2], q[2]) @ P[3])
-    assert np.linalg.norm(np.cross(H[0], W - P[0])) < 1e-15
+@pytest.mark.parametrize("kind, mode, seed", [("spherical_2_parallel", 1, 23), ("spherical_23_intersecting", 4, 23),
+                                              ("reversed_2_parallel", 1, 29)])
+def test_wrist_centre_on_axis_1_frees_q1_in_modes_1_and_4(kind, mode, seed, tmp_path):
+    # axes 2, 3 parallel (mode 1) or meeting (mode 4) with the wrist centre on axis 1 (the arm built so at the
+    # generating configuration, as in the mode-3 test): turning about axis 1 changes neither the wrist centre's
+    # height along axis 2 nor its distance from where axes 2, 3 meet, so q1 is free. Every branch keeps the
+    # seed's q1 (where the wrist reaches the orientation from it), is flagged singular and reproduces the pose
+    # by Pinocchio; seeded with the generating q1, the generating configuration is among them. A reversed kind
+    # is the same arm on its reversed chain (IK-Geo's form), whose free joint is the robot's A6.
+    forward = kind.replace("reversed_2_parallel", "spherical_2_parallel")
+    H, P, q = _centre_on_axis_1_arm(forward, seed)
+    free = 0
+    if kind != forward:
+        H, P, q, free = H[::-1].copy(), -P[::-1].copy(), -q[::-1], 5
     robot = hp_robot(H, P, tmp_path, "centre_on_axis_1")
-    assert family_of(robot) == ("spherical", 4)
+    assert family_of(robot) == ("spherical_reversed" if free else "spherical", mode)
     T = robot.fk(q)
-    r = robot.ik(T, limits=False)
-    assert not r.success and "lies on axis 1" in r.message and "continuum" in r.message
-    assert not robot.ik_batch(T[None], limits=False).valid.any()
+    kept = 0
+    for s in (q[free], 0.77, -1.0, -2.5, 1.9):
+        seed_q = np.zeros(6)
+        seed_q[free] = s
+        r = robot.ik(T, limits=False, q_seed=seed_q)
+        assert r.success and (fk_error(robot, r.solutions, T) < EXACT).all() and r.singular.all()
+        if s == q[free]:
+            assert wrapped(q[None], r.solutions).min() < 1e-9
+        kept += bool((np.abs(r.solutions[:, free] - s) < 1e-12).all())
+    assert kept >= 2  # the generating q1's and others': from some q1 the wrist (axes not orthogonal) cannot reach it
+    b = robot.ik_batch(T[None], limits=False)
+    got = b.solutions[0][b.valid[0]]
+    assert len(got) >= 1 and (fk_error(robot, got, T) < EXACT).all() and b.singular[0][b.valid[0]].all()
 
 
 def test_axes_1_to_3_all_parallel_are_not_a_family(tmp_path):

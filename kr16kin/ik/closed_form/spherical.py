@@ -40,11 +40,14 @@ chain in the kernel (the quartic's roots carry its conditioning).
 
 Singularities (the branches flagged singular): at a wrist singularity (axis 6 along axis 4:
 ``q4 + q6`` alone is fixed), ``q4`` keeps the caller's seed (``qw_free``) and ``q6`` closes the
-rotation. The wrist centre on axis 1 (within ``TOL.exact``) in mode 3 leaves ``q1`` free: it keeps
-the caller's seed (``q1_free``; in a batch 0), or, where the wrist (axes not orthogonal) cannot
-reach the orientation from there, the nearest ``q1`` from which it can (``q5`` at an end of its
-range); in modes 1, 2, 4 (``q1`` or ``(q1, q2)`` free) it gives no solution and the reach message
-says so.
+rotation. The wrist centre on axis 1 (within ``TOL.exact``) in modes 1, 3 and 4 leaves ``q1`` free
+(turning about axis 1 changes neither its height along axis 2 in mode 1, nor its height along axes 1, 2 and
+distance from them in mode 3, nor its distance from ``O`` in mode 4): it keeps the caller's seed
+(``q1_free``; in a batch 0), or, where the wrist (axes not orthogonal) cannot reach the orientation from
+there, the nearest ``q1`` from which it can (``q5`` at an end of its range). In mode 2 (``(q1, q2)`` free)
+it gives no solution and the reach message says so: there the wrist centre reaches axis 1 only at
+isolated points of it (its distance from the intersection fixes ``q3``, and ``q2`` must then turn it onto
+the axis).
 """
 
 from __future__ import annotations
@@ -292,7 +295,7 @@ def compiled_inverse(kernel_module: str, kernel_fields: Callable[[Any], dict[str
 
         Args:
             params: the arm's parameters (the family's ``derive``).
-            q1_free: the value [rad] A1 keeps where it is free (spherical wrist, mode 3, the wrist centre
+            q1_free: the value [rad] A1 keeps where it is free (spherical wrist, modes 1, 3, 4, the wrist centre
                 on axis 1; scalar or ``(N,)``); unused by the other families.
             qw_free: the value [rad] {free} keeps at a singularity (scalar or ``(N,)``).
 
@@ -319,7 +322,7 @@ def reach_message(params: SphericalParameters, T: NDArray[np.float64]) -> str:
     vx, vy, vz = w[0] - ox, w[1] - oy, w[2] - oz
     off = math.sqrt((hy * vz - hz * vy) ** 2 + (hz * vx - hx * vz) ** 2 + (hx * vy - hy * vx) ** 2)
     centre = "base centre (where axes 1-3 meet, seen from the tip)" if params.reversed else "wrist centre"
-    if params.mode in (1, 2, 4) and off < 1e-9:  # mode 3 solves it (q1 the seed's)
+    if params.mode == 2 and off < 1e-9:  # modes 1, 3, 4 solve it (q1 the seed's)
         return (f"the {centre} lies on axis 1: A1 (and with it the rest of the arm) has a continuum of "
                 "solutions, none is returned")
     return (f"out of reach: no arm configuration places the {centre} at {[round(x, 4) for x in w]} m "

@@ -192,7 +192,12 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             _put(Y, X, k, t5[k, 1], t5[k, 0], t5[k, 3], t5[k, 2], t5[k, 5], t5[k, 4])
             have[k] = 1.0
     elif mode == 1:  # axes 2, 3 parallel: the wrist centre's height along axis 2 fixes q1
-        n1, sa, ca, sb, cb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach, double)
+        off2 = dot(cross(h1, p16), cross(h1, p16))  # the wrist centre's squared distance from axis 1
+        if off2 < exact * exact:  # on axis 1 q1 moves neither it nor that height: q1 free, the seed's
+            n1, e1 = (1 if abs(dot(h2, p16) - c[_L.d2]) < exact else 0), 0.0
+            (sa, ca), sb, cb = K.sincos(q1_free), 0.0, 1.0
+        else:
+            n1, sa, ca, sb, cb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach, double)
         for a in range(n1):
             c1, s1 = (ca, sa) if a == 0 else (cb, sb)
             x = sub(rot_cs(m1, c1, s1, p16), p12)
@@ -202,7 +207,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 s2, c2 = sp1_cs(add(p23, rot_cs(h3, c3, s3, p34)), x, h2)
                 k = 2 * a + b
                 _put(Y, X, k, c1, s1, c2, s2, c3, s3)
-                psine[k], have[k] = min(e1, e3), 1.0
+                psine[k], have[k], free1[k] = min(e1, e3), 1.0, 1.0 if off2 < exact * exact else 0.0
     elif mode == 3:  # axes 1, 2 parallel: the wrist centre's height along them fixes q3
         n3, va, ua, vb, ub, e3 = sp4_cs(h1, p34, h3, dot(h1, sub(sub(p16, p12), p23)), reach, double)
         m12 = (-p12[0], -p12[1], -p12[2])
@@ -221,7 +226,13 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 psine[k], have[k] = 0.0 if off2 < singular * singular else min(e3, e2), 1.0
                 free1[k] = 1.0 if on_axis else 0.0
     elif mode == 4:  # axes 2, 3 meet in O (p23 = 0): the wrist centre's distance from O fixes q1
-        n1, sa, ca, sb, cb, e1 = sp3_cs(p12, p16, h1, math.sqrt(dot(p34, p34)), reach, double)
+        off2 = dot(cross(h1, p16), cross(h1, p16))
+        if off2 < exact * exact:  # on axis 1 that distance does not depend on q1: q1 free, the seed's
+            n1, e1 = (1 if abs(math.sqrt(dot(sub(p12, p16), sub(p12, p16))) - math.sqrt(dot(p34, p34))) < exact
+                      else 0), 0.0
+            (sa, ca), sb, cb = K.sincos(q1_free), 0.0, 1.0
+        else:
+            n1, sa, ca, sb, cb, e1 = sp3_cs(p12, p16, h1, math.sqrt(dot(p34, p34)), reach, double)
         t23 = wk[161:169].reshape(2, 4)
         for a in range(n1):
             c1, s1 = (ca, sa) if a == 0 else (cb, sb)
@@ -230,7 +241,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             for b in range(n23):
                 k = 2 * a + b
                 _put(Y, X, k, c1, s1, t23[b, 1], t23[b, 0], t23[b, 3], t23[b, 2])
-                psine[k], have[k] = min(e1, e23), 1.0
+                psine[k], have[k], free1[k] = min(e1, e23), 1.0, 1.0 if off2 < exact * exact else 0.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
         n3, va, ua, vb, ub, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach, double)
         t12 = wk[161:169].reshape(2, 4)
