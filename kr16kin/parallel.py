@@ -53,7 +53,7 @@ from typing import Any, TypeVar
 
 from .errors import InputError
 
-__all__ = ["set_num_threads", "get_num_threads", "run_rows", "map_unordered", "MIN_ROWS_PER_THREAD", "RANGE_FRACTION", "MAX_SERIAL_RUN"]
+__all__ = ["set_num_threads", "get_num_threads", "run_rows", "run_claims", "map_unordered", "MIN_ROWS_PER_THREAD", "RANGE_FRACTION", "MAX_SERIAL_RUN"]
 
 #: :func:`run_rows`' default fewest rows a thread (a thread hand-off costs tens of microseconds, about a
 #: thousand poses of OPW IK), and the size from which a batch is split whatever the last splits did.
@@ -184,7 +184,7 @@ class _Helper:
     def __init__(self, name: str) -> None:
         self.wake = threading.Lock()
         self.wake.acquire()
-        self.jobs: deque[_Job] = deque()
+        self.jobs: deque[_Job | _Claims] = deque()
         threading.Thread(target=self._loop, name=name, daemon=True).start()
 
     def _loop(self) -> None:
@@ -194,7 +194,7 @@ class _Helper:
             while self.jobs:
                 self.jobs.popleft().help()
 
-    def post(self, job: _Job) -> None:
+    def post(self, job: _Job | _Claims) -> None:
         self.jobs.append(job)
         try:
             self.wake.release()
@@ -331,6 +331,95 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
     if small and mine:  # the serial call's cost: the calling thread's CPU time a row (not its wall time, which a
         # helper sharing its core, or another process, stretches) times the batch
         cpu = _cpu_clock() - cpu
+        _judge(_clock() - t0 < cpu * n_rows / mine)
+
+
+class _Claims:
+    """One :func:`run_claims` call: the kernel every thread calls once; ``active`` counts the helpers inside
+    it (under ``take``); ``closed``: the calling thread is done, a helper that has not started does not."""
+
+    __slots__ = ("kernel", "args", "take", "active", "closed", "waiting", "done", "error")
+
+    def __init__(self, kernel: Callable[..., Any], args: tuple[Any, ...]) -> None:
+        self.kernel, self.args = kernel, args
+        self.take = threading.Lock()
+        self.active, self.closed, self.waiting = 0, False, False
+        self.error: BaseException | None = None
+        self.done = threading.Lock()
+        self.done.acquire()
+
+    def help(self) -> None:
+        """The kernel's call in a helper thread (its rows claimed from the shared array); an exception is kept."""
+        with self.take:
+            if self.closed:
+                return
+            self.active += 1
+        try:
+            self.kernel(*self.args, 0)
+        except BaseException as e:  # noqa: BLE001 - re-raised in the calling thread
+            self.error = e
+        finally:
+            with self.take:
+                self.active -= 1
+                if not self.active and self.waiting:
+                    self.done.release()
+
+
+#: How many times the calling thread of :func:`run_claims` reads whether the helpers have left the kernel before
+#: it sleeps until they have (about 20 ns a read: some 40 us, a few claims' worth of rows).
+CLAIM_SPINS = 2000
+
+
+def run_claims(kernel: Callable[..., int], n_rows: int, args: Sequence[Any], claims: Any, *,
+               threads: int | None = None, min_rows: int = MIN_ROWS_PER_THREAD) -> None:
+    """Call ``kernel(*args, claims, spins)`` on the calling thread and on helper threads, each claiming rows of
+    ``range(n_rows)`` from ``claims`` until none is left: :func:`run_rows`' work without a Python call per range.
+
+    The kernel's contract (:func:`kr16kin.ik.closed_form.spherical_kernel.batch`): ``claims`` is an int64 array
+    of zeros made for this call (a helper waking late may still read it), its ``claims[2]`` set here to the
+    threads; each call counts itself in ``claims[1]`` while inside, claims
+    row ranges atomically from ``claims[0]`` (so that each row is solved by exactly one thread: the result
+    is bit-identical to the serial one), writes only the rows it claimed, and returns how many it solved;
+    with ``spins > 0`` it then waits that many reads for ``claims[1]`` to be 0, returning ``-1 - rows`` if it
+    is not. A helper that wakes after the rows are gone finds none and writes nothing. Threads and the gate
+    are :func:`run_rows`': fewer than ``2 min_rows`` rows, or a small batch while splits do not pay, run on the
+    calling thread alone.
+
+    Raises:
+        BaseException: whatever the kernel raised, in any thread (re-raised here once every helper inside it
+            has left).
+    """
+    global _serial_left
+    n = 1
+    if n_rows >= 2 * max(1, min_rows):
+        n = get_num_threads() if threads is None else threads
+        n = min(n, n_rows // max(1, min_rows))
+    small = n_rows < n * MIN_ROWS_PER_THREAD
+    if n > 1 and small and _serial_left > 0:
+        _serial_left -= 1
+        n = 1
+    claims[2] = n
+    if n <= 1:
+        kernel(*args, claims, 0)
+        return
+    job = _Claims(kernel, (*args, claims))
+    t0 = _clock()
+    for h in _helper_threads(n - 1)[:n - 1]:
+        h.post(job)
+    cpu = _cpu_clock() if small else 0.0
+    mine = kernel(*args, claims, CLAIM_SPINS)
+    if small:
+        cpu = _cpu_clock() - cpu
+    if mine < 0:  # a helper is still inside: sleep until it leaves (one that has not started will not)
+        mine = -1 - mine
+        with job.take:
+            job.closed = True
+            job.waiting = job.active > 0
+        if job.waiting:
+            job.done.acquire()
+    if job.error is not None:
+        raise job.error
+    if small and mine:  # as in run_rows: the calling thread's CPU time a row times the batch is the serial cost
         _judge(_clock() - t0 < cpu * n_rows / mine)
 
 

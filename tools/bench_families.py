@@ -134,7 +134,9 @@ def kernel_times(kind: str, seed: int, tmp: Path, poses: int = 500, repeats: int
     T = np.ascontiguousarray(robot.fk_batch(rng.uniform(-np.pi, np.pi, (poses, 6))))
     out = (np.empty((poses, 8, 6)), *(np.empty((poses, 8), np.bool_) for _ in range(3)), np.empty((poses, 8)),
            np.empty((poses, 8)))
-    calls = {"batch": lambda: s._batch(s._c, T, False, *out), "single": lambda: single_loop(mod.single, s._c, T),
+    claims = getattr(mod, "CLAIMS", 0)  # a batch kernel claiming its rows takes a fresh claims array a call
+    extra = lambda: (np.zeros(claims, np.int64), 0) if claims else ()  # noqa: E731
+    calls = {"batch": lambda: s._batch(s._c, T, False, *out, *extra()), "single": lambda: single_loop(mod.single, s._c, T),
              "raw": lambda: raw_loop(mod.raw, s._c, T)}
     res = {}
     for name, f in calls.items():

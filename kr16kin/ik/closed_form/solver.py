@@ -35,6 +35,7 @@ loop, keeping the fixed 8 slots (one in-limit representative per slot).
 
 from __future__ import annotations
 
+import sys
 import time
 from functools import partial
 from operator import itemgetter
@@ -46,7 +47,7 @@ from numpy.typing import NDArray
 
 from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
-from ...parallel import run_rows
+from ...parallel import run_claims, run_rows
 from ..chain_kernels import chain_fields
 from ...poses import as_pose
 from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, BatchIKResult, Deferred, IKResult,
@@ -71,7 +72,7 @@ _O = 6 * SINGLE_ROW0  # its first float
 _clock = time.perf_counter
 _as_pose = as_pose
 _new = object.__new__
-_alloc = np.empty
+_alloc, _zeros, _I64 = np.empty, np.zeros, np.int64
 _ndarray, _F64, _SHAPE = np.ndarray, np.dtype(np.float64), (4, 4)  # what the single entry takes (any strides)
 #: Most solutions the single-pose call's output buffer first holds with ``limits=True`` (with ``limits=False``
 #: the 8 branches): a pose with more is solved again into a buffer of the rows asked for, and the solver's
@@ -180,6 +181,8 @@ class AnalyticSolver:
         self.robot = robot
         self.family: Family = detect(robot)
         layout, self._single, self._batch = self.family.type.kernels(self.family.refined)
+        #: the batch kernel claims its rows (:func:`~kr16kin.parallel.run_claims`): the claims array's length
+        self._claims = getattr(sys.modules[self._batch.__module__], "CLAIMS", 0)
         self._c = self._constants(layout)
         self._tool_inv = np.linalg.inv(robot.tool)
         self._free_wrist = self.family.type.free_wrist
@@ -371,7 +374,10 @@ class AnalyticSolver:
         else:
             kernel = self._batch
         # large batches split over threads (nogil kernels; rows independent: bit-identical to serial)
-        run_rows(kernel, N, args, _BATCH_ROWS, min_rows=self.family.type.min_rows_per_thread)
+        if self._claims:  # one kernel call a thread, the rows claimed in it
+            run_claims(kernel, N, args, _zeros(self._claims, _I64), min_rows=self.family.type.min_rows_per_thread)
+        else:
+            run_rows(kernel, N, args, _BATCH_ROWS, min_rows=self.family.type.min_rows_per_thread)
         return BatchIKResult(*arrays) if out is None else out
 
     _batch_entry: Callable[..., None] | None = None
@@ -380,6 +386,8 @@ class AnalyticSolver:
         """The batch kernel's compiled entry (:func:`~kr16kin.jit.entry_point`) for ``args``' types (fresh
         output arrays, aligned writeable C-contiguous float64 targets): numba's type dispatch of its 9
         arguments costs 1.3 us a call, and a split batch makes one call a row range."""
+        if self._claims:
+            args = (*args, _zeros(self._claims, _I64), 0)  # zeros with no threads: claims no row of an empty batch
         self._batch_entry = entry_point(self._batch, tuple(a[:0] if i in _BATCH_ROWS else a for i, a in enumerate(args)))
         return self._batch_entry
 

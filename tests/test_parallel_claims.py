@@ -1,0 +1,111 @@
+"""Batches whose kernel claims its own rows (kr16kin.parallel.run_claims): every row solved once, by one
+thread; the caller returns only once every thread that took rows has left the kernel; the spherical-wrist
+batch split over threads equals the serial call bit for bit (the oracle: the same kernel on one thread)
+and the single-pose calls (the solutions Pinocchio's FK reproduces).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import kr16kin.parallel as par
+from hp_arms import hp_robot, random_hp
+from kr16kin.parallel import run_claims, set_num_threads
+
+FIELDS = ("solutions", "valid", "within_limits", "singular", "position_residuals", "orientation_residuals")
+
+
+@pytest.fixture()
+def threads():
+    yield set_num_threads
+    set_num_threads(None)
+
+
+def test_run_claims_waits_for_a_helper_held_up_inside_the_kernel():
+    """The kernel's contract in Python (a lock for the atomic operations): the first helper to claim rows
+    sleeps on them, so the calling thread spins out and must wait for it; every row is counted once."""
+    n_rows, lock = 400, threading.Lock()
+    out = np.zeros(n_rows, int)
+    who: dict[str, int] = {}
+    me = threading.current_thread().name
+
+    def kernel(out, claims, spins):
+        name = threading.current_thread().name
+        with lock:
+            claims[1] += 1
+        done = 0
+        while True:
+            with lock:
+                a = int(claims[0])
+                b = min(n_rows, a + 10)
+                claims[0] = b
+            if a >= b:
+                break
+            out[a:b] += 1
+            done += b - a
+            with lock:
+                first = name != me and name not in who
+                who[name] = who.get(name, 0) + b - a
+            time.sleep(0.3 if first else 0.002)
+        with lock:
+            claims[1] -= 1
+        for _ in range(spins):
+            with lock:
+                if claims[1] == 0:
+                    return done
+        return done if spins <= 0 else -1 - done
+
+    par._serial_left = 0
+    run_claims(kernel, n_rows, (out,), np.zeros(4, np.int64), threads=2, min_rows=1)
+    assert (out == 1).all()  # the sleeping helper's rows were written before run_claims returned
+    assert sum(who.values()) == n_rows and len(who) == 2, who
+    # a batch too small to split: one call on the calling thread, claims[2] = 1
+    who.clear()
+    claims = np.zeros(4, np.int64)
+    run_claims(kernel, 10, (np.zeros(10, int),), claims, threads=2, min_rows=64)
+    assert list(who) == [me] and claims[2] == 1
+
+
+def _exact(robot, Q, T):
+    Q = Q[~np.isnan(Q[:, 0])]
+    return len(Q) and (np.abs(robot.fk_batch(Q) - T).max((1, 2)) < 1e-9).all()
+
+
+@pytest.mark.parametrize("kind", ["spherical_2_parallel", "reversed_2_intersecting"])
+def test_spherical_batch_split_equals_serial_and_single(kind, threads, tmp_path):
+    rng = np.random.default_rng(7)
+    robot = hp_robot(*random_hp(kind, rng), tmp_path, kind)
+    q = rng.uniform(-np.pi, np.pi, (600, 6))
+    q[:40, 4] = 0.0  # wrist singular
+    T = robot.fk_batch(q)
+    T[40:80, :3, 3] *= 20.0  # out of reach: no branch
+    threads(1)
+    ref = robot.ik_batch(T, limits=False)
+    assert ref.valid[80:].any(1).all() and not ref.valid[40:80].any()
+    from kr16kin.ik.registry import solver_for
+
+    s = solver_for(robot, "analytic")
+    kernel = s._batch_entry
+    rows: list[int] = []
+    s._batch_entry = lambda *a: rows.append(kernel(*a)) or rows[-1]  # each thread's rows (its call's return)
+    try:
+        for n in (2, 3):
+            threads(n)
+            for _ in range(3):
+                par._serial_left = 0  # split whatever the last splits did
+                rows.clear()
+                got = robot.ik_batch(T, limits=False)
+                for name in FIELDS:
+                    assert getattr(got, name).tobytes() == getattr(ref, name).tobytes(), (n, name)
+                assert sum(r if r >= 0 else -1 - r for r in rows) == len(T) and len([r for r in rows if r]) <= n
+    finally:
+        s._batch_entry = kernel
+    for k in range(80, len(T), 37):  # the single call returns the batch's valid slots, each exact by Pinocchio
+        single = robot.ik(T[k], limits=False).solutions
+        Qb = ref.solutions[k][ref.valid[k]]
+        assert len(single) == len(Qb) and _exact(robot, Qb, T[k])
+        assert (np.abs(single[:, None] - Qb[None]).max(-1).min(1) == 0.0).all()
