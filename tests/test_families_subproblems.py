@@ -151,22 +151,23 @@ def test_batch_split_over_threads_is_exact_and_equals_one_thread(kind, tmp_path,
     # on two threads each waits until the other has taken a range, however busy the machine: else the
     # helper can take every range before the calling thread starts (or the other way round)
     took = {"caller": threading.Event(), "helper": threading.Event()}
-    run = parallel.run_rows
+    def spy(run):  # run_rows (a call a range) or run_claims (a call a thread, the spherical family's)
+        def split(kernel, *a, **k):
+            caller = threading.current_thread()
 
-    def spy(kernel, *a, **k):
-        caller = threading.current_thread()
+            def call(*args):
+                me = threading.current_thread()
+                names.add(me.name)
+                if wait:
+                    mine, other = ("caller", "helper") if me is caller else ("helper", "caller")
+                    took[mine].set()
+                    assert took[other].wait(60)
+                return kernel(*args)
+            run(call, *a, **k)
+        return split
 
-        def call(*args):
-            me = threading.current_thread()
-            names.add(me.name)
-            if wait:
-                mine, other = ("caller", "helper") if me is caller else ("helper", "caller")
-                took[mine].set()
-                assert took[other].wait(60)
-            kernel(*args)
-        run(call, *a, **k)
-
-    monkeypatch.setattr("kr16kin.ik.closed_form.solver.run_rows", spy)
+    monkeypatch.setattr("kr16kin.ik.closed_form.solver.run_rows", spy(parallel.run_rows))
+    monkeypatch.setattr("kr16kin.ik.closed_form.solver.run_claims", spy(parallel.run_claims))
     got = {}
     for n, backoff in ((1, 0), (2, 0), (3, 1)):
         monkeypatch.setattr(parallel, "_serial_left", backoff)

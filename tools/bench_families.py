@@ -20,9 +20,10 @@ EAIK's batched call runs on 2 worker threads, kr16kin's on :func:`kr16kin.parall
 :func:`kr16kin.parallel.run_rows`); on a loaded machine
 a second thread waits for a core, and both batches slow down.
 
-    python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5] [--append]
+    python tools/bench_families.py [--arms 3] [--poses 200] [--repeats 5] [--append] [--families a,b]
 
-``--append`` adds the table as a new section at the end of ``--out`` instead of overwriting it.
+``--append`` adds the table as a new section at the end of ``--out`` instead of overwriting it;
+``--families`` runs only those (comma-separated, each with the seed it has in the full run).
 
 ``--kernels`` instead prints, per family (one seeded arm, 500 poses), the CPU time per pose of the
 compiled entries alone: the batched entry, the single-pose entry called in a compiled loop, and
@@ -159,13 +160,18 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "tools" / "results" / "bench_families.md")
     ap.add_argument("--kernels", action="store_true", help="CPU time of the compiled entries alone (module docstring)")
     ap.add_argument("--append", action="store_true", help="append the table to --out as a new section")
+    ap.add_argument("--families", default=",".join(FAMILIES), help="comma-separated families (default: all)")
     args = ap.parse_args()
+    chosen = args.families.split(",")
+    unknown = sorted(set(chosen) - set(FAMILIES))
+    if unknown:
+        ap.error(f"unknown families {unknown}; known: {', '.join(FAMILIES)}")
     from kr16kin.parallel import get_num_threads
 
     if args.kernels:
         print("| family | batch | compiled single | raw |\n|---|---|---|---|")
         with tempfile.TemporaryDirectory() as tmp:
-            for kind in FAMILIES:
+            for kind in chosen:
                 r = kernel_times(kind, 3, Path(tmp))
                 print(f"| {kind} | {r['batch']:.2f} | {r['single']:.2f} | {r['raw']:.2f} |", flush=True)
         return
@@ -183,6 +189,8 @@ def main() -> None:
     load0 = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         for i, kind in enumerate(FAMILIES):
+            if kind not in chosen:
+                continue
             r = bench_family(kind, args.arms, args.poses, args.repeats, args.seed + i, Path(tmp))
             s, b, n = r["single"], r["batch"], r["solutions"]
             geo = "n/a" if np.isnan(s["ik_geo"]) else f"{s['ik_geo'] * us:.1f}"
