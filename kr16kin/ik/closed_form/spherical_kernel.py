@@ -40,7 +40,8 @@ from numba.extending import intrinsic
 from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
-from .subproblems_cs import add, cross, dot, rot_cs, sp1_args, sp1_cs, sp2_cs, sp3_cs, sp4_cs, sp5_cs, sub
+from .subproblems_cs import (add, cross, dot, rot_cs, sp1_args, sp1_cs, sp2_cs, sp3_cs, sp3_prep, sp3_solve, sp4_cs,
+                             sp4_prep, sp4_solve, sp5_cs, sub)
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints",
            "CLAIMS", "claim_rows", "fetch_add"]
@@ -197,10 +198,11 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             have[k] = 1.0
     elif mode == 1:  # axes 2, 3 parallel: the wrist centre's height along axis 2 fixes q1
         n1, sa, ca, sb, cb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach, double)
+        elbow = sp3_prep((-p34[0], -p34[1], -p34[2]), p23, h3)  # the arm's: once a pose, not once a shoulder
         for a in range(n1):
             c1, s1 = (ca, sa) if a == 0 else (cb, sb)
             x = sub(rot_cs(m1, c1, s1, p16), p12)
-            n3, va, ua, vb, ub, e3 = sp3_cs((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach, double)
+            n3, va, ua, vb, ub, e3 = sp3_solve(elbow, dot(x, x), reach, double)
             for b in range(n3):
                 c3, s3 = (ua, va) if b == 0 else (ub, vb)
                 s2, c2 = sp1_cs(add(p23, rot_cs(h3, c3, s3, p34)), x, h2)
@@ -216,7 +218,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
         for a in range(n3):
             c3, s3 = (ua, va) if a == 0 else (ub, vb)
             y = add(p23, rot_cs(h3, c3, s3, p34))
-            n2, ha, ga, hb, gb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach, double)
+            n2, ha, ga, hb, gb, e2 = sp3_solve(sp3_prep(y, m12, h2), dot(p16, p16), reach, double)
             for b in range(n2):
                 c2, s2 = (ga, ha) if b == 0 else (gb, hb)
                 s1, c1 = (fs, fc) if on_axis else sp1_cs(add(p12, rot_cs(h2, c2, s2, y)), p16, h1)
@@ -236,7 +238,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 _put(Y, X, k, c1, s1, t23[b, 1], t23[b, 0], t23[b, 3], t23[b, 2])
                 psine[k], have[k] = min(e1, e23), 1.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
-        n3, va, ua, vb, ub, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach, double)
+        n3, va, ua, vb, ub, e3 = sp3_solve(sp3_prep(p34, (-p23[0], -p23[1], -p23[2]), h3), dot(p16, p16), reach, double)
         t12 = wk[161:169].reshape(2, 4)
         for b in range(n3):
             c3, s3 = (ua, va) if b == 0 else (ub, vb)
@@ -248,18 +250,21 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
     # the wrist: R36 = R3^T R2^T R1^T R06 (R(-h, q) = R(h, -q)), from the positions' cosines and sines
     m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
     g6 = mat_vec(R06, h6)
+    wrist = sp4_prep(h4, h6, h5)  # the arm's: once a pose, not once a position
     for k in range(4):
         if have[k] == 0.0:
             continue
         L = 3 * k
         c1, s1, c2, s2, c3, s3 = X[L], Y[L], X[L + 1], Y[L + 1], X[L + 2], Y[L + 2]
         u = rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))  # R2 R3 h4: h4 . R36 h6 = u . R1^T g6
-        n5, sa, ca, sb, cb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach, 0.0)
+        g1 = rot_cs(m1, c1, s1, g6)  # R1^T g6
+        n5, sa, ca, sb, cb, e5 = sp4_solve(wrist, dot(u, g1), reach, 0.0)
         if n5 == 0 and free1[k] != 0.0:  # the seed's q1 leaves the wrist no solution: the nearest q1 that does
             c1, s1 = _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c1, s1, reach)
             X[L], Y[L], free1[k] = c1, s1, 0.0
-            n5, sa, ca, sb, cb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach, 0.0)
-        z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, g6)))  # R36 h6
+            g1 = rot_cs(m1, c1, s1, g6)
+            n5, sa, ca, sb, cb, e5 = sp4_solve(wrist, dot(u, g1), reach, 0.0)
+        z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, g1))  # R36 h6
         z4 = _matT(R06, rot_cs(h1, c1, s1, u))  # R36^T h4
         for e in range(n5):
             cs5, sn5 = (ca, sa) if e == 0 else (cb, sb)
