@@ -38,6 +38,16 @@ call costs) keeps the next small batches serial, twice as many as the last time 
 most :data:`MAX_SERIAL_RUN`), and one that pays halves that count. Interleaved with and without two
 CPU hogs (load 6), 200-pose ``ik_batch`` calls with this gate stayed within 3% of the serial median
 in every phase, 0-2 splits in 200 calls once the back-off had grown.
+
+:func:`run_claims` is the same split for a kernel that claims its own rows (the spherical-wrist family's
+batch, :func:`kr16kin.ik.closed_form.spherical_kernel.batch`): one compiled call a thread, each taking
+guided row ranges from a shared counter by atomic compare-and-swap, so a range costs no Python call,
+no slicing of seven arrays and no turn of the interpreter lock; the calling thread starts on the rows
+while the helper wakes, and waits for it (a helper that woke after the rows were gone claims none)
+spinning in the kernel, then on a lock. The same gate applies. On the shared machine at load 4.5-6,
+forced splits of 200-pose batches ran at 0.88-0.95x the serial speed in median, 90th percentile
+0.6-1.0 ms, where :func:`run_rows` ran them at 0.82-1.08x, 90th percentile 1.1-3.3 ms (no core was free:
+neither gains there).
 """
 
 from __future__ import annotations
