@@ -429,8 +429,9 @@ def run_claims(kernel: Callable[..., int], n_rows: int, args: Sequence[Any], cla
             job.done.acquire()
     if job.error is not None:
         raise job.error
-    if small and mine:  # as in run_rows: the calling thread's CPU time a row times the batch is the serial cost
-        _judge(_clock() - t0 < cpu * n_rows / mine)
+    if small:  # as in run_rows: the calling thread's CPU time a row times the batch is the serial cost; a split in
+        # which it solved no row did not pay (a helper woken onto its core ran the batch while it waited)
+        _judge(mine > 0 and _clock() - t0 < cpu * n_rows / mine)
 
 
 def map_unordered(func: Callable[[T], R], items: Iterable[T], *, threads: int | None = None) -> Iterator[tuple[T, R]]:

@@ -63,6 +63,20 @@ def test_run_claims_waits_for_a_helper_held_up_inside_the_kernel():
     run_claims(kernel, n_rows, (out,), np.zeros(4, np.int64), threads=2, min_rows=1)
     assert (out == 1).all()  # the sleeping helper's rows were written before run_claims returned
     assert sum(who.values()) == n_rows and len(who) == 2, who
+    # a split in which the calling thread solved no row (the helper took them all) did not pay: the next batches
+    # of this size run on the calling thread
+    def late(out, claims, spins):
+        if spins == 0:
+            return kernel(out, claims, spins)
+        while int(claims[0]) < n_rows:  # the calling thread starts only once the helper has claimed every row
+            time.sleep(0.001)
+        return kernel(out, claims, spins)
+
+    par._serial_left = par._serial_run = 0
+    out[:] = 0
+    run_claims(late, n_rows, (out,), np.zeros(4, np.int64), threads=2, min_rows=1)
+    assert (out == 1).all() and par._serial_left > 0
+    par._serial_left = par._serial_run = 0
     # a batch too small to split: one call on the calling thread, claims[2] = 1
     who.clear()
     claims = np.zeros(4, np.int64)
