@@ -115,6 +115,11 @@ def test_spherical_batch_split_equals_serial_and_single(kind, threads, tmp_path)
                 got = robot.ik_batch(T, limits=False)
                 for name in FIELDS:
                     assert getattr(got, name).tobytes() == getattr(ref, name).tobytes(), (n, name)
+                # a helper's count comes when its call returns to Python, after it has left the kernel (which is
+                # all run_claims waits for): a few microseconds after ik_batch returned
+                deadline = time.monotonic() + 10
+                while sum(r if r >= 0 else -1 - r for r in rows) < len(T) and time.monotonic() < deadline:
+                    time.sleep(0.001)
                 assert sum(r if r >= 0 else -1 - r for r in rows) == len(T) and len([r for r in rows if r]) <= n
     finally:
         s._batch_entry = kernel
