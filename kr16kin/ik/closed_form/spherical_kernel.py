@@ -33,13 +33,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.core import cgutils
+from numba.core import types as nbt
+from numba.extending import intrinsic
 
 from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
-from .subproblems_cs import add, cross, dot, rot_cs, sp1_args, sp1_cs, sp2_cs, sp3_cs, sp4_cs, sp5_cs, sub
+from .subproblems_cs import (add, cross, dot, rot_cs, sp1_args, sp1_cs, sp2_cs, sp3_cs, sp3_prep, sp3_solve, sp4_cs,
+                             sp4_prep, sp4_solve, sp5_cs, sub)
 
-__all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints"]
+__all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints",
+           "CLAIMS", "claim_rows", "fetch_add"]
 
 LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=(), reversed=())
 _L = LAYOUT.at
@@ -198,10 +203,11 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             (sa, ca), sb, cb = K.sincos(q1_free), 0.0, 1.0
         else:
             n1, sa, ca, sb, cb, e1 = sp4_cs(h2, p16, m1, c[_L.d2], reach, double)
+        elbow = sp3_prep((-p34[0], -p34[1], -p34[2]), p23, h3)  # the arm's: once a pose, not once a shoulder
         for a in range(n1):
             c1, s1 = (ca, sa) if a == 0 else (cb, sb)
             x = sub(rot_cs(m1, c1, s1, p16), p12)
-            n3, va, ua, vb, ub, e3 = sp3_cs((-p34[0], -p34[1], -p34[2]), p23, h3, math.sqrt(dot(x, x)), reach, double)
+            n3, va, ua, vb, ub, e3 = sp3_solve(elbow, dot(x, x), reach, double)
             for b in range(n3):
                 c3, s3 = (ua, va) if b == 0 else (ub, vb)
                 s2, c2 = sp1_cs(add(p23, rot_cs(h3, c3, s3, p34)), x, h2)
@@ -217,7 +223,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
         for a in range(n3):
             c3, s3 = (ua, va) if a == 0 else (ub, vb)
             y = add(p23, rot_cs(h3, c3, s3, p34))
-            n2, ha, ga, hb, gb, e2 = sp3_cs(y, m12, h2, math.sqrt(dot(p16, p16)), reach, double)
+            n2, ha, ga, hb, gb, e2 = sp3_solve(sp3_prep(y, m12, h2), dot(p16, p16), reach, double)
             for b in range(n2):
                 c2, s2 = (ga, ha) if b == 0 else (gb, hb)
                 s1, c1 = (fs, fc) if on_axis else sp1_cs(add(p12, rot_cs(h2, c2, s2, y)), p16, h1)
@@ -243,7 +249,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 _put(Y, X, k, c1, s1, t23[b, 1], t23[b, 0], t23[b, 3], t23[b, 2])
                 psine[k], have[k], free1[k] = min(e1, e23), 1.0, 1.0 if off2 < exact * exact else 0.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
-        n3, va, ua, vb, ub, e3 = sp3_cs(p34, (-p23[0], -p23[1], -p23[2]), h3, math.sqrt(dot(p16, p16)), reach, double)
+        n3, va, ua, vb, ub, e3 = sp3_solve(sp3_prep(p34, (-p23[0], -p23[1], -p23[2]), h3), dot(p16, p16), reach, double)
         t12 = wk[161:169].reshape(2, 4)
         for b in range(n3):
             c3, s3 = (ua, va) if b == 0 else (ub, vb)
@@ -255,18 +261,21 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
     # the wrist: R36 = R3^T R2^T R1^T R06 (R(-h, q) = R(h, -q)), from the positions' cosines and sines
     m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
     g6 = mat_vec(R06, h6)
+    wrist = sp4_prep(h4, h6, h5)  # the arm's: once a pose, not once a position
     for k in range(4):
         if have[k] == 0.0:
             continue
         L = 3 * k
         c1, s1, c2, s2, c3, s3 = X[L], Y[L], X[L + 1], Y[L + 1], X[L + 2], Y[L + 2]
         u = rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))  # R2 R3 h4: h4 . R36 h6 = u . R1^T g6
-        n5, sa, ca, sb, cb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach, 0.0)
+        g1 = rot_cs(m1, c1, s1, g6)  # R1^T g6
+        n5, sa, ca, sb, cb, e5 = sp4_solve(wrist, dot(u, g1), reach, 0.0)
         if n5 == 0 and free1[k] != 0.0:  # the seed's q1 leaves the wrist no solution: the nearest q1 that does
             c1, s1 = _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c1, s1, reach)
             X[L], Y[L], free1[k] = c1, s1, 0.0
-            n5, sa, ca, sb, cb, e5 = sp4_cs(h4, h6, h5, dot(u, rot_cs(m1, c1, s1, g6)), reach, 0.0)
-        z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, g6)))  # R36 h6
+            g1 = rot_cs(m1, c1, s1, g6)
+            n5, sa, ca, sb, cb, e5 = sp4_solve(wrist, dot(u, g1), reach, 0.0)
+        z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, g1))  # R36 h6
         z4 = _matT(R06, rot_cs(h1, c1, s1, u))  # R36^T h4
         for e in range(n5):
             cs5, sn5 = (ca, sa) if e == 0 else (cb, sb)
@@ -308,7 +317,86 @@ def single(c, target, q1_free, q4_free, limits, validate, out):
     return K.single_pose(raw, c[_L.mode] == 0.0, c, target, q1_free, q4_free, limits, validate, out)
 
 
+def _item_pointer(context, builder, sig, args):
+    """The address of ``args[0][args[1]]`` (a 1-d int64 array, an integer index)."""
+    aryty = sig.args[0]
+    ary = context.make_array(aryty)(context, builder, args[0])
+    i = context.cast(builder, args[1], sig.args[1], nbt.intp)
+    return cgutils.get_item_pointer(context, builder, aryty, ary, [i], wraparound=False)
+
+
+def _int64_cell(arr, idx) -> bool:
+    return isinstance(arr, nbt.Array) and arr.ndim == 1 and arr.dtype == nbt.int64 and isinstance(idx, nbt.Integer)
+
+
+@intrinsic
+def fetch_add(typingctx, arr, idx, val):
+    """``arr[idx] += val`` atomically (sequentially consistent: a full fence on x86); returns the old value
+    (``val = 0``: an atomic read)."""
+    if not _int64_cell(arr, idx):
+        return None
+    sig = nbt.int64(arr, idx, nbt.int64)
+
+    def codegen(context, builder, sig, args):
+        return builder.atomic_rmw("add", _item_pointer(context, builder, sig, args), args[2], "seq_cst")
+    return sig, codegen
+
+
+@intrinsic
+def _compare_swap(typingctx, arr, idx, expected, new):
+    """``arr[idx] := new`` if it holds ``expected``, atomically; returns the value it held."""
+    if not _int64_cell(arr, idx):
+        return None
+    sig = nbt.int64(arr, idx, nbt.int64, nbt.int64)
+
+    def codegen(context, builder, sig, args):
+        pair = builder.cmpxchg(_item_pointer(context, builder, sig, args), args[2], args[3], "seq_cst", "seq_cst")
+        return builder.extract_value(pair, 0)
+    return sig, codegen
+
+
+#: Length of a batch's claims array (:func:`batch`, :func:`kr16kin.parallel.run_claims`): ``[next row, threads
+#: inside the kernel, threads of the batch, unused]``.
+CLAIMS = 4
+#: Fewest rows a claim takes (about 10 us of a subproblem family's IK: the claim, two atomic operations, and the
+#: pose loop's scratch arrays cost about 0.2 us).
+_SMALLEST_CLAIM = 4
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def claim_rows(claims, n_rows, smallest):
+    """The next rows ``[a, b)`` of a batch shared by ``claims[2]`` threads, claimed atomically: ``1 / (2 threads)``
+    of the rows left, at least ``smallest`` (guided self-scheduling); ``a == b == n_rows`` when none is left."""
+    share = 2 * max(1, claims[2])
+    while True:
+        a = fetch_add(claims, 0, 0)
+        if a >= n_rows:
+            return n_rows, n_rows
+        b = min(n_rows, a + max(smallest, (n_rows - a) // share))
+        if _compare_swap(claims, 0, a, b) == a:
+            return a, b
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
-    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
-    K.batch_poses(raw, c[_L.mode] == 0.0, c, targets, limits, Q, valid, inl, sing, pos, ori)
+def batch(c, targets, limits, Q, valid, inl, sing, pos, ori, claims, spins):
+    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8): the rows
+    this thread claims (:func:`claim_rows`) from ``claims`` (:data:`CLAIMS` int64, ``[0, 0, threads, 0]`` fresh,
+    shared by every thread of the batch: each row is solved once, by one thread, by this machine code); then,
+    with ``spins > 0``, waits up to that many reads for the other threads to leave the kernel. Returns the rows
+    this thread solved, minus one minus that count when the others had not all left."""
+    N = targets.shape[0]
+    check = c[_L.mode] == 0.0
+    fetch_add(claims, 1, 1)
+    done = 0
+    while True:
+        a, b = claim_rows(claims, N, _SMALLEST_CLAIM)
+        if a >= b:
+            break
+        K.batch_poses(raw, check, c, targets[a:b], limits, Q[a:b], valid[a:b], inl[a:b], sing[a:b], pos[a:b],
+                      ori[a:b])
+        done += b - a
+    fetch_add(claims, 1, -1)
+    for _ in range(spins):
+        if fetch_add(claims, 1, 0) == 0:
+            return done
+    return done if spins <= 0 else -1 - done
