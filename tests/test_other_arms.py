@@ -284,11 +284,12 @@ def test_bees_finds_a_solution_for_100_reachable_poses(robots, name):
 def _distinct(Q: np.ndarray, wrap: bool, tol: float = 1e-7) -> np.ndarray:
     """The rows of ``Q`` kept by a greedy duplicate removal (max joint difference, mod 2 pi with
     ``wrap``, under ``tol``)."""
-    out: list[np.ndarray] = []
-    for q in Q:
-        if not any(np.abs(np.angle(np.exp(1j * (q - p))) if wrap else q - p).max() < tol for p in out):
-            out.append(q)
-    return np.array(out).reshape(-1, Q.shape[1])
+    d = Q[:, None] - Q[None]
+    close = np.abs(np.angle(np.exp(1j * d)) if wrap else d).max(-1) < tol  # every pair's distance at once
+    keep = np.zeros(len(Q), bool)
+    for i in range(len(Q)):  # row i kept unless a kept earlier row is within tol
+        keep[i] = not (close[i, :i] & keep[:i]).any()
+    return Q[keep].reshape(-1, Q.shape[1])
 
 
 def _singular_configurations(name: str, robot: Robot, rng: np.random.Generator) -> np.ndarray:
