@@ -232,20 +232,18 @@ def fk_rows(c, Q, n, out, w1):
 #: Offsets of :func:`residual_lanes`' work array (:data:`LANE_WORK` floats: rows of 8 lanes, lane ``m`` of
 #: row ``k`` at ``8 k + m``): arm joints (3 rows), arm frames (12), joint-1 frames (12), wrist joints (3),
 #: wrist frames (12), their joint-1 frames (12), each wrist lane's arm lane and row (1, 1), residuals (2),
-#: the arm joints' sines and cosines (6).
+#: the six joints' sines and cosines (12: joint ``j`` at rows ``_SC + 2 j``, ``_SC + 2 j + 1``).
 _QA, _FA, _A1, _QW, _FW, _A1W, _ARM, _ROW, _RES, _SC = 0, 3, 15, 27, 30, 42, 54, 55, 56, 58
-LANE_WORK = 8 * 64
+LANE_WORK = 8 * 70
 _W0, _TB, _F = _C.W.start, _C.Tb.start, _C.F.start
 
 
-# not inlined: six inlined copies in residual_lanes cost 14.7 s of compile CPU against 5.9 s (the cold demo 82 s
-# against 57.5 s), for about 0.1 of EAIK's batched time on the subproblem families (tools/results/bench_families.md)
-@njit(cache=True, error_model="numpy")
-def _joint_lanes(c, i, work, q, f, n, pre):
-    """Lanes ``m < n`` of the frame rows ``f..f+11`` of ``work`` carried through joint ``i`` at the joint
-    values of row ``q`` (:func:`kr16kin.chain.kernel.joint`'s arithmetic, term for term; with ``pre`` their
-    sines and cosines read from rows ``_SC + 2 q``, ``_SC + 2 q + 1``): one loop without branches over
-    lanes of stride 8, which the compiler turns into SIMD code."""
+@njit(cache=True, inline="always", error_model="numpy")
+def _joint_lanes(c, i, work, f, n):
+    """Lanes ``m < n`` of the frame rows ``f..f+11`` of ``work`` carried through joint ``i``, its sines and
+    cosines read from rows ``_SC + 2 i``, ``_SC + 2 i + 1`` (:func:`kr16kin.chain.kernel.joint`'s arithmetic,
+    term for term): one loop without branches over lanes of stride 8, which the compiler turns into SIMD
+    code. In-line, called in a loop over the joints (one copy: six cost 14.7 s of compile CPU)."""
     w = _W0 + 30 * i
     tx, ty, tz = c[w + 9], c[w + 19], c[w + 29]
     a00, a01, a02, a10, a11, a12, a20, a21, a22 = (c[w], c[w + 1], c[w + 2], c[w + 10], c[w + 11], c[w + 12],
@@ -255,11 +253,9 @@ def _joint_lanes(c, i, work, q, f, n, pre):
     c00, c01, c02, c10, c11, c12, c20, c21, c22 = (c[w + 6], c[w + 7], c[w + 8], c[w + 16], c[w + 17], c[w + 18],
                                                    c[w + 26], c[w + 27], c[w + 28])
     o = 8 * f
+    sc = 8 * (_SC + 2 * i)
     for m in range(n):
-        if pre:
-            s, co = work[8 * (_SC + 2 * q) + m], work[8 * (_SC + 2 * q + 1) + m]
-        else:
-            s, co = sincos(work[8 * q + m])
+        s, co = work[sc + m], work[sc + 8 + m]
         r00, r01, r02 = work[o + m], work[o + 8 + m], work[o + 16 + m]
         r10, r11, r12 = work[o + 24 + m], work[o + 32 + m], work[o + 40 + m]
         r20, r21, r22 = work[o + 48 + m], work[o + 56 + m], work[o + 64 + m]
@@ -292,7 +288,8 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
     that its end frame ``(R', p')`` holds the residuals directly: ``|p' + R' F_t| = |p_TCP - p_target|`` and
     the angle of ``R' = F_R R_target^T R_6`` is that of ``R_target^T R_TCP`` (conjugate by ``F_R``), read as
     ``atan2(|v| / 2, (trace R' - 1) / 2)`` (``v`` its skew part; :func:`atan2`, within 3 ulp of libm). Rows
-    with equal joints 1-3 share the chain up to joint 3 (the arm lanes); each loop runs over lanes."""
+    with equal joints 1-3 share the chain up to joint 3 (the arm lanes); each loop runs over lanes, the
+    sines and cosines of every joint first (independent of each other, off the chain's dependency path)."""
     na = nl = 0
     for m in range(n):  # one lane per finite row; the distinct arm postures: the lanes of joints 1-3
         if not Q[m, 0] == Q[m, 0]:
@@ -321,9 +318,10 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
             work[8 * (_QW + j) + m] = 0.0
     nw = (nl + 3) & ~3
     na = (na + 3) & ~3
-    for j in range(3):  # the arm lanes' sines and cosines first: independent of each other, off the chain's path
-        for m in range(na):
-            work[8 * (_SC + 2 * j) + m], work[8 * (_SC + 2 * j + 1) + m] = sincos(work[8 * (_QA + j) + m])
+    for j in range(6):  # every joint's sines and cosines first: rows _QA + j (arm), _QW + j - 3 (wrist)
+        nj = na if j < 3 else nw
+        for m in range(nj):
+            work[8 * (_SC + 2 * j) + m], work[8 * (_SC + 2 * j + 1) + m] = sincos(work[8 * (_QA + j if j < 3 else _QW + j - 3) + m])
     t = target
     tb, f = c[_TB:_TB + 12], c[_F:_F + 12]
     dx, dy, dz = tb[3] - t[0, 3], tb[7] - t[1, 3], tb[11] - t[2, 3]
@@ -338,34 +336,31 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
         v = x0 * dx + x1 * dy + x2 * dz
         for m in range(na):
             work[8 * (_FA + 9 + i) + m] = v
-    _joint_lanes(c, 0, work, _QA, _FA, na, True)
-    if wrist:
-        for k in range(12):
-            for m in range(na):
-                work[(_A1 + k) * 8 + m] = work[(_FA + k) * 8 + m]
-    _joint_lanes(c, 1, work, _QA + 1, _FA, na, True)
-    _joint_lanes(c, 2, work, _QA + 2, _FA, na, True)
-    for m in range(nw):  # each row from its arm lane
-        a = int(work[_ARM * 8 + m])
-        for k in range(12):
-            work[(_FW + k) * 8 + m] = work[(_FA + k) * 8 + a]
-        if wrist:
+    for i in range(6):  # the chain, joint by joint (one in-line copy of _joint_lanes)
+        _joint_lanes(c, i, work, _FA if i < 3 else _FW, na if i < 3 else nw)
+        if i == 0 and wrist:  # the joint-1 frames
             for k in range(12):
-                work[(_A1W + k) * 8 + m] = work[(_A1 + k) * 8 + a]
-    _joint_lanes(c, 3, work, _QW, _FW, nw, False)
-    if wrist:  # the wrist point (fixed in link 4), in joint-1 coordinates
-        wx, wy, wz = c[_C.wrist][0], c[_C.wrist][1], c[_C.wrist][2]
-        o, a1 = 8 * _FW, 8 * _A1W
-        for k in range(nl):
-            m = int(work[8 * _ROW + k])
-            ex = work[o + 72 + k] + (work[o + k] * wx + work[o + 8 + k] * wy + work[o + 16 + k] * wz) - work[a1 + 72 + k]
-            ey = work[o + 80 + k] + (work[o + 24 + k] * wx + work[o + 32 + k] * wy + work[o + 40 + k] * wz) - work[a1 + 80 + k]
-            ez = work[o + 88 + k] + (work[o + 48 + k] * wx + work[o + 56 + k] * wy + work[o + 64 + k] * wz) - work[a1 + 88 + k]
-            w1[m, 0] = work[a1 + k] * ex + work[a1 + 24 + k] * ey + work[a1 + 48 + k] * ez
-            w1[m, 1] = work[a1 + 8 + k] * ex + work[a1 + 32 + k] * ey + work[a1 + 56 + k] * ez
-            w1[m, 2] = work[a1 + 16 + k] * ex + work[a1 + 40 + k] * ey + work[a1 + 64 + k] * ez
-    _joint_lanes(c, 4, work, _QW + 1, _FW, nw, False)
-    _joint_lanes(c, 5, work, _QW + 2, _FW, nw, False)
+                for m in range(na):
+                    work[(_A1 + k) * 8 + m] = work[(_FA + k) * 8 + m]
+        elif i == 2:
+            for m in range(nw):  # each row from its arm lane
+                a = int(work[_ARM * 8 + m])
+                for k in range(12):
+                    work[(_FW + k) * 8 + m] = work[(_FA + k) * 8 + a]
+                if wrist:
+                    for k in range(12):
+                        work[(_A1W + k) * 8 + m] = work[(_A1 + k) * 8 + a]
+        elif i == 3 and wrist:  # the wrist point (fixed in link 4), in joint-1 coordinates
+            wx, wy, wz = c[_C.wrist][0], c[_C.wrist][1], c[_C.wrist][2]
+            o, a1 = 8 * _FW, 8 * _A1W
+            for k in range(nl):
+                m = int(work[8 * _ROW + k])
+                ex = work[o + 72 + k] + (work[o + k] * wx + work[o + 8 + k] * wy + work[o + 16 + k] * wz) - work[a1 + 72 + k]
+                ey = work[o + 80 + k] + (work[o + 24 + k] * wx + work[o + 32 + k] * wy + work[o + 40 + k] * wz) - work[a1 + 80 + k]
+                ez = work[o + 88 + k] + (work[o + 48 + k] * wx + work[o + 56 + k] * wy + work[o + 64 + k] * wz) - work[a1 + 88 + k]
+                w1[m, 0] = work[a1 + k] * ex + work[a1 + 24 + k] * ey + work[a1 + 48 + k] * ez
+                w1[m, 1] = work[a1 + 8 + k] * ex + work[a1 + 32 + k] * ey + work[a1 + 56 + k] * ez
+                w1[m, 2] = work[a1 + 16 + k] * ex + work[a1 + 40 + k] * ey + work[a1 + 64 + k] * ez
     ft0, ft1, ft2 = c[_F + 3], c[_F + 7], c[_F + 11]
     o = 8 * _FW
     for m in range(nw):
