@@ -32,13 +32,13 @@ import math
 import numpy as np
 
 from ...jit import njit
-from ..chain_kernels import LABELS, LANE_WORK, atan2, atan2_lanes, fk_rows, label_code, residual, residual_lanes, sincos, wrap
+from ..chain_kernels import LABELS, LANE_WORK, atan2, atan2_lanes, label_code, residual, residual_lanes, sincos, wrap
 from ..refine import newton_row
 from ...poses import _pose_ok as pose_ok  # the single-pose entries' target check
 from ...tolerances import TOL
 
 __all__ = ["COMMON", "INVALID_TARGET", "SINGLE_HEAD", "SINGLE_ROW0", "take_target", "atan2", "atan2_lanes", "batch_poses", "batch_scratch", "chain_residuals", "chain_residuals_into", "CHAIN_WORK", "family_frame", "finish_batch",
-           "fk_rows", "label_code", "mat4", "post_single", "post_into", "POST_WORK", "refine_branches", "refine_needed", "refine_raw", "residual", "sincos", "single_pose", "store_batch",
+           "label_code", "mat4", "post_single", "post_into", "POST_WORK", "refine_branches", "refine_needed", "refine_raw", "residual", "sincos", "single_pose", "store_batch",
            "wrap"]
 
 _TWO_PI = 2.0 * math.pi
@@ -134,7 +134,7 @@ def refine_raw(c, target, R, v):
     return n_bad, bad_pos, bad_ori
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def post_single(c, target, R, v, sg, limits, n_bad, bad_pos, bad_ori, out):
     """Every solution of one TCP ``target`` from raw branches ``R`` (8, 6) (``v`` exists,
     ``sg`` singular; ``n_bad`` branches already dropped by refinement, with their worst
@@ -439,7 +439,7 @@ def refine_needed(c, target, R, v, res, work):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def refine_branches(c, target, R, v, check, res, work):
     """A family's refinement of its raw branches ``R`` (8, 6): every existing one on a snapped
     model (:func:`refine_raw`); otherwise, where the family's closed form can lose accuracy
