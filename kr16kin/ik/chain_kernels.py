@@ -15,9 +15,10 @@ wrist point in link-4 coordinates, ``forward``, the front direction in joint-1 c
 and ``phi``, the stretched-arm A3 angle, of
 :class:`kr16kin.ik.label_geometry._BranchGeometry`) and the tie tolerance ``TOL.label_tie``.
 
-The closed forms measure their (up to 8) branches of a pose with :func:`residual_lanes`: the same
-chain arithmetic as :func:`fk_rows`, one SIMD lane per branch, walked from a target-rotated frame so
-that the end frame is the residual itself. :func:`fk_rows` serves :func:`labels` (any number of rows).
+The closed forms measure their (up to 8) branches of a pose with :func:`residual_lanes`: the chain
+arithmetic of :mod:`kr16kin.chain.kernel`, one SIMD lane per branch, walked from a target-rotated frame
+so that the end frame is the residual itself; :func:`labels` (any number of rows) reads its wrist points
+from it too, 8 rows at a time.
 
 Trigonometry is :func:`sincos` (Cody-Waite reduction by pi/2 and fdlibm's kernel
 polynomials: within 2.3e-16 of libm on |x| <= 10, three times faster) and :func:`atan2`
@@ -32,7 +33,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ..chain import kernel as ck
 from ..errors import KinematicsError
 from ..jit import njit, per_robot
 from ..tolerances import TOL
@@ -42,7 +42,7 @@ from .layout import Layout
 if TYPE_CHECKING:
     from ..chain.model import Arm as Robot
 
-__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "rotation_gap", "fk_rows", "residual_lanes", "LANE_WORK",
+__all__ = ["CHAIN", "LABELS", "chain_constants", "sincos", "atan2", "atan2_lanes", "wrap", "residual", "rotation_gap", "residual_lanes", "LANE_WORK",
            "label_code", "labels"]
 
 _TWO_PI = 2.0 * math.pi
@@ -189,46 +189,6 @@ def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
     return 64 * (int(back) | (int(up) << 1) | (int(flip) << 2)) + t
 
 
-@njit(cache=True, error_model="numpy")
-def fk_rows(c, Q, n, out, w1):
-    """TCP poses of ``Q[:n]`` by the robot's chain (:data:`CHAIN`'s ``W``, ``Tb``, ``F``, walked by
-    :mod:`kr16kin.chain.kernel`) into ``out[:n]`` (4x4), and the wrist points (``wrist``: where axis 5
-    passes nearest axis 4, fixed in link 4) in joint-1 coordinates into ``w1[:n]`` (3,). Consecutive
-    rows sharing A1-A3 (the two wrist branches of one arm posture) share the chain up to joint 3,
-    computed once."""
-    W = c[_C.W].reshape(6, 3, 10)
-    Tb = c[_C.Tb].reshape(4, 4)
-    F = c[_C.F].reshape(4, 4)
-    wr = c[_C.wrist]
-    base = ck.frame(Tb)
-    k3 = base  # frame after joint 3
-    a1 = base  # frame of joint 1
-    pq0 = pq1 = pq2 = math.nan
-    for m in range(n):
-        q = Q[m]
-        if q[0] == pq0 and q[1] == pq1 and q[2] == pq2:
-            i0 = 3
-            f = k3
-        else:
-            i0 = 0
-            f = base
-            pq0, pq1, pq2 = q[0], q[1], q[2]
-        for i in range(i0, 6):
-            s, co = sincos(q[i])
-            f = ck.joint(W, i, s, co, f)
-            if i == 3:  # the wrist point (fixed in link 4), in joint-1 coordinates
-                x, y, z = ck.direction(f, wr[0], wr[1], wr[2])
-                dx, dy, dz = f[9] + x - a1[9], f[10] + y - a1[10], f[11] + z - a1[11]
-                w1[m, 0] = a1[0] * dx + a1[3] * dy + a1[6] * dz
-                w1[m, 1] = a1[1] * dx + a1[4] * dy + a1[7] * dz
-                w1[m, 2] = a1[2] * dx + a1[5] * dy + a1[8] * dz
-            elif i == 0:
-                a1 = f
-            elif i == 2:
-                k3 = f
-        ck.put_pose(f, F, out[m])
-
-
 #: Offsets of :func:`residual_lanes`' work array (:data:`LANE_WORK` floats: rows of 8 lanes, lane ``m`` of
 #: row ``k`` at ``8 k + m``): arm joints (3 rows), arm frames (12), joint-1 frames (12), wrist joints (3),
 #: wrist frames (12), their joint-1 frames (12), each wrist lane's arm lane and row (1, 1), residuals (2),
@@ -281,7 +241,8 @@ def _joint_lanes(c, i, work, f, n):
 def residual_lanes(c, target, Q, n, res, w1, wrist, work):
     """``res[m]`` := position distance [m] and rotation angle [rad] between ``target`` and the TCP pose of
     ``Q[m]`` (``m < n <= 8``; NaN for a row whose first value is NaN) by the robot's chain (:data:`CHAIN`,
-    :func:`_joint_lanes`), and with ``wrist`` ``w1[m]`` := its wrist point (as :func:`fk_rows`; NaN rows left
+    :func:`_joint_lanes`), and with ``wrist`` ``w1[m]`` := its wrist point (where axis 5 passes nearest axis 4,
+    fixed in link 4, in joint-1 coordinates; NaN rows left
     as they are); ``work``: :data:`LANE_WORK` floats.
 
     The chain is walked from the frame ``X Tb`` (``X = F_R R_target^T``, origin ``X (Tb_p - p_target)``), so
@@ -380,11 +341,26 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
 
 @njit(cache=True, error_model="numpy")
 def labels(c, Q, codes):
-    """``codes[k]`` := :func:`label_code` of ``Q[k]`` (``(K, 6)``), wrist points by :func:`fk_rows`."""
+    """``codes[k]`` := :func:`label_code` of ``Q[k]`` (``(K, 6)``), the wrist points by :func:`residual_lanes`
+    (8 rows at a time: the closed forms' kernel, so that a workload compiles one chain walk, not two)."""
     n = Q.shape[0]
-    out = np.empty((n, 4, 4))
-    w1 = np.empty((n, 3))
-    fk_rows(c, Q, n, out, w1)
+    w = np.empty(LANE_WORK + 16 + 48 + 24 + 16)  # the lanes' work, residuals (unused), rows, wrist points, target
+    lanes = w[0:LANE_WORK]
+    res = w[LANE_WORK:LANE_WORK + 16].reshape(8, 2)
+    rows = w[LANE_WORK + 16:LANE_WORK + 64].reshape(8, 6)
+    w1 = w[LANE_WORK + 64:LANE_WORK + 88].reshape(8, 3)
+    eye = w[LANE_WORK + 88:LANE_WORK + 104].reshape(4, 4)
+    for r in range(4):
+        for k in range(4):
+            eye[r, k] = 1.0 if r == k else 0.0
     f = c[_C.forward]
-    for k in range(n):
-        codes[k] = label_code(Q[k], w1[k, 0], w1[k, 1], w1[k, 2], f[0], f[1], f[2], c[_C.phi], c[_C.tol_label_tie])
+    for k0 in range(0, n, 8):
+        m = min(8, n - k0)
+        for k in range(m):
+            for j in range(6):
+                rows[k, j] = Q[k0 + k, j]
+            w1[k, 0] = w1[k, 1] = w1[k, 2] = np.nan  # a NaN row's (residual_lanes leaves it)
+        residual_lanes(c, eye, rows, m, res, w1, True, lanes)
+        for k in range(m):
+            codes[k0 + k] = label_code(Q[k0 + k], w1[k, 0], w1[k, 1], w1[k, 2], f[0], f[1], f[2], c[_C.phi],
+                                       c[_C.tol_label_tie])
