@@ -40,7 +40,7 @@ CPU hogs (load 6), 200-pose ``ik_batch`` calls with this gate stayed within 3% o
 in every phase, 0-2 splits in 200 calls once the back-off had grown.
 
 :func:`run_claims` is the same split for a kernel that claims its own rows (the spherical-wrist family's
-batch, :func:`kr16kin.ik.closed_form.spherical_kernel.batch`): one compiled call a thread, each taking
+batch, :func:`kr16kin.ik.closed_form.claims.claimed_poses`): one compiled call a thread, each taking
 guided row ranges from a shared counter by atomic compare-and-swap, so a range costs no Python call,
 no slicing of seven arrays and no turn of the interpreter lock; the calling thread starts on the rows
 while the helper wakes, and waits for it (a helper that woke after the rows were gone claims none)
@@ -251,6 +251,22 @@ def _judge(paid: bool) -> None:
         _serial_run = _serial_left = min(MAX_SERIAL_RUN, 2 * _serial_run or 1)
 
 
+def _split(n_rows: int, threads: int | None, min_rows: int) -> tuple[int, bool]:
+    """``(n, small)``: the threads a batch of ``n_rows`` runs on (1: the calling thread alone; fewer than
+    ``2 min_rows`` rows, or a small batch while splits do not pay, :func:`_judge`) and whether it is small
+    (fewer than :data:`MIN_ROWS_PER_THREAD` rows a thread): :func:`run_rows`' and :func:`run_claims`' rule."""
+    global _serial_left
+    min_rows = max(1, min_rows)
+    if n_rows < 2 * min_rows:
+        return 1, False
+    n = min(get_num_threads() if threads is None else threads, n_rows // min_rows)
+    small = n_rows < n * MIN_ROWS_PER_THREAD
+    if n > 1 and small and _serial_left > 0:
+        _serial_left -= 1
+        n = 1
+    return n, small
+
+
 @lru_cache(maxsize=256)
 def _ranges(n_rows: int, n: int, smallest: int) -> tuple[tuple[int, int], ...]:
     """Contiguous ``(start, stop)`` ranges covering ``range(n_rows)`` for ``n`` threads, largest first: each
@@ -297,17 +313,7 @@ def run_rows(kernel: Callable[..., Any], n_rows: int, args: Sequence[Any], rows:
         BaseException: whatever the kernel raised, in any thread (re-raised here once every range
             running has ended).
     """
-    global _serial_left
-    min_rows = max(1, min_rows)
-    if n_rows < 2 * min_rows:
-        kernel(*args)
-        return
-    n = get_num_threads() if threads is None else threads
-    n = min(n, n_rows // min_rows)
-    small = n_rows < n * MIN_ROWS_PER_THREAD
-    if n > 1 and small and _serial_left > 0:
-        _serial_left -= 1
-        n = 1
+    n, small = _split(n_rows, threads, min_rows)
     if n <= 1:
         kernel(*args)
         return
@@ -385,7 +391,7 @@ def run_claims(kernel: Callable[..., int], n_rows: int, args: Sequence[Any], cla
     """Call ``kernel(*args, claims, spins)`` on the calling thread and on helper threads, each claiming rows of
     ``range(n_rows)`` from ``claims`` until none is left: :func:`run_rows`' work without a Python call per range.
 
-    The kernel's contract (:func:`kr16kin.ik.closed_form.spherical_kernel.batch`): ``claims`` is an int64 array
+    The kernel's contract (:func:`kr16kin.ik.closed_form.claims.claimed_poses`): ``claims`` is an int64 array
     of zeros made for this call (a helper waking late may still read it), its ``claims[2]`` set here to the
     threads; each call counts itself in ``claims[1]`` while inside, claims
     row ranges atomically from ``claims[0]`` (so that each row is solved by exactly one thread: the result
@@ -399,15 +405,7 @@ def run_claims(kernel: Callable[..., int], n_rows: int, args: Sequence[Any], cla
         BaseException: whatever the kernel raised, in any thread (re-raised here once every helper inside it
             has left).
     """
-    global _serial_left
-    n = 1
-    if n_rows >= 2 * max(1, min_rows):
-        n = get_num_threads() if threads is None else threads
-        n = min(n, n_rows // max(1, min_rows))
-    small = n_rows < n * MIN_ROWS_PER_THREAD
-    if n > 1 and small and _serial_left > 0:
-        _serial_left -= 1
-        n = 1
+    n, small = _split(n_rows, threads, min_rows)
     claims[2] = n
     if n <= 1:
         kernel(*args, claims, 0)
