@@ -39,15 +39,18 @@ most :data:`MAX_SERIAL_RUN`), and one that pays halves that count. Interleaved w
 CPU hogs (load 6), 200-pose ``ik_batch`` calls with this gate stayed within 3% of the serial median
 in every phase, 0-2 splits in 200 calls once the back-off had grown.
 
-:func:`run_claims` is the same split for a kernel that claims its own rows (the spherical-wrist family's
-batch, :func:`kr16kin.ik.closed_form.claims.claimed_poses`): one compiled call a thread, each taking
+:func:`run_claims` is the same split for a kernel that claims its own rows (the subproblem families'
+batches, :func:`kr16kin.ik.closed_form.claims.claimed_poses`): one compiled call a thread, each taking
 guided row ranges from a shared counter by atomic compare-and-swap, so a range costs no Python call,
 no slicing of seven arrays and no turn of the interpreter lock; the calling thread starts on the rows
 while the helper wakes, and waits for it (a helper that woke after the rows were gone claims none)
 spinning in the kernel, then on a lock. The same gate applies. On the shared machine at load 4.5-6,
 forced splits of 200-pose batches ran at 0.88-0.95x the serial speed in median, 90th percentile
 0.6-1.0 ms, where :func:`run_rows` ran them at 0.82-1.08x, 90th percentile 1.1-3.3 ms (no core was free:
-neither gains there).
+neither gains there). On a quiet machine (load 0.4-0.9), 200-pose ``ik_batch`` calls each after an EAIK batched call
+(tools/bench_families.py's pattern) on the three-parallel and 1-2-3-parallel families had a median ratio to EAIK's call of
+0.29 with :func:`run_claims` against 0.32 with :func:`run_rows` (3 runs of 4 families, 3 arms x 30 calls each;
+lower in 10 of the 12 pairs).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Batches whose kernel claims its own rows (kr16kin.parallel.run_claims): every row solved once, by one
-thread; the caller returns only once every thread that took rows has left the kernel; the spherical-wrist
-batch split over threads equals the serial call bit for bit (the oracle: the same kernel on one thread)
+thread; the caller returns only once every thread that took rows has left the kernel; a subproblem family's
+batch (spherical wrist, three parallel axes, axes 1-3 parallel) split over threads equals the serial call bit for bit (the oracle: the same kernel on one thread)
 and the single-pose calls (the solutions Pinocchio's FK reproduces).
 """
 
@@ -89,8 +89,8 @@ def _exact(robot, Q, T):
     return len(Q) and (np.abs(robot.fk_batch(Q) - T).max((1, 2)) < 1e-9).all()
 
 
-@pytest.mark.parametrize("kind", ["spherical_2_parallel", "reversed_2_intersecting"])
-def test_spherical_batch_split_equals_serial_and_single(kind, threads, tmp_path):
+@pytest.mark.parametrize("kind", ["spherical_2_parallel", "reversed_2_intersecting", "parallel3", "parallel123_reversed"])
+def test_claimed_batch_split_equals_serial_and_single(kind, threads, tmp_path):
     rng = np.random.default_rng(7)
     robot = hp_robot(*random_hp(kind, rng), tmp_path, kind)
     q = rng.uniform(-np.pi, np.pi, (600, 6))

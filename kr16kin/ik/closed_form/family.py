@@ -19,7 +19,8 @@ of functions, so that :mod:`.detect` and :mod:`.solver` never branch on which fa
 * ``free_base``: the joint left free when the wrist centre is on the first axis of the family's chain (A1;
   A6 on a family solved on the reversed chain, whose first axis is the robot's sixth);
 * ``min_rows_per_thread``: the fewest poses per thread for which ``ik_batch`` splits a batch over
-  threads (:func:`kr16kin.parallel.run_rows`): the subproblem families' kernels take microseconds a
+  threads (:func:`kr16kin.parallel.run_rows`, or :func:`~kr16kin.parallel.run_claims` for the subproblem families'
+  kernels, which claim their rows): those take microseconds a
   pose, so a thread hand-off (tens of microseconds) pays from a few dozen poses on.
 
 Frames: ``T_tip = T_base_family @ forward(params, q) @ T_family_tip`` is the tip link's pose

@@ -22,11 +22,12 @@ import numpy as np
 
 from ...jit import njit
 from . import kernels as K
+from .claims import CLAIMS, claimed_poses
 from .spherical_kernel import reverse_joints
 from .subproblems_cs import (add, cross, dot, neg, pose_inverse, pose_rows, rot_apply, rot_cs, rot_prep, rot_rows, sp1_args_prep,
                             sp1_cs, sp1_prep, sp3_prep, sp3_solve, sp4_cs, sub, vec)
 
-__all__ = ["LAYOUT", "raw", "single", "batch"]
+__all__ = ["LAYOUT", "raw", "single", "batch", "CLAIMS"]
 
 LAYOUT = K.COMMON.extend("parallel123", H=(6, 3), O=(6, 3), w=3, wT=3, RM=(3, 3), s2=(), s3=(), reversed=())
 _L = LAYOUT.at
@@ -140,6 +141,7 @@ def single(c, target, q1_free, qw_free, limits, validate, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
-    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
-    K.batch_poses(raw, False, c, targets, limits, Q, valid, inl, sing, pos, ori)
+def batch(c, targets, limits, Q, valid, inl, sing, pos, ori, claims, spins):
+    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8), for the
+    rows this thread claims from ``claims`` (:func:`.claims.claimed_poses`: its returns)."""
+    return claimed_poses(raw, False, c, targets, limits, Q, valid, inl, sing, pos, ori, claims, spins)

@@ -23,12 +23,13 @@ import numpy as np
 
 from ...jit import njit
 from . import kernels as K
+from .claims import CLAIMS, claimed_poses
 from .spherical_kernel import reverse_joints
 from .subproblems import rot
 from .subproblems_cs import (SP6_WORK, add, cross, dot, neg, pose_inverse, pose_rows, rot_apply, rot_cs, rot_prep, rot_rows, sp1_args,
                             sp1_args_prep, sp1_cs, sp1_prep, sp3_prep, sp3_solve, sp6_cs, sub, vec)
 
-__all__ = ["LAYOUT", "raw", "single", "batch"]
+__all__ = ["LAYOUT", "raw", "single", "batch", "CLAIMS"]
 
 LAYOUT = K.COMMON.extend("parallel3", H=(6, 3), P=(7, 3), RM=(3, 3), d1=(), s3=(), s4=(), reversed=())
 _L = LAYOUT.at
@@ -134,6 +135,7 @@ def single(c, target, q1_free, qw_free, limits, validate, out):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def batch(c, targets, limits, Q, valid, inl, sing, pos, ori):
-    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8)."""
-    K.batch_poses(raw, True, c, targets, limits, Q, valid, inl, sing, pos, ori)
+def batch(c, targets, limits, Q, valid, inl, sing, pos, ori, claims, spins):
+    """All 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6), the masks and residuals (N, 8), for the
+    rows this thread claims from ``claims`` (:func:`.claims.claimed_poses`: its returns)."""
+    return claimed_poses(raw, True, c, targets, limits, Q, valid, inl, sing, pos, ori, claims, spins)
