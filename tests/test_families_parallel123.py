@@ -148,20 +148,6 @@ def test_axis_5_along_axes_1_to_3_sets_a5_to_zero(tmp_path):
     assert np.abs(r.solutions[near, 4]).max() < 1e-9
 
 
-def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
-    for kind in ("parallel123", "parallel123_reversed"):
-        H, P = random_hp(kind, np.random.default_rng(3))
-        robot = hp_robot(H, P, tmp_path, kind)
-        T = np.eye(4)
-        T[:3, 3] = (30.0, 0.0, 0.0)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            r = robot.ik(T)
-            b = robot.ik_batch(T[None])
-        assert not r.success and "out of reach" in r.message
-        assert not b.valid.any()
-
-
 def test_snapped_model_is_refined_to_the_exact_chain(tmp_path):
     rng = np.random.default_rng(6)
     H, P = random_hp("parallel123", rng)

@@ -309,7 +309,7 @@ def test_axes_5_6_parallel_base_centre_on_axis_6_frees_a6(tmp_path):
 
 def test_unreachable_pose_is_an_empty_result_with_a_reason(tmp_path):
     rng = np.random.default_rng(3)
-    for kind in KINDS:
+    for kind in (*KINDS, "parallel123", "parallel123_reversed"):  # every subproblem family
         H, P = random_hp(kind, rng)
         robot = hp_robot(H, P, tmp_path, kind)
         T = np.eye(4)
