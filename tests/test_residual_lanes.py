@@ -1,5 +1,5 @@
 """The closed forms' residual check (:func:`kr16kin.ik.chain_kernels.residual_lanes`: up to 8 configurations
-in SIMD lanes, the chain walked from a target-rotated frame, arm postures shared) against Pinocchio.
+in SIMD lanes, the chain walked from a target-rotated frame, one lane per finite row) against Pinocchio.
 
 Oracle: Pinocchio's forward kinematics on the same URDF (with a tool frame), the residuals as numpy
 and scipy compute them from its poses, and the wrist point from its joint placements; rows missing

@@ -190,17 +190,17 @@ def label_code(q, wx, wy, wz, fx, fy, fz, phi, tie):
 
 
 #: Offsets of :func:`residual_lanes`' work array (:data:`LANE_WORK` floats: rows of 8 lanes, lane ``m`` of
-#: row ``k`` at ``8 k + m``): arm joints (3 rows), arm frames (12), joint-1 frames (12), wrist joints (3),
-#: wrist frames (12), their joint-1 frames (12), each wrist lane's arm lane and row (1, 1), residuals (2),
-#: the six joints' sines and cosines (12: joint ``j`` at rows ``_SC + 2 j``, ``_SC + 2 j + 1``).
-_QA, _FA, _A1, _QW, _FW, _A1W, _ARM, _ROW, _RES, _SC = 0, 3, 15, 27, 30, 42, 54, 55, 56, 58
-LANE_WORK = 8 * 70
+#: row ``k`` at ``8 k + m``, one lane per finite row of ``Q``): the joints (6 rows), their sines and cosines (12:
+#: joint ``j`` at rows ``_SC + 2 j``, ``_SC + 2 j + 1``), the frames (12), the joint-1 frames (12), residuals (2),
+#: each lane's row (1).
+_Q, _SC, _FR, _A1, _RES, _ROW = 0, 6, 18, 30, 42, 44
+LANE_WORK = 8 * 45
 _W0, _TB, _F = _C.W.start, _C.Tb.start, _C.F.start
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _joint_lanes(c, i, work, f, n):
-    """Lanes ``m < n`` of the frame rows ``f..f+11`` of ``work`` carried through joint ``i``, its sines and
+def _joint_lanes(c, i, work, n):
+    """Lanes ``m < n`` of the frame rows ``_FR.._FR+11`` of ``work`` carried through joint ``i``, its sines and
     cosines read from rows ``_SC + 2 i``, ``_SC + 2 i + 1`` (:func:`kr16kin.chain.kernel.joint`'s arithmetic,
     term for term): one loop without branches over lanes of stride 8, which the compiler turns into SIMD
     code. In-line, called in a loop over the joints (one copy: six cost 14.7 s of compile CPU)."""
@@ -212,7 +212,7 @@ def _joint_lanes(c, i, work, f, n):
                                                    c[w + 23], c[w + 24], c[w + 25])
     c00, c01, c02, c10, c11, c12, c20, c21, c22 = (c[w + 6], c[w + 7], c[w + 8], c[w + 16], c[w + 17], c[w + 18],
                                                    c[w + 26], c[w + 27], c[w + 28])
-    o = 8 * f
+    o = 8 * _FR
     sc = 8 * (_SC + 2 * i)
     for m in range(n):
         s, co = work[sc + m], work[sc + 8 + m]
@@ -248,41 +248,28 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
     The chain is walked from the frame ``X Tb`` (``X = F_R R_target^T``, origin ``X (Tb_p - p_target)``), so
     that its end frame ``(R', p')`` holds the residuals directly: ``|p' + R' F_t| = |p_TCP - p_target|`` and
     the angle of ``R' = F_R R_target^T R_6`` is that of ``R_target^T R_TCP`` (conjugate by ``F_R``), read as
-    ``atan2(|v| / 2, (trace R' - 1) / 2)`` (``v`` its skew part; :func:`atan2`, within 3 ulp of libm). Rows
-    with equal joints 1-3 share the chain up to joint 3 (the arm lanes); each loop runs over lanes, the
-    sines and cosines of every joint first (independent of each other, off the chain's dependency path)."""
-    na = nl = 0
-    for m in range(n):  # one lane per finite row; the distinct arm postures: the lanes of joints 1-3
+    ``atan2(|v| / 2, (trace R' - 1) / 2)`` (``v`` its skew part; :func:`atan2`, within 3 ulp of libm). One lane per
+    finite row, padded to whole SIMD vectors of 4; each loop runs over lanes, the sines and cosines of every
+    joint first (independent of each other, off the chain's dependency path). The lane loops index ``work``
+    at offsets the compiler knows are non-negative (constant rows, or views): an index it cannot prove
+    non-negative gets numba's wraparound select, and the loop stays scalar."""
+    nl = 0
+    for m in range(n):  # one lane per finite row
         if not Q[m, 0] == Q[m, 0]:
             res[m, 0] = res[m, 1] = np.nan
             continue
-        a = 0
-        while a < na and not (Q[m, 0] == work[8 * _QA + a] and Q[m, 1] == work[8 * _QA + 8 + a]
-                              and Q[m, 2] == work[8 * _QA + 16 + a]):
-            a += 1
-        if a == na:
-            for j in range(3):
-                work[8 * (_QA + j) + na] = Q[m, j]
-            na += 1
-        work[8 * _ARM + nl] = a
         work[8 * _ROW + nl] = m
-        for j in range(3):
-            work[8 * (_QW + j) + nl] = Q[m, 3 + j]
+        for j in range(6):
+            work[8 * (_Q + j) + nl] = Q[m, j]
         nl += 1
-    # lanes padded to whole SIMD vectors of 4 (finite values, results unused): no scalar remainder loop
-    for m in range(na, (na + 3) & ~3):
-        for j in range(3):
-            work[8 * (_QA + j) + m] = 0.0
-    for m in range(nl, (nl + 3) & ~3):
-        work[8 * _ARM + m] = 0.0
-        for j in range(3):
-            work[8 * (_QW + j) + m] = 0.0
-    nw = (nl + 3) & ~3
-    na = (na + 3) & ~3
-    for j in range(6):  # every joint's sines and cosines first: rows _QA + j (arm), _QW + j - 3 (wrist)
-        nj = na if j < 3 else nw
-        for m in range(nj):
-            work[8 * (_SC + 2 * j) + m], work[8 * (_SC + 2 * j + 1) + m] = sincos(work[8 * (_QA + j if j < 3 else _QW + j - 3) + m])
+    nw = (nl + 3) & ~3  # lanes in whole SIMD vectors of 4 (no scalar remainder loop)
+    for m in range(nl, nw):  # the padding: finite, results unused
+        for j in range(6):
+            work[8 * (_Q + j) + m] = 0.0
+    for j in range(6):  # every joint's sines and cosines first
+        qj, sj, cj = work[8 * (_Q + j):], work[8 * (_SC + 2 * j):], work[8 * (_SC + 2 * j + 1):]  # views
+        for m in range(nw):
+            sj[m], cj[m] = sincos(qj[m])
     t = target
     tb, f = c[_TB:_TB + 12], c[_F:_F + 12]
     dx, dy, dz = tb[3] - t[0, 3], tb[7] - t[1, 3], tb[11] - t[2, 3]
@@ -292,38 +279,29 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
         x2 = f[4 * i] * t[2, 0] + f[4 * i + 1] * t[2, 1] + f[4 * i + 2] * t[2, 2]
         for j in range(3):
             v = x0 * tb[j] + x1 * tb[4 + j] + x2 * tb[8 + j]
-            for m in range(na):
-                work[8 * (_FA + 3 * i + j) + m] = v
+            for m in range(nw):
+                work[8 * (_FR + 3 * i + j) + m] = v
         v = x0 * dx + x1 * dy + x2 * dz
-        for m in range(na):
-            work[8 * (_FA + 9 + i) + m] = v
+        for m in range(nw):
+            work[8 * (_FR + 9 + i) + m] = v
     for i in range(6):  # the chain, joint by joint (one in-line copy of _joint_lanes)
-        _joint_lanes(c, i, work, _FA if i < 3 else _FW, na if i < 3 else nw)
+        _joint_lanes(c, i, work, nw)
         if i == 0 and wrist:  # the joint-1 frames
-            for k in range(12):
-                for m in range(na):
-                    work[(_A1 + k) * 8 + m] = work[(_FA + k) * 8 + m]
-        elif i == 2:
-            for m in range(nw):  # each row from its arm lane
-                a = int(work[_ARM * 8 + m])
-                for k in range(12):
-                    work[(_FW + k) * 8 + m] = work[(_FA + k) * 8 + a]
-                if wrist:
-                    for k in range(12):
-                        work[(_A1W + k) * 8 + m] = work[(_A1 + k) * 8 + a]
+            for k in range(8 * 12):
+                work[8 * _A1 + k] = work[8 * _FR + k]
         elif i == 3 and wrist:  # the wrist point (fixed in link 4), in joint-1 coordinates
             wx, wy, wz = c[_C.wrist][0], c[_C.wrist][1], c[_C.wrist][2]
-            o, a1 = 8 * _FW, 8 * _A1W
-            for k in range(nl):
-                m = int(work[8 * _ROW + k])
-                ex = work[o + 72 + k] + (work[o + k] * wx + work[o + 8 + k] * wy + work[o + 16 + k] * wz) - work[a1 + 72 + k]
-                ey = work[o + 80 + k] + (work[o + 24 + k] * wx + work[o + 32 + k] * wy + work[o + 40 + k] * wz) - work[a1 + 80 + k]
-                ez = work[o + 88 + k] + (work[o + 48 + k] * wx + work[o + 56 + k] * wy + work[o + 64 + k] * wz) - work[a1 + 88 + k]
-                w1[m, 0] = work[a1 + k] * ex + work[a1 + 24 + k] * ey + work[a1 + 48 + k] * ez
-                w1[m, 1] = work[a1 + 8 + k] * ex + work[a1 + 32 + k] * ey + work[a1 + 56 + k] * ez
-                w1[m, 2] = work[a1 + 16 + k] * ex + work[a1 + 40 + k] * ey + work[a1 + 64 + k] * ez
+            o, a1 = 8 * _FR, 8 * _A1
+            for m in range(nl):
+                ex = work[o + 72 + m] + (work[o + m] * wx + work[o + 8 + m] * wy + work[o + 16 + m] * wz) - work[a1 + 72 + m]
+                ey = work[o + 80 + m] + (work[o + 24 + m] * wx + work[o + 32 + m] * wy + work[o + 40 + m] * wz) - work[a1 + 80 + m]
+                ez = work[o + 88 + m] + (work[o + 48 + m] * wx + work[o + 56 + m] * wy + work[o + 64 + m] * wz) - work[a1 + 88 + m]
+                r = int(work[8 * _ROW + m])
+                w1[r, 0] = work[a1 + m] * ex + work[a1 + 24 + m] * ey + work[a1 + 48 + m] * ez
+                w1[r, 1] = work[a1 + 8 + m] * ex + work[a1 + 32 + m] * ey + work[a1 + 56 + m] * ez
+                w1[r, 2] = work[a1 + 16 + m] * ex + work[a1 + 40 + m] * ey + work[a1 + 64 + m] * ez
     ft0, ft1, ft2 = c[_F + 3], c[_F + 7], c[_F + 11]
-    o = 8 * _FW
+    o = 8 * _FR
     for m in range(nw):
         r00, r01, r02 = work[o + m], work[o + 8 + m], work[o + 16 + m]
         r10, r11, r12 = work[o + 24 + m], work[o + 32 + m], work[o + 40 + m]
