@@ -378,10 +378,11 @@ def single_pose(raw, check, c, target, free_a, free_b, limits, validate, out):
 @njit(cache=True, inline="always", error_model="numpy")
 def batch_scratch():
     """Work arrays of a batched entry's pose loop: two 4x4 frames, the raw branches ``R`` (8, 6),
-    the residuals (8, 2), and the (8,) masks exists, singular and clipped."""
-    w = np.empty(112)
+    the residuals (8, 2), and the (8,) masks exists, singular and clipped (one allocation)."""
+    w = np.empty(99)
+    flags = w[96:99].view(np.bool_)
     return (w[0:16].reshape(4, 4), w[16:32].reshape(4, 4), w[32:80].reshape(8, 6), w[80:96].reshape(8, 2),
-            np.empty(8, np.bool_), np.empty(8, np.bool_), np.empty(8, np.bool_))
+            flags[0:8], flags[8:16], flags[16:24])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -394,8 +395,8 @@ def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
     measured ones up to whole turns (the chain's sines and cosines of ``q`` and ``q + 2 pi k``
     agree to rounding), so one chain FK a pose serves both the refinement and the check."""
     T, tmp, R, res, v, sg, clipped = batch_scratch()
-    raw_res = np.empty((8, 2))
-    work = np.empty(CHAIN_WORK)
+    w = np.empty(16 + CHAIN_WORK)  # the raw branches' residuals, the chain's lanes
+    raw_res, work = w[0:16].reshape(8, 2), w[16:16 + CHAIN_WORK]
     measured = check and c[_C.refined] == 0.0  # refine_needed measures every raw branch
     for n in range(targets.shape[0]):
         family_frame(c, targets[n], T, tmp)
