@@ -20,7 +20,6 @@ def angles(n: int, sa: float, ca: float, sb: float, cb: float) -> list[float]:
 
 def test_sp1_sp4_sp3_sp2_as_sines_and_cosines():
     rng = np.random.default_rng(31)
-    out = np.empty((2, 4))
     for _ in range(N):
         k, k2, h, p1 = unit(rng), unit(rng), unit(rng), rng.normal(size=3)
         t, t2 = rng.uniform(-np.pi, np.pi, 2)
@@ -50,7 +49,8 @@ def test_sp1_sp4_sp3_sp2_as_sines_and_cosines():
         np.testing.assert_allclose(cs.rot_apply(cs.rot_prep(T(k), T(x0)), np.cos(t), np.sin(t)), R(k, t) @ x0, atol=1e-14)
         np.testing.assert_allclose(cs.rot_cs(T(k), np.cos(t), np.sin(t), T(x0)), R(k, t) @ x0, atol=1e-14)
         p3 = R(k, -t) @ R(k2, t2) @ p1  # R(k, t) p3 = R(k2, t2) p1
-        n, _ = cs.sp2_cs(T(p3), T(p1), T(k), T(k2), 1e-10, 0.0, out)
+        n, _, a, b = cs.sp2_cs(T(p3), T(p1), T(k), T(k2), 1e-10, 0.0)
+        out = np.array([a, b])
         np.testing.assert_allclose(out[:n, 0] ** 2 + out[:n, 1] ** 2, 1.0, atol=1e-14)
         np.testing.assert_allclose(out[:n, 2] ** 2 + out[:n, 3] ** 2, 1.0, atol=1e-14)
         pairs = [(np.arctan2(out[i, 0], out[i, 1]), np.arctan2(out[i, 2], out[i, 3])) for i in range(n)]

@@ -18,7 +18,9 @@ those by :func:`.subproblems_cs.rot_cs`, ``q5`` comes as a cosine and sine too a
 ``atan2`` arguments (:func:`.subproblems_cs.sp1_args`); every angle is then read by one SIMD
 ``atan2`` over :data:`LANES` lanes (:func:`.kernels.atan2_lanes`). A free joint's cosine and sine
 (the seed's, at a singularity) are :func:`.kernels.sincos`'s, its stored value the seed itself.
-One work array a call (no other allocation outside mode 0's quartic).
+No heap allocation outside mode 0's quartic: the lanes and marks are scratch on the stack
+(:func:`.subproblems_cs.stack_scratch`), ``R06`` three row tuples, no ``reshape`` view (each costs
+tens of ns); mode 0's subproblem 5 writes into ``Q``'s first rows before ``Q`` is filled.
 
 Refinement: snapped models refine every raw branch on the exact chain (:func:`.kernels.refine_raw`,
 the project's one Newton refiner) before the residual check; mode 0 (subproblem 5, a quartic)
@@ -38,14 +40,15 @@ from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
 from .claims import CLAIMS, claimed_poses
-from .subproblems_cs import (add, cross, dot, rot_cs, sp1_args, sp1_cs, sp2_cs, sp3_cs, sp3_prep, sp3_solve, sp4_cs,
-                             sp4_prep, sp4_solve, sp5_cs, sub)
+from .subproblems_cs import (add, cross, dot, neg, pose_inverse, pose_rows, rot_cs, rot_rows, sp1_args, sp1_cs, sp2_cs,
+                             sp3_cs, sp3_prep, sp3_solve, sp4_cs, sp4_prep, sp4_solve, sp5_cs, stack_scratch, sub, vec)
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints",
            "CLAIMS"]
 
 LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=(), reversed=())
 _L = LAYOUT.at
+_P01, _P12, _P23, _P34, _P6T = _L.p01.start, _L.p12.start, _L.p23.start, _L.p34.start, _L.p6T.start
 
 
 def constants(fields: dict, layout=LAYOUT) -> np.ndarray:
@@ -61,22 +64,17 @@ def constants(fields: dict, layout=LAYOUT) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy")
-def _v(c, where):
-    a = c[where]
-    return (a[0], a[1], a[2])
-
-
-@njit(cache=True, error_model="numpy")
 def mat_vec(R, x):
     """``R @ x`` for a 3x3 ``R`` and a 3-tuple ``x`` (a 3-tuple)."""
     return (R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2], R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
             R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2])
 
 
-@njit(cache=True, error_model="numpy")
-def _matT(R, x):
-    return (R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2], R[0, 1] * x[0] + R[1, 1] * x[1] + R[2, 1] * x[2],
-            R[0, 2] * x[0] + R[1, 2] * x[1] + R[2, 2] * x[2])
+@njit(cache=True, inline="always", error_model="numpy")
+def _rowsT(r0, r1, r2, x):
+    """``R^T x`` for ``R`` of rows ``r0, r1, r2``."""
+    return (r0[0] * x[0] + r1[0] * x[1] + r2[0] * x[2], r0[1] * x[0] + r1[1] * x[1] + r2[1] * x[2],
+            r0[2] * x[0] + r1[2] * x[1] + r2[2] * x[2])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -117,7 +115,7 @@ def reverse_joints(Q):
 #: ``k`` (4), ``q1, q2, q3`` in lanes ``3 k + j`` (their normalised sines and cosines, which the wrist
 #: reads too); per branch ``i = 2 k + e`` (8), ``q4, q5, q6`` in lanes ``12 + 3 i + j``.
 LANES = 36
-_WORK = 9 + 3 * LANES + 20 + 24 + 8  # R06, the lanes, 3 x 4 per-position and 8 per-branch marks, sp5's, sp2's out
+_WORK = 3 * LANES + 12 + 8  # the lanes, 3 x 4 per-position and 8 per-branch marks
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -150,35 +148,22 @@ def _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c0, s0, reach):
 def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-line derivation
     """The 8 raw branches of one tip-link pose ``T`` (4x4, base frame) into ``Q`` (8, 6) (module
     docstring); on a reversed model the pose is inverted first and each branch's joints reversed after."""
-    Hm = c[_L.H].reshape(6, 3)
-    h1, h2, h3 = (Hm[0, 0], Hm[0, 1], Hm[0, 2]), (Hm[1, 0], Hm[1, 1], Hm[1, 2]), (Hm[2, 0], Hm[2, 1], Hm[2, 2])
-    h4, h5, h6 = (Hm[3, 0], Hm[3, 1], Hm[3, 2]), (Hm[4, 0], Hm[4, 1], Hm[4, 2]), (Hm[5, 0], Hm[5, 1], Hm[5, 2])
-    m1, m2, m3 = (-h1[0], -h1[1], -h1[2]), (-h2[0], -h2[1], -h2[2]), (-h3[0], -h3[1], -h3[2])
-    p01, p12, p23, p34, p6T = _v(c, _L.p01), _v(c, _L.p12), _v(c, _L.p23), _v(c, _L.p34), _v(c, _L.p6T)
-    RM = c[_L.RM].reshape(3, 3)
+    H = c[_L.H]
+    h1, h2, h3, h4, h5, h6 = vec(H, 0), vec(H, 3), vec(H, 6), vec(H, 9), vec(H, 12), vec(H, 15)
+    m1, m2, m3 = neg(h1), neg(h2), neg(h3)
+    p01, p12, p23, p34, p6T = vec(c, _P01), vec(c, _P12), vec(c, _P23), vec(c, _P34), vec(c, _P6T)
     reach, singular, exact = c[_L.tol_reach], c[_L.tol_singular], c[_L.tol_exact]
     double = c[_L.tol_double_root] * (1.0 - c[_L.refined])  # the arm's double roots (a snapped model: kept apart)
     mode = int(c[_L.mode])
     rev = c[_L.reversed] != 0.0
-    wk = np.empty(_WORK)  # one allocation: R06, the lanes, the marks, subproblem scratch
-    R06 = wk[0:9].reshape(3, 3)  # R_T RM^T (the inverse pose's on a reversed model: R_T^T RM^T)
-    Y, X, A = wk[9:45], wk[45:81], wk[81:117]
-    psine, have, free1 = wk[117:121], wk[121:125], wk[125:129]  # per position: min sine, found, q1 free
-    wsing = wk[129:137]  # per branch: wrist singular (q4 free)
-    if rev:
-        for r in range(3):
-            for k in range(3):
-                R06[r, k] = T[0, r] * RM[k, 0] + T[1, r] * RM[k, 1] + T[2, r] * RM[k, 2]
-        pt = (-(T[0, 0] * T[0, 3] + T[1, 0] * T[1, 3] + T[2, 0] * T[2, 3]),
-              -(T[0, 1] * T[0, 3] + T[1, 1] * T[1, 3] + T[2, 1] * T[2, 3]),
-              -(T[0, 2] * T[0, 3] + T[1, 2] * T[1, 3] + T[2, 2] * T[2, 3]))
-    else:
-        for r in range(3):
-            for k in range(3):
-                R06[r, k] = T[r, 0] * RM[k, 0] + T[r, 1] * RM[k, 1] + T[r, 2] * RM[k, 2]
-        pt = (T[0, 3], T[1, 3], T[2, 3])
-    w = mat_vec(R06, p6T)
-    p16 = (pt[0] - w[0] - p01[0], pt[1] - w[1] - p01[1], pt[2] - w[2] - p01[2])
+    pose = pose_inverse(T) if rev else pose_rows(T)
+    r0, r1, r2 = rot_rows(pose, c[_L.RM])  # the rows of R06 = R_T RM^T (the inverse pose's on a reversed model)
+    wk = stack_scratch(_WORK)  # the lanes, the marks (on the stack: no allocation)
+    Y, X, A = wk[0:36], wk[36:72], wk[72:108]
+    psine, have, free1 = wk[108:112], wk[112:116], wk[116:120]  # per position: min sine, found, q1 free
+    wsing = wk[120:128]  # per branch: wrist singular (q4 free)
+    w = (dot(r0, p6T), dot(r1, p6T), dot(r2, p6T))
+    p16 = (pose[3] - w[0] - p01[0], pose[7] - w[1] - p01[1], pose[11] - w[2] - p01[2])
     for L in range(LANES):  # lanes no branch fills hold atan2(0, 1)
         Y[L], X[L] = 0.0, 1.0
     for k in range(4):
@@ -186,13 +171,10 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
     for i in range(8):
         valid[i] = False
         sing[i] = False
-        for j in range(6):
-            Q[i, j] = np.nan
     if mode == 0:
-        t5 = wk[137:161].reshape(4, 6)
-        n = sp5_cs((-p12[0], -p12[1], -p12[2]), p16, p23, p34, m1, h2, h3, t5)
+        n = sp5_cs(neg(p12), p16, p23, p34, m1, h2, h3, Q)  # Q's first 4 rows its scratch (Q is set below)
         for k in range(n):
-            _put(Y, X, k, t5[k, 1], t5[k, 0], t5[k, 3], t5[k, 2], t5[k, 5], t5[k, 4])
+            _put(Y, X, k, Q[k, 1], Q[k, 0], Q[k, 3], Q[k, 2], Q[k, 5], Q[k, 4])
             have[k] = 1.0
     elif mode == 1:  # axes 2, 3 parallel: the wrist centre's height along axis 2 fixes q1
         off2 = dot(cross(h1, p16), cross(h1, p16))  # the wrist centre's squared distance from axis 1
@@ -237,28 +219,28 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             (sa, ca), sb, cb = K.sincos(q1_free), 0.0, 1.0
         else:
             n1, sa, ca, sb, cb, e1 = sp3_cs(p12, p16, h1, math.sqrt(dot(p34, p34)), reach, double)
-        t23 = wk[161:169].reshape(2, 4)
         for a in range(n1):
             c1, s1 = (ca, sa) if a == 0 else (cb, sb)
             # R2 R3 p34 = R1^T p16 - p12, i.e. R(-h2, q2) x = R(h3, q3) p34
-            n23, e23 = sp2_cs(sub(rot_cs(m1, c1, s1, p16), p12), p34, m2, h3, reach, double, t23)
+            n23, e23, ra, rb = sp2_cs(sub(rot_cs(m1, c1, s1, p16), p12), p34, m2, h3, reach, double)
             for b in range(n23):
                 k = 2 * a + b
-                _put(Y, X, k, c1, s1, t23[b, 1], t23[b, 0], t23[b, 3], t23[b, 2])
+                s2, c2, s3, c3 = ra if b == 0 else rb
+                _put(Y, X, k, c1, s1, c2, s2, c3, s3)
                 psine[k], have[k], free1[k] = min(e1, e23), 1.0, 1.0 if off2 < exact * exact else 0.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
         n3, va, ua, vb, ub, e3 = sp3_solve(sp3_prep(p34, (-p23[0], -p23[1], -p23[2]), h3), dot(p16, p16), reach, double)
-        t12 = wk[161:169].reshape(2, 4)
         for b in range(n3):
             c3, s3 = (ua, va) if b == 0 else (ub, vb)
-            n12, e12 = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, double, t12)
+            n12, e12, ra, rb = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, double)
             for a in range(n12):
                 k = 2 * b + a
-                _put(Y, X, k, t12[a, 1], t12[a, 0], t12[a, 3], t12[a, 2], c3, s3)
+                s1, c1, s2, c2 = ra if a == 0 else rb
+                _put(Y, X, k, c1, s1, c2, s2, c3, s3)
                 psine[k], have[k] = min(e3, e12), 1.0
     # the wrist: R36 = R3^T R2^T R1^T R06 (R(-h, q) = R(h, -q)), from the positions' cosines and sines
     m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
-    g6 = mat_vec(R06, h6)
+    g6 = (dot(r0, h6), dot(r1, h6), dot(r2, h6))  # R06 h6
     wrist = sp4_prep(h4, h6, h5)  # the arm's: once a pose, not once a position
     for k in range(4):
         if have[k] == 0.0:
@@ -274,7 +256,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             g1 = rot_cs(m1, c1, s1, g6)
             n5, sa, ca, sb, cb, e5 = sp4_solve(wrist, dot(u, g1), reach, 0.0)
         z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, g1))  # R36 h6
-        z4 = _matT(R06, rot_cs(h1, c1, s1, u))  # R36^T h4
+        z4 = _rowsT(r0, r1, r2, rot_cs(h1, c1, s1, u))  # R36^T h4
         for e in range(n5):
             cs5, sn5 = (ca, sa) if e == 0 else (cb, sb)
             i = 2 * k + e
@@ -285,7 +267,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
             if dot(kx, kx) < (exact * 10.0) ** 2:  # wrist singular: q4 + q6 alone is fixed, q4 the seed's
                 sn4, cs4 = K.sincos(q4_free)
                 x = cross(h6, h4 if abs(dot(h6, h4)) < 0.9 else h5)
-                y = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, mat_vec(R06, x))))  # R36 x
+                y = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, (dot(r0, x), dot(r1, x), dot(r2, x)))))  # R36 x
                 Y[W + 2], X[W + 2] = sp1_args(x, rot_cs(m5, cs5, sn5, rot_cs(m4, cs4, sn4, y)), h6)
                 wsing[i] = 1.0
             else:
@@ -297,6 +279,8 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
     K.atan2_lanes(Y, X, A, LANES)
     for i in range(8):
         if not valid[i]:
+            for j in range(6):
+                Q[i, j] = np.nan
             continue
         L, W = 3 * (i >> 1), 12 + 3 * i
         q1 = q1_free if free1[i >> 1] != 0.0 else A[L]

@@ -8,6 +8,7 @@ taken algebraically from the ``atan2`` arguments (no trigonometric call), so tha
 all its angles at the end with one SIMD ``atan2`` over lanes (:func:`kr16kin.ik.chain_kernels.atan2_lanes`).
 :mod:`.subproblems` gives the angles themselves (each an ``atan2`` of these).
 
+* :func:`stack_scratch`: a kernel's scratch floats on its stack frame (no heap allocation);
 * :func:`dot`, :func:`cross`, :func:`sub`, :func:`add`, :func:`scale`, :func:`neg`, :func:`vec`;
   :func:`rot_cs` ``R(k, t) x`` (Rodrigues) from ``cos t, sin t``; :func:`rot_prep` / :func:`rot_apply`
   the same for a fixed ``x`` and many angles; :func:`pose_rows`, :func:`pose_inverse`, :func:`rot_rows`;
@@ -22,7 +23,8 @@ all its angles at the end with one SIMD ``atan2`` over lanes (:func:`kr16kin.ik.
   OPW, UR and parallel kernels; 0, no such rule, in the spherical kernel and on snapped models);
   :func:`sp4_prep` / :func:`sp4_solve`, :func:`sp3_prep` / :func:`sp3_solve`: the same split into what
   a kernel computes once per pose and what it computes per branch;
-* :func:`sp2_cs` (``R(k1, t1) p1 = R(k2, t2) p2``): subproblem 4 then 1, ``(sin t1, cos t1, sin t2, cos t2)``;
+* :func:`sp2_cs` (``R(k1, t1) p1 = R(k2, t2) p2``): subproblem 4 then 1, ``(sin t1, cos t1, sin t2, cos t2)``
+  of up to 2 solutions, as tuples;
 * :func:`sp5_cs` (``p0 + R(k1, t1) p1 = R(k2, t2) (p2 + R(k3, t3) p3)``): IK-Geo's quartic in the
   cones' common height, ``(sin t1, cos t1, sin t2, cos t2, sin t3, cos t3)``, up to 4;
 * :func:`sp6_cs` (two equations ``h . R(k1, t1) p + h' . R(k2, t2) p' = d``): linear in the sines and
@@ -37,17 +39,41 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from ...jit import njit
 from .quartic import quartic_roots, quartic_roots_into
 
-__all__ = ["dot", "cross", "sub", "add", "scale", "neg", "vec", "rot_cs", "rot_prep", "rot_apply", "pose_rows",
+__all__ = ["stack_scratch", "dot", "cross", "sub", "add", "scale", "neg", "vec", "rot_cs", "rot_prep", "rot_apply", "pose_rows",
            "pose_inverse", "rot_rows", "unit", "sp1_args", "sp1_prep", "sp1_args_prep", "sp1_cs", "sp4_prep", "sp4_solve",
            "sp4_cs", "sp3_prep", "sp3_solve", "sp3_cs", "sp2_cs", "sp5_cs", "sp6_cs", "SP6_WORK"]
 
 #: Floats of :func:`sp6_cs`'s scratch ``wk``.
 SP6_WORK = 54
+
+
+@intrinsic
+def _stack_floats(typingctx, n):
+    """A pointer to ``n`` (a compile-time constant) uninitialised floats on the caller's stack frame."""
+    if not isinstance(n, types.IntegerLiteral):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return cgutils.alloca_once(builder, context.get_value_type(types.float64), size=n.literal_value)
+
+    return types.CPointer(types.float64)(n), codegen
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def stack_scratch(n):
+    """``n`` (a compile-time constant) uninitialised floats on the stack of the compiled function that
+    calls this (inlined into it): a kernel's per-call scratch without ``np.empty``'s heap allocation
+    (30-60 ns a call). The array must not outlive that call (no reference kept, none returned)."""
+    return numba.carray(_stack_floats(n), n)
 
 
 @njit(cache=True, error_model="numpy")
@@ -237,16 +263,20 @@ def sp3_cs(p1, p2, k, d, reach, double):
 
 
 @njit(cache=True, error_model="numpy")
-def sp2_cs(p1, p2, k1, k2, reach, double, out):
-    """``(t1, t2)`` with ``R(k1, t1) p1 = R(k2, t2) p2`` as ``(sin t1, cos t1, sin t2, cos t2)`` of each
-    solution into ``out`` (2, 4): ``t1`` by :func:`sp4_cs` (``k2 . R(k1, t1) p1 = k2 . p2``), then ``t2``
-    by :func:`sp1_cs`; returns ``(n, sine)`` (``sine`` as in :func:`sp4_cs`)."""
+def sp2_cs(p1, p2, k1, k2, reach, double):
+    """``(t1, t2)`` with ``R(k1, t1) p1 = R(k2, t2) p2``: ``t1`` by :func:`sp4_cs` (``k2 . R(k1, t1) p1 =
+    k2 . p2``), then ``t2`` by :func:`sp1_cs`; returns ``(n, sine, a, b)``, ``a, b`` the ``(sin t1, cos t1,
+    sin t2, cos t2)`` of the first and second solution (``b``: ``(0, 1, 0, 1)`` when ``n < 2``, ``a`` too
+    when ``n = 0``; ``sine`` as in :func:`sp4_cs`). No array: a kernel reads them into its lanes."""
     n, sa, ca, sb, cb, sine = sp4_cs(k2, p1, k1, dot(k2, p2), reach, double)
-    for i in range(n):
-        s1, c1 = (sa, ca) if i == 0 else (sb, cb)
-        s2, c2 = sp1_cs(p2, rot_cs(k1, c1, s1, p1), k2)
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = s1, c1, s2, c2
-    return n, sine
+    a = b = (0.0, 1.0, 0.0, 1.0)
+    if n >= 1:
+        s2, c2 = sp1_cs(p2, rot_cs(k1, ca, sa, p1), k2)
+        a = (sa, ca, s2, c2)
+    if n >= 2:
+        s2, c2 = sp1_cs(p2, rot_cs(k1, cb, sb, p1), k2)
+        b = (sb, cb, s2, c2)
+    return n, sine, a, b
 
 
 @njit(cache=True, error_model="numpy")
