@@ -111,18 +111,21 @@ def reverse_joints(Q):
             Q[i, j], Q[i, 5 - j] = Q[i, 5 - j], Q[i, j]
 
 
-#: Lanes of :func:`raw`'s one :func:`~kr16kin.ik.chain_kernels.atan2_lanes` call: per arm position
-#: ``k`` (4), ``q1, q2, q3`` in lanes ``3 k + j`` (their normalised sines and cosines, which the wrist
-#: reads too); per branch ``i = 2 k + e`` (8), ``q4, q5, q6`` in lanes ``12 + 3 i + j``.
+#: Lanes of :func:`raw`'s one :func:`~kr16kin.ik.chain_kernels.atan2_lanes` call: ``q1, q2, q3`` of arm
+#: position ``k`` (4) in lanes ``4 j + k`` (their normalised sines and cosines, which the wrist reads
+#: too); ``q4, q5, q6`` of branch ``i = 2 k + e`` (8) in lanes ``12 + 8 j + 4 e + k``: each angle's
+#: lanes contiguous over the positions, so that the wrist's loops over them compile to SIMD code.
 LANES = 36
-_WORK = 3 * LANES + 12 + 8  # the lanes, 3 x 4 per-position and 8 per-branch marks
+#: Floats of :func:`raw`'s scratch: the lanes (``Y``, ``X``, ``atan2``); per position the min sine,
+#: found, ``q1`` free, and the wrist's ``q5`` count, sine, ``R36 h6`` and ``R36^T h4`` (by component);
+#: per branch wrist singular and ``|h4 x R(h5, q5) h6|^2``.
+_WORK = 3 * LANES + 12 + 8 + 8 + 24 + 8
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _put(Y, X, k, c1, s1, c2, s2, c3, s3):
     """Arm position ``k``'s cosines and sines of ``q1, q2, q3`` into its lanes."""
-    L = 3 * k
-    X[L], Y[L], X[L + 1], Y[L + 1], X[L + 2], Y[L + 2] = c1, s1, c2, s2, c3, s3
+    X[k], Y[k], X[4 + k], Y[4 + k], X[8 + k], Y[8 + k] = c1, s1, c2, s2, c3, s3
 
 
 @njit(cache=True, error_model="numpy")
@@ -162,6 +165,7 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
     Y, X, A = wk[0:36], wk[36:72], wk[72:108]
     psine, have, free1 = wk[108:112], wk[112:116], wk[116:120]  # per position: min sine, found, q1 free
     wsing = wk[120:128]  # per branch: wrist singular (q4 free)
+    N5, E5, Z6, Z4, KX = wk[128:132], wk[132:136], wk[136:148], wk[148:160], wk[160:168]
     w = (dot(r0, p6T), dot(r1, p6T), dot(r2, p6T))
     p16 = (pose[3] - w[0] - p01[0], pose[7] - w[1] - p01[1], pose[11] - w[2] - p01[2])
     for L in range(LANES):  # lanes no branch fills hold atan2(0, 1)
@@ -238,59 +242,79 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 s1, c1, s2, c2 = ra if a == 0 else rb
                 _put(Y, X, k, c1, s1, c2, s2, c3, s3)
                 psine[k], have[k] = min(e3, e12), 1.0
-    # the wrist: R36 = R3^T R2^T R1^T R06 (R(-h, q) = R(h, -q)), from the positions' cosines and sines
-    m4, m5, m6 = (-h4[0], -h4[1], -h4[2]), (-h5[0], -h5[1], -h5[2]), (-h6[0], -h6[1], -h6[2])
+    # the wrist: R36 = R3^T R2^T R1^T R06 (R(-h, q) = R(h, -q)), from the positions' cosines and sines;
+    # loops without branches over the positions and the branches (SIMD code), the rare cases after
+    m4, m5, m6 = neg(h4), neg(h5), neg(h6)
     g6 = (dot(r0, h6), dot(r1, h6), dot(r2, h6))  # R06 h6
-    wrist = sp4_prep(h4, h6, h5)  # the arm's: once a pose, not once a position
-    for k in range(4):
-        if have[k] == 0.0:
-            continue
-        L = 3 * k
-        c1, s1, c2, s2, c3, s3 = X[L], Y[L], X[L + 1], Y[L + 1], X[L + 2], Y[L + 2]
+    na, sp, cp, hkkp = sp4_prep(h4, h6, h5)  # q5: h4 . R(h5, q5) h6 = h4 . R36 h6 (sp4_solve's, branch-free)
+    na_ok = na > 1e-14
+    for k in range(4):  # positions without a solution hold (0, 1) lanes: harmless values, no solution
+        c1, s1, c2, s2, c3, s3 = X[k], Y[k], X[4 + k], Y[4 + k], X[8 + k], Y[8 + k]
         u = rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))  # R2 R3 h4: h4 . R36 h6 = u . R1^T g6
         g1 = rot_cs(m1, c1, s1, g6)  # R1^T g6
-        n5, sa, ca, sb, cb, e5 = sp4_solve(wrist, dot(u, g1), reach, 0.0)
-        if n5 == 0 and free1[k] != 0.0:  # the seed's q1 leaves the wrist no solution: the nearest q1 that does
-            c1, s1 = _nearest_wrist_q1(u, g6, m1, h4, h5, h6, c1, s1, reach)
-            X[L], Y[L], free1[k] = c1, s1, 0.0
-            g1 = rot_cs(m1, c1, s1, g6)
-            n5, sa, ca, sb, cb, e5 = sp4_solve(wrist, dot(u, g1), reach, 0.0)
+        r = (dot(u, g1) - hkkp) / na
+        rc = min(max(r, -1.0), 1.0)  # |r| in [1, 1 + reach]: the double root phi or phi + pi (sa = 0)
+        sa = math.sqrt((1.0 - rc) * (1.0 + rc))  # acos(rc): cosine rc, sine sa
+        two = abs(r) < 1.0
+        N5[k] = (2.0 if two else 1.0) if (na_ok and abs(r) <= 1.0 + reach and have[k] != 0.0) else 0.0
+        E5[k] = sa if two else 0.0
+        Y[20 + k], X[20 + k] = sp * rc + cp * sa, cp * rc - sp * sa
+        Y[24 + k], X[24 + k] = sp * rc - cp * sa, cp * rc + sp * sa
         z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, g1))  # R36 h6
         z4 = _rowsT(r0, r1, r2, rot_cs(h1, c1, s1, u))  # R36^T h4
-        for e in range(n5):
-            cs5, sn5 = (ca, sa) if e == 0 else (cb, sb)
-            i = 2 * k + e
-            W = 12 + 3 * i
-            Y[W + 1], X[W + 1] = sn5, cs5
+        Z6[k], Z6[4 + k], Z6[8 + k], Z4[k], Z4[4 + k], Z4[8 + k] = z6[0], z6[1], z6[2], z4[0], z4[1], z4[2]
+    for k in range(4):
+        if N5[k] == 0.0 and have[k] != 0.0 and free1[k] != 0.0:  # the seed's q1 leaves the wrist no solution:
+            c2, s2, c3, s3 = X[4 + k], Y[4 + k], X[8 + k], Y[8 + k]  # the nearest q1 that does
+            u = rot_cs(h2, c2, s2, rot_cs(h3, c3, s3, h4))
+            c1, s1 = _nearest_wrist_q1(u, g6, m1, h4, h5, h6, X[k], Y[k], reach)
+            X[k], Y[k], free1[k] = c1, s1, 0.0
+            g1 = rot_cs(m1, c1, s1, g6)
+            n5, Y[20 + k], X[20 + k], Y[24 + k], X[24 + k], E5[k] = sp4_solve((na, sp, cp, hkkp), dot(u, g1), reach, 0.0)
+            N5[k] = float(n5)
+            z6 = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, g1))
+            z4 = _rowsT(r0, r1, r2, rot_cs(h1, c1, s1, u))
+            Z6[k], Z6[4 + k], Z6[8 + k], Z4[k], Z4[4 + k], Z4[8 + k] = z6[0], z6[1], z6[2], z4[0], z4[1], z4[2]
+    for e in range(2):  # q4 (R(h4, q4) R(h5, q5) h6 = R36 h6) and q6 (R(-h6, q6) R(-h5, q5) h4 = R36^T h4)
+        for k in range(4):
+            m = 4 * e + k
+            cs5, sn5 = X[20 + m], Y[20 + m]
             r56 = rot_cs(h5, cs5, sn5, h6)
             kx = cross(h4, r56)
-            if dot(kx, kx) < (exact * 10.0) ** 2:  # wrist singular: q4 + q6 alone is fixed, q4 the seed's
-                sn4, cs4 = K.sincos(q4_free)
-                x = cross(h6, h4 if abs(dot(h6, h4)) < 0.9 else h5)
-                y = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, (dot(r0, x), dot(r1, x), dot(r2, x)))))  # R36 x
-                Y[W + 2], X[W + 2] = sp1_args(x, rot_cs(m5, cs5, sn5, rot_cs(m4, cs4, sn4, y)), h6)
-                wsing[i] = 1.0
-            else:
-                Y[W], X[W] = sp1_args(r56, z6, h4)
-                Y[W + 2], X[W + 2] = sp1_args(rot_cs(m5, cs5, sn5, h4), z4, m6)
-                wsing[i] = 0.0
-            valid[i] = True
-            sing[i] = wsing[i] != 0.0 or min(psine[k], e5) < singular
+            KX[m] = dot(kx, kx)
+            Y[12 + m], X[12 + m] = sp1_args(r56, (Z6[k], Z6[4 + k], Z6[8 + k]), h4)
+            Y[28 + m], X[28 + m] = sp1_args(rot_cs(m5, cs5, sn5, h4), (Z4[k], Z4[4 + k], Z4[8 + k]), m6)
+    for i in range(8):
+        k, m = i >> 1, 4 * (i & 1) + (i >> 1)
+        if not N5[k] > (i & 1):
+            continue
+        if KX[m] < (exact * 10.0) ** 2:  # wrist singular: q4 + q6 alone is fixed, q4 the seed's
+            c1, s1, c2, s2, c3, s3 = X[k], Y[k], X[4 + k], Y[4 + k], X[8 + k], Y[8 + k]
+            cs5, sn5 = X[20 + m], Y[20 + m]
+            sn4, cs4 = K.sincos(q4_free)
+            x = cross(h6, h4 if abs(dot(h6, h4)) < 0.9 else h5)
+            y = rot_cs(m3, c3, s3, rot_cs(m2, c2, s2, rot_cs(m1, c1, s1, (dot(r0, x), dot(r1, x), dot(r2, x)))))  # R36 x
+            Y[28 + m], X[28 + m] = sp1_args(x, rot_cs(m5, cs5, sn5, rot_cs(m4, cs4, sn4, y)), h6)
+            wsing[i] = 1.0
+        else:
+            wsing[i] = 0.0
+        valid[i] = True
+        sing[i] = wsing[i] != 0.0 or min(psine[k], E5[k]) < singular
     K.atan2_lanes(Y, X, A, LANES)
     for i in range(8):
         if not valid[i]:
             for j in range(6):
                 Q[i, j] = np.nan
             continue
-        L, W = 3 * (i >> 1), 12 + 3 * i
-        q1 = q1_free if free1[i >> 1] != 0.0 else A[L]
-        q4 = q4_free if wsing[i] != 0.0 else A[W]
+        k, m = i >> 1, 12 + 4 * (i & 1) + (i >> 1)
+        q1 = q1_free if free1[k] != 0.0 else A[k]
+        q4 = q4_free if wsing[i] != 0.0 else A[m]
         if rev:
-            Q[i, 5], Q[i, 4], Q[i, 3] = K.wrap(q1), K.wrap(A[L + 1]), K.wrap(A[L + 2])
-            Q[i, 2], Q[i, 1], Q[i, 0] = K.wrap(q4), K.wrap(A[W + 1]), K.wrap(A[W + 2])
+            Q[i, 5], Q[i, 4], Q[i, 3] = K.wrap(q1), K.wrap(A[4 + k]), K.wrap(A[8 + k])
+            Q[i, 2], Q[i, 1], Q[i, 0] = K.wrap(q4), K.wrap(A[m + 8]), K.wrap(A[m + 16])
         else:
-            Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(A[L + 1]), K.wrap(A[L + 2])
-            Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(q4), K.wrap(A[W + 1]), K.wrap(A[W + 2])
+            Q[i, 0], Q[i, 1], Q[i, 2] = K.wrap(q1), K.wrap(A[4 + k]), K.wrap(A[8 + k])
+            Q[i, 3], Q[i, 4], Q[i, 5] = K.wrap(q4), K.wrap(A[m + 8]), K.wrap(A[m + 16])
 
 
 @njit(cache=True, error_model="numpy")
