@@ -40,7 +40,7 @@ from ...jit import njit
 from ...tolerances import TOL
 from . import kernels as K
 from .claims import CLAIMS, claimed_poses
-from .subproblems_cs import (add, cross, dot, neg, pose_inverse, pose_rows, rot_cs, rot_rows, sp1_args, sp1_cs, sp2_cs,
+from .subproblems_cs import (add, cross, dot, neg, pose_inverse, pose_rows, rot_cs, rot_rows, sp1_args, sp1_cs, sp2_cs, sp2_prep, sp2_solve,
                              sp3_cs, sp3_prep, sp3_solve, sp4_cs, sp4_prep, sp4_solve, sp5_cs, stack_scratch, sub, vec)
 
 __all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints",
@@ -234,9 +234,10 @@ def raw(c, T, q1_free, q4_free, Q, valid, sing):  # noqa: C901 - one straight-li
                 psine[k], have[k], free1[k] = min(e1, e23), 1.0, 1.0 if off2 < exact * exact else 0.0
     else:  # axes 1, 2 intersecting: the wrist centre's distance from their point fixes q3
         n3, va, ua, vb, ub, e3 = sp3_solve(sp3_prep(p34, (-p23[0], -p23[1], -p23[2]), h3), dot(p16, p16), reach, double)
+        shoulder = sp2_prep(p16, m1, h2)  # the arm's: once a pose, not once an elbow
         for b in range(n3):
             c3, s3 = (ua, va) if b == 0 else (ub, vb)
-            n12, e12, ra, rb = sp2_cs(p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, double)
+            n12, e12, ra, rb = sp2_solve(shoulder, p16, add(p23, rot_cs(h3, c3, s3, p34)), m1, h2, reach, double)
             for a in range(n12):
                 k = 2 * b + a
                 s1, c1, s2, c2 = ra if a == 0 else rb

@@ -50,7 +50,7 @@ from .quartic import quartic_roots, quartic_roots_into
 
 __all__ = ["stack_scratch", "dot", "cross", "sub", "add", "scale", "neg", "vec", "rot_cs", "rot_prep", "rot_apply", "pose_rows",
            "pose_inverse", "rot_rows", "unit", "sp1_args", "sp1_prep", "sp1_args_prep", "sp1_cs", "sp4_prep", "sp4_solve",
-           "sp4_cs", "sp3_prep", "sp3_solve", "sp3_cs", "sp2_cs", "sp5_cs", "sp6_cs", "SP6_WORK"]
+           "sp4_cs", "sp3_prep", "sp3_solve", "sp3_cs", "sp2_prep", "sp2_solve", "sp2_cs", "sp5_cs", "sp6_cs", "SP6_WORK"]
 
 #: Floats of :func:`sp6_cs`'s scratch ``wk``.
 SP6_WORK = 54
@@ -262,13 +262,16 @@ def sp3_cs(p1, p2, k, d, reach, double):
     return sp3_solve(sp3_prep(p1, p2, k), d * d, reach, double)
 
 
-@njit(cache=True, error_model="numpy")
-def sp2_cs(p1, p2, k1, k2, reach, double):
-    """``(t1, t2)`` with ``R(k1, t1) p1 = R(k2, t2) p2``: ``t1`` by :func:`sp4_cs` (``k2 . R(k1, t1) p1 =
-    k2 . p2``), then ``t2`` by :func:`sp1_cs`; returns ``(n, sine, a, b)``, ``a, b`` the ``(sin t1, cos t1,
-    sin t2, cos t2)`` of the first and second solution (``b``: ``(0, 1, 0, 1)`` when ``n < 2``, ``a`` too
-    when ``n = 0``; ``sine`` as in :func:`sp4_cs`). No array: a kernel reads them into its lanes."""
-    n, sa, ca, sb, cb, sine = sp4_cs(k2, p1, k1, dot(k2, p2), reach, double)
+@njit(cache=True, inline="always", error_model="numpy")
+def sp2_prep(p1, k1, k2):
+    """The part of :func:`sp2_cs` that does not depend on ``p2``: its subproblem 4's :func:`sp4_prep`."""
+    return sp4_prep(k2, p1, k1)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sp2_solve(pre, p1, p2, k1, k2, reach, double):
+    """:func:`sp2_cs` from :func:`sp2_prep`'s ``pre``."""
+    n, sa, ca, sb, cb, sine = sp4_solve(pre, dot(k2, p2), reach, double)
     a = b = (0.0, 1.0, 0.0, 1.0)
     if n >= 1:
         s2, c2 = sp1_cs(p2, rot_cs(k1, ca, sa, p1), k2)
@@ -277,6 +280,16 @@ def sp2_cs(p1, p2, k1, k2, reach, double):
         s2, c2 = sp1_cs(p2, rot_cs(k1, cb, sb, p1), k2)
         b = (sb, cb, s2, c2)
     return n, sine, a, b
+
+
+@njit(cache=True, error_model="numpy")
+def sp2_cs(p1, p2, k1, k2, reach, double):
+    """``(t1, t2)`` with ``R(k1, t1) p1 = R(k2, t2) p2``: ``t1`` by :func:`sp4_cs` (``k2 . R(k1, t1) p1 =
+    k2 . p2``), then ``t2`` by :func:`sp1_cs`; returns ``(n, sine, a, b)``, ``a, b`` the ``(sin t1, cos t1,
+    sin t2, cos t2)`` of the first and second solution (``b``: ``(0, 1, 0, 1)`` when ``n < 2``, ``a`` too
+    when ``n = 0``; ``sine`` as in :func:`sp4_cs`). No array: a kernel reads them into its lanes;
+    :func:`sp2_prep` / :func:`sp2_solve` for one ``p1`` and many ``p2``."""
+    return sp2_solve(sp2_prep(p1, k1, k2), p1, p2, k1, k2, reach, double)
 
 
 @njit(cache=True, error_model="numpy")
