@@ -18,6 +18,9 @@ those by :func:`.subproblems_cs.rot_cs`, ``q5`` comes as a cosine and sine too a
 ``atan2`` arguments (:func:`.subproblems_cs.sp1_args`); every angle is then read by one SIMD
 ``atan2`` over :data:`LANES` lanes (:func:`.kernels.atan2_lanes`). A free joint's cosine and sine
 (the seed's, at a singularity) are :func:`.kernels.sincos`'s, its stored value the seed itself.
+The wrist runs as loops without branches over the 4 arm positions (``q5``) and the 8 branches
+(``q4, q6``), compiled to SIMD code; the rare cases (the seed's ``q1`` leaving the wrist no
+solution, a singular wrist) are scalar passes after them.
 No heap allocation outside mode 0's quartic: the lanes and marks are scratch on the stack
 (:func:`.subproblems_cs.stack_scratch`), ``R06`` three row tuples, no ``reshape`` view (each costs
 tens of ns); mode 0's subproblem 5 writes into ``Q``'s first rows before ``Q`` is filled.
@@ -26,8 +29,7 @@ Refinement: snapped models refine every raw branch on the exact chain (:func:`.k
 the project's one Newton refiner) before the residual check; mode 0 (subproblem 5, a quartic)
 refines those whose chain residual exceeds ``TOL.refine`` (:func:`.kernels.refine_needed`).
 
-:func:`on_chain`, :func:`invert_rigid`, :func:`reverse_joints` and :func:`mat_vec` serve the other
-subproblem kernels (:mod:`.parallel3_kernel`, :mod:`.parallel123_kernel`).
+:func:`reverse_joints` serves the other subproblem kernels (:mod:`.parallel3_kernel`, :mod:`.parallel123_kernel`).
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ from .claims import CLAIMS, claimed_poses
 from .subproblems_cs import (add, cross, dot, neg, pose_inverse, pose_rows, rot_cs, rot_rows, sp1_args, sp1_cs, sp2_cs, sp2_prep, sp2_solve,
                              sp3_cs, sp3_prep, sp3_solve, sp4_cs, sp4_prep, sp4_solve, sp5_cs, stack_scratch, sub, vec)
 
-__all__ = ["LAYOUT", "constants", "raw", "single", "batch", "invert_rigid", "mat_vec", "on_chain", "reverse_joints",
+__all__ = ["LAYOUT", "constants", "raw", "single", "batch", "reverse_joints",
            "CLAIMS"]
 
 LAYOUT = K.COMMON.extend("spherical", mode=(), H=(6, 3), p01=3, p12=3, p23=3, p34=3, p6T=3, RM=(3, 3), d2=(), reversed=())
@@ -63,44 +65,11 @@ def constants(fields: dict, layout=LAYOUT) -> np.ndarray:
     return c
 
 
-@njit(cache=True, error_model="numpy")
-def mat_vec(R, x):
-    """``R @ x`` for a 3x3 ``R`` and a 3-tuple ``x`` (a 3-tuple)."""
-    return (R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2], R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
-            R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2])
-
-
 @njit(cache=True, inline="always", error_model="numpy")
 def _rowsT(r0, r1, r2, x):
     """``R^T x`` for ``R`` of rows ``r0, r1, r2``."""
     return (r0[0] * x[0] + r1[0] * x[1] + r2[0] * x[2], r0[1] * x[0] + r1[1] * x[1] + r2[1] * x[2],
             r0[2] * x[0] + r1[2] * x[1] + r2[2] * x[2])
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def on_chain(raw_forward, reversed_chain, c, T, free_a, free_b, Q, valid, sing):
-    """``raw_forward(c, T, free_a, free_b, Q, valid, sing)``, a family's 8 raw branches of the tip
-    pose ``T``; on a model solved on the reversed chain (``reversed_chain``) of the inverted pose,
-    each branch's joints reversed after."""
-    if not reversed_chain:
-        raw_forward(c, T, free_a, free_b, Q, valid, sing)
-        return
-    Ti = np.empty((4, 4))
-    invert_rigid(T, Ti)
-    raw_forward(c, Ti, free_a, free_b, Q, valid, sing)
-    reverse_joints(Q)
-
-
-@njit(cache=True, error_model="numpy")
-def invert_rigid(T, out):
-    """``out`` := ``T^-1`` for a rigid transform ``T`` (4x4)."""
-    for r in range(3):
-        for k in range(3):
-            out[r, k] = T[k, r]
-    for r in range(3):
-        out[r, 3] = -(T[0, r] * T[0, 3] + T[1, r] * T[1, 3] + T[2, r] * T[2, 3])
-    out[3, 0] = out[3, 1] = out[3, 2] = 0.0
-    out[3, 3] = 1.0
 
 
 @njit(cache=True, error_model="numpy")
