@@ -258,14 +258,15 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
         if not Q[m, 0] == Q[m, 0]:
             res[m, 0] = res[m, 1] = np.nan
             continue
-        work[8 * _ROW + nl] = m
+        lane = nl & 7  # nl < n <= 8: the mask proves the index non-negative (no wraparound select)
+        work[8 * _ROW + lane] = m
         for j in range(6):
-            work[8 * (_Q + j) + nl] = Q[m, j]
+            work[8 * (_Q + j) + lane] = Q[m, j]
         nl += 1
     nw = (nl + 3) & ~3  # lanes in whole SIMD vectors of 4 (no scalar remainder loop)
     for m in range(nl, nw):  # the padding: finite, results unused
         for j in range(6):
-            work[8 * (_Q + j) + m] = 0.0
+            work[8 * (_Q + j) + (m & 7)] = 0.0
     for j in range(6):  # every joint's sines and cosines first
         qj, sj, cj = work[8 * (_Q + j):], work[8 * (_SC + 2 * j):], work[8 * (_SC + 2 * j + 1):]  # views
         for m in range(nw):
@@ -296,7 +297,7 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
                 ex = work[o + 72 + m] + (work[o + m] * wx + work[o + 8 + m] * wy + work[o + 16 + m] * wz) - work[a1 + 72 + m]
                 ey = work[o + 80 + m] + (work[o + 24 + m] * wx + work[o + 32 + m] * wy + work[o + 40 + m] * wz) - work[a1 + 80 + m]
                 ez = work[o + 88 + m] + (work[o + 48 + m] * wx + work[o + 56 + m] * wy + work[o + 64 + m] * wz) - work[a1 + 88 + m]
-                r = int(work[8 * _ROW + m])
+                r = int(work[8 * _ROW + m]) & 7  # a row < 8 (no wraparound select)
                 w1[r, 0] = work[a1 + m] * ex + work[a1 + 24 + m] * ey + work[a1 + 48 + m] * ez
                 w1[r, 1] = work[a1 + 8 + m] * ex + work[a1 + 32 + m] * ey + work[a1 + 56 + m] * ez
                 w1[r, 2] = work[a1 + 16 + m] * ex + work[a1 + 40 + m] * ey + work[a1 + 64 + m] * ez
@@ -313,7 +314,7 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
         work[8 * _RES + m] = math.sqrt(ex * ex + ey * ey + ez * ez)
         work[8 * _RES + 8 + m] = atan2(0.5 * ax, 0.5 * (r00 + r11 + r22 - 1.0))
     for k in range(nl):
-        m = int(work[8 * _ROW + k])
+        m = int(work[8 * _ROW + k]) & 7
         res[m, 0], res[m, 1] = work[8 * _RES + k], work[8 * _RES + 8 + k]
 
 

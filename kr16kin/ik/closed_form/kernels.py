@@ -52,6 +52,7 @@ COMMON = LABELS.extend("closed_form", pre=(4, 4), post=(4, 4), tcp_end=3, lo=6, 
                        refined=(), **{k: () for k in TOL.fields() if k != "tol_label_tie"})
 _C = COMMON.at
 _ORDER = _C.order.start  # c[_ORDER + i]: slot i's raw branch (a scalar read, no array view in the loops)
+_PRE, _POST = _C.pre.start, _C.post.start
 
 #: Length of the head of :func:`post_single`'s float output (after the solutions): geometric branches
 #: found, branches dropped (not converged or not reproducing the target), the worst residuals [m, rad] among those.
@@ -109,9 +110,20 @@ def mat4(A, B, out):
 
 @njit(cache=True, error_model="numpy")
 def family_frame(c, target, Tf, tmp):
-    """``Tf`` := the family end-frame pose ``pre @ target @ post`` of the TCP pose ``target``."""
-    mat4(c[_C.pre].reshape(4, 4), target, tmp)
-    mat4(tmp, c[_C.post].reshape(4, 4), Tf)
+    """``Tf`` := the family end-frame pose ``pre @ target @ post`` of the TCP pose ``target`` (``pre`` and
+    ``post`` read from ``c`` at constant offsets: a reshape view of ``c`` costs about 30 ns)."""
+    a, b = _PRE, _POST
+    for r in range(3):  # tmp := pre @ target (mat4's arithmetic, term for term)
+        for k in range(3):
+            tmp[r, k] = c[a + 4 * r] * target[0, k] + c[a + 4 * r + 1] * target[1, k] + c[a + 4 * r + 2] * target[2, k]
+        tmp[r, 3] = (c[a + 4 * r] * target[0, 3] + c[a + 4 * r + 1] * target[1, 3] + c[a + 4 * r + 2] * target[2, 3]
+                     + c[a + 4 * r + 3])
+    for r in range(3):  # Tf := tmp @ post
+        for k in range(3):
+            Tf[r, k] = tmp[r, 0] * c[b + k] + tmp[r, 1] * c[b + 4 + k] + tmp[r, 2] * c[b + 8 + k]
+        Tf[r, 3] = tmp[r, 0] * c[b + 3] + tmp[r, 1] * c[b + 7] + tmp[r, 2] * c[b + 11] + tmp[r, 3]
+    Tf[3, 0] = Tf[3, 1] = Tf[3, 2] = tmp[3, 0] = tmp[3, 1] = tmp[3, 2] = 0.0
+    Tf[3, 3] = tmp[3, 3] = 1.0
 
 
 @njit(cache=True, error_model="numpy")
@@ -293,7 +305,7 @@ def store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped):
     whole turns)."""
     lo, hi, lim_tol = c[_C.lo], c[_C.hi], c[_C.tol_limit]
     for i in range(8):
-        o = int(c[_ORDER + i])
+        o = int(c[_ORDER + i]) & 7  # a branch 0..7: the mask tells the compiler it is non-negative (no wraparound select)
         sing[n, i] = sg[o]
         clipped[i] = False
         if not v[o]:
@@ -324,9 +336,10 @@ def finish_batch(c, n, res, Q, valid, inl, pos, ori):
     tolerance; a slot that exists but is not valid is set to NaN (never returned as a solution)."""
     for i in range(8):
         pos[n, i], ori[n, i] = res[i, 0], res[i, 1]
-        ok = Q[n, i, 0] == Q[n, i, 0] and res[i, 0] <= c[_C.tol_position] and res[i, 1] <= c[_C.tol_orientation]
+        exists = Q[n, i, 0] == Q[n, i, 0]
+        ok = exists and res[i, 0] <= c[_C.tol_position] and res[i, 1] <= c[_C.tol_orientation]
         valid[n, i] = ok
-        if not ok:
+        if exists and not ok:  # a missing slot is NaN already (store_batch)
             inl[n, i] = False
             for j in range(6):
                 Q[n, i, j] = np.nan
@@ -405,7 +418,7 @@ def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
         store_batch(c, n, R, v, sg, limits, Q, inl, sing, clipped)
         if measured and not clipped.any():  # the stored slots are the measured branches up to whole turns
             for i in range(8):
-                o = int(c[_ORDER + i])
+                o = int(c[_ORDER + i]) & 7
                 res[i, 0], res[i, 1] = raw_res[o, 0], raw_res[o, 1]
         else:
             chain_residuals_into(c, targets[n], Q[n], res, work)
