@@ -254,15 +254,13 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
     at offsets the compiler knows are non-negative (constant rows, or views): an index it cannot prove
     non-negative gets numba's wraparound select, and the loop stays scalar."""
     nl = 0
-    for m in range(n):  # one lane per finite row
-        if not Q[m, 0] == Q[m, 0]:
-            res[m, 0] = res[m, 1] = np.nan
-            continue
-        lane = nl & 7  # nl < n <= 8: the mask proves the index non-negative (no wraparound select)
+    for m in range(n):  # one lane per finite row, without a branch: every row written to the next lane, kept if finite
+        lane = nl & 7  # nl <= m < n <= 8: the mask proves the index non-negative (no wraparound select)
         work[8 * _ROW + lane] = m
         for j in range(6):
             work[8 * (_Q + j) + lane] = Q[m, j]
-        nl += 1
+        res[m, 0] = res[m, 1] = np.nan  # a finite row's are written at the end
+        nl += Q[m, 0] == Q[m, 0]
     nw = (nl + 3) & ~3  # lanes in whole SIMD vectors of 4 (no scalar remainder loop)
     for m in range(nl, nw):  # the padding: finite, results unused
         for j in range(6):
