@@ -251,7 +251,7 @@ def residual_lanes(c, target, Q, n, res, w1, wrist, work):
     ``atan2(|v| / 2, (trace R' - 1) / 2)`` (``v`` its skew part; :func:`atan2`, within 3 ulp of libm). One lane per
     finite row, padded to whole SIMD vectors of 4; each loop runs over lanes, the sines and cosines of every
     joint first (independent of each other, off the chain's dependency path). The lane loops index ``work``
-    at offsets the compiler knows are non-negative (constant rows, or views): an index it cannot prove
+    at offsets the compiler knows are non-negative (constant rows, views, or a lane or row masked ``& 7``): an index it cannot prove
     non-negative gets numba's wraparound select, and the loop stays scalar."""
     nl = 0
     for m in range(n):  # one lane per finite row, without a branch: every row written to the next lane, kept if finite
