@@ -16,7 +16,9 @@ map's chunks (:mod:`kr16kin.reach`). The thread count is process-wide:
 
 * :func:`set_num_threads` ``(n)`` (``None``: back to the default);
 * the default is the environment variable ``KR16KIN_NUM_THREADS`` if set, else the number
-  of cores this process may run on (``os.sched_getaffinity``).
+  of cores this process may run on (``os.sched_getaffinity``), read when first needed and kept
+  (as numba and OpenMP read theirs once: a batch call then asks nothing of the environment);
+  ``set_num_threads(None)`` reads them again.
 
 Code already running in one of this module's worker threads (a capability-map chunk)
 calls the kernels serially: parallelism is never nested.
@@ -80,7 +82,16 @@ _lock = threading.Lock()
 _requested: int | None = None
 _pool: ThreadPoolExecutor | None = None
 _pool_size = 0
-_local = threading.local()
+
+
+class _Local(threading.local):
+    """Per-thread state: ``worker`` is True in this module's worker threads (a class default, so that the
+    other threads' look-up finds it without the cost of a missing attribute)."""
+
+    worker = False
+
+
+_local = _Local()
 _clock, _cpu_clock = time.perf_counter, time.thread_time
 
 T = TypeVar("T")
@@ -101,6 +112,7 @@ def _default_threads() -> int:
 
 
 _cores = 0  # the cores this process may run on, asked once per process (a system call and a set: 2 us)
+_default = 0  # _default_threads(), kept once read (0: not yet; set_num_threads(None) reads it again)
 
 
 def _default_cores() -> int:
@@ -119,19 +131,28 @@ def set_num_threads(n: int | None) -> None:
     Raises:
         InputError: ``n`` is not a positive integer.
     """
-    global _requested, _cores
+    global _requested, _cores, _default
     if n is not None and (isinstance(n, bool) or not isinstance(n, int) or n < 1):
         raise InputError(f"the number of threads must be a positive integer or None, got {n!r}")
     with _lock:
         _requested = n
-        _cores = 0  # the default is asked again (the process's affinity may have changed)
+        _cores = _default = 0  # the default is asked again (the environment or the process's affinity may have changed)
 
 
 def get_num_threads() -> int:
-    """The number of threads the batch kernels use (1 inside one of this module's worker threads)."""
-    if getattr(_local, "worker", False):
+    """The number of threads the batch kernels use (1 inside one of this module's worker threads).
+
+    Raises:
+        InputError: ``KR16KIN_NUM_THREADS`` is set and not a positive integer (asked again at the next call).
+    """
+    global _default
+    if _local.worker:
         return 1
-    return _requested if _requested is not None else _default_threads()
+    if _requested is not None:
+        return _requested
+    if not _default:
+        _default = _default_threads()
+    return _default
 
 
 def _mark_worker() -> None:
@@ -229,10 +250,10 @@ def _helper_threads(n: int) -> list[_Helper]:
 
 def _forked() -> None:
     """In a forked child (which has none of its parent's threads): no helpers, no pool, the cores asked again."""
-    global _pool, _pool_size, _lock, _cores, _serial_left, _serial_run
+    global _pool, _pool_size, _lock, _cores, _default, _serial_left, _serial_run
     _lock = threading.Lock()
     _helpers.clear()
-    _pool, _pool_size, _cores, _serial_left, _serial_run = None, 0, 0, 0, 0
+    _pool, _pool_size, _cores, _default, _serial_left, _serial_run = None, 0, 0, 0, 0, 0
 
 
 #: Longest run of small batches kept on the calling thread after splits that did not pay (see :func:`run_rows`):

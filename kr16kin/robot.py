@@ -57,6 +57,9 @@ class Robot(Arm):
     #: solver taking the target as given and ``limits`` (:data:`~kr16kin.ik.result.VALIDATES_TARGET`,
     #: :data:`~kr16kin.ik.result.RAW_BRANCHES`): the common call's one look-up. None until then.
     _solve_target: Any = None
+    #: The default solver's ``solve_targets`` (bound: ``solve_batch`` of targets as given, validated as
+    #: :func:`kr16kin.ik.registry.solve_batch` does), set by the first :meth:`ik_batch` call (which built it).
+    _solve_batch: Any = None
 
     def default_solver(self) -> str:
         """The solver :meth:`ik` uses without ``solver=``: ``"analytic"`` (the arm's closed-form family)
@@ -110,13 +113,21 @@ class Robot(Arm):
             return result
         return registry.solve(self, target, solver, q_seed=q_seed, base_frame=base_frame, **options)
 
-    def ik_batch(self, targets: Any, **options: Any) -> BatchIKResult:
+    def ik_batch(self, targets: Any, limits: bool = _SOLVER_DEFAULT, **options: Any) -> BatchIKResult:
         """IK of ``(N, 4, 4)`` targets, every solution in fixed slots: ``(N, 8, 6)`` branches by the
         closed form when the arm has one, else ``(N, 16, 6)`` by the general solver (48 slots on a
         chain with a mimic coupling, 144 on an arm with a continuum of solutions; NaN: none;
         ``found`` and ``truncated`` say when a pose had more); :func:`kr16kin.ik.registry.solve_batch`
         on this robot."""
-        return registry.solve_batch(self, targets, **options)
+        fast = self._solve_batch
+        if fast is not None and not options:  # the common calls: the default solver's solve_targets once it is built
+            return fast(targets) if limits is _SOLVER_DEFAULT else fast(targets, limits)
+        if limits is not _SOLVER_DEFAULT:
+            options["limits"] = limits
+        result = registry.solve_batch(self, targets, **options)
+        if fast is None:  # the closed form's (it validates the targets as registry.solve_batch does); None: the general solver
+            self._solve_batch = getattr(self.solver_instances[self.default_solver_name], "solve_targets", None)  # type: ignore[index]
+        return result
 
     def ik_kuka(self, x: float, y: float, z: float, a: float, b: float, c: float, s: int | str, t: int | str, *,
                 base_frame: Any = None) -> IKResult:

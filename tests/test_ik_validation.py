@@ -91,3 +91,44 @@ def test_exact_rotations_are_left_alone(kr16):
     assert err.max() < PROJECTION_TOL
     np.testing.assert_array_equal(as_poses(T), T)
     assert all(np.array_equal(as_pose(t), t) for t in T)
+
+
+@pytest.mark.parametrize("kind", ["reversed_2_parallel", "parallel3", "parallel123_reversed"])
+def test_a_kernel_that_checks_its_targets_refuses_and_projects_as_as_poses_does(kind, tmp_path, monkeypatch):
+    """The subproblem families' batch kernels check each target as they claim it (the check ``as_poses`` makes
+    of an array it takes as given): a bad pose anywhere in the batch, whichever thread claims it, gives
+    ``as_poses``' error; a pose to project gives the result of ``as_poses``' projected copy, the caller's
+    array untouched; a clean batch, the result of the solver on targets validated beforehand."""
+    from hp_arms import hp_robot, random_hp
+
+    from kr16kin.ik.closed_form.solver import AnalyticSolver
+    from kr16kin.parallel import set_num_threads
+
+    rng = np.random.default_rng(4)
+    robot = hp_robot(*random_hp(kind, rng), tmp_path, kind)
+    T = robot.fk_batch(rng.uniform(-np.pi, np.pi, (300, 6)))
+    solver = robot.solver_instances.get("analytic") or robot.ik_batch(T[:1]) and robot.solver_instances["analytic"]
+    assert robot._solve_batch.__func__ is AnalyticSolver.solve_targets and solver._claims  # the path under test
+    set_num_threads(2)
+    try:
+        for says, bad in _bad_poses(T[0]).items():
+            for row in (0, 157, 299):
+                B = T.copy()
+                B[row] = bad
+                with pytest.raises(InputError, match=re.escape(says)):
+                    robot.ik_batch(B, limits=False)
+        T6 = np.round(T, 6)
+        before = T6.copy()
+        b = robot.ik_batch(T6, limits=False)
+        assert np.array_equal(T6, before)
+        np.testing.assert_array_equal(b.solutions, solver.solve_batch(as_poses(T6), limits=False).solutions)
+        assert b.valid.any(axis=1).mean() > 0.9  # rounded near a boundary, a pose may lose its solutions
+        assert np.nanmax(np.where(b.valid, b.orientation_residuals, np.nan)) < 1e-12
+        expected = solver.solve_batch(as_poses(T))
+        with monkeypatch.context() as m:  # a clean batch is checked in the kernel alone
+            m.setattr("kr16kin.ik.closed_form.solver.as_poses", None)
+            clean = robot.ik_batch(T)
+        np.testing.assert_array_equal(clean.solutions, expected.solutions)
+        np.testing.assert_array_equal(clean.valid, expected.valid)
+    finally:
+        set_num_threads(None)

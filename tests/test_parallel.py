@@ -8,6 +8,7 @@ cover every row exactly once, and the kernels to have run on more than one threa
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -229,12 +230,21 @@ def test_set_num_threads_validates_and_is_exported(threads, monkeypatch):
     for bad in (0, -1, 1.5, True, "2"):
         with pytest.raises(InputError):
             set_num_threads(bad)
-    threads(None)
     monkeypatch.setenv("KR16KIN_NUM_THREADS", "3")
+    threads(None)  # the default (the environment) is read again
     assert get_num_threads() == 3
+    monkeypatch.setenv("KR16KIN_NUM_THREADS", "2")
+    assert get_num_threads() == 3  # kept once read
+    threads(None)
+    assert get_num_threads() == 2
     monkeypatch.setenv("KR16KIN_NUM_THREADS", "zero")
-    with pytest.raises(InputError, match="KR16KIN_NUM_THREADS"):
-        get_num_threads()
+    threads(None)
+    for _ in range(2):  # a bad value is not kept: every call says so
+        with pytest.raises(InputError, match="KR16KIN_NUM_THREADS must be a positive integer, got 'zero'"):
+            get_num_threads()
+    monkeypatch.delenv("KR16KIN_NUM_THREADS")
+    threads(None)
+    assert get_num_threads() == len(os.sched_getaffinity(0))
 
 
 def test_large_batches_are_validated_like_small_ones(kr16, threads):

@@ -432,15 +432,21 @@ class BatchIKResult:
     found: ClassVar[NDArray[np.int64] | None] = None
     continuum: ClassVar[Any] = None
 
+    @classmethod
+    def _unchecked(cls, arrays: tuple[NDArray, ...]) -> BatchIKResult:
+        """From :func:`batch_arrays`' six arrays, bypassing the frozen ``__init__`` (six ``object.__setattr__``: 1 us)."""
+        obj = _new(cls)
+        d = obj.__dict__
+        d["solutions"], d["valid"], d["within_limits"], d["singular"], d["position_residuals"], d["orientation_residuals"] = arrays
+        return obj
+
     def __len__(self) -> int:
         return len(self.solutions)
 
     @property
     def truncated(self) -> NDArray[np.bool_]:
         """``(N,)`` the solver found more solutions for the target than the result has slots."""
-        if self.found is None:
-            return np.zeros(len(self.solutions), bool)
-        return self.found > self.solutions.shape[1]
+        return np.zeros(len(self.solutions), bool) if self.found is None else self.found > self.solutions.shape[1]
 
     @property
     def counts(self) -> NDArray[np.int_]:
@@ -452,8 +458,7 @@ def with_found(arrays: tuple[NDArray, ...], out: BatchIKResult | None, found: ND
                continuum: Any = None) -> BatchIKResult:
     """The :class:`BatchIKResult` of a batch solve's six ``arrays`` (those of ``out`` when given) with
     the per-target solution counts ``found`` (and the arm's ``continuum``); ``out`` itself when given."""
-    if out is None:
-        out = BatchIKResult(*arrays)
+    out = BatchIKResult._unchecked(arrays) if out is None else out
     _setattr(out, "found", found)
     _setattr(out, "continuum", continuum)
     return out
@@ -468,9 +473,9 @@ def batch_arrays(out: object, n: int, slots: int, targets: NDArray[np.float64]) 
     Raises:
         InputError: naming what does not fit and what was expected.
     """
-    if out is None:
-        return (np.empty((n, slots, 6)), np.empty((n, slots), bool), np.empty((n, slots), bool),
-                np.empty((n, slots), bool), np.empty((n, slots)), np.empty((n, slots)))
+    if out is None:  # three allocations, not six: the masks and the residuals each share one
+        masks, res = np.empty((3, n, slots), bool), np.empty((2, n, slots))
+        return np.empty((n, slots, 6)), masks[0], masks[1], masks[2], res[0], res[1]
     if not isinstance(out, BatchIKResult):
         raise InputError(f"out is a {type(out).__name__}; expected a BatchIKResult "
                          f"(the result of a batch solve of {n} targets by the same solver)")

@@ -14,9 +14,10 @@ from numba.core import types as nbt
 from numba.extending import intrinsic
 
 from ...jit import njit
+from ...poses import _pose_ok as pose_ok  # the check as_poses makes of targets it takes as given
 from . import kernels as K
 
-__all__ = ["CLAIMS", "SMALLEST_CLAIM", "claim_rows", "claimed_poses", "fetch_add"]
+__all__ = ["CHECK_TARGETS", "CLAIMS", "SMALLEST_CLAIM", "TARGETS_VALID", "TARGET_FAILED", "claim_rows", "claimed_poses", "fetch_add"]
 
 
 def _item_pointer(context, builder, sig, args):
@@ -58,8 +59,12 @@ def _compare_swap(typingctx, arr, idx, expected, new):
 
 
 #: Length of a batch's claims array (:func:`claimed_poses`, :func:`kr16kin.parallel.run_claims`): ``[next row, threads
-#: inside the kernel, threads of the batch, unused]``.
+#: inside the kernel, threads of the batch, targets check]``.
 CLAIMS = 4
+#: ``claims[3]``: the targets were validated by the caller; each claimed target is to be checked as
+#: :func:`kr16kin.poses.as_poses` checks one it takes as given (:func:`kr16kin.poses._pose_ok` without projection);
+#: a target failed that check (set by any thread: the caller validates them with numpy and solves again).
+TARGETS_VALID, CHECK_TARGETS, TARGET_FAILED = 0, 1, 2
 #: Fewest rows a claim takes (about 10 us of a subproblem family's IK: the claim, two atomic operations, and the
 #: pose loop's scratch arrays cost about 0.2 us).
 SMALLEST_CLAIM = 4
@@ -82,9 +87,10 @@ def claim_rows(claims, n_rows, smallest):
 @njit(cache=True, inline="always", error_model="numpy")
 def claimed_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori, claims, spins):
     """:func:`.kernels.batch_poses` of ``raw`` over the rows of ``targets`` this thread claims from ``claims``
-    (:data:`CLAIMS` int64, ``[0, 0, threads, 0]`` fresh, shared by every thread of the batch); then, with
-    ``spins > 0``, waits up to that many reads for the other threads to leave. Returns the rows this thread
-    solved, minus one minus that count when the others had not all left."""
+    (:data:`CLAIMS` int64, ``[0, 0, threads, check]`` fresh, shared by every thread of the batch; ``check``
+    :data:`CHECK_TARGETS`: each claimed target is checked first, and one that fails sets it to
+    :data:`TARGET_FAILED`); then, with ``spins > 0``, waits up to that many reads for the other threads to
+    leave. Returns the rows this thread solved, minus one minus that count when the others had not all left."""
     N = targets.shape[0]
     fetch_add(claims, 1, 1)
     done = 0
@@ -92,6 +98,10 @@ def claimed_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori,
         a, b = claim_rows(claims, N, SMALLEST_CLAIM)
         if a >= b:
             break
+        if claims[3] == CHECK_TARGETS:
+            for n in range(a, b):
+                if not pose_ok(targets[n], False):
+                    claims[3] = TARGET_FAILED  # any thread may store it: the same value
         K.batch_poses(raw, check, c, targets[a:b], limits, Q[a:b], valid[a:b], inl[a:b], sing[a:b], pos[a:b],
                       ori[a:b])
         done += b - a

@@ -49,10 +49,11 @@ from ...errors import KinematicsError, check_flag
 from ...jit import entry_point
 from ...parallel import run_claims, run_rows
 from ..chain_kernels import chain_fields
-from ...poses import as_pose
+from ...poses import as_pose, as_poses
 from ..result import (BRANCH_TABLE, IN_INFO, RAW_BRANCHES, VALIDATES_TARGET, BatchIKResult, Deferred, IKResult,
                       Pending, batch_arrays)
 from ...tolerances import TOL
+from .claims import CHECK_TARGETS, TARGET_FAILED, TARGETS_VALID
 from .detect import KIND_CACHE, _sample, detect, kind_key
 from .family import Family
 from .kernels import INVALID_TARGET, SINGLE_HEAD, SINGLE_ROW0
@@ -362,6 +363,30 @@ class AnalyticSolver:
         Raises:
             InputError: ``out`` does not fit (:func:`batch_arrays`).
         """
+        return self._solve_batch(targets, limits, out, TARGETS_VALID)  # type: ignore[return-value]
+
+    def solve_targets(self, targets: Any, limits: bool = True) -> BatchIKResult:
+        """:meth:`solve_batch` of targets as the caller gave them (``robot.ik_batch(T)``): validated exactly as
+        by :func:`kr16kin.poses.as_poses`. A family whose kernel claims its rows checks a C-contiguous
+        float64 ``(N, 4, 4)`` array as it solves it, each pose by the compiled check that ``as_poses`` makes
+        of an array it takes as given (no call, pass over the poses or Python of its own); a batch with a
+        pose that fails it (to be projected onto SO(3), or refused with ``as_poses``' message), and any
+        other input, goes through ``as_poses``.
+
+        Raises:
+            InputError: malformed targets (:func:`kr16kin.poses.as_poses`) or ``limits`` not a bool.
+        """
+        if (self._claims and type(targets) is _ndarray and targets.dtype is _F64 and targets.ndim == 3
+                and targets.shape[1:] == _SHAPE and targets.flags.c_contiguous):
+            result = self._solve_batch(targets, limits, None, CHECK_TARGETS)
+            if result is not None:
+                return result
+        return self._solve_batch(as_poses(targets, "targets", copy=False), limits, None, TARGETS_VALID)  # type: ignore[return-value]
+
+    def _solve_batch(self, targets: NDArray[np.float64], limits: bool, out: BatchIKResult | None,
+                     check: int) -> BatchIKResult | None:
+        """:meth:`solve_batch`; ``check`` (:data:`~.claims.CHECK_TARGETS`: a family whose kernel claims its
+        rows) has the kernel check each target, and then None means one failed."""
         if limits is not True and limits is not False:
             limits = check_flag(limits, "limits")
         N = len(targets)
@@ -375,10 +400,14 @@ class AnalyticSolver:
             kernel = self._batch
         # large batches split over threads (nogil kernels; rows independent: bit-identical to serial)
         if self._claims:  # one kernel call a thread, the rows claimed in it
-            run_claims(kernel, N, args, _zeros(self._claims, _I64), min_rows=self.family.type.min_rows_per_thread)
+            claims = _zeros(self._claims, _I64)
+            claims[3] = check
+            run_claims(kernel, N, args, claims, min_rows=self.family.type.min_rows_per_thread)
+            if claims[3] == TARGET_FAILED:
+                return None
         else:
             run_rows(kernel, N, args, _BATCH_ROWS, min_rows=self.family.type.min_rows_per_thread)
-        return BatchIKResult(*arrays) if out is None else out
+        return BatchIKResult._unchecked(arrays) if out is None else out
 
     _batch_entry: Callable[..., None] | None = None
 
