@@ -128,3 +128,55 @@ def test_claimed_batch_split_equals_serial_and_single(kind, threads, tmp_path):
         Qb = ref.solutions[k][ref.valid[k]]
         assert len(single) == len(Qb) and _exact(robot, Qb, T[k])
         assert (np.abs(single[:, None] - Qb[None]).max(-1).min(1) == 0.0).all()
+
+
+def test_a_dropped_batch_results_memory_is_reused_and_a_kept_one_is_never_written(threads, tmp_path):
+    """Small batches write into the memory of the thread's last result once nothing refers to it (the solver
+    keeps it): a result, or any one of its arrays or a view of one, still held is never written again; calls from
+    several threads at once each get their own."""
+    from kr16kin.ik.closed_form.solver import KEEP_MAX
+
+    rng = np.random.default_rng(3)
+    robot = hp_robot(*random_hp("spherical_2_parallel", rng), tmp_path, "kept")
+    T1, T2 = (robot.fk_batch(rng.uniform(-np.pi, np.pi, (200, 6))) for _ in range(2))
+    threads(2)
+    ref = {k: {f: getattr(robot.ik_batch(T), f).copy() for f in FIELDS} for k, T in (("1", T1), ("2", T2))}
+    assert not np.array_equal(ref["1"]["solutions"], ref["2"]["solutions"], equal_nan=True)
+
+    def same(r, k):
+        return all(np.array_equal(getattr(r, f), ref[k][f], equal_nan=True) for f in FIELDS)
+
+    r1, r2 = robot.ik_batch(T1), robot.ik_batch(T2)
+    assert same(r1, "1") and same(r2, "2")
+    assert not any(np.shares_memory(getattr(r1, f), getattr(r2, g)) for f in FIELDS for g in FIELDS)
+    del r1, r2
+    addr = robot.ik_batch(T1).solutions.ctypes.data  # dropped at once: its memory is the next call's
+    r = robot.ik_batch(T2)
+    assert r.solutions.ctypes.data == addr and same(r, "2")
+    del r
+    for field in FIELDS:  # one array of a result, or a view of one, keeps all of its memory from being written
+        held = getattr(robot.ik_batch(T1), field)[5:]
+        for _ in range(2):
+            assert same(robot.ik_batch(T2), "2")
+        assert np.array_equal(held, ref["1"][field][5:], equal_nan=True), field
+    from kr16kin.ik.registry import solver_for
+
+    kept = solver_for(robot, "analytic")._kept
+    big = np.concatenate([T1] * (KEEP_MAX // 200 + 1))
+    assert same(robot.ik_batch(big[:200]), "1") and kept.blocks[0].shape[0] == 200
+    robot.ik_batch(big)
+    assert kept.blocks[0].shape[0] == 200  # a batch of more than KEEP_MAX poses is not kept
+    bad: list[str] = []
+
+    def calls(k0):
+        for i in range(60):
+            k = "12"[(i + k0) % 2]
+            if not same(robot.ik_batch(T1 if k == "1" else T2), k):
+                bad.append(k)
+
+    workers = [threading.Thread(target=calls, args=(k0,)) for k0 in (0, 1, 0)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    assert not bad

@@ -36,6 +36,7 @@ loop, keeping the fixed 8 slots (one in-limit representative per slot).
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from functools import partial
 from operator import itemgetter
@@ -184,6 +185,7 @@ class AnalyticSolver:
         layout, self._single, self._batch = self.family.type.kernels(self.family.refined)
         #: the batch kernel claims its rows (:func:`~kr16kin.parallel.run_claims`): the claims array's length
         self._claims = getattr(sys.modules[self._batch.__module__], "CLAIMS", 0)
+        self._kept = _Kept()  # each thread's last small batch's arrays (_fresh_arrays)
         self._c = self._constants(layout)
         self._tool_inv = np.linalg.inv(robot.tool)
         self._free_wrist = self.family.type.free_wrist
@@ -391,7 +393,10 @@ class AnalyticSolver:
             limits = check_flag(limits, "limits")
         N = len(targets)
         targets = np.ascontiguousarray(targets)
-        Q, valid, inl, sing, pos, ori = arrays = batch_arrays(out, N, 8, targets)
+        if out is None and 0 < N <= KEEP_MAX:
+            Q, valid, inl, sing, pos, ori = arrays = _fresh_arrays(self._kept, N)
+        else:
+            Q, valid, inl, sing, pos, ori = arrays = batch_arrays(out, N, 8, targets)
         args = (self._c, targets, limits, Q, valid, inl, sing, pos, ori)
         flags = targets.flags
         if out is None and flags.aligned and flags.writeable and targets.dtype is _F64:
@@ -419,6 +424,33 @@ class AnalyticSolver:
             args = (*args, _zeros(self._claims, _I64), 0)  # zeros with no threads: claims no row of an empty batch
         self._batch_entry = entry_point(self._batch, tuple(a[:0] if i in _BATCH_ROWS else a for i, a in enumerate(args)))
         return self._batch_entry
+
+
+#: Most poses of a batch whose arrays a solver keeps for its thread's next batch (:func:`_fresh_arrays`: at most
+#: 280 kB a thread).
+KEEP_MAX = 512
+_refs = sys.getrefcount
+
+
+class _Kept(threading.local):
+    """A solver's arrays of its thread's last batch of at most :data:`KEEP_MAX` poses: ``(Q, masks, residuals)``."""
+
+    blocks: tuple[NDArray, NDArray, NDArray] | None = None
+
+
+def _fresh_arrays(kept: _Kept, n: int) -> tuple[NDArray, ...]:
+    """:func:`batch_arrays`' six fresh arrays for ``n`` poses, in the memory of the thread's last batch when no
+    reference to it is left (the result was dropped: only ``kept`` holds its blocks), else in new blocks then kept.
+
+    After another library has freed many small objects, the first large ``malloc`` merges them (glibc's
+    fastbins): 10-15 us, measured after EAIK's batched call of 200 poses, against 1 us of the whole
+    200-pose call's Python otherwise. A dropped result's memory is every value overwritten by the kernel,
+    as an ``np.empty`` array would be."""
+    b = kept.blocks
+    if b is None or b[0].shape[0] != n or _refs(b[0]) > 2 or _refs(b[1]) > 2 or _refs(b[2]) > 2:
+        b = kept.blocks = (np.empty((n, 8, 6)), np.empty((3, n, 8), np.bool_), np.empty((2, n, 8)))
+    masks, res = b[1], b[2]
+    return b[0], masks[0], masks[1], masks[2], res[0], res[1]
 
 
 #: The row-indexed arguments of the batch kernel (targets and the six outputs).
