@@ -196,7 +196,7 @@ def main() -> None:
             geo = "n/a" if np.isnan(s["ik_geo"]) else f"{s['ik_geo'] * us:.1f}"
             lines.append(f"| {kind} | {s['ours'] * us:.1f} | {s['eaik'] * us:.1f} | {geo} | "
                          f"{s['ours'] / s['eaik']:.2f} | {b['ours'] * us:.2f} | {b['eaik'] * us:.2f} | "
-                         f"{b['ours'] / b['eaik']:.2f} | {n['ours']:.2f} / {n['eaik']:.2f} / {n['ik_geo']:.2f} |".replace("nan", "n/a"))
+                         f"{b['ours'] / b['eaik']:.3f} | {n['ours']:.2f} / {n['eaik']:.2f} / {n['ik_geo']:.2f} |".replace("nan", "n/a"))
             print(lines[-1], flush=True)
     load = f"{load0[0]:.1f} at the start, {os.getloadavg()[0]:.1f} at the end"
     lines[2] = lines[2].replace("(shared with other work: ", f"(load average {load}; shared with other work: ")
