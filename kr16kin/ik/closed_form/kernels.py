@@ -34,6 +34,7 @@ import numpy as np
 from ...jit import njit
 from ..chain_kernels import LABELS, LANE_WORK, atan2, atan2_lanes, label_code, residual, residual_lanes, sincos, wrap
 from ..refine import newton_row
+from .subproblems_cs import stack_scratch
 from ...poses import _pose_ok as pose_ok  # the single-pose entries' target check
 from ...tolerances import TOL
 
@@ -398,6 +399,10 @@ def batch_scratch():
             flags[0:8], flags[8:16], flags[16:24])
 
 
+#: Floats of :func:`batch_poses`' scratch (on the stack of the kernel it is inlined into: no heap allocation a claim).
+_BATCH_WORK = 99 + 16 + CHAIN_WORK
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
     """A family's batched entry: all 8 slots of each of ``targets`` (N, 4, 4) into ``Q`` (N, 8, 6),
@@ -407,9 +412,11 @@ def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
     clipped onto a limit, each slot takes its branch's residuals: its joint values are the
     measured ones up to whole turns (the chain's sines and cosines of ``q`` and ``q + 2 pi k``
     agree to rounding), so one chain FK a pose serves both the refinement and the check."""
-    T, tmp, R, res, v, sg, clipped = batch_scratch()
-    w = np.empty(16 + CHAIN_WORK)  # the raw branches' residuals, the chain's lanes
-    raw_res, work = w[0:16].reshape(8, 2), w[16:16 + CHAIN_WORK]
+    w = stack_scratch(_BATCH_WORK)  # batch_scratch's arrays, the raw branches' residuals, the chain's lanes: on the stack
+    T, tmp, R, res = w[0:16].reshape(4, 4), w[16:32].reshape(4, 4), w[32:80].reshape(8, 6), w[80:96].reshape(8, 2)
+    flags = w[96:99].view(np.bool_)
+    v, sg, clipped = flags[0:8], flags[8:16], flags[16:24]
+    raw_res, work = w[99:115].reshape(8, 2), w[115:_BATCH_WORK]
     measured = check and c[_C.refined] == 0.0  # refine_needed measures every raw branch
     for n in range(targets.shape[0]):
         family_frame(c, targets[n], T, tmp)
