@@ -392,15 +392,16 @@ def single_pose(raw, check, c, target, free_a, free_b, limits, validate, out):
 @njit(cache=True, inline="always", error_model="numpy")
 def batch_scratch():
     """Work arrays of a batched entry's pose loop: two 4x4 frames, the raw branches ``R`` (8, 6),
-    the residuals (8, 2), and the (8,) masks exists, singular and clipped (one allocation)."""
-    w = np.empty(99)
+    the residuals (8, 2), and the (8,) masks exists, singular and clipped, on the stack of the kernel this is
+    inlined into (no heap allocation; only inlined, so that they live as long as that kernel's call)."""
+    w = stack_scratch(99)
     flags = w[96:99].view(np.bool_)
     return (w[0:16].reshape(4, 4), w[16:32].reshape(4, 4), w[32:80].reshape(8, 6), w[80:96].reshape(8, 2),
             flags[0:8], flags[8:16], flags[16:24])
 
 
-#: Floats of :func:`batch_poses`' scratch (on the stack of the kernel it is inlined into: no heap allocation a claim).
-_BATCH_WORK = 99 + 16 + CHAIN_WORK
+#: Floats of :func:`batch_poses`' scratch besides :func:`batch_scratch` (on the stack too: no heap allocation a claim).
+_BATCH_WORK = 16 + CHAIN_WORK
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -412,11 +413,9 @@ def batch_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori):
     clipped onto a limit, each slot takes its branch's residuals: its joint values are the
     measured ones up to whole turns (the chain's sines and cosines of ``q`` and ``q + 2 pi k``
     agree to rounding), so one chain FK a pose serves both the refinement and the check."""
-    w = stack_scratch(_BATCH_WORK)  # batch_scratch's arrays, the raw branches' residuals, the chain's lanes: on the stack
-    T, tmp, R, res = w[0:16].reshape(4, 4), w[16:32].reshape(4, 4), w[32:80].reshape(8, 6), w[80:96].reshape(8, 2)
-    flags = w[96:99].view(np.bool_)
-    v, sg, clipped = flags[0:8], flags[8:16], flags[16:24]
-    raw_res, work = w[99:115].reshape(8, 2), w[115:_BATCH_WORK]
+    T, tmp, R, res, v, sg, clipped = batch_scratch()
+    w = stack_scratch(_BATCH_WORK)  # the raw branches' residuals, the chain's lanes
+    raw_res, work = w[0:16].reshape(8, 2), w[16:_BATCH_WORK]
     measured = check and c[_C.refined] == 0.0  # refine_needed measures every raw branch
     for n in range(targets.shape[0]):
         family_frame(c, targets[n], T, tmp)
