@@ -411,7 +411,8 @@ CLAIM_SPINS = 2000
 
 
 def run_claims(kernel: Callable[..., int], n_rows: int, args: Sequence[Any], claims: Any, *,
-               threads: int | None = None, min_rows: int = MIN_ROWS_PER_THREAD) -> None:
+               threads: int | None = None, min_rows: int = MIN_ROWS_PER_THREAD,
+               judged: Callable[[], bool] | None = None) -> None:
     """Call ``kernel(*args, claims, spins)`` on the calling thread and on helper threads, each claiming rows of
     ``range(n_rows)`` from ``claims`` until none is left: :func:`run_rows`' work without a Python call per range.
 
@@ -423,7 +424,8 @@ def run_claims(kernel: Callable[..., int], n_rows: int, args: Sequence[Any], cla
     with ``spins > 0`` it then waits that many reads for ``claims[1]`` to be 0, returning ``-1 - rows`` if it
     is not. A helper that wakes after the rows are gone finds none and writes nothing. Threads and the gate
     are :func:`run_rows`': fewer than ``2 min_rows`` rows, or a small batch while splits do not pay, run on the
-    calling thread alone.
+    calling thread alone. ``judged``, when given, is asked after the kernel: False leaves this split out of the
+    gate (a call whose result the caller discards, its rows given up: its time says nothing of a split's).
 
     Raises:
         BaseException: whatever the kernel raised, in any thread (re-raised here once every helper inside it
@@ -451,8 +453,9 @@ def run_claims(kernel: Callable[..., int], n_rows: int, args: Sequence[Any], cla
             job.done.acquire()
     if job.error is not None:
         raise job.error
-    if small:  # as in run_rows: the calling thread's CPU time a row times the batch is the serial cost; a split in
-        # which it solved no row did not pay (a helper woken onto its core ran the batch while it waited)
+    if small and (judged is None or judged()):  # as in run_rows: the calling thread's CPU time a row times the batch
+        # is the serial cost; a split in which it solved no row did not pay (a helper woken onto its core ran the
+        # batch while it waited)
         _judge(mine > 0 and _clock() - t0 < cpu * n_rows / mine)
 
 

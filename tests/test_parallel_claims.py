@@ -77,6 +77,9 @@ def test_run_claims_waits_for_a_helper_held_up_inside_the_kernel():
     run_claims(late, n_rows, (out,), np.zeros(4, np.int64), threads=2, min_rows=1)
     assert (out == 1).all() and par._serial_left > 0
     par._serial_left = par._serial_run = 0
+    out[:] = 0  # the same split, left out of the gate by its caller (a pass whose result it discards)
+    run_claims(late, n_rows, (out,), np.zeros(4, np.int64), threads=2, min_rows=1, judged=lambda: False)
+    assert (out == 1).all() and par._serial_left == 0
     # a batch too small to split: one call on the calling thread, claims[2] = 1
     who.clear()
     claims = np.zeros(4, np.int64)

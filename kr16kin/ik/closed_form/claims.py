@@ -89,8 +89,8 @@ def claimed_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori,
     """:func:`.kernels.batch_poses` of ``raw`` over the rows of ``targets`` this thread claims from ``claims``
     (:data:`CLAIMS` int64, ``[0, 0, threads, check]`` fresh, shared by every thread of the batch; ``check``
     :data:`CHECK_TARGETS`: each claimed target is checked first, and one that fails sets it to
-    :data:`TARGET_FAILED`); then, with ``spins > 0``, waits up to that many reads for the other threads to
-    leave. Returns the rows this thread solved, minus one minus that count when the others had not all left."""
+    :data:`TARGET_FAILED`, after which the threads claim the rows left without solving them); then, with
+    ``spins > 0``, waits up to that many reads for the other threads to leave. Returns the rows this thread solved, minus one minus that count when the others had not all left."""
     N = targets.shape[0]
     fetch_add(claims, 1, 1)
     done = 0
@@ -98,10 +98,13 @@ def claimed_poses(raw, check, c, targets, limits, Q, valid, inl, sing, pos, ori,
         a, b = claim_rows(claims, N, SMALLEST_CLAIM)
         if a >= b:
             break
-        if claims[3] == CHECK_TARGETS:
+        if claims[3] != TARGETS_VALID:
             for n in range(a, b):
                 if not pose_ok(targets[n], False):
                     claims[3] = TARGET_FAILED  # any thread may store it: the same value
+            if claims[3] == TARGET_FAILED:  # the batch is solved again after as_poses: the rows are only claimed
+                done += b - a
+                continue
         K.batch_poses(raw, check, c, targets[a:b], limits, Q[a:b], valid[a:b], inl[a:b], sing[a:b], pos[a:b],
                       ori[a:b])
         done += b - a

@@ -407,7 +407,8 @@ class AnalyticSolver:
         if self._claims:  # one kernel call a thread, the rows claimed in it
             claims = _zeros(self._claims, _I64)
             claims[3] = check
-            run_claims(kernel, N, args, claims, min_rows=self.family.type.min_rows_per_thread)
+            run_claims(kernel, N, args, claims, min_rows=self.family.type.min_rows_per_thread,
+                       judged=lambda: claims[3] != TARGET_FAILED)  # a pass given up is not judged
             if claims[3] == TARGET_FAILED:
                 return None
         else:
